@@ -1,0 +1,30 @@
+# The README's commands. `make run` and `make test` set up .venv on a fresh machine themselves.
+VENV ?= .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+
+.PHONY: run test lint bench clean
+
+$(STAMP): pyproject.toml
+	python3 -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e ".[dev]"
+	touch $(STAMP)
+
+## The main job: the paper's section V hitting experiment (batting averages), 1000 trials.
+run: $(STAMP)
+	$(VENV)/bin/sfcore paper
+
+## The test suite.
+test: $(STAMP)
+	MPLBACKEND=Agg $(PY) -m pytest
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check sfcore tests benchmarks
+	$(VENV)/bin/mypy sfcore
+
+bench: $(STAMP)
+	$(PY) benchmarks/bench_monte_carlo.py
+
+clean:
+	rm -rf $(VENV) results .pytest_cache

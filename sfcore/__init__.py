@@ -1,0 +1,93 @@
+"""sfcore: plan arm motions whose disturbance-induced end-point error runs along the path.
+
+The flat public API; see the README for a tour.
+"""
+
+from .controllability import (
+    ControllabilityPath,
+    OutputControllability,
+    output_controllability,
+    output_controllability_along,
+    output_controllability_matrix,
+)
+from .exceptions import (
+    BranchingTreeError,
+    FloatingBaseError,
+    IKConvergenceError,
+    InvalidAxesError,
+    InvalidInertiaError,
+    InvalidInputError,
+    PlanningError,
+    SfcoreError,
+    SfcoreWarning,
+    SingularPostureError,
+    SingularPostureWarning,
+    UnknownFrameError,
+    UnknownRobotError,
+    UnreachableError,
+    UnsupportedJointError,
+    UrdfError,
+    UrdfNotFoundError,
+    UrdfParseError,
+)
+from .ik import solve_ik
+from .linearization import LinearModel, linearize
+from .model import Arm
+from .noise import GaussianNoise, NoiseModel
+from .planning import TABLE_I, Gains, PlannerGains, plan_hitting, require_ok, straight_line
+from .robots import EXAMPLE_ARMS
+from .simulation import HitRate, Rollouts, monte_carlo, simulate, wilson_interval
+from .statistics import ErrorClouds, error_clouds, line_angle, mean_tangent_angle, tangent_angles
+from .trajectory import Trajectory
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "EXAMPLE_ARMS",
+    "TABLE_I",
+    "Arm",
+    "BranchingTreeError",
+    "ControllabilityPath",
+    "ErrorClouds",
+    "FloatingBaseError",
+    "Gains",
+    "GaussianNoise",
+    "HitRate",
+    "IKConvergenceError",
+    "InvalidAxesError",
+    "InvalidInertiaError",
+    "InvalidInputError",
+    "LinearModel",
+    "NoiseModel",
+    "OutputControllability",
+    "PlannerGains",
+    "PlanningError",
+    "Rollouts",
+    "SfcoreError",
+    "SfcoreWarning",
+    "SingularPostureError",
+    "SingularPostureWarning",
+    "Trajectory",
+    "UnknownFrameError",
+    "UnknownRobotError",
+    "UnreachableError",
+    "UnsupportedJointError",
+    "UrdfError",
+    "UrdfNotFoundError",
+    "UrdfParseError",
+    "error_clouds",
+    "line_angle",
+    "linearize",
+    "mean_tangent_angle",
+    "monte_carlo",
+    "output_controllability",
+    "output_controllability_along",
+    "output_controllability_matrix",
+    "plan_hitting",
+    "require_ok",
+    "simulate",
+    "solve_ik",
+    "straight_line",
+    "tangent_angles",
+    "wilson_interval",
+]

@@ -1,0 +1,107 @@
+"""The ``sfcore`` command line.
+
+``sfcore paper`` runs the paper's section V hitting experiment (the main job),
+``sfcore error-direction`` section III-B, ``sfcore singular`` prints the SR-402DD's singular
+directions along the straight line, and ``sfcore robots`` lists the loadable arms.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+
+from .exceptions import SfcoreError
+
+
+def _cmd_paper(args: argparse.Namespace) -> None:
+    from .experiments import hitting_study
+
+    report = hitting_study(trials=args.trials, counts=(50,), seed=args.seed,
+                           integrator=args.integrator, progress=not args.json)
+    print(json.dumps(report.to_dict(), indent=2) if args.json else report.format())
+
+
+def _cmd_error_direction(args: argparse.Namespace) -> None:
+    from .experiments import PAPER, error_direction_study
+
+    clouds = error_direction_study(trials=args.trials, seed=args.seed, integrator=args.integrator,
+                                   progress=not args.json)
+    if args.json:
+        print(json.dumps({
+            "times_s": clouds.times.tolist(),
+            "std_major_mm": (1e3 * clouds.std_major).tolist(),
+            "std_minor_mm": (1e3 * clouds.std_minor).tolist(),
+            "angle_to_u1_deg": clouds.angle_to_u1.tolist(),
+        }, indent=2))
+        return
+    print(f"Section III-B: straight line {PAPER.p0} -> {PAPER.pf} m in {PAPER.duration} s, noise "
+          f"variance {PAPER.noise_var_direction:g} N^2m^2 per joint, {args.trials} trials, "
+          f"seed {args.seed}, {args.integrator}")
+    print(clouds.table())
+
+
+def _cmd_singular(args: argparse.Namespace) -> None:
+    from .experiments import PAPER, reference_line, singular_directions
+    from .model import Arm
+
+    arm = Arm.sr402dd()
+    line = reference_line(arm)
+    print(f"SR-402DD (l1 = l2 = 0.2 m, theta2 < 0), straight line {PAPER.p0} -> {PAPER.pf} m, "
+          "N = J M^-1 block of eq. (7)")
+    print(singular_directions(arm, line, (0.0, *PAPER.sample_times)))
+
+
+def _cmd_robots(args: argparse.Namespace) -> None:
+    from .robots import EXAMPLE_ARMS
+
+    for arm in EXAMPLE_ARMS.values():
+        print(f"{arm.name:16} tip {arm.tip:24} {arm.description}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``sfcore`` command."""
+    parser = argparse.ArgumentParser(
+        prog="sfcore",
+        description="Plan arm motions whose disturbance-induced end-point error runs along the path.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    def common(p: argparse.ArgumentParser, trials: int) -> None:
+        p.add_argument("--trials", type=int, default=trials,
+                       help=f"number of Monte Carlo trials (default {trials})")
+        p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
+        p.add_argument("--integrator", choices=("euler", "rk4"), default="euler",
+                       help="semi-implicit Euler (default) or RK4 at the 1 ms control period")
+        p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+
+    p = sub.add_parser("paper", help="section V: planned motion vs straight line, batting averages")
+    common(p, 1000)
+    p.set_defaults(func=_cmd_paper)
+    p = sub.add_parser("error-direction", help="section III-B: error clouds vs the singular vector")
+    common(p, 500)
+    p.set_defaults(func=_cmd_error_direction)
+    p = sub.add_parser("singular", help="SR-402DD singular vectors along the straight line")
+    p.set_defaults(func=_cmd_singular)
+    p = sub.add_parser("robots", help="list the arms loadable by name")
+    p.set_defaults(func=_cmd_robots)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``sfcore`` console script."""
+    args = build_parser().parse_args(argv)
+    if getattr(args, "trials", 1) < 1:
+        print("sfcore: error: --trials must be a positive integer", file=sys.stderr)
+        return 2
+    try:
+        args.func(args)
+    except SfcoreError as exc:
+        print(f"sfcore: error: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,105 @@
+"""Exceptions and warnings raised by sfcore.
+
+Every error sfcore raises on purpose derives from :class:`SfcoreError`, so callers can catch
+the whole family at once; each subclass names one kind of mistake and its message says what
+was wrong and what would be right.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+
+class SfcoreError(Exception):
+    """Root of every error raised by sfcore."""
+
+
+class UrdfError(SfcoreError):
+    """A URDF that cannot be turned into an arm model."""
+
+
+class UrdfNotFoundError(UrdfError, FileNotFoundError):
+    """The URDF file does not exist."""
+
+
+class UrdfParseError(UrdfError):
+    """The URDF is not well-formed XML, or Pinocchio cannot parse it."""
+
+
+class InvalidInertiaError(UrdfError):
+    """A link has a non-positive mass or an inertia tensor that is not positive definite."""
+
+
+class UnsupportedJointError(UrdfError):
+    """A joint type sfcore cannot handle on the kinematic chain (spherical, planar, ...)."""
+
+
+class FloatingBaseError(UnsupportedJointError):
+    """The model has a floating base; sfcore handles fixed-base serial arms."""
+
+
+class BranchingTreeError(UrdfError):
+    """The kinematic tree branches and no tip frame was given to choose a chain."""
+
+    def __init__(self, leaves: Iterable[str]):
+        self.leaves = list(leaves)
+        super().__init__(
+            "the kinematic tree branches, so the end of the chain is ambiguous; pass tip= one of "
+            f"the leaf frames {self.leaves}"
+        )
+
+
+class UnknownFrameError(SfcoreError, KeyError):
+    """A frame name that the model does not have."""
+
+    def __init__(self, name: str, available: Iterable[str]):
+        self.name = name
+        self.available = list(available)
+        super().__init__(f"unknown frame {name!r}; the model has the frames {self.available}")
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return str(self.args[0])
+
+
+class UnknownRobotError(SfcoreError, KeyError):
+    """A robot name that sfcore cannot find among example-robot-data's arms."""
+
+    def __init__(self, name: str, available: Iterable[str]):
+        self.name = name
+        self.available = list(available)
+        super().__init__(f"unknown robot {name!r}; the loadable arms are {self.available}")
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
+class InvalidAxesError(SfcoreError, ValueError):
+    """An output-axes spec that is not a non-empty subset of 'xyz'."""
+
+
+class InvalidInputError(SfcoreError, ValueError):
+    """An array of the wrong shape, or with NaN or infinite entries, or a value out of range."""
+
+
+class SingularPostureError(SfcoreError):
+    """The output controllability matrix lost rank (a kinematic singularity)."""
+
+
+class UnreachableError(SfcoreError):
+    """A task-space point the arm cannot reach."""
+
+
+class PlanningError(SfcoreError):
+    """A planner ended without doing what it was asked (see the trajectory's status)."""
+
+
+class IKConvergenceError(SfcoreError):
+    """Inverse kinematics did not converge at a sample."""
+
+
+class SfcoreWarning(UserWarning):
+    """Root of every warning issued by sfcore."""
+
+
+class SingularPostureWarning(SfcoreWarning):
+    """The output controllability matrix lost rank at a posture."""

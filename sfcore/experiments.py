@@ -1,0 +1,208 @@
+"""The paper's reference experiments on the SR-402DD arm (sections III-B and V).
+
+The set-up the paper leaves open is fixed in ``DESIGN.md``: l1 = l2 = 0.2 m, the θ2 < 0 branch,
+noise resampled every 1 ms and held, and a hit when the end point passes within
+(D_t + D_b) / 2 = 8 mm of the ball centre.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .controllability import output_controllability_along
+from .model import Arm
+from .planning import TABLE_I, PlannerGains, plan_hitting, straight_line
+from .simulation import HitRate, Rollouts, monte_carlo
+from .statistics import ErrorClouds, error_clouds, mean_tangent_angle
+from .trajectory import Trajectory
+
+
+@dataclass(frozen=True)
+class PaperSetup:
+    """The numbers of the paper's experiments (SI units)."""
+
+    p0: tuple[float, float] = (0.22, 0.0)  #: start point [m]
+    pf: tuple[float, float] = (0.31, 0.225)  #: end of the straight line, section III-B [m]
+    ph: tuple[float, float] = (0.30, 0.20)  #: hitting point, section V [m]
+    duration: float = 0.4  #: straight-line motion time t_f [s]
+    dt: float = 1e-3  #: control period [s]
+    noise_var_direction: float = 9.0  #: noise variance of section III-B [N^2 m^2]
+    noise_var_hitting: float = 25.0  #: noise variance of section V [N^2 m^2]
+    ball_diameter: float = 0.010  #: D_t [m]
+    bat_diameter: float = 0.006  #: D_b [m]
+    sample_times: tuple[float, ...] = (0.08, 0.16, 0.24, 0.32, 0.40)  #: Fig. 3-4 times [s]
+    batting_average_line: float = 0.36  #: the paper's experiment, straight line (18/50)
+    batting_average_planned: float = 1.00  #: the paper's experiment, planned motion (50/50)
+
+    @property
+    def hit_radius(self) -> float:
+        """(D_t + D_b) / 2 [m]: the bat touches the ball."""
+        return 0.5 * (self.ball_diameter + self.bat_diameter)
+
+
+PAPER = PaperSetup()
+
+
+def reference_line(arm: Arm | None = None, setup: PaperSetup = PAPER) -> Trajectory:
+    """The straight line of section III-B on the SR-402DD (θ2 < 0 branch)."""
+    arm = arm or Arm.sr402dd()
+    return straight_line(arm, setup.p0, setup.pf, setup.duration, dt=setup.dt)
+
+
+def reference_plan(arm: Arm | None = None, setup: PaperSetup = PAPER,
+                   gains: PlannerGains = TABLE_I) -> Trajectory:
+    """The potential-field hitting motion of section V-A (Table I gains)."""
+    arm = arm or Arm.sr402dd()
+    return plan_hitting(arm, setup.ph, start=setup.p0, gains=gains,
+                        target_diameter=setup.ball_diameter, dt=setup.dt)
+
+
+def singular_directions(arm: Arm, trajectory: Trajectory, times: tuple[float, ...]) -> str:
+    """A table of ``u_N1`` and the singular values at a few times of a motion."""
+    idx = trajectory.index_at(np.asarray(times))
+    path = output_controllability_along(arm, trajectory.q[idx])
+    lines = [f"{'t [s]':>6}  {'p [m]':>18}  {'q [rad]':>18}  {'u_N1':>18}  singular values"]
+    for row, k in enumerate(idx):
+        fmt = lambda x: "(" + ", ".join(f"{c:+.4f}" for c in x) + ")"  # noqa: E731
+        lines.append(f"{trajectory.t[k]:6.3f}  {fmt(trajectory.p[k]):>18}  {fmt(trajectory.q[k]):>18}  "
+                     f"{fmt(path.u1[row]):>18}  {', '.join(f'{s:.4f}' for s in path.S[row])}")
+    return "\n".join(lines)
+
+
+def error_direction_study(trials: int = 500, seed: int = 0, integrator: str = "euler",
+                          setup: PaperSetup = PAPER, progress: bool | None = None) -> ErrorClouds:
+    """Section III-B: error clouds along the straight line and their alignment with ``u_N1``."""
+    arm = Arm.sr402dd()
+    line = reference_line(arm, setup)
+    rollouts = monte_carlo(arm, line, setup.noise_var_direction, trials, seed=seed,
+                           integrator=integrator, progress=progress)
+    return error_clouds(arm, rollouts, setup.sample_times)
+
+
+@dataclass(frozen=True)
+class MotionReport:
+    """What the hitting experiment measured for one motion.
+
+    Attributes:
+        name: ``"planned"`` or ``"straight_line"``.
+        hit_time: Nominal time at which the end point is closest to (planned: enters) the ball [s].
+        stop_time: Duration of the nominal motion [s].
+        mean_angle: Mean angle between ``u_N1`` and the tangent before the hit [deg].
+        max_angle: Largest such angle [deg].
+        hit_rates: Batting average at each trial count (the first N trials of one run).
+        miss_median: Median closest approach of the noisy end point to the ball [m].
+        miss_p95: 95th percentile of the closest approach [m].
+    """
+
+    name: str
+    hit_time: float
+    stop_time: float
+    mean_angle: float
+    max_angle: float
+    hit_rates: dict[int, HitRate]
+    miss_median: float
+    miss_p95: float
+    rollouts: Rollouts | None = field(default=None, repr=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly summary (units in the key names)."""
+        return {
+            "hit_time_s": self.hit_time, "stop_time_s": self.stop_time,
+            "mean_tangent_angle_deg": self.mean_angle, "max_tangent_angle_deg": self.max_angle,
+            "batting_average": {
+                str(n): {"hits": r.hits, "trials": r.trials, "rate": r.rate,
+                         "ci95": [r.low, r.high]} for n, r in self.hit_rates.items()
+            },
+            "miss_distance_median_mm": 1e3 * self.miss_median,
+            "miss_distance_p95_mm": 1e3 * self.miss_p95,
+        }
+
+
+def _report(name: str, arm: Arm, trajectory: Trajectory, rollouts: Rollouts,
+            counts: tuple[int, ...], setup: PaperSetup) -> MotionReport:
+    target = np.asarray(setup.ph)
+    if trajectory.hit_time is not None:
+        hit_time = trajectory.hit_time
+    else:
+        hit_time = float(trajectory.t[np.argmin(np.linalg.norm(trajectory.p - target, axis=1))])
+    mean_angle, max_angle = mean_tangent_angle(arm, trajectory, until=hit_time)
+    miss = rollouts.miss_distance(target)
+    rates = {}
+    for count in counts:
+        subset = Rollouts(rollouts.p[:count], None, trajectory, rollouts.noise_variance,
+                          rollouts.noise_period, rollouts.seed, rollouts.integrator)
+        rates[count] = subset.hit_rate(target, setup.hit_radius)
+    return MotionReport(name, hit_time, trajectory.duration, mean_angle, max_angle, rates,
+                        float(np.median(miss)), float(np.percentile(miss, 95)), rollouts)
+
+
+@dataclass(frozen=True)
+class HittingReport:
+    """Section V: the planned motion against the straight line."""
+
+    planned: MotionReport
+    straight_line: MotionReport
+    seed: int
+    integrator: str
+    setup: PaperSetup = PAPER
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly summary."""
+        return {
+            "experiment": "section V hitting, SR-402DD",
+            "noise_variance_N2m2": self.setup.noise_var_hitting, "noise_period_s": self.setup.dt,
+            "hit_radius_mm": 1e3 * self.setup.hit_radius, "seed": self.seed,
+            "integrator": self.integrator,
+            "planned": self.planned.to_dict(), "straight_line": self.straight_line.to_dict(),
+            "paper": {"planned": self.setup.batting_average_planned,
+                      "straight_line": self.setup.batting_average_line},
+        }
+
+    def format(self) -> str:
+        """A plain-text report with the paper's numbers beside ours."""
+        s = self.setup
+        lines = [
+            "Section V hitting experiment, SR-402DD "
+            f"(noise variance {s.noise_var_hitting:g} N^2m^2 per joint every {1e3 * s.dt:g} ms, "
+            f"hit within {1e3 * s.hit_radius:g} mm, seed {self.seed}, {self.integrator})",
+            "",
+            f"{'':28}{'planned':>14}{'straight line':>16}",
+            f"{'hit time t_h [s]':28}{self.planned.hit_time:14.3f}{self.straight_line.hit_time:16.3f}",
+            f"{'stop time [s]':28}{self.planned.stop_time:14.3f}{self.straight_line.stop_time:16.3f}",
+            f"{'mean angle u_N1/tangent':28}{self.planned.mean_angle:13.1f}°"
+            f"{self.straight_line.mean_angle:15.1f}°",
+            f"{'max angle u_N1/tangent':28}{self.planned.max_angle:13.1f}°"
+            f"{self.straight_line.max_angle:15.1f}°",
+            f"{'median miss distance [mm]':28}{1e3 * self.planned.miss_median:14.2f}"
+            f"{1e3 * self.straight_line.miss_median:16.2f}",
+            "",
+            "Batting average (95 % Wilson interval):",
+        ]
+        for count in self.planned.hit_rates:
+            lines.append(f"  {count:>5} trials  planned {self.planned.hit_rates[count]}")
+            lines.append(f"  {'':>12}  straight line {self.straight_line.hit_rates[count]}")
+        lines.append(f"  paper (experiment, 50 trials): planned {100 * s.batting_average_planned:.0f} %, "
+                     f"straight line {100 * s.batting_average_line:.0f} %")
+        return "\n".join(lines)
+
+
+def hitting_study(trials: int = 1000, counts: tuple[int, ...] = (50,), seed: int = 0,
+                  integrator: str = "euler", setup: PaperSetup = PAPER,
+                  progress: bool | None = None) -> HittingReport:
+    """Section V: plan the hit, simulate both motions ``trials`` times, report batting averages.
+
+    The batting average is reported for the first ``N`` trials for each ``N`` in ``counts``
+    and for all ``trials``; trial ``k`` has the same noise in every count.
+    """
+    arm = Arm.sr402dd()
+    counts = tuple(sorted({c for c in counts if c < trials} | {trials}))
+    reports = []
+    for name, trajectory in (("planned", reference_plan(arm, setup)),
+                             ("straight_line", reference_line(arm, setup))):
+        rollouts = monte_carlo(arm, trajectory, setup.noise_var_hitting, trials, seed=seed,
+                               integrator=integrator, progress=progress)
+        reports.append(_report(name, arm, trajectory, rollouts, counts, setup))
+    return HittingReport(reports[0], reports[1], seed, integrator, setup)

@@ -1,0 +1,72 @@
+"""Inverse kinematics of the end point: damped least squares (Levenberg-Marquardt) on Pinocchio."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .exceptions import IKConvergenceError, UnreachableError
+from .model import Arm
+
+
+def solve_ik(
+    arm: Arm,
+    target: object,
+    q_init: object,
+    tol: float = 1e-10,
+    max_iter: int = 200,
+    damping: float = 1e-6,
+    label: str = "",
+) -> np.ndarray:
+    """Find a posture whose end point is ``target``, starting from ``q_init``.
+
+    Damped least-squares steps ``dq = J^T (J J^T + λ^2 I)^-1 e`` with ``e = target - p(q)`` and
+    ``λ^2 = |e|^2 + damping^2`` (Levenberg-Marquardt). The posture
+    branch is the one ``q_init`` lies on (steps are small and follow the error's gradient).
+    For a redundant arm (n > m) this gives the solution nearest ``q_init`` to first order.
+
+    Args:
+        arm: The arm.
+        target: End-point position, shape ``(m,)`` [m].
+        q_init: Initial guess, shape ``(n,)`` [rad or m].
+        tol: Stop when the residual ``|target - p(q)|`` is below this [m].
+        max_iter: Iteration limit.
+        damping: λ of the damped pseudo-inverse [m].
+        label: Names the sample in error messages, e.g. ``"sample 12 (t = 0.012 s)"``.
+
+    Returns:
+        The posture, shape ``(n,)``.
+
+    Raises:
+        UnreachableError: The iteration ends at a non-zero residual normal to every direction
+            the tip can move (``J^T e`` ~ 0): the edge of the workspace, the target is out of reach.
+        IKConvergenceError: No convergence within ``max_iter``.
+    """
+    target = np.asarray(target, dtype=float)
+    q = arm.check_q(q_init, "q_init").copy()
+    eye = np.eye(arm.m)
+    for _ in range(max_iter):
+        err = target - arm.position(q)
+        residual = float(np.linalg.norm(err))
+        if residual < tol:
+            return q
+        jac = arm.jacobian(q)
+        # Levenberg-Marquardt damping that grows with the residual (Sugihara 2011): Newton-like
+        # near the solution, a stable gradient step far from it or beyond reach.
+        lam2 = residual**2 + damping**2
+        q = q + jac.T @ np.linalg.solve(jac @ jac.T + lam2 * eye, err)
+    where = f" at {label}" if label else ""
+    err = target - arm.position(q)
+    residual = float(np.linalg.norm(err))
+    if residual > 1e-6:
+        jac = arm.jacobian(q)
+        # At the edge of the workspace the error is normal to every direction the tip can move.
+        alignment = np.linalg.norm(jac.T @ err) / (np.linalg.norm(jac, 2) * residual)
+        if alignment < 1e-2:
+            raise UnreachableError(
+                f"target {target} m{where} is out of reach: the closest end point found is "
+                f"{residual * 1e3:.3f} mm away, at the edge of the workspace"
+            )
+    raise IKConvergenceError(
+        f"inverse kinematics did not converge{where}: residual {residual:.3e} m after "
+        f"{max_iter} iterations (target {target} m)"
+    )

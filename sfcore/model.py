@@ -1,0 +1,649 @@
+"""The arm: a fixed-base serial chain loaded from URDF into Pinocchio.
+
+:class:`Arm` is the only place in sfcore that parses URDF or calls Pinocchio's kinematics and
+dynamics. Everything downstream (linearisation, planners, simulation, viz) talks to an ``Arm``.
+
+Coordinates. A posture ``q`` is the vector of the ``n`` joint angles [rad] or positions [m] of
+the chain, one per degree of freedom, so ``q``, ``v``, ``a`` and ``tau`` all have shape ``(n,)``.
+Pinocchio represents a continuous (unbounded revolute) joint by ``(cos q, sin q)``, so its own
+configuration has ``model.nq > n`` for such arms; :meth:`Arm.pin_q` does that mapping, and every
+method here takes the plain angles.
+
+Outputs. The end point ``p`` is the world position of the tip frame restricted to the output
+axes (``"xyz"``, or ``"xy"`` for a planar arm), shape ``(m,)`` [m].
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import xml.etree.ElementTree as ET
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import (
+    BranchingTreeError,
+    FloatingBaseError,
+    InvalidAxesError,
+    InvalidInertiaError,
+    InvalidInputError,
+    UnknownFrameError,
+    UnsupportedJointError,
+    UrdfNotFoundError,
+    UrdfParseError,
+)
+from .robots import EXAMPLE_ARMS, example_urdf_path, package_dirs
+
+_AXIS_VECTORS = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
+_REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
+_CONTINUOUS = {"JointModelRUBX", "JointModelRUBY", "JointModelRUBZ",
+               "JointModelRevoluteUnboundedUnaligned"}
+_PRISMATIC = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
+
+
+def _as_vector(x: object, name: str, size: int) -> np.ndarray:
+    """Return ``x`` as a finite float vector of shape ``(size,)`` or raise InvalidInputError."""
+    arr = np.asarray(x, dtype=float)
+    if arr.shape != (size,):
+        raise InvalidInputError(f"{name} should have shape ({size},), its shape is {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InvalidInputError(f"{name} has NaN or infinite entries: {arr}")
+    return arr
+
+
+def _as_batch(x: object, name: str, size: int) -> np.ndarray:
+    """Return ``x`` as a finite float array of shape ``(K, size)`` or raise InvalidInputError."""
+    arr = np.asarray(x, dtype=float)
+    if arr.ndim != 2 or arr.shape[1] != size:
+        raise InvalidInputError(f"{name} should have shape (K, {size}), its shape is {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InvalidInputError(f"{name} has NaN or infinite entries")
+    return arr
+
+
+def _parse_axes(axes: str) -> tuple[int, ...]:
+    if not isinstance(axes, str) or not axes:
+        raise InvalidAxesError(f"axes should be a non-empty string over 'xyz', got {axes!r}")
+    if any(c not in "xyz" for c in axes) or len(set(axes)) != len(axes):
+        raise InvalidAxesError(
+            f"axes {axes!r} is not a subset of 'xyz' without repeats; use e.g. 'xyz', 'xy' or 'xz'"
+        )
+    return tuple("xyz".index(c) for c in axes)
+
+
+def _check_urdf(path: Path) -> None:
+    """Validate the URDF file before Pinocchio sees it, so errors name the problem."""
+    if not path.is_file():
+        raise UrdfNotFoundError(f"URDF file {str(path)!r} does not exist")
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        raise UrdfParseError(f"{path} is not well-formed XML: {exc}") from exc
+    if root.tag != "robot":
+        raise UrdfParseError(f"{path}: the root element is <{root.tag}>, a URDF needs <robot>")
+    for joint in root.iter("joint"):
+        kind = joint.get("type")
+        if kind == "floating":
+            raise FloatingBaseError(
+                f"{path}: joint {joint.get('name')!r} is floating; sfcore models fixed-base arms, "
+                "so fix the base (type='fixed') or remove the joint"
+            )
+    for link in root.iter("link"):
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        name = link.get("name")
+        mass_el = inertial.find("mass")
+        mass = float(mass_el.get("value", "nan")) if mass_el is not None else 0.0
+        if not math.isfinite(mass) or mass < 0.0:
+            raise InvalidInertiaError(f"{path}: link {name!r} has mass {mass}; a mass must be >= 0 kg")
+        el = inertial.find("inertia")
+        if el is None:
+            continue
+        try:
+            c = {k: float(el.get(k, "0")) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
+        except ValueError as exc:
+            raise UrdfParseError(f"{path}: link {name!r} has a non-numeric inertia: {exc}") from exc
+        inertia = np.array([[c["ixx"], c["ixy"], c["ixz"]],
+                            [c["ixy"], c["iyy"], c["iyz"]],
+                            [c["ixz"], c["iyz"], c["izz"]]])
+        eig = np.linalg.eigvalsh(inertia) if np.all(np.isfinite(inertia)) else np.array([np.nan])
+        tol = 1e-12 * max(1.0, float(np.abs(eig).max(initial=0.0)))
+        # Principal moments of a real body satisfy the triangle inequality I1 + I2 >= I3.
+        physical = np.all(eig >= -tol) and (eig.size < 3 or eig[0] + eig[1] >= eig[2] - tol)
+        if not physical:
+            raise InvalidInertiaError(
+                f"{path}: link {name!r} has an inertia tensor with principal moments {eig}, which "
+                "is not positive (semi-)definite or breaks the triangle inequality I1 + I2 >= I3"
+            )
+
+
+def _find_frame(model: pin.Model, name: str) -> int:
+    """Frame id of ``name``, preferring a body frame when a joint shares the name."""
+    matches = [i for i, f in enumerate(model.frames) if f.name == name]
+    if not matches:
+        raise UnknownFrameError(name, [f.name for f in model.frames])
+    bodies = [i for i in matches if model.frames[i].type == pin.FrameType.BODY]
+    return bodies[0] if bodies else matches[0]
+
+
+def _default_tip(model: pin.Model) -> str:
+    """The last leaf body frame on the last joint of an unbranched chain."""
+    children = [0] * model.njoints
+    for j in range(1, model.njoints):
+        children[model.parents[j]] += 1
+    leaf_joints = [j for j in range(1, model.njoints) if children[j] == 0]
+    parent_frames = {f.parentFrame for f in model.frames}
+    leaf_frames = [
+        f.name for i, f in enumerate(model.frames)
+        if i not in parent_frames and f.type in (pin.FrameType.BODY, pin.FrameType.FIXED_JOINT)
+    ]
+    if len(leaf_joints) > 1:
+        raise BranchingTreeError(leaf_frames)
+    last_joint = leaf_joints[0] if leaf_joints else 0
+    on_last = [
+        f.name for i, f in enumerate(model.frames)
+        if f.parentJoint == last_joint and i not in parent_frames and f.type == pin.FrameType.BODY
+    ]
+    if not on_last:
+        raise BranchingTreeError(leaf_frames)
+    return on_last[-1]
+
+
+@dataclass(frozen=True)
+class _ChainJoint:
+    """What the batched forward kinematics needs to know of one joint of the chain."""
+
+    placement_rotation: np.ndarray  # (3, 3)
+    placement_translation: np.ndarray  # (3,)
+    axis: np.ndarray  # (3,) unit vector in the joint frame
+    revolute: bool  # True: angle about axis; False: displacement along axis
+    index: int  # index in q and v
+
+
+def _joint_axis(joint: pin.JointModel) -> np.ndarray:
+    short = joint.shortname()
+    if short.endswith("Unaligned"):
+        return np.asarray(joint.extract().axis, dtype=float)
+    return np.array(_AXIS_VECTORS[short[-1]])
+
+
+class Arm:
+    """A fixed-base serial arm: its Pinocchio model, tip frame and output axes.
+
+    Build one with :meth:`from_urdf` or :meth:`from_example`. Joints that are not on the chain
+    from the base to the tip (fingers, a second arm) are locked with
+    ``pinocchio.buildReducedModel``, so ``n`` counts only the chain's joints.
+
+    Attributes:
+        model: The (reduced) Pinocchio model of the chain. Do not modify it.
+        data: Its Pinocchio data, used by the single-posture methods.
+        n: Number of joints on the chain (= ``model.nv``).
+        m: Number of outputs (= ``len(axes)``).
+        axes: The output axes, e.g. ``"xy"``.
+        tip: Name of the tip frame.
+        tip_id: Its frame id in :attr:`model`.
+        joint_names: Names of the chain's joints, in ``q`` order.
+        urdf_path: The URDF the arm came from.
+        name: A short name (the robot's name, or the example name).
+        full_model: The model before joints were locked (for visual geometry).
+        locked_joints: Ids, in ``full_model``, of the locked joints.
+        reference_q: The full model's configuration at which joints were locked.
+        q_home: A default posture, shape ``(n,)`` [rad or m].
+    """
+
+    def __init__(
+        self,
+        full_model: pin.Model,
+        tip: str | None = None,
+        axes: str = "xyz",
+        locked: Mapping[str, float] | None = None,
+        urdf_path: Path | None = None,
+        name: str | None = None,
+        q_home: Sequence[float] | None = None,
+        num_threads: int | None = None,
+    ):
+        """Wrap a Pinocchio model; most users call :meth:`from_urdf` or :meth:`from_example`.
+
+        Args:
+            full_model: Fixed-base Pinocchio model, possibly with joints off the chain.
+            tip: Tip frame name; default: the end of the chain (error if the tree branches).
+            axes: Output axes, a non-empty subset of ``"xyz"``.
+            locked: Positions [rad or m] at which to lock off-chain joints, by joint name;
+                joints not named are locked at Pinocchio's neutral configuration.
+            urdf_path: The URDF file, kept for visual geometry.
+            name: A short display name.
+            q_home: A default posture of the chain, shape ``(n,)``; zeros if omitted.
+            num_threads: Threads for the batched dynamics; default: all cores.
+        """
+        self.axes_index = _parse_axes(axes)
+        self.axes = axes
+        self.full_model = full_model
+        self.urdf_path = urdf_path
+        self.name = name or full_model.name
+        self.num_threads = num_threads or os.cpu_count() or 1
+
+        for j in range(1, full_model.njoints):
+            short = full_model.joints[j].shortname()
+            if short == "JointModelFreeFlyer":
+                raise FloatingBaseError(
+                    f"joint {full_model.names[j]!r} is a free flyer; sfcore models fixed-base arms"
+                )
+
+        tip = _default_tip(full_model) if tip is None else tip
+        tip_full = _find_frame(full_model, tip)
+        chain = []
+        j = full_model.frames[tip_full].parentJoint
+        while j > 0:
+            chain.append(j)
+            j = full_model.parents[j]
+        chain_set = set(chain)
+        self.locked_joints = [j for j in range(1, full_model.njoints) if j not in chain_set]
+
+        reference = pin.neutral(full_model)
+        for joint_name, value in (locked or {}).items():
+            if not full_model.existJointName(joint_name):
+                raise InvalidInputError(
+                    f"locked joint {joint_name!r} does not exist; the joints are "
+                    f"{list(full_model.names)[1:]}"
+                )
+            jid = full_model.getJointId(joint_name)
+            if jid in chain_set:
+                raise InvalidInputError(f"joint {joint_name!r} is on the chain to {tip!r}; it cannot be locked")
+            if full_model.joints[jid].nq != 1:
+                raise InvalidInputError(f"locked joint {joint_name!r} has nq != 1; give it its neutral value")
+            reference[full_model.joints[jid].idx_q] = float(value)
+        self.reference_q = reference
+        if self.locked_joints:
+            self.model = pin.buildReducedModel(full_model, self.locked_joints, reference)
+        else:
+            self.model = full_model.copy()
+        self.data = self.model.createData()
+        self.tip = tip
+        self.tip_id = _find_frame(self.model, tip)
+        self.n = self.model.nv
+        self.m = len(self.axes_index)
+        self.joint_names = list(self.model.names)[1:]
+        if self.n == 0:
+            raise UnsupportedJointError(f"the chain to {tip!r} has no moving joint")
+
+        self._chain = self._build_chain()
+        self._set_q_maps()
+        self._pool: pin.ModelPool | None = None
+        self.q_home = np.zeros(self.n) if q_home is None else _as_vector(q_home, "q_home", self.n)
+        self._check_mass_matrix()
+
+    # ----------------------------------------------------------------------------- loaders
+    @classmethod
+    def from_urdf(
+        cls,
+        path: str | os.PathLike[str],
+        tip: str | None = None,
+        axes: str = "xyz",
+        locked: Mapping[str, float] | None = None,
+        **kwargs: object,
+    ) -> Arm:
+        """Load a fixed-base arm from a URDF file.
+
+        Args:
+            path: URDF file.
+            tip: Tip frame name; default: the end of the chain.
+            axes: Output axes, a non-empty subset of ``"xyz"``.
+            locked: Positions of off-chain joints to lock, by joint name.
+            **kwargs: Passed to :class:`Arm` (``name``, ``q_home``, ``num_threads``).
+
+        Raises:
+            UrdfNotFoundError: The file does not exist.
+            UrdfParseError: The file is not a URDF Pinocchio can read.
+            InvalidInertiaError: A negative mass or a non-physical inertia tensor.
+            FloatingBaseError: The model has a floating joint.
+            UnknownFrameError: ``tip`` is not a frame of the model.
+            BranchingTreeError: The tree branches and ``tip`` is None.
+        """
+        path = Path(path)
+        _check_urdf(path)
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+        except (RuntimeError, ValueError) as exc:
+            raise UrdfParseError(f"Pinocchio cannot build a model from {path}: {exc}") from exc
+        return cls(model, tip=tip, axes=axes, locked=locked, urdf_path=path, **kwargs)  # type: ignore[arg-type]
+
+    @classmethod
+    def from_example(
+        cls,
+        name: str,
+        tip: str | None = None,
+        axes: str = "xyz",
+        locked: Mapping[str, float] | None = None,
+        **kwargs: object,
+    ) -> Arm:
+        """Load an arm by name: ``"sr402dd"`` (bundled) or one of example-robot-data's arms.
+
+        ``sfcore.robots.EXAMPLE_ARMS`` lists the names (``ur3``, ``ur5``, ``ur10``, ``panda``,
+        ``kinova``, ``xarm7``, ``z1``, ``double_pendulum``, ``sr402dd``) with their default tip.
+
+        Args:
+            name: Robot name.
+            tip: Tip frame; default: the registry's tip for that robot.
+            axes: Output axes; ``"xy"`` is usual for ``sr402dd``.
+            locked: Positions of off-chain joints to lock, by joint name.
+            **kwargs: Passed to :class:`Arm`.
+
+        Raises:
+            UnknownRobotError: ``name`` is not a known arm.
+        """
+        path = example_urdf_path(name)
+        entry = EXAMPLE_ARMS[name]
+        kwargs.setdefault("name", name)
+        if tip is None or tip == entry.tip:  # the registry's home posture is for its own chain
+            kwargs.setdefault("q_home", entry.q_home)
+        return cls.from_urdf(path, tip=tip or entry.tip, axes=axes, locked=locked, **kwargs)
+
+    @classmethod
+    def sr402dd(cls, **kwargs: object) -> Arm:
+        """The paper's SR-402DD reference arm, planar outputs ``"xy"``."""
+        kwargs.setdefault("axes", "xy")
+        return cls.from_example("sr402dd", **kwargs)  # type: ignore[arg-type]
+
+    # ----------------------------------------------------------------------------- setup
+    def _build_chain(self) -> list[_ChainJoint]:
+        chain = []
+        for j in range(1, self.model.njoints):
+            joint = self.model.joints[j]
+            short = joint.shortname()
+            if short in _REVOLUTE or short in _CONTINUOUS:
+                revolute = True
+            elif short in _PRISMATIC:
+                revolute = False
+            else:
+                raise UnsupportedJointError(
+                    f"joint {self.model.names[j]!r} is a {short}; sfcore handles revolute, "
+                    "continuous and prismatic joints on the chain"
+                )
+            if self.model.parents[j] != j - 1:
+                raise UnsupportedJointError("the reduced model is not a chain")
+            placement = self.model.jointPlacements[j]
+            chain.append(
+                _ChainJoint(
+                    placement_rotation=np.array(placement.rotation),
+                    placement_translation=np.array(placement.translation),
+                    axis=_joint_axis(joint),
+                    revolute=revolute,
+                    index=joint.idx_v,
+                )
+            )
+        return chain
+
+    def _set_q_maps(self) -> None:
+        simple_q, simple_v, cont_q, cont_v = [], [], [], []
+        for j in range(1, self.model.njoints):
+            joint = self.model.joints[j]
+            if joint.nq == 1:
+                simple_q.append(joint.idx_q)
+                simple_v.append(joint.idx_v)
+            else:
+                cont_q.append(joint.idx_q)
+                cont_v.append(joint.idx_v)
+        self._simple_q = np.array(simple_q, dtype=int)
+        self._simple_v = np.array(simple_v, dtype=int)
+        self._cont_q = np.array(cont_q, dtype=int)
+        self._cont_v = np.array(cont_v, dtype=int)
+
+    def _check_mass_matrix(self) -> None:
+        try:
+            np.linalg.cholesky(self.mass(self.q_home))
+        except np.linalg.LinAlgError:
+            raise InvalidInertiaError(
+                "the joint-space inertia matrix is not positive definite at q_home: some joint "
+                "moves no mass and no inertia; give the links downstream of it a positive mass"
+            ) from None
+
+    # ----------------------------------------------------------------------------- coordinates
+    @property
+    def continuous_joints(self) -> list[str]:
+        """Names of the chain's continuous joints (stored as (cos, sin) by Pinocchio)."""
+        return [self.joint_names[i] for i in self._cont_v]
+
+    def pin_q(self, q: np.ndarray) -> np.ndarray:
+        """Map postures from joint angles to Pinocchio configurations.
+
+        Args:
+            q: Joint angles/positions, shape ``(..., n)`` [rad or m].
+
+        Returns:
+            Pinocchio configurations, shape ``(..., model.nq)``.
+        """
+        q = np.asarray(q, dtype=float)
+        if self.model.nq == self.n:
+            return q
+        out = np.empty(q.shape[:-1] + (self.model.nq,))
+        out[..., self._simple_q] = q[..., self._simple_v]
+        angles = q[..., self._cont_v]
+        out[..., self._cont_q] = np.cos(angles)
+        out[..., self._cont_q + 1] = np.sin(angles)
+        return out
+
+    def from_pin_q(self, q_pin: np.ndarray) -> np.ndarray:
+        """Inverse of :meth:`pin_q`: Pinocchio configurations ``(..., nq)`` to angles ``(..., n)``."""
+        q_pin = np.asarray(q_pin, dtype=float)
+        if self.model.nq == self.n:
+            return q_pin
+        out = np.empty(q_pin.shape[:-1] + (self.n,))
+        out[..., self._simple_v] = q_pin[..., self._simple_q]
+        out[..., self._cont_v] = np.arctan2(q_pin[..., self._cont_q + 1], q_pin[..., self._cont_q])
+        return out
+
+    def check_q(self, q: object, name: str = "q") -> np.ndarray:
+        """Validate one posture: finite, shape ``(n,)``; return it as a float array."""
+        return _as_vector(q, name, self.n)
+
+    def check_batch(self, q: object, name: str = "q") -> np.ndarray:
+        """Validate a batch of postures (or velocities, torques): finite, shape ``(K, n)``."""
+        return _as_batch(q, name, self.n)
+
+    @property
+    def lower_limits(self) -> np.ndarray:
+        """Lower joint limits, shape ``(n,)`` [rad or m]; -inf for continuous joints."""
+        lo = np.full(self.n, -np.inf)
+        lo[self._simple_v] = self.model.lowerPositionLimit[self._simple_q]
+        return lo
+
+    @property
+    def upper_limits(self) -> np.ndarray:
+        """Upper joint limits, shape ``(n,)`` [rad or m]; +inf for continuous joints."""
+        hi = np.full(self.n, np.inf)
+        hi[self._simple_v] = self.model.upperPositionLimit[self._simple_q]
+        return hi
+
+    @property
+    def effort_limits(self) -> np.ndarray:
+        """Joint torque/force limits from the URDF, shape ``(n,)`` [N m or N]."""
+        return np.array(self.model.effortLimit, dtype=float)
+
+    # ----------------------------------------------------------------------------- one posture
+    def mass(self, q: object) -> np.ndarray:
+        """Joint-space inertia matrix M(q) by CRBA, eq. (1); shape ``(n, n)`` [kg m^2], symmetric."""
+        q = self.check_q(q)
+        upper = pin.crba(self.model, self.data, self.pin_q(q))
+        return np.triu(upper) + np.triu(upper, 1).T
+
+    def bias(self, q: object, v: object) -> np.ndarray:
+        """Centrifugal and Coriolis torques h(q, v) of eq. (1), gravity excluded; shape ``(n,)`` [N m]."""
+        q = self.check_q(q)
+        v = self.check_q(v, "v")
+        qp = self.pin_q(q)
+        nle = pin.nonLinearEffects(self.model, self.data, qp, v).copy()
+        return nle - pin.computeGeneralizedGravity(self.model, self.data, qp)
+
+    def gravity(self, q: object) -> np.ndarray:
+        """Generalised gravity g(q) of eq. (1); shape ``(n,)`` [N m]."""
+        q = self.check_q(q)
+        return pin.computeGeneralizedGravity(self.model, self.data, self.pin_q(q)).copy()
+
+    def gravity_jacobian(self, q: object) -> np.ndarray:
+        """G(q) = dg/dq of eq. (6) from Pinocchio's gravity derivatives; shape ``(n, n)`` [N m/rad]."""
+        q = self.check_q(q)
+        return np.array(pin.computeGeneralizedGravityDerivatives(self.model, self.data, self.pin_q(q)))
+
+    def jacobian(self, q: object) -> np.ndarray:
+        """J(q) = df/dq of eq. (6): translational tip Jacobian in the world-aligned frame,
+        rows restricted to the output axes; shape ``(m, n)`` [m/rad]."""
+        q = self.check_q(q)
+        full = pin.computeFrameJacobian(
+            self.model, self.data, self.pin_q(q), self.tip_id, pin.LOCAL_WORLD_ALIGNED
+        )
+        return np.array(full[:3][list(self.axes_index)])
+
+    def position(self, q: object) -> np.ndarray:
+        """End-point position p = f(q) of eq. (2), shape ``(m,)`` [m]."""
+        return self.world_position(q)[list(self.axes_index)]
+
+    def world_position(self, q: object) -> np.ndarray:
+        """World position of the tip frame, all three axes, shape ``(3,)`` [m]."""
+        q = self.check_q(q)
+        pin.forwardKinematics(self.model, self.data, self.pin_q(q))
+        return np.array(pin.updateFramePlacement(self.model, self.data, self.tip_id).translation)
+
+    def jacobian_dot_v(self, q: object, v: object) -> np.ndarray:
+        """The velocity-product term J̇(q, v) v of the tip acceleration, shape ``(m,)`` [m/s^2].
+
+        With it, the end-point acceleration is ``J(q) a + J̇ v``; computed as Pinocchio's
+        classical frame acceleration at zero joint acceleration.
+        """
+        q = self.check_q(q)
+        v = self.check_q(v, "v")
+        pin.forwardKinematics(self.model, self.data, self.pin_q(q), v, np.zeros(self.n))
+        acc = pin.getFrameClassicalAcceleration(self.model, self.data, self.tip_id, pin.LOCAL_WORLD_ALIGNED)
+        return np.array(acc.linear)[list(self.axes_index)]
+
+    def forward_dynamics(self, q: object, v: object, tau: object) -> np.ndarray:
+        """Joint accelerations a = M^-1 (tau - h - g) by ABA; shape ``(n,)`` [rad/s^2]."""
+        q = self.check_q(q)
+        v = self.check_q(v, "v")
+        tau = self.check_q(tau, "tau")
+        return pin.aba(self.model, self.data, self.pin_q(q), v, tau).copy()
+
+    def inverse_dynamics(self, q: object, v: object, a: object) -> np.ndarray:
+        """Joint torques tau = M a + h + g of eq. (1) by RNEA; shape ``(n,)`` [N m]."""
+        q = self.check_q(q)
+        v = self.check_q(v, "v")
+        a = self.check_q(a, "a")
+        return pin.rnea(self.model, self.data, self.pin_q(q), v, a).copy()
+
+    # ----------------------------------------------------------------------------- batches
+    @property
+    def pool(self) -> pin.ModelPool:
+        """A Pinocchio ``ModelPool`` with one data per thread, for the batched dynamics."""
+        if self._pool is None:
+            self._pool = pin.ModelPool(self.model, self.num_threads)
+        return self._pool
+
+    def forward_dynamics_batch(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+                               check: bool = True) -> np.ndarray:
+        """ABA over a batch with ``pinocchio.abaInParallel``.
+
+        Args:
+            q: Postures, shape ``(K, n)`` [rad or m].
+            v: Velocities, shape ``(K, n)`` [rad/s or m/s].
+            tau: Torques, shape ``(K, n)`` [N m or N].
+            check: Validate shapes and finiteness (the simulator turns it off in its loop).
+
+        Returns:
+            Accelerations, shape ``(K, n)`` [rad/s^2 or m/s^2].
+        """
+        if check:
+            q = self.check_batch(q)
+            v = self.check_batch(v, "v")
+            tau = self.check_batch(tau, "tau")
+        out = np.empty((self.n, q.shape[0]), order="F")
+        pin.abaInParallel(
+            self.num_threads,
+            self.pool,
+            np.asfortranarray(self.pin_q(q).T),
+            np.asfortranarray(v.T),
+            np.asfortranarray(tau.T),
+            out,
+        )
+        return out.T
+
+    def world_position_batch(self, q: np.ndarray) -> np.ndarray:
+        """World tip positions for a batch of postures, vectorised in numpy.
+
+        Pinocchio has no batched forward kinematics, so this walks the chain with batched
+        rotations; tests check it against ``pinocchio.framesForwardKinematics``.
+
+        Args:
+            q: Postures, shape ``(K, n)`` [rad or m] (any leading shape ``(..., n)`` works).
+
+        Returns:
+            Tip positions, shape ``(K, 3)`` [m].
+        """
+        q = np.asarray(q, dtype=float)
+        lead = q.shape[:-1]
+        q = q.reshape(-1, self.n)
+        rot = np.broadcast_to(np.eye(3), (q.shape[0], 3, 3))
+        pos = np.zeros((q.shape[0], 3))
+        for joint in self._chain:
+            pos = pos + rot @ joint.placement_translation
+            rot = rot @ joint.placement_rotation
+            angle = q[:, joint.index]
+            if joint.revolute:
+                k = np.array([[0.0, -joint.axis[2], joint.axis[1]],
+                              [joint.axis[2], 0.0, -joint.axis[0]],
+                              [-joint.axis[1], joint.axis[0], 0.0]])
+                rodrigues = (np.eye(3) + np.sin(angle)[:, None, None] * k
+                             + (1.0 - np.cos(angle))[:, None, None] * (k @ k))
+                rot = rot @ rodrigues
+            else:
+                pos = pos + (rot @ joint.axis) * angle[:, None]
+        # The tip hangs from the last joint: the chain was cut to end there.
+        pos = pos + rot @ np.asarray(self.model.frames[self.tip_id].placement.translation)
+        return pos.reshape(lead + (3,))
+
+    def position_batch(self, q: np.ndarray) -> np.ndarray:
+        """End-point positions for a batch of postures, shape ``(K, m)`` [m]; see
+        :meth:`world_position_batch`."""
+        return self.world_position_batch(q)[..., list(self.axes_index)]
+
+    def jacobian_batch(self, q: np.ndarray) -> np.ndarray:
+        """Tip Jacobians along a path of postures ``(K, n)``; shape ``(K, m, n)`` [m/rad]."""
+        q = self.check_batch(q)
+        return np.stack([self.jacobian(qk) for qk in q])
+
+    def mass_batch(self, q: np.ndarray) -> np.ndarray:
+        """Inertia matrices along a path of postures ``(K, n)``; shape ``(K, n, n)`` [kg m^2]."""
+        q = self.check_batch(q)
+        return np.stack([self.mass(qk) for qk in q])
+
+    def gravity_jacobian_batch(self, q: np.ndarray) -> np.ndarray:
+        """G(q) along a path of postures ``(K, n)``; shape ``(K, n, n)`` [N m/rad]."""
+        q = self.check_batch(q)
+        return np.stack([self.gravity_jacobian(qk) for qk in q])
+
+    def inverse_dynamics_batch(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """RNEA along a path, shapes ``(K, n)`` in and out [N m]."""
+        q = self.check_batch(q)
+        v = self.check_batch(v, "v")
+        a = self.check_batch(a, "a")
+        return np.stack([self.inverse_dynamics(*row) for row in zip(q, v, a)])
+
+    # ----------------------------------------------------------------------------- misc
+    @property
+    def frame_names(self) -> list[str]:
+        """Names of all frames of the (reduced) model."""
+        return [f.name for f in self.model.frames]
+
+    @property
+    def package_dirs(self) -> list[Path]:
+        """Folders in which ``package://`` mesh URIs of this arm are resolved."""
+        dirs = list(package_dirs())
+        if self.urdf_path is not None:
+            dirs += [p for p in Path(self.urdf_path).resolve().parents][:3]
+        return dirs
+
+    def __repr__(self) -> str:
+        return f"Arm({self.name!r}, n={self.n}, tip={self.tip!r}, axes={self.axes!r})"

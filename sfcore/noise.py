@@ -1,0 +1,67 @@
+"""Torque-noise models for the Monte Carlo simulation."""
+
+from __future__ import annotations
+
+import abc
+
+import numpy as np
+
+from .exceptions import InvalidInputError
+
+
+class NoiseModel(abc.ABC):
+    """Joint-torque noise ``w(t)``, sampled once per noise period and held in between.
+
+    Subclasses draw the samples of trial ``k`` from a stream that depends only on ``k`` (and
+    the model's seed), so a trial's noise does not depend on the batch it is simulated in.
+    """
+
+    @abc.abstractmethod
+    def sample(self, trials: np.ndarray, periods: int, n: int) -> np.ndarray:
+        """Noise samples for the given trial indices.
+
+        Args:
+            trials: Trial indices, shape ``(K,)``.
+            periods: Number of noise periods to draw.
+            n: Number of joints.
+
+        Returns:
+            Torque noise, shape ``(K, periods, n)`` [N m].
+        """
+
+
+class GaussianNoise(NoiseModel):
+    """Zero-mean Gaussian torque noise, independent per joint and per period.
+
+    Trial ``k`` uses ``numpy.random.default_rng([seed, k])``: reproducible, and independent of
+    how trials are batched or distributed.
+
+    Args:
+        variance: Variance per joint, a scalar or shape ``(n,)`` [N^2 m^2].
+        seed: Non-negative integer seed.
+    """
+
+    def __init__(self, variance: float | np.ndarray, seed: int = 0):
+        var = np.atleast_1d(np.asarray(variance, dtype=float))
+        if var.ndim != 1 or not np.all(np.isfinite(var)) or np.any(var < 0):
+            raise InvalidInputError(f"noise variance should be finite and >= 0 [N^2 m^2], got {variance}")
+        if not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise InvalidInputError(f"seed should be a non-negative integer, got {seed!r}")
+        self.variance = var
+        self.seed = int(seed)
+
+    def per_joint(self, n: int) -> np.ndarray:
+        """The variance of each of ``n`` joints, shape ``(n,)`` [N^2 m^2]."""
+        if self.variance.size not in (1, n):
+            raise InvalidInputError(
+                f"noise variance has {self.variance.size} entries for an arm with n = {n} joints"
+            )
+        return np.broadcast_to(self.variance, (n,)).copy()
+
+    def sample(self, trials: np.ndarray, periods: int, n: int) -> np.ndarray:
+        """See :meth:`NoiseModel.sample`."""
+        std = np.sqrt(self.per_joint(n))
+        out = np.empty((len(trials), periods, n))
+        for row, k in enumerate(trials):
+            out[row] = np.random.default_rng([self.seed, int(k)]).standard_normal((periods, n))
+        return out * std

@@ -1,0 +1,224 @@
+"""The paper's potential-field planner, eq. (14)-(18) with the gains of Table I.
+
+A virtual force ``f_p = f_s + f_h + f_d`` acts on the end point:
+
+.. math::
+
+    f_s = k_s \\lVert p_h - p \\rVert \\operatorname{sgn}(u_{N1}^T (p_h - p))\\, u_{N1}, \\quad
+    f_h = k_h u_h, \\quad f_d = -k_d \\dot p
+
+and the joint torque is ``tau = J^T f_p`` (eq. 18), integrated through the arm's forward
+dynamics at the control period. ``f_s`` pulls the end point along the singular vector, so the
+path bends until ``u_N1`` is tangent to it; ``f_h`` has constant magnitude so that the end point
+still arrives with speed. When the end point enters the target (``|p_h - p| < D_t / 2``) the
+gains switch to the after-hit set (only damping), and the motion ends once ``|ṗ| < v_stop``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from ..controllability import output_controllability
+from ..exceptions import IKConvergenceError, InvalidInputError, PlanningError
+from ..ik import solve_ik
+from ..model import Arm
+from ..trajectory import Trajectory
+
+#: Status values of a planned motion.
+STATUS_STOPPED = "ok"  # hit the target, then braked to rest
+STATUS_NOT_REACHED = "not_reached"  # the time limit passed before the hit
+STATUS_NOT_STOPPED = "not_stopped"  # hit, but still moving at the time limit
+STATUS_JOINT_LIMIT = "joint_limit"  # a joint crossed its limit
+
+
+@dataclass(frozen=True)
+class Gains:
+    """One set of potential-field gains.
+
+    Attributes:
+        k_s: Singular-direction gain of eq. (15) [N/m].
+        k_h: Magnitude of the attractive force of eq. (16) [N].
+        k_d: End-point damping of eq. (17) [N s/m].
+    """
+
+    k_s: float
+    k_h: float
+    k_d: float
+
+    def __post_init__(self) -> None:
+        for name in ("k_s", "k_h", "k_d"):
+            value = getattr(self, name)
+            if not np.isfinite(value) or value < 0:
+                raise InvalidInputError(f"gain {name} should be finite and >= 0, got {value}")
+
+
+@dataclass(frozen=True)
+class PlannerGains:
+    """Gains before and after the hit; the default is the paper's Table I."""
+
+    before: Gains = field(default_factory=lambda: Gains(35.0, 75.0, 30.0))
+    after: Gains = field(default_factory=lambda: Gains(0.0, 0.0, 40.0))
+
+
+#: Table I of the paper.
+TABLE_I = PlannerGains()
+
+
+def virtual_force(p: np.ndarray, p_dot: np.ndarray, target: np.ndarray, u1: np.ndarray,
+                  gains: Gains) -> np.ndarray:
+    """The virtual end-point force ``f_p = f_s + f_h + f_d`` of eq. (14)-(17), shape ``(m,)`` [N].
+
+    ``sgn(0)`` is taken as +1: when ``u_N1`` is normal to the goal direction, ``f_s`` pushes
+    along ``+u_N1`` (the sign convention of :class:`sfcore.OutputControllability`). At the goal
+    itself (``p = p_h``) both ``f_s`` and ``f_h`` vanish.
+
+    Args:
+        p: End point [m], shape ``(m,)``.
+        p_dot: End-point velocity [m/s], shape ``(m,)``.
+        target: Hitting point ``p_h`` [m], shape ``(m,)``.
+        u1: Singular vector ``u_N1``, unit, shape ``(m,)``.
+        gains: The gains in force.
+    """
+    to_goal = target - p
+    dist = float(np.linalg.norm(to_goal))
+    f_d = -gains.k_d * p_dot
+    if dist == 0.0:
+        return f_d
+    sign = 1.0 if float(u1 @ to_goal) >= 0.0 else -1.0
+    f_s = gains.k_s * dist * sign * u1
+    f_h = gains.k_h * to_goal / dist
+    return f_s + f_h + f_d
+
+
+def plan_hitting(
+    arm: Arm,
+    target: object,
+    start: object | None = None,
+    q0: object | None = None,
+    gains: PlannerGains = TABLE_I,
+    target_diameter: float = 0.010,
+    stop_speed: float = 0.005,
+    dt: float = 1e-3,
+    time_limit: float = 2.0,
+    null_damping: float = 1.0,
+    gravity_compensation: bool = True,
+    block_normalized: bool = False,
+) -> Trajectory:
+    """Plan a hitting motion with the potential field of eq. (14)-(18).
+
+    The arm starts at rest at ``q0`` (or at the inverse-kinematics solution for ``start``,
+    near ``arm.q_home``). At every control period it computes ``u_N1`` at the current posture,
+    the virtual force, ``tau = J^T f_p`` (eq. 18) plus, for an arm under gravity, ``g(q)``
+    (gravity compensation; zero for the horizontal reference arm), and for a redundant arm
+    (n > m) a null-space damping ``-c (I - J^T J^{+T}) v`` that stops the self-motion without
+    acting on the end point. The state advances with ``a = ABA(q, v, tau)``,
+    ``v += dt a``, ``q += dt v`` (semi-implicit Euler, the simulator's default, so a noise-free
+    playback retraces the plan exactly).
+
+    Statuses: ``"ok"`` (hit, then ``|ṗ| < stop_speed``), ``"not_reached"`` (no hit within
+    ``time_limit``), ``"not_stopped"`` (hit, still moving at ``time_limit``), ``"joint_limit"``
+    (a joint crossed its limit; the trajectory ends there). A failed status is never silent:
+    check ``trajectory.status``, or call :func:`require_ok`.
+
+    Args:
+        arm: The arm.
+        target: Hitting point ``p_h``, shape ``(m,)`` [m].
+        start: Start point ``p_0``, shape ``(m,)`` [m] (ignored if ``q0`` is given).
+        q0: Start posture, shape ``(n,)``; default: IK of ``start`` from ``arm.q_home``.
+        gains: Before- and after-hit gains; default Table I.
+        target_diameter: ``D_t`` [m]; the hit is ``|p_h - p| < D_t / 2``.
+        stop_speed: End-point speed below which the motion ends after the hit [m/s].
+        dt: Control period [s].
+        time_limit: Longest motion [s].
+        null_damping: ``c`` of the null-space damping [N m s/rad] (redundant arms).
+        gravity_compensation: Add ``g(q)`` to the torque.
+        block_normalized: Take ``u_N1`` from the block-normalised N (see
+            :mod:`sfcore.controllability`).
+
+    Raises:
+        UnreachableError: The target or start is out of reach (found by inverse kinematics).
+    """
+    target = np.asarray(target, dtype=float)
+    if target.shape != (arm.m,) or not np.all(np.isfinite(target)):
+        raise InvalidInputError(f"target should be a finite vector of shape ({arm.m},), got {target}")
+    for name, value in (("target_diameter", target_diameter), ("stop_speed", stop_speed),
+                        ("dt", dt), ("time_limit", time_limit)):
+        if not np.isfinite(value) or value <= 0:
+            raise InvalidInputError(f"{name} should be > 0, got {value}")
+    if q0 is None:
+        if start is None:
+            raise InvalidInputError("give the start point (start=) or the start posture (q0=)")
+        q = solve_ik(arm, start, arm.q_home, label="the start point")
+    else:
+        q = arm.check_q(q0, "q0").copy()
+    try:
+        solve_ik(arm, target, q, tol=1e-8, label="the target")
+    except IKConvergenceError:
+        pass  # slow convergence is no proof that the target is out of reach
+
+    v = np.zeros(arm.n)
+    radius = 0.5 * target_diameter
+    lower, upper = arm.lower_limits, arm.upper_limits
+    max_steps = int(round(time_limit / dt))
+    rows: list[tuple[np.ndarray, ...]] = []
+    hit_step: int | None = None
+    status = STATUS_NOT_REACHED
+    for k in range(max_steps + 1):
+        jac = arm.jacobian(q)
+        p = arm.position(q)
+        p_dot = jac @ v
+        if hit_step is None and np.linalg.norm(target - p) < radius:
+            hit_step = k
+        if hit_step is not None and k > hit_step and np.linalg.norm(p_dot) < stop_speed:
+            status = STATUS_STOPPED
+            rows.append((q, v, np.zeros(arm.n), np.zeros(arm.n), p, p_dot))
+            break
+        if np.any(q < lower) or np.any(q > upper):
+            status = STATUS_JOINT_LIMIT
+            rows.append((q, v, np.zeros(arm.n), np.zeros(arm.n), p, p_dot))
+            break
+        phase = gains.before if hit_step is None else gains.after
+        u1 = output_controllability(arm, q, block_normalized=block_normalized,
+                                    on_singular="ignore").u1
+        tau = jac.T @ virtual_force(p, p_dot, target, u1, phase)
+        if gravity_compensation:
+            tau = tau + arm.gravity(q)
+        if arm.n > arm.m and null_damping > 0:
+            null_t = np.eye(arm.n) - jac.T @ np.linalg.pinv(jac).T
+            tau = tau - null_damping * null_t @ v
+        a = arm.forward_dynamics(q, v, tau)
+        rows.append((q, v, a, tau, p, p_dot))
+        if k == max_steps:
+            status = STATUS_NOT_REACHED if hit_step is None else STATUS_NOT_STOPPED
+            break
+        v = v + dt * a
+        q = q + dt * v
+
+    q_arr, v_arr, a_arr, tau_arr, p_arr, pd_arr = (np.array(col) for col in zip(*rows))
+    # The last row's torque is not played back; repeat the previous one so that the torque
+    # profile has no artificial drop to zero at the end.
+    if len(rows) > 1:
+        tau_arr[-1] = tau_arr[-2]
+        a_arr[-1] = arm.forward_dynamics(q_arr[-1], v_arr[-1], tau_arr[-1])
+    t = np.arange(len(rows)) * dt
+    params = {"gains": {"before": asdict(gains.before), "after": asdict(gains.after)},
+              "target_diameter": target_diameter, "stop_speed": stop_speed,
+              "time_limit": time_limit, "null_damping": null_damping,
+              "gravity_compensation": gravity_compensation, "block_normalized": block_normalized}
+    return Trajectory(
+        t=t, q=q_arr, v=v_arr, a=a_arr, tau=tau_arr, p=p_arr, p_dot=pd_arr, dt=dt,
+        source="potential_field", status=status,
+        hit_time=None if hit_step is None else float(hit_step * dt), target=target, params=params,
+    )
+
+
+def require_ok(trajectory: Trajectory) -> Trajectory:
+    """Return the trajectory if its status is ``"ok"``; raise PlanningError otherwise."""
+    if trajectory.status != STATUS_STOPPED:
+        raise PlanningError(
+            f"the {trajectory.source} plan ended with status {trajectory.status!r} at "
+            f"t = {trajectory.duration:.3f} s (hit time: {trajectory.hit_time})"
+        )
+    return trajectory

@@ -1,0 +1,180 @@
+"""The straight-line, minimum-jerk reference motion of section III-B, eq. (13)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..exceptions import InvalidInputError, UnreachableError
+from ..ik import solve_ik
+from ..model import Arm
+from ..trajectory import Trajectory
+
+
+def minimum_jerk(duration: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Time law ``s(t) = 10 τ^3 - 15 τ^4 + 6 τ^5``, ``τ = t / duration``, and its derivatives.
+
+    This is eq. (13) with the sign of the printed form corrected, so that ``s`` runs from 0 to 1
+    with zero velocity and acceleration at both ends.
+
+    Returns:
+        ``t`` (T,) [s], ``s`` (T,) [-], ``ds/dt`` (T,) [1/s], ``d2s/dt2`` (T,) [1/s^2].
+    """
+    t = np.arange(_whole_steps(duration, dt) + 1) * dt
+    tau = t / duration
+    s = 10 * tau**3 - 15 * tau**4 + 6 * tau**5
+    ds = (30 * tau**2 - 60 * tau**3 + 30 * tau**4) / duration
+    dds = (60 * tau - 180 * tau**2 + 120 * tau**3) / duration**2
+    return t, s, ds, dds
+
+
+def _whole_steps(duration: float, dt: float) -> int:
+    steps = duration / dt if dt > 0 else np.nan
+    if not np.isfinite(steps) or steps < 1 or abs(steps - round(steps)) > 1e-6 * steps:
+        raise InvalidInputError(
+            f"duration {duration} s should be a positive whole multiple of dt = {dt} s"
+        )
+    return int(round(steps))
+
+
+def straight_line(
+    arm: Arm,
+    p0: object,
+    pf: object,
+    duration: float,
+    dt: float = 1e-3,
+    q_init: object = None,
+    posture_gain: float = 10.0,
+    tracking_gains: tuple[float, float] = (400.0, 40.0),
+    ik_tol: float = 1e-12,
+    torque_at: str = "sample",
+) -> Trajectory:
+    """Minimum-jerk straight line ``p0 -> pf`` in task space with its feed-forward torque.
+
+    For a non-redundant arm (n = m), every sample is solved by inverse kinematics, warm-started
+    from the previous one (so the posture branch of ``q_init`` is kept), and the joint
+    velocities and accelerations follow exactly from ``v = J^-1 ṗ`` and
+    ``a = J^-1 (p̈ - J̇ v)``. For a redundant arm (n > m) the joint motion is integrated from
+    the acceleration-level resolved rate ``a = J^+ (p̈ + K_d (ṗ_d - ṗ) + K_p (p_d - p) - J̇ v)
+    + (I - J^+ J)(-2√k v + k (q_init - q))``: least-norm task motion with a damped posture task
+    in the null space, so that q, v and a stay mutually consistent. The torque is
+    ``tau = M a + h + g`` by RNEA, eq. (1).
+
+    Torque timing. ``tau[k]`` is held over ``[t_k, t_k+1)`` on playback. With
+    ``torque_at="sample"`` (default) it is the inverse dynamics at ``t_k``: semi-implicit Euler
+    at ``dt`` (the simulator's default, a leapfrog scheme) then retraces the line to about
+    0.03 mm, while the exact response to the held torque (RK4) lags by up to about 0.6 mm on
+    the SR-402DD line. With ``torque_at="midpoint"`` it is taken at ``t_k + dt/2``, the better
+    zero-order hold for the continuous arm: RK4 retraces to about 0.01 mm, Euler to 0.6 mm.
+
+    Args:
+        arm: The arm.
+        p0: Start point, shape ``(m,)`` [m].
+        pf: End point, shape ``(m,)`` [m].
+        duration: Motion time ``t_f`` [s], a whole multiple of ``dt``.
+        dt: Sample (control) period [s].
+        q_init: Guess of the start posture, shape ``(n,)``; default ``arm.q_home``. It selects
+            the posture branch (θ2 < 0 for the SR-402DD).
+        posture_gain: k of the null-space posture task [1/s^2] (redundant arms only).
+        tracking_gains: (K_p [1/s^2], K_d [1/s]) of the task-space correction (redundant arms).
+        ik_tol: Inverse-kinematics tolerance [m].
+        torque_at: ``"sample"`` or ``"midpoint"``, see "Torque timing".
+
+    Raises:
+        UnreachableError: A sample is out of reach (the message names it).
+        IKConvergenceError: Inverse kinematics failed at a sample.
+    """
+    if torque_at not in ("sample", "midpoint"):
+        raise InvalidInputError(f"torque_at should be 'sample' or 'midpoint', got {torque_at!r}")
+    p0 = np.asarray(p0, dtype=float)
+    pf = np.asarray(pf, dtype=float)
+    for name, point in (("p0", p0), ("pf", pf)):
+        if point.shape != (arm.m,) or not np.all(np.isfinite(point)):
+            raise InvalidInputError(f"{name} should be a finite vector of shape ({arm.m},), got {point}")
+    # Solve on a grid of half periods: the samples are the even points, the midpoints of the
+    # control intervals the odd ones (used when torque_at == "midpoint").
+    _whole_steps(duration, dt)
+    t_fine, s, ds, dds = minimum_jerk(duration, dt / 2)
+    delta = pf - p0
+    p_des = p0 + s[:, None] * delta
+    pd_des = ds[:, None] * delta
+    pdd_des = dds[:, None] * delta
+    q_guess = arm.q_home if q_init is None else arm.check_q(q_init, "q_init")
+
+    points = t_fine.shape[0]
+    q = np.empty((points, arm.n))
+    v = np.empty((points, arm.n))
+    a = np.empty((points, arm.n))
+    if arm.n == arm.m:
+        q_k = q_guess
+        for k in range(points):
+            label = f"sample {k / 2:g} (t = {t_fine[k]:.4f} s, p = {p_des[k]})"
+            q_k = solve_ik(arm, p_des[k], q_k, tol=ik_tol, label=label)
+            jac = arm.jacobian(q_k)
+            if abs(np.linalg.det(jac)) < 1e-9:
+                raise UnreachableError(f"the arm is singular at {label}: J has determinant ~0")
+            q[k] = q_k
+            v[k] = np.linalg.solve(jac, pd_des[k])
+            a[k] = np.linalg.solve(jac, pdd_des[k] - arm.jacobian_dot_v(q_k, v[k]))
+    elif arm.n > arm.m:
+        _integrate_redundant(arm, q_guess, t_fine, p_des, pd_des, pdd_des, q, v, a,
+                             posture_gain, tracking_gains, ik_tol)
+    else:
+        raise InvalidInputError(f"the arm has n = {arm.n} joints for m = {arm.m} outputs; "
+                                "use fewer output axes")
+    tau_fine = arm.inverse_dynamics_batch(q, v, a)
+    if torque_at == "midpoint":
+        tau = np.concatenate([tau_fine[1::2], tau_fine[-1:]])
+    else:
+        tau = tau_fine[::2]
+    q, v, a, t = q[::2], v[::2], a[::2], t_fine[::2]
+    p = arm.position_batch(q)
+    p_dot = np.einsum("kmn,kn->km", arm.jacobian_batch(q), v)
+    return Trajectory(
+        t=t, q=q, v=v, a=a, tau=tau, p=p, p_dot=p_dot, dt=dt, source="straight_line",
+        target=pf,
+        params={"p0": p0.tolist(), "pf": pf.tolist(), "duration": duration, "torque_at": torque_at},
+    )
+
+
+def _redundant_acceleration(arm, q_k, v_k, q_rest, p_d, pd_d, pdd_d, k_post, kp, kd):
+    jac = arm.jacobian(q_k)
+    pinv = np.linalg.pinv(jac)
+    task = pdd_d + kd * (pd_d - jac @ v_k) + kp * (p_d - arm.position(q_k)) - arm.jacobian_dot_v(q_k, v_k)
+    null = np.eye(arm.n) - pinv @ jac
+    return pinv @ task + null @ (-2.0 * np.sqrt(k_post) * v_k + k_post * (q_rest - q_k))
+
+
+def _integrate_redundant(arm, q_guess, t, p_des, pd_des, pdd_des, q, v, a, k_post, gains, ik_tol):
+    """RK4 over the closed-loop resolved-acceleration law; the desired path is interpolated
+    linearly between samples at the half steps."""
+    kp, kd = gains
+    dt = t[1] - t[0]
+    q_k = solve_ik(arm, p_des[0], q_guess, tol=ik_tol, label="sample 0 (t = 0 s)")
+    v_k = np.linalg.pinv(arm.jacobian(q_k)) @ pd_des[0]
+    q_rest = q_k.copy()
+
+    def accel(k0, frac, qq, vv):
+        k1 = min(k0 + 1, len(t) - 1)
+        mix = lambda x: (1 - frac) * x[k0] + frac * x[k1]  # noqa: E731
+        return _redundant_acceleration(arm, qq, vv, q_rest, mix(p_des), mix(pd_des), mix(pdd_des),
+                                       k_post, kp, kd)
+
+    for k in range(len(t)):
+        q[k], v[k] = q_k, v_k
+        a[k] = accel(k, 0.0, q_k, v_k)
+        if k == len(t) - 1:
+            break
+        k1q, k1v = v_k, a[k]
+        k2q, k2v = v_k + 0.5 * dt * k1v, accel(k, 0.5, q_k + 0.5 * dt * k1q, v_k + 0.5 * dt * k1v)
+        k3q, k3v = v_k + 0.5 * dt * k2v, accel(k, 0.5, q_k + 0.5 * dt * k2q, v_k + 0.5 * dt * k2v)
+        k4q, k4v = v_k + dt * k3v, accel(k, 1.0, q_k + dt * k3q, v_k + dt * k3v)
+        q_k = q_k + dt / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
+        v_k = v_k + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+    residual = np.linalg.norm(arm.position_batch(q) - p_des, axis=1)
+    worst = int(np.argmax(residual))
+    if residual[worst] > 1e-4:
+        raise UnreachableError(
+            f"the redundant arm could not follow the line: {residual[worst] * 1e3:.2f} mm off at "
+            f"sample {worst} (t = {t[worst]:.4f} s, p = {p_des[worst]}); the path may leave the "
+            "workspace or pass a singularity"
+        )

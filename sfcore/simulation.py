@@ -1,0 +1,251 @@
+"""Batched Monte Carlo simulation of feed-forward motions under torque noise.
+
+Each trial integrates the full nonlinear dynamics (Pinocchio's ABA, in parallel over the trials
+with ``abaInParallel``) under the nominal torque plus held Gaussian noise. Trials are batched: the
+Python loop runs over time steps only, never over trials.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from .exceptions import InvalidInputError
+from .model import Arm
+from .noise import GaussianNoise, NoiseModel
+from .trajectory import Trajectory
+
+INTEGRATORS = ("euler", "rk4")
+
+
+@dataclass(frozen=True, eq=False)
+class HitRate:
+    """A batting average with its 95 % Wilson score interval.
+
+    Attributes:
+        hits: Number of trials that hit.
+        trials: Number of trials.
+        rate: ``hits / trials``.
+        low: Lower end of the confidence interval.
+        high: Upper end of the confidence interval.
+    """
+
+    hits: int
+    trials: int
+    rate: float
+    low: float
+    high: float
+
+    def __str__(self) -> str:
+        return (f"{100 * self.rate:.1f} % ({self.hits}/{self.trials}, 95 % CI "
+                f"{100 * self.low:.1f}-{100 * self.high:.1f} %)")
+
+
+def wilson_interval(hits: int, trials: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """Wilson score interval for a binomial proportion (95 % for the default z)."""
+    if trials <= 0:
+        raise InvalidInputError("the number of trials must be positive")
+    phat = hits / trials
+    denom = 1.0 + z**2 / trials
+    centre = (phat + z**2 / (2 * trials)) / denom
+    half = z * np.sqrt(phat * (1 - phat) / trials + z**2 / (4 * trials**2)) / denom
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+@dataclass(frozen=True, eq=False)
+class Rollouts:
+    """The end-point loci of a Monte Carlo run.
+
+    Attributes:
+        p: End-point positions of every trial at every sample, shape ``(trials, T, m)`` [m].
+        q: Joint positions, shape ``(trials, T, n)`` [rad], or None if not recorded.
+        nominal: The trajectory whose torque was played back.
+        noise_variance: Torque-noise variance per joint, shape ``(n,)`` [N^2 m^2].
+        noise_period: Period at which the noise was resampled [s].
+        seed: Seed of the noise.
+        integrator: ``"euler"`` (semi-implicit) or ``"rk4"``.
+        first_trial: Index of the first trial (trial ``first_trial + i`` is row ``i``).
+    """
+
+    p: np.ndarray
+    q: np.ndarray | None
+    nominal: Trajectory
+    noise_variance: np.ndarray
+    noise_period: float
+    seed: int
+    integrator: str
+    first_trial: int = 0
+
+    @property
+    def trials(self) -> int:
+        """Number of trials."""
+        return int(self.p.shape[0])
+
+    @property
+    def t(self) -> np.ndarray:
+        """Sample times, shape ``(T,)`` [s]."""
+        return self.nominal.t
+
+    def errors_at(self, times: object) -> np.ndarray:
+        """End-point errors ``p - p_nominal`` at the samples nearest ``times``.
+
+        Returns:
+            Shape ``(trials, len(times), m)`` [m].
+        """
+        idx = self.nominal.index_at(np.asarray(times, dtype=float))
+        return self.p[:, idx] - self.nominal.p[idx]
+
+    def miss_distance(self, target: object) -> np.ndarray:
+        """Closest approach of each trial's end point to ``target`` over the whole motion.
+
+        Args:
+            target: Ball centre, shape ``(m,)`` [m].
+
+        Returns:
+            Shape ``(trials,)`` [m].
+        """
+        target = np.asarray(target, dtype=float)
+        if target.shape != (self.p.shape[2],):
+            raise InvalidInputError(f"target should have shape ({self.p.shape[2]},), got {target.shape}")
+        return np.sqrt(np.min(np.sum((self.p - target) ** 2, axis=2), axis=1))
+
+    def hit_rate(self, target: object, radius: float) -> HitRate:
+        """Fraction of trials whose end point passes within ``radius`` [m] of ``target``.
+
+        For the paper's task the radius is ``(D_t + D_b) / 2 = 8 mm``: the 6 mm bat touches the
+        10 mm ball.
+        """
+        if not radius > 0:
+            raise InvalidInputError(f"hit radius should be > 0 m, got {radius}")
+        hits = int(np.sum(self.miss_distance(target) < radius))
+        low, high = wilson_interval(hits, self.trials)
+        return HitRate(hits, self.trials, hits / self.trials, low, high)
+
+
+def _hold_factor(dt: float, period: float) -> int:
+    ratio = period / dt
+    hold = int(round(ratio))
+    if hold < 1 or abs(ratio - hold) > 1e-9 * ratio:
+        raise InvalidInputError(
+            f"noise period {period} s should be a whole multiple of the control period {dt} s"
+        )
+    return hold
+
+
+def monte_carlo(
+    arm: Arm,
+    trajectory: Trajectory,
+    noise_var: float | np.ndarray | None = None,
+    trials: int = 100,
+    seed: int = 0,
+    period: float | None = None,
+    integrator: str = "euler",
+    record_q: bool = False,
+    noise: NoiseModel | None = None,
+    chunk_size: int = 2000,
+    first_trial: int = 0,
+    progress: bool | None = None,
+) -> Rollouts:
+    """Play the trajectory's torque back, feed-forward, under torque noise, many times.
+
+    Trial ``i`` integrates ``M(q) q̈ + h + g = tau(t) + w_i(t)`` from the nominal initial state,
+    with ``tau`` held over each control period and ``w_i`` resampled every noise ``period``
+    and held in between. Integration steps at the trajectory's ``dt``: semi-implicit Euler
+    (``v += dt a; q += dt v``) or classical RK4 with the torque held over the step.
+
+    Memory: ``p`` takes ``trials * T * m * 8`` bytes (6.4 MB per 1000 trials of the 0.4 s
+    SR-402DD line); the joint history used for the end points takes ``chunk_size * T * n * 8``
+    bytes per chunk, and ``record_q`` keeps it all.
+
+    Args:
+        arm: The arm.
+        trajectory: The nominal motion (its ``tau``, ``q[0]``, ``v[0]`` and ``dt``).
+        noise_var: Torque-noise variance per joint, scalar or shape ``(n,)`` [N^2 m^2].
+        trials: Number of trials.
+        seed: Seed; trial ``k`` draws from ``numpy.random.default_rng([seed, k])``.
+        period: Noise period [s], a whole multiple of ``dt``; default: ``dt`` (1 ms).
+        integrator: ``"euler"`` or ``"rk4"``.
+        record_q: Keep the joint positions of every trial.
+        noise: A custom :class:`NoiseModel` instead of Gaussian noise (then ``noise_var`` and
+            ``seed`` are ignored).
+        chunk_size: Trials simulated at once, to bound memory.
+        first_trial: Index of the first trial, for splitting one experiment across runs.
+        progress: Show a progress bar; None shows one on a terminal.
+
+    Returns:
+        The :class:`Rollouts`.
+    """
+    if integrator not in INTEGRATORS:
+        raise InvalidInputError(f"integrator should be one of {INTEGRATORS}, got {integrator!r}")
+    if not isinstance(trials, (int, np.integer)) or trials < 1:
+        raise InvalidInputError(f"trials should be a positive integer, got {trials!r}")
+    if trajectory.q.shape[1] != arm.n or trajectory.p.shape[1] != arm.m:
+        raise InvalidInputError(
+            f"the trajectory has n = {trajectory.q.shape[1]}, m = {trajectory.p.shape[1]}; "
+            f"the arm has n = {arm.n}, m = {arm.m}"
+        )
+    if noise is None:
+        if noise_var is None:
+            raise InvalidInputError("give noise_var (variance per joint [N^2 m^2]) or a noise model")
+        noise = GaussianNoise(noise_var, seed)
+    dt = trajectory.dt
+    period = dt if period is None else float(period)
+    hold = _hold_factor(dt, period)
+    steps = trajectory.n_samples - 1
+    periods = -(-steps // hold)
+    variance = noise.per_joint(arm.n) if isinstance(noise, GaussianNoise) else np.full(arm.n, np.nan)
+
+    p_all = np.empty((trials, trajectory.n_samples, arm.m))
+    q_all = np.empty((trials, trajectory.n_samples, arm.n)) if record_q else None
+    bar = tqdm(total=trials * steps, unit="trial-step", unit_scale=True, desc="Monte Carlo",
+               disable=(not progress) if progress is not None else None, leave=False)
+    for start in range(0, trials, chunk_size):
+        stop = min(trials, start + chunk_size)
+        ids = np.arange(first_trial + start, first_trial + stop)
+        w = noise.sample(ids, periods, arm.n)
+        q_hist = _integrate(arm, trajectory, w, hold, integrator, bar)
+        p_all[start:stop] = arm.position_batch(q_hist)
+        if q_all is not None:
+            q_all[start:stop] = q_hist
+    bar.close()
+    return Rollouts(p_all, q_all, trajectory, variance, period, int(getattr(noise, "seed", seed)),
+                    integrator, first_trial)
+
+
+def _integrate(arm: Arm, trajectory: Trajectory, w: np.ndarray, hold: int, integrator: str,
+               bar: tqdm) -> np.ndarray:
+    """Integrate one chunk of trials; returns the joint history, shape ``(K, T, n)``."""
+    batch = w.shape[0]
+    dt = trajectory.dt
+    q = np.repeat(trajectory.q[:1], batch, axis=0)
+    v = np.repeat(trajectory.v[:1], batch, axis=0)
+    q_hist = np.empty((batch, trajectory.n_samples, arm.n))
+    q_hist[:, 0] = q
+    fd = arm.forward_dynamics_batch
+    for k in range(trajectory.n_samples - 1):
+        tau = trajectory.tau[k] + w[:, k // hold]
+        if integrator == "euler":
+            v = v + dt * fd(q, v, tau, check=False)
+            q = q + dt * v
+        else:
+            a1 = fd(q, v, tau, check=False)
+            q2, v2 = q + 0.5 * dt * v, v + 0.5 * dt * a1
+            a2 = fd(q2, v2, tau, check=False)
+            q3, v3 = q + 0.5 * dt * v2, v + 0.5 * dt * a2
+            a3 = fd(q3, v3, tau, check=False)
+            q4, v4 = q + dt * v3, v + dt * a3
+            a4 = fd(q4, v4, tau, check=False)
+            q = q + dt / 6 * (v + 2 * v2 + 2 * v3 + v4)
+            v = v + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+        q_hist[:, k + 1] = q
+        bar.update(batch)
+    return q_hist
+
+
+def simulate(arm: Arm, trajectory: Trajectory, integrator: str = "euler") -> np.ndarray:
+    """Noise-free playback of the trajectory's torque; returns end points ``(T, m)`` [m]."""
+    rollouts = monte_carlo(arm, trajectory, noise=GaussianNoise(0.0), trials=1,
+                           integrator=integrator, progress=False)
+    return rollouts.p[0]

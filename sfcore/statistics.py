@@ -1,0 +1,123 @@
+"""Statistics of Monte Carlo end-point errors and of singular-vector alignment along a path."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .controllability import output_controllability_along
+from .model import Arm
+from .simulation import Rollouts
+from .trajectory import Trajectory
+
+
+def line_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Angle between lines (not vectors) ``a`` and ``b`` along the last axis, in [0, 90] deg.
+
+    Singular vectors and principal axes have no sign, so the angle of ``a`` and ``-b`` is the
+    same as that of ``a`` and ``b``. NaN where either is NaN or zero.
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cos = np.abs(np.sum(a * b, axis=-1)) / (np.linalg.norm(a, axis=-1) * np.linalg.norm(b, axis=-1))
+    return np.degrees(np.arccos(np.clip(cos, 0.0, 1.0)))
+
+
+@dataclass(frozen=True, eq=False)
+class ErrorClouds:
+    """The end-point error clouds at a few times of a Monte Carlo run (section III-B, Fig. 4).
+
+    Attributes:
+        times: Sample times, shape ``(k,)`` [s].
+        errors: Error samples ``p - p_nominal``, shape ``(trials, k, m)`` [m].
+        mean: Mean error, shape ``(k, m)`` [m].
+        covariance: Error covariance, shape ``(k, m, m)`` [m^2].
+        std_major: Standard deviation along the principal axis, shape ``(k,)`` [m].
+        std_minor: Smallest standard deviation, shape ``(k,)`` [m].
+        principal_axis: Unit principal axis, shape ``(k, m)``.
+        u1: Singular vector ``u_N1`` at the nominal posture, shape ``(k, m)``.
+        angle_to_u1: Angle between principal axis and ``u_N1``, shape ``(k,)`` [deg].
+    """
+
+    times: np.ndarray
+    errors: np.ndarray
+    mean: np.ndarray
+    covariance: np.ndarray
+    std_major: np.ndarray
+    std_minor: np.ndarray
+    principal_axis: np.ndarray
+    u1: np.ndarray
+    angle_to_u1: np.ndarray
+
+    @property
+    def anisotropy(self) -> np.ndarray:
+        """``std_major / std_minor``, shape ``(k,)``: how line-like each cloud is."""
+        with np.errstate(divide="ignore"):
+            return self.std_major / self.std_minor
+
+    def table(self) -> str:
+        """A plain-text table: time, major and minor std [mm], anisotropy, angle to u_N1 [deg]."""
+        lines = [f"{'t [s]':>7} {'major std [mm]':>15} {'minor std [mm]':>15} "
+                 f"{'ratio':>7} {'angle to u_N1 [deg]':>20}"]
+        for i, t in enumerate(self.times):
+            lines.append(f"{t:7.3f} {1e3 * self.std_major[i]:15.3f} {1e3 * self.std_minor[i]:15.3f} "
+                         f"{self.anisotropy[i]:7.1f} {self.angle_to_u1[i]:20.2f}")
+        return "\n".join(lines)
+
+
+def error_clouds(arm: Arm, rollouts: Rollouts, times: object) -> ErrorClouds:
+    """Covariance, principal axis and alignment with ``u_N1`` of the error at each time.
+
+    Args:
+        arm: The arm (for ``u_N1`` at the nominal postures).
+        rollouts: A Monte Carlo run.
+        times: Times at which to look, shape ``(k,)`` [s]; each is rounded to the nearest sample.
+    """
+    times = np.atleast_1d(np.asarray(times, dtype=float))
+    idx = rollouts.nominal.index_at(times)
+    errors = rollouts.errors_at(times)
+    mean = errors.mean(axis=0)
+    centred = errors - mean
+    cov = np.einsum("tki,tkj->kij", centred, centred) / max(1, errors.shape[0] - 1)
+    eigval, eigvec = np.linalg.eigh(cov)
+    axis = eigvec[:, :, -1]
+    u1 = output_controllability_along(arm, rollouts.nominal.q[idx]).u1
+    return ErrorClouds(
+        times=rollouts.nominal.t[idx], errors=errors, mean=mean, covariance=cov,
+        std_major=np.sqrt(np.maximum(eigval[:, -1], 0.0)),
+        std_minor=np.sqrt(np.maximum(eigval[:, 0], 0.0)),
+        principal_axis=axis, u1=u1, angle_to_u1=line_angle(axis, u1),
+    )
+
+
+def tangent_angles(arm: Arm, trajectory: Trajectory, stride: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """Angle between ``u_N1`` and the path tangent along a trajectory.
+
+    Args:
+        arm: The arm.
+        trajectory: The motion.
+        stride: Evaluate every ``stride``-th sample.
+
+    Returns:
+        ``(t, angle)``: times ``(K,)`` [s] and angles ``(K,)`` [deg] in [0, 90]; NaN where the end
+        point is at rest (no tangent).
+    """
+    idx = np.arange(0, trajectory.n_samples, stride)
+    u1 = output_controllability_along(arm, trajectory.q[idx]).u1
+    return trajectory.t[idx], line_angle(u1, trajectory.tangent()[idx])
+
+
+def mean_tangent_angle(arm: Arm, trajectory: Trajectory, until: float | None = None,
+                       stride: int = 1) -> tuple[float, float]:
+    """Mean and maximum angle between ``u_N1`` and the tangent over ``[0, until]`` [deg].
+
+    ``until`` defaults to the trajectory's hit time, or its end when it has none.
+    Samples at rest (no tangent) are skipped.
+    """
+    t, angle = tangent_angles(arm, trajectory, stride)
+    end = until if until is not None else (trajectory.hit_time if trajectory.hit_time is not None
+                                           else trajectory.duration)
+    keep = (t <= end + 1e-12) & np.isfinite(angle)
+    return float(np.mean(angle[keep])), float(np.max(angle[keep]))

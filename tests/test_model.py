@@ -1,0 +1,166 @@
+"""The arm model: closed forms (eq. 11-12), cross-checks between algorithms, finite differences."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import sfcore
+from sfcore.robots import EXAMPLE_ARMS
+
+
+def paper_mass(q):
+    c2 = np.cos(q[1])
+    return np.array([[1.151 + 0.0828 * c2, 0.0758 + 0.0414 * c2], [0.0758 + 0.0414 * c2, 0.0758]])
+
+
+def paper_bias(q, v):
+    s2 = np.sin(q[1])
+    return np.array([-0.0828 * v[0] * v[1] * s2 - 0.0414 * v[1] ** 2 * s2, 0.0414 * v[0] ** 2 * s2])
+
+
+def random_state(rng, arm):
+    return rng.uniform(-np.pi, np.pi, arm.n), rng.normal(0, 3, arm.n), rng.normal(0, 10, arm.n)
+
+
+def test_sr402dd_matches_eq_11_and_12(sr402dd, rng):
+    for _ in range(200):
+        q, v, _ = random_state(rng, sr402dd)
+        np.testing.assert_allclose(sr402dd.mass(q), paper_mass(q), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(sr402dd.bias(q, v), paper_bias(q, v), rtol=0, atol=1e-12)
+
+
+def test_sr402dd_is_horizontal(sr402dd, rng):
+    q = rng.uniform(-np.pi, np.pi, 2)
+    np.testing.assert_allclose(sr402dd.gravity(q), 0.0, atol=1e-14)
+    np.testing.assert_allclose(sr402dd.gravity_jacobian(q), 0.0, atol=1e-14)
+
+
+def test_sr402dd_kinematics_closed_form(sr402dd, rng):
+    for _ in range(20):
+        q = rng.uniform(-np.pi, np.pi, 2)
+        x = 0.2 * np.cos(q[0]) + 0.2 * np.cos(q[0] + q[1])
+        y = 0.2 * np.sin(q[0]) + 0.2 * np.sin(q[0] + q[1])
+        np.testing.assert_allclose(sr402dd.position(q), [x, y], atol=1e-14)
+    q = np.array([0.988, -1.977])
+    np.testing.assert_allclose(sr402dd.position(q), [0.22, 0.0], atol=5e-4)
+
+
+def test_mass_is_symmetric_and_matches_rnea_columns(ur5, rng):
+    q = rng.uniform(-np.pi, np.pi, ur5.n)
+    mass = ur5.mass(q)
+    np.testing.assert_array_equal(mass, mass.T)
+    zero = np.zeros(ur5.n)
+    g = ur5.inverse_dynamics(q, zero, zero)
+    for j in range(ur5.n):
+        column = ur5.inverse_dynamics(q, zero, np.eye(ur5.n)[j]) - g
+        np.testing.assert_allclose(mass[:, j], column, atol=1e-10)
+
+
+def test_bias_plus_gravity_is_rnea_at_zero_acceleration(ur5, rng):
+    q, v, _ = random_state(rng, ur5)
+    np.testing.assert_allclose(ur5.bias(q, v) + ur5.gravity(q),
+                               ur5.inverse_dynamics(q, v, np.zeros(ur5.n)), atol=1e-10)
+
+
+def test_forward_and_inverse_dynamics_are_inverse(ur5, rng):
+    q, v, tau = random_state(rng, ur5)
+    a = ur5.forward_dynamics(q, v, tau)
+    np.testing.assert_allclose(ur5.inverse_dynamics(q, v, a), tau, atol=1e-9)
+    np.testing.assert_allclose(ur5.mass(q) @ a + ur5.bias(q, v) + ur5.gravity(q), tau, atol=1e-9)
+
+
+def test_gravity_jacobian_against_central_differences(ur5, rng):
+    q = rng.uniform(-np.pi, np.pi, ur5.n)
+    eps = 1e-6
+    numeric = np.column_stack([
+        (ur5.gravity(q + eps * e) - ur5.gravity(q - eps * e)) / (2 * eps) for e in np.eye(ur5.n)
+    ])
+    analytic = ur5.gravity_jacobian(q)
+    assert np.abs(analytic).max() > 1.0  # the UR5 is a vertical arm: G is not trivially zero
+    np.testing.assert_allclose(analytic, numeric, rtol=1e-6, atol=1e-6 * np.abs(analytic).max())
+
+
+@pytest.mark.parametrize("name", ["sr402dd", "ur5", "panda", "kinova"])
+def test_jacobian_against_finite_differences(name, rng):
+    arm = sfcore.Arm.from_example(name)
+    q = arm.q_home + rng.normal(0, 0.3, arm.n)
+    eps = 1e-7
+    numeric = np.column_stack([
+        (arm.position(q + eps * e) - arm.position(q - eps * e)) / (2 * eps) for e in np.eye(arm.n)
+    ])
+    np.testing.assert_allclose(arm.jacobian(q), numeric, atol=1e-7)
+
+
+def test_jacobian_dot_v_against_finite_differences(ur5, rng):
+    q, v, _ = random_state(rng, ur5)
+    eps = 1e-6
+    jdot = (ur5.jacobian(q + eps * v) - ur5.jacobian(q - eps * v)) / (2 * eps)
+    np.testing.assert_allclose(ur5.jacobian_dot_v(q, v), jdot @ v, atol=1e-6)
+
+
+@pytest.mark.parametrize("name", ["sr402dd", "ur5", "panda", "kinova", "z1"])
+def test_batched_kinematics_and_dynamics_match_pinocchio(name, rng):
+    arm = sfcore.Arm.from_example(name)
+    q = rng.uniform(-np.pi, np.pi, (16, arm.n))
+    v = rng.normal(0, 2, (16, arm.n))
+    tau = rng.normal(0, 5, (16, arm.n))
+    data = arm.model.createData()
+    for k in range(16):
+        pin.framesForwardKinematics(arm.model, data, arm.pin_q(q[k]))
+        np.testing.assert_allclose(arm.world_position_batch(q)[k], data.oMf[arm.tip_id].translation,
+                                   atol=1e-12)
+    np.testing.assert_allclose(arm.forward_dynamics_batch(q, v, tau),
+                               np.stack([arm.forward_dynamics(*x) for x in zip(q, v, tau)]), atol=1e-9)
+
+
+def test_continuous_joints_map_to_cos_sin():
+    arm = sfcore.Arm.from_example("kinova")
+    assert arm.model.nq == 9 and arm.n == 6
+    assert len(arm.continuous_joints) == 3
+    q = np.linspace(-3, 3, 6)
+    q_pin = arm.pin_q(q)
+    assert q_pin.shape == (9,)
+    np.testing.assert_allclose(arm.from_pin_q(q_pin), q, atol=1e-12)
+    # The angle representation and Pinocchio's agree on the end point when an angle wraps.
+    np.testing.assert_allclose(arm.position(q), arm.position(q + 2 * np.pi * (np.arange(6) == 0)),
+                               atol=1e-12)
+
+
+@pytest.mark.parametrize("name", sorted(EXAMPLE_ARMS))
+def test_every_example_arm_loads_and_evaluates(name):
+    arm = sfcore.Arm.from_example(name)
+    q = arm.q_home
+    assert arm.n == len(arm.joint_names) >= 2
+    assert arm.mass(q).shape == (arm.n, arm.n)
+    assert np.all(np.linalg.eigvalsh(arm.mass(q)) > 0)
+    assert arm.jacobian(q).shape == (arm.m, arm.n)
+    assert arm.position(q).shape == (arm.m,)
+    assert arm.gravity_jacobian(q).shape == (arm.n, arm.n)
+    assert np.all(np.isfinite(arm.forward_dynamics(q, np.zeros(arm.n), np.zeros(arm.n))))
+
+
+def test_panda_fingers_are_locked():
+    arm = sfcore.Arm.from_example("panda")
+    assert arm.n == 7
+    assert all("finger" not in name for name in arm.joint_names)
+    assert arm.full_model.nq == 9 and len(arm.locked_joints) == 2
+
+
+def test_locked_posture_moves_the_locked_link():
+    closed = sfcore.Arm.from_example("panda", tip="panda_leftfinger")
+    assert closed.n == 8  # the finger is on the chain to its own frame
+    arm = sfcore.Arm.from_example("z1", locked={"jointGripper": -1.0})
+    ref = sfcore.Arm.from_example("z1")
+    q = arm.q_home
+    np.testing.assert_allclose(arm.position(q), ref.position(q))  # link06 is upstream of the gripper
+
+
+def test_output_axes(sr402dd):
+    arm = sfcore.Arm.from_example("sr402dd", axes="xyz")
+    q = np.array([0.3, -1.0])
+    assert arm.m == 3
+    np.testing.assert_allclose(arm.position(q)[:2], sr402dd.position(q))
+    np.testing.assert_allclose(arm.jacobian(q)[2], 0.0, atol=1e-15)
+    xz = sfcore.Arm.from_example("ur5", axes="zx")
+    full = sfcore.Arm.from_example("ur5")
+    np.testing.assert_allclose(xz.position(full.q_home), full.position(full.q_home)[[2, 0]])

@@ -1,0 +1,111 @@
+"""Monte Carlo simulation: correctness, determinism, and the section III-B claim."""
+
+import numpy as np
+import pytest
+
+import sfcore
+from sfcore.experiments import PAPER, error_direction_study
+from sfcore.simulation import monte_carlo, simulate
+
+
+def test_noise_free_playback_retraces_the_line(sr402dd, line):
+    drift = np.linalg.norm(simulate(sr402dd, line) - line.p, axis=1)
+    assert drift.max() < 0.5e-3
+    drift_rk4 = np.linalg.norm(simulate(sr402dd, line, "rk4") - line.p, axis=1)
+    assert drift_rk4.max() < 1e-3  # the exact response to the held torque lags by dt/2 * speed
+
+
+def test_rk4_retraces_the_midpoint_line(sr402dd):
+    mid = sfcore.straight_line(sr402dd, PAPER.p0, PAPER.pf, PAPER.duration, torque_at="midpoint")
+    assert np.linalg.norm(simulate(sr402dd, mid, "rk4") - mid.p, axis=1).max() < 0.05e-3
+
+
+def test_euler_and_rk4_agree_statistically(sr402dd, line):
+    euler = monte_carlo(sr402dd, line, 9.0, 300, seed=3)
+    rk4 = monte_carlo(sr402dd, line, 9.0, 300, seed=3, integrator="rk4")
+    gap = np.linalg.norm(euler.p - rk4.p, axis=2).max()
+    assert gap < 2e-3  # same noise, same trials: the integrators differ by O(dt)
+    std_e, std_r = euler.errors_at([0.4]).std(0), rk4.errors_at([0.4]).std(0)
+    np.testing.assert_allclose(std_e, std_r, rtol=0.05)
+
+
+def test_noise_free_euler_is_a_python_loop_of_aba(sr402dd, line):
+    """The batched simulator equals a hand-written loop of pin.aba and semi-implicit Euler."""
+    rollouts = monte_carlo(sr402dd, line, 4.0, 3, seed=9, record_q=True)
+    w = sfcore.GaussianNoise(4.0, 9).sample(np.arange(3), line.n_samples - 1, 2)
+    for trial in range(3):
+        q, v = line.q[0].copy(), line.v[0].copy()
+        for k in range(line.n_samples - 1):
+            v = v + line.dt * sr402dd.forward_dynamics(q, v, line.tau[k] + w[trial, k])
+            q = q + line.dt * v
+        np.testing.assert_allclose(rollouts.q[trial, -1], q, atol=1e-12)
+        np.testing.assert_allclose(rollouts.p[trial, -1], sr402dd.position(q), atol=1e-12)
+
+
+def test_same_seed_same_result_and_batch_independence(sr402dd, line):
+    a = monte_carlo(sr402dd, line, 9.0, 40, seed=5)
+    b = monte_carlo(sr402dd, line, 9.0, 40, seed=5)
+    np.testing.assert_array_equal(a.p, b.p)
+    chunked = monte_carlo(sr402dd, line, 9.0, 40, seed=5, chunk_size=7)
+    np.testing.assert_array_equal(a.p, chunked.p)
+    part = monte_carlo(sr402dd, line, 9.0, 5, seed=5, first_trial=30)
+    np.testing.assert_array_equal(a.p[30:35], part.p)
+    other = monte_carlo(sr402dd, line, 9.0, 40, seed=6)
+    assert not np.array_equal(a.p, other.p)
+
+
+def test_noise_is_held_over_the_period():
+    w = sfcore.GaussianNoise([9.0, 4.0], seed=1).sample(np.arange(2000), 3, 2)
+    np.testing.assert_allclose(w.reshape(-1, 2).var(0), [9.0, 4.0], rtol=0.08)
+    np.testing.assert_allclose(np.corrcoef(w[:, 0, 0], w[:, 0, 1])[0, 1], 0, atol=0.06)
+
+
+def test_longer_noise_period_spreads_more(sr402dd, line):
+    fast = monte_carlo(sr402dd, line, 9.0, 300, seed=2)
+    slow = monte_carlo(sr402dd, line, 9.0, 300, seed=2, period=5e-3)
+    # held five times longer, the same variance moves the arm about sqrt(5) times further
+    ratio = slow.errors_at([0.4]).std(0).max() / fast.errors_at([0.4]).std(0).max()
+    assert 1.8 < ratio < 2.7
+
+
+def test_section_III_B_error_follows_the_singular_vector():
+    clouds = error_direction_study(trials=500, seed=0)
+    assert np.all(clouds.angle_to_u1 <= 5.0), clouds.table()
+    assert np.all(clouds.anisotropy > 3.0)
+    assert np.all(np.diff(clouds.std_major) > 0)  # the error grows along the motion
+
+
+def test_hit_rate_and_miss_distance(sr402dd, line):
+    rollouts = monte_carlo(sr402dd, line, 25.0, 200, seed=0)
+    miss = rollouts.miss_distance(PAPER.ph)
+    assert miss.shape == (200,) and np.all(miss >= 0)
+    rate = rollouts.hit_rate(PAPER.ph, PAPER.hit_radius)
+    assert rate.hits == int(np.sum(miss < PAPER.hit_radius))
+    assert rate.low <= rate.rate <= rate.high
+    exact = rollouts.hit_rate(PAPER.ph, 1.0)
+    assert exact.rate == 1.0
+
+
+def test_wilson_interval_matches_scipy():
+    from scipy.stats import binomtest
+
+    for hits, trials in ((18, 50), (50, 50), (0, 7), (391, 1000)):
+        ci = binomtest(hits, trials).proportion_ci(method="wilson")
+        np.testing.assert_allclose(sfcore.wilson_interval(hits, trials), (ci.low, ci.high), atol=1e-9)
+
+
+def test_bad_simulation_inputs(sr402dd, line, ur5):
+    with pytest.raises(sfcore.InvalidInputError, match="whole multiple"):
+        monte_carlo(sr402dd, line, 9.0, 2, period=1.5e-3)
+    with pytest.raises(sfcore.InvalidInputError, match="integrator"):
+        monte_carlo(sr402dd, line, 9.0, 2, integrator="leapfrog")
+    with pytest.raises(sfcore.InvalidInputError, match="variance"):
+        monte_carlo(sr402dd, line, -1.0, 2)
+    with pytest.raises(sfcore.InvalidInputError, match="3 entries"):
+        monte_carlo(sr402dd, line, [1.0, 2.0, 3.0], 2)
+    with pytest.raises(sfcore.InvalidInputError, match="trials"):
+        monte_carlo(sr402dd, line, 9.0, 0)
+    with pytest.raises(sfcore.InvalidInputError, match="the arm has n = 6"):
+        monte_carlo(ur5, line, 9.0, 2)
+    with pytest.raises(sfcore.InvalidInputError, match="seed"):
+        monte_carlo(sr402dd, line, 9.0, 2, seed=-1)
