@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from scipy.optimize import least_squares
 
 from .exceptions import IKConvergenceError, UnreachableError
 from .model import Arm
@@ -39,33 +40,42 @@ def solve_ik(
     Raises:
         UnreachableError: The iteration ends at a non-zero residual normal to every direction
             the tip can move (``J^T e`` ~ 0): the edge of the workspace, the target is out of reach.
-        IKConvergenceError: No convergence within ``max_iter``.
+        IKConvergenceError: No convergence within ``max_iter`` iterations and a trust-region
+            fallback (``scipy.optimize.least_squares``).
     """
     target = np.asarray(target, dtype=float)
     q = arm.check_q(q_init, "q_init").copy()
     eye = np.eye(arm.m)
+    best_q, best_residual = q, np.inf
     for _ in range(max_iter):
         err = target - arm.position(q)
         residual = float(np.linalg.norm(err))
+        if residual < best_residual:
+            best_q, best_residual = q, residual
         if residual < tol:
             return q
         jac = arm.jacobian(q)
         # Levenberg-Marquardt damping that grows with the residual (Sugihara 2011): Newton-like
-        # near the solution, a stable gradient step far from it or beyond reach.
+        # near the solution, a stable gradient step far from it.
         lam2 = residual**2 + damping**2
         q = q + jac.T @ np.linalg.solve(jac @ jac.T + lam2 * eye, err)
+
+    # Near a singularity or beyond reach the fast iteration can stall or bounce; a trust-region
+    # solver then either finishes the job or finds the closest reachable point.
+    fit = least_squares(lambda x: arm.position(x) - target, best_q, jac=arm.jacobian,
+                        xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=max_iter)
+    residual = float(np.linalg.norm(fit.fun))
+    if residual < tol:
+        return np.asarray(fit.x)
     where = f" at {label}" if label else ""
-    err = target - arm.position(q)
-    residual = float(np.linalg.norm(err))
-    if residual > 1e-6:
-        jac = arm.jacobian(q)
-        # At the edge of the workspace the error is normal to every direction the tip can move.
-        alignment = np.linalg.norm(jac.T @ err) / (np.linalg.norm(jac, 2) * residual)
-        if alignment < 1e-2:
-            raise UnreachableError(
-                f"target {target} m{where} is out of reach: the closest end point found is "
-                f"{residual * 1e3:.3f} mm away, at the edge of the workspace"
-            )
+    jac = arm.jacobian(fit.x)
+    # At the edge of the workspace the error is normal to every direction the tip can move.
+    alignment = np.linalg.norm(jac.T @ fit.fun) / (np.linalg.norm(jac, 2) * residual)
+    if residual > 10 * tol and alignment < 1e-3:
+        raise UnreachableError(
+            f"target {target} m{where} is out of reach: the closest end point found is "
+            f"{residual * 1e3:.3f} mm away, at the edge of the workspace"
+        )
     raise IKConvergenceError(
         f"inverse kinematics did not converge{where}: residual {residual:.3e} m after "
         f"{max_iter} iterations (target {target} m)"

@@ -73,7 +73,7 @@ def test_unreachable_sample_is_named(sr402dd):
 
 def test_ik_convergence_error(sr402dd):
     with pytest.raises(sfcore.IKConvergenceError, match="residual"):
-        sfcore.solve_ik(sr402dd, [0.25, 0.1], [1.0, -1.5], max_iter=1)
+        sfcore.solve_ik(sr402dd, [0.1, 0.3], [1.0, -1.5], max_iter=2)
 
 
 def test_bad_line_inputs(sr402dd):

@@ -1,0 +1,57 @@
+"""The public API and the command line."""
+
+import json
+import subprocess
+import sys
+
+import sfcore
+from sfcore.cli import main
+
+
+def test_all_names_exist():
+    for name in sfcore.__all__:
+        assert hasattr(sfcore, name), name
+    assert len(set(sfcore.__all__)) == len(sfcore.__all__)
+
+
+def test_py_typed_is_shipped():
+    from importlib.resources import files
+
+    assert files("sfcore").joinpath("py.typed").is_file()
+    assert files("sfcore").joinpath("urdf/sr402dd.urdf").is_file()
+
+
+def test_cli_singular(capsys):
+    assert main(["singular"]) == 0
+    out = capsys.readouterr().out
+    assert "u_N1" in out and "(+0.8623, +0.5063)" in out
+
+
+def test_cli_robots(capsys):
+    assert main(["robots"]) == 0
+    out = capsys.readouterr().out
+    for name in ("ur5", "panda", "sr402dd"):
+        assert name in out
+
+
+def test_cli_paper_json(capsys):
+    assert main(["paper", "--trials", "60", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert set(report["planned"]["batting_average"]) == {"50", "60"}
+    assert 0 <= report["straight_line"]["batting_average"]["60"]["rate"] <= 1
+
+
+def test_cli_error_direction_json(capsys):
+    assert main(["error-direction", "--trials", "50", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert len(report["angle_to_u1_deg"]) == 5
+
+
+def test_cli_rejects_bad_trials(capsys):
+    assert main(["paper", "--trials", "0"]) == 2
+    assert "--trials" in capsys.readouterr().err
+
+
+def test_python_dash_m():
+    out = subprocess.run([sys.executable, "-m", "sfcore", "--help"], capture_output=True, text=True, check=True)
+    assert "paper" in out.stdout

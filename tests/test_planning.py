@@ -1,0 +1,164 @@
+"""The potential-field planner (eq. 14-18, Table I) and the section V hitting experiment."""
+
+import numpy as np
+import pytest
+
+import sfcore
+from sfcore.experiments import PAPER, hitting_study
+from sfcore.planning import Gains, PlannerGains, virtual_force
+from sfcore.planning.potential_field import (
+    STATUS_JOINT_LIMIT,
+    STATUS_NOT_REACHED,
+    STATUS_NOT_STOPPED,
+)
+from sfcore.robots import URDF_DIR
+
+
+def test_force_terms_follow_eq_15_to_17():
+    p, target = np.array([0.22, 0.0]), np.array([0.3, 0.2])
+    p_dot = np.array([0.1, -0.2])
+    u1 = np.array([0.6, 0.8])
+    dist = np.linalg.norm(target - p)
+    only_s = virtual_force(p, p_dot, target, u1, Gains(35, 0, 0))
+    np.testing.assert_allclose(only_s, 35 * dist * np.sign(u1 @ (target - p)) * u1)
+    only_s_flipped = virtual_force(p, p_dot, target, -u1, Gains(35, 0, 0))
+    np.testing.assert_allclose(only_s_flipped, only_s)  # sgn makes f_s independent of u1's sign
+    only_h = virtual_force(p, p_dot, target, u1, Gains(0, 75, 0))
+    np.testing.assert_allclose(only_h, 75 * (target - p) / dist)
+    np.testing.assert_allclose(np.linalg.norm(only_h), 75)  # constant magnitude, eq. (16)
+    only_d = virtual_force(p, p_dot, target, u1, Gains(0, 0, 30))
+    np.testing.assert_allclose(only_d, -30 * p_dot)
+    total = virtual_force(p, p_dot, target, u1, Gains(35, 75, 30))
+    np.testing.assert_allclose(total, only_s + only_h + only_d)  # eq. (14)
+
+
+def test_sgn_of_zero_is_plus_one_and_goal_force_vanishes():
+    p, target = np.zeros(2), np.array([1.0, 0.0])
+    u1 = np.array([0.0, 1.0])  # normal to the goal direction
+    np.testing.assert_allclose(virtual_force(p, np.zeros(2), target, u1, Gains(2, 0, 0)), [0, 2])
+    np.testing.assert_allclose(virtual_force(target, np.ones(2), target, u1, Gains(2, 3, 4)), [-4, -4])
+
+
+def test_negative_gain_is_rejected():
+    with pytest.raises(sfcore.InvalidInputError, match="k_h"):
+        Gains(1.0, -2.0, 3.0)
+
+
+def test_torque_is_J_transpose_f(sr402dd, plan):
+    gains = sfcore.TABLE_I
+    hit = int(round(plan.hit_time / plan.dt))
+    for k in (0, 50, hit - 1, hit, hit + 1, hit + 100):
+        q, v = plan.q[k], plan.v[k]
+        jac = sr402dd.jacobian(q)
+        phase = gains.before if k < hit else gains.after
+        u1 = sfcore.output_controllability(sr402dd, q).u1
+        force = virtual_force(sr402dd.position(q), jac @ v, np.array(PAPER.ph), u1, phase)
+        np.testing.assert_allclose(plan.tau[k], jac.T @ force, atol=1e-12)
+
+
+def test_gain_switch_at_hit_time(sr402dd, plan):
+    hit = int(round(plan.hit_time / plan.dt))
+    assert np.linalg.norm(plan.p[hit] - PAPER.ph) < PAPER.ball_diameter / 2
+    assert np.linalg.norm(plan.p[hit - 1] - PAPER.ph) >= PAPER.ball_diameter / 2
+    jump = np.abs(plan.tau[hit] - plan.tau[hit - 1]).max()
+    step = np.abs(np.diff(plan.tau[:hit], axis=0)).max()
+    assert jump > 10 * step  # the visible discontinuity of Fig. 7b
+    after = plan.tau[hit:-1]
+    expected = np.stack([sr402dd.jacobian(q).T @ (-40.0 * pd) for q, pd in zip(plan.q[hit:-1], plan.p_dot[hit:-1])])
+    np.testing.assert_allclose(after, expected, atol=1e-12)
+
+
+def test_stop_rule(plan):
+    speed = np.linalg.norm(plan.p_dot, axis=1)
+    hit = int(round(plan.hit_time / plan.dt))
+    assert speed[-1] < 0.005
+    assert np.all(speed[hit + 1:-1] >= 0.005)
+
+
+def test_reference_plan_hits_before_0_4_s_and_stops(plan):
+    assert plan.status == "ok"
+    assert plan.hit_time < 0.4
+    assert plan.duration < 2.0
+    assert plan.source == "potential_field"
+
+
+def test_noise_free_playback_is_exact(sr402dd, plan):
+    np.testing.assert_allclose(sfcore.simulate(sr402dd, plan), plan.p, atol=1e-12)
+
+
+def test_tangent_alignment(sr402dd, plan, line):
+    planned_mean, _ = sfcore.mean_tangent_angle(sr402dd, plan)
+    hit_line = line.t[np.argmin(np.linalg.norm(line.p - PAPER.ph, axis=1))]
+    line_mean, _ = sfcore.mean_tangent_angle(sr402dd, line, until=hit_line)
+    assert planned_mean <= 10.0
+    assert line_mean >= 20.0
+
+
+def test_batting_averages_reproduce_the_paper():
+    report = hitting_study(trials=1000, seed=0)
+    assert report.planned.hit_rates[1000].rate >= 0.95
+    assert report.straight_line.hit_rates[1000].rate <= 0.50
+    assert report.planned.hit_rates[50].trials == 50
+    assert report.planned.miss_median < report.straight_line.miss_median
+
+
+def test_status_not_reached(sr402dd):
+    plan = sfcore.plan_hitting(sr402dd, PAPER.ph, start=PAPER.p0, time_limit=0.05)
+    assert plan.status == STATUS_NOT_REACHED and plan.hit_time is None
+    with pytest.raises(sfcore.PlanningError, match="not_reached"):
+        sfcore.require_ok(plan)
+
+
+def test_status_not_stopped(sr402dd):
+    plan = sfcore.plan_hitting(sr402dd, PAPER.ph, start=PAPER.p0, time_limit=0.2)
+    assert plan.status == STATUS_NOT_STOPPED and plan.hit_time is not None
+
+
+def test_status_joint_limit(tmp_path):
+    text = (URDF_DIR / "sr402dd.urdf").read_text().replace(
+        '<limit lower="-3.14159" upper="3.14159" effort="50"', '<limit lower="-2.5" upper="-1.5" effort="50"')
+    path = tmp_path / "tight.urdf"
+    path.write_text(text)
+    arm = sfcore.Arm.from_urdf(path, axes="xy", q_home=[0.988, -1.977])
+    plan = sfcore.plan_hitting(arm, PAPER.ph, start=PAPER.p0)
+    assert plan.status == STATUS_JOINT_LIMIT
+    assert plan.q[-1, 1] > -1.5
+
+
+def test_unreachable_target(sr402dd):
+    with pytest.raises(sfcore.UnreachableError, match="out of reach"):
+        sfcore.plan_hitting(sr402dd, [0.5, 0.0], start=PAPER.p0)
+
+
+def test_bad_planner_inputs(sr402dd):
+    with pytest.raises(sfcore.InvalidInputError, match="start"):
+        sfcore.plan_hitting(sr402dd, PAPER.ph)
+    with pytest.raises(sfcore.InvalidInputError, match="target"):
+        sfcore.plan_hitting(sr402dd, [0.3, np.nan], start=PAPER.p0)
+    with pytest.raises(sfcore.InvalidInputError, match="time_limit"):
+        sfcore.plan_hitting(sr402dd, PAPER.ph, start=PAPER.p0, time_limit=-1)
+
+
+def test_custom_gains_change_the_path(sr402dd, plan):
+    weak = sfcore.plan_hitting(sr402dd, PAPER.ph, start=PAPER.p0,
+                               gains=PlannerGains(Gains(0.0, 75.0, 30.0), Gains(0.0, 0.0, 40.0)))
+    assert weak.status == "ok"
+    assert sfcore.mean_tangent_angle(sr402dd, weak)[0] > sfcore.mean_tangent_angle(sr402dd, plan)[0]
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+def test_3d_arm_hits_under_gravity(name):
+    arm = sfcore.Arm.from_example(name)
+    start = arm.position(arm.q_home)
+    target = start + np.array([0.1, 0.15, -0.05])
+    plan = sfcore.plan_hitting(arm, target, q0=arm.q_home)
+    assert plan.status == "ok"
+    hit = int(round(plan.hit_time / plan.dt))
+    assert np.linalg.norm(plan.p[hit] - target) < 0.005
+    assert np.abs(arm.gravity(arm.q_home)).max() > 1.0  # gravity really acts
+    # eq. (18) plus gravity compensation: tau = J^T f_p + g(q) at the start (at rest)
+    q0 = plan.q[0]
+    u1 = sfcore.output_controllability(arm, q0).u1
+    force = virtual_force(arm.position(q0), np.zeros(3), target, u1, sfcore.TABLE_I.before)
+    np.testing.assert_allclose(plan.tau[0], arm.jacobian(q0).T @ force + arm.gravity(q0), atol=1e-9)
+    np.testing.assert_allclose(sfcore.simulate(arm, plan), plan.p, atol=1e-9)
