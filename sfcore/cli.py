@@ -53,6 +53,28 @@ def _cmd_singular(args: argparse.Namespace) -> None:
     print(singular_directions(arm, line, (0.0, *PAPER.sample_times)))
 
 
+def _cmd_hit(args: argparse.Namespace) -> None:
+    import numpy as np
+
+    from .experiments import singular_directions
+    from .model import Arm
+    from .planning import plan_hitting
+    from .statistics import mean_tangent_angle
+
+    arm = Arm.from_example(args.robot)
+    start = arm.position(arm.q_home)
+    target = start + np.asarray(args.offset[: arm.m])
+    plan = plan_hitting(arm, target, q0=arm.q_home, block_normalized=args.block_normalized)
+    print(f"{arm}: potential-field hit from {np.round(start, 4)} to {np.round(target, 4)} m "
+          f"(Table I gains, gravity compensated)")
+    print(f"status {plan.status}, hit time {plan.hit_time} s, stop time {plan.duration:.3f} s")
+    if plan.hit_time is not None:
+        mean, worst = mean_tangent_angle(arm, plan)
+        print(f"angle u_N1 / tangent before the hit: mean {mean:.1f} deg, max {worst:.1f} deg")
+        times = tuple(np.linspace(0.0, plan.hit_time, 5))
+        print(singular_directions(arm, plan, times))
+
+
 def _cmd_robots(args: argparse.Namespace) -> None:
     from .robots import EXAMPLE_ARMS
 
@@ -84,6 +106,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_error_direction)
     p = sub.add_parser("singular", help="SR-402DD singular vectors along the straight line")
     p.set_defaults(func=_cmd_singular)
+    p = sub.add_parser("hit", help="plan a hitting motion for an example arm and report it")
+    p.add_argument("robot", help="an arm name from `sfcore robots`, e.g. ur5")
+    p.add_argument("--offset", type=float, nargs=3, default=(0.1, 0.15, -0.05),
+                   metavar=("DX", "DY", "DZ"),
+                   help="target minus the home end point [m] (default 0.1 0.15 -0.05)")
+    p.add_argument("--block-normalized", action="store_true",
+                   help="take u_N1 from the block-normalised N (not the paper's eq. 7)")
+    p.set_defaults(func=_cmd_hit)
     p = sub.add_parser("robots", help="list the arms loadable by name")
     p.set_defaults(func=_cmd_robots)
     return parser

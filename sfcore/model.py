@@ -156,13 +156,26 @@ def _default_tip(model: pin.Model) -> str:
 
 @dataclass(frozen=True)
 class _ChainJoint:
-    """What the batched forward kinematics needs to know of one joint of the chain."""
+    """One joint of the chain in a frame whose z axis is the joint axis (for batched FK).
 
-    placement_rotation: np.ndarray  # (3, 3)
-    placement_translation: np.ndarray  # (3,)
-    axis: np.ndarray  # (3,) unit vector in the joint frame
-    revolute: bool  # True: angle about axis; False: displacement along axis
+    With ``A`` a constant rotation taking z to the joint axis, the joint's motion
+    ``R_axis(θ) = A R_z(θ) A^T``; folding the ``A`` of consecutive joints into the placements
+    leaves a product of constant matrices and plain z rotations or z translations.
+    """
+
+    rotation: np.ndarray  # (3, 3): A_prev^T R_placement A
+    translation: np.ndarray  # (3,): A_prev^T t_placement
+    revolute: bool  # True: angle about z; False: displacement along z
     index: int  # index in q and v
+
+
+def _z_to(axis: np.ndarray) -> np.ndarray:
+    """A rotation matrix whose third column is the unit vector ``axis``."""
+    axis = axis / np.linalg.norm(axis)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(helper, axis)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(axis, x), axis])
 
 
 def _joint_axis(joint: pin.JointModel) -> np.ndarray:
@@ -264,7 +277,7 @@ class Arm:
             self.model = full_model.copy()
         self.data = self.model.createData()
         self.tip = tip
-        self.tip_id = _find_frame(self.model, tip)
+        self.tip_id = _find_frame(self.model, tip)  # before _build_chain, which reads it
         self.n = self.model.nv
         self.m = len(self.axes_index)
         self.joint_names = list(self.model.names)[1:]
@@ -352,6 +365,7 @@ class Arm:
     # ----------------------------------------------------------------------------- setup
     def _build_chain(self) -> list[_ChainJoint]:
         chain = []
+        previous = np.eye(3)
         for j in range(1, self.model.njoints):
             joint = self.model.joints[j]
             short = joint.shortname()
@@ -367,15 +381,18 @@ class Arm:
             if self.model.parents[j] != j - 1:
                 raise UnsupportedJointError("the reduced model is not a chain")
             placement = self.model.jointPlacements[j]
+            align = _z_to(_joint_axis(joint))
             chain.append(
                 _ChainJoint(
-                    placement_rotation=np.array(placement.rotation),
-                    placement_translation=np.array(placement.translation),
-                    axis=_joint_axis(joint),
+                    rotation=previous.T @ np.asarray(placement.rotation) @ align,
+                    translation=previous.T @ np.asarray(placement.translation),
                     revolute=revolute,
                     index=joint.idx_v,
                 )
             )
+            previous = align
+        tip = self.model.frames[self.tip_id].placement.translation
+        self._tip_offset = previous.T @ np.asarray(tip)
         return chain
 
     def _set_q_maps(self) -> None:
@@ -585,23 +602,25 @@ class Arm:
         q = np.asarray(q, dtype=float)
         lead = q.shape[:-1]
         q = q.reshape(-1, self.n)
-        rot = np.broadcast_to(np.eye(3), (q.shape[0], 3, 3))
-        pos = np.zeros((q.shape[0], 3))
+        count = q.shape[0]
+        pos = np.zeros((count, 3))
+        rot = np.broadcast_to(np.eye(3), (count, 3, 3))
         for joint in self._chain:
-            pos = pos + rot @ joint.placement_translation
-            rot = rot @ joint.placement_rotation
-            angle = q[:, joint.index]
+            # products with constants as one GEMM/GEMV over the stacked rows
+            pos += (rot.reshape(-1, 3) @ joint.translation).reshape(count, 3)
+            rot = (rot.reshape(-1, 3) @ joint.rotation).reshape(count, 3, 3)
+            angle = q[:, joint.index, None]
             if joint.revolute:
-                k = np.array([[0.0, -joint.axis[2], joint.axis[1]],
-                              [joint.axis[2], 0.0, -joint.axis[0]],
-                              [-joint.axis[1], joint.axis[0], 0.0]])
-                rodrigues = (np.eye(3) + np.sin(angle)[:, None, None] * k
-                             + (1.0 - np.cos(angle))[:, None, None] * (k @ k))
-                rot = rot @ rodrigues
+                c, s = np.cos(angle), np.sin(angle)
+                x_col, y_col = rot[:, :, 0], rot[:, :, 1]
+                turned = np.empty_like(rot)
+                turned[:, :, 0] = c * x_col + s * y_col
+                turned[:, :, 1] = c * y_col - s * x_col
+                turned[:, :, 2] = rot[:, :, 2]
+                rot = turned
             else:
-                pos = pos + (rot @ joint.axis) * angle[:, None]
-        # The tip hangs from the last joint: the chain was cut to end there.
-        pos = pos + rot @ np.asarray(self.model.frames[self.tip_id].placement.translation)
+                pos += rot[:, :, 2] * angle
+        pos += (rot.reshape(-1, 3) @ self._tip_offset).reshape(count, 3)
         return pos.reshape(lead + (3,))
 
     def position_batch(self, q: np.ndarray) -> np.ndarray:

@@ -144,7 +144,7 @@ def monte_carlo(
     integrator: str = "euler",
     record_q: bool = False,
     noise: NoiseModel | None = None,
-    chunk_size: int = 2000,
+    chunk_size: int = 1000,
     first_trial: int = 0,
     progress: bool | None = None,
 ) -> Rollouts:
@@ -156,8 +156,8 @@ def monte_carlo(
     (``v += dt a; q += dt v``) or classical RK4 with the torque held over the step.
 
     Memory: ``p`` takes ``trials * T * m * 8`` bytes (6.4 MB per 1000 trials of the 0.4 s
-    SR-402DD line); the joint history used for the end points takes ``chunk_size * T * n * 8``
-    bytes per chunk, and ``record_q`` keeps it all.
+    SR-402DD line) and the noise of one chunk ``chunk_size * T * n * 8`` bytes; ``record_q``
+    adds ``trials * T * n * 8``.
 
     Args:
         arm: The arm.
@@ -204,28 +204,28 @@ def monte_carlo(
     for start in range(0, trials, chunk_size):
         stop = min(trials, start + chunk_size)
         ids = np.arange(first_trial + start, first_trial + stop)
-        w = noise.sample(ids, periods, arm.n)
-        q_hist = _integrate(arm, trajectory, w, hold, integrator, bar)
-        p_all[start:stop] = arm.position_batch(q_hist)
-        if q_all is not None:
-            q_all[start:stop] = q_hist
+        # (periods, K, n): each period's noise is one contiguous block
+        w = np.ascontiguousarray(noise.sample(ids, periods, arm.n).transpose(1, 0, 2))
+        _integrate(arm, trajectory, w, hold, integrator, bar, p_all[start:stop],
+                   None if q_all is None else q_all[start:stop])
     bar.close()
     return Rollouts(p_all, q_all, trajectory, variance, period, int(getattr(noise, "seed", seed)),
                     integrator, first_trial)
 
 
 def _integrate(arm: Arm, trajectory: Trajectory, w: np.ndarray, hold: int, integrator: str,
-               bar: tqdm) -> np.ndarray:
-    """Integrate one chunk of trials; returns the joint history, shape ``(K, T, n)``."""
-    batch = w.shape[0]
+               bar: tqdm, p_out: np.ndarray, q_out: np.ndarray | None) -> None:
+    """Integrate one chunk of trials, writing end points ``(K, T, m)`` (and joints) in place."""
+    batch = w.shape[1]
     dt = trajectory.dt
     q = np.repeat(trajectory.q[:1], batch, axis=0)
     v = np.repeat(trajectory.v[:1], batch, axis=0)
-    q_hist = np.empty((batch, trajectory.n_samples, arm.n))
-    q_hist[:, 0] = q
     fd = arm.forward_dynamics_batch
+    p_out[:, 0] = arm.position_batch(q)
+    if q_out is not None:
+        q_out[:, 0] = q
     for k in range(trajectory.n_samples - 1):
-        tau = trajectory.tau[k] + w[:, k // hold]
+        tau = w[k // hold] + trajectory.tau[k]
         if integrator == "euler":
             v = v + dt * fd(q, v, tau, check=False)
             q = q + dt * v
@@ -239,9 +239,10 @@ def _integrate(arm: Arm, trajectory: Trajectory, w: np.ndarray, hold: int, integ
             a4 = fd(q4, v4, tau, check=False)
             q = q + dt / 6 * (v + 2 * v2 + 2 * v3 + v4)
             v = v + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
-        q_hist[:, k + 1] = q
+        p_out[:, k + 1] = arm.position_batch(q)
+        if q_out is not None:
+            q_out[:, k + 1] = q
         bar.update(batch)
-    return q_hist
 
 
 def simulate(arm: Arm, trajectory: Trajectory, integrator: str = "euler") -> np.ndarray:

@@ -1,0 +1,45 @@
+"""Error-cloud statistics and singular-vector/tangent alignment."""
+
+import numpy as np
+import pytest
+
+import sfcore
+from sfcore.simulation import Rollouts
+
+
+def test_line_angle_is_sign_free():
+    a = np.array([1.0, 0.0])
+    assert sfcore.line_angle(a, [0.0, 1.0]) == pytest.approx(90.0)
+    assert sfcore.line_angle(a, [-1.0, 0.0]) == pytest.approx(0.0)
+    assert sfcore.line_angle(a, [1.0, 1.0]) == pytest.approx(45.0)
+    assert np.isnan(sfcore.line_angle(a, [0.0, 0.0]))
+
+
+def test_error_clouds_recover_a_known_covariance(sr402dd, line):
+    """Synthetic rollouts with a known Gaussian error: covariance and axis come back."""
+    rng = np.random.default_rng(0)
+    axis = np.array([np.cos(0.3), np.sin(0.3)])
+    normal = np.array([-axis[1], axis[0]])
+    k = line.index_at(0.2)[0]
+    errors = rng.standard_normal((20000, 1)) * 0.01 * axis + rng.standard_normal((20000, 1)) * 0.002 * normal
+    p = np.repeat(line.p[None], 20000, axis=0)
+    p[:, k] += errors
+    rollouts = Rollouts(p, None, line, np.array([1.0, 1.0]), 1e-3, 0, "euler")
+    clouds = sfcore.error_clouds(sr402dd, rollouts, [0.2])
+    assert clouds.std_major[0] == pytest.approx(0.01, rel=0.02)
+    assert clouds.std_minor[0] == pytest.approx(0.002, rel=0.02)
+    assert sfcore.line_angle(clouds.principal_axis[0], axis) < 0.5
+    assert clouds.anisotropy[0] == pytest.approx(5.0, rel=0.04)
+    u1 = sfcore.output_controllability(sr402dd, line.q[k]).u1
+    np.testing.assert_allclose(clouds.angle_to_u1[0], sfcore.line_angle(axis, u1), atol=0.5)
+    assert "angle to u_N1" in clouds.table()
+
+
+def test_tangent_angles_of_the_line(sr402dd, line):
+    t, angle = sfcore.tangent_angles(sr402dd, line)
+    assert np.isnan(angle[0]) and np.isnan(angle[-1])  # at rest: no tangent
+    direction = np.array([0.09, 0.225]) / np.linalg.norm([0.09, 0.225])
+    u1 = sfcore.output_controllability_along(sr402dd, line.q[100:101]).u1[0]
+    assert angle[100] == pytest.approx(sfcore.line_angle(u1, direction), abs=1e-9)
+    mean, worst = sfcore.mean_tangent_angle(sr402dd, line)
+    assert 0 <= mean <= worst <= 90
