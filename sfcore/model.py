@@ -508,7 +508,8 @@ class Arm:
 
     def jacobian(self, q: object) -> np.ndarray:
         """J(q) = df/dq of eq. (6): translational tip Jacobian in the world-aligned frame,
-        rows restricted to the output axes; shape ``(m, n)`` [m/rad]."""
+        rows restricted to the output axes; shape ``(m, n)`` [m/rad].
+        """
         q = self.check_q(q)
         full = pin.computeFrameJacobian(
             self.model, self.data, self.pin_q(q), self.tip_id, pin.LOCAL_WORLD_ALIGNED
@@ -625,7 +626,8 @@ class Arm:
 
     def position_batch(self, q: np.ndarray) -> np.ndarray:
         """End-point positions for a batch of postures, shape ``(K, m)`` [m]; see
-        :meth:`world_position_batch`."""
+        :meth:`world_position_batch`.
+        """
         return self.world_position_batch(q)[..., list(self.axes_index)]
 
     def jacobian_batch(self, q: np.ndarray) -> np.ndarray:

@@ -81,7 +81,7 @@ def example_robot_data_dir() -> Path:
     for file in dist.files or ():
         parts = Path(file).parts
         if "example-robot-data" in parts and "robots" in parts:
-            full = Path(dist.locate_file(file))
+            full = Path(str(dist.locate_file(file)))
             while full.name != "robots":
                 full = full.parent
             return full

@@ -73,7 +73,8 @@ class Trajectory:
 
     def tangent(self, min_speed: float = 1e-9) -> np.ndarray:
         """Unit tangent of the path, ``p_dot / |p_dot|``, shape ``(T, m)``; NaN where the end point
-        is at rest (speed below ``min_speed`` [m/s])."""
+        is at rest (speed below ``min_speed`` [m/s]).
+        """
         speed = np.linalg.norm(self.p_dot, axis=1, keepdims=True)
         with np.errstate(invalid="ignore", divide="ignore"):
             return np.where(speed > min_speed, self.p_dot / speed, np.nan)

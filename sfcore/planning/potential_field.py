@@ -1,11 +1,11 @@
-"""The paper's potential-field planner, eq. (14)-(18) with the gains of Table I.
+r"""The paper's potential-field planner, eq. (14)-(18) with the gains of Table I.
 
 A virtual force ``f_p = f_s + f_h + f_d`` acts on the end point:
 
 .. math::
 
-    f_s = k_s \\lVert p_h - p \\rVert \\operatorname{sgn}(u_{N1}^T (p_h - p))\\, u_{N1}, \\quad
-    f_h = k_h u_h, \\quad f_d = -k_d \\dot p
+    f_s = k_s \lVert p_h - p \rVert \operatorname{sgn}(u_{N1}^T (p_h - p))\, u_{N1}, \quad
+    f_h = k_h u_h, \quad f_d = -k_d \dot p
 
 and the joint torque is ``tau = J^T f_p`` (eq. 18), integrated through the arm's forward
 dynamics at the control period. ``f_s`` pulls the end point along the singular vector, so the

@@ -146,7 +146,8 @@ def _redundant_acceleration(arm, q_k, v_k, q_rest, p_d, pd_d, pdd_d, k_post, kp,
 
 def _integrate_redundant(arm, q_guess, t, p_des, pd_des, pdd_des, q, v, a, k_post, gains, ik_tol):
     """RK4 over the closed-loop resolved-acceleration law; the desired path is interpolated
-    linearly between samples at the half steps."""
+    linearly between samples at the half steps.
+    """
     kp, kd = gains
     dt = t[1] - t[0]
     q_k = solve_ik(arm, p_des[0], q_guess, tol=ik_tol, label="sample 0 (t = 0 s)")
