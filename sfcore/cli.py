@@ -75,6 +75,18 @@ def _cmd_hit(args: argparse.Namespace) -> None:
         print(singular_directions(arm, plan, times))
 
 
+def _cmd_figures(args: argparse.Namespace) -> None:
+    import time
+
+    from .viz.paper import write_paper_figures
+
+    start = time.perf_counter()
+    written = write_paper_figures(args.out, trials=args.trials, seed=args.seed, html=not args.no_html)
+    for path in written:
+        print(path)
+    print(f"{len(written)} files in {time.perf_counter() - start:.1f} s")
+
+
 def _cmd_robots(args: argparse.Namespace) -> None:
     from .robots import EXAMPLE_ARMS
 
@@ -114,6 +126,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--block-normalized", action="store_true",
                    help="take u_N1 from the block-normalised N (not the paper's eq. 7)")
     p.set_defaults(func=_cmd_hit)
+    p = sub.add_parser("figures", help="write the paper's figures (PNG, SVG) and the meshcat scene (HTML)")
+    p.add_argument("--out", default="results/figures", help="output folder (default results/figures)")
+    p.add_argument("--trials", type=int, default=500, help="Monte Carlo trials (default 500)")
+    p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
+    p.add_argument("--no-html", action="store_true", help="skip the meshcat scene")
+    p.set_defaults(func=_cmd_figures)
     p = sub.add_parser("robots", help="list the arms loadable by name")
     p.set_defaults(func=_cmd_robots)
     return parser

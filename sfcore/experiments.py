@@ -16,7 +16,7 @@ from .controllability import output_controllability_along
 from .model import Arm
 from .planning import TABLE_I, PlannerGains, plan_hitting, straight_line
 from .simulation import HitRate, Rollouts, monte_carlo
-from .statistics import ErrorClouds, error_clouds, mean_tangent_angle
+from .statistics import ErrorClouds, HittingSummary, error_clouds, hitting_summary
 from .trajectory import Trajectory
 
 
@@ -88,55 +88,30 @@ class MotionReport:
 
     Attributes:
         name: ``"planned"`` or ``"straight_line"``.
-        hit_time: Nominal time at which the end point is closest to (planned: enters) the ball [s].
-        stop_time: Duration of the nominal motion [s].
-        mean_angle: Mean angle between ``u_N1`` and the tangent before the hit [deg].
-        max_angle: Largest such angle [deg].
+        summary: Hit time, stop time, tangent angles and miss distances.
         hit_rates: Batting average at each trial count (the first N trials of one run).
-        miss_median: Median closest approach of the noisy end point to the ball [m].
-        miss_p95: 95th percentile of the closest approach [m].
+        rollouts: The Monte Carlo run.
     """
 
     name: str
-    hit_time: float
-    stop_time: float
-    mean_angle: float
-    max_angle: float
+    summary: HittingSummary
     hit_rates: dict[int, HitRate]
-    miss_median: float
-    miss_p95: float
     rollouts: Rollouts | None = field(default=None, repr=False)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly summary (units in the key names)."""
-        return {
-            "hit_time_s": self.hit_time, "stop_time_s": self.stop_time,
-            "mean_tangent_angle_deg": self.mean_angle, "max_tangent_angle_deg": self.max_angle,
-            "batting_average": {
-                str(n): {"hits": r.hits, "trials": r.trials, "rate": r.rate,
-                         "ci95": [r.low, r.high]} for n, r in self.hit_rates.items()
-            },
-            "miss_distance_median_mm": 1e3 * self.miss_median,
-            "miss_distance_p95_mm": 1e3 * self.miss_p95,
+        out = self.summary.to_dict()
+        out["batting_average_by_trials"] = {
+            str(n): {"hits": r.hits, "trials": r.trials, "rate": r.rate, "ci95": [r.low, r.high]}
+            for n, r in self.hit_rates.items()
         }
+        return out
 
 
-def _report(name: str, arm: Arm, trajectory: Trajectory, rollouts: Rollouts,
-            counts: tuple[int, ...], setup: PaperSetup) -> MotionReport:
-    target = np.asarray(setup.ph)
-    if trajectory.hit_time is not None:
-        hit_time = trajectory.hit_time
-    else:
-        hit_time = float(trajectory.t[np.argmin(np.linalg.norm(trajectory.p - target, axis=1))])
-    mean_angle, max_angle = mean_tangent_angle(arm, trajectory, until=hit_time)
-    miss = rollouts.miss_distance(target)
-    rates = {}
-    for count in counts:
-        subset = Rollouts(rollouts.p[:count], None, trajectory, rollouts.noise_variance,
-                          rollouts.noise_period, rollouts.seed, rollouts.integrator)
-        rates[count] = subset.hit_rate(target, setup.hit_radius)
-    return MotionReport(name, hit_time, trajectory.duration, mean_angle, max_angle, rates,
-                        float(np.median(miss)), float(np.percentile(miss, 95)), rollouts)
+def _report(name: str, arm: Arm, rollouts: Rollouts, counts: tuple[int, ...],
+            setup: PaperSetup) -> MotionReport:
+    summary = hitting_summary(arm, rollouts, setup.ph, setup.hit_radius)
+    return MotionReport(name, summary, {n: summary.hit_rate(n) for n in counts}, rollouts)
 
 
 @dataclass(frozen=True)
@@ -164,20 +139,19 @@ class HittingReport:
     def format(self) -> str:
         """A plain-text report with the paper's numbers beside ours."""
         s = self.setup
+        p, line = self.planned.summary, self.straight_line.summary
         lines = [
             "Section V hitting experiment, SR-402DD "
             f"(noise variance {s.noise_var_hitting:g} N^2m^2 per joint every {1e3 * s.dt:g} ms, "
             f"hit within {1e3 * s.hit_radius:g} mm, seed {self.seed}, {self.integrator})",
             "",
             f"{'':28}{'planned':>14}{'straight line':>16}",
-            f"{'hit time t_h [s]':28}{self.planned.hit_time:14.3f}{self.straight_line.hit_time:16.3f}",
-            f"{'stop time [s]':28}{self.planned.stop_time:14.3f}{self.straight_line.stop_time:16.3f}",
-            f"{'mean angle u_N1/tangent':28}{self.planned.mean_angle:13.1f}°"
-            f"{self.straight_line.mean_angle:15.1f}°",
-            f"{'max angle u_N1/tangent':28}{self.planned.max_angle:13.1f}°"
-            f"{self.straight_line.max_angle:15.1f}°",
-            f"{'median miss distance [mm]':28}{1e3 * self.planned.miss_median:14.2f}"
-            f"{1e3 * self.straight_line.miss_median:16.2f}",
+            f"{'hit time t_h [s]':28}{p.hit_time:14.3f}{line.hit_time:16.3f}",
+            f"{'stop time [s]':28}{p.stop_time:14.3f}{line.stop_time:16.3f}",
+            f"{'mean angle u_N1/tangent':28}{p.mean_angle:13.1f}°{line.mean_angle:15.1f}°",
+            f"{'max angle u_N1/tangent':28}{p.max_angle:13.1f}°{line.max_angle:15.1f}°",
+            f"{'median miss distance [mm]':28}{1e3 * np.median(p.miss):14.2f}"
+            f"{1e3 * np.median(line.miss):16.2f}",
             "",
             "Batting average (95 % Wilson interval):",
         ]
@@ -204,5 +178,5 @@ def hitting_study(trials: int = 1000, counts: tuple[int, ...] = (50,), seed: int
                              ("straight_line", reference_line(arm, setup))):
         rollouts = monte_carlo(arm, trajectory, setup.noise_var_hitting, trials, seed=seed,
                                integrator=integrator, progress=progress)
-        reports.append(_report(name, arm, trajectory, rollouts, counts, setup))
+        reports.append(_report(name, arm, rollouts, counts, setup))
     return HittingReport(reports[0], reports[1], seed, integrator, setup)

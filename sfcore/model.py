@@ -526,6 +526,25 @@ class Arm:
         pin.forwardKinematics(self.model, self.data, self.pin_q(q))
         return np.array(pin.updateFramePlacement(self.model, self.data, self.tip_id).translation)
 
+    def joint_positions(self, q: object) -> np.ndarray:
+        """World positions of the chain's joint origins and the tip, for drawing the arm.
+
+        Returns:
+            Shape ``(n + 1, 3)`` [m]: joints 1..n, then the tip.
+        """
+        q = self.check_q(q)
+        pin.forwardKinematics(self.model, self.data, self.pin_q(q))
+        joints = [np.array(self.data.oMi[j].translation) for j in range(1, self.model.njoints)]
+        tip = np.array(pin.updateFramePlacement(self.model, self.data, self.tip_id).translation)
+        return np.vstack([*joints, tip])
+
+    def embed(self, p: np.ndarray) -> np.ndarray:
+        """Place output-axis vectors ``(..., m)`` into 3-D ``(..., 3)``, zeros on the other axes."""
+        p = np.asarray(p, dtype=float)
+        out = np.zeros(p.shape[:-1] + (3,))
+        out[..., list(self.axes_index)] = p
+        return out
+
     def jacobian_dot_v(self, q: object, v: object) -> np.ndarray:
         """The velocity-product term J̇(q, v) v of the tip acceleration, shape ``(m,)`` [m/s^2].
 

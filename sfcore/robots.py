@@ -106,7 +106,9 @@ def package_dirs() -> list[Path]:
     """Folders in which ``package://NAME/...`` mesh URIs are resolved."""
     dirs = [URDF_DIR]
     try:
-        dirs.append(example_robot_data_dir())
+        robots = example_robot_data_dir()
+        # URIs read package://example-robot-data/robots/..., so the package root is two up
+        dirs += [robots, robots.parent.parent]
     except SfcoreError:
         pass
     return dirs

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from .controllability import output_controllability_along
 from .model import Arm
-from .simulation import Rollouts
+from .simulation import HitRate, Rollouts, wilson_interval
 from .trajectory import Trajectory
 
 
@@ -121,3 +122,65 @@ def mean_tangent_angle(arm: Arm, trajectory: Trajectory, until: float | None = N
                                            else trajectory.duration)
     keep = (t <= end + 1e-12) & np.isfinite(angle)
     return float(np.mean(angle[keep])), float(np.max(angle[keep]))
+
+
+@dataclass(frozen=True, eq=False)
+class HittingSummary:
+    """What a Monte Carlo run of one hitting motion measured.
+
+    Attributes:
+        hit_time: Nominal hit time [s]: the planner's, or the time of closest approach.
+        stop_time: Duration of the nominal motion [s].
+        nominal_miss: Closest approach of the nominal end point to the ball [m].
+        mean_angle: Mean angle between ``u_N1`` and the path tangent up to ``hit_time`` [deg].
+        max_angle: Largest such angle [deg].
+        miss: Closest approach of each trial, shape ``(trials,)`` [m].
+        radius: Hit radius [m].
+    """
+
+    hit_time: float
+    stop_time: float
+    nominal_miss: float
+    mean_angle: float
+    max_angle: float
+    miss: np.ndarray
+    radius: float
+
+    def hit_rate(self, trials: int | None = None) -> HitRate:
+        """Batting average over the first ``trials`` trials (default: all)."""
+        miss = self.miss[:trials]
+        hits = int(np.sum(miss < self.radius))
+        low, high = wilson_interval(hits, miss.size)
+        return HitRate(hits, miss.size, hits / miss.size, low, high)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly summary; units in the key names."""
+        rate = self.hit_rate()
+        return {
+            "hit_time_s": self.hit_time, "stop_time_s": self.stop_time,
+            "nominal_miss_mm": 1e3 * self.nominal_miss,
+            "mean_tangent_angle_deg": self.mean_angle, "max_tangent_angle_deg": self.max_angle,
+            "hits": rate.hits, "trials": rate.trials, "batting_average": rate.rate,
+            "batting_average_ci95": [rate.low, rate.high],
+            "miss_median_mm": 1e3 * float(np.median(self.miss)),
+            "miss_p95_mm": 1e3 * float(np.percentile(self.miss, 95)),
+        }
+
+
+def hitting_summary(arm: Arm, rollouts: Rollouts, target: object, radius: float) -> HittingSummary:
+    """Summarise a Monte Carlo run of a hitting motion aimed at ``target`` [m].
+
+    Args:
+        arm: The arm.
+        rollouts: The Monte Carlo run of the motion.
+        target: Ball centre, shape ``(m,)`` [m].
+        radius: Hit radius [m].
+    """
+    trajectory = rollouts.nominal
+    target = np.asarray(target, dtype=float)
+    nominal_dist = np.linalg.norm(trajectory.p - target, axis=1)
+    closest = int(np.argmin(nominal_dist))
+    hit_time = trajectory.hit_time if trajectory.hit_time is not None else float(trajectory.t[closest])
+    mean_angle, max_angle = mean_tangent_angle(arm, trajectory, until=hit_time)
+    return HittingSummary(hit_time, trajectory.duration, float(nominal_dist[closest]), mean_angle,
+                          max_angle, rollouts.miss_distance(target), float(radius))

@@ -37,8 +37,9 @@ def test_cli_robots(capsys):
 def test_cli_paper_json(capsys):
     assert main(["paper", "--trials", "60", "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
-    assert set(report["planned"]["batting_average"]) == {"50", "60"}
-    assert 0 <= report["straight_line"]["batting_average"]["60"]["rate"] <= 1
+    assert set(report["planned"]["batting_average_by_trials"]) == {"50", "60"}
+    assert 0 <= report["straight_line"]["batting_average_by_trials"]["60"]["rate"] <= 1
+    assert report["straight_line"]["trials"] == 60
 
 
 def test_cli_error_direction_json(capsys):

@@ -99,7 +99,7 @@ def test_batting_averages_reproduce_the_paper():
     assert report.planned.hit_rates[1000].rate >= 0.95
     assert report.straight_line.hit_rates[1000].rate <= 0.50
     assert report.planned.hit_rates[50].trials == 50
-    assert report.planned.miss_median < report.straight_line.miss_median
+    assert np.median(report.planned.summary.miss) < np.median(report.straight_line.summary.miss)
 
 
 def test_status_not_reached(sr402dd):

@@ -1,0 +1,395 @@
+"""Config-driven runs and parameter sweeps, resumable, on local processes or a Dask cluster.
+
+A *run* plans every motion of a config, simulates each ``trials`` times and writes one folder::
+
+    OUT/config.json     the resolved config (every default filled in)
+    OUT/results.json    the metrics (schema: RESULTS_SCHEMA below; units in the key names)
+    OUT/arrays.npz      nominal trajectories and per-trial miss distances (outputs.arrays)
+    OUT/figures/, OUT/scene.html   (outputs.figures / outputs.html)
+
+A *sweep* runs one case per point of a grid of dotted keys (``motions.planned.k_s``). Each case
+is keyed by the SHA-256 of its resolved config and lives in ``OUT/cases/<key>/``; a case whose
+``results.json`` exists is skipped, so an interrupted sweep loses no finished case. The table
+``OUT/sweep.csv`` (one row per case) is rewritten after every finished case.
+
+Every case uses its own config's ``noise.seed``: all cases of a sweep see the same noise (common
+random numbers, which sharpens comparisons between gains), and the numbers are identical
+whatever the executor and the number of workers.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import itertools
+import json
+import os
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from .config import ConfigError, ExperimentConfig, from_dict
+from .ik import solve_ik
+from .model import Arm
+from .planning import Gains, PlannerGains, plan_hitting, straight_line
+from .simulation import monte_carlo
+from .statistics import hitting_summary
+from .trajectory import Trajectory
+
+RESULTS_SCHEMA: dict[str, str] = {
+    "name": "experiment name",
+    "config_sha256": "hash of the resolved config (config.json)",
+    "sfcore_version": "version that produced the results",
+    "elapsed_s": "wall time of the run [s]",
+    "robot": "arm name, joints n and outputs m",
+    "target": "ball centre [m]",
+    "hit_radius_mm": "(D_t + D_b) / 2 [mm]",
+    "motions.NAME.status": "planner status ('ok', 'not_reached', 'not_stopped', 'joint_limit')",
+    "motions.NAME.hit_time_s": "nominal hit time (planner) or time of closest approach [s]",
+    "motions.NAME.stop_time_s": "duration of the nominal motion [s]",
+    "motions.NAME.nominal_miss_mm": "closest approach of the nominal path to the ball [mm]",
+    "motions.NAME.mean_tangent_angle_deg": "mean angle between u_N1 and the tangent before the hit [deg]",
+    "motions.NAME.max_tangent_angle_deg": "largest such angle [deg]",
+    "motions.NAME.hits / trials": "trials that hit / trials run",
+    "motions.NAME.batting_average": "hits / trials",
+    "motions.NAME.batting_average_ci95": "95 % Wilson score interval",
+    "motions.NAME.miss_median_mm / miss_p95_mm": "median / 95th percentile closest approach [mm]",
+    "motions.NAME.peak_torque_Nm": "largest nominal joint torque [N m]",
+    "reference": "published numbers to compare with (from the config's [reference])",
+}
+
+
+def write_atomic(path: Path, data: bytes | str) -> None:
+    """Write a file so that readers see either the old or the whole new content."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_bytes(data.encode() if isinstance(data, str) else data)
+    os.replace(tmp, path)
+
+
+def build_arm(cfg: ExperimentConfig, num_threads: int | None = None) -> Arm:
+    """The arm of a config's ``[robot]`` section."""
+    r = cfg.robot
+    kwargs: dict[str, Any] = {"tip": r.tip, "axes": r.axes, "locked": r.locked, "num_threads": num_threads}
+    if r.example is not None:
+        arm = Arm.from_example(r.example, **kwargs)
+    else:
+        arm = Arm.from_urdf(r.urdf, **kwargs)  # type: ignore[arg-type]
+    if r.q_init is not None and len(r.q_init) != arm.n:
+        raise ConfigError(
+            f"{cfg.path}: robot.q_init has {len(r.q_init)} entries; {arm.name} has n = {arm.n} joints"
+        )
+    return arm
+
+
+def task_points(cfg: ExperimentConfig, arm: Arm) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Start posture ``q0`` (n,), start point (m,) and target (m,) of a config [rad, m]."""
+    q_guess = np.asarray(cfg.robot.q_init) if cfg.robot.q_init is not None else arm.q_home
+    t = cfg.task
+    if t.start is not None:
+        start = np.asarray(t.start)
+    else:
+        start = arm.position(q_guess) + (np.asarray(t.start_offset) if t.start_offset else 0.0)
+    q0 = solve_ik(arm, start, q_guess, label="the start point")
+    target = np.asarray(t.target) if t.target is not None else start + np.asarray(t.target_offset)
+    return q0, start, target
+
+
+def plan_motion(cfg: ExperimentConfig, motion_name: str, arm: Arm) -> Trajectory:
+    """Plan the motion ``motion_name`` of a config."""
+    motion = next(m for m in cfg.motions if m.name == motion_name)
+    q0, start, target = task_points(cfg, arm)
+    dt = cfg.simulation.dt
+    if motion.kind == "potential_field":
+        gains = PlannerGains(Gains(motion.k_s, motion.k_h, motion.k_d),
+                             Gains(motion.k_s_after, motion.k_h_after, motion.k_d_after))
+        return plan_hitting(arm, target, q0=q0, gains=gains, target_diameter=cfg.task.ball_diameter,
+                            stop_speed=motion.stop_speed, dt=dt, time_limit=motion.time_limit,
+                            block_normalized=motion.block_normalized)
+    if motion.end is not None:
+        end = np.asarray(motion.end)
+    elif motion.end_offset is not None:
+        end = start + np.asarray(motion.end_offset)
+    else:
+        end = target
+    return straight_line(arm, start, end, motion.duration, dt=dt, q_init=q0)
+
+
+def run_experiment(cfg: ExperimentConfig, out_dir: str | Path | None = None, progress: bool | None = None,
+                   num_threads: int | None = None) -> dict[str, Any]:
+    """Plan, simulate and summarise every motion of a config; write its result folder.
+
+    Args:
+        cfg: The validated config.
+        out_dir: Result folder; None writes nothing.
+        progress: Progress bars (None: on a terminal).
+        num_threads: Threads for the batched dynamics (None: all cores).
+
+    Returns:
+        The content of ``results.json``.
+    """
+    from . import __version__
+
+    started = time.perf_counter()
+    arm = build_arm(cfg, num_threads)
+    _, _, target = task_points(cfg, arm)
+    radius = cfg.task.hit_radius
+    motions: dict[str, Any] = {}
+    arrays: dict[str, np.ndarray] = {}
+    trajectories: dict[str, Trajectory] = {}
+    rollouts_by_motion = {}
+    for motion in cfg.motions:
+        trajectory = plan_motion(cfg, motion.name, arm)
+        rollouts = monte_carlo(arm, trajectory, np.asarray(cfg.noise.variance), cfg.simulation.trials,
+                               seed=cfg.noise.seed, period=cfg.noise.period,
+                               integrator=cfg.simulation.integrator, progress=progress)
+        summary = hitting_summary(arm, rollouts, target, radius)
+        motions[motion.name] = {"kind": motion.kind, "status": trajectory.status, **summary.to_dict(),
+                                "peak_torque_Nm": float(np.abs(trajectory.tau).max())}
+        trajectories[motion.name] = trajectory
+        rollouts_by_motion[motion.name] = rollouts
+        for field in ("t", "q", "tau", "p"):
+            arrays[f"{motion.name}.{field}"] = getattr(trajectory, field)
+        arrays[f"{motion.name}.miss_distance"] = summary.miss
+    results = {
+        "name": cfg.name,
+        "config_sha256": cfg.digest(),
+        "sfcore_version": __version__,
+        "elapsed_s": time.perf_counter() - started,
+        "robot": {"name": arm.name, "n": arm.n, "m": arm.m, "axes": arm.axes, "tip": arm.tip},
+        "target": target.tolist(),
+        "hit_radius_mm": 1e3 * radius,
+        "noise": {"variance_N2m2": list(cfg.noise.variance), "period_s": cfg.noise.period, "seed": cfg.noise.seed},
+        "trials": cfg.simulation.trials,
+        "motions": motions,
+        "reference": dict(cfg.reference),
+    }
+    if out_dir is not None:
+        out = Path(out_dir)
+        write_atomic(out / "config.json", json.dumps(cfg.raw, indent=2))
+        if cfg.outputs.arrays:
+            buffer = io.BytesIO()
+            np.savez_compressed(buffer, **arrays)
+            write_atomic(out / "arrays.npz", buffer.getvalue())
+        if cfg.outputs.figures or cfg.outputs.html:
+            _write_views(cfg, arm, trajectories, rollouts_by_motion, target, out)
+        write_atomic(out / "results.json", json.dumps(results, indent=2))  # last: marks the run done
+    return results
+
+
+def _write_views(cfg: ExperimentConfig, arm: Arm, trajectories: Mapping[str, Trajectory],
+                 rollouts: Mapping[str, Any], target: np.ndarray, out: Path) -> None:
+    from . import viz
+
+    if cfg.outputs.figures:
+        viz.write_run_figures(arm, trajectories, rollouts, target, cfg.task.hit_radius, out / "figures")
+    if cfg.outputs.html:
+        name = next(iter(trajectories))
+        scene = viz.scene_for(arm, trajectories[name], rollouts=rollouts[name], target=target,
+                              radius=cfg.task.hit_radius)
+        write_atomic(out / "scene.html", scene.static_html())
+
+
+def format_results(results: Mapping[str, Any]) -> str:
+    """A plain-text summary table of a run's results, with reference numbers if any."""
+    reference = (results.get("reference") or {}).get("batting_average") or {}
+    lines = [f"{results['name']}: {results['robot']['name']} (n = {results['robot']['n']}), "
+             f"{results['trials']} trials, noise variance {results['noise']['variance_N2m2']} N^2m^2 "
+             f"every {1e3 * results['noise']['period_s']:g} ms, hit within {results['hit_radius_mm']:g} mm",
+             "",
+             f"{'motion':16}{'status':>12}{'hit t [s]':>10}{'stop [s]':>9}{'angle [deg]':>12}"
+             f"{'batting average (95 % CI)':>30}{'paper':>8}"]
+    for name, m in results["motions"].items():
+        lo, hi = m["batting_average_ci95"]
+        ref = reference.get(name)
+        average = f"{100 * m['batting_average']:.1f} % ({100 * lo:.1f}-{100 * hi:.1f})"
+        paper = f"{100 * ref:.0f} %" if ref is not None else ""
+        lines.append(
+            f"{name:16}{m['status']:>12}{m['hit_time_s']:10.3f}{m['stop_time_s']:9.3f}"
+            f"{m['mean_tangent_angle_deg']:12.1f}{average:>30}{paper:>8}"
+        )
+    source = (results.get("reference") or {}).get("source")
+    if source:
+        lines.append(f"\npaper: {source}")
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------- sweeps
+def expand_grid(grid: Mapping[str, Sequence[Any]]) -> list[dict[str, Any]]:
+    """All combinations of the swept values, in a stable order (last key fastest)."""
+    keys = list(grid)
+    return [dict(zip(keys, values)) for values in itertools.product(*(grid[k] for k in keys))]
+
+
+def run_case(raw: Mapping[str, Any], case_dir: str, num_threads: int | None = None) -> dict[str, Any]:
+    """Run one sweep case from its resolved config; a top-level function so that it pickles."""
+    cfg = from_dict(dict(raw))
+    return run_experiment(cfg, case_dir, progress=False, num_threads=num_threads)
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """What a sweep did.
+
+    Attributes:
+        table: Path of ``sweep.csv``.
+        rows: One dict per case (swept values and metrics).
+        ran: Number of cases run now.
+        skipped: Number of cases found already done.
+    """
+
+    table: Path
+    rows: list[dict[str, Any]]
+    ran: int
+    skipped: int
+
+
+def _row(case_key: str, overrides: Mapping[str, Any], results: Mapping[str, Any]) -> dict[str, Any]:
+    row: dict[str, Any] = {"case": case_key[:12]}
+    row.update({k: json.dumps(v) if isinstance(v, (list, dict)) else v for k, v in overrides.items()})
+    for name, m in results["motions"].items():
+        row[f"{name}.status"] = m["status"]
+        row[f"{name}.batting_average"] = m["batting_average"]
+        row[f"{name}.ci95_low"], row[f"{name}.ci95_high"] = m["batting_average_ci95"]
+        row[f"{name}.hit_time_s"] = m["hit_time_s"]
+        row[f"{name}.mean_tangent_angle_deg"] = m["mean_tangent_angle_deg"]
+        row[f"{name}.miss_median_mm"] = m["miss_median_mm"]
+    return row
+
+
+def _write_table(path: Path, rows: list[dict[str, Any]]) -> None:
+    fields: list[str] = []
+    for row in rows:
+        fields += [k for k in row if k not in fields]
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=fields)
+    writer.writeheader()
+    writer.writerows(rows)
+    write_atomic(path, buffer.getvalue())
+
+
+def sweep(
+    cfg: ExperimentConfig,
+    grid: Mapping[str, Sequence[Any]],
+    out_dir: str | Path,
+    workers: int = 1,
+    scheduler: str | Any | None = None,
+    progress: bool | None = None,
+    heatmap: bool = True,
+    run: Callable[..., dict[str, Any]] = run_case,
+) -> SweepResult:
+    """Run a config over a grid of overrides, resumably.
+
+    Args:
+        cfg: The base config.
+        grid: Dotted key -> values, e.g. ``{"motions.planned.k_s": [10, 35]}``.
+        out_dir: Sweep folder.
+        workers: Local worker processes (1: run in this process).
+        scheduler: A Dask scheduler address (``"tcp://host:8786"``) or a ``distributed.Client``;
+            overrides ``workers``.
+        progress: Progress bar over cases (None: on a terminal).
+        heatmap: Draw ``heatmap_<motion>.png`` of the batting average when two keys are swept.
+        run: The case runner (tests replace it).
+
+    Raises:
+        ConfigError: A swept key or value is not valid (checked for every case before any runs).
+    """
+    out = Path(out_dir)
+    cases = []
+    for overrides in expand_grid(grid):
+        case_cfg = cfg.with_overrides(overrides)
+        cases.append((case_cfg.digest(), overrides, case_cfg))
+    rows: dict[str, dict[str, Any]] = {}
+    pending = []
+    for key, overrides, case_cfg in cases:
+        done = out / "cases" / key[:16] / "results.json"
+        if done.is_file():
+            rows[key] = _row(key, overrides, json.loads(done.read_text()))
+        else:
+            pending.append((key, overrides, case_cfg))
+    skipped = len(rows)
+    write_atomic(out / "sweep.json", json.dumps({"base": cfg.raw, "grid": grid}, indent=2, default=str))
+    table = out / "sweep.csv"
+    order = [key for key, _, _ in cases]
+
+    raws = {key: case_cfg.raw for key, _, case_cfg in cases}
+
+    def finished(key: str, overrides: Mapping[str, Any], results: Mapping[str, Any]) -> None:
+        case_dir = out / "cases" / key[:16]
+        if not (case_dir / "results.json").is_file():  # a cluster worker without our filesystem
+            write_atomic(case_dir / "config.json", json.dumps(raws[key], indent=2))
+            write_atomic(case_dir / "results.json", json.dumps(results, indent=2))
+        rows[key] = _row(key, overrides, results)
+        _write_table(table, [rows[k] for k in order if k in rows])
+
+    bar = tqdm(total=len(cases), initial=skipped, unit="case", desc="sweep",
+               disable=(not progress) if progress is not None else None)
+    try:
+        if scheduler is not None:
+            _run_dask(pending, out, scheduler, run, finished, bar)
+        elif workers > 1:
+            threads = max(1, (os.cpu_count() or 1) // workers)
+            with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
+                futures = {pool.submit(run, c.raw, str(out / "cases" / k[:16]), threads): (k, o)
+                           for k, o, c in pending}
+                for future in as_completed(futures):
+                    key, overrides = futures[future]
+                    finished(key, overrides, future.result())
+                    bar.update()
+        else:
+            for key, overrides, case_cfg in pending:
+                finished(key, overrides, run(case_cfg.raw, str(out / "cases" / key[:16])))
+                bar.update()
+    finally:
+        bar.close()
+    ordered = [rows[k] for k in order if k in rows]
+    _write_table(table, ordered)
+    if heatmap and len(grid) == 2:
+        from .viz.figures import sweep_heatmaps
+
+        sweep_heatmaps(ordered, list(grid), [m.name for m in cfg.motions], out)
+    return SweepResult(table, ordered, len(pending), skipped)
+
+
+def _run_dask(pending: Iterable[tuple[str, Mapping[str, Any], ExperimentConfig]], out: Path,
+              scheduler: str | Any, run: Callable[..., dict[str, Any]],
+              finished: Callable[[str, Mapping[str, Any], Mapping[str, Any]], None], bar: tqdm) -> None:
+    try:
+        from distributed import Client, as_completed as dask_completed
+    except ImportError as exc:  # pragma: no cover - dask is a dependency of the cluster extra
+        raise ConfigError("a Dask scheduler needs `pip install 'dask[distributed]'`") from exc
+    client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
+    try:
+        futures = {}
+        for key, overrides, case_cfg in pending:
+            future = client.submit(run, case_cfg.raw, str(out / "cases" / key[:16]), 1, key=f"sfcore-{key}",
+                                   pure=False)
+            futures[future] = (key, overrides)
+        for future in dask_completed(list(futures)):
+            key, overrides = futures[future]
+            finished(key, overrides, future.result())
+            bar.update()
+    finally:
+        if client is not scheduler:
+            client.close()
+
+
+def load_results(result_dir: str | Path) -> dict[str, Any]:
+    """Read a run's ``results.json``.
+
+    Raises:
+        SfcoreError: The folder holds no finished run.
+    """
+    path = Path(result_dir) / "results.json"
+    if not path.is_file():
+        from .exceptions import SfcoreError
+
+        raise SfcoreError(f"{result_dir} holds no results.json: not a finished sfcore run")
+    return json.loads(path.read_text())

@@ -1,0 +1,27 @@
+"""Pictures: matplotlib figures of the paper and the meshcat scene. The only package that
+imports matplotlib or meshcat."""
+
+from .figures import (
+    COLORS,
+    fig_batting_averages,
+    fig_error_clouds,
+    fig_loci_and_torque,
+    fig_singular_vectors,
+    save,
+    sweep_heatmaps,
+    write_run_figures,
+)
+from .scene import ArmScene, scene_for
+
+__all__ = [
+    "COLORS",
+    "ArmScene",
+    "fig_batting_averages",
+    "fig_error_clouds",
+    "fig_loci_and_torque",
+    "fig_singular_vectors",
+    "save",
+    "scene_for",
+    "sweep_heatmaps",
+    "write_run_figures",
+]

@@ -1,0 +1,225 @@
+"""The paper's figures with matplotlib (headless): Figs. 3, 4, 6, 7, 8 and the batting averages.
+
+Planar arms are drawn in their output plane; 3-D arms in their first two output axes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle
+
+from ..controllability import output_controllability_along
+from ..model import Arm
+from ..simulation import Rollouts
+from ..statistics import error_clouds
+from ..trajectory import Trajectory
+
+#: Colours used throughout sfcore's pictures (matplotlib and meshcat alike).
+COLORS = {
+    "path": "#222222",
+    "glyph": "#e6007e",  # singular-vector glyphs: magenta, which nothing else uses
+    "arm": "#4a6fa5",
+    "ball": "#d62728",
+    "loci": "#1f77b4",
+    "line": "#ff7f0e",
+}
+
+
+def _plane(arm: Arm, points: np.ndarray) -> np.ndarray:
+    """The first two output coordinates of points ``(..., m)``."""
+    return np.asarray(points)[..., :2]
+
+
+def _axes_labels(ax: Axes, arm: Arm) -> None:
+    ax.set_xlabel(f"{arm.axes[0]} [m]")
+    ax.set_ylabel(f"{arm.axes[1]} [m]")
+    ax.set_aspect("equal")
+    ax.grid(True, alpha=0.3)
+
+
+def draw_arm(ax: Axes, arm: Arm, q: np.ndarray, alpha: float = 1.0) -> None:
+    """Draw the arm's links as a polyline from the base through every joint to the tip."""
+    pts = arm.joint_positions(q)[:, list(arm.axes_index)]
+    base = np.zeros((1, arm.m))
+    chain = _plane(arm, np.vstack([base, pts]))
+    ax.plot(chain[:, 0], chain[:, 1], "-o", color=COLORS["arm"], lw=2.5, ms=3, alpha=alpha)
+
+
+def draw_singular_vectors(ax: Axes, arm: Arm, trajectory: Trajectory, times: Sequence[float],
+                          length: float = 0.03, label: bool = True) -> None:
+    """Segments through the end point along ±u_N1, of half-length ``length`` [m]."""
+    idx = trajectory.index_at(np.asarray(times))
+    u1 = output_controllability_along(arm, trajectory.q[idx]).u1
+    for row, k in enumerate(idx):
+        centre, d = _plane(arm, trajectory.p[k]), _plane(arm, u1[row]) * length
+        ax.plot([centre[0] - d[0], centre[0] + d[0]], [centre[1] - d[1], centre[1] + d[1]],
+                color=COLORS["glyph"], lw=2, label="singular vector $u_{N1}$" if (label and row == 0) else None)
+
+
+def draw_ball(ax: Axes, target: np.ndarray, radius: float, ball_radius: float | None = None) -> None:
+    """The ball (filled) and the hit radius (dashed)."""
+    centre = target[:2]
+    if ball_radius:
+        ax.add_patch(Circle(centre, ball_radius, color=COLORS["ball"], alpha=0.6, label="ball"))
+    ax.add_patch(Circle(centre, radius, fill=False, ls="--", color=COLORS["ball"], label="hit radius"))
+
+
+def fig_singular_vectors(arm: Arm, trajectory: Trajectory, times: Sequence[float], title: str) -> Figure:
+    """Figs. 3 and 6: the arm and the singular vectors at a few times along a motion."""
+    fig, ax = plt.subplots(figsize=(5.5, 5))
+    for k in trajectory.index_at(np.asarray(times)):
+        draw_arm(ax, arm, trajectory.q[k], alpha=0.35)
+    path = _plane(arm, trajectory.p)
+    ax.plot(path[:, 0], path[:, 1], color=COLORS["path"], lw=1.5, label="end-point path")
+    dense = np.linspace(0, trajectory.duration, 25)
+    draw_singular_vectors(ax, arm, trajectory, dense, length=0.012, label=False)
+    draw_singular_vectors(ax, arm, trajectory, times)
+    if trajectory.target is not None:
+        ax.plot(*trajectory.target[:2], "x", color=COLORS["ball"], ms=8, label="goal")
+    _axes_labels(ax, arm)
+    ax.set_title(title)
+    ax.legend(loc="lower right", fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def fig_error_clouds(arm: Arm, rollouts: Rollouts, times: Sequence[float], title: str,
+                     half_width: float = 0.06) -> Figure:
+    """Fig. 4: the end-point error samples at each time, with the singular-vector line."""
+    clouds = error_clouds(arm, rollouts, times)
+    fig, axes = plt.subplots(1, len(times), figsize=(2.6 * len(times), 3.3), squeeze=False)
+    for i, ax in enumerate(axes[0]):
+        err = _plane(arm, clouds.errors[:, i]) * 1e3
+        ax.plot(err[:, 0], err[:, 1], "x", color=COLORS["loci"], ms=3, alpha=0.5)
+        d = _plane(arm, clouds.u1[i]) * half_width * 1e3
+        ax.plot([-d[0], d[0]], [-d[1], d[1]], color=COLORS["glyph"], lw=2)
+        ax.set_xlim(-half_width * 1e3, half_width * 1e3)
+        ax.set_ylim(-half_width * 1e3, half_width * 1e3)
+        ax.set_aspect("equal")
+        ax.set_title(f"t = {clouds.times[i]:.2f} s\n{clouds.angle_to_u1[i]:.1f}° to $u_{{N1}}$", fontsize=9)
+        ax.set_xlabel("δx [mm]", fontsize=8)
+        if i == 0:
+            ax.set_ylabel("δy [mm]", fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.grid(True, alpha=0.3)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def fig_loci_and_torque(arm: Arm, rollouts: Rollouts, target: np.ndarray, radius: float, title: str,
+                        max_loci: int = 50, ball_radius: float | None = 0.005) -> Figure:
+    """Figs. 7 and 8: (a) noisy end-point loci around the nominal path, (b) nominal torques."""
+    fig, (ax, ax_tau) = plt.subplots(1, 2, figsize=(10, 4.4))
+    nominal = rollouts.nominal
+    for trial in range(min(max_loci, rollouts.trials)):
+        locus = _plane(arm, rollouts.p[trial])
+        ax.plot(locus[:, 0], locus[:, 1], color=COLORS["loci"], lw=0.6, alpha=0.35,
+                label="noisy loci" if trial == 0 else None)
+    path = _plane(arm, nominal.p)
+    ax.plot(path[:, 0], path[:, 1], color=COLORS["path"], lw=2, label="nominal")
+    draw_ball(ax, np.asarray(target), radius, ball_radius)
+    rate = rollouts.hit_rate(target, radius)
+    ax.set_title(f"(a) end-point loci: hit {100 * rate.rate:.0f} % of {rate.trials}", fontsize=10)
+    _axes_labels(ax, arm)
+    ax.legend(loc="lower right", fontsize=8)
+    for j in range(arm.n):
+        ax_tau.plot(nominal.t, nominal.tau[:, j], lw=1.5, label=f"τ{j + 1}")
+    if nominal.hit_time is not None:
+        ax_tau.axvline(nominal.hit_time, color=COLORS["ball"], ls="--", lw=1, label="hit $t_h$")
+    ax_tau.set_xlabel("t [s]")
+    ax_tau.set_ylabel("nominal torque [N m]")
+    ax_tau.set_title("(b) input torque", fontsize=10)
+    ax_tau.grid(True, alpha=0.3)
+    ax_tau.legend(fontsize=8)
+    fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    return fig
+
+
+def fig_batting_averages(rates: Mapping[str, Any], reference: Mapping[str, float] | None = None) -> Figure:
+    """Bar chart of batting averages with 95 % intervals, beside published values.
+
+    Args:
+        rates: Motion name -> :class:`sfcore.HitRate`.
+        reference: Motion name -> published batting average.
+    """
+    fig, ax = plt.subplots(figsize=(5, 3.6))
+    names = list(rates)
+    x = np.arange(len(names))
+    values = np.array([rates[n].rate for n in names])
+    err = np.clip([[rates[n].rate - rates[n].low for n in names], [rates[n].high - rates[n].rate for n in names]],
+                  0.0, None)
+    ax.bar(x - 0.18, 100 * values, 0.36, yerr=100 * err, capsize=4, color=COLORS["loci"],
+           label=f"sfcore ({rates[names[0]].trials} trials)")
+    if reference:
+        ax.bar(x + 0.18, [100 * reference.get(n, np.nan) for n in names], 0.36, color="#aaaaaa", label="paper")
+    ax.set_xticks(x, [n.replace("_", " ") for n in names])
+    ax.set_ylabel("batting average [%]")
+    ax.set_ylim(0, 105)
+    ax.legend(fontsize=8)
+    ax.grid(True, axis="y", alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def save(fig: Figure, path: Path, formats: Sequence[str] = ("png", "svg"), dpi: int = 110) -> list[Path]:
+    """Save a figure as PNG and SVG next to each other; close it."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    out = []
+    for fmt in formats:
+        target = path.with_suffix("." + fmt)
+        fig.savefig(target, dpi=dpi)
+        out.append(target)
+    plt.close(fig)
+    return out
+
+
+def write_run_figures(arm: Arm, trajectories: Mapping[str, Trajectory], rollouts: Mapping[str, Rollouts],
+                      target: np.ndarray, radius: float, out_dir: Path) -> list[Path]:
+    """The figures of one batch run: singular vectors, loci and torques per motion, batting averages."""
+    written: list[Path] = []
+    for name, trajectory in trajectories.items():
+        end = trajectory.hit_time if trajectory.hit_time is not None else trajectory.duration
+        times = np.linspace(0.0, end, 6)
+        written += save(fig_singular_vectors(arm, trajectory, times, f"{name}: singular vectors"),
+                        out_dir / f"{name}_singular_vectors")
+        written += save(fig_loci_and_torque(arm, rollouts[name], target, radius, name), out_dir / f"{name}_loci")
+    rates = {name: r.hit_rate(target, radius) for name, r in rollouts.items()}
+    written += save(fig_batting_averages(rates), out_dir / "batting_averages")
+    return written
+
+
+def sweep_heatmaps(rows: Sequence[Mapping[str, Any]], keys: Sequence[str], motions: Sequence[str],
+                   out_dir: Path) -> list[Path]:
+    """Heat maps of the batting average over two swept keys, one per motion."""
+    x_key, y_key = keys
+    xs = sorted({row[x_key] for row in rows}, key=float)
+    ys = sorted({row[y_key] for row in rows}, key=float)
+    written = []
+    for motion in motions:
+        grid = np.full((len(ys), len(xs)), np.nan)
+        for row in rows:
+            grid[ys.index(row[y_key]), xs.index(row[x_key])] = row[f"{motion}.batting_average"]
+        fig, ax = plt.subplots(figsize=(5.2, 4.2))
+        image = ax.imshow(100 * grid, origin="lower", cmap="viridis", vmin=0, vmax=100, aspect="auto")
+        ax.set_xticks(range(len(xs)), [f"{x:g}" for x in xs])
+        ax.set_yticks(range(len(ys)), [f"{y:g}" for y in ys])
+        for (i, j), value in np.ndenumerate(grid):
+            if np.isfinite(value):
+                ax.text(j, i, f"{100 * value:.0f}", ha="center", va="center",
+                        color="white" if value < 0.6 else "black", fontsize=8)
+        ax.set_xlabel(x_key)
+        ax.set_ylabel(y_key)
+        ax.set_title(f"batting average of '{motion}' [%]")
+        fig.colorbar(image, ax=ax)
+        fig.tight_layout()
+        written += save(fig, out_dir / f"heatmap_{motion}", formats=("png",))
+    return written

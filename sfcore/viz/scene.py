@@ -1,0 +1,242 @@
+"""The meshcat scene: the arm from its URDF visuals, the path, singular-vector glyphs along it,
+the ball with its hit radius, Monte Carlo loci, and an animation with meshcat's play controls.
+
+Only this module imports meshcat. ``ArmScene.static_html()`` exports one self-contained HTML file
+(meshcat's ``static_html``) that opens in any browser or inline in a notebook.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import html
+import io
+from collections.abc import Sequence
+from pathlib import Path
+
+import meshcat
+import meshcat.geometry as g
+import meshcat.transformations as tf
+import numpy as np
+import pinocchio as pin
+from meshcat.animation import Animation
+from pinocchio.visualize import MeshcatVisualizer
+
+from ..controllability import output_controllability_along
+from ..exceptions import SfcoreError
+from ..model import Arm
+from ..simulation import Rollouts
+from ..trajectory import Trajectory
+from .figures import COLORS
+
+ROOT = "sfcore"
+
+
+def _hex(color: str) -> int:
+    return int(color.lstrip("#"), 16)
+
+
+def _line_segments(starts: np.ndarray, ends: np.ndarray) -> g.PointsGeometry:
+    points = np.empty((2 * len(starts), 3))
+    points[0::2], points[1::2] = starts, ends
+    return g.PointsGeometry(points.T.astype(np.float32))
+
+
+class ArmScene:
+    """A meshcat scene of one arm.
+
+    Args:
+        arm: The arm; its URDF visuals are loaded with Pinocchio (``package://`` URIs resolved
+            through example-robot-data and the URDF's folders), off-chain joints locked as in the arm.
+        visualizer: An existing ``meshcat.Visualizer``; default: start a local meshcat server.
+    """
+
+    def __init__(self, arm: Arm, visualizer: meshcat.Visualizer | None = None):
+        if arm.urdf_path is None:
+            raise SfcoreError("the arm has no URDF file to take visuals from")
+        self.arm = arm
+        if visualizer is None:
+            with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL
+                visualizer = meshcat.Visualizer()
+        self.vis = visualizer
+        self.vis[ROOT].delete()
+        self.vis["/Grid"].set_property("visible", False)  # the arm's own scale is ~0.1-1 m
+        full_visual = pin.buildGeomFromUrdf(arm.full_model, str(arm.urdf_path), pin.GeometryType.VISUAL,
+                                            package_dirs=[str(p) for p in arm.package_dirs])
+        if arm.locked_joints:
+            _, (self.visual_model,) = pin.buildReducedModel(arm.full_model, [full_visual], arm.locked_joints,
+                                                            arm.reference_q)
+        else:
+            self.visual_model = full_visual
+        self.visual_data = self.visual_model.createData()
+        self._viz = MeshcatVisualizer(arm.model, self.visual_model, self.visual_model)
+        self._viz.initViewer(viewer=self.vis)
+        self._viz.loadViewerModel(rootNodeName=f"{ROOT}/arm")
+        self.display(arm.q_home)
+
+    # ------------------------------------------------------------------------- content
+    def display(self, q: np.ndarray) -> None:
+        """Show the arm at posture ``q`` (shape ``(n,)``, plain angles)."""
+        self._viz.display(self.arm.pin_q(self.arm.check_q(q)))
+
+    def _node_transforms(self, q: np.ndarray) -> dict[str, np.ndarray]:
+        data = self.arm.model.createData()
+        pin.forwardKinematics(self.arm.model, data, self.arm.pin_q(q))
+        pin.updateGeometryPlacements(self.arm.model, data, self.visual_model, self.visual_data)
+        out = {}
+        for i, obj in enumerate(self.visual_model.geometryObjects):
+            transform = self.visual_data.oMg[i].homogeneous @ np.diag(np.append(obj.meshScale, 1.0))
+            out[self._viz.getViewerNodeName(obj, pin.GeometryType.VISUAL)] = transform
+        return out
+
+    def add_path(self, trajectory: Trajectory, name: str = "path", color: str = COLORS["path"]) -> None:
+        """The nominal end-point path as a line."""
+        points = self.arm.world_position_batch(trajectory.q)
+        self.vis[f"{ROOT}/{name}"].set_object(
+            g.Line(g.PointsGeometry(points.T.astype(np.float32)), g.LineBasicMaterial(color=_hex(color), linewidth=3))
+        )
+
+    def add_singular_glyphs(self, trajectory: Trajectory, count: int = 16, length: float | None = None,
+                            ellipses: bool = True, until: float | None = None) -> None:
+        """Singular-vector glyphs at ``count`` samples along the path.
+
+        Each glyph is a segment through the end point along ±u_N1 with half-length proportional
+        to σ_N1 (``length`` [m] for the largest σ_N1 on the path; default 8 % of the path's
+        extent); with ``ellipses``, the image of the unit ball under N (all singular values) is
+        drawn too: an ellipse in the output plane for a planar arm, an ellipsoid for a 3-D arm.
+        """
+        end = trajectory.duration if until is None else until
+        idx = trajectory.index_at(np.linspace(0.0, end, count))
+        path = output_controllability_along(self.arm, trajectory.q[idx])
+        centres = self.arm.world_position_batch(trajectory.q[idx])
+        extent = np.ptp(self.arm.world_position_batch(trajectory.q), axis=0).max()
+        length = length if length is not None else 0.08 * max(extent, 0.05)
+        scale = length / path.sigma1.max()
+        half = self.arm.embed(path.u1) * (scale * path.sigma1)[:, None]
+        self.vis[f"{ROOT}/glyphs/u1"].set_object(g.LineSegments(
+            _line_segments(centres - half, centres + half),
+            g.LineBasicMaterial(color=_hex(COLORS["glyph"]), linewidth=4)))
+        if not ellipses:
+            return
+        for k in range(len(idx)):
+            axes = self.arm.embed(path.U[k].T).T * (scale * path.S[k])  # columns: scaled singular vectors
+            node = self.vis[f"{ROOT}/glyphs/ellipse_{k:02d}"]
+            if self.arm.m == 2:
+                angle = np.linspace(0, 2 * np.pi, 49)
+                ring = centres[k] + (np.cos(angle)[:, None] * axes[:, 0] + np.sin(angle)[:, None] * axes[:, 1])
+                node.set_object(g.Line(g.PointsGeometry(ring.T.astype(np.float32)),
+                                       g.LineBasicMaterial(color=_hex(COLORS["glyph"]), opacity=0.5)))
+            else:
+                node.set_object(g.Sphere(1.0), g.MeshLambertMaterial(color=_hex(COLORS["glyph"]), opacity=0.25,
+                                                                     transparent=True))
+                transform = np.eye(4)
+                transform[:3, :3] = axes + 1e-9 * np.eye(3)
+                transform[:3, 3] = centres[k]
+                node.set_transform(transform)
+
+    def add_ball(self, target: np.ndarray, radius: float, ball_radius: float | None = None) -> None:
+        """The ball at ``target`` (output coordinates [m]) and the sphere of the hit radius."""
+        centre = self.arm.embed(np.asarray(target, dtype=float))
+        if ball_radius:
+            self.vis[f"{ROOT}/ball/ball"].set_object(g.Sphere(ball_radius), g.MeshLambertMaterial(color=_hex(COLORS["ball"])))
+            self.vis[f"{ROOT}/ball/ball"].set_transform(tf.translation_matrix(centre))
+        self.vis[f"{ROOT}/ball/hit_radius"].set_object(
+            g.Sphere(radius), g.MeshLambertMaterial(color=_hex(COLORS["ball"]), opacity=0.25, transparent=True))
+        self.vis[f"{ROOT}/ball/hit_radius"].set_transform(tf.translation_matrix(centre))
+
+    def add_loci(self, rollouts: Rollouts, max_trials: int = 40) -> None:
+        """Monte Carlo end-point loci, one thin line per trial."""
+        for trial in range(min(max_trials, rollouts.trials)):
+            points = self.arm.embed(rollouts.p[trial, ::2])
+            self.vis[f"{ROOT}/loci/{trial:03d}"].set_object(
+                g.Line(g.PointsGeometry(points.T.astype(np.float32)),
+                       g.LineBasicMaterial(color=_hex(COLORS["loci"]), opacity=0.35, transparent=True)))
+
+    def add_legend(self, entries: Sequence[tuple[str, str]], position: Sequence[float] = (0.0, -0.15, 0.0),
+                   width: float = 0.2) -> None:
+        """A legend drawn by matplotlib onto a plane in the scene: (label, colour) pairs."""
+        import matplotlib.pyplot as plt
+        from matplotlib.lines import Line2D
+
+        fig = plt.figure(figsize=(2.4, 0.28 * len(entries) + 0.2), dpi=150)
+        fig.legend(handles=[Line2D([], [], color=c, lw=3, label=label) for label, c in entries],
+                   loc="center", frameon=False, fontsize=9)
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format="png", transparent=False, facecolor="white")
+        plt.close(fig)
+        height = width * fig.get_figheight() / fig.get_figwidth()
+        material = g.MeshBasicMaterial(map=g.ImageTexture(image=g.PngImage(buffer.getvalue())))
+        self.vis[f"{ROOT}/legend"].set_object(g.Box([width, height, 1e-4]), material)  # a flat card
+        self.vis[f"{ROOT}/legend"].set_transform(tf.translation_matrix(position))
+
+    def look_at(self, centre: Sequence[float], distance: float, from_above: bool = True) -> None:
+        """Aim meshcat's default camera at ``centre`` [m] from ``distance`` [m]; from above suits
+        planar arms, an oblique view 3-D arms."""
+        self.vis["/Cameras/default"].set_transform(tf.translation_matrix(np.asarray(centre, dtype=float)))
+        # The camera's own frame is three.js's, y up: (x, y, z) here is (x, z, -y) in the world.
+        offset = [0.0, distance, 0.05 * distance] if from_above else [0.7 * distance, 0.5 * distance, 0.7 * distance]
+        self.vis["/Cameras/default/rotated/<object>"].set_property("position", offset)
+
+    def animate(self, trajectory: Trajectory, fps: int = 30, slowdown: float = 4.0) -> None:
+        """An animation of the motion, ``slowdown`` times slower than real time, with play controls."""
+        animation = Animation(default_framerate=fps)
+        times = np.arange(0.0, trajectory.duration * slowdown + 1e-9, 1.0 / fps) / slowdown
+        for frame, k in enumerate(trajectory.index_at(np.minimum(times, trajectory.duration))):
+            with animation.at_frame(self.vis, frame) as f:
+                for node, transform in self._node_transforms(trajectory.q[k]).items():
+                    f[node].set_transform(transform)
+        self.vis.set_animation(animation, play=False)
+
+    # ------------------------------------------------------------------------- export
+    def static_html(self) -> str:
+        """One self-contained HTML page of the scene (meshcat's ``static_html``)."""
+        return self.vis.static_html()
+
+    def save_html(self, path: str | Path) -> Path:
+        """Write :meth:`static_html` to ``path``."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(self.static_html())
+        return path
+
+    def _repr_html_(self) -> str:
+        """Inline display in Jupyter: the static page in an iframe (works without a server)."""
+        page = html.escape(self.static_html())
+        return f'<iframe srcdoc="{page}" style="width: 100%; height: 480px; border: none"></iframe>'
+
+    @property
+    def url(self) -> str:
+        """The live viewer's address (open it in a browser while the scene is alive)."""
+        return str(self.vis.url())
+
+    def close(self) -> None:
+        """Stop the meshcat server this scene started (meshcat 0.3 has no close of its own)."""
+        proc = getattr(self.vis.window, "server_proc", None)
+        if proc is not None and proc.poll() is None:
+            proc.terminate()
+            proc.wait(timeout=10)
+
+
+def scene_for(arm: Arm, trajectory: Trajectory, rollouts: Rollouts | None = None, target: np.ndarray | None = None,
+              radius: float | None = None, ball_radius: float | None = 0.005, glyphs: int = 16,
+              visualizer: meshcat.Visualizer | None = None) -> ArmScene:
+    """A complete scene of one motion: arm, path, glyphs, ball, loci, legend and animation."""
+    scene = ArmScene(arm, visualizer)
+    scene.display(trajectory.q[0])
+    scene.add_path(trajectory)
+    until = trajectory.hit_time
+    scene.add_singular_glyphs(trajectory, count=glyphs, until=until)
+    entries = [("end-point path", COLORS["path"]), ("singular vector u_N1 (length ∝ σ_N1)", COLORS["glyph"])]
+    if target is not None and radius is not None:
+        scene.add_ball(target, radius, ball_radius)
+        entries.append(("ball and hit radius", COLORS["ball"]))
+    if rollouts is not None:
+        scene.add_loci(rollouts)
+        entries.append(("Monte Carlo loci", COLORS["loci"]))
+    reach = np.linalg.norm(arm.world_position_batch(trajectory.q), axis=1).max()
+    scene.add_legend(entries, position=(0.0, -0.5 * reach, 0.0), width=0.5 * reach)
+    points = arm.world_position_batch(trajectory.q)
+    centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
+    centre[:2] *= 0.6  # between the base and the path, so that the whole arm shows
+    scene.look_at(centre, distance=1.5 * reach, from_above=False)
+    scene.animate(trajectory)
+    return scene

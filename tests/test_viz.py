@@ -1,0 +1,104 @@
+"""Figures, the meshcat scene and its static HTML, and a headless-browser screenshot of it."""
+
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import matplotlib.image
+import numpy as np
+import pytest
+
+import sfcore
+from sfcore.experiments import PAPER
+from sfcore.viz import COLORS, scene_for
+from sfcore.viz.paper import write_paper_figures
+
+OUTPUT = Path(__file__).parent / "output"
+
+
+@pytest.fixture(scope="module")
+def paper_figures():
+    return write_paper_figures(OUTPUT / "figures", trials=60, seed=0, html=True)
+
+
+def test_paper_figures_are_written(paper_figures):
+    names = {p.name for p in paper_figures}
+    for stem in ("fig3_line_singular_vectors", "fig4_error_clouds", "fig6_planned_singular_vectors",
+                 "fig7_planned_loci", "fig8_line_loci", "batting_averages"):
+        assert f"{stem}.png" in names and f"{stem}.svg" in names
+    for path in paper_figures:
+        assert path.stat().st_size > 1000
+    image = matplotlib.image.imread(OUTPUT / "figures" / "fig6_planned_singular_vectors.png")
+    assert image.std() > 0.05  # not a blank canvas
+
+
+def test_static_html_is_self_contained(paper_figures):
+    page = (OUTPUT / "figures" / "scene.html").read_text()
+    assert page.lstrip().startswith("<!DOCTYPE html>")
+    assert "MeshCat" in page and "<script src=" not in page  # the viewer is inlined
+    assert "127.0.0.1" not in page and "localhost" not in page  # no live server needed
+
+
+def test_scene_for_a_3d_arm(tmp_path):
+    arm = sfcore.Arm.from_example("ur5")
+    start = arm.position(arm.q_home)
+    plan = sfcore.plan_hitting(arm, start + np.array([0.1, 0.15, -0.05]), q0=arm.q_home)
+    scene = scene_for(arm, plan, target=plan.target, radius=0.008)
+    try:
+        path = scene.save_html(tmp_path / "ur5.html")
+        assert path.stat().st_size > 100_000  # the UR5 meshes are in it
+        assert "html" in scene._repr_html_()
+    finally:
+        scene.close()
+
+
+def test_scene_needs_a_urdf():
+    arm = sfcore.Arm(sfcore.Arm.sr402dd().full_model, axes="xy")
+    with pytest.raises(sfcore.SfcoreError, match="URDF"):
+        sfcore.viz.ArmScene(arm)
+
+
+def _chromium():
+    for name in ("chromium", "chromium-browser", "google-chrome"):
+        if shutil.which(name):
+            return shutil.which(name)
+    return None
+
+
+def test_browser_renders_the_scene(paper_figures):
+    browser = _chromium()
+    if browser is None:
+        if os.environ.get("CI"):
+            pytest.fail("CI must have Chromium: .ci/run installs the Debian package 'chromium'")
+        pytest.skip("no Chromium on this machine (apt-get install chromium)")
+    shot = OUTPUT / "browser" / "scene.png"
+    shot.parent.mkdir(parents=True, exist_ok=True)
+    shot.unlink(missing_ok=True)
+    with tempfile.TemporaryDirectory() as profile:
+        subprocess.run(
+            [browser, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
+             "--disable-background-networking", "--disable-component-update", "--disable-sync",
+             f"--user-data-dir={profile}", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+             "--window-size=900,700", "--virtual-time-budget=10000", f"--screenshot={shot}",
+             (OUTPUT / "figures" / "scene.html").resolve().as_uri()],
+            check=True, capture_output=True, timeout=120,
+        )
+    pixels = (matplotlib.image.imread(shot)[:, :, :3] * 255).astype(int)
+    assert len(np.unique(pixels.reshape(-1, 3), axis=0)) > 50  # WebGL drew a scene, not a blank page
+    glyph = np.array([int(COLORS["glyph"][i:i + 2], 16) for i in (1, 3, 5)])
+    near_glyph = np.abs(pixels - glyph).max(axis=2) < 40
+    assert near_glyph.sum() >= 5, "the singular-vector glyph colour does not appear in the screenshot"
+
+
+def test_sweep_heatmap(tmp_path):
+    from sfcore.viz import sweep_heatmaps
+
+    rows = [{"a": a, "b": b, "m.batting_average": (a + b) / 10} for a in (1, 2) for b in (3, 4)]
+    (path,) = sweep_heatmaps(rows, ["a", "b"], ["m"], tmp_path)
+    assert path.name == "heatmap_m.png" and path.stat().st_size > 1000
+
+
+def test_constants_are_shared(sr402dd):
+    assert PAPER.hit_radius == pytest.approx(0.008)
