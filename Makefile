@@ -11,9 +11,10 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e ".[dev]"
 	touch $(STAMP)
 
-## The main job: the paper's section V hitting experiment (batting averages), 1000 trials.
+## The main job: the paper's section V hitting experiment from its config (batting averages,
+## 1000 trials, figures and the meshcat scene in results/paper_hitting/).
 run: $(STAMP)
-	$(VENV)/bin/sfcore paper
+	$(VENV)/bin/sfcore run configs/paper_hitting.toml
 
 ## The test suite.
 test: $(STAMP)

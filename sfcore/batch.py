@@ -176,10 +176,11 @@ def run_experiment(cfg: ExperimentConfig, out_dir: str | Path | None = None, pro
         write_atomic(out / "config.json", json.dumps(cfg.raw, indent=2))
         if cfg.outputs.arrays:
             buffer = io.BytesIO()
-            np.savez_compressed(buffer, **arrays)
+            np.savez_compressed(buffer, **arrays)  # type: ignore[arg-type]
             write_atomic(out / "arrays.npz", buffer.getvalue())
         if cfg.outputs.figures or cfg.outputs.html:
             _write_views(cfg, arm, trajectories, rollouts_by_motion, target, out)
+        results["elapsed_s"] = time.perf_counter() - started
         write_atomic(out / "results.json", json.dumps(results, indent=2))  # last: marks the run done
     return results
 
@@ -362,7 +363,8 @@ def _run_dask(pending: Iterable[tuple[str, Mapping[str, Any], ExperimentConfig]]
               scheduler: str | Any, run: Callable[..., dict[str, Any]],
               finished: Callable[[str, Mapping[str, Any], Mapping[str, Any]], None], bar: tqdm) -> None:
     try:
-        from distributed import Client, as_completed as dask_completed
+        from distributed import Client
+        from distributed import as_completed as dask_completed
     except ImportError as exc:  # pragma: no cover - dask is a dependency of the cluster extra
         raise ConfigError("a Dask scheduler needs `pip install 'dask[distributed]'`") from exc
     client = scheduler if isinstance(scheduler, Client) else Client(scheduler)

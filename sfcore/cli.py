@@ -1,8 +1,10 @@
 """The ``sfcore`` command line.
 
-``sfcore paper`` runs the paper's section V hitting experiment (the main job),
-``sfcore error-direction`` section III-B, ``sfcore singular`` prints the SR-402DD's singular
-directions along the straight line, and ``sfcore robots`` lists the loadable arms.
+``sfcore run CONFIG`` runs an experiment config (``configs/paper_hitting.toml`` is the paper's
+section V, the main job), ``sfcore sweep`` a grid of them, ``sfcore validate`` checks a config and
+``sfcore show`` prints a finished run. ``sfcore paper``, ``error-direction``, ``singular`` and
+``figures`` are the paper's reference experiments without a config; ``sfcore hit`` plans a hit for
+an example arm; ``sfcore robots`` lists the loadable arms.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 from .exceptions import SfcoreError
 
@@ -87,6 +90,94 @@ def _cmd_figures(args: argparse.Namespace) -> None:
     print(f"{len(written)} files in {time.perf_counter() - start:.1f} s")
 
 
+def _load(args: argparse.Namespace):  # noqa: ANN202
+    from .config import load_config
+
+    cfg = load_config(args.config)
+    overrides = {}
+    if getattr(args, "trials", None) is not None:
+        overrides["simulation.trials"] = args.trials
+    if getattr(args, "seed", None) is not None:
+        overrides["noise.seed"] = args.seed
+    return cfg.with_overrides(overrides) if overrides else cfg
+
+
+def _cmd_run(args: argparse.Namespace) -> None:
+    from .batch import format_results, run_experiment
+
+    cfg = _load(args)
+    out = Path(args.out) if args.out else Path("results") / cfg.name
+    results = run_experiment(cfg, out, progress=None if not args.json else False)
+    if args.json:
+        print(json.dumps(results, indent=2))
+    else:
+        print(format_results(results))
+        print(f"\nresults in {out}/ ({results['elapsed_s']:.1f} s)")
+
+
+def _parse_sets(items: list[str]) -> dict[str, list]:
+    from .config import ConfigError, parse_value
+
+    grid: dict[str, list] = {}
+    for item in items:
+        key, sep, values = item.partition("=")
+        if not sep or not key or not values:
+            raise ConfigError(f"--set {item!r} should look like KEY=V1,V2,... e.g. motions.planned.k_s=10,35")
+        grid[key.strip()] = [parse_value(v.strip()) for v in _split_values(values)]
+    return grid
+
+
+def _split_values(text: str) -> list[str]:
+    """Split on commas that are not inside brackets, so that vectors can be swept."""
+    parts, depth, current = [], 0, ""
+    for char in text:
+        depth += char == "["
+        depth -= char == "]"
+        if char == "," and depth == 0:
+            parts.append(current)
+            current = ""
+        else:
+            current += char
+    return [*parts, current]
+
+
+def _cmd_sweep(args: argparse.Namespace) -> None:
+    from .batch import sweep
+
+    cfg = _load(args)
+    grid = _parse_sets(args.set)
+    out = Path(args.out) if args.out else Path("results") / f"{cfg.name}_sweep"
+    result = sweep(cfg, grid, out, workers=args.workers, scheduler=args.scheduler)
+    if args.json:
+        print(json.dumps({"table": str(result.table), "ran": result.ran, "skipped": result.skipped,
+                          "rows": result.rows}, indent=2))
+        return
+    keys = list(grid)
+    metrics = [k for k in result.rows[0] if k.endswith(".batting_average")] if result.rows else []
+    print("  ".join(f"{k:>22}" for k in keys + metrics))
+    for row in result.rows:
+        cells = [f"{row[k]!s:>22}" for k in keys] + [f"{100 * row[k]:21.1f}%" for k in metrics]
+        print("  ".join(cells))
+    print(f"\n{result.ran} cases run, {result.skipped} already done; table {result.table}")
+
+
+def _cmd_validate(args: argparse.Namespace) -> None:
+    from .batch import build_arm, task_points
+
+    cfg = _load(args)
+    arm = build_arm(cfg)
+    _, start, target = task_points(cfg, arm)
+    print(f"{args.config}: valid. {arm} start {start.round(4).tolist()} target {target.round(4).tolist()}, "
+          f"motions {[m.name for m in cfg.motions]}, {cfg.simulation.trials} trials; sha256 {cfg.digest()[:12]}")
+
+
+def _cmd_show(args: argparse.Namespace) -> None:
+    from .batch import format_results, load_results
+
+    results = load_results(args.result_dir)
+    print(json.dumps(results, indent=2) if args.json else format_results(results))
+
+
 def _cmd_robots(args: argparse.Namespace) -> None:
     from .robots import EXAMPLE_ARMS
 
@@ -132,6 +223,31 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
     p.add_argument("--no-html", action="store_true", help="skip the meshcat scene")
     p.set_defaults(func=_cmd_figures)
+    p = sub.add_parser("run", help="run an experiment config (plan, Monte Carlo, results folder)")
+    p.add_argument("config", help="a TOML experiment config, e.g. configs/paper_hitting.toml")
+    p.add_argument("--out", help="result folder (default results/<name>)")
+    p.add_argument("--trials", type=int, help="override simulation.trials")
+    p.add_argument("--seed", type=int, help="override noise.seed")
+    p.add_argument("--json", action="store_true", help="print results.json instead of a table")
+    p.set_defaults(func=_cmd_run)
+    p = sub.add_parser("sweep", help="run a config over a grid of keys, resumably, in parallel")
+    p.add_argument("config", help="the base TOML config")
+    p.add_argument("--set", action="append", required=True, metavar="KEY=V1,V2,...",
+                   help="a dotted key and the values to sweep; repeat for a grid")
+    p.add_argument("--out", help="sweep folder (default results/<name>_sweep)")
+    p.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
+    p.add_argument("--scheduler", help="a Dask scheduler address, tcp://HOST:PORT, instead of local processes")
+    p.add_argument("--trials", type=int, help="override simulation.trials")
+    p.add_argument("--seed", type=int, help="override noise.seed")
+    p.add_argument("--json", action="store_true", help="print the rows as JSON")
+    p.set_defaults(func=_cmd_sweep)
+    p = sub.add_parser("validate", help="check a config and the task it describes")
+    p.add_argument("config")
+    p.set_defaults(func=_cmd_validate)
+    p = sub.add_parser("show", help="print the results of a finished run")
+    p.add_argument("result_dir")
+    p.add_argument("--json", action="store_true", help="print results.json")
+    p.set_defaults(func=_cmd_show)
     p = sub.add_parser("robots", help="list the arms loadable by name")
     p.set_defaults(func=_cmd_robots)
     return parser
@@ -140,7 +256,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``sfcore`` console script."""
     args = build_parser().parse_args(argv)
-    if getattr(args, "trials", 1) < 1:
+    if getattr(args, "trials", None) is not None and args.trials < 1:
         print("sfcore: error: --trials must be a positive integer", file=sys.stderr)
         return 2
     try:

@@ -15,11 +15,12 @@ import copy
 import hashlib
 import json
 import math
-import tomllib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+import tomllib
 
 from .exceptions import SfcoreError
 
@@ -441,7 +442,8 @@ def set_dotted(data: dict[str, Any], dotted: str, value: Any, path: Path | None 
 
 def parse_value(text: str) -> Any:
     """Parse one ``--set`` value as TOML (``20``, ``1e-3``, ``true``, ``[1, 2]``, ``"rk4"``);
-    a bare word that is not TOML is taken as a string."""
+    a bare word that is not TOML is taken as a string.
+    """
     try:
         return tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:

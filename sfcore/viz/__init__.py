@@ -1,5 +1,6 @@
 """Pictures: matplotlib figures of the paper and the meshcat scene. The only package that
-imports matplotlib or meshcat."""
+imports matplotlib or meshcat.
+"""
 
 from .figures import (
     COLORS,

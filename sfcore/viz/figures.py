@@ -52,7 +52,7 @@ def draw_arm(ax: Axes, arm: Arm, q: np.ndarray, alpha: float = 1.0) -> None:
     ax.plot(chain[:, 0], chain[:, 1], "-o", color=COLORS["arm"], lw=2.5, ms=3, alpha=alpha)
 
 
-def draw_singular_vectors(ax: Axes, arm: Arm, trajectory: Trajectory, times: Sequence[float],
+def draw_singular_vectors(ax: Axes, arm: Arm, trajectory: Trajectory, times: Sequence[float] | np.ndarray,
                           length: float = 0.03, label: bool = True) -> None:
     """Segments through the end point along ±u_N1, of half-length ``length`` [m]."""
     idx = trajectory.index_at(np.asarray(times))
@@ -65,13 +65,13 @@ def draw_singular_vectors(ax: Axes, arm: Arm, trajectory: Trajectory, times: Seq
 
 def draw_ball(ax: Axes, target: np.ndarray, radius: float, ball_radius: float | None = None) -> None:
     """The ball (filled) and the hit radius (dashed)."""
-    centre = target[:2]
+    centre = (float(target[0]), float(target[1]))
     if ball_radius:
         ax.add_patch(Circle(centre, ball_radius, color=COLORS["ball"], alpha=0.6, label="ball"))
     ax.add_patch(Circle(centre, radius, fill=False, ls="--", color=COLORS["ball"], label="hit radius"))
 
 
-def fig_singular_vectors(arm: Arm, trajectory: Trajectory, times: Sequence[float], title: str) -> Figure:
+def fig_singular_vectors(arm: Arm, trajectory: Trajectory, times: Sequence[float] | np.ndarray, title: str) -> Figure:
     """Figs. 3 and 6: the arm and the singular vectors at a few times along a motion."""
     fig, ax = plt.subplots(figsize=(5.5, 5))
     for k in trajectory.index_at(np.asarray(times)):
@@ -90,7 +90,7 @@ def fig_singular_vectors(arm: Arm, trajectory: Trajectory, times: Sequence[float
     return fig
 
 
-def fig_error_clouds(arm: Arm, rollouts: Rollouts, times: Sequence[float], title: str,
+def fig_error_clouds(arm: Arm, rollouts: Rollouts, times: Sequence[float] | np.ndarray, title: str,
                      half_width: float = 0.06) -> Figure:
     """Fig. 4: the end-point error samples at each time, with the singular-vector line."""
     clouds = error_clouds(arm, rollouts, times)

@@ -137,7 +137,8 @@ class ArmScene:
         """The ball at ``target`` (output coordinates [m]) and the sphere of the hit radius."""
         centre = self.arm.embed(np.asarray(target, dtype=float))
         if ball_radius:
-            self.vis[f"{ROOT}/ball/ball"].set_object(g.Sphere(ball_radius), g.MeshLambertMaterial(color=_hex(COLORS["ball"])))
+            ball = g.MeshLambertMaterial(color=_hex(COLORS["ball"]))
+            self.vis[f"{ROOT}/ball/ball"].set_object(g.Sphere(ball_radius), ball)
             self.vis[f"{ROOT}/ball/ball"].set_transform(tf.translation_matrix(centre))
         self.vis[f"{ROOT}/ball/hit_radius"].set_object(
             g.Sphere(radius), g.MeshLambertMaterial(color=_hex(COLORS["ball"]), opacity=0.25, transparent=True))
@@ -170,7 +171,8 @@ class ArmScene:
 
     def look_at(self, centre: Sequence[float], distance: float, from_above: bool = True) -> None:
         """Aim meshcat's default camera at ``centre`` [m] from ``distance`` [m]; from above suits
-        planar arms, an oblique view 3-D arms."""
+        planar arms, an oblique view 3-D arms.
+        """
         self.vis["/Cameras/default"].set_transform(tf.translation_matrix(np.asarray(centre, dtype=float)))
         # The camera's own frame is three.js's, y up: (x, y, z) here is (x, z, -y) in the world.
         offset = [0.0, distance, 0.05 * distance] if from_above else [0.7 * distance, 0.5 * distance, 0.7 * distance]

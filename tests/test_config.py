@@ -1,0 +1,93 @@
+"""Experiment configs: loading, validation errors, overrides."""
+
+from pathlib import Path
+
+import pytest
+
+from sfcore.config import (
+    ConfigError,
+    ConfigSyntaxError,
+    ConfigTypeError,
+    ConfigValueError,
+    MissingConfigKeyError,
+    UnknownConfigKeyError,
+    load_config,
+    parse_value,
+)
+
+CONFIGS = Path(__file__).parent.parent / "configs"
+BASE = (CONFIGS / "paper_hitting.toml").read_text()
+
+
+def write(tmp_path, text):
+    path = tmp_path / "exp.toml"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("path", sorted(CONFIGS.glob("*.toml")), ids=lambda p: p.name)
+def test_shipped_configs_load(path):
+    cfg = load_config(path)
+    assert cfg.motions and cfg.simulation.trials >= 1
+    assert len(cfg.digest()) == 64
+
+
+def test_defaults_and_values():
+    cfg = load_config(CONFIGS / "paper_hitting.toml")
+    planned = cfg.motions[0]
+    assert (planned.k_s, planned.k_h, planned.k_d, planned.k_d_after) == (35.0, 75.0, 30.0, 40.0)
+    assert cfg.task.hit_radius == pytest.approx(0.008)
+    assert cfg.noise.variance == (25.0, 25.0)
+    assert cfg.reference["batting_average"]["straight_line"] == 0.36
+
+
+def test_overrides_revalidate_and_change_the_digest():
+    cfg = load_config(CONFIGS / "paper_hitting.toml")
+    other = cfg.with_overrides({"motions.planned.k_s": 20, "simulation.trials": 10})
+    assert other.motions[0].k_s == 20.0 and other.simulation.trials == 10
+    assert other.digest() != cfg.digest()
+    assert cfg.with_overrides({}).digest() == cfg.digest()
+    with pytest.raises(UnknownConfigKeyError, match="k_q"):
+        cfg.with_overrides({"motions.planned.k_q": 1})
+    with pytest.raises(ConfigValueError, match="k_s must be >= 0"):
+        cfg.with_overrides({"motions.planned.k_s": -1})
+
+
+def test_parse_value():
+    assert parse_value("20") == 20 and parse_value("1e-3") == 1e-3
+    assert parse_value("true") is True and parse_value("[1, 2]") == [1, 2] and parse_value("rk4") == "rk4"
+
+
+BAD = [
+    ("syntax", BASE.replace("[noise]", "[noise"), ConfigSyntaxError, "not valid TOML"),
+    ("unknown section", BASE + "\n[extras]\nx = 1\n", UnknownConfigKeyError, r"\[extras\] is not a known section"),
+    ("unknown key", BASE.replace("seed = 0", "seed = 0\nsed = 1"), UnknownConfigKeyError, r"\[noise\] sed"),
+    ("wrong type", BASE.replace("trials = 1000", 'trials = "many"'), ConfigTypeError, "simulation.trials should be an integer"),
+    ("out of range", BASE.replace("trials = 1000", "trials = 0"), ConfigValueError, "simulation.trials must be between"),
+    ("bad choice", BASE.replace('integrator = "euler"', 'integrator = "verlet"'), ConfigValueError, r"one of \['euler', 'rk4'\]"),
+    ("missing key", BASE.replace('kind = "straight_line"', ""), MissingConfigKeyError, "motions.straight_line.kind is required"),
+    ("missing section", BASE.replace("[noise]", "[noise_]"), UnknownConfigKeyError, "noise_"),
+    ("vector length", BASE.replace("target = [0.30, 0.20]", "target = [0.3, 0.2, 0.1]"), ConfigValueError,
+     "task.target has 3 entries"),
+    ("unknown robot", BASE.replace('example = "sr402dd"', 'example = "sr999"'), ConfigValueError, "not a known arm"),
+    ("two robots", BASE.replace('example = "sr402dd"', 'example = "sr402dd"\nurdf = "x.urdf"'), ConfigValueError,
+     "exactly one of example"),
+    ("negative variance", BASE.replace("variance = [25.0, 25.0]", "variance = [-1.0]"), ConfigValueError, ">= 0"),
+    ("bad axes", BASE.replace('axes = "xy"', 'axes = "xq"'), ConfigValueError, "subset of 'xyz'"),
+    ("nan", BASE.replace("duration = 0.4 ", "duration = nan "), ConfigValueError, "finite"),
+    ("motions not tables", BASE.replace("[motions.planned]", "[motions]\nplanned = 3\n[motions.x]"), ConfigTypeError,
+     "one table per motion"),
+]
+
+
+@pytest.mark.parametrize(("name", "text", "error", "match"), BAD, ids=[b[0] for b in BAD])
+def test_bad_configs(tmp_path, name, text, error, match):
+    path = write(tmp_path, text)
+    with pytest.raises(error, match=match) as info:
+        load_config(path)
+    assert str(path) in str(info.value)  # every message names the file
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(ConfigError, match="does not exist"):
+        load_config(tmp_path / "nope.toml")
