@@ -30,7 +30,7 @@ def write_paper_figures(out_dir: str | Path, trials: int = 500, seed: int = 0, h
     line, plan = reference_line(arm), reference_plan(arm)
     target = np.asarray(PAPER.ph)
     written = []
-    fig3 = fig_singular_vectors(arm, line, (0.0, *PAPER.sample_times), "Fig. 3: singular vectors along the straight line")
+    fig3 = fig_singular_vectors(arm, line, (0.0, *PAPER.sample_times), "Fig. 3: singular vectors, straight line")
     written += save(fig3, out / "fig3_line_singular_vectors")
     direction = monte_carlo(arm, line, PAPER.noise_var_direction, trials, seed=seed, progress=False)
     written += save(fig_error_clouds(arm, direction, PAPER.sample_times,
