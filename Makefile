@@ -3,7 +3,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: run test lint bench clean
+.PHONY: run test lint figures docs-figures bench clean
 
 $(STAMP): pyproject.toml
 	python3 -m venv $(VENV)
@@ -18,11 +18,19 @@ run: $(STAMP)
 
 ## The test suite.
 test: $(STAMP)
-	MPLBACKEND=Agg $(PY) -m pytest
+	MPLBACKEND=Agg $(PY) -m pytest --nbmake tests notebooks
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check sfcore tests benchmarks
 	$(VENV)/bin/mypy sfcore
+
+## The paper's figures and the meshcat scene (results/figures); `make docs-figures` refreshes the README's.
+figures: $(STAMP)
+	$(VENV)/bin/sfcore figures --out results/figures
+
+docs-figures: $(STAMP)
+	$(VENV)/bin/sfcore figures --out results/docs-figures --no-html
+	mkdir -p docs/figures && cp results/docs-figures/*.png docs/figures/
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_monte_carlo.py

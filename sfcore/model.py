@@ -625,7 +625,8 @@ class Arm:
         count = q.shape[0]
         pos = np.zeros((count, 3))
         rot = np.broadcast_to(np.eye(3), (count, 3, 3))
-        for joint in self._chain:
+        *inner, last = self._chain
+        for joint in inner:
             # products with constants as one GEMM/GEMV over the stacked rows
             pos += (rot.reshape(-1, 3) @ joint.translation).reshape(count, 3)
             rot = (rot.reshape(-1, 3) @ joint.rotation).reshape(count, 3, 3)
@@ -640,7 +641,16 @@ class Arm:
                 rot = turned
             else:
                 pos += rot[:, :, 2] * angle
-        pos += (rot.reshape(-1, 3) @ self._tip_offset).reshape(count, 3)
+        # The last joint only moves the tip offset t: rot R_z(θ) t needs no new rotation.
+        pos += (rot.reshape(-1, 3) @ last.translation).reshape(count, 3)
+        rot = (rot.reshape(-1, 3) @ last.rotation).reshape(count, 3, 3)
+        t = self._tip_offset
+        angle = q[:, last.index, None]
+        if last.revolute:
+            c, s = np.cos(angle), np.sin(angle)
+            pos += rot[:, :, 0] * (c * t[0] - s * t[1]) + rot[:, :, 1] * (s * t[0] + c * t[1]) + rot[:, :, 2] * t[2]
+        else:
+            pos += (rot.reshape(-1, 3) @ t).reshape(count, 3) + rot[:, :, 2] * angle
         return pos.reshape(lead + (3,))
 
     def position_batch(self, q: np.ndarray) -> np.ndarray:

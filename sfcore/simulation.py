@@ -227,8 +227,8 @@ def _integrate(arm: Arm, trajectory: Trajectory, w: np.ndarray, hold: int, integ
     for k in range(trajectory.n_samples - 1):
         tau = w[k // hold] + trajectory.tau[k]
         if integrator == "euler":
-            v = v + dt * fd(q, v, tau, check=False)
-            q = q + dt * v
+            v += dt * fd(q, v, tau, check=False)
+            q += dt * v
         else:
             a1 = fd(q, v, tau, check=False)
             q2, v2 = q + 0.5 * dt * v, v + 0.5 * dt * a1
