@@ -178,6 +178,35 @@ def _cmd_show(args: argparse.Namespace) -> None:
     print(json.dumps(results, indent=2) if args.json else format_results(results))
 
 
+def _cmd_predict(args: argparse.Namespace) -> None:
+    from .experiments import batting_prediction_cases, format_prediction_rows, prediction_validation
+
+    print(f"Predicted / Monte Carlo error covariance, SR-402DD, {args.trials} trials, seed {args.seed}")
+    print("(ratios of variances along the principal axis and across it; angle between principal axes)")
+    print(format_prediction_rows(prediction_validation(args.trials, args.seed)))
+    print(f"\nPredicted and Monte Carlo batting averages ({args.batting_trials} trials, hit radius 8 mm)")
+    print(f"{'case':34}{'linear':>9}{'unscented':>11}  Monte Carlo")
+    for case in batting_prediction_cases(args.batting_trials, args.seed):
+        print(f"{case.case:34}{100 * case.predicted_linear:8.1f}%{100 * case.predicted_unscented:10.1f}%  "
+              f"{case.monte_carlo}")
+
+
+def _cmd_tune(args: argparse.Namespace) -> None:
+    from .config import parse_value
+    from .tuning import tune_gains
+
+    cfg = _load(args)
+    overrides = {}
+    for item in args.set or []:
+        key, _, value = item.partition("=")
+        overrides[key.strip()] = parse_value(value.strip())
+    if overrides:
+        cfg = cfg.with_overrides(overrides)
+    result = tune_gains(cfg, motion=args.motion, generations=args.generations, population=args.population,
+                        method=args.method, seed=args.search_seed)
+    print(result.format())
+
+
 def _cmd_robots(args: argparse.Namespace) -> None:
     from .robots import EXAMPLE_ARMS
 
@@ -248,6 +277,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("result_dir")
     p.add_argument("--json", action="store_true", help="print results.json")
     p.set_defaults(func=_cmd_show)
+    p = sub.add_parser("predict", help="predicted error covariance and batting averages against Monte Carlo")
+    p.add_argument("--trials", type=int, default=2000, help="Monte Carlo trials of the covariance check (default 2000)")
+    p.add_argument("--batting-trials", type=int, default=1000, help="Monte Carlo trials per batting case (default 1000)")
+    p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
+    p.set_defaults(func=_cmd_predict)
+    p = sub.add_parser("tune", help="search the planner's gains for the highest predicted batting average")
+    p.add_argument("config", help="a config with a potential_field motion")
+    p.add_argument("--motion", help="the motion to tune (default: the first potential_field one)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a config key, e.g. noise.variance=[100,100]")
+    p.add_argument("--generations", type=int, default=8, help="differential-evolution generations (default 8)")
+    p.add_argument("--population", type=int, default=6, help="population multiplier (default 6)")
+    p.add_argument("--method", choices=("unscented", "linear"), default="unscented", help="prediction method")
+    p.add_argument("--search-seed", type=int, default=0, help="seed of the search (default 0)")
+    p.add_argument("--trials", type=int, help="Monte Carlo trials of the confirmation")
+    p.add_argument("--seed", type=int, help="override noise.seed")
+    p.set_defaults(func=_cmd_tune)
     p = sub.add_parser("robots", help="list the arms loadable by name")
     p.set_defaults(func=_cmd_robots)
     return parser

@@ -180,3 +180,94 @@ def hitting_study(trials: int = 1000, counts: tuple[int, ...] = (50,), seed: int
                                integrator=integrator, progress=progress)
         reports.append(_report(name, arm, rollouts, counts, setup))
     return HittingReport(reports[0], reports[1], seed, integrator, setup)
+
+
+@dataclass(frozen=True)
+class PredictionRow:
+    """Predicted against Monte Carlo error at one time of one motion (variances in m^2)."""
+
+    motion: str
+    time: float
+    mc_major: float
+    mc_minor: float
+    linear_major: float
+    linear_minor: float
+    unscented_major: float
+    unscented_minor: float
+    angle_linear: float  # [deg] between the principal axes
+    angle_unscented: float
+
+
+def prediction_validation(trials: int = 2000, seed: int = 0, setup: PaperSetup = PAPER) -> list[PredictionRow]:
+    """Predicted (linear and unscented) against Monte Carlo covariance along the section III-B
+    line (9 N^2m^2) and the section V planned path (25 N^2m^2)."""
+    from .prediction import propagate_covariance
+    from .statistics import line_angle
+
+    arm = Arm.sr402dd()
+    rows = []
+    cases = (("line, 9 N^2m^2", reference_line(arm, setup), setup.noise_var_direction),
+             ("planned, 25 N^2m^2", reference_plan(arm, setup), setup.noise_var_hitting))
+    for name, trajectory, variance in cases:
+        rollouts = monte_carlo(arm, trajectory, variance, trials, seed=seed, progress=False)
+        linear = propagate_covariance(arm, trajectory, variance, method="linear")
+        unscented = propagate_covariance(arm, trajectory, variance, method="unscented")
+        times = np.round(np.arange(0.05, min(0.4, trajectory.duration) + 1e-9, 0.05), 3)
+        for time, k in zip(times, trajectory.index_at(times)):
+            mc_val, mc_vec = np.linalg.eigh(np.cov((rollouts.p[:, k] - trajectory.p[k]).T))
+            lin_val, lin_vec = np.linalg.eigh(linear.covariance[k])
+            uns_val, uns_vec = np.linalg.eigh(unscented.covariance[k])
+            rows.append(PredictionRow(name, float(time), mc_val[-1], mc_val[0], lin_val[-1], lin_val[0],
+                                      uns_val[-1], uns_val[0], float(line_angle(mc_vec[:, -1], lin_vec[:, -1])),
+                                      float(line_angle(mc_vec[:, -1], uns_vec[:, -1]))))
+    return rows
+
+
+def format_prediction_rows(rows: list[PredictionRow]) -> str:
+    """The validation table: variance ratios predicted / Monte Carlo and axis angles."""
+    lines = [f"{'motion':20}{'t [s]':>6}{'MC major std':>14}{'major ratio':>13}{'minor ratio':>13}"
+             f"{'major ratio':>13}{'minor ratio':>13}{'angle':>8}{'angle':>8}",
+             f"{'':20}{'':>6}{'[mm]':>14}{'linear':>13}{'linear':>13}{'unscented':>13}{'unscented':>13}"
+             f"{'lin':>8}{'uns':>8}"]
+    for r in rows:
+        lines.append(f"{r.motion:20}{r.time:6.2f}{1e3 * np.sqrt(r.mc_major):14.2f}{r.linear_major / r.mc_major:13.3f}"
+                     f"{r.linear_minor / r.mc_minor:13.3f}{r.unscented_major / r.mc_major:13.3f}"
+                     f"{r.unscented_minor / r.mc_minor:13.3f}{r.angle_linear:7.2f}°{r.angle_unscented:7.2f}°")
+    return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class BattingPrediction:
+    """Predicted against Monte Carlo batting average for one case."""
+
+    case: str
+    predicted_linear: float
+    predicted_unscented: float
+    monte_carlo: HitRate
+
+
+def batting_prediction_cases(trials: int = 1000, seed: int = 0,
+                             setup: PaperSetup = PAPER) -> list[BattingPrediction]:
+    """Predicted and Monte Carlo batting averages: both motions of section V, and planned
+    motions with other gains (cases of the gain sweep) and other noise levels."""
+    from .planning import Gains
+    from .prediction import predicted_hit_probability, propagate_covariance
+
+    arm = Arm.sr402dd()
+    after = TABLE_I.after
+    cases: list[tuple[str, Trajectory, float]] = [
+        ("section V planned (Table I)", reference_plan(arm, setup), setup.noise_var_hitting),
+        ("section V straight line", reference_line(arm, setup), setup.noise_var_hitting),
+    ]
+    for k_s, k_h in ((0.0, 75.0), (10.0, 60.0), (10.0, 100.0), (20.0, 40.0), (0.0, 40.0)):
+        gains = PlannerGains(Gains(k_s, k_h, 30.0), after)
+        cases.append((f"planned k_s={k_s:g} k_h={k_h:g}", reference_plan(arm, setup, gains), setup.noise_var_hitting))
+    cases.append(("section V planned, 100 N^2m^2", reference_plan(arm, setup), 100.0))
+    cases.append(("straight line, 9 N^2m^2", reference_line(arm, setup), 9.0))
+    out = []
+    for name, trajectory, variance in cases:
+        rollouts = monte_carlo(arm, trajectory, variance, trials, seed=seed, progress=False)
+        predicted = [predicted_hit_probability(trajectory, propagate_covariance(arm, trajectory, variance, method=m),
+                                               setup.ph, setup.hit_radius) for m in ("linear", "unscented")]
+        out.append(BattingPrediction(name, predicted[0], predicted[1], rollouts.hit_rate(setup.ph, setup.hit_radius)))
+    return out

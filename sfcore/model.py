@@ -564,6 +564,20 @@ class Arm:
         tau = self.check_q(tau, "tau")
         return pin.aba(self.model, self.data, self.pin_q(q), v, tau).copy()
 
+    def forward_dynamics_derivatives(self, q: object, v: object, tau: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Partial derivatives of the ABA accelerations, from Pinocchio's ABA derivatives.
+
+        Returns:
+            ``(da/dq, da/dv, da/dtau = M^-1)``, each shape ``(n, n)`` [1/s^2, 1/s, 1/(kg m^2)];
+            ``da/dq`` is with respect to the plain joint angles (Pinocchio's tangent space).
+        """
+        q = self.check_q(q)
+        v = self.check_q(v, "v")
+        tau = self.check_q(tau, "tau")
+        da_dq, da_dv, m_inv = pin.computeABADerivatives(self.model, self.data, self.pin_q(q), v, tau)
+        m_inv = np.triu(m_inv) + np.triu(m_inv, 1).T  # Pinocchio may fill only the upper triangle
+        return np.array(da_dq), np.array(da_dv), m_inv
+
     def inverse_dynamics(self, q: object, v: object, a: object) -> np.ndarray:
         """Joint torques tau = M a + h + g of eq. (1) by RNEA; shape ``(n,)`` [N m]."""
         q = self.check_q(q)

@@ -32,6 +32,9 @@ STATUS_NOT_REACHED = "not_reached"  # the time limit passed before the hit
 STATUS_NOT_STOPPED = "not_stopped"  # hit, but still moving at the time limit
 STATUS_JOINT_LIMIT = "joint_limit"  # a joint crossed its limit
 
+#: Sources of the direction of f_s.
+DIRECTIONS = ("N", "gramian", "propagated")
+
 
 @dataclass(frozen=True)
 class Gains:
@@ -105,6 +108,9 @@ def plan_hitting(
     null_damping: float = 1.0,
     gravity_compensation: bool = True,
     block_normalized: bool = False,
+    direction: str = "N",
+    gramian_horizon: float = 0.1,
+    noise_var: float | np.ndarray = 1.0,
 ) -> Trajectory:
     """Plan a hitting motion with the potential field of eq. (14)-(18).
 
@@ -136,6 +142,13 @@ def plan_hitting(
         gravity_compensation: Add ``g(q)`` to the torque.
         block_normalized: Take ``u_N1`` from the block-normalised N (see
             :mod:`sfcore.controllability`).
+        direction: Where the direction of ``f_s`` comes from: ``"N"`` (the paper: ``u_N1`` of
+            eq. 7), ``"gramian"`` (principal direction of the output Gramian over
+            ``gramian_horizon``) or ``"propagated"`` (principal axis of the end-point error
+            covariance predicted along the motion so far, for noise of variance ``noise_var``;
+            ``u_N1`` until that covariance is non-zero). See :mod:`sfcore.prediction`.
+        gramian_horizon: Horizon of the Gramian [s].
+        noise_var: Noise variance for ``"propagated"`` [N^2 m^2]; only its ratios between joints matter.
 
     Raises:
         UnreachableError: The target or start is out of reach (found by inverse kinematics).
@@ -158,6 +171,12 @@ def plan_hitting(
     except IKConvergenceError:
         pass  # slow convergence is no proof that the target is out of reach
 
+    if direction not in DIRECTIONS:
+        raise InvalidInputError(f"direction should be one of {DIRECTIONS}, got {direction!r}")
+    from ..prediction import _euler_jacobian, gramian_direction
+
+    variance = np.broadcast_to(np.asarray(noise_var, dtype=float), (arm.n,))
+    error_cov = np.zeros((3 * arm.n, 3 * arm.n))  # of (q, v, held noise), for "propagated"
     v = np.zeros(arm.n)
     radius = 0.5 * target_diameter
     lower, upper = arm.lower_limits, arm.upper_limits
@@ -180,8 +199,13 @@ def plan_hitting(
             rows.append((q, v, np.zeros(arm.n), np.zeros(arm.n), p, p_dot))
             break
         phase = gains.before if hit_step is None else gains.after
-        u1 = output_controllability(arm, q, block_normalized=block_normalized,
-                                    on_singular="ignore").u1
+        if direction == "gramian":
+            u1 = gramian_direction(arm, q, gramian_horizon)
+        else:
+            u1 = output_controllability(arm, q, block_normalized=block_normalized, on_singular="ignore").u1
+            p_cov = jac @ error_cov[: arm.n, : arm.n] @ jac.T
+            if direction == "propagated" and np.trace(p_cov) > 0:
+                u1 = np.linalg.eigh(p_cov)[1][:, -1]
         tau = jac.T @ virtual_force(p, p_dot, target, u1, phase)
         if gravity_compensation:
             tau = tau + arm.gravity(q)
@@ -190,6 +214,12 @@ def plan_hitting(
             tau = tau - null_damping * null_t @ v
         a = arm.forward_dynamics(q, v, tau)
         rows.append((q, v, a, tau, p, p_dot))
+        if direction == "propagated":
+            error_cov[2 * arm.n:, :] = 0.0
+            error_cov[:, 2 * arm.n:] = 0.0
+            error_cov[2 * arm.n:, 2 * arm.n:] = np.diag(variance)
+            step = _euler_jacobian(arm, q, v, tau, dt)
+            error_cov = step @ error_cov @ step.T
         if k == max_steps:
             status = STATUS_NOT_REACHED if hit_step is None else STATUS_NOT_STOPPED
             break
@@ -206,7 +236,8 @@ def plan_hitting(
     params = {"gains": {"before": asdict(gains.before), "after": asdict(gains.after)},
               "target_diameter": target_diameter, "stop_speed": stop_speed,
               "time_limit": time_limit, "null_damping": null_damping,
-              "gravity_compensation": gravity_compensation, "block_normalized": block_normalized}
+              "gravity_compensation": gravity_compensation, "block_normalized": block_normalized,
+              "direction": direction, "gramian_horizon": gramian_horizon}
     return Trajectory(
         t=t, q=q_arr, v=v_arr, a=a_arr, tau=tau_arr, p=p_arr, p_dot=pd_arr, dt=dt,
         source="potential_field", status=status,

@@ -1,0 +1,300 @@
+"""Predict the end-point error instead of sampling it.
+
+Three tools, each checked against Monte Carlo in ``tests/test_prediction.py``:
+
+- :func:`propagate_covariance`: the state covariance of the noisy feed-forward motion, propagated
+  along the nominal trajectory with the simulator's own discretisation (semi-implicit Euler,
+  noise held over each period), linearised at every step with Pinocchio's ABA derivatives
+  (``method="linear"``), or with sigma points through the nonlinear dynamics
+  (``method="unscented"``), which also captures the bending of the error cloud.
+- :func:`output_gramian`: the finite-horizon output controllability Gramian of the paper's linear
+  model, ``W(T) = ∫_0^T C e^{As} B B^T e^{A^T s} C^T ds``.
+- :func:`predicted_hit_probability`: the probability that the path passes within the hit radius.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import expm
+from scipy.stats import norm
+
+from .exceptions import InvalidInputError
+from .linearization import LinearModel, linearize
+from .model import Arm
+from .noise import GaussianNoise
+from .simulation import _hold_factor
+from .trajectory import Trajectory
+
+METHODS = ("linear", "unscented")
+
+
+@dataclass(frozen=True, eq=False)
+class ErrorPrediction:
+    """Predicted end-point error along a nominal trajectory.
+
+    Attributes:
+        t: Sample times, shape ``(T,)`` [s].
+        mean: Predicted mean error ``E[p] - p_nominal``, shape ``(T, m)`` [m] (zero for
+            ``"linear"``).
+        covariance: Predicted end-point covariance ``Σ_p``, shape ``(T, m, m)`` [m^2].
+        state_covariance: Covariance of ``(q, v)``, shape ``(T, 2n, 2n)`` [rad^2, rad^2/s, rad^2/s^2].
+        method: ``"linear"`` or ``"unscented"``.
+    """
+
+    t: np.ndarray
+    mean: np.ndarray
+    covariance: np.ndarray
+    state_covariance: np.ndarray
+    method: str
+
+    def principal(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Principal standard deviations and axis at every sample.
+
+        Returns:
+            ``(std_major (T,), std_minor (T,), axis (T, m))`` [m, m, unit].
+        """
+        eigval, eigvec = np.linalg.eigh(self.covariance)
+        eigval = np.maximum(eigval, 0.0)
+        return np.sqrt(eigval[:, -1]), np.sqrt(eigval[:, 0]), eigvec[:, :, -1]
+
+    def at(self, trajectory: Trajectory, times: object) -> tuple[np.ndarray, np.ndarray]:
+        """``(mean (k, m), covariance (k, m, m))`` at the samples nearest ``times`` [s]."""
+        idx = trajectory.index_at(np.asarray(times, dtype=float))
+        return self.mean[idx], self.covariance[idx]
+
+
+def _euler_jacobian(arm: Arm, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float) -> np.ndarray:
+    """Jacobian of one semi-implicit Euler step of ``(q, v, w)``, w held; shape ``(3n, 3n)``."""
+    n = arm.n
+    da_dq, da_dv, m_inv = arm.forward_dynamics_derivatives(q, v, tau)
+    eye = np.eye(n)
+    step = np.zeros((3 * n, 3 * n))
+    # v' = v + dt a(q, v, tau + w);  q' = q + dt v'
+    step[n:2 * n, :n] = dt * da_dq
+    step[n:2 * n, n:2 * n] = eye + dt * da_dv
+    step[n:2 * n, 2 * n:] = dt * m_inv
+    step[:n, :n] = eye + dt * step[n:2 * n, :n]
+    step[:n, n:2 * n] = dt * eye + dt * dt * da_dv
+    step[:n, 2 * n:] = dt * dt * m_inv
+    step[2 * n:, 2 * n:] = eye
+    return step
+
+
+def propagate_covariance(
+    arm: Arm,
+    trajectory: Trajectory,
+    noise_var: float | np.ndarray,
+    period: float | None = None,
+    method: str = "linear",
+    kappa: float = -1.5,
+) -> ErrorPrediction:
+    """Predict the end-point covariance along a trajectory played back under torque noise.
+
+    The model is exactly the simulator's (:func:`sfcore.monte_carlo` with the Euler integrator):
+    ``v_{k+1} = v_k + dt a(q_k, v_k, tau_k + w)``, ``q_{k+1} = q_k + dt v_{k+1}``, with ``w``
+    Gaussian of variance ``noise_var`` drawn at the start of each noise period and held. The
+    state is augmented with the held noise, so that its correlation with the state within a
+    period is kept.
+
+    ``method="linear"`` propagates ``P_{k+1} = F_k P_k F_k^T`` with ``F_k`` the Jacobian of one
+    step at the nominal state (ABA derivatives) and maps ``Σ_p = J P_q J^T``. It is exact to
+    first order: it gets the principal axis and its variance, but misses the spread across the
+    axis that comes from the curvature of the error cloud once the error is large.
+    ``method="unscented"`` pushes ``6n + 1`` sigma points of ``(q, v, w)`` through the nonlinear
+    steps and the forward kinematics for each period, so the mean shift and the curvature of
+    the cloud enter ``Σ_p`` to second order.
+
+    Args:
+        arm: The arm.
+        trajectory: The nominal motion.
+        noise_var: Variance per joint, scalar or shape ``(n,)`` [N^2 m^2].
+        period: Noise period [s], a whole multiple of ``dt``; default ``dt``.
+        method: ``"linear"`` or ``"unscented"``.
+        kappa: κ of the sigma points (``"unscented"``): weight ``κ / (L + κ)`` on the mean and
+            spread ``sqrt(L + κ)``, ``L = 3n``. The default -1.5 was chosen on the SR-402DD's
+            section III-B line and section V motions against 2000-trial Monte Carlo (κ = 0
+            overestimates the spread across the principal axis by up to 67 %, Julier's
+            κ = 3 - L underestimates it by up to 50 %); ``sfcore predict`` checks it on
+            further cases.
+    """
+    if method not in METHODS:
+        raise InvalidInputError(f"method should be one of {METHODS}, got {method!r}")
+    variance = GaussianNoise(noise_var).per_joint(arm.n)
+    dt = trajectory.dt
+    hold = _hold_factor(dt, trajectory.dt if period is None else float(period))
+    if method == "linear":
+        return _propagate_linear(arm, trajectory, variance, hold)
+    if not 3 * arm.n + kappa > 0:
+        raise InvalidInputError(f"kappa must exceed -3n = {-3 * arm.n}, got {kappa}")
+    return _propagate_unscented(arm, trajectory, variance, hold, kappa)
+
+
+def _propagate_linear(arm: Arm, trajectory: Trajectory, variance: np.ndarray, hold: int) -> ErrorPrediction:
+    n, samples, dt = arm.n, trajectory.n_samples, trajectory.dt
+    cov = np.zeros((3 * n, 3 * n))
+    state_cov = np.empty((samples, 2 * n, 2 * n))
+    for k in range(samples):
+        state_cov[k] = cov[:2 * n, :2 * n]
+        if k == samples - 1:
+            break
+        if k % hold == 0:  # a new noise sample, independent of everything so far
+            cov[2 * n:, :] = 0.0
+            cov[:, 2 * n:] = 0.0
+            cov[2 * n:, 2 * n:] = np.diag(variance)
+        step = _euler_jacobian(arm, trajectory.q[k], trajectory.v[k], trajectory.tau[k], dt)
+        cov = step @ cov @ step.T
+    jac = arm.jacobian_batch(trajectory.q)
+    out_cov = jac @ state_cov[:, :n, :n] @ jac.transpose(0, 2, 1)
+    return ErrorPrediction(trajectory.t, np.zeros((samples, arm.m)), out_cov, state_cov, "linear")
+
+
+def _sqrt_psd(cov: np.ndarray) -> np.ndarray:
+    eigval, eigvec = np.linalg.eigh(0.5 * (cov + cov.T))
+    return eigvec * np.sqrt(np.maximum(eigval, 0.0))
+
+
+def _propagate_unscented(arm: Arm, trajectory: Trajectory, variance: np.ndarray, hold: int,
+                         kappa: float) -> ErrorPrediction:
+    n, m, samples, dt = arm.n, arm.m, trajectory.n_samples, trajectory.dt
+    dim = 3 * n
+    # Julier's sigma points: the mean, and the mean ± sqrt(L + κ) columns of a square root.
+    spread = np.sqrt(dim + kappa)
+    offsets = spread * np.vstack([np.zeros(dim), np.eye(dim), -np.eye(dim)])  # (2L + 1, L)
+    weights = np.full(2 * dim + 1, 0.5 / (dim + kappa))
+    weights[0] = kappa / (dim + kappa)
+
+    def stats(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        mean = weights @ x
+        centred = x - mean
+        return mean, (weights[:, None] * centred).T @ centred
+
+    mean_x = np.concatenate([trajectory.q[0], trajectory.v[0]])
+    cov_x = np.zeros((2 * n, 2 * n))
+    mean_p = np.empty((samples, m))
+    cov_p = np.empty((samples, m, m))
+    state_cov = np.empty((samples, 2 * n, 2 * n))
+    mean_p[0], cov_p[0], state_cov[0] = trajectory.p[0], 0.0, 0.0
+    k = 0
+    while k < samples - 1:
+        cov_aug = np.zeros((dim, dim))
+        cov_aug[:2 * n, :2 * n] = cov_x
+        cov_aug[2 * n:, 2 * n:] = np.diag(variance)
+        points = np.concatenate([mean_x, np.zeros(n)]) + offsets @ _sqrt_psd(cov_aug).T
+        q, v, w = points[:, :n].copy(), points[:, n:2 * n].copy(), points[:, 2 * n:]
+        for _ in range(min(hold, samples - 1 - k)):
+            tau = trajectory.tau[k] + w
+            v += dt * arm.forward_dynamics_batch(q, v, tau, check=False)
+            q += dt * v
+            k += 1
+            mean_p[k], cov_p[k] = stats(arm.position_batch(q))
+            mean_x, state_cov[k] = stats(np.hstack([q, v]))
+        cov_x = state_cov[k]
+    return ErrorPrediction(trajectory.t, mean_p - trajectory.p, cov_p, state_cov, "unscented")
+
+
+def output_gramian(lin: LinearModel, horizon: float) -> np.ndarray:
+    """Finite-horizon output controllability Gramian of eq. (3)-(5).
+
+    .. math:: W(T) = \\int_0^T C e^{As} B B^T e^{A^T s} C^T \\, ds
+
+    computed exactly with Van Loan's block exponential. For a horizontal arm (``G = 0``) it is
+    ``(T^3 / 3) J M^-1 M^-T J^T``, whose principal direction is ``u_N1``; under gravity it weighs
+    the powers of ``M^-1 G`` by what they do within ``T`` rather than by their size alone.
+
+    Args:
+        lin: The linear model.
+        horizon: ``T`` [s].
+
+    Returns:
+        Shape ``(m, m)`` [m^2 / (N^2 m^2 s)].
+    """
+    if not horizon > 0:
+        raise InvalidInputError(f"the Gramian horizon should be > 0 s, got {horizon}")
+    a_mat, b_mat, c_mat = lin
+    size = a_mat.shape[0]
+    block = np.zeros((2 * size, 2 * size))
+    block[:size, :size] = -a_mat
+    block[:size, size:] = b_mat @ b_mat.T
+    block[size:, size:] = a_mat.T
+    exp = expm(block * horizon)
+    state = exp[size:, size:].T @ exp[:size, size:]
+    state = 0.5 * (state + state.T)
+    return c_mat @ state @ c_mat.T
+
+
+def gramian_direction(arm: Arm, q: object, horizon: float = 0.1) -> np.ndarray:
+    """Principal direction of :func:`output_gramian` at posture ``q``, shape ``(m,)``, with the
+    sign convention of :class:`sfcore.OutputControllability` (largest entry positive)."""
+    eigval, eigvec = np.linalg.eigh(output_gramian(linearize(arm, q), horizon))
+    u = eigvec[:, -1]
+    return u if u[np.argmax(np.abs(u))] > 0 else -u
+
+
+def _normal_offset(trajectory: Trajectory, prediction: ErrorPrediction,
+                   target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mean ``(m-1,)`` and covariance ``(m-1, m-1)`` of the offset normal to the path where the
+    nominal path passes the ball."""
+    dist = np.linalg.norm(trajectory.p - target, axis=1)
+    k = int(np.argmin(dist))
+    tangent = trajectory.p_dot[k]
+    if np.linalg.norm(tangent) < 1e-9:
+        raise InvalidInputError("the nominal path is at rest where it passes the ball; no tangent")
+    tangent = tangent / np.linalg.norm(tangent)
+    m = tangent.size
+    basis = np.linalg.svd(np.eye(m) - np.outer(tangent, tangent))[0][:, : m - 1]  # normal basis (m, m-1)
+    offset = basis.T @ (trajectory.p[k] + prediction.mean[k] - target)
+    return offset, basis.T @ prediction.covariance[k] @ basis
+
+
+def predicted_miss_probability(
+    trajectory: Trajectory,
+    prediction: ErrorPrediction,
+    target: object,
+    radius: float,
+    samples: int = 200_000,
+    seed: int = 0,
+) -> float:
+    """``1 -`` :func:`predicted_hit_probability`, computed without cancellation when the hit is
+    nearly certain (planar arms), so that it can rank gains that all hit."""
+    target = np.asarray(target, dtype=float)
+    offset, cov = _normal_offset(trajectory, prediction, target)
+    if offset.size == 0:
+        return 0.0
+    if offset.size == 1:
+        sigma = float(np.sqrt(max(cov[0, 0], 1e-30)))
+        return float(norm.sf((radius - offset[0]) / sigma) + norm.cdf((-radius - offset[0]) / sigma))
+    draws = np.random.default_rng(seed).multivariate_normal(offset, cov, size=samples, method="eigh")
+    return float(np.mean(np.linalg.norm(draws, axis=1) >= radius))
+
+
+def predicted_hit_probability(
+    trajectory: Trajectory,
+    prediction: ErrorPrediction,
+    target: object,
+    radius: float,
+    samples: int = 200_000,
+    seed: int = 0,
+) -> float:
+    """Probability that the noisy end point passes within ``radius`` of ``target``.
+
+    The estimate: where the nominal path comes closest to the ball, the perturbed path crosses
+    the ball's neighbourhood with a normal offset ``N^T (p + e - p_h)``, ``N`` an orthonormal
+    basis normal to the path tangent and ``e ~ N(mean, Σ_p)`` the predicted error there. The
+    error along the path only shifts *when* the ball is passed, not *whether*: that is why a
+    motion whose error runs along the path hits. The hit probability is the Gaussian
+    probability that the normal offset is shorter than the radius: closed form for a planar
+    arm (one normal direction), a fixed-seed quadrature by sampling for a 3-D arm (two).
+    It neglects the non-Gaussian tails of a large, bent error cloud; ``sfcore predict`` prints
+    how far it is from Monte Carlo.
+
+    Args:
+        trajectory: The nominal motion.
+        prediction: Its predicted error (:func:`propagate_covariance`).
+        target: Ball centre, shape ``(m,)`` [m].
+        radius: Hit radius [m].
+        samples: Samples of the 2-D Gaussian for a 3-D arm.
+        seed: Seed of those samples.
+    """
+    return 1.0 - predicted_miss_probability(trajectory, prediction, target, radius, samples, seed)

@@ -1,0 +1,161 @@
+"""Covariance propagation, Gramians and predicted batting averages, against Monte Carlo."""
+
+import numpy as np
+import pytest
+
+import sfcore
+from sfcore.experiments import PAPER, batting_prediction_cases, prediction_validation
+from sfcore.linearization import linearize
+from sfcore.prediction import (
+    gramian_direction,
+    output_gramian,
+    predicted_hit_probability,
+    predicted_miss_probability,
+    propagate_covariance,
+)
+
+
+def test_aba_derivatives_match_finite_differences(ur5, rng):
+    q, v, tau = ur5.q_home + rng.normal(0, 0.2, 6), rng.normal(0, 1, 6), rng.normal(0, 5, 6)
+    da_dq, da_dv, m_inv = ur5.forward_dynamics_derivatives(q, v, tau)
+    eps = 1e-6
+    for j, e in enumerate(np.eye(6)):
+        np.testing.assert_allclose(da_dq[:, j], (ur5.forward_dynamics(q + eps * e, v, tau)
+                                                 - ur5.forward_dynamics(q - eps * e, v, tau)) / (2 * eps), atol=1e-4)
+        np.testing.assert_allclose(da_dv[:, j], (ur5.forward_dynamics(q, v + eps * e, tau)
+                                                 - ur5.forward_dynamics(q, v - eps * e, tau)) / (2 * eps), atol=1e-5)
+    np.testing.assert_allclose(m_inv, np.linalg.inv(ur5.mass(q)), atol=1e-9)
+
+
+def test_linear_propagation_is_exact_for_small_noise(sr402dd, line):
+    """At tiny noise the nonlinear dynamics are linear: sample and prediction agree to sampling error."""
+    variance = 1e-6
+    rollouts = sfcore.monte_carlo(sr402dd, line, variance, 4000, seed=1)
+    predicted = propagate_covariance(sr402dd, line, variance)
+    for k in line.index_at([0.1, 0.2, 0.3, 0.4]):
+        sample = np.cov((rollouts.p[:, k] - line.p[k]).T)
+        np.testing.assert_allclose(predicted.covariance[k], sample, rtol=0.08, atol=0.08 * np.abs(sample).max())
+
+
+def test_held_noise_is_modelled(sr402dd, line):
+    fast = propagate_covariance(sr402dd, line, 9.0)
+    slow = propagate_covariance(sr402dd, line, 9.0, period=5e-3)
+    mc = sfcore.monte_carlo(sr402dd, line, 9.0, 2000, seed=2, period=5e-3)
+    k = line.index_at(0.3)[0]
+    major_mc = np.linalg.eigvalsh(np.cov((mc.p[:, k] - line.p[k]).T))[-1]
+    assert np.linalg.eigvalsh(slow.covariance[k])[-1] == pytest.approx(major_mc, rel=0.15)
+    assert np.linalg.eigvalsh(slow.covariance[k])[-1] > 3 * np.linalg.eigvalsh(fast.covariance[k])[-1]
+
+
+def test_validation_against_2000_trials():
+    """Issue 7: principal axes within 3 deg, major variance within 15 % after 0.05 s; the
+    unscented option brings the minor variance within 30 %."""
+    rows = prediction_validation(trials=2000, seed=0)
+    assert len(rows) >= 14
+    for r in rows:
+        if r.time < 0.05:
+            continue
+        assert r.angle_linear <= 3.0 and r.angle_unscented <= 3.0
+        assert abs(r.linear_major / r.mc_major - 1) <= 0.15
+        assert abs(r.unscented_major / r.mc_major - 1) <= 0.15
+        assert abs(r.unscented_minor / r.mc_minor - 1) <= 0.30
+    # and first order really does miss the spread across the axis once the error is large
+    assert min(r.linear_minor / r.mc_minor for r in rows) < 0.1
+
+
+def test_unscented_on_a_case_it_was_not_tuned_on(ur5):
+    start = ur5.position(ur5.q_home)
+    line = sfcore.straight_line(ur5, start, start + np.array([0.1, 0.1, -0.05]), 0.4)
+    mc = sfcore.monte_carlo(ur5, line, 1.0, 2000, seed=3)
+    predicted = propagate_covariance(ur5, line, 1.0, method="unscented")
+    for k in line.index_at([0.1, 0.2, 0.3, 0.4]):
+        sample = np.linalg.eigvalsh(np.cov((mc.p[:, k] - line.p[k]).T))
+        pred = np.linalg.eigvalsh(predicted.covariance[k])
+        np.testing.assert_allclose(pred[-1], sample[-1], rtol=0.15)
+
+
+def test_gramian_of_a_horizontal_arm_points_along_u1(sr402dd, rng):
+    for _ in range(5):
+        q = np.array([rng.uniform(-1, 1), -rng.uniform(0.3, 2.5)])
+        lin = linearize(sr402dd, q)
+        horizon = 0.2
+        jm = sr402dd.jacobian(q) @ np.linalg.inv(sr402dd.mass(q))
+        np.testing.assert_allclose(output_gramian(lin, horizon), horizon**3 / 3 * jm @ jm.T, rtol=1e-8)
+        u1 = sfcore.output_controllability(sr402dd, q).u1
+        assert sfcore.line_angle(gramian_direction(sr402dd, q, horizon), u1) < 1e-6
+
+
+def test_gramian_under_gravity_matches_quadrature(ur5):
+    lin = linearize(ur5, ur5.q_home)
+    from scipy.integrate import quad_vec
+    from scipy.linalg import expm
+
+    horizon = 0.05
+    a_mat, b_mat, c_mat = lin
+    integrand = lambda s: c_mat @ expm(a_mat * s) @ b_mat @ b_mat.T @ expm(a_mat.T * s) @ c_mat.T  # noqa: E731
+    numeric, _ = quad_vec(integrand, 0.0, horizon, epsrel=1e-10)
+    np.testing.assert_allclose(output_gramian(lin, horizon), numeric, rtol=1e-6)
+    # unlike N, whose largest block dominates, the Gramian stays of the size of J M^-1 over short horizons
+    oc = sfcore.output_controllability(ur5, ur5.q_home)
+    assert np.linalg.eigvalsh(output_gramian(lin, horizon))[-1] < 1e-3 * oc.sigma1**2
+
+
+def test_predicted_batting_averages_within_5_points():
+    cases = batting_prediction_cases(trials=1000, seed=0)
+    by_name = {c.case: c for c in cases}
+    for name in ("section V planned (Table I)", "section V straight line"):
+        assert abs(by_name[name].predicted_unscented - by_name[name].monte_carlo.rate) <= 0.05
+    others = [c for c in cases if not c.case.startswith("section V")]
+    close = [c for c in others if abs(c.predicted_unscented - c.monte_carlo.rate) <= 0.05]
+    assert len(close) >= 4
+
+
+def test_hit_and_miss_probabilities_are_complementary(sr402dd, plan):
+    prediction = propagate_covariance(sr402dd, plan, 25.0)
+    hit = predicted_hit_probability(plan, prediction, PAPER.ph, PAPER.hit_radius)
+    miss = predicted_miss_probability(plan, prediction, PAPER.ph, PAPER.hit_radius)
+    assert hit + miss == pytest.approx(1.0)
+    assert 0 < miss < 1e-3
+
+
+def test_3d_hit_probability(ur5):
+    start = ur5.position(ur5.q_home)
+    target = start + np.array([0.1, 0.15, -0.05])
+    plan = sfcore.plan_hitting(ur5, target, q0=ur5.q_home)
+    prediction = propagate_covariance(ur5, plan, 1.0)
+    predicted = predicted_hit_probability(plan, prediction, target, 0.008)
+    mc = sfcore.monte_carlo(ur5, plan, 1.0, 1000, seed=0).hit_rate(target, 0.008)
+    assert abs(predicted - mc.rate) < 0.1
+
+
+def test_bad_prediction_inputs(sr402dd, line):
+    with pytest.raises(sfcore.InvalidInputError, match="method"):
+        propagate_covariance(sr402dd, line, 1.0, method="exact")
+    with pytest.raises(sfcore.InvalidInputError, match="kappa"):
+        propagate_covariance(sr402dd, line, 1.0, method="unscented", kappa=-7)
+    with pytest.raises(sfcore.InvalidInputError, match="horizon"):
+        output_gramian(linearize(sr402dd, line.q[0]), 0.0)
+
+
+@pytest.mark.parametrize("direction", ["gramian", "propagated"])
+def test_planner_directions(sr402dd, plan, direction):
+    other = sfcore.plan_hitting(sr402dd, PAPER.ph, start=PAPER.p0, direction=direction)
+    assert other.status == "ok"
+    # for a horizontal arm the three directions are (nearly) u_N1, so the plans (nearly) coincide
+    np.testing.assert_allclose(other.p[: plan.n_samples], plan.p[: other.n_samples], atol=1e-5)
+    with pytest.raises(sfcore.InvalidInputError, match="direction"):
+        sfcore.plan_hitting(sr402dd, PAPER.ph, start=PAPER.p0, direction="up")
+
+
+def test_tuning_improves_the_predicted_batting_average(tmp_path):
+    from pathlib import Path
+
+    from sfcore.config import load_config
+    from sfcore.tuning import tune_gains
+
+    cfg = load_config(Path(__file__).parent.parent / "configs" / "paper_hitting.toml").with_overrides(
+        {"noise.variance": [100.0, 100.0]})
+    result = tune_gains(cfg, generations=2, population=3, method="linear", trials=300)
+    assert result.predicted_tuned >= result.predicted_baseline
+    assert result.confirmed_tuned.rate >= result.confirmed_baseline.rate - 0.02
+    assert "tuned" in result.format()
