@@ -34,6 +34,7 @@ docs-figures: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_monte_carlo.py
+	$(PY) benchmarks/bench_prediction.py
 
 clean:
 	rm -rf $(VENV) results .pytest_cache

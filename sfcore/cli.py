@@ -184,6 +184,11 @@ def _cmd_predict(args: argparse.Namespace) -> None:
     print(f"Predicted / Monte Carlo error covariance, SR-402DD, {args.trials} trials, seed {args.seed}")
     print("(ratios of variances along the principal axis and across it; angle between principal axes)")
     print(format_prediction_rows(prediction_validation(args.trials, args.seed)))
+    if not args.no_figures:
+        from .viz.paper import write_prediction_figures
+
+        for path in write_prediction_figures(args.out, trials=args.trials, seed=args.seed):
+            print(path)
     print(f"\nPredicted and Monte Carlo batting averages ({args.batting_trials} trials, hit radius 8 mm)")
     print(f"{'case':34}{'linear':>9}{'unscented':>11}  Monte Carlo")
     for case in batting_prediction_cases(args.batting_trials, args.seed):
@@ -278,14 +283,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print results.json")
     p.set_defaults(func=_cmd_show)
     p = sub.add_parser("predict", help="predicted error covariance and batting averages against Monte Carlo")
-    p.add_argument("--trials", type=int, default=2000, help="Monte Carlo trials of the covariance check (default 2000)")
-    p.add_argument("--batting-trials", type=int, default=1000, help="Monte Carlo trials per batting case (default 1000)")
+    p.add_argument("--trials", type=int, default=2000,
+                   help="Monte Carlo trials of the covariance check (default 2000)")
+    p.add_argument("--batting-trials", type=int, default=1000,
+                   help="Monte Carlo trials per batting case (default 1000)")
     p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
+    p.add_argument("--out", default="results/prediction",
+                   help="folder of the figure and scene (default results/prediction)")
+    p.add_argument("--no-figures", action="store_true", help="print the tables only")
     p.set_defaults(func=_cmd_predict)
     p = sub.add_parser("tune", help="search the planner's gains for the highest predicted batting average")
     p.add_argument("config", help="a config with a potential_field motion")
     p.add_argument("--motion", help="the motion to tune (default: the first potential_field one)")
-    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a config key, e.g. noise.variance=[100,100]")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a config key, e.g. noise.variance=[100,100]")
     p.add_argument("--generations", type=int, default=8, help="differential-evolution generations (default 8)")
     p.add_argument("--population", type=int, default=6, help="population multiplier (default 6)")
     p.add_argument("--method", choices=("unscented", "linear"), default="unscented", help="prediction method")

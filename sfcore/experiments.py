@@ -200,7 +200,8 @@ class PredictionRow:
 
 def prediction_validation(trials: int = 2000, seed: int = 0, setup: PaperSetup = PAPER) -> list[PredictionRow]:
     """Predicted (linear and unscented) against Monte Carlo covariance along the section III-B
-    line (9 N^2m^2) and the section V planned path (25 N^2m^2)."""
+    line (9 N^2m^2) and the section V planned path (25 N^2m^2).
+    """
     from .prediction import propagate_covariance
     from .statistics import line_angle
 
@@ -249,7 +250,8 @@ class BattingPrediction:
 def batting_prediction_cases(trials: int = 1000, seed: int = 0,
                              setup: PaperSetup = PAPER) -> list[BattingPrediction]:
     """Predicted and Monte Carlo batting averages: both motions of section V, and planned
-    motions with other gains (cases of the gain sweep) and other noise levels."""
+    motions with other gains (cases of the gain sweep) and other noise levels.
+    """
     from .planning import Gains
     from .prediction import predicted_hit_probability, propagate_covariance
 

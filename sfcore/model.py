@@ -564,7 +564,9 @@ class Arm:
         tau = self.check_q(tau, "tau")
         return pin.aba(self.model, self.data, self.pin_q(q), v, tau).copy()
 
-    def forward_dynamics_derivatives(self, q: object, v: object, tau: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def forward_dynamics_derivatives(
+        self, q: object, v: object, tau: object
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Partial derivatives of the ABA accelerations, from Pinocchio's ABA derivatives.
 
         Returns:

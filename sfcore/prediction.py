@@ -195,9 +195,9 @@ def _propagate_unscented(arm: Arm, trajectory: Trajectory, variance: np.ndarray,
 
 
 def output_gramian(lin: LinearModel, horizon: float) -> np.ndarray:
-    """Finite-horizon output controllability Gramian of eq. (3)-(5).
+    r"""Finite-horizon output controllability Gramian of eq. (3)-(5).
 
-    .. math:: W(T) = \\int_0^T C e^{As} B B^T e^{A^T s} C^T \\, ds
+    .. math:: W(T) = \int_0^T C e^{As} B B^T e^{A^T s} C^T \, ds
 
     computed exactly with Van Loan's block exponential. For a horizontal arm (``G = 0``) it is
     ``(T^3 / 3) J M^-1 M^-T J^T``, whose principal direction is ``u_N1``; under gravity it weighs
@@ -226,7 +226,8 @@ def output_gramian(lin: LinearModel, horizon: float) -> np.ndarray:
 
 def gramian_direction(arm: Arm, q: object, horizon: float = 0.1) -> np.ndarray:
     """Principal direction of :func:`output_gramian` at posture ``q``, shape ``(m,)``, with the
-    sign convention of :class:`sfcore.OutputControllability` (largest entry positive)."""
+    sign convention of :class:`sfcore.OutputControllability` (largest entry positive).
+    """
     eigval, eigvec = np.linalg.eigh(output_gramian(linearize(arm, q), horizon))
     u = eigvec[:, -1]
     return u if u[np.argmax(np.abs(u))] > 0 else -u
@@ -235,7 +236,8 @@ def gramian_direction(arm: Arm, q: object, horizon: float = 0.1) -> np.ndarray:
 def _normal_offset(trajectory: Trajectory, prediction: ErrorPrediction,
                    target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Mean ``(m-1,)`` and covariance ``(m-1, m-1)`` of the offset normal to the path where the
-    nominal path passes the ball."""
+    nominal path passes the ball.
+    """
     dist = np.linalg.norm(trajectory.p - target, axis=1)
     k = int(np.argmin(dist))
     tangent = trajectory.p_dot[k]
@@ -257,7 +259,8 @@ def predicted_miss_probability(
     seed: int = 0,
 ) -> float:
     """``1 -`` :func:`predicted_hit_probability`, computed without cancellation when the hit is
-    nearly certain (planar arms), so that it can rank gains that all hit."""
+    nearly certain (planar arms), so that it can rank gains that all hit.
+    """
     target = np.asarray(target, dtype=float)
     offset, cov = _normal_offset(trajectory, prediction, target)
     if offset.size == 0:

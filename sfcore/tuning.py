@@ -109,12 +109,12 @@ def tune_gains(cfg: ExperimentConfig, motion: str | None = None, bounds: Any = D
         return predicted_miss_probability(plan, prediction, target, cfg.task.hit_radius), plan
 
     def objective(x: np.ndarray) -> float:
-        miss, _ = evaluate(tuple(x))
+        miss, _ = evaluate((float(x[0]), float(x[1]), float(x[2])))
         return float(np.log10(max(miss, 1e-300)))  # log scale: ranks gains that all nearly hit
 
     search = differential_evolution(objective, bounds=list(bounds), maxiter=generations, popsize=population,
                                     seed=seed, polish=False, tol=0.0, init="sobol")
-    tuned = tuple(float(x) for x in search.x)
+    tuned = (float(search.x[0]), float(search.x[1]), float(search.x[2]))
     baseline = (target_motion.k_s, target_motion.k_h, target_motion.k_d)
     results = {}
     for name, gains in (("tuned", tuned), ("baseline", baseline)):

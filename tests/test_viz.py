@@ -102,3 +102,13 @@ def test_sweep_heatmap(tmp_path):
 
 def test_constants_are_shared(sr402dd):
     assert PAPER.hit_radius == pytest.approx(0.008)
+
+
+def test_prediction_figure_and_scene(tmp_path):
+    from sfcore.viz.paper import write_prediction_figures
+
+    written = write_prediction_figures(tmp_path, trials=200, seed=0)
+    names = {p.name for p in written}
+    assert {"prediction_line.png", "prediction_planned.png", "prediction_scene.html"} <= names
+    image = matplotlib.image.imread(tmp_path / "prediction_line.png")
+    assert image.std() > 0.05

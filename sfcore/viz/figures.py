@@ -114,6 +114,46 @@ def fig_error_clouds(arm: Arm, rollouts: Rollouts, times: Sequence[float] | np.n
     return fig
 
 
+def _ellipse(centre: np.ndarray, cov: np.ndarray, n_sigma: float, points: int = 73) -> np.ndarray:
+    """Points ``(points, 2)`` of the n-sigma ellipse of a 2x2 covariance."""
+    eigval, eigvec = np.linalg.eigh(cov)
+    angle = np.linspace(0, 2 * np.pi, points)
+    circle = np.stack([np.cos(angle), np.sin(angle)], axis=1) * (n_sigma * np.sqrt(np.maximum(eigval, 0.0)))
+    return centre + circle @ eigvec.T
+
+
+def fig_predicted_ellipses(arm: Arm, rollouts: Rollouts, predictions: Mapping[str, Any],
+                           times: Sequence[float] | np.ndarray, title: str, n_sigma: float = 2.0,
+                           half_width: float = 0.08) -> Figure:
+    """Predicted 2-sigma ellipses (one per prediction method) over the sampled error clouds."""
+    idx = rollouts.nominal.index_at(np.asarray(times))
+    fig, axes = plt.subplots(1, len(idx), figsize=(2.6 * len(idx), 3.3), squeeze=False)
+    styles = {"linear": ("#2ca02c", "--"), "unscented": ("#9467bd", "-")}
+    for i, (ax, k) in enumerate(zip(axes[0], idx)):
+        err = _plane(arm, rollouts.p[:, k] - rollouts.nominal.p[k]) * 1e3
+        ax.plot(err[:, 0], err[:, 1], ".", color=COLORS["loci"], ms=1.5, alpha=0.4)
+        sample = _ellipse(err.mean(axis=0), np.cov(err.T), n_sigma)
+        ax.plot(sample[:, 0], sample[:, 1], color=COLORS["path"], lw=1, label="sample covariance")
+        for name, prediction in predictions.items():
+            color, style = styles.get(name, ("#8c564b", ":"))
+            centre = _plane(arm, prediction.mean[k]) * 1e3
+            ring = _ellipse(centre, prediction.covariance[k][:2, :2] * 1e6, n_sigma)
+            ax.plot(ring[:, 0], ring[:, 1], style, color=color, lw=1.5, label=f"predicted, {name}")
+        ax.set_xlim(-half_width * 1e3, half_width * 1e3)
+        ax.set_ylim(-half_width * 1e3, half_width * 1e3)
+        ax.set_aspect("equal")
+        ax.set_title(f"t = {rollouts.nominal.t[k]:.2f} s", fontsize=9)
+        ax.set_xlabel("δx [mm]", fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.grid(True, alpha=0.3)
+        if i == 0:
+            ax.set_ylabel("δy [mm]", fontsize=8)
+            ax.legend(fontsize=6, loc="lower left")
+    fig.suptitle(f"{title} ({n_sigma:g}-sigma ellipses)", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
 def fig_loci_and_torque(arm: Arm, rollouts: Rollouts, target: np.ndarray, radius: float, title: str,
                         max_loci: int = 50, ball_radius: float | None = 0.005) -> Figure:
     """Figs. 7 and 8: (a) noisy end-point loci around the nominal path, (b) nominal torques."""

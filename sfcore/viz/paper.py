@@ -56,3 +56,31 @@ def write_paper_figures(out_dir: str | Path, trials: int = 500, seed: int = 0, h
         finally:
             scene.close()
     return written
+
+
+def write_prediction_figures(out_dir: str | Path, trials: int = 2000, seed: int = 0) -> list[Path]:
+    """Predicted ellipses over the sampled clouds for the section III-B line and the section V
+    plan (PNG, SVG), and the planned motion's scene with the predicted ellipses (HTML).
+    """
+    from ..prediction import propagate_covariance
+    from .figures import fig_predicted_ellipses
+
+    out = Path(out_dir)
+    arm = Arm.sr402dd()
+    written: list[Path] = []
+    cases = (("line", reference_line(arm), PAPER.noise_var_direction, PAPER.sample_times),
+             ("planned", reference_plan(arm), PAPER.noise_var_hitting, (0.08, 0.149, 0.2, 0.3, 0.4)))
+    for name, trajectory, variance, times in cases:
+        rollouts = monte_carlo(arm, trajectory, variance, trials, seed=seed, progress=False)
+        predictions = {m: propagate_covariance(arm, trajectory, variance, method=m) for m in ("linear", "unscented")}
+        fig = fig_predicted_ellipses(arm, rollouts, predictions, times,
+                                     f"{name}, {variance:g} N²m², {trials} trials: predicted vs sampled")
+        written += save(fig, out / f"prediction_{name}")
+        if name == "planned":
+            scene = scene_for(arm, trajectory, target=np.asarray(PAPER.ph), radius=PAPER.hit_radius)
+            try:
+                scene.add_error_ellipses(trajectory, predictions["unscented"].covariance, times)
+                written.append(scene.save_html(out / "prediction_scene.html"))
+            finally:
+                scene.close()
+    return written

@@ -133,6 +133,34 @@ class ArmScene:
                 transform[:3, 3] = centres[k]
                 node.set_transform(transform)
 
+    def add_error_ellipses(self, trajectory: Trajectory, covariance: np.ndarray, times: Sequence[float] | np.ndarray,
+                           n_sigma: float = 2.0, color: str = "#9467bd") -> None:
+        """Predicted error ellipses (planar arms) or ellipsoids (3-D) at the given times.
+
+        Args:
+            trajectory: The nominal motion.
+            covariance: End-point covariance at every sample, shape ``(T, m, m)`` [m^2].
+            times: Where to draw them [s].
+            n_sigma: Size in standard deviations.
+            color: Their colour.
+        """
+        for k in trajectory.index_at(np.asarray(times)):
+            eigval, eigvec = np.linalg.eigh(covariance[k])
+            axes = self.arm.embed(eigvec.T).T * (n_sigma * np.sqrt(np.maximum(eigval, 0.0)))
+            centre = self.arm.world_position_batch(trajectory.q[k:k + 1])[0]
+            node = self.vis[f"{ROOT}/prediction/{k:05d}"]
+            if self.arm.m == 2:
+                angle = np.linspace(0, 2 * np.pi, 61)
+                ring = centre + np.cos(angle)[:, None] * axes[:, 0] + np.sin(angle)[:, None] * axes[:, 1]
+                node.set_object(g.Line(g.PointsGeometry(ring.T.astype(np.float32)),
+                                       g.LineBasicMaterial(color=_hex(color), linewidth=2)))
+            else:
+                node.set_object(g.Sphere(1.0), g.MeshLambertMaterial(color=_hex(color), opacity=0.3, transparent=True))
+                transform = np.eye(4)
+                transform[:3, :3] = axes + 1e-9 * np.eye(3)
+                transform[:3, 3] = centre
+                node.set_transform(transform)
+
     def add_ball(self, target: np.ndarray, radius: float, ball_radius: float | None = None) -> None:
         """The ball at ``target`` (output coordinates [m]) and the sphere of the hit radius."""
         centre = self.arm.embed(np.asarray(target, dtype=float))
