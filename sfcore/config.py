@@ -125,7 +125,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
     "noise": {
         "variance": Key("floats", _REQUIRED, doc="torque-noise variance, scalar or per joint [N^2 m^2]"),
         "period": Key("float", 1e-3, _positive, "noise resampling period [s]"),
-        "seed": Key("int", 0, _non_negative, "seed; trial k uses default_rng([seed, k])"),
+        "seed": Key("int", 0, _non_negative, "seed; trial k's noise depends on (seed, k) only"),
     },
     "simulation": {
         "trials": Key("int", 1000, _trials, "Monte Carlo trials"),

@@ -33,8 +33,10 @@ class NoiseModel(abc.ABC):
 class GaussianNoise(NoiseModel):
     """Zero-mean Gaussian torque noise, independent per joint and per period.
 
-    Trial ``k`` uses ``numpy.random.default_rng([seed, k])``: reproducible, and independent of
-    how trials are batched or distributed.
+    Trials come in blocks of :attr:`BLOCK` = 64: trial ``k`` is row ``k % 64`` of the
+    ``(64, periods, n)`` standard normals drawn by ``numpy.random.default_rng([seed, k // 64])``.
+    Its noise is therefore reproducible and independent of how trials are batched, chunked or
+    distributed, while a generator is created once per 64 trials rather than once per trial.
 
     Args:
         variance: Variance per joint, a scalar or shape ``(n,)`` [N^2 m^2].
@@ -58,10 +60,17 @@ class GaussianNoise(NoiseModel):
             )
         return np.broadcast_to(self.variance, (n,)).copy()
 
+    BLOCK = 64
+
     def sample(self, trials: np.ndarray, periods: int, n: int) -> np.ndarray:
         """See :meth:`NoiseModel.sample`."""
         std = np.sqrt(self.per_joint(n))
+        trials = np.asarray(trials, dtype=int)
         out = np.empty((len(trials), periods, n))
-        for row, k in enumerate(trials):
-            out[row] = np.random.default_rng([self.seed, int(k)]).standard_normal((periods, n))
-        return out * std
+        blocks = trials // self.BLOCK
+        for block in np.unique(blocks):
+            rows = np.flatnonzero(blocks == block)
+            draws = np.random.default_rng([self.seed, int(block)]).standard_normal((self.BLOCK, periods, n))
+            out[rows] = draws[trials[rows] % self.BLOCK]
+        out *= std
+        return out

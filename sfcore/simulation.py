@@ -164,7 +164,7 @@ def monte_carlo(
         trajectory: The nominal motion (its ``tau``, ``q[0]``, ``v[0]`` and ``dt``).
         noise_var: Torque-noise variance per joint, scalar or shape ``(n,)`` [N^2 m^2].
         trials: Number of trials.
-        seed: Seed; trial ``k`` draws from ``numpy.random.default_rng([seed, k])``.
+        seed: Seed; trial ``k``'s noise depends on ``(seed, k)`` only (see :class:`GaussianNoise`).
         period: Noise period [s], a whole multiple of ``dt``; default: ``dt`` (1 ms).
         integrator: ``"euler"`` or ``"rk4"``.
         record_q: Keep the joint positions of every trial.

@@ -54,6 +54,15 @@ def test_same_seed_same_result_and_batch_independence(sr402dd, line):
     assert not np.array_equal(a.p, other.p)
 
 
+def test_noise_of_a_trial_is_independent_of_blocks_and_chunks():
+    noise = sfcore.GaussianNoise(4.0, seed=11)
+    everything = noise.sample(np.arange(200), 5, 2)
+    pieces = np.concatenate([noise.sample(np.arange(s, min(200, s + 37)), 5, 2) for s in range(0, 200, 37)])
+    np.testing.assert_array_equal(everything, pieces)
+    np.testing.assert_array_equal(everything[[150, 3, 64]], noise.sample(np.array([150, 3, 64]), 5, 2))
+    assert len(np.unique(everything[:, 0, 0])) == 200  # no two trials share a stream
+
+
 def test_noise_is_held_over_the_period():
     w = sfcore.GaussianNoise([9.0, 4.0], seed=1).sample(np.arange(2000), 3, 2)
     np.testing.assert_allclose(w.reshape(-1, 2).var(0), [9.0, 4.0], rtol=0.08)
