@@ -15,22 +15,13 @@ from __future__ import annotations
 
 import argparse
 import os
-import time
 import tracemalloc
 
 import numpy as np
 import pinocchio as pin
+from _timing import best_of
 
 import sfcore
-
-
-def best_of(repeats: int, fn) -> float:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 def cases():

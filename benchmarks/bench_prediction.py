@@ -6,22 +6,12 @@ Run: ``python benchmarks/bench_prediction.py`` (``make bench`` runs it too).
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
+from _timing import best_of
 
 import sfcore
 from sfcore.experiments import PAPER, reference_plan
 from sfcore.prediction import propagate_covariance
-
-
-def best_of(repeats, fn):
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 def main() -> None:

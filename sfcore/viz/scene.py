@@ -119,19 +119,22 @@ class ArmScene:
             return
         for k in range(len(idx)):
             axes = self.arm.embed(path.U[k].T).T * (scale * path.S[k])  # columns: scaled singular vectors
-            node = self.vis[f"{ROOT}/glyphs/ellipse_{k:02d}"]
-            if self.arm.m == 2:
-                angle = np.linspace(0, 2 * np.pi, 49)
-                ring = centres[k] + (np.cos(angle)[:, None] * axes[:, 0] + np.sin(angle)[:, None] * axes[:, 1])
-                node.set_object(g.Line(g.PointsGeometry(ring.T.astype(np.float32)),
-                                       g.LineBasicMaterial(color=_hex(COLORS["glyph"]), opacity=0.5)))
-            else:
-                node.set_object(g.Sphere(1.0), g.MeshLambertMaterial(color=_hex(COLORS["glyph"]), opacity=0.25,
-                                                                     transparent=True))
-                transform = np.eye(4)
-                transform[:3, :3] = axes + 1e-9 * np.eye(3)
-                transform[:3, 3] = centres[k]
-                node.set_transform(transform)
+            self._ellipse(f"{ROOT}/glyphs/ellipse_{k:02d}", centres[k], axes, COLORS["glyph"])
+
+    def _ellipse(self, node: str, centre: np.ndarray, axes: np.ndarray, color: str) -> None:
+        """An ellipse (planar arm) or ellipsoid (3-D arm) with semi-axes the columns of ``axes`` (3, m)."""
+        if self.arm.m == 2:
+            angle = np.linspace(0, 2 * np.pi, 61)
+            ring = centre + np.cos(angle)[:, None] * axes[:, 0] + np.sin(angle)[:, None] * axes[:, 1]
+            self.vis[node].set_object(g.Line(g.PointsGeometry(ring.T.astype(np.float32)),
+                                             g.LineBasicMaterial(color=_hex(color), linewidth=2)))
+        else:
+            self.vis[node].set_object(g.Sphere(1.0), g.MeshLambertMaterial(color=_hex(color), opacity=0.3,
+                                                                           transparent=True))
+            transform = np.eye(4)
+            transform[:3, :3] = axes + 1e-9 * np.eye(3)  # a flat ellipsoid must stay invertible
+            transform[:3, 3] = centre
+            self.vis[node].set_transform(transform)
 
     def add_error_ellipses(self, trajectory: Trajectory, covariance: np.ndarray, times: Sequence[float] | np.ndarray,
                            n_sigma: float = 2.0, color: str = "#9467bd") -> None:
@@ -148,18 +151,7 @@ class ArmScene:
             eigval, eigvec = np.linalg.eigh(covariance[k])
             axes = self.arm.embed(eigvec.T).T * (n_sigma * np.sqrt(np.maximum(eigval, 0.0)))
             centre = self.arm.world_position_batch(trajectory.q[k:k + 1])[0]
-            node = self.vis[f"{ROOT}/prediction/{k:05d}"]
-            if self.arm.m == 2:
-                angle = np.linspace(0, 2 * np.pi, 61)
-                ring = centre + np.cos(angle)[:, None] * axes[:, 0] + np.sin(angle)[:, None] * axes[:, 1]
-                node.set_object(g.Line(g.PointsGeometry(ring.T.astype(np.float32)),
-                                       g.LineBasicMaterial(color=_hex(color), linewidth=2)))
-            else:
-                node.set_object(g.Sphere(1.0), g.MeshLambertMaterial(color=_hex(color), opacity=0.3, transparent=True))
-                transform = np.eye(4)
-                transform[:3, :3] = axes + 1e-9 * np.eye(3)
-                transform[:3, 3] = centre
-                node.set_transform(transform)
+            self._ellipse(f"{ROOT}/prediction/{k:05d}", centre, axes, color)
 
     def add_ball(self, target: np.ndarray, radius: float, ball_radius: float | None = None) -> None:
         """The ball at ``target`` (output coordinates [m]) and the sphere of the hit radius."""
