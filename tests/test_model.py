@@ -164,3 +164,13 @@ def test_output_axes(sr402dd):
     xz = sfcore.Arm.from_example("ur5", axes="zx")
     full = sfcore.Arm.from_example("ur5")
     np.testing.assert_allclose(xz.position(full.q_home), full.position(full.q_home)[[2, 0]])
+
+
+def test_package_uris_resolve_to_files():
+    from sfcore.robots import example_urdf_path, resolve_uri
+
+    text = example_urdf_path("ur5").read_text()
+    uri = text[text.index("package://"):].split('"')[0]
+    assert resolve_uri(uri, example_urdf_path("ur5")).is_file()
+    with pytest.raises(sfcore.SfcoreError, match="cannot resolve"):
+        resolve_uri("package://no_such_package/mesh.stl")

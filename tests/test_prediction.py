@@ -159,3 +159,22 @@ def test_tuning_improves_the_predicted_batting_average(tmp_path):
     assert result.predicted_tuned >= result.predicted_baseline
     assert result.confirmed_tuned.rate >= result.confirmed_baseline.rate - 0.02
     assert "tuned" in result.format()
+
+
+def test_under_gravity_the_gramian_not_N_predicts_the_error_direction(ur5):
+    """The UR5 held at rest by gravity compensation, under torque noise: after 50 ms the error
+    runs along the Gramian's direction for that horizon; eq. (7)'s u_N1 is dominated by the
+    highest power of M^-1 G and points elsewhere."""
+    steps = 50
+    q = np.repeat(ur5.q_home[None], steps + 1, axis=0)
+    zeros = np.zeros_like(q)
+    tau = np.repeat(ur5.gravity(ur5.q_home)[None], steps + 1, axis=0)
+    p = np.repeat(ur5.position(ur5.q_home)[None], steps + 1, axis=0)
+    rest = sfcore.Trajectory(t=np.arange(steps + 1) * 1e-3, q=q, v=zeros, a=zeros, tau=tau, p=p,
+                             p_dot=np.zeros_like(p), dt=1e-3, source="rest")
+    mc = sfcore.monte_carlo(ur5, rest, 1.0, 2000, seed=4)
+    axis = np.linalg.eigh(np.cov((mc.p[:, -1] - p[-1]).T))[1][:, -1]
+    gramian = gramian_direction(ur5, ur5.q_home, horizon=0.05)
+    u1 = sfcore.output_controllability(ur5, ur5.q_home).u1
+    assert sfcore.line_angle(axis, gramian) < 3.0
+    assert sfcore.line_angle(axis, u1) > 30.0

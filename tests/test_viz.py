@@ -26,7 +26,7 @@ def paper_figures():
 def test_paper_figures_are_written(paper_figures):
     names = {p.name for p in paper_figures}
     for stem in ("fig3_line_singular_vectors", "fig4_error_clouds", "fig6_planned_singular_vectors",
-                 "fig7_planned_loci", "fig8_line_loci", "batting_averages"):
+                 "fig7_planned_loci", "fig8_line_loci", "batting_averages", "miss_distances"):
         assert f"{stem}.png" in names and f"{stem}.svg" in names
     for path in paper_figures:
         assert path.stat().st_size > 1000

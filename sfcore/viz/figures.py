@@ -210,6 +210,23 @@ def fig_batting_averages(rates: Mapping[str, Any], reference: Mapping[str, float
     return fig
 
 
+def fig_miss_distances(rollouts: Mapping[str, Rollouts], target: np.ndarray, radius: float) -> Figure:
+    """Histogram of each trial's closest approach to the ball, one curve per motion."""
+    fig, ax = plt.subplots(figsize=(5.5, 3.6))
+    misses = {name: 1e3 * r.miss_distance(target) for name, r in rollouts.items()}
+    top = max(float(np.percentile(m, 99)) for m in misses.values())
+    bins = np.linspace(0.0, max(top, 2e3 * radius), 50)
+    for (name, miss), color in zip(misses.items(), (COLORS["loci"], COLORS["line"], "#2ca02c", "#9467bd")):
+        ax.hist(miss, bins=bins, histtype="step", lw=1.8, color=color, label=f"{name.replace('_', ' ')}")
+    ax.axvline(1e3 * radius, color=COLORS["ball"], ls="--", lw=1.2, label=f"hit radius {1e3 * radius:g} mm")
+    ax.set_xlabel("closest approach to the ball centre [mm]")
+    ax.set_ylabel("trials")
+    ax.legend(fontsize=8)
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
 def save(fig: Figure, path: Path, formats: Sequence[str] = ("png", "svg"), dpi: int = 110) -> list[Path]:
     """Save a figure as PNG and SVG next to each other; close it."""
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -234,6 +251,7 @@ def write_run_figures(arm: Arm, trajectories: Mapping[str, Trajectory], rollouts
         written += save(fig_loci_and_torque(arm, rollouts[name], target, radius, name), out_dir / f"{name}_loci")
     rates = {name: r.hit_rate(target, radius) for name, r in rollouts.items()}
     written += save(fig_batting_averages(rates), out_dir / "batting_averages")
+    written += save(fig_miss_distances(rollouts, target, radius), out_dir / "miss_distances")
     return written
 
 

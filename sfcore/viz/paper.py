@@ -9,7 +9,14 @@ import numpy as np
 from ..experiments import PAPER, reference_line, reference_plan
 from ..model import Arm
 from ..simulation import monte_carlo
-from .figures import fig_batting_averages, fig_error_clouds, fig_loci_and_torque, fig_singular_vectors, save
+from .figures import (
+    fig_batting_averages,
+    fig_error_clouds,
+    fig_loci_and_torque,
+    fig_miss_distances,
+    fig_singular_vectors,
+    save,
+)
 from .scene import scene_for
 
 
@@ -49,6 +56,8 @@ def write_paper_figures(out_dir: str | Path, trials: int = 500, seed: int = 0, h
              "straight_line": hit_line.hit_rate(target, PAPER.hit_radius)}
     reference = {"planned": PAPER.batting_average_planned, "straight_line": PAPER.batting_average_line}
     written += save(fig_batting_averages(rates, reference), out / "batting_averages")
+    written += save(fig_miss_distances({"planned": hit_planned, "straight_line": hit_line}, target, PAPER.hit_radius),
+                    out / "miss_distances")
     if html:
         scene = scene_for(arm, plan, rollouts=hit_planned, target=target, radius=PAPER.hit_radius)
         try:
