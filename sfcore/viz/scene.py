@@ -178,7 +178,7 @@ class ArmScene:
         import matplotlib.pyplot as plt
         from matplotlib.lines import Line2D
 
-        fig = plt.figure(figsize=(2.4, 0.28 * len(entries) + 0.2), dpi=150)
+        fig = plt.figure(figsize=(3.4, 0.28 * len(entries) + 0.2), dpi=150)
         fig.legend(handles=[Line2D([], [], color=c, lw=3, label=label) for label, c in entries],
                    loc="center", frameon=False, fontsize=9)
         buffer = io.BytesIO()
@@ -187,7 +187,10 @@ class ArmScene:
         height = width * fig.get_figheight() / fig.get_figwidth()
         material = g.MeshBasicMaterial(map=g.ImageTexture(image=g.PngImage(buffer.getvalue())))
         self.vis[f"{ROOT}/legend"].set_object(g.Box([width, height, 1e-4]), material)  # a flat card
-        self.vis[f"{ROOT}/legend"].set_transform(tf.translation_matrix(position))
+        # Face the default oblique camera of look_at: turn the card's up towards +x -y... away from
+        # the camera, and tilt it up so that it reads like a sign.
+        facing = tf.rotation_matrix(np.pi / 4, [0, 0, 1]) @ tf.rotation_matrix(np.radians(55), [1, 0, 0])
+        self.vis[f"{ROOT}/legend"].set_transform(tf.translation_matrix(position) @ facing)
 
     def look_at(self, centre: Sequence[float], distance: float, from_above: bool = True) -> None:
         """Aim meshcat's default camera at ``centre`` [m] from ``distance`` [m]; from above suits
