@@ -258,7 +258,7 @@ def scene_for(arm: Arm, trajectory: Trajectory, rollouts: Rollouts | None = None
         scene.add_loci(rollouts)
         entries.append(("Monte Carlo loci", COLORS["loci"]))
     reach = np.linalg.norm(arm.world_position_batch(trajectory.q), axis=1).max()
-    scene.add_legend(entries, position=(0.0, -0.5 * reach, 0.0), width=0.5 * reach)
+    scene.add_legend(entries, position=(-0.1 * reach, -0.6 * reach, 0.0), width=0.8 * reach)
     points = arm.world_position_batch(trajectory.q)
     centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
     centre[:2] *= 0.6  # between the base and the path, so that the whole arm shows
