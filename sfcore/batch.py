@@ -112,7 +112,8 @@ def plan_motion(cfg: ExperimentConfig, motion_name: str, arm: Arm) -> Trajectory
                              Gains(motion.k_s_after, motion.k_h_after, motion.k_d_after))
         return plan_hitting(arm, target, q0=q0, gains=gains, target_diameter=cfg.task.ball_diameter,
                             stop_speed=motion.stop_speed, dt=dt, time_limit=motion.time_limit,
-                            block_normalized=motion.block_normalized)
+                            block_normalized=motion.block_normalized, direction=motion.direction,
+                            gramian_horizon=motion.gramian_horizon, noise_var=np.asarray(cfg.noise.variance))
     if motion.end is not None:
         end = np.asarray(motion.end)
     elif motion.end_offset is not None:

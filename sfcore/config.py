@@ -117,6 +117,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "stop_speed": Key("float", 0.005, _positive, "end of motion after the hit [m/s]"),
         "time_limit": Key("float", 2.0, _positive, "longest motion [s]"),
         "block_normalized": Key("bool", False, doc="u_N1 from the block-normalised N"),
+        "direction": Key("str", "N", _choice("N", "gramian", "propagated"), "source of the f_s direction"),
+        "gramian_horizon": Key("float", 0.1, _positive, "horizon of the Gramian direction [s]"),
         # straight_line
         "end": Key("vector", None, doc="end of the line [m]; default: the target"),
         "end_offset": Key("vector", None, doc="end = start + this [m]"),
@@ -189,6 +191,8 @@ class MotionConfig:
     stop_speed: float
     time_limit: float
     block_normalized: bool
+    direction: str
+    gramian_horizon: float
     end: tuple[float, ...] | None
     end_offset: tuple[float, ...] | None
     duration: float
