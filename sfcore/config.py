@@ -2,7 +2,7 @@
 
 A config describes one experiment: the robot, the task (start, ball), one or more motions to
 compare, the torque noise, the simulation and the outputs. ``configs/`` holds examples; every
-key is documented in :data:`SCHEMA` and in ``configs/README.md``.
+key is documented in :data:`SCHEMA` (type, default, range and meaning).
 
 Loading validates everything: an unknown section or key, a wrong type, a value out of range, a
 missing key, a vector of the wrong length or a TOML syntax error each raise their own
