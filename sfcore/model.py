@@ -38,7 +38,6 @@ from .exceptions import (
 )
 from .robots import EXAMPLE_ARMS, example_urdf_path, package_dirs
 
-_AXIS_VECTORS = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
 _REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
 _CONTINUOUS = {"JointModelRUBX", "JointModelRUBY", "JointModelRUBZ",
                "JointModelRevoluteUnboundedUnaligned"}
@@ -178,11 +177,15 @@ def _z_to(axis: np.ndarray) -> np.ndarray:
     return np.column_stack([x, np.cross(axis, x), axis])
 
 
-def _joint_axis(joint: pin.JointModel) -> np.ndarray:
-    short = joint.shortname()
-    if short.endswith("Unaligned"):
-        return np.asarray(joint.extract().axis, dtype=float)
-    return np.array(_AXIS_VECTORS[short[-1]])
+def _joint_axis(joint: pin.JointModel, q_full: np.ndarray) -> np.ndarray:
+    """Unit axis of a one-DoF joint in its own frame, read off its motion subspace S = [v; ω]:
+    the angular part for a revolute joint, the linear part for a prismatic one.
+    """
+    data = joint.createData()
+    joint.calc(data, q_full)
+    motion = np.asarray(data.S).ravel()
+    axis = motion[3:] if np.linalg.norm(motion[3:]) > 0.5 else motion[:3]
+    return axis / np.linalg.norm(axis)
 
 
 class Arm:
@@ -366,6 +369,7 @@ class Arm:
     def _build_chain(self) -> list[_ChainJoint]:
         chain = []
         previous = np.eye(3)
+        neutral = pin.neutral(self.model)
         for j in range(1, self.model.njoints):
             joint = self.model.joints[j]
             short = joint.shortname()
@@ -381,7 +385,7 @@ class Arm:
             if self.model.parents[j] != j - 1:
                 raise UnsupportedJointError("the reduced model is not a chain")
             placement = self.model.jointPlacements[j]
-            align = _z_to(_joint_axis(joint))
+            align = _z_to(_joint_axis(joint, neutral))
             chain.append(
                 _ChainJoint(
                     rotation=previous.T @ np.asarray(placement.rotation) @ align,
@@ -639,34 +643,40 @@ class Arm:
         lead = q.shape[:-1]
         q = q.reshape(-1, self.n)
         count = q.shape[0]
+        # rot is the (3, 3) constant until the first joint turns it, then (K, 3, 3); products
+        # with constant matrices run as one GEMM over the stacked rows.
+        def times(rot: np.ndarray, const: np.ndarray) -> np.ndarray:
+            if rot.ndim == 2:
+                return rot @ const
+            return (rot.reshape(-1, 3) @ const).reshape((count, 3) + const.shape[1:])
+
         pos = np.zeros((count, 3))
-        rot = np.broadcast_to(np.eye(3), (count, 3, 3))
+        rot = np.eye(3)
         *inner, last = self._chain
         for joint in inner:
-            # products with constants as one GEMM/GEMV over the stacked rows
-            pos += (rot.reshape(-1, 3) @ joint.translation).reshape(count, 3)
-            rot = (rot.reshape(-1, 3) @ joint.rotation).reshape(count, 3, 3)
+            pos += times(rot, joint.translation)
+            rot = times(rot, joint.rotation)
             angle = q[:, joint.index, None]
             if joint.revolute:
                 c, s = np.cos(angle), np.sin(angle)
-                x_col, y_col = rot[:, :, 0], rot[:, :, 1]
-                turned = np.empty_like(rot)
+                x_col, y_col = rot[..., 0], rot[..., 1]
+                turned = np.empty((count, 3, 3))
                 turned[:, :, 0] = c * x_col + s * y_col
                 turned[:, :, 1] = c * y_col - s * x_col
-                turned[:, :, 2] = rot[:, :, 2]
+                turned[:, :, 2] = rot[..., 2]
                 rot = turned
             else:
-                pos += rot[:, :, 2] * angle
+                pos += rot[..., 2] * angle
         # The last joint only moves the tip offset t: rot R_z(θ) t needs no new rotation.
-        pos += (rot.reshape(-1, 3) @ last.translation).reshape(count, 3)
-        rot = (rot.reshape(-1, 3) @ last.rotation).reshape(count, 3, 3)
+        pos += times(rot, last.translation)
+        rot = times(rot, last.rotation)
         t = self._tip_offset
         angle = q[:, last.index, None]
         if last.revolute:
             c, s = np.cos(angle), np.sin(angle)
-            pos += rot[:, :, 0] * (c * t[0] - s * t[1]) + rot[:, :, 1] * (s * t[0] + c * t[1]) + rot[:, :, 2] * t[2]
+            pos += rot[..., 0] * (c * t[0] - s * t[1]) + rot[..., 1] * (s * t[0] + c * t[1]) + rot[..., 2] * t[2]
         else:
-            pos += (rot.reshape(-1, 3) @ t).reshape(count, 3) + rot[:, :, 2] * angle
+            pos += times(rot, t) + rot[..., 2] * angle
         return pos.reshape(lead + (3,))
 
     def position_batch(self, q: np.ndarray) -> np.ndarray:

@@ -174,3 +174,34 @@ def test_package_uris_resolve_to_files():
     assert resolve_uri(uri, example_urdf_path("ur5")).is_file()
     with pytest.raises(sfcore.SfcoreError, match="cannot resolve"):
         resolve_uri("package://no_such_package/mesh.stl")
+
+
+SCARA = """<robot name="scara"><link name="base"/>
+<joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><origin xyz="0 0 0.3" rpy="0 0 0"/>
+  <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="1"/></joint>
+<link name="l1"><inertial><origin xyz="0.1 0 0"/><mass value="2"/><inertia ixx="0.01" iyy="0.02" izz="0.02" ixy="0" ixz="0" iyz="0"/></inertial></link>
+<joint name="j2" type="prismatic"><parent link="l1"/><child link="l2"/><origin xyz="0.25 0 0" rpy="0.2 -0.1 0.4"/>
+  <axis xyz="0 0 1"/><limit lower="-0.2" upper="0.2" effort="10" velocity="1"/></joint>
+<link name="l2"><inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+<joint name="j3" type="continuous"><parent link="l2"/><child link="l3"/><origin xyz="0 0.1 -0.05" rpy="0 0.5 0"/>
+  <axis xyz="0.6 0 0.8"/></joint>
+<link name="l3"><inertial><origin xyz="0.05 0 0"/><mass value="0.5"/><inertia ixx="0.001" iyy="0.001" izz="0.001" ixy="0" ixz="0" iyz="0"/></inertial></link>
+<joint name="tool" type="fixed"><parent link="l3"/><child link="tip"/><origin xyz="0.1 0.02 0.03"/></joint><link name="tip"/>
+</robot>"""
+
+
+def test_mixed_chain_with_unaligned_axes(tmp_path, rng):
+    """Revolute, prismatic with a tilted frame, continuous about an unaligned axis: batched FK,
+    Jacobian and dynamics agree with Pinocchio and finite differences."""
+    path = tmp_path / "scara.urdf"
+    path.write_text(SCARA)
+    arm = sfcore.Arm.from_urdf(path)
+    assert arm.tip == "tip" and arm.n == 3 and arm.model.nq == 4
+    q = rng.normal(0, 0.5, (20, 3))
+    np.testing.assert_allclose(arm.world_position_batch(q), np.stack([arm.world_position(x) for x in q]), atol=1e-12)
+    eps = 1e-7
+    numeric = np.column_stack([(arm.position(q[0] + eps * e) - arm.position(q[0] - eps * e)) / (2 * eps)
+                               for e in np.eye(3)])
+    np.testing.assert_allclose(arm.jacobian(q[0]), numeric, atol=1e-7)
+    v, tau = rng.normal(0, 1, 3), rng.normal(0, 1, 3)
+    np.testing.assert_allclose(arm.inverse_dynamics(q[0], v, arm.forward_dynamics(q[0], v, tau)), tau, atol=1e-9)
