@@ -651,7 +651,7 @@ class Arm:
             return (rot.reshape(-1, 3) @ const).reshape((count, 3) + const.shape[1:])
 
         pos = np.zeros((count, 3))
-        rot = np.eye(3)
+        rot: np.ndarray = np.eye(3)
         *inner, last = self._chain
         for joint in inner:
             pos += times(rot, joint.translation)

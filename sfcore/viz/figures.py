@@ -215,7 +215,7 @@ def fig_miss_distances(rollouts: Mapping[str, Rollouts], target: np.ndarray, rad
     fig, ax = plt.subplots(figsize=(5.5, 3.6))
     misses = {name: 1e3 * r.miss_distance(target) for name, r in rollouts.items()}
     top = max(float(np.percentile(m, 99)) for m in misses.values())
-    bins = np.linspace(0.0, max(top, 2e3 * radius), 50)
+    bins = np.linspace(0.0, max(top, 2e3 * radius), 50).tolist()
     for (name, miss), color in zip(misses.items(), (COLORS["loci"], COLORS["line"], "#2ca02c", "#9467bd")):
         ax.hist(miss, bins=bins, histtype="step", lw=1.8, color=color, label=f"{name.replace('_', ' ')}")
     ax.axvline(1e3 * radius, color=COLORS["ball"], ls="--", lw=1.2, label=f"hit radius {1e3 * radius:g} mm")
