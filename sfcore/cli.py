@@ -225,6 +225,9 @@ def build_parser() -> argparse.ArgumentParser:
         prog="sfcore",
         description="Plan arm motions whose disturbance-induced end-point error runs along the path.",
     )
+    from . import __version__
+
+    parser.add_argument("--version", action="version", version=f"sfcore {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     def common(p: argparse.ArgumentParser, trials: int) -> None:

@@ -91,3 +91,22 @@ def test_bad_configs(tmp_path, name, text, error, match):
 def test_missing_file(tmp_path):
     with pytest.raises(ConfigError, match="does not exist"):
         load_config(tmp_path / "nope.toml")
+
+
+def test_urdf_path_is_relative_to_the_config(tmp_path):
+    import shutil
+
+    from sfcore.batch import build_arm
+    from sfcore.robots import URDF_DIR
+
+    (tmp_path / "robots").mkdir()
+    shutil.copy(URDF_DIR / "sr402dd.urdf", tmp_path / "robots" / "mine.urdf")
+    text = BASE.replace('example = "sr402dd"', 'urdf = "robots/mine.urdf"\ntip = "bat"')
+    cfg = load_config(write(tmp_path, text))
+    arm = build_arm(cfg)
+    assert arm.n == 2 and arm.tip == "bat" and Path(cfg.robot.urdf).is_absolute()
+    bad = load_config(write(tmp_path, text.replace("robots/mine.urdf", "robots/none.urdf")))
+    from sfcore import UrdfNotFoundError
+
+    with pytest.raises(UrdfNotFoundError, match="none.urdf"):
+        build_arm(bad)
