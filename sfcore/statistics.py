@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from .controllability import output_controllability_along
+from .exceptions import InvalidInputError
 from .model import Arm
 from .simulation import HitRate, Rollouts, wilson_interval
 from .trajectory import Trajectory
@@ -93,31 +94,53 @@ def error_clouds(arm: Arm, rollouts: Rollouts, times: object) -> ErrorClouds:
     )
 
 
-def tangent_angles(arm: Arm, trajectory: Trajectory, stride: int = 1) -> tuple[np.ndarray, np.ndarray]:
-    """Angle between ``u_N1`` and the path tangent along a trajectory.
+def _directions(arm: Arm, q: np.ndarray, direction: str, gramian_horizon: float) -> np.ndarray:
+    if direction == "N":
+        return output_controllability_along(arm, q).u1
+    if direction == "gramian":
+        from .prediction import gramian_direction
+
+        return np.stack([gramian_direction(arm, qk, gramian_horizon) for qk in q])
+    raise InvalidInputError(f"direction should be 'N' or 'gramian', got {direction!r}")
+
+
+def planned_direction(trajectory: Trajectory) -> tuple[str, float]:
+    """The direction source a potential-field plan used (``"N"`` or ``"gramian"``) and the
+    Gramian horizon [s]; ``"N"`` for other motions and for ``"propagated"`` plans.
+    """
+    direction = trajectory.params.get("direction", "N")
+    return ("gramian" if direction == "gramian" else "N"), float(trajectory.params.get("gramian_horizon", 0.1))
+
+
+def tangent_angles(arm: Arm, trajectory: Trajectory, stride: int = 1, direction: str = "N",
+                   gramian_horizon: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
+    """Angle between the error direction and the path tangent along a trajectory.
 
     Args:
         arm: The arm.
         trajectory: The motion.
         stride: Evaluate every ``stride``-th sample.
+        direction: ``"N"`` (``u_N1`` of eq. 7) or ``"gramian"`` (principal direction of the
+            output Gramian over ``gramian_horizon`` [s], see :mod:`sfcore.prediction`).
+        gramian_horizon: Horizon of the Gramian [s].
 
     Returns:
         ``(t, angle)``: times ``(K,)`` [s] and angles ``(K,)`` [deg] in [0, 90]; NaN where the end
         point is at rest (no tangent).
     """
     idx = np.arange(0, trajectory.n_samples, stride)
-    u1 = output_controllability_along(arm, trajectory.q[idx]).u1
+    u1 = _directions(arm, trajectory.q[idx], direction, gramian_horizon)
     return trajectory.t[idx], line_angle(u1, trajectory.tangent()[idx])
 
 
 def mean_tangent_angle(arm: Arm, trajectory: Trajectory, until: float | None = None,
-                       stride: int = 1) -> tuple[float, float]:
-    """Mean and maximum angle between ``u_N1`` and the tangent over ``[0, until]`` [deg].
+                       stride: int = 1, direction: str = "N", gramian_horizon: float = 0.1) -> tuple[float, float]:
+    """Mean and maximum angle between the error direction and the tangent over ``[0, until]`` [deg].
 
     ``until`` defaults to the trajectory's hit time, or its end when it has none.
-    Samples at rest (no tangent) are skipped.
+    Samples at rest (no tangent) are skipped. ``direction`` as in :func:`tangent_angles`.
     """
-    t, angle = tangent_angles(arm, trajectory, stride)
+    t, angle = tangent_angles(arm, trajectory, stride, direction, gramian_horizon)
     end = until if until is not None else (trajectory.hit_time if trajectory.hit_time is not None
                                            else trajectory.duration)
     keep = (t <= end + 1e-12) & np.isfinite(angle)
@@ -132,7 +155,9 @@ class HittingSummary:
         hit_time: Nominal hit time [s]: the planner's, or the time of closest approach.
         stop_time: Duration of the nominal motion [s].
         nominal_miss: Closest approach of the nominal end point to the ball [m].
-        mean_angle: Mean angle between ``u_N1`` and the path tangent up to ``hit_time`` [deg].
+        mean_angle: Mean angle between the error direction the motion was planned with
+            (``u_N1``, or the Gramian's for a ``direction="gramian"`` plan) and the path tangent
+            up to ``hit_time`` [deg].
         max_angle: Largest such angle [deg].
         miss: Closest approach of each trial, shape ``(trials,)`` [m].
         radius: Hit radius [m].
@@ -181,6 +206,8 @@ def hitting_summary(arm: Arm, rollouts: Rollouts, target: object, radius: float)
     nominal_dist = np.linalg.norm(trajectory.p - target, axis=1)
     closest = int(np.argmin(nominal_dist))
     hit_time = trajectory.hit_time if trajectory.hit_time is not None else float(trajectory.t[closest])
-    mean_angle, max_angle = mean_tangent_angle(arm, trajectory, until=hit_time)
+    direction, horizon = planned_direction(trajectory)
+    mean_angle, max_angle = mean_tangent_angle(arm, trajectory, until=hit_time, direction=direction,
+                                               gramian_horizon=horizon)
     return HittingSummary(hit_time, trajectory.duration, float(nominal_dist[closest]), mean_angle,
                           max_angle, rollouts.miss_distance(target), float(radius))

@@ -43,3 +43,17 @@ def test_tangent_angles_of_the_line(sr402dd, line):
     assert angle[100] == pytest.approx(sfcore.line_angle(u1, direction), abs=1e-9)
     mean, worst = sfcore.mean_tangent_angle(sr402dd, line)
     assert 0 <= mean <= worst <= 90
+
+
+def test_tangent_angles_with_the_gramian_direction(sr402dd, line, ur5):
+    _, by_n = sfcore.tangent_angles(sr402dd, line, stride=40)
+    _, by_gramian = sfcore.tangent_angles(sr402dd, line, stride=40, direction="gramian")
+    np.testing.assert_allclose(by_gramian, by_n, atol=1e-6, equal_nan=True)  # G = 0: the same direction
+    with pytest.raises(sfcore.InvalidInputError, match="direction"):
+        sfcore.tangent_angles(sr402dd, line, direction="propagated")
+    start = ur5.position(ur5.q_home)
+    plan = sfcore.plan_hitting(ur5, start + np.array([0.1, 0.15, -0.05]), q0=ur5.q_home, direction="gramian")
+    from sfcore.statistics import planned_direction
+
+    assert planned_direction(plan) == ("gramian", 0.1)
+    assert planned_direction(line) == ("N", 0.1)
