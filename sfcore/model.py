@@ -690,16 +690,6 @@ class Arm:
         q = self.check_batch(q)
         return np.stack([self.jacobian(qk) for qk in q])
 
-    def mass_batch(self, q: np.ndarray) -> np.ndarray:
-        """Inertia matrices along a path of postures ``(K, n)``; shape ``(K, n, n)`` [kg m^2]."""
-        q = self.check_batch(q)
-        return np.stack([self.mass(qk) for qk in q])
-
-    def gravity_jacobian_batch(self, q: np.ndarray) -> np.ndarray:
-        """G(q) along a path of postures ``(K, n)``; shape ``(K, n, n)`` [N m/rad]."""
-        q = self.check_batch(q)
-        return np.stack([self.gravity_jacobian(qk) for qk in q])
-
     def inverse_dynamics_batch(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """RNEA along a path, shapes ``(K, n)`` in and out [N m]."""
         q = self.check_batch(q)

@@ -59,11 +59,6 @@ class ErrorPrediction:
         eigval = np.maximum(eigval, 0.0)
         return np.sqrt(eigval[:, -1]), np.sqrt(eigval[:, 0]), eigvec[:, :, -1]
 
-    def at(self, trajectory: Trajectory, times: object) -> tuple[np.ndarray, np.ndarray]:
-        """``(mean (k, m), covariance (k, m, m))`` at the samples nearest ``times`` [s]."""
-        idx = trajectory.index_at(np.asarray(times, dtype=float))
-        return self.mean[idx], self.covariance[idx]
-
 
 def _euler_jacobian(arm: Arm, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float) -> np.ndarray:
     """Jacobian of one semi-implicit Euler step of ``(q, v, w)``, w held; shape ``(3n, 3n)``."""

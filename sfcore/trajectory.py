@@ -88,8 +88,8 @@ class Trajectory:
             )
         return np.rint(time / self.dt).astype(int)
 
-    def with_status(self, **changes: Any) -> Trajectory:
-        """A copy with some fields replaced."""
+    def replace(self, **changes: Any) -> Trajectory:
+        """A copy with some fields replaced (validated like a new one)."""
         return replace(self, **changes)
 
     def save(self, path: str | os.PathLike[str]) -> Path:

@@ -73,6 +73,7 @@ def test_unknown_tip_lists_frames():
     with pytest.raises(UnknownFrameError, match="'hand'.*'bat'") as info:
         sfcore.Arm.from_example("sr402dd", tip="hand")
     assert "link2" in info.value.available
+    assert info.value.available == sfcore.Arm.sr402dd().frame_names
 
 
 def test_branching_tree_without_tip_lists_leaves():

@@ -112,6 +112,10 @@ def test_predicted_batting_averages_within_5_points():
 
 def test_hit_and_miss_probabilities_are_complementary(sr402dd, plan):
     prediction = propagate_covariance(sr402dd, plan, 25.0)
+    major, minor, axis = prediction.principal()
+    k = plan.index_at(0.1)[0]
+    np.testing.assert_allclose(major[k] ** 2, np.linalg.eigvalsh(prediction.covariance[k])[-1])
+    assert np.all(major >= minor) and axis.shape == (plan.n_samples, 2)
     hit = predicted_hit_probability(plan, prediction, PAPER.ph, PAPER.hit_radius)
     miss = predicted_miss_probability(plan, prediction, PAPER.ph, PAPER.hit_radius)
     assert hit + miss == pytest.approx(1.0)

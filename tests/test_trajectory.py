@@ -110,6 +110,6 @@ def test_save_and_load_roundtrip(line, tmp_path):
 
 def test_trajectory_validates_shapes(line):
     with pytest.raises(sfcore.InvalidInputError, match="tau"):
-        line.with_status(tau=line.tau[:-1])
+        line.replace(tau=line.tau[:-1])
     with pytest.raises(sfcore.InvalidInputError, match="outside"):
         line.index_at(0.5)
