@@ -61,6 +61,7 @@ class Rollouts:
     Attributes:
         p: End-point positions of every trial at every sample, shape ``(trials, T, m)`` [m].
         q: Joint positions, shape ``(trials, T, n)`` [rad], or None if not recorded.
+        v: Joint velocities, shape ``(trials, T, n)`` [rad/s], or None if not recorded.
         nominal: The trajectory whose torque was played back.
         noise_variance: Torque-noise variance per joint, shape ``(n,)`` [N^2 m^2].
         noise_period: Period at which the noise was resampled [s].
@@ -71,6 +72,7 @@ class Rollouts:
 
     p: np.ndarray
     q: np.ndarray | None
+    v: np.ndarray | None
     nominal: Trajectory
     noise_variance: np.ndarray
     noise_period: float
@@ -143,6 +145,8 @@ def monte_carlo(
     period: float | None = None,
     integrator: str = "euler",
     record_q: bool = False,
+    record_v: bool = False,
+    p_dtype: type = np.float64,
     noise: NoiseModel | None = None,
     chunk_size: int = 1000,
     first_trial: int = 0,
@@ -156,8 +160,9 @@ def monte_carlo(
     (``v += dt a; q += dt v``) or classical RK4 with the torque held over the step.
 
     Memory: ``p`` takes ``trials * T * m * 8`` bytes (6.4 MB per 1000 trials of the 0.4 s
-    SR-402DD line) and the noise of one chunk ``chunk_size * T * n * 8`` bytes; ``record_q``
-    adds ``trials * T * n * 8``.
+    SR-402DD line; half with ``p_dtype=np.float32``, whose 7 digits resolve 0.1 µm on a metre-sized
+    arm) and the noise of one chunk ``chunk_size * T * n * 8`` bytes; ``record_q`` and ``record_v``
+    add ``trials * T * n * 8`` each.
 
     Args:
         arm: The arm.
@@ -168,6 +173,9 @@ def monte_carlo(
         period: Noise period [s], a whole multiple of ``dt``; default: ``dt`` (1 ms).
         integrator: ``"euler"`` or ``"rk4"``.
         record_q: Keep the joint positions of every trial.
+        record_v: Keep the joint velocities of every trial.
+        p_dtype: Storage type of the end points: ``np.float64`` or ``np.float32`` (the
+            integration always runs in float64).
         noise: A custom :class:`NoiseModel` instead of Gaussian noise (then ``noise_var`` and
             ``seed`` are ignored).
         chunk_size: Trials simulated at once, to bound memory.
@@ -197,8 +205,11 @@ def monte_carlo(
     periods = -(-steps // hold)
     variance = noise.per_joint(arm.n) if isinstance(noise, GaussianNoise) else np.full(arm.n, np.nan)
 
-    p_all = np.empty((trials, trajectory.n_samples, arm.m))
+    if p_dtype not in (np.float64, np.float32):
+        raise InvalidInputError(f"p_dtype should be numpy.float64 or numpy.float32, got {p_dtype!r}")
+    p_all = np.empty((trials, trajectory.n_samples, arm.m), dtype=p_dtype)
     q_all = np.empty((trials, trajectory.n_samples, arm.n)) if record_q else None
+    v_all = np.empty((trials, trajectory.n_samples, arm.n)) if record_v else None
     bar = tqdm(total=trials * steps, unit="trial-step", unit_scale=True, desc="Monte Carlo",
                disable=(not progress) if progress is not None else None, leave=False)
     for start in range(0, trials, chunk_size):
@@ -207,14 +218,14 @@ def monte_carlo(
         # (periods, K, n): each period's noise is one contiguous block
         w = np.ascontiguousarray(noise.sample(ids, periods, arm.n).transpose(1, 0, 2))
         _integrate(arm, trajectory, w, hold, integrator, bar, p_all[start:stop],
-                   None if q_all is None else q_all[start:stop])
+                   None if q_all is None else q_all[start:stop], None if v_all is None else v_all[start:stop])
     bar.close()
-    return Rollouts(p_all, q_all, trajectory, variance, period, int(getattr(noise, "seed", seed)),
+    return Rollouts(p_all, q_all, v_all, trajectory, variance, period, int(getattr(noise, "seed", seed)),
                     integrator, first_trial)
 
 
 def _integrate(arm: Arm, trajectory: Trajectory, w: np.ndarray, hold: int, integrator: str,
-               bar: tqdm, p_out: np.ndarray, q_out: np.ndarray | None) -> None:
+               bar: tqdm, p_out: np.ndarray, q_out: np.ndarray | None, v_out: np.ndarray | None) -> None:
     """Integrate one chunk of trials, writing end points ``(K, T, m)`` (and joints) in place."""
     batch = w.shape[1]
     dt = trajectory.dt
@@ -224,6 +235,8 @@ def _integrate(arm: Arm, trajectory: Trajectory, w: np.ndarray, hold: int, integ
     p_out[:, 0] = arm.position_batch(q)
     if q_out is not None:
         q_out[:, 0] = q
+    if v_out is not None:
+        v_out[:, 0] = v
     for k in range(trajectory.n_samples - 1):
         tau = w[k // hold] + trajectory.tau[k]
         if integrator == "euler":
@@ -242,6 +255,8 @@ def _integrate(arm: Arm, trajectory: Trajectory, w: np.ndarray, hold: int, integ
         p_out[:, k + 1] = arm.position_batch(q)
         if q_out is not None:
             q_out[:, k + 1] = q
+        if v_out is not None:
+            v_out[:, k + 1] = v
         bar.update(batch)
 
 

@@ -63,6 +63,17 @@ def test_noise_of_a_trial_is_independent_of_blocks_and_chunks():
     assert len(np.unique(everything[:, 0, 0])) == 200  # no two trials share a stream
 
 
+def test_recorded_velocities_and_float32_end_points(sr402dd, line):
+    full = monte_carlo(sr402dd, line, 9.0, 20, seed=8, record_q=True, record_v=True)
+    assert full.v.shape == (20, line.n_samples, 2)
+    np.testing.assert_allclose(np.diff(full.q, axis=1), line.dt * full.v[:, 1:], atol=1e-12)  # q += dt v
+    small = monte_carlo(sr402dd, line, 9.0, 20, seed=8, p_dtype=np.float32)
+    assert small.p.dtype == np.float32 and small.p.nbytes == full.p.nbytes // 2
+    assert np.abs(small.p - full.p).max() < 1e-7  # [m]: far below the 8 mm hit radius
+    with pytest.raises(sfcore.InvalidInputError, match="p_dtype"):
+        monte_carlo(sr402dd, line, 9.0, 2, p_dtype=np.int32)
+
+
 def test_noise_is_held_over_the_period():
     w = sfcore.GaussianNoise([9.0, 4.0], seed=1).sample(np.arange(2000), 3, 2)
     np.testing.assert_allclose(w.reshape(-1, 2).var(0), [9.0, 4.0], rtol=0.08)

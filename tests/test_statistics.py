@@ -24,7 +24,7 @@ def test_error_clouds_recover_a_known_covariance(sr402dd, line):
     errors = rng.standard_normal((20000, 1)) * 0.01 * axis + rng.standard_normal((20000, 1)) * 0.002 * normal
     p = np.repeat(line.p[None], 20000, axis=0)
     p[:, k] += errors
-    rollouts = Rollouts(p, None, line, np.array([1.0, 1.0]), 1e-3, 0, "euler")
+    rollouts = Rollouts(p, None, None, line, np.array([1.0, 1.0]), 1e-3, 0, "euler")
     clouds = sfcore.error_clouds(sr402dd, rollouts, [0.2])
     assert clouds.std_major[0] == pytest.approx(0.01, rel=0.02)
     assert clouds.std_minor[0] == pytest.approx(0.002, rel=0.02)
