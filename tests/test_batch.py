@@ -49,7 +49,9 @@ def test_sweep_of_16_cases_with_table_and_heatmap(tmp_path, small_sweep_cfg):
     assert len(text) == 17 and "planned.batting_average" in text[0]
     assert (tmp_path / "sweep" / "heatmap_planned.png").stat().st_size > 1000
     table = {(r["motions.planned.k_s"], r["motions.planned.k_h"]): r["planned.batting_average"] for r in result.rows}
-    assert table[(35.0, 75.0)] >= table[(0.0, 75.0)]  # the singular-direction force helps
+    # a weak pull hits less often; the singular-direction force helps it (fixed seed: deterministic)
+    assert table[(0.0, 40.0)] < table[(0.0, 100.0)]
+    assert table[(35.0, 40.0)] > table[(0.0, 40.0)]
     again = sweep(small_sweep_cfg, GRID, tmp_path / "sweep", workers=1, progress=False)
     assert again.ran == 0 and again.skipped == 16 and again.rows == result.rows
 

@@ -146,13 +146,22 @@ def test_panda_fingers_are_locked():
     assert arm.full_model.nq == 9 and len(arm.locked_joints) == 2
 
 
-def test_locked_posture_moves_the_locked_link():
+def test_locked_posture_is_the_one_given():
     closed = sfcore.Arm.from_example("panda", tip="panda_leftfinger")
     assert closed.n == 8  # the finger is on the chain to its own frame
-    arm = sfcore.Arm.from_example("z1", locked={"jointGripper": -1.0})
-    ref = sfcore.Arm.from_example("z1")
-    q = arm.q_home
-    np.testing.assert_allclose(arm.position(q), ref.position(q))  # link06 is upstream of the gripper
+    shut = sfcore.Arm.from_example("panda")
+    wide = sfcore.Arm.from_example("panda", locked={"panda_finger_joint1": 0.03})
+    finger = []
+    for arm in (shut, wide):
+        data = arm.model.createData()
+        pin.framesForwardKinematics(arm.model, data, arm.pin_q(arm.q_home))
+        finger.append(np.array(data.oMf[arm.model.getFrameId("panda_leftfinger")].translation))
+    assert np.linalg.norm(finger[1] - finger[0]) == pytest.approx(0.03, abs=1e-9)
+    np.testing.assert_allclose(wide.position(wide.q_home), shut.position(shut.q_home))  # the tip is upstream
+    with pytest.raises(sfcore.InvalidInputError, match="on the chain"):
+        sfcore.Arm.from_example("panda", locked={"panda_joint2": 0.0})
+    with pytest.raises(sfcore.InvalidInputError, match="does not exist"):
+        sfcore.Arm.from_example("panda", locked={"thumb": 0.0})
 
 
 def test_output_axes(sr402dd):

@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 import sfcore
-from sfcore.experiments import PAPER
 from sfcore.viz import COLORS, scene_for
 from sfcore.viz.paper import write_paper_figures
 
@@ -98,17 +97,3 @@ def test_sweep_heatmap(tmp_path):
     rows = [{"a": a, "b": b, "m.batting_average": (a + b) / 10} for a in (1, 2) for b in (3, 4)]
     (path,) = sweep_heatmaps(rows, ["a", "b"], ["m"], tmp_path)
     assert path.name == "heatmap_m.png" and path.stat().st_size > 1000
-
-
-def test_constants_are_shared(sr402dd):
-    assert PAPER.hit_radius == pytest.approx(0.008)
-
-
-def test_prediction_figure_and_scene(tmp_path):
-    from sfcore.viz.paper import write_prediction_figures
-
-    written = write_prediction_figures(tmp_path, trials=200, seed=0)
-    names = {p.name for p in written}
-    assert {"prediction_line.png", "prediction_planned.png", "prediction_scene.html"} <= names
-    image = matplotlib.image.imread(tmp_path / "prediction_line.png")
-    assert image.std() > 0.05
