@@ -3,7 +3,12 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: run test lint figures docs-figures bench clean
+.PHONY: help run test lint figures docs-figures bench clean
+.DEFAULT_GOAL := help
+
+## This list.
+help:
+	@awk '/^## /{doc=substr($$0, 4); next} /^[a-z-]+:/{if (doc) {sub(/:.*/, "", $$1); printf "  make %-13s %s\n", $$1, doc}; doc=""}' $(MAKEFILE_LIST)
 
 $(STAMP): pyproject.toml
 	python3 -m venv $(VENV)
@@ -11,30 +16,33 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e ".[dev]"
 	touch $(STAMP)
 
-## The main job: the paper's section V hitting experiment from its config (batting averages,
-## 1000 trials, figures and the meshcat scene in results/paper_hitting/).
+## The main job: the paper's section V experiment from its config (results/paper_hitting/).
 run: $(STAMP)
 	$(VENV)/bin/sfcore run configs/paper_hitting.toml
 
-## The test suite.
+## The tests and the notebooks (what CI runs).
 test: $(STAMP)
 	MPLBACKEND=Agg $(PY) -m pytest --nbmake tests notebooks
 
+## ruff and mypy.
 lint: $(STAMP)
 	$(VENV)/bin/ruff check sfcore tests benchmarks
 	$(VENV)/bin/mypy sfcore
 
-## The paper's figures and the meshcat scene (results/figures); `make docs-figures` refreshes the README's.
+## The paper's figures and the meshcat scene (results/figures).
 figures: $(STAMP)
 	$(VENV)/bin/sfcore figures --out results/figures
 
+## Refresh the README's pictures in docs/figures.
 docs-figures: $(STAMP)
 	$(VENV)/bin/sfcore figures --out results/docs-figures --no-html
 	mkdir -p docs/figures && cp results/docs-figures/*.png docs/figures/
 
+## Monte Carlo and prediction benchmarks.
 bench: $(STAMP)
 	$(PY) benchmarks/bench_monte_carlo.py
 	$(PY) benchmarks/bench_prediction.py
 
+## Remove .venv and results.
 clean:
 	rm -rf $(VENV) results .pytest_cache
