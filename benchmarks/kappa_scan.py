@@ -15,5 +15,6 @@ for name, tr, var in (("line 9", reference_line(arm), 9.0), ("planned 25", refer
     idx = tr.index_at(np.arange(0.05, 0.401, 0.05))
     for kappa in (0.0, -1.5, 3 - 6):
         pr = propagate_covariance(arm, tr, var, method="unscented", kappa=kappa)
-        ratio = [np.linalg.eigvalsh(pr.covariance[k])[0] / np.linalg.eigvalsh(np.cov((mc.p[:, k] - tr.p[k]).T))[0] for k in idx]
+        sampled = [np.linalg.eigvalsh(np.cov((mc.p[:, k] - tr.p[k]).T))[0] for k in idx]
+        ratio = [np.linalg.eigvalsh(pr.covariance[k])[0] / s for k, s in zip(idx, sampled)]
         print(f"{name:11} kappa {kappa:5.1f}: minor ratio {min(ratio):.2f}-{max(ratio):.2f}")
