@@ -24,7 +24,7 @@ from .exceptions import InvalidInputError
 from .linearization import LinearModel, linearize
 from .model import Arm
 from .noise import GaussianNoise
-from .simulation import _hold_factor
+from .simulation import hold_factor
 from .trajectory import Trajectory
 
 METHODS = ("linear", "unscented")
@@ -60,8 +60,19 @@ class ErrorPrediction:
         return np.sqrt(eigval[:, -1]), np.sqrt(eigval[:, 0]), eigvec[:, :, -1]
 
 
-def _euler_jacobian(arm: Arm, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float) -> np.ndarray:
-    """Jacobian of one semi-implicit Euler step of ``(q, v, w)``, w held; shape ``(3n, 3n)``."""
+def euler_step_jacobian(arm: Arm, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float) -> np.ndarray:
+    """Jacobian of one semi-implicit Euler step of the state ``(q, v, w)`` with the noise ``w`` held.
+
+    Args:
+        arm: The arm.
+        q: Posture, shape ``(n,)`` [rad].
+        v: Velocity, shape ``(n,)`` [rad/s].
+        tau: Torque held over the step, shape ``(n,)`` [N m].
+        dt: Step [s].
+
+    Returns:
+        Shape ``(3n, 3n)``: ``d(q', v', w') / d(q, v, w)``.
+    """
     n = arm.n
     da_dq, da_dv, m_inv = arm.forward_dynamics_derivatives(q, v, tau)
     eye = np.eye(n)
@@ -118,7 +129,7 @@ def propagate_covariance(
         raise InvalidInputError(f"method should be one of {METHODS}, got {method!r}")
     variance = GaussianNoise(noise_var).per_joint(arm.n)
     dt = trajectory.dt
-    hold = _hold_factor(dt, trajectory.dt if period is None else float(period))
+    hold = hold_factor(dt, trajectory.dt if period is None else float(period))
     if method == "linear":
         return _propagate_linear(arm, trajectory, variance, hold)
     if not 3 * arm.n + kappa > 0:
@@ -138,7 +149,7 @@ def _propagate_linear(arm: Arm, trajectory: Trajectory, variance: np.ndarray, ho
             cov[2 * n:, :] = 0.0
             cov[:, 2 * n:] = 0.0
             cov[2 * n:, 2 * n:] = np.diag(variance)
-        step = _euler_jacobian(arm, trajectory.q[k], trajectory.v[k], trajectory.tau[k], dt)
+        step = euler_step_jacobian(arm, trajectory.q[k], trajectory.v[k], trajectory.tau[k], dt)
         cov = step @ cov @ step.T
     jac = arm.jacobian_batch(trajectory.q)
     out_cov = jac @ state_cov[:, :n, :n] @ jac.transpose(0, 2, 1)

@@ -126,7 +126,8 @@ class Rollouts:
         return HitRate(hits, self.trials, hits / self.trials, low, high)
 
 
-def _hold_factor(dt: float, period: float) -> int:
+def hold_factor(dt: float, period: float) -> int:
+    """Control periods per noise period; error unless ``period`` is a whole multiple of ``dt``."""
     ratio = period / dt
     hold = int(round(ratio))
     if hold < 1 or abs(ratio - hold) > 1e-9 * ratio:
@@ -200,7 +201,7 @@ def monte_carlo(
         noise = GaussianNoise(noise_var, seed)
     dt = trajectory.dt
     period = dt if period is None else float(period)
-    hold = _hold_factor(dt, period)
+    hold = hold_factor(dt, period)
     steps = trajectory.n_samples - 1
     periods = -(-steps // hold)
     variance = noise.per_joint(arm.n) if isinstance(noise, GaussianNoise) else np.full(arm.n, np.nan)

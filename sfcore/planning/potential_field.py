@@ -173,7 +173,7 @@ def plan_hitting(
 
     if direction not in DIRECTIONS:
         raise InvalidInputError(f"direction should be one of {DIRECTIONS}, got {direction!r}")
-    from ..prediction import _euler_jacobian, gramian_direction
+    from ..prediction import euler_step_jacobian, gramian_direction
 
     variance = np.broadcast_to(np.asarray(noise_var, dtype=float), (arm.n,))
     error_cov = np.zeros((3 * arm.n, 3 * arm.n))  # of (q, v, held noise), for "propagated"
@@ -218,7 +218,7 @@ def plan_hitting(
             error_cov[2 * arm.n:, :] = 0.0
             error_cov[:, 2 * arm.n:] = 0.0
             error_cov[2 * arm.n:, 2 * arm.n:] = np.diag(variance)
-            step = _euler_jacobian(arm, q, v, tau, dt)
+            step = euler_step_jacobian(arm, q, v, tau, dt)
             error_cov = step @ error_cov @ step.T
         if k == max_steps:
             status = STATUS_NOT_REACHED if hit_step is None else STATUS_NOT_STOPPED
