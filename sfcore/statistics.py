@@ -10,6 +10,7 @@ import numpy as np
 from .controllability import output_controllability_along
 from .exceptions import InvalidInputError
 from .model import Arm
+from .prediction import gramian_direction
 from .simulation import HitRate, Rollouts, wilson_interval
 from .trajectory import Trajectory
 
@@ -98,8 +99,6 @@ def _directions(arm: Arm, q: np.ndarray, direction: str, gramian_horizon: float)
     if direction == "N":
         return output_controllability_along(arm, q).u1
     if direction == "gramian":
-        from .prediction import gramian_direction
-
         return np.stack([gramian_direction(arm, qk, gramian_horizon) for qk in q])
     raise InvalidInputError(f"direction should be 'N' or 'gramian', got {direction!r}")
 

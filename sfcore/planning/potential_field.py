@@ -24,6 +24,7 @@ from ..controllability import output_controllability
 from ..exceptions import IKConvergenceError, InvalidInputError, PlanningError
 from ..ik import solve_ik
 from ..model import Arm
+from ..prediction import euler_step_jacobian, gramian_direction
 from ..trajectory import Trajectory
 
 #: Status values of a planned motion.
@@ -173,8 +174,6 @@ def plan_hitting(
 
     if direction not in DIRECTIONS:
         raise InvalidInputError(f"direction should be one of {DIRECTIONS}, got {direction!r}")
-    from ..prediction import euler_step_jacobian, gramian_direction
-
     variance = np.broadcast_to(np.asarray(noise_var, dtype=float), (arm.n,))
     error_cov = np.zeros((3 * arm.n, 3 * arm.n))  # of (q, v, held noise), for "propagated"
     v = np.zeros(arm.n)
