@@ -38,6 +38,13 @@ class HitRate:
     low: float
     high: float
 
+    @classmethod
+    def from_misses(cls, miss: np.ndarray, radius: float) -> HitRate:
+        """The batting average of closest approaches ``miss`` ``(trials,)`` [m] for a hit radius [m]."""
+        hits = int(np.sum(miss < radius))
+        low, high = wilson_interval(hits, miss.size)
+        return cls(hits, miss.size, hits / miss.size, low, high)
+
     def __str__(self) -> str:
         return (f"{100 * self.rate:.1f} % ({self.hits}/{self.trials}, 95 % CI "
                 f"{100 * self.low:.1f}-{100 * self.high:.1f} %)")
@@ -121,9 +128,7 @@ class Rollouts:
         """
         if not radius > 0:
             raise InvalidInputError(f"hit radius should be > 0 m, got {radius}")
-        hits = int(np.sum(self.miss_distance(target) < radius))
-        low, high = wilson_interval(hits, self.trials)
-        return HitRate(hits, self.trials, hits / self.trials, low, high)
+        return HitRate.from_misses(self.miss_distance(target), radius)
 
 
 def hold_factor(dt: float, period: float) -> int:

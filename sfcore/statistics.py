@@ -11,7 +11,7 @@ from .controllability import output_controllability_along
 from .exceptions import InvalidInputError
 from .model import Arm
 from .prediction import gramian_direction
-from .simulation import HitRate, Rollouts, wilson_interval
+from .simulation import HitRate, Rollouts
 from .trajectory import Trajectory
 
 
@@ -172,10 +172,7 @@ class HittingSummary:
 
     def hit_rate(self, trials: int | None = None) -> HitRate:
         """Batting average over the first ``trials`` trials (default: all)."""
-        miss = self.miss[:trials]
-        hits = int(np.sum(miss < self.radius))
-        low, high = wilson_interval(hits, miss.size)
-        return HitRate(hits, miss.size, hits / miss.size, low, high)
+        return HitRate.from_misses(self.miss[:trials], self.radius)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly summary; units in the key names."""

@@ -202,9 +202,10 @@ def plan_hitting(
             u1 = gramian_direction(arm, q, gramian_horizon)
         else:
             u1 = output_controllability(arm, q, block_normalized=block_normalized, on_singular="ignore").u1
-            p_cov = jac @ error_cov[: arm.n, : arm.n] @ jac.T
-            if direction == "propagated" and np.trace(p_cov) > 0:
-                u1 = np.linalg.eigh(p_cov)[1][:, -1]
+            if direction == "propagated":
+                p_cov = jac @ error_cov[: arm.n, : arm.n] @ jac.T
+                if np.trace(p_cov) > 0:
+                    u1 = np.linalg.eigh(p_cov)[1][:, -1]
         tau = jac.T @ virtual_force(p, p_dot, target, u1, phase)
         if gravity_compensation:
             tau = tau + arm.gravity(q)
