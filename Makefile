@@ -38,8 +38,9 @@ docs-figures: $(STAMP)
 	$(VENV)/bin/sfcore figures --out results/docs-figures --no-html
 	mkdir -p docs/figures && cp results/docs-figures/*.png docs/figures/
 
-## Monte Carlo and prediction benchmarks.
+## Monte Carlo (against the ABA ceiling and MuJoCo), planning and prediction benchmarks.
 bench: $(STAMP)
+	$(PY) -m pip install --quiet -e ".[bench]"
 	$(PY) benchmarks/bench_monte_carlo.py
 	$(PY) benchmarks/bench_prediction.py
 

@@ -1,13 +1,19 @@
-"""Shared helper of the benchmark scripts."""
+"""Shared helpers of the benchmark scripts."""
 
 import time
 
 
-def best_of(repeats, fn):
-    """The shortest of ``repeats`` wall-clock timings of ``fn()`` [s]: the least disturbed run."""
+def timings(repeats, fn):
+    """``repeats`` wall-clock timings of ``fn()`` [s], after one untimed warm-up call."""
+    fn()
     times = []
     for _ in range(repeats):
         start = time.perf_counter()
         fn()
         times.append(time.perf_counter() - start)
-    return min(times)
+    return times
+
+
+def best_of(repeats, fn):
+    """The shortest of ``repeats`` timings of ``fn()`` [s]: the least disturbed run."""
+    return min(timings(repeats, fn))

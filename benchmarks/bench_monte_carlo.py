@@ -1,94 +1,206 @@
-"""Monte Carlo throughput: sfcore.monte_carlo against its ceiling and against a hand-written loop.
+"""Monte Carlo throughput: sfcore against the ABA ceiling, a hand-written loop and MuJoCo's rollout.
 
-For each arm (SR-402DD and UR5), 1000 trials x 400 steps with the end point recorded every step:
+For each arm (SR-402DD, UR5, Panda), a 0.399 s line played back under torque noise at 1 ms, with
+the end point recorded every step, at 100, 1000 and 10000 trials:
 
 - sfcore:   ``sfcore.monte_carlo`` (noise generation, integration, end points, all included);
-- ceiling:  400 bare calls of ``pinocchio.abaInParallel`` over the same batch, nothing else;
+- ceiling:  the same number of bare ``pinocchio.abaInParallel`` calls over the batch, nothing else;
 - loop:     what a user would write by hand, ``pin.aba`` + ``pin.forwardKinematics`` per trial
-            per step in Python (run on fewer trials and reported as a rate).
+            per step in Python (run on 20 trials and reported as a rate);
+- MuJoCo:   ``mujoco.rollout`` on the same URDF (see ``_mujoco_model.py``: model checked equal to
+            Pinocchio's and its noisy end points to sfcore's before timing), the same noise drawn
+            the same way, controls assembled, a tip-site sensor, one thread per core.
 
-Throughput is in trial-steps per second; peak memory is traced by tracemalloc during the sfcore
-run. Run: ``make bench`` or ``python benchmarks/bench_monte_carlo.py [--trials N]``.
+Then the contention rows (UR5, 1000 trials, while another process keeps one core busy: the
+default threads against one thread), the planning time per simulated second for each direction
+source, and the prediction against sampling.
+
+Throughput is in trial-steps per second, best of ``--repeats`` runs; ``spread`` is the slowest
+over the best sfcore run. Run: ``make bench`` or ``python benchmarks/bench_monte_carlo.py``.
 """
 
 from __future__ import annotations
 
+import sfcore  # first: it sets OMP_WAIT_POLICY before Pinocchio's OpenMP runtime loads
+
+# isort: split
 import argparse
+import multiprocessing
 import os
-import tracemalloc
+import time
 
 import numpy as np
 import pinocchio as pin
-from _timing import best_of
+from _timing import timings
 
-import sfcore
+from sfcore.planning.potential_field import DIRECTIONS
+
+try:
+    import mujoco
+    from _mujoco_model import check_equal, mujoco_model
+    from mujoco import rollout
+except ImportError:  # MuJoCo is an optional benchmark dependency
+    mujoco = None
 
 
-def cases():
-    arm = sfcore.Arm.sr402dd()
-    yield "SR-402DD", arm, sfcore.straight_line(arm, (0.22, 0.0), (0.31, 0.225), 0.399)
-    ur5 = sfcore.Arm.from_example("ur5")
-    p0 = ur5.position(ur5.q_home)
-    yield "UR5", ur5, sfcore.straight_line(ur5, p0, p0 + np.array([0.1, 0.1, -0.05]), 0.399)
+def line(arm: sfcore.Arm) -> sfcore.Trajectory:
+    """A 0.399 s line (399 steps) from the arm's home or the paper's start."""
+    if arm.name == "sr402dd":
+        return sfcore.straight_line(arm, (0.22, 0.0), (0.31, 0.225), 0.399)
+    p0 = arm.position(arm.q_home)
+    return sfcore.straight_line(arm, p0, p0 + np.array([0.1, 0.1, -0.05]), 0.399)
+
+
+class MujocoRun:
+    """MuJoCo's rollout of the same noisy playback."""
+
+    def __init__(self, arm: sfcore.Arm, traj: sfcore.Trajectory, threads: int):
+        self.model = mujoco_model(arm, traj.dt)
+        self.relative_error = check_equal(arm, self.model)
+        self.datas = [mujoco.MjData(self.model) for _ in range(threads)]
+        data = mujoco.MjData(self.model)
+        data.qpos[:], data.qvel[:] = traj.q[0], traj.v[0]
+        spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        self.state = np.empty(mujoco.mj_stateSize(self.model, spec))
+        mujoco.mj_getState(self.model, data, self.state, spec)
+        self.arm, self.traj = arm, traj
+
+    def __call__(self, trials: int, variance: float) -> np.ndarray:
+        steps = self.traj.n_samples - 1
+        noise = sfcore.GaussianNoise(variance, 0).sample(np.arange(trials), steps, self.arm.n)
+        noise += self.traj.tau[:steps]
+        _, sensors = rollout.rollout(self.model, self.datas, self.state[None], noise,
+                                     control_spec=mujoco.mjtState.mjSTATE_QFRC_APPLIED,
+                                     persistent_pool=True)
+        return sensors  # (trials, steps, 3): the tip before each step, p[0] .. p[steps - 1]
+
+    def check_against(self, variance: float) -> float:
+        """Largest end-point difference [m] with sfcore over 20 noisy trials."""
+        ours = sfcore.monte_carlo(self.arm, self.traj, variance, 20, seed=0, progress=False).p
+        return float(np.abs(self(20, variance)[..., list(self.arm.axes_index)] - ours[:, :-1]).max())
+
+
+def hand_loop(arm: sfcore.Arm, traj: sfcore.Trajectory, trials: int) -> float:
+    """Seconds per trial-step of the per-trial Python loop."""
+    model, data = arm.model, arm.model.createData()
+    steps = traj.n_samples - 1
+    noise = np.random.default_rng(1).standard_normal((trials, steps, arm.n)) * 3.0
+    start = time.perf_counter()
+    for trial in range(trials):
+        qk, vk = traj.q[0].copy(), traj.v[0].copy()
+        ends = np.empty((steps + 1, 3))
+        for k in range(steps):
+            acc = pin.aba(model, data, arm.pin_q(qk), vk, traj.tau[k] + noise[trial, k])
+            vk = vk + traj.dt * acc
+            qk = qk + traj.dt * vk
+            pin.forwardKinematics(model, data, arm.pin_q(qk))
+            ends[k + 1] = pin.updateFramePlacement(model, data, arm.tip_id).translation
+    return (time.perf_counter() - start) / (trials * steps)
+
+
+def ceiling(arm: sfcore.Arm, traj: sfcore.Trajectory, trials: int, repeats: int) -> float:
+    """Best time of the bare ABA calls [s]."""
+    rng = np.random.default_rng(0)
+    q = np.asfortranarray(arm.pin_q(traj.q[0] + 0.01 * rng.standard_normal((trials, arm.n))).T)
+    v = np.asfortranarray(rng.standard_normal((arm.n, trials)))
+    tau = np.asfortranarray(rng.standard_normal((arm.n, trials)))
+    out = np.empty((arm.n, trials), order="F")
+    threads, pool, steps = arm.num_threads, arm.pool, traj.n_samples - 1
+
+    def run() -> None:
+        for _ in range(steps):
+            pin.abaInParallel(threads, pool, q, v, tau, out)
+
+    return min(timings(repeats, run))
+
+
+def _busy() -> None:
+    while True:
+        pass
+
+
+def throughput(args: argparse.Namespace, threads: int) -> None:
+    print(f"Monte Carlo, threads = {threads} (OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY')}), "
+          f"best of {args.repeats}, trial-steps/s\n")
+    print(f"{'arm':9} {'trials':>6} {'sfcore':>10} {'spread':>6} {'ceiling':>10} {'of ceil.':>8} "
+          f"{'MuJoCo':>10} {'x MuJoCo':>8} {'hand loop':>10} {'x loop':>7}")
+    arms = [sfcore.Arm.sr402dd(), sfcore.Arm.from_example("ur5"), sfcore.Arm.from_example("panda")]
+    for arm in arms:
+        traj = line(arm)
+        steps = traj.n_samples - 1
+        variance = 9.0 if arm.name == "sr402dd" else 1.0
+        mj = MujocoRun(arm, traj, threads) if mujoco is not None else None
+        if mj is not None:
+            print(f"  {arm.name}: MuJoCo model agrees with Pinocchio to {mj.relative_error:.1e} (M, q̈), "
+                  f"end points of 20 noisy trials to {mj.check_against(variance):.1e} m")
+        loop = 1.0 / hand_loop(arm, traj, 20)
+        for trials in args.trials:
+            work = trials * steps
+            ours = timings(args.repeats, lambda: sfcore.monte_carlo(arm, traj, variance, trials,
+                                                                    seed=0, progress=False))
+            top = work / ceiling(arm, traj, trials, args.repeats)
+            rate = work / min(ours)
+            row = (f"{arm.name:9} {trials:6d} {rate:10.3e} {max(ours) / min(ours):6.2f} {top:10.3e} "
+                   f"{rate / top:8.0%} ")
+            if mj is not None:
+                theirs = work / min(timings(args.repeats, lambda: mj(trials, variance)))
+                row += f"{theirs:10.3e} {rate / theirs:8.2f} "
+            else:
+                row += f"{'-':>10} {'-':>8} "
+            print(row + f"{loop:10.3e} {rate / loop:7.1f}", flush=True)
+
+
+def contention(args: argparse.Namespace, threads: int) -> None:
+    print(f"\nContention: UR5, 1000 trials, one core kept busy by another process, best of {args.repeats}")
+    traj_arm = sfcore.Arm.from_example("ur5")
+    traj = line(traj_arm)
+    work = 1000 * (traj.n_samples - 1)
+    busy = multiprocessing.Process(target=_busy, daemon=True)
+    busy.start()
+    try:
+        time.sleep(0.5)
+        for label, count in ((f"default ({threads} threads)", threads), ("1 thread", 1)):
+            arm = sfcore.Arm.from_example("ur5", num_threads=count)
+            runs = timings(args.repeats, lambda: sfcore.monte_carlo(arm, traj, 1.0, 1000, seed=0,
+                                                                     progress=False))
+            print(f"  {label:22} {work / min(runs):10.3e} trial-steps/s (spread {max(runs) / min(runs):.2f})")
+    finally:
+        busy.terminate()
+        busy.join()
+
+
+def planning(args: argparse.Namespace) -> None:
+    print(f"\nPlanning: UR5 hit (configs/ur5_hitting.toml's task), best of {args.repeats}")
+    arm = sfcore.Arm.from_example("ur5")
+    p0 = arm.position(arm.q_home)
+    for direction in DIRECTIONS:
+        plan = None
+
+        def run() -> None:
+            nonlocal plan
+            plan = sfcore.plan_hitting(arm, p0 + np.array([0.10, 0.15, -0.05]), q0=arm.q_home,
+                                       direction=direction, gramian_horizon=0.1)
+
+        best = min(timings(args.repeats, run))
+        assert plan is not None
+        print(f"  {direction:10} {best:7.3f} s for {plan.duration:.3f} s of motion ({plan.status}): "
+              f"{best / plan.duration:.3f} s per simulated second")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--trials", type=int, default=1000)
-    parser.add_argument("--loop-trials", type=int, default=20)
+    parser.add_argument("--trials", type=int, nargs="+", default=[100, 1000, 10000])
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--skip", nargs="*", default=[], choices=["throughput", "contention", "planning"])
     args = parser.parse_args()
     threads = os.cpu_count() or 1
-    print(f"{args.trials} trials, threads = {threads}, best of {args.repeats}\n")
-    header = (f"{'arm':9} {'steps':>5} {'sfcore [trial-steps/s]':>23} {'ceiling':>12} "
-              f"{'of ceiling':>10} {'plain loop':>12} {'x loop':>7} {'peak MB':>8} {'MB/1000':>8}")
-    print(header)
-    for name, arm, traj in cases():
-        steps = traj.n_samples - 1
-        work = args.trials * steps
-
-        def run_sfcore():
-            sfcore.monte_carlo(arm, traj, 9.0, args.trials, seed=0, progress=False)
-
-        t_sfcore = best_of(args.repeats, run_sfcore)
-
-        rng = np.random.default_rng(0)
-        q = np.asfortranarray(arm.pin_q(traj.q[0] + 0.01 * rng.standard_normal((args.trials, arm.n))).T)
-        v = np.asfortranarray(rng.standard_normal((arm.n, args.trials)))
-        tau = np.asfortranarray(rng.standard_normal((arm.n, args.trials)))
-        out = np.empty((arm.n, args.trials), order="F")
-        pool = pin.ModelPool(arm.model, threads)
-
-        def run_ceiling():
-            for _ in range(steps):
-                pin.abaInParallel(threads, pool, q, v, tau, out)
-
-        t_ceiling = best_of(args.repeats, run_ceiling)
-
-        model, data = arm.model, arm.model.createData()
-        noise = np.random.default_rng(1).standard_normal((args.loop_trials, steps, arm.n)) * 3.0
-
-        def run_loop():
-            for trial in range(args.loop_trials):
-                qk, vk = traj.q[0].copy(), traj.v[0].copy()
-                ends = np.empty((steps + 1, 3))
-                for k in range(steps):
-                    acc = pin.aba(model, data, arm.pin_q(qk), vk, traj.tau[k] + noise[trial, k])
-                    vk = vk + traj.dt * acc
-                    qk = qk + traj.dt * vk
-                    pin.forwardKinematics(model, data, arm.pin_q(qk))
-                    ends[k + 1] = pin.updateFramePlacement(model, data, arm.tip_id).translation
-
-        t_loop = best_of(1, run_loop) * args.trials / args.loop_trials
-
-        tracemalloc.start()
-        run_sfcore()
-        _, peak = tracemalloc.get_traced_memory()
-        tracemalloc.stop()
-
-        rate, ceiling, loop = work / t_sfcore, work / t_ceiling, work / t_loop
-        print(f"{name:9} {steps:5d} {rate:23.3e} {ceiling:12.3e} {rate / ceiling:10.0%} {loop:12.3e} "
-              f"{rate / loop:7.1f} {peak / 2**20:8.1f} {peak / 2**20 * 1000 / args.trials:8.1f}")
+    print(f"load average {os.getloadavg()[0]:.2f} at start, {threads} cores\n")
+    if "throughput" not in args.skip:
+        throughput(args, threads)
+    if "contention" not in args.skip:
+        contention(args, threads)
+    if "planning" not in args.skip:
+        planning(args)
 
 
 if __name__ == "__main__":

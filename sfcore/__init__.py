@@ -3,6 +3,16 @@
 The flat public API; see the README for a tour.
 """
 
+import os as _os
+
+# Pinocchio's batched dynamics open one OpenMP region per time step. With the default (active)
+# wait policy the idle threads spin between regions, which is free on a quiet machine but makes
+# a shared one collapse (a 2-thread run fell 40 % below a 1-thread run with one core busy).
+# Passive waiting costs nothing measurable here (benchmarks/bench_monte_carlo.py). OpenMP reads
+# the variable when Pinocchio's library loads, so it must be set before the first import of
+# pinocchio; a value the user set is kept.
+_os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
 from .controllability import (
     ControllabilityPath,
     OutputControllability,

@@ -1,12 +1,66 @@
-"""The linearised arm of the paper's section II: A, B, C of eq. (5) at a rest posture."""
+"""The linearised arm of the paper's section II: A, B, C of eq. (5) at a rest posture.
+
+:func:`posture_terms` evaluates, in one pass of Pinocchio, everything that the linear model and
+the planner need at one posture (end point, Jacobian, inertia, gravity and its derivative);
+:func:`linearize` assembles A, B, C from it. The planner calls :func:`posture_terms` once per
+control period and hands the same terms to every consumer (N, the Gramian, the torque).
+"""
 
 from __future__ import annotations
 
+import functools
 from typing import NamedTuple
 
 import numpy as np
+import pinocchio as pin
 
 from .model import Arm
+
+
+class PostureTerms(NamedTuple):
+    """The arm's kinematic and static terms at one posture.
+
+    Attributes:
+        p: End point ``f(q)``, shape ``(m,)`` [m].
+        jacobian: ``J = df/dq``, shape ``(m, n)`` [m/rad].
+        mass: ``M(q)``, shape ``(n, n)`` [kg m^2], symmetric.
+        gravity: ``g(q)``, shape ``(n,)`` [N m].
+        gravity_jacobian: ``G = dg/dq``, shape ``(n, n)`` [N m/rad].
+    """
+
+    p: np.ndarray
+    jacobian: np.ndarray
+    mass: np.ndarray
+    gravity: np.ndarray
+    gravity_jacobian: np.ndarray
+
+
+@functools.lru_cache(maxsize=16)
+def _lower_triangle(n: int) -> tuple[np.ndarray, np.ndarray]:
+    return np.tril_indices(n, -1)
+
+
+def posture_terms(arm: Arm, q: object, check: bool = True) -> PostureTerms:
+    """Evaluate :class:`PostureTerms` at ``q`` with one forward-kinematics pass.
+
+    Args:
+        arm: The arm.
+        q: Posture, shape ``(n,)`` [rad or m].
+        check: Validate ``q`` (internal loops that built ``q`` themselves pass False).
+    """
+    q_arr = arm.check_q(q) if check else np.asarray(q)
+    model, data = arm.model, arm.data
+    q_pin = arm.pin_q(q_arr)
+    pin.computeJointJacobians(model, data, q_pin)  # runs the forward kinematics too
+    p_world = pin.updateFramePlacement(model, data, arm.tip_id).translation
+    rows = list(arm.axes_index)
+    jac = pin.getFrameJacobian(model, data, arm.tip_id, pin.LOCAL_WORLD_ALIGNED)[:3][rows]
+    mass = np.array(pin.crba(model, data, q_pin))  # Pinocchio fills the upper triangle
+    lower = _lower_triangle(mass.shape[0])
+    mass[lower] = mass.T[lower]
+    gravity = pin.computeGeneralizedGravity(model, data, q_pin).copy()
+    gravity_jacobian = np.array(pin.computeGeneralizedGravityDerivatives(model, data, q_pin))
+    return PostureTerms(np.array(p_world)[rows], np.array(jac), mass, gravity, gravity_jacobian)
 
 
 class LinearModel(NamedTuple):
@@ -25,6 +79,21 @@ class LinearModel(NamedTuple):
     C: np.ndarray
 
 
+def linear_model(terms: PostureTerms) -> LinearModel:
+    """Assemble eq. (5) from the terms at a posture; see :func:`linearize`."""
+    n = terms.mass.shape[0]
+    m_inv = np.linalg.inv(terms.mass)
+    m_inv = 0.5 * (m_inv + m_inv.T)
+    a_mat = np.zeros((2 * n, 2 * n))
+    a_mat[:n, n:] = np.eye(n)
+    a_mat[n:, :n] = -m_inv @ terms.gravity_jacobian
+    b_mat = np.zeros((2 * n, n))
+    b_mat[n:] = m_inv
+    c_mat = np.zeros((terms.jacobian.shape[0], 2 * n))
+    c_mat[:, :n] = terms.jacobian
+    return LinearModel(a_mat, b_mat, c_mat)
+
+
 def linearize(arm: Arm, q: object) -> LinearModel:
     """Linearise the arm's dynamics, eq. (1)-(2), about the rest posture ``q``: eq. (5).
 
@@ -39,15 +108,4 @@ def linearize(arm: Arm, q: object) -> LinearModel:
     Returns:
         The matrices A ``(2n, 2n)``, B ``(2n, n)``, C ``(m, 2n)``.
     """
-    q = arm.check_q(q)
-    n, m = arm.n, arm.m
-    m_inv = np.linalg.inv(arm.mass(q))
-    m_inv = 0.5 * (m_inv + m_inv.T)
-    a_mat = np.zeros((2 * n, 2 * n))
-    a_mat[:n, n:] = np.eye(n)
-    a_mat[n:, :n] = -m_inv @ arm.gravity_jacobian(q)
-    b_mat = np.zeros((2 * n, n))
-    b_mat[n:] = m_inv
-    c_mat = np.zeros((m, 2 * n))
-    c_mat[:, :n] = arm.jacobian(q)
-    return LinearModel(a_mat, b_mat, c_mat)
+    return linear_model(posture_terms(arm, q))

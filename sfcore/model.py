@@ -15,177 +15,24 @@ axes (``"xyz"``, or ``"xy"`` for a planar arm), shape ``(m,)`` [m].
 
 from __future__ import annotations
 
-import math
 import os
-import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
 from .exceptions import (
-    BranchingTreeError,
     FloatingBaseError,
-    InvalidAxesError,
     InvalidInertiaError,
     InvalidInputError,
-    UnknownFrameError,
     UnsupportedJointError,
-    UrdfNotFoundError,
     UrdfParseError,
 )
+from .inputs import as_batch, as_vector, parse_axes
+from .kinematics import ChainKinematics
 from .robots import EXAMPLE_ARMS, example_urdf_path, package_dirs
-
-_REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
-_CONTINUOUS = {"JointModelRUBX", "JointModelRUBY", "JointModelRUBZ",
-               "JointModelRevoluteUnboundedUnaligned"}
-_PRISMATIC = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
-
-
-def _as_vector(x: object, name: str, size: int) -> np.ndarray:
-    """Return ``x`` as a finite float vector of shape ``(size,)`` or raise InvalidInputError."""
-    arr = np.asarray(x, dtype=float)
-    if arr.shape != (size,):
-        raise InvalidInputError(f"{name} should have shape ({size},), its shape is {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise InvalidInputError(f"{name} has NaN or infinite entries: {arr}")
-    return arr
-
-
-def _as_batch(x: object, name: str, size: int) -> np.ndarray:
-    """Return ``x`` as a finite float array of shape ``(K, size)`` or raise InvalidInputError."""
-    arr = np.asarray(x, dtype=float)
-    if arr.ndim != 2 or arr.shape[1] != size:
-        raise InvalidInputError(f"{name} should have shape (K, {size}), its shape is {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise InvalidInputError(f"{name} has NaN or infinite entries")
-    return arr
-
-
-def _parse_axes(axes: str) -> tuple[int, ...]:
-    if not isinstance(axes, str) or not axes:
-        raise InvalidAxesError(f"axes should be a non-empty string over 'xyz', got {axes!r}")
-    if any(c not in "xyz" for c in axes) or len(set(axes)) != len(axes):
-        raise InvalidAxesError(
-            f"axes {axes!r} is not a subset of 'xyz' without repeats; use e.g. 'xyz', 'xy' or 'xz'"
-        )
-    return tuple("xyz".index(c) for c in axes)
-
-
-def _check_urdf(path: Path) -> None:
-    """Validate the URDF file before Pinocchio sees it, so errors name the problem."""
-    if not path.is_file():
-        raise UrdfNotFoundError(f"URDF file {str(path)!r} does not exist")
-    try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError as exc:
-        raise UrdfParseError(f"{path} is not well-formed XML: {exc}") from exc
-    if root.tag != "robot":
-        raise UrdfParseError(f"{path}: the root element is <{root.tag}>, a URDF needs <robot>")
-    for joint in root.iter("joint"):
-        kind = joint.get("type")
-        if kind == "floating":
-            raise FloatingBaseError(
-                f"{path}: joint {joint.get('name')!r} is floating; sfcore models fixed-base arms, "
-                "so fix the base (type='fixed') or remove the joint"
-            )
-    for link in root.iter("link"):
-        inertial = link.find("inertial")
-        if inertial is None:
-            continue
-        name = link.get("name")
-        mass_el = inertial.find("mass")
-        mass = float(mass_el.get("value", "nan")) if mass_el is not None else 0.0
-        if not math.isfinite(mass) or mass < 0.0:
-            raise InvalidInertiaError(f"{path}: link {name!r} has mass {mass}; a mass must be >= 0 kg")
-        el = inertial.find("inertia")
-        if el is None:
-            continue
-        try:
-            c = {k: float(el.get(k, "0")) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
-        except ValueError as exc:
-            raise UrdfParseError(f"{path}: link {name!r} has a non-numeric inertia: {exc}") from exc
-        inertia = np.array([[c["ixx"], c["ixy"], c["ixz"]],
-                            [c["ixy"], c["iyy"], c["iyz"]],
-                            [c["ixz"], c["iyz"], c["izz"]]])
-        eig = np.linalg.eigvalsh(inertia) if np.all(np.isfinite(inertia)) else np.array([np.nan])
-        tol = 1e-12 * max(1.0, float(np.abs(eig).max(initial=0.0)))
-        # Principal moments of a real body satisfy the triangle inequality I1 + I2 >= I3.
-        physical = np.all(eig >= -tol) and (eig.size < 3 or eig[0] + eig[1] >= eig[2] - tol)
-        if not physical:
-            raise InvalidInertiaError(
-                f"{path}: link {name!r} has an inertia tensor with principal moments {eig}, which "
-                "is not positive (semi-)definite or breaks the triangle inequality I1 + I2 >= I3"
-            )
-
-
-def _find_frame(model: pin.Model, name: str) -> int:
-    """Frame id of ``name``, preferring a body frame when a joint shares the name."""
-    matches = [i for i, f in enumerate(model.frames) if f.name == name]
-    if not matches:
-        raise UnknownFrameError(name, [f.name for f in model.frames])
-    bodies = [i for i in matches if model.frames[i].type == pin.FrameType.BODY]
-    return bodies[0] if bodies else matches[0]
-
-
-def _default_tip(model: pin.Model) -> str:
-    """The last leaf body frame on the last joint of an unbranched chain."""
-    children = [0] * model.njoints
-    for j in range(1, model.njoints):
-        children[model.parents[j]] += 1
-    leaf_joints = [j for j in range(1, model.njoints) if children[j] == 0]
-    parent_frames = {f.parentFrame for f in model.frames}
-    leaf_frames = [
-        f.name for i, f in enumerate(model.frames)
-        if i not in parent_frames and f.type in (pin.FrameType.BODY, pin.FrameType.FIXED_JOINT)
-    ]
-    if len(leaf_joints) > 1:
-        raise BranchingTreeError(leaf_frames)
-    last_joint = leaf_joints[0] if leaf_joints else 0
-    on_last = [
-        f.name for i, f in enumerate(model.frames)
-        if f.parentJoint == last_joint and i not in parent_frames and f.type == pin.FrameType.BODY
-    ]
-    if not on_last:
-        raise BranchingTreeError(leaf_frames)
-    return on_last[-1]
-
-
-@dataclass(frozen=True)
-class _ChainJoint:
-    """One joint of the chain in a frame whose z axis is the joint axis (for batched FK).
-
-    With ``A`` a constant rotation taking z to the joint axis, the joint's motion
-    ``R_axis(θ) = A R_z(θ) A^T``; folding the ``A`` of consecutive joints into the placements
-    leaves a product of constant matrices and plain z rotations or z translations.
-    """
-
-    rotation: np.ndarray  # (3, 3): A_prev^T R_placement A
-    translation: np.ndarray  # (3,): A_prev^T t_placement
-    revolute: bool  # True: angle about z; False: displacement along z
-    index: int  # index in q and v
-
-
-def _z_to(axis: np.ndarray) -> np.ndarray:
-    """A rotation matrix whose third column is the unit vector ``axis``."""
-    axis = axis / np.linalg.norm(axis)
-    helper = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    x = np.cross(helper, axis)
-    x /= np.linalg.norm(x)
-    return np.column_stack([x, np.cross(axis, x), axis])
-
-
-def _joint_axis(joint: pin.JointModel, q_full: np.ndarray) -> np.ndarray:
-    """Unit axis of a one-DoF joint in its own frame, read off its motion subspace S = [v; ω]:
-    the angular part for a revolute joint, the linear part for a prismatic one.
-    """
-    data = joint.createData()
-    joint.calc(data, q_full)
-    motion = np.asarray(data.S).ravel()
-    axis = motion[3:] if np.linalg.norm(motion[3:]) > 0.5 else motion[:3]
-    return axis / np.linalg.norm(axis)
+from .urdf import check_urdf, default_tip, find_frame
 
 
 class Arm:
@@ -236,7 +83,7 @@ class Arm:
             q_home: A default posture of the chain, shape ``(n,)``; zeros if omitted.
             num_threads: Threads for the batched dynamics; default: all cores.
         """
-        self.axes_index = _parse_axes(axes)
+        self.axes_index = parse_axes(axes)
         self.axes = axes
         self.full_model = full_model
         self.urdf_path = urdf_path
@@ -250,8 +97,8 @@ class Arm:
                     f"joint {full_model.names[j]!r} is a free flyer; sfcore models fixed-base arms"
                 )
 
-        tip = _default_tip(full_model) if tip is None else tip
-        tip_full = _find_frame(full_model, tip)
+        tip = default_tip(full_model) if tip is None else tip
+        tip_full = find_frame(full_model, tip)
         chain = []
         j = full_model.frames[tip_full].parentJoint
         while j > 0:
@@ -280,17 +127,17 @@ class Arm:
             self.model = full_model.copy()
         self.data = self.model.createData()
         self.tip = tip
-        self.tip_id = _find_frame(self.model, tip)  # before _build_chain, which reads it
+        self.tip_id = find_frame(self.model, tip)
         self.n = self.model.nv
         self.m = len(self.axes_index)
         self.joint_names = list(self.model.names)[1:]
         if self.n == 0:
             raise UnsupportedJointError(f"the chain to {tip!r} has no moving joint")
 
-        self._chain = self._build_chain()
+        self.chain = ChainKinematics.from_model(self.model, self.tip_id)
         self._set_q_maps()
         self._pool: pin.ModelPool | None = None
-        self.q_home = np.zeros(self.n) if q_home is None else _as_vector(q_home, "q_home", self.n)
+        self.q_home = np.zeros(self.n) if q_home is None else as_vector(q_home, "q_home", self.n)
         self._check_mass_matrix()
 
     # ----------------------------------------------------------------------------- loaders
@@ -321,7 +168,7 @@ class Arm:
             BranchingTreeError: The tree branches and ``tip`` is None.
         """
         path = Path(path)
-        _check_urdf(path)
+        check_urdf(path)
         try:
             model = pin.buildModelFromUrdf(str(path))
         except (RuntimeError, ValueError) as exc:
@@ -366,39 +213,6 @@ class Arm:
         return cls.from_example("sr402dd", **kwargs)  # type: ignore[arg-type]
 
     # ----------------------------------------------------------------------------- setup
-    def _build_chain(self) -> list[_ChainJoint]:
-        chain = []
-        previous = np.eye(3)
-        neutral = pin.neutral(self.model)
-        for j in range(1, self.model.njoints):
-            joint = self.model.joints[j]
-            short = joint.shortname()
-            if short in _REVOLUTE or short in _CONTINUOUS:
-                revolute = True
-            elif short in _PRISMATIC:
-                revolute = False
-            else:
-                raise UnsupportedJointError(
-                    f"joint {self.model.names[j]!r} is a {short}; sfcore handles revolute, "
-                    "continuous and prismatic joints on the chain"
-                )
-            if self.model.parents[j] != j - 1:
-                raise UnsupportedJointError("the reduced model is not a chain")
-            placement = self.model.jointPlacements[j]
-            align = _z_to(_joint_axis(joint, neutral))
-            chain.append(
-                _ChainJoint(
-                    rotation=previous.T @ np.asarray(placement.rotation) @ align,
-                    translation=previous.T @ np.asarray(placement.translation),
-                    revolute=revolute,
-                    index=joint.idx_v,
-                )
-            )
-            previous = align
-        tip = self.model.frames[self.tip_id].placement.translation
-        self._tip_offset = previous.T @ np.asarray(tip)
-        return chain
-
     def _set_q_maps(self) -> None:
         simple_q, simple_v, cont_q, cont_v = [], [], [], []
         for j in range(1, self.model.njoints):
@@ -460,11 +274,11 @@ class Arm:
 
     def check_q(self, q: object, name: str = "q") -> np.ndarray:
         """Validate one posture: finite, shape ``(n,)``; return it as a float array."""
-        return _as_vector(q, name, self.n)
+        return as_vector(q, name, self.n)
 
     def check_batch(self, q: object, name: str = "q") -> np.ndarray:
         """Validate a batch of postures (or velocities, torques): finite, shape ``(K, n)``."""
-        return _as_batch(q, name, self.n)
+        return as_batch(q, name, self.n)
 
     @property
     def lower_limits(self) -> np.ndarray:
@@ -628,10 +442,10 @@ class Arm:
         return out.T
 
     def world_position_batch(self, q: np.ndarray) -> np.ndarray:
-        """World tip positions for a batch of postures, vectorised in numpy.
+        """World tip positions for a batch of postures (compiled: :mod:`sfcore.kinematics`).
 
-        Pinocchio has no batched forward kinematics, so this walks the chain with batched
-        rotations; tests check it against ``pinocchio.framesForwardKinematics``.
+        Pinocchio has no batched forward kinematics; tests check this one against
+        ``pinocchio.framesForwardKinematics``.
 
         Args:
             q: Postures, shape ``(K, n)`` [rad or m] (any leading shape ``(..., n)`` works).
@@ -640,44 +454,9 @@ class Arm:
             Tip positions, shape ``(K, 3)`` [m].
         """
         q = np.asarray(q, dtype=float)
-        lead = q.shape[:-1]
-        q = q.reshape(-1, self.n)
-        count = q.shape[0]
-        # rot is the (3, 3) constant until the first joint turns it, then (K, 3, 3); products
-        # with constant matrices run as one GEMM over the stacked rows.
-        def times(rot: np.ndarray, const: np.ndarray) -> np.ndarray:
-            if rot.ndim == 2:
-                return rot @ const
-            return (rot.reshape(-1, 3) @ const).reshape((count, 3) + const.shape[1:])
-
-        pos = np.zeros((count, 3))
-        rot: np.ndarray = np.eye(3)
-        *inner, last = self._chain
-        for joint in inner:
-            pos += times(rot, joint.translation)
-            rot = times(rot, joint.rotation)
-            angle = q[:, joint.index, None]
-            if joint.revolute:
-                c, s = np.cos(angle), np.sin(angle)
-                x_col, y_col = rot[..., 0], rot[..., 1]
-                turned = np.empty((count, 3, 3))
-                turned[:, :, 0] = c * x_col + s * y_col
-                turned[:, :, 1] = c * y_col - s * x_col
-                turned[:, :, 2] = rot[..., 2]
-                rot = turned
-            else:
-                pos += rot[..., 2] * angle
-        # The last joint only moves the tip offset t: rot R_z(θ) t needs no new rotation.
-        pos += times(rot, last.translation)
-        rot = times(rot, last.rotation)
-        t = self._tip_offset
-        angle = q[:, last.index, None]
-        if last.revolute:
-            c, s = np.cos(angle), np.sin(angle)
-            pos += rot[..., 0] * (c * t[0] - s * t[1]) + rot[..., 1] * (s * t[0] + c * t[1]) + rot[..., 2] * t[2]
-        else:
-            pos += times(rot, t) + rot[..., 2] * angle
-        return pos.reshape(lead + (3,))
+        if q.ndim == 0 or q.shape[-1] != self.n:
+            raise InvalidInputError(f"q should have shape (..., {self.n}), its shape is {q.shape}")
+        return self.chain.world_positions(q)
 
     def position_batch(self, q: np.ndarray) -> np.ndarray:
         """End-point positions for a batch of postures, shape ``(K, m)`` [m]; see

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import abc
+import os
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -28,6 +30,12 @@ class NoiseModel(abc.ABC):
         Returns:
             Torque noise, shape ``(K, periods, n)`` [N m].
         """
+
+    def sample_by_period(self, trials: np.ndarray, periods: int, n: int) -> np.ndarray:
+        """The same samples laid out period by period, shape ``(periods, K, n)`` [N m] (C order):
+        each period's noise for the whole batch is one contiguous block, as the simulator reads it.
+        """
+        return np.ascontiguousarray(self.sample(trials, periods, n).transpose(1, 0, 2))
 
 
 class GaussianNoise(NoiseModel):
@@ -64,13 +72,35 @@ class GaussianNoise(NoiseModel):
 
     def sample(self, trials: np.ndarray, periods: int, n: int) -> np.ndarray:
         """See :meth:`NoiseModel.sample`."""
+        return self.sample_by_period(trials, periods, n).transpose(1, 0, 2).copy()
+
+    def sample_by_period(self, trials: np.ndarray, periods: int, n: int,
+                         threads: int | None = None) -> np.ndarray:
+        """See :meth:`NoiseModel.sample_by_period`; blocks are drawn on ``threads`` threads
+        (default: all cores; numpy's generators release the GIL), which changes no number.
+        """
         std = np.sqrt(self.per_joint(n))
         trials = np.asarray(trials, dtype=int)
-        out = np.empty((len(trials), periods, n))
+        out = np.empty((periods, len(trials), n))
         blocks = trials // self.BLOCK
-        for block in np.unique(blocks):
+
+        def draw(block: int) -> None:
             rows = np.flatnonzero(blocks == block)
             draws = np.random.default_rng([self.seed, int(block)]).standard_normal((self.BLOCK, periods, n))
-            out[rows] = draws[trials[rows] % self.BLOCK]
-        out *= std
+            picked = trials[rows] % self.BLOCK
+            if rows.size and rows[-1] - rows[0] == rows.size - 1 and np.all(np.diff(picked) == 1):
+                # the usual case, consecutive trials: one strided copy, scaled on the way
+                np.multiply(draws[picked[0]:picked[-1] + 1].transpose(1, 0, 2), std,
+                            out=out[:, rows[0]:rows[-1] + 1])
+            else:
+                out[:, rows] = draws[picked].transpose(1, 0, 2) * std
+
+        unique = [int(b) for b in np.unique(blocks)]
+        workers = min(len(unique), threads or os.cpu_count() or 1)
+        if workers <= 1:
+            for block in unique:
+                draw(block)
+        else:
+            with ThreadPoolExecutor(workers) as pool:
+                list(pool.map(draw, unique))
         return out

@@ -7,8 +7,6 @@ Three tools, each checked against Monte Carlo in ``tests/test_prediction.py``:
   noise held over each period), linearised at every step with Pinocchio's ABA derivatives
   (``method="linear"``), or with sigma points through the nonlinear dynamics
   (``method="unscented"``), which also captures the bending of the error cloud.
-- :func:`output_gramian`: the finite-horizon output controllability Gramian of the paper's linear
-  model, ``W(T) = ∫_0^T C e^{As} B B^T e^{A^T s} C^T ds``.
 - :func:`predicted_hit_probability`: the probability that the path passes within the hit radius.
 """
 
@@ -17,14 +15,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm
 from scipy.stats import norm
 
 from .exceptions import InvalidInputError
-from .linearization import LinearModel, linearize
+from .integration import euler_step_jacobian, hold_factor
 from .model import Arm
 from .noise import GaussianNoise
-from .simulation import hold_factor
 from .trajectory import Trajectory
 
 METHODS = ("linear", "unscented")
@@ -58,34 +54,6 @@ class ErrorPrediction:
         eigval, eigvec = np.linalg.eigh(self.covariance)
         eigval = np.maximum(eigval, 0.0)
         return np.sqrt(eigval[:, -1]), np.sqrt(eigval[:, 0]), eigvec[:, :, -1]
-
-
-def euler_step_jacobian(arm: Arm, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float) -> np.ndarray:
-    """Jacobian of one semi-implicit Euler step of the state ``(q, v, w)`` with the noise ``w`` held.
-
-    Args:
-        arm: The arm.
-        q: Posture, shape ``(n,)`` [rad].
-        v: Velocity, shape ``(n,)`` [rad/s].
-        tau: Torque held over the step, shape ``(n,)`` [N m].
-        dt: Step [s].
-
-    Returns:
-        Shape ``(3n, 3n)``: ``d(q', v', w') / d(q, v, w)``.
-    """
-    n = arm.n
-    da_dq, da_dv, m_inv = arm.forward_dynamics_derivatives(q, v, tau)
-    eye = np.eye(n)
-    step = np.zeros((3 * n, 3 * n))
-    # v' = v + dt a(q, v, tau + w);  q' = q + dt v'
-    step[n:2 * n, :n] = dt * da_dq
-    step[n:2 * n, n:2 * n] = eye + dt * da_dv
-    step[n:2 * n, 2 * n:] = dt * m_inv
-    step[:n, :n] = eye + dt * step[n:2 * n, :n]
-    step[:n, n:2 * n] = dt * eye + dt * dt * da_dv
-    step[:n, 2 * n:] = dt * dt * m_inv
-    step[2 * n:, 2 * n:] = eye
-    return step
 
 
 def propagate_covariance(
@@ -198,45 +166,6 @@ def _propagate_unscented(arm: Arm, trajectory: Trajectory, variance: np.ndarray,
             mean_x, state_cov[k] = stats(np.hstack([q, v]))
         cov_x = state_cov[k]
     return ErrorPrediction(trajectory.t, mean_p - trajectory.p, cov_p, state_cov, "unscented")
-
-
-def output_gramian(lin: LinearModel, horizon: float) -> np.ndarray:
-    r"""Finite-horizon output controllability Gramian of eq. (3)-(5).
-
-    .. math:: W(T) = \int_0^T C e^{As} B B^T e^{A^T s} C^T \, ds
-
-    computed exactly with Van Loan's block exponential. For a horizontal arm (``G = 0``) it is
-    ``(T^3 / 3) J M^-1 M^-T J^T``, whose principal direction is ``u_N1``; under gravity it weighs
-    the powers of ``M^-1 G`` by what they do within ``T`` rather than by their size alone.
-
-    Args:
-        lin: The linear model.
-        horizon: ``T`` [s].
-
-    Returns:
-        Shape ``(m, m)`` [m^2 / (N^2 m^2 s)].
-    """
-    if not horizon > 0:
-        raise InvalidInputError(f"the Gramian horizon should be > 0 s, got {horizon}")
-    a_mat, b_mat, c_mat = lin
-    size = a_mat.shape[0]
-    block = np.zeros((2 * size, 2 * size))
-    block[:size, :size] = -a_mat
-    block[:size, size:] = b_mat @ b_mat.T
-    block[size:, size:] = a_mat.T
-    exp = expm(block * horizon)
-    state = exp[size:, size:].T @ exp[:size, size:]
-    state = 0.5 * (state + state.T)
-    return c_mat @ state @ c_mat.T
-
-
-def gramian_direction(arm: Arm, q: object, horizon: float = 0.1) -> np.ndarray:
-    """Principal direction of :func:`output_gramian` at posture ``q``, shape ``(m,)``, with the
-    sign convention of :class:`sfcore.OutputControllability` (largest entry positive).
-    """
-    eigval, eigvec = np.linalg.eigh(output_gramian(linearize(arm, q), horizon))
-    u = eigvec[:, -1]
-    return u if u[np.argmax(np.abs(u))] > 0 else -u
 
 
 def _normal_offset(trajectory: Trajectory, prediction: ErrorPrediction,

@@ -9,15 +9,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
+import pinocchio as pin
 from tqdm import tqdm
 
 from .exceptions import InvalidInputError
+from .integration import INTEGRATORS, euler_step_inplace, hold_factor, rk4_step
+from .kinematics import tip_positions
 from .model import Arm
 from .noise import GaussianNoise, NoiseModel
 from .trajectory import Trajectory
-
-INTEGRATORS = ("euler", "rk4")
 
 
 @dataclass(frozen=True, eq=False)
@@ -131,17 +133,6 @@ class Rollouts:
         return HitRate.from_misses(self.miss_distance(target), radius)
 
 
-def hold_factor(dt: float, period: float) -> int:
-    """Control periods per noise period; error unless ``period`` is a whole multiple of ``dt``."""
-    ratio = period / dt
-    hold = int(round(ratio))
-    if hold < 1 or abs(ratio - hold) > 1e-9 * ratio:
-        raise InvalidInputError(
-            f"noise period {period} s should be a whole multiple of the control period {dt} s"
-        )
-    return hold
-
-
 def monte_carlo(
     arm: Arm,
     trajectory: Trajectory,
@@ -222,7 +213,7 @@ def monte_carlo(
         stop = min(trials, start + chunk_size)
         ids = np.arange(first_trial + start, first_trial + stop)
         # (periods, K, n): each period's noise is one contiguous block
-        w = np.ascontiguousarray(noise.sample(ids, periods, arm.n).transpose(1, 0, 2))
+        w = noise.sample_by_period(ids, periods, arm.n)
         _integrate(arm, trajectory, w, hold, integrator, bar, p_all[start:stop],
                    None if q_all is None else q_all[start:stop], None if v_all is None else v_all[start:stop])
     bar.close()
@@ -230,35 +221,61 @@ def monte_carlo(
                     integrator, first_trial)
 
 
+@numba.njit(cache=True, nogil=True)
+def _euler_advance(q: np.ndarray, v: np.ndarray, acc: np.ndarray, dt: float, chain: tuple,
+                   axes: np.ndarray, p_row: np.ndarray, noise_next: np.ndarray, tau_next: np.ndarray,
+                   tau: np.ndarray) -> None:  # pragma: no cover - compiled
+    """One Euler step of the batch in place, its end points into ``p_row`` ``(K, m)``, and the
+    torque ``tau = tau_next + noise_next`` for the next step: the whole loop body but the ABA.
+    """
+    euler_step_inplace(q, v, acc, dt)
+    rotations, translations, revolute, index, tip = chain
+    tip_positions(q, rotations, translations, revolute, index, tip, axes, p_row)
+    for k in range(tau.shape[0]):
+        for i in range(tau.shape[1]):
+            tau[k, i] = noise_next[k, i] + tau_next[i]
+
+
 def _integrate(arm: Arm, trajectory: Trajectory, w: np.ndarray, hold: int, integrator: str,
                bar: tqdm, p_out: np.ndarray, q_out: np.ndarray | None, v_out: np.ndarray | None) -> None:
-    """Integrate one chunk of trials, writing end points ``(K, T, m)`` (and joints) in place."""
+    """Integrate one chunk of trials, writing end points ``(K, T, m)`` (and joints) in place.
+
+    Per control period this is one ``abaInParallel`` call (four for RK4) and one compiled call
+    for everything else (Euler update, tip positions, next torque): the loop stays close to the
+    bare ABA even for 100 trials.
+    """
     batch = w.shape[1]
     dt = trajectory.dt
+    axes = np.array(arm.axes_index, dtype=np.int64)
+    chain = arm.chain.arrays
     q = np.repeat(trajectory.q[:1], batch, axis=0)
     v = np.repeat(trajectory.v[:1], batch, axis=0)
-    fd = arm.forward_dynamics_batch
-    p_out[:, 0] = arm.position_batch(q)
+    tau = w[0] + trajectory.tau[0]
+    acc = np.empty((arm.n, batch), order="F")  # abaInParallel's layout: one column per trial
+    threads, pool = arm.num_threads, arm.pool
+    continuous = arm.model.nq != arm.n
+    steps = trajectory.n_samples - 1
+    tau_nominal = trajectory.tau
+
+    def aba(qq: np.ndarray, vv: np.ndarray) -> np.ndarray:
+        # (K, n) C-ordered arrays are (n, K) Fortran-ordered once transposed: no copies
+        pin.abaInParallel(threads, pool, (arm.pin_q(qq) if continuous else qq).T, vv.T, tau.T, acc)
+        return acc.T
+
+    tip_positions(q, *chain, axes, p_out[:, 0])
     if q_out is not None:
         q_out[:, 0] = q
     if v_out is not None:
         v_out[:, 0] = v
-    for k in range(trajectory.n_samples - 1):
-        tau = w[k // hold] + trajectory.tau[k]
+    for k in range(steps):
         if integrator == "euler":
-            v += dt * fd(q, v, tau, check=False)
-            q += dt * v
+            after = min(k + 1, steps - 1)  # the torque of the next step (none after the last)
+            _euler_advance(q, v, aba(q, v), dt, chain, axes, p_out[:, k + 1], w[after // hold],
+                           tau_nominal[after], tau)
         else:
-            a1 = fd(q, v, tau, check=False)
-            q2, v2 = q + 0.5 * dt * v, v + 0.5 * dt * a1
-            a2 = fd(q2, v2, tau, check=False)
-            q3, v3 = q + 0.5 * dt * v2, v + 0.5 * dt * a2
-            a3 = fd(q3, v3, tau, check=False)
-            q4, v4 = q + dt * v3, v + dt * a3
-            a4 = fd(q4, v4, tau, check=False)
-            q = q + dt / 6 * (v + 2 * v2 + 2 * v3 + v4)
-            v = v + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
-        p_out[:, k + 1] = arm.position_batch(q)
+            np.add(w[k // hold], tau_nominal[k], out=tau)
+            q, v = rk4_step(q, v, dt, lambda _, qq, vv: aba(qq, vv).copy())
+            tip_positions(q, *chain, axes, p_out[:, k + 1])
         if q_out is not None:
             q_out[:, k + 1] = q
         if v_out is not None:

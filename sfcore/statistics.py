@@ -7,10 +7,9 @@ from typing import Any
 
 import numpy as np
 
-from .controllability import output_controllability_along
+from .controllability import gramian_direction, output_controllability_along
 from .exceptions import InvalidInputError
 from .model import Arm
-from .prediction import gramian_direction
 from .simulation import HitRate, Rollouts
 from .trajectory import Trajectory
 

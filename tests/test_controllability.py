@@ -19,7 +19,7 @@ def test_linear_model_blocks(ur5, rng):
     np.testing.assert_array_equal(a_mat[:n, n:], np.eye(n))
     np.testing.assert_allclose(a_mat[n:, :n], -m_inv @ ur5.gravity_jacobian(q), rtol=1e-10, atol=1e-9)
     np.testing.assert_allclose(b_mat[n:], m_inv, atol=1e-10)
-    np.testing.assert_allclose(c_mat[:, :n], ur5.jacobian(q))
+    np.testing.assert_allclose(c_mat[:, :n], ur5.jacobian(q), atol=1e-14)  # two Pinocchio paths
     np.testing.assert_array_equal(c_mat[:, n:], 0)
 
 
@@ -113,3 +113,38 @@ def test_along_path_matches_pointwise(ur5, rng):
         np.testing.assert_allclose(path.u1[k], oc.u1, atol=1e-10)
         np.testing.assert_allclose(path.S[k], oc.S, rtol=1e-10)
         assert path.rank[k] == oc.rank
+
+
+@pytest.mark.parametrize("name", ["sr402dd", "ur5", "panda", "kinova", "xarm7", "double_pendulum"])
+def test_modal_gramian_matches_van_loan(name, rng):
+    """The planner's Gramian (closed modal form, quadrature) against Van Loan's block exponential."""
+    from sfcore.controllability import gramian, output_gramian
+    from sfcore.linearization import linear_model, posture_terms
+
+    arm = sfcore.Arm.from_example(name)
+    for _ in range(10):
+        terms = posture_terms(arm, arm.q_home + rng.uniform(-1, 1, arm.n))
+        for horizon in (0.01, 0.1, 0.5):
+            reference = output_gramian(linear_model(terms), horizon)
+            np.testing.assert_allclose(gramian(terms, horizon), reference, rtol=0, atol=1e-10 * np.abs(reference).max())
+
+
+def test_fast_n_direction_is_u_n1(rng):
+    from sfcore.controllability import error_direction
+
+    for name in ("sr402dd", "ur5", "panda"):
+        arm = sfcore.Arm.from_example(name)
+        for _ in range(10):
+            q = arm.q_home + rng.uniform(-1, 1, arm.n)
+            for normalized in (False, True):
+                oc = sfcore.output_controllability(arm, q, block_normalized=normalized, on_singular="ignore")
+                np.testing.assert_allclose(error_direction(arm, q, "N", block_normalized=normalized), oc.u1, atol=1e-10)
+
+
+def test_error_direction_refuses_an_unknown_source(ur5):
+    from sfcore.controllability import error_direction
+
+    with pytest.raises(sfcore.InvalidInputError, match="gramian"):
+        error_direction(ur5, ur5.q_home, "covariance")
+    with pytest.raises(sfcore.InvalidInputError, match="horizon"):
+        error_direction(ur5, ur5.q_home, "gramian", gramian_horizon=float("nan"))

@@ -4,11 +4,10 @@ import numpy as np
 import pytest
 
 import sfcore
+from sfcore.controllability import gramian_direction, output_gramian
 from sfcore.experiments import PAPER, batting_prediction_cases, prediction_validation
 from sfcore.linearization import linearize
 from sfcore.prediction import (
-    gramian_direction,
-    output_gramian,
     predicted_hit_probability,
     predicted_miss_probability,
     propagate_covariance,

@@ -18,13 +18,16 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
+import numba
 import numpy as np
+import pinocchio as pin
 
-from ..controllability import output_controllability
+from ..controllability import error_direction
 from ..exceptions import IKConvergenceError, InvalidInputError, PlanningError
 from ..ik import solve_ik
+from ..integration import euler_step, euler_step_jacobian
+from ..linearization import posture_terms
 from ..model import Arm
-from ..prediction import euler_step_jacobian, gramian_direction
 from ..trajectory import Trajectory
 
 #: Status values of a planned motion.
@@ -183,48 +186,50 @@ def plan_hitting(
     rows: list[tuple[np.ndarray, ...]] = []
     hit_step: int | None = None
     status = STATUS_NOT_REACHED
+    n = arm.n
+    redundant = n > arm.m and null_damping > 0
+    model, data = arm.model, arm.data
     for k in range(max_steps + 1):
-        jac = arm.jacobian(q)
-        p = arm.position(q)
+        # One pass of Pinocchio per step; every consumer below reads these terms.
+        terms = posture_terms(arm, q, check=False)
+        jac, p = terms.jacobian, terms.p
         p_dot = jac @ v
         if hit_step is None and np.linalg.norm(target - p) < radius:
             hit_step = k
         if hit_step is not None and k > hit_step and np.linalg.norm(p_dot) < stop_speed:
             status = STATUS_STOPPED
-            rows.append((q, v, np.zeros(arm.n), np.zeros(arm.n), p, p_dot))
+            rows.append((q, v, np.zeros(n), np.zeros(n), p, p_dot))
             break
         if np.any(q < lower) or np.any(q > upper):
             status = STATUS_JOINT_LIMIT
-            rows.append((q, v, np.zeros(arm.n), np.zeros(arm.n), p, p_dot))
+            rows.append((q, v, np.zeros(n), np.zeros(n), p, p_dot))
             break
         phase = gains.before if hit_step is None else gains.after
-        if direction == "gramian":
-            u1 = gramian_direction(arm, q, gramian_horizon)
-        else:
-            u1 = output_controllability(arm, q, block_normalized=block_normalized, on_singular="ignore").u1
-            if direction == "propagated":
-                p_cov = jac @ error_cov[: arm.n, : arm.n] @ jac.T
-                if np.trace(p_cov) > 0:
-                    u1 = np.linalg.eigh(p_cov)[1][:, -1]
+        u1 = None
+        if direction == "propagated":
+            p_cov = jac @ error_cov[:n, :n] @ jac.T
+            if np.trace(p_cov) > 0:
+                u1 = np.linalg.eigh(p_cov)[1][:, -1]
+        if u1 is None:
+            u1 = error_direction(arm, q, "gramian" if direction == "gramian" else "N", gramian_horizon,
+                                 block_normalized, terms=terms)
         tau = jac.T @ virtual_force(p, p_dot, target, u1, phase)
         if gravity_compensation:
-            tau = tau + arm.gravity(q)
-        if arm.n > arm.m and null_damping > 0:
-            null_t = np.eye(arm.n) - jac.T @ np.linalg.pinv(jac).T
-            tau = tau - null_damping * null_t @ v
-        a = arm.forward_dynamics(q, v, tau)
+            tau = tau + terms.gravity
+        if redundant:
+            tau = tau - null_damping * _null_space_projector(jac) @ v
+        a = pin.aba(model, data, arm.pin_q(q), v, tau).copy()
         rows.append((q, v, a, tau, p, p_dot))
         if direction == "propagated":
-            error_cov[2 * arm.n:, :] = 0.0
-            error_cov[:, 2 * arm.n:] = 0.0
-            error_cov[2 * arm.n:, 2 * arm.n:] = np.diag(variance)
+            error_cov[2 * n:, :] = 0.0
+            error_cov[:, 2 * n:] = 0.0
+            error_cov[2 * n:, 2 * n:] = np.diag(variance)
             step = euler_step_jacobian(arm, q, v, tau, dt)
             error_cov = step @ error_cov @ step.T
         if k == max_steps:
             status = STATUS_NOT_REACHED if hit_step is None else STATUS_NOT_STOPPED
             break
-        v = v + dt * a
-        q = q + dt * v
+        q, v = euler_step(q, v, a, dt)
 
     q_arr, v_arr, a_arr, tau_arr, p_arr, pd_arr = (np.array(col) for col in zip(*rows))
     # The last row's torque is not played back; repeat the previous one so that the torque
@@ -243,6 +248,12 @@ def plan_hitting(
         source="potential_field", status=status,
         hit_time=None if hit_step is None else float(hit_step * dt), target=target, params=params,
     )
+
+
+@numba.njit(cache=True, nogil=True)
+def _null_space_projector(jac: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+    """``I - J^T J^{+T}``, shape ``(n, n)``: torques through it do not act on the end point."""
+    return np.eye(jac.shape[1]) - jac.T @ np.linalg.pinv(jac).T
 
 
 def require_ok(trajectory: Trajectory) -> Trajectory:

@@ -1,0 +1,218 @@
+r"""Batched forward kinematics of a serial chain, compiled with numba.
+
+Pinocchio has no batched forward kinematics, and the Monte Carlo loop needs the tip position of
+every trial at every control period: one numpy walk of the chain costs about 100 small array
+calls per step, as much as the ABA itself on a 6-DoF arm. Here the chain is re-expressed once so
+that every joint turns about (or slides along) z, and the tip position is evaluated from the tip
+back to the base, which needs only 3-vectors, never a rotation matrix per trial:
+
+.. math::
+
+    x \leftarrow t_{tip}, \qquad
+    x \leftarrow R_j \, \mathrm{Rot}_z(q_j) \, x + t_j \quad (j = n, \dots, 1)
+
+(a prismatic joint adds ``q_j e_z`` instead of turning). With ``A_j`` a constant rotation taking
+z to joint j's axis, ``R_j = A_{j-1}^T R^{placement}_j A_j`` and ``t_j = A_{j-1}^T t^{placement}_j``.
+``tests/test_kinematics.py`` checks it against ``pinocchio.framesForwardKinematics``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import UnsupportedJointError
+
+_REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
+_CONTINUOUS = {"JointModelRUBX", "JointModelRUBY", "JointModelRUBZ",
+               "JointModelRevoluteUnboundedUnaligned"}
+_PRISMATIC = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
+
+#: Joint types the chain may hold (Pinocchio's short names).
+SUPPORTED_JOINTS = frozenset(_REVOLUTE | _CONTINUOUS | _PRISMATIC)
+
+
+def _z_to(axis: np.ndarray) -> np.ndarray:
+    """A rotation matrix whose third column is the unit vector ``axis``."""
+    axis = axis / np.linalg.norm(axis)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(helper, axis)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(axis, x), axis])
+
+
+def _joint_axis(joint: pin.JointModel, q_full: np.ndarray) -> np.ndarray:
+    """Unit axis of a one-DoF joint in its own frame, read off its motion subspace S = [v; ω]:
+    the angular part for a revolute joint, the linear part for a prismatic one.
+    """
+    data = joint.createData()
+    joint.calc(data, q_full)
+    motion = np.asarray(data.S).ravel()
+    axis = motion[3:] if np.linalg.norm(motion[3:]) > 0.5 else motion[:3]
+    return axis / np.linalg.norm(axis)
+
+
+# fdlibm's argument reduction by pi/2 (two-part Cody-Waite) and its kernels on [-pi/4, pi/4]:
+# within 1 ulp of libm for |x| < 1e6 (tested), and written as straight-line arithmetic so that
+# LLVM vectorises it; libm's sin and cos are a quarter of the Monte Carlo loop otherwise.
+_INV_PIO2 = 6.36619772367581382433e-01
+_PIO2_1 = 1.57079632673412561417e00  # the first 33 bits of pi/2: fn * _PIO2_1 is exact
+_PIO2_1T = 6.07710050650619224932e-11  # pi/2 - _PIO2_1
+_S1, _S2, _S3 = -1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04
+_S4, _S5, _S6 = 2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10
+_C1, _C2, _C3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05
+_C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11
+#: Beyond this |angle| [rad] the reduction loses bits: libm is used instead.
+SINCOS_FAST_RANGE = 1e6
+
+
+@numba.njit(cache=True, nogil=True)
+def sincos(x: np.ndarray, s_out: np.ndarray, c_out: np.ndarray) -> None:  # pragma: no cover - compiled
+    """``sin(x)`` and ``cos(x)`` of a flat array, in place; NaN and inf give NaN."""
+    for i in range(x.shape[0]):
+        xi = x[i]
+        fn = np.floor(xi * _INV_PIO2 + 0.5)
+        y = (xi - fn * _PIO2_1) - fn * _PIO2_1T
+        z = y * y
+        sy = y + z * y * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
+        r = z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6)))))
+        hz = 0.5 * z
+        w = 1.0 - hz
+        cy = w + (((1.0 - w) - hz) + z * r)
+        quadrant = fn - 4.0 * np.floor(fn * 0.25)
+        odd = quadrant == 1.0 or quadrant == 3.0
+        s_out[i] = (-1.0 if quadrant >= 2.0 else 1.0) * (cy if odd else sy)
+        c_out[i] = (-1.0 if (quadrant == 1.0 or quadrant == 2.0) else 1.0) * (sy if odd else cy)
+    for i in range(x.shape[0]):
+        if not abs(x[i]) < SINCOS_FAST_RANGE:
+            s_out[i] = np.sin(x[i])
+            c_out[i] = np.cos(x[i])
+
+
+@numba.njit(cache=True, nogil=True)
+def tip_positions(q: np.ndarray, rotations: np.ndarray, translations: np.ndarray,
+                  revolute: np.ndarray, index: np.ndarray, tip: np.ndarray, axes: np.ndarray,
+                  out: np.ndarray) -> None:  # pragma: no cover - compiled
+    """Write the tip position of every row of ``q`` ``(K, n)`` on ``axes`` ``(m,)`` (indices into
+    x, y, z) into ``out`` ``(K, m)``, which may be a strided view.
+    """
+    count, joints = q.shape[0], rotations.shape[0]
+    angle = np.empty(count)
+    sin = np.empty(count)
+    cos = np.empty(count)
+    x0 = np.full(count, tip[0])
+    x1 = np.full(count, tip[1])
+    x2 = np.full(count, tip[2])
+    # Joint by joint from the tip, each an affine map of all K points: loops that vectorise.
+    for j in range(joints - 1, -1, -1):
+        col = index[j]
+        for k in range(count):
+            angle[k] = q[k, col]
+        if revolute[j]:
+            sincos(angle, sin, cos)
+            for k in range(count):
+                a0 = cos[k] * x0[k] - sin[k] * x1[k]
+                x1[k] = sin[k] * x0[k] + cos[k] * x1[k]
+                x0[k] = a0
+        else:
+            for k in range(count):
+                x2[k] = x2[k] + angle[k]
+        r00, r01, r02 = rotations[j, 0, 0], rotations[j, 0, 1], rotations[j, 0, 2]
+        r10, r11, r12 = rotations[j, 1, 0], rotations[j, 1, 1], rotations[j, 1, 2]
+        r20, r21, r22 = rotations[j, 2, 0], rotations[j, 2, 1], rotations[j, 2, 2]
+        t0, t1, t2 = translations[j, 0], translations[j, 1], translations[j, 2]
+        for k in range(count):
+            y0 = r00 * x0[k] + r01 * x1[k] + r02 * x2[k] + t0
+            y1 = r10 * x0[k] + r11 * x1[k] + r12 * x2[k] + t1
+            x2[k] = r20 * x0[k] + r21 * x1[k] + r22 * x2[k] + t2
+            x0[k] = y0
+            x1[k] = y1
+    for i in range(axes.shape[0]):
+        source = x0 if axes[i] == 0 else (x1 if axes[i] == 1 else x2)
+        for k in range(count):
+            out[k, i] = source[k]
+
+
+@dataclass(frozen=True, eq=False)
+class ChainKinematics:
+    """The chain from the base to a tip frame, re-expressed for batched forward kinematics.
+
+    Attributes:
+        rotations: ``R_j``, shape ``(J, 3, 3)``.
+        translations: ``t_j``, shape ``(J, 3)`` [m].
+        revolute: True for a joint that turns, False for one that slides; shape ``(J,)``.
+        index: Each joint's index in ``q``, shape ``(J,)``.
+        tip_offset: The tip frame's origin in the last joint's z-aligned frame, shape ``(3,)`` [m].
+    """
+
+    rotations: np.ndarray
+    translations: np.ndarray
+    revolute: np.ndarray
+    index: np.ndarray
+    tip_offset: np.ndarray
+
+    @classmethod
+    def from_model(cls, model: pin.Model, tip_id: int) -> ChainKinematics:
+        """Build it from a Pinocchio model that is a chain of one-DoF joints and a tip frame id.
+
+        Raises:
+            UnsupportedJointError: A joint that is not revolute, continuous or prismatic, or a
+                model that is not a chain.
+        """
+        rotations, translations, revolute, index = [], [], [], []
+        previous = np.eye(3)
+        neutral = pin.neutral(model)
+        for j in range(1, model.njoints):
+            joint = model.joints[j]
+            short = joint.shortname()
+            if short not in SUPPORTED_JOINTS:
+                raise UnsupportedJointError(
+                    f"joint {model.names[j]!r} is a {short}; sfcore handles revolute, "
+                    "continuous and prismatic joints on the chain"
+                )
+            if model.parents[j] != j - 1:
+                raise UnsupportedJointError("the reduced model is not a chain")
+            placement = model.jointPlacements[j]
+            align = _z_to(_joint_axis(joint, neutral))
+            rotations.append(previous.T @ np.asarray(placement.rotation) @ align)
+            translations.append(previous.T @ np.asarray(placement.translation))
+            revolute.append(short not in _PRISMATIC)
+            index.append(joint.idx_v)
+            previous = align
+        tip = np.asarray(model.frames[tip_id].placement.translation)
+        return cls(
+            rotations=np.ascontiguousarray(rotations, dtype=float).reshape(-1, 3, 3),
+            translations=np.ascontiguousarray(translations, dtype=float).reshape(-1, 3),
+            revolute=np.array(revolute, dtype=np.bool_),
+            index=np.array(index, dtype=np.int64),
+            tip_offset=previous.T @ tip,
+        )
+
+    @property
+    def arrays(self) -> tuple[np.ndarray, ...]:
+        """``(rotations, translations, revolute, index, tip_offset)``, the arguments of the
+        compiled :func:`tip_positions`.
+        """
+        return self.rotations, self.translations, self.revolute, self.index, self.tip_offset
+
+    def world_positions(self, q: np.ndarray) -> np.ndarray:
+        """World tip positions of a batch of postures (no validation: callers check ``q``).
+
+        Args:
+            q: Postures, shape ``(K, n)`` [rad or m] (any leading shape ``(..., n)`` works).
+
+        Returns:
+            Tip positions, shape ``(K, 3)`` (or ``(..., 3)``) [m].
+        """
+        q = np.asarray(q, dtype=float)
+        lead = q.shape[:-1]
+        flat = np.ascontiguousarray(q.reshape(-1, q.shape[-1]))
+        out = np.empty((flat.shape[0], 3))
+        tip_positions(flat, *self.arrays, _XYZ, out)
+        return out.reshape(lead + (3,))
+
+
+_XYZ = np.arange(3, dtype=np.int64)
