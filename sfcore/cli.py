@@ -208,7 +208,7 @@ def _cmd_tune(args: argparse.Namespace) -> None:
     if overrides:
         cfg = cfg.with_overrides(overrides)
     result = tune_gains(cfg, motion=args.motion, generations=args.generations, population=args.population,
-                        method=args.method, seed=args.search_seed)
+                        method=args.method, seed=args.search_seed, trials=args.trials, workers=args.workers)
     print(result.format())
 
 
@@ -304,6 +304,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--population", type=int, default=6, help="population multiplier (default 6)")
     p.add_argument("--method", choices=("unscented", "linear"), default="unscented", help="prediction method")
     p.add_argument("--search-seed", type=int, default=0, help="seed of the search (default 0)")
+    p.add_argument("--workers", type=int, help="processes evaluating candidates (default: one per core)")
     p.add_argument("--trials", type=int, help="Monte Carlo trials of the confirmation")
     p.add_argument("--seed", type=int, help="override noise.seed")
     p.set_defaults(func=_cmd_tune)

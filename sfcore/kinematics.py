@@ -136,6 +136,61 @@ def tip_positions(q: np.ndarray, rotations: np.ndarray, translations: np.ndarray
             out[k, i] = source[k]
 
 
+@numba.njit(cache=True, nogil=True)
+def tip_jacobians(q: np.ndarray, rotations: np.ndarray, translations: np.ndarray,
+                  revolute: np.ndarray, index: np.ndarray, tip: np.ndarray, axes: np.ndarray,
+                  out: np.ndarray) -> None:  # pragma: no cover - compiled
+    """Write the translational tip Jacobian (world-aligned, rows ``axes``) of every row of
+    ``q`` ``(K, n)`` into ``out`` ``(K, m, n)``: column j is ``z_j × (p - o_j)`` for a joint
+    that turns about the world axis ``z_j`` through ``o_j``, and ``z_j`` for one that slides.
+    """
+    joints = rotations.shape[0]
+    origin = np.empty((joints, 3))
+    axis = np.empty((joints, 3))
+    rot = np.empty((3, 3))
+    for k in range(q.shape[0]):
+        for a in range(3):
+            for b in range(3):
+                rot[a, b] = 1.0 if a == b else 0.0
+        p0, p1, p2 = 0.0, 0.0, 0.0
+        for j in range(joints):
+            t = translations[j]
+            p0 += rot[0, 0] * t[0] + rot[0, 1] * t[1] + rot[0, 2] * t[2]
+            p1 += rot[1, 0] * t[0] + rot[1, 1] * t[1] + rot[1, 2] * t[2]
+            p2 += rot[2, 0] * t[0] + rot[2, 1] * t[1] + rot[2, 2] * t[2]
+            r = rotations[j]
+            for a in range(3):
+                x, y, z = rot[a, 0], rot[a, 1], rot[a, 2]
+                rot[a, 0] = x * r[0, 0] + y * r[1, 0] + z * r[2, 0]
+                rot[a, 1] = x * r[0, 1] + y * r[1, 1] + z * r[2, 1]
+                rot[a, 2] = x * r[0, 2] + y * r[1, 2] + z * r[2, 2]
+            origin[j, 0], origin[j, 1], origin[j, 2] = p0, p1, p2
+            axis[j, 0], axis[j, 1], axis[j, 2] = rot[0, 2], rot[1, 2], rot[2, 2]
+            angle = q[k, index[j]]
+            if revolute[j]:
+                c, s = np.cos(angle), np.sin(angle)
+                for a in range(3):
+                    x, y = rot[a, 0], rot[a, 1]
+                    rot[a, 0] = c * x + s * y
+                    rot[a, 1] = c * y - s * x
+            else:
+                p0 += rot[0, 2] * angle
+                p1 += rot[1, 2] * angle
+                p2 += rot[2, 2] * angle
+        p0 += rot[0, 0] * tip[0] + rot[0, 1] * tip[1] + rot[0, 2] * tip[2]
+        p1 += rot[1, 0] * tip[0] + rot[1, 1] * tip[1] + rot[1, 2] * tip[2]
+        p2 += rot[2, 0] * tip[0] + rot[2, 1] * tip[1] + rot[2, 2] * tip[2]
+        for j in range(joints):
+            z0, z1, z2 = axis[j, 0], axis[j, 1], axis[j, 2]
+            if revolute[j]:
+                d0, d1, d2 = p0 - origin[j, 0], p1 - origin[j, 1], p2 - origin[j, 2]
+                col = (z1 * d2 - z2 * d1, z2 * d0 - z0 * d2, z0 * d1 - z1 * d0)
+            else:
+                col = (z0, z1, z2)
+            for i in range(axes.shape[0]):
+                out[k, i, index[j]] = col[axes[i]]
+
+
 @dataclass(frozen=True, eq=False)
 class ChainKinematics:
     """The chain from the base to a tip frame, re-expressed for batched forward kinematics.
@@ -214,5 +269,14 @@ class ChainKinematics:
         tip_positions(flat, *self.arrays, _XYZ, out)
         return out.reshape(lead + (3,))
 
+
+    def jacobians(self, q: np.ndarray, axes: np.ndarray) -> np.ndarray:
+        """Translational tip Jacobians of a batch of postures ``(K, n)`` on ``axes`` (indices
+        into x, y, z), world-aligned, shape ``(K, m, n)`` [m/rad or m/m]; no validation.
+        """
+        flat = np.ascontiguousarray(np.asarray(q, dtype=float))
+        out = np.zeros((flat.shape[0], len(axes), flat.shape[1]))
+        tip_jacobians(flat, *self.arrays, np.asarray(axes, dtype=np.int64), out)
+        return out
 
 _XYZ = np.arange(3, dtype=np.int64)

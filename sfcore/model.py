@@ -414,7 +414,7 @@ class Arm:
         return self._pool
 
     def forward_dynamics_batch(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
-                               check: bool = True) -> np.ndarray:
+                               check: bool = True, threads: int | None = None) -> np.ndarray:
         """ABA over a batch with ``pinocchio.abaInParallel``.
 
         Args:
@@ -422,6 +422,8 @@ class Arm:
             v: Velocities, shape ``(K, n)`` [rad/s or m/s].
             tau: Torques, shape ``(K, n)`` [N m or N].
             check: Validate shapes and finiteness (the simulator turns it off in its loop).
+            threads: Threads, at most :attr:`num_threads`; default all of them. A few dozen rows
+                are faster on one: an OpenMP region costs tens of microseconds.
 
         Returns:
             Accelerations, shape ``(K, n)`` [rad/s^2 or m/s^2].
@@ -432,7 +434,7 @@ class Arm:
             tau = self.check_batch(tau, "tau")
         out = np.empty((self.n, q.shape[0]), order="F")
         pin.abaInParallel(
-            self.num_threads,
+            self.num_threads if threads is None else max(1, min(threads, self.num_threads)),
             self.pool,
             np.asfortranarray(self.pin_q(q).T),
             np.asfortranarray(v.T),
@@ -466,8 +468,7 @@ class Arm:
 
     def jacobian_batch(self, q: np.ndarray) -> np.ndarray:
         """Tip Jacobians along a path of postures ``(K, n)``; shape ``(K, m, n)`` [m/rad]."""
-        q = self.check_batch(q)
-        return np.stack([self.jacobian(qk) for qk in q])
+        return self.chain.jacobians(self.check_batch(q), self.axes_index)
 
     def inverse_dynamics_batch(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """RNEA along a path, shapes ``(K, n)`` in and out [N m]."""

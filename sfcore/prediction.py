@@ -14,11 +14,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
+import pinocchio as pin
 from scipy.stats import norm
 
 from .exceptions import InvalidInputError
-from .integration import euler_step_jacobian, hold_factor
+from .integration import hold_factor
 from .model import Arm
 from .noise import GaussianNoise
 from .trajectory import Trajectory
@@ -107,21 +109,85 @@ def propagate_covariance(
 
 def _propagate_linear(arm: Arm, trajectory: Trajectory, variance: np.ndarray, hold: int) -> ErrorPrediction:
     n, samples, dt = arm.n, trajectory.n_samples, trajectory.dt
-    cov = np.zeros((3 * n, 3 * n))
+    model, data = arm.model, arm.data
+    da_dq = np.empty((max(samples - 1, 1), n, n))
+    da_dv = np.empty_like(da_dq)
+    m_inv = np.empty_like(da_dq)
+    q_pin, v, tau = arm.pin_q(trajectory.q), trajectory.v, trajectory.tau
+    for k in range(samples - 1):  # Pinocchio's ABA derivatives at every sample
+        da_dq[k], da_dv[k], m_inv[k] = pin.computeABADerivatives(model, data, q_pin[k], v[k], tau[k])
+    jac = arm.chain.jacobians(trajectory.q, arm.axes_index)
+    state_cov, out_cov = _linear_covariance(da_dq, da_dv, m_inv, jac, variance, hold, dt, samples)
+    return ErrorPrediction(trajectory.t, np.zeros((samples, arm.m)), out_cov, state_cov, "linear")
+
+
+@numba.njit(cache=True, nogil=True)
+def _linear_covariance(da_dq: np.ndarray, da_dv: np.ndarray, m_inv: np.ndarray, jac: np.ndarray,
+                       variance: np.ndarray, hold: int, dt: float,
+                       samples: int) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    """``P_{k+1} = F_k P_k F_k^T`` over the augmented state ``(q, v, w)``, ``F_k`` the Jacobian of
+    the Euler step (:func:`sfcore.integration.euler_step_jacobian`), the noise block reset at the
+    start of every noise period. The step is applied as its two shears, ``v' = v + dt (a_q q +
+    a_v v + M^-1 w)`` then ``q' = q + dt v'``: the same product as the full ``F P F^T`` in a third
+    of the work. Returns the ``(q, v)`` covariance ``(T, 2n, 2n)`` and ``J P_q J^T`` ``(T, m, m)``.
+    """
+    n, m = jac.shape[2], jac.shape[1]
+    size = 3 * n
+    cov = np.zeros((size, size))
     state_cov = np.empty((samples, 2 * n, 2 * n))
+    out_cov = np.empty((samples, m, m))
+    shear = np.zeros((n, size))  # the v rows of the first shear: [dt a_q, I + dt a_v, dt M^-1]
+    rows = np.empty((n, size))
     for k in range(samples):
         state_cov[k] = cov[:2 * n, :2 * n]
+        for a in range(m):  # J P_q J^T, written out: BLAS calls cost more than these small products
+            for b in range(m):
+                total = 0.0
+                for i in range(n):
+                    row = 0.0
+                    for j in range(n):
+                        row += cov[i, j] * jac[k, b, j]
+                    total += jac[k, a, i] * row
+                out_cov[k, a, b] = total
         if k == samples - 1:
             break
         if k % hold == 0:  # a new noise sample, independent of everything so far
             cov[2 * n:, :] = 0.0
             cov[:, 2 * n:] = 0.0
-            cov[2 * n:, 2 * n:] = np.diag(variance)
-        step = euler_step_jacobian(arm, trajectory.q[k], trajectory.v[k], trajectory.tau[k], dt)
-        cov = step @ cov @ step.T
-    jac = arm.jacobian_batch(trajectory.q)
-    out_cov = jac @ state_cov[:, :n, :n] @ jac.transpose(0, 2, 1)
-    return ErrorPrediction(trajectory.t, np.zeros((samples, arm.m)), out_cov, state_cov, "linear")
+            for i in range(n):
+                cov[2 * n + i, 2 * n + i] = variance[i]
+        for a in range(n):
+            for b in range(n):
+                # Pinocchio may fill only the upper triangle of M^-1
+                inv = m_inv[k, a, b] if a <= b else m_inv[k, b, a]
+                shear[a, b] = dt * da_dq[k, a, b]
+                shear[a, n + b] = (1.0 if a == b else 0.0) + dt * da_dv[k, a, b]
+                shear[a, 2 * n + b] = dt * inv
+        for a in range(n):  # v rows <- shear @ P
+            for b in range(size):
+                total = 0.0
+                for i in range(size):
+                    total += shear[a, i] * cov[i, b]
+                rows[a, b] = total
+        for a in range(n):
+            for b in range(size):
+                cov[n + a, b] = rows[a, b]
+        for a in range(size):  # v columns <- P @ shear^T (P's v rows already updated)
+            for b in range(n):
+                total = 0.0
+                for i in range(size):
+                    total += cov[a, i] * shear[b, i]
+                rows[b, a] = total
+        for a in range(size):
+            for b in range(n):
+                cov[a, n + b] = rows[b, a]
+        for a in range(n):  # q' = q + dt v': rows, then columns
+            for b in range(size):
+                cov[a, b] += dt * cov[n + a, b]
+        for a in range(size):
+            for b in range(n):
+                cov[a, b] += dt * cov[a, n + b]
+    return state_cov, out_cov
 
 
 def _sqrt_psd(cov: np.ndarray) -> np.ndarray:
@@ -159,7 +225,7 @@ def _propagate_unscented(arm: Arm, trajectory: Trajectory, variance: np.ndarray,
         q, v, w = points[:, :n].copy(), points[:, n:2 * n].copy(), points[:, 2 * n:]
         for _ in range(min(hold, samples - 1 - k)):
             tau = trajectory.tau[k] + w
-            v += dt * arm.forward_dynamics_batch(q, v, tau, check=False)
+            v += dt * arm.forward_dynamics_batch(q, v, tau, check=False, threads=1)
             q += dt * v
             k += 1
             mean_p[k], cov_p[k] = stats(arm.position_batch(q))

@@ -7,14 +7,18 @@ arm's torque limits. The winner is then confirmed by Monte Carlo beside the conf
 
 from __future__ import annotations
 
+import multiprocessing
+import os
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from scipy.optimize import differential_evolution
+from tqdm import tqdm
 
 from .batch import build_arm, plan_motion, task_points
 from .config import ConfigError, ExperimentConfig
+from .exceptions import InvalidInputError
 from .planning.potential_field import STATUS_STOPPED
 from .prediction import predicted_miss_probability, propagate_covariance
 from .simulation import HitRate, monte_carlo
@@ -63,15 +67,62 @@ class TuningResult:
         ])
 
 
+class _Candidate:
+    """Plan and predict one candidate's gains: the objective of the search.
+
+    Picklable, so that candidates can be evaluated in worker processes; each process builds its
+    arm once, on its first call.
+    """
+
+    def __init__(self, cfg: ExperimentConfig, motion: str, method: str):
+        self.cfg, self.motion, self.method = cfg, motion, method
+        self._arm: Any = None
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {"cfg": self.cfg, "motion": self.motion, "method": self.method, "_arm": None}
+
+    @property
+    def arm(self) -> Any:
+        if self._arm is None:
+            self._arm = build_arm(self.cfg)
+        return self._arm
+
+    def configured(self, gains: tuple[float, float, float]) -> ExperimentConfig:
+        k_s, k_h, k_d = (float(x) for x in gains)
+        prefix = f"motions.{self.motion}"
+        return self.cfg.with_overrides({f"{prefix}.k_s": k_s, f"{prefix}.k_h": k_h, f"{prefix}.k_d": k_d})
+
+    def evaluate(self, gains: tuple[float, float, float]) -> tuple[float, Any]:
+        """Predicted miss probability (1 for a plan that fails or breaks a torque limit), plan."""
+        arm = self.arm
+        limits = arm.effort_limits
+        limits = np.where(limits > 0, limits, np.inf)
+        candidate = self.configured(gains)
+        plan = plan_motion(candidate, self.motion, arm)
+        if plan.status != STATUS_STOPPED or np.any(np.abs(plan.tau).max(axis=0) > limits):
+            return 1.0, plan
+        _, _, target = task_points(candidate, arm)
+        prediction = propagate_covariance(arm, plan, np.asarray(self.cfg.noise.variance),
+                                          period=self.cfg.noise.period, method=self.method)
+        return predicted_miss_probability(plan, prediction, target, self.cfg.task.hit_radius), plan
+
+    def __call__(self, x: np.ndarray) -> float:
+        miss, _ = self.evaluate((float(x[0]), float(x[1]), float(x[2])))
+        return float(np.log10(max(miss, 1e-300)))  # log scale: ranks gains that all nearly hit
+
+
 def tune_gains(cfg: ExperimentConfig, motion: str | None = None, bounds: Any = DEFAULT_BOUNDS,
                method: str = "unscented", generations: int = 8, population: int = 6, seed: int = 0,
-               trials: int | None = None) -> TuningResult:
+               trials: int | None = None, workers: int | None = None,
+               progress: bool | None = None) -> TuningResult:
     """Search ``(k_s, k_h, k_d)`` (before the hit) for the lowest predicted miss probability.
 
     Constraints: the plan must end with status ``"ok"`` (hit, then stop, within the time limit)
     and its peak torque must stay within the URDF effort limits; a candidate that breaks one is
     scored as a certain miss. The search is scipy's differential evolution, seeded, over
-    ``bounds``; the after-hit gains stay the config's.
+    ``bounds``, with the population of each generation evaluated together (``updating=
+    "deferred"``), in ``workers`` processes: the answer does not depend on ``workers``. The
+    after-hit gains stay the config's.
 
     Args:
         cfg: The experiment config.
@@ -82,48 +133,47 @@ def tune_gains(cfg: ExperimentConfig, motion: str | None = None, bounds: Any = D
         population: Population size multiplier (scipy's ``popsize``).
         seed: Seed of the search.
         trials: Monte Carlo trials of the confirmation; default the config's.
+        workers: Processes that evaluate candidates; default: one per core.
+        progress: Show a progress bar (candidates evaluated); None shows one on a terminal.
     """
     fields = [m for m in cfg.motions if m.kind == "potential_field" and (motion is None or m.name == motion)]
     if not fields:
         raise ConfigError(f"{cfg.path}: no potential_field motion named {motion!r} to tune")
+    if not isinstance(generations, int) or isinstance(generations, bool) or generations < 1:
+        raise InvalidInputError(f"generations should be a positive integer, got {generations!r}")
+    if not isinstance(population, int) or isinstance(population, bool) or population < 1:
+        raise InvalidInputError(f"population should be a positive integer, got {population!r}")
     target_motion = fields[0]
-    arm = build_arm(cfg)
-    limits = arm.effort_limits
-    limits = np.where(limits > 0, limits, np.inf)
-    variance = np.asarray(cfg.noise.variance)
-    count = {"n": 0}
+    objective = _Candidate(cfg, target_motion.name, method)
+    workers = (os.cpu_count() or 1) if workers is None else workers
+    if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
+        raise InvalidInputError(f"workers should be a positive integer, got {workers!r}")
+    size = 2 ** int(np.ceil(np.log2(population * len(bounds))))  # Sobol sampling rounds up to 2^k
+    bar = tqdm(total=(generations + 1) * size, unit="candidate", desc=f"tuning '{target_motion.name}'",
+               disable=(not progress) if progress is not None else None, leave=False)
 
-    def configured(gains: tuple[float, float, float]) -> ExperimentConfig:
-        k_s, k_h, k_d = (float(x) for x in gains)
-        prefix = f"motions.{target_motion.name}"
-        return cfg.with_overrides({f"{prefix}.k_s": k_s, f"{prefix}.k_h": k_h, f"{prefix}.k_d": k_d})
+    def advanced(intermediate_result: Any) -> None:  # scipy passes the result so far by this name
+        bar.update(int(intermediate_result.nfev) - bar.n)
 
-    def evaluate(gains: tuple[float, float, float]) -> tuple[float, Any]:
-        count["n"] += 1
-        candidate = configured(gains)
-        plan = plan_motion(candidate, target_motion.name, arm)
-        if plan.status != STATUS_STOPPED or np.any(np.abs(plan.tau).max(axis=0) > limits):
-            return 1.0, plan
-        _, _, target = task_points(candidate, arm)
-        prediction = propagate_covariance(arm, plan, variance, period=cfg.noise.period, method=method)
-        return predicted_miss_probability(plan, prediction, target, cfg.task.hit_radius), plan
-
-    def objective(x: np.ndarray) -> float:
-        miss, _ = evaluate((float(x[0]), float(x[1]), float(x[2])))
-        return float(np.log10(max(miss, 1e-300)))  # log scale: ranks gains that all nearly hit
-
-    search = differential_evolution(objective, bounds=list(bounds), maxiter=generations, popsize=population,
-                                    seed=seed, polish=False, tol=0.0, init="sobol")
+    pool = multiprocessing.get_context("fork").Pool(workers) if workers > 1 else None
+    try:
+        search = differential_evolution(objective, bounds=list(bounds), maxiter=generations, popsize=population,
+                                        seed=seed, polish=False, tol=0.0, init="sobol", updating="deferred",
+                                        workers=pool.map if pool is not None else 1, callback=advanced)
+    finally:
+        bar.close()
+        if pool is not None:
+            pool.terminate()
     tuned = (float(search.x[0]), float(search.x[1]), float(search.x[2]))
     baseline = (target_motion.k_s, target_motion.k_h, target_motion.k_d)
+    arm, variance = objective.arm, np.asarray(cfg.noise.variance)
     results = {}
     for name, gains in (("tuned", tuned), ("baseline", baseline)):
-        miss, plan = evaluate(gains)
-        candidate = configured(gains)
-        _, _, target = task_points(candidate, arm)
+        miss, plan = objective.evaluate(gains)
+        _, _, target = task_points(objective.configured(gains), arm)
         rollouts = monte_carlo(arm, plan, variance, trials or cfg.simulation.trials, seed=cfg.noise.seed,
                                period=cfg.noise.period, integrator=cfg.simulation.integrator, progress=False)
         results[name] = (1.0 - miss, rollouts.hit_rate(target, cfg.task.hit_radius), plan.hit_time)
     return TuningResult(target_motion.name, tuned, baseline, results["tuned"][0], results["baseline"][0],
                         results["tuned"][1], results["baseline"][1], results["tuned"][2], results["baseline"][2],
-                        count["n"])
+                        int(search.nfev))
