@@ -18,6 +18,7 @@ z to joint j's axis, ``R_j = A_{j-1}^T R^{placement}_j A_j`` and ``t_j = A_{j-1}
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numba
@@ -270,7 +271,7 @@ class ChainKinematics:
         return out.reshape(lead + (3,))
 
 
-    def jacobians(self, q: np.ndarray, axes: np.ndarray) -> np.ndarray:
+    def jacobians(self, q: np.ndarray, axes: Sequence[int] | np.ndarray) -> np.ndarray:
         """Translational tip Jacobians of a batch of postures ``(K, n)`` on ``axes`` (indices
         into x, y, z), world-aligned, shape ``(K, m, n)`` [m/rad or m/m]; no validation.
         """
