@@ -22,6 +22,7 @@ import numba
 import numpy as np
 from scipy.linalg import expm
 
+from .display import shape, summary, vector
 from .exceptions import InvalidInputError, SingularPostureError, SingularPostureWarning
 from .linearization import LinearModel, PostureTerms, linearize, posture_terms
 from .model import Arm
@@ -92,6 +93,10 @@ class OutputControllability:
     Vt: np.ndarray
     rank: int
 
+    def __repr__(self) -> str:
+        return summary(f"OutputControllability: N {self.N.shape}, rank {self.rank}",
+                       [("u_N1", vector(self.u1)), ("singular values", vector(self.S, ".4g"))]).text()
+
     @property
     def u1(self) -> np.ndarray:
         """The singular vector ``u_N1``, unit length, shape ``(m,)``."""
@@ -158,6 +163,11 @@ class ControllabilityPath:
     U: np.ndarray
     S: np.ndarray
     rank: np.ndarray
+
+    def __repr__(self) -> str:
+        return summary(f"ControllabilityPath: {self.N.shape[0]} postures",
+                       [("N", shape(self.N)), ("u1", shape(self.u1)),
+                        ("sigma_1 range", f"{self.sigma1.min():.4g} .. {self.sigma1.max():.4g}")]).text()
 
     @property
     def u1(self) -> np.ndarray:

@@ -19,6 +19,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.stats import norm
 
+from .display import shape, summary
 from .exceptions import InvalidInputError
 from .integration import hold_factor
 from .model import Arm
@@ -46,6 +47,12 @@ class ErrorPrediction:
     covariance: np.ndarray
     state_covariance: np.ndarray
     method: str
+
+    def __repr__(self) -> str:
+        major, minor, _ = self.principal()
+        end = f"major std {1e3 * major[-1]:.3f} mm, minor std {1e3 * minor[-1]:.3f} mm"
+        return summary(f"ErrorPrediction ({self.method}): {self.t.shape[0]} samples, {self.t[-1]:.3f} s",
+                       [("covariance", shape(self.covariance, "m^2")), ("at the end", end)]).text()
 
     def principal(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Principal standard deviations and axis at every sample.
@@ -172,15 +179,18 @@ def _linear_covariance(da_dq: np.ndarray, da_dv: np.ndarray, m_inv: np.ndarray, 
         for a in range(n):
             for b in range(size):
                 cov[n + a, b] = rows[a, b]
-        for a in range(size):  # v columns <- P @ shear^T (P's v rows already updated)
+        # v columns <- P @ shear^T. P is symmetric, so outside the v rows these are the new v
+        # rows transposed; only the (v, v) block needs the product.
+        for a in range(n):
             for b in range(n):
                 total = 0.0
                 for i in range(size):
-                    total += cov[a, i] * shear[b, i]
-                rows[b, a] = total
+                    total += rows[a, i] * shear[b, i]
+                cov[n + a, n + b] = total
         for a in range(size):
-            for b in range(n):
-                cov[a, n + b] = rows[b, a]
+            if a < n or a >= 2 * n:
+                for b in range(n):
+                    cov[a, n + b] = rows[b, a]
         for a in range(n):  # q' = q + dt v': rows, then columns
             for b in range(size):
                 cov[a, b] += dt * cov[n + a, b]

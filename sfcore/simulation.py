@@ -7,6 +7,7 @@ Python loop runs over time steps only, never over trials.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numba
@@ -14,12 +15,16 @@ import numpy as np
 import pinocchio as pin
 from tqdm import tqdm
 
+from .display import Summary, shape, summary, vector
 from .exceptions import InvalidInputError
 from .integration import INTEGRATORS, euler_step_inplace, hold_factor, rk4_step
 from .kinematics import tip_positions
 from .model import Arm
 from .noise import GaussianNoise, NoiseModel
 from .trajectory import Trajectory
+
+#: Largest noise array of one chunk of trials [bytes] when ``chunk_size`` is not given.
+NOISE_CHUNK_BYTES = 64 * 2**20
 
 
 @dataclass(frozen=True, eq=False)
@@ -45,7 +50,11 @@ class HitRate:
         """The batting average of closest approaches ``miss`` ``(trials,)`` [m] for a hit radius [m]."""
         hits = int(np.sum(miss < radius))
         low, high = wilson_interval(hits, miss.size)
-        return cls(hits, miss.size, hits / miss.size, low, high)
+        return cls(hits, int(miss.size), hits / miss.size, low, high)
+
+    def __repr__(self) -> str:
+        return (f"HitRate(hits={self.hits}, trials={self.trials}, rate={self.rate:.4f}, "
+                f"low={self.low:.4f}, high={self.high:.4f})")
 
     def __str__(self) -> str:
         return (f"{100 * self.rate:.1f} % ({self.hits}/{self.trials}, 95 % CI "
@@ -60,7 +69,7 @@ def wilson_interval(hits: int, trials: int, z: float = 1.959963984540054) -> tup
     denom = 1.0 + z**2 / trials
     centre = (phat + z**2 / (2 * trials)) / denom
     half = z * np.sqrt(phat * (1 - phat) / trials + z**2 / (4 * trials**2)) / denom
-    return max(0.0, centre - half), min(1.0, centre + half)
+    return max(0.0, float(centre - half)), min(1.0, float(centre + half))
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,6 +97,22 @@ class Rollouts:
     seed: int
     integrator: str
     first_trial: int = 0
+
+    def _summary(self) -> Summary:
+        variance = "custom noise model" if np.all(np.isnan(self.noise_variance)) else \
+            f"variance {vector(self.noise_variance, 'g')} N^2 m^2"
+        return summary(
+            f"Rollouts: {self.trials} trials of '{self.nominal.source}' ({self.nominal.n_samples} samples, "
+            f"{self.nominal.duration:.3f} s), {self.integrator}, seed {self.seed}",
+            [("noise", f"{variance}, resampled every {1e3 * self.noise_period:g} ms"),
+             ("p", shape(self.p, "m")), ("q", shape(self.q, "rad")), ("v", shape(self.v, "rad/s")),
+             ("first trial", str(self.first_trial))])
+
+    def __repr__(self) -> str:
+        return self._summary().text()
+
+    def _repr_html_(self) -> str:
+        return self._summary().html()
 
     @property
     def trials(self) -> int:
@@ -145,7 +170,7 @@ def monte_carlo(
     record_v: bool = False,
     p_dtype: type = np.float64,
     noise: NoiseModel | None = None,
-    chunk_size: int = 1000,
+    chunk_size: int | None = None,
     first_trial: int = 0,
     progress: bool | None = None,
 ) -> Rollouts:
@@ -175,7 +200,9 @@ def monte_carlo(
             integration always runs in float64).
         noise: A custom :class:`NoiseModel` instead of Gaussian noise (then ``noise_var`` and
             ``seed`` are ignored).
-        chunk_size: Trials simulated at once, to bound memory.
+        chunk_size: Trials simulated at once, to bound memory; default: as many as keep one
+            chunk's noise within 64 MiB (at least 1000), since one large batch per ABA call is
+            the fastest.
         first_trial: Index of the first trial, for splitting one experiment across runs.
         progress: Show a progress bar; None shows one on a terminal.
 
@@ -209,6 +236,10 @@ def monte_carlo(
     v_all = np.empty((trials, trajectory.n_samples, arm.n)) if record_v else None
     bar = tqdm(total=trials * steps, unit="trial-step", unit_scale=True, desc="Monte Carlo",
                disable=(not progress) if progress is not None else None, leave=False)
+    if chunk_size is None:
+        chunk_size = max(1000, NOISE_CHUNK_BYTES // (8 * periods * arm.n))
+    elif not isinstance(chunk_size, (int, np.integer)) or isinstance(chunk_size, bool) or chunk_size < 1:
+        raise InvalidInputError(f"chunk_size should be a positive integer, got {chunk_size!r}")
     for start in range(0, trials, chunk_size):
         stop = min(trials, start + chunk_size)
         ids = np.arange(first_trial + start, first_trial + stop)
@@ -236,6 +267,45 @@ def _euler_advance(q: np.ndarray, v: np.ndarray, acc: np.ndarray, dt: float, cha
             tau[k, i] = noise_next[k, i] + tau_next[i]
 
 
+class ThreadChoice:
+    """Choose, as the run goes, between all of the arm's threads and one for the batched ABA.
+
+    On a quiet machine the threads win; on a shared one, where another process holds a core,
+    the thread that shares it holds up every step's barrier and one thread can be as fast. So
+    every :attr:`PERIOD` steps each option runs :attr:`PROBE` steps, and the faster (by its
+    quickest step) is used until the next probe. The numbers do not depend on the choice: each
+    trial is integrated alone whatever the thread that does it.
+    """
+
+    PERIOD = 256
+    PROBE = 2
+
+    def __init__(self, threads: int):
+        self.options = [threads, 1] if threads > 1 else [1]
+        self.best = self.options[0]
+        self.step = 0
+        self.fastest: dict[int, float] = {}
+
+    def next(self) -> int:
+        """Threads for the next ABA call."""
+        phase = self.step % self.PERIOD
+        self.step += 1
+        if phase < self.PROBE * len(self.options):
+            return self.options[phase // self.PROBE]
+        return self.best
+
+    def record(self, threads: int, seconds: float) -> None:
+        """Note how long a call with ``threads`` took; settle the choice after each probe."""
+        phase = (self.step - 1) % self.PERIOD
+        if phase < self.PROBE * len(self.options):
+            if phase % self.PROBE == 0:
+                self.fastest[threads] = seconds
+            else:
+                self.fastest[threads] = min(seconds, self.fastest[threads])
+            if phase == self.PROBE * len(self.options) - 1:
+                self.best = min(self.options, key=lambda option: self.fastest[option])
+
+
 def _integrate(arm: Arm, trajectory: Trajectory, w: np.ndarray, hold: int, integrator: str,
                bar: tqdm, p_out: np.ndarray, q_out: np.ndarray | None, v_out: np.ndarray | None) -> None:
     """Integrate one chunk of trials, writing end points ``(K, T, m)`` (and joints) in place.
@@ -252,14 +322,18 @@ def _integrate(arm: Arm, trajectory: Trajectory, w: np.ndarray, hold: int, integ
     v = np.repeat(trajectory.v[:1], batch, axis=0)
     tau = w[0] + trajectory.tau[0]
     acc = np.empty((arm.n, batch), order="F")  # abaInParallel's layout: one column per trial
-    threads, pool = arm.num_threads, arm.pool
+    pool = arm.pool
+    choice = ThreadChoice(arm.num_threads)
     continuous = arm.model.nq != arm.n
     steps = trajectory.n_samples - 1
     tau_nominal = trajectory.tau
 
     def aba(qq: np.ndarray, vv: np.ndarray) -> np.ndarray:
         # (K, n) C-ordered arrays are (n, K) Fortran-ordered once transposed: no copies
+        threads = choice.next()
+        start = time.perf_counter()
         pin.abaInParallel(threads, pool, (arm.pin_q(qq) if continuous else qq).T, vv.T, tau.T, acc)
+        choice.record(threads, time.perf_counter() - start)
         return acc.T
 
     tip_positions(q, *chain, axes, p_out[:, 0])

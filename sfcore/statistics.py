@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from .controllability import gramian_direction, output_controllability_along
+from .display import summary
 from .exceptions import InvalidInputError
 from .model import Arm
 from .simulation import HitRate, Rollouts
@@ -52,6 +53,11 @@ class ErrorClouds:
     principal_axis: np.ndarray
     u1: np.ndarray
     angle_to_u1: np.ndarray
+
+    def __repr__(self) -> str:
+        rows = [(f"t = {t:.3f} s", f"major {1e3 * a:.3f} mm, minor {1e3 * b:.3f} mm, {d:.2f} deg to u_N1")
+                for t, a, b, d in zip(self.times, self.std_major, self.std_minor, self.angle_to_u1)]
+        return summary(f"ErrorClouds: {self.errors.shape[0]} trials at {len(self.times)} times", rows[:8]).text()
 
     @property
     def anisotropy(self) -> np.ndarray:

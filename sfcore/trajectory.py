@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from .display import Summary, summary, vector
 from .exceptions import InvalidInputError
 
 _ARRAYS = ("t", "q", "v", "a", "tau", "p", "p_dot")
@@ -60,6 +61,22 @@ class Trajectory:
                 raise InvalidInputError(
                     f"Trajectory.{name} should have shape ({steps}, ·), its shape is {arr.shape}"
                 )
+
+    def _summary(self) -> Summary:
+        hit = "no hit" if self.hit_time is None else f"hit at {self.hit_time:.3f} s"
+        rows = [("samples", f"{self.n_samples} every {1e3 * self.dt:g} ms, {self.duration:.3f} s"),
+                ("joints, outputs", f"n = {self.q.shape[1]}, m = {self.p.shape[1]}"),
+                ("end point [m]", f"{vector(self.p[0])} -> {vector(self.p[-1])}")]
+        if self.target is not None:
+            rows.append(("target [m]", vector(self.target)))
+        rows.append(("peak |tau| [N m]", vector(np.abs(self.tau).max(axis=0), ".2f")))
+        return summary(f"Trajectory '{self.source}': status {self.status!r}, {hit}", rows)
+
+    def __repr__(self) -> str:
+        return self._summary().text()
+
+    def _repr_html_(self) -> str:
+        return self._summary().html()
 
     @property
     def n_samples(self) -> int:

@@ -129,3 +129,24 @@ def test_bad_simulation_inputs(sr402dd, line, ur5):
         monte_carlo(ur5, line, 9.0, 2)
     with pytest.raises(sfcore.InvalidInputError, match="seed"):
         monte_carlo(sr402dd, line, 9.0, 2, seed=-1)
+
+
+def test_thread_choice_probes_both_options_and_keeps_the_faster():
+    from sfcore.simulation import ThreadChoice
+
+    choice = ThreadChoice(2)
+    used = []
+    for _ in range(ThreadChoice.PERIOD + 4):
+        threads = choice.next()
+        used.append(threads)
+        choice.record(threads, 1.0 if threads == 2 else 0.5)  # one thread is faster here
+    assert used[:4] == [2, 2, 1, 1] and set(used[4:ThreadChoice.PERIOD]) == {1}
+    assert used[ThreadChoice.PERIOD:] == [2, 2, 1, 1]  # and it looks again
+
+
+def test_results_do_not_depend_on_threads_or_chunks(sr402dd, line):
+    reference = sfcore.monte_carlo(sr402dd, line, 9.0, 130, seed=3, chunk_size=1000).p
+    single = sfcore.Arm.sr402dd(num_threads=1)
+    np.testing.assert_array_equal(sfcore.monte_carlo(single, line, 9.0, 130, seed=3, chunk_size=50).p, reference)
+    with pytest.raises(sfcore.InvalidInputError, match="chunk_size"):
+        sfcore.monte_carlo(sr402dd, line, 9.0, 10, chunk_size=-1)
