@@ -16,7 +16,8 @@ default threads against one thread), the planning time per simulated second for 
 source, and the prediction against sampling.
 
 Throughput is in trial-steps per second, best of ``--repeats`` runs; ``spread`` is the slowest
-over the best sfcore run. Run: ``make bench`` or ``python benchmarks/bench_monte_carlo.py``.
+over the best sfcore run; ``peak MB`` is tracemalloc's peak during one more sfcore run.
+Run: ``make bench`` or ``python benchmarks/bench_monte_carlo.py``.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ import argparse
 import multiprocessing
 import os
 import time
+import tracemalloc
 
 import numpy as np
 import pinocchio as pin
@@ -123,7 +125,7 @@ def throughput(args: argparse.Namespace, threads: int) -> None:
     print(f"Monte Carlo, threads = {threads} (OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY')}), "
           f"best of {args.repeats}, trial-steps/s\n")
     print(f"{'arm':9} {'trials':>6} {'sfcore':>10} {'spread':>6} {'ceiling':>10} {'of ceil.':>8} "
-          f"{'MuJoCo':>10} {'x MuJoCo':>8} {'hand loop':>10} {'x loop':>7}")
+          f"{'MuJoCo':>10} {'x MuJoCo':>8} {'hand loop':>10} {'x loop':>7} {'peak MB':>8}")
     arms = [sfcore.Arm.sr402dd(), sfcore.Arm.from_example("ur5"), sfcore.Arm.from_example("panda")]
     for arm in arms:
         traj = line(arm)
@@ -140,6 +142,10 @@ def throughput(args: argparse.Namespace, threads: int) -> None:
                                                                     seed=0, progress=False))
             top = work / ceiling(arm, traj, trials, args.repeats)
             rate = work / min(ours)
+            tracemalloc.start()
+            sfcore.monte_carlo(arm, traj, variance, trials, seed=0, progress=False)
+            peak = tracemalloc.get_traced_memory()[1] / 2**20
+            tracemalloc.stop()
             row = (f"{arm.name:9} {trials:6d} {rate:10.3e} {max(ours) / min(ours):6.2f} {top:10.3e} "
                    f"{rate / top:8.0%} ")
             if mj is not None:
@@ -147,7 +153,7 @@ def throughput(args: argparse.Namespace, threads: int) -> None:
                 row += f"{theirs:10.3e} {rate / theirs:8.2f} "
             else:
                 row += f"{'-':>10} {'-':>8} "
-            print(row + f"{loop:10.3e} {rate / loop:7.1f}", flush=True)
+            print(row + f"{loop:10.3e} {rate / loop:7.1f} {peak:8.1f}", flush=True)
 
 
 def contention(args: argparse.Namespace, threads: int) -> None:
@@ -169,8 +175,22 @@ def contention(args: argparse.Namespace, threads: int) -> None:
         busy.join()
 
 
-def planning(args: argparse.Namespace) -> None:
-    print(f"\nPlanning: UR5 hit (configs/ur5_hitting.toml's task), best of {args.repeats}")
+def planning(args: argparse.Namespace, busy_core: bool = False) -> None:
+    print(f"\nPlanning: UR5 hit (configs/ur5_hitting.toml's task), best of {args.repeats}"
+          + (", one core kept busy by another process" if busy_core else ""))
+    busy = multiprocessing.Process(target=_busy, daemon=True) if busy_core else None
+    if busy is not None:
+        busy.start()
+        time.sleep(0.5)
+    try:
+        _planning_rows(args)
+    finally:
+        if busy is not None:
+            busy.terminate()
+            busy.join()
+
+
+def _planning_rows(args: argparse.Namespace) -> None:
     arm = sfcore.Arm.from_example("ur5")
     p0 = arm.position(arm.q_home)
     for direction in DIRECTIONS:
@@ -201,6 +221,7 @@ def main() -> None:
         contention(args, threads)
     if "planning" not in args.skip:
         planning(args)
+        planning(args, busy_core=True)
 
 
 if __name__ == "__main__":

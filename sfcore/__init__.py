@@ -22,6 +22,7 @@ from .controllability import (
 )
 from .exceptions import (
     BranchingTreeError,
+    DivergenceWarning,
     FloatingBaseError,
     IKConvergenceError,
     InvalidAxesError,
@@ -57,6 +58,7 @@ __all__ = [
     "TABLE_I",
     "Arm",
     "BranchingTreeError",
+    "DivergenceWarning",
     "ControllabilityPath",
     "ErrorClouds",
     "FloatingBaseError",

@@ -61,6 +61,7 @@ RESULTS_SCHEMA: dict[str, str] = {
     "motions.NAME.batting_average": "hits / trials",
     "motions.NAME.batting_average_ci95": "95 % Wilson score interval",
     "motions.NAME.miss_median_mm / miss_p95_mm": "median / 95th percentile closest approach [mm]",
+    "motions.NAME.diverged_trials": "trials whose integration diverged; each counts up to its divergence",
     "motions.NAME.peak_torque_Nm": "largest nominal joint torque [N m]",
     "reference": "published numbers to compare with (from the config's [reference])",
 }

@@ -101,5 +101,9 @@ class SfcoreWarning(UserWarning):
     """Root of every warning issued by sfcore."""
 
 
+class DivergenceWarning(SfcoreWarning):
+    """Some Monte Carlo trials diverged (their state became non-finite or too fast to resolve)."""
+
+
 class SingularPostureWarning(SfcoreWarning):
     """The output controllability matrix lost rank at a posture."""

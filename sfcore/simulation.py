@@ -8,6 +8,7 @@ Python loop runs over time steps only, never over trials.
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass
 
 import numba
@@ -16,7 +17,7 @@ import pinocchio as pin
 from tqdm import tqdm
 
 from .display import Summary, shape, summary, vector
-from .exceptions import InvalidInputError
+from .exceptions import DivergenceWarning, InvalidInputError
 from .integration import INTEGRATORS, euler_step_inplace, hold_factor, rk4_step
 from .kinematics import tip_positions
 from .model import Arm
@@ -86,6 +87,11 @@ class Rollouts:
         seed: Seed of the noise.
         integrator: ``"euler"`` (semi-implicit) or ``"rk4"``.
         first_trial: Index of the first trial (trial ``first_trial + i`` is row ``i``).
+        diverged: Per trial, the first sample at which its state was no longer trustworthy
+            (non-finite, or a joint turning more than half a revolution per integration step,
+            ``|v| h > π``), or -1; shape ``(trials,)``. From that sample on the trial's
+            positions are NaN, and statistics use it up to there (a hit before it counts).
+        substeps: Integration steps per control period.
     """
 
     p: np.ndarray
@@ -97,6 +103,13 @@ class Rollouts:
     seed: int
     integrator: str
     first_trial: int = 0
+    diverged: np.ndarray | None = None
+    substeps: int = 1
+
+    @property
+    def diverged_count(self) -> int:
+        """Number of trials that diverged."""
+        return 0 if self.diverged is None else int(np.sum(self.diverged >= 0))
 
     def _summary(self) -> Summary:
         variance = "custom noise model" if np.all(np.isnan(self.noise_variance)) else \
@@ -106,7 +119,8 @@ class Rollouts:
             f"{self.nominal.duration:.3f} s), {self.integrator}, seed {self.seed}",
             [("noise", f"{variance}, resampled every {1e3 * self.noise_period:g} ms"),
              ("p", shape(self.p, "m")), ("q", shape(self.q, "rad")), ("v", shape(self.v, "rad/s")),
-             ("first trial", str(self.first_trial))])
+             ("first trial", str(self.first_trial)),
+             ("diverged", f"{self.diverged_count} of {self.trials} trials")])
 
     def __repr__(self) -> str:
         return self._summary().text()
@@ -145,7 +159,8 @@ class Rollouts:
         target = np.asarray(target, dtype=float)
         if target.shape != (self.p.shape[2],):
             raise InvalidInputError(f"target should have shape ({self.p.shape[2]},), got {target.shape}")
-        return np.sqrt(np.min(np.sum((self.p - target) ** 2, axis=2), axis=1))
+        # NaN after a divergence: each trial counts up to the sample where it diverged
+        return np.sqrt(np.nanmin(np.sum((self.p - target) ** 2, axis=2), axis=1))
 
     def hit_rate(self, target: object, radius: float) -> HitRate:
         """Fraction of trials whose end point passes within ``radius`` [m] of ``target``.
@@ -173,6 +188,7 @@ def monte_carlo(
     chunk_size: int | None = None,
     first_trial: int = 0,
     progress: bool | None = None,
+    substeps: int = 1,
 ) -> Rollouts:
     """Play the trajectory's torque back, feed-forward, under torque noise, many times.
 
@@ -205,10 +221,18 @@ def monte_carlo(
             the fastest.
         first_trial: Index of the first trial, for splitting one experiment across runs.
         progress: Show a progress bar; None shows one on a terminal.
+        substeps: Integration steps per control period (torque and noise held over the period):
+            a finer integration for stiff or light arms whose trials diverge at ``dt``. With
+            more than one, a noise-free playback no longer retraces a plan exactly (the plan
+            was made at ``dt``).
 
     Returns:
-        The :class:`Rollouts`.
+        The :class:`Rollouts`. Trials that diverge (non-finite state, or ``|v| h > π`` for
+        the integration step ``h``) are flagged in :attr:`Rollouts.diverged` and reported by a
+        :class:`~sfcore.exceptions.DivergenceWarning`.
     """
+    if not isinstance(substeps, (int, np.integer)) or isinstance(substeps, bool) or substeps < 1:
+        raise InvalidInputError(f"substeps should be a positive integer, got {substeps!r}")
     if integrator not in INTEGRATORS:
         raise InvalidInputError(f"integrator should be one of {INTEGRATORS}, got {integrator!r}")
     if not isinstance(trials, (int, np.integer)) or trials < 1:
@@ -232,6 +256,7 @@ def monte_carlo(
     if p_dtype not in (np.float64, np.float32):
         raise InvalidInputError(f"p_dtype should be numpy.float64 or numpy.float32, got {p_dtype!r}")
     p_all = np.empty((trials, trajectory.n_samples, arm.m), dtype=p_dtype)
+    diverged = np.full(trials, -1, dtype=np.int64)
     q_all = np.empty((trials, trajectory.n_samples, arm.n)) if record_q else None
     v_all = np.empty((trials, trajectory.n_samples, arm.n)) if record_v else None
     bar = tqdm(total=trials * steps, unit="trial-step", unit_scale=True, desc="Monte Carlo",
@@ -245,21 +270,51 @@ def monte_carlo(
         ids = np.arange(first_trial + start, first_trial + stop)
         # (periods, K, n): each period's noise is one contiguous block
         w = noise.sample_by_period(ids, periods, arm.n)
-        _integrate(arm, trajectory, w, hold, integrator, bar, p_all[start:stop],
+        _integrate(arm, trajectory, w, hold, integrator, substeps, bar, diverged[start:stop], p_all[start:stop],
                    None if q_all is None else q_all[start:stop], None if v_all is None else v_all[start:stop])
     bar.close()
+    count = int(np.sum(diverged >= 0))
+    if count:
+        advice = ("; most did: integrate more finely (substeps=, a smaller dt or integrator='rk4')"
+                  if count > 0.1 * trials else "; substeps= or integrator='rk4' integrate more finely")
+        first = trajectory.dt * diverged[diverged >= 0].min()
+        warnings.warn(
+            f"{count} of {trials} trials diverged (the first at t = {first:.3f} s): their state became "
+            f"non-finite or a joint turned more than half a revolution per step. Statistics use each "
+            f"trial up to its divergence{advice}", DivergenceWarning, stacklevel=2)
     return Rollouts(p_all, q_all, v_all, trajectory, variance, period, int(getattr(noise, "seed", seed)),
-                    integrator, first_trial)
+                    integrator, first_trial, diverged, int(substeps))
+
+
+@numba.njit(cache=True, nogil=True)
+def _flag_divergence(q: np.ndarray, v: np.ndarray, h: float, sample: int,
+                     diverged: np.ndarray) -> None:  # pragma: no cover - compiled
+    """Mark trials whose state is non-finite or turns faster than π per step ``h``; set it NaN."""
+    limit = np.pi / h
+    for k in range(q.shape[0]):
+        if diverged[k] >= 0:
+            continue
+        bad = False
+        for i in range(q.shape[1]):
+            if not (np.isfinite(q[k, i]) and abs(v[k, i]) <= limit):  # NaN fails the comparison
+                bad = True
+        if bad:
+            diverged[k] = sample
+            for i in range(q.shape[1]):
+                q[k, i] = np.nan
+                v[k, i] = np.nan
 
 
 @numba.njit(cache=True, nogil=True)
 def _euler_advance(q: np.ndarray, v: np.ndarray, acc: np.ndarray, dt: float, chain: tuple,
                    axes: np.ndarray, p_row: np.ndarray, noise_next: np.ndarray, tau_next: np.ndarray,
-                   tau: np.ndarray) -> None:  # pragma: no cover - compiled
-    """One Euler step of the batch in place, its end points into ``p_row`` ``(K, m)``, and the
-    torque ``tau = tau_next + noise_next`` for the next step: the whole loop body but the ABA.
+                   tau: np.ndarray, sample: int, diverged: np.ndarray) -> None:  # pragma: no cover - compiled
+    """One Euler step of the batch in place, divergence flagged, its end points into ``p_row``
+    ``(K, m)``, and the torque ``tau = tau_next + noise_next`` for the next step: the whole loop
+    body but the ABA.
     """
     euler_step_inplace(q, v, acc, dt)
+    _flag_divergence(q, v, dt, sample, diverged)
     rotations, translations, revolute, index, tip = chain
     tip_positions(q, rotations, translations, revolute, index, tip, axes, p_row)
     for k in range(tau.shape[0]):
@@ -306,8 +361,9 @@ class ThreadChoice:
                 self.best = min(self.options, key=lambda option: self.fastest[option])
 
 
-def _integrate(arm: Arm, trajectory: Trajectory, w: np.ndarray, hold: int, integrator: str,
-               bar: tqdm, p_out: np.ndarray, q_out: np.ndarray | None, v_out: np.ndarray | None) -> None:
+def _integrate(arm: Arm, trajectory: Trajectory, w: np.ndarray, hold: int, integrator: str, substeps: int,
+               bar: tqdm, diverged: np.ndarray, p_out: np.ndarray, q_out: np.ndarray | None,
+               v_out: np.ndarray | None) -> None:
     """Integrate one chunk of trials, writing end points ``(K, T, m)`` (and joints) in place.
 
     Per control period this is one ``abaInParallel`` call (four for RK4) and one compiled call
@@ -341,14 +397,19 @@ def _integrate(arm: Arm, trajectory: Trajectory, w: np.ndarray, hold: int, integ
         q_out[:, 0] = q
     if v_out is not None:
         v_out[:, 0] = v
+    h = dt / substeps
     for k in range(steps):
         if integrator == "euler":
+            for _ in range(substeps - 1):
+                euler_step_inplace(q, v, aba(q, v), h)
             after = min(k + 1, steps - 1)  # the torque of the next step (none after the last)
-            _euler_advance(q, v, aba(q, v), dt, chain, axes, p_out[:, k + 1], w[after // hold],
-                           tau_nominal[after], tau)
+            _euler_advance(q, v, aba(q, v), h, chain, axes, p_out[:, k + 1], w[after // hold],
+                           tau_nominal[after], tau, k + 1, diverged)
         else:
             np.add(w[k // hold], tau_nominal[k], out=tau)
-            q, v = rk4_step(q, v, dt, lambda _, qq, vv: aba(qq, vv).copy())
+            for _ in range(substeps):
+                q, v = rk4_step(q, v, h, lambda _, qq, vv: aba(qq, vv).copy())
+            _flag_divergence(q, v, h, k + 1, diverged)
             tip_positions(q, *chain, axes, p_out[:, k + 1])
         if q_out is not None:
             q_out[:, k + 1] = q

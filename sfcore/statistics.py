@@ -163,8 +163,9 @@ class HittingSummary:
             (``u_N1``, or the Gramian's for a ``direction="gramian"`` plan) and the path tangent
             up to ``hit_time`` [deg].
         max_angle: Largest such angle [deg].
-        miss: Closest approach of each trial, shape ``(trials,)`` [m].
+        miss: Closest approach of each trial, shape ``(trials,)`` [m] (up to its divergence).
         radius: Hit radius [m].
+        diverged: Number of trials that diverged (see :attr:`sfcore.Rollouts.diverged`).
     """
 
     hit_time: float
@@ -174,6 +175,7 @@ class HittingSummary:
     max_angle: float
     miss: np.ndarray
     radius: float
+    diverged: int = 0
 
     def hit_rate(self, trials: int | None = None) -> HitRate:
         """Batting average over the first ``trials`` trials (default: all)."""
@@ -190,6 +192,7 @@ class HittingSummary:
             "batting_average_ci95": [rate.low, rate.high],
             "miss_median_mm": 1e3 * float(np.median(self.miss)),
             "miss_p95_mm": 1e3 * float(np.percentile(self.miss, 95)),
+            "diverged_trials": self.diverged,
         }
 
 
@@ -211,4 +214,4 @@ def hitting_summary(arm: Arm, rollouts: Rollouts, target: object, radius: float)
     mean_angle, max_angle = mean_tangent_angle(arm, trajectory, until=hit_time, direction=direction,
                                                gramian_horizon=horizon)
     return HittingSummary(hit_time, trajectory.duration, float(nominal_dist[closest]), mean_angle,
-                          max_angle, rollouts.miss_distance(target), float(radius))
+                          max_angle, rollouts.miss_distance(target), float(radius), rollouts.diverged_count)

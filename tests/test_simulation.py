@@ -150,3 +150,29 @@ def test_results_do_not_depend_on_threads_or_chunks(sr402dd, line):
     np.testing.assert_array_equal(sfcore.monte_carlo(single, line, 9.0, 130, seed=3, chunk_size=50).p, reference)
     with pytest.raises(sfcore.InvalidInputError, match="chunk_size"):
         sfcore.monte_carlo(sr402dd, line, 9.0, 10, chunk_size=-1)
+
+
+def test_diverging_trials_are_flagged_and_counted_up_to_their_divergence(sr402dd, line):
+    """Absurd torque noise (std 1e5 N m) makes the joints spin beyond π per step within a few
+    steps: those trials are flagged, their later samples are NaN, and the statistics use each
+    trial up to its divergence instead of turning it into a silent miss or a NaN median."""
+    with pytest.warns(sfcore.DivergenceWarning, match="diverged"):
+        rollouts = monte_carlo(sr402dd, line, 1e10, 20, seed=0)
+    assert rollouts.diverged_count == 20 and np.all(rollouts.diverged >= 1)
+    first = rollouts.diverged.min()
+    assert np.all(np.isfinite(rollouts.p[:, :first])) and np.all(np.isnan(rollouts.p[:, -1]))
+    miss = rollouts.miss_distance(line.p[0])
+    assert np.all(np.isfinite(miss)) and np.all(miss < 1e-2)  # every trial started at p0
+    assert rollouts.hit_rate(line.p[0], 0.008).hits == 20  # a hit before the divergence counts
+    assert "20 of 20 trials" in repr(rollouts)
+
+
+def test_quiet_runs_report_no_divergence_and_substeps_refine(sr402dd, line):
+    rollouts = monte_carlo(sr402dd, line, 9.0, 16, seed=0)
+    assert rollouts.diverged_count == 0
+    fine = monte_carlo(sr402dd, line, 9.0, 16, seed=0, substeps=4)
+    assert fine.substeps == 4
+    # the same noise integrated 4x finer: end points agree to the integration error (< 1 mm)
+    assert np.abs(fine.p - rollouts.p).max() < 1e-3
+    with pytest.raises(sfcore.InvalidInputError, match="substeps"):
+        monte_carlo(sr402dd, line, 9.0, 4, substeps=0)
