@@ -19,13 +19,18 @@ whatever the executor and the number of workers.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import itertools
 import json
 import os
+import shutil
+import signal
+import tempfile
+import threading
 import time
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from multiprocessing import get_context
@@ -36,6 +41,7 @@ import numpy as np
 from tqdm import tqdm
 
 from .config import ConfigError, ExperimentConfig, from_dict
+from .exceptions import OutputFolderError, ResourceError, SfcoreError
 from .ik import solve_ik
 from .model import Arm
 from .planning import Gains, PlannerGains, plan_hitting, straight_line
@@ -140,7 +146,10 @@ def run_experiment(cfg: ExperimentConfig, out_dir: str | Path | None = None, pro
     from . import __version__
 
     started = time.perf_counter()
+    if out_dir is not None:
+        check_output_folder(Path(out_dir))
     arm = build_arm(cfg, num_threads)
+    check_memory(cfg, arm.m, arm.n)
     _, _, target = task_points(cfg, arm)
     radius = cfg.task.hit_radius
     motions: dict[str, Any] = {}
@@ -174,17 +183,118 @@ def run_experiment(cfg: ExperimentConfig, out_dir: str | Path | None = None, pro
         "reference": dict(cfg.reference),
     }
     if out_dir is not None:
-        out = Path(out_dir)
-        write_atomic(out / "config.json", json.dumps(cfg.raw, indent=2))
-        if cfg.outputs.arrays:
-            buffer = io.BytesIO()
-            np.savez_compressed(buffer, **arrays)  # type: ignore[arg-type]
-            write_atomic(out / "arrays.npz", buffer.getvalue())
-        if cfg.outputs.figures or cfg.outputs.html:
-            _write_views(cfg, arm, trajectories, rollouts_by_motion, target, out)
-        results["elapsed_s"] = time.perf_counter() - started
-        write_atomic(out / "results.json", json.dumps(results, indent=2))  # last: marks the run done
+        with result_folder(Path(out_dir)) as out:
+            write_atomic(out / "config.json", json.dumps(cfg.raw, indent=2))
+            if cfg.outputs.arrays:
+                buffer = io.BytesIO()
+                np.savez_compressed(buffer, **arrays)  # type: ignore[arg-type]
+                write_atomic(out / "arrays.npz", buffer.getvalue())
+            if cfg.outputs.figures or cfg.outputs.html:
+                _write_views(cfg, arm, trajectories, rollouts_by_motion, target, out)
+            results["elapsed_s"] = time.perf_counter() - started
+            write_atomic(out / "results.json", json.dumps(results, indent=2))
     return results
+
+
+def memory_estimate(cfg: ExperimentConfig, m: int, n: int) -> int:
+    """Upper bound [bytes] of the memory a run of ``cfg`` needs for one motion's Monte Carlo: the
+    end points ``8 trials T m`` with ``T`` the longest motion's samples (a potential-field motion
+    may run to its time limit), one chunk of noise (at most 64 MiB), and the miss distances.
+    """
+    from .simulation import NOISE_CHUNK_BYTES
+
+    seconds = max(mo.time_limit if mo.kind == "potential_field" else mo.duration for mo in cfg.motions)
+    samples = int(round(seconds / cfg.simulation.dt)) + 1
+    trials = cfg.simulation.trials
+    noise = min(NOISE_CHUNK_BYTES, 8 * max(1000, trials) * samples * n) if trials else 0
+    return 8 * trials * samples * m + noise + 16 * trials
+
+
+def available_memory() -> int | None:
+    """MemAvailable from ``/proc/meminfo`` [bytes], or None where there is no such file."""
+    try:
+        with open("/proc/meminfo") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        return None
+    return None
+
+
+def check_memory(cfg: ExperimentConfig, m: int, n: int) -> int:
+    """Refuse, before any work, a run that would not fit in the available memory.
+
+    Raises:
+        ResourceError: With the estimate and what is available.
+    """
+    need = memory_estimate(cfg, m, n)
+    have = available_memory()
+    if have is not None and need > 0.9 * have:
+        raise ResourceError(
+            f"{cfg.path or cfg.name}: simulation.trials = {cfg.simulation.trials} would need about "
+            f"{need / 2**30:.1f} GiB for one motion's end points and noise, but {have / 2**30:.1f} GiB "
+            f"are available; use fewer trials (about {int(cfg.simulation.trials * 0.9 * have / need)} fit)")
+    return need
+
+
+def check_output_folder(out: Path) -> None:
+    """Fail before any work if ``out`` cannot become a result folder (a file is in the way, a
+    parent is a file, or its parent is not writable).
+
+    Raises:
+        OutputFolderError: With what is in the way.
+    """
+    if out.exists() and not out.is_dir():
+        raise OutputFolderError(f"the output folder {out} is a file; remove it or choose another --out")
+    parent = out.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise OutputFolderError(f"the output folder {out} would be inside {parent}, which is a file")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputFolderError(f"cannot write the output folder {out}: {parent} is not writable")
+
+
+@contextlib.contextmanager
+def result_folder(out: Path) -> Iterator[Path]:
+    """Write a result folder all at once: into a hidden sibling, renamed into place at the end.
+
+    An interrupted or failed run leaves the previous folder untouched (or no folder), never old
+    and new files side by side. The swap itself runs with Ctrl-C deferred.
+    """
+    check_output_folder(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent))
+    try:
+        yield staging
+        with _interrupts_deferred():
+            backup = None
+            if out.exists():
+                backup = out.with_name(f".{out.name}.{os.getpid()}.old")
+                os.rename(out, backup)
+            os.rename(staging, out)
+            if backup is not None:
+                shutil.rmtree(backup, ignore_errors=True)
+    finally:
+        if staging.exists():
+            shutil.rmtree(staging, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def _interrupts_deferred() -> Iterator[None]:
+    """Hold SIGINT until the block is done (main thread only; elsewhere a no-op)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    received: list[Any] = []
+    previous = signal.signal(signal.SIGINT, lambda *args: received.append(args))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if received:
+            raise KeyboardInterrupt
 
 
 def _write_views(cfg: ExperimentConfig, arm: Arm, trajectories: Mapping[str, Trajectory],
@@ -391,9 +501,18 @@ def load_results(result_dir: str | Path) -> dict[str, Any]:
     Raises:
         SfcoreError: The folder holds no finished run.
     """
-    path = Path(result_dir) / "results.json"
+    folder = Path(result_dir)
+    if not folder.is_dir():
+        raise SfcoreError(f"{result_dir} does not exist" if not folder.exists() else f"{result_dir} is not a folder")
+    path = folder / "results.json"
     if not path.is_file():
-        from .exceptions import SfcoreError
-
         raise SfcoreError(f"{result_dir} holds no results.json: not a finished sfcore run")
-    return json.loads(path.read_text())
+    try:
+        results = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise SfcoreError(f"{path} is corrupt ({exc}); rerun the experiment") from None
+    missing = [key for key in ("name", "robot", "trials", "noise", "motions", "hit_radius_mm")
+               if not isinstance(results, dict) or key not in results]
+    if missing:
+        raise SfcoreError(f"{path} is incomplete (no {', '.join(missing)}); rerun the experiment")
+    return results

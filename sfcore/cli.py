@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -162,13 +163,17 @@ def _cmd_sweep(args: argparse.Namespace) -> None:
 
 
 def _cmd_validate(args: argparse.Namespace) -> None:
-    from .batch import build_arm, task_points
+    from .batch import build_arm, check_memory, check_output_folder, task_points
 
     cfg = _load(args)
     arm = build_arm(cfg)
     _, start, target = task_points(cfg, arm)
+    need = check_memory(cfg, arm.m, arm.n)
+    out = Path(args.out) if getattr(args, "out", None) else Path("results") / cfg.name
+    check_output_folder(out)
     print(f"{args.config}: valid. {arm} start {start.round(4).tolist()} target {target.round(4).tolist()}, "
-          f"motions {[m.name for m in cfg.motions]}, {cfg.simulation.trials} trials; sha256 {cfg.digest()[:12]}")
+          f"motions {[m.name for m in cfg.motions]}, {cfg.simulation.trials} trials (at most "
+          f"{need / 2**20:.0f} MiB per motion), output {out}/ writable; sha256 {cfg.digest()[:12]}")
 
 
 def _cmd_show(args: argparse.Namespace) -> None:
@@ -280,6 +285,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_sweep)
     p = sub.add_parser("validate", help="check a config and the task it describes")
     p.add_argument("config")
+    p.add_argument("--out", help="the result folder `run` would write (default results/NAME)")
+    p.add_argument("--trials", type=int, help="check with this many trials")
     p.set_defaults(func=_cmd_validate)
     p = sub.add_parser("show", help="print the results of a finished run")
     p.add_argument("result_dir")
@@ -314,14 +321,41 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``sfcore`` console script."""
-    args = build_parser().parse_args(argv)
+    """Entry point of the ``sfcore`` console script.
+
+    Every failure is one line on stderr, ``sfcore: error: ...``, and a non-zero exit: 1 for an
+    error, 130 for Ctrl-C (what was kept is said), 2 for bad arguments (argparse). A closed
+    pipe (``sfcore show ... | head``) ends the command quietly.
+    """
+    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if not argv:
+        parser.print_help()
+        return 0
+    args = parser.parse_args(argv)
     if getattr(args, "trials", None) is not None and args.trials < 1:
         print("sfcore: error: --trials must be a positive integer", file=sys.stderr)
         return 2
     try:
         args.func(args)
+        sys.stdout.flush()
     except SfcoreError as exc:
+        print(f"sfcore: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        kept = {"run": "an earlier result folder is left as it was; no partial one is written",
+                "sweep": "finished cases are kept; rerun the same command to resume"}
+        print(f"sfcore: interrupted; {kept.get(args.command, 'nothing was written')}", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        # the reader went away (e.g. `| head`): say nothing, and keep Python from complaining at exit
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
+    except MemoryError as exc:
+        print(f"sfcore: error: out of memory ({exc or 'no detail'}); use fewer trials", file=sys.stderr)
+        return 1
+    except OSError as exc:
         print(f"sfcore: error: {exc}", file=sys.stderr)
         return 1
     return 0

@@ -97,6 +97,14 @@ class IKConvergenceError(SfcoreError):
     """Inverse kinematics did not converge at a sample."""
 
 
+class OutputFolderError(SfcoreError, OSError):
+    """A result folder cannot be written where it was asked for."""
+
+
+class ResourceError(SfcoreError, MemoryError):
+    """A run would need more memory than the machine has."""
+
+
 class SfcoreWarning(UserWarning):
     """Root of every warning issued by sfcore."""
 

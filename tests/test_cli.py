@@ -1,0 +1,80 @@
+"""The command line as users meet it: one-line errors, interrupts, pipes, whole result folders."""
+
+import hashlib
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from sfcore.cli import main
+
+ROOT = Path(__file__).parent.parent
+CONFIG = ROOT / "configs" / "paper_hitting.toml"
+
+
+def sfcore(*args, **kwargs):
+    return subprocess.Popen([sys.executable, "-m", "sfcore", *map(str, args)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, cwd=ROOT, **kwargs)
+
+
+def digest(folder: Path) -> dict:
+    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_ctrl_c_during_run_leaves_the_previous_result_untouched(tmp_path):
+    out = tmp_path / "paper"
+    first = sfcore("run", CONFIG, "--out", out, "--trials", "50")
+    assert first.wait(timeout=300) == 0, first.stderr.read()
+    before = digest(out)
+    # rerun with many trials and interrupt it once the Monte Carlo is under way
+    second = sfcore("run", CONFIG, "--out", out, "--trials", "20000")
+    time.sleep(6.0)
+    second.send_signal(signal.SIGINT)
+    _, err = second.communicate(timeout=120)
+    assert second.returncode == 130
+    assert err.strip().count("\n") == 0 and err.startswith("sfcore: interrupted;"), err
+    assert digest(out) == before
+    assert [p.name for p in tmp_path.iterdir()] == ["paper"]  # no staging folder left behind
+
+
+def test_show_into_a_closed_pipe_is_quiet(tmp_path):
+    out = tmp_path / "r"
+    assert main(["run", str(ROOT / "configs" / "paper_error_direction.toml"), "--out", str(out), "--trials", "20"]) == 0
+    shell = subprocess.run(f"{sys.executable} -m sfcore show {out} --json | head -1", shell=True, cwd=ROOT,
+                           capture_output=True, text=True, timeout=120)
+    assert shell.stdout.strip() == "{" and "Traceback" not in shell.stderr and "Error" not in shell.stderr
+
+
+def test_one_line_errors_before_any_work(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    cases = [
+        (["run", str(CONFIG), "--out", str(blocker)], "is a file"),
+        (["run", str(CONFIG), "--out", str(blocker / "below")], "which is a file"),
+        (["run", str(CONFIG), "--trials", "10000000"], "GiB"),
+        (["validate", str(CONFIG), "--trials", "10000000"], "fewer trials"),
+        (["show", str(tmp_path / "nope")], "does not exist"),
+    ]
+    for argv, message in cases:
+        started = time.perf_counter()
+        assert main(argv) == 1
+        err = capsys.readouterr().err
+        assert err.startswith("sfcore: error:") and message in err and err.count("\n") == 1, err
+        assert time.perf_counter() - started < 5.0  # refused before planning or simulating
+
+
+def test_show_reports_a_corrupt_or_incomplete_result(tmp_path, capsys):
+    (tmp_path / "results.json").write_text("{not json")
+    assert main(["show", str(tmp_path)]) == 1
+    assert "corrupt" in capsys.readouterr().err
+    (tmp_path / "results.json").write_text(json.dumps({"name": "x"}))
+    assert main(["show", str(tmp_path)]) == 1
+    assert "incomplete" in capsys.readouterr().err
+
+
+def test_bare_sfcore_prints_help(capsys):
+    assert main([]) == 0
+    assert "usage: sfcore" in capsys.readouterr().out
