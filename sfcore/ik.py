@@ -6,6 +6,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from .exceptions import IKConvergenceError, UnreachableError
+from .inputs import as_vector, positive_int, real_number
 from .model import Arm
 
 
@@ -43,8 +44,11 @@ def solve_ik(
         IKConvergenceError: No convergence within ``max_iter`` iterations and a trust-region
             fallback (``scipy.optimize.least_squares``).
     """
-    target = np.asarray(target, dtype=float)
+    target = as_vector(target, "target", arm.m)
     q = arm.check_q(q_init, "q_init").copy()
+    tol = real_number(tol, "tol", positive=True)
+    max_iter = positive_int(max_iter, "max_iter")
+    damping = real_number(damping, "damping", nonnegative=True)
     eye = np.eye(arm.m)
     best_q, best_residual = q, np.inf
     for _ in range(max_iter):

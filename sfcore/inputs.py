@@ -1,20 +1,46 @@
-"""The input boundary: turn users' arguments into checked arrays, or raise a named error.
+"""The input boundary: turn users' arguments into checked values, or raise a named error.
 
-Every public function converts its array arguments through these helpers, so that a wrong
-shape, a NaN or a non-numeric value is an :class:`~sfcore.exceptions.InvalidInputError` that
-names the argument, the expected shape and what was received.
+Every public function converts its arguments through these helpers, so that a wrong shape, a
+NaN, a string where a number belongs, a complex number, a bool where a count belongs or an
+unknown option is an :class:`~sfcore.exceptions.InvalidInputError` that names the argument,
+what was expected and what was received, before any work is done.
 """
 
 from __future__ import annotations
+
+import numbers
+from collections.abc import Sequence
 
 import numpy as np
 
 from .exceptions import InvalidAxesError, InvalidInputError
 
 
+def _describe(x: object) -> str:
+    text = repr(x)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def as_real_array(x: object, name: str) -> np.ndarray:
+    """``x`` as a float array of real numbers (any shape); refuse strings, ragged lists, objects,
+    complex numbers and bools with an :class:`InvalidInputError` naming ``name``.
+    """
+    if isinstance(x, (str, bytes, dict)):
+        raise InvalidInputError(f"{name} should be an array of real numbers, got {_describe(x)}")
+    try:
+        arr = np.asarray(x)
+    except (ValueError, TypeError) as exc:  # ragged nested sequences
+        raise InvalidInputError(f"{name} should be an array of real numbers, got {_describe(x)} ({exc})") from None
+    if arr.dtype.kind not in "iuf":
+        kind = {"c": "complex", "b": "boolean", "U": "text", "S": "bytes", "O": "non-numeric"}.get(arr.dtype.kind,
+                                                                                                 str(arr.dtype))
+        raise InvalidInputError(f"{name} should be an array of real numbers, got {kind} values: {_describe(x)}")
+    return arr.astype(float, copy=False)
+
+
 def as_vector(x: object, name: str, size: int) -> np.ndarray:
-    """Return ``x`` as a finite float vector of shape ``(size,)`` or raise InvalidInputError."""
-    arr = np.asarray(x, dtype=float)
+    """``x`` as a finite float vector of shape ``(size,)``, or :class:`InvalidInputError`."""
+    arr = as_real_array(x, name)
     if arr.shape != (size,):
         raise InvalidInputError(f"{name} should have shape ({size},), its shape is {arr.shape}")
     if not np.all(np.isfinite(arr)):
@@ -23,13 +49,59 @@ def as_vector(x: object, name: str, size: int) -> np.ndarray:
 
 
 def as_batch(x: object, name: str, size: int) -> np.ndarray:
-    """Return ``x`` as a finite float array of shape ``(K, size)`` or raise InvalidInputError."""
-    arr = np.asarray(x, dtype=float)
-    if arr.ndim != 2 or arr.shape[1] != size:
-        raise InvalidInputError(f"{name} should have shape (K, {size}), its shape is {arr.shape}")
+    """``x`` as a finite float array of shape ``(K, size)``, ``K >= 1``, or :class:`InvalidInputError`."""
+    arr = as_real_array(x, name)
+    if arr.ndim != 2 or arr.shape[1] != size or arr.shape[0] < 1:
+        raise InvalidInputError(f"{name} should have shape (K, {size}) with K >= 1, its shape is {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise InvalidInputError(f"{name} has NaN or infinite entries")
     return arr
+
+
+def per_joint(x: object, name: str, n: int, nonnegative: bool = True) -> np.ndarray:
+    """A scalar or an ``(n,)`` vector as an ``(n,)`` finite float vector (e.g. a noise variance)."""
+    arr = as_real_array(x, name)
+    if arr.ndim > 1 or arr.size not in (1, n):
+        raise InvalidInputError(f"{name} should be a scalar or have {n} entries (one per joint), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)) or (nonnegative and np.any(arr < 0)):
+        raise InvalidInputError(f"{name} should be finite{' and >= 0' if nonnegative else ''}, got {arr}")
+    return np.broadcast_to(arr.ravel(), (n,)).copy()
+
+
+def _is_integer(x: object) -> bool:
+    return isinstance(x, (numbers.Integral, np.integer)) and not isinstance(x, (bool, np.bool_))
+
+
+def positive_int(x: object, name: str) -> int:
+    """``x`` as an int >= 1 (bools refused), or :class:`InvalidInputError`."""
+    if not _is_integer(x) or int(x) < 1:  # type: ignore[call-overload]
+        raise InvalidInputError(f"{name} should be a positive integer, got {_describe(x)}")
+    return int(x)  # type: ignore[call-overload]
+
+
+def nonnegative_int(x: object, name: str) -> int:
+    """``x`` as an int >= 0 (bools refused), or :class:`InvalidInputError`."""
+    if not _is_integer(x) or int(x) < 0:  # type: ignore[call-overload]
+        raise InvalidInputError(f"{name} should be a non-negative integer, got {_describe(x)}")
+    return int(x)  # type: ignore[call-overload]
+
+
+def real_number(x: object, name: str, positive: bool = False, nonnegative: bool = False) -> float:
+    """``x`` as a finite float (optionally > 0 or >= 0); bools, strings and complex refused."""
+    if isinstance(x, (bool, np.bool_)) or not isinstance(x, (numbers.Real, np.floating, np.integer)):
+        raise InvalidInputError(f"{name} should be a real number, got {_describe(x)}")
+    value = float(x)  # type: ignore[arg-type]
+    if not np.isfinite(value) or (positive and value <= 0) or (nonnegative and value < 0):
+        bound = " > 0" if positive else (" >= 0" if nonnegative else "")
+        raise InvalidInputError(f"{name} should be a finite number{bound}, got {_describe(x)}")
+    return value
+
+
+def choice(x: object, name: str, options: Sequence[str]) -> str:
+    """``x`` if it is one of ``options``, else :class:`InvalidInputError` listing them."""
+    if not isinstance(x, str) or x not in options:
+        raise InvalidInputError(f"{name} should be one of {tuple(options)}, got {_describe(x)}")
+    return x
 
 
 def parse_axes(axes: str) -> tuple[int, ...]:

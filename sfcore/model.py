@@ -29,7 +29,7 @@ from .exceptions import (
     UnsupportedJointError,
     UrdfParseError,
 )
-from .inputs import as_batch, as_vector, parse_axes
+from .inputs import as_batch, as_real_array, as_vector, parse_axes, positive_int, real_number
 from .kinematics import ChainKinematics
 from .robots import EXAMPLE_ARMS, example_urdf_path, package_dirs
 from .urdf import check_urdf, default_tip, find_frame
@@ -88,7 +88,7 @@ class Arm:
         self.full_model = full_model
         self.urdf_path = urdf_path
         self.name = name or full_model.name
-        self.num_threads = num_threads or os.cpu_count() or 1
+        self.num_threads = (os.cpu_count() or 1) if num_threads is None else positive_int(num_threads, "num_threads")
 
         for j in range(1, full_model.njoints):
             short = full_model.joints[j].shortname()
@@ -119,7 +119,7 @@ class Arm:
                 raise InvalidInputError(f"joint {joint_name!r} is on the chain to {tip!r}; it cannot be locked")
             if full_model.joints[jid].nq != 1:
                 raise InvalidInputError(f"locked joint {joint_name!r} has nq != 1; give it its neutral value")
-            reference[full_model.joints[jid].idx_q] = float(value)
+            reference[full_model.joints[jid].idx_q] = real_number(value, f"locked[{joint_name!r}]")
         self.reference_q = reference
         if self.locked_joints:
             self.model = pin.buildReducedModel(full_model, self.locked_joints, reference)
@@ -432,6 +432,9 @@ class Arm:
             q = self.check_batch(q)
             v = self.check_batch(v, "v")
             tau = self.check_batch(tau, "tau")
+            if not q.shape[0] == v.shape[0] == tau.shape[0]:
+                raise InvalidInputError(f"q, v and tau should have the same number of rows, got "
+                                        f"{q.shape[0]}, {v.shape[0]} and {tau.shape[0]}")
         out = np.empty((self.n, q.shape[0]), order="F")
         pin.abaInParallel(
             self.num_threads if threads is None else max(1, min(threads, self.num_threads)),
@@ -455,9 +458,11 @@ class Arm:
         Returns:
             Tip positions, shape ``(K, 3)`` [m].
         """
-        q = np.asarray(q, dtype=float)
+        q = as_real_array(q, "q")
         if q.ndim == 0 or q.shape[-1] != self.n:
             raise InvalidInputError(f"q should have shape (..., {self.n}), its shape is {q.shape}")
+        if not np.all(np.isfinite(q)):
+            raise InvalidInputError("q has NaN or infinite entries")
         return self.chain.world_positions(q)
 
     def position_batch(self, q: np.ndarray) -> np.ndarray:
@@ -475,6 +480,9 @@ class Arm:
         q = self.check_batch(q)
         v = self.check_batch(v, "v")
         a = self.check_batch(a, "a")
+        if not q.shape[0] == v.shape[0] == a.shape[0]:
+            raise InvalidInputError(f"q, v and a should have the same number of rows, got "
+                                    f"{q.shape[0]}, {v.shape[0]} and {a.shape[0]}")
         return np.stack([self.inverse_dynamics(*row) for row in zip(q, v, a)])
 
     # ----------------------------------------------------------------------------- misc

@@ -21,9 +21,9 @@ from scipy.stats import norm
 
 from .display import shape, summary
 from .exceptions import InvalidInputError
+from .inputs import choice, per_joint, real_number
 from .integration import hold_factor
 from .model import Arm
-from .noise import GaussianNoise
 from .trajectory import Trajectory
 
 METHODS = ("linear", "unscented")
@@ -102,11 +102,15 @@ def propagate_covariance(
             κ = 3 - L underestimates it by up to 50 %); ``sfcore predict`` checks it on
             further cases.
     """
-    if method not in METHODS:
-        raise InvalidInputError(f"method should be one of {METHODS}, got {method!r}")
-    variance = GaussianNoise(noise_var).per_joint(arm.n)
+    method = choice(method, "method", METHODS)
+    if not isinstance(trajectory, Trajectory):
+        raise InvalidInputError(f"trajectory should be a sfcore.Trajectory, got {type(trajectory).__name__}")
+    if trajectory.q.shape[1] != arm.n:
+        raise InvalidInputError(f"the trajectory has n = {trajectory.q.shape[1]} joints, the arm n = {arm.n}")
+    variance = per_joint(noise_var, "noise_var (torque-noise variance per joint [N^2 m^2])", arm.n)
+    kappa = real_number(kappa, "kappa")
     dt = trajectory.dt
-    hold = hold_factor(dt, trajectory.dt if period is None else float(period))
+    hold = hold_factor(dt, dt if period is None else real_number(period, "period", positive=True))
     if method == "linear":
         return _propagate_linear(arm, trajectory, variance, hold)
     if not 3 * arm.n + kappa > 0:

@@ -18,6 +18,7 @@ from tqdm import tqdm
 
 from .display import Summary, shape, summary, vector
 from .exceptions import DivergenceWarning, InvalidInputError
+from .inputs import as_vector, choice, nonnegative_int, per_joint, positive_int, real_number
 from .integration import INTEGRATORS, euler_step_inplace, hold_factor, rk4_step
 from .kinematics import tip_positions
 from .model import Arm
@@ -64,8 +65,11 @@ class HitRate:
 
 def wilson_interval(hits: int, trials: int, z: float = 1.959963984540054) -> tuple[float, float]:
     """Wilson score interval for a binomial proportion (95 % for the default z)."""
-    if trials <= 0:
-        raise InvalidInputError("the number of trials must be positive")
+    trials = positive_int(trials, "trials")
+    hits = nonnegative_int(hits, "hits")
+    z = real_number(z, "z", positive=True)
+    if hits > trials:
+        raise InvalidInputError(f"hits ({hits}) cannot exceed trials ({trials})")
     phat = hits / trials
     denom = 1.0 + z**2 / trials
     centre = (phat + z**2 / (2 * trials)) / denom
@@ -156,9 +160,7 @@ class Rollouts:
         Returns:
             Shape ``(trials,)`` [m].
         """
-        target = np.asarray(target, dtype=float)
-        if target.shape != (self.p.shape[2],):
-            raise InvalidInputError(f"target should have shape ({self.p.shape[2]},), got {target.shape}")
+        target = as_vector(target, "target", self.p.shape[2])
         # NaN after a divergence: each trial counts up to the sample where it diverged
         return np.sqrt(np.nanmin(np.sum((self.p - target) ** 2, axis=2), axis=1))
 
@@ -168,8 +170,7 @@ class Rollouts:
         For the paper's task the radius is ``(D_t + D_b) / 2 = 8 mm``: the 6 mm bat touches the
         10 mm ball.
         """
-        if not radius > 0:
-            raise InvalidInputError(f"hit radius should be > 0 m, got {radius}")
+        radius = real_number(radius, "radius", positive=True)
         return HitRate.from_misses(self.miss_distance(target), radius)
 
 
@@ -231,28 +232,34 @@ def monte_carlo(
         the integration step ``h``) are flagged in :attr:`Rollouts.diverged` and reported by a
         :class:`~sfcore.exceptions.DivergenceWarning`.
     """
-    if not isinstance(substeps, (int, np.integer)) or isinstance(substeps, bool) or substeps < 1:
-        raise InvalidInputError(f"substeps should be a positive integer, got {substeps!r}")
-    if integrator not in INTEGRATORS:
-        raise InvalidInputError(f"integrator should be one of {INTEGRATORS}, got {integrator!r}")
-    if not isinstance(trials, (int, np.integer)) or trials < 1:
-        raise InvalidInputError(f"trials should be a positive integer, got {trials!r}")
+    substeps = positive_int(substeps, "substeps")
+    integrator = choice(integrator, "integrator", INTEGRATORS)
+    trials = positive_int(trials, "trials")
+    first_trial = nonnegative_int(first_trial, "first_trial")
+    if not isinstance(trajectory, Trajectory):
+        raise InvalidInputError(f"trajectory should be a sfcore.Trajectory, got {type(trajectory).__name__}")
     if trajectory.q.shape[1] != arm.n or trajectory.p.shape[1] != arm.m:
         raise InvalidInputError(
             f"the trajectory has n = {trajectory.q.shape[1]}, m = {trajectory.p.shape[1]}; "
             f"the arm has n = {arm.n}, m = {arm.m}"
         )
+    if trajectory.n_samples < 2:
+        raise InvalidInputError("the trajectory has a single sample: nothing to play back")
     if noise is None:
         if noise_var is None:
             raise InvalidInputError("give noise_var (variance per joint [N^2 m^2]) or a noise model")
-        noise = GaussianNoise(noise_var, seed)
+        variance_name = "noise_var (torque-noise variance per joint [N^2 m^2])"
+        noise = GaussianNoise(per_joint(noise_var, variance_name, arm.n), nonnegative_int(seed, "seed"))
+    elif not isinstance(noise, NoiseModel):
+        raise InvalidInputError(f"noise should be a sfcore.NoiseModel, got {type(noise).__name__}")
     dt = trajectory.dt
-    period = dt if period is None else float(period)
+    period = dt if period is None else real_number(period, "period", positive=True)
     hold = hold_factor(dt, period)
     steps = trajectory.n_samples - 1
     periods = -(-steps // hold)
     variance = noise.per_joint(arm.n) if isinstance(noise, GaussianNoise) else np.full(arm.n, np.nan)
-
+    if progress is not None and not isinstance(progress, (bool, np.bool_)):
+        raise InvalidInputError(f"progress should be True, False or None, got {progress!r}")
     if p_dtype not in (np.float64, np.float32):
         raise InvalidInputError(f"p_dtype should be numpy.float64 or numpy.float32, got {p_dtype!r}")
     p_all = np.empty((trials, trajectory.n_samples, arm.m), dtype=p_dtype)
@@ -261,10 +268,8 @@ def monte_carlo(
     v_all = np.empty((trials, trajectory.n_samples, arm.n)) if record_v else None
     bar = tqdm(total=trials * steps, unit="trial-step", unit_scale=True, desc="Monte Carlo",
                disable=(not progress) if progress is not None else None, leave=False)
-    if chunk_size is None:
-        chunk_size = max(1000, NOISE_CHUNK_BYTES // (8 * periods * arm.n))
-    elif not isinstance(chunk_size, (int, np.integer)) or isinstance(chunk_size, bool) or chunk_size < 1:
-        raise InvalidInputError(f"chunk_size should be a positive integer, got {chunk_size!r}")
+    chunk_size = (max(1000, NOISE_CHUNK_BYTES // (8 * periods * arm.n)) if chunk_size is None
+                  else positive_int(chunk_size, "chunk_size"))
     for start in range(0, trials, chunk_size):
         stop = min(trials, start + chunk_size)
         ids = np.arange(first_trial + start, first_trial + stop)

@@ -121,7 +121,7 @@ def test_bad_simulation_inputs(sr402dd, line, ur5):
         monte_carlo(sr402dd, line, 9.0, 2, integrator="leapfrog")
     with pytest.raises(sfcore.InvalidInputError, match="variance"):
         monte_carlo(sr402dd, line, -1.0, 2)
-    with pytest.raises(sfcore.InvalidInputError, match="3 entries"):
+    with pytest.raises(sfcore.InvalidInputError, match=r"2 entries \(one per joint\), got shape \(3,\)"):
         monte_carlo(sr402dd, line, [1.0, 2.0, 3.0], 2)
     with pytest.raises(sfcore.InvalidInputError, match="trials"):
         monte_carlo(sr402dd, line, 9.0, 0)

@@ -25,6 +25,7 @@ import pinocchio as pin
 from ..controllability import error_direction
 from ..exceptions import IKConvergenceError, InvalidInputError, PlanningError
 from ..ik import solve_ik
+from ..inputs import as_vector, choice, per_joint, real_number
 from ..integration import euler_step, euler_step_jacobian
 from ..linearization import posture_terms
 from ..model import Arm
@@ -56,9 +57,7 @@ class Gains:
 
     def __post_init__(self) -> None:
         for name in ("k_s", "k_h", "k_d"):
-            value = getattr(self, name)
-            if not np.isfinite(value) or value < 0:
-                raise InvalidInputError(f"gain {name} should be finite and >= 0, got {value}")
+            object.__setattr__(self, name, real_number(getattr(self, name), f"gain {name}", nonnegative=True))
 
 
 @dataclass(frozen=True)
@@ -157,13 +156,24 @@ def plan_hitting(
     Raises:
         UnreachableError: The target or start is out of reach (found by inverse kinematics).
     """
-    target = np.asarray(target, dtype=float)
-    if target.shape != (arm.m,) or not np.all(np.isfinite(target)):
-        raise InvalidInputError(f"target should be a finite vector of shape ({arm.m},), got {target}")
-    for name, value in (("target_diameter", target_diameter), ("stop_speed", stop_speed),
-                        ("dt", dt), ("time_limit", time_limit)):
-        if not np.isfinite(value) or value <= 0:
-            raise InvalidInputError(f"{name} should be > 0, got {value}")
+    target = as_vector(target, "target", arm.m)
+    target_diameter = real_number(target_diameter, "target_diameter", positive=True)
+    stop_speed = real_number(stop_speed, "stop_speed", positive=True)
+    dt = real_number(dt, "dt", positive=True)
+    time_limit = real_number(time_limit, "time_limit", positive=True)
+    null_damping = real_number(null_damping, "null_damping", nonnegative=True)
+    gramian_horizon = real_number(gramian_horizon, "gramian_horizon", positive=True)
+    direction = choice(direction, "direction", DIRECTIONS)
+    variance = per_joint(noise_var, "noise_var (torque-noise variance per joint [N^2 m^2])", arm.n)
+    if not isinstance(gains, PlannerGains):
+        raise InvalidInputError(f"gains should be a sfcore.PlannerGains, got {type(gains).__name__}")
+    for name, flag in (("gravity_compensation", gravity_compensation), ("block_normalized", block_normalized)):
+        if not isinstance(flag, (bool, np.bool_)):
+            raise InvalidInputError(f"{name} should be True or False, got {flag!r}")
+    if time_limit / dt > 1e7:
+        raise InvalidInputError(f"time_limit / dt = {time_limit / dt:.3g} steps; at most 1e7")
+    if start is not None:
+        start = as_vector(start, "start", arm.m)
     if q0 is None:
         if start is None:
             raise InvalidInputError("give the start point (start=) or the start posture (q0=)")
@@ -175,9 +185,6 @@ def plan_hitting(
     except IKConvergenceError:
         pass  # slow convergence is no proof that the target is out of reach
 
-    if direction not in DIRECTIONS:
-        raise InvalidInputError(f"direction should be one of {DIRECTIONS}, got {direction!r}")
-    variance = np.broadcast_to(np.asarray(noise_var, dtype=float), (arm.n,))
     error_cov = np.zeros((3 * arm.n, 3 * arm.n))  # of (q, v, held noise), for "propagated"
     v = np.zeros(arm.n)
     radius = 0.5 * target_diameter

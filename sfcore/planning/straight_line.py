@@ -6,6 +6,7 @@ import numpy as np
 
 from ..exceptions import InvalidInputError, UnreachableError
 from ..ik import solve_ik
+from ..inputs import as_vector, choice, real_number
 from ..model import Arm
 from ..trajectory import Trajectory
 
@@ -83,13 +84,17 @@ def straight_line(
         UnreachableError: A sample is out of reach (the message names it).
         IKConvergenceError: Inverse kinematics failed at a sample.
     """
-    if torque_at not in ("sample", "midpoint"):
-        raise InvalidInputError(f"torque_at should be 'sample' or 'midpoint', got {torque_at!r}")
-    p0 = np.asarray(p0, dtype=float)
-    pf = np.asarray(pf, dtype=float)
-    for name, point in (("p0", p0), ("pf", pf)):
-        if point.shape != (arm.m,) or not np.all(np.isfinite(point)):
-            raise InvalidInputError(f"{name} should be a finite vector of shape ({arm.m},), got {point}")
+    torque_at = choice(torque_at, "torque_at", ("sample", "midpoint"))
+    p0 = as_vector(p0, "p0", arm.m)
+    pf = as_vector(pf, "pf", arm.m)
+    duration = real_number(duration, "duration", positive=True)
+    dt = real_number(dt, "dt", positive=True)
+    posture_gain = real_number(posture_gain, "posture_gain", nonnegative=True)
+    ik_tol = real_number(ik_tol, "ik_tol", positive=True)
+    if len(tracking_gains) != 2:
+        raise InvalidInputError(f"tracking_gains should be (K_p, K_d), got {tracking_gains!r}")
+    tracking_gains = (real_number(tracking_gains[0], "K_p", nonnegative=True),
+                      real_number(tracking_gains[1], "K_d", nonnegative=True))
     # Solve on a grid of half periods: the samples are the even points, the midpoints of the
     # control intervals the odd ones (used when torque_at == "midpoint").
     _whole_steps(duration, dt)
