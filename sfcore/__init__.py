@@ -42,6 +42,7 @@ from .exceptions import (
     UrdfError,
     UrdfNotFoundError,
     UrdfParseError,
+    UrdfWarning,
 )
 from .ik import solve_ik
 from .linearization import LinearModel, linearize
@@ -91,6 +92,7 @@ __all__ = [
     "UrdfError",
     "UrdfNotFoundError",
     "UrdfParseError",
+    "UrdfWarning",
     "error_clouds",
     "line_angle",
     "linearize",

@@ -109,6 +109,10 @@ class SfcoreWarning(UserWarning):
     """Root of every warning issued by sfcore."""
 
 
+class UrdfWarning(SfcoreWarning):
+    """A URDF loaded despite a problem that does not affect the arm's dynamics (or strict=False)."""
+
+
 class DivergenceWarning(SfcoreWarning):
     """Some Monte Carlo trials diverged (their state became non-finite or too fast to resolve)."""
 

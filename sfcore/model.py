@@ -27,12 +27,11 @@ from .exceptions import (
     InvalidInertiaError,
     InvalidInputError,
     UnsupportedJointError,
-    UrdfParseError,
 )
 from .inputs import as_batch, as_real_array, as_vector, parse_axes, positive_int, real_number
 from .kinematics import ChainKinematics
 from .robots import EXAMPLE_ARMS, example_urdf_path, package_dirs
-from .urdf import check_urdf, default_tip, find_frame
+from .urdf import build_model, check_urdf, default_tip, find_frame
 
 
 class Arm:
@@ -148,6 +147,7 @@ class Arm:
         tip: str | None = None,
         axes: str = "xyz",
         locked: Mapping[str, float] | None = None,
+        strict: bool = True,
         **kwargs: object,
     ) -> Arm:
         """Load a fixed-base arm from a URDF file.
@@ -157,23 +157,32 @@ class Arm:
             tip: Tip frame name; default: the end of the chain.
             axes: Output axes, a non-empty subset of ``"xyz"``.
             locked: Positions of off-chain joints to lock, by joint name.
+            strict: Refuse physically impossible inertias on links that move; with False they
+                load with a :class:`~sfcore.exceptions.UrdfWarning` (on links fixed to the base,
+                which cannot affect the dynamics, they always only warn).
             **kwargs: Passed to :class:`Arm` (``name``, ``q_home``, ``num_threads``).
 
         Raises:
-            UrdfNotFoundError: The file does not exist.
-            UrdfParseError: The file is not a URDF Pinocchio can read.
+            UrdfNotFoundError: The file does not exist (or is a folder).
+            UrdfParseError: The file is not a URDF Pinocchio can read; every problem found is
+                listed, with the URDF parser's own reason when it is the one that refuses.
+            UnsupportedJointError: A mimic joint (modelled as independent it would be wrong).
             InvalidInertiaError: A negative mass or a non-physical inertia tensor.
             FloatingBaseError: The model has a floating joint.
             UnknownFrameError: ``tip`` is not a frame of the model.
             BranchingTreeError: The tree branches and ``tip`` is None.
         """
         path = Path(path)
-        check_urdf(path)
-        try:
-            model = pin.buildModelFromUrdf(str(path))
-        except (RuntimeError, ValueError) as exc:
-            raise UrdfParseError(f"Pinocchio cannot build a model from {path}: {exc}") from exc
-        return cls(model, tip=tip, axes=axes, locked=locked, urdf_path=path, **kwargs)  # type: ignore[arg-type]
+        mimic = check_urdf(path, strict=bool(strict))
+        model = build_model(path)
+        arm = cls(model, tip=tip, axes=axes, locked=locked, urdf_path=path, **kwargs)  # type: ignore[arg-type]
+        on_chain = sorted(mimic & set(arm.joint_names))
+        if on_chain:
+            raise UnsupportedJointError(
+                f"{path}: joint(s) {on_chain} on the chain to {arm.tip!r} mimic other joints; sfcore would "
+                "treat them as independent, a wrong model: make them fixed or remove the <mimic> elements"
+            )
+        return arm
 
     @classmethod
     def from_example(
@@ -204,7 +213,7 @@ class Arm:
         kwargs.setdefault("name", name)
         if tip is None or tip == entry.tip:  # the registry's home posture is for its own chain
             kwargs.setdefault("q_home", entry.q_home)
-        return cls.from_urdf(path, tip=tip or entry.tip, axes=axes, locked=locked, **kwargs)
+        return cls.from_urdf(path, tip=tip or entry.tip, axes=axes, locked=locked, **kwargs)  # type: ignore[arg-type]
 
     @classmethod
     def sr402dd(cls, **kwargs: object) -> Arm:

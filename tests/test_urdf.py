@@ -1,0 +1,99 @@
+"""URDF diagnostics (sfcore.urdf): every problem named at once, the parser's own reason, mimic
+joints, impossible inertias that cannot matter, limits, tips."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+import sfcore
+
+LINK = '<link name="{name}"><inertial><mass value="{mass}"/><inertia ixx="{i}" iyy="{i}" izz="{i}" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+
+
+def urdf(tmp_path, body, name="robot", robot_name="r"):
+    path = tmp_path / f"{name}.urdf"
+    head = f'<robot name="{robot_name}">' if robot_name else "<robot>"
+    path.write_text(head + body + "</robot>")
+    return path
+
+
+def chain(mass="1", inertia="0.01", base_inertia="0.01", joint_extra="", limit='<limit lower="-1" upper="1" effort="1" velocity="1"/>',
+          axis="0 0 1"):
+    return (LINK.format(name="base", mass="1", i=base_inertia)
+            + f'<joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="{axis}"/>{limit}{joint_extra}</joint>'
+            + LINK.format(name="l1", mass=mass, i=inertia)
+            + '<joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="0.2 0 0"/><axis xyz="0 0 1"/>'
+              '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+            + LINK.format(name="l2", mass="1", i="0.01"))
+
+
+def test_a_clean_chain_loads(tmp_path):
+    arm = sfcore.Arm.from_urdf(urdf(tmp_path, chain()), axes="xy")
+    assert arm.n == 2 and arm.joint_names == ["j1", "j2"]
+
+
+@pytest.mark.parametrize("body, message", [
+    (chain(mass="${m}"), "non-numeric value='${m}' (a xacro expression"),
+    (chain(limit=""), "revolute without a <limit>"),
+    (chain(limit='<limit lower="1" upper="-1" effort="1" velocity="1"/>'), "lower limit 1.0 > upper limit -1.0"),
+    (chain(axis="0 0 0"), "not all 0"),
+    (chain().replace('<parent link="l1"/>', '<parent link="nowhere"/>'), "parent link 'nowhere', which does not exist"),
+    (chain().replace('name="j2"', 'name="j1"'), "joint 'j1' is defined 2 times"),
+    (chain() + '<joint name="j3" type="fixed"><parent link="l2"/><child link="l1"/></joint>', "two parents"),
+])
+def test_structural_problems_are_named(tmp_path, body, message):
+    with pytest.raises(sfcore.UrdfParseError, match=message.replace("$", r"\$").replace("{", r"\{").replace("(", r"\(")):
+        sfcore.Arm.from_urdf(urdf(tmp_path, body))
+
+
+def test_every_problem_at_once_and_no_robot_name(tmp_path):
+    body = chain(limit='<limit lower="2" upper="1" effort="1" velocity="1"/>').replace('name="j2"', 'name="j1"')
+    with pytest.raises(sfcore.UrdfParseError) as info:
+        sfcore.Arm.from_urdf(urdf(tmp_path, body, robot_name=None))
+    text = str(info.value)
+    assert "no name attribute" in text and "defined 2 times" in text and "lower limit 2.0 > upper" in text
+
+
+def test_every_bad_inertia_is_named_and_strict_false_loads(tmp_path):
+    # positive definite but I1 + I2 < I3 on both moving links: impossible for a real body
+    triangle = '<inertia ixx="0.001" iyy="0.001" izz="0.01" ixy="0" ixz="0" iyz="0"/>'
+    body = chain().replace('<inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link><joint name="j2"',
+                           triangle + '</inertial></link><joint name="j2"')
+    body = body[:body.rindex("<inertia")] + triangle + "</inertial></link>"
+    path = urdf(tmp_path, body)
+    with pytest.raises(sfcore.InvalidInertiaError) as info:
+        sfcore.Arm.from_urdf(path)
+    assert "'l1'" in str(info.value) and "'l2'" in str(info.value) and "strict=False" in str(info.value)
+    with pytest.warns(sfcore.UrdfWarning, match="loaded anyway"):
+        sfcore.Arm.from_urdf(path, strict=False, axes="xy")
+
+
+def test_an_impossible_inertia_that_cannot_move_only_warns(tmp_path):
+    with pytest.warns(sfcore.UrdfWarning, match="'base' \\(fixed to the base\\)"):
+        arm = sfcore.Arm.from_urdf(urdf(tmp_path, chain(base_inertia="-1")), axes="xy")
+    assert np.all(np.isfinite(arm.mass(np.zeros(2))))
+
+
+def test_a_mimic_joint_on_the_chain_is_refused_and_off_it_is_fine(tmp_path):
+    on_chain = chain().replace('<child link="l2"/>', '<child link="l2"/><mimic joint="j1"/>')
+    with pytest.raises(sfcore.UnsupportedJointError, match="mimic"):
+        sfcore.Arm.from_urdf(urdf(tmp_path, on_chain))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        panda = sfcore.Arm.from_example("panda")  # its second finger mimics the first, both locked
+    assert "panda_finger_joint2" not in panda.joint_names
+
+
+def test_a_folder_and_the_parsers_own_reason(tmp_path):
+    with pytest.raises(sfcore.UrdfNotFoundError, match="is a folder"):
+        sfcore.Arm.from_urdf(tmp_path)
+    weird = chain().replace('type="revolute"', 'type="wobbly"', 1)
+    with pytest.raises(sfcore.UrdfParseError, match="cannot build a model"):
+        sfcore.Arm.from_urdf(urdf(tmp_path, weird))
+
+
+def test_a_tip_named_like_a_joint_and_a_link_resolves_to_the_link(tmp_path):
+    body = chain() + '<joint name="tool" type="fixed"><parent link="l2"/><child link="tool"/><origin xyz="0.1 0 0"/></joint><link name="tool"/>'
+    arm = sfcore.Arm.from_urdf(urdf(tmp_path, body), tip="tool", axes="xy")
+    np.testing.assert_allclose(arm.position(np.zeros(2)), [0.3, 0.0], atol=1e-12)
