@@ -41,7 +41,7 @@ import numpy as np
 from tqdm import tqdm
 
 from .config import ConfigError, ExperimentConfig, from_dict
-from .exceptions import OutputFolderError, ResourceError, SfcoreError
+from .exceptions import IKConvergenceError, OutputFolderError, ResourceError, SfcoreError
 from .ik import solve_ik
 from .model import Arm
 from .planning import Gains, PlannerGains, plan_hitting, straight_line
@@ -81,19 +81,79 @@ def write_atomic(path: Path, data: bytes | str) -> None:
     os.replace(tmp, path)
 
 
+def _in_context(exc: SfcoreError, where: str) -> SfcoreError:
+    """The same error (same type, for callers that catch it) with the config file and key first."""
+    exc.args = (f"{where}: {exc}", *exc.args[1:])
+    return exc
+
+
 def build_arm(cfg: ExperimentConfig, num_threads: int | None = None) -> Arm:
-    """The arm of a config's ``[robot]`` section."""
+    """The arm of a config's ``[robot]`` section.
+
+    Raises:
+        SfcoreError: The loader's own error (``UrdfNotFoundError``, ``UnknownRobotError``, ...),
+            its message prefixed with the config file and the ``[robot]`` key.
+    """
     r = cfg.robot
     kwargs: dict[str, Any] = {"tip": r.tip, "axes": r.axes, "locked": r.locked, "num_threads": num_threads}
-    if r.example is not None:
-        arm = Arm.from_example(r.example, **kwargs)
-    else:
-        arm = Arm.from_urdf(r.urdf, **kwargs)  # type: ignore[arg-type]
+    try:
+        if r.example is not None:
+            arm = Arm.from_example(r.example, **kwargs)
+        else:
+            arm = Arm.from_urdf(r.urdf, **kwargs)  # type: ignore[arg-type]
+    except SfcoreError as exc:
+        key = "robot.example" if r.example is not None else "robot.urdf"
+        raise _in_context(exc, f"{cfg.path or cfg.name}: {key} = {r.example or r.urdf!s}") from None
     if r.q_init is not None and len(r.q_init) != arm.n:
         raise ConfigError(
             f"{cfg.path}: robot.q_init has {len(r.q_init)} entries; {arm.name} has n = {arm.n} joints"
         )
     return arm
+
+
+def validate_task(cfg: ExperimentConfig, arm: Arm) -> None:
+    """Everything about the task that can fail, checked before any work: the start, the target
+    and every line's end within reach, vector lengths against ``n`` and ``m``, the noise period
+    and line durations against ``dt``.
+
+    Raises:
+        SfcoreError: ``ConfigError``, ``UnreachableError``, ... naming the file and the key.
+    """
+    from .integration import hold_factor
+
+    where = cfg.path or cfg.name
+    if len(cfg.noise.variance) not in (1, arm.n):
+        raise ConfigError(f"{where}: noise.variance has {len(cfg.noise.variance)} entries; {arm.name} has "
+                          f"n = {arm.n} joints (give 1 or {arm.n})")
+    try:
+        hold_factor(cfg.simulation.dt, cfg.noise.period)
+    except SfcoreError as exc:
+        raise _in_context(exc, f"{where}: noise.period") from None
+    q0, start, target = task_points(cfg, arm)
+    try:
+        solve_ik(arm, target, q0, tol=1e-8, label="the target")
+    except IKConvergenceError:
+        pass  # slow convergence is no proof that the target is out of reach
+    except SfcoreError as exc:
+        raise _in_context(exc, f"{where}: task.target / task.target_offset") from None
+    for motion in cfg.motions:
+        if motion.kind != "straight_line":
+            continue
+        steps = motion.duration / cfg.simulation.dt
+        if abs(steps - round(steps)) > 1e-6 * steps:
+            raise ConfigError(f"{where}: motions.{motion.name}.duration = {motion.duration} s should be a whole "
+                              f"multiple of simulation.dt = {cfg.simulation.dt} s")
+        end = np.asarray(motion.end) if motion.end is not None else (
+            start + np.asarray(motion.end_offset) if motion.end_offset is not None else target)
+        if end.shape != (arm.m,):
+            raise ConfigError(f"{where}: motions.{motion.name}.end has {end.size} entries; "
+                              f"the arm has m = {arm.m} outputs")
+        try:
+            solve_ik(arm, end, q0, tol=1e-8, label=f"the end of motions.{motion.name}")
+        except IKConvergenceError:
+            pass
+        except SfcoreError as exc:
+            raise _in_context(exc, f"{where}: motions.{motion.name}.end / end_offset") from None
 
 
 def task_points(cfg: ExperimentConfig, arm: Arm) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -104,7 +164,19 @@ def task_points(cfg: ExperimentConfig, arm: Arm) -> tuple[np.ndarray, np.ndarray
         start = np.asarray(t.start)
     else:
         start = arm.position(q_guess) + (np.asarray(t.start_offset) if t.start_offset else 0.0)
-    q0 = solve_ik(arm, start, q_guess, label="the start point")
+    where = cfg.path or cfg.name
+    vectors = (("robot.q_init", cfg.robot.q_init), ("task.start", t.start), ("task.start_offset", t.start_offset),
+               ("task.target", t.target), ("task.target_offset", t.target_offset))
+    for key, vector in vectors:
+        joints = key == "robot.q_init"
+        size = arm.n if joints else arm.m
+        if vector is not None and len(vector) != size:
+            what = f"n = {arm.n} joints" if joints else f"m = {arm.m} output axes ({arm.axes})"
+            raise ConfigError(f"{where}: {key} has {len(vector)} entries; {arm.name} has {what}")
+    try:
+        q0 = solve_ik(arm, start, q_guess, label="the start point")
+    except SfcoreError as exc:
+        raise _in_context(exc, f"{where}: task.start / task.start_offset") from None
     target = np.asarray(t.target) if t.target is not None else start + np.asarray(t.target_offset)
     return q0, start, target
 
@@ -150,6 +222,7 @@ def run_experiment(cfg: ExperimentConfig, out_dir: str | Path | None = None, pro
         check_output_folder(Path(out_dir))
     arm = build_arm(cfg, num_threads)
     check_memory(cfg, arm.m, arm.n)
+    validate_task(cfg, arm)
     _, _, target = task_points(cfg, arm)
     radius = cfg.task.hit_radius
     motions: dict[str, Any] = {}

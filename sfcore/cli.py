@@ -163,10 +163,11 @@ def _cmd_sweep(args: argparse.Namespace) -> None:
 
 
 def _cmd_validate(args: argparse.Namespace) -> None:
-    from .batch import build_arm, check_memory, check_output_folder, task_points
+    from .batch import build_arm, check_memory, check_output_folder, task_points, validate_task
 
     cfg = _load(args)
     arm = build_arm(cfg)
+    validate_task(cfg, arm)
     _, start, target = task_points(cfg, arm)
     need = check_memory(cfg, arm.m, arm.n)
     out = Path(args.out) if getattr(args, "out", None) else Path("results") / cfg.name

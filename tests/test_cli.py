@@ -78,3 +78,22 @@ def test_show_reports_a_corrupt_or_incomplete_result(tmp_path, capsys):
 def test_bare_sfcore_prints_help(capsys):
     assert main([]) == 0
     assert "usage: sfcore" in capsys.readouterr().out
+
+
+def test_validate_fails_with_file_and_key_on_what_run_would_reject(tmp_path, capsys):
+    text = CONFIG.read_text()
+    cases = [
+        (text.replace("variance = [25.0, 25.0]", "variance = [25.0, 25.0, 25.0]"), "noise.variance"),
+        (text.replace("period = 0.001 ", "period = 0.0015"), "noise.period"),
+        (text.replace("target = [0.30, 0.20]", "target = [0.9, 0.9]"), "task.target"),
+        (text.replace('example = "sr402dd"', 'urdf = "nowhere.urdf"'), "robot.urdf"),
+    ]
+    for number, (mutated, key) in enumerate(cases):
+        path = tmp_path / f"case{number}.toml"
+        path.write_text(mutated)
+        assert mutated != text, key
+        assert main(["validate", str(path)]) == 1
+        err = capsys.readouterr().err
+        assert err.startswith(f"sfcore: error: {path}") and key in err and err.count("\n") == 1, err
+        assert main(["run", str(path), "--out", str(tmp_path / "out"), "--trials", "5"]) == 1
+        assert key in capsys.readouterr().err
