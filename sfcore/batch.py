@@ -30,6 +30,7 @@ import signal
 import tempfile
 import threading
 import time
+import warnings
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -41,7 +42,7 @@ import numpy as np
 from tqdm import tqdm
 
 from .config import ConfigError, ExperimentConfig, from_dict
-from .exceptions import IKConvergenceError, OutputFolderError, ResourceError, SfcoreError
+from .exceptions import IKConvergenceError, OutputFolderError, ResourceError, SfcoreError, SfcoreWarning, SweepError
 from .ik import solve_ik
 from .model import Arm
 from .planning import Gains, PlannerGains, plan_hitting, straight_line
@@ -233,7 +234,7 @@ def run_experiment(cfg: ExperimentConfig, out_dir: str | Path | None = None, pro
         trajectory = plan_motion(cfg, motion.name, arm)
         rollouts = monte_carlo(arm, trajectory, np.asarray(cfg.noise.variance), cfg.simulation.trials,
                                seed=cfg.noise.seed, period=cfg.noise.period,
-                               integrator=cfg.simulation.integrator, progress=progress)
+                               integrator=cfg.simulation.integrator, progress=progress, label=motion.name)
         summary = hitting_summary(arm, rollouts, target, radius)
         motions[motion.name] = {"kind": motion.kind, "status": trajectory.status, **summary.to_dict(),
                                 "peak_torque_Nm": float(np.abs(trajectory.tau).max())}
@@ -470,6 +471,7 @@ def sweep(
     progress: bool | None = None,
     heatmap: bool = True,
     run: Callable[..., dict[str, Any]] = run_case,
+    scheduler_timeout: float = 10.0,
 ) -> SweepResult:
     """Run a config over a grid of overrides, resumably.
 
@@ -483,6 +485,8 @@ def sweep(
         progress: Progress bar over cases (None: on a terminal).
         heatmap: Draw ``heatmap_<motion>.png`` of the batting average when two keys are swept.
         run: The case runner (tests replace it).
+        scheduler_timeout: How long to try to reach the Dask scheduler before a
+            :class:`~sfcore.SweepError` [s] (default 10).
 
     Raises:
         ConfigError: A swept key or value is not valid (checked for every case before any runs).
@@ -519,7 +523,7 @@ def sweep(
                disable=(not progress) if progress is not None else None)
     try:
         if scheduler is not None:
-            _run_dask(pending, out, scheduler, run, finished, bar)
+            _run_dask(pending, out, scheduler, run, finished, bar, scheduler_timeout)
         elif workers > 1:
             threads = max(1, (os.cpu_count() or 1) // workers)
             with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
@@ -546,13 +550,24 @@ def sweep(
 
 def _run_dask(pending: Iterable[tuple[str, Mapping[str, Any], ExperimentConfig]], out: Path,
               scheduler: str | Any, run: Callable[..., dict[str, Any]],
-              finished: Callable[[str, Mapping[str, Any], Mapping[str, Any]], None], bar: tqdm) -> None:
+              finished: Callable[[str, Mapping[str, Any], Mapping[str, Any]], None], bar: tqdm,
+              timeout: float = 10.0) -> None:
     try:
         from distributed import Client
         from distributed import as_completed as dask_completed
     except ImportError as exc:  # pragma: no cover - dask is a dependency of the cluster extra
         raise ConfigError("a Dask scheduler needs `pip install 'dask[distributed]'`") from exc
-    client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
+    if isinstance(scheduler, Client):
+        client = scheduler
+    else:
+        try:
+            client = Client(scheduler, timeout=timeout)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise SweepError(f"cannot reach the Dask scheduler {scheduler!r} within {timeout:g} s "
+                             f"({type(exc).__name__}); check the address (tcp://HOST:PORT) and that it runs") from None
+        if not client.scheduler_info().get("workers"):
+            warnings.warn(f"the Dask scheduler {scheduler!r} has no worker connected yet: cases wait until one "
+                          "joins", SfcoreWarning, stacklevel=3)
     try:
         futures = {}
         for key, overrides, case_cfg in pending:

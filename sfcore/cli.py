@@ -23,7 +23,7 @@ def _cmd_paper(args: argparse.Namespace) -> None:
     from .experiments import hitting_study
 
     report = hitting_study(trials=args.trials, counts=(50,), seed=args.seed,
-                           integrator=args.integrator, progress=not args.json)
+                           integrator=args.integrator, progress=False if args.json else None)
     print(json.dumps(report.to_dict(), indent=2) if args.json else report.format())
 
 
@@ -31,7 +31,7 @@ def _cmd_error_direction(args: argparse.Namespace) -> None:
     from .experiments import PAPER, error_direction_study
 
     clouds = error_direction_study(trials=args.trials, seed=args.seed, integrator=args.integrator,
-                                   progress=not args.json)
+                                   progress=False if args.json else None)
     if args.json:
         print(json.dumps({
             "times_s": clouds.times.tolist(),
@@ -148,7 +148,8 @@ def _cmd_sweep(args: argparse.Namespace) -> None:
     cfg = _load(args)
     grid = _parse_sets(args.set)
     out = Path(args.out) if args.out else Path("results") / f"{cfg.name}_sweep"
-    result = sweep(cfg, grid, out, workers=args.workers, scheduler=args.scheduler)
+    result = sweep(cfg, grid, out, workers=args.workers, scheduler=args.scheduler,
+                   scheduler_timeout=args.scheduler_timeout)
     if args.json:
         print(json.dumps({"table": str(result.table), "ran": result.ran, "skipped": result.skipped,
                           "rows": result.rows}, indent=2))
@@ -280,6 +281,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="sweep folder (default results/<name>_sweep)")
     p.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
     p.add_argument("--scheduler", help="a Dask scheduler address, tcp://HOST:PORT, instead of local processes")
+    p.add_argument("--scheduler-timeout", type=float, default=10.0,
+                   help="seconds to try to reach the scheduler before failing (default 10)")
     p.add_argument("--trials", type=int, help="override simulation.trials")
     p.add_argument("--seed", type=int, help="override noise.seed")
     p.add_argument("--json", action="store_true", help="print the rows as JSON")

@@ -97,6 +97,10 @@ class IKConvergenceError(SfcoreError):
     """Inverse kinematics did not converge at a sample."""
 
 
+class SweepError(SfcoreError):
+    """A sweep cannot run its cases where it was asked to (e.g. no Dask scheduler there)."""
+
+
 class OutputFolderError(SfcoreError, OSError):
     """A result folder cannot be written where it was asked for."""
 

@@ -190,6 +190,7 @@ def monte_carlo(
     first_trial: int = 0,
     progress: bool | None = None,
     substeps: int = 1,
+    label: str | None = None,
 ) -> Rollouts:
     """Play the trajectory's torque back, feed-forward, under torque noise, many times.
 
@@ -221,11 +222,13 @@ def monte_carlo(
             chunk's noise within 64 MiB (at least 1000), since one large batch per ABA call is
             the fastest.
         first_trial: Index of the first trial, for splitting one experiment across runs.
-        progress: Show a progress bar; None shows one on a terminal.
+        progress: Show a progress bar (in trials, with an ETA); None shows one on a terminal.
         substeps: Integration steps per control period (torque and noise held over the period):
             a finer integration for stiff or light arms whose trials diverge at ``dt``. With
             more than one, a noise-free playback no longer retraces a plan exactly (the plan
             was made at ``dt``).
+
+        label: Names the motion on the progress bar (default: the trajectory's source).
 
     Returns:
         The :class:`Rollouts`. Trials that diverge (non-finite state, or ``|v| h > π`` for
@@ -266,7 +269,8 @@ def monte_carlo(
     diverged = np.full(trials, -1, dtype=np.int64)
     q_all = np.empty((trials, trajectory.n_samples, arm.n)) if record_q else None
     v_all = np.empty((trials, trajectory.n_samples, arm.n)) if record_v else None
-    bar = tqdm(total=trials * steps, unit="trial-step", unit_scale=True, desc="Monte Carlo",
+    bar = tqdm(total=trials, unit="trial", desc=f"Monte Carlo '{label or trajectory.source}'",
+               bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total} trials [{elapsed}<{remaining}]",
                disable=(not progress) if progress is not None else None, leave=False)
     chunk_size = (max(1000, NOISE_CHUNK_BYTES // (8 * periods * arm.n)) if chunk_size is None
                   else positive_int(chunk_size, "chunk_size"))
@@ -420,7 +424,7 @@ def _integrate(arm: Arm, trajectory: Trajectory, w: np.ndarray, hold: int, integ
             q_out[:, k + 1] = q
         if v_out is not None:
             v_out[:, k + 1] = v
-        bar.update(batch)
+        bar.update(batch / steps)
 
 
 def simulate(arm: Arm, trajectory: Trajectory, integrator: str = "euler") -> np.ndarray:

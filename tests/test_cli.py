@@ -97,3 +97,12 @@ def test_validate_fails_with_file_and_key_on_what_run_would_reject(tmp_path, cap
         assert err.startswith(f"sfcore: error: {path}") and key in err and err.count("\n") == 1, err
         assert main(["run", str(path), "--out", str(tmp_path / "out"), "--trials", "5"]) == 1
         assert key in capsys.readouterr().err
+
+
+def test_an_unreachable_scheduler_fails_within_its_timeout(tmp_path, capsys):
+    started = time.perf_counter()
+    code = main(["sweep", str(ROOT / "configs" / "sweep_gains.toml"), "--set", "motions.planned.k_s=10",
+                 "--out", str(tmp_path / "s"), "--scheduler", "tcp://127.0.0.1:9", "--scheduler-timeout", "2"])
+    assert code == 1 and time.perf_counter() - started < 15
+    err = capsys.readouterr().err
+    assert err.startswith("sfcore: error: cannot reach the Dask scheduler") and err.count("\n") == 1, err
