@@ -57,26 +57,75 @@ def _cmd_singular(args: argparse.Namespace) -> None:
     print(singular_directions(arm, line, (0.0, *PAPER.sample_times)))
 
 
+def _planar_axes(name: str) -> str:
+    """``"xyz"``, or the two world axes an arm moves in when all its joints turn about one
+    world axis (the SR-402DD about z: ``"xy"``).
+    """
+    import numpy as np
+    import pinocchio as pin
+
+    from .model import Arm
+
+    arm = Arm.from_example(name)
+    pin.forwardKinematics(arm.model, arm.data, arm.pin_q(arm.q_home))
+    axes = []
+    for j in range(1, arm.model.njoints):
+        pin.computeJointJacobians(arm.model, arm.data, arm.pin_q(arm.q_home))
+        motion = np.asarray(pin.getJointJacobian(arm.model, arm.data, j, pin.WORLD)[:, arm.model.joints[j].idx_v])
+        axes.append(motion[3:] / max(np.linalg.norm(motion[3:]), 1e-12))
+    common = axes[0]
+    if all(np.linalg.norm(np.cross(common, a)) < 1e-9 for a in axes):
+        k = int(np.argmax(np.abs(common)))
+        if abs(abs(common[k]) - 1.0) < 1e-9:
+            return "".join(c for i, c in enumerate("xyz") if i != k)
+    return "xyz"
+
+
 def _cmd_hit(args: argparse.Namespace) -> None:
     import numpy as np
 
+    from .exceptions import PlanningError, UnreachableError
     from .experiments import singular_directions
+    from .ik import solve_ik
     from .model import Arm
     from .planning import plan_hitting
     from .statistics import mean_tangent_angle
 
-    arm = Arm.from_example(args.robot)
+    pin_axes = args.axes or _planar_axes(args.robot)
+    arm = Arm.from_example(args.robot, axes=pin_axes, num_threads=1)
     start = arm.position(arm.q_home)
-    target = start + np.asarray(args.offset[: arm.m])
-    plan = plan_hitting(arm, target, q0=arm.q_home, block_normalized=args.block_normalized)
+    if args.offset is not None:
+        if len(args.offset) != arm.m:
+            raise UnreachableError(f"--offset needs {arm.m} numbers for the axes {arm.axes!r}, got {len(args.offset)}")
+        target = start + np.asarray(args.offset)
+    else:  # a reachable ball about 0.1-0.2 m from the home end point: the first of a few tries
+        base = np.array([0.1, 0.15, -0.05])[: arm.m]
+        tries = [sign * scale * base for scale in (1.0, 0.5) for sign in (1, -1)]
+        tries += [scale * np.roll(base, 1) * sign for scale in (1.0, 0.5) for sign in (1, -1)]
+        for offset in tries:
+            try:
+                solve_ik(arm, start + offset, arm.q_home, tol=1e-8)
+            except UnreachableError:
+                continue
+            target = start + offset
+            break
+        else:
+            raise UnreachableError(f"no ball tried near the home end point {np.round(start, 4)} is in reach; "
+                                   "give one with --offset")
+    plan = plan_hitting(arm, target, q0=arm.q_home, block_normalized=args.block_normalized,
+                        direction=args.direction)
     print(f"{arm}: potential-field hit from {np.round(start, 4)} to {np.round(target, 4)} m "
-          f"(Table I gains, gravity compensated)")
-    print(f"status {plan.status}, hit time {plan.hit_time} s, stop time {plan.duration:.3f} s")
+          f"(Table I gains, gravity compensated, direction {args.direction})")
+    hit = "none" if plan.hit_time is None else f"{plan.hit_time:.3f} s"
+    print(f"status {plan.status}, hit time {hit}, stop time {plan.duration:.3f} s")
     if plan.hit_time is not None:
-        mean, worst = mean_tangent_angle(arm, plan)
-        print(f"angle u_N1 / tangent before the hit: mean {mean:.1f} deg, max {worst:.1f} deg")
+        mean, worst = mean_tangent_angle(arm, plan, direction="gramian" if args.direction == "gramian" else "N")
+        print(f"angle error direction / tangent before the hit: mean {mean:.1f} deg, max {worst:.1f} deg")
         times = tuple(np.linspace(0.0, plan.hit_time, 5))
         print(singular_directions(arm, plan, times))
+    if plan.status != "ok":
+        raise PlanningError(f"the plan ended with status {plan.status!r} at t = {plan.duration:.3f} s "
+                            "(see `sfcore hit --help` for the statuses)")
 
 
 def _cmd_figures(args: argparse.Namespace) -> None:
@@ -253,11 +302,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_error_direction)
     p = sub.add_parser("singular", help="SR-402DD singular vectors along the straight line")
     p.set_defaults(func=_cmd_singular)
-    p = sub.add_parser("hit", help="plan a hitting motion for an example arm and report it")
+    p = sub.add_parser("hit", help="plan a hitting motion for an example arm and report it",
+                       description="Plan a potential-field hit (Table I gains) from the arm's home posture to a "
+                                   "ball near its end point and report it; exits 1 unless the status is 'ok' "
+                                   "(statuses: ok, not_reached, not_stopped, joint_limit).",
+                       epilog="example: sfcore hit ur5 --direction gramian")
     p.add_argument("robot", help="an arm name from `sfcore robots`, e.g. ur5")
-    p.add_argument("--offset", type=float, nargs=3, default=(0.1, 0.15, -0.05),
-                   metavar=("DX", "DY", "DZ"),
-                   help="target minus the home end point [m] (default 0.1 0.15 -0.05)")
+    p.add_argument("--offset", type=float, nargs="+", metavar="D",
+                   help="target minus the home end point [m], one number per output axis (default: "
+                        "0.1 0.15 -0.05, shortened until the ball is in reach)")
+    p.add_argument("--axes", help="output axes (default: xyz, or the plane of a planar arm such as sr402dd)")
+    p.add_argument("--direction", choices=("N", "gramian", "propagated"), default="N",
+                   help="source of the singular-direction force (default N, the paper's)")
     p.add_argument("--block-normalized", action="store_true",
                    help="take u_N1 from the block-normalised N (not the paper's eq. 7)")
     p.set_defaults(func=_cmd_hit)

@@ -289,19 +289,26 @@ class Arm:
         """Validate a batch of postures (or velocities, torques): finite, shape ``(K, n)``."""
         return as_batch(q, name, self.n)
 
+    def _limits(self) -> tuple[np.ndarray, np.ndarray]:
+        lo, hi = np.full(self.n, -np.inf), np.full(self.n, np.inf)
+        lo[self._simple_v] = self.model.lowerPositionLimit[self._simple_q]
+        hi[self._simple_v] = self.model.upperPositionLimit[self._simple_q]
+        # lower == upper (URDFs often write 0 0 for "not given") would freeze the joint: no limit
+        unset = lo == hi
+        lo[unset], hi[unset] = -np.inf, np.inf
+        return lo, hi
+
     @property
     def lower_limits(self) -> np.ndarray:
-        """Lower joint limits, shape ``(n,)`` [rad or m]; -inf for continuous joints."""
-        lo = np.full(self.n, -np.inf)
-        lo[self._simple_v] = self.model.lowerPositionLimit[self._simple_q]
-        return lo
+        """Lower joint limits, shape ``(n,)`` [rad or m]; -inf for continuous joints and for
+        joints whose URDF limits are equal (``0 0``, the usual way of giving none).
+        """
+        return self._limits()[0]
 
     @property
     def upper_limits(self) -> np.ndarray:
-        """Upper joint limits, shape ``(n,)`` [rad or m]; +inf for continuous joints."""
-        hi = np.full(self.n, np.inf)
-        hi[self._simple_v] = self.model.upperPositionLimit[self._simple_q]
-        return hi
+        """Upper joint limits, shape ``(n,)`` [rad or m]; +inf where :attr:`lower_limits` is -inf."""
+        return self._limits()[1]
 
     @property
     def effort_limits(self) -> np.ndarray:

@@ -106,3 +106,13 @@ def test_an_unreachable_scheduler_fails_within_its_timeout(tmp_path, capsys):
     assert code == 1 and time.perf_counter() - started < 15
     err = capsys.readouterr().err
     assert err.startswith("sfcore: error: cannot reach the Dask scheduler") and err.count("\n") == 1, err
+
+
+def test_hit_picks_axes_and_a_reachable_ball_and_fails_loudly(capsys):
+    assert main(["hit", "sr402dd"]) == 0  # planar: axes xy, no z offset
+    assert "axes='xy'" in capsys.readouterr().out
+    assert main(["hit", "double_pendulum"]) == 0
+    assert "axes='yz'" in capsys.readouterr().out
+    assert main(["hit", "kinova"]) == 1  # Table I's gains drive its light wrist into a joint limit
+    captured = capsys.readouterr()
+    assert "hit time none" in captured.out and captured.err.startswith("sfcore: error: the plan ended with status")
