@@ -45,9 +45,9 @@ from .config import ConfigError, ExperimentConfig, from_dict
 from .exceptions import IKConvergenceError, OutputFolderError, ResourceError, SfcoreError, SfcoreWarning, SweepError
 from .ik import solve_ik
 from .model import Arm
-from .planning import Gains, PlannerGains, plan_hitting, straight_line
+from .planning import Gains, PlannerGains, plan_hitting, retimed_line, straight_line
 from .simulation import monte_carlo
-from .statistics import hitting_summary
+from .statistics import hitting_summary, paired_difference
 from .trajectory import Trajectory
 
 RESULTS_SCHEMA: dict[str, str] = {
@@ -59,7 +59,8 @@ RESULTS_SCHEMA: dict[str, str] = {
     "target": "ball centre [m]",
     "hit_radius_mm": "(D_t + D_b) / 2 [mm]",
     "motions.NAME.status": "planner status ('ok', 'not_reached', 'not_stopped', 'joint_limit')",
-    "motions.NAME.hit_time_s": "nominal hit time (planner) or time of closest approach [s]",
+    "motions.NAME.hit_time_s": "nominal hit time (planner's, or a line's closest approach within the radius) [s]; "
+                               "null when the nominal motion does not hit",
     "motions.NAME.stop_time_s": "duration of the nominal motion [s]",
     "motions.NAME.nominal_miss_mm": "closest approach of the nominal path to the ball [mm]",
     "motions.NAME.mean_tangent_angle_deg": "mean angle between u_N1 and the tangent before the hit [deg]",
@@ -69,6 +70,13 @@ RESULTS_SCHEMA: dict[str, str] = {
     "motions.NAME.batting_average_ci95": "95 % Wilson score interval",
     "motions.NAME.miss_median_mm / miss_p95_mm": "median / 95th percentile closest approach [mm]",
     "motions.NAME.diverged_trials": "trials whose integration diverged; each counts up to its divergence",
+    "motions.NAME.baseline": "for a fair comparison: 'k_s_zero' or 'time_matched' (absent for the config's motions)",
+    "motions.NAME.matched_to": "the planned motion a baseline is compared with (same start, ball and noise)",
+    "motions.NAME.difference_from_matched / difference_ci95":
+        "batting average of the matched motion minus the baseline's, paired over the same trials, and its 95 % CI",
+    "motions.NAME.cloud_angle_to_tangent_deg": "angle of the Monte Carlo error cloud's principal axis to the path "
+                                               "tangent at the hit (or the closest approach) [deg]",
+    "motions.NAME.normal_std_mm": "standard deviations of the error normal to the path there (m - 1 values) [mm]",
     "motions.NAME.peak_torque_Nm": "largest nominal joint torque [N m]",
     "reference": "published numbers to compare with (from the config's [reference])",
 }
@@ -203,6 +211,34 @@ def plan_motion(cfg: ExperimentConfig, motion_name: str, arm: Arm) -> Trajectory
     return straight_line(arm, start, end, motion.duration, dt=dt, q_init=q0)
 
 
+def plan_baseline(cfg: ExperimentConfig, motion_name: str, baseline: str, planned: Trajectory,
+                  arm: Arm) -> Trajectory | None:
+    """The fair comparison ``baseline`` of a planned potential-field motion.
+
+    ``"k_s_zero"``: the same planner and gains with ``k_s = 0`` (no singular-direction force).
+    ``"time_matched"``: the minimum-jerk straight line from the same start through the same
+    ball, retimed to pass it at the planned hit time (:func:`sfcore.planning.retimed_line`); it
+    goes as far past the ball as the config's own line through the ball does, else 1.5 times
+    the distance. None when the planned motion has no hit time to match.
+    """
+    if baseline == "k_s_zero":
+        return plan_motion(cfg.with_overrides({f"motions.{motion_name}.k_s": 0.0}), motion_name, arm)
+    if planned.hit_time is None:
+        return None
+    q0, start, target = task_points(cfg, arm)
+    stretch = 1.5
+    for motion in cfg.motions:
+        if motion.kind != "straight_line" or (motion.end is None and motion.end_offset is None):
+            continue
+        end = np.asarray(motion.end) if motion.end is not None else start + np.asarray(motion.end_offset)
+        to_ball, to_end = target - start, end - start
+        ratio = float(to_end @ to_ball / (to_ball @ to_ball))
+        if ratio > 1.0 and np.linalg.norm(to_end - ratio * to_ball) < 1e-6:  # the line passes the ball
+            stretch = ratio
+            break
+    return retimed_line(arm, start, target, planned.hit_time, stretch=stretch, dt=cfg.simulation.dt, q_init=q0)
+
+
 def run_experiment(cfg: ExperimentConfig, out_dir: str | Path | None = None, progress: bool | None = None,
                    num_threads: int | None = None) -> dict[str, Any]:
     """Plan, simulate and summarise every motion of a config; write its result folder.
@@ -230,19 +266,35 @@ def run_experiment(cfg: ExperimentConfig, out_dir: str | Path | None = None, pro
     arrays: dict[str, np.ndarray] = {}
     trajectories: dict[str, Trajectory] = {}
     rollouts_by_motion = {}
+    plans: list[tuple[str, str, Trajectory, tuple[str, str] | None]] = []
     for motion in cfg.motions:
         trajectory = plan_motion(cfg, motion.name, arm)
+        plans.append((motion.name, motion.kind, trajectory, None))
+        if motion.kind == "potential_field":
+            for kind_of in motion.baselines:
+                planned = plan_baseline(cfg, motion.name, kind_of, trajectory, arm)
+                if planned is not None:
+                    plans.append((f"{motion.name}_{kind_of}", planned.source, planned, (kind_of, motion.name)))
+    misses: dict[str, np.ndarray] = {}
+    for name, kind, trajectory, baseline in plans:
         rollouts = monte_carlo(arm, trajectory, np.asarray(cfg.noise.variance), cfg.simulation.trials,
                                seed=cfg.noise.seed, period=cfg.noise.period,
-                               integrator=cfg.simulation.integrator, progress=progress, label=motion.name)
+                               integrator=cfg.simulation.integrator, progress=progress, label=name)
         summary = hitting_summary(arm, rollouts, target, radius)
-        motions[motion.name] = {"kind": motion.kind, "status": trajectory.status, **summary.to_dict(),
-                                "peak_torque_Nm": float(np.abs(trajectory.tau).max())}
-        trajectories[motion.name] = trajectory
-        rollouts_by_motion[motion.name] = rollouts
+        entry = {"kind": kind, "status": trajectory.status, **summary.to_dict(),
+                 "peak_torque_Nm": float(np.abs(trajectory.tau).max())}
+        if baseline is not None:
+            baseline_kind, matched = baseline
+            difference, low, high = paired_difference(misses[matched], summary.miss, radius)
+            entry.update({"baseline": baseline_kind, "matched_to": matched,
+                          "difference_from_matched": difference, "difference_ci95": [low, high]})
+        motions[name] = entry
+        misses[name] = summary.miss
+        trajectories[name] = trajectory
+        rollouts_by_motion[name] = rollouts
         for field in ("t", "q", "tau", "p"):
-            arrays[f"{motion.name}.{field}"] = getattr(trajectory, field)
-        arrays[f"{motion.name}.miss_distance"] = summary.miss
+            arrays[f"{name}.{field}"] = getattr(trajectory, field)
+        arrays[f"{name}.miss_distance"] = summary.miss
     results = {
         "name": cfg.name,
         "config_sha256": cfg.digest(),
@@ -384,27 +436,48 @@ def _write_views(cfg: ExperimentConfig, arm: Arm, trajectories: Mapping[str, Tra
         write_atomic(out / "scene.html", scene.static_html())
 
 
+def _seconds(value: float | None) -> str:
+    return "-" if value is None else f"{value:.3f}"
+
+
 def format_results(results: Mapping[str, Any]) -> str:
-    """A plain-text summary table of a run's results, with reference numbers if any."""
+    """A plain-text summary table of a run's results, with reference numbers if any.
+
+    Baselines follow the motion they are matched to, indented, with the difference of batting
+    averages (planned minus baseline, paired over the same trials) and its 95 % interval.
+    """
     reference = (results.get("reference") or {}).get("batting_average") or {}
     lines = [f"{results['name']}: {results['robot']['name']} (n = {results['robot']['n']}), "
              f"{results['trials']} trials, noise variance {results['noise']['variance_N2m2']} N^2m^2 "
              f"every {1e3 * results['noise']['period_s']:g} ms, hit within {results['hit_radius_mm']:g} mm",
              "",
-             f"{'motion':16}{'status':>12}{'hit t [s]':>10}{'stop [s]':>9}{'angle [deg]':>12}"
-             f"{'batting average (95 % CI)':>30}{'paper':>8}"]
+             f"{'motion':24}{'status':>12}{'hit t [s]':>10}{'stop [s]':>9}{'angle [deg]':>12}{'cloud [deg]':>12}"
+             f"{'normal std [mm]':>16}{'batting average (95 % CI)':>30}{'planned minus':>22}{'paper':>7}"]
+    labels = {"k_s_zero": "  k_s = 0", "time_matched": "  line, same t_h"}
     for name, m in results["motions"].items():
         lo, hi = m["batting_average_ci95"]
         ref = reference.get(name)
         average = f"{100 * m['batting_average']:.1f} % ({100 * lo:.1f}-{100 * hi:.1f})"
         paper = f"{100 * ref:.0f} %" if ref is not None else ""
+        label = labels.get(m.get("baseline", ""), name) if "baseline" in m else name
+        if "difference_from_matched" in m:
+            d, (dlo, dhi) = m["difference_from_matched"], m["difference_ci95"]
+            versus = f"{100 * d:+.1f} ({100 * dlo:+.1f}, {100 * dhi:+.1f})"
+        else:
+            versus = ""
+        normal = "/".join(f"{s:.1f}" for s in m.get("normal_std_mm", [])) or "-"
+        cloud = m.get("cloud_angle_to_tangent_deg")
+        cloud_text = "-" if cloud is None or cloud != cloud else f"{cloud:.1f}"
         lines.append(
-            f"{name:16}{m['status']:>12}{m['hit_time_s']:10.3f}{m['stop_time_s']:9.3f}"
-            f"{m['mean_tangent_angle_deg']:12.1f}{average:>30}{paper:>8}"
+            f"{label:24}{m['status']:>12}{_seconds(m['hit_time_s']):>10}{m['stop_time_s']:9.3f}"
+            f"{m['mean_tangent_angle_deg']:12.1f}{cloud_text:>12}{normal:>16}{average:>30}{versus:>22}{paper:>7}"
         )
     source = (results.get("reference") or {}).get("source")
     if source:
         lines.append(f"\npaper: {source}")
+    if any("baseline" in m for m in results["motions"].values()):
+        lines.append("k_s = 0: the same planner without the singular-direction force; line, same t_h: the straight "
+                     "line through the ball retimed to pass it at the planned hit time (same start, ball and noise)")
     return "\n".join(lines)
 
 

@@ -61,7 +61,7 @@ _REQUIRED = object()
 class Key:
     """One config key: its type, default (``_REQUIRED`` if none) and an extra check."""
 
-    kind: str  # "str", "int", "float", "bool", "vector", "floats", "table"
+    kind: str  # "str", "int", "float", "bool", "vector", "floats", "table", "strings"
     default: Any = _REQUIRED
     check: Callable[[Any], str | None] | None = None  # returns an error message or None
     doc: str = ""
@@ -77,6 +77,15 @@ def _non_negative(x: float) -> str | None:
 
 def _choice(*allowed: str) -> Callable[[Any], str | None]:
     return lambda x: None if x in allowed else f"must be one of {list(allowed)}"
+
+
+#: The baselines a potential-field motion can be compared with (``[motions.NAME] baselines``).
+BASELINES = ("k_s_zero", "time_matched")
+
+
+def _subset(*allowed: str) -> Callable[[Any], str | None]:
+    return lambda x: None if set(x) <= set(allowed) and len(set(x)) == len(x) else \
+        f"must be distinct names from {list(allowed)}"
 
 
 def _axes(x: str) -> str | None:
@@ -123,6 +132,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "block_normalized": Key("bool", False, doc="u_N1 from the block-normalised N"),
         "direction": Key("str", "N", _choice("N", "gramian", "propagated"), "source of the f_s direction"),
         "gramian_horizon": Key("float", 0.1, _positive, "horizon of the Gramian direction [s]"),
+        "baselines": Key("strings", ["k_s_zero", "time_matched"], _subset(*BASELINES),
+                         "fair comparisons run beside this motion: the same planner with k_s = 0, and the "
+                         "straight line through the ball retimed to pass it at this motion's hit time"),
         # straight_line
         "end": Key("vector", None, doc="end of the line [m]; default: the target"),
         "end_offset": Key("vector", None, doc="end = start + this [m]"),
@@ -197,6 +209,7 @@ class MotionConfig:
     block_normalized: bool
     direction: str
     gramian_horizon: float
+    baselines: tuple[str, ...]
     end: tuple[float, ...] | None
     end_offset: tuple[float, ...] | None
     duration: float
@@ -302,6 +315,10 @@ def _coerce(value: Any, key: Key, where: str) -> Any:
     elif kind == "table":
         if not isinstance(value, dict):
             raise ConfigTypeError(f"{where} should be a table, got {value!r}")
+    elif kind == "strings":
+        if not isinstance(value, list) or not all(isinstance(x, str) for x in value):
+            raise ConfigTypeError(f"{where} should be a list of names, got {value!r}")
+        value = list(value)
     if key.check is not None:
         problem = key.check(value)
         if problem:
@@ -399,7 +416,7 @@ def from_dict(data: Mapping[str, Any], path: Path | None = None) -> ExperimentCo
         task=TaskConfig(tup(task["start"]), tup(task["start_offset"]), tup(task["target"]),
                         tup(task["target_offset"]), task["ball_diameter"], task["bat_diameter"]),
         motions=tuple(
-            MotionConfig(name=name, **{k: (tup(v) if k in ("end", "end_offset") else v)
+            MotionConfig(name=name, **{k: (tup(v) if k in ("end", "end_offset", "baselines") else v)
                                        for k, v in motion.items()})
             for name, motion in raw["motions"].items()
         ),

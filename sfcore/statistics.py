@@ -156,19 +156,25 @@ class HittingSummary:
     """What a Monte Carlo run of one hitting motion measured.
 
     Attributes:
-        hit_time: Nominal hit time [s]: the planner's, or the time of closest approach.
+        hit_time: Nominal hit time [s]: the planner's, or for a line the time of closest approach
+            if it passes within the radius; None for a nominal motion that does not hit.
         stop_time: Duration of the nominal motion [s].
         nominal_miss: Closest approach of the nominal end point to the ball [m].
         mean_angle: Mean angle between the error direction the motion was planned with
             (``u_N1``, or the Gramian's for a ``direction="gramian"`` plan) and the path tangent
-            up to ``hit_time`` [deg].
+            up to ``hit_time`` (or the closest approach) [deg].
         max_angle: Largest such angle [deg].
         miss: Closest approach of each trial, shape ``(trials,)`` [m] (up to its divergence).
         radius: Hit radius [m].
         diverged: Number of trials that diverged (see :attr:`sfcore.Rollouts.diverged`).
+        cloud_angle: Angle between the principal axis of the Monte Carlo error cloud and the
+            path tangent at the hit (or the closest approach) [deg]: near 0 when the error runs
+            along the path.
+        normal_std: Standard deviations of the error in the plane (3-D) or line (2-D) normal
+            to the path there, largest first, ``m - 1`` values [m]: what decides a hit.
     """
 
-    hit_time: float
+    hit_time: float | None
     stop_time: float
     nominal_miss: float
     mean_angle: float
@@ -176,6 +182,8 @@ class HittingSummary:
     miss: np.ndarray
     radius: float
     diverged: int = 0
+    cloud_angle: float = float("nan")
+    normal_std: tuple[float, ...] = ()
 
     def hit_rate(self, trials: int | None = None) -> HitRate:
         """Batting average over the first ``trials`` trials (default: all)."""
@@ -193,6 +201,8 @@ class HittingSummary:
             "miss_median_mm": 1e3 * float(np.median(self.miss)),
             "miss_p95_mm": 1e3 * float(np.percentile(self.miss, 95)),
             "diverged_trials": self.diverged,
+            "cloud_angle_to_tangent_deg": self.cloud_angle,
+            "normal_std_mm": [1e3 * s for s in self.normal_std],
         }
 
 
@@ -209,9 +219,66 @@ def hitting_summary(arm: Arm, rollouts: Rollouts, target: object, radius: float)
     target = np.asarray(target, dtype=float)
     nominal_dist = np.linalg.norm(trajectory.p - target, axis=1)
     closest = int(np.argmin(nominal_dist))
-    hit_time = trajectory.hit_time if trajectory.hit_time is not None else float(trajectory.t[closest])
+    # A hit time only for a nominal motion that hits: the planner's, or, for a motion without a
+    # planner's hit (a line), the time of closest approach if it passes within the radius.
+    if trajectory.hit_time is not None:
+        hit_time: float | None = trajectory.hit_time
+    elif trajectory.source == "potential_field" or nominal_dist[closest] >= radius:
+        hit_time = None
+    else:
+        hit_time = float(trajectory.t[closest])
     direction, horizon = planned_direction(trajectory)
-    mean_angle, max_angle = mean_tangent_angle(arm, trajectory, until=hit_time, direction=direction,
+    until = hit_time if hit_time is not None else float(trajectory.t[closest])
+    mean_angle, max_angle = mean_tangent_angle(arm, trajectory, until=until, direction=direction,
                                                gramian_horizon=horizon)
+    at = closest if hit_time is None else int(trajectory.index_at(hit_time)[0])
+    cloud_angle, normal_std = _cloud_at(rollouts, at)
     return HittingSummary(hit_time, trajectory.duration, float(nominal_dist[closest]), mean_angle,
-                          max_angle, rollouts.miss_distance(target), float(radius), rollouts.diverged_count)
+                          max_angle, rollouts.miss_distance(target), float(radius), rollouts.diverged_count,
+                          cloud_angle, normal_std)
+
+
+def _cloud_at(rollouts: Rollouts, k: int) -> tuple[float, tuple[float, ...]]:
+    """Principal-axis angle to the tangent [deg] and normal standard deviations [m] of the error
+    cloud at sample ``k`` (trials that diverged before it left out).
+    """
+    errors = rollouts.p[:, k].astype(float) - rollouts.nominal.p[k]
+    errors = errors[np.all(np.isfinite(errors), axis=1)]
+    tangent = rollouts.nominal.p_dot[k]
+    speed = float(np.linalg.norm(tangent))
+    if errors.shape[0] < 3 or speed < 1e-9:
+        return float("nan"), ()
+    tangent = tangent / speed
+    cov = np.cov(errors.T)
+    axis = np.linalg.eigh(cov)[1][:, -1]
+    angle = float(np.degrees(np.arccos(min(1.0, abs(float(axis @ tangent))))))
+    basis = np.linalg.svd(np.eye(tangent.size) - np.outer(tangent, tangent))[0][:, : tangent.size - 1]
+    normal = np.sqrt(np.maximum(np.linalg.eigvalsh(basis.T @ cov @ basis), 0.0))[::-1]
+    return angle, tuple(float(s) for s in normal)
+
+
+def paired_difference(miss_a: np.ndarray, miss_b: np.ndarray, radius: float,
+                      z: float = 1.959963984540054) -> tuple[float, float, float]:
+    """Batting average of A minus that of B, trial by trial on common random numbers.
+
+    With ``b`` the trials A hits and B misses and ``c`` the reverse, the difference is
+    ``(b - c) / N``; its 95 % interval is the Wald interval of paired proportions,
+    ``± z sqrt(b + c - (b - c)^2 / N) / N`` (clipped to [-1, 1]).
+
+    Args:
+        miss_a: Closest approach of each trial under motion A, shape ``(N,)`` [m].
+        miss_b: The same trials (the same noise) under motion B, shape ``(N,)`` [m].
+        radius: Hit radius [m].
+        z: Normal quantile of the interval (1.96: 95 %).
+
+    Returns:
+        ``(difference, low, high)``, fractions.
+    """
+    hit_a, hit_b = np.asarray(miss_a) < radius, np.asarray(miss_b) < radius
+    if hit_a.shape != hit_b.shape or hit_a.size == 0:
+        raise InvalidInputError(f"paired runs need the same trials, got {hit_a.shape} and {hit_b.shape}")
+    trials = hit_a.size
+    only_a, only_b = int(np.sum(hit_a & ~hit_b)), int(np.sum(~hit_a & hit_b))
+    difference = (only_a - only_b) / trials
+    half = z * np.sqrt(max(only_a + only_b - (only_a - only_b) ** 2 / trials, 0.0)) / trials
+    return difference, max(-1.0, difference - half), min(1.0, difference + half)

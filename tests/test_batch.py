@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import sfcore
 from sfcore.batch import load_results, run_case, run_experiment, sweep
 from sfcore.cli import main
 from sfcore.config import ConfigError, load_config
@@ -117,3 +118,36 @@ def test_cli_run_validate_show_sweep(tmp_path, capsys):
     assert main(["sweep", str(CONFIGS / "sweep_gains.toml"), "--set", "k_s"]) == 1
     assert "KEY=V1,V2" in capsys.readouterr().err
     assert main(["show", str(tmp_path)]) == 1
+
+
+def test_every_planned_motion_gets_its_fair_baselines(tmp_path):
+    from sfcore.batch import run_experiment
+    from sfcore.config import load_config
+
+    cfg = load_config(CONFIGS / "paper_hitting.toml").with_overrides({"simulation.trials": 200})
+    results = run_experiment(cfg, tmp_path / "r", progress=False)
+    motions = results["motions"]
+    assert list(motions) == ["planned", "planned_k_s_zero", "planned_time_matched", "straight_line"]
+    matched = motions["planned_time_matched"]
+    assert matched["baseline"] == "time_matched" and matched["matched_to"] == "planned"
+    # the retimed line passes the ball at the planned hit time, within one control period
+    assert abs(matched["hit_time_s"] - motions["planned"]["hit_time_s"]) <= cfg.simulation.dt
+    assert motions["planned_k_s_zero"]["baseline"] == "k_s_zero"
+    d = matched["difference_from_matched"]
+    assert matched["difference_ci95"][0] <= d <= matched["difference_ci95"][1]
+    assert d == pytest.approx(motions["planned"]["batting_average"] - matched["batting_average"])
+    for m in motions.values():
+        assert 0 <= m["cloud_angle_to_tangent_deg"] <= 90 and len(m["normal_std_mm"]) == 1
+    assert "straight_line" not in {m.get("baseline") for m in motions.values()}  # the paper's line is the config's
+
+
+def test_retimed_line_passes_the_ball_when_asked(sr402dd):
+    from sfcore.planning import retimed_line
+
+    for pass_time in (0.1, 0.149, 0.2371):
+        line = retimed_line(sr402dd, [0.22, 0.0], [0.30, 0.20], pass_time, stretch=1.125)
+        closest = np.argmin(np.linalg.norm(line.p - [0.30, 0.20], axis=1))
+        assert abs(line.t[closest] - pass_time) <= line.dt
+        assert np.linalg.norm(line.p[closest] - [0.30, 0.20]) < 2e-3
+    with pytest.raises(sfcore.InvalidInputError, match="stretch"):
+        retimed_line(sr402dd, [0.22, 0.0], [0.30, 0.20], 0.1, stretch=0.9)

@@ -1,7 +1,7 @@
 """Planners: each turns a task into a :class:`sfcore.Trajectory`."""
 
 from .potential_field import TABLE_I, Gains, PlannerGains, plan_hitting, require_ok, virtual_force
-from .straight_line import minimum_jerk, straight_line
+from .straight_line import minimum_jerk, retimed_line, straight_line
 
 __all__ = ["TABLE_I", "Gains", "PlannerGains", "minimum_jerk", "plan_hitting", "require_ok",
-           "straight_line", "virtual_force"]
+           "retimed_line", "straight_line", "virtual_force"]

@@ -184,3 +184,50 @@ def _integrate_redundant(arm, q_guess, t, p_des, pd_des, pdd_des, q, v, a, k_pos
             f"sample {worst} (t = {t[worst]:.4f} s, p = {p_des[worst]}); the path may leave the "
             "workspace or pass a singularity"
         )
+
+
+def retimed_line(
+    arm: Arm,
+    p0: object,
+    ball: object,
+    pass_time: float,
+    stretch: float = 1.5,
+    dt: float = 1e-3,
+    q_init: object = None,
+) -> Trajectory:
+    """The minimum-jerk straight line from ``p0`` through ``ball``, timed to pass it at ``pass_time``.
+
+    The line ends at ``p0 + stretch (ball - p0)`` (the ball at the fraction ``1 / stretch`` of
+    the way), and its duration is chosen so that ``s(t_b / t_f) = 1 / stretch`` at
+    ``t_b = pass_time``, rounded to a whole number of control periods: the line passes the ball
+    within one control period of ``pass_time``. It is the fair straight-line baseline of a
+    planned hit: same start, same ball, same moment.
+
+    Args:
+        arm: The arm.
+        p0: Start point, shape ``(m,)`` [m].
+        ball: The ball centre the line passes through, shape ``(m,)`` [m].
+        pass_time: When the line should pass the ball [s].
+        stretch: How far past the ball the line goes, as a multiple of ``|ball - p0|`` (> 1).
+        dt: Control period [s].
+        q_init: Guess of the start posture (selects the posture branch).
+
+    Raises:
+        InvalidInputError: ``stretch <= 1`` or ``pass_time`` not positive.
+        UnreachableError: The line leaves the workspace.
+    """
+    from scipy.optimize import brentq
+
+    p0 = as_vector(p0, "p0", arm.m)
+    ball = as_vector(ball, "ball", arm.m)
+    pass_time = real_number(pass_time, "pass_time", positive=True)
+    stretch = real_number(stretch, "stretch", positive=True)
+    dt = real_number(dt, "dt", positive=True)
+    if stretch <= 1.0:
+        raise InvalidInputError(f"stretch should be > 1 (the line goes past the ball), got {stretch}")
+    fraction = 1.0 / stretch
+    tau = brentq(lambda x: 10 * x**3 - 15 * x**4 + 6 * x**5 - fraction, 0.0, 1.0, xtol=1e-14)
+    steps = max(1, int(round(pass_time / tau / dt)))
+    line = straight_line(arm, p0, p0 + stretch * (ball - p0), steps * dt, dt=dt, q_init=q_init)
+    params = dict(line.params, matched_pass_time=pass_time, ball=ball.tolist(), stretch=stretch)
+    return line.replace(params=params)
