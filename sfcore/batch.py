@@ -46,6 +46,7 @@ from .exceptions import IKConvergenceError, OutputFolderError, ResourceError, Sf
 from .ik import solve_ik
 from .model import Arm
 from .planning import Gains, PlannerGains, plan_hitting, retimed_line, straight_line
+from .planning.aligned import plan_aligned_hit
 from .simulation import monte_carlo
 from .statistics import hitting_summary, paired_difference
 from .trajectory import Trajectory
@@ -77,6 +78,8 @@ RESULTS_SCHEMA: dict[str, str] = {
     "motions.NAME.cloud_angle_to_tangent_deg": "angle of the Monte Carlo error cloud's principal axis to the path "
                                                "tangent at the hit (or the closest approach) [deg]",
     "motions.NAME.normal_std_mm": "standard deviations of the error normal to the path there (m - 1 values) [mm]",
+    "motions.NAME.cloud_mean_angle_to_tangent_deg": "mean before the hit of the angle between the Monte Carlo "
+                                                    "error cloud's principal axis and the tangent [deg]",
     "motions.NAME.peak_torque_Nm": "largest nominal joint torque [N m]",
     "reference": "published numbers to compare with (from the config's [reference])",
 }
@@ -202,6 +205,9 @@ def plan_motion(cfg: ExperimentConfig, motion_name: str, arm: Arm) -> Trajectory
                             stop_speed=motion.stop_speed, dt=dt, time_limit=motion.time_limit,
                             block_normalized=motion.block_normalized, direction=motion.direction,
                             gramian_horizon=motion.gramian_horizon, noise_var=np.asarray(cfg.noise.variance))
+    if motion.kind == "aligned":
+        return plan_aligned_hit(arm, target, aligned_hit_time(cfg, motion.name, arm), q0=q0, speed=motion.speed,
+                                noise_var=np.asarray(cfg.noise.variance), dt=dt)
     if motion.end is not None:
         end = np.asarray(motion.end)
     elif motion.end_offset is not None:
@@ -209,6 +215,21 @@ def plan_motion(cfg: ExperimentConfig, motion_name: str, arm: Arm) -> Trajectory
     else:
         end = target
     return straight_line(arm, start, end, motion.duration, dt=dt, q_init=q0)
+
+
+def aligned_hit_time(cfg: ExperimentConfig, motion_name: str, arm: Arm) -> float:
+    """An aligned motion's hit time: its own, else the first potential-field motion's (so that
+    the two are compared at the same moment), else 0.3 s.
+    """
+    motion = next(m for m in cfg.motions if m.name == motion_name)
+    if motion.hit_time is not None:
+        return motion.hit_time
+    for other in cfg.motions:
+        if other.kind == "potential_field":
+            planned = plan_motion(cfg, other.name, arm)
+            if planned.hit_time is not None:
+                return planned.hit_time
+    return 0.3
 
 
 def plan_baseline(cfg: ExperimentConfig, motion_name: str, baseline: str, planned: Trajectory,
@@ -270,8 +291,10 @@ def run_experiment(cfg: ExperimentConfig, out_dir: str | Path | None = None, pro
     for motion in cfg.motions:
         trajectory = plan_motion(cfg, motion.name, arm)
         plans.append((motion.name, motion.kind, trajectory, None))
-        if motion.kind == "potential_field":
+        if motion.kind in ("potential_field", "aligned"):
             for kind_of in motion.baselines:
+                if motion.kind == "aligned" and kind_of == "k_s_zero":
+                    continue  # no singular-direction force to switch off
                 planned = plan_baseline(cfg, motion.name, kind_of, trajectory, arm)
                 if planned is not None:
                     plans.append((f"{motion.name}_{kind_of}", planned.source, planned, (kind_of, motion.name)))
@@ -329,7 +352,8 @@ def memory_estimate(cfg: ExperimentConfig, m: int, n: int) -> int:
     """
     from .simulation import NOISE_CHUNK_BYTES
 
-    seconds = max(mo.time_limit if mo.kind == "potential_field" else mo.duration for mo in cfg.motions)
+    seconds = max(mo.time_limit if mo.kind == "potential_field" else
+                  1.25 * (mo.hit_time or 2.0) if mo.kind == "aligned" else mo.duration for mo in cfg.motions)
     samples = int(round(seconds / cfg.simulation.dt)) + 1
     trials = cfg.simulation.trials
     noise = min(NOISE_CHUNK_BYTES, 8 * max(1000, trials) * samples * n) if trials else 0
@@ -451,7 +475,8 @@ def format_results(results: Mapping[str, Any]) -> str:
              f"{results['trials']} trials, noise variance {results['noise']['variance_N2m2']} N^2m^2 "
              f"every {1e3 * results['noise']['period_s']:g} ms, hit within {results['hit_radius_mm']:g} mm",
              "",
-             f"{'motion':24}{'status':>12}{'hit t [s]':>10}{'stop [s]':>9}{'angle [deg]':>12}{'cloud [deg]':>12}"
+             f"{'motion':24}{'status':>12}{'hit t [s]':>10}{'stop [s]':>9}{'angle [deg]':>12}{'cloud mean':>11}"
+             f"{'at hit':>7}"
              f"{'normal std [mm]':>16}{'batting average (95 % CI)':>30}{'planned minus':>22}{'paper':>7}"]
     labels = {"k_s_zero": "  k_s = 0", "time_matched": "  line, same t_h"}
     for name, m in results["motions"].items():
@@ -466,11 +491,12 @@ def format_results(results: Mapping[str, Any]) -> str:
         else:
             versus = ""
         normal = "/".join(f"{s:.1f}" for s in m.get("normal_std_mm", [])) or "-"
-        cloud = m.get("cloud_angle_to_tangent_deg")
-        cloud_text = "-" if cloud is None or cloud != cloud else f"{cloud:.1f}"
+        def degrees(value: float | None) -> str:
+            return "-" if value is None or value != value else f"{value:.1f}"
         lines.append(
             f"{label:24}{m['status']:>12}{_seconds(m['hit_time_s']):>10}{m['stop_time_s']:9.3f}"
-            f"{m['mean_tangent_angle_deg']:12.1f}{cloud_text:>12}{normal:>16}{average:>30}{versus:>22}{paper:>7}"
+            f"{m['mean_tangent_angle_deg']:12.1f}{degrees(m.get('cloud_mean_angle_to_tangent_deg')):>11}"
+            f"{degrees(m.get('cloud_angle_to_tangent_deg')):>7}{normal:>16}{average:>30}{versus:>22}{paper:>7}"
         )
     source = (results.get("reference") or {}).get("source")
     if source:

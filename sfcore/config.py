@@ -119,7 +119,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "bat_diameter": Key("float", 0.006, _non_negative, "D_b [m]; hit radius (D_t + D_b) / 2"),
     },
     "motion": {
-        "kind": Key("str", _REQUIRED, _choice("potential_field", "straight_line"), "the planner"),
+        "kind": Key("str", _REQUIRED, _choice("potential_field", "straight_line", "aligned"), "the planner"),
         # potential_field
         "k_s": Key("float", 35.0, _non_negative, "eq. (15) gain before the hit [N/m]"),
         "k_h": Key("float", 75.0, _non_negative, "eq. (16) attraction before the hit [N]"),
@@ -135,6 +135,11 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "baselines": Key("strings", ["k_s_zero", "time_matched"], _subset(*BASELINES),
                          "fair comparisons run beside this motion: the same planner with k_s = 0, and the "
                          "straight line through the ball retimed to pass it at this motion's hit time"),
+        # aligned (beyond the paper: sfcore.planning.aligned)
+        "hit_time": Key("float", None, _positive, "aligned: when to pass the ball [s]; default: the first "
+                        "potential_field motion's hit time, else 0.3 s"),
+        "speed": Key("float", None, _positive, "aligned: end-point speed at the ball [m/s]; default: the "
+                     "approach's mean speed"),
         # straight_line
         "end": Key("vector", None, doc="end of the line [m]; default: the target"),
         "end_offset": Key("vector", None, doc="end = start + this [m]"),
@@ -210,6 +215,8 @@ class MotionConfig:
     direction: str
     gramian_horizon: float
     baselines: tuple[str, ...]
+    hit_time: float | None
+    speed: float | None
     end: tuple[float, ...] | None
     end_offset: tuple[float, ...] | None
     duration: float

@@ -172,6 +172,9 @@ class HittingSummary:
             along the path.
         normal_std: Standard deviations of the error in the plane (3-D) or line (2-D) normal
             to the path there, largest first, ``m - 1`` values [m]: what decides a hit.
+        cloud_mean_angle: Mean over the motion before the hit of the angle between the
+            Monte Carlo error cloud's principal axis (the physical error direction, measured)
+            and the tangent [deg].
     """
 
     hit_time: float | None
@@ -184,6 +187,7 @@ class HittingSummary:
     diverged: int = 0
     cloud_angle: float = float("nan")
     normal_std: tuple[float, ...] = ()
+    cloud_mean_angle: float = float("nan")
 
     def hit_rate(self, trials: int | None = None) -> HitRate:
         """Batting average over the first ``trials`` trials (default: all)."""
@@ -203,6 +207,7 @@ class HittingSummary:
             "diverged_trials": self.diverged,
             "cloud_angle_to_tangent_deg": self.cloud_angle,
             "normal_std_mm": [1e3 * s for s in self.normal_std],
+            "cloud_mean_angle_to_tangent_deg": self.cloud_mean_angle,
         }
 
 
@@ -233,9 +238,13 @@ def hitting_summary(arm: Arm, rollouts: Rollouts, target: object, radius: float)
                                                gramian_horizon=horizon)
     at = closest if hit_time is None else int(trajectory.index_at(hit_time)[0])
     cloud_angle, normal_std = _cloud_at(rollouts, at)
+    samples = np.unique(np.linspace(1, at, min(at, 60)).astype(int)) if at >= 1 else np.array([], dtype=int)
+    moving = [k for k in samples if np.linalg.norm(trajectory.p_dot[k]) > 1e-3]
+    angles = [_cloud_at(rollouts, int(k))[0] for k in moving]
+    cloud_mean = float(np.nanmean(angles)) if angles and not np.all(np.isnan(angles)) else float("nan")
     return HittingSummary(hit_time, trajectory.duration, float(nominal_dist[closest]), mean_angle,
                           max_angle, rollouts.miss_distance(target), float(radius), rollouts.diverged_count,
-                          cloud_angle, normal_std)
+                          cloud_angle, normal_std, cloud_mean)
 
 
 def _cloud_at(rollouts: Rollouts, k: int) -> tuple[float, tuple[float, ...]]:

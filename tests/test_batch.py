@@ -127,7 +127,8 @@ def test_every_planned_motion_gets_its_fair_baselines(tmp_path):
     cfg = load_config(CONFIGS / "paper_hitting.toml").with_overrides({"simulation.trials": 200})
     results = run_experiment(cfg, tmp_path / "r", progress=False)
     motions = results["motions"]
-    assert list(motions) == ["planned", "planned_k_s_zero", "planned_time_matched", "straight_line"]
+    assert list(motions) == ["planned", "planned_k_s_zero", "planned_time_matched", "aligned",
+                             "aligned_time_matched", "straight_line"]
     matched = motions["planned_time_matched"]
     assert matched["baseline"] == "time_matched" and matched["matched_to"] == "planned"
     # the retimed line passes the ball at the planned hit time, within one control period
@@ -138,6 +139,7 @@ def test_every_planned_motion_gets_its_fair_baselines(tmp_path):
     assert d == pytest.approx(motions["planned"]["batting_average"] - matched["batting_average"])
     for m in motions.values():
         assert 0 <= m["cloud_angle_to_tangent_deg"] <= 90 and len(m["normal_std_mm"]) == 1
+        assert 0 <= m["cloud_mean_angle_to_tangent_deg"] <= 90
     assert "straight_line" not in {m.get("baseline") for m in motions.values()}  # the paper's line is the config's
 
 

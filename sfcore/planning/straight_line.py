@@ -104,7 +104,29 @@ def straight_line(
     pd_des = ds[:, None] * delta
     pdd_des = dds[:, None] * delta
     q_guess = arm.q_home if q_init is None else arm.check_q(q_init, "q_init")
+    t, q, v, a, tau, p, p_dot = follow_path(arm, t_fine, p_des, pd_des, pdd_des, q_guess, torque_at,
+                                            posture_gain, tracking_gains, ik_tol)
+    return Trajectory(
+        t=t, q=q, v=v, a=a, tau=tau, p=p, p_dot=p_dot, dt=dt, source="straight_line",
+        target=pf,
+        params={"p0": p0.tolist(), "pf": pf.tolist(), "duration": duration, "torque_at": torque_at},
+    )
 
+
+def follow_path(arm: Arm, t_fine: np.ndarray, p_des: np.ndarray, pd_des: np.ndarray, pdd_des: np.ndarray,
+                q_guess: np.ndarray, torque_at: str = "sample", posture_gain: float = 10.0,
+                tracking_gains: tuple[float, float] = (400.0, 40.0), ik_tol: float = 1e-12,
+                ) -> tuple[np.ndarray, ...]:
+    """Joint motion and feed-forward torque that make the end point follow a task-space path.
+
+    The path is sampled every half control period (``t_fine``, the samples are the even points,
+    the midpoints the odd ones); see :func:`straight_line` for the non-redundant (exact inverse
+    kinematics) and redundant (resolved acceleration with a null-space posture task) cases and
+    for ``torque_at``.
+
+    Returns:
+        ``t (T,), q, v, a, tau (T, n), p, p_dot (T, m)`` at the control period.
+    """
     points = t_fine.shape[0]
     q = np.empty((points, arm.n))
     v = np.empty((points, arm.n))
@@ -134,11 +156,7 @@ def straight_line(
     q, v, a, t = q[::2], v[::2], a[::2], t_fine[::2]
     p = arm.position_batch(q)
     p_dot = np.einsum("kmn,kn->km", arm.jacobian_batch(q), v)
-    return Trajectory(
-        t=t, q=q, v=v, a=a, tau=tau, p=p, p_dot=p_dot, dt=dt, source="straight_line",
-        target=pf,
-        params={"p0": p0.tolist(), "pf": pf.tolist(), "duration": duration, "torque_at": torque_at},
-    )
+    return t, q, v, a, tau, p, p_dot
 
 
 def _redundant_acceleration(arm, q_k, v_k, q_rest, p_d, pd_d, pdd_d, k_post, kp, kd):

@@ -1,0 +1,160 @@
+r"""A hit whose predicted error runs along the path at the ball: beyond the paper.
+
+Table I's potential field bends the path with a force along ``u_N1``; on arms other than the
+SR-402DD its gains do not transfer and, under gravity, ``u_N1`` is not where the error goes (the
+README's fair-comparison tables). This planner asks for the effect directly. The end point
+follows a task-space path that leaves ``p_0`` at rest, passes the ball at ``t_h`` with speed
+``v_h`` along a unit direction ``d`` and brakes along ``d`` after it (two quintic segments,
+zero acceleration at the joins). ``d`` is then chosen as the fixed point of
+
+.. math:: d \leftarrow \text{principal axis of } \Sigma_p(t_h; d),
+
+the end-point error covariance that :func:`sfcore.prediction.propagate_covariance` predicts
+at the hit for the motion that arrives along ``d``: when it converges, the physical error
+direction at the hit is the tangent, whatever the arm. Only the direction of the error matters,
+so the noise variance enters through its ratios between joints.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..exceptions import InvalidInputError, UnreachableError
+from ..ik import solve_ik
+from ..inputs import as_vector, per_joint, positive_int, real_number
+from ..model import Arm
+from ..prediction import propagate_covariance
+from ..trajectory import Trajectory
+from .straight_line import follow_path
+
+
+def _quintic(p0: np.ndarray, v0: np.ndarray, p1: np.ndarray, v1: np.ndarray, duration: float,
+             t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Quintic from (p0, v0, 0) to (p1, v1, 0) over ``duration``, evaluated at ``t`` (from 0)."""
+    tau = (t / duration)[:, None]
+    h = duration
+    # Hermite basis of the quintic with zero end accelerations
+    h00 = 1 - 10 * tau**3 + 15 * tau**4 - 6 * tau**5
+    h10 = tau - 6 * tau**3 + 8 * tau**4 - 3 * tau**5
+    h01 = 10 * tau**3 - 15 * tau**4 + 6 * tau**5
+    h11 = -4 * tau**3 + 7 * tau**4 - 3 * tau**5
+    d00 = (-30 * tau**2 + 60 * tau**3 - 30 * tau**4) / h
+    d10 = (1 - 18 * tau**2 + 32 * tau**3 - 15 * tau**4) / h
+    d01 = -d00
+    d11 = (-12 * tau**2 + 28 * tau**3 - 15 * tau**4) / h
+    a00 = (-60 * tau + 180 * tau**2 - 120 * tau**3) / h**2
+    a10 = (-36 * tau + 96 * tau**2 - 60 * tau**3) / h**2
+    a01 = -a00
+    a11 = (-24 * tau + 84 * tau**2 - 60 * tau**3) / h**2
+    p = h00 * p0 + h10 * h * v0 + h01 * p1 + h11 * h * v1
+    v = d00 * p0 + d10 * h * v0 + d01 * p1 + d11 * h * v1
+    a = a00 * p0 + a10 * h * v0 + a01 * p1 + a11 * h * v1
+    return p, v, a
+
+
+def hit_path(p0: np.ndarray, ball: np.ndarray, direction: np.ndarray, speed: float, hit_time: float,
+             brake_time: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The task-space path: rest at ``p0``, ``speed * direction`` at ``ball`` at ``hit_time``,
+    rest again ``brake_time`` later, ``speed * brake_time / 2`` past the ball; sampled every
+    ``dt / 2``. Returns ``t, p, p_dot, p_ddot``.
+    """
+    zero = np.zeros_like(p0)
+    v_hit = speed * direction
+    steps_hit = int(round(hit_time / dt))
+    steps_brake = int(round(brake_time / dt))
+    t1 = np.arange(2 * steps_hit + 1) * (dt / 2)
+    t2 = np.arange(1, 2 * steps_brake + 1) * (dt / 2)
+    p1, v1, a1 = _quintic(p0, zero, ball, v_hit, steps_hit * dt, t1)
+    stop = ball + v_hit * steps_brake * dt / 2
+    p2, v2, a2 = _quintic(ball, v_hit, stop, zero, steps_brake * dt, t2)
+    return (np.concatenate([t1, steps_hit * dt + t2]), np.vstack([p1, p2]), np.vstack([v1, v2]),
+            np.vstack([a1, a2]))
+
+
+def plan_aligned_hit(
+    arm: Arm,
+    target: object,
+    hit_time: float,
+    start: object | None = None,
+    q0: object | None = None,
+    speed: float | None = None,
+    brake_time: float | None = None,
+    noise_var: float | np.ndarray = 1.0,
+    dt: float = 1e-3,
+    iterations: int = 8,
+    tolerance_deg: float = 0.5,
+) -> Trajectory:
+    """Plan a hit that passes ``target`` at ``hit_time`` with the predicted error along the path.
+
+    Args:
+        arm: The arm.
+        target: The ball centre, shape ``(m,)`` [m].
+        hit_time: When the end point passes the ball [s].
+        start: Start point, shape ``(m,)`` [m] (or give ``q0``).
+        q0: Start posture, shape ``(n,)``; default: inverse kinematics of ``start``.
+        speed: End-point speed at the ball [m/s]; default: the mean speed of the approach,
+            ``|target - start| / hit_time``.
+        brake_time: Time to rest after the hit [s]; default ``hit_time / 4``, halved while the
+            follow-through leaves the workspace.
+        noise_var: Torque-noise variance per joint [N^2 m^2]; only its ratios matter.
+        dt: Control period [s].
+        iterations: Most fixed-point iterations of the arrival direction.
+        tolerance_deg: Stop when the direction moves less than this [deg].
+
+    Returns:
+        The trajectory (``source="aligned"``, ``status="ok"``; ``"not_converged"`` when the
+        direction did not settle, ``"torque_limit"`` when a joint needs more torque than its URDF
+        effort limit); ``params`` records the direction, its history and the
+        predicted angle between the error's principal axis and the tangent at the hit.
+    """
+    target = as_vector(target, "target", arm.m)
+    hit_time = real_number(hit_time, "hit_time", positive=True)
+    dt = real_number(dt, "dt", positive=True)
+    iterations = positive_int(iterations, "iterations")
+    variance = per_joint(noise_var, "noise_var", arm.n)
+    if q0 is None:
+        if start is None:
+            raise InvalidInputError("give the start point (start=) or the start posture (q0=)")
+        q_start = solve_ik(arm, as_vector(start, "start", arm.m), arm.q_home, label="the start point")
+    else:
+        q_start = arm.check_q(q0, "q0")
+    p0 = arm.position(q_start)
+    distance = float(np.linalg.norm(target - p0))
+    if distance < 1e-6:
+        raise InvalidInputError("the ball is at the start point: there is no path to plan")
+    speed = distance / hit_time if speed is None else real_number(speed, "speed", positive=True)
+    brake_time = hit_time / 4 if brake_time is None else real_number(brake_time, "brake_time", positive=True)
+    direction = (target - p0) / distance
+    history = [direction.tolist()]
+    hit_index = int(round(hit_time / dt))
+    status, angle, trajectory = "not_converged", float("nan"), None
+    for _ in range(iterations):
+        while True:  # a follow-through that leaves the workspace is shortened
+            t_fine, p, pd, pdd = hit_path(p0, target, direction, speed, hit_time, brake_time, dt)
+            try:
+                t, q, v, a, tau, p_s, p_dot = follow_path(arm, t_fine, p, pd, pdd, q_start)
+                break
+            except UnreachableError:
+                if brake_time < 8 * dt or p[2 * hit_index:].shape[0] == 0:
+                    raise
+                brake_time /= 2
+        trajectory = Trajectory(t=t, q=q, v=v, a=a, tau=tau, p=p_s, p_dot=p_dot, dt=dt, source="aligned",
+                                status="ok", hit_time=hit_index * dt, target=target)
+        covariance = propagate_covariance(arm, trajectory, variance).covariance[hit_index]
+        axis = np.linalg.eigh(covariance)[1][:, -1]
+        axis = axis if axis @ direction >= 0 else -axis
+        angle = float(np.degrees(np.arccos(min(1.0, abs(float(axis @ direction))))))
+        if angle < tolerance_deg:
+            status = "ok"
+            break
+        direction = axis
+        history.append(direction.tolist())
+    assert trajectory is not None
+    limits = np.where(arm.effort_limits > 0, arm.effort_limits, np.inf)
+    torque_ratio = float(np.max(np.abs(trajectory.tau).max(axis=0) / limits))
+    if torque_ratio > 1.0:
+        status = "torque_limit"  # never silent: the plan needs more than the URDF allows
+    params = {"peak_torque_over_limit": torque_ratio, "direction": direction.tolist(),
+              "direction_history": history, "speed": speed, "brake_time": brake_time,
+              "predicted_axis_to_tangent_deg": angle}
+    return trajectory.replace(status=status, params=params)
