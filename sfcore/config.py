@@ -437,7 +437,11 @@ def from_dict(data: Mapping[str, Any], path: Path | None = None) -> ExperimentCo
 
 
 def _jsonable(raw: Mapping[str, Any]) -> dict[str, Any]:
-    return json.loads(json.dumps(raw))
+    try:
+        return json.loads(json.dumps(raw, allow_nan=False))
+    except (TypeError, ValueError) as exc:  # a value TOML cannot hold, from a config built in code
+        raise ConfigTypeError(f"the config holds a value that is not a TOML number, string, list or "
+                              f"table: {exc}") from None
 
 
 def load_config(path: str | Path) -> ExperimentConfig:
