@@ -269,10 +269,28 @@ def _cmd_tune(args: argparse.Namespace) -> None:
 
 
 def _cmd_robots(args: argparse.Namespace) -> None:
-    from .robots import EXAMPLE_ARMS
+    import warnings
+
+    from .model import Arm
+    from .robots import EXAMPLE_ARMS, shipped_urdfs
 
     for arm in EXAMPLE_ARMS.values():
         print(f"{arm.name:16} tip {arm.tip:24} {arm.description}")
+    if not args.all:
+        print("\n(`sfcore robots --all` tries every other URDF of example-robot-data by its file name)")
+        return
+    print("\nother URDF files of example-robot-data, by name:")
+    for name in shipped_urdfs():
+        if name in EXAMPLE_ARMS:
+            continue
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            try:
+                loaded = Arm.from_example(name)
+                verdict = f"serial arm, n = {loaded.n}, tip {loaded.tip}"
+            except SfcoreError as exc:
+                verdict = f"not loadable as is: {type(exc).__name__}: {str(exc).split(';')[0][:90]}"
+        print(f"  {name:32} {verdict}")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -376,6 +394,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, help="override noise.seed")
     p.set_defaults(func=_cmd_tune)
     p = sub.add_parser("robots", help="list the arms loadable by name")
+    p.add_argument("--all", action="store_true", help="also try every other URDF file of example-robot-data")
     p.set_defaults(func=_cmd_robots)
     return parser
 

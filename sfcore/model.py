@@ -195,8 +195,11 @@ class Arm:
     ) -> Arm:
         """Load an arm by name: ``"sr402dd"`` (bundled) or one of example-robot-data's arms.
 
-        ``sfcore.robots.EXAMPLE_ARMS`` lists the names (``ur3``, ``ur5``, ``ur10``, ``panda``,
-        ``kinova``, ``xarm7``, ``z1``, ``double_pendulum``, ``sr402dd``) with their default tip.
+        ``sfcore.robots.EXAMPLE_ARMS`` lists the curated names (``ur3``, ``ur5``, ``ur10``,
+        ``panda``, ``kinova``, ``xarm7``, ``z1``, ``double_pendulum``, ``sr402dd``) with their
+        default tip and home posture; any other URDF file example-robot-data ships loads by its
+        file name (``"talos_left_arm"``, ``sfcore robots --all``), with the end of its chain as
+        the tip (a branching tree needs ``tip=``).
 
         Args:
             name: Robot name.
@@ -209,8 +212,14 @@ class Arm:
             UnknownRobotError: ``name`` is not a known arm.
         """
         path = example_urdf_path(name)
-        entry = EXAMPLE_ARMS[name]
         kwargs.setdefault("name", name)
+        entry = EXAMPLE_ARMS.get(name)
+        if entry is None:  # any other URDF of the package: the end of its chain, limits-centred home
+            arm = cls.from_urdf(path, tip=tip, axes=axes, locked=locked, **kwargs)  # type: ignore[arg-type]
+            if "q_home" not in kwargs:
+                lo, hi = arm.lower_limits, arm.upper_limits
+                arm.q_home = np.where(np.isfinite(lo) & np.isfinite(hi) & ((lo > 0) | (hi < 0)), 0.5 * (lo + hi), 0.0)
+            return arm
         if tip is None or tip == entry.tip:  # the registry's home posture is for its own chain
             kwargs.setdefault("q_home", entry.q_home)
         return cls.from_urdf(path, tip=tip or entry.tip, axes=axes, locked=locked, **kwargs)  # type: ignore[arg-type]

@@ -88,18 +88,38 @@ def example_robot_data_dir() -> Path:
     raise SfcoreError("example-robot-data is installed but ships no 'robots' folder")
 
 
-def example_urdf_path(name: str) -> Path:
-    """Return the URDF path of the example arm ``name``.
-
-    Raises:
-        UnknownRobotError: ``name`` is not one of :data:`EXAMPLE_ARMS`.
+@cache
+def shipped_urdfs() -> dict[str, Path]:
+    """Every URDF file example-robot-data ships, by file name without ``.urdf`` (e.g.
+    ``"talos_left_arm"``); names found twice are left out (ambiguous). Empty if the package is
+    not installed.
     """
     try:
-        arm = EXAMPLE_ARMS[name]
-    except KeyError:
-        raise UnknownRobotError(name, sorted(EXAMPLE_ARMS)) from None
-    path = Path(arm.path)
-    return path if path.is_absolute() else example_robot_data_dir() / path
+        robots = example_robot_data_dir()
+    except SfcoreError:
+        return {}
+    found: dict[str, list[Path]] = {}
+    for path in sorted(robots.rglob("*.urdf")):
+        found.setdefault(path.stem, []).append(path)
+    return {name: paths[0] for name, paths in found.items() if len(paths) == 1}
+
+
+def example_urdf_path(name: str) -> Path:
+    """Return the URDF path of the arm ``name``: one of :data:`EXAMPLE_ARMS` (with its tip and
+    home posture), or any URDF file that example-robot-data ships, by its file name
+    (:func:`shipped_urdfs`; its off-chain joints are locked, the tip is the end of the chain).
+
+    Raises:
+        UnknownRobotError: Neither; the message lists the curated arms and says where the rest are.
+    """
+    if not isinstance(name, str):
+        raise UnknownRobotError(repr(name), sorted(EXAMPLE_ARMS))
+    if name in EXAMPLE_ARMS:
+        path = Path(EXAMPLE_ARMS[name].path)
+        return path if path.is_absolute() else example_robot_data_dir() / path
+    if name in shipped_urdfs():
+        return shipped_urdfs()[name]
+    raise UnknownRobotError(name, sorted(EXAMPLE_ARMS) + sorted(shipped_urdfs()))
 
 
 def package_dirs() -> list[Path]:

@@ -214,3 +214,15 @@ def test_mixed_chain_with_unaligned_axes(tmp_path, rng):
     np.testing.assert_allclose(arm.jacobian(q[0]), numeric, atol=1e-7)
     v, tau = rng.normal(0, 1, 3), rng.normal(0, 1, 3)
     np.testing.assert_allclose(arm.inverse_dynamics(q[0], v, arm.forward_dynamics(q[0], v, tau)), tau, atol=1e-9)
+
+
+def test_any_urdf_of_example_robot_data_loads_by_its_file_name():
+    from sfcore.robots import shipped_urdfs
+
+    assert "talos_left_arm" in shipped_urdfs()
+    arm = sfcore.Arm.from_example("talos_left_arm")
+    assert arm.n == 7 and np.all(arm.q_home >= arm.lower_limits) and np.all(arm.q_home <= arm.upper_limits)
+    with pytest.raises(sfcore.BranchingTreeError):
+        sfcore.Arm.from_example("talos_full_v2")  # a humanoid: tip= picks the chain
+    with pytest.raises(sfcore.UnknownRobotError, match="talos_left_arm"):
+        sfcore.Arm.from_example("no_such_robot")
