@@ -293,6 +293,15 @@ def _cmd_robots(args: argparse.Namespace) -> None:
         print(f"  {name:32} {verdict}")
 
 
+def _cmd_suite(args: argparse.Namespace) -> None:
+    from .suite import SUITE_ARMS, format_suite, run_suite
+
+    arms = [a for a in SUITE_ARMS if not args.arms or a[0] in args.arms]
+    rows = run_suite(args.out, trials=args.trials, arms=arms)
+    print(format_suite(rows))
+    print(f"\nresults in {args.out}/ (one folder per arm; rerun to resume)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``sfcore`` command."""
     parser = argparse.ArgumentParser(
@@ -396,6 +405,15 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("robots", help="list the arms loadable by name")
     p.add_argument("--all", action="store_true", help="also try every other URDF file of example-robot-data")
     p.set_defaults(func=_cmd_robots)
+    p = sub.add_parser("suite", help="the arm suite: a hitting task per arm against the time-matched line",
+                       description="Calibrate the noise of each arm's task so that the time-matched straight "
+                                   "line is predicted to hit 40 %% of the time, run Table I's plan and the aligned "
+                                   "hit beside their fair baselines, print one table. Resumable.",
+                       epilog="example: sfcore suite --trials 300 --arms ur5 panda")
+    p.add_argument("--trials", type=int, default=1000, help="Monte Carlo trials per motion (default 1000)")
+    p.add_argument("--out", default="results/suite", help="result folder (default results/suite)")
+    p.add_argument("--arms", nargs="*", help="only these arms")
+    p.set_defaults(func=_cmd_suite)
     return parser
 
 

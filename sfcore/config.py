@@ -384,12 +384,12 @@ def from_dict(data: Mapping[str, Any], path: Path | None = None) -> ExperimentCo
     if (robot["example"] is None) == (robot["urdf"] is None):
         raise ConfigValueError(f"{_where(path, 'robot')}: give exactly one of example = NAME or urdf = PATH")
     if robot["example"] is not None:
-        from .robots import EXAMPLE_ARMS
+        from .robots import EXAMPLE_ARMS, shipped_urdfs
 
-        if robot["example"] not in EXAMPLE_ARMS:
+        if robot["example"] not in EXAMPLE_ARMS and robot["example"] not in shipped_urdfs():
             raise ConfigValueError(
                 f"{_where(path, 'robot.example')} = {robot['example']!r} is not a known arm; "
-                f"the arms are {sorted(EXAMPLE_ARMS)}"
+                f"the curated arms are {sorted(EXAMPLE_ARMS)} (`sfcore robots --all` lists the others)"
             )
     if robot["urdf"] is not None and path is not None and not Path(robot["urdf"]).is_absolute():
         robot["urdf"] = str((path.parent / robot["urdf"]).resolve())

@@ -20,7 +20,7 @@ LAYERS = [
     {"experiments", "config"},
     {"viz"},
     {"batch"},
-    {"tuning"},
+    {"tuning", "suite"},
     {"cli"},
     {"__main__"},
 ]

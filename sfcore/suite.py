@@ -1,0 +1,163 @@
+"""The arm suite: one hitting task per arm, judged against the time-matched straight line.
+
+Each task starts at the arm's home posture and aims at a ball 0.1-0.2 m from its home end point
+(the first of a few offsets that is in reach), to be passed at ``hit_time``. The noise variance
+is scaled per arm so that the time-matched straight line (:func:`sfcore.planning.retimed_line`)
+is predicted to hit about 40 % of the time (bisection on the linear prediction, confirmed by the
+Monte Carlo of the run), so that every arm is judged where there is room to win and to lose.
+Each task runs the paper's planner (Table I gains) and the aligned hit, each beside its fair
+baselines, as one ordinary experiment config (:func:`sfcore.batch.run_experiment`); a finished
+task with the same config is not run again, so an interrupted suite resumes.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .batch import run_experiment
+from .config import ExperimentConfig, from_dict
+from .exceptions import SfcoreError, UnreachableError
+from .ik import solve_ik
+from .model import Arm
+from .planning import plan_aligned_hit, retimed_line
+from .prediction import predicted_hit_probability, propagate_covariance
+
+#: The reference arm's task is the paper's section V: p0 and p_h [m], the hit at 0.149 s.
+PAPER_START, PAPER_BALL, PAPER_HIT_TIME = (0.22, 0.0), (0.30, 0.20), 0.149
+
+#: The suite's arms: (name, output axes).
+SUITE_ARMS: tuple[tuple[str, str], ...] = (
+    ("sr402dd", "xy"), ("ur3", "xyz"), ("ur5", "xyz"), ("ur10", "xyz"), ("panda", "xyz"),
+    ("kinova", "xyz"), ("xarm7", "xyz"), ("z1", "xyz"), ("talos_left_arm", "xyz"), ("so101", "xyz"),
+)
+
+
+@dataclass(frozen=True)
+class SuiteTask:
+    """One arm's task: ball offset from the home end point [m], noise variance [N^2 m^2]."""
+
+    arm: str
+    axes: str
+    offset: tuple[float, ...]
+    variance: float
+    hit_time: float
+
+    def config(self, trials: int) -> ExperimentConfig:
+        """The experiment config of the task."""
+        task = ({"start": list(PAPER_START), "target": list(PAPER_BALL)} if self.arm == "sr402dd"
+                else {"target_offset": list(self.offset)})
+        return from_dict({
+            "name": f"suite_{self.arm}",
+            "robot": {"example": self.arm, "axes": self.axes},
+            "task": task,
+            "motions": {"planned": {"kind": "potential_field"},
+                        "aligned": {"kind": "aligned", "hit_time": self.hit_time, "baselines": ["time_matched"]},
+                        **({"straight_line": {"kind": "straight_line", "end": [0.31, 0.225], "duration": 0.4}}
+                           if self.arm == "sr402dd" else {})},  # the paper's line sets the stretch 1.125
+            "noise": {"variance": self.variance, "seed": 0},
+            "simulation": {"trials": trials},
+        })
+
+
+def _reachable_offset(arm: Arm) -> np.ndarray:
+    start = arm.position(arm.q_home)
+    base = np.array([0.1, 0.15, -0.05])[: arm.m]
+    for offset in [s * base for s in (1.0, -1.0, 0.5, -0.5)] + [s * np.roll(base, 1) for s in (1.0, -1.0)]:
+        try:
+            solve_ik(arm, start + offset, arm.q_home, tol=1e-8)
+            return offset
+        except UnreachableError:
+            continue
+    raise UnreachableError(f"{arm.name}: no suite ball near the home end point {np.round(start, 3)} is in reach")
+
+
+def calibrate(name: str, axes: str, hit_time: float = 0.3, goal: float = 0.4, radius: float = 0.008) -> SuiteTask:
+    """The task of arm ``name``, its noise variance set so that the time-matched line is
+    predicted to hit ``goal`` of the time (linear prediction, bisection over 1e-6..1e6 N^2 m^2).
+    """
+    arm = Arm.from_example(name, axes=axes)
+    if name == "sr402dd":
+        hit_time, stretch = PAPER_HIT_TIME, 1.125
+        target = np.array(PAPER_BALL)
+        q0 = solve_ik(arm, PAPER_START, arm.q_home)
+        offset = target - np.array(PAPER_START)
+    else:
+        stretch, q0 = 1.5, arm.q_home
+        offset = _reachable_offset(arm)
+        target = arm.position(arm.q_home) + offset
+    plan = plan_aligned_hit(arm, target, hit_time, q0=q0)
+    line = retimed_line(arm, plan.p[0], target, hit_time, stretch=stretch, q_init=plan.q[0])
+    low, high = -6.0, 6.0  # log10 of the variance
+    for _ in range(30):
+        middle = 0.5 * (low + high)
+        rate = predicted_hit_probability(line, propagate_covariance(arm, line, 10.0**middle), target, radius)
+        low, high = (middle, high) if rate > goal else (low, middle)
+    variance = float(f"{10.0 ** (0.5 * (low + high)):.3g}")
+    return SuiteTask(name, axes, tuple(float(x) for x in offset), variance, hit_time)
+
+
+def run_suite(out_dir: str | Path, trials: int = 1000, arms: Sequence[tuple[str, str]] = SUITE_ARMS,
+              progress: bool | None = None) -> list[dict[str, Any]]:
+    """Calibrate and run every task (skipping those already finished with the same config);
+    returns one row per arm (see :func:`format_suite`).
+    """
+    out = Path(out_dir)
+    rows: list[dict[str, Any]] = []
+    for name, axes in arms:
+        try:
+            task = calibrate(name, axes)
+            cfg = task.config(trials)
+            folder = out / name
+            done = folder / "results.json"
+            results = json.loads(done.read_text()) if done.is_file() else None
+            if results is None or results.get("config_sha256") != cfg.digest():
+                results = run_experiment(cfg, folder, progress=progress)
+        except SfcoreError as exc:  # the table says which arm failed and why; the others run
+            rows.append({"arm": name, "error": f"{type(exc).__name__}: {exc}"})
+            continue
+        rows.append({"arm": name, "n": results["robot"]["n"], "variance": task.variance, "motions": results["motions"]})
+    return rows
+
+
+def format_suite(rows: Sequence[dict[str, Any]]) -> str:
+    """One table: per arm, hit time, cloud angle at the hit (and its mean before), batting
+    averages of Table I's plan, its k_s = 0, the aligned hit and the time-matched line, each
+    with its 95 % interval, and the aligned hit minus the line.
+    """
+    def rate(m: dict[str, Any] | None) -> str:
+        if m is None:
+            return "-"
+        lo, hi = m["batting_average_ci95"]
+        flag = "" if m["status"] == "ok" else f" [{m['status']}]"
+        return f"{100 * m['batting_average']:5.1f} ({100 * lo:4.1f}-{100 * hi:5.1f}){flag}"
+
+    lines: list[str] = [f"{'arm':16}{'n':>3}{'var':>9}{'t_h':>7}  {'cloud at hit / mean before [deg]':>34}  "
+             f"{'Table I':>22}{'k_s = 0':>22}{'aligned':>22}{'line, same t_h':>22}{'aligned minus line':>24}"]
+    for row in rows:
+        if "error" in row:
+            lines.append(f"{row['arm']:16}  {row['error'][:150]}")
+            continue
+        m = row["motions"]
+        aligned, line = m.get("aligned"), m.get("aligned_time_matched")
+        def pair(entry: dict[str, Any] | None) -> str:
+            if entry is None:
+                return "-"
+            return f"{entry['cloud_angle_to_tangent_deg']:.1f}/{entry['cloud_mean_angle_to_tangent_deg']:.1f}"
+
+        angles = f"{pair(m.get('planned'))} | {pair(aligned)}"
+        versus = "-"
+        if line is not None:
+            d, (lo, hi) = line["difference_from_matched"], line["difference_ci95"]
+            versus = f"{100 * d:+.1f} ({100 * lo:+.1f}, {100 * hi:+.1f})"
+        hit = aligned["hit_time_s"] if aligned else None
+        lines.append(f"{row['arm']:16}{row['n']:3d}{row['variance']:9.3g}{hit if hit is None else f'{hit:.3f}':>7}  "
+                     f"{angles:>34}  {rate(m.get('planned')):>22}{rate(m.get('planned_k_s_zero')):>22}"
+                     f"{rate(aligned):>22}{rate(line):>22}{versus:>24}")
+    lines.append("cloud angles: Table I's plan | the aligned hit; batting averages in % with 95 % intervals")
+    return "\n".join(lines)
