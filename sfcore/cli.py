@@ -455,6 +455,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as exc:
         print(f"sfcore: error: {exc}", file=sys.stderr)
         return 1
+    except Exception as exc:  # a bug of ours: still one line, the traceback on request
+        if os.environ.get("SFCORE_DEBUG"):
+            raise
+        print(f"sfcore: error: unexpected {type(exc).__name__}: {exc} (a bug: please report it; "
+              "SFCORE_DEBUG=1 shows the traceback)", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -452,9 +452,15 @@ def load_config(path: str | Path) -> ExperimentConfig:
     """
     path = Path(path)
     if not path.is_file():
-        raise ConfigError(f"config file {str(path)!r} does not exist")
+        raise ConfigError(f"config file {str(path)!r} does not exist"
+                          + (" (it is a folder)" if path.is_dir() else ""))
     try:
-        data = tomllib.loads(path.read_text())
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigSyntaxError(f"{path}: not UTF-8 text (byte {exc.start}: {exc.reason}); "
+                                "TOML files are UTF-8") from None
+    try:
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigSyntaxError(f"{path}: not valid TOML: {exc}") from exc
     return from_dict(data, path)

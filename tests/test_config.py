@@ -110,3 +110,10 @@ def test_urdf_path_is_relative_to_the_config(tmp_path):
 
     with pytest.raises(UrdfNotFoundError, match="none.urdf"):
         build_arm(bad)
+
+
+def test_a_config_that_is_not_utf8_is_a_syntax_error(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_bytes(b'name = "\xff\xfe"\n')
+    with pytest.raises(ConfigSyntaxError, match="not UTF-8"):
+        load_config(path)

@@ -97,3 +97,24 @@ def test_sweep_heatmap(tmp_path):
     rows = [{"a": a, "b": b, "m.batting_average": (a + b) / 10} for a in (1, 2) for b in (3, 4)]
     (path,) = sweep_heatmaps(rows, ["a", "b"], ["m"], tmp_path)
     assert path.name == "heatmap_m.png" and path.stat().st_size > 1000
+
+
+def test_a_scene_draws_an_arm_whose_meshes_are_missing(tmp_path, sr402dd):
+    import sfcore
+    from sfcore.robots import URDF_DIR
+
+    text = (URDF_DIR / "sr402dd.urdf").read_text()
+    visual = '<visual><geometry><mesh filename="package://nowhere/link.stl"/></geometry></visual>'
+    text = text.replace("</link>", visual + "</link>", 1)
+    path = tmp_path / "arm.urdf"
+    path.write_text(text)
+    arm = sfcore.Arm.from_urdf(path, tip="bat", axes="xy", q_home=sr402dd.q_home)
+    line = sfcore.straight_line(arm, (0.22, 0.0), (0.31, 0.225), 0.05)
+    from sfcore import viz
+
+    with pytest.warns(sfcore.SfcoreWarning, match="drawn without them"):
+        scene = viz.scene_for(arm, line)
+    try:
+        assert "<html" in scene.static_html().lower()
+    finally:
+        scene.close()

@@ -60,8 +60,7 @@ class ArmScene:
         self.vis = visualizer
         self.vis[ROOT].delete()
         self.vis["/Grid"].set_property("visible", False)  # the arm's own scale is ~0.1-1 m
-        full_visual = pin.buildGeomFromUrdf(arm.full_model, str(arm.urdf_path), pin.GeometryType.VISUAL,
-                                            package_dirs=[str(p) for p in arm.package_dirs])
+        full_visual = _visual_model(arm)
         if arm.locked_joints:
             _, (self.visual_model,) = pin.buildReducedModel(arm.full_model, [full_visual], arm.locked_joints,
                                                             arm.reference_q)
@@ -239,6 +238,45 @@ class ArmScene:
         if proc is not None and proc.poll() is None:
             proc.terminate()
             proc.wait(timeout=10)
+
+
+def _visual_model(arm: Arm) -> pin.GeometryModel:
+    """The arm's visual geometry; visuals whose mesh file cannot be found are left out, with a
+    warning naming them (the arm itself loads without them, so the scene should too).
+    """
+    dirs = [str(p) for p in arm.package_dirs]
+    urdf = Path(str(arm.urdf_path))
+    try:
+        return pin.buildGeomFromUrdf(arm.full_model, str(urdf), pin.GeometryType.VISUAL, package_dirs=dirs)
+    except ValueError:
+        pass
+    import tempfile
+    import warnings
+    import xml.etree.ElementTree as ET
+
+    from ..exceptions import SfcoreError, SfcoreWarning
+    from ..robots import resolve_uri
+
+    root = ET.parse(urdf).getroot()
+    missing = []
+    for link in root.findall("link"):
+        for visual in link.findall("visual"):
+            mesh = visual.find("geometry/mesh")
+            if mesh is None:
+                continue
+            try:
+                found = resolve_uri(mesh.get("filename", ""), urdf).exists()
+            except SfcoreError:
+                found = False
+            if not found:
+                missing.append(f"{link.get('name')}: {mesh.get('filename')}")
+                link.remove(visual)
+    warnings.warn(f"{urdf}: {len(missing)} visual mesh(es) not found, drawn without them: "
+                  + "; ".join(missing[:5]) + (" ..." if len(missing) > 5 else ""), SfcoreWarning, stacklevel=3)
+    with tempfile.NamedTemporaryFile("w", suffix=".urdf", dir=urdf.parent, delete=True) as copy:
+        copy.write(ET.tostring(root, encoding="unicode"))
+        copy.flush()
+        return pin.buildGeomFromUrdf(arm.full_model, copy.name, pin.GeometryType.VISUAL, package_dirs=dirs)
 
 
 def scene_for(arm: Arm, trajectory: Trajectory, rollouts: Rollouts | None = None, target: np.ndarray | None = None,
