@@ -145,6 +145,14 @@ def _load(args: argparse.Namespace):  # noqa: ANN202
 
     cfg = load_config(args.config)
     overrides = {}
+    if getattr(args, "set_values", None):
+        from .config import ConfigError, parse_value
+
+        for item in args.set_values:
+            key, sep, value = item.partition("=")
+            if not sep or not key.strip():
+                raise ConfigError(f"--set {item!r} should look like KEY=VALUE, e.g. noise.variance=[100,100]")
+            overrides[key.strip()] = parse_value(value.strip())
     if getattr(args, "trials", None) is not None:
         overrides["simulation.trials"] = args.trials
     if getattr(args, "seed", None) is not None:
@@ -356,6 +364,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--trials", type=int, help="override simulation.trials")
     p.add_argument("--seed", type=int, help="override noise.seed")
     p.add_argument("--json", action="store_true", help="print results.json instead of a table")
+    p.add_argument("--set", action="append", dest="set_values", metavar="KEY=VALUE",
+                   help="override a config key, e.g. --set motions.planned.k_s=20 (repeatable)")
     p.set_defaults(func=_cmd_run)
     p = sub.add_parser("sweep", help="run a config over a grid of keys, resumably, in parallel")
     p.add_argument("config", help="the base TOML config")

@@ -1,6 +1,6 @@
 """The paper's reference experiments on the SR-402DD arm (sections III-B and V).
 
-The set-up the paper leaves open is fixed in ``DESIGN.md``: l1 = l2 = 0.2 m, the θ2 < 0 branch,
+The set-up the paper leaves open is fixed in ``docs/DESIGN.md``: l1 = l2 = 0.2 m, the θ2 < 0 branch,
 noise resampled every 1 ms and held, and a hit when the end point passes within
 (D_t + D_b) / 2 = 8 mm of the ball centre.
 """

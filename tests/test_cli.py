@@ -127,3 +127,11 @@ def test_suite_runs_resumes_and_reports_per_arm(tmp_path, capsys):
     first = (out / "panda" / "results.json").read_bytes()
     assert main(["suite", "--trials", "40", "--out", str(out), "--arms", "panda"]) == 0
     assert (out / "panda" / "results.json").read_bytes() == first  # finished tasks are not run again
+
+
+def test_run_takes_set_overrides(tmp_path, capsys):
+    config = ROOT / "configs" / "paper_error_direction.toml"
+    assert main(["run", str(config), "--set", "noise.seed=3", "--trials", "10", "--out", str(tmp_path / "r"), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["noise"]["seed"] == 3
+    assert main(["run", str(config), "--set", "nosuch=1", "--out", str(tmp_path / "r")]) == 1
+    assert "nosuch" in capsys.readouterr().err
