@@ -42,7 +42,15 @@ import numpy as np
 from tqdm import tqdm
 
 from .config import ConfigError, ExperimentConfig, from_dict
-from .exceptions import IKConvergenceError, OutputFolderError, ResourceError, SfcoreError, SfcoreWarning, SweepError
+from .exceptions import (
+    IKConvergenceError,
+    OutputFolderError,
+    ResourceError,
+    SfcoreError,
+    SfcoreWarning,
+    SweepError,
+    UnreachableError,
+)
 from .ik import solve_ik
 from .model import Arm
 from .planning import Gains, PlannerGains, plan_hitting, retimed_line, straight_line
@@ -257,7 +265,15 @@ def plan_baseline(cfg: ExperimentConfig, motion_name: str, baseline: str, planne
         if ratio > 1.0 and np.linalg.norm(to_end - ratio * to_ball) < 1e-6:  # the line passes the ball
             stretch = ratio
             break
-    return retimed_line(arm, start, target, planned.hit_time, stretch=stretch, dt=cfg.simulation.dt, q_init=q0)
+    # a line that would leave the workspace is shortened (the stretch is recorded in its params)
+    for candidate in dict.fromkeys((stretch, 1.25, 1.1)):
+        try:
+            return retimed_line(arm, start, target, planned.hit_time, stretch=candidate, dt=cfg.simulation.dt,
+                                q_init=q0)
+        except UnreachableError:
+            if candidate == 1.1:
+                raise
+    raise AssertionError("unreachable")  # pragma: no cover
 
 
 def run_experiment(cfg: ExperimentConfig, out_dir: str | Path | None = None, progress: bool | None = None,

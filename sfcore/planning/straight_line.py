@@ -184,6 +184,11 @@ def _integrate_redundant(arm, q_guess, t, p_des, pd_des, pdd_des, q, v, a, k_pos
                                        k_post, kp, kd)
 
     for k in range(len(t)):
+        if not (np.all(np.isfinite(q_k)) and np.all(np.isfinite(v_k))) or np.abs(v_k).max() * dt > np.pi:
+            raise UnreachableError(
+                f"the redundant arm could not follow the path: its joints run away at t = {t[k]:.4f} s "
+                f"(p = {p_des[k]}); the path may leave the workspace or pass a singularity"
+            )
         q[k], v[k] = q_k, v_k
         a[k] = accel(k, 0.0, q_k, v_k)
         if k == len(t) - 1:
