@@ -86,9 +86,20 @@ def test_browser_renders_the_scene(paper_figures):
         )
     pixels = (matplotlib.image.imread(shot)[:, :, :3] * 255).astype(int)
     assert len(np.unique(pixels.reshape(-1, 3), axis=0)) > 50  # WebGL drew a scene, not a blank page
-    glyph = np.array([int(COLORS["glyph"][i:i + 2], 16) for i in (1, 3, 5)])
-    near_glyph = np.abs(pixels - glyph).max(axis=2) < 40
-    assert near_glyph.sum() >= 5, "the singular-vector glyph colour does not appear in the screenshot"
+    def near(name, tolerance=40):
+        colour = np.array([int(COLORS[name][i:i + 2], 16) for i in (1, 3, 5)])
+        return np.abs(pixels - colour).max(axis=2) < tolerance
+
+    assert near("glyph").sum() >= 5, "the singular-vector glyph colour does not appear in the screenshot"
+    # the HTML legend overlay: every item's colour swatch in the top-left corner
+    corner = (slice(0, 160), slice(0, 360))
+    for name in ("path", "glyph", "ball", "loci"):
+        assert near(name, 25)[corner].sum() >= 50, f"the legend's {name} swatch is missing"
+    # the task is framed: glyphs (along the path) and the ball span at least a third of the width
+    task = near("glyph") | near("ball")
+    task[corner] = False
+    columns = np.flatnonzero(task.any(axis=0))
+    assert columns.size and columns.max() - columns.min() >= pixels.shape[1] / 3, columns
 
 
 def test_sweep_heatmap(tmp_path):

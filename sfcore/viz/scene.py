@@ -60,6 +60,8 @@ class ArmScene:
         self.vis = visualizer
         self.vis[ROOT].delete()
         self.vis["/Grid"].set_property("visible", False)  # the arm's own scale is ~0.1-1 m
+        self.vis["/Axes"].set_property("visible", False)  # world axes would cross the task
+        self.legend_entries: list[tuple[str, str]] = []
         full_visual = _visual_model(arm)
         if arm.locked_joints:
             _, (self.visual_model,) = pin.buildReducedModel(arm.full_model, [full_visual], arm.locked_joints,
@@ -173,7 +175,11 @@ class ArmScene:
 
     def add_legend(self, entries: Sequence[tuple[str, str]], position: Sequence[float] = (0.0, -0.15, 0.0),
                    width: float = 0.2) -> None:
-        """A legend drawn by matplotlib onto a plane in the scene: (label, colour) pairs."""
+        """A legend drawn by matplotlib onto a plane in the scene: (label, colour) pairs; the
+        exported page (:meth:`static_html`) also carries it as a fixed HTML overlay, readable
+        whatever the camera.
+        """
+        self.legend_entries = list(entries)
         import matplotlib.pyplot as plt
         from matplotlib.lines import Line2D
 
@@ -212,8 +218,20 @@ class ArmScene:
 
     # ------------------------------------------------------------------------- export
     def static_html(self) -> str:
-        """One self-contained HTML page of the scene (meshcat's ``static_html``)."""
-        return self.vis.static_html()
+        """One self-contained HTML page of the scene (meshcat's ``static_html``), with the legend
+        as an HTML overlay in the top-left corner.
+        """
+        page = self.vis.static_html()
+        if not self.legend_entries:
+            return page
+        items = "".join(
+            f'<div style="margin:3px 0"><span style="display:inline-block;width:26px;height:8px;'
+            f'background:{colour};margin-right:8px;vertical-align:middle"></span>{html.escape(label)}</div>'
+            for label, colour in self.legend_entries)
+        overlay = (f'<div id="sfcore-legend" style="position:fixed;top:12px;left:12px;z-index:10;'
+                   f'background:rgba(255,255,255,0.92);padding:8px 12px;border:1px solid #999;'
+                   f'font:15px sans-serif;color:#111">{items}</div>')
+        return page.replace("</body>", overlay + "</body>", 1) if "</body>" in page else page + overlay
 
     def save_html(self, path: str | Path) -> Path:
         """Write :meth:`static_html` to ``path``."""
@@ -297,9 +315,18 @@ def scene_for(arm: Arm, trajectory: Trajectory, rollouts: Rollouts | None = None
         entries.append(("Monte Carlo loci", COLORS["loci"]))
     reach = np.linalg.norm(arm.world_position_batch(trajectory.q), axis=1).max()
     scene.add_legend(entries, position=(-0.1 * reach, -0.6 * reach, 0.0), width=0.8 * reach)
+    # Frame the task, the path and the ball: the camera aims at their bounding box's centre from
+    # about 1.2 times its largest side, so that the box fills about half of the view's width.
     points = arm.world_position_batch(trajectory.q)
-    centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
-    centre[:2] *= 0.6  # between the base and the path, so that the whole arm shows
-    scene.look_at(centre, distance=1.5 * reach, from_above=False)
+    if target is not None:
+        ball = points.mean(axis=0)
+        ball[list(arm.axes_index)] = np.asarray(target, dtype=float)
+        points = np.vstack([points, ball])
+    low, high = points.min(axis=0), points.max(axis=0)
+    extent = max(float(np.max(high - low)), 4 * (radius or 0.0), 0.05)
+    # meshcat's page orbits its camera about the world origin, so the scene moves instead: the
+    # task's centre is put at the origin, and the camera placed 1.1 * extent away along the oblique
+    scene.vis[ROOT].set_transform(tf.translation_matrix(-0.5 * (low + high)))
+    scene.look_at(np.zeros(3), distance=1.1 * extent, from_above=False)
     scene.animate(trajectory)
     return scene
