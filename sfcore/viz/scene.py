@@ -327,6 +327,6 @@ def scene_for(arm: Arm, trajectory: Trajectory, rollouts: Rollouts | None = None
     # meshcat's page orbits its camera about the world origin, so the scene moves instead: the
     # task's centre is put at the origin, and the camera placed 1.1 * extent away along the oblique
     scene.vis[ROOT].set_transform(tf.translation_matrix(-0.5 * (low + high)))
-    scene.look_at(np.zeros(3), distance=1.1 * extent, from_above=False)
+    scene.look_at((0.0, 0.0, 0.0), distance=1.1 * extent, from_above=False)
     scene.animate(trajectory)
     return scene
