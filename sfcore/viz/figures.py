@@ -255,6 +255,19 @@ def write_run_figures(arm: Arm, trajectories: Mapping[str, Trajectory], rollouts
     return written
 
 
+#: Readable names and units of swept config keys (the last part of the dotted key).
+_KEY_LABELS = {"k_s": "k_s, singular-direction gain [N/m]", "k_h": "k_h, attraction [N]",
+               "k_d": "k_d, damping [N s/m]", "variance": "noise variance [N²m²]",
+               "trials": "trials", "duration": "duration [s]", "hit_time": "hit time [s]",
+               "gramian_horizon": "Gramian horizon [s]", "period": "noise period [s]"}
+
+
+def _axis_label(key: str) -> str:
+    """``motions.planned.k_s`` -> ``k_s, singular-direction gain [N/m] (motions.planned.k_s)``."""
+    label = _KEY_LABELS.get(key.rsplit(".", 1)[-1])
+    return f"{label} ({key})" if label else key
+
+
 def sweep_heatmaps(rows: Sequence[Mapping[str, Any]], keys: Sequence[str], motions: Sequence[str],
                    out_dir: Path) -> list[Path]:
     """Heat maps of the batting average over two swept keys, one per motion."""
@@ -271,11 +284,11 @@ def sweep_heatmaps(rows: Sequence[Mapping[str, Any]], keys: Sequence[str], motio
         ax.set_xticks(range(len(xs)), [f"{x:g}" for x in xs])
         ax.set_yticks(range(len(ys)), [f"{y:g}" for y in ys])
         for (i, j), value in np.ndenumerate(grid):
-            if np.isfinite(value):
-                ax.text(j, i, f"{100 * value:.0f}", ha="center", va="center",
+            if np.isfinite(value):  # exact values: 99.5 is not 100
+                ax.text(j, i, f"{100 * value:.1f}", ha="center", va="center",
                         color="white" if value < 0.6 else "black", fontsize=8)
-        ax.set_xlabel(x_key)
-        ax.set_ylabel(y_key)
+        ax.set_xlabel(_axis_label(x_key))
+        ax.set_ylabel(_axis_label(y_key))
         ax.set_title(f"batting average of '{motion}' [%]")
         fig.colorbar(image, ax=ax)
         fig.tight_layout()
