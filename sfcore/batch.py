@@ -49,11 +49,10 @@ from .exceptions import (
     SfcoreError,
     SfcoreWarning,
     SweepError,
-    UnreachableError,
 )
 from .ik import solve_ik
 from .model import Arm
-from .planning import Gains, PlannerGains, plan_hitting, retimed_line, straight_line
+from .planning import Gains, PlannerGains, plan_hitting, retimed_line_in_reach, straight_line
 from .planning.aligned import plan_aligned_hit
 from .simulation import monte_carlo
 from .statistics import hitting_summary, paired_difference
@@ -265,15 +264,8 @@ def plan_baseline(cfg: ExperimentConfig, motion_name: str, baseline: str, planne
         if ratio > 1.0 and np.linalg.norm(to_end - ratio * to_ball) < 1e-6:  # the line passes the ball
             stretch = ratio
             break
-    # a line that would leave the workspace is shortened (the stretch is recorded in its params)
-    for candidate in dict.fromkeys((stretch, 1.25, 1.1)):
-        try:
-            return retimed_line(arm, start, target, planned.hit_time, stretch=candidate, dt=cfg.simulation.dt,
-                                q_init=q0)
-        except UnreachableError:
-            if candidate == 1.1:
-                raise
-    raise AssertionError("unreachable")  # pragma: no cover
+    return retimed_line_in_reach(arm, start, target, planned.hit_time, stretch=stretch, dt=cfg.simulation.dt,
+                                 q_init=q0)
 
 
 def run_experiment(cfg: ExperimentConfig, out_dir: str | Path | None = None, progress: bool | None = None,

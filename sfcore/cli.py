@@ -67,10 +67,9 @@ def _planar_axes(name: str) -> str:
     from .model import Arm
 
     arm = Arm.from_example(name)
-    pin.forwardKinematics(arm.model, arm.data, arm.pin_q(arm.q_home))
+    pin.computeJointJacobians(arm.model, arm.data, arm.pin_q(arm.q_home))
     axes = []
     for j in range(1, arm.model.njoints):
-        pin.computeJointJacobians(arm.model, arm.data, arm.pin_q(arm.q_home))
         motion = np.asarray(pin.getJointJacobian(arm.model, arm.data, j, pin.WORLD)[:, arm.model.joints[j].idx_v])
         axes.append(motion[3:] / max(np.linalg.norm(motion[3:]), 1e-12))
     common = axes[0]

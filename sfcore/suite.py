@@ -25,7 +25,7 @@ from .config import ExperimentConfig, from_dict
 from .exceptions import SfcoreError, UnreachableError
 from .ik import solve_ik
 from .model import Arm
-from .planning import plan_aligned_hit, retimed_line
+from .planning import plan_aligned_hit, retimed_line_in_reach
 from .prediction import predicted_hit_probability, propagate_covariance
 
 #: The reference arm's task is the paper's section V: p0 and p_h [m], the hit at 0.149 s.
@@ -92,13 +92,7 @@ def calibrate(name: str, axes: str, hit_time: float = 0.3, goal: float = 0.4, ra
         offset = _reachable_offset(arm)
         target = arm.position(arm.q_home) + offset
     plan = plan_aligned_hit(arm, target, hit_time, q0=q0)
-    for candidate in dict.fromkeys((stretch, 1.25, 1.1)):  # as sfcore.batch.plan_baseline does
-        try:
-            line = retimed_line(arm, plan.p[0], target, hit_time, stretch=candidate, q_init=plan.q[0])
-            break
-        except UnreachableError:
-            if candidate == 1.1:
-                raise
+    line = retimed_line_in_reach(arm, plan.p[0], target, hit_time, stretch=stretch, q_init=plan.q[0])
     low, high = -6.0, 6.0  # log10 of the variance
     for _ in range(30):
         middle = 0.5 * (low + high)

@@ -135,7 +135,7 @@ def plan_aligned_hit(
                 t, q, v, a, tau, p_s, p_dot = follow_path(arm, t_fine, p, pd, pdd, q_start)
                 break
             except UnreachableError:
-                if brake_time < 8 * dt or p[2 * hit_index:].shape[0] == 0:
+                if brake_time < 8 * dt:
                     raise
                 brake_time /= 2
         trajectory = Trajectory(t=t, q=q, v=v, a=a, tau=tau, p=p_s, p_dot=p_dot, dt=dt, source="aligned",

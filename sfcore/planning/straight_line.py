@@ -7,6 +7,7 @@ import numpy as np
 from ..exceptions import InvalidInputError, UnreachableError
 from ..ik import solve_ik
 from ..inputs import as_vector, choice, real_number
+from ..integration import rk4_step
 from ..model import Arm
 from ..trajectory import Trajectory
 
@@ -193,12 +194,7 @@ def _integrate_redundant(arm, q_guess, t, p_des, pd_des, pdd_des, q, v, a, k_pos
         a[k] = accel(k, 0.0, q_k, v_k)
         if k == len(t) - 1:
             break
-        k1q, k1v = v_k, a[k]
-        k2q, k2v = v_k + 0.5 * dt * k1v, accel(k, 0.5, q_k + 0.5 * dt * k1q, v_k + 0.5 * dt * k1v)
-        k3q, k3v = v_k + 0.5 * dt * k2v, accel(k, 0.5, q_k + 0.5 * dt * k2q, v_k + 0.5 * dt * k2v)
-        k4q, k4v = v_k + dt * k3v, accel(k, 1.0, q_k + dt * k3q, v_k + dt * k3v)
-        q_k = q_k + dt / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
-        v_k = v_k + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+        q_k, v_k = rk4_step(q_k, v_k, dt, lambda frac, qq, vv, k=k: accel(k, frac, qq, vv), a1=a[k])
     residual = np.linalg.norm(arm.position_batch(q) - p_des, axis=1)
     worst = int(np.argmax(residual))
     if residual[worst] > 1e-4:
@@ -254,3 +250,24 @@ def retimed_line(
     line = straight_line(arm, p0, p0 + stretch * (ball - p0), steps * dt, dt=dt, q_init=q_init)
     params = dict(line.params, matched_pass_time=pass_time, ball=ball.tolist(), stretch=stretch)
     return line.replace(params=params)
+
+
+#: Follow-throughs tried, longest first, when a retimed line would leave the workspace.
+SHORTER_STRETCHES = (1.25, 1.1)
+
+
+def retimed_line_in_reach(arm: Arm, p0: object, ball: object, pass_time: float, stretch: float = 1.5,
+                          dt: float = 1e-3, q_init: object = None) -> Trajectory:
+    """:func:`retimed_line`, its follow-through shortened (to :data:`SHORTER_STRETCHES`) while
+    the line would leave the workspace; the stretch used is in ``params``.
+
+    Raises:
+        UnreachableError: Even the shortest follow-through leaves the workspace.
+    """
+    candidates = list(dict.fromkeys((stretch, *SHORTER_STRETCHES)))
+    for candidate in candidates[:-1]:
+        try:
+            return retimed_line(arm, p0, ball, pass_time, stretch=candidate, dt=dt, q_init=q_init)
+        except UnreachableError:
+            continue
+    return retimed_line(arm, p0, ball, pass_time, stretch=candidates[-1], dt=dt, q_init=q_init)
