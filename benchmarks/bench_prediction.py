@@ -10,15 +10,16 @@ import numpy as np
 from _timing import best_of
 
 import sfcore
-from sfcore.experiments import PAPER, reference_plan
 from sfcore.prediction import propagate_covariance
+from sfcore.runs import section_v
 
 
 def main() -> None:
-    arm = sfcore.Arm.sr402dd()
+    paper = section_v()
+    arm = paper.arm
     ur5 = sfcore.Arm.from_example("ur5")
     p0 = ur5.position(ur5.q_home)
-    cases = [("SR-402DD plan", arm, reference_plan(arm), PAPER.noise_var_hitting),
+    cases = [("SR-402DD plan", arm, paper.plan("planned"), paper.noise_variance),
              ("UR5 line", ur5, sfcore.straight_line(ur5, p0, p0 + np.array([0.1, 0.1, -0.05]), 0.4), 1.0)]
     print(f"{'case':15} {'steps':>5} {'MC 1000 [s]':>12} {'linear [s]':>11} {'ratio':>7} "
           f"{'unscented [s]':>14} {'ratio':>7}")

@@ -6,11 +6,12 @@ Run: ``python benchmarks/kappa_scan.py``. It is how the default κ = -1.5 of
 import numpy as np
 
 import sfcore
-from sfcore.experiments import reference_line, reference_plan
 from sfcore.prediction import propagate_covariance
+from sfcore.runs import section_iii_b, section_v
 
-arm = sfcore.Arm.sr402dd()
-for name, tr, var in (("line 9", reference_line(arm), 9.0), ("planned 25", reference_plan(arm), 25.0)):
+line, hit = section_iii_b(), section_v()
+arm = hit.arm
+for name, tr, var in (("line 9", line.plan("straight_line"), 9.0), ("planned 25", hit.plan("planned"), 25.0)):
     mc = sfcore.monte_carlo(arm, tr, var, 2000, seed=0)
     idx = tr.index_at(np.arange(0.05, 0.401, 0.05))
     for kappa in (0.0, -1.5, 3 - 6):

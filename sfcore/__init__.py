@@ -1,6 +1,8 @@
 """sfcore: plan arm motions whose disturbance-induced end-point error runs along the path.
 
-The flat public API; see the README for a tour.
+The flat public API of the core; see the README for a tour. The application wing (configs,
+runs, sweeps, tuning, the arm suite, the paper's analyses, the command line) is
+:mod:`sfcore.runs`, built on this API; the core never imports it.
 """
 
 import os as _os
@@ -13,6 +15,7 @@ import os as _os
 # pinocchio; a value the user set is kept.
 _os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
+from .batting import HitRate, wilson_interval
 from .controllability import (
     ControllabilityPath,
     OutputControllability,
@@ -22,12 +25,17 @@ from .controllability import (
 )
 from .exceptions import (
     BranchingTreeError,
+    ConfigError,
+    ConfigSyntaxError,
+    ConfigTypeError,
+    ConfigValueError,
     DivergenceWarning,
     FloatingBaseError,
     IKConvergenceError,
     InvalidAxesError,
     InvalidInertiaError,
     InvalidInputError,
+    MissingConfigKeyError,
     OutputFolderError,
     PlanningError,
     ResourceError,
@@ -36,6 +44,7 @@ from .exceptions import (
     SingularPostureError,
     SingularPostureWarning,
     SweepError,
+    UnknownConfigKeyError,
     UnknownFrameError,
     UnknownRobotError,
     UnreachableError,
@@ -51,7 +60,7 @@ from .model import Arm
 from .noise import GaussianNoise, NoiseModel
 from .planning import TABLE_I, Gains, PlannerGains, plan_hitting, require_ok, straight_line
 from .robots import EXAMPLE_ARMS
-from .simulation import HitRate, Rollouts, monte_carlo, simulate, wilson_interval
+from .simulation import Rollouts, monte_carlo, simulate
 from .statistics import ErrorClouds, error_clouds, line_angle, mean_tangent_angle, tangent_angles
 from .trajectory import Trajectory
 
@@ -62,6 +71,12 @@ __all__ = [
     "TABLE_I",
     "Arm",
     "BranchingTreeError",
+    "ConfigError",
+    "ConfigSyntaxError",
+    "ConfigTypeError",
+    "ConfigValueError",
+    "MissingConfigKeyError",
+    "UnknownConfigKeyError",
     "DivergenceWarning",
     "ControllabilityPath",
     "ErrorClouds",

@@ -1,5 +1,5 @@
 """``python -m sfcore`` is the ``sfcore`` command."""
 
-from .cli import main
+from .runs.cli import main
 
 raise SystemExit(main())

@@ -47,3 +47,15 @@ class Summary:
 def summary(title: str, rows: Sequence[tuple[str, str]]) -> Summary:
     """Build a :class:`Summary`."""
     return Summary(title, rows)
+
+
+def cloud_table(times_s: Sequence[float], std_major_mm: Sequence[float], std_minor_mm: Sequence[float],
+                angle_deg: Sequence[float]) -> str:
+    """The table of error clouds (section III-B, Fig. 4): time [s], standard deviations along and
+    across the principal axis [mm], their ratio, and the axis's angle to ``u_N1`` [deg].
+    """
+    lines = [f"{'t [s]':>7} {'major std [mm]':>15} {'minor std [mm]':>15} {'ratio':>7} {'angle to u_N1 [deg]':>20}"]
+    for t, major, minor, angle in zip(times_s, std_major_mm, std_minor_mm, angle_deg):
+        ratio = major / minor if minor > 0 else float("inf")
+        lines.append(f"{t:7.3f} {major:15.3f} {minor:15.3f} {ratio:7.1f} {angle:20.2f}")
+    return "\n".join(lines)

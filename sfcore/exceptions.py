@@ -109,6 +109,30 @@ class ResourceError(SfcoreError, MemoryError):
     """A run would need more memory than the machine has."""
 
 
+class ConfigError(SfcoreError):
+    """An experiment config that cannot be used; the message names the file and the key."""
+
+
+class ConfigSyntaxError(ConfigError):
+    """The config file is not valid TOML (or not UTF-8 text)."""
+
+
+class UnknownConfigKeyError(ConfigError):
+    """A section or key that the config schema does not have."""
+
+
+class MissingConfigKeyError(ConfigError):
+    """A required config key is absent."""
+
+
+class ConfigTypeError(ConfigError):
+    """A config value of the wrong type."""
+
+
+class ConfigValueError(ConfigError):
+    """A config value of the right type but out of range or not among the allowed choices."""
+
+
 class SfcoreWarning(UserWarning):
     """Root of every warning issued by sfcore."""
 

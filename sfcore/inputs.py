@@ -8,12 +8,35 @@ what was expected and what was received, before any work is done.
 
 from __future__ import annotations
 
+import functools
 import numbers
-from collections.abc import Sequence
+import warnings
+from collections.abc import Callable, Sequence
+from typing import Any, TypeVar
 
 import numpy as np
 
 from .exceptions import InvalidAxesError, InvalidInputError
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def renamed_keywords(**old_to_new: str) -> Callable[[F], F]:
+    """Accept a keyword argument under its old name, with a ``DeprecationWarning`` naming the new
+    one (one name per quantity across the API, the configs and ``results.json``).
+    """
+    def decorate(function: F) -> F:
+        @functools.wraps(function)
+        def wrapper(*args: Any, **kwargs: Any) -> Any:
+            for old, new in old_to_new.items():
+                if old in kwargs:
+                    if new in kwargs:
+                        raise InvalidInputError(f"{function.__name__}: give {new}= only ({old}= is its old name)")
+                    warnings.warn(f"{function.__name__}({old}=...) is now {new}=", DeprecationWarning, stacklevel=2)
+                    kwargs[new] = kwargs.pop(old)
+            return function(*args, **kwargs)
+        return wrapper  # type: ignore[return-value]
+    return decorate
 
 
 def _describe(x: object) -> str:

@@ -21,7 +21,7 @@ from scipy.stats import norm
 
 from .display import shape, summary
 from .exceptions import InvalidInputError
-from .inputs import choice, per_joint, real_number
+from .inputs import choice, per_joint, real_number, renamed_keywords
 from .integration import hold_factor
 from .model import Arm
 from .trajectory import Trajectory
@@ -65,10 +65,11 @@ class ErrorPrediction:
         return np.sqrt(eigval[:, -1]), np.sqrt(eigval[:, 0]), eigvec[:, :, -1]
 
 
+@renamed_keywords(noise_var="noise_variance")
 def propagate_covariance(
     arm: Arm,
     trajectory: Trajectory,
-    noise_var: float | np.ndarray,
+    noise_variance: float | np.ndarray,
     period: float | None = None,
     method: str = "linear",
     kappa: float = -1.5,
@@ -77,7 +78,7 @@ def propagate_covariance(
 
     The model is exactly the simulator's (:func:`sfcore.monte_carlo` with the Euler integrator):
     ``v_{k+1} = v_k + dt a(q_k, v_k, tau_k + w)``, ``q_{k+1} = q_k + dt v_{k+1}``, with ``w``
-    Gaussian of variance ``noise_var`` drawn at the start of each noise period and held. The
+    Gaussian of variance ``noise_variance`` drawn at the start of each noise period and held. The
     state is augmented with the held noise, so that its correlation with the state within a
     period is kept.
 
@@ -92,7 +93,7 @@ def propagate_covariance(
     Args:
         arm: The arm.
         trajectory: The nominal motion.
-        noise_var: Variance per joint, scalar or shape ``(n,)`` [N^2 m^2].
+        noise_variance: Variance per joint, scalar or shape ``(n,)`` [N^2 m^2].
         period: Noise period [s], a whole multiple of ``dt``; default ``dt``.
         method: ``"linear"`` or ``"unscented"``.
         kappa: κ of the sigma points (``"unscented"``): weight ``κ / (L + κ)`` on the mean and
@@ -107,7 +108,7 @@ def propagate_covariance(
         raise InvalidInputError(f"trajectory should be a sfcore.Trajectory, got {type(trajectory).__name__}")
     if trajectory.q.shape[1] != arm.n:
         raise InvalidInputError(f"the trajectory has n = {trajectory.q.shape[1]} joints, the arm n = {arm.n}")
-    variance = per_joint(noise_var, "noise_var (torque-noise variance per joint [N^2 m^2])", arm.n)
+    variance = per_joint(noise_variance, "noise_variance (torque-noise variance per joint [N^2 m^2])", arm.n)
     kappa = real_number(kappa, "kappa")
     dt = trajectory.dt
     hold = hold_factor(dt, dt if period is None else real_number(period, "period", positive=True))

@@ -16,9 +16,10 @@ import numpy as np
 import pinocchio as pin
 from tqdm import tqdm
 
+from .batting import HitRate
 from .display import Summary, shape, summary, vector
 from .exceptions import DivergenceWarning, InvalidInputError
-from .inputs import as_vector, choice, nonnegative_int, per_joint, positive_int, real_number
+from .inputs import as_vector, choice, nonnegative_int, per_joint, positive_int, real_number, renamed_keywords
 from .integration import INTEGRATORS, euler_step_inplace, hold_factor, rk4_step
 from .kinematics import tip_positions
 from .model import Arm
@@ -27,54 +28,6 @@ from .trajectory import Trajectory
 
 #: Largest noise array of one chunk of trials [bytes] when ``chunk_size`` is not given.
 NOISE_CHUNK_BYTES = 64 * 2**20
-
-
-@dataclass(frozen=True, eq=False)
-class HitRate:
-    """A batting average with its 95 % Wilson score interval.
-
-    Attributes:
-        hits: Number of trials that hit.
-        trials: Number of trials.
-        rate: ``hits / trials``.
-        low: Lower end of the confidence interval.
-        high: Upper end of the confidence interval.
-    """
-
-    hits: int
-    trials: int
-    rate: float
-    low: float
-    high: float
-
-    @classmethod
-    def from_misses(cls, miss: np.ndarray, radius: float) -> HitRate:
-        """The batting average of closest approaches ``miss`` ``(trials,)`` [m] for a hit radius [m]."""
-        hits = int(np.sum(miss < radius))
-        low, high = wilson_interval(hits, miss.size)
-        return cls(hits, int(miss.size), hits / miss.size, low, high)
-
-    def __repr__(self) -> str:
-        return (f"HitRate(hits={self.hits}, trials={self.trials}, rate={self.rate:.4f}, "
-                f"low={self.low:.4f}, high={self.high:.4f})")
-
-    def __str__(self) -> str:
-        return (f"{100 * self.rate:.1f} % ({self.hits}/{self.trials}, 95 % CI "
-                f"{100 * self.low:.1f}-{100 * self.high:.1f} %)")
-
-
-def wilson_interval(hits: int, trials: int, z: float = 1.959963984540054) -> tuple[float, float]:
-    """Wilson score interval for a binomial proportion (95 % for the default z)."""
-    trials = positive_int(trials, "trials")
-    hits = nonnegative_int(hits, "hits")
-    z = real_number(z, "z", positive=True)
-    if hits > trials:
-        raise InvalidInputError(f"hits ({hits}) cannot exceed trials ({trials})")
-    phat = hits / trials
-    denom = 1.0 + z**2 / trials
-    centre = (phat + z**2 / (2 * trials)) / denom
-    half = z * np.sqrt(phat * (1 - phat) / trials + z**2 / (4 * trials**2)) / denom
-    return max(0.0, float(centre - half)), min(1.0, float(centre + half))
 
 
 @dataclass(frozen=True, eq=False)
@@ -174,10 +127,11 @@ class Rollouts:
         return HitRate.from_misses(self.miss_distance(target), radius)
 
 
+@renamed_keywords(noise_var="noise_variance")
 def monte_carlo(
     arm: Arm,
     trajectory: Trajectory,
-    noise_var: float | np.ndarray | None = None,
+    noise_variance: float | np.ndarray | None = None,
     trials: int = 100,
     seed: int = 0,
     period: float | None = None,
@@ -207,7 +161,7 @@ def monte_carlo(
     Args:
         arm: The arm.
         trajectory: The nominal motion (its ``tau``, ``q[0]``, ``v[0]`` and ``dt``).
-        noise_var: Torque-noise variance per joint, scalar or shape ``(n,)`` [N^2 m^2].
+        noise_variance: Torque-noise variance per joint, scalar or shape ``(n,)`` [N^2 m^2].
         trials: Number of trials.
         seed: Seed; trial ``k``'s noise depends on ``(seed, k)`` only (see :class:`GaussianNoise`).
         period: Noise period [s], a whole multiple of ``dt``; default: ``dt`` (1 ms).
@@ -216,7 +170,7 @@ def monte_carlo(
         record_v: Keep the joint velocities of every trial.
         p_dtype: Storage type of the end points: ``np.float64`` or ``np.float32`` (the
             integration always runs in float64).
-        noise: A custom :class:`NoiseModel` instead of Gaussian noise (then ``noise_var`` and
+        noise: A custom :class:`NoiseModel` instead of Gaussian noise (then ``noise_variance`` and
             ``seed`` are ignored).
         chunk_size: Trials simulated at once, to bound memory; default: as many as keep one
             chunk's noise within 64 MiB (at least 1000), since one large batch per ABA call is
@@ -249,10 +203,10 @@ def monte_carlo(
     if trajectory.n_samples < 2:
         raise InvalidInputError("the trajectory has a single sample: nothing to play back")
     if noise is None:
-        if noise_var is None:
-            raise InvalidInputError("give noise_var (variance per joint [N^2 m^2]) or a noise model")
-        variance_name = "noise_var (torque-noise variance per joint [N^2 m^2])"
-        noise = GaussianNoise(per_joint(noise_var, variance_name, arm.n), nonnegative_int(seed, "seed"))
+        if noise_variance is None:
+            raise InvalidInputError("give noise_variance (variance per joint [N^2 m^2]) or a noise model")
+        variance_name = "noise_variance (torque-noise variance per joint [N^2 m^2])"
+        noise = GaussianNoise(per_joint(noise_variance, variance_name, arm.n), nonnegative_int(seed, "seed"))
     elif not isinstance(noise, NoiseModel):
         raise InvalidInputError(f"noise should be a sfcore.NoiseModel, got {type(noise).__name__}")
     dt = trajectory.dt

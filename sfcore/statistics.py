@@ -7,11 +7,12 @@ from typing import Any
 
 import numpy as np
 
+from .batting import HitRate
 from .controllability import gramian_direction, output_controllability_along
-from .display import summary
+from .display import cloud_table, summary
 from .exceptions import InvalidInputError
 from .model import Arm
-from .simulation import HitRate, Rollouts
+from .simulation import Rollouts
 from .trajectory import Trajectory
 
 
@@ -65,14 +66,15 @@ class ErrorClouds:
         with np.errstate(divide="ignore"):
             return self.std_major / self.std_minor
 
-    def table(self) -> str:
+    def to_dict(self) -> dict[str, Any]:
+        """The clouds' sizes and alignment (JSON-friendly; units in the key names)."""
+        return {"times_s": self.times.tolist(), "std_major_mm": (1e3 * self.std_major).tolist(),
+                "std_minor_mm": (1e3 * self.std_minor).tolist(), "angle_to_u1_deg": self.angle_to_u1.tolist()}
+
+    def format(self) -> str:
         """A plain-text table: time, major and minor std [mm], anisotropy, angle to u_N1 [deg]."""
-        lines = [f"{'t [s]':>7} {'major std [mm]':>15} {'minor std [mm]':>15} "
-                 f"{'ratio':>7} {'angle to u_N1 [deg]':>20}"]
-        for i, t in enumerate(self.times):
-            lines.append(f"{t:7.3f} {1e3 * self.std_major[i]:15.3f} {1e3 * self.std_minor[i]:15.3f} "
-                         f"{self.anisotropy[i]:7.1f} {self.angle_to_u1[i]:20.2f}")
-        return "\n".join(lines)
+        d = self.to_dict()
+        return cloud_table(d["times_s"], d["std_major_mm"], d["std_minor_mm"], d["angle_to_u1_deg"])
 
 
 def error_clouds(arm: Arm, rollouts: Rollouts, times: object) -> ErrorClouds:
@@ -189,13 +191,24 @@ class HittingSummary:
     normal_std: tuple[float, ...] = ()
     cloud_mean_angle: float = float("nan")
 
-    def hit_rate(self, trials: int | None = None) -> HitRate:
-        """Batting average over the first ``trials`` trials (default: all)."""
-        return HitRate.from_misses(self.miss[:trials], self.radius)
+    def batting_average(self, first: int | None = None) -> HitRate:
+        """Batting average over the ``first`` trials (default: all), with its Wilson interval."""
+        return HitRate.from_misses(self.miss[:first], self.radius)
+
+    def format(self) -> str:
+        """A few lines: hit and stop time, angles, batting average, median miss."""
+        hit = "no hit" if self.hit_time is None else f"hit at {self.hit_time:.3f} s"
+        return "\n".join([
+            f"{hit}, stopped at {self.stop_time:.3f} s, nominal miss {1e3 * self.nominal_miss:.2f} mm",
+            f"error direction / tangent before the hit: mean {self.mean_angle:.1f} deg, max {self.max_angle:.1f} deg;"
+            f" Monte Carlo cloud at the hit {self.cloud_angle:.1f} deg",
+            f"batting average {self.batting_average()}, median miss {1e3 * float(np.median(self.miss)):.2f} mm"
+            + (f", {self.diverged} trials diverged" if self.diverged else ""),
+        ])
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly summary; units in the key names."""
-        rate = self.hit_rate()
+        rate = self.batting_average()
         return {
             "hit_time_s": self.hit_time, "stop_time_s": self.stop_time,
             "nominal_miss_mm": 1e3 * self.nominal_miss,

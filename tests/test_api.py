@@ -5,7 +5,7 @@ import subprocess
 import sys
 
 import sfcore
-from sfcore.cli import main
+from sfcore.runs.cli import main
 
 
 def test_all_names_exist():

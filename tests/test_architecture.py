@@ -1,57 +1,77 @@
 """The house plan of docs/architecture.md, held against the code: every import of a sfcore
-module points to a lower layer, the core never imports the application wing, and only the
-modules named for them import Pinocchio's URDF parsers, matplotlib and meshcat."""
+module points to a lower layer, the core never imports the application wing (sfcore.runs), no
+module of the core is over 400 lines, every module has its test file and a line on the page,
+and only the modules named for them import Pinocchio's URDF parsers, matplotlib and meshcat."""
 
 import ast
 from pathlib import Path
 
 PACKAGE = Path(__file__).parent.parent / "sfcore"
+TESTS = Path(__file__).parent
 
-#: Layers from the ground up; a module may import modules of lower layers only.
-LAYERS = [
+#: The core's layers from the ground up; a module may import modules of lower layers only.
+#: Packages (planning, viz) count as one module.
+CORE_LAYERS = [
     {"exceptions", "display"},
     {"inputs", "urdf", "kinematics", "robots", "noise", "trajectory"},
-    {"model"},
+    {"model", "batting"},
     {"linearization", "integration", "ik"},
     {"controllability", "simulation", "prediction"},
     {"planning", "statistics"},
-    {"__init__"},  # the public API of the core
-    # the application wing
-    {"experiments", "config"},
     {"viz"},
-    {"batch"},
-    {"tuning", "suite"},
-    {"cli"},
-    {"__main__"},
+    {"__init__", "__main__"},  # the public API of the core; python -m sfcore runs the wing's CLI
 ]
-CORE = set().union(*LAYERS[:7])
+#: The application wing (sfcore.runs), on top of the whole core, in its own layers.
+WING_LAYERS = [
+    {"runs.config"},
+    {"runs.scenario", "runs.folders", "runs.results"},
+    {"runs.run", "runs.paper"},
+    {"runs.sweep", "runs.tuning", "runs.arms"},
+    {"runs.suite"},
+    {"runs.cli", "runs.__init__"},
+]
+LAYERS = CORE_LAYERS[:-1] + WING_LAYERS + CORE_LAYERS[-1:]
+CORE = set().union(*CORE_LAYERS)
 LAYER = {name: level for level, names in enumerate(LAYERS) for name in names}
 
 
-def top_module(path: Path) -> str:
+def unit(path: Path) -> str:
+    """The architectural unit of a file: a core module or package, or ``runs.<module>``."""
     parts = path.relative_to(PACKAGE).with_suffix("").parts
+    if parts[0] == "runs":
+        return f"runs.{parts[1]}" if len(parts) > 1 else "runs.__init__"
     return parts[0]
 
 
+def _unit_of(dotted: list[str]) -> str:
+    if not dotted:
+        return "__init__"
+    if dotted[0] == "runs":
+        return f"runs.{dotted[1]}" if len(dotted) > 1 else "runs.__init__"
+    return dotted[0]
+
+
 def imports(path: Path) -> set[str]:
-    """The sfcore modules (top level: ``planning``, ``viz``, ...) that ``path`` imports."""
-    here = path.relative_to(PACKAGE).parts
-    package = list(here[:-1])  # the package the file is in, below sfcore
+    """The sfcore units (``planning``, ``viz``, ``runs.config``, ...) that ``path`` imports."""
+    package = list(path.relative_to(PACKAGE).parts[:-1])  # the package the file is in, below sfcore
     found = set()
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.ImportFrom):
             if node.level == 0:
                 if node.module and node.module.split(".")[0] == "sfcore":
-                    found.add(node.module.split(".")[1] if "." in node.module else "__init__")
+                    found.add(_unit_of(node.module.split(".")[1:]))
                 continue
             base = package[: len(package) - (node.level - 1)]
             target = base + (node.module.split(".") if node.module else [])
-            found.add(target[0] if target else "__init__")
+            if not node.module:  # from . import x, y: each name may be a module
+                found |= {_unit_of(target + [alias.name]) for alias in node.names}
+            else:
+                found.add(_unit_of(target))
         elif isinstance(node, ast.Import):
             for alias in node.names:
                 if alias.name.split(".")[0] == "sfcore":
-                    found.add(alias.name.split(".")[1] if "." in alias.name else "__init__")
-    return found
+                    found.add(_unit_of(alias.name.split(".")[1:]))
+    return {name for name in found if name in LAYER or not name.startswith("runs.")} - {"runs.__version__"}
 
 
 def modules():
@@ -59,24 +79,44 @@ def modules():
 
 
 def test_every_module_has_a_layer():
-    assert {top_module(p) if p.parent == PACKAGE else p.parent.name for p in modules()} <= set(LAYER)
+    assert {unit(p) for p in modules()} <= set(LAYER), {unit(p) for p in modules()} - set(LAYER)
 
 
 def test_imports_point_down():
     wrong = []
     for path in modules():
-        mine = top_module(path) if path.parent == PACKAGE else path.parent.name
+        mine = unit(path)
         for other in imports(path) - {mine}:
-            if LAYER[other] >= LAYER[mine]:
+            if other not in LAYER:
+                continue  # a name imported from a package's __init__ (``from .. import __version__``)
+            if LAYER[other] >= LAYER[mine] and not (mine == "__main__" and other == "runs.cli"):
                 wrong.append(f"{path.relative_to(PACKAGE)} imports {other} (layer {LAYER[other]} >= {LAYER[mine]})")
     assert not wrong, "\n".join(wrong)
 
 
 def test_the_core_never_imports_the_application_wing():
     for path in modules():
-        mine = top_module(path) if path.parent == PACKAGE else path.parent.name
-        if mine in CORE:
-            assert imports(path) <= CORE, f"{path.relative_to(PACKAGE)} imports {imports(path) - CORE}"
+        mine = unit(path)
+        if mine in CORE and mine != "__main__":
+            assert {i for i in imports(path) if i.startswith("runs")} == set(), f"{path.relative_to(PACKAGE)}"
+
+
+def test_no_module_of_the_core_is_over_400_lines():
+    long = {str(p.relative_to(PACKAGE)): n for p in modules() if unit(p) in CORE
+            and (n := len(p.read_text().splitlines())) > 400}
+    assert not long, long
+
+
+def test_every_module_of_the_core_and_the_cli_has_its_test_file():
+    units = {unit(p) for p in modules()} - {"__init__", "__main__", "runs.__init__"}
+    missing = sorted(u for u in units if not (TESTS / f"test_{u.split('.')[-1]}.py").is_file())
+    assert not missing, missing
+
+
+def test_the_architecture_page_names_every_module():
+    page = (PACKAGE.parent / "docs" / "architecture.md").read_text()
+    files = {str(p.relative_to(PACKAGE)) for p in modules()}
+    assert not [f for f in sorted(files) if f"`{f}`" not in page], [f for f in sorted(files) if f"`{f}`" not in page]
 
 
 def third_party(path: Path) -> set[str]:

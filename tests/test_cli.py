@@ -8,7 +8,7 @@ import sys
 import time
 from pathlib import Path
 
-from sfcore.cli import main
+from sfcore.runs.cli import main
 
 ROOT = Path(__file__).parent.parent
 CONFIG = ROOT / "configs" / "paper_hitting.toml"
@@ -123,7 +123,7 @@ def test_suite_runs_resumes_and_reports_per_arm(tmp_path, capsys):
     assert main(["suite", "--trials", "40", "--out", str(out), "--arms", "panda"]) == 0
     text = capsys.readouterr().out
     assert "panda" in text and "aligned minus line" in text
-    from sfcore.suite import format_suite
+    from sfcore.runs.suite import format_suite
 
     assert "UnreachableError: no ball" in format_suite([{"arm": "x", "error": "UnreachableError: no ball"}])
     first = (out / "panda" / "results.json").read_bytes()
@@ -137,3 +137,20 @@ def test_run_takes_set_overrides(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["noise"]["seed"] == 3
     assert main(["run", str(config), "--set", "nosuch=1", "--out", str(tmp_path / "r")]) == 1
     assert "nosuch" in capsys.readouterr().err
+
+
+def test_cli_run_validate_show_sweep(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["run", str(ROOT / "configs" / "paper_error_direction.toml"), "--out", str(out), "--trials", "30", "--json"]) == 0
+    results = json.loads(capsys.readouterr().out)
+    assert results["trials"] == 30 and "straight_line" in results["motions"]
+    assert main(["show", str(out)]) == 0
+    assert "straight_line" in capsys.readouterr().out
+    assert main(["validate", str(ROOT / "configs" / "panda_hitting.toml")]) == 0
+    assert "valid" in capsys.readouterr().out
+    assert main(["sweep", str(ROOT / "configs" / "sweep_gains.toml"), "--set", "motions.planned.k_s=10,35",
+                 "--trials", "10", "--out", str(tmp_path / "sw")]) == 0
+    assert "2 cases run" in capsys.readouterr().out
+    assert main(["sweep", str(ROOT / "configs" / "sweep_gains.toml"), "--set", "k_s"]) == 1
+    assert "KEY=V1,V2" in capsys.readouterr().err
+    assert main(["show", str(tmp_path)]) == 1

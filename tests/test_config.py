@@ -1,19 +1,19 @@
-"""Experiment configs: loading, validation errors, overrides."""
+"""Experiment configs (sfcore.runs.config): the schema declared once, loading, validation errors, overrides."""
 
 from pathlib import Path
 
 import pytest
 
-from sfcore.config import (
+import sfcore
+from sfcore import (
     ConfigError,
     ConfigSyntaxError,
     ConfigTypeError,
     ConfigValueError,
     MissingConfigKeyError,
     UnknownConfigKeyError,
-    load_config,
-    parse_value,
 )
+from sfcore.runs.config import SCHEMA, SECTIONS, load_config, packaged_configs, parse_value
 
 CONFIGS = Path(__file__).parent.parent / "configs"
 BASE = (CONFIGS / "paper_hitting.toml").read_text()
@@ -96,8 +96,8 @@ def test_missing_file(tmp_path):
 def test_urdf_path_is_relative_to_the_config(tmp_path):
     import shutil
 
-    from sfcore.batch import build_arm
     from sfcore.robots import URDF_DIR
+    from sfcore.runs.scenario import build_arm
 
     (tmp_path / "robots").mkdir()
     shutil.copy(URDF_DIR / "sr402dd.urdf", tmp_path / "robots" / "mine.urdf")
@@ -117,3 +117,37 @@ def test_a_config_that_is_not_utf8_is_a_syntax_error(tmp_path):
     path.write_bytes(b'name = "\xff\xfe"\n')
     with pytest.raises(ConfigSyntaxError, match="not UTF-8"):
         load_config(path)
+
+
+def test_the_schema_is_the_dataclass_fields():
+    """Every key is declared once: SCHEMA is read from the section dataclasses, and a resolved
+    config has exactly those keys with the declared defaults."""
+    import dataclasses
+
+    for section, cls in SECTIONS.items():
+        declared = {f.name for f in dataclasses.fields(cls) if f.metadata.get("kind")}
+        assert set(SCHEMA[section]) == declared
+    raw = load_config("paper_error_direction").raw
+    assert set(raw["simulation"]) == set(SCHEMA["simulation"])
+    assert raw["simulation"]["integrator"] == SCHEMA["simulation"]["integrator"].default == "euler"
+    assert SCHEMA["noise"]["variance"].required and not SCHEMA["noise"]["seed"].required
+
+
+def test_the_config_reuses_the_cores_rules(tmp_path):
+    from sfcore.integration import INTEGRATORS
+    from sfcore.planning.potential_field import DIRECTIONS
+
+    for integrator in INTEGRATORS:
+        load_config("paper_error_direction").with_overrides({"simulation.integrator": integrator})
+    for direction in DIRECTIONS:
+        load_config("paper_hitting").with_overrides({"motions.planned.direction": direction})
+    with pytest.raises(ConfigValueError, match="subset of 'xyz'"):
+        load_config("paper_hitting").with_overrides({"robot.axes": "xx"})
+
+
+def test_shipped_configs_load_by_name_and_are_package_data():
+    assert {"paper_hitting", "paper_error_direction"} <= set(packaged_configs())
+    assert load_config("paper_hitting").path == load_config("paper_hitting.toml").path
+    with pytest.raises(ConfigError, match="shipped configs are"):
+        load_config("no_such_experiment")
+    assert issubclass(sfcore.ConfigError, sfcore.SfcoreError)

@@ -103,7 +103,7 @@ def test_monte_carlo(arm, line, noise_var, trials, seed, period, integrator, chu
        horizon=maybe(st.floats(1e-3, 0.2)), diameter=maybe(st.floats(1e-3, 0.05)))
 def test_plan_hitting(arm, target, dt, direction, noise_var, horizon, diameter):
     plan = call(sfcore.plan_hitting, arm, target, start=[0.22, 0.0], dt=dt, time_limit=0.05,
-                direction=direction, noise_var=noise_var, gramian_horizon=horizon, target_diameter=diameter)
+                direction=direction, noise_variance=noise_var, gramian_horizon=horizon, ball_diameter=diameter)
     if plan is not None:
         assert finite(plan.q) and finite(plan.tau) and finite(plan.p)
 
@@ -165,8 +165,8 @@ def test_mutated_configs_fail_with_a_config_error_or_validate(config, pick, valu
     except ImportError:  # Python 3.10
         import tomli as tomllib
 
-    from sfcore.batch import build_arm, task_points
-    from sfcore.config import from_dict
+    from sfcore.runs import Scenario
+    from sfcore.runs.config import from_dict
 
     raw = tomllib.loads(config.read_text())
     leaves = list(_leaves(raw))
@@ -177,8 +177,6 @@ def test_mutated_configs_fail_with_a_config_error_or_validate(config, pick, valu
         node = node[key]
     node[path[-1]] = value.tolist() if isinstance(value, np.ndarray) and value.dtype != object else value
     try:
-        cfg = from_dict(mutated, config)
-        arm = build_arm(cfg)
-        task_points(cfg, arm)
+        Scenario(from_dict(mutated, config), check=False)
     except sfcore.SfcoreError as exc:
         assert str(exc)

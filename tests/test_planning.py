@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
+from conftest import PAPER
 
 import sfcore
-from sfcore.experiments import PAPER, hitting_study
 from sfcore.planning import Gains, PlannerGains, virtual_force
 from sfcore.planning.potential_field import (
     STATUS_JOINT_LIMIT,
@@ -94,12 +94,12 @@ def test_tangent_alignment(sr402dd, plan, line):
     assert line_mean >= 20.0
 
 
-def test_batting_averages_reproduce_the_paper():
-    report = hitting_study(trials=1000, seed=0)
-    assert report.planned.hit_rates[1000].rate >= 0.95
-    assert report.straight_line.hit_rates[1000].rate <= 0.50
-    assert report.planned.hit_rates[50].trials == 50
-    assert np.median(report.planned.summary.miss) < np.median(report.straight_line.summary.miss)
+def test_batting_averages_reproduce_the_paper(section_v):
+    planned, line = (section_v.simulate(name, trials=1000) for name in ("planned", "straight_line"))
+    target, radius = section_v.target, section_v.hit_radius
+    assert planned.hit_rate(target, radius).rate >= 0.95
+    assert line.hit_rate(target, radius).rate <= 0.50
+    assert np.median(planned.miss_distance(target)) < np.median(line.miss_distance(target))
 
 
 def test_status_not_reached(sr402dd):
@@ -162,3 +162,15 @@ def test_3d_arm_hits_under_gravity(name):
     force = virtual_force(arm.position(q0), np.zeros(3), target, u1, sfcore.TABLE_I.before)
     np.testing.assert_allclose(plan.tau[0], arm.jacobian(q0).T @ force + arm.gravity(q0), atol=1e-9)
     np.testing.assert_allclose(sfcore.simulate(arm, plan), plan.p, atol=1e-9)
+
+
+def test_retimed_line_passes_the_ball_when_asked(sr402dd):
+    from sfcore.planning import retimed_line
+
+    for pass_time in (0.1, 0.149, 0.2371):
+        line = retimed_line(sr402dd, [0.22, 0.0], [0.30, 0.20], pass_time, stretch=1.125)
+        closest = np.argmin(np.linalg.norm(line.p - [0.30, 0.20], axis=1))
+        assert abs(line.t[closest] - pass_time) <= line.dt
+        assert np.linalg.norm(line.p[closest] - [0.30, 0.20]) < 2e-3
+    with pytest.raises(sfcore.InvalidInputError, match="stretch"):
+        retimed_line(sr402dd, [0.22, 0.0], [0.30, 0.20], 0.1, stretch=0.9)

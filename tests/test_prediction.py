@@ -2,16 +2,17 @@
 
 import numpy as np
 import pytest
+from conftest import PAPER
 
 import sfcore
 from sfcore.controllability import gramian_direction, output_gramian
-from sfcore.experiments import PAPER, batting_prediction_cases, prediction_validation
 from sfcore.linearization import linearize
 from sfcore.prediction import (
     predicted_hit_probability,
     predicted_miss_probability,
     propagate_covariance,
 )
+from sfcore.runs.paper import batting_prediction_cases, prediction_validation
 
 
 def test_aba_derivatives_match_finite_differences(ur5, rng):
@@ -49,7 +50,7 @@ def test_held_noise_is_modelled(sr402dd, line):
 def test_validation_against_2000_trials():
     """Issue 7: principal axes within 3 deg, major variance within 15 % after 0.05 s; the
     unscented option brings the minor variance within 30 %."""
-    rows = prediction_validation(trials=2000, seed=0)
+    rows = prediction_validation(trials=2000, seed=0).rows
     assert len(rows) >= 14
     for r in rows:
         if r.time < 0.05:
@@ -100,7 +101,7 @@ def test_gramian_under_gravity_matches_quadrature(ur5):
 
 
 def test_predicted_batting_averages_within_5_points():
-    cases = batting_prediction_cases(trials=1000, seed=0)
+    cases = batting_prediction_cases(trials=1000, seed=0).cases
     by_name = {c.case: c for c in cases}
     for name in ("section V planned (Table I)", "section V straight line"):
         assert abs(by_name[name].predicted_unscented - by_name[name].monte_carlo.rate) <= 0.05
@@ -153,8 +154,7 @@ def test_planner_directions(sr402dd, plan, direction):
 def test_tuning_improves_the_predicted_batting_average(tmp_path):
     from pathlib import Path
 
-    from sfcore.config import load_config
-    from sfcore.tuning import tune_gains
+    from sfcore.runs import load_config, tune_gains
 
     cfg = load_config(Path(__file__).parent.parent / "configs" / "paper_hitting.toml").with_overrides(
         {"noise.variance": [100.0, 100.0]})

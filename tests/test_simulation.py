@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
+from conftest import PAPER
 
 import sfcore
-from sfcore.experiments import PAPER, error_direction_study
 from sfcore.simulation import monte_carlo, simulate
 
 
@@ -88,9 +88,9 @@ def test_longer_noise_period_spreads_more(sr402dd, line):
     assert 1.8 < ratio < 2.7
 
 
-def test_section_III_B_error_follows_the_singular_vector():
-    clouds = error_direction_study(trials=500, seed=0)
-    assert np.all(clouds.angle_to_u1 <= 5.0), clouds.table()
+def test_section_III_B_error_follows_the_singular_vector(sr402dd, section_iii_b):
+    clouds = sfcore.error_clouds(sr402dd, section_iii_b.simulate("straight_line", trials=500), PAPER.sample_times)
+    assert np.all(clouds.angle_to_u1 <= 5.0), clouds.format()
     assert np.all(clouds.anisotropy > 3.0)
     assert np.all(np.diff(clouds.std_major) > 0)  # the error grows along the motion
 

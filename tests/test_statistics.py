@@ -32,7 +32,7 @@ def test_error_clouds_recover_a_known_covariance(sr402dd, line):
     assert clouds.anisotropy[0] == pytest.approx(5.0, rel=0.04)
     u1 = sfcore.output_controllability(sr402dd, line.q[k]).u1
     np.testing.assert_allclose(clouds.angle_to_u1[0], sfcore.line_angle(axis, u1), atol=0.5)
-    assert "angle to u_N1" in clouds.table()
+    assert "angle to u_N1" in clouds.format()
 
 
 def test_tangent_angles_of_the_line(sr402dd, line):

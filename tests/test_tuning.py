@@ -1,12 +1,11 @@
-"""Gain tuning (sfcore.tuning): the search's answer, its parallel evaluation, its bad input."""
+"""Gain tuning (sfcore.runs.tuning): the search's answer, its parallel evaluation, its bad input."""
 
 from pathlib import Path
 
 import pytest
 
 import sfcore
-from sfcore.config import load_config
-from sfcore.tuning import tune_gains
+from sfcore.runs import load_config, tune_gains
 
 CONFIG = Path(__file__).parent.parent / "configs" / "paper_hitting.toml"
 

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 import sfcore
+from sfcore.runs.paper import write_paper_figures
 from sfcore.viz import COLORS, scene_for
-from sfcore.viz.paper import write_paper_figures
 
 OUTPUT = Path(__file__).parent / "output"
 

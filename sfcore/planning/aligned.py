@@ -21,7 +21,7 @@ import numpy as np
 
 from ..exceptions import InvalidInputError, UnreachableError
 from ..ik import solve_ik
-from ..inputs import as_vector, per_joint, positive_int, real_number
+from ..inputs import as_vector, per_joint, positive_int, real_number, renamed_keywords
 from ..model import Arm
 from ..prediction import propagate_covariance
 from ..trajectory import Trajectory
@@ -71,6 +71,7 @@ def hit_path(p0: np.ndarray, ball: np.ndarray, direction: np.ndarray, speed: flo
             np.vstack([a1, a2]))
 
 
+@renamed_keywords(noise_var="noise_variance")
 def plan_aligned_hit(
     arm: Arm,
     target: object,
@@ -79,7 +80,7 @@ def plan_aligned_hit(
     q0: object | None = None,
     speed: float | None = None,
     brake_time: float | None = None,
-    noise_var: float | np.ndarray = 1.0,
+    noise_variance: float | np.ndarray = 1.0,
     dt: float = 1e-3,
     iterations: int = 8,
     tolerance_deg: float = 0.5,
@@ -96,7 +97,7 @@ def plan_aligned_hit(
             ``|target - start| / hit_time``.
         brake_time: Time to rest after the hit [s]; default ``hit_time / 4``, halved while the
             follow-through leaves the workspace.
-        noise_var: Torque-noise variance per joint [N^2 m^2]; only its ratios matter.
+        noise_variance: Torque-noise variance per joint [N^2 m^2]; only its ratios matter.
         dt: Control period [s].
         iterations: Most fixed-point iterations of the arrival direction.
         tolerance_deg: Stop when the direction moves less than this [deg].
@@ -111,7 +112,7 @@ def plan_aligned_hit(
     hit_time = real_number(hit_time, "hit_time", positive=True)
     dt = real_number(dt, "dt", positive=True)
     iterations = positive_int(iterations, "iterations")
-    variance = per_joint(noise_var, "noise_var", arm.n)
+    variance = per_joint(noise_variance, "noise_variance", arm.n)
     if q0 is None:
         if start is None:
             raise InvalidInputError("give the start point (start=) or the start posture (q0=)")

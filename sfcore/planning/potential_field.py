@@ -25,14 +25,14 @@ import pinocchio as pin
 from ..controllability import error_direction
 from ..exceptions import IKConvergenceError, InvalidInputError, PlanningError
 from ..ik import solve_ik
-from ..inputs import as_vector, choice, per_joint, real_number
+from ..inputs import as_vector, choice, per_joint, real_number, renamed_keywords
 from ..integration import euler_step, euler_step_jacobian
 from ..linearization import posture_terms
 from ..model import Arm
 from ..trajectory import Trajectory
 
 #: Status values of a planned motion.
-STATUS_STOPPED = "ok"  # hit the target, then braked to rest
+STATUS_OK = "ok"  # hit the target, then braked to rest
 STATUS_NOT_REACHED = "not_reached"  # the time limit passed before the hit
 STATUS_NOT_STOPPED = "not_stopped"  # hit, but still moving at the time limit
 STATUS_JOINT_LIMIT = "joint_limit"  # a joint crossed its limit
@@ -98,13 +98,14 @@ def virtual_force(p: np.ndarray, p_dot: np.ndarray, target: np.ndarray, u1: np.n
     return f_s + f_h + f_d
 
 
+@renamed_keywords(noise_var="noise_variance", target_diameter="ball_diameter")
 def plan_hitting(
     arm: Arm,
     target: object,
     start: object | None = None,
     q0: object | None = None,
     gains: PlannerGains = TABLE_I,
-    target_diameter: float = 0.010,
+    ball_diameter: float = 0.010,
     stop_speed: float = 0.005,
     dt: float = 1e-3,
     time_limit: float = 2.0,
@@ -113,7 +114,7 @@ def plan_hitting(
     block_normalized: bool = False,
     direction: str = "N",
     gramian_horizon: float = 0.1,
-    noise_var: float | np.ndarray = 1.0,
+    noise_variance: float | np.ndarray = 1.0,
 ) -> Trajectory:
     """Plan a hitting motion with the potential field of eq. (14)-(18).
 
@@ -137,7 +138,7 @@ def plan_hitting(
         start: Start point ``p_0``, shape ``(m,)`` [m] (ignored if ``q0`` is given).
         q0: Start posture, shape ``(n,)``; default: IK of ``start`` from ``arm.q_home``.
         gains: Before- and after-hit gains; default Table I.
-        target_diameter: ``D_t`` [m]; the hit is ``|p_h - p| < D_t / 2``.
+        ball_diameter: ``D_t`` [m]; the hit is ``|p_h - p| < D_t / 2``.
         stop_speed: End-point speed below which the motion ends after the hit [m/s].
         dt: Control period [s].
         time_limit: Longest motion [s].
@@ -148,23 +149,23 @@ def plan_hitting(
         direction: Where the direction of ``f_s`` comes from: ``"N"`` (the paper: ``u_N1`` of
             eq. 7), ``"gramian"`` (principal direction of the output Gramian over
             ``gramian_horizon``) or ``"propagated"`` (principal axis of the end-point error
-            covariance predicted along the motion so far, for noise of variance ``noise_var``;
+            covariance predicted along the motion so far, for noise of variance ``noise_variance``;
             ``u_N1`` until that covariance is non-zero). See :mod:`sfcore.prediction`.
         gramian_horizon: Horizon of the Gramian [s].
-        noise_var: Noise variance for ``"propagated"`` [N^2 m^2]; only its ratios between joints matter.
+        noise_variance: Noise variance for ``"propagated"`` [N^2 m^2]; only its ratios between joints matter.
 
     Raises:
         UnreachableError: The target or start is out of reach (found by inverse kinematics).
     """
     target = as_vector(target, "target", arm.m)
-    target_diameter = real_number(target_diameter, "target_diameter", positive=True)
+    ball_diameter = real_number(ball_diameter, "ball_diameter", positive=True)
     stop_speed = real_number(stop_speed, "stop_speed", positive=True)
     dt = real_number(dt, "dt", positive=True)
     time_limit = real_number(time_limit, "time_limit", positive=True)
     null_damping = real_number(null_damping, "null_damping", nonnegative=True)
     gramian_horizon = real_number(gramian_horizon, "gramian_horizon", positive=True)
     direction = choice(direction, "direction", DIRECTIONS)
-    variance = per_joint(noise_var, "noise_var (torque-noise variance per joint [N^2 m^2])", arm.n)
+    variance = per_joint(noise_variance, "noise_variance (torque-noise variance per joint [N^2 m^2])", arm.n)
     if not isinstance(gains, PlannerGains):
         raise InvalidInputError(f"gains should be a sfcore.PlannerGains, got {type(gains).__name__}")
     for name, flag in (("gravity_compensation", gravity_compensation), ("block_normalized", block_normalized)):
@@ -187,7 +188,7 @@ def plan_hitting(
 
     error_cov = np.zeros((3 * arm.n, 3 * arm.n))  # of (q, v, held noise), for "propagated"
     v = np.zeros(arm.n)
-    radius = 0.5 * target_diameter
+    radius = 0.5 * ball_diameter
     lower, upper = arm.lower_limits, arm.upper_limits
     max_steps = int(round(time_limit / dt))
     rows: list[tuple[np.ndarray, ...]] = []
@@ -204,7 +205,7 @@ def plan_hitting(
         if hit_step is None and np.linalg.norm(target - p) < radius:
             hit_step = k
         if hit_step is not None and k > hit_step and np.linalg.norm(p_dot) < stop_speed:
-            status = STATUS_STOPPED
+            status = STATUS_OK
             rows.append((q, v, np.zeros(n), np.zeros(n), p, p_dot))
             break
         if np.any(q < lower) or np.any(q > upper):
@@ -246,7 +247,7 @@ def plan_hitting(
         a_arr[-1] = arm.forward_dynamics(q_arr[-1], v_arr[-1], tau_arr[-1])
     t = np.arange(len(rows)) * dt
     params = {"gains": {"before": asdict(gains.before), "after": asdict(gains.after)},
-              "target_diameter": target_diameter, "stop_speed": stop_speed,
+              "ball_diameter": ball_diameter, "stop_speed": stop_speed,
               "time_limit": time_limit, "null_damping": null_damping,
               "gravity_compensation": gravity_compensation, "block_normalized": block_normalized,
               "direction": direction, "gramian_horizon": gramian_horizon}
@@ -265,7 +266,7 @@ def _null_space_projector(jac: np.ndarray) -> np.ndarray:  # pragma: no cover - 
 
 def require_ok(trajectory: Trajectory) -> Trajectory:
     """Return the trajectory if its status is ``"ok"``; raise PlanningError otherwise."""
-    if trajectory.status != STATUS_STOPPED:
+    if trajectory.status != STATUS_OK:
         raise PlanningError(
             f"the {trajectory.source} plan ended with status {trajectory.status!r} at "
             f"t = {trajectory.duration:.3f} s (hit time: {trajectory.hit_time})"

@@ -6,7 +6,7 @@ is scaled per arm so that the time-matched straight line (:func:`sfcore.planning
 is predicted to hit about 40 % of the time (bisection on the linear prediction, confirmed by the
 Monte Carlo of the run), so that every arm is judged where there is room to win and to lose.
 Each task runs the paper's planner (Table I gains) and the aligned hit, each beside its fair
-baselines, as one ordinary experiment config (:func:`sfcore.batch.run_experiment`); a finished
+baselines, as one ordinary experiment config (:func:`sfcore.runs.run_experiment`); a finished
 task with the same config is not run again, so an interrupted suite resumes.
 """
 
@@ -20,16 +20,25 @@ from typing import Any
 
 import numpy as np
 
-from .batch import run_experiment
-from .config import ExperimentConfig, from_dict
-from .exceptions import SfcoreError, UnreachableError
-from .ik import solve_ik
-from .model import Arm
-from .planning import plan_aligned_hit, retimed_line_in_reach
-from .prediction import predicted_hit_probability, propagate_covariance
+from ..exceptions import SfcoreError
+from ..ik import solve_ik
+from ..model import Arm
+from ..planning import retimed_line_in_reach
+from ..prediction import predicted_hit_probability, propagate_covariance
+from .arms import reachable_offset
+from .config import ExperimentConfig, from_dict, load_config
+from .paper import SECTION_V
+from .run import run_experiment
 
-#: The reference arm's task is the paper's section V: p0 and p_h [m], the hit at 0.149 s.
-PAPER_START, PAPER_BALL, PAPER_HIT_TIME = (0.22, 0.0), (0.30, 0.20), 0.149
+#: The reference arm's hit time: the Table I plan's of section V [s].
+PAPER_HIT_TIME = 0.149
+
+
+def _paper_task() -> tuple[list[float], list[float], list[float], float]:
+    """Section V's start and ball [m], its line's end [m] and duration [s], from its config."""
+    cfg = load_config(SECTION_V)
+    line = cfg.motion("straight_line")
+    return list(cfg.task.start or ()), list(cfg.task.target or ()), list(line.end or ()), line.duration
 
 #: The suite's arms: (name, output axes).
 SUITE_ARMS: tuple[tuple[str, str], ...] = (
@@ -50,31 +59,19 @@ class SuiteTask:
 
     def config(self, trials: int) -> ExperimentConfig:
         """The experiment config of the task."""
-        task = ({"start": list(PAPER_START), "target": list(PAPER_BALL)} if self.arm == "sr402dd"
-                else {"target_offset": list(self.offset)})
+        start, ball, end, duration = _paper_task()
+        task = {"start": start, "target": ball} if self.arm == "sr402dd" else {"target_offset": list(self.offset)}
         return from_dict({
             "name": f"suite_{self.arm}",
             "robot": {"example": self.arm, "axes": self.axes},
             "task": task,
             "motions": {"planned": {"kind": "potential_field"},
                         "aligned": {"kind": "aligned", "hit_time": self.hit_time, "baselines": ["time_matched"]},
-                        **({"straight_line": {"kind": "straight_line", "end": [0.31, 0.225], "duration": 0.4}}
+                        **({"straight_line": {"kind": "straight_line", "end": end, "duration": duration}}
                            if self.arm == "sr402dd" else {})},  # the paper's line sets the stretch 1.125
             "noise": {"variance": self.variance, "seed": 0},
             "simulation": {"trials": trials},
         })
-
-
-def _reachable_offset(arm: Arm) -> np.ndarray:
-    start = arm.position(arm.q_home)
-    base = np.array([0.1, 0.15, -0.05])[: arm.m]
-    for offset in [s * base for s in (1.0, -1.0, 0.5, -0.5)] + [s * np.roll(base, 1) for s in (1.0, -1.0)]:
-        try:
-            solve_ik(arm, start + offset, arm.q_home, tol=1e-8)
-            return offset
-        except UnreachableError:
-            continue
-    raise UnreachableError(f"{arm.name}: no suite ball near the home end point {np.round(start, 3)} is in reach")
 
 
 def calibrate(name: str, axes: str, hit_time: float = 0.3, goal: float = 0.4, radius: float = 0.008) -> SuiteTask:
@@ -83,16 +80,16 @@ def calibrate(name: str, axes: str, hit_time: float = 0.3, goal: float = 0.4, ra
     """
     arm = Arm.from_example(name, axes=axes)
     if name == "sr402dd":
-        hit_time, stretch = PAPER_HIT_TIME, 1.125
-        target = np.array(PAPER_BALL)
-        q0 = solve_ik(arm, PAPER_START, arm.q_home)
-        offset = target - np.array(PAPER_START)
+        start, ball, end, _ = _paper_task()
+        hit_time, target = PAPER_HIT_TIME, np.array(ball)
+        stretch = float((np.array(end) - start) @ (target - start) / ((target - start) @ (target - start)))
+        q0 = solve_ik(arm, start, arm.q_home)
+        offset = target - np.array(start)
     else:
-        stretch, q0 = 1.5, arm.q_home
-        offset = _reachable_offset(arm)
+        q0, stretch = arm.q_home, 1.5
+        offset = reachable_offset(arm)
         target = arm.position(arm.q_home) + offset
-    plan = plan_aligned_hit(arm, target, hit_time, q0=q0)
-    line = retimed_line_in_reach(arm, plan.p[0], target, hit_time, stretch=stretch, q_init=plan.q[0])
+    line = retimed_line_in_reach(arm, arm.position(q0), target, hit_time, stretch=stretch, q_init=q0)
     low, high = -6.0, 6.0  # log10 of the variance
     for _ in range(30):
         middle = 0.5 * (low + high)
@@ -102,10 +99,28 @@ def calibrate(name: str, axes: str, hit_time: float = 0.3, goal: float = 0.4, ra
     return SuiteTask(name, axes, tuple(float(x) for x in offset), variance, hit_time)
 
 
+@dataclass(frozen=True)
+class SuiteResult:
+    """One row per arm: its name, ``n``, the calibrated variance and the run's motions (as in
+    ``results.json``), or the error that stopped it.
+    """
+
+    rows: tuple[dict[str, Any], ...]
+    folder: Path
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly: the folder and the rows."""
+        return {"folder": str(self.folder), "rows": list(self.rows)}
+
+    def format(self) -> str:
+        """The suite's table (see :func:`format_suite`)."""
+        return format_suite(self.rows) + f"\n\nresults in {self.folder}/ (one folder per arm; rerun to resume)"
+
+
 def run_suite(out_dir: str | Path, trials: int = 1000, arms: Sequence[tuple[str, str]] = SUITE_ARMS,
-              progress: bool | None = None) -> list[dict[str, Any]]:
+              progress: bool | None = None) -> SuiteResult:
     """Calibrate and run every task (skipping those already finished with the same config);
-    returns one row per arm (see :func:`format_suite`).
+    one row per arm (see :func:`format_suite`).
     """
     out = Path(out_dir)
     rows: list[dict[str, Any]] = []
@@ -122,7 +137,7 @@ def run_suite(out_dir: str | Path, trials: int = 1000, arms: Sequence[tuple[str,
             rows.append({"arm": name, "error": f"{type(exc).__name__}: {exc}"})
             continue
         rows.append({"arm": name, "n": results["robot"]["n"], "variance": task.variance, "motions": results["motions"]})
-    return rows
+    return SuiteResult(tuple(rows), out)
 
 
 def format_suite(rows: Sequence[dict[str, Any]]) -> str:

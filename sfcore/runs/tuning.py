@@ -7,6 +7,7 @@ arm's torque limits. The winner is then confirmed by Monte Carlo beside the conf
 
 from __future__ import annotations
 
+import dataclasses
 import multiprocessing
 import os
 from dataclasses import dataclass
@@ -16,12 +17,12 @@ import numpy as np
 from scipy.optimize import differential_evolution
 from tqdm import tqdm
 
-from .batch import build_arm, plan_motion, task_points
-from .config import ConfigError, ExperimentConfig
-from .exceptions import InvalidInputError
-from .planning.potential_field import STATUS_STOPPED
-from .prediction import predicted_miss_probability, propagate_covariance
-from .simulation import HitRate, monte_carlo
+from ..batting import HitRate
+from ..exceptions import ConfigError, InvalidInputError
+from ..planning.potential_field import STATUS_OK
+from ..prediction import predicted_miss_probability, propagate_covariance
+from .config import ExperimentConfig
+from .scenario import Scenario
 
 #: Search box of (k_s [N/m], k_h [N], k_d [N s/m]).
 DEFAULT_BOUNDS = ((0.0, 100.0), (10.0, 200.0), (5.0, 80.0))
@@ -52,6 +53,17 @@ class TuningResult:
     hit_time_baseline: float | None
     evaluations: int
 
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly: gains, predicted and confirmed batting averages, hit times [s]."""
+        def side(gains: tuple[float, float, float], predicted: float, rate: HitRate,
+                 hit: float | None) -> dict[str, Any]:
+            return {"k_s": gains[0], "k_h": gains[1], "k_d": gains[2], "predicted_batting_average": predicted,
+                    "confirmed": rate.to_dict(), "hit_time_s": hit}
+
+        return {"motion": self.motion, "evaluations": self.evaluations,
+                "config": side(self.baseline, self.predicted_baseline, self.confirmed_baseline, self.hit_time_baseline),
+                "tuned": side(self.tuned, self.predicted_tuned, self.confirmed_tuned, self.hit_time_tuned)}
+
     def format(self) -> str:
         """A side-by-side table."""
         def row(name: str, gains: tuple[float, float, float], predicted: float, rate: HitRate,
@@ -76,35 +88,29 @@ class _Candidate:
 
     def __init__(self, cfg: ExperimentConfig, motion: str, method: str):
         self.cfg, self.motion, self.method = cfg, motion, method
-        self._arm: Any = None
+        self._scenario: Scenario | None = None
 
     def __getstate__(self) -> dict[str, Any]:
-        return {"cfg": self.cfg, "motion": self.motion, "method": self.method, "_arm": None}
+        return {"cfg": self.cfg, "motion": self.motion, "method": self.method, "_scenario": None}
 
     @property
-    def arm(self) -> Any:
-        if self._arm is None:
-            self._arm = build_arm(self.cfg)
-        return self._arm
-
-    def configured(self, gains: tuple[float, float, float]) -> ExperimentConfig:
-        k_s, k_h, k_d = (float(x) for x in gains)
-        prefix = f"motions.{self.motion}"
-        return self.cfg.with_overrides({f"{prefix}.k_s": k_s, f"{prefix}.k_h": k_h, f"{prefix}.k_d": k_d})
+    def scenario(self) -> Scenario:
+        if self._scenario is None:
+            self._scenario = Scenario(self.cfg, check=False)
+        return self._scenario
 
     def evaluate(self, gains: tuple[float, float, float]) -> tuple[float, Any]:
         """Predicted miss probability (1 for a plan that fails or breaks a torque limit), plan."""
-        arm = self.arm
-        limits = arm.effort_limits
+        scenario = self.scenario
+        limits = scenario.arm.effort_limits
         limits = np.where(limits > 0, limits, np.inf)
-        candidate = self.configured(gains)
-        plan = plan_motion(candidate, self.motion, arm)
-        if plan.status != STATUS_STOPPED or np.any(np.abs(plan.tau).max(axis=0) > limits):
+        k_s, k_h, k_d = (float(x) for x in gains)
+        plan = scenario.plan_motion(dataclasses.replace(self.cfg.motion(self.motion), k_s=k_s, k_h=k_h, k_d=k_d))
+        if plan.status != STATUS_OK or np.any(np.abs(plan.tau).max(axis=0) > limits):
             return 1.0, plan
-        _, _, target = task_points(candidate, arm)
-        prediction = propagate_covariance(arm, plan, np.asarray(self.cfg.noise.variance),
+        prediction = propagate_covariance(scenario.arm, plan, scenario.noise_variance,
                                           period=self.cfg.noise.period, method=self.method)
-        return predicted_miss_probability(plan, prediction, target, self.cfg.task.hit_radius), plan
+        return predicted_miss_probability(plan, prediction, scenario.target, self.cfg.task.hit_radius), plan
 
     def __call__(self, x: np.ndarray) -> float:
         miss, _ = self.evaluate((float(x[0]), float(x[1]), float(x[2])))
@@ -138,7 +144,7 @@ def tune_gains(cfg: ExperimentConfig, motion: str | None = None, bounds: Any = D
     """
     fields = [m for m in cfg.motions if m.kind == "potential_field" and (motion is None or m.name == motion)]
     if not fields:
-        raise ConfigError(f"{cfg.path}: no potential_field motion named {motion!r} to tune")
+        raise ConfigError(f"{cfg.where}: no potential_field motion named {motion!r} to tune")
     if not isinstance(generations, int) or isinstance(generations, bool) or generations < 1:
         raise InvalidInputError(f"generations should be a positive integer, got {generations!r}")
     if not isinstance(population, int) or isinstance(population, bool) or population < 1:
@@ -166,14 +172,12 @@ def tune_gains(cfg: ExperimentConfig, motion: str | None = None, bounds: Any = D
             pool.terminate()
     tuned = (float(search.x[0]), float(search.x[1]), float(search.x[2]))
     baseline = (target_motion.k_s, target_motion.k_h, target_motion.k_d)
-    arm, variance = objective.arm, np.asarray(cfg.noise.variance)
+    scenario = objective.scenario
     results = {}
     for name, gains in (("tuned", tuned), ("baseline", baseline)):
         miss, plan = objective.evaluate(gains)
-        _, _, target = task_points(objective.configured(gains), arm)
-        rollouts = monte_carlo(arm, plan, variance, trials or cfg.simulation.trials, seed=cfg.noise.seed,
-                               period=cfg.noise.period, integrator=cfg.simulation.integrator, progress=False)
-        results[name] = (1.0 - miss, rollouts.hit_rate(target, cfg.task.hit_radius), plan.hit_time)
+        rollouts = scenario.simulate(plan, trials=trials)
+        results[name] = (1.0 - miss, rollouts.hit_rate(scenario.target, cfg.task.hit_radius), plan.hit_time)
     return TuningResult(target_motion.name, tuned, baseline, results["tuned"][0], results["baseline"][0],
                         results["tuned"][1], results["baseline"][1], results["tuned"][2], results["baseline"][2],
                         int(search.nfev))

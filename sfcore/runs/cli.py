@@ -1,10 +1,11 @@
-"""The ``sfcore`` command line.
+"""The ``sfcore`` command line: it parses, dispatches to the wing and prints what it gets back.
 
-``sfcore run CONFIG`` runs an experiment config (``configs/paper_hitting.toml`` is the paper's
-section V, the main job), ``sfcore sweep`` a grid of them, ``sfcore validate`` checks a config and
-``sfcore show`` prints a finished run. ``sfcore paper``, ``error-direction``, ``singular`` and
-``figures`` are the paper's reference experiments without a config; ``sfcore hit`` plans a hit for
-an example arm; ``sfcore robots`` lists the loadable arms.
+``sfcore run CONFIG`` runs an experiment config (a file, or a shipped config by name:
+``sfcore run paper_hitting`` is the paper's section V, the main job), ``sfcore sweep`` a grid of
+them, ``sfcore validate`` checks a config and ``sfcore show`` prints a finished run. ``sfcore
+paper``, ``error-direction``, ``singular``, ``figures`` and ``predict`` are the paper's analyses,
+read from its two shipped configs; ``sfcore hit`` plans a hit for a named arm; ``sfcore robots``
+lists the loadable arms and ``sfcore configs`` the shipped configs.
 """
 
 from __future__ import annotations
@@ -16,121 +17,84 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from .exceptions import SfcoreError
+import numpy as np
+
+from ..exceptions import SfcoreError
+
+
+def _print(result: object, as_json: bool) -> None:
+    """A result as its table, or as JSON."""
+    print(json.dumps(result.to_dict(), indent=2) if as_json else result.format())  # type: ignore[attr-defined]
+
+
+def _paper_overrides(args: argparse.Namespace) -> dict[str, object]:
+    overrides: dict[str, object] = {"noise.seed": args.seed, "simulation.integrator": args.integrator}
+    if args.trials is not None:
+        overrides["simulation.trials"] = args.trials
+    return overrides
 
 
 def _cmd_paper(args: argparse.Namespace) -> None:
-    from .experiments import hitting_study
+    from .config import load_config
+    from .paper import SECTION_III_B, SECTION_V
+    from .run import run_experiment
 
-    report = hitting_study(trials=args.trials, counts=(50,), seed=args.seed,
-                           integrator=args.integrator, progress=False if args.json else None)
-    print(json.dumps(report.to_dict(), indent=2) if args.json else report.format())
+    for name in (SECTION_III_B, SECTION_V):
+        cfg = load_config(name).with_overrides(_paper_overrides(args))
+        out = Path(args.out) / name
+        results = run_experiment(cfg, out, progress=False if args.json else None)
+        if args.json:
+            print(results.to_json())
+        else:
+            print(results.format())
+            print(f"\nresults in {out}/ ({results['elapsed_s']:.1f} s)\n")
 
 
 def _cmd_error_direction(args: argparse.Namespace) -> None:
-    from .experiments import PAPER, error_direction_study
+    from .config import load_config
+    from .paper import SECTION_III_B
+    from .run import run_experiment
 
-    clouds = error_direction_study(trials=args.trials, seed=args.seed, integrator=args.integrator,
-                                   progress=False if args.json else None)
+    cfg = load_config(SECTION_III_B).with_overrides(_paper_overrides(args))
+    results = run_experiment(cfg, progress=False if args.json else None)
+    clouds = results["motions"]["straight_line"]["error_clouds"]
     if args.json:
-        print(json.dumps({
-            "times_s": clouds.times.tolist(),
-            "std_major_mm": (1e3 * clouds.std_major).tolist(),
-            "std_minor_mm": (1e3 * clouds.std_minor).tolist(),
-            "angle_to_u1_deg": clouds.angle_to_u1.tolist(),
-        }, indent=2))
+        print(json.dumps(clouds, indent=2))
         return
-    print(f"Section III-B: straight line {PAPER.p0} -> {PAPER.pf} m in {PAPER.duration} s, noise "
-          f"variance {PAPER.noise_var_direction:g} N^2m^2 per joint, {args.trials} trials, "
-          f"seed {args.seed}, {args.integrator}")
-    print(clouds.table())
+    from ..display import cloud_table
+
+    line = cfg.motion("straight_line")
+    print(f"Section III-B ({cfg.path}): straight line {list(cfg.task.start or ())} -> {list(line.end or ())} m in "
+          f"{line.duration} s, noise variance {cfg.noise.variance[0]:g} N^2m^2 per joint, {cfg.simulation.trials} "
+          f"trials, seed {cfg.noise.seed}, {cfg.simulation.integrator}")
+    print(cloud_table(clouds["times_s"], clouds["std_major_mm"], clouds["std_minor_mm"], clouds["angle_to_u1_deg"]))
 
 
 def _cmd_singular(args: argparse.Namespace) -> None:
-    from .experiments import PAPER, reference_line, singular_directions
-    from .model import Arm
+    from .paper import SECTION_III_B, sample_times, singular_directions
+    from .scenario import Scenario
 
-    arm = Arm.sr402dd()
-    line = reference_line(arm)
-    print(f"SR-402DD (l1 = l2 = 0.2 m, theta2 < 0), straight line {PAPER.p0} -> {PAPER.pf} m, "
-          "N = J M^-1 block of eq. (7)")
-    print(singular_directions(arm, line, (0.0, *PAPER.sample_times)))
-
-
-def _planar_axes(name: str) -> str:
-    """``"xyz"``, or the two world axes an arm moves in when all its joints turn about one
-    world axis (the SR-402DD about z: ``"xy"``).
-    """
-    import numpy as np
-    import pinocchio as pin
-
-    from .model import Arm
-
-    arm = Arm.from_example(name)
-    pin.computeJointJacobians(arm.model, arm.data, arm.pin_q(arm.q_home))
-    axes = []
-    for j in range(1, arm.model.njoints):
-        motion = np.asarray(pin.getJointJacobian(arm.model, arm.data, j, pin.WORLD)[:, arm.model.joints[j].idx_v])
-        axes.append(motion[3:] / max(np.linalg.norm(motion[3:]), 1e-12))
-    common = axes[0]
-    if all(np.linalg.norm(np.cross(common, a)) < 1e-9 for a in axes):
-        k = int(np.argmax(np.abs(common)))
-        if abs(abs(common[k]) - 1.0) < 1e-9:
-            return "".join(c for i, c in enumerate("xyz") if i != k)
-    return "xyz"
+    scenario = Scenario.load(args.config or SECTION_III_B)
+    motion = args.motion or scenario.config.motions[0].name
+    trajectory = scenario.plan(motion)
+    times = sample_times(scenario) or tuple(np.linspace(0.0, trajectory.duration, 6)[1:])
+    print(f"{scenario.arm}: motion {motion!r} of {scenario.config.where}, N = J M^-1 block of eq. (7)")
+    _print(singular_directions(scenario.arm, trajectory, (0.0, *times)), args.json)
 
 
 def _cmd_hit(args: argparse.Namespace) -> None:
-    import numpy as np
+    from .arms import hit_near_home
 
-    from .exceptions import PlanningError, UnreachableError
-    from .experiments import singular_directions
-    from .ik import solve_ik
-    from .model import Arm
-    from .planning import plan_hitting
-    from .statistics import mean_tangent_angle
-
-    pin_axes = args.axes or _planar_axes(args.robot)
-    arm = Arm.from_example(args.robot, axes=pin_axes, num_threads=1)
-    start = arm.position(arm.q_home)
-    if args.offset is not None:
-        if len(args.offset) != arm.m:
-            raise UnreachableError(f"--offset needs {arm.m} numbers for the axes {arm.axes!r}, got {len(args.offset)}")
-        target = start + np.asarray(args.offset)
-    else:  # a reachable ball about 0.1-0.2 m from the home end point: the first of a few tries
-        base = np.array([0.1, 0.15, -0.05])[: arm.m]
-        tries = [sign * scale * base for scale in (1.0, 0.5) for sign in (1, -1)]
-        tries += [scale * np.roll(base, 1) * sign for scale in (1.0, 0.5) for sign in (1, -1)]
-        for offset in tries:
-            try:
-                solve_ik(arm, start + offset, arm.q_home, tol=1e-8)
-            except UnreachableError:
-                continue
-            target = start + offset
-            break
-        else:
-            raise UnreachableError(f"no ball tried near the home end point {np.round(start, 4)} is in reach; "
-                                   "give one with --offset")
-    plan = plan_hitting(arm, target, q0=arm.q_home, block_normalized=args.block_normalized,
-                        direction=args.direction)
-    print(f"{arm}: potential-field hit from {np.round(start, 4)} to {np.round(target, 4)} m "
-          f"(Table I gains, gravity compensated, direction {args.direction})")
-    hit = "none" if plan.hit_time is None else f"{plan.hit_time:.3f} s"
-    print(f"status {plan.status}, hit time {hit}, stop time {plan.duration:.3f} s")
-    if plan.hit_time is not None:
-        mean, worst = mean_tangent_angle(arm, plan, direction="gramian" if args.direction == "gramian" else "N")
-        print(f"angle error direction / tangent before the hit: mean {mean:.1f} deg, max {worst:.1f} deg")
-        times = tuple(np.linspace(0.0, plan.hit_time, 5))
-        print(singular_directions(arm, plan, times))
-    if plan.status != "ok":
-        raise PlanningError(f"the plan ended with status {plan.status!r} at t = {plan.duration:.3f} s "
-                            "(see `sfcore hit --help` for the statuses)")
+    hit = hit_near_home(args.robot, axes=args.axes, offset=args.offset, direction=args.direction,
+                        block_normalized=args.block_normalized)
+    _print(hit, args.json)
+    hit.require_ok()
 
 
 def _cmd_figures(args: argparse.Namespace) -> None:
     import time
 
-    from .viz.paper import write_paper_figures
+    from .paper import write_paper_figures
 
     start = time.perf_counter()
     written = write_paper_figures(args.out, trials=args.trials, seed=args.seed, html=not args.no_html)
@@ -140,18 +104,10 @@ def _cmd_figures(args: argparse.Namespace) -> None:
 
 
 def _load(args: argparse.Namespace):  # noqa: ANN202
-    from .config import load_config
+    from .config import load_config, parse_assignments
 
     cfg = load_config(args.config)
-    overrides = {}
-    if getattr(args, "set_values", None):
-        from .config import ConfigError, parse_value
-
-        for item in args.set_values:
-            key, sep, value = item.partition("=")
-            if not sep or not key.strip():
-                raise ConfigError(f"--set {item!r} should look like KEY=VALUE, e.g. noise.variance=[100,100]")
-            overrides[key.strip()] = parse_value(value.strip())
+    overrides = parse_assignments(getattr(args, "set_values", None))
     if getattr(args, "trials", None) is not None:
         overrides["simulation.trials"] = args.trials
     if getattr(args, "seed", None) is not None:
@@ -160,114 +116,69 @@ def _load(args: argparse.Namespace):  # noqa: ANN202
 
 
 def _cmd_run(args: argparse.Namespace) -> None:
-    from .batch import format_results, run_experiment
+    from .run import run_experiment
 
     cfg = _load(args)
     out = Path(args.out) if args.out else Path("results") / cfg.name
     results = run_experiment(cfg, out, progress=None if not args.json else False)
     if args.json:
-        print(json.dumps(results, indent=2))
+        print(results.to_json())
     else:
-        print(format_results(results))
+        print(results.format())
         print(f"\nresults in {out}/ ({results['elapsed_s']:.1f} s)")
 
 
-def _parse_sets(items: list[str]) -> dict[str, list]:
-    from .config import ConfigError, parse_value
-
-    grid: dict[str, list] = {}
-    for item in items:
-        key, sep, values = item.partition("=")
-        if not sep or not key or not values:
-            raise ConfigError(f"--set {item!r} should look like KEY=V1,V2,... e.g. motions.planned.k_s=10,35")
-        grid[key.strip()] = [parse_value(v.strip()) for v in _split_values(values)]
-    return grid
-
-
-def _split_values(text: str) -> list[str]:
-    """Split on commas that are not inside brackets, so that vectors can be swept."""
-    parts, depth, current = [], 0, ""
-    for char in text:
-        depth += char == "["
-        depth -= char == "]"
-        if char == "," and depth == 0:
-            parts.append(current)
-            current = ""
-        else:
-            current += char
-    return [*parts, current]
-
-
 def _cmd_sweep(args: argparse.Namespace) -> None:
-    from .batch import sweep
+    from .config import parse_grid
+    from .sweep import sweep
 
     cfg = _load(args)
-    grid = _parse_sets(args.set)
     out = Path(args.out) if args.out else Path("results") / f"{cfg.name}_sweep"
-    result = sweep(cfg, grid, out, workers=args.workers, scheduler=args.scheduler,
+    result = sweep(cfg, parse_grid(args.set), out, workers=args.workers, scheduler=args.scheduler,
                    scheduler_timeout=args.scheduler_timeout)
-    if args.json:
-        print(json.dumps({"table": str(result.table), "ran": result.ran, "skipped": result.skipped,
-                          "rows": result.rows}, indent=2))
-        return
-    keys = list(grid)
-    metrics = [k for k in result.rows[0] if k.endswith(".batting_average")] if result.rows else []
-    print("  ".join(f"{k:>22}" for k in keys + metrics))
-    for row in result.rows:
-        cells = [f"{row[k]!s:>22}" for k in keys] + [f"{100 * row[k]:21.1f}%" for k in metrics]
-        print("  ".join(cells))
-    print(f"\n{result.ran} cases run, {result.skipped} already done; table {result.table}")
+    _print(result, args.json)
 
 
 def _cmd_validate(args: argparse.Namespace) -> None:
-    from .batch import build_arm, check_memory, check_output_folder, task_points, validate_task
+    from .folders import check_memory, check_output_folder
+    from .scenario import Scenario
 
     cfg = _load(args)
-    arm = build_arm(cfg)
-    validate_task(cfg, arm)
-    _, start, target = task_points(cfg, arm)
-    need = check_memory(cfg, arm.m, arm.n)
+    scenario = Scenario(cfg)
+    need = check_memory(cfg, scenario.arm.m, scenario.arm.n)
     out = Path(args.out) if getattr(args, "out", None) else Path("results") / cfg.name
     check_output_folder(out)
-    print(f"{args.config}: valid. {arm} start {start.round(4).tolist()} target {target.round(4).tolist()}, "
-          f"motions {[m.name for m in cfg.motions]}, {cfg.simulation.trials} trials (at most "
-          f"{need / 2**20:.0f} MiB per motion), output {out}/ writable; sha256 {cfg.digest()[:12]}")
+    print(f"{args.config}: valid. {scenario.arm} start {scenario.start.round(4).tolist()} target "
+          f"{scenario.target.round(4).tolist()}, motions {[m.name for m in cfg.motions]}, {cfg.simulation.trials} "
+          f"trials (at most {need / 2**20:.0f} MiB per motion), output {out}/ writable; sha256 {cfg.digest()[:12]}")
 
 
 def _cmd_show(args: argparse.Namespace) -> None:
-    from .batch import format_results, load_results
+    from .results import RunResults
 
-    results = load_results(args.result_dir)
-    print(json.dumps(results, indent=2) if args.json else format_results(results))
+    results = RunResults.load(args.result_dir)
+    print(results.to_json() if args.json else results.format())
 
 
 def _cmd_predict(args: argparse.Namespace) -> None:
-    from .experiments import batting_prediction_cases, format_prediction_rows, prediction_validation
+    from .paper import batting_prediction_cases, prediction_validation
 
-    print(f"Predicted / Monte Carlo error covariance, SR-402DD, {args.trials} trials, seed {args.seed}")
-    print("(ratios of variances along the principal axis and across it; angle between principal axes)")
-    print(format_prediction_rows(prediction_validation(args.trials, args.seed)))
+    print(prediction_validation(args.trials, args.seed).format())
     if not args.no_figures:
-        from .viz.paper import write_prediction_figures
+        from .paper import write_prediction_figures
 
         for path in write_prediction_figures(args.out, trials=args.trials, seed=args.seed):
             print(path)
-    print(f"\nPredicted and Monte Carlo batting averages ({args.batting_trials} trials, hit radius 8 mm)")
-    print(f"{'case':34}{'linear':>9}{'unscented':>11}  Monte Carlo")
-    for case in batting_prediction_cases(args.batting_trials, args.seed):
-        print(f"{case.case:34}{100 * case.predicted_linear:8.1f}%{100 * case.predicted_unscented:10.1f}%  "
-              f"{case.monte_carlo}")
+    print()
+    print(batting_prediction_cases(args.batting_trials, args.seed).format())
 
 
 def _cmd_tune(args: argparse.Namespace) -> None:
-    from .config import parse_value
+    from .config import parse_assignments
     from .tuning import tune_gains
 
     cfg = _load(args)
-    overrides = {}
-    for item in args.set or []:
-        key, _, value = item.partition("=")
-        overrides[key.strip()] = parse_value(value.strip())
+    overrides = parse_assignments(args.set)
     if overrides:
         cfg = cfg.with_overrides(overrides)
     result = tune_gains(cfg, motion=args.motion, generations=args.generations, population=args.population,
@@ -276,37 +187,25 @@ def _cmd_tune(args: argparse.Namespace) -> None:
 
 
 def _cmd_robots(args: argparse.Namespace) -> None:
-    import warnings
+    from .arms import robot_catalog
 
-    from .model import Arm
-    from .robots import EXAMPLE_ARMS, shipped_urdfs
-
-    for arm in EXAMPLE_ARMS.values():
-        print(f"{arm.name:16} tip {arm.tip:24} {arm.description}")
-    if not args.all:
-        print("\n(`sfcore robots --all` tries every other URDF of example-robot-data by its file name)")
-        return
-    print("\nother URDF files of example-robot-data, by name:")
-    for name in shipped_urdfs():
-        if name in EXAMPLE_ARMS:
-            continue
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            try:
-                loaded = Arm.from_example(name)
-                verdict = f"serial arm, n = {loaded.n}, tip {loaded.tip}"
-            except SfcoreError as exc:
-                verdict = f"not loadable as is: {type(exc).__name__}: {str(exc).split(';')[0][:90]}"
-        print(f"  {name:32} {verdict}")
+    print(robot_catalog(args.all))
 
 
 def _cmd_suite(args: argparse.Namespace) -> None:
-    from .suite import SUITE_ARMS, format_suite, run_suite
+    from .suite import SUITE_ARMS, run_suite
 
     arms = [a for a in SUITE_ARMS if not args.arms or a[0] in args.arms]
-    rows = run_suite(args.out, trials=args.trials, arms=arms)
-    print(format_suite(rows))
-    print(f"\nresults in {args.out}/ (one folder per arm; rerun to resume)")
+    print(run_suite(args.out, trials=args.trials, arms=arms).format())
+
+
+def _cmd_configs(args: argparse.Namespace) -> None:
+    from .config import CONFIG_DIR, load_config, packaged_configs
+
+    for name in packaged_configs():
+        cfg = load_config(name)
+        print(f"{name:24} {cfg.robot.example or cfg.robot.urdf}: {[m.name for m in cfg.motions]}")
+    print(f"\n(in {CONFIG_DIR}; `sfcore run NAME` runs one, `sfcore run PATH` a file of your own)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -315,26 +214,31 @@ def build_parser() -> argparse.ArgumentParser:
         prog="sfcore",
         description="Plan arm motions whose disturbance-induced end-point error runs along the path.",
     )
-    from . import __version__
+    from .. import __version__
 
     parser.add_argument("--version", action="version", version=f"sfcore {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    def common(p: argparse.ArgumentParser, trials: int) -> None:
-        p.add_argument("--trials", type=int, default=trials,
-                       help=f"number of Monte Carlo trials (default {trials})")
+    def paper_options(p: argparse.ArgumentParser, what: str) -> None:
+        p.add_argument("--trials", type=int, help=f"Monte Carlo trials (default: the config's, {what})")
         p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
         p.add_argument("--integrator", choices=("euler", "rk4"), default="euler",
                        help="semi-implicit Euler (default) or RK4 at the 1 ms control period")
         p.add_argument("--json", action="store_true", help="print JSON instead of a table")
 
-    p = sub.add_parser("paper", help="section V: planned motion vs straight line, batting averages")
-    common(p, 1000)
+    p = sub.add_parser("paper", help="the paper's two experiments (sections III-B and V) from their shipped configs",
+                       description="Run the shipped configs paper_error_direction (section III-B) and paper_hitting "
+                                   "(section V) and print their tables; `sfcore configs` shows where they are.")
+    paper_options(p, "500 and 1000")
+    p.add_argument("--out", default="results", help="parent of the two result folders (default results)")
     p.set_defaults(func=_cmd_paper)
     p = sub.add_parser("error-direction", help="section III-B: error clouds vs the singular vector")
-    common(p, 500)
+    paper_options(p, "500")
     p.set_defaults(func=_cmd_error_direction)
-    p = sub.add_parser("singular", help="SR-402DD singular vectors along the straight line")
+    p = sub.add_parser("singular", help="singular vectors and values along a config's motion (default: section III-B)")
+    p.add_argument("config", nargs="?", help="a config (default: the shipped paper_error_direction)")
+    p.add_argument("--motion", help="which motion (default: the config's first)")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=_cmd_singular)
     p = sub.add_parser("hit", help="plan a hitting motion for an example arm and report it",
                        description="Plan a potential-field hit (Table I gains) from the arm's home posture to a "
@@ -350,6 +254,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="source of the singular-direction force (default N, the paper's)")
     p.add_argument("--block-normalized", action="store_true",
                    help="take u_N1 from the block-normalised N (not the paper's eq. 7)")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a report")
     p.set_defaults(func=_cmd_hit)
     p = sub.add_parser("figures", help="write the paper's figures (PNG, SVG) and the meshcat scene (HTML)")
     p.add_argument("--out", default="results/figures", help="output folder (default results/figures)")
@@ -358,7 +263,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-html", action="store_true", help="skip the meshcat scene")
     p.set_defaults(func=_cmd_figures)
     p = sub.add_parser("run", help="run an experiment config (plan, Monte Carlo, results folder)")
-    p.add_argument("config", help="a TOML experiment config, e.g. configs/paper_hitting.toml")
+    p.add_argument("config", help="a TOML experiment config, or a shipped one by name (`sfcore configs`), "
+                                   "e.g. paper_hitting")
     p.add_argument("--out", help="result folder (default results/<name>)")
     p.add_argument("--trials", type=int, help="override simulation.trials")
     p.add_argument("--seed", type=int, help="override noise.seed")
@@ -423,6 +329,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="results/suite", help="result folder (default results/suite)")
     p.add_argument("--arms", nargs="*", help="only these arms")
     p.set_defaults(func=_cmd_suite)
+    p = sub.add_parser("configs", help="the configs shipped with sfcore (the paper's experiments, UR5, Panda, a sweep)")
+    p.set_defaults(func=_cmd_configs)
     return parser
 
 

@@ -1,0 +1,152 @@
+"""Named arms without a config: which ones load, the plane a planar arm moves in, a ball in
+reach near the home end point, and a potential-field hit planned and reported in one call
+(``sfcore robots``, ``sfcore hit``, the arm suite).
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from ..exceptions import PlanningError, SfcoreError, UnreachableError
+from ..ik import solve_ik
+from ..inputs import as_vector
+from ..model import Arm
+from ..planning import plan_hitting
+from ..robots import EXAMPLE_ARMS, shipped_urdfs
+from ..statistics import mean_tangent_angle
+from ..trajectory import Trajectory
+from .paper import SingularDirections, singular_directions
+
+#: The first try of a ball offset from the home end point [m] (x, y, z; planar arms take x, y).
+BALL_OFFSET = (0.1, 0.15, -0.05)
+
+
+def planar_axes(name: str) -> str:
+    """``"xyz"``, or the two world axes an arm moves in when all its joints turn about one
+    world axis (the SR-402DD about z: ``"xy"``).
+    """
+    arm = Arm.from_example(name)
+    pin.computeJointJacobians(arm.model, arm.data, arm.pin_q(arm.q_home))
+    axes = []
+    for j in range(1, arm.model.njoints):
+        motion = np.asarray(pin.getJointJacobian(arm.model, arm.data, j, pin.WORLD)[:, arm.model.joints[j].idx_v])
+        axes.append(motion[3:] / max(np.linalg.norm(motion[3:]), 1e-12))
+    common = axes[0]
+    if all(np.linalg.norm(np.cross(common, a)) < 1e-9 for a in axes):
+        k = int(np.argmax(np.abs(common)))
+        if abs(abs(common[k]) - 1.0) < 1e-9:
+            return "".join(c for i, c in enumerate("xyz") if i != k)
+    return "xyz"
+
+
+def reachable_offset(arm: Arm) -> np.ndarray:
+    """A ball offset from the home end point that the arm can reach [m], shape ``(m,)``: the
+    first of :data:`BALL_OFFSET`, its opposite, their halves, then the same rotated one axis.
+
+    Raises:
+        UnreachableError: None of them is in reach.
+    """
+    start = arm.position(arm.q_home)
+    base = np.array(BALL_OFFSET)[: arm.m]
+    tries = [sign * scale * turned for turned in (base, np.roll(base, 1)) for scale in (1.0, 0.5) for sign in (1, -1)]
+    for offset in tries:
+        try:
+            solve_ik(arm, start + offset, arm.q_home, tol=1e-8)
+        except UnreachableError:
+            continue
+        return offset
+    raise UnreachableError(f"{arm.name}: no ball tried near the home end point {np.round(start, 4)} is in reach; "
+                           "give one with --offset")
+
+
+@dataclass(frozen=True)
+class QuickHit:
+    """A potential-field hit from an arm's home posture, and how well it aligns the error."""
+
+    arm: Arm
+    start: np.ndarray
+    target: np.ndarray
+    direction: str
+    plan: Trajectory
+    angles: tuple[float, float] | None
+    singular: SingularDirections | None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly: the task, the plan's status and times [s], the angles [deg]."""
+        return {"robot": self.arm.name, "start_m": self.start.tolist(), "target_m": self.target.tolist(),
+                "direction": self.direction, "status": self.plan.status, "hit_time_s": self.plan.hit_time,
+                "stop_time_s": self.plan.duration,
+                "mean_tangent_angle_deg": None if self.angles is None else self.angles[0],
+                "max_tangent_angle_deg": None if self.angles is None else self.angles[1],
+                "singular_directions": None if self.singular is None else self.singular.to_dict()}
+
+    def format(self) -> str:
+        """The task, the status, the angles and the singular directions up to the hit."""
+        hit = "none" if self.plan.hit_time is None else f"{self.plan.hit_time:.3f} s"
+        lines = [f"{self.arm}: potential-field hit from {np.round(self.start, 4)} to {np.round(self.target, 4)} m "
+                 f"(Table I gains, gravity compensated, direction {self.direction})",
+                 f"status {self.plan.status}, hit time {hit}, stop time {self.plan.duration:.3f} s"]
+        if self.angles is not None:
+            lines.append(f"angle error direction / tangent before the hit: mean {self.angles[0]:.1f} deg, "
+                         f"max {self.angles[1]:.1f} deg")
+        if self.singular is not None:
+            lines.append(self.singular.format())
+        return "\n".join(lines)
+
+    def require_ok(self) -> None:
+        """Raise unless the plan hit and stopped.
+
+        Raises:
+            PlanningError: With the status and when the plan ended.
+        """
+        if self.plan.status != "ok":
+            raise PlanningError(f"the plan ended with status {self.plan.status!r} at t = {self.plan.duration:.3f} s "
+                                "(see `sfcore hit --help` for the statuses)")
+
+
+def hit_near_home(robot: str, axes: str | None = None, offset: Any = None, direction: str = "N",
+                  block_normalized: bool = False) -> QuickHit:
+    """Plan a potential-field hit (Table I gains) for a named arm from its home posture to a ball
+    ``offset`` [m] from its home end point (default: :func:`reachable_offset`).
+    """
+    arm = Arm.from_example(robot, axes=axes or planar_axes(robot), num_threads=1)
+    start = arm.position(arm.q_home)
+    if offset is not None:
+        if len(offset) != arm.m:
+            raise UnreachableError(f"--offset needs {arm.m} numbers for the axes {arm.axes!r}, got {len(offset)}")
+        offset = as_vector(offset, "--offset", arm.m)
+    target = start + (reachable_offset(arm) if offset is None else offset)
+    plan = plan_hitting(arm, target, q0=arm.q_home, block_normalized=block_normalized, direction=direction)
+    angles = singular = None
+    if plan.hit_time is not None:
+        angles = mean_tangent_angle(arm, plan, direction="gramian" if direction == "gramian" else "N")
+        singular = singular_directions(arm, plan, tuple(np.linspace(0.0, plan.hit_time, 5)))
+    return QuickHit(arm, start, target, direction, plan, angles, singular)
+
+
+def robot_catalog(try_all: bool = False) -> str:
+    """The arms loadable by name, one line each; with ``try_all`` every other URDF of
+    example-robot-data is tried and its verdict given.
+    """
+    lines = [f"{arm.name:16} tip {arm.tip:24} {arm.description}" for arm in EXAMPLE_ARMS.values()]
+    if not try_all:
+        lines.append("\n(`sfcore robots --all` tries every other URDF of example-robot-data by its file name)")
+        return "\n".join(lines)
+    lines.append("\nother URDF files of example-robot-data, by name:")
+    for name in shipped_urdfs():
+        if name in EXAMPLE_ARMS:
+            continue
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            try:
+                loaded = Arm.from_example(name)
+                verdict = f"serial arm, n = {loaded.n}, tip {loaded.tip}"
+            except SfcoreError as exc:
+                verdict = f"not loadable as is: {type(exc).__name__}: {str(exc).split(';')[0][:90]}"
+        lines.append(f"  {name:32} {verdict}")
+    return "\n".join(lines)

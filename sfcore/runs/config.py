@@ -1,0 +1,588 @@
+"""Experiment configs: TOML files validated into frozen, typed config objects.
+
+A config describes one experiment: the robot, the task (start, ball), one or more motions to
+compare, the torque noise, the simulation and the outputs. Every key is declared once, as a
+field of the section's dataclass below, with its type, default, check and meaning in the
+field's metadata; :data:`SCHEMA` is derived from those fields (``sfcore`` prints it in its
+docs and errors), so the schema and the objects cannot drift apart. Dataclass metadata rather
+than pydantic: the checks reuse the core's own constants and errors, there is no second
+dependency, and the frozen dataclasses are what the rest of the wing reads.
+
+Loading validates everything: an unknown section or key, a wrong type, a value out of range, a
+missing key, a vector of the wrong length or a TOML syntax error each raise their own
+:class:`~sfcore.ConfigError` subclass whose message names the file, the key and what is allowed.
+
+The paper's two experiments and the other examples ship with the package (``configs/``):
+``load_config("paper_hitting")`` finds them by name, installed or not.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import hashlib
+import json
+import math
+import sys
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..exceptions import (
+    ConfigError,
+    ConfigSyntaxError,
+    ConfigTypeError,
+    ConfigValueError,
+    InvalidAxesError,
+    MissingConfigKeyError,
+    UnknownConfigKeyError,
+)
+from ..inputs import parse_axes
+from ..integration import INTEGRATORS
+from ..planning.potential_field import DIRECTIONS
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+__all__ = [
+    "BASELINES", "CONFIG_DIR", "MOTION_KINDS", "SCHEMA", "ExperimentConfig", "Key", "MotionConfig",
+    "from_dict", "load_config", "packaged_configs", "parse_assignments", "parse_grid", "parse_value", "set_dotted",
+]
+
+#: The folder of the configs shipped with the package (the paper's experiments and examples).
+CONFIG_DIR = Path(__file__).resolve().parent / "configs"
+#: The planners a motion can name (``[motions.NAME] kind``).
+MOTION_KINDS = ("potential_field", "straight_line", "aligned")
+#: The baselines a potential-field motion can be compared with (``[motions.NAME] baselines``).
+BASELINES = ("k_s_zero", "time_matched")
+MAX_TRIALS = 10_000_000
+
+_REQUIRED: Any = dataclasses.MISSING
+
+
+# ---------------------------------------------------------------------------- checks
+def _positive(x: float) -> str | None:
+    return None if x > 0 else "must be > 0"
+
+
+def _non_negative(x: float) -> str | None:
+    return None if x >= 0 else "must be >= 0"
+
+
+def _choice(*allowed: str) -> Callable[[Any], str | None]:
+    return lambda x: None if x in allowed else f"must be one of {list(allowed)}"
+
+
+def _subset(*allowed: str) -> Callable[[Any], str | None]:
+    return lambda x: None if set(x) <= set(allowed) and len(set(x)) == len(x) else \
+        f"must be distinct names from {list(allowed)}"
+
+
+def _axes(x: str) -> str | None:
+    try:
+        parse_axes(x)
+    except InvalidAxesError:
+        return "must be a non-empty subset of 'xyz' without repeats, e.g. 'xy' or 'xyz'"
+    return None
+
+
+def _trials(x: int) -> str | None:
+    return None if 1 <= x <= MAX_TRIALS else f"must be between 1 and {MAX_TRIALS}"
+
+
+def _counts(x: tuple[int, ...]) -> str | None:
+    return None if all(1 <= c <= MAX_TRIALS for c in x) else f"must be trial counts between 1 and {MAX_TRIALS}"
+
+
+# ---------------------------------------------------------------------------- declaring a key
+def key(kind: str, default: Any = _REQUIRED, check: Callable[[Any], str | None] | None = None,
+        doc: str = "") -> Any:
+    """A config key as a dataclass field: ``kind`` is one of ``str, int, float, bool, vector``
+    (a list of numbers), ``floats`` (a number or a list of non-negative numbers), ``times`` (a
+    list of non-negative numbers, may be empty), ``counts`` (a list of integers), ``table``,
+    ``strings``; ``check`` returns an error message or None; ``doc`` gives the meaning and unit.
+    """
+    metadata = {"kind": kind, "check": check, "doc": doc}
+    if isinstance(default, (list, tuple)):
+        frozen = tuple(default)
+        return field(default_factory=lambda: frozen, metadata=metadata)
+    return field(default=default, metadata=metadata)
+
+
+@dataclass(frozen=True)
+class Key:
+    """One key of :data:`SCHEMA`: its kind, default (``None`` when required and ``required``
+    set), check and meaning, read from the field that declares it.
+    """
+
+    kind: str
+    default: Any
+    required: bool
+    check: Callable[[Any], str | None] | None
+    doc: str
+
+
+# ---------------------------------------------------------------------------- the sections
+@dataclass(frozen=True, kw_only=True)
+class HeaderConfig:
+    """The top-level keys."""
+
+    name: str = key("str", "experiment", doc="name of the experiment (the default output folder)")
+    description: str = key("str", "", doc="free text")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotConfig:
+    """``[robot]``: which arm, its tip, output axes and start posture."""
+
+    example: str | None = key("str", None, doc="an arm name from `sfcore robots` (or give urdf)")
+    urdf: str | None = key("str", None, doc="URDF path, relative to the config file")
+    tip: str | None = key("str", None, doc="tip frame; default: the robot's default")
+    axes: str = key("str", "xyz", _axes, "output axes")
+    q_init: tuple[float, ...] | None = key("vector", None,
+                                           doc="start posture / IK guess [rad]; default: the robot's home")
+    locked: Mapping[str, float] | None = key("table", None, doc="positions of off-chain joints to lock, by name")
+
+
+@dataclass(frozen=True, kw_only=True)
+class TaskConfig:
+    """``[task]``: start, ball, diameters [m]."""
+
+    start: tuple[float, ...] | None = key("vector", None, doc="start point [m]; default: the end point at q_init")
+    start_offset: tuple[float, ...] | None = key("vector", None, doc="start = home end point + this [m]")
+    target: tuple[float, ...] | None = key("vector", None, doc="ball centre [m]")
+    target_offset: tuple[float, ...] | None = key("vector", None, doc="target = start + this [m]")
+    ball_diameter: float = key("float", 0.010, _positive, "D_t [m]")
+    bat_diameter: float = key("float", 0.006, _non_negative, "D_b [m]; hit radius (D_t + D_b) / 2")
+
+    @property
+    def hit_radius(self) -> float:
+        """(D_t + D_b) / 2 [m]."""
+        return 0.5 * (self.ball_diameter + self.bat_diameter)
+
+
+@dataclass(frozen=True, kw_only=True)
+class MotionConfig:
+    """``[motions.NAME]``: one motion to plan and simulate (``name`` is the table's name)."""
+
+    name: str = field(default="", metadata={"kind": None})
+    kind: str = key("str", _REQUIRED, _choice(*MOTION_KINDS), "the planner")
+    # potential_field
+    k_s: float = key("float", 35.0, _non_negative, "eq. (15) gain before the hit [N/m]")
+    k_h: float = key("float", 75.0, _non_negative, "eq. (16) attraction before the hit [N]")
+    k_d: float = key("float", 30.0, _non_negative, "eq. (17) damping before the hit [N s/m]")
+    k_s_after: float = key("float", 0.0, _non_negative, "k_s after the hit [N/m]")
+    k_h_after: float = key("float", 0.0, _non_negative, "k_h after the hit [N]")
+    k_d_after: float = key("float", 40.0, _non_negative, "k_d after the hit [N s/m]")
+    stop_speed: float = key("float", 0.005, _positive, "end of motion after the hit [m/s]")
+    time_limit: float = key("float", 2.0, _positive, "longest motion [s]")
+    block_normalized: bool = key("bool", False, doc="u_N1 from the block-normalised N")
+    direction: str = key("str", "N", _choice(*DIRECTIONS), "source of the f_s direction")
+    gramian_horizon: float = key("float", 0.1, _positive, "horizon of the Gramian direction [s]")
+    baselines: tuple[str, ...] = key(
+        "strings", list(BASELINES), _subset(*BASELINES),
+        "fair comparisons run beside this motion: the same planner with k_s = 0, and the straight line "
+        "through the ball retimed to pass it at this motion's hit time")
+    # aligned (beyond the paper: sfcore.planning.aligned)
+    hit_time: float | None = key("float", None, _positive,
+                                 "aligned: when to pass the ball [s]; default: the first potential_field "
+                                 "motion's hit time, else 0.3 s")
+    speed: float | None = key("float", None, _positive,
+                              "aligned: end-point speed at the ball [m/s]; default: the approach's mean speed")
+    # straight_line
+    end: tuple[float, ...] | None = key("vector", None, doc="end of the line [m]; default: the target")
+    end_offset: tuple[float, ...] | None = key("vector", None, doc="end = start + this [m]")
+    duration: float = key("float", 0.4, _positive, "line motion time t_f [s]")
+
+
+@dataclass(frozen=True, kw_only=True)
+class NoiseConfig:
+    """``[noise]``: variance [N^2 m^2], period [s], seed."""
+
+    variance: tuple[float, ...] = key("floats", _REQUIRED,
+                                      doc="torque-noise variance, scalar or per joint [N^2 m^2]")
+    period: float = key("float", 1e-3, _positive, "noise resampling period [s]")
+    seed: int = key("int", 0, _non_negative, "seed; trial k's noise depends on (seed, k) only")
+
+
+@dataclass(frozen=True, kw_only=True)
+class SimulationConfig:
+    """``[simulation]``: trials, integrator, control period [s]."""
+
+    trials: int = key("int", 1000, _trials, "Monte Carlo trials")
+    integrator: str = key("str", "euler", _choice(*INTEGRATORS), "integrator")
+    dt: float = key("float", 1e-3, _positive, "control period [s]")
+
+
+@dataclass(frozen=True, kw_only=True)
+class OutputsConfig:
+    """``[outputs]``: what a run writes and reports besides the batting averages."""
+
+    arrays: bool = key("bool", True, doc="write arrays.npz (trajectories, miss distances)")
+    figures: bool = key("bool", False, doc="write PNG/SVG figures")
+    html: bool = key("bool", False, doc="write the meshcat scene as HTML")
+    cloud_times: tuple[float, ...] = key("times", [], doc="times at which results.json reports each motion's "
+                                         "Monte Carlo error cloud against u_N1 (section III-B) [s]")
+    batting_average_at: tuple[int, ...] = key("counts", [], _counts,
+                                              "also report the batting average of the first N trials, for "
+                                              "each N (the paper's experiment had 50)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ReferenceConfig:
+    """``[reference]``: published numbers to compare with."""
+
+    batting_average: Mapping[str, float] | None = key("table", None, doc="published batting averages by motion name")
+    source: str = key("str", "", doc="where the reference numbers come from")
+
+
+#: The sections: TOML table name -> the dataclass that declares its keys ("" is the top level,
+#: "motion" the schema of each ``[motions.NAME]`` table).
+SECTIONS: dict[str, type] = {
+    "": HeaderConfig, "robot": RobotConfig, "task": TaskConfig, "motion": MotionConfig,
+    "noise": NoiseConfig, "simulation": SimulationConfig, "outputs": OutputsConfig,
+    "reference": ReferenceConfig,
+}
+_REQUIRED_TABLES = ("robot", "task", "motions", "noise")
+_TABLES = ("robot", "task", "motions", "noise", "simulation", "outputs", "reference")
+
+
+def _schema_of(cls: type) -> dict[str, Key]:
+    keys = {}
+    for f in dataclasses.fields(cls):
+        if f.metadata.get("kind") is None:
+            continue
+        required = f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+        default = None if required else (f.default if f.default is not dataclasses.MISSING
+                                         else list(f.default_factory()))  # type: ignore[misc,operator]
+        keys[f.name] = Key(f.metadata["kind"], default, required, f.metadata["check"], f.metadata["doc"])
+    return keys
+
+
+#: Every key of every section, derived from the dataclasses above.
+SCHEMA: dict[str, dict[str, Key]] = {name: _schema_of(cls) for name, cls in SECTIONS.items()}
+
+
+# ---------------------------------------------------------------------------- the config
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """A validated experiment config.
+
+    Attributes:
+        raw: The resolved config as a plain dict (defaults filled in), as written to a run's
+            ``config.json``; :meth:`digest` hashes it.
+        path: The file it came from (None for a config built in code).
+    """
+
+    name: str
+    description: str
+    robot: RobotConfig
+    task: TaskConfig
+    motions: tuple[MotionConfig, ...]
+    noise: NoiseConfig
+    simulation: SimulationConfig
+    outputs: OutputsConfig
+    reference: Mapping[str, Any]
+    raw: Mapping[str, Any]
+    path: Path | None
+
+    @property
+    def where(self) -> str:
+        """How errors name this config: its file, else its name."""
+        return str(self.path) if self.path is not None else self.name
+
+    def motion(self, name: str) -> MotionConfig:
+        """The motion called ``name``.
+
+        Raises:
+            ConfigError: No such motion (the message lists the motions).
+        """
+        for motion in self.motions:
+            if motion.name == name:
+                return motion
+        raise ConfigError(f"{self.where}: no motion {name!r}; the motions are {[m.name for m in self.motions]}")
+
+    def digest(self) -> str:
+        """SHA-256 of the resolved config (canonical JSON), the key of a sweep case."""
+        text = json.dumps(self.raw, sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()
+
+    def with_overrides(self, overrides: Mapping[str, Any]) -> ExperimentConfig:
+        """A new validated config with dotted keys replaced, e.g. ``{"motions.planned.k_s": 20}``."""
+        data = copy.deepcopy(dict(self.raw))
+        for dotted, value in overrides.items():
+            set_dotted(data, dotted, value, self.path)
+        return from_dict(data, self.path)
+
+
+# ---------------------------------------------------------------------------- validation
+def _where(path: Path | None, name: str) -> str:
+    return f"{path if path is not None else '<config>'}: {name}"
+
+
+def _numbers(items: Any) -> bool:
+    return isinstance(items, list) and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in items)
+
+
+def _coerce(value: Any, spec: Key, where: str) -> Any:
+    kind = spec.kind
+    if value is None and spec.default is None and not spec.required:
+        return None
+    if kind == "str":
+        if not isinstance(value, str):
+            raise ConfigTypeError(f"{where} should be a string, got {value!r}")
+    elif kind == "bool":
+        if not isinstance(value, bool):
+            raise ConfigTypeError(f"{where} should be true or false, got {value!r}")
+    elif kind == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigTypeError(f"{where} should be an integer, got {value!r}")
+    elif kind == "float":
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigTypeError(f"{where} should be a number, got {value!r}")
+        value = float(value)
+        if not math.isfinite(value):
+            raise ConfigValueError(f"{where} should be finite, got {value}")
+    elif kind in ("vector", "floats", "times"):
+        items = [value] if kind == "floats" and isinstance(value, (int, float)) else value
+        if isinstance(items, bool) or not _numbers(items) or (not items and kind != "times"):
+            what = "a list of numbers" if kind == "times" else "a non-empty list of numbers"
+            raise ConfigTypeError(f"{where} should be {what}, got {value!r}")
+        value = tuple(float(x) for x in items)
+        if not all(math.isfinite(x) for x in value):
+            raise ConfigValueError(f"{where} should be finite, got {value}")
+        if kind in ("floats", "times") and any(x < 0 for x in value):
+            raise ConfigValueError(f"{where} must be >= 0, got {value}")
+    elif kind == "counts":
+        if not isinstance(value, list) or not all(isinstance(x, int) and not isinstance(x, bool) for x in value):
+            raise ConfigTypeError(f"{where} should be a list of integers, got {value!r}")
+        value = tuple(value)
+    elif kind == "table":
+        if not isinstance(value, dict):
+            raise ConfigTypeError(f"{where} should be a table, got {value!r}")
+    elif kind == "strings":
+        if not isinstance(value, list) or not all(isinstance(x, str) for x in value):
+            raise ConfigTypeError(f"{where} should be a list of names, got {value!r}")
+        value = tuple(value)
+    if spec.check is not None:
+        problem = spec.check(value)
+        if problem:
+            raise ConfigValueError(f"{where} {problem}, got {value!r}")
+    return value
+
+
+def _section(data: Mapping[str, Any], name: str, schema: Mapping[str, Key], path: Path | None) -> dict[str, Any]:
+    """The section's values, coerced and checked, defaults filled in."""
+    unknown = sorted(set(data) - set(schema))
+    if unknown:
+        label = f"[{name}] " if name else ""
+        raise UnknownConfigKeyError(
+            f"{_where(path, label + unknown[0])} is not a known key; the keys are {sorted(schema)}"
+        )
+    out = {}
+    for key_name, spec in schema.items():
+        dotted = f"{name}.{key_name}" if name else key_name
+        if key_name in data:
+            out[key_name] = _coerce(data[key_name], spec, _where(path, dotted))
+        elif spec.required:
+            raise MissingConfigKeyError(f"{_where(path, dotted)} is required ({spec.doc})")
+        else:
+            out[key_name] = tuple(spec.default) if isinstance(spec.default, list) else spec.default
+    return out
+
+
+def _check_robot(robot: dict[str, Any], path: Path | None) -> None:
+    if (robot["example"] is None) == (robot["urdf"] is None):
+        raise ConfigValueError(f"{_where(path, 'robot')}: give exactly one of example = NAME or urdf = PATH")
+    if robot["example"] is not None:
+        from ..robots import EXAMPLE_ARMS, shipped_urdfs
+
+        if robot["example"] not in EXAMPLE_ARMS and robot["example"] not in shipped_urdfs():
+            raise ConfigValueError(
+                f"{_where(path, 'robot.example')} = {robot['example']!r} is not a known arm; "
+                f"the curated arms are {sorted(EXAMPLE_ARMS)} (`sfcore robots --all` lists the others)"
+            )
+    if robot["urdf"] is not None and path is not None and not Path(robot["urdf"]).is_absolute():
+        robot["urdf"] = str((path.parent / robot["urdf"]).resolve())
+
+
+def _check_lengths(raw: dict[str, Any], path: Path | None) -> None:
+    axes = raw["robot"]["axes"]
+    m = len(axes)
+    task = raw["task"]
+    for name in ("start", "start_offset", "target", "target_offset"):
+        if task[name] is not None and len(task[name]) != m:
+            raise ConfigValueError(
+                f"{_where(path, 'task.' + name)} has {len(task[name])} entries; the output axes {axes!r} need {m}"
+            )
+    if (task["target"] is None) == (task["target_offset"] is None):
+        raise ConfigValueError(f"{_where(path, 'task')}: give exactly one of target or target_offset")
+    if task["start"] is not None and task["start_offset"] is not None:
+        raise ConfigValueError(f"{_where(path, 'task')}: give start or start_offset, not both")
+    for motion_name, motion in raw["motions"].items():
+        for name in ("end", "end_offset"):
+            if motion[name] is not None and len(motion[name]) != m:
+                raise ConfigValueError(
+                    f"{_where(path, f'motions.{motion_name}.{name}')} has {len(motion[name])} entries; need {m}"
+                )
+
+
+def from_dict(data: Mapping[str, Any], path: Path | None = None) -> ExperimentConfig:
+    """Validate a config given as a dict (as parsed from TOML, or a run's ``config.json``)."""
+    top = {k: v for k, v in data.items() if not isinstance(v, dict)}
+    top.update(data.get("", {}))  # a resolved config keeps its top-level keys under ""
+    tables = {k: v for k, v in data.items() if isinstance(v, dict) and k != ""}
+    unknown = sorted(set(tables) - set(_TABLES))
+    if unknown:
+        raise UnknownConfigKeyError(
+            f"{_where(path, '[' + unknown[0] + ']')} is not a known section; the sections are {list(_TABLES)}"
+        )
+    for required in _REQUIRED_TABLES:
+        if required not in tables:
+            raise MissingConfigKeyError(f"{_where(path, '[' + required + ']')} section is required")
+    raw: dict[str, Any] = {"": _section(top, "", SCHEMA[""], path)}
+    for name in ("robot", "task", "noise", "simulation", "outputs", "reference"):
+        raw[name] = _section(tables.get(name, {}), name, SCHEMA[name], path)
+    motions_raw = tables["motions"]
+    if not motions_raw or not all(isinstance(v, dict) for v in motions_raw.values()):
+        raise ConfigTypeError(
+            f"{_where(path, '[motions]')} should hold one table per motion, e.g. [motions.planned] "
+            "with kind = 'potential_field'"
+        )
+    raw["motions"] = {name: _section(table, f"motions.{name}", SCHEMA["motion"], path)
+                      for name, table in motions_raw.items()}
+    _check_robot(raw["robot"], path)
+    _check_lengths(raw, path)
+    return ExperimentConfig(
+        name=raw[""]["name"],
+        description=raw[""]["description"],
+        robot=RobotConfig(**raw["robot"]),
+        task=TaskConfig(**raw["task"]),
+        motions=tuple(MotionConfig(name=name, **motion) for name, motion in raw["motions"].items()),
+        noise=NoiseConfig(**raw["noise"]),
+        simulation=SimulationConfig(**raw["simulation"]),
+        outputs=OutputsConfig(**raw["outputs"]),
+        reference={k: v for k, v in raw["reference"].items()},
+        raw=_jsonable(raw),
+        path=path,
+    )
+
+
+def _jsonable(raw: Mapping[str, Any]) -> dict[str, Any]:
+    try:
+        return json.loads(json.dumps(raw, allow_nan=False))
+    except (TypeError, ValueError) as exc:  # a value TOML cannot hold, from a config built in code
+        raise ConfigTypeError(f"the config holds a value that is not a TOML number, string, list or "
+                              f"table: {exc}") from None
+
+
+def packaged_configs() -> list[str]:
+    """The names of the configs shipped with the package (``load_config(name)`` reads them)."""
+    return sorted(p.stem for p in CONFIG_DIR.glob("*.toml"))
+
+
+def _resolve(path: str | Path) -> Path:
+    """A file path as given, else a shipped config named ``path`` (with or without ``.toml``)."""
+    given = Path(path)
+    if given.exists() or given.parent != Path("."):
+        return given
+    packaged = CONFIG_DIR / (given.name if given.suffix == ".toml" else f"{given.name}.toml")
+    return packaged if packaged.is_file() else given
+
+
+def load_config(path: str | Path) -> ExperimentConfig:
+    """Read and validate a TOML experiment config: a file, or the name of a shipped config
+    (``"paper_hitting"``; :func:`packaged_configs` lists them).
+
+    Raises:
+        ConfigError: (a subclass of) for anything wrong, naming the file and the key.
+    """
+    path = _resolve(path)
+    if not path.is_file():
+        hint = "" if path.parent != Path(".") else f"; the shipped configs are {packaged_configs()}"
+        raise ConfigError(f"config file {str(path)!r} does not exist"
+                          + (" (it is a folder)" if path.is_dir() else hint))
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigSyntaxError(f"{path}: not UTF-8 text (byte {exc.start}: {exc.reason}); "
+                                "TOML files are UTF-8") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigSyntaxError(f"{path}: not valid TOML: {exc}") from exc
+    return from_dict(data, path)
+
+
+def set_dotted(data: dict[str, Any], dotted: str, value: Any, path: Path | None = None) -> None:
+    """Set ``a.b.c`` in a nested dict; top-level keys live under the ``""`` section."""
+    parts = dotted.split(".")
+    if len(parts) == 1:
+        parts = ["", *parts]
+    node = data
+    for part in parts[:-1]:
+        if not isinstance(node, dict) or part not in node:
+            raise UnknownConfigKeyError(f"{_where(path, dotted)}: there is no {part!r} to set")
+        node = node[part]
+    if not isinstance(node, dict) or parts[-1] not in node:
+        allowed = sorted(node) if isinstance(node, dict) else []
+        raise UnknownConfigKeyError(f"{_where(path, dotted)} is not a key of the config; the keys there are {allowed}")
+    node[parts[-1]] = value
+
+
+def parse_value(text: str) -> Any:
+    """Parse one ``--set`` value as TOML (``20``, ``1e-3``, ``true``, ``[1, 2]``, ``"rk4"``);
+    a bare word that is not TOML is taken as a string.
+    """
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def parse_assignments(items: list[str] | None) -> dict[str, Any]:
+    """``--set KEY=VALUE`` items as overrides ``{KEY: value}`` (values parsed as TOML).
+
+    Raises:
+        ConfigError: An item that is not ``KEY=VALUE``.
+    """
+    overrides = {}
+    for item in items or []:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip():
+            raise ConfigError(f"--set {item!r} should look like KEY=VALUE, e.g. noise.variance=[100,100]")
+        overrides[name.strip()] = parse_value(value.strip())
+    return overrides
+
+
+def parse_grid(items: list[str]) -> dict[str, list[Any]]:
+    """``--set KEY=V1,V2,...`` items as a sweep grid ``{KEY: [v1, v2, ...]}`` (values parsed as TOML;
+    commas inside brackets belong to a vector).
+
+    Raises:
+        ConfigError: An item that is not ``KEY=V1,V2,...``.
+    """
+    grid: dict[str, list[Any]] = {}
+    for item in items:
+        name, sep, values = item.partition("=")
+        if not sep or not name or not values:
+            raise ConfigError(f"--set {item!r} should look like KEY=V1,V2,... e.g. motions.planned.k_s=10,35")
+        grid[name.strip()] = [parse_value(v.strip()) for v in _split_values(values)]
+    return grid
+
+
+def _split_values(text: str) -> list[str]:
+    """Split on commas that are not inside brackets, so that vectors can be swept."""
+    parts, depth, current = [], 0, ""
+    for char in text:
+        depth += char == "["
+        depth -= char == "]"
+        if char == "," and depth == 0:
+            parts.append(current)
+            current = ""
+        else:
+            current += char
+    return [*parts, current]

@@ -1,0 +1,135 @@
+"""One run of an experiment config: plan every motion (with its fair baselines), simulate each
+``trials`` times, summarise, and write one result folder::
+
+    OUT/config.json     the resolved config (every default filled in)
+    OUT/results.json    the metrics (keys: sfcore.runs.results.RESULTS_SCHEMA; units in the names)
+    OUT/arrays.npz      nominal trajectories and per-trial miss distances (outputs.arrays)
+    OUT/figures/, OUT/scene.html   (outputs.figures / outputs.html)
+
+The folder is written whole (:func:`sfcore.runs.folders.result_folder`): an interrupted run
+leaves the previous result as it was.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..simulation import Rollouts
+from ..statistics import error_clouds, hitting_summary, paired_difference
+from ..trajectory import Trajectory
+from .config import ExperimentConfig
+from .folders import check_memory, check_output_folder, result_folder, write_atomic
+from .results import RunResults
+from .scenario import Scenario
+
+
+def run_experiment(cfg: ExperimentConfig, out_dir: str | Path | None = None, progress: bool | None = None,
+                   num_threads: int | None = None) -> RunResults:
+    """Plan, simulate and summarise every motion of a config; write its result folder.
+
+    Everything that can fail is checked first: the output folder, the arm, the memory the
+    trials need and the task (:meth:`Scenario.check`).
+
+    Args:
+        cfg: The validated config.
+        out_dir: Result folder; None writes nothing.
+        progress: Progress bars (None: on a terminal).
+        num_threads: Threads for the batched dynamics (None: all cores).
+
+    Returns:
+        The content of ``results.json``.
+    """
+    from .. import __version__
+
+    started = time.perf_counter()
+    if out_dir is not None:
+        check_output_folder(Path(out_dir))
+    scenario = Scenario(cfg, num_threads, check=False)
+    arm = scenario.arm
+    check_memory(cfg, arm.m, arm.n)
+    scenario.check()
+    radius = cfg.task.hit_radius
+    motions: dict[str, Any] = {}
+    arrays: dict[str, np.ndarray] = {}
+    trajectories: dict[str, Trajectory] = {}
+    rollouts_by_motion: dict[str, Rollouts] = {}
+    misses: dict[str, np.ndarray] = {}
+    for name, trajectory, baseline in scenario.motions():
+        rollouts = scenario.simulate(trajectory, progress=progress, label=name)
+        summary = hitting_summary(arm, rollouts, scenario.target, radius)
+        entry = {"kind": trajectory.source, "status": trajectory.status, **summary.to_dict(),
+                 "peak_torque_Nm": float(np.abs(trajectory.tau).max())}
+        if cfg.outputs.batting_average_at:
+            entry["batting_average_at"] = {}
+            for count in cfg.outputs.batting_average_at:
+                rate = summary.batting_average(count)
+                entry["batting_average_at"][str(count)] = {"hits": rate.hits, "trials": rate.trials,
+                                                           "batting_average": rate.rate, "ci95": [rate.low, rate.high]}
+        if cfg.outputs.cloud_times:
+            times = [t for t in cfg.outputs.cloud_times if t <= trajectory.duration + 1e-9]
+            entry["error_clouds"] = error_clouds(arm, rollouts, times).to_dict() if times else None
+        if baseline is not None:
+            baseline_kind, matched = baseline
+            difference, low, high = paired_difference(misses[matched], summary.miss, radius)
+            entry.update({"baseline": baseline_kind, "matched_to": matched,
+                          "difference_from_matched": difference, "difference_ci95": [low, high]})
+        motions[name] = entry
+        misses[name] = summary.miss
+        trajectories[name] = trajectory
+        rollouts_by_motion[name] = rollouts
+        for field in ("t", "q", "tau", "p"):
+            arrays[f"{name}.{field}"] = getattr(trajectory, field)
+        arrays[f"{name}.miss_distance"] = summary.miss
+    results = RunResults({
+        "name": cfg.name,
+        "config_sha256": cfg.digest(),
+        "sfcore_version": __version__,
+        "elapsed_s": time.perf_counter() - started,
+        "robot": {"name": arm.name, "n": arm.n, "m": arm.m, "axes": arm.axes, "tip": arm.tip},
+        "target": scenario.target.tolist(),
+        "hit_radius_mm": 1e3 * radius,
+        "noise": {"variance_N2m2": list(cfg.noise.variance), "period_s": cfg.noise.period, "seed": cfg.noise.seed},
+        "trials": cfg.simulation.trials,
+        "motions": motions,
+        "reference": dict(cfg.reference),
+    })
+    if out_dir is not None:
+        with result_folder(Path(out_dir)) as out:
+            write_atomic(out / "config.json", json.dumps(cfg.raw, indent=2))
+            if cfg.outputs.arrays:
+                buffer = io.BytesIO()
+                np.savez_compressed(buffer, **arrays)  # type: ignore[arg-type]
+                write_atomic(out / "arrays.npz", buffer.getvalue())
+            if cfg.outputs.figures or cfg.outputs.html:
+                _write_views(scenario, trajectories, rollouts_by_motion, out)
+            results["elapsed_s"] = time.perf_counter() - started
+            write_atomic(out / "results.json", results.to_json())
+    return results
+
+
+def _write_views(scenario: Scenario, trajectories: Mapping[str, Trajectory], rollouts: Mapping[str, Rollouts],
+                 out: Path) -> None:
+    from .. import viz
+
+    cfg, radius = scenario.config, scenario.hit_radius
+    if cfg.outputs.figures:
+        viz.write_run_figures(scenario.arm, trajectories, rollouts, scenario.target, radius, out / "figures")
+    if cfg.outputs.html:
+        name = next(iter(trajectories))
+        scene = viz.scene_for(scenario.arm, trajectories[name], rollouts=rollouts[name], target=scenario.target,
+                              radius=radius)
+        write_atomic(out / "scene.html", scene.static_html())
+
+
+def run_case(raw: Mapping[str, Any], case_dir: str, num_threads: int | None = None) -> dict[str, Any]:
+    """Run one sweep case from its resolved config; a top-level function so that it pickles."""
+    from .config import from_dict
+
+    return run_experiment(from_dict(dict(raw)), case_dir, progress=False, num_threads=num_threads).to_dict()

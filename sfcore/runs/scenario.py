@@ -1,0 +1,286 @@
+"""A config made concrete: the arm loaded once, the task solved once, motions planned by name.
+
+:class:`Scenario` is the one path from an experiment config to trajectories, used by runs,
+sweeps, tuning, the arm suite, the paper's analyses and the command line::
+
+    scenario = Scenario.load("paper_hitting")          # a shipped config, or a file
+    plan = scenario.plan("planned")                      # Trajectory, planned once and kept
+    line = scenario.baseline("planned", "time_matched")  # the fair comparison
+    rollouts = scenario.simulate("planned")              # Monte Carlo with the config's noise
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import ConfigError, IKConvergenceError, SfcoreError
+from ..ik import solve_ik
+from ..integration import hold_factor
+from ..model import Arm
+from ..planning import Gains, PlannerGains, plan_aligned_hit, plan_hitting, retimed_line_in_reach, straight_line
+from ..simulation import Rollouts, monte_carlo
+from ..trajectory import Trajectory
+from .config import ExperimentConfig, MotionConfig, load_config
+
+#: Hit time of an aligned motion when no potential-field motion gives one [s].
+DEFAULT_ALIGNED_HIT_TIME = 0.3
+#: How far past the ball a time-matched line goes when no line of the config passes the ball.
+DEFAULT_STRETCH = 1.5
+
+
+def in_context(exc: SfcoreError, where: str) -> SfcoreError:
+    """The same error (same type, for callers that catch it) with the config file and key first."""
+    exc.args = (f"{where}: {exc}", *exc.args[1:])
+    return exc
+
+
+def build_arm(cfg: ExperimentConfig, num_threads: int | None = None) -> Arm:
+    """The arm of a config's ``[robot]`` section.
+
+    Raises:
+        SfcoreError: The loader's own error (``UrdfNotFoundError``, ``UnknownRobotError``, ...),
+            its message prefixed with the config file and the ``[robot]`` key.
+    """
+    r = cfg.robot
+    kwargs: dict[str, Any] = {"tip": r.tip, "axes": r.axes, "locked": r.locked, "num_threads": num_threads}
+    try:
+        if r.example is not None:
+            arm = Arm.from_example(r.example, **kwargs)
+        else:
+            arm = Arm.from_urdf(r.urdf, **kwargs)  # type: ignore[arg-type]
+    except SfcoreError as exc:
+        key = "robot.example" if r.example is not None else "robot.urdf"
+        raise in_context(exc, f"{cfg.where}: {key} = {r.example or r.urdf!s}") from None
+    if r.q_init is not None and len(r.q_init) != arm.n:
+        raise ConfigError(f"{cfg.where}: robot.q_init has {len(r.q_init)} entries; {arm.name} has n = {arm.n} joints")
+    return arm
+
+
+class Scenario:
+    """One experiment config with its arm and task: the start posture ``q0`` (n,) [rad], the
+    start point and the ball centre (m,) [m], and every motion planned on request and kept.
+
+    Args:
+        config: The validated config.
+        num_threads: Threads for the batched dynamics (None: all cores).
+        check: Check the whole task before any work (:meth:`check`); on by default.
+
+    Raises:
+        SfcoreError: The arm does not load, or (``check``) the task cannot be done: the message
+            names the config file and the key.
+    """
+
+    def __init__(self, config: ExperimentConfig, num_threads: int | None = None, check: bool = True):
+        self.config = config
+        self.num_threads = num_threads
+        self.arm = build_arm(config, num_threads)
+        self.q0, self.start, self.target = self._task_points()
+        self._plans: dict[tuple[str, str], Trajectory | None] = {}
+        if check:
+            self.check()
+
+    @classmethod
+    def load(cls, path: str | Path, overrides: Mapping[str, Any] | None = None, **kwargs: Any) -> Scenario:
+        """The scenario of a config file, or of a shipped config by name, with dotted-key overrides."""
+        config = load_config(path)
+        return cls(config.with_overrides(overrides) if overrides else config, **kwargs)
+
+    def __reduce__(self) -> tuple[Any, ...]:  # worker processes rebuild the arm from the config
+        return (type(self), (self.config, self.num_threads, False))
+
+    def __repr__(self) -> str:
+        return (f"Scenario({self.config.name!r}: {self.arm.name}, start {np.round(self.start, 4).tolist()}, "
+                f"ball {np.round(self.target, 4).tolist()}, motions {[m.name for m in self.config.motions]})")
+
+    @property
+    def hit_radius(self) -> float:
+        """(D_t + D_b) / 2 [m]."""
+        return self.config.task.hit_radius
+
+    @property
+    def noise_variance(self) -> np.ndarray:
+        """Torque-noise variance, shape ``(1,)`` or ``(n,)`` [N^2 m^2]."""
+        return np.asarray(self.config.noise.variance)
+
+    # ------------------------------------------------------------------------ the task
+    def _task_points(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        cfg, arm = self.config, self.arm
+        t = cfg.task
+        vectors = (("robot.q_init", cfg.robot.q_init), ("task.start", t.start), ("task.start_offset", t.start_offset),
+                   ("task.target", t.target), ("task.target_offset", t.target_offset))
+        for name, vector in vectors:
+            joints = name == "robot.q_init"
+            if vector is not None and len(vector) != (arm.n if joints else arm.m):
+                what = f"n = {arm.n} joints" if joints else f"m = {arm.m} output axes ({arm.axes})"
+                raise ConfigError(f"{cfg.where}: {name} has {len(vector)} entries; {arm.name} has {what}")
+        q_guess = np.asarray(cfg.robot.q_init) if cfg.robot.q_init is not None else arm.q_home
+        if t.start is not None:
+            start = np.asarray(t.start)
+        else:
+            start = arm.position(q_guess) + (np.asarray(t.start_offset) if t.start_offset else 0.0)
+        try:
+            q0 = solve_ik(arm, start, q_guess, label="the start point")
+        except SfcoreError as exc:
+            raise in_context(exc, f"{cfg.where}: task.start / task.start_offset") from None
+        target = np.asarray(t.target) if t.target is not None else start + np.asarray(t.target_offset)
+        return q0, start, target
+
+    def line_end(self, motion: MotionConfig) -> np.ndarray:
+        """Where a straight-line motion ends [m]: its ``end``, ``start + end_offset``, else the ball."""
+        if motion.end is not None:
+            return np.asarray(motion.end)
+        if motion.end_offset is not None:
+            return self.start + np.asarray(motion.end_offset)
+        return self.target
+
+    def check(self) -> None:
+        """Everything about the task that can fail, checked before any work: the target and every
+        line's end within reach, vector lengths against ``n`` and ``m``, the noise period and line
+        durations against ``dt``.
+
+        Raises:
+            SfcoreError: ``ConfigError``, ``UnreachableError``, ... naming the file and the key.
+        """
+        cfg, arm = self.config, self.arm
+        if len(cfg.noise.variance) not in (1, arm.n):
+            raise ConfigError(f"{cfg.where}: noise.variance has {len(cfg.noise.variance)} entries; {arm.name} has "
+                              f"n = {arm.n} joints (give 1 or {arm.n})")
+        try:
+            hold_factor(cfg.simulation.dt, cfg.noise.period)
+        except SfcoreError as exc:
+            raise in_context(exc, f"{cfg.where}: noise.period") from None
+        self._check_reach(self.target, "the target", "task.target / task.target_offset")
+        for motion in cfg.motions:
+            if motion.kind != "straight_line":
+                continue
+            steps = motion.duration / cfg.simulation.dt
+            if abs(steps - round(steps)) > 1e-6 * steps:
+                raise ConfigError(f"{cfg.where}: motions.{motion.name}.duration = {motion.duration} s should be a "
+                                  f"whole multiple of simulation.dt = {cfg.simulation.dt} s")
+            end = self.line_end(motion)
+            if end.shape != (arm.m,):
+                raise ConfigError(f"{cfg.where}: motions.{motion.name}.end has {end.size} entries; "
+                                  f"the arm has m = {arm.m} outputs")
+            self._check_reach(end, f"the end of motions.{motion.name}", f"motions.{motion.name}.end / end_offset")
+
+    def _check_reach(self, point: np.ndarray, label: str, keys: str) -> None:
+        try:
+            solve_ik(self.arm, point, self.q0, tol=1e-8, label=label)
+        except IKConvergenceError:
+            pass  # slow convergence is no proof that the point is out of reach
+        except SfcoreError as exc:
+            raise in_context(exc, f"{self.config.where}: {keys}") from None
+
+    # ------------------------------------------------------------------------ planning
+    def plan(self, name: str) -> Trajectory:
+        """The nominal motion ``name`` of the config, planned once and kept.
+
+        Raises:
+            ConfigError: No such motion.
+        """
+        key = (name, "")
+        if key not in self._plans:
+            self._plans[key] = self.plan_motion(self.config.motion(name))
+        planned = self._plans[key]
+        assert planned is not None
+        return planned
+
+    def plan_motion(self, motion: MotionConfig) -> Trajectory:
+        """Plan a motion described like the config's ``[motions.NAME]`` (e.g. with other gains,
+        ``dataclasses.replace(scenario.config.motion("planned"), k_s=0.0)``), from this task.
+        """
+        cfg, arm = self.config, self.arm
+        dt = cfg.simulation.dt
+        if motion.kind == "potential_field":
+            gains = PlannerGains(Gains(motion.k_s, motion.k_h, motion.k_d),
+                                 Gains(motion.k_s_after, motion.k_h_after, motion.k_d_after))
+            return plan_hitting(arm, self.target, q0=self.q0, gains=gains, ball_diameter=cfg.task.ball_diameter,
+                                stop_speed=motion.stop_speed, dt=dt, time_limit=motion.time_limit,
+                                block_normalized=motion.block_normalized, direction=motion.direction,
+                                gramian_horizon=motion.gramian_horizon, noise_variance=self.noise_variance)
+        if motion.kind == "aligned":
+            return plan_aligned_hit(arm, self.target, self.aligned_hit_time(motion), q0=self.q0, speed=motion.speed,
+                                    noise_variance=self.noise_variance, dt=dt)
+        return straight_line(arm, self.start, self.line_end(motion), motion.duration, dt=dt, q_init=self.q0)
+
+    def aligned_hit_time(self, motion: MotionConfig) -> float:
+        """An aligned motion's hit time [s]: its own, else the first potential-field motion's (so
+        that the two are compared at the same moment), else :data:`DEFAULT_ALIGNED_HIT_TIME`.
+        """
+        if motion.hit_time is not None:
+            return motion.hit_time
+        for other in self.config.motions:
+            if other.kind == "potential_field":
+                hit_time = self.plan(other.name).hit_time
+                if hit_time is not None:
+                    return hit_time
+        return DEFAULT_ALIGNED_HIT_TIME
+
+    def baseline(self, name: str, baseline: str) -> Trajectory | None:
+        """The fair comparison ``baseline`` of the planned motion ``name``, planned once and kept.
+
+        ``"k_s_zero"``: the same planner and gains with ``k_s = 0`` (no singular-direction force).
+        ``"time_matched"``: the minimum-jerk straight line from the same start through the same
+        ball, retimed to pass it at the planned hit time (:func:`sfcore.planning.retimed_line`);
+        it goes as far past the ball as the config's own line through the ball does, else
+        :data:`DEFAULT_STRETCH` times the distance. None when the planned motion has no hit time.
+        """
+        key = (name, baseline)
+        if key not in self._plans:
+            if baseline == "k_s_zero":
+                self._plans[key] = self.plan_motion(dataclasses.replace(self.config.motion(name), k_s=0.0))
+            else:
+                hit_time = self.plan(name).hit_time
+                self._plans[key] = None if hit_time is None else retimed_line_in_reach(
+                    self.arm, self.start, self.target, hit_time, stretch=self._stretch(), dt=self.config.simulation.dt,
+                    q_init=self.q0)
+        return self._plans[key]
+
+    def _stretch(self) -> float:
+        """How far past the ball the config's own line through the ball goes (as a multiple)."""
+        to_ball = self.target - self.start
+        for motion in self.config.motions:
+            if motion.kind != "straight_line" or (motion.end is None and motion.end_offset is None):
+                continue
+            to_end = self.line_end(motion) - self.start
+            ratio = float(to_end @ to_ball / (to_ball @ to_ball))
+            if ratio > 1.0 and np.linalg.norm(to_end - ratio * to_ball) < 1e-6:  # the line passes the ball
+                return ratio
+        return DEFAULT_STRETCH
+
+    def motions(self) -> list[tuple[str, Trajectory, tuple[str, str] | None]]:
+        """Every motion the config asks for, in order, each planned motion followed by its
+        baselines: ``(name, trajectory, (baseline, matched motion) or None)``.
+        """
+        out: list[tuple[str, Trajectory, tuple[str, str] | None]] = []
+        for motion in self.config.motions:
+            out.append((motion.name, self.plan(motion.name), None))
+            if motion.kind not in ("potential_field", "aligned"):
+                continue
+            for kind_of in motion.baselines:
+                if motion.kind == "aligned" and kind_of == "k_s_zero":
+                    continue  # no singular-direction force to switch off
+                planned = self.baseline(motion.name, kind_of)
+                if planned is not None:
+                    out.append((f"{motion.name}_{kind_of}", planned, (kind_of, motion.name)))
+        return out
+
+    # ------------------------------------------------------------------------ simulation
+    def simulate(self, motion: str | Trajectory, trials: int | None = None, noise_variance: Any = None,
+                 seed: int | None = None, progress: bool | None = False, label: str | None = None) -> Rollouts:
+        """Monte Carlo of a motion (a name of the config, or a trajectory) with the config's noise,
+        seed, period and integrator; ``trials``, ``noise_variance`` [N^2 m^2] and ``seed`` override
+        the config's.
+        """
+        cfg = self.config
+        trajectory = self.plan(motion) if isinstance(motion, str) else motion
+        return monte_carlo(self.arm, trajectory, self.noise_variance if noise_variance is None else noise_variance,
+                           cfg.simulation.trials if trials is None else trials,
+                           seed=cfg.noise.seed if seed is None else seed,
+                           period=cfg.noise.period, integrator=cfg.simulation.integrator, progress=progress,
+                           label=label or (motion if isinstance(motion, str) else None))

@@ -1,0 +1,60 @@
+"""One run of a config (sfcore.runs.run): the result folder, its keys, the fair baselines."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sfcore.runs import RESULTS_SCHEMA, RunResults, load_config, run_experiment
+
+CONFIGS = Path(__file__).parent.parent / "configs"
+
+
+def test_run_writes_a_result_folder(tmp_path):
+    cfg = load_config(CONFIGS / "paper_hitting.toml").with_overrides(
+        {"simulation.trials": 100, "outputs.figures": False, "outputs.html": False})
+    results = run_experiment(cfg, tmp_path / "run", progress=False)
+    for name in ("config.json", "results.json", "arrays.npz"):
+        assert (tmp_path / "run" / name).is_file()
+    assert RunResults.load(tmp_path / "run") == json.loads(json.dumps(results))
+    assert json.loads((tmp_path / "run" / "config.json").read_text()) == cfg.raw
+    arrays = np.load(tmp_path / "run" / "arrays.npz")
+    assert arrays["planned.miss_distance"].shape == (100,)
+    assert results["motions"]["planned"]["batting_average_at"]["50"]["trials"] == 50
+    assert set(results["motions"]["planned"]) >= {k.split(".")[2].split(" ")[0] for k in RESULTS_SCHEMA
+                                                  if k.startswith("motions.NAME.") and "baseline" not in k
+                                                  and "matched" not in k and "clouds" not in k}
+
+
+def test_load_results_of_an_unfinished_run(tmp_path):
+    with pytest.raises(Exception, match="not a finished sfcore run"):
+        RunResults.load(tmp_path)
+
+
+def test_every_planned_motion_gets_its_fair_baselines(tmp_path):
+    cfg = load_config(CONFIGS / "paper_hitting.toml").with_overrides({"simulation.trials": 200})
+    results = run_experiment(cfg, tmp_path / "r", progress=False)
+    motions = results["motions"]
+    assert list(motions) == ["planned", "planned_k_s_zero", "planned_time_matched", "aligned",
+                             "aligned_time_matched", "straight_line"]
+    matched = motions["planned_time_matched"]
+    assert matched["baseline"] == "time_matched" and matched["matched_to"] == "planned"
+    # the retimed line passes the ball at the planned hit time, within one control period
+    assert abs(matched["hit_time_s"] - motions["planned"]["hit_time_s"]) <= cfg.simulation.dt
+    assert motions["planned_k_s_zero"]["baseline"] == "k_s_zero"
+    d = matched["difference_from_matched"]
+    assert matched["difference_ci95"][0] <= d <= matched["difference_ci95"][1]
+    assert d == pytest.approx(motions["planned"]["batting_average"] - matched["batting_average"])
+    for m in motions.values():
+        assert 0 <= m["cloud_angle_to_tangent_deg"] <= 90 and len(m["normal_std_mm"]) == 1
+        assert 0 <= m["cloud_mean_angle_to_tangent_deg"] <= 90
+    assert "straight_line" not in {m.get("baseline") for m in motions.values()}  # the paper's line is the config's
+
+
+def test_error_clouds_are_reported_at_the_configured_times(tmp_path):
+    cfg = load_config("paper_error_direction").with_overrides({"simulation.trials": 100})
+    clouds = run_experiment(cfg, progress=False)["motions"]["straight_line"]["error_clouds"]
+    assert clouds["times_s"] == pytest.approx(list(cfg.outputs.cloud_times))
+    assert all(angle <= 5.0 for angle in clouds["angle_to_u1_deg"])  # section III-B: along u_N1
+    assert "angle to u_N1" in run_experiment(cfg, progress=False).format()
