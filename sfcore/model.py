@@ -1,16 +1,12 @@
-"""The arm: a fixed-base serial chain loaded from URDF into Pinocchio.
-
-:class:`Arm` is the only place in sfcore that parses URDF or calls Pinocchio's kinematics and
-dynamics. Everything downstream (linearisation, planners, simulation, viz) talks to an ``Arm``.
+"""The arm: a fixed-base serial chain in Pinocchio, its coordinates, limits and dynamics.
 
 Coordinates. A posture ``q`` is the vector of the ``n`` joint angles [rad] or positions [m] of
-the chain, one per degree of freedom, so ``q``, ``v``, ``a`` and ``tau`` all have shape ``(n,)``.
-Pinocchio represents a continuous (unbounded revolute) joint by ``(cos q, sin q)``, so its own
-configuration has ``model.nq > n`` for such arms; :meth:`Arm.pin_q` does that mapping, and every
-method here takes the plain angles.
-
-Outputs. The end point ``p`` is the world position of the tip frame restricted to the output
-axes (``"xyz"``, or ``"xy"`` for a planar arm), shape ``(m,)`` [m].
+the chain, so ``q``, ``v``, ``a`` and ``tau`` all have shape ``(n,)``. Pinocchio represents a
+continuous joint by ``(cos q, sin q)`` (``model.nq > n``); :meth:`Arm.pin_q` maps, and every
+method takes the plain angles. Outputs: the end point ``p`` is the world position of the tip
+frame on the output axes (``"xyz"``, or ``"xy"`` for a planar arm), shape ``(m,)`` [m].
+Loading and checking the URDF is :mod:`sfcore.urdf`; the batched methods are
+:mod:`sfcore.batched`; the compiled chain kinematics :mod:`sfcore.kinematics`.
 """
 
 from __future__ import annotations
@@ -22,19 +18,18 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from .batched import BatchedMethods
 from .exceptions import (
-    FloatingBaseError,
     InvalidInertiaError,
-    InvalidInputError,
     UnsupportedJointError,
 )
-from .inputs import as_batch, as_real_array, as_vector, parse_axes, positive_int, real_number
+from .inputs import as_vector, parse_axes, positive_int
 from .kinematics import ChainKinematics
 from .robots import EXAMPLE_ARMS, example_urdf_path, package_dirs
-from .urdf import build_model, check_urdf, default_tip, find_frame
+from .urdf import build_model, check_urdf, find_frame, reduce_to_chain
 
 
-class Arm:
+class Arm(BatchedMethods):
     """A fixed-base serial arm: its Pinocchio model, tip frame and output axes.
 
     Build one with :meth:`from_urdf` or :meth:`from_example`. Joints that are not on the chain
@@ -68,6 +63,7 @@ class Arm:
         name: str | None = None,
         q_home: Sequence[float] | None = None,
         num_threads: int | None = None,
+        mimic: set[str] | frozenset[str] = frozenset(),
     ):
         """Wrap a Pinocchio model; most users call :meth:`from_urdf` or :meth:`from_example`.
 
@@ -81,6 +77,7 @@ class Arm:
             name: A short display name.
             q_home: A default posture of the chain, shape ``(n,)``; zeros if omitted.
             num_threads: Threads for the batched dynamics; default: all cores.
+            mimic: Names of mimic joints (refused on the chain: they would move independently).
         """
         self.axes_index = parse_axes(axes)
         self.axes = axes
@@ -89,49 +86,14 @@ class Arm:
         self.name = name or full_model.name
         self.num_threads = (os.cpu_count() or 1) if num_threads is None else positive_int(num_threads, "num_threads")
 
-        for j in range(1, full_model.njoints):
-            short = full_model.joints[j].shortname()
-            if short == "JointModelFreeFlyer":
-                raise FloatingBaseError(
-                    f"joint {full_model.names[j]!r} is a free flyer; sfcore models fixed-base arms"
-                )
-
-        tip = default_tip(full_model) if tip is None else tip
-        tip_full = find_frame(full_model, tip)
-        chain = []
-        j = full_model.frames[tip_full].parentJoint
-        while j > 0:
-            chain.append(j)
-            j = full_model.parents[j]
-        chain_set = set(chain)
-        self.locked_joints = [j for j in range(1, full_model.njoints) if j not in chain_set]
-
-        reference = pin.neutral(full_model)
-        for joint_name, value in (locked or {}).items():
-            if not full_model.existJointName(joint_name):
-                raise InvalidInputError(
-                    f"locked joint {joint_name!r} does not exist; the joints are "
-                    f"{list(full_model.names)[1:]}"
-                )
-            jid = full_model.getJointId(joint_name)
-            if jid in chain_set:
-                raise InvalidInputError(f"joint {joint_name!r} is on the chain to {tip!r}; it cannot be locked")
-            if full_model.joints[jid].nq != 1:
-                raise InvalidInputError(f"locked joint {joint_name!r} has nq != 1; give it its neutral value")
-            reference[full_model.joints[jid].idx_q] = real_number(value, f"locked[{joint_name!r}]")
-        self.reference_q = reference
-        if self.locked_joints:
-            self.model = pin.buildReducedModel(full_model, self.locked_joints, reference)
-        else:
-            self.model = full_model.copy()
+        chain = reduce_to_chain(full_model, tip, locked, mimic)
+        self.model, self.tip = chain.model, chain.tip
+        self.locked_joints, self.reference_q = chain.locked_joints, chain.reference_q
         self.data = self.model.createData()
-        self.tip = tip
-        self.tip_id = find_frame(self.model, tip)
+        self.tip_id = find_frame(self.model, self.tip)
         self.n = self.model.nv
         self.m = len(self.axes_index)
         self.joint_names = list(self.model.names)[1:]
-        if self.n == 0:
-            raise UnsupportedJointError(f"the chain to {tip!r} has no moving joint")
 
         self.chain = ChainKinematics.from_model(self.model, self.tip_id)
         self._set_q_maps()
@@ -174,15 +136,12 @@ class Arm:
         """
         path = Path(path)
         mimic = check_urdf(path, strict=bool(strict))
-        model = build_model(path)
-        arm = cls(model, tip=tip, axes=axes, locked=locked, urdf_path=path, **kwargs)  # type: ignore[arg-type]
-        on_chain = sorted(mimic & set(arm.joint_names))
-        if on_chain:
-            raise UnsupportedJointError(
-                f"{path}: joint(s) {on_chain} on the chain to {arm.tip!r} mimic other joints; sfcore would "
-                "treat them as independent, a wrong model: make them fixed or remove the <mimic> elements"
-            )
-        return arm
+        try:
+            return cls(build_model(path), tip=tip, axes=axes, locked=locked, urdf_path=path, mimic=mimic,
+                       **kwargs)  # type: ignore[arg-type]
+        except UnsupportedJointError as exc:
+            exc.args = (f"{path}: {exc}", *exc.args[1:])
+            raise
 
     @classmethod
     def from_example(
@@ -293,10 +252,6 @@ class Arm:
     def check_q(self, q: object, name: str = "q") -> np.ndarray:
         """Validate one posture: finite, shape ``(n,)``; return it as a float array."""
         return as_vector(q, name, self.n)
-
-    def check_batch(self, q: object, name: str = "q") -> np.ndarray:
-        """Validate a batch of postures (or velocities, torques): finite, shape ``(K, n)``."""
-        return as_batch(q, name, self.n)
 
     def _limits(self) -> tuple[np.ndarray, np.ndarray]:
         lo, hi = np.full(self.n, -np.inf), np.full(self.n, np.inf)
@@ -430,86 +385,6 @@ class Arm:
         a = self.check_q(a, "a")
         return pin.rnea(self.model, self.data, self.pin_q(q), v, a).copy()
 
-    # ----------------------------------------------------------------------------- batches
-    @property
-    def pool(self) -> pin.ModelPool:
-        """A Pinocchio ``ModelPool`` with one data per thread, for the batched dynamics."""
-        if self._pool is None:
-            self._pool = pin.ModelPool(self.model, self.num_threads)
-        return self._pool
-
-    def forward_dynamics_batch(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
-                               check: bool = True, threads: int | None = None) -> np.ndarray:
-        """ABA over a batch with ``pinocchio.abaInParallel``.
-
-        Args:
-            q: Postures, shape ``(K, n)`` [rad or m].
-            v: Velocities, shape ``(K, n)`` [rad/s or m/s].
-            tau: Torques, shape ``(K, n)`` [N m or N].
-            check: Validate shapes and finiteness (the simulator turns it off in its loop).
-            threads: Threads, at most :attr:`num_threads`; default all of them. A few dozen rows
-                are faster on one: an OpenMP region costs tens of microseconds.
-
-        Returns:
-            Accelerations, shape ``(K, n)`` [rad/s^2 or m/s^2].
-        """
-        if check:
-            q = self.check_batch(q)
-            v = self.check_batch(v, "v")
-            tau = self.check_batch(tau, "tau")
-            if not q.shape[0] == v.shape[0] == tau.shape[0]:
-                raise InvalidInputError(f"q, v and tau should have the same number of rows, got "
-                                        f"{q.shape[0]}, {v.shape[0]} and {tau.shape[0]}")
-        out = np.empty((self.n, q.shape[0]), order="F")
-        pin.abaInParallel(
-            self.num_threads if threads is None else max(1, min(threads, self.num_threads)),
-            self.pool,
-            np.asfortranarray(self.pin_q(q).T),
-            np.asfortranarray(v.T),
-            np.asfortranarray(tau.T),
-            out,
-        )
-        return out.T
-
-    def world_position_batch(self, q: np.ndarray) -> np.ndarray:
-        """World tip positions for a batch of postures (compiled: :mod:`sfcore.kinematics`).
-
-        Pinocchio has no batched forward kinematics; tests check this one against
-        ``pinocchio.framesForwardKinematics``.
-
-        Args:
-            q: Postures, shape ``(K, n)`` [rad or m] (any leading shape ``(..., n)`` works).
-
-        Returns:
-            Tip positions, shape ``(K, 3)`` [m].
-        """
-        q = as_real_array(q, "q")
-        if q.ndim == 0 or q.shape[-1] != self.n:
-            raise InvalidInputError(f"q should have shape (..., {self.n}), its shape is {q.shape}")
-        if not np.all(np.isfinite(q)):
-            raise InvalidInputError("q has NaN or infinite entries")
-        return self.chain.world_positions(q)
-
-    def position_batch(self, q: np.ndarray) -> np.ndarray:
-        """End-point positions for a batch of postures, shape ``(K, m)`` [m]; see
-        :meth:`world_position_batch`.
-        """
-        return self.world_position_batch(q)[..., list(self.axes_index)]
-
-    def jacobian_batch(self, q: np.ndarray) -> np.ndarray:
-        """Tip Jacobians along a path of postures ``(K, n)``; shape ``(K, m, n)`` [m/rad]."""
-        return self.chain.jacobians(self.check_batch(q), self.axes_index)
-
-    def inverse_dynamics_batch(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
-        """RNEA along a path, shapes ``(K, n)`` in and out [N m]."""
-        q = self.check_batch(q)
-        v = self.check_batch(v, "v")
-        a = self.check_batch(a, "a")
-        if not q.shape[0] == v.shape[0] == a.shape[0]:
-            raise InvalidInputError(f"q, v and a should have the same number of rows, got "
-                                    f"{q.shape[0]}, {v.shape[0]} and {a.shape[0]}")
-        return np.stack([self.inverse_dynamics(*row) for row in zip(q, v, a)])
-
     # ----------------------------------------------------------------------------- misc
     @property
     def frame_names(self) -> list[str]:
@@ -519,10 +394,7 @@ class Arm:
     @property
     def package_dirs(self) -> list[Path]:
         """Folders in which ``package://`` mesh URIs of this arm are resolved."""
-        dirs = list(package_dirs())
-        if self.urdf_path is not None:
-            dirs += [p for p in Path(self.urdf_path).resolve().parents][:3]
-        return dirs
+        return package_dirs(self.urdf_path)
 
     def __repr__(self) -> str:
         return f"Arm({self.name!r}, n={self.n}, tip={self.tip!r}, axes={self.axes!r})"

@@ -122,8 +122,10 @@ def example_urdf_path(name: str) -> Path:
     raise UnknownRobotError(name, sorted(EXAMPLE_ARMS) + sorted(shipped_urdfs()))
 
 
-def package_dirs() -> list[Path]:
-    """Folders in which ``package://NAME/...`` mesh URIs are resolved."""
+def package_dirs(urdf_path: Path | str | None = None) -> list[Path]:
+    """Folders in which ``package://NAME/...`` mesh URIs are resolved (of a URDF at
+    ``urdf_path``: also the three folders above it).
+    """
     dirs = [URDF_DIR]
     try:
         robots = example_robot_data_dir()
@@ -131,7 +133,7 @@ def package_dirs() -> list[Path]:
         dirs += [robots, robots.parent.parent]
     except SfcoreError:
         pass
-    return dirs
+    return dirs + ([] if urdf_path is None else list(Path(urdf_path).resolve().parents)[:3])
 
 
 def resolve_uri(uri: str, urdf_path: Path | None = None) -> Path:

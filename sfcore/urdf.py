@@ -1,4 +1,5 @@
-"""Reading a URDF before Pinocchio does, and finding frames in the model it builds.
+"""Reading a URDF before Pinocchio does, finding frames in the model it builds, and cutting
+that model down to the serial chain from the base to the tip (the other joints locked).
 
 Pinocchio's URDF parser reports a malformed file only as "cannot build a model"; these checks
 run first so that the error names the link or joint at fault.
@@ -12,6 +13,8 @@ import sys
 import tempfile
 import warnings
 import xml.etree.ElementTree as ET
+from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -21,11 +24,14 @@ from .exceptions import (
     BranchingTreeError,
     FloatingBaseError,
     InvalidInertiaError,
+    InvalidInputError,
     UnknownFrameError,
+    UnsupportedJointError,
     UrdfNotFoundError,
     UrdfParseError,
     UrdfWarning,
 )
+from .inputs import real_number
 
 
 def _number(element: ET.Element, attribute: str, default: str, where: str, problems: list[str]) -> float:
@@ -244,3 +250,66 @@ def default_tip(model: pin.Model) -> str:
     if not on_last:
         raise BranchingTreeError(leaf_frames)
     return on_last[-1]
+
+
+@dataclass(frozen=True)
+class Chain:
+    """The serial chain of a model from its base to a tip frame.
+
+    Attributes:
+        model: The reduced model: only the chain's joints move.
+        tip: The tip frame's name.
+        locked_joints: Ids, in the full model, of the joints locked (off the chain).
+        reference_q: The full model's configuration at which they were locked.
+    """
+
+    model: pin.Model
+    tip: str
+    locked_joints: list[int]
+    reference_q: np.ndarray
+
+
+def reduce_to_chain(full_model: pin.Model, tip: str | None = None, locked: Mapping[str, float] | None = None,
+                    mimic: set[str] | frozenset[str] = frozenset()) -> Chain:
+    """The chain from the base to ``tip`` (default: the end of an unbranched chain), with every
+    other joint locked by ``pinocchio.buildReducedModel`` at ``locked[name]`` [rad or m], or at
+    Pinocchio's neutral configuration for joints not named.
+
+    Raises:
+        FloatingBaseError: The model has a free flyer.
+        UnknownFrameError: ``tip`` is not a frame of the model.
+        BranchingTreeError: The tree branches and ``tip`` is None.
+        InvalidInputError: A ``locked`` joint that does not exist, is on the chain, or has nq != 1.
+        UnsupportedJointError: A joint of ``mimic`` is on the chain, or the chain has no joint.
+    """
+    for j in range(1, full_model.njoints):
+        if full_model.joints[j].shortname() == "JointModelFreeFlyer":
+            raise FloatingBaseError(f"joint {full_model.names[j]!r} is a free flyer; sfcore models fixed-base arms")
+    tip = default_tip(full_model) if tip is None else tip
+    chain = []
+    j = full_model.frames[find_frame(full_model, tip)].parentJoint
+    while j > 0:
+        chain.append(j)
+        j = full_model.parents[j]
+    on_chain = set(chain)
+    reference = pin.neutral(full_model)
+    for joint_name, value in (locked or {}).items():
+        if not full_model.existJointName(joint_name):
+            raise InvalidInputError(f"locked joint {joint_name!r} does not exist; the joints are "
+                                    f"{list(full_model.names)[1:]}")
+        jid = full_model.getJointId(joint_name)
+        if jid in on_chain:
+            raise InvalidInputError(f"joint {joint_name!r} is on the chain to {tip!r}; it cannot be locked")
+        if full_model.joints[jid].nq != 1:
+            raise InvalidInputError(f"locked joint {joint_name!r} has nq != 1; give it its neutral value")
+        reference[full_model.joints[jid].idx_q] = real_number(value, f"locked[{joint_name!r}]")
+    mimicking = sorted(mimic & {full_model.names[j] for j in on_chain})
+    if mimicking:
+        raise UnsupportedJointError(
+            f"joint(s) {mimicking} on the chain to {tip!r} mimic other joints; sfcore would treat them as "
+            "independent, a wrong model: make them fixed or remove the <mimic> elements")
+    locked_joints = [j for j in range(1, full_model.njoints) if j not in on_chain]
+    model = pin.buildReducedModel(full_model, locked_joints, reference) if locked_joints else full_model.copy()
+    if model.nv == 0:
+        raise UnsupportedJointError(f"the chain to {tip!r} has no moving joint")
+    return Chain(model, tip, locked_joints, reference)

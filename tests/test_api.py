@@ -34,12 +34,15 @@ def test_cli_robots(capsys):
         assert name in out
 
 
-def test_cli_paper_json(capsys):
-    assert main(["paper", "--trials", "60", "--json"]) == 0
+def test_cli_paper_json(capsys, tmp_path):
+    assert main(["paper", "--trials", "60", "--json", "--out", str(tmp_path)]) == 0
     report = json.loads(capsys.readouterr().out)
-    assert set(report["planned"]["batting_average_by_trials"]) == {"50", "60"}
-    assert 0 <= report["straight_line"]["batting_average_by_trials"]["60"]["rate"] <= 1
-    assert report["straight_line"]["trials"] == 60
+    assert set(report) == {"paper_error_direction", "paper_hitting"}
+    hitting = report["paper_hitting"]["motions"]
+    assert hitting["planned"]["batting_average_at"]["50"]["trials"] == 50
+    assert 0 <= hitting["straight_line"]["batting_average"] <= 1 and hitting["straight_line"]["trials"] == 60
+    assert len(report["paper_error_direction"]["motions"]["straight_line"]["error_clouds"]["times_s"]) == 5
+    assert (tmp_path / "paper_hitting" / "results.json").is_file()
 
 
 def test_cli_error_direction_json(capsys):

@@ -13,13 +13,14 @@ TESTS = Path(__file__).parent
 #: Packages (planning, viz) count as one module.
 CORE_LAYERS = [
     {"exceptions", "display"},
-    {"inputs", "urdf", "kinematics", "robots", "noise", "trajectory"},
-    {"model", "batting"},
+    {"inputs"},
+    {"urdf", "kinematics", "robots", "noise", "trajectory", "batting", "batched"},
+    {"model"},
     {"linearization", "integration", "ik"},
     {"controllability", "simulation", "prediction"},
     {"planning", "statistics"},
     {"viz"},
-    {"__init__", "__main__"},  # the public API of the core; python -m sfcore runs the wing's CLI
+    {"__init__"},  # the public API of the core
 ]
 #: The application wing (sfcore.runs), on top of the whole core, in its own layers.
 WING_LAYERS = [
@@ -30,7 +31,7 @@ WING_LAYERS = [
     {"runs.suite"},
     {"runs.cli", "runs.__init__"},
 ]
-LAYERS = CORE_LAYERS[:-1] + WING_LAYERS + CORE_LAYERS[-1:]
+LAYERS = [*CORE_LAYERS, *WING_LAYERS, {"__main__"}]  # python -m sfcore runs the wing's CLI
 CORE = set().union(*CORE_LAYERS)
 LAYER = {name: level for level, names in enumerate(LAYERS) for name in names}
 
@@ -89,7 +90,7 @@ def test_imports_point_down():
         for other in imports(path) - {mine}:
             if other not in LAYER:
                 continue  # a name imported from a package's __init__ (``from .. import __version__``)
-            if LAYER[other] >= LAYER[mine] and not (mine == "__main__" and other == "runs.cli"):
+            if LAYER[other] >= LAYER[mine]:
                 wrong.append(f"{path.relative_to(PACKAGE)} imports {other} (layer {LAYER[other]} >= {LAYER[mine]})")
     assert not wrong, "\n".join(wrong)
 
@@ -97,7 +98,7 @@ def test_imports_point_down():
 def test_the_core_never_imports_the_application_wing():
     for path in modules():
         mine = unit(path)
-        if mine in CORE and mine != "__main__":
+        if mine in CORE:
             assert {i for i in imports(path) if i.startswith("runs")} == set(), f"{path.relative_to(PACKAGE)}"
 
 
@@ -113,10 +114,19 @@ def test_every_module_of_the_core_and_the_cli_has_its_test_file():
     assert not missing, missing
 
 
-def test_the_architecture_page_names_every_module():
+def test_the_architecture_page_names_every_module_at_its_layer():
+    """docs/architecture.md has one table row per module, ``| layer | `file` | ...``, and its
+    layer is the one the import check above holds the code to."""
     page = (PACKAGE.parent / "docs" / "architecture.md").read_text()
-    files = {str(p.relative_to(PACKAGE)) for p in modules()}
-    assert not [f for f in sorted(files) if f"`{f}`" not in page], [f for f in sorted(files) if f"`{f}`" not in page]
+    rows = {}
+    for line in page.splitlines():
+        cells = [c.strip() for c in line.split("|")[1:-1]]
+        if len(cells) >= 3 and cells[0].isdigit() and cells[1].startswith("`") and cells[1].endswith(".py`"):
+            rows[cells[1].strip("`")] = int(cells[0])
+    files = {str(p.relative_to(PACKAGE)): unit(p) for p in modules()}
+    assert sorted(rows) == sorted(files)
+    wrong = {f: (rows[f], LAYER[u]) for f, u in files.items() if rows[f] != LAYER[u]}
+    assert not wrong, wrong
 
 
 def third_party(path: Path) -> set[str]:

@@ -5,7 +5,10 @@ import pinocchio as pin
 import pytest
 
 import sfcore
-from sfcore.robots import EXAMPLE_ARMS
+from sfcore import (
+    InvalidAxesError,
+    InvalidInputError,
+)
 
 
 def paper_mass(q):
@@ -98,21 +101,6 @@ def test_jacobian_dot_v_against_finite_differences(ur5, rng):
     np.testing.assert_allclose(ur5.jacobian_dot_v(q, v), jdot @ v, atol=1e-6)
 
 
-@pytest.mark.parametrize("name", ["sr402dd", "ur5", "panda", "kinova", "z1"])
-def test_batched_kinematics_and_dynamics_match_pinocchio(name, rng):
-    arm = sfcore.Arm.from_example(name)
-    q = rng.uniform(-np.pi, np.pi, (16, arm.n))
-    v = rng.normal(0, 2, (16, arm.n))
-    tau = rng.normal(0, 5, (16, arm.n))
-    data = arm.model.createData()
-    for k in range(16):
-        pin.framesForwardKinematics(arm.model, data, arm.pin_q(q[k]))
-        np.testing.assert_allclose(arm.world_position_batch(q)[k], data.oMf[arm.tip_id].translation,
-                                   atol=1e-12)
-    np.testing.assert_allclose(arm.forward_dynamics_batch(q, v, tau),
-                               np.stack([arm.forward_dynamics(*x) for x in zip(q, v, tau)]), atol=1e-9)
-
-
 def test_continuous_joints_map_to_cos_sin():
     arm = sfcore.Arm.from_example("kinova")
     assert arm.model.nq == 9 and arm.n == 6
@@ -124,19 +112,6 @@ def test_continuous_joints_map_to_cos_sin():
     # The angle representation and Pinocchio's agree on the end point when an angle wraps.
     np.testing.assert_allclose(arm.position(q), arm.position(q + 2 * np.pi * (np.arange(6) == 0)),
                                atol=1e-12)
-
-
-@pytest.mark.parametrize("name", sorted(EXAMPLE_ARMS))
-def test_every_example_arm_loads_and_evaluates(name):
-    arm = sfcore.Arm.from_example(name)
-    q = arm.q_home
-    assert arm.n == len(arm.joint_names) >= 2
-    assert arm.mass(q).shape == (arm.n, arm.n)
-    assert np.all(np.linalg.eigvalsh(arm.mass(q)) > 0)
-    assert arm.jacobian(q).shape == (arm.m, arm.n)
-    assert arm.position(q).shape == (arm.m,)
-    assert arm.gravity_jacobian(q).shape == (arm.n, arm.n)
-    assert np.all(np.isfinite(arm.forward_dynamics(q, np.zeros(arm.n), np.zeros(arm.n))))
 
 
 def test_panda_fingers_are_locked():
@@ -175,16 +150,6 @@ def test_output_axes(sr402dd):
     np.testing.assert_allclose(xz.position(full.q_home), full.position(full.q_home)[[2, 0]])
 
 
-def test_package_uris_resolve_to_files():
-    from sfcore.robots import example_urdf_path, resolve_uri
-
-    text = example_urdf_path("ur5").read_text()
-    uri = text[text.index("package://"):].split('"')[0]
-    assert resolve_uri(uri, example_urdf_path("ur5")).is_file()
-    with pytest.raises(sfcore.SfcoreError, match="cannot resolve"):
-        resolve_uri("package://no_such_package/mesh.stl")
-
-
 SCARA = """<robot name="scara"><link name="base"/>
 <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><origin xyz="0 0 0.3" rpy="0 0 0"/>
   <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="1"/></joint>
@@ -216,13 +181,27 @@ def test_mixed_chain_with_unaligned_axes(tmp_path, rng):
     np.testing.assert_allclose(arm.inverse_dynamics(q[0], v, arm.forward_dynamics(q[0], v, tau)), tau, atol=1e-9)
 
 
-def test_any_urdf_of_example_robot_data_loads_by_its_file_name():
-    from sfcore.robots import shipped_urdfs
+@pytest.mark.parametrize("axes", ["xw", "", "xx", "xyzx", 3])
+def test_bad_axes(axes):
+    with pytest.raises(InvalidAxesError):
+        sfcore.Arm.from_example("sr402dd", axes=axes)
 
-    assert "talos_left_arm" in shipped_urdfs()
-    arm = sfcore.Arm.from_example("talos_left_arm")
-    assert arm.n == 7 and np.all(arm.q_home >= arm.lower_limits) and np.all(arm.q_home <= arm.upper_limits)
-    with pytest.raises(sfcore.BranchingTreeError):
-        sfcore.Arm.from_example("talos_full_v2")  # a humanoid: tip= picks the chain
-    with pytest.raises(sfcore.UnknownRobotError, match="talos_left_arm"):
-        sfcore.Arm.from_example("no_such_robot")
+
+@pytest.mark.parametrize("method", ["mass", "gravity", "jacobian", "position", "gravity_jacobian"])
+def test_bad_posture(sr402dd, method):
+    with pytest.raises(InvalidInputError, match=r"shape \(2,\), its shape is \(3,\)"):
+        getattr(sr402dd, method)([0.0, 0.0, 0.0])
+    with pytest.raises(InvalidInputError, match="NaN"):
+        getattr(sr402dd, method)([np.nan, 0.0])
+
+
+def test_bad_velocity_and_torque(sr402dd):
+    q = np.zeros(2)
+    with pytest.raises(InvalidInputError, match="v should"):
+        sr402dd.bias(q, [1.0])
+    with pytest.raises(InvalidInputError, match="tau has NaN"):
+        sr402dd.forward_dynamics(q, q, [np.inf, 0.0])
+    with pytest.raises(InvalidInputError, match="a should"):
+        sr402dd.inverse_dynamics(q, q, np.zeros((2, 2)))
+    with pytest.raises(InvalidInputError, match=r"\(K, 2\)"):
+        sr402dd.forward_dynamics_batch(np.zeros(2), np.zeros(2), np.zeros(2))

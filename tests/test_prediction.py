@@ -12,7 +12,6 @@ from sfcore.prediction import (
     predicted_miss_probability,
     propagate_covariance,
 )
-from sfcore.runs.paper import batting_prediction_cases, prediction_validation
 
 
 def test_aba_derivatives_match_finite_differences(ur5, rng):
@@ -45,22 +44,6 @@ def test_held_noise_is_modelled(sr402dd, line):
     major_mc = np.linalg.eigvalsh(np.cov((mc.p[:, k] - line.p[k]).T))[-1]
     assert np.linalg.eigvalsh(slow.covariance[k])[-1] == pytest.approx(major_mc, rel=0.15)
     assert np.linalg.eigvalsh(slow.covariance[k])[-1] > 3 * np.linalg.eigvalsh(fast.covariance[k])[-1]
-
-
-def test_validation_against_2000_trials():
-    """Issue 7: principal axes within 3 deg, major variance within 15 % after 0.05 s; the
-    unscented option brings the minor variance within 30 %."""
-    rows = prediction_validation(trials=2000, seed=0).rows
-    assert len(rows) >= 14
-    for r in rows:
-        if r.time < 0.05:
-            continue
-        assert r.angle_linear <= 3.0 and r.angle_unscented <= 3.0
-        assert abs(r.linear_major / r.mc_major - 1) <= 0.15
-        assert abs(r.unscented_major / r.mc_major - 1) <= 0.15
-        assert abs(r.unscented_minor / r.mc_minor - 1) <= 0.30
-    # and first order really does miss the spread across the axis once the error is large
-    assert min(r.linear_minor / r.mc_minor for r in rows) < 0.1
 
 
 def test_unscented_on_a_case_it_was_not_tuned_on(ur5):
@@ -98,16 +81,6 @@ def test_gramian_under_gravity_matches_quadrature(ur5):
     # unlike N, whose largest block dominates, the Gramian stays of the size of J M^-1 over short horizons
     oc = sfcore.output_controllability(ur5, ur5.q_home)
     assert np.linalg.eigvalsh(output_gramian(lin, horizon))[-1] < 1e-3 * oc.sigma1**2
-
-
-def test_predicted_batting_averages_within_5_points():
-    cases = batting_prediction_cases(trials=1000, seed=0).cases
-    by_name = {c.case: c for c in cases}
-    for name in ("section V planned (Table I)", "section V straight line"):
-        assert abs(by_name[name].predicted_unscented - by_name[name].monte_carlo.rate) <= 0.05
-    others = [c for c in cases if not c.case.startswith("section V")]
-    close = [c for c in others if abs(c.predicted_unscented - c.monte_carlo.rate) <= 0.05]
-    assert len(close) >= 4
 
 
 def test_hit_and_miss_probabilities_are_complementary(sr402dd, plan):
@@ -149,19 +122,6 @@ def test_planner_directions(sr402dd, plan, direction):
     np.testing.assert_allclose(other.p[: plan.n_samples], plan.p[: other.n_samples], atol=1e-5)
     with pytest.raises(sfcore.InvalidInputError, match="direction"):
         sfcore.plan_hitting(sr402dd, PAPER.ph, start=PAPER.p0, direction="up")
-
-
-def test_tuning_improves_the_predicted_batting_average(tmp_path):
-    from pathlib import Path
-
-    from sfcore.runs import load_config, tune_gains
-
-    cfg = load_config(Path(__file__).parent.parent / "configs" / "paper_hitting.toml").with_overrides(
-        {"noise.variance": [100.0, 100.0]})
-    result = tune_gains(cfg, generations=2, population=3, method="linear", trials=300)
-    assert result.predicted_tuned >= result.predicted_baseline
-    assert result.confirmed_tuned.rate >= result.confirmed_baseline.rate - 0.02
-    assert "tuned" in result.format()
 
 
 def test_under_gravity_the_gramian_not_N_predicts_the_error_direction(ur5):

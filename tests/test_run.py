@@ -27,11 +27,6 @@ def test_run_writes_a_result_folder(tmp_path):
                                                   and "matched" not in k and "clouds" not in k}
 
 
-def test_load_results_of_an_unfinished_run(tmp_path):
-    with pytest.raises(Exception, match="not a finished sfcore run"):
-        RunResults.load(tmp_path)
-
-
 def test_every_planned_motion_gets_its_fair_baselines(tmp_path):
     cfg = load_config(CONFIGS / "paper_hitting.toml").with_overrides({"simulation.trials": 200})
     results = run_experiment(cfg, tmp_path / "r", progress=False)

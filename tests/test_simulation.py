@@ -54,15 +54,6 @@ def test_same_seed_same_result_and_batch_independence(sr402dd, line):
     assert not np.array_equal(a.p, other.p)
 
 
-def test_noise_of_a_trial_is_independent_of_blocks_and_chunks():
-    noise = sfcore.GaussianNoise(4.0, seed=11)
-    everything = noise.sample(np.arange(200), 5, 2)
-    pieces = np.concatenate([noise.sample(np.arange(s, min(200, s + 37)), 5, 2) for s in range(0, 200, 37)])
-    np.testing.assert_array_equal(everything, pieces)
-    np.testing.assert_array_equal(everything[[150, 3, 64]], noise.sample(np.array([150, 3, 64]), 5, 2))
-    assert len(np.unique(everything[:, 0, 0])) == 200  # no two trials share a stream
-
-
 def test_recorded_velocities_and_float32_end_points(sr402dd, line):
     full = monte_carlo(sr402dd, line, 9.0, 20, seed=8, record_q=True, record_v=True)
     assert full.v.shape == (20, line.n_samples, 2)
@@ -72,12 +63,6 @@ def test_recorded_velocities_and_float32_end_points(sr402dd, line):
     assert np.abs(small.p - full.p).max() < 1e-7  # [m]: far below the 8 mm hit radius
     with pytest.raises(sfcore.InvalidInputError, match="p_dtype"):
         monte_carlo(sr402dd, line, 9.0, 2, p_dtype=np.int32)
-
-
-def test_noise_is_held_over_the_period():
-    w = sfcore.GaussianNoise([9.0, 4.0], seed=1).sample(np.arange(2000), 3, 2)
-    np.testing.assert_allclose(w.reshape(-1, 2).var(0), [9.0, 4.0], rtol=0.08)
-    np.testing.assert_allclose(np.corrcoef(w[:, 0, 0], w[:, 0, 1])[0, 1], 0, atol=0.06)
 
 
 def test_longer_noise_period_spreads_more(sr402dd, line):
@@ -104,14 +89,6 @@ def test_hit_rate_and_miss_distance(sr402dd, line):
     assert rate.low <= rate.rate <= rate.high
     exact = rollouts.hit_rate(PAPER.ph, 1.0)
     assert exact.rate == 1.0
-
-
-def test_wilson_interval_matches_scipy():
-    from scipy.stats import binomtest
-
-    for hits, trials in ((18, 50), (50, 50), (0, 7), (391, 1000)):
-        ci = binomtest(hits, trials).proportion_ci(method="wilson")
-        np.testing.assert_allclose(sfcore.wilson_interval(hits, trials), (ci.low, ci.high), atol=1e-9)
 
 
 def test_bad_simulation_inputs(sr402dd, line, ur5):

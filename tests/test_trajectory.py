@@ -115,16 +115,3 @@ def test_trajectory_validates_shapes(line):
         line.index_at(0.5)
 
 
-def test_results_print_in_a_few_lines(sr402dd, plan):
-    import sfcore
-    from sfcore.prediction import propagate_covariance
-
-    rollouts = sfcore.monte_carlo(sr402dd, plan, 25.0, 20, seed=0, record_q=True)
-    clouds = sfcore.error_clouds(sr402dd, rollouts, [0.05, 0.1])
-    for thing in (plan, rollouts, clouds, propagate_covariance(sr402dd, plan, 25.0),
-                  sfcore.output_controllability(sr402dd, plan.q[0]), rollouts.hit_rate(plan.target, 0.008)):
-        text = repr(thing)
-        assert len(text.splitlines()) < 15 and len(text) < 1200, text
-    assert "status 'ok'" in repr(plan) and "hit at 0.149 s" in repr(plan)
-    assert "(20, 475, 2) float64 [m]" in repr(rollouts) and "np.float64" not in repr(rollouts.hit_rate(plan.target, 0.008))
-    assert plan._repr_html_().startswith("<div><b>Trajectory")

@@ -23,3 +23,16 @@ def test_the_answer_does_not_depend_on_the_number_of_worker_processes():
 def test_bad_search_settings_are_refused_before_any_work(bad):
     with pytest.raises(sfcore.InvalidInputError):
         tune_gains(load_config(CONFIG), **bad)
+
+
+def test_tuning_improves_the_predicted_batting_average(tmp_path):
+    from pathlib import Path
+
+    from sfcore.runs import load_config, tune_gains
+
+    cfg = load_config(Path(__file__).parent.parent / "configs" / "paper_hitting.toml").with_overrides(
+        {"noise.variance": [100.0, 100.0]})
+    result = tune_gains(cfg, generations=2, population=3, method="linear", trials=300)
+    assert result.predicted_tuned >= result.predicted_baseline
+    assert result.confirmed_tuned.rate >= result.confirmed_baseline.rate - 0.02
+    assert "tuned" in result.format()

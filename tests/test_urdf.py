@@ -7,6 +7,15 @@ import numpy as np
 import pytest
 
 import sfcore
+from sfcore import (
+    BranchingTreeError,
+    FloatingBaseError,
+    InvalidInertiaError,
+    UnknownFrameError,
+    UrdfNotFoundError,
+    UrdfParseError,
+)
+from sfcore.robots import URDF_DIR
 
 LINK = '<link name="{name}"><inertial><mass value="{mass}"/><inertia ixx="{i}" iyy="{i}" izz="{i}" ixy="0" ixz="0" iyz="0"/></inertial></link>'
 
@@ -97,3 +106,74 @@ def test_a_tip_named_like_a_joint_and_a_link_resolves_to_the_link(tmp_path):
     body = chain() + '<joint name="tool" type="fixed"><parent link="l2"/><child link="tool"/><origin xyz="0.1 0 0"/></joint><link name="tool"/>'
     arm = sfcore.Arm.from_urdf(urdf(tmp_path, body), tip="tool", axes="xy")
     np.testing.assert_allclose(arm.position(np.zeros(2)), [0.3, 0.0], atol=1e-12)
+
+
+GOOD = (URDF_DIR / "sr402dd.urdf").read_text()
+
+
+def write(tmp_path, text, name="arm.urdf"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(UrdfNotFoundError, match="does not exist"):
+        sfcore.Arm.from_urdf(tmp_path / "nope.urdf")
+
+
+def test_malformed_xml(tmp_path):
+    with pytest.raises(UrdfParseError, match="not well-formed"):
+        sfcore.Arm.from_urdf(write(tmp_path, GOOD.replace("</robot>", "")))
+
+
+def test_not_a_urdf(tmp_path):
+    with pytest.raises(UrdfParseError, match="<robot>"):
+        sfcore.Arm.from_urdf(write(tmp_path, "<sdf/>"))
+
+
+def test_negative_mass(tmp_path):
+    with pytest.raises(InvalidInertiaError, match="link2.*mass"):
+        sfcore.Arm.from_urdf(write(tmp_path, GOOD.replace('<mass value="2.07"/>', '<mass value="-2.07"/>')))
+
+
+def test_massless_moving_chain(tmp_path):
+    text = GOOD.replace('<mass value="2.07"/>', '<mass value="0"/>').replace(
+        'ixx="0.0551" ixy="0" ixz="0" iyy="0.0551" iyz="0" izz="0.0551"',
+        'ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"')
+    with pytest.raises(InvalidInertiaError, match="not positive definite"):
+        sfcore.Arm.from_urdf(write(tmp_path, text))
+
+
+def test_inertia_not_positive_definite(tmp_path):
+    text = GOOD.replace('ixx="0.0551" ixy="0" ixz="0" iyy="0.0551" iyz="0" izz="0.0551"',
+                        'ixx="0.0551" ixy="0" ixz="0" iyy="-0.0551" iyz="0" izz="0.0551"')
+    with pytest.raises(InvalidInertiaError, match="link2.*principal moments"):
+        sfcore.Arm.from_urdf(write(tmp_path, text))
+
+
+def test_inertia_breaking_triangle_inequality(tmp_path):
+    text = GOOD.replace('ixx="0.0551" ixy="0" ixz="0" iyy="0.0551" iyz="0" izz="0.0551"',
+                        'ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.0551"')
+    with pytest.raises(InvalidInertiaError, match="triangle"):
+        sfcore.Arm.from_urdf(write(tmp_path, text))
+
+
+def test_unknown_tip_lists_frames():
+    with pytest.raises(UnknownFrameError, match="'hand'.*'bat'") as info:
+        sfcore.Arm.from_example("sr402dd", tip="hand")
+    assert "link2" in info.value.available
+    assert info.value.available == sfcore.Arm.sr402dd().frame_names
+
+
+def test_branching_tree_without_tip_lists_leaves():
+    from sfcore.robots import example_urdf_path
+
+    with pytest.raises(BranchingTreeError, match="panda_leftfinger"):
+        sfcore.Arm.from_urdf(example_urdf_path("panda"))
+
+
+def test_floating_base(tmp_path):
+    text = GOOD.replace('<joint name="joint1" type="revolute">', '<joint name="joint1" type="floating">')
+    with pytest.raises(FloatingBaseError, match="floating"):
+        sfcore.Arm.from_urdf(write(tmp_path, text))

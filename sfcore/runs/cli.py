@@ -39,15 +39,16 @@ def _cmd_paper(args: argparse.Namespace) -> None:
     from .paper import SECTION_III_B, SECTION_V
     from .run import run_experiment
 
+    everything = {}
     for name in (SECTION_III_B, SECTION_V):
         cfg = load_config(name).with_overrides(_paper_overrides(args))
         out = Path(args.out) / name
-        results = run_experiment(cfg, out, progress=False if args.json else None)
-        if args.json:
-            print(results.to_json())
-        else:
+        results = everything[name] = run_experiment(cfg, out, progress=False if args.json else None)
+        if not args.json:
             print(results.format())
             print(f"\nresults in {out}/ ({results['elapsed_s']:.1f} s)\n")
+    if args.json:
+        print(json.dumps(everything, indent=2))
 
 
 def _cmd_error_direction(args: argparse.Namespace) -> None:

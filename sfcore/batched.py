@@ -1,0 +1,116 @@
+"""An arm's methods over many states at once: Pinocchio's ``abaInParallel`` on a ``ModelPool``
+(one data per thread) and the compiled chain kinematics of :mod:`sfcore.kinematics`.
+
+:class:`BatchedMethods` is a base of :class:`sfcore.Arm`: it reads the arm's model, chain,
+coordinate map and thread count, and adds the ``*_batch`` methods and :attr:`pool`. The single-
+posture methods and the coordinate map stay in :mod:`sfcore.model`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import InvalidInputError
+from .inputs import as_batch, as_real_array
+
+
+class BatchedMethods:
+    """The batched half of :class:`sfcore.Arm` (shapes ``(K, n)`` in, ``(K, ...)`` out)."""
+
+    # set by Arm.__init__
+    model: pin.Model
+    n: int
+    num_threads: int
+    axes_index: tuple[int, ...]
+    chain: Any
+    _pool: pin.ModelPool | None
+
+    pin_q: Callable[[np.ndarray], np.ndarray]
+    inverse_dynamics: Callable[..., np.ndarray]
+
+    def check_batch(self, q: object, name: str = "q") -> np.ndarray:
+        """Validate a batch of postures (or velocities, torques): finite, shape ``(K, n)``."""
+        return as_batch(q, name, self.n)
+
+    @property
+    def pool(self) -> pin.ModelPool:
+        """A Pinocchio ``ModelPool`` with one data per thread, for the batched dynamics."""
+        if self._pool is None:
+            self._pool = pin.ModelPool(self.model, self.num_threads)
+        return self._pool
+
+    def forward_dynamics_batch(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+                               check: bool = True, threads: int | None = None) -> np.ndarray:
+        """ABA over a batch with ``pinocchio.abaInParallel``.
+
+        Args:
+            q: Postures, shape ``(K, n)`` [rad or m].
+            v: Velocities, shape ``(K, n)`` [rad/s or m/s].
+            tau: Torques, shape ``(K, n)`` [N m or N].
+            check: Validate shapes and finiteness (the simulator turns it off in its loop).
+            threads: Threads, at most :attr:`num_threads`; default all of them. A few dozen rows
+                are faster on one: an OpenMP region costs tens of microseconds.
+
+        Returns:
+            Accelerations, shape ``(K, n)`` [rad/s^2 or m/s^2].
+        """
+        if check:
+            q = self.check_batch(q)
+            v = self.check_batch(v, "v")
+            tau = self.check_batch(tau, "tau")
+            if not q.shape[0] == v.shape[0] == tau.shape[0]:
+                raise InvalidInputError(f"q, v and tau should have the same number of rows, got "
+                                        f"{q.shape[0]}, {v.shape[0]} and {tau.shape[0]}")
+        out = np.empty((self.n, q.shape[0]), order="F")
+        pin.abaInParallel(
+            self.num_threads if threads is None else max(1, min(threads, self.num_threads)),
+            self.pool,
+            np.asfortranarray(self.pin_q(q).T),
+            np.asfortranarray(v.T),
+            np.asfortranarray(tau.T),
+            out,
+        )
+        return out.T
+
+    def world_position_batch(self, q: np.ndarray) -> np.ndarray:
+        """World tip positions for a batch of postures (compiled: :mod:`sfcore.kinematics`).
+
+        Pinocchio has no batched forward kinematics; tests check this one against
+        ``pinocchio.framesForwardKinematics``.
+
+        Args:
+            q: Postures, shape ``(K, n)`` [rad or m] (any leading shape ``(..., n)`` works).
+
+        Returns:
+            Tip positions, shape ``(K, 3)`` [m].
+        """
+        q = as_real_array(q, "q")
+        if q.ndim == 0 or q.shape[-1] != self.n:
+            raise InvalidInputError(f"q should have shape (..., {self.n}), its shape is {q.shape}")
+        if not np.all(np.isfinite(q)):
+            raise InvalidInputError("q has NaN or infinite entries")
+        return self.chain.world_positions(q)
+
+    def position_batch(self, q: np.ndarray) -> np.ndarray:
+        """End-point positions for a batch of postures, shape ``(K, m)`` [m]; see
+        :meth:`world_position_batch`.
+        """
+        return self.world_position_batch(q)[..., list(self.axes_index)]
+
+    def jacobian_batch(self, q: np.ndarray) -> np.ndarray:
+        """Tip Jacobians along a path of postures ``(K, n)``; shape ``(K, m, n)`` [m/rad]."""
+        return self.chain.jacobians(self.check_batch(q), self.axes_index)
+
+    def inverse_dynamics_batch(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """RNEA along a path, shapes ``(K, n)`` in and out [N m]."""
+        q = self.check_batch(q)
+        v = self.check_batch(v, "v")
+        a = self.check_batch(a, "a")
+        if not q.shape[0] == v.shape[0] == a.shape[0]:
+            raise InvalidInputError(f"q, v and a should have the same number of rows, got "
+                                    f"{q.shape[0]}, {v.shape[0]} and {a.shape[0]}")
+        return np.stack([self.inverse_dynamics(*row) for row in zip(q, v, a)])

@@ -1,0 +1,50 @@
+"""Where the arms live (sfcore.robots): the bundled SR-402DD, example-robot-data's arms by name, mesh URIs."""
+
+import numpy as np
+import pytest
+
+import sfcore
+from sfcore import (
+    UnknownRobotError,
+)
+from sfcore.robots import EXAMPLE_ARMS
+
+
+def test_unknown_robot():
+    with pytest.raises(UnknownRobotError, match="ur5"):
+        sfcore.Arm.from_example("ur55")
+
+
+@pytest.mark.parametrize("name", sorted(EXAMPLE_ARMS))
+def test_every_example_arm_loads_and_evaluates(name):
+    arm = sfcore.Arm.from_example(name)
+    q = arm.q_home
+    assert arm.n == len(arm.joint_names) >= 2
+    assert arm.mass(q).shape == (arm.n, arm.n)
+    assert np.all(np.linalg.eigvalsh(arm.mass(q)) > 0)
+    assert arm.jacobian(q).shape == (arm.m, arm.n)
+    assert arm.position(q).shape == (arm.m,)
+    assert arm.gravity_jacobian(q).shape == (arm.n, arm.n)
+    assert np.all(np.isfinite(arm.forward_dynamics(q, np.zeros(arm.n), np.zeros(arm.n))))
+
+
+def test_package_uris_resolve_to_files():
+    from sfcore.robots import example_urdf_path, resolve_uri
+
+    text = example_urdf_path("ur5").read_text()
+    uri = text[text.index("package://"):].split('"')[0]
+    assert resolve_uri(uri, example_urdf_path("ur5")).is_file()
+    with pytest.raises(sfcore.SfcoreError, match="cannot resolve"):
+        resolve_uri("package://no_such_package/mesh.stl")
+
+
+def test_any_urdf_of_example_robot_data_loads_by_its_file_name():
+    from sfcore.robots import shipped_urdfs
+
+    assert "talos_left_arm" in shipped_urdfs()
+    arm = sfcore.Arm.from_example("talos_left_arm")
+    assert arm.n == 7 and np.all(arm.q_home >= arm.lower_limits) and np.all(arm.q_home <= arm.upper_limits)
+    with pytest.raises(sfcore.BranchingTreeError):
+        sfcore.Arm.from_example("talos_full_v2")  # a humanoid: tip= picks the chain
+    with pytest.raises(sfcore.UnknownRobotError, match="talos_left_arm"):
+        sfcore.Arm.from_example("no_such_robot")

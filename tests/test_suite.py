@@ -1,0 +1,26 @@
+"""The arm suite (sfcore.runs.suite): the calibration's target, the task's config, the table."""
+
+from pathlib import Path
+
+import pytest
+
+from sfcore.prediction import predicted_hit_probability, propagate_covariance
+from sfcore.runs.suite import SuiteResult, calibrate, format_suite
+
+
+def test_calibration_puts_the_predicted_line_at_forty_percent():
+    from sfcore.runs import Scenario
+
+    task = calibrate("sr402dd", "xy")
+    scenario = Scenario(task.config(100))
+    line = scenario.baseline("aligned", "time_matched")
+    predicted = predicted_hit_probability(line, propagate_covariance(scenario.arm, line, task.variance),
+                                          scenario.target, scenario.hit_radius)
+    assert predicted == pytest.approx(0.4, abs=0.02)  # the variance is rounded to 3 digits
+    assert scenario.config.motion("aligned").hit_time == task.hit_time
+
+
+def test_the_table_names_an_arm_that_failed():
+    text = SuiteResult(({"arm": "x", "error": "UnreachableError: no ball"},), folder=Path("r")).format()
+    assert "UnreachableError: no ball" in text and "results in r/" in text
+    assert format_suite([]).startswith("arm")
