@@ -1,15 +1,12 @@
-"""The output controllability matrix N of eq. (7) and its singular value decomposition, eq. (9)-(10).
+"""The output controllability matrix N of eq. (7), its SVD (eq. 9-10), the output Gramian, and
+``error_direction``: where joint-torque noise moves the end point most (section III-A).
 
-The singular vector ``u_N1`` of the largest singular value is the end-point direction in which
-joint-torque noise acts most strongly (section III-A).
-
-A caution for arms under gravity. The blocks ``C A^k B`` of ``N`` contain ``(-M^-1 G)^j M^-1``,
-whose size grows like ``|M^-1 G|^j`` [1/s^2]^j. For a vertical arm ``|M^-1 G|`` can be 10-1000
-s^-2, so the SVD of eq. (7) is dominated by the highest power ``j = n - 1`` and ``u_N1`` then
-follows ``J (M^-1 G)^(n-1) M^-1`` rather than the short-time response ``J M^-1``. We implement
-eq. (7) faithfully by default; ``block_normalized=True`` scales each block to unit Frobenius
-norm first, a clearly non-paper variant that weighs every power equally. For a horizontal arm
-(``G = 0``) the only non-zero block is ``J M^-1`` and both agree.
+Under gravity the blocks ``C A^k B`` of ``N`` hold ``(-M^-1 G)^j M^-1``, of size ``|M^-1 G|^j``
+[1/s^2]^j; for a vertical arm (10-1000 s^-2) the SVD of eq. (7) follows the highest power
+``j = n - 1``, not the short-time response ``J M^-1``. Eq. (7) is the default, faithfully;
+``block_normalized=True`` (not the paper's) scales each block to unit Frobenius norm, and the
+Gramian over a short horizon is the physical alternative. For a horizontal arm (``G = 0``) the
+only non-zero block is ``J M^-1`` and all agree.
 """
 
 from __future__ import annotations
@@ -17,6 +14,7 @@ from __future__ import annotations
 import functools
 import warnings
 from dataclasses import dataclass
+from typing import Any
 
 import numba
 import numpy as np
@@ -94,8 +92,17 @@ class OutputControllability:
     rank: int
 
     def __repr__(self) -> str:
+        return self.format()
+
+    def format(self) -> str:
+        """A few lines: N's shape and rank, u_N1, the singular values."""
         return summary(f"OutputControllability: N {self.N.shape}, rank {self.rank}",
                        [("u_N1", vector(self.u1)), ("singular values", vector(self.S, ".4g"))]).text()
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly: u_N1, the singular values, the rank (not N itself)."""
+        return {"u1": self.u1.tolist(), "singular_values": self.S.tolist(), "rank": int(self.rank),
+                "N_shape": list(self.N.shape)}
 
     @property
     def u1(self) -> np.ndarray:
@@ -165,9 +172,17 @@ class ControllabilityPath:
     rank: np.ndarray
 
     def __repr__(self) -> str:
+        return self.format()
+
+    def format(self) -> str:
+        """A few lines: the number of postures, the shapes, the range of sigma_1."""
         return summary(f"ControllabilityPath: {self.N.shape[0]} postures",
                        [("N", shape(self.N)), ("u1", shape(self.u1)),
                         ("sigma_1 range", f"{self.sigma1.min():.4g} .. {self.sigma1.max():.4g}")]).text()
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly: u_N1 ``(K, m)``, the singular values ``(K, m)`` and the ranks ``(K,)``."""
+        return {"u1": self.u1.tolist(), "singular_values": self.S.tolist(), "rank": self.rank.tolist()}
 
     @property
     def u1(self) -> np.ndarray:

@@ -13,6 +13,7 @@ Three tools, each checked against Monte Carlo in ``tests/test_prediction.py``:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numba
 import numpy as np
@@ -49,10 +50,20 @@ class ErrorPrediction:
     method: str
 
     def __repr__(self) -> str:
+        return self.format()
+
+    def format(self) -> str:
+        """A few lines: the method, the samples, the principal spreads at the end."""
         major, minor, _ = self.principal()
         end = f"major std {1e3 * major[-1]:.3f} mm, minor std {1e3 * minor[-1]:.3f} mm"
         return summary(f"ErrorPrediction ({self.method}): {self.t.shape[0]} samples, {self.t[-1]:.3f} s",
                        [("covariance", shape(self.covariance, "m^2")), ("at the end", end)]).text()
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly: times [s] and the principal standard deviations [mm] at each sample."""
+        major, minor, _ = self.principal()
+        return {"method": self.method, "t_s": self.t.tolist(), "std_major_mm": (1e3 * major).tolist(),
+                "std_minor_mm": (1e3 * minor).tolist()}
 
     def principal(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Principal standard deviations and axis at every sample.

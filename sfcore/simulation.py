@@ -10,6 +10,7 @@ from __future__ import annotations
 import time
 import warnings
 from dataclasses import dataclass
+from typing import Any
 
 import numba
 import numpy as np
@@ -81,6 +82,17 @@ class Rollouts:
 
     def __repr__(self) -> str:
         return self._summary().text()
+
+    def format(self) -> str:
+        """A few lines: trials, noise, shapes, divergences."""
+        return self._summary().text()
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly: the run's set-up and counts (the arrays stay in the object)."""
+        return {"trials": self.trials, "first_trial": int(self.first_trial), "seed": self.seed,
+                "integrator": self.integrator, "noise_variance_N2m2": self.noise_variance.tolist(),
+                "noise_period_s": self.noise_period, "diverged_trials": self.diverged_count,
+                "nominal": self.nominal.to_dict()}
 
     def _repr_html_(self) -> str:
         return self._summary().html()

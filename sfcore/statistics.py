@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from .batting import HitRate
-from .controllability import gramian_direction, output_controllability_along
+from .controllability import error_direction, output_controllability_along
 from .display import cloud_table, summary
 from .exceptions import InvalidInputError
 from .model import Arm
@@ -103,11 +103,12 @@ def error_clouds(arm: Arm, rollouts: Rollouts, times: object) -> ErrorClouds:
 
 
 def _directions(arm: Arm, q: np.ndarray, direction: str, gramian_horizon: float) -> np.ndarray:
+    """The error direction at each posture ``(K, n)``: :func:`~sfcore.controllability.error_direction`,
+    with ``"N"`` taken from one batched SVD along the path (the same ``u_N1``, sign aside).
+    """
     if direction == "N":
         return output_controllability_along(arm, q).u1
-    if direction == "gramian":
-        return np.stack([gramian_direction(arm, qk, gramian_horizon) for qk in q])
-    raise InvalidInputError(f"direction should be 'N' or 'gramian', got {direction!r}")
+    return np.stack([error_direction(arm, qk, direction, gramian_horizon) for qk in q])
 
 
 def planned_direction(trajectory: Trajectory) -> tuple[str, float]:

@@ -75,6 +75,10 @@ class Trajectory:
     def __repr__(self) -> str:
         return self._summary().text()
 
+    def format(self) -> str:
+        """A few lines: status, hit, samples, end points, peak torques."""
+        return self._summary().text()
+
     def _repr_html_(self) -> str:
         return self._summary().html()
 

@@ -37,3 +37,24 @@ def test_cloud_table_rows_and_ratio():
     assert len(lines) == 3 and "angle to u_N1 [deg]" in lines[0]
     assert lines[1].split() == ["0.080", "3.107", "0.214", "14.5", "0.12"]  # 3.107 / 0.214 = 14.52
     assert cloud_table([0.1], [1.0], [0.0], [0.0]).splitlines()[1].split()[3] == "inf"
+
+
+def test_every_result_type_has_to_dict_and_format(sr402dd, plan, section_iii_b):
+    """Results own their presentation: each prints itself (format) and gives a JSON-ready dict."""
+    import json
+
+    import sfcore
+    from sfcore.prediction import propagate_covariance
+    from sfcore.runs.paper import singular_directions
+    from sfcore.statistics import hitting_summary
+
+    rollouts = sfcore.monte_carlo(sr402dd, plan, 25.0, 20, seed=0)
+    results = [plan, rollouts, sfcore.error_clouds(sr402dd, rollouts, [0.05, 0.1]),
+               propagate_covariance(sr402dd, plan, 25.0), sfcore.output_controllability(sr402dd, plan.q[0]),
+               sfcore.output_controllability_along(sr402dd, plan.q[:5]), rollouts.hit_rate(plan.target, 0.008),
+               hitting_summary(sr402dd, rollouts, plan.target, 0.008),
+               singular_directions(sr402dd, section_iii_b.plan("straight_line"), (0.0, 0.2))]
+    for result in results:
+        text = result.format()
+        assert isinstance(text, str) and 0 < len(text) < 2000, type(result).__name__
+        json.dumps(result.to_dict(), allow_nan=True)

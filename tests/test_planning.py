@@ -174,3 +174,14 @@ def test_retimed_line_passes_the_ball_when_asked(sr402dd):
         assert np.linalg.norm(line.p[closest] - [0.30, 0.20]) < 2e-3
     with pytest.raises(sfcore.InvalidInputError, match="stretch"):
         retimed_line(sr402dd, [0.22, 0.0], [0.30, 0.20], 0.1, stretch=0.9)
+
+
+def test_the_propagated_direction_holds_the_noise_over_its_period(sr402dd):
+    """The "propagated" direction models the noise as the simulator draws it: held for its
+    period (here 5 ms), not a new sample every 1 ms control period."""
+    every_step = sfcore.plan_hitting(sr402dd, PAPER.ph, start=PAPER.p0, direction="propagated")
+    held = sfcore.plan_hitting(sr402dd, PAPER.ph, start=PAPER.p0, direction="propagated", noise_period=5e-3)
+    assert held.params["noise_period"] == pytest.approx(5e-3) and every_step.params["noise_period"] == pytest.approx(1e-3)
+    assert np.max(np.abs(held.q - every_step.q)) > 1e-9  # the period changes the direction, so the path
+    with pytest.raises(sfcore.InvalidInputError, match="whole multiple"):
+        sfcore.plan_hitting(sr402dd, PAPER.ph, start=PAPER.p0, direction="propagated", noise_period=2.5e-3)

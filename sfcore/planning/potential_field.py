@@ -26,7 +26,7 @@ from ..controllability import error_direction
 from ..exceptions import IKConvergenceError, InvalidInputError, PlanningError
 from ..ik import solve_ik
 from ..inputs import as_vector, choice, per_joint, real_number, renamed_keywords
-from ..integration import euler_step, euler_step_jacobian
+from ..integration import euler_step, euler_step_jacobian, hold_factor
 from ..linearization import posture_terms
 from ..model import Arm
 from ..trajectory import Trajectory
@@ -115,6 +115,7 @@ def plan_hitting(
     direction: str = "N",
     gramian_horizon: float = 0.1,
     noise_variance: float | np.ndarray = 1.0,
+    noise_period: float | None = None,
 ) -> Trajectory:
     """Plan a hitting motion with the potential field of eq. (14)-(18).
 
@@ -153,6 +154,8 @@ def plan_hitting(
             ``u_N1`` until that covariance is non-zero). See :mod:`sfcore.prediction`.
         gramian_horizon: Horizon of the Gramian [s].
         noise_variance: Noise variance for ``"propagated"`` [N^2 m^2]; only its ratios between joints matter.
+        noise_period: How long each noise sample is held, for ``"propagated"`` [s]: a whole
+            multiple of ``dt``; default ``dt`` (a new sample every control period).
 
     Raises:
         UnreachableError: The target or start is out of reach (found by inverse kinematics).
@@ -166,6 +169,7 @@ def plan_hitting(
     gramian_horizon = real_number(gramian_horizon, "gramian_horizon", positive=True)
     direction = choice(direction, "direction", DIRECTIONS)
     variance = per_joint(noise_variance, "noise_variance (torque-noise variance per joint [N^2 m^2])", arm.n)
+    hold = 1 if noise_period is None else hold_factor(dt, real_number(noise_period, "noise_period", positive=True))
     if not isinstance(gains, PlannerGains):
         raise InvalidInputError(f"gains should be a sfcore.PlannerGains, got {type(gains).__name__}")
     for name, flag in (("gravity_compensation", gravity_compensation), ("block_normalized", block_normalized)):
@@ -229,9 +233,10 @@ def plan_hitting(
         a = pin.aba(model, data, arm.pin_q(q), v, tau).copy()
         rows.append((q, v, a, tau, p, p_dot))
         if direction == "propagated":
-            error_cov[2 * n:, :] = 0.0
-            error_cov[:, 2 * n:] = 0.0
-            error_cov[2 * n:, 2 * n:] = np.diag(variance)
+            if k % hold == 0:  # a new noise sample, independent of everything so far, held for `hold` steps
+                error_cov[2 * n:, :] = 0.0
+                error_cov[:, 2 * n:] = 0.0
+                error_cov[2 * n:, 2 * n:] = np.diag(variance)
             step = euler_step_jacobian(arm, q, v, tau, dt)
             error_cov = step @ error_cov @ step.T
         if k == max_steps:
@@ -250,7 +255,7 @@ def plan_hitting(
               "ball_diameter": ball_diameter, "stop_speed": stop_speed,
               "time_limit": time_limit, "null_damping": null_damping,
               "gravity_compensation": gravity_compensation, "block_normalized": block_normalized,
-              "direction": direction, "gramian_horizon": gramian_horizon}
+              "direction": direction, "gramian_horizon": gramian_horizon, "noise_period": hold * dt}
     return Trajectory(
         t=t, q=q_arr, v=v_arr, a=a_arr, tau=tau_arr, p=p_arr, p_dot=pd_arr, dt=dt,
         source="potential_field", status=status,

@@ -202,7 +202,8 @@ class Scenario:
             return plan_hitting(arm, self.target, q0=self.q0, gains=gains, ball_diameter=cfg.task.ball_diameter,
                                 stop_speed=motion.stop_speed, dt=dt, time_limit=motion.time_limit,
                                 block_normalized=motion.block_normalized, direction=motion.direction,
-                                gramian_horizon=motion.gramian_horizon, noise_variance=self.noise_variance)
+                                gramian_horizon=motion.gramian_horizon, noise_variance=self.noise_variance,
+                                noise_period=cfg.noise.period)
         if motion.kind == "aligned":
             return plan_aligned_hit(arm, self.target, self.aligned_hit_time(motion), q0=self.q0, speed=motion.speed,
                                     noise_variance=self.noise_variance, dt=dt)
