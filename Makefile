@@ -3,7 +3,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: help run test lint figures docs-figures bench clean
+.PHONY: help run test lint docs figures docs-figures bench clean
 .DEFAULT_GOAL := help
 
 ## This list.
@@ -29,6 +29,10 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check sfcore tests benchmarks
 	$(VENV)/bin/mypy sfcore
 
+## The documentation site (site/; `mkdocs serve` to browse it while editing).
+docs: $(STAMP)
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict
+
 ## The paper's figures and the meshcat scene (results/figures).
 figures: $(STAMP)
 	$(VENV)/bin/sfcore figures --out results/figures
@@ -46,4 +50,4 @@ bench: $(STAMP)
 
 ## Remove .venv and results.
 clean:
-	rm -rf $(VENV) results .pytest_cache
+	rm -rf $(VENV) results site .pytest_cache

@@ -1,0 +1,51 @@
+site_name: sfcore
+site_description: Plan robot-arm motions whose disturbance-induced end-point error runs along the path
+repo_url: https://github.com/sfcore/sfcore
+docs_dir: docs
+site_dir: site
+strict: true
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - content.code.copy
+nav:
+  - Home: index.md
+  - Installation: install.md
+  - Quick start: quickstart.md
+  - Tutorials:
+      - The Python API: tutorials/python-api.md
+      - Notebooks and the 3-D view: tutorials/notebooks.md
+      - Batch runs, sweeps and the suite: tutorials/batch.md
+  - Design notes: DESIGN.md
+  - How sfcore is built: architecture.md
+  - API reference:
+      - The arm: api/arm.md
+      - Output controllability: api/controllability.md
+      - Planning: api/planning.md
+      - Simulation and statistics: api/simulation.md
+      - Prediction: api/prediction.md
+      - Pictures: api/viz.md
+      - Errors and warnings: api/exceptions.md
+      - The application wing: api/runs.md
+markdown_extensions:
+  - admonition
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.superfences
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          options:
+            docstring_style: google
+            show_source: false
+            show_root_heading: true
+            show_root_full_path: false
+            members_order: source
+            separate_signature: true
+            show_signature_annotations: true
+            filters: ["!^_"]
+            heading_level: 2
