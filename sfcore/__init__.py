@@ -2,7 +2,7 @@
 
 The flat public API of the core; see the README for a tour. The application wing (configs,
 runs, sweeps, tuning, the arm suite, the paper's analyses, the command line) is
-:mod:`sfcore.runs`, built on this API; the core never imports it.
+`sfcore.runs`, built on this API; the core never imports it.
 """
 
 import os as _os

@@ -1,9 +1,9 @@
 """An arm's methods over many states at once: Pinocchio's ``abaInParallel`` on a ``ModelPool``
-(one data per thread) and the compiled chain kinematics of :mod:`sfcore.kinematics`.
+(one data per thread) and the compiled chain kinematics of `sfcore.kinematics`.
 
-:class:`BatchedMethods` is a base of :class:`sfcore.Arm`: it reads the arm's model, chain,
-coordinate map and thread count, and adds the ``*_batch`` methods and :attr:`pool`. The single-
-posture methods and the coordinate map stay in :mod:`sfcore.model`.
+`BatchedMethods` is a base of `sfcore.Arm`: it reads the arm's model, chain,
+coordinate map and thread count, and adds the ``*_batch`` methods and `pool`. The single-
+posture methods and the coordinate map stay in `sfcore.model`.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from .inputs import as_batch, as_real_array
 
 
 class BatchedMethods:
-    """The batched half of :class:`sfcore.Arm` (shapes ``(K, n)`` in, ``(K, ...)`` out)."""
+    """The batched half of `sfcore.Arm` (shapes ``(K, n)`` in, ``(K, ...)`` out)."""
 
     # set by Arm.__init__
     model: pin.Model
@@ -52,7 +52,7 @@ class BatchedMethods:
             v: Velocities, shape ``(K, n)`` [rad/s or m/s].
             tau: Torques, shape ``(K, n)`` [N m or N].
             check: Validate shapes and finiteness (the simulator turns it off in its loop).
-            threads: Threads, at most :attr:`num_threads`; default all of them. A few dozen rows
+            threads: Threads, at most `num_threads`; default all of them. A few dozen rows
                 are faster on one: an OpenMP region costs tens of microseconds.
 
         Returns:
@@ -77,7 +77,7 @@ class BatchedMethods:
         return out.T
 
     def world_position_batch(self, q: np.ndarray) -> np.ndarray:
-        """World tip positions for a batch of postures (compiled: :mod:`sfcore.kinematics`).
+        """World tip positions for a batch of postures (compiled: `sfcore.kinematics`).
 
         Pinocchio has no batched forward kinematics; tests check this one against
         ``pinocchio.framesForwardKinematics``.
@@ -97,7 +97,7 @@ class BatchedMethods:
 
     def position_batch(self, q: np.ndarray) -> np.ndarray:
         """End-point positions for a batch of postures, shape ``(K, m)`` [m]; see
-        :meth:`world_position_batch`.
+        `world_position_batch`.
         """
         return self.world_position_batch(q)[..., list(self.axes_index)]
 

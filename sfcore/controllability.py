@@ -157,7 +157,7 @@ def output_controllability(
 
 @dataclass(frozen=True)
 class ControllabilityPath:
-    """N and its SVD at every posture of a path (see :class:`OutputControllability`).
+    """N and its SVD at every posture of a path (see `OutputControllability`).
 
     Attributes:
         N: Shape ``(K, m, 2n^2)``.
@@ -239,7 +239,7 @@ def _nonzero_blocks(mass: np.ndarray, gravity_jacobian: np.ndarray, jac: np.ndar
 
 def n_direction(terms: PostureTerms, block_normalized: bool = False) -> np.ndarray:
     """``u_N1`` of eq. (7)-(9) from the posture terms, shape ``(m,)``, with the sign convention of
-    :class:`OutputControllability`; the same vector as :func:`output_controllability`'s, built
+    `OutputControllability`; the same vector as `output_controllability`'s, built
     from the ``n`` non-zero blocks only (compiled).
     """
     return _n_direction(terms.mass, terms.gravity_jacobian, terms.jacobian, block_normalized)
@@ -257,7 +257,7 @@ def output_gramian(lin: LinearModel, horizon: float) -> np.ndarray:
 
     .. math:: W(T) = \int_0^T C e^{As} B B^T e^{A^T s} C^T \, ds
 
-    computed with one block matrix exponential (the reference for :func:`gramian`, which is
+    computed with one block matrix exponential (the reference for `gramian`, which is
     what the planner uses). For a horizontal arm (``G = 0``) it is
     ``(T^3 / 3) J M^-1 M^-T J^T``, whose principal direction is ``u_N1``; under gravity it weighs
     the powers of ``M^-1 G`` by what they do within ``T`` rather than by their size alone.
@@ -290,7 +290,7 @@ def _check_horizon(horizon: float) -> None:
 @numba.njit(cache=True, nogil=True)
 def _gramian_modal(mass: np.ndarray, gravity_jacobian: np.ndarray, jac: np.ndarray, horizon: float,
                    x: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, float]:  # pragma: no cover
-    """:func:`gramian` with the Gauss-Legendre rule ``(x, w)`` on [-1, 1]; also returns
+    """`gramian` with the Gauss-Legendre rule ``(x, w)`` on [-1, 1]; also returns
     ``max √|λ| T``, from which the caller checks that the rule had enough nodes.
     """
     chol = np.linalg.cholesky(mass)
@@ -335,7 +335,7 @@ def _nodes_for(scale: float) -> int:
 
 
 def gramian(terms: PostureTerms, horizon: float) -> np.ndarray:
-    r"""The output Gramian :func:`output_gramian` in closed modal form, without an exponential.
+    r"""The output Gramian `output_gramian` in closed modal form, without an exponential.
 
     With ``M = L L^T`` and ``K = -M^{-1} G = L^{-T} H L^T``, ``H = -L^{-1} G L^{-T} = U Λ U^T``
     symmetric (``G`` is the Hessian of the potential energy), the impulse response of eq. (5) is
@@ -350,7 +350,7 @@ def gramian(terms: PostureTerms, horizon: float) -> np.ndarray:
     (``tests/test_controllability.py``), compiled, at a tenth of the cost.
 
     Args:
-        terms: The posture terms (:func:`sfcore.linearization.posture_terms`).
+        terms: The posture terms (`sfcore.linearization.posture_terms`).
         horizon: ``T`` [s].
 
     Returns:
@@ -367,14 +367,14 @@ def gramian(terms: PostureTerms, horizon: float) -> np.ndarray:
 
 
 def gramian_direction_from(terms: PostureTerms, horizon: float) -> np.ndarray:
-    """Principal direction of :func:`gramian`, shape ``(m,)``, largest entry positive."""
+    """Principal direction of `gramian`, shape ``(m,)``, largest entry positive."""
     u = np.linalg.eigh(gramian(terms, horizon))[1][:, -1]
     return u if u[np.argmax(np.abs(u))] > 0 else -u
 
 
 def gramian_direction(arm: Arm, q: object, horizon: float = 0.1) -> np.ndarray:
     """Principal direction of the output Gramian over ``horizon`` [s] at posture ``q``, shape
-    ``(m,)``, largest entry positive (:func:`error_direction` with ``source="gramian"``).
+    ``(m,)``, largest entry positive (`error_direction` with ``source="gramian"``).
     """
     return gramian_direction_from(posture_terms(arm, q), horizon)
 

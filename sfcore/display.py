@@ -1,7 +1,7 @@
 """How results show themselves: a few lines in a terminal, a small table in Jupyter.
 
 A result holds arrays of thousands of numbers; printing them is never what a user wants. Each
-result type builds a title and a handful of ``(label, value)`` rows with :func:`summary`, and
+result type builds a title and a handful of ``(label, value)`` rows with `summary`, and
 gets ``__repr__`` (plain text) and ``_repr_html_`` (a two-column table) from them.
 """
 
@@ -45,7 +45,7 @@ class Summary:
 
 
 def summary(title: str, rows: Sequence[tuple[str, str]]) -> Summary:
-    """Build a :class:`Summary`."""
+    """Build a `Summary`."""
     return Summary(title, rows)
 
 

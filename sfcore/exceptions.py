@@ -1,6 +1,6 @@
 """Exceptions and warnings raised by sfcore.
 
-Every error sfcore raises on purpose derives from :class:`SfcoreError`, so callers can catch
+Every error sfcore raises on purpose derives from `SfcoreError`, so callers can catch
 the whole family at once; each subclass names one kind of mistake and its message says what
 was wrong and what would be right.
 """

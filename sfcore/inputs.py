@@ -2,7 +2,7 @@
 
 Every public function converts its arguments through these helpers, so that a wrong shape, a
 NaN, a string where a number belongs, a complex number, a bool where a count belongs or an
-unknown option is an :class:`~sfcore.exceptions.InvalidInputError` that names the argument,
+unknown option is an `InvalidInputError` that names the argument,
 what was expected and what was received, before any work is done.
 """
 
@@ -46,7 +46,7 @@ def _describe(x: object) -> str:
 
 def as_real_array(x: object, name: str) -> np.ndarray:
     """``x`` as a float array of real numbers (any shape); refuse strings, ragged lists, objects,
-    complex numbers and bools with an :class:`InvalidInputError` naming ``name``.
+    complex numbers and bools with an `InvalidInputError` naming ``name``.
     """
     if isinstance(x, (str, bytes, dict)):
         raise InvalidInputError(f"{name} should be an array of real numbers, got {_describe(x)}")
@@ -62,7 +62,7 @@ def as_real_array(x: object, name: str) -> np.ndarray:
 
 
 def as_vector(x: object, name: str, size: int) -> np.ndarray:
-    """``x`` as a finite float vector of shape ``(size,)``, or :class:`InvalidInputError`."""
+    """``x`` as a finite float vector of shape ``(size,)``, or `InvalidInputError`."""
     arr = as_real_array(x, name)
     if arr.shape != (size,):
         raise InvalidInputError(f"{name} should have shape ({size},), its shape is {arr.shape}")
@@ -72,7 +72,7 @@ def as_vector(x: object, name: str, size: int) -> np.ndarray:
 
 
 def as_batch(x: object, name: str, size: int) -> np.ndarray:
-    """``x`` as a finite float array of shape ``(K, size)``, ``K >= 1``, or :class:`InvalidInputError`."""
+    """``x`` as a finite float array of shape ``(K, size)``, ``K >= 1``, or `InvalidInputError`."""
     arr = as_real_array(x, name)
     if arr.ndim != 2 or arr.shape[1] != size or arr.shape[0] < 1:
         raise InvalidInputError(f"{name} should have shape (K, {size}) with K >= 1, its shape is {arr.shape}")
@@ -96,14 +96,14 @@ def _is_integer(x: object) -> bool:
 
 
 def positive_int(x: object, name: str) -> int:
-    """``x`` as an int >= 1 (bools refused), or :class:`InvalidInputError`."""
+    """``x`` as an int >= 1 (bools refused), or `InvalidInputError`."""
     if not _is_integer(x) or int(x) < 1:  # type: ignore[call-overload]
         raise InvalidInputError(f"{name} should be a positive integer, got {_describe(x)}")
     return int(x)  # type: ignore[call-overload]
 
 
 def nonnegative_int(x: object, name: str) -> int:
-    """``x`` as an int >= 0 (bools refused), or :class:`InvalidInputError`."""
+    """``x`` as an int >= 0 (bools refused), or `InvalidInputError`."""
     if not _is_integer(x) or int(x) < 0:  # type: ignore[call-overload]
         raise InvalidInputError(f"{name} should be a non-negative integer, got {_describe(x)}")
     return int(x)  # type: ignore[call-overload]
@@ -121,7 +121,7 @@ def real_number(x: object, name: str, positive: bool = False, nonnegative: bool 
 
 
 def choice(x: object, name: str, options: Sequence[str]) -> str:
-    """``x`` if it is one of ``options``, else :class:`InvalidInputError` listing them."""
+    """``x`` if it is one of ``options``, else `InvalidInputError` listing them."""
     if not isinstance(x, str) or x not in options:
         raise InvalidInputError(f"{name} should be one of {tuple(options)}, got {_describe(x)}")
     return x

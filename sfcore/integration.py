@@ -6,9 +6,9 @@ by semi-implicit (symplectic) Euler,
 .. math:: v_{k+1} = v_k + dt\, a(q_k, v_k, \tau_k), \qquad q_{k+1} = q_k + dt\, v_{k+1},
 
 or by classical RK4 with the torque held over the step. Torque noise is resampled every noise
-period, a whole number :func:`hold_factor` of control periods, and held in between. Because the
-planner steps with :func:`euler_step` and the simulator with the same arithmetic, a noise-free
-playback of a plan retraces it exactly; :func:`euler_step_jacobian` is the derivative of that
+period, a whole number `hold_factor` of control periods, and held in between. Because the
+planner steps with `euler_step` and the simulator with the same arithmetic, a noise-free
+playback of a plan retraces it exactly; `euler_step_jacobian` is the derivative of that
 same step, which the covariance prediction propagates.
 """
 
@@ -47,7 +47,7 @@ def euler_step(q: np.ndarray, v: np.ndarray, a: np.ndarray, dt: float) -> tuple[
 
 @numba.njit(cache=True, nogil=True)
 def euler_step_inplace(q: np.ndarray, v: np.ndarray, a: np.ndarray, dt: float) -> None:  # pragma: no cover
-    """:func:`euler_step` on a batch ``(K, n)``, in place, compiled (same arithmetic, bit for bit)."""
+    """`euler_step` on a batch ``(K, n)``, in place, compiled (same arithmetic, bit for bit)."""
     for k in range(q.shape[0]):
         for i in range(q.shape[1]):
             v[k, i] = v[k, i] + dt * a[k, i]
@@ -103,7 +103,7 @@ def euler_step_jacobian(arm: Arm, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
 
 def step_jacobian_from_derivatives(da_dq: np.ndarray, da_dv: np.ndarray, m_inv: np.ndarray,
                                    dt: float) -> np.ndarray:
-    """:func:`euler_step_jacobian` from the ABA derivatives ``(n, n)`` each; shape ``(3n, 3n)``."""
+    """`euler_step_jacobian` from the ABA derivatives ``(n, n)`` each; shape ``(3n, 3n)``."""
     n = da_dq.shape[0]
     eye = np.eye(n)
     step = np.zeros((3 * n, 3 * n))

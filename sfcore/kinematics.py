@@ -250,7 +250,7 @@ class ChainKinematics:
     @property
     def arrays(self) -> tuple[np.ndarray, ...]:
         """``(rotations, translations, revolute, index, tip_offset)``, the arguments of the
-        compiled :func:`tip_positions`.
+        compiled `tip_positions`.
         """
         return self.rotations, self.translations, self.revolute, self.index, self.tip_offset
 

@@ -1,8 +1,8 @@
 """The linearised arm of the paper's section II: A, B, C of eq. (5) at a rest posture.
 
-:func:`posture_terms` evaluates, in one pass of Pinocchio, everything that the linear model and
+`posture_terms` evaluates, in one pass of Pinocchio, everything that the linear model and
 the planner need at one posture (end point, Jacobian, inertia, gravity and its derivative);
-:func:`linearize` assembles A, B, C from it. The planner calls :func:`posture_terms` once per
+`linearize` assembles A, B, C from it. The planner calls `posture_terms` once per
 control period and hands the same terms to every consumer (N, the Gramian, the torque).
 """
 
@@ -41,7 +41,7 @@ def _lower_triangle(n: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def posture_terms(arm: Arm, q: object, check: bool = True) -> PostureTerms:
-    """Evaluate :class:`PostureTerms` at ``q`` with one forward-kinematics pass.
+    """Evaluate `PostureTerms` at ``q`` with one forward-kinematics pass.
 
     Args:
         arm: The arm.
@@ -80,7 +80,7 @@ class LinearModel(NamedTuple):
 
 
 def linear_model(terms: PostureTerms) -> LinearModel:
-    """Assemble eq. (5) from the terms at a posture; see :func:`linearize`."""
+    """Assemble eq. (5) from the terms at a posture; see `linearize`."""
     n = terms.mass.shape[0]
     m_inv = np.linalg.inv(terms.mass)
     m_inv = 0.5 * (m_inv + m_inv.T)

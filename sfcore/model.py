@@ -2,11 +2,11 @@
 
 Coordinates. A posture ``q`` is the vector of the ``n`` joint angles [rad] or positions [m] of
 the chain, so ``q``, ``v``, ``a`` and ``tau`` all have shape ``(n,)``. Pinocchio represents a
-continuous joint by ``(cos q, sin q)`` (``model.nq > n``); :meth:`Arm.pin_q` maps, and every
+continuous joint by ``(cos q, sin q)`` (``model.nq > n``); `Arm.pin_q` maps, and every
 method takes the plain angles. Outputs: the end point ``p`` is the world position of the tip
 frame on the output axes (``"xyz"``, or ``"xy"`` for a planar arm), shape ``(m,)`` [m].
-Loading and checking the URDF is :mod:`sfcore.urdf`; the batched methods are
-:mod:`sfcore.batched`; the compiled chain kinematics :mod:`sfcore.kinematics`.
+Loading and checking the URDF is `sfcore.urdf`; the batched methods are
+`sfcore.batched`; the compiled chain kinematics `sfcore.kinematics`.
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ from .urdf import build_model, check_urdf, find_frame, reduce_to_chain
 class Arm(BatchedMethods):
     """A fixed-base serial arm: its Pinocchio model, tip frame and output axes.
 
-    Build one with :meth:`from_urdf` or :meth:`from_example`. Joints that are not on the chain
+    Build one with `from_urdf` or `from_example`. Joints that are not on the chain
     from the base to the tip (fingers, a second arm) are locked with
     ``pinocchio.buildReducedModel``, so ``n`` counts only the chain's joints.
 
@@ -43,7 +43,7 @@ class Arm(BatchedMethods):
         m: Number of outputs (= ``len(axes)``).
         axes: The output axes, e.g. ``"xy"``.
         tip: Name of the tip frame.
-        tip_id: Its frame id in :attr:`model`.
+        tip_id: Its frame id in `model`.
         joint_names: Names of the chain's joints, in ``q`` order.
         urdf_path: The URDF the arm came from.
         name: A short name (the robot's name, or the example name).
@@ -65,7 +65,7 @@ class Arm(BatchedMethods):
         num_threads: int | None = None,
         mimic: set[str] | frozenset[str] = frozenset(),
     ):
-        """Wrap a Pinocchio model; most users call :meth:`from_urdf` or :meth:`from_example`.
+        """Wrap a Pinocchio model; most users call `from_urdf` or `from_example`.
 
         Args:
             full_model: Fixed-base Pinocchio model, possibly with joints off the chain.
@@ -120,9 +120,9 @@ class Arm(BatchedMethods):
             axes: Output axes, a non-empty subset of ``"xyz"``.
             locked: Positions of off-chain joints to lock, by joint name.
             strict: Refuse physically impossible inertias on links that move; with False they
-                load with a :class:`~sfcore.exceptions.UrdfWarning` (on links fixed to the base,
+                load with a `UrdfWarning` (on links fixed to the base,
                 which cannot affect the dynamics, they always only warn).
-            **kwargs: Passed to :class:`Arm` (``name``, ``q_home``, ``num_threads``).
+            **kwargs: Passed to `Arm` (``name``, ``q_home``, ``num_threads``).
 
         Raises:
             UrdfNotFoundError: The file does not exist (or is a folder).
@@ -165,7 +165,7 @@ class Arm(BatchedMethods):
             tip: Tip frame; default: the registry's tip for that robot.
             axes: Output axes; ``"xy"`` is usual for ``sr402dd``.
             locked: Positions of off-chain joints to lock, by joint name.
-            **kwargs: Passed to :class:`Arm`.
+            **kwargs: Passed to `Arm`.
 
         Raises:
             UnknownRobotError: ``name`` is not a known arm.
@@ -240,7 +240,7 @@ class Arm(BatchedMethods):
         return out
 
     def from_pin_q(self, q_pin: np.ndarray) -> np.ndarray:
-        """Inverse of :meth:`pin_q`: Pinocchio configurations ``(..., nq)`` to angles ``(..., n)``."""
+        """Inverse of `pin_q`: Pinocchio configurations ``(..., nq)`` to angles ``(..., n)``."""
         q_pin = np.asarray(q_pin, dtype=float)
         if self.model.nq == self.n:
             return q_pin
@@ -271,7 +271,7 @@ class Arm(BatchedMethods):
 
     @property
     def upper_limits(self) -> np.ndarray:
-        """Upper joint limits, shape ``(n,)`` [rad or m]; +inf where :attr:`lower_limits` is -inf."""
+        """Upper joint limits, shape ``(n,)`` [rad or m]; +inf where `lower_limits` is -inf."""
         return self._limits()[1]
 
     @property

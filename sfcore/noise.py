@@ -41,7 +41,7 @@ class NoiseModel(abc.ABC):
 class GaussianNoise(NoiseModel):
     """Zero-mean Gaussian torque noise, independent per joint and per period.
 
-    Trials come in blocks of :attr:`BLOCK` = 64: trial ``k`` is row ``k % 64`` of the
+    Trials come in blocks of `BLOCK` = 64: trial ``k`` is row ``k % 64`` of the
     ``(64, periods, n)`` standard normals drawn by ``numpy.random.default_rng([seed, k // 64])``.
     Its noise is therefore reproducible and independent of how trials are batched, chunked or
     distributed, while a generator is created once per 64 trials rather than once per trial.
@@ -71,12 +71,12 @@ class GaussianNoise(NoiseModel):
     BLOCK = 64
 
     def sample(self, trials: np.ndarray, periods: int, n: int) -> np.ndarray:
-        """See :meth:`NoiseModel.sample`."""
+        """See `NoiseModel.sample`."""
         return self.sample_by_period(trials, periods, n).transpose(1, 0, 2).copy()
 
     def sample_by_period(self, trials: np.ndarray, periods: int, n: int,
                          threads: int | None = None) -> np.ndarray:
-        """See :meth:`NoiseModel.sample_by_period`; blocks are drawn on ``threads`` threads
+        """See `NoiseModel.sample_by_period`; blocks are drawn on ``threads`` threads
         (default: all cores; numpy's generators release the GIL), which changes no number.
         """
         std = np.sqrt(self.per_joint(n))

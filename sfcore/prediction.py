@@ -2,12 +2,12 @@
 
 Three tools, each checked against Monte Carlo in ``tests/test_prediction.py``:
 
-- :func:`propagate_covariance`: the state covariance of the noisy feed-forward motion, propagated
+- `propagate_covariance`: the state covariance of the noisy feed-forward motion, propagated
   along the nominal trajectory with the simulator's own discretisation (semi-implicit Euler,
   noise held over each period), linearised at every step with Pinocchio's ABA derivatives
   (``method="linear"``), or with sigma points through the nonlinear dynamics
   (``method="unscented"``), which also captures the bending of the error cloud.
-- :func:`predicted_hit_probability`: the probability that the path passes within the hit radius.
+- `predicted_hit_probability`: the probability that the path passes within the hit radius.
 """
 
 from __future__ import annotations
@@ -87,7 +87,7 @@ def propagate_covariance(
 ) -> ErrorPrediction:
     """Predict the end-point covariance along a trajectory played back under torque noise.
 
-    The model is exactly the simulator's (:func:`sfcore.monte_carlo` with the Euler integrator):
+    The model is exactly the simulator's (`sfcore.monte_carlo` with the Euler integrator):
     ``v_{k+1} = v_k + dt a(q_k, v_k, tau_k + w)``, ``q_{k+1} = q_k + dt v_{k+1}``, with ``w``
     Gaussian of variance ``noise_variance`` drawn at the start of each noise period and held. The
     state is augmented with the held noise, so that its correlation with the state within a
@@ -149,7 +149,7 @@ def _linear_covariance(da_dq: np.ndarray, da_dv: np.ndarray, m_inv: np.ndarray, 
                        variance: np.ndarray, hold: int, dt: float,
                        samples: int) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled
     """``P_{k+1} = F_k P_k F_k^T`` over the augmented state ``(q, v, w)``, ``F_k`` the Jacobian of
-    the Euler step (:func:`sfcore.integration.euler_step_jacobian`), the noise block reset at the
+    the Euler step (`sfcore.integration.euler_step_jacobian`), the noise block reset at the
     start of every noise period. The step is applied as its two shears, ``v' = v + dt (a_q q +
     a_v v + M^-1 w)`` then ``q' = q + dt v'``: the same product as the full ``F P F^T`` in a third
     of the work. Returns the ``(q, v)`` covariance ``(T, 2n, 2n)`` and ``J P_q J^T`` ``(T, m, m)``.
@@ -285,7 +285,7 @@ def predicted_miss_probability(
     samples: int = 200_000,
     seed: int = 0,
 ) -> float:
-    """``1 -`` :func:`predicted_hit_probability`, computed without cancellation when the hit is
+    """``1 -`` `predicted_hit_probability`, computed without cancellation when the hit is
     nearly certain (planar arms), so that it can rank gains that all hit.
     """
     target = np.asarray(target, dtype=float)
@@ -321,7 +321,7 @@ def predicted_hit_probability(
 
     Args:
         trajectory: The nominal motion.
-        prediction: Its predicted error (:func:`propagate_covariance`).
+        prediction: Its predicted error (`propagate_covariance`).
         target: Ball centre, shape ``(m,)`` [m].
         radius: Hit radius [m].
         samples: Samples of the 2-D Gaussian for a 3-D arm.

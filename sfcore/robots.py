@@ -105,9 +105,9 @@ def shipped_urdfs() -> dict[str, Path]:
 
 
 def example_urdf_path(name: str) -> Path:
-    """Return the URDF path of the arm ``name``: one of :data:`EXAMPLE_ARMS` (with its tip and
+    """Return the URDF path of the arm ``name``: one of `EXAMPLE_ARMS` (with its tip and
     home posture), or any URDF file that example-robot-data ships, by its file name
-    (:func:`shipped_urdfs`; its off-chain joints are locked, the tip is the end of the chain).
+    (`shipped_urdfs`; its off-chain joints are locked, the tip is the end of the chain).
 
     Raises:
         UnknownRobotError: Neither; the message lists the curated arms and says where the rest are.

@@ -175,14 +175,14 @@ def monte_carlo(
         trajectory: The nominal motion (its ``tau``, ``q[0]``, ``v[0]`` and ``dt``).
         noise_variance: Torque-noise variance per joint, scalar or shape ``(n,)`` [N^2 m^2].
         trials: Number of trials.
-        seed: Seed; trial ``k``'s noise depends on ``(seed, k)`` only (see :class:`GaussianNoise`).
+        seed: Seed; trial ``k``'s noise depends on ``(seed, k)`` only (see `GaussianNoise`).
         period: Noise period [s], a whole multiple of ``dt``; default: ``dt`` (1 ms).
         integrator: ``"euler"`` or ``"rk4"``.
         record_q: Keep the joint positions of every trial.
         record_v: Keep the joint velocities of every trial.
         p_dtype: Storage type of the end points: ``np.float64`` or ``np.float32`` (the
             integration always runs in float64).
-        noise: A custom :class:`NoiseModel` instead of Gaussian noise (then ``noise_variance`` and
+        noise: A custom `NoiseModel` instead of Gaussian noise (then ``noise_variance`` and
             ``seed`` are ignored).
         chunk_size: Trials simulated at once, to bound memory; default: as many as keep one
             chunk's noise within 64 MiB (at least 1000), since one large batch per ABA call is
@@ -197,9 +197,9 @@ def monte_carlo(
         label: Names the motion on the progress bar (default: the trajectory's source).
 
     Returns:
-        The :class:`Rollouts`. Trials that diverge (non-finite state, or ``|v| h > π`` for
-        the integration step ``h``) are flagged in :attr:`Rollouts.diverged` and reported by a
-        :class:`~sfcore.exceptions.DivergenceWarning`.
+        The `Rollouts`. Trials that diverge (non-finite state, or ``|v| h > π`` for
+        the integration step ``h``) are flagged in `Rollouts.diverged` and reported by a
+        `DivergenceWarning`.
     """
     substeps = positive_int(substeps, "substeps")
     integrator = choice(integrator, "integrator", INTEGRATORS)
@@ -302,7 +302,7 @@ class ThreadChoice:
 
     On a quiet machine the threads win; on a shared one, where another process holds a core,
     the thread that shares it holds up every step's barrier and one thread can be as fast. So
-    every :attr:`PERIOD` steps each option runs :attr:`PROBE` steps, and the faster (by its
+    every `PERIOD` steps each option runs `PROBE` steps, and the faster (by its
     quickest step) is used until the next probe. The numbers do not depend on the choice: each
     trial is integrated alone whatever the thread that does it.
     """

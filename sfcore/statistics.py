@@ -103,7 +103,7 @@ def error_clouds(arm: Arm, rollouts: Rollouts, times: object) -> ErrorClouds:
 
 
 def _directions(arm: Arm, q: np.ndarray, direction: str, gramian_horizon: float) -> np.ndarray:
-    """The error direction at each posture ``(K, n)``: :func:`~sfcore.controllability.error_direction`,
+    """The error direction at each posture ``(K, n)``: `error_direction`,
     with ``"N"`` taken from one batched SVD along the path (the same ``u_N1``, sign aside).
     """
     if direction == "N":
@@ -128,7 +128,7 @@ def tangent_angles(arm: Arm, trajectory: Trajectory, stride: int = 1, direction:
         trajectory: The motion.
         stride: Evaluate every ``stride``-th sample.
         direction: ``"N"`` (``u_N1`` of eq. 7) or ``"gramian"`` (principal direction of the
-            output Gramian over ``gramian_horizon`` [s], see :mod:`sfcore.prediction`).
+            output Gramian over ``gramian_horizon`` [s], see `sfcore.prediction`).
         gramian_horizon: Horizon of the Gramian [s].
 
     Returns:
@@ -145,7 +145,7 @@ def mean_tangent_angle(arm: Arm, trajectory: Trajectory, until: float | None = N
     """Mean and maximum angle between the error direction and the tangent over ``[0, until]`` [deg].
 
     ``until`` defaults to the trajectory's hit time, or its end when it has none.
-    Samples at rest (no tangent) are skipped. ``direction`` as in :func:`tangent_angles`.
+    Samples at rest (no tangent) are skipped. ``direction`` as in `tangent_angles`.
     """
     t, angle = tangent_angles(arm, trajectory, stride, direction, gramian_horizon)
     end = until if until is not None else (trajectory.hit_time if trajectory.hit_time is not None
@@ -169,7 +169,7 @@ class HittingSummary:
         max_angle: Largest such angle [deg].
         miss: Closest approach of each trial, shape ``(trials,)`` [m] (up to its divergence).
         radius: Hit radius [m].
-        diverged: Number of trials that diverged (see :attr:`sfcore.Rollouts.diverged`).
+        diverged: Number of trials that diverged (see `sfcore.Rollouts.diverged`).
         cloud_angle: Angle between the principal axis of the Monte Carlo error cloud and the
             path tangent at the hit (or the closest approach) [deg]: near 0 when the error runs
             along the path.

@@ -1,4 +1,4 @@
-"""The :class:`Trajectory`: the one currency between planners, simulation, metrics and viz."""
+"""The `Trajectory`: the one currency between planners, simulation, metrics and viz."""
 
 from __future__ import annotations
 
@@ -25,7 +25,7 @@ class Trajectory:
 
     Attributes:
         t: Sample times, shape ``(T,)`` [s], starting at 0.
-        q: Joint positions, shape ``(T, n)`` [rad or m] (plain angles; see :class:`sfcore.Arm`).
+        q: Joint positions, shape ``(T, n)`` [rad or m] (plain angles; see `sfcore.Arm`).
         v: Joint velocities, shape ``(T, n)`` [rad/s or m/s].
         a: Joint accelerations, shape ``(T, n)`` [rad/s^2 or m/s^2].
         tau: Nominal (feed-forward) joint torques, shape ``(T, n)`` [N m or N].
@@ -128,7 +128,7 @@ class Trajectory:
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> Trajectory:
-        """Read a trajectory written by :meth:`save`."""
+        """Read a trajectory written by `save`."""
         with np.load(path, allow_pickle=False) as data:
             meta = json.loads(str(data["meta"]))
             arrays = {name: data[name] for name in _ARRAYS}

@@ -200,7 +200,7 @@ def build_model(path: Path) -> pin.Model:
     """Pinocchio's model of a checked URDF; the parser's own reason in the error if it fails.
 
     urdfdom reports why it refuses a file on the process's stderr, so that stream is captured
-    while Pinocchio parses and its text joins the :class:`UrdfParseError`.
+    while Pinocchio parses and its text joins the `UrdfParseError`.
     """
     with tempfile.TemporaryFile(mode="w+b") as captured:
         saved = os.dup(2)

@@ -1,4 +1,4 @@
-"""Planners: each turns a task into a :class:`sfcore.Trajectory`."""
+"""Planners: each turns a task into a `sfcore.Trajectory`."""
 
 from .aligned import plan_aligned_hit
 from .potential_field import TABLE_I, Gains, PlannerGains, plan_hitting, require_ok, virtual_force

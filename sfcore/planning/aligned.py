@@ -9,7 +9,7 @@ zero acceleration at the joins). ``d`` is then chosen as the fixed point of
 
 .. math:: d \leftarrow \text{principal axis of } \Sigma_p(t_h; d),
 
-the end-point error covariance that :func:`sfcore.prediction.propagate_covariance` predicts
+the end-point error covariance that `sfcore.prediction.propagate_covariance` predicts
 at the hit for the motion that arrives along ``d``: when it converges, the physical error
 direction at the hit is the tangent, whatever the arm. Only the direction of the error matters,
 so the noise variance enters through its ratios between joints.

@@ -77,7 +77,7 @@ def virtual_force(p: np.ndarray, p_dot: np.ndarray, target: np.ndarray, u1: np.n
     """The virtual end-point force ``f_p = f_s + f_h + f_d`` of eq. (14)-(17), shape ``(m,)`` [N].
 
     ``sgn(0)`` is taken as +1: when ``u_N1`` is normal to the goal direction, ``f_s`` pushes
-    along ``+u_N1`` (the sign convention of :class:`sfcore.OutputControllability`). At the goal
+    along ``+u_N1`` (the sign convention of `sfcore.OutputControllability`). At the goal
     itself (``p = p_h``) both ``f_s`` and ``f_h`` vanish.
 
     Args:
@@ -131,7 +131,7 @@ def plan_hitting(
     Statuses: ``"ok"`` (hit, then ``|ṗ| < stop_speed``), ``"not_reached"`` (no hit within
     ``time_limit``), ``"not_stopped"`` (hit, still moving at ``time_limit``), ``"joint_limit"``
     (a joint crossed its limit; the trajectory ends there). A failed status is never silent:
-    check ``trajectory.status``, or call :func:`require_ok`.
+    check ``trajectory.status``, or call `require_ok`.
 
     Args:
         arm: The arm.
@@ -146,12 +146,12 @@ def plan_hitting(
         null_damping: ``c`` of the null-space damping [N m s/rad] (redundant arms).
         gravity_compensation: Add ``g(q)`` to the torque.
         block_normalized: Take ``u_N1`` from the block-normalised N (see
-            :mod:`sfcore.controllability`).
+            `sfcore.controllability`).
         direction: Where the direction of ``f_s`` comes from: ``"N"`` (the paper: ``u_N1`` of
             eq. 7), ``"gramian"`` (principal direction of the output Gramian over
             ``gramian_horizon``) or ``"propagated"`` (principal axis of the end-point error
             covariance predicted along the motion so far, for noise of variance ``noise_variance``;
-            ``u_N1`` until that covariance is non-zero). See :mod:`sfcore.prediction`.
+            ``u_N1`` until that covariance is non-zero). See `sfcore.prediction`.
         gramian_horizon: Horizon of the Gramian [s].
         noise_variance: Noise variance for ``"propagated"`` [N^2 m^2]; only its ratios between joints matter.
         noise_period: How long each noise sample is held, for ``"propagated"`` [s]: a whole

@@ -121,7 +121,7 @@ def follow_path(arm: Arm, t_fine: np.ndarray, p_des: np.ndarray, pd_des: np.ndar
     """Joint motion and feed-forward torque that make the end point follow a task-space path.
 
     The path is sampled every half control period (``t_fine``, the samples are the even points,
-    the midpoints the odd ones); see :func:`straight_line` for the non-redundant (exact inverse
+    the midpoints the odd ones); see `straight_line` for the non-redundant (exact inverse
     kinematics) and redundant (resolved acceleration with a null-space posture task) cases and
     for ``torque_at``.
 
@@ -258,7 +258,7 @@ SHORTER_STRETCHES = (1.25, 1.1)
 
 def retimed_line_in_reach(arm: Arm, p0: object, ball: object, pass_time: float, stretch: float = 1.5,
                           dt: float = 1e-3, q_init: object = None) -> Trajectory:
-    """:func:`retimed_line`, its follow-through shortened (to :data:`SHORTER_STRETCHES`) while
+    """`retimed_line`, its follow-through shortened (to `SHORTER_STRETCHES`) while
     the line would leave the workspace; the stretch used is in ``params``.
 
     Raises:

@@ -1,11 +1,11 @@
 """The application wing: experiment configs, runs, sweeps, tuning, the arm suite, the paper's
 analyses and the command line, all on top of the core (``sfcore``), which never imports it.
 
-Data flows one way: a TOML config (:mod:`~sfcore.runs.config`) becomes a
-:class:`~sfcore.runs.scenario.Scenario` (the arm loaded once, the task solved once, motions
-planned by name), which a run (:mod:`~sfcore.runs.run`) simulates and summarises into
-:class:`~sfcore.runs.results.RunResults` in a result folder written whole
-(:mod:`~sfcore.runs.folders`); sweeps, tuning and the suite are many runs.
+Data flows one way: a TOML config (`config`) becomes a
+`Scenario` (the arm loaded once, the task solved once, motions
+planned by name), which a run (`run`) simulates and summarises into
+`RunResults` in a result folder written whole
+(`folders`); sweeps, tuning and the suite are many runs.
 """
 
 from .arms import QuickHit, hit_near_home, planar_axes, reachable_offset, robot_catalog

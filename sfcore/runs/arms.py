@@ -46,7 +46,7 @@ def planar_axes(name: str) -> str:
 
 def reachable_offset(arm: Arm) -> np.ndarray:
     """A ball offset from the home end point that the arm can reach [m], shape ``(m,)``: the
-    first of :data:`BALL_OFFSET`, its opposite, their halves, then the same rotated one axis.
+    first of `BALL_OFFSET`, its opposite, their halves, then the same rotated one axis.
 
     Raises:
         UnreachableError: None of them is in reach.
@@ -112,7 +112,7 @@ class QuickHit:
 def hit_near_home(robot: str, axes: str | None = None, offset: Any = None, direction: str = "N",
                   block_normalized: bool = False) -> QuickHit:
     """Plan a potential-field hit (Table I gains) for a named arm from its home posture to a ball
-    ``offset`` [m] from its home end point (default: :func:`reachable_offset`).
+    ``offset`` [m] from its home end point (default: `reachable_offset`).
     """
     arm = Arm.from_example(robot, axes=axes or planar_axes(robot), num_threads=1)
     start = arm.position(arm.q_home)

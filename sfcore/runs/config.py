@@ -3,14 +3,14 @@
 A config describes one experiment: the robot, the task (start, ball), one or more motions to
 compare, the torque noise, the simulation and the outputs. Every key is declared once, as a
 field of the section's dataclass below, with its type, default, check and meaning in the
-field's metadata; :data:`SCHEMA` is derived from those fields (``sfcore`` prints it in its
-docs and errors), so the schema and the objects cannot drift apart. Dataclass metadata rather
+field's metadata; `SCHEMA` is derived from those fields, so the schema and the objects
+cannot drift apart. Dataclass metadata rather
 than pydantic: the checks reuse the core's own constants and errors, there is no second
 dependency, and the frozen dataclasses are what the rest of the wing reads.
 
 Loading validates everything: an unknown section or key, a wrong type, a value out of range, a
 missing key, a vector of the wrong length or a TOML syntax error each raise their own
-:class:`~sfcore.ConfigError` subclass whose message names the file, the key and what is allowed.
+`ConfigError` subclass whose message names the file, the key and what is allowed.
 
 The paper's two experiments and the other examples ship with the package (``configs/``):
 ``load_config("paper_hitting")`` finds them by name, installed or not.
@@ -114,7 +114,7 @@ def key(kind: str, default: Any = _REQUIRED, check: Callable[[Any], str | None] 
 
 @dataclass(frozen=True)
 class Key:
-    """One key of :data:`SCHEMA`: its kind, default (``None`` when required and ``required``
+    """One key of `SCHEMA`: its kind, default (``None`` when required and ``required``
     set), check and meaning, read from the field that declares it.
     """
 
@@ -273,7 +273,7 @@ class ExperimentConfig:
 
     Attributes:
         raw: The resolved config as a plain dict (defaults filled in), as written to a run's
-            ``config.json``; :meth:`digest` hashes it.
+            ``config.json``; `digest` hashes it.
         path: The file it came from (None for a config built in code).
     """
 
@@ -495,7 +495,7 @@ def _resolve(path: str | Path) -> Path:
 
 def load_config(path: str | Path) -> ExperimentConfig:
     """Read and validate a TOML experiment config: a file, or the name of a shipped config
-    (``"paper_hitting"``; :func:`packaged_configs` lists them).
+    (``"paper_hitting"``; `packaged_configs` lists them).
 
     Raises:
         ConfigError: (a subclass of) for anything wrong, naming the file and the key.

@@ -1,8 +1,8 @@
 """Result folders that are all-new or all-old, and the checks a run passes before any work.
 
 A run writes into a hidden sibling folder that is renamed into place at the end
-(:func:`result_folder`), every file through :func:`write_atomic`; the output folder and the
-memory a run needs are checked first (:func:`check_output_folder`, :func:`check_memory`).
+(`result_folder`), every file through `write_atomic`; the output folder and the
+memory a run needs are checked first (`check_output_folder`, `check_memory`).
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 ``paper_error_direction`` is section III-B (the straight line under 9 N^2m^2, its error clouds
 against ``u_N1``) and ``paper_hitting`` section V (the planned hit against the line through the
 same ball, 25 N^2m^2). Everything here reads its numbers from those configs through
-:class:`~sfcore.runs.scenario.Scenario`; nothing of the set-up is written twice. The set-up the
+`Scenario`; nothing of the set-up is written twice. The set-up the
 paper leaves open is fixed in ``docs/DESIGN.md``: l1 = l2 = 0.2 m, the θ2 < 0 branch, noise
 resampled every 1 ms and held, a hit within (D_t + D_b) / 2 = 8 mm of the ball centre.
 """

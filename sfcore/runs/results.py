@@ -1,5 +1,5 @@
-"""What a run measured, as ``results.json`` holds it: :data:`RESULTS_SCHEMA`, and
-:class:`RunResults`, which reads, writes and prints itself.
+"""What a run measured, as ``results.json`` holds it: `RESULTS_SCHEMA`, and
+`RunResults`, which reads, writes and prints itself.
 """
 
 from __future__ import annotations
@@ -68,8 +68,8 @@ def _percent(rate: float, low: float, high: float) -> str:
 
 
 class RunResults(dict):  # type: ignore[type-arg]
-    """The content of a run's ``results.json`` (a dict; keys in :data:`RESULTS_SCHEMA`), which
-    prints itself as a table (:meth:`format`).
+    """The content of a run's ``results.json`` (a dict; keys in `RESULTS_SCHEMA`), which
+    prints itself as a table (`format`).
     """
 
     def to_dict(self) -> dict[str, Any]:

@@ -6,7 +6,7 @@
     OUT/arrays.npz      nominal trajectories and per-trial miss distances (outputs.arrays)
     OUT/figures/, OUT/scene.html   (outputs.figures / outputs.html)
 
-The folder is written whole (:func:`sfcore.runs.folders.result_folder`): an interrupted run
+The folder is written whole (`sfcore.runs.folders.result_folder`): an interrupted run
 leaves the previous result as it was.
 """
 
@@ -35,7 +35,7 @@ def run_experiment(cfg: ExperimentConfig, out_dir: str | Path | None = None, pro
     """Plan, simulate and summarise every motion of a config; write its result folder.
 
     Everything that can fail is checked first: the output folder, the arm, the memory the
-    trials need and the task (:meth:`Scenario.check`).
+    trials need and the task (`Scenario.check`).
 
     Args:
         cfg: The validated config.

@@ -1,6 +1,6 @@
 """A config made concrete: the arm loaded once, the task solved once, motions planned by name.
 
-:class:`Scenario` is the one path from an experiment config to trajectories, used by runs,
+`Scenario` is the one path from an experiment config to trajectories, used by runs,
 sweeps, tuning, the arm suite, the paper's analyses and the command line::
 
     scenario = Scenario.load("paper_hitting")          # a shipped config, or a file
@@ -68,7 +68,7 @@ class Scenario:
     Args:
         config: The validated config.
         num_threads: Threads for the batched dynamics (None: all cores).
-        check: Check the whole task before any work (:meth:`check`); on by default.
+        check: Check the whole task before any work (`check`); on by default.
 
     Raises:
         SfcoreError: The arm does not load, or (``check``) the task cannot be done: the message
@@ -211,7 +211,7 @@ class Scenario:
 
     def aligned_hit_time(self, motion: MotionConfig) -> float:
         """An aligned motion's hit time [s]: its own, else the first potential-field motion's (so
-        that the two are compared at the same moment), else :data:`DEFAULT_ALIGNED_HIT_TIME`.
+        that the two are compared at the same moment), else `DEFAULT_ALIGNED_HIT_TIME`.
         """
         if motion.hit_time is not None:
             return motion.hit_time
@@ -227,9 +227,9 @@ class Scenario:
 
         ``"k_s_zero"``: the same planner and gains with ``k_s = 0`` (no singular-direction force).
         ``"time_matched"``: the minimum-jerk straight line from the same start through the same
-        ball, retimed to pass it at the planned hit time (:func:`sfcore.planning.retimed_line`);
+        ball, retimed to pass it at the planned hit time (`sfcore.planning.retimed_line`);
         it goes as far past the ball as the config's own line through the ball does, else
-        :data:`DEFAULT_STRETCH` times the distance. None when the planned motion has no hit time.
+        `DEFAULT_STRETCH` times the distance. None when the planned motion has no hit time.
         """
         key = (name, baseline)
         if key not in self._plans:

@@ -2,11 +2,11 @@
 
 Each task starts at the arm's home posture and aims at a ball 0.1-0.2 m from its home end point
 (the first of a few offsets that is in reach), to be passed at ``hit_time``. The noise variance
-is scaled per arm so that the time-matched straight line (:func:`sfcore.planning.retimed_line`)
+is scaled per arm so that the time-matched straight line (`sfcore.planning.retimed_line`)
 is predicted to hit about 40 % of the time (bisection on the linear prediction, confirmed by the
 Monte Carlo of the run), so that every arm is judged where there is room to win and to lose.
 Each task runs the paper's planner (Table I gains) and the aligned hit, each beside its fair
-baselines, as one ordinary experiment config (:func:`sfcore.runs.run_experiment`); a finished
+baselines, as one ordinary experiment config (`sfcore.runs.run_experiment`); a finished
 task with the same config is not run again, so an interrupted suite resumes.
 """
 
@@ -113,14 +113,14 @@ class SuiteResult:
         return {"folder": str(self.folder), "rows": list(self.rows)}
 
     def format(self) -> str:
-        """The suite's table (see :func:`format_suite`)."""
+        """The suite's table (see `format_suite`)."""
         return format_suite(self.rows) + f"\n\nresults in {self.folder}/ (one folder per arm; rerun to resume)"
 
 
 def run_suite(out_dir: str | Path, trials: int = 1000, arms: Sequence[tuple[str, str]] = SUITE_ARMS,
               progress: bool | None = None) -> SuiteResult:
     """Calibrate and run every task (skipping those already finished with the same config);
-    one row per arm (see :func:`format_suite`).
+    one row per arm (see `format_suite`).
     """
     out = Path(out_dir)
     rows: list[dict[str, Any]] = []

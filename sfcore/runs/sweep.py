@@ -121,7 +121,7 @@ def sweep(
         heatmap: Draw ``heatmap_<motion>.png`` of the batting average when two keys are swept.
         run: The case runner (tests replace it).
         scheduler_timeout: How long to try to reach the Dask scheduler before a
-            :class:`~sfcore.SweepError` [s] (default 10).
+            `SweepError` [s] (default 10).
 
     Raises:
         ConfigError: A swept key or value is not valid (checked for every case before any runs).

@@ -1,6 +1,6 @@
 """Gain tuning: search the potential-field gains for the highest *predicted* batting average.
 
-Each candidate is planned, its error predicted (:mod:`sfcore.prediction`, no sampling) and its
+Each candidate is planned, its error predicted (`sfcore.prediction`, no sampling) and its
 predicted miss probability minimised, subject to a hit before the motion's time limit and to the
 arm's torque limits. The winner is then confirmed by Monte Carlo beside the config's own gains.
 """

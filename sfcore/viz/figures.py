@@ -188,7 +188,7 @@ def fig_batting_averages(rates: Mapping[str, Any], reference: Mapping[str, float
     """Bar chart of batting averages with 95 % intervals, beside published values.
 
     Args:
-        rates: Motion name -> :class:`sfcore.HitRate`.
+        rates: Motion name -> `sfcore.HitRate`.
         reference: Motion name -> published batting average.
     """
     fig, ax = plt.subplots(figsize=(5, 3.6))

@@ -176,7 +176,7 @@ class ArmScene:
     def add_legend(self, entries: Sequence[tuple[str, str]], position: Sequence[float] = (0.0, -0.15, 0.0),
                    width: float = 0.2) -> None:
         """A legend drawn by matplotlib onto a plane in the scene: (label, colour) pairs; the
-        exported page (:meth:`static_html`) also carries it as a fixed HTML overlay, readable
+        exported page (`static_html`) also carries it as a fixed HTML overlay, readable
         whatever the camera.
         """
         self.legend_entries = list(entries)
@@ -234,7 +234,7 @@ class ArmScene:
         return page.replace("</body>", overlay + "</body>", 1) if "</body>" in page else page + overlay
 
     def save_html(self, path: str | Path) -> Path:
-        """Write :meth:`static_html` to ``path``."""
+        """Write `static_html` to ``path``."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(self.static_html())
