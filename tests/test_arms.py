@@ -34,3 +34,11 @@ def test_a_hit_near_home_reports_itself():
 def test_the_catalog_lists_the_curated_arms():
     text = robot_catalog()
     assert all(name in text for name in sfcore.EXAMPLE_ARMS)
+
+
+def test_a_hit_takes_gain_and_option_overrides():
+    weak = hit_near_home("sr402dd", offset=[0.08, 0.2], overrides={"k_h": 20.0, "k_s": 0.0, "time_limit": 1.0})
+    assert weak.plan.params["gains"]["before"] == {"k_s": 0.0, "k_h": 20.0, "k_d": 30.0}
+    assert weak.plan.params["time_limit"] == 1.0
+    with pytest.raises(sfcore.InvalidInputError, match="the options are"):
+        hit_near_home("sr402dd", offset=[0.08, 0.2], overrides={"k_q": 1.0})

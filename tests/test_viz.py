@@ -66,13 +66,13 @@ def _chromium():
     return None
 
 
-def test_browser_renders_the_scene(paper_figures):
+def screenshot(page: Path, shot: Path) -> np.ndarray:
+    """The pixels ``(H, W, 3)`` of a headless Chromium screenshot of an HTML page (900 x 700)."""
     browser = _chromium()
     if browser is None:
         if os.environ.get("CI"):
             pytest.fail("CI must have Chromium: .ci/run installs the Debian package 'chromium'")
         pytest.skip("no Chromium on this machine (apt-get install chromium)")
-    shot = OUTPUT / "browser" / "scene.png"
     shot.parent.mkdir(parents=True, exist_ok=True)
     shot.unlink(missing_ok=True)
     with tempfile.TemporaryDirectory() as profile:
@@ -80,15 +80,24 @@ def test_browser_renders_the_scene(paper_figures):
             [browser, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
              "--disable-background-networking", "--disable-component-update", "--disable-sync",
              f"--user-data-dir={profile}", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-             "--window-size=900,700", "--virtual-time-budget=10000", f"--screenshot={shot}",
-             (OUTPUT / "figures" / "scene.html").resolve().as_uri()],
+             "--window-size=900,700", "--virtual-time-budget=10000", f"--screenshot={shot}", page.resolve().as_uri()],
             check=True, capture_output=True, timeout=120,
         )
     pixels = (matplotlib.image.imread(shot)[:, :, :3] * 255).astype(int)
     assert len(np.unique(pixels.reshape(-1, 3), axis=0)) > 50  # WebGL drew a scene, not a blank page
+    return pixels
+
+
+def colour_mask(pixels: np.ndarray, name: str, tolerance: int = 40) -> np.ndarray:
+    colour = np.array([int(COLORS[name][i:i + 2], 16) for i in (1, 3, 5)])
+    return np.abs(pixels - colour).max(axis=2) < tolerance
+
+
+def test_browser_renders_the_scene(paper_figures):
+    pixels = screenshot(OUTPUT / "figures" / "scene.html", OUTPUT / "browser" / "scene.png")
+
     def near(name, tolerance=40):
-        colour = np.array([int(COLORS[name][i:i + 2], 16) for i in (1, 3, 5)])
-        return np.abs(pixels - colour).max(axis=2) < tolerance
+        return colour_mask(pixels, name, tolerance)
 
     assert near("glyph").sum() >= 5, "the singular-vector glyph colour does not appear in the screenshot"
     # the HTML legend overlay: every item's colour swatch in the top-left corner
@@ -100,6 +109,29 @@ def test_browser_renders_the_scene(paper_figures):
     task[corner] = False
     columns = np.flatnonzero(task.any(axis=0))
     assert columns.size and columns.max() - columns.min() >= pixels.shape[1] / 3, columns
+    # the path is drawn above the glyphs: its colour shows along the task, outside the legend
+    path = near("path", 25)
+    path[corner] = False
+    assert path.sum() >= 100, "the path is hidden"
+
+
+def test_predicted_ellipses_have_their_colour_and_a_legend_entry(tmp_path, sr402dd, plan):
+    from sfcore.prediction import propagate_covariance
+
+    scene = scene_for(sr402dd, plan, target=plan.target, radius=0.008)
+    try:
+        scene.add_error_ellipses(plan, propagate_covariance(sr402dd, plan, 25.0).covariance, (0.08, 0.149, 0.3))
+        assert scene.legend_entries[-1] == ("predicted error, 2 σ", COLORS["prediction"])
+        page = scene.save_html(tmp_path / "prediction.html")
+    finally:
+        scene.close()
+    pixels = screenshot(page, OUTPUT / "browser" / "prediction_scene.png")
+    corner = (slice(0, 180), slice(0, 360))
+    ellipses = colour_mask(pixels, "prediction", 30)
+    assert ellipses[corner].sum() >= 50, "the legend has no swatch of the ellipses' colour"
+    ellipses[corner] = False
+    assert ellipses.sum() >= 15, "the predicted ellipses are not drawn in their colour"  # thin lines, seen obliquely
+    assert not {COLORS["prediction"]} & ({v for k, v in COLORS.items() if k != "prediction"})
 
 
 def test_sweep_heatmap(tmp_path):

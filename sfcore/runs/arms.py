@@ -12,11 +12,11 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import PlanningError, SfcoreError, UnreachableError
+from ..exceptions import InvalidInputError, PlanningError, SfcoreError, UnreachableError
 from ..ik import solve_ik
-from ..inputs import as_vector
+from ..inputs import as_vector, real_number
 from ..model import Arm
-from ..planning import plan_hitting
+from ..planning import TABLE_I, Gains, PlannerGains, plan_hitting
 from ..robots import EXAMPLE_ARMS, shipped_urdfs
 from ..statistics import mean_tangent_angle
 from ..trajectory import Trajectory
@@ -109,11 +109,28 @@ class QuickHit:
                                 "(see `sfcore hit --help` for the statuses)")
 
 
+#: What ``sfcore hit --set`` may change: Table I's gains before and after the hit, and these
+#: keywords of `sfcore.plan_hitting`.
+HIT_OPTIONS = ("k_s", "k_h", "k_d", "k_s_after", "k_h_after", "k_d_after", "stop_speed", "time_limit",
+               "ball_diameter", "gramian_horizon", "null_damping")
+
+
 def hit_near_home(robot: str, axes: str | None = None, offset: Any = None, direction: str = "N",
-                  block_normalized: bool = False) -> QuickHit:
+                  block_normalized: bool = False, overrides: dict[str, Any] | None = None) -> QuickHit:
     """Plan a potential-field hit (Table I gains) for a named arm from its home posture to a ball
-    ``offset`` [m] from its home end point (default: `reachable_offset`).
+    ``offset`` [m] from its home end point (default: `reachable_offset`); ``overrides`` change
+    the gains or the planner's options (`HIT_OPTIONS`), e.g. ``{"k_s": 10.0, "time_limit": 3.0}``.
+
+    Raises:
+        InvalidInputError: An override that is not one of `HIT_OPTIONS`, or not a number.
     """
+    overrides = dict(overrides or {})
+    unknown = sorted(set(overrides) - set(HIT_OPTIONS))
+    if unknown:
+        raise InvalidInputError(f"--set {unknown[0]}: not a planner option; the options are {list(HIT_OPTIONS)}")
+    values = {name: real_number(value, f"--set {name}", nonnegative=True) for name, value in overrides.items()}
+    before = Gains(*(values.pop(k, getattr(TABLE_I.before, k)) for k in ("k_s", "k_h", "k_d")))
+    after = Gains(*(values.pop(f"{k}_after", getattr(TABLE_I.after, k)) for k in ("k_s", "k_h", "k_d")))
     arm = Arm.from_example(robot, axes=axes or planar_axes(robot), num_threads=1)
     start = arm.position(arm.q_home)
     if offset is not None:
@@ -121,7 +138,8 @@ def hit_near_home(robot: str, axes: str | None = None, offset: Any = None, direc
             raise UnreachableError(f"--offset needs {arm.m} numbers for the axes {arm.axes!r}, got {len(offset)}")
         offset = as_vector(offset, "--offset", arm.m)
     target = start + (reachable_offset(arm) if offset is None else offset)
-    plan = plan_hitting(arm, target, q0=arm.q_home, block_normalized=block_normalized, direction=direction)
+    plan = plan_hitting(arm, target, q0=arm.q_home, gains=PlannerGains(before, after),
+                        block_normalized=block_normalized, direction=direction, **values)  # type: ignore[arg-type]
     angles = singular = None
     if plan.hit_time is not None:
         angles = mean_tangent_angle(arm, plan, direction="gramian" if direction == "gramian" else "N")

@@ -85,9 +85,10 @@ def _cmd_singular(args: argparse.Namespace) -> None:
 
 def _cmd_hit(args: argparse.Namespace) -> None:
     from .arms import hit_near_home
+    from .config import parse_assignments
 
     hit = hit_near_home(args.robot, axes=args.axes, offset=args.offset, direction=args.direction,
-                        block_normalized=args.block_normalized)
+                        block_normalized=args.block_normalized, overrides=parse_assignments(args.set_values))
     _print(hit, args.json)
     hit.require_ok()
 
@@ -164,14 +165,14 @@ def _cmd_show(args: argparse.Namespace) -> None:
 def _cmd_predict(args: argparse.Namespace) -> None:
     from .paper import batting_prediction_cases, prediction_validation
 
-    print(prediction_validation(args.trials, args.seed).format())
+    print(prediction_validation(args.trials, args.seed, progress=None).format())
     if not args.no_figures:
         from .paper import write_prediction_figures
 
         for path in write_prediction_figures(args.out, trials=args.trials, seed=args.seed):
             print(path)
     print()
-    print(batting_prediction_cases(args.batting_trials, args.seed).format())
+    print(batting_prediction_cases(args.batting_trials, args.seed, progress=None).format())
 
 
 def _cmd_tune(args: argparse.Namespace) -> None:
@@ -255,6 +256,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="source of the singular-direction force (default N, the paper's)")
     p.add_argument("--block-normalized", action="store_true",
                    help="take u_N1 from the block-normalised N (not the paper's eq. 7)")
+    p.add_argument("--set", action="append", dest="set_values", metavar="KEY=VALUE",
+                   help="change a gain or planner option, e.g. --set k_s=10 --set time_limit=3 (repeatable; "
+                        "k_s, k_h, k_d, their _after, stop_speed, time_limit, ball_diameter, gramian_horizon, "
+                        "null_damping)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a report")
     p.set_defaults(func=_cmd_hit)
     p = sub.add_parser("figures", help="write the paper's figures (PNG, SVG) and the meshcat scene (HTML)")

@@ -128,7 +128,7 @@ class PredictionValidation:
         return "\n".join(lines)
 
 
-def prediction_validation(trials: int = 2000, seed: int = 0) -> PredictionValidation:
+def prediction_validation(trials: int = 2000, seed: int = 0, progress: bool | None = False) -> PredictionValidation:
     """Predicted (linear and unscented) against Monte Carlo covariance along the section III-B
     line (9 N^2m^2) and the section V planned path (25 N^2m^2), every 0.05 s.
     """
@@ -137,7 +137,7 @@ def prediction_validation(trials: int = 2000, seed: int = 0) -> PredictionValida
     cases = ((f"line, {line.noise_variance.max():g} N^2m^2", line, line.plan("straight_line")),
              (f"planned, {hit.noise_variance.max():g} N^2m^2", hit, hit.plan("planned")))
     for name, scenario, trajectory in cases:
-        rollouts = scenario.simulate(trajectory, trials=trials, seed=seed)
+        rollouts = scenario.simulate(trajectory, trials=trials, seed=seed, progress=progress, label=name)
         linear = propagate_covariance(scenario.arm, trajectory, scenario.noise_variance, method="linear")
         unscented = propagate_covariance(scenario.arm, trajectory, scenario.noise_variance, method="unscented")
         times = np.round(np.arange(0.05, min(0.4, trajectory.duration) + 1e-9, 0.05), 3)
@@ -186,7 +186,7 @@ class BattingPredictions:
         return "\n".join(lines)
 
 
-def batting_prediction_cases(trials: int = 1000, seed: int = 0) -> BattingPredictions:
+def batting_prediction_cases(trials: int = 1000, seed: int = 0, progress: bool | None = False) -> BattingPredictions:
     """Predicted and Monte Carlo batting averages: both motions of section V, planned motions
     with other gains (cases of the gain sweep), and other noise levels.
     """
@@ -204,7 +204,8 @@ def batting_prediction_cases(trials: int = 1000, seed: int = 0) -> BattingPredic
     out = []
     for name, trajectory, variance in cases:
         variance = hit.noise_variance if variance is None else variance
-        rollouts = hit.simulate(trajectory, trials=trials, noise_variance=variance, seed=seed)
+        rollouts = hit.simulate(trajectory, trials=trials, noise_variance=variance, seed=seed, progress=progress,
+                                label=name)
         predicted = [predicted_hit_probability(trajectory, propagate_covariance(hit.arm, trajectory, variance,
                                                                                 method=m), hit.target, hit.hit_radius)
                      for m in ("linear", "unscented")]

@@ -29,88 +29,134 @@ COLORS = {
     "ball": "#d62728",
     "loci": "#1f77b4",
     "line": "#ff7f0e",
+    "prediction": "#2ca02c",  # predicted error ellipses: green, far from the glyphs' magenta
 }
 
 
-def _plane(arm: Arm, points: np.ndarray) -> np.ndarray:
-    """The first two output coordinates of points ``(..., m)``."""
-    return np.asarray(points)[..., :2]
+View = tuple[int, int]
 
 
-def _axes_labels(ax: Axes, arm: Arm) -> None:
-    ax.set_xlabel(f"{arm.axes[0]} [m]")
-    ax.set_ylabel(f"{arm.axes[1]} [m]")
+def views(arm: Arm) -> list[View]:
+    """The projections a figure shows, as pairs of output indices: the plane of a planar arm
+    (``m = 2``), or the three planes xy, xz and yz of a 3-D arm.
+    """
+    return [(0, 1)] if arm.m == 2 else [(0, 1), (0, 2), (1, 2)]
+
+
+def _plane(arm: Arm, points: np.ndarray, view: View = (0, 1)) -> np.ndarray:
+    """Two output coordinates (the projection ``view``) of points ``(..., m)``."""
+    return np.asarray(points)[..., list(view)]
+
+
+def _axes_labels(ax: Axes, arm: Arm, view: View = (0, 1), unit: str = "m", prefix: str = "") -> None:
+    ax.set_xlabel(f"{prefix}{arm.axes[view[0]]} [{unit}]")
+    ax.set_ylabel(f"{prefix}{arm.axes[view[1]]} [{unit}]")
     ax.set_aspect("equal")
     ax.grid(True, alpha=0.3)
 
 
-def draw_arm(ax: Axes, arm: Arm, q: np.ndarray, alpha: float = 1.0) -> None:
+def _legend_below(fig: Figure, ax: Axes, columns: int = 4) -> None:
+    """The figure's legend under the axes, off the data."""
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        fig.legend(handles, labels, loc="lower center", ncol=min(columns, len(handles)), fontsize=8, frameon=False)
+        fig.tight_layout(rect=(0.0, 0.07 * (1 + (len(handles) - 1) // columns), 1.0, 1.0))
+
+
+def draw_arm(ax: Axes, arm: Arm, q: np.ndarray, alpha: float = 1.0, view: View = (0, 1)) -> None:
     """Draw the arm's links as a polyline from the base through every joint to the tip."""
     pts = arm.joint_positions(q)[:, list(arm.axes_index)]
     base = np.zeros((1, arm.m))
-    chain = _plane(arm, np.vstack([base, pts]))
+    chain = _plane(arm, np.vstack([base, pts]), view)
     ax.plot(chain[:, 0], chain[:, 1], "-o", color=COLORS["arm"], lw=2.5, ms=3, alpha=alpha)
 
 
 def draw_singular_vectors(ax: Axes, arm: Arm, trajectory: Trajectory, times: Sequence[float] | np.ndarray,
-                          length: float = 0.03, label: bool = True) -> None:
+                          length: float = 0.03, label: bool = True, view: View = (0, 1)) -> None:
     """Segments through the end point along ±u_N1, of half-length ``length`` [m]."""
     idx = trajectory.index_at(np.asarray(times))
     u1 = output_controllability_along(arm, trajectory.q[idx]).u1
     for row, k in enumerate(idx):
-        centre, d = _plane(arm, trajectory.p[k]), _plane(arm, u1[row]) * length
+        centre, d = _plane(arm, trajectory.p[k], view), _plane(arm, u1[row], view) * length
         ax.plot([centre[0] - d[0], centre[0] + d[0]], [centre[1] - d[1], centre[1] + d[1]],
                 color=COLORS["glyph"], lw=2, label="singular vector $u_{N1}$" if (label and row == 0) else None)
 
 
-def draw_ball(ax: Axes, target: np.ndarray, radius: float, ball_radius: float | None = None) -> None:
+def draw_ball(ax: Axes, target: np.ndarray, radius: float, ball_radius: float | None = None,
+              view: View = (0, 1)) -> None:
     """The ball (filled) and the hit radius (dashed)."""
-    centre = (float(target[0]), float(target[1]))
+    centre = (float(target[view[0]]), float(target[view[1]]))
     if ball_radius:
         ax.add_patch(Circle(centre, ball_radius, color=COLORS["ball"], alpha=0.6, label="ball"))
     ax.add_patch(Circle(centre, radius, fill=False, ls="--", color=COLORS["ball"], label="hit radius"))
 
 
+def _status(trajectory: Trajectory) -> str:
+    """The plan's status for a title: nothing when it is ``ok``, else ``[joint_limit]`` etc."""
+    return "" if trajectory.status == "ok" else f" [{trajectory.status}]"
+
+
 def fig_singular_vectors(arm: Arm, trajectory: Trajectory, times: Sequence[float] | np.ndarray, title: str) -> Figure:
-    """Figs. 3 and 6: the arm and the singular vectors at a few times along a motion."""
-    fig, ax = plt.subplots(figsize=(5.5, 5))
-    for k in trajectory.index_at(np.asarray(times)):
-        draw_arm(ax, arm, trajectory.q[k], alpha=0.35)
-    path = _plane(arm, trajectory.p)
-    ax.plot(path[:, 0], path[:, 1], color=COLORS["path"], lw=1.5, label="end-point path")
+    """Figs. 3 and 6: the arm and the singular vectors at a few times along a motion (a 3-D arm
+    in three projections).
+    """
+    planes = views(arm)
+    fig, axes = plt.subplots(1, len(planes), figsize=(5.5 * len(planes), 5.4), squeeze=False)
     dense = np.linspace(0, trajectory.duration, 25)
-    draw_singular_vectors(ax, arm, trajectory, dense, length=0.012, label=False)
-    draw_singular_vectors(ax, arm, trajectory, times)
-    if trajectory.target is not None:
-        ax.plot(*trajectory.target[:2], "x", color=COLORS["ball"], ms=8, label="goal")
-    _axes_labels(ax, arm)
-    ax.set_title(title)
-    ax.legend(loc="lower right", fontsize=8)
-    fig.tight_layout()
+    for ax, view in zip(axes[0], planes):
+        for k in trajectory.index_at(np.asarray(times)):
+            draw_arm(ax, arm, trajectory.q[k], alpha=0.35, view=view)
+        path = _plane(arm, trajectory.p, view)
+        draw_singular_vectors(ax, arm, trajectory, dense, length=0.012, label=False, view=view)
+        draw_singular_vectors(ax, arm, trajectory, times, view=view)
+        ax.plot(path[:, 0], path[:, 1], color=COLORS["path"], lw=1.5, label="end-point path", zorder=3)
+        if trajectory.target is not None:
+            goal = _plane(arm, trajectory.target, view)
+            ax.plot(goal[0], goal[1], "x", color=COLORS["ball"], ms=8, label="goal", zorder=4)
+        _axes_labels(ax, arm, view)
+    fig.suptitle(title + _status(trajectory))
+    _legend_below(fig, axes[0][0])
     return fig
 
 
+def _half_width(errors_mm: np.ndarray) -> float:
+    """A shared axis half-width [mm] that holds every sample: the largest finite error, 5 % more,
+    rounded up to a round number.
+    """
+    largest = float(np.nanmax(np.abs(errors_mm))) if np.isfinite(errors_mm).any() else 1.0
+    step = 10 ** np.floor(np.log10(1.05 * largest)) / 2
+    return float(step * np.ceil(1.05 * largest / step))
+
+
 def fig_error_clouds(arm: Arm, rollouts: Rollouts, times: Sequence[float] | np.ndarray, title: str,
-                     half_width: float = 0.06) -> Figure:
-    """Fig. 4: the end-point error samples at each time, with the singular-vector line."""
+                     half_width: float | None = None) -> Figure:
+    """Fig. 4: the end-point error samples at each time, with the singular-vector line (one row
+    per projection of a 3-D arm); ``half_width`` [m] of every panel, default: all samples fit.
+    """
     clouds = error_clouds(arm, rollouts, times)
-    fig, axes = plt.subplots(1, len(times), figsize=(2.6 * len(times), 3.3), squeeze=False)
-    for i, ax in enumerate(axes[0]):
-        err = _plane(arm, clouds.errors[:, i]) * 1e3
-        ax.plot(err[:, 0], err[:, 1], "x", color=COLORS["loci"], ms=3, alpha=0.5)
-        d = _plane(arm, clouds.u1[i]) * half_width * 1e3
-        ax.plot([-d[0], d[0]], [-d[1], d[1]], color=COLORS["glyph"], lw=2)
-        ax.set_xlim(-half_width * 1e3, half_width * 1e3)
-        ax.set_ylim(-half_width * 1e3, half_width * 1e3)
-        ax.set_aspect("equal")
-        ax.set_title(f"t = {clouds.times[i]:.2f} s\n{clouds.angle_to_u1[i]:.1f}° to $u_{{N1}}$", fontsize=9)
-        ax.set_xlabel("δx [mm]", fontsize=8)
-        if i == 0:
-            ax.set_ylabel("δy [mm]", fontsize=8)
-        ax.tick_params(labelsize=7)
-        ax.grid(True, alpha=0.3)
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
+    planes = views(arm)
+    width = _half_width(1e3 * clouds.errors) if half_width is None else 1e3 * half_width
+    fig, axes = plt.subplots(len(planes), len(times), figsize=(2.6 * len(times), 3.3 * len(planes)), squeeze=False)
+    for row, view in enumerate(planes):
+        for i, ax in enumerate(axes[row]):
+            err = _plane(arm, clouds.errors[:, i], view) * 1e3
+            ax.plot(err[:, 0], err[:, 1], "x", color=COLORS["loci"], ms=3, alpha=0.5,
+                    label="error samples" if i == 0 else None)
+            d = _plane(arm, clouds.u1[i], view) * width
+            ax.plot([-d[0], d[0]], [-d[1], d[1]], color=COLORS["glyph"], lw=2,
+                    label="singular vector $u_{N1}$" if i == 0 else None)
+            ax.set_xlim(-width, width)
+            ax.set_ylim(-width, width)
+            ax.set_aspect("equal")
+            if row == 0:
+                ax.set_title(f"t = {clouds.times[i]:.2f} s\n{clouds.angle_to_u1[i]:.1f}° to $u_{{N1}}$", fontsize=9)
+            ax.set_xlabel(f"δ{arm.axes[view[0]]} [mm]", fontsize=8)
+            if i == 0:
+                ax.set_ylabel(f"δ{arm.axes[view[1]]} [mm]", fontsize=8)
+            ax.tick_params(labelsize=7)
+            ax.grid(True, alpha=0.3)
+    fig.suptitle(title + _status(rollouts.nominal), fontsize=10)
+    _legend_below(fig, axes[0][0])
     return fig
 
 
@@ -124,11 +170,15 @@ def _ellipse(centre: np.ndarray, cov: np.ndarray, n_sigma: float, points: int = 
 
 def fig_predicted_ellipses(arm: Arm, rollouts: Rollouts, predictions: Mapping[str, Any],
                            times: Sequence[float] | np.ndarray, title: str, n_sigma: float = 2.0,
-                           half_width: float = 0.08) -> Figure:
-    """Predicted 2-sigma ellipses (one per prediction method) over the sampled error clouds."""
+                           half_width: float | None = None) -> Figure:
+    """Predicted 2-sigma ellipses (one per prediction method) over the sampled error clouds (the
+    first projection of a 3-D arm); ``half_width`` [m], default: every sample fits.
+    """
     idx = rollouts.nominal.index_at(np.asarray(times))
+    if half_width is None:
+        half_width = 1e-3 * _half_width(1e3 * (rollouts.p[:, idx] - rollouts.nominal.p[idx]))
     fig, axes = plt.subplots(1, len(idx), figsize=(2.6 * len(idx), 3.3), squeeze=False)
-    styles = {"linear": ("#2ca02c", "--"), "unscented": ("#9467bd", "-")}
+    styles = {"linear": ("#9467bd", "--"), "unscented": (COLORS["prediction"], "-")}
     for i, (ax, k) in enumerate(zip(axes[0], idx)):
         err = _plane(arm, rollouts.p[:, k] - rollouts.nominal.p[k]) * 1e3
         ax.plot(err[:, 0], err[:, 1], ".", color=COLORS["loci"], ms=1.5, alpha=0.4)
@@ -148,28 +198,33 @@ def fig_predicted_ellipses(arm: Arm, rollouts: Rollouts, predictions: Mapping[st
         ax.grid(True, alpha=0.3)
         if i == 0:
             ax.set_ylabel("δy [mm]", fontsize=8)
-            ax.legend(fontsize=6, loc="lower left")
     fig.suptitle(f"{title} ({n_sigma:g}-sigma ellipses)", fontsize=10)
-    fig.tight_layout()
+    _legend_below(fig, axes[0][0])
     return fig
 
 
 def fig_loci_and_torque(arm: Arm, rollouts: Rollouts, target: np.ndarray, radius: float, title: str,
                         max_loci: int = 50, ball_radius: float | None = 0.005) -> Figure:
-    """Figs. 7 and 8: (a) noisy end-point loci around the nominal path, (b) nominal torques."""
-    fig, (ax, ax_tau) = plt.subplots(1, 2, figsize=(10, 4.4))
+    """Figs. 7 and 8: (a) noisy end-point loci around the nominal path (a 3-D arm in three
+    projections), (b) nominal torques.
+    """
+    planes = views(arm)
+    rows, cols = (1, 2) if len(planes) == 1 else (2, 2)  # a 3-D arm: three projections and the torques
+    fig, grid = plt.subplots(rows, cols, figsize=(10, 4.8 * rows), squeeze=False)
+    axes = [list(grid.ravel())]
     nominal = rollouts.nominal
-    for trial in range(min(max_loci, rollouts.trials)):
-        locus = _plane(arm, rollouts.p[trial])
-        ax.plot(locus[:, 0], locus[:, 1], color=COLORS["loci"], lw=0.6, alpha=0.35,
-                label="noisy loci" if trial == 0 else None)
-    path = _plane(arm, nominal.p)
-    ax.plot(path[:, 0], path[:, 1], color=COLORS["path"], lw=2, label="nominal")
-    draw_ball(ax, np.asarray(target), radius, ball_radius)
     rate = rollouts.hit_rate(target, radius)
-    ax.set_title(f"(a) end-point loci: hit {100 * rate.rate:.0f} % of {rate.trials}", fontsize=10)
-    _axes_labels(ax, arm)
-    ax.legend(loc="lower right", fontsize=8)
+    for ax, view in zip(axes[0], planes):
+        for trial in range(min(max_loci, rollouts.trials)):
+            locus = _plane(arm, rollouts.p[trial], view)
+            ax.plot(locus[:, 0], locus[:, 1], color=COLORS["loci"], lw=0.6, alpha=0.35,
+                    label="noisy loci" if trial == 0 else None)
+        path = _plane(arm, nominal.p, view)
+        ax.plot(path[:, 0], path[:, 1], color=COLORS["path"], lw=2, label="nominal")
+        draw_ball(ax, np.asarray(target), radius, ball_radius, view)
+        _axes_labels(ax, arm, view)
+    axes[0][0].set_title(f"(a) end-point loci: hit {100 * rate.rate:.0f} % of {rate.trials}", fontsize=10)
+    ax_tau = axes[0][-1]
     for j in range(arm.n):
         ax_tau.plot(nominal.t, nominal.tau[:, j], lw=1.5, label=f"τ{j + 1}")
     if nominal.hit_time is not None:
@@ -178,9 +233,9 @@ def fig_loci_and_torque(arm: Arm, rollouts: Rollouts, target: np.ndarray, radius
     ax_tau.set_ylabel("nominal torque [N m]")
     ax_tau.set_title("(b) input torque", fontsize=10)
     ax_tau.grid(True, alpha=0.3)
-    ax_tau.legend(fontsize=8)
-    fig.suptitle(title, fontsize=11)
-    fig.tight_layout()
+    ax_tau.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    fig.suptitle(title + _status(nominal), fontsize=11)
+    _legend_below(fig, axes[0][0])
     return fig
 
 

@@ -62,6 +62,7 @@ class ArmScene:
         self.vis["/Grid"].set_property("visible", False)  # the arm's own scale is ~0.1-1 m
         self.vis["/Axes"].set_property("visible", False)  # world axes would cross the task
         self.legend_entries: list[tuple[str, str]] = []
+        self._legend_place: tuple[Sequence[float], float] = ((0.0, -0.15, 0.0), 0.2)
         full_visual = _visual_model(arm)
         if arm.locked_joints:
             _, (self.visual_model,) = pin.buildReducedModel(arm.full_model, [full_visual], arm.locked_joints,
@@ -90,11 +91,12 @@ class ArmScene:
         return out
 
     def add_path(self, trajectory: Trajectory, name: str = "path", color: str = COLORS["path"]) -> None:
-        """The nominal end-point path as a line."""
+        """The nominal end-point path as a line, drawn above the glyphs and the loci (three.js
+        draws transparent objects after opaque ones; without the depth test nothing hides it).
+        """
         points = self.arm.world_position_batch(trajectory.q)
-        self.vis[f"{ROOT}/{name}"].set_object(
-            g.Line(g.PointsGeometry(points.T.astype(np.float32)), g.LineBasicMaterial(color=_hex(color), linewidth=3))
-        )
+        material = g.LineBasicMaterial(color=_hex(color), linewidth=3, transparent=True, opacity=1.0, depthTest=False)
+        self.vis[f"{ROOT}/{name}"].set_object(g.Line(g.PointsGeometry(points.T.astype(np.float32)), material))
 
     def add_singular_glyphs(self, trajectory: Trajectory, count: int = 16, length: float | None = None,
                             ellipses: bool = True, until: float | None = None) -> None:
@@ -138,8 +140,9 @@ class ArmScene:
             self.vis[node].set_transform(transform)
 
     def add_error_ellipses(self, trajectory: Trajectory, covariance: np.ndarray, times: Sequence[float] | np.ndarray,
-                           n_sigma: float = 2.0, color: str = "#9467bd") -> None:
-        """Predicted error ellipses (planar arms) or ellipsoids (3-D) at the given times.
+                           n_sigma: float = 2.0, color: str = COLORS["prediction"]) -> None:
+        """Predicted error ellipses (planar arms) or ellipsoids (3-D) at the given times; they join
+        the legend.
 
         Args:
             trajectory: The nominal motion.
@@ -153,6 +156,9 @@ class ArmScene:
             axes = self.arm.embed(eigvec.T).T * (n_sigma * np.sqrt(np.maximum(eigval, 0.0)))
             centre = self.arm.world_position_batch(trajectory.q[k:k + 1])[0]
             self._ellipse(f"{ROOT}/prediction/{k:05d}", centre, axes, color)
+        entry = (f"predicted error, {n_sigma:g} σ", color)
+        if entry not in self.legend_entries:
+            self.add_legend([*self.legend_entries, entry], *self._legend_place)
 
     def add_ball(self, target: np.ndarray, radius: float, ball_radius: float | None = None) -> None:
         """The ball at ``target`` (output coordinates [m]) and the sphere of the hit radius."""
@@ -180,6 +186,7 @@ class ArmScene:
         whatever the camera.
         """
         self.legend_entries = list(entries)
+        self._legend_place = (tuple(position), width)
         import matplotlib.pyplot as plt
         from matplotlib.lines import Line2D
 
