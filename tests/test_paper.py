@@ -1,12 +1,18 @@
 """The paper's analyses (sfcore.runs.paper): predicted against sampled error, the singular-direction table."""
 
+from pathlib import Path
+
 from sfcore.runs.paper import batting_prediction_cases, prediction_validation
 
 
 def test_validation_against_2000_trials():
     """Issue 7: principal axes within 3 deg, major variance within 15 % after 0.05 s; the
     unscented option brings the minor variance within 30 %."""
-    rows = prediction_validation(trials=2000, seed=0).rows
+    validation = prediction_validation(trials=2000, seed=0)
+    rows = validation.rows
+    readme = (Path(__file__).parent.parent / "README.md").read_text()
+    printed = [line for line in validation.format().splitlines() if line.startswith(("line,", "planned,"))]
+    assert printed and all(line in readme for line in printed), "the README's prediction table is stale"
     assert len(rows) >= 14
     for r in rows:
         if r.time < 0.05:
@@ -20,7 +26,11 @@ def test_validation_against_2000_trials():
 
 
 def test_predicted_batting_averages_within_5_points():
-    cases = batting_prediction_cases(trials=1000, seed=0).cases
+    predictions = batting_prediction_cases(trials=1000, seed=0)
+    cases = predictions.cases
+    readme = (Path(__file__).parent.parent / "README.md").read_text()
+    quoted = [line for line in predictions.format().splitlines()[2:] if line.split("  ")[0] in readme]
+    assert all(line in readme for line in quoted) and len(quoted) >= 4, "the README's batting table is stale"
     by_name = {c.case: c for c in cases}
     for name in ("section V planned (Table I)", "section V straight line"):
         assert abs(by_name[name].predicted_unscented - by_name[name].monte_carlo.rate) <= 0.05

@@ -23,3 +23,43 @@ def test_readme_python_blocks_run_in_order(monkeypatch, tmp_path):
         exec(compile(code, f"README.md python block {number}", "exec"), namespace)  # noqa: S102
     assert namespace["plan"].status == "ok"
     assert (tmp_path / "scene.html").is_file()
+
+
+README = (ROOT / "README.md").read_text()
+
+
+def _table_rows(text: str) -> list[str]:
+    """The rows of a printed table that carry numbers (not its header or notes)."""
+    return [line.rstrip() for line in text.splitlines() if any(c.isdigit() for c in line) and "%" in line]
+
+
+def test_the_readme_quotes_what_make_run_prints():
+    """`make run`'s table in the README is what `sfcore run paper_hitting` prints today."""
+    from sfcore.runs import load_config, run_experiment
+
+    cfg = load_config("paper_hitting").with_overrides({"outputs.figures": False, "outputs.html": False})
+    rows = _table_rows(run_experiment(cfg, progress=False).format())
+    assert len(rows) >= 12
+    stale = [row for row in rows if row not in README]
+    assert not stale, stale
+
+
+def test_the_readme_quotes_the_section_iii_b_tables(capsys):
+    from sfcore.runs.cli import main
+
+    assert main(["error-direction"]) == 0
+    clouds = [line for line in capsys.readouterr().out.splitlines() if line[:7].strip().startswith("0.")]
+    assert len(clouds) == 5 and all(line in README for line in clouds), clouds
+    assert main(["singular"]) == 0
+    first = next(line for line in capsys.readouterr().out.splitlines() if line.strip().startswith("0.000"))
+    assert first in README
+
+
+def test_the_readme_quotes_the_ur5_batting_averages():
+    from sfcore.runs import load_config, run_experiment
+
+    motions = run_experiment(load_config("ur5_hitting"), progress=False)["motions"]
+    quoted = ", ".join(f"{100 * motions[name]['batting_average']:.1f}"
+                       for name in ("planned", "planned_gramian", "planned_tuned")) + " and " + \
+        f"{100 * motions['straight_line']['batting_average']:.1f} %"
+    assert f"prints {quoted}" in README.replace("\n", " ")
