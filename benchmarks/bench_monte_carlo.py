@@ -3,8 +3,11 @@
 For each arm (SR-402DD, UR5, Panda), a 0.399 s line played back under torque noise at 1 ms, with
 the end point recorded every step, at 100, 1000 and 10000 trials:
 
-- sfcore:   ``sfcore.monte_carlo`` (noise generation, integration, end points, all included);
-- ceiling:  the same number of bare ``pinocchio.abaInParallel`` calls over the batch, nothing else;
+- sfcore:   ``sfcore.monte_carlo`` (noise generation, integration, end points, all included),
+            with its default compiled ABA (``sfcore.aba``);
+- ceiling:  the same number of bare calls of that compiled ABA over the batch, nothing else;
+- Pinocchio ceiling: the same number of bare ``pinocchio.abaInParallel`` calls (the issue's
+            ceiling; sfcore's own loop on Pinocchio's ABA is ``dynamics="pinocchio"``);
 - loop:     what a user would write by hand, ``pin.aba`` + ``pin.forwardKinematics`` per trial
             per step in Python (run on 20 trials and reported as a rate);
 - MuJoCo:   ``mujoco.rollout`` on the same URDF (see ``_mujoco_model.py``: model checked equal to
@@ -100,8 +103,25 @@ def hand_loop(arm: sfcore.Arm, traj: sfcore.Trajectory, trials: int) -> float:
     return (time.perf_counter() - start) / (trials * steps)
 
 
+def compiled_ceiling(arm: sfcore.Arm, traj: sfcore.Trajectory, trials: int, repeats: int) -> float:
+    """Best time of the bare compiled ABA calls [s]."""
+    from sfcore.aba import aba_batch
+
+    rng = np.random.default_rng(0)
+    q = traj.q[0] + 0.01 * rng.standard_normal((trials, arm.n))
+    v, tau = rng.standard_normal((trials, arm.n)), rng.standard_normal((trials, arm.n))
+    out = np.empty((trials, arm.n))
+    threads, steps = arm.num_threads, traj.n_samples - 1
+
+    def run() -> None:
+        for _ in range(steps):
+            aba_batch(arm.dynamics, q, v, tau, out, threads)
+
+    return min(timings(repeats, run))
+
+
 def ceiling(arm: sfcore.Arm, traj: sfcore.Trajectory, trials: int, repeats: int) -> float:
-    """Best time of the bare ABA calls [s]."""
+    """Best time of the bare Pinocchio ABA calls [s]."""
     rng = np.random.default_rng(0)
     q = np.asfortranarray(arm.pin_q(traj.q[0] + 0.01 * rng.standard_normal((trials, arm.n))).T)
     v = np.asfortranarray(rng.standard_normal((arm.n, trials)))
@@ -125,7 +145,8 @@ def throughput(args: argparse.Namespace, threads: int) -> None:
     print(f"Monte Carlo, threads = {threads} (OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY')}), "
           f"best of {args.repeats}, trial-steps/s\n")
     print(f"{'arm':9} {'trials':>6} {'sfcore':>10} {'spread':>6} {'ceiling':>10} {'of ceil.':>8} "
-          f"{'MuJoCo':>10} {'x MuJoCo':>8} {'hand loop':>10} {'x loop':>7} {'peak MB':>8}")
+          f"{'pin ceil.':>10} {'x pin':>6} {'MuJoCo':>10} {'x MuJoCo':>8} {'hand loop':>10} {'x loop':>7} "
+          f"{'peak MB':>8}")
     arms = [sfcore.Arm.sr402dd(), sfcore.Arm.from_example("ur5"), sfcore.Arm.from_example("panda")]
     for arm in arms:
         traj = line(arm)
@@ -140,14 +161,15 @@ def throughput(args: argparse.Namespace, threads: int) -> None:
             work = trials * steps
             ours = timings(args.repeats, lambda: sfcore.monte_carlo(arm, traj, variance, trials,
                                                                     seed=0, progress=False))
-            top = work / ceiling(arm, traj, trials, args.repeats)
+            top = work / compiled_ceiling(arm, traj, trials, args.repeats)
+            pin_top = work / ceiling(arm, traj, trials, args.repeats)
             rate = work / min(ours)
             tracemalloc.start()
             sfcore.monte_carlo(arm, traj, variance, trials, seed=0, progress=False)
             peak = tracemalloc.get_traced_memory()[1] / 2**20
             tracemalloc.stop()
             row = (f"{arm.name:9} {trials:6d} {rate:10.3e} {max(ours) / min(ours):6.2f} {top:10.3e} "
-                   f"{rate / top:8.0%} ")
+                   f"{rate / top:8.0%} {pin_top:10.3e} {rate / pin_top:6.2f} ")
             if mj is not None:
                 theirs = work / min(timings(args.repeats, lambda: mj(trials, variance)))
                 row += f"{theirs:10.3e} {rate / theirs:8.2f} "

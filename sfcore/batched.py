@@ -114,3 +114,42 @@ class BatchedMethods:
             raise InvalidInputError(f"q, v and a should have the same number of rows, got "
                                     f"{q.shape[0]}, {v.shape[0]} and {a.shape[0]}")
         return np.stack([self.inverse_dynamics(*row) for row in zip(q, v, a)])
+
+
+class ThreadChoice:
+    """Choose, as the run goes, between all of the arm's threads and one for the batched ABA.
+
+    On a quiet machine the threads win; on a shared one, where another process holds a core,
+    the thread that shares it holds up every step's barrier and one thread can be as fast. So
+    every `PERIOD` steps each option runs `PROBE` steps, and the faster (by its
+    quickest step) is used until the next probe. The numbers do not depend on the choice: each
+    trial is integrated alone whatever the thread that does it.
+    """
+
+    PERIOD = 256
+    PROBE = 2
+
+    def __init__(self, threads: int):
+        self.options = [threads, 1] if threads > 1 else [1]
+        self.best = self.options[0]
+        self.step = 0
+        self.fastest: dict[int, float] = {}
+
+    def next(self) -> int:
+        """Threads for the next ABA call."""
+        phase = self.step % self.PERIOD
+        self.step += 1
+        if phase < self.PROBE * len(self.options):
+            return self.options[phase // self.PROBE]
+        return self.best
+
+    def record(self, threads: int, seconds: float) -> None:
+        """Note how long a call with ``threads`` took; settle the choice after each probe."""
+        phase = (self.step - 1) % self.PERIOD
+        if phase < self.PROBE * len(self.options):
+            if phase % self.PROBE == 0:
+                self.fastest[threads] = seconds
+            else:
+                self.fastest[threads] = min(seconds, self.fastest[threads])
+            if phase == self.PROBE * len(self.options) - 1:
+                self.best = min(self.options, key=lambda option: self.fastest[option])

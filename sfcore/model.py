@@ -1,12 +1,10 @@
 """The arm: a fixed-base serial chain in Pinocchio, its coordinates, limits and dynamics.
 
-Coordinates. A posture ``q`` is the vector of the ``n`` joint angles [rad] or positions [m] of
-the chain, so ``q``, ``v``, ``a`` and ``tau`` all have shape ``(n,)``. Pinocchio represents a
-continuous joint by ``(cos q, sin q)`` (``model.nq > n``); `Arm.pin_q` maps, and every
-method takes the plain angles. Outputs: the end point ``p`` is the world position of the tip
-frame on the output axes (``"xyz"``, or ``"xy"`` for a planar arm), shape ``(m,)`` [m].
-Loading and checking the URDF is `sfcore.urdf`; the batched methods are
-`sfcore.batched`; the compiled chain kinematics `sfcore.kinematics`.
+A posture ``q`` holds the chain's ``n`` joint angles [rad] or positions [m] (``q``, ``v``, ``a``,
+``tau``: shape ``(n,)``); `Arm.pin_q` maps continuous joints to Pinocchio's ``(cos, sin)``. The end
+point ``p`` is the tip frame's world position on the output axes, shape ``(m,)`` [m]. URDF checks
+are in `sfcore.urdf`, the batched methods in `sfcore.batched`, the compiled chain in
+`sfcore.kinematics` and `sfcore.aba`.
 """
 
 from __future__ import annotations
@@ -18,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from .aba import ChainDynamics
 from .batched import BatchedMethods
 from .exceptions import (
     InvalidInertiaError,
@@ -51,6 +50,8 @@ class Arm(BatchedMethods):
         locked_joints: Ids, in ``full_model``, of the locked joints.
         reference_q: The full model's configuration at which joints were locked.
         q_home: A default posture, shape ``(n,)`` [rad or m].
+        chain: The compiled forward kinematics (`sfcore.kinematics.ChainKinematics`).
+        dynamics: The compiled ABA's constants (`sfcore.aba.ChainDynamics`).
     """
 
     def __init__(
@@ -96,6 +97,7 @@ class Arm(BatchedMethods):
         self.joint_names = list(self.model.names)[1:]
 
         self.chain = ChainKinematics.from_model(self.model, self.tip_id)
+        self.dynamics = ChainDynamics.from_model(self.model)
         self._set_q_maps()
         self._pool: pin.ModelPool | None = None
         self.q_home = np.zeros(self.n) if q_home is None else as_vector(q_home, "q_home", self.n)
@@ -191,19 +193,12 @@ class Arm(BatchedMethods):
 
     # ----------------------------------------------------------------------------- setup
     def _set_q_maps(self) -> None:
-        simple_q, simple_v, cont_q, cont_v = [], [], [], []
-        for j in range(1, self.model.njoints):
-            joint = self.model.joints[j]
-            if joint.nq == 1:
-                simple_q.append(joint.idx_q)
-                simple_v.append(joint.idx_v)
-            else:
-                cont_q.append(joint.idx_q)
-                cont_v.append(joint.idx_v)
-        self._simple_q = np.array(simple_q, dtype=int)
-        self._simple_v = np.array(simple_v, dtype=int)
-        self._cont_q = np.array(cont_q, dtype=int)
-        self._cont_v = np.array(cont_v, dtype=int)
+        joints = [self.model.joints[j] for j in range(1, self.model.njoints)]
+        simple, continuous = [jt for jt in joints if jt.nq == 1], [jt for jt in joints if jt.nq != 1]
+        self._simple_q = np.array([jt.idx_q for jt in simple], dtype=int)
+        self._simple_v = np.array([jt.idx_v for jt in simple], dtype=int)
+        self._cont_q = np.array([jt.idx_q for jt in continuous], dtype=int)  # (cos, sin) start here
+        self._cont_v = np.array([jt.idx_v for jt in continuous], dtype=int)
 
     def _check_mass_matrix(self) -> None:
         try:

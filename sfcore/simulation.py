@@ -17,6 +17,8 @@ import numpy as np
 import pinocchio as pin
 from tqdm import tqdm
 
+from .aba import aba_batch
+from .batched import ThreadChoice
 from .batting import HitRate
 from .display import Summary, shape, summary, vector
 from .exceptions import DivergenceWarning, InvalidInputError
@@ -29,6 +31,8 @@ from .trajectory import Trajectory
 
 #: Largest noise array of one chunk of trials [bytes] when ``chunk_size`` is not given.
 NOISE_CHUNK_BYTES = 64 * 2**20
+#: The forward-dynamics engines of the Monte Carlo loop.
+DYNAMICS = ("compiled", "pinocchio")
 
 
 @dataclass(frozen=True, eq=False)
@@ -157,6 +161,7 @@ def monte_carlo(
     progress: bool | None = None,
     substeps: int = 1,
     label: str | None = None,
+    dynamics: str = "compiled",
 ) -> Rollouts:
     """Play the trajectory's torque back, feed-forward, under torque noise, many times.
 
@@ -195,6 +200,9 @@ def monte_carlo(
             was made at ``dt``).
 
         label: Names the motion on the progress bar (default: the trajectory's source).
+        dynamics: ``"compiled"`` (default): the compiled batched ABA of `sfcore.aba`, 1.5-2 times
+            faster; ``"pinocchio"``: Pinocchio's ``abaInParallel``. They agree to about 1e-13
+            relative (tested); the numbers of a run do not depend on the threads either way.
 
     Returns:
         The `Rollouts`. Trials that diverge (non-finite state, or ``|v| h > π`` for
@@ -203,6 +211,7 @@ def monte_carlo(
     """
     substeps = positive_int(substeps, "substeps")
     integrator = choice(integrator, "integrator", INTEGRATORS)
+    dynamics = choice(dynamics, "dynamics", DYNAMICS)
     trials = positive_int(trials, "trials")
     first_trial = nonnegative_int(first_trial, "first_trial")
     if not isinstance(trajectory, Trajectory):
@@ -246,7 +255,8 @@ def monte_carlo(
         # (periods, K, n): each period's noise is one contiguous block
         w = noise.sample_by_period(ids, periods, arm.n)
         _integrate(arm, trajectory, w, hold, integrator, substeps, bar, diverged[start:stop], p_all[start:stop],
-                   None if q_all is None else q_all[start:stop], None if v_all is None else v_all[start:stop])
+                   None if q_all is None else q_all[start:stop], None if v_all is None else v_all[start:stop],
+                   dynamics)
     bar.close()
     count = int(np.sum(diverged >= 0))
     if count:
@@ -297,48 +307,9 @@ def _euler_advance(q: np.ndarray, v: np.ndarray, acc: np.ndarray, dt: float, cha
             tau[k, i] = noise_next[k, i] + tau_next[i]
 
 
-class ThreadChoice:
-    """Choose, as the run goes, between all of the arm's threads and one for the batched ABA.
-
-    On a quiet machine the threads win; on a shared one, where another process holds a core,
-    the thread that shares it holds up every step's barrier and one thread can be as fast. So
-    every `PERIOD` steps each option runs `PROBE` steps, and the faster (by its
-    quickest step) is used until the next probe. The numbers do not depend on the choice: each
-    trial is integrated alone whatever the thread that does it.
-    """
-
-    PERIOD = 256
-    PROBE = 2
-
-    def __init__(self, threads: int):
-        self.options = [threads, 1] if threads > 1 else [1]
-        self.best = self.options[0]
-        self.step = 0
-        self.fastest: dict[int, float] = {}
-
-    def next(self) -> int:
-        """Threads for the next ABA call."""
-        phase = self.step % self.PERIOD
-        self.step += 1
-        if phase < self.PROBE * len(self.options):
-            return self.options[phase // self.PROBE]
-        return self.best
-
-    def record(self, threads: int, seconds: float) -> None:
-        """Note how long a call with ``threads`` took; settle the choice after each probe."""
-        phase = (self.step - 1) % self.PERIOD
-        if phase < self.PROBE * len(self.options):
-            if phase % self.PROBE == 0:
-                self.fastest[threads] = seconds
-            else:
-                self.fastest[threads] = min(seconds, self.fastest[threads])
-            if phase == self.PROBE * len(self.options) - 1:
-                self.best = min(self.options, key=lambda option: self.fastest[option])
-
-
 def _integrate(arm: Arm, trajectory: Trajectory, w: np.ndarray, hold: int, integrator: str, substeps: int,
                bar: tqdm, diverged: np.ndarray, p_out: np.ndarray, q_out: np.ndarray | None,
-               v_out: np.ndarray | None) -> None:
+               v_out: np.ndarray | None, dynamics: str = "compiled") -> None:
     """Integrate one chunk of trials, writing end points ``(K, T, m)`` (and joints) in place.
 
     Per control period this is one ``abaInParallel`` call (four for RK4) and one compiled call
@@ -352,20 +323,29 @@ def _integrate(arm: Arm, trajectory: Trajectory, w: np.ndarray, hold: int, integ
     q = np.repeat(trajectory.q[:1], batch, axis=0)
     v = np.repeat(trajectory.v[:1], batch, axis=0)
     tau = w[0] + trajectory.tau[0]
-    acc = np.empty((arm.n, batch), order="F")  # abaInParallel's layout: one column per trial
-    pool = arm.pool
     choice = ThreadChoice(arm.num_threads)
-    continuous = arm.model.nq != arm.n
     steps = trajectory.n_samples - 1
     tau_nominal = trajectory.tau
+    if dynamics == "compiled":
+        out = np.empty((batch, arm.n))
 
-    def aba(qq: np.ndarray, vv: np.ndarray) -> np.ndarray:
-        # (K, n) C-ordered arrays are (n, K) Fortran-ordered once transposed: no copies
-        threads = choice.next()
-        start = time.perf_counter()
-        pin.abaInParallel(threads, pool, (arm.pin_q(qq) if continuous else qq).T, vv.T, tau.T, acc)
-        choice.record(threads, time.perf_counter() - start)
-        return acc.T
+        def aba(qq: np.ndarray, vv: np.ndarray) -> np.ndarray:
+            threads = choice.next()
+            start = time.perf_counter()
+            aba_batch(arm.dynamics, qq, vv, tau, out, threads)
+            choice.record(threads, time.perf_counter() - start)
+            return out
+    else:
+        acc = np.empty((arm.n, batch), order="F")  # abaInParallel's layout: one column per trial
+        pool, continuous = arm.pool, arm.model.nq != arm.n
+
+        def aba(qq: np.ndarray, vv: np.ndarray) -> np.ndarray:
+            # (K, n) C-ordered arrays are (n, K) Fortran-ordered once transposed: no copies
+            threads = choice.next()
+            start = time.perf_counter()
+            pin.abaInParallel(threads, pool, (arm.pin_q(qq) if continuous else qq).T, vv.T, tau.T, acc)
+            choice.record(threads, time.perf_counter() - start)
+            return acc.T
 
     tip_positions(q, *chain, axes, p_out[:, 0])
     if q_out is not None:

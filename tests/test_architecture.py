@@ -14,7 +14,8 @@ TESTS = Path(__file__).parent
 CORE_LAYERS = [
     {"exceptions", "display"},
     {"inputs"},
-    {"urdf", "kinematics", "robots", "noise", "trajectory", "batting", "batched"},
+    {"urdf", "kinematics", "robots", "noise", "trajectory", "batting"},
+    {"aba", "batched"},
     {"model"},
     {"linearization", "integration", "ik"},
     {"controllability", "simulation", "prediction"},

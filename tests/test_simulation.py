@@ -109,7 +109,7 @@ def test_bad_simulation_inputs(sr402dd, line, ur5):
 
 
 def test_thread_choice_probes_both_options_and_keeps_the_faster():
-    from sfcore.simulation import ThreadChoice
+    from sfcore.batched import ThreadChoice
 
     choice = ThreadChoice(2)
     used = []

@@ -156,6 +156,9 @@ def sweep(
 
     bar = tqdm(total=len(cases), initial=skipped, unit="case", desc="sweep",
                disable=(not progress) if progress is not None else None)
+    if not bar.disable:
+        where = "a Dask cluster" if scheduler is not None else f"{workers} local process{'es' if workers > 1 else ''}"
+        bar.write(f"sweep: {len(pending)} of {len(cases)} cases to run on {where}, {skipped} already done in {out}/")
     try:
         if scheduler is not None:
             _run_dask(pending, out, scheduler, run, finished, bar, scheduler_timeout)
