@@ -187,11 +187,16 @@ def contention(args: argparse.Namespace, threads: int) -> None:
     busy.start()
     try:
         time.sleep(0.5)
-        for label, count in ((f"default ({threads} threads)", threads), ("1 thread", 1)):
-            arm = sfcore.Arm.from_example("ur5", num_threads=count)
-            runs = timings(args.repeats, lambda: sfcore.monte_carlo(arm, traj, 1.0, 1000, seed=0,
-                                                                     progress=False))
-            print(f"  {label:22} {work / min(runs):10.3e} trial-steps/s (spread {max(runs) / min(runs):.2f})")
+        options = {f"default ({threads} threads)": sfcore.Arm.from_example("ur5", num_threads=threads),
+                   "1 thread": sfcore.Arm.from_example("ur5", num_threads=1)}
+        runs: dict[str, list[float]] = {label: [] for label in options}
+        for _ in range(args.repeats):  # interleaved, so that both see the same machine
+            for label, arm in options.items():
+                runs[label] += timings(1, lambda arm=arm: sfcore.monte_carlo(arm, traj, 1.0, 1000, seed=0,
+                                                                            progress=False))
+        for label, times in runs.items():
+            print(f"  {label:22} {work / min(times):10.3e} trial-steps/s best, {work / np.median(times):10.3e} "
+                  f"median (spread {max(times) / min(times):.2f})")
     finally:
         busy.terminate()
         busy.join()

@@ -27,7 +27,7 @@ def main() -> None:
         t_mc = best_of(5, lambda: sfcore.monte_carlo(a, traj, var, 1000, seed=0, progress=False))
         t_lin = best_of(10, lambda: propagate_covariance(a, traj, var, method="linear"))
         t_uns = best_of(5, lambda: propagate_covariance(a, traj, var, method="unscented"))
-        print(f"{name:15} {traj.n_samples - 1:5d} {t_mc:12.3f} {t_lin:11.3f} {t_mc / t_lin:7.1f} {t_uns:14.3f} "
+        print(f"{name:15} {traj.n_samples - 1:5d} {t_mc:12.3f} {t_lin:11.4f} {t_mc / t_lin:7.1f} {t_uns:14.3f} "
               f"{t_mc / t_uns:7.1f}")
 
 

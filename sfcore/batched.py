@@ -121,35 +121,37 @@ class ThreadChoice:
 
     On a quiet machine the threads win; on a shared one, where another process holds a core,
     the thread that shares it holds up every step's barrier and one thread can be as fast. So
-    every `PERIOD` steps each option runs `PROBE` steps, and the faster (by its
-    quickest step) is used until the next probe. The numbers do not depend on the choice: each
-    trial is integrated alone whatever the thread that does it.
+    every `PERIOD` steps each option runs `PROBE` steps, interleaved, and the one with the lower
+    median step time is used until the next probe. The median, not the quickest step: under
+    contention a threaded step is sometimes as quick as a single-threaded one and usually much
+    slower (UR5, 1000 trials, one core busy: quickest 1.14 against 1.13 ms, median 1.84 against
+    1.18 ms). The numbers do not depend on the choice: each trial is integrated alone whatever
+    the thread that does it.
     """
 
     PERIOD = 256
-    PROBE = 2
+    PROBE = 4
 
     def __init__(self, threads: int):
         self.options = [threads, 1] if threads > 1 else [1]
         self.best = self.options[0]
         self.step = 0
-        self.fastest: dict[int, float] = {}
+        self.probes: dict[int, list[float]] = {option: [] for option in self.options}
 
     def next(self) -> int:
         """Threads for the next ABA call."""
         phase = self.step % self.PERIOD
         self.step += 1
         if phase < self.PROBE * len(self.options):
-            return self.options[phase // self.PROBE]
+            return self.options[phase % len(self.options)]  # interleaved: both see the same moment
         return self.best
 
     def record(self, threads: int, seconds: float) -> None:
         """Note how long a call with ``threads`` took; settle the choice after each probe."""
         phase = (self.step - 1) % self.PERIOD
         if phase < self.PROBE * len(self.options):
-            if phase % self.PROBE == 0:
-                self.fastest[threads] = seconds
-            else:
-                self.fastest[threads] = min(seconds, self.fastest[threads])
+            if phase < len(self.options):
+                self.probes[threads] = []
+            self.probes[threads].append(seconds)
             if phase == self.PROBE * len(self.options) - 1:
-                self.best = min(self.options, key=lambda option: self.fastest[option])
+                self.best = min(self.options, key=lambda option: float(np.median(self.probes[option])))

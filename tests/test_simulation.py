@@ -111,14 +111,16 @@ def test_bad_simulation_inputs(sr402dd, line, ur5):
 def test_thread_choice_probes_both_options_and_keeps_the_faster():
     from sfcore.batched import ThreadChoice
 
+    probe = 2 * ThreadChoice.PROBE
     choice = ThreadChoice(2)
     used = []
-    for _ in range(ThreadChoice.PERIOD + 4):
+    for step in range(ThreadChoice.PERIOD + probe):
         threads = choice.next()
         used.append(threads)
-        choice.record(threads, 1.0 if threads == 2 else 0.5)  # one thread is faster here
-    assert used[:4] == [2, 2, 1, 1] and set(used[4:ThreadChoice.PERIOD]) == {1}
-    assert used[ThreadChoice.PERIOD:] == [2, 2, 1, 1]  # and it looks again
+        # two threads are sometimes as quick, usually slower: the median decides, not the quickest
+        choice.record(threads, 0.5 if threads == 1 else (0.5 if step == 0 else 1.0))
+    assert used[:probe] == [2, 1] * ThreadChoice.PROBE and set(used[probe:ThreadChoice.PERIOD]) == {1}
+    assert used[ThreadChoice.PERIOD:] == [2, 1] * ThreadChoice.PROBE  # and it looks again
 
 
 def test_results_do_not_depend_on_threads_or_chunks(sr402dd, line):
