@@ -7,6 +7,7 @@ of examples is bounded so that the suite stays within a minute or two in CI.
 """
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -180,3 +181,55 @@ def test_mutated_configs_fail_with_a_config_error_or_validate(config, pick, valu
         Scenario(from_dict(mutated, config), check=False)
     except sfcore.SfcoreError as exc:
         assert str(exc)
+
+
+SR402DD_CONFIGS = [c for c in CONFIGS if c.stem in ("paper_hitting", "paper_error_direction", "sweep_gains")]
+
+
+@settings(max_examples=30, deadline=None, derandomize=True)
+@given(config=st.sampled_from(SR402DD_CONFIGS), pick=st.integers(0, 10**6),
+       factor=st.sampled_from([0.0, 0.5, 1.5, 3.0, 20.0, -1.0]))
+def test_what_validate_passes_run_does_not_reject(config, pick, factor, tmp_path_factory):
+    """A shipped config with one number scaled (plausible mistakes, not junk): if `sfcore
+    validate`'s checks pass, the run raises no SfcoreError (it may plan a motion that fails;
+    that is a status, not an error)."""
+    import copy
+
+    try:
+        import tomllib
+    except ImportError:  # Python 3.10
+        import tomli as tomllib
+
+    from sfcore.runs import Scenario, run_experiment
+    from sfcore.runs.config import from_dict
+    from sfcore.runs.folders import check_memory
+
+    raw = tomllib.loads(config.read_text())
+    numbers = [path for path in _leaves(raw) if _number_at(raw, path)]
+    path = numbers[pick % len(numbers)]
+    mutated = copy.deepcopy(raw)
+    node = mutated
+    for key in path[:-1]:
+        node = node[key]
+    value = node[path[-1]]
+    node[path[-1]] = [factor * x for x in value] if isinstance(value, list) else type(value)(factor * value)
+    mutated.setdefault("simulation", {})["trials"] = 5
+    mutated.setdefault("outputs", {}).update({"figures": False, "html": False, "arrays": False})
+    try:  # what `sfcore validate` does
+        cfg = from_dict(mutated, config)
+        scenario = Scenario(cfg)
+        check_memory(cfg, scenario.arm.m, scenario.arm.n)
+    except sfcore.SfcoreError:
+        return
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", sfcore.SfcoreWarning)  # diverging trials may warn
+        run_experiment(cfg, tmp_path_factory.mktemp("run") / "out", progress=False)
+
+
+def _number_at(raw, path):
+    node = raw
+    for key in path:
+        node = node[key]
+    numeric = (int, float)
+    return (isinstance(node, numeric) and not isinstance(node, bool)) or (
+        isinstance(node, list) and node and all(isinstance(x, numeric) and not isinstance(x, bool) for x in node))

@@ -53,3 +53,11 @@ def test_a_scenario_pickles_by_its_config(section_iii_b):
     again = pickle.loads(pickle.dumps(section_iii_b))
     np.testing.assert_array_equal(again.q0, section_iii_b.q0)
     np.testing.assert_array_equal(again.plan("straight_line").q, section_iii_b.plan("straight_line").q)
+
+
+def test_a_start_beyond_the_joint_limits_is_refused_before_any_work():
+    """The SR-402DD reaches its base only folded, theta2 = -pi, just past its limit: the plan
+    would stop at its first sample, so validate refuses it and names the key."""
+    cfg = load_config("paper_error_direction").with_overrides({"task.start": [0.0, 0.0]})
+    with pytest.raises(sfcore.ConfigError, match="task.start.*outside their limits"):
+        Scenario(cfg)

@@ -139,9 +139,10 @@ class Scenario:
         return self.target
 
     def check(self) -> None:
-        """Everything about the task that can fail, checked before any work: the target and every
-        line's end within reach, vector lengths against ``n`` and ``m``, the noise period and line
-        durations against ``dt``.
+        """Everything about the task that can fail, checked before any work: the start posture
+        within the joint limits, the target and every line's end within reach, every straight line
+        planned (it takes milliseconds; a singular one fails here), vector lengths against ``n``
+        and ``m``, the noise period and line durations against ``dt``.
 
         Raises:
             SfcoreError: ``ConfigError``, ``UnreachableError``, ... naming the file and the key.
@@ -154,6 +155,12 @@ class Scenario:
             hold_factor(cfg.simulation.dt, cfg.noise.period)
         except SfcoreError as exc:
             raise in_context(exc, f"{cfg.where}: noise.period") from None
+        lower, upper = arm.lower_limits, arm.upper_limits
+        outside = [arm.joint_names[i] for i in range(arm.n) if not lower[i] <= self.q0[i] <= upper[i]]
+        if outside:
+            raise ConfigError(f"{cfg.where}: task.start / task.start_offset: the arm reaches the start "
+                              f"{np.round(self.start, 4).tolist()} only with joint(s) {outside} outside their "
+                              f"limits (q0 = {np.round(self.q0, 4).tolist()}); choose another start or robot.q_init")
         self._check_reach(self.target, "the target", "task.target / task.target_offset")
         for motion in cfg.motions:
             if motion.kind != "straight_line":
@@ -167,6 +174,10 @@ class Scenario:
                 raise ConfigError(f"{cfg.where}: motions.{motion.name}.end has {end.size} entries; "
                                   f"the arm has m = {arm.m} outputs")
             self._check_reach(end, f"the end of motions.{motion.name}", f"motions.{motion.name}.end / end_offset")
+            try:  # a line is planned in milliseconds: plan it now (kept), so that a singular one fails here
+                self.plan(motion.name)
+            except SfcoreError as exc:
+                raise in_context(exc, f"{cfg.where}: motions.{motion.name}") from None
 
     def _check_reach(self, point: np.ndarray, label: str, keys: str) -> None:
         try:
