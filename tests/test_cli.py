@@ -154,3 +154,17 @@ def test_cli_run_validate_show_sweep(tmp_path, capsys):
     assert main(["sweep", str(ROOT / "configs" / "sweep_gains.toml"), "--set", "k_s"]) == 1
     assert "KEY=V1,V2" in capsys.readouterr().err
     assert main(["show", str(tmp_path)]) == 1
+
+
+def test_every_subcommand_has_a_description_and_an_example_that_parses():
+    import shlex
+
+    from sfcore.runs.cli import EXAMPLES, build_parser
+
+    parser = build_parser()
+    subcommands = next(a for a in parser._actions if a.dest == "command").choices
+    assert set(subcommands) == set(EXAMPLES)
+    for name, sub in subcommands.items():
+        text = sub.format_help()
+        assert sub.description and "example: sfcore " in text, name
+        parser.parse_args(shlex.split(EXAMPLES[name])[1:])  # the example is a valid command line

@@ -210,6 +210,25 @@ def _cmd_configs(args: argparse.Namespace) -> None:
     print(f"\n(in {CONFIG_DIR}; `sfcore run NAME` runs one, `sfcore run PATH` a file of your own)")
 
 
+#: One example per subcommand, shown by its ``--help``.
+EXAMPLES = {
+    "paper": "sfcore paper --trials 200 --out results",
+    "error-direction": "sfcore error-direction --trials 500",
+    "singular": "sfcore singular paper_hitting --motion planned",
+    "hit": "sfcore hit ur5 --direction gramian --set k_s=10",
+    "figures": "sfcore figures --out results/figures --trials 200",
+    "run": "sfcore run paper_hitting --trials 200 --set motions.planned.k_s=20",
+    "sweep": "sfcore sweep sweep_gains --set motions.planned.k_s=0,35 --set motions.planned.k_h=40,75 --workers 2",
+    "validate": "sfcore validate configs/ur5_hitting.toml --trials 100000",
+    "show": "sfcore show results/paper_hitting",
+    "predict": "sfcore predict --trials 500 --no-figures",
+    "tune": "sfcore tune paper_hitting --set 'noise.variance=[100.0, 100.0]'",
+    "robots": "sfcore robots --all",
+    "suite": "sfcore suite --trials 300 --arms ur5 panda",
+    "configs": "sfcore configs",
+}
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``sfcore`` command."""
     parser = argparse.ArgumentParser(
@@ -221,6 +240,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"sfcore {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
+    def command(name: str, help: str, **kwargs: object) -> argparse.ArgumentParser:  # noqa: A002
+        """A subcommand whose ``--help`` has a description (default: its help line) and an example."""
+        kwargs.setdefault("description", help[0].upper() + help[1:] + ".")
+        kwargs.setdefault("epilog", f"example: {EXAMPLES[name]}")
+        return sub.add_parser(name, help=help, **kwargs)  # type: ignore[arg-type]
+
     def paper_options(p: argparse.ArgumentParser, what: str) -> None:
         p.add_argument("--trials", type=int, help=f"Monte Carlo trials (default: the config's, {what})")
         p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
@@ -228,25 +253,25 @@ def build_parser() -> argparse.ArgumentParser:
                        help="semi-implicit Euler (default) or RK4 at the 1 ms control period")
         p.add_argument("--json", action="store_true", help="print JSON instead of a table")
 
-    p = sub.add_parser("paper", help="the paper's two experiments (sections III-B and V) from their shipped configs",
+    p = command("paper", help="the paper's two experiments (sections III-B and V) from their shipped configs",
                        description="Run the shipped configs paper_error_direction (section III-B) and paper_hitting "
                                    "(section V) and print their tables; `sfcore configs` shows where they are.")
     paper_options(p, "500 and 1000")
     p.add_argument("--out", default="results", help="parent of the two result folders (default results)")
     p.set_defaults(func=_cmd_paper)
-    p = sub.add_parser("error-direction", help="section III-B: error clouds vs the singular vector")
+    p = command("error-direction", help="section III-B: error clouds vs the singular vector")
     paper_options(p, "500")
     p.set_defaults(func=_cmd_error_direction)
-    p = sub.add_parser("singular", help="singular vectors and values along a config's motion (default: section III-B)")
+    p = command("singular", help="singular vectors and values along a config's motion (default: section III-B)")
     p.add_argument("config", nargs="?", help="a config (default: the shipped paper_error_direction)")
     p.add_argument("--motion", help="which motion (default: the config's first)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=_cmd_singular)
-    p = sub.add_parser("hit", help="plan a hitting motion for an example arm and report it",
+    p = command("hit", help="plan a hitting motion for an example arm and report it",
                        description="Plan a potential-field hit (Table I gains) from the arm's home posture to a "
                                    "ball near its end point and report it; exits 1 unless the status is 'ok' "
                                    "(statuses: ok, not_reached, not_stopped, joint_limit).",
-                       epilog="example: sfcore hit ur5 --direction gramian")
+                       )
     p.add_argument("robot", help="an arm name from `sfcore robots`, e.g. ur5")
     p.add_argument("--offset", type=float, nargs="+", metavar="D",
                    help="target minus the home end point [m], one number per output axis (default: "
@@ -262,13 +287,13 @@ def build_parser() -> argparse.ArgumentParser:
                         "null_damping)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a report")
     p.set_defaults(func=_cmd_hit)
-    p = sub.add_parser("figures", help="write the paper's figures (PNG, SVG) and the meshcat scene (HTML)")
+    p = command("figures", help="write the paper's figures (PNG, SVG) and the meshcat scene (HTML)")
     p.add_argument("--out", default="results/figures", help="output folder (default results/figures)")
     p.add_argument("--trials", type=int, default=500, help="Monte Carlo trials (default 500)")
     p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
     p.add_argument("--no-html", action="store_true", help="skip the meshcat scene")
     p.set_defaults(func=_cmd_figures)
-    p = sub.add_parser("run", help="run an experiment config (plan, Monte Carlo, results folder)")
+    p = command("run", help="run an experiment config (plan, Monte Carlo, results folder)")
     p.add_argument("config", help="a TOML experiment config, or a shipped one by name (`sfcore configs`), "
                                    "e.g. paper_hitting")
     p.add_argument("--out", help="result folder (default results/<name>)")
@@ -278,7 +303,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", dest="set_values", metavar="KEY=VALUE",
                    help="override a config key, e.g. --set motions.planned.k_s=20 (repeatable)")
     p.set_defaults(func=_cmd_run)
-    p = sub.add_parser("sweep", help="run a config over a grid of keys, resumably, in parallel")
+    p = command("sweep", help="run a config over a grid of keys, resumably, in parallel")
     p.add_argument("config", help="the base TOML config")
     p.add_argument("--set", action="append", required=True, metavar="KEY=V1,V2,...",
                    help="a dotted key and the values to sweep; repeat for a grid")
@@ -291,16 +316,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, help="override noise.seed")
     p.add_argument("--json", action="store_true", help="print the rows as JSON")
     p.set_defaults(func=_cmd_sweep)
-    p = sub.add_parser("validate", help="check a config and the task it describes")
+    p = command("validate", help="check a config and the task it describes")
     p.add_argument("config")
     p.add_argument("--out", help="the result folder `run` would write (default results/NAME)")
     p.add_argument("--trials", type=int, help="check with this many trials")
     p.set_defaults(func=_cmd_validate)
-    p = sub.add_parser("show", help="print the results of a finished run")
+    p = command("show", help="print the results of a finished run")
     p.add_argument("result_dir")
     p.add_argument("--json", action="store_true", help="print results.json")
     p.set_defaults(func=_cmd_show)
-    p = sub.add_parser("predict", help="predicted error covariance and batting averages against Monte Carlo")
+    p = command("predict", help="predicted error covariance and batting averages against Monte Carlo")
     p.add_argument("--trials", type=int, default=2000,
                    help="Monte Carlo trials of the covariance check (default 2000)")
     p.add_argument("--batting-trials", type=int, default=1000,
@@ -310,7 +335,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="folder of the figure and scene (default results/prediction)")
     p.add_argument("--no-figures", action="store_true", help="print the tables only")
     p.set_defaults(func=_cmd_predict)
-    p = sub.add_parser("tune", help="search the planner's gains for the highest predicted batting average")
+    p = command("tune", help="search the planner's gains for the highest predicted batting average")
     p.add_argument("config", help="a config with a potential_field motion")
     p.add_argument("--motion", help="the motion to tune (default: the first potential_field one)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE",
@@ -323,10 +348,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--trials", type=int, help="Monte Carlo trials of the confirmation")
     p.add_argument("--seed", type=int, help="override noise.seed")
     p.set_defaults(func=_cmd_tune)
-    p = sub.add_parser("robots", help="list the arms loadable by name")
+    p = command("robots", help="list the arms loadable by name")
     p.add_argument("--all", action="store_true", help="also try every other URDF file of example-robot-data")
     p.set_defaults(func=_cmd_robots)
-    p = sub.add_parser("suite", help="the arm suite: a hitting task per arm against the time-matched line",
+    p = command("suite", help="the arm suite: a hitting task per arm against the time-matched line",
                        description="Calibrate the noise of each arm's task so that the time-matched straight "
                                    "line is predicted to hit 40 %% of the time, run Table I's plan and the aligned "
                                    "hit beside their fair baselines, print one table. Resumable.",
@@ -335,7 +360,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="results/suite", help="result folder (default results/suite)")
     p.add_argument("--arms", nargs="*", help="only these arms")
     p.set_defaults(func=_cmd_suite)
-    p = sub.add_parser("configs", help="the configs shipped with sfcore (the paper's experiments, UR5, Panda, a sweep)")
+    p = command("configs", help="the configs shipped with sfcore (the paper's experiments, UR5, Panda, a sweep)")
     p.set_defaults(func=_cmd_configs)
     return parser
 

@@ -3,8 +3,8 @@
 Each task starts at the arm's home posture and aims at a ball 0.1-0.2 m from its home end point
 (the first of a few offsets that is in reach), to be passed at ``hit_time``. The noise variance
 is scaled per arm so that the time-matched straight line (`sfcore.planning.retimed_line`)
-is predicted to hit about 40 % of the time (bisection on the linear prediction, confirmed by the
-Monte Carlo of the run), so that every arm is judged where there is room to win and to lose.
+hits about 40 % of the time (bisection on the linear prediction, then on a Monte Carlo of other
+trials than the run's), so that every arm is judged where there is room to win and to lose.
 Each task runs the paper's planner (Table I gains) and the aligned hit, each beside its fair
 baselines, as one ordinary experiment config (`sfcore.runs.run_experiment`); a finished
 task with the same config is not run again, so an interrupted suite resumes.
@@ -25,6 +25,7 @@ from ..ik import solve_ik
 from ..model import Arm
 from ..planning import retimed_line_in_reach
 from ..prediction import predicted_hit_probability, propagate_covariance
+from ..simulation import monte_carlo
 from .arms import reachable_offset
 from .config import ExperimentConfig, from_dict, load_config
 from .paper import SECTION_V
@@ -74,9 +75,17 @@ class SuiteTask:
         })
 
 
-def calibrate(name: str, axes: str, hit_time: float = 0.3, goal: float = 0.4, radius: float = 0.008) -> SuiteTask:
-    """The task of arm ``name``, its noise variance set so that the time-matched line is
-    predicted to hit ``goal`` of the time (linear prediction, bisection over 1e-6..1e6 N^2 m^2).
+#: Trials of each Monte Carlo step of the calibration.
+CALIBRATION_TRIALS = 400
+
+
+def calibrate(name: str, axes: str, hit_time: float = 0.3, goal: float = 0.4, radius: float = 0.008,
+              sampled: bool = True) -> SuiteTask:
+    """The task of arm ``name``, its noise variance set so that the time-matched line hits
+    ``goal`` of the time: first predicted (linear prediction, bisection over 1e-6..1e6 N^2 m^2),
+    then, with ``sampled``, measured (bisection within a factor of 30 of the prediction on
+    `CALIBRATION_TRIALS` Monte Carlo trials of seed 1, common random numbers throughout: the
+    linear prediction misjudges some arms' lines by 25 points).
     """
     arm = Arm.from_example(name, axes=axes)
     if name == "sr402dd":
@@ -95,6 +104,13 @@ def calibrate(name: str, axes: str, hit_time: float = 0.3, goal: float = 0.4, ra
         middle = 0.5 * (low + high)
         rate = predicted_hit_probability(line, propagate_covariance(arm, line, 10.0**middle), target, radius)
         low, high = (middle, high) if rate > goal else (low, middle)
+    if sampled:  # the run's seed is 0: the calibration's own trials are others
+        low, high = 0.5 * (low + high) - 1.5, 0.5 * (low + high) + 1.5
+        for _ in range(12):
+            middle = 0.5 * (low + high)
+            rate = monte_carlo(arm, line, 10.0**middle, CALIBRATION_TRIALS, seed=1, progress=False).hit_rate(
+                target, radius).rate
+            low, high = (middle, high) if rate > goal else (low, middle)
     variance = float(f"{10.0 ** (0.5 * (low + high)):.3g}")
     return SuiteTask(name, axes, tuple(float(x) for x in offset), variance, hit_time)
 
