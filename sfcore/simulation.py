@@ -266,7 +266,7 @@ def monte_carlo(
         warnings.warn(
             f"{count} of {trials} trials diverged (the first at t = {first:.3f} s): their state became "
             f"non-finite or a joint turned more than half a revolution per step. Statistics use each "
-            f"trial up to its divergence{advice}", DivergenceWarning, stacklevel=2)
+            f"trial up to its divergence{advice}", DivergenceWarning, stacklevel=3)  # past renamed_keywords
     return Rollouts(p_all, q_all, v_all, trajectory, variance, period, int(getattr(noise, "seed", seed)),
                     integrator, first_trial, diverged, int(substeps))
 

@@ -155,3 +155,9 @@ def test_quiet_runs_report_no_divergence_and_substeps_refine(sr402dd, line):
     assert np.abs(fine.p - rollouts.p).max() < 1e-3
     with pytest.raises(sfcore.InvalidInputError, match="substeps"):
         monte_carlo(sr402dd, line, 9.0, 4, substeps=0)
+
+
+def test_the_divergence_warning_points_at_the_caller(sr402dd, line):
+    with pytest.warns(sfcore.DivergenceWarning) as record:
+        monte_carlo(sr402dd, line, 1e9, 5, seed=0)
+    assert record[0].filename == __file__  # not a line of sfcore's own
