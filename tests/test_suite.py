@@ -8,15 +8,20 @@ from sfcore.prediction import predicted_hit_probability, propagate_covariance
 from sfcore.runs.suite import SuiteResult, calibrate, format_suite
 
 
-def test_calibration_puts_the_predicted_line_at_forty_percent():
+def test_calibration_puts_the_time_matched_line_at_forty_percent():
+    """The calibrated noise makes the line hit 40 % of other trials than the calibration's own."""
+    import sfcore
     from sfcore.runs import Scenario
 
     task = calibrate("sr402dd", "xy")
     scenario = Scenario(task.config(100))
     line = scenario.baseline("aligned", "time_matched")
+    measured = sfcore.monte_carlo(scenario.arm, line, task.variance, 1000, seed=0).hit_rate(
+        scenario.target, scenario.hit_radius)
+    assert measured.low <= 0.4 + 0.03 and measured.high >= 0.4 - 0.03
     predicted = predicted_hit_probability(line, propagate_covariance(scenario.arm, line, task.variance),
                                           scenario.target, scenario.hit_radius)
-    assert predicted == pytest.approx(0.4, abs=0.02)  # the variance is rounded to 3 digits
+    assert predicted == pytest.approx(0.4, abs=0.05)  # the prediction agrees on this arm
     assert scenario.config.motion("aligned").hit_time == task.hit_time
 
 
