@@ -161,3 +161,28 @@ def test_the_divergence_warning_points_at_the_caller(sr402dd, line):
     with pytest.warns(sfcore.DivergenceWarning) as record:
         monte_carlo(sr402dd, line, 1e9, 5, seed=0)
     assert record[0].filename == __file__  # not a line of sfcore's own
+
+
+def test_talos_left_arm_trials_that_hit_then_diverge_count_as_hits():
+    """Issue 12's arm: the TALOS left arm's light wrist spins up under heavy noise (300 N^2 m^2,
+    a line passing the ball at 0.15 s). A trial that passes the ball and later diverges is
+    flagged, warned about, and counts as the hit it was; its miss distance is finite."""
+    from sfcore.planning import retimed_line_in_reach
+    from sfcore.runs.arms import reachable_offset
+
+    arm = sfcore.Arm.from_example("talos_left_arm")
+    start = arm.position(arm.q_home)
+    target = start + reachable_offset(arm)
+    line = retimed_line_in_reach(arm, start, target, 0.15, stretch=2.0, q_init=arm.q_home)
+    with pytest.warns(sfcore.DivergenceWarning, match="trials diverged"):
+        rollouts = monte_carlo(arm, line, 300.0, 200, seed=0)
+    diverged = rollouts.diverged >= 0
+    miss = rollouts.miss_distance(target)
+    assert rollouts.diverged_count == int(diverged.sum()) >= 1
+    assert np.all(np.isfinite(miss))
+    hit_then_diverged = diverged & (miss < 0.008)
+    assert hit_then_diverged.any()
+    assert rollouts.hit_rate(target, 0.008).hits == int(np.sum(miss < 0.008))
+    first = int(rollouts.diverged[hit_then_diverged][0])
+    k = int(np.nanargmin(np.linalg.norm(rollouts.p[hit_then_diverged][0] - target, axis=1)))
+    assert k < first  # the hit came before the divergence
