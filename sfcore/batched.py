@@ -121,37 +121,54 @@ class ThreadChoice:
 
     On a quiet machine the threads win; on a shared one, where another process holds a core,
     the thread that shares it holds up every step's barrier and one thread can be as fast. So
-    every `PERIOD` steps each option runs `PROBE` steps, interleaved, and the one with the lower
-    median step time is used until the next probe. The median, not the quickest step: under
-    contention a threaded step is sometimes as quick as a single-threaded one and usually much
-    slower (UR5, 1000 trials, one core busy: quickest 1.14 against 1.13 ms, median 1.84 against
-    1.18 ms). The numbers do not depend on the choice: each trial is integrated alone whatever
-    the thread that does it.
+    from time to time each option runs `PROBE` steps, interleaved, and the threads are used until
+    the next probe if their median step time is below `MARGIN` times one thread's, else one
+    thread. The median, not the quickest step: under contention a threaded step is sometimes as
+    quick as a single-threaded one and usually much slower (UR5, 1000 trials, one core busy:
+    quickest 1.14 against 1.13 ms, median 1.84 against 1.18 ms). Probes start every `PERIOD`
+    steps; each time the choice stands, the gap doubles, up to `LONGEST` (a probe of the slower
+    option costs as much as a dozen steps on a contended machine). The numbers do not depend on
+    the choice: each trial is integrated alone whatever the thread that does it.
     """
 
     PERIOD = 256
+    LONGEST = 4096
     PROBE = 4
+    MARGIN = 0.9
 
     def __init__(self, threads: int):
         self.options = [threads, 1] if threads > 1 else [1]
         self.best = self.options[0]
         self.step = 0
+        self.probe_at = 0  # the step at which the next probe starts
+        self.gap = self.PERIOD
         self.probes: dict[int, list[float]] = {option: [] for option in self.options}
+
+    def _phase(self, step: int) -> int:
+        """Position of ``step`` in the current probe (``-1`` outside it)."""
+        phase = step - self.probe_at
+        return phase if 0 <= phase < self.PROBE * len(self.options) else -1
 
     def next(self) -> int:
         """Threads for the next ABA call."""
-        phase = self.step % self.PERIOD
+        phase = self._phase(self.step)
         self.step += 1
-        if phase < self.PROBE * len(self.options):
-            return self.options[phase % len(self.options)]  # interleaved: both see the same moment
-        return self.best
+        return self.options[phase % len(self.options)] if phase >= 0 else self.best  # interleaved
 
     def record(self, threads: int, seconds: float) -> None:
         """Note how long a call with ``threads`` took; settle the choice after each probe."""
-        phase = (self.step - 1) % self.PERIOD
-        if phase < self.PROBE * len(self.options):
-            if phase < len(self.options):
-                self.probes[threads] = []
-            self.probes[threads].append(seconds)
-            if phase == self.PROBE * len(self.options) - 1:
-                self.best = min(self.options, key=lambda option: float(np.median(self.probes[option])))
+        phase = self._phase(self.step - 1)
+        if phase < 0 or len(self.options) == 1:
+            return
+        if phase < len(self.options):
+            self.probes[threads] = []
+        self.probes[threads].append(seconds)
+        if phase == self.PROBE * len(self.options) - 1:
+            medians = {option: float(np.median(self.probes[option])) for option in self.options}
+            threaded = self.options[0]
+            # the threads must win clearly: when they only tie, one thread is the safer bet (it
+            # holds no barrier that a busy core can stall)
+            best = threaded if medians[threaded] < self.MARGIN * medians[1] else 1
+            self.gap = min(2 * self.gap, self.LONGEST) if best == self.best else self.PERIOD
+            self.best = best
+            self.probe_at += self.gap

@@ -114,13 +114,28 @@ def test_thread_choice_probes_both_options_and_keeps_the_faster():
     probe = 2 * ThreadChoice.PROBE
     choice = ThreadChoice(2)
     used = []
-    for step in range(ThreadChoice.PERIOD + probe):
+    for step in range(ThreadChoice.PERIOD + 3 * ThreadChoice.PERIOD + probe):
         threads = choice.next()
         used.append(threads)
         # two threads are sometimes as quick, usually slower: the median decides, not the quickest
         choice.record(threads, 0.5 if threads == 1 else (0.5 if step == 0 else 1.0))
     assert used[:probe] == [2, 1] * ThreadChoice.PROBE and set(used[probe:ThreadChoice.PERIOD]) == {1}
-    assert used[ThreadChoice.PERIOD:] == [2, 1] * ThreadChoice.PROBE  # and it looks again
+    first_gap = ThreadChoice.PERIOD
+    assert used[first_gap:first_gap + probe] == [2, 1] * ThreadChoice.PROBE  # it looks again,
+    second = first_gap + 2 * ThreadChoice.PERIOD  # and, the choice standing, after twice as long
+    assert set(used[first_gap + probe:second]) == {1}
+    assert used[second:second + probe] == [2, 1] * ThreadChoice.PROBE
+
+
+def test_thread_choice_keeps_the_threads_only_when_they_win_clearly():
+    from sfcore.batched import ThreadChoice
+
+    for threaded, expected in ((0.95, 1), (0.5, 2)):
+        choice = ThreadChoice(2)
+        for _ in range(2 * ThreadChoice.PROBE + 5):
+            threads = choice.next()
+            choice.record(threads, threaded if threads == 2 else 1.0)
+        assert choice.best == expected
 
 
 def test_results_do_not_depend_on_threads_or_chunks(sr402dd, line):
