@@ -36,6 +36,17 @@ class BatchedMethods:
         """Validate a batch of postures (or velocities, torques): finite, shape ``(K, n)``."""
         return as_batch(q, name, self.n)
 
+    def _check_rows(self, **batches: object) -> list[np.ndarray]:
+        """Validate several batches ``(K, n)`` by name, with the same number of rows ``K``."""
+        checked = [self.check_batch(x, name) for name, x in batches.items()]
+        if len({x.shape[0] for x in checked}) > 1:
+            def listed(items: list[str]) -> str:
+                return ", ".join(items[:-1]) + " and " + items[-1]
+
+            raise InvalidInputError(f"{listed(list(batches))} should have the same number of rows, got "
+                                    f"{listed([str(x.shape[0]) for x in checked])}")
+        return checked
+
     @property
     def pool(self) -> pin.ModelPool:
         """A Pinocchio ``ModelPool`` with one data per thread, for the batched dynamics."""
@@ -59,12 +70,7 @@ class BatchedMethods:
             Accelerations, shape ``(K, n)`` [rad/s^2 or m/s^2].
         """
         if check:
-            q = self.check_batch(q)
-            v = self.check_batch(v, "v")
-            tau = self.check_batch(tau, "tau")
-            if not q.shape[0] == v.shape[0] == tau.shape[0]:
-                raise InvalidInputError(f"q, v and tau should have the same number of rows, got "
-                                        f"{q.shape[0]}, {v.shape[0]} and {tau.shape[0]}")
+            q, v, tau = self._check_rows(q=q, v=v, tau=tau)
         out = np.empty((self.n, q.shape[0]), order="F")
         pin.abaInParallel(
             self.num_threads if threads is None else max(1, min(threads, self.num_threads)),
@@ -107,12 +113,7 @@ class BatchedMethods:
 
     def inverse_dynamics_batch(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """RNEA along a path, shapes ``(K, n)`` in and out [N m]."""
-        q = self.check_batch(q)
-        v = self.check_batch(v, "v")
-        a = self.check_batch(a, "a")
-        if not q.shape[0] == v.shape[0] == a.shape[0]:
-            raise InvalidInputError(f"q, v and a should have the same number of rows, got "
-                                    f"{q.shape[0]}, {v.shape[0]} and {a.shape[0]}")
+        q, v, a = self._check_rows(q=q, v=v, a=a)
         return np.stack([self.inverse_dynamics(*row) for row in zip(q, v, a)])
 
 
