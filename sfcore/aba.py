@@ -215,7 +215,7 @@ def _aba_rows(q: np.ndarray, v: np.ndarray, tau: np.ndarray, out: np.ndarray, fi
                                 s_ += b[a, f] * tmp[f, e]
                             ia_a[3 * blk_r + a, 3 * blk_c + e] = s_
             # then shift by r: [[A + r×Bᵀ - (B + r×C) r×, B + r×C], [Bᵀ - C r×, C]]
-            for a in range(3):  # columns of B + r×C and of A + r× Bᵀ (rows 0..2)
+            for a in range(3):  # tmp = [B + r×C, A + r×Bᵀ] (the top rows, before the last product)
                 for e in range(3):
                     tmp[a, e] = ia_a[a, 3 + e] + _cross_row(o0, o1, o2, a, ia_a[3, 3 + e], ia_a[4, 3 + e],
                                                             ia_a[5, 3 + e])
@@ -223,7 +223,7 @@ def _aba_rows(q: np.ndarray, v: np.ndarray, tau: np.ndarray, out: np.ndarray, fi
             parent = ia[j - 1]
             for a in range(3):
                 for e in range(3):
-                    # (B + r×C) r×, column e of r× is e_e × ... : (M r×)[a, e] = (row_a(M) × r)... use r× columns
+                    # top left: A + r×Bᵀ - (B + r×C) r×; the rest as in the comment above
                     m_rx = _row_times_skew(tmp[a, 0], tmp[a, 1], tmp[a, 2], o0, o1, o2, e)
                     parent[a, e] += tmp[a, 3 + e] - m_rx
                     parent[a, 3 + e] += tmp[a, e]

@@ -200,9 +200,9 @@ def test_what_validate_passes_run_does_not_reject(config, pick, factor, tmp_path
     except ImportError:  # Python 3.10
         import tomli as tomllib
 
-    from sfcore.runs import Scenario, run_experiment
+    from sfcore.runs import run_experiment
     from sfcore.runs.config import from_dict
-    from sfcore.runs.folders import check_memory
+    from sfcore.runs.run import prepare
 
     raw = tomllib.loads(config.read_text())
     numbers = [path for path in _leaves(raw) if _number_at(raw, path)]
@@ -217,8 +217,7 @@ def test_what_validate_passes_run_does_not_reject(config, pick, factor, tmp_path
     mutated.setdefault("outputs", {}).update({"figures": False, "html": False, "arrays": False})
     try:  # what `sfcore validate` does
         cfg = from_dict(mutated, config)
-        scenario = Scenario(cfg)
-        check_memory(cfg, scenario.arm.m, scenario.arm.n)
+        prepare(cfg)
     except sfcore.SfcoreError:
         return
     with warnings.catch_warnings():

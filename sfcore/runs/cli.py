@@ -142,14 +142,11 @@ def _cmd_sweep(args: argparse.Namespace) -> None:
 
 
 def _cmd_validate(args: argparse.Namespace) -> None:
-    from .folders import check_memory, check_output_folder
-    from .scenario import Scenario
+    from .run import prepare
 
     cfg = _load(args)
-    scenario = Scenario(cfg)
-    need = check_memory(cfg, scenario.arm.m, scenario.arm.n)
     out = Path(args.out) if getattr(args, "out", None) else Path("results") / cfg.name
-    check_output_folder(out)
+    scenario, need = prepare(cfg, out)
     print(f"{args.config}: valid. {scenario.arm} start {scenario.start.round(4).tolist()} target "
           f"{scenario.target.round(4).tolist()}, motions {[m.name for m in cfg.motions]}, {cfg.simulation.trials} "
           f"trials (at most {need / 2**20:.0f} MiB per motion), output {out}/ writable; sha256 {cfg.digest()[:12]}")

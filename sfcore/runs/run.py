@@ -30,12 +30,31 @@ from .results import RunResults
 from .scenario import Scenario
 
 
+def prepare(cfg: ExperimentConfig, out_dir: str | Path | None = None,
+            num_threads: int | None = None) -> tuple[Scenario, int]:
+    """Everything a run checks before any work, in the order it checks it: the output folder (when
+    there is one), the arm, the memory the trials need and the task (`Scenario.check`). `sfcore
+    validate` is this call, so it rejects what a run would reject before working.
+
+    Returns:
+        The checked scenario and the memory estimate of one motion [bytes].
+
+    Raises:
+        SfcoreError: The first problem found, naming the config file and the key.
+    """
+    if out_dir is not None:
+        check_output_folder(Path(out_dir))
+    scenario = Scenario(cfg, num_threads, check=False)
+    need = check_memory(cfg, scenario.arm.m, scenario.arm.n)
+    scenario.check()
+    return scenario, need
+
+
 def run_experiment(cfg: ExperimentConfig, out_dir: str | Path | None = None, progress: bool | None = None,
                    num_threads: int | None = None) -> RunResults:
     """Plan, simulate and summarise every motion of a config; write its result folder.
 
-    Everything that can fail is checked first: the output folder, the arm, the memory the
-    trials need and the task (`Scenario.check`).
+    Everything that can fail is checked first (`prepare`).
 
     Args:
         cfg: The validated config.
@@ -49,12 +68,8 @@ def run_experiment(cfg: ExperimentConfig, out_dir: str | Path | None = None, pro
     from .. import __version__
 
     started = time.perf_counter()
-    if out_dir is not None:
-        check_output_folder(Path(out_dir))
-    scenario = Scenario(cfg, num_threads, check=False)
+    scenario, _ = prepare(cfg, out_dir, num_threads)
     arm = scenario.arm
-    check_memory(cfg, arm.m, arm.n)
-    scenario.check()
     radius = cfg.task.hit_radius
     motions: dict[str, Any] = {}
     arrays: dict[str, np.ndarray] = {}

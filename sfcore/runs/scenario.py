@@ -248,10 +248,16 @@ class Scenario:
                 self._plans[key] = self.plan_motion(dataclasses.replace(self.config.motion(name), k_s=0.0))
             else:
                 hit_time = self.plan(name).hit_time
-                self._plans[key] = None if hit_time is None else retimed_line_in_reach(
-                    self.arm, self.start, self.target, hit_time, stretch=self._stretch(), dt=self.config.simulation.dt,
-                    q_init=self.q0)
+                self._plans[key] = None if hit_time is None else self.time_matched_line(hit_time)
         return self._plans[key]
+
+    def time_matched_line(self, hit_time: float) -> Trajectory:
+        """The minimum-jerk straight line from the start through the ball, retimed to pass it at
+        ``hit_time`` [s], as far past it as the config's own line through the ball goes (else
+        `DEFAULT_STRETCH` times the distance): the ``"time_matched"`` baseline.
+        """
+        return retimed_line_in_reach(self.arm, self.start, self.target, hit_time, stretch=self._stretch(),
+                                     dt=self.config.simulation.dt, q_init=self.q0)
 
     def _stretch(self) -> float:
         """How far past the ball the config's own line through the ball goes (as a multiple)."""

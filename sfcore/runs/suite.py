@@ -21,15 +21,14 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import SfcoreError
-from ..ik import solve_ik
 from ..model import Arm
-from ..planning import retimed_line_in_reach
 from ..prediction import predicted_hit_probability, propagate_covariance
 from ..simulation import monte_carlo
 from .arms import reachable_offset
 from .config import ExperimentConfig, from_dict, load_config
 from .paper import SECTION_V
 from .run import run_experiment
+from .scenario import Scenario
 
 #: The reference arm's hit time: the Table I plan's of section V [s].
 PAPER_HIT_TIME = 0.149
@@ -87,18 +86,15 @@ def calibrate(name: str, axes: str, hit_time: float = 0.3, goal: float = 0.4, ra
     `CALIBRATION_TRIALS` Monte Carlo trials of seed 1, common random numbers throughout: the
     linear prediction misjudges some arms' lines by 25 points).
     """
-    arm = Arm.from_example(name, axes=axes)
     if name == "sr402dd":
-        start, ball, end, _ = _paper_task()
-        hit_time, target = PAPER_HIT_TIME, np.array(ball)
-        stretch = float((np.array(end) - start) @ (target - start) / ((target - start) @ (target - start)))
-        q0 = solve_ik(arm, start, arm.q_home)
-        offset = target - np.array(start)
+        start, ball, _, _ = _paper_task()
+        hit_time, offset = PAPER_HIT_TIME, np.array(ball) - np.array(start)
     else:
-        q0, stretch = arm.q_home, 1.5
-        offset = reachable_offset(arm)
-        target = arm.position(arm.q_home) + offset
-    line = retimed_line_in_reach(arm, arm.position(q0), target, hit_time, stretch=stretch, q_init=q0)
+        offset = reachable_offset(Arm.from_example(name, axes=axes))
+    # the task's own scenario (any variance: only the line is needed), so that the line calibrated
+    # is the run's time-matched baseline, from the same start, ball and stretch
+    scenario = Scenario(SuiteTask(name, axes, tuple(float(x) for x in offset), 1.0, hit_time).config(1), check=False)
+    arm, target, line = scenario.arm, scenario.target, scenario.time_matched_line(hit_time)
     low, high = -6.0, 6.0  # log10 of the variance
     for _ in range(30):
         middle = 0.5 * (low + high)
