@@ -145,12 +145,16 @@ def mean_tangent_angle(arm: Arm, trajectory: Trajectory, until: float | None = N
     """Mean and maximum angle between the error direction and the tangent over ``[0, until]`` [deg].
 
     ``until`` defaults to the trajectory's hit time, or its end when it has none.
-    Samples at rest (no tangent) are skipped. ``direction`` as in `tangent_angles`.
+    Samples at rest (no tangent) are skipped; ``(nan, nan)`` when every sample up to ``until`` is
+    at rest (a motion whose closest approach to the ball is its start). ``direction`` as in
+    `tangent_angles`.
     """
     t, angle = tangent_angles(arm, trajectory, stride, direction, gramian_horizon)
     end = until if until is not None else (trajectory.hit_time if trajectory.hit_time is not None
                                            else trajectory.duration)
     keep = (t <= end + 1e-12) & np.isfinite(angle)
+    if not keep.any():
+        return float("nan"), float("nan")
     return float(np.mean(angle[keep])), float(np.max(angle[keep]))
 
 

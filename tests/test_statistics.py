@@ -5,6 +5,7 @@ import pytest
 
 import sfcore
 from sfcore.simulation import Rollouts
+from sfcore.statistics import hitting_summary
 
 
 def test_line_angle_is_sign_free():
@@ -57,3 +58,10 @@ def test_tangent_angles_with_the_gramian_direction(sr402dd, line, ur5):
 
     assert planned_direction(plan) == ("gramian", 0.1)
     assert planned_direction(line) == ("N", 0.1)
+
+
+def test_a_motion_whose_closest_approach_is_its_start_has_no_tangent_angle(sr402dd, line):
+    """Found by the validate-then-run property test: a ball at the base, nearest the line's start."""
+    rollouts = sfcore.monte_carlo(sr402dd, line, 1.0, 5, seed=0)
+    summary = hitting_summary(sr402dd, rollouts, [0.0, 0.0], 0.008)
+    assert np.isnan(summary.mean_angle) and np.isnan(summary.max_angle) and summary.hit_time is None
