@@ -4,9 +4,10 @@ Three tools, each checked against Monte Carlo in ``tests/test_prediction.py``:
 
 - `propagate_covariance`: the state covariance of the noisy feed-forward motion, propagated
   along the nominal trajectory with the simulator's own discretisation (semi-implicit Euler,
-  noise held over each period), linearised at every step with Pinocchio's ABA derivatives
-  (``method="linear"``), or with sigma points through the nonlinear dynamics
-  (``method="unscented"``), which also captures the bending of the error cloud.
+  noise held over each period), linearised at every step with the ABA derivatives
+  (``method="linear"``; compiled in `sfcore.aba_derivatives`, checked against Pinocchio's), or
+  with sigma points through the nonlinear dynamics (``method="unscented"``), which also
+  captures the bending of the error cloud.
 - `predicted_hit_probability`: the probability that the path passes within the hit radius.
 """
 
@@ -17,9 +18,9 @@ from typing import Any
 
 import numba
 import numpy as np
-import pinocchio as pin
 from scipy.stats import norm
 
+from .aba_derivatives import aba_derivatives_batch
 from .display import shape, summary
 from .exceptions import InvalidInputError
 from .inputs import choice, per_joint, real_number, renamed_keywords
@@ -131,20 +132,18 @@ def propagate_covariance(
 
 
 def _propagate_linear(arm: Arm, trajectory: Trajectory, variance: np.ndarray, hold: int) -> ErrorPrediction:
-    n, samples, dt = arm.n, trajectory.n_samples, trajectory.dt
-    model, data = arm.model, arm.data
-    da_dq = np.empty((max(samples - 1, 1), n, n))
-    da_dv = np.empty_like(da_dq)
-    m_inv = np.empty_like(da_dq)
-    q_pin, v, tau = arm.pin_q(trajectory.q), trajectory.v, trajectory.tau
-    for k in range(samples - 1):  # Pinocchio's ABA derivatives at every sample
-        da_dq[k], da_dv[k], m_inv[k] = pin.computeABADerivatives(model, data, q_pin[k], v[k], tau[k])
+    samples, dt = trajectory.n_samples, trajectory.dt
+    last = max(samples - 1, 1)  # the derivatives at every sample but the last (none is stepped from it)
+    # the compiled derivatives (sfcore.aba_derivatives, equal to Pinocchio's computeABADerivatives
+    # to 1e-12): one call for all samples instead of one Python call to Pinocchio per sample
+    da_dq, da_dv, m_inv = aba_derivatives_batch(arm.dynamics, trajectory.q[:last], trajectory.v[:last],
+                                                trajectory.tau[:last], threads=2)
     jac = arm.chain.jacobians(trajectory.q, arm.axes_index)
     state_cov, out_cov = _linear_covariance(da_dq, da_dv, m_inv, jac, variance, hold, dt, samples)
     return ErrorPrediction(trajectory.t, np.zeros((samples, arm.m)), out_cov, state_cov, "linear")
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, fastmath=True)
 def _linear_covariance(da_dq: np.ndarray, da_dv: np.ndarray, m_inv: np.ndarray, jac: np.ndarray,
                        variance: np.ndarray, hold: int, dt: float,
                        samples: int) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled
@@ -181,11 +180,9 @@ def _linear_covariance(da_dq: np.ndarray, da_dv: np.ndarray, m_inv: np.ndarray, 
                 cov[2 * n + i, 2 * n + i] = variance[i]
         for a in range(n):
             for b in range(n):
-                # Pinocchio may fill only the upper triangle of M^-1
-                inv = m_inv[k, a, b] if a <= b else m_inv[k, b, a]
                 shear[a, b] = dt * da_dq[k, a, b]
                 shear[a, n + b] = (1.0 if a == b else 0.0) + dt * da_dv[k, a, b]
-                shear[a, 2 * n + b] = dt * inv
+                shear[a, 2 * n + b] = dt * m_inv[k, a, b]
         for a in range(n):  # v rows <- shear @ P
             for b in range(size):
                 total = 0.0

@@ -16,7 +16,7 @@ CORE_LAYERS = [
     {"inputs"},
     {"urdf", "kinematics", "robots", "noise", "trajectory", "batting"},
     {"aba", "batched"},
-    {"model"},
+    {"model", "aba_derivatives"},
     {"linearization", "integration", "ik"},
     {"controllability", "simulation", "prediction"},
     {"planning", "statistics"},
