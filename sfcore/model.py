@@ -160,7 +160,8 @@ class Arm(BatchedMethods):
         ``panda``, ``kinova``, ``xarm7``, ``z1``, ``double_pendulum``, ``sr402dd``) with their
         default tip and home posture; any other URDF file example-robot-data ships loads by its
         file name (``"talos_left_arm"``, ``sfcore robots --all``), with the end of its chain as
-        the tip (a branching tree needs ``tip=``).
+        the tip, a gripper's jaw locked (`sfcore.urdf.default_tip`; a branching tree needs
+        ``tip=``).
 
         Args:
             name: Robot name.

@@ -229,8 +229,20 @@ def find_frame(model: pin.Model, name: str) -> int:
     return bodies[0] if bodies else matches[0]
 
 
-def default_tip(model: pin.Model) -> str:
-    """The last leaf body frame on the last joint of an unbranched chain."""
+#: Words that mark a chain's last joint as a gripper's (its jaw or finger), not the arm's.
+GRIPPER_WORDS = ("gripper", "jaw", "finger")
+#: Words that mark a frame as a tool frame, preferred when a gripper offers several.
+TOOL_WORDS = ("tool", "tcp", "eef", "end_effector")
+
+
+def default_tip(model: pin.Model, grippers: bool = True) -> str:
+    """The last leaf body frame on the last joint of an unbranched chain, unless that joint
+    moves a gripper's jaw or finger (its name says so, `GRIPPER_WORDS`, and the joint before
+    it does not, as it would in a robot that is a finger): then the gripper is locked and the
+    tip is on the arm before it: the one body there named like a tool (`TOOL_WORDS`), else its
+    one leaf body, else the body the gripper joint hangs from. ``grippers=False``: the end of
+    the chain, gripper or not.
+    """
     children = [0] * model.njoints
     for j in range(1, model.njoints):
         children[model.parents[j]] += 1
@@ -243,12 +255,29 @@ def default_tip(model: pin.Model) -> str:
     if len(leaf_joints) > 1:
         raise BranchingTreeError(leaf_frames)
     last_joint = leaf_joints[0] if leaf_joints else 0
-    on_last = [
-        f.name for i, f in enumerate(model.frames)
-        if f.parentJoint == last_joint and i not in parent_frames and f.type == pin.FrameType.BODY
-    ]
+
+    def leaf_bodies(joint: int) -> list[str]:
+        return [f.name for i, f in enumerate(model.frames)
+                if f.parentJoint == joint and i not in parent_frames and f.type == pin.FrameType.BODY]
+
+    on_last = leaf_bodies(last_joint)
     if not on_last:
         raise BranchingTreeError(leaf_frames)
+    def gripper_joint(joint: int) -> bool:
+        return any(word in model.names[joint].lower() for word in GRIPPER_WORDS)
+
+    if (grippers and last_joint > 0 and model.parents[last_joint] > 0 and gripper_joint(last_joint)
+            and not gripper_joint(model.parents[last_joint])):  # a hand, not a finger robot
+        before = model.parents[last_joint]
+        bodies = [f.name for f in model.frames if f.parentJoint == before and f.type == pin.FrameType.BODY]
+        named = [name for name in bodies if any(w in name.lower() for w in TOOL_WORDS)]
+        leaves = leaf_bodies(before)
+        if len(named) == 1:
+            return named[0]
+        if len(leaves) == 1:
+            return leaves[0]
+        joint_frame = model.frames[model.getFrameId(model.names[last_joint], pin.FrameType.JOINT)]
+        return model.frames[joint_frame.parentFrame].name
     return on_last[-1]
 
 
@@ -280,11 +309,13 @@ def reduce_to_chain(full_model: pin.Model, tip: str | None = None, locked: Mappi
         UnknownFrameError: ``tip`` is not a frame of the model.
         BranchingTreeError: The tree branches and ``tip`` is None.
         InvalidInputError: A ``locked`` joint that does not exist, is on the chain, or has nq != 1.
-        UnsupportedJointError: A joint of ``mimic`` is on the chain, or the chain has no joint.
+        UnsupportedJointError: A joint of ``mimic`` is on the chain, the chain has no joint, or
+            Pinocchio cannot lock the joints off it.
     """
     for j in range(1, full_model.njoints):
         if full_model.joints[j].shortname() == "JointModelFreeFlyer":
             raise FloatingBaseError(f"joint {full_model.names[j]!r} is a free flyer; sfcore models fixed-base arms")
+    defaulted = tip is None
     tip = default_tip(full_model) if tip is None else tip
     chain = []
     j = full_model.frames[find_frame(full_model, tip)].parentJoint
@@ -309,7 +340,15 @@ def reduce_to_chain(full_model: pin.Model, tip: str | None = None, locked: Mappi
             f"joint(s) {mimicking} on the chain to {tip!r} mimic other joints; sfcore would treat them as "
             "independent, a wrong model: make them fixed or remove the <mimic> elements")
     locked_joints = [j for j in range(1, full_model.njoints) if j not in on_chain]
-    model = pin.buildReducedModel(full_model, locked_joints, reference) if locked_joints else full_model.copy()
+    try:
+        model = pin.buildReducedModel(full_model, locked_joints, reference) if locked_joints else full_model.copy()
+    except ValueError as exc:  # Pinocchio could not tell a locked joint's frame from a link's
+        end = default_tip(full_model, grippers=False)
+        if defaulted and tip != end:  # then keep the gripper on the chain rather than fail
+            return reduce_to_chain(full_model, end, locked, mimic)
+        raise UnsupportedJointError(
+            f"Pinocchio cannot lock the joints off the chain to {tip!r} ({exc}); the usual cause is a joint "
+            "with the same name as a link: rename one of them in the URDF") from exc
     if model.nv == 0:
         raise UnsupportedJointError(f"the chain to {tip!r} has no moving joint")
     return Chain(model, tip, locked_joints, reference)

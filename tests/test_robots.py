@@ -43,8 +43,24 @@ def test_any_urdf_of_example_robot_data_loads_by_its_file_name():
 
     assert "talos_left_arm" in shipped_urdfs()
     arm = sfcore.Arm.from_example("talos_left_arm")
-    assert arm.n == 7 and np.all(arm.q_home >= arm.lower_limits) and np.all(arm.q_home <= arm.upper_limits)
+    assert arm.n == 6 and np.all(arm.q_home >= arm.lower_limits) and np.all(arm.q_home <= arm.upper_limits)
+    # its chain ends in the gripper's joint: that is locked, the tip is the wrist's tool frame
+    assert arm.tip == "wrist_left_ft_tool_link" and "gripper_left_joint" not in arm.joint_names
     with pytest.raises(sfcore.BranchingTreeError):
         sfcore.Arm.from_example("talos_full_v2")  # a humanoid: tip= picks the chain
     with pytest.raises(sfcore.UnknownRobotError, match="talos_left_arm"):
         sfcore.Arm.from_example("no_such_robot")
+
+
+def test_a_gripper_jaw_is_not_the_default_tip():
+    """SO-101: its chain ends in the moving jaw; the arm ends at the gripper's tool frame, and the
+    jaw's joint is locked. A finger robot keeps its fingertip; the SO-100, whose gripper joint
+    Pinocchio cannot lock (a link of the same name), keeps its jaw rather than fail, and asking
+    for that tip explicitly gets a named error."""
+    so101 = sfcore.Arm.from_example("so101")
+    assert so101.tip == "gripper_frame_link" and so101.n == 5 and "gripper" not in so101.joint_names
+    assert sfcore.Arm.from_example("so101", tip="moving_jaw_so101_v1_link").n == 6  # asked for: kept
+    assert sfcore.Arm.from_example("finger_edu").tip == "finger_tip_link"
+    assert sfcore.Arm.from_example("so100").tip == "jaw"
+    with pytest.raises(sfcore.UnsupportedJointError, match="rename"):
+        sfcore.Arm.from_example("so100", tip="gripper")

@@ -179,13 +179,14 @@ def test_the_divergence_warning_points_at_the_caller(sr402dd, line):
 
 
 def test_talos_left_arm_trials_that_hit_then_diverge_count_as_hits():
-    """Issue 12's arm: the TALOS left arm's light wrist spins up under heavy noise (300 N^2 m^2,
-    a line passing the ball at 0.15 s). A trial that passes the ball and later diverges is
+    """Issue 12's arm: the TALOS left arm with its gripper joint on the chain (its tip then, now
+    asked for by name), whose light gripper spins up under heavy noise (300 N^2 m^2, a line
+    passing the ball at 0.15 s). A trial that passes the ball and later diverges is
     flagged, warned about, and counts as the hit it was; its miss distance is finite."""
     from sfcore.planning import retimed_line_in_reach
     from sfcore.runs.arms import reachable_offset
 
-    arm = sfcore.Arm.from_example("talos_left_arm")
+    arm = sfcore.Arm.from_example("talos_left_arm", tip="gripper_left_motor_double_link")
     start = arm.position(arm.q_home)
     target = start + reachable_offset(arm)
     line = retimed_line_in_reach(arm, start, target, 0.15, stretch=2.0, q_init=arm.q_home)

@@ -71,6 +71,41 @@ def hit_path(p0: np.ndarray, ball: np.ndarray, direction: np.ndarray, speed: flo
             np.vstack([a1, a2]))
 
 
+def arrival(arm: Arm, q_start: np.ndarray, target: np.ndarray, direction: np.ndarray, speed: float,
+            hit_time: float, brake_time: float, dt: float) -> tuple[Trajectory, float]:
+    """The motion along `hit_path` from rest at ``q_start``: ``speed * direction`` at ``target``
+    at ``hit_time``; a follow-through that leaves the workspace is halved until it fits.
+
+    Returns:
+        The trajectory (``source="aligned"``, ``status="ok"``) and the brake time used [s].
+
+    Raises:
+        UnreachableError: Even a follow-through of 8 control periods leaves the workspace, or
+            the approach does.
+    """
+    p0 = arm.position(q_start)
+    while True:
+        t_fine, p, pd, pdd = hit_path(p0, target, direction, speed, hit_time, brake_time, dt)
+        try:
+            t, q, v, a, tau, p_s, p_dot = follow_path(arm, t_fine, p, pd, pdd, q_start)
+            break
+        except UnreachableError:
+            if brake_time < 8 * dt:
+                raise
+            brake_time /= 2
+    trajectory = Trajectory(t=t, q=q, v=v, a=a, tau=tau, p=p_s, p_dot=p_dot, dt=dt, source="aligned", status="ok",
+                            hit_time=int(round(hit_time / dt)) * dt, target=target)
+    return trajectory, brake_time
+
+
+def torque_over_limit(arm: Arm, trajectory: Trajectory) -> float:
+    """The largest ratio of a joint's peak feed-forward torque to its URDF effort limit (joints
+    without a limit do not count); above 1 the plan needs more than the URDF allows.
+    """
+    limits = np.where(arm.effort_limits > 0, arm.effort_limits, np.inf)
+    return float(np.max(np.abs(trajectory.tau).max(axis=0) / limits))
+
+
 @renamed_keywords(noise_var="noise_variance")
 def plan_aligned_hit(
     arm: Arm,
@@ -130,17 +165,7 @@ def plan_aligned_hit(
     hit_index = int(round(hit_time / dt))
     status, angle, trajectory = "not_converged", float("nan"), None
     for _ in range(iterations):
-        while True:  # a follow-through that leaves the workspace is shortened
-            t_fine, p, pd, pdd = hit_path(p0, target, direction, speed, hit_time, brake_time, dt)
-            try:
-                t, q, v, a, tau, p_s, p_dot = follow_path(arm, t_fine, p, pd, pdd, q_start)
-                break
-            except UnreachableError:
-                if brake_time < 8 * dt:
-                    raise
-                brake_time /= 2
-        trajectory = Trajectory(t=t, q=q, v=v, a=a, tau=tau, p=p_s, p_dot=p_dot, dt=dt, source="aligned",
-                                status="ok", hit_time=hit_index * dt, target=target)
+        trajectory, brake_time = arrival(arm, q_start, target, direction, speed, hit_time, brake_time, dt)
         covariance = propagate_covariance(arm, trajectory, variance).covariance[hit_index]
         axis = np.linalg.eigh(covariance)[1][:, -1]
         axis = axis if axis @ direction >= 0 else -axis
@@ -151,8 +176,7 @@ def plan_aligned_hit(
         direction = axis
         history.append(direction.tolist())
     assert trajectory is not None
-    limits = np.where(arm.effort_limits > 0, arm.effort_limits, np.inf)
-    torque_ratio = float(np.max(np.abs(trajectory.tau).max(axis=0) / limits))
+    torque_ratio = torque_over_limit(arm, trajectory)
     if torque_ratio > 1.0:
         status = "torque_limit"  # never silent: the plan needs more than the URDF allows
     params = {"peak_torque_over_limit": torque_ratio, "direction": direction.tolist(),

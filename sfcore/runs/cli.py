@@ -350,8 +350,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_robots)
     p = command("suite", help="the arm suite: a hitting task per arm against the time-matched line",
                        description="Calibrate the noise of each arm's task so that the time-matched straight "
-                                   "line is predicted to hit 40 %% of the time, run Table I's plan and the aligned "
-                                   "hit beside their fair baselines, print one table. Resumable.",
+                                   "line hits 40 % of the time (predicted, then sampled), run Table I's plan, the "
+                                   "aligned hit and the optimised hit beside their fair baselines, print one table. "
+                                   "Resumable.",
                        epilog="example: sfcore suite --trials 300 --arms ur5 panda")
     p.add_argument("--trials", type=int, default=1000, help="Monte Carlo trials per motion (default 1000)")
     p.add_argument("--out", default="results/suite", help="result folder (default results/suite)")

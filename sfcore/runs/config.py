@@ -55,7 +55,7 @@ __all__ = [
 #: The folder of the configs shipped with the package (the paper's experiments and examples).
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 #: The planners a motion can name (``[motions.NAME] kind``).
-MOTION_KINDS = ("potential_field", "straight_line", "aligned")
+MOTION_KINDS = ("potential_field", "straight_line", "aligned", "optimised")
 #: The baselines a potential-field motion can be compared with (``[motions.NAME] baselines``).
 BASELINES = ("k_s_zero", "time_matched")
 MAX_TRIALS = 10_000_000
@@ -70,6 +70,10 @@ def _positive(x: float) -> str | None:
 
 def _non_negative(x: float) -> str | None:
     return None if x >= 0 else "must be >= 0"
+
+
+def _at_least_one(x: float) -> str | None:
+    return None if x >= 1 else "must be >= 1"
 
 
 def _choice(*allowed: str) -> Callable[[Any], str | None]:
@@ -186,12 +190,17 @@ class MotionConfig:
         "strings", list(BASELINES), _subset(*BASELINES),
         "fair comparisons run beside this motion: the same planner with k_s = 0, and the straight line "
         "through the ball retimed to pass it at this motion's hit time")
-    # aligned (beyond the paper: sfcore.planning.aligned)
+    # aligned and optimised (beyond the paper: sfcore.planning.aligned, sfcore.planning.optimised)
     hit_time: float | None = key("float", None, _positive,
-                                 "aligned: when to pass the ball [s]; default: the first potential_field "
-                                 "motion's hit time, else 0.3 s")
+                                 "aligned, optimised: when to pass the ball [s]; default: the first "
+                                 "potential_field motion's hit time, else 0.3 s")
     speed: float | None = key("float", None, _positive,
                               "aligned: end-point speed at the ball [m/s]; default: the approach's mean speed")
+    max_speed_ratio: float = key("float", 4.0, _at_least_one,
+                                 "optimised: fastest speed at the ball, in multiples of the approach's mean speed")
+    evaluations: int = key("int", 60, _trials, "optimised: most candidate motions the search tries")
+    planner_trials: int = key("int", 200, _trials,
+                              "optimised: Monte Carlo trials per candidate, of seed noise.seed + 1 (not the run's)")
     # straight_line
     end: tuple[float, ...] | None = key("vector", None, doc="end of the line [m]; default: the target")
     end_offset: tuple[float, ...] | None = key("vector", None, doc="end = start + this [m]")

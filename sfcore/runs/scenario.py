@@ -22,7 +22,15 @@ from ..exceptions import ConfigError, IKConvergenceError, SfcoreError
 from ..ik import solve_ik
 from ..integration import hold_factor
 from ..model import Arm
-from ..planning import Gains, PlannerGains, plan_aligned_hit, plan_hitting, retimed_line_in_reach, straight_line
+from ..planning import (
+    Gains,
+    PlannerGains,
+    plan_aligned_hit,
+    plan_hitting,
+    plan_optimised_hit,
+    retimed_line_in_reach,
+    straight_line,
+)
 from ..simulation import Rollouts, monte_carlo
 from ..trajectory import Trajectory
 from .config import ExperimentConfig, MotionConfig, load_config
@@ -218,10 +226,15 @@ class Scenario:
         if motion.kind == "aligned":
             return plan_aligned_hit(arm, self.target, self.aligned_hit_time(motion), q0=self.q0, speed=motion.speed,
                                     noise_variance=self.noise_variance, dt=dt)
+        if motion.kind == "optimised":  # its own trials: the run's seed + 1, so the run judges it on others
+            return plan_optimised_hit(arm, self.target, self.aligned_hit_time(motion), self.hit_radius, self.q0,
+                                      self.noise_variance, period=cfg.noise.period, dt=dt,
+                                      max_speed_ratio=motion.max_speed_ratio, evaluations=motion.evaluations,
+                                      trials=motion.planner_trials, seed=cfg.noise.seed + 1)
         return straight_line(arm, self.start, self.line_end(motion), motion.duration, dt=dt, q_init=self.q0)
 
     def aligned_hit_time(self, motion: MotionConfig) -> float:
-        """An aligned motion's hit time [s]: its own, else the first potential-field motion's (so
+        """An aligned or optimised motion's hit time [s]: its own, else the first potential-field motion's (so
         that the two are compared at the same moment), else `DEFAULT_ALIGNED_HIT_TIME`.
         """
         if motion.hit_time is not None:
@@ -278,10 +291,10 @@ class Scenario:
         out: list[tuple[str, Trajectory, tuple[str, str] | None]] = []
         for motion in self.config.motions:
             out.append((motion.name, self.plan(motion.name), None))
-            if motion.kind not in ("potential_field", "aligned"):
+            if motion.kind not in ("potential_field", "aligned", "optimised"):
                 continue
             for kind_of in motion.baselines:
-                if motion.kind == "aligned" and kind_of == "k_s_zero":
+                if motion.kind != "potential_field" and kind_of == "k_s_zero":
                     continue  # no singular-direction force to switch off
                 planned = self.baseline(motion.name, kind_of)
                 if planned is not None:

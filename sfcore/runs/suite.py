@@ -5,8 +5,8 @@ Each task starts at the arm's home posture and aims at a ball 0.1-0.2 m from its
 is scaled per arm so that the time-matched straight line (`sfcore.planning.retimed_line`)
 hits about 40 % of the time (bisection on the linear prediction, then on a Monte Carlo of other
 trials than the run's), so that every arm is judged where there is room to win and to lose.
-Each task runs the paper's planner (Table I gains) and the aligned hit, each beside its fair
-baselines, as one ordinary experiment config (`sfcore.runs.run_experiment`); a finished
+Each task runs the paper's planner (Table I gains), the aligned hit and the optimised hit, each
+beside its fair baselines, as one ordinary experiment config (`sfcore.runs.run_experiment`); a finished
 task with the same config is not run again, so an interrupted suite resumes.
 """
 
@@ -67,6 +67,7 @@ class SuiteTask:
             "task": task,
             "motions": {"planned": {"kind": "potential_field"},
                         "aligned": {"kind": "aligned", "hit_time": self.hit_time, "baselines": ["time_matched"]},
+                        "optimised": {"kind": "optimised", "hit_time": self.hit_time, "baselines": ["time_matched"]},
                         **({"straight_line": {"kind": "straight_line", "end": end, "duration": duration}}
                            if self.arm == "sr402dd" else {})},  # the paper's line sets the stretch 1.125
             "noise": {"variance": self.variance, "seed": 0},
@@ -153,38 +154,47 @@ def run_suite(out_dir: str | Path, trials: int = 1000, arms: Sequence[tuple[str,
 
 
 def format_suite(rows: Sequence[dict[str, Any]]) -> str:
-    """One table: per arm, hit time, cloud angle at the hit (and its mean before), batting
-    averages of Table I's plan, its k_s = 0, the aligned hit and the time-matched line, each
-    with its 95 % interval, and the aligned hit minus the line.
+    """One table: per arm, hit time, cloud angle at the hit (and its mean before) of Table I's
+    plan, the aligned hit and the optimised hit, their batting averages, Table I's with k_s = 0
+    and the time-matched line's, each with its 95 % interval, and the aligned and optimised hits
+    minus the line (paired, with the interval of the difference).
     """
     def rate(m: dict[str, Any] | None) -> str:
         if m is None:
             return "-"
         lo, hi = m["batting_average_ci95"]
         flag = "" if m["status"] == "ok" else f" [{m['status']}]"
-        return f"{100 * m['batting_average']:5.1f} ({100 * lo:4.1f}-{100 * hi:5.1f}){flag}"
+        return f"{100 * m['batting_average']:.1f} ({100 * lo:.1f}-{100 * hi:.1f}){flag}"
 
-    lines: list[str] = [f"{'arm':16}{'n':>3}{'var':>9}{'t_h':>7}  {'cloud at hit / mean before [deg]':>34}  "
-             f"{'Table I':>22}{'k_s = 0':>22}{'aligned':>22}{'line, same t_h':>22}{'aligned minus line':>24}"]
+    def pair(entry: dict[str, Any] | None) -> str:
+        if entry is None:
+            return "-"
+        return f"{entry['cloud_angle_to_tangent_deg']:.0f}/{entry['cloud_mean_angle_to_tangent_deg']:.0f}"
+
+    def versus(baseline: dict[str, Any] | None) -> str:
+        if baseline is None:
+            return "-"
+        d, (lo, hi) = baseline["difference_from_matched"], baseline["difference_ci95"]
+        return f"{100 * d:+.1f} ({100 * lo:+.1f}, {100 * hi:+.1f})"
+
+    width = 26
+    lines: list[str] = [f"{'arm':15}{'n':>2}{'var':>9}{'t_h':>6}  {'angles at hit/before [deg]':>27}  "
+                        + "".join(f"{title:>{width}}" for title in (
+                            "Table I", "k_s = 0", "aligned", "optimised", "line, same t_h", "aligned - line",
+                            "optimised - line"))]
     for row in rows:
         if "error" in row:
-            lines.append(f"{row['arm']:16}  {row['error'][:150]}")
+            lines.append(f"{row['arm']:15}  {row['error'][:150]}")
             continue
         m = row["motions"]
-        aligned, line = m.get("aligned"), m.get("aligned_time_matched")
-        def pair(entry: dict[str, Any] | None) -> str:
-            if entry is None:
-                return "-"
-            return f"{entry['cloud_angle_to_tangent_deg']:.1f}/{entry['cloud_mean_angle_to_tangent_deg']:.1f}"
-
-        angles = f"{pair(m.get('planned'))} | {pair(aligned)}"
-        versus = "-"
-        if line is not None:
-            d, (lo, hi) = line["difference_from_matched"], line["difference_ci95"]
-            versus = f"{100 * d:+.1f} ({100 * lo:+.1f}, {100 * hi:+.1f})"
-        hit = aligned["hit_time_s"] if aligned else None
-        lines.append(f"{row['arm']:16}{row['n']:3d}{row['variance']:9.3g}{hit if hit is None else f'{hit:.3f}':>7}  "
-                     f"{angles:>34}  {rate(m.get('planned')):>22}{rate(m.get('planned_k_s_zero')):>22}"
-                     f"{rate(aligned):>22}{rate(line):>22}{versus:>24}")
-    lines.append("cloud angles: Table I's plan | the aligned hit; batting averages in % with 95 % intervals")
+        aligned, optimised = m.get("aligned"), m.get("optimised")
+        line = m.get("optimised_time_matched") or m.get("aligned_time_matched")
+        angles = " | ".join(pair(m.get(name)) for name in ("planned", "aligned", "optimised"))
+        hit = (optimised or aligned or {}).get("hit_time_s")
+        cells = (rate(m.get("planned")), rate(m.get("planned_k_s_zero")), rate(aligned), rate(optimised), rate(line),
+                 versus(m.get("aligned_time_matched")), versus(m.get("optimised_time_matched")))
+        lines.append(f"{row['arm']:15}{row['n']:2d}{row['variance']:9.3g}{'-' if hit is None else f'{hit:.3f}':>6}  "
+                     f"{angles:>27}  " + "".join(f"{cell:>{width}}" for cell in cells))
+    lines.append("angles: principal axis of the Monte Carlo cloud to the tangent, at the hit / mean before it, "
+                 "for Table I's plan | the aligned hit | the optimised hit; batting averages in % with 95 % intervals")
     return "\n".join(lines)
