@@ -7,7 +7,7 @@ import sfcore
 from sfcore import (
     UnknownRobotError,
 )
-from sfcore.robots import EXAMPLE_ARMS
+from sfcore.robots import EXAMPLE_ARMS, example_urdf_path
 
 
 def test_unknown_robot():
@@ -41,11 +41,14 @@ def test_package_uris_resolve_to_files():
 def test_any_urdf_of_example_robot_data_loads_by_its_file_name():
     from sfcore.robots import shipped_urdfs
 
-    assert "talos_left_arm" in shipped_urdfs()
-    arm = sfcore.Arm.from_example("talos_left_arm")
+    assert "ur5_gripper" in shipped_urdfs() and "ur5_gripper" not in EXAMPLE_ARMS
+    arm = sfcore.Arm.from_example("ur5_gripper")
     assert arm.n == 6 and np.all(arm.q_home >= arm.lower_limits) and np.all(arm.q_home <= arm.upper_limits)
-    # its chain ends in the gripper's joint: that is locked, the tip is the wrist's tool frame
-    assert arm.tip == "wrist_left_ft_tool_link" and "gripper_left_joint" not in arm.joint_names
+    # TALOS's left arm ends in its gripper's joint: that is locked, the tip is the wrist's tool
+    # frame, found from the file (the registry names the same one)
+    from sfcore.urdf import build_model, default_tip
+
+    assert default_tip(build_model(example_urdf_path("talos_left_arm"))) == EXAMPLE_ARMS["talos_left_arm"].tip
     with pytest.raises(sfcore.BranchingTreeError):
         sfcore.Arm.from_example("talos_full_v2")  # a humanoid: tip= picks the chain
     with pytest.raises(sfcore.UnknownRobotError, match="talos_left_arm"):
@@ -57,6 +60,9 @@ def test_a_gripper_jaw_is_not_the_default_tip():
     jaw's joint is locked. A finger robot keeps its fingertip; the SO-100, whose gripper joint
     Pinocchio cannot lock (a link of the same name), keeps its jaw rather than fail, and asking
     for that tip explicitly gets a named error."""
+    from sfcore.urdf import build_model, default_tip
+
+    assert default_tip(build_model(example_urdf_path("so101"))) == "gripper_frame_link"
     so101 = sfcore.Arm.from_example("so101")
     assert so101.tip == "gripper_frame_link" and so101.n == 5 and "gripper" not in so101.joint_names
     assert sfcore.Arm.from_example("so101", tip="moving_jaw_so101_v1_link").n == 6  # asked for: kept

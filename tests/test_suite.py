@@ -28,4 +28,4 @@ def test_calibration_puts_the_time_matched_line_at_forty_percent():
 def test_the_table_names_an_arm_that_failed():
     text = SuiteResult(({"arm": "x", "error": "UnreachableError: no ball"},), folder=Path("r")).format()
     assert "UnreachableError: no ball" in text and "results in r/" in text
-    assert format_suite([]).startswith("arm")
+    assert format_suite([]).startswith("batting average")

@@ -55,9 +55,9 @@ __all__ = [
 #: The folder of the configs shipped with the package (the paper's experiments and examples).
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 #: The planners a motion can name (``[motions.NAME] kind``).
-MOTION_KINDS = ("potential_field", "straight_line", "aligned", "optimised")
+MOTION_KINDS = ("potential_field", "straight_line", "aligned", "optimised", "windup")
 #: The baselines a potential-field motion can be compared with (``[motions.NAME] baselines``).
-BASELINES = ("k_s_zero", "time_matched")
+BASELINES = ("k_s_zero", "time_matched", "own_start")
 MAX_TRIALS = 10_000_000
 
 _REQUIRED: Any = dataclasses.MISSING
@@ -187,20 +187,25 @@ class MotionConfig:
     direction: str = key("str", "N", _choice(*DIRECTIONS), "source of the f_s direction")
     gramian_horizon: float = key("float", 0.1, _positive, "horizon of the Gramian direction [s]")
     baselines: tuple[str, ...] = key(
-        "strings", list(BASELINES), _subset(*BASELINES),
-        "fair comparisons run beside this motion: the same planner with k_s = 0, and the straight line "
-        "through the ball retimed to pass it at this motion's hit time")
-    # aligned and optimised (beyond the paper: sfcore.planning.aligned, sfcore.planning.optimised)
+        "strings", ["k_s_zero", "time_matched"], _subset(*BASELINES),
+        "fair comparisons run beside this motion: the same planner with k_s = 0, the straight line from the "
+        "task's start through the ball retimed to pass it at this motion's hit time, and (own_start) that line "
+        "from this motion's own start, for a motion that chooses its start (windup)")
+    # aligned, optimised and windup (beyond the paper: sfcore.planning.aligned, .optimised, .windup)
     hit_time: float | None = key("float", None, _positive,
-                                 "aligned, optimised: when to pass the ball [s]; default: the first "
+                                 "aligned, optimised, windup: when to pass the ball [s]; default: the first "
                                  "potential_field motion's hit time, else 0.3 s")
     speed: float | None = key("float", None, _positive,
-                              "aligned: end-point speed at the ball [m/s]; default: the approach's mean speed")
+                              "aligned, windup: end-point speed at the ball [m/s]; default: aligned the approach's "
+                              "mean speed, windup the best of 0.5-2 times it by the planner's own trials")
     max_speed_ratio: float = key("float", 4.0, _at_least_one,
                                  "optimised: fastest speed at the ball, in multiples of the approach's mean speed")
     evaluations: int = key("int", 60, _trials, "optimised: most candidate motions the search tries")
+    distance: float | None = key("float", None, _positive,
+                                 "windup: length of the swing into the ball [m]; default: from the task's start")
     planner_trials: int = key("int", 200, _trials,
-                              "optimised: Monte Carlo trials per candidate, of seed noise.seed + 1 (not the run's)")
+                              "optimised, windup: Monte Carlo trials per candidate, of seed noise.seed + 1 "
+                              "(not the run's)")
     # straight_line
     end: tuple[float, ...] | None = key("vector", None, doc="end of the line [m]; default: the target")
     end_offset: tuple[float, ...] | None = key("vector", None, doc="end = start + this [m]")

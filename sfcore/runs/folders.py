@@ -36,7 +36,7 @@ def memory_estimate(cfg: ExperimentConfig, m: int, n: int) -> int:
     may run to its time limit), one chunk of noise (at most 64 MiB), and the miss distances.
     """
     seconds = max(mo.time_limit if mo.kind == "potential_field" else
-                  1.25 * (mo.hit_time or 2.0) if mo.kind in ("aligned", "optimised") else mo.duration
+                  1.25 * (mo.hit_time or 2.0) if mo.kind in ("aligned", "optimised", "windup") else mo.duration
                   for mo in cfg.motions)
     samples = int(round(seconds / cfg.simulation.dt)) + 1
     trials = cfg.simulation.trials

@@ -21,7 +21,8 @@ RESULTS_SCHEMA: dict[str, str] = {
     "hit_radius_mm": "(D_t + D_b) / 2 [mm]",
     "noise": "variance_N2m2 (per joint [N^2 m^2]), period_s and seed of the torque noise",
     "trials": "Monte Carlo trials per motion",
-    "motions.NAME.kind": "the planner ('potential_field', 'straight_line', 'aligned', 'optimised', 'retimed_line')",
+    "motions.NAME.kind": "the planner ('potential_field', 'straight_line', 'aligned', 'optimised', 'windup', "
+                         "'retimed_line')",
     "motions.NAME.status": "planner status ('ok', 'not_reached', 'not_stopped', 'joint_limit', ...)",
     "motions.NAME.hit_time_s": "nominal hit time (planner's, or a line's closest approach within the radius) [s]; "
                                "null when the nominal motion does not hit",
@@ -52,7 +53,8 @@ RESULTS_SCHEMA: dict[str, str] = {
 }
 
 _REQUIRED = ("name", "robot", "trials", "noise", "motions", "hit_radius_mm")
-_BASELINE_LABELS = {"k_s_zero": "  k_s = 0", "time_matched": "  line, same t_h"}
+_BASELINE_LABELS = {"k_s_zero": "  k_s = 0", "time_matched": "  line, same t_h",
+                    "own_start": "  line, same t_h and start"}
 
 
 def _seconds(value: float | None) -> str:

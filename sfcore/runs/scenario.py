@@ -28,6 +28,8 @@ from ..planning import (
     plan_aligned_hit,
     plan_hitting,
     plan_optimised_hit,
+    plan_optimised_windup,
+    plan_windup_hit,
     retimed_line_in_reach,
     straight_line,
 )
@@ -226,6 +228,15 @@ class Scenario:
         if motion.kind == "aligned":
             return plan_aligned_hit(arm, self.target, self.aligned_hit_time(motion), q0=self.q0, speed=motion.speed,
                                     noise_variance=self.noise_variance, dt=dt)
+        if motion.kind == "windup":  # the speed given, or the best of a few by the planner's own trials
+            if motion.speed is not None:
+                return plan_windup_hit(arm, self.target, self.aligned_hit_time(motion), q0=self.q0,
+                                       noise_variance=self.noise_variance, distance=motion.distance,
+                                       speed=motion.speed, dt=dt)
+            return plan_optimised_windup(arm, self.target, self.aligned_hit_time(motion), self.hit_radius, self.q0,
+                                         self.noise_variance, period=cfg.noise.period, dt=dt,
+                                         distance=motion.distance, trials=motion.planner_trials,
+                                         seed=cfg.noise.seed + 1)
         if motion.kind == "optimised":  # its own trials: the run's seed + 1, so the run judges it on others
             return plan_optimised_hit(arm, self.target, self.aligned_hit_time(motion), self.hit_radius, self.q0,
                                       self.noise_variance, period=cfg.noise.period, dt=dt,
@@ -253,24 +264,31 @@ class Scenario:
         ``"time_matched"``: the minimum-jerk straight line from the same start through the same
         ball, retimed to pass it at the planned hit time (`sfcore.planning.retimed_line`);
         it goes as far past the ball as the config's own line through the ball does, else
-        `DEFAULT_STRETCH` times the distance. None when the planned motion has no hit time.
+        `DEFAULT_STRETCH` times the distance. ``"own_start"``: that line from the planned
+        motion's own start (for a motion that chooses it, a wind-up). None when the planned
+        motion has no hit time.
         """
         key = (name, baseline)
         if key not in self._plans:
             if baseline == "k_s_zero":
                 self._plans[key] = self.plan_motion(dataclasses.replace(self.config.motion(name), k_s=0.0))
             else:
-                hit_time = self.plan(name).hit_time
-                self._plans[key] = None if hit_time is None else self.time_matched_line(hit_time)
+                planned = self.plan(name)
+                own = baseline == "own_start"
+                self._plans[key] = None if planned.hit_time is None else self.time_matched_line(
+                    planned.hit_time, planned.q[0] if own else None)
         return self._plans[key]
 
-    def time_matched_line(self, hit_time: float) -> Trajectory:
-        """The minimum-jerk straight line from the start through the ball, retimed to pass it at
-        ``hit_time`` [s], as far past it as the config's own line through the ball goes (else
-        `DEFAULT_STRETCH` times the distance): the ``"time_matched"`` baseline.
+    def time_matched_line(self, hit_time: float, q_start: np.ndarray | None = None) -> Trajectory:
+        """The minimum-jerk straight line from the start (or from posture ``q_start``) through the
+        ball, retimed to pass it at ``hit_time`` [s], as far past it as the config's own line
+        through the ball goes (else `DEFAULT_STRETCH` times the distance): the ``"time_matched"``
+        baseline (with ``q_start``, ``"own_start"``).
         """
-        return retimed_line_in_reach(self.arm, self.start, self.target, hit_time, stretch=self._stretch(),
-                                     dt=self.config.simulation.dt, q_init=self.q0)
+        q_from = self.q0 if q_start is None else q_start
+        start = self.start if q_start is None else self.arm.position(q_start)
+        return retimed_line_in_reach(self.arm, start, self.target, hit_time, stretch=self._stretch(),
+                                     dt=self.config.simulation.dt, q_init=q_from)
 
     def _stretch(self) -> float:
         """How far past the ball the config's own line through the ball goes (as a multiple)."""
@@ -291,7 +309,7 @@ class Scenario:
         out: list[tuple[str, Trajectory, tuple[str, str] | None]] = []
         for motion in self.config.motions:
             out.append((motion.name, self.plan(motion.name), None))
-            if motion.kind not in ("potential_field", "aligned", "optimised"):
+            if motion.kind == "straight_line":
                 continue
             for kind_of in motion.baselines:
                 if motion.kind != "potential_field" and kind_of == "k_s_zero":

@@ -5,8 +5,8 @@ Each task starts at the arm's home posture and aims at a ball 0.1-0.2 m from its
 is scaled per arm so that the time-matched straight line (`sfcore.planning.retimed_line`)
 hits about 40 % of the time (bisection on the linear prediction, then on a Monte Carlo of other
 trials than the run's), so that every arm is judged where there is room to win and to lose.
-Each task runs the paper's planner (Table I gains), the aligned hit and the optimised hit, each
-beside its fair baselines, as one ordinary experiment config (`sfcore.runs.run_experiment`); a finished
+Each task runs the paper's planner (Table I gains), the aligned, the optimised and the wind-up
+hit, each beside its fair baselines, as one ordinary experiment config (`sfcore.runs.run_experiment`); a finished
 task with the same config is not run again, so an interrupted suite resumes.
 """
 
@@ -68,6 +68,8 @@ class SuiteTask:
             "motions": {"planned": {"kind": "potential_field"},
                         "aligned": {"kind": "aligned", "hit_time": self.hit_time, "baselines": ["time_matched"]},
                         "optimised": {"kind": "optimised", "hit_time": self.hit_time, "baselines": ["time_matched"]},
+                        "windup": {"kind": "windup", "hit_time": self.hit_time,
+                                   "baselines": ["time_matched", "own_start"]},
                         **({"straight_line": {"kind": "straight_line", "end": end, "duration": duration}}
                            if self.arm == "sr402dd" else {})},  # the paper's line sets the stretch 1.125
             "noise": {"variance": self.variance, "seed": 0},
@@ -153,11 +155,22 @@ def run_suite(out_dir: str | Path, trials: int = 1000, arms: Sequence[tuple[str,
     return SuiteResult(tuple(rows), out)
 
 
+#: The suite's motions and baselines, by their names in results.json, with the table's titles.
+_RATES = (("planned", "Table I"), ("planned_k_s_zero", "k_s = 0"), ("aligned", "aligned"),
+          ("optimised", "optimised"), ("windup", "windup"), ("optimised_time_matched", "line"),
+          ("windup_own_start", "line, windup start"))
+_DIFFERENCES = (("aligned_time_matched", "aligned - line"), ("optimised_time_matched", "optimised - line"),
+                ("windup_time_matched", "windup - line"), ("windup_own_start", "windup - its line"))
+_ANGLES = (("planned", "Table I"), ("aligned", "aligned"), ("optimised", "optimised"), ("windup", "windup"),
+           ("optimised_time_matched", "line"))
+
+
 def format_suite(rows: Sequence[dict[str, Any]]) -> str:
-    """One table: per arm, hit time, cloud angle at the hit (and its mean before) of Table I's
-    plan, the aligned hit and the optimised hit, their batting averages, Table I's with k_s = 0
-    and the time-matched line's, each with its 95 % interval, and the aligned and optimised hits
-    minus the line (paired, with the interval of the difference).
+    """Three tables, one row per arm: the batting averages (each with its 95 % interval) of
+    Table I's plan, its k_s = 0, the aligned, optimised and wind-up hits and the time-matched
+    lines (from the task's start, and from the wind-up's); the paired differences from the line
+    (with their intervals); and the angles of the Monte Carlo cloud's principal axis to the
+    tangent, at the hit and their mean before it. "line" is the line from the task's start.
     """
     def rate(m: dict[str, Any] | None) -> str:
         if m is None:
@@ -166,35 +179,31 @@ def format_suite(rows: Sequence[dict[str, Any]]) -> str:
         flag = "" if m["status"] == "ok" else f" [{m['status']}]"
         return f"{100 * m['batting_average']:.1f} ({100 * lo:.1f}-{100 * hi:.1f}){flag}"
 
-    def pair(entry: dict[str, Any] | None) -> str:
-        if entry is None:
-            return "-"
-        return f"{entry['cloud_angle_to_tangent_deg']:.0f}/{entry['cloud_mean_angle_to_tangent_deg']:.0f}"
-
     def versus(baseline: dict[str, Any] | None) -> str:
         if baseline is None:
             return "-"
         d, (lo, hi) = baseline["difference_from_matched"], baseline["difference_ci95"]
         return f"{100 * d:+.1f} ({100 * lo:+.1f}, {100 * hi:+.1f})"
 
-    width = 26
-    lines: list[str] = [f"{'arm':15}{'n':>2}{'var':>9}{'t_h':>6}  {'angles at hit/before [deg]':>27}  "
-                        + "".join(f"{title:>{width}}" for title in (
-                            "Table I", "k_s = 0", "aligned", "optimised", "line, same t_h", "aligned - line",
-                            "optimised - line"))]
-    for row in rows:
-        if "error" in row:
-            lines.append(f"{row['arm']:15}  {row['error'][:150]}")
-            continue
-        m = row["motions"]
-        aligned, optimised = m.get("aligned"), m.get("optimised")
-        line = m.get("optimised_time_matched") or m.get("aligned_time_matched")
-        angles = " | ".join(pair(m.get(name)) for name in ("planned", "aligned", "optimised"))
-        hit = (optimised or aligned or {}).get("hit_time_s")
-        cells = (rate(m.get("planned")), rate(m.get("planned_k_s_zero")), rate(aligned), rate(optimised), rate(line),
-                 versus(m.get("aligned_time_matched")), versus(m.get("optimised_time_matched")))
-        lines.append(f"{row['arm']:15}{row['n']:2d}{row['variance']:9.3g}{'-' if hit is None else f'{hit:.3f}':>6}  "
-                     f"{angles:>27}  " + "".join(f"{cell:>{width}}" for cell in cells))
-    lines.append("angles: principal axis of the Monte Carlo cloud to the tangent, at the hit / mean before it, "
-                 "for Table I's plan | the aligned hit | the optimised hit; batting averages in % with 95 % intervals")
+    def angles(entry: dict[str, Any] | None) -> str:
+        if entry is None:
+            return "-"
+        return f"{entry['cloud_angle_to_tangent_deg']:.1f} / {entry['cloud_mean_angle_to_tangent_deg']:.1f}"
+
+    def table(title: str, columns: Sequence[tuple[str, str]], cell: Any, width: int) -> list[str]:
+        out = [title, f"{'arm':15}{'n':>2}{'var':>9}{'t_h':>6}" + "".join(f"{c:>{width}}" for _, c in columns)]
+        for row in rows:
+            if "error" in row:
+                out.append(f"{row['arm']:15}  {row['error'][:150]}")
+                continue
+            m = row["motions"]
+            hit = (m.get("windup") or m.get("aligned") or {}).get("hit_time_s")
+            out.append(f"{row['arm']:15}{row['n']:2d}{row['variance']:9.3g}{'-' if hit is None else f'{hit:.3f}':>6}"
+                       + "".join(f"{cell(m.get(name)):>{width}}" for name, _ in columns))
+        return out
+
+    lines = table("batting average [%] (95 % interval)", _RATES, rate, 24)
+    lines += [""] + table("minus the line, same trials [points] (95 % interval)", _DIFFERENCES, versus, 24)
+    lines += [""] + table("cloud's principal axis to the tangent [deg]: at the hit / mean before it", _ANGLES,
+                          angles, 15)
     return "\n".join(lines)
