@@ -29,6 +29,7 @@ import pinocchio as pin
 
 from .exceptions import UnsupportedJointError
 from .kinematics import _PRISMATIC, SUPPORTED_JOINTS, _joint_axis, _z_to
+from .threads import usable_threads
 
 
 @dataclass(frozen=True, eq=False)
@@ -311,11 +312,13 @@ def aba_batch(dynamics: ChainDynamics, q: np.ndarray, v: np.ndarray, tau: np.nda
         v: Velocities, shape ``(K, n)``.
         tau: Torques, shape ``(K, n)`` [N m or N].
         out: Accelerations, shape ``(K, n)``, written.
-        threads: 1 runs in the calling thread; more splits the trials over numba's threads.
+        threads: 1 runs in the calling thread; more splits the trials over numba's threads
+            (one in a forked process, `sfcore.threads`).
 
     Returns:
         ``out``.
     """
+    threads = usable_threads(threads)
     if threads > 1 and q.shape[0] >= 2 * threads:
         numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
         _aba_parallel(q, v, tau, out, threads, *dynamics.arrays)

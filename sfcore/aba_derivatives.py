@@ -25,6 +25,7 @@ import numba
 import numpy as np
 
 from .aba import ChainDynamics, _aba_rows
+from .threads import usable_threads
 
 
 def aba_derivatives_batch(dynamics: ChainDynamics, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
@@ -37,7 +38,7 @@ def aba_derivatives_batch(dynamics: ChainDynamics, q: np.ndarray, v: np.ndarray,
         v: Velocities, shape ``(K, n)`` [rad/s or m/s].
         tau: Torques, shape ``(K, n)`` [N m or N].
         threads: 1 runs in the calling thread; more splits the states over numba's threads (one
-            fork and join per call, so a busy machine costs little).
+            fork and join per call, so a busy machine costs little; one in a forked process).
 
     Returns:
         ``(da_dq, da_dv, m_inv)``, each shape ``(K, n, n)``: ``∂q̈/∂q`` [1/s^2], ``∂q̈/∂v`` [1/s]
@@ -47,7 +48,7 @@ def aba_derivatives_batch(dynamics: ChainDynamics, q: np.ndarray, v: np.ndarray,
     count, n = q.shape
     acc = np.empty_like(q)
     da_dq, da_dv, m_inv = (np.empty((count, n, n)) for _ in range(3))
-    threads = min(threads, numba.config.NUMBA_NUM_THREADS)
+    threads = min(usable_threads(threads), numba.config.NUMBA_NUM_THREADS)
     if threads > 1 and count >= 32 * threads:
         numba.set_num_threads(threads)
         _derivatives_parallel(q, v, tau, acc, da_dq, da_dv, m_inv, threads, *dynamics.arrays)

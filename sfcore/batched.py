@@ -16,6 +16,7 @@ import pinocchio as pin
 
 from .exceptions import InvalidInputError
 from .inputs import as_batch, as_real_array
+from .threads import usable_threads
 
 
 class BatchedMethods:
@@ -138,6 +139,7 @@ class ThreadChoice:
     MARGIN = 0.9
 
     def __init__(self, threads: int):
+        threads = usable_threads(threads)  # one in a forked process: OpenMP does not survive fork
         self.options = [threads, 1] if threads > 1 else [1]
         self.best = self.options[0]
         self.step = 0

@@ -13,7 +13,7 @@ TESTS = Path(__file__).parent
 #: Packages (planning, viz) count as one module.
 CORE_LAYERS = [
     {"exceptions", "display"},
-    {"inputs"},
+    {"inputs", "threads"},
     {"urdf", "kinematics", "robots", "noise", "trajectory", "batting"},
     {"aba", "batched"},
     {"model", "aba_derivatives"},
