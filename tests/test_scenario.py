@@ -61,3 +61,9 @@ def test_a_start_beyond_the_joint_limits_is_refused_before_any_work():
     cfg = load_config("paper_error_direction").with_overrides({"task.start": [0.0, 0.0]})
     with pytest.raises(sfcore.ConfigError, match="task.start.*outside their limits"):
         Scenario(cfg)
+
+
+def test_a_path_figure_of_a_motion_the_run_lacks_is_refused_before_work():
+    cfg = load_config("paper_hitting").with_overrides({"outputs.path_figure": ["planned", "no_such_motion"]})
+    with pytest.raises(sfcore.ConfigError, match="no_such_motion.*planned_time_matched"):
+        Scenario(cfg)

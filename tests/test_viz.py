@@ -161,3 +161,17 @@ def test_a_scene_draws_an_arm_whose_meshes_are_missing(tmp_path, sr402dd):
         assert "<html" in scene.static_html().lower()
     finally:
         scene.close()
+
+
+def test_the_error_along_paths_figure_tells_the_aligned_path_from_the_line(sr402dd, plan, section_v):
+    """Section V: the planned path's cloud runs along it (5.8 deg on average), the paper's line's
+    does not (21.9 deg): the legend's angles say so, one panel for a planar arm."""
+    from sfcore.viz.figures import fig_error_along_paths
+
+    runs = {"planned": sfcore.monte_carlo(sr402dd, plan, section_v.noise_variance, 300, seed=0),
+            "straight_line": sfcore.monte_carlo(sr402dd, section_v.plan("straight_line"), section_v.noise_variance,
+                                                300, seed=0)}
+    fig = fig_error_along_paths(sr402dd, runs, plan.target, 0.008)
+    labels = [text.get_text() for text in fig.legends[0].get_texts()]
+    angles = [float(label.split("axis ")[1].split("°")[0]) for label in labels if "axis" in label]
+    assert len(fig.axes) == 1 and labels[0].startswith("planned") and angles[0] < 10.0 < angles[1]

@@ -195,7 +195,7 @@ def _cmd_suite(args: argparse.Namespace) -> None:
     from .suite import SUITE_ARMS, run_suite
 
     arms = [a for a in SUITE_ARMS if not args.arms or a[0] in args.arms]
-    print(run_suite(args.out, trials=args.trials, arms=arms).format())
+    print(run_suite(args.out, trials=args.trials, arms=arms, figures=args.figures).format())
 
 
 def _cmd_configs(args: argparse.Namespace) -> None:
@@ -357,6 +357,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--trials", type=int, default=1000, help="Monte Carlo trials per motion (default 1000)")
     p.add_argument("--out", default="results/suite", help="result folder (default results/suite)")
     p.add_argument("--arms", nargs="*", help="only these arms")
+    p.add_argument("--figures", action="store_true",
+                   help="write each arm's figures (among them the error along the paths of the line, the optimised "
+                        "hit and the wind-up swing) into its folder")
     p.set_defaults(func=_cmd_suite)
     p = command("configs", help="the configs shipped with sfcore (the paper's experiments, UR5, Panda, a sweep)")
     p.set_defaults(func=_cmd_configs)

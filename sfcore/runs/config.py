@@ -240,6 +240,9 @@ class OutputsConfig:
     html: bool = key("bool", False, doc="write the meshcat scene as HTML")
     cloud_times: tuple[float, ...] = key("times", [], doc="times at which results.json reports each motion's "
                                          "Monte Carlo error cloud against u_N1 (section III-B) [s]")
+    path_figure: tuple[str, ...] = key("strings", [], doc="motions drawn in figures/error_along_paths.png, by "
+                                       "their names in results.json (e.g. a baseline 'planned_time_matched'); "
+                                       "default: every motion")
     batting_average_at: tuple[int, ...] = key("counts", [], _counts,
                                               "also report the batting average of the first N trials, for "
                                               "each N (the paper's experiment had 50)")

@@ -135,7 +135,8 @@ def _write_views(scenario: Scenario, trajectories: Mapping[str, Trajectory], rol
 
     cfg, radius = scenario.config, scenario.hit_radius
     if cfg.outputs.figures:
-        viz.write_run_figures(scenario.arm, trajectories, rollouts, scenario.target, radius, out / "figures")
+        viz.write_run_figures(scenario.arm, trajectories, rollouts, scenario.target, radius, out / "figures",
+                              paths=cfg.outputs.path_figure or None)
     if cfg.outputs.html:
         name = next(iter(trajectories))
         scene = viz.scene_for(scenario.arm, trajectories[name], rollouts=rollouts[name], target=scenario.target,

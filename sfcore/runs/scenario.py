@@ -172,6 +172,10 @@ class Scenario:
                               f"{np.round(self.start, 4).tolist()} only with joint(s) {outside} outside their "
                               f"limits (q0 = {np.round(self.q0, 4).tolist()}); choose another start or robot.q_init")
         self._check_reach(self.target, "the target", "task.target / task.target_offset")
+        unknown = sorted(set(cfg.outputs.path_figure) - set(self.motion_names()))
+        if unknown:
+            raise ConfigError(f"{cfg.where}: outputs.path_figure names {unknown}, which this run does not have; its "
+                              f"motions are {self.motion_names()}")
         for motion in cfg.motions:
             if motion.kind != "straight_line":
                 continue
@@ -301,6 +305,16 @@ class Scenario:
             if ratio > 1.0 and np.linalg.norm(to_end - ratio * to_ball) < 1e-6:  # the line passes the ball
                 return ratio
         return DEFAULT_STRETCH
+
+    def motion_names(self) -> list[str]:
+        """The names `motions` gives (each planned motion, then its baselines), without planning."""
+        names = []
+        for motion in self.config.motions:
+            names.append(motion.name)
+            if motion.kind != "straight_line":
+                names += [f"{motion.name}_{kind_of}" for kind_of in motion.baselines
+                          if motion.kind == "potential_field" or kind_of != "k_s_zero"]
+        return names
 
     def motions(self) -> list[tuple[str, Trajectory, tuple[str, str] | None]]:
         """Every motion the config asks for, in order, each planned motion followed by its

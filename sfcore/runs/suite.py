@@ -57,8 +57,10 @@ class SuiteTask:
     variance: float
     hit_time: float
 
-    def config(self, trials: int) -> ExperimentConfig:
-        """The experiment config of the task."""
+    def config(self, trials: int, figures: bool = False) -> ExperimentConfig:
+        """The experiment config of the task; ``figures``: write the run's figures, the error along
+        the paths of the line, the optimised hit and the wind-up swing among them.
+        """
         start, ball, end, duration = _paper_task()
         task = {"start": start, "target": ball} if self.arm == "sr402dd" else {"target_offset": list(self.offset)}
         return from_dict({
@@ -74,6 +76,7 @@ class SuiteTask:
                            if self.arm == "sr402dd" else {})},  # the paper's line sets the stretch 1.125
             "noise": {"variance": self.variance, "seed": 0},
             "simulation": {"trials": trials},
+            "outputs": {"figures": figures, "path_figure": ["optimised_time_matched", "optimised", "windup"]},
         })
 
 
@@ -133,16 +136,16 @@ class SuiteResult:
 
 
 def run_suite(out_dir: str | Path, trials: int = 1000, arms: Sequence[tuple[str, str]] = SUITE_ARMS,
-              progress: bool | None = None) -> SuiteResult:
+              progress: bool | None = None, figures: bool = False) -> SuiteResult:
     """Calibrate and run every task (skipping those already finished with the same config);
-    one row per arm (see `format_suite`).
+    one row per arm (see `format_suite`); ``figures``: each arm's folder gets its figures.
     """
     out = Path(out_dir)
     rows: list[dict[str, Any]] = []
     for name, axes in arms:
         try:
             task = calibrate(name, axes)
-            cfg = task.config(trials)
+            cfg = task.config(trials, figures)
             folder = out / name
             done = folder / "results.json"
             results = json.loads(done.read_text()) if done.is_file() else None

@@ -282,6 +282,41 @@ def fig_miss_distances(rollouts: Mapping[str, Rollouts], target: np.ndarray, rad
     return fig
 
 
+def fig_error_along_paths(arm: Arm, rollouts: Mapping[str, Rollouts], target: np.ndarray, radius: float,
+                          samples: int = 8) -> Figure:
+    """Each motion's path with the Monte Carlo cloud's principal axis at ``samples`` times up to
+    the hit (for a motion without one, its closest approach to ``target``), drawn to scale (± 2
+    standard deviations along it), one panel per projection; the legend gives each motion's
+    mean angle between that axis and the path before the hit.
+    """
+    planes = views(arm)
+    fig, axes = plt.subplots(1, len(planes), figsize=(4.2 * len(planes), 4.4), squeeze=False)
+    for number, (name, run) in enumerate(rollouts.items()):
+        nominal, color = run.nominal, f"C{number}"
+        end = (int(nominal.index_at(nominal.hit_time)[0]) if nominal.hit_time is not None  # else the closest approach
+               else int(np.argmin(np.linalg.norm(nominal.p - target, axis=1))))
+        ks = np.unique(np.linspace(end / samples, end, samples).astype(int))
+        errors = run.p[:, ks].astype(float) - nominal.p[ks]
+        eigval, eigvec = np.linalg.eigh(np.stack([np.cov(e[np.all(np.isfinite(e), axis=1)].T)
+                                                  for e in errors.transpose(1, 0, 2)]))
+        axis, std = eigvec[:, :, -1], np.sqrt(np.maximum(eigval[:, -1], 0.0))
+        tangent = nominal.p_dot[ks] / np.maximum(np.linalg.norm(nominal.p_dot[ks], axis=1, keepdims=True), 1e-12)
+        angle = np.degrees(np.arccos(np.clip(np.abs(np.sum(axis * tangent, axis=1)), 0.0, 1.0)))
+        for ax, view in zip(axes[0], planes):
+            path = _plane(arm, nominal.p[: end + 1], view)
+            ax.plot(path[:, 0], path[:, 1], color=color, lw=1.2,
+                    label=f"{name}: axis {np.mean(angle):.0f}° off the path on average" if view == planes[0] else None)
+            for centre, half in zip(_plane(arm, nominal.p[ks], view), _plane(arm, 2 * std[:, None] * axis, view)):
+                ax.plot([centre[0] - half[0], centre[0] + half[0]], [centre[1] - half[1], centre[1] + half[1]],
+                        color=color, lw=2.5, alpha=0.8, solid_capstyle="round")
+    for ax, view in zip(axes[0], planes):
+        draw_ball(ax, target, radius, view=view)
+        _axes_labels(ax, arm, view)
+    fig.suptitle("the error's principal axis along each path (± 2 std, to scale) up to the hit", fontsize=10)
+    _legend_below(fig, axes[0][0], columns=2)
+    return fig
+
+
 def save(fig: Figure, path: Path, formats: Sequence[str] = ("png", "svg"), dpi: int = 110) -> list[Path]:
     """Save a figure as PNG and SVG next to each other; close it."""
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -295,8 +330,11 @@ def save(fig: Figure, path: Path, formats: Sequence[str] = ("png", "svg"), dpi: 
 
 
 def write_run_figures(arm: Arm, trajectories: Mapping[str, Trajectory], rollouts: Mapping[str, Rollouts],
-                      target: np.ndarray, radius: float, out_dir: Path) -> list[Path]:
-    """The figures of one batch run: singular vectors, loci and torques per motion, batting averages."""
+                      target: np.ndarray, radius: float, out_dir: Path,
+                      paths: Sequence[str] | None = None) -> list[Path]:
+    """The figures of one batch run: singular vectors, loci and torques per motion, batting
+    averages, miss distances and the error along the paths of ``paths`` (default: all).
+    """
     written: list[Path] = []
     for name, trajectory in trajectories.items():
         end = trajectory.hit_time if trajectory.hit_time is not None else trajectory.duration
@@ -307,6 +345,8 @@ def write_run_figures(arm: Arm, trajectories: Mapping[str, Trajectory], rollouts
     rates = {name: r.hit_rate(target, radius) for name, r in rollouts.items()}
     written += save(fig_batting_averages(rates), out_dir / "batting_averages")
     written += save(fig_miss_distances(rollouts, target, radius), out_dir / "miss_distances")
+    drawn = {name: rollouts[name] for name in (paths or rollouts)}
+    written += save(fig_error_along_paths(arm, drawn, target, radius), out_dir / "error_along_paths")
     return written
 
 
