@@ -122,7 +122,7 @@ def test_suite_runs_resumes_and_reports_per_arm(tmp_path, capsys):
     out = tmp_path / "suite"
     assert main(["suite", "--trials", "40", "--out", str(out), "--arms", "panda"]) == 0
     text = capsys.readouterr().out
-    assert "panda" in text and "aligned minus line" in text
+    assert "panda" in text and "windup - its line" in text and "optimised - line" in text
     from sfcore.runs.suite import format_suite
 
     assert "UnreachableError: no ball" in format_suite([{"arm": "x", "error": "UnreachableError: no ball"}])
