@@ -130,20 +130,7 @@ def _aba_rows(q: np.ndarray, v: np.ndarray, tau: np.ndarray, out: np.ndarray, fi
         for j in range(n):
             col = index[j]
             angle, rate = q[k, col], v[k, col]
-            r = rotations[j]
-            if revolute[j]:
-                c, s = np.cos(angle), np.sin(angle)
-                for a in range(3):
-                    rot[j, a, 0] = c * r[a, 0] + s * r[a, 1]
-                    rot[j, a, 1] = c * r[a, 1] - s * r[a, 0]
-                    rot[j, a, 2] = r[a, 2]
-                    off[j, a] = translations[j, a]
-            else:
-                for a in range(3):
-                    rot[j, a, 0] = r[a, 0]
-                    rot[j, a, 1] = r[a, 1]
-                    rot[j, a, 2] = r[a, 2]
-                    off[j, a] = translations[j, a] + r[a, 2] * angle
+            _joint_frame(rotations[j], translations[j], revolute[j], angle, rot[j], off[j])
             b = rot[j]
             o0, o1, o2 = off[j, 0], off[j, 1], off[j, 2]
             # (w, v) = (Bᵀ w_p, Bᵀ (v_p - r × w_p))
@@ -267,6 +254,28 @@ def _aba_rows(q: np.ndarray, v: np.ndarray, tau: np.ndarray, out: np.ndarray, fi
             qdd = (residual[j] - s_) / pivot[j]
             acc[axis] += qdd
             out[k, index[j]] = qdd
+
+
+@numba.njit(cache=True, inline="always")
+def _joint_frame(r: np.ndarray, translation: np.ndarray, revolute: bool, angle: float, rot: np.ndarray,
+                 off: np.ndarray) -> None:  # pragma: no cover - compiled
+    """A joint's child-to-parent rotation ``B = R Rz(angle)`` (revolute; ``R`` when it slides) and
+    its child's origin in the parent frame (``r``, plus ``R e_z angle`` when it slides), into
+    ``rot`` (3, 3) and ``off`` (3,).
+    """
+    if revolute:
+        c, s = np.cos(angle), np.sin(angle)
+        for a in range(3):
+            rot[a, 0] = c * r[a, 0] + s * r[a, 1]
+            rot[a, 1] = c * r[a, 1] - s * r[a, 0]
+            rot[a, 2] = r[a, 2]
+            off[a] = translation[a]
+    else:
+        for a in range(3):
+            rot[a, 0] = r[a, 0]
+            rot[a, 1] = r[a, 1]
+            rot[a, 2] = r[a, 2]
+            off[a] = translation[a] + r[a, 2] * angle
 
 
 @numba.njit(cache=True, inline="always")

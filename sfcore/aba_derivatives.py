@@ -24,7 +24,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .aba import ChainDynamics, _aba_rows
+from .aba import ChainDynamics, _aba_rows, _joint_frame
 from .threads import usable_threads
 
 
@@ -160,18 +160,7 @@ def _derivative_rows(q: np.ndarray, v: np.ndarray, acc: np.ndarray, da_dq: np.nd
             prev_a[a] = base[a]
         for j in range(n):
             col = index[j]
-            r = rotations[j]
-            if revolute[j]:
-                c, s = np.cos(q[k, col]), np.sin(q[k, col])
-                for a in range(3):
-                    rot[j, a, 0] = c * r[a, 0] + s * r[a, 1]
-                    rot[j, a, 1] = c * r[a, 1] - s * r[a, 0]
-                    rot[j, a, 2] = r[a, 2]
-                    off[j, a] = translations[j, a]
-            else:
-                for a in range(3):
-                    rot[j, a, 0], rot[j, a, 1], rot[j, a, 2] = r[a, 0], r[a, 1], r[a, 2]
-                    off[j, a] = translations[j, a] + r[a, 2] * q[k, col]
+            _joint_frame(rotations[j], translations[j], revolute[j], q[k, col], rot[j], off[j])
             _motion_transform(rot[j], off[j], prev_v, moved[j])
             _motion_transform(rot[j], off[j], prev_a, moved_acc[j])
             for a in range(6):

@@ -52,50 +52,78 @@ def _quintic(p0: np.ndarray, v0: np.ndarray, p1: np.ndarray, v1: np.ndarray, dur
     return p, v, a
 
 
+def _approach(p0: np.ndarray, ball: np.ndarray, direction: np.ndarray, speed: float, hit_time: float,
+              dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Rest at ``p0`` to ``speed * direction`` at ``ball`` at ``hit_time``, every ``dt / 2``."""
+    steps_hit = int(round(hit_time / dt))
+    t1 = np.arange(2 * steps_hit + 1) * (dt / 2)
+    p1, v1, a1 = _quintic(p0, np.zeros_like(p0), ball, speed * direction, steps_hit * dt, t1)
+    return t1, p1, v1, a1
+
+
+def _brake(ball: np.ndarray, v_hit: np.ndarray, brake_time: float,
+           dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """From ``v_hit`` at ``ball`` to rest ``brake_time`` later, ``|v_hit| brake_time / 2`` on,
+    every ``dt / 2`` from ``dt / 2`` (times from the hit).
+    """
+    steps_brake = int(round(brake_time / dt))
+    t2 = np.arange(1, 2 * steps_brake + 1) * (dt / 2)
+    stop = ball + v_hit * steps_brake * dt / 2
+    p2, v2, a2 = _quintic(ball, v_hit, stop, np.zeros_like(ball), steps_brake * dt, t2)
+    return t2, p2, v2, a2
+
+
 def hit_path(p0: np.ndarray, ball: np.ndarray, direction: np.ndarray, speed: float, hit_time: float,
              brake_time: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The task-space path: rest at ``p0``, ``speed * direction`` at ``ball`` at ``hit_time``,
     rest again ``brake_time`` later, ``speed * brake_time / 2`` past the ball; sampled every
     ``dt / 2``. Returns ``t, p, p_dot, p_ddot``.
     """
-    zero = np.zeros_like(p0)
-    v_hit = speed * direction
-    steps_hit = int(round(hit_time / dt))
-    steps_brake = int(round(brake_time / dt))
-    t1 = np.arange(2 * steps_hit + 1) * (dt / 2)
-    t2 = np.arange(1, 2 * steps_brake + 1) * (dt / 2)
-    p1, v1, a1 = _quintic(p0, zero, ball, v_hit, steps_hit * dt, t1)
-    stop = ball + v_hit * steps_brake * dt / 2
-    p2, v2, a2 = _quintic(ball, v_hit, stop, zero, steps_brake * dt, t2)
-    return (np.concatenate([t1, steps_hit * dt + t2]), np.vstack([p1, p2]), np.vstack([v1, v2]),
+    t1, p1, v1, a1 = _approach(p0, ball, direction, speed, hit_time, dt)
+    t2, p2, v2, a2 = _brake(ball, speed * direction, brake_time, dt)
+    return (np.concatenate([t1, int(round(hit_time / dt)) * dt + t2]), np.vstack([p1, p2]), np.vstack([v1, v2]),
             np.vstack([a1, a2]))
 
 
-def arrival(arm: Arm, q_start: np.ndarray, target: np.ndarray, direction: np.ndarray, speed: float,
-            hit_time: float, brake_time: float, dt: float) -> tuple[Trajectory, float]:
-    """The motion along `hit_path` from rest at ``q_start``: ``speed * direction`` at ``target``
-    at ``hit_time``; a follow-through that leaves the workspace is halved until it fits.
+def follow_with_brake(arm: Arm, q_start: np.ndarray, approach: tuple[np.ndarray, ...], target: np.ndarray,
+                      hit_time: float, brake_time: float, dt: float, source: str,
+                      v_hit: np.ndarray | None = None) -> tuple[Trajectory, float]:
+    """Track ``approach`` (``t, p, p_dot, p_ddot`` every ``dt / 2`` up to the hit, from rest at
+    ``q_start``) and then brake to rest from ``v_hit`` (default: the approach's last velocity;
+    `_brake`); a follow-through that leaves the workspace is halved until it fits.
 
     Returns:
-        The trajectory (``source="aligned"``, ``status="ok"``) and the brake time used [s].
+        The trajectory (``status="ok"``) and the brake time used [s].
 
     Raises:
         UnreachableError: Even a follow-through of 8 control periods leaves the workspace, or
             the approach does.
     """
-    p0 = arm.position(q_start)
+    t1, p1, v1, a1 = approach
+    v_hit = v1[-1] if v_hit is None else v_hit
     while True:
-        t_fine, p, pd, pdd = hit_path(p0, target, direction, speed, hit_time, brake_time, dt)
+        t2, p2, v2, a2 = _brake(target, v_hit, brake_time, dt)
         try:
-            t, q, v, a, tau, p_s, p_dot = follow_path(arm, t_fine, p, pd, pdd, q_start)
+            t, q, v, a, tau, p_s, p_dot = follow_path(
+                arm, np.concatenate([t1, int(round(hit_time / dt)) * dt + t2]), np.vstack([p1, p2]),
+                np.vstack([v1, v2]), np.vstack([a1, a2]), q_start)
             break
         except UnreachableError:
             if brake_time < 8 * dt:
                 raise
             brake_time /= 2
-    trajectory = Trajectory(t=t, q=q, v=v, a=a, tau=tau, p=p_s, p_dot=p_dot, dt=dt, source="aligned", status="ok",
+    trajectory = Trajectory(t=t, q=q, v=v, a=a, tau=tau, p=p_s, p_dot=p_dot, dt=dt, source=source, status="ok",
                             hit_time=int(round(hit_time / dt)) * dt, target=target)
     return trajectory, brake_time
+
+
+def arrival(arm: Arm, q_start: np.ndarray, target: np.ndarray, direction: np.ndarray, speed: float,
+            hit_time: float, brake_time: float, dt: float) -> tuple[Trajectory, float]:
+    """The motion along `hit_path` from rest at ``q_start``: ``speed * direction`` at ``target``
+    at ``hit_time`` (`follow_with_brake`; ``source="aligned"``); returns it and the brake time used.
+    """
+    approach = _approach(arm.position(q_start), target, direction, speed, hit_time, dt)
+    return follow_with_brake(arm, q_start, approach, target, hit_time, brake_time, dt, "aligned", speed * direction)
 
 
 def torque_over_limit(arm: Arm, trajectory: Trajectory) -> float:

@@ -30,8 +30,7 @@ from ..inputs import as_vector, per_joint, positive_int, real_number
 from ..model import Arm
 from ..prediction import propagate_covariance
 from ..trajectory import Trajectory
-from .aligned import _quintic, torque_over_limit
-from .straight_line import follow_path
+from .aligned import follow_with_brake, torque_over_limit
 
 
 def _line_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -139,8 +138,8 @@ def plan_windup_hit(
         position, velocity, acceleration = _swing(target, axes, t_fine, hit_time, length, speed)
         try:
             q_try = solve_ik(arm, position[0], q_start, label="the wind-up point")
-            trajectory, brake_time = _with_brake(arm, q_try, t_fine, position, velocity, acceleration, hit_time,
-                                                 brake_time, dt, target)
+            trajectory, brake_time = follow_with_brake(arm, q_try, (t_fine, position, velocity, acceleration),
+                                                       target, hit_time, brake_time, dt, "windup")
         except UnreachableError:
             if best is None:
                 raise
@@ -182,29 +181,3 @@ def plan_windup_hit(
               "predicted_axis_to_tangent_deg": float(angles[-1]) if angles.size else float("nan"),
               "distance": length, "speed": speed, "brake_time": brake_time, "peak_torque_over_limit": ratio}
     return trajectory.replace(status=status, params=params)
-
-
-def _with_brake(arm: Arm, q_start: np.ndarray, t_fine: np.ndarray, position: np.ndarray, velocity: np.ndarray,
-                acceleration: np.ndarray, hit_time: float, brake_time: float, dt: float,
-                target: np.ndarray) -> tuple[Trajectory, float]:
-    """The swing followed by a quintic brake to rest along its last direction (halved while it
-    leaves the workspace), tracked by `follow_path`.
-    """
-    while True:
-        steps = int(round(brake_time / dt))
-        t_brake = np.arange(1, 2 * steps + 1) * (dt / 2)
-        v_hit = velocity[-1]
-        p_b, v_b, a_b = _quintic(target, v_hit, target + v_hit * steps * dt / 2, np.zeros_like(v_hit), steps * dt,
-                                 t_brake)
-        try:
-            t, q, v, a, tau, p_s, p_dot = follow_path(arm, np.concatenate([t_fine, hit_time + t_brake]),
-                                                      np.vstack([position, p_b]), np.vstack([velocity, v_b]),
-                                                      np.vstack([acceleration, a_b]), q_start)
-            break
-        except UnreachableError:
-            if brake_time < 8 * dt:
-                raise
-            brake_time /= 2
-    trajectory = Trajectory(t=t, q=q, v=v, a=a, tau=tau, p=p_s, p_dot=p_dot, dt=dt, source="windup", status="ok",
-                            hit_time=int(round(hit_time / dt)) * dt, target=target)
-    return trajectory, brake_time
