@@ -103,7 +103,10 @@ class ChainDynamics:
                 self.base_acceleration)
 
 
-@numba.njit(cache=True, nogil=True, fastmath=False)
+# Fused multiply-adds and reassociation make the kernel 10-12 % faster (UR5, Panda); NaN and
+# infinity keep their meaning (no "nnan"/"ninf"), so a diverging trial is still flagged. End
+# points move by < 1e-15 m against strict IEEE order (checked on the README's runs).
+@numba.njit(cache=True, nogil=True, fastmath={"contract", "reassoc", "nsz", "arcp"})
 def _aba_rows(q: np.ndarray, v: np.ndarray, tau: np.ndarray, out: np.ndarray, first: int, last: int,
               rotations: np.ndarray, translations: np.ndarray, revolute: np.ndarray, index: np.ndarray,
               inertias: np.ndarray, armature: np.ndarray, base: np.ndarray) -> None:  # pragma: no cover - compiled
