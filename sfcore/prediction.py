@@ -135,9 +135,10 @@ def _propagate_linear(arm: Arm, trajectory: Trajectory, variance: np.ndarray, ho
     samples, dt = trajectory.n_samples, trajectory.dt
     last = max(samples - 1, 1)  # the derivatives at every sample but the last (none is stepped from it)
     # the compiled derivatives (sfcore.aba_derivatives, equal to Pinocchio's computeABADerivatives
-    # to 1e-12): one call for all samples instead of one Python call to Pinocchio per sample
+    # to 1e-12): one call for all samples instead of one Python call to Pinocchio per sample, on
+    # the arm's threads (its num_threads, as the Monte Carlo uses)
     da_dq, da_dv, m_inv = aba_derivatives_batch(arm.dynamics, trajectory.q[:last], trajectory.v[:last],
-                                                trajectory.tau[:last], threads=2)
+                                                trajectory.tau[:last], threads=arm.num_threads)
     jac = arm.chain.jacobians(trajectory.q, arm.axes_index)
     state_cov, out_cov = _linear_covariance(da_dq, da_dv, m_inv, jac, variance, hold, dt, samples)
     return ErrorPrediction(trajectory.t, np.zeros((samples, arm.m)), out_cov, state_cov, "linear")
