@@ -16,6 +16,7 @@ import os as _os
 _os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 from .batting import HitRate, wilson_interval
+from .control import LQR, PD, ComputedTorque, Controller, FeedForward, holding_trajectory, make_controller
 from .controllability import (
     ControllabilityPath,
     OutputControllability,
@@ -29,6 +30,7 @@ from .exceptions import (
     ConfigSyntaxError,
     ConfigTypeError,
     ConfigValueError,
+    ControllerWarning,
     DivergenceWarning,
     FloatingBaseError,
     IKConvergenceError,
@@ -48,6 +50,7 @@ from .exceptions import (
     UnknownFrameError,
     UnknownRobotError,
     UnreachableError,
+    UnstableControllerError,
     UnsupportedJointError,
     UrdfError,
     UrdfNotFoundError,
@@ -60,7 +63,8 @@ from .model import Arm
 from .noise import GaussianNoise, NoiseModel
 from .planning import TABLE_I, Gains, PlannerGains, plan_hitting, require_ok, straight_line
 from .robots import EXAMPLE_ARMS
-from .simulation import Rollouts, monte_carlo, simulate
+from .rollouts import Rollouts
+from .simulation import monte_carlo, simulate
 from .statistics import ErrorClouds, error_clouds, line_angle, mean_tangent_angle, tangent_angles
 from .trajectory import Trajectory
 
@@ -70,6 +74,15 @@ __all__ = [
     "EXAMPLE_ARMS",
     "TABLE_I",
     "Arm",
+    "LQR",
+    "PD",
+    "ComputedTorque",
+    "Controller",
+    "ControllerWarning",
+    "FeedForward",
+    "UnstableControllerError",
+    "holding_trajectory",
+    "make_controller",
     "BranchingTreeError",
     "ConfigError",
     "ConfigSyntaxError",

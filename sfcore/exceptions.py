@@ -81,6 +81,12 @@ class InvalidInputError(SfcoreError, ValueError):
     """An array of the wrong shape, or with NaN or infinite entries, or a value out of range."""
 
 
+class UnstableControllerError(InvalidInputError):
+    """A feedback controller whose closed loop, linearised at the start posture, is unstable (an
+    eigenvalue of the discrete closed loop outside the unit circle); the message gives it.
+    """
+
+
 class SingularPostureError(SfcoreError):
     """The output controllability matrix lost rank (a kinematic singularity)."""
 
@@ -147,3 +153,7 @@ class DivergenceWarning(SfcoreWarning):
 
 class SingularPostureWarning(SfcoreWarning):
     """The output controllability matrix lost rank at a posture."""
+
+
+class ControllerWarning(SfcoreWarning):
+    """A controller runs where it is unstable (allowed by the user), or saturated the torque."""

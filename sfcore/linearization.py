@@ -4,16 +4,22 @@
 the planner need at one posture (end point, Jacobian, inertia, gravity and its derivative);
 `linearize` assembles A, B, C from it. The planner calls `posture_terms` once per
 control period and hands the same terms to every consumer (N, the Gramian, the torque).
+
+Along a trajectory, `Linearisation` is the simulator's discrete step linearised at every sample
+(for the prediction and the controllers), and `closed_loop_step` its closed loop under a
+(delayed) state feedback.
 """
 
 from __future__ import annotations
 
 import functools
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
+from .aba_derivatives import aba_derivatives_batch
 from .model import Arm
 
 
@@ -109,3 +115,96 @@ def linearize(arm: Arm, q: object) -> LinearModel:
         The matrices A ``(2n, 2n)``, B ``(2n, n)``, C ``(m, 2n)``.
     """
     return linear_model(posture_terms(arm, q))
+
+
+@dataclass(frozen=True, eq=False)
+class Linearisation:
+    """The simulator's Euler step linearised along a nominal, ``δx_{k+1} = A_k δx_k + B_k δτ_k``.
+
+    Attributes:
+        A: ``∂x_{k+1}/∂x_k``, shape ``(K, 2n, 2n)``, ``x = (q, v)``.
+        B: ``∂x_{k+1}/∂τ_k``, shape ``(K, 2n, n)`` [s^2/(kg m^2), s/(kg m^2)].
+        da_dq: ``∂q̈/∂q`` at each sample, shape ``(K, n, n)`` [1/s^2].
+        da_dv: ``∂q̈/∂v``, shape ``(K, n, n)`` [1/s].
+        m_inv: ``M⁻¹``, shape ``(K, n, n)`` [1/(kg m^2)].
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    da_dq: np.ndarray
+    da_dv: np.ndarray
+    m_inv: np.ndarray
+
+    @classmethod
+    def along(cls, arm: Arm, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float) -> Linearisation:
+        """At the states ``(K, n)`` with torques ``(K, n)``, compiled (`sfcore.aba_derivatives`)."""
+        da_dq, da_dv, m_inv = aba_derivatives_batch(arm.dynamics, q, v, tau, threads=arm.num_threads)
+        count, n = q.shape
+        eye = np.eye(n)
+        a_mat = np.zeros((count, 2 * n, 2 * n))
+        # v' = v + dt a(q, v, tau);  q' = q + dt v'
+        a_mat[:, n:, :n] = dt * da_dq
+        a_mat[:, n:, n:] = eye + dt * da_dv
+        a_mat[:, :n, :n] = eye + dt * a_mat[:, n:, :n]
+        a_mat[:, :n, n:] = dt * eye + dt * dt * da_dv
+        b_mat = np.concatenate([dt * dt * m_inv, dt * m_inv], axis=1)
+        return cls(a_mat, b_mat, da_dq, da_dv, m_inv)
+
+
+def riccati_gains(a_mat: np.ndarray, b_mat: np.ndarray, q_mat: np.ndarray, r_mat: np.ndarray) -> np.ndarray:
+    """Finite-horizon discrete LQR gains by the backward Riccati recursion.
+
+    Args:
+        a_mat: ``A_k``, shape ``(K, s, s)``.
+        b_mat: ``B_k``, shape ``(K, s, n)``.
+        q_mat: State weight ``Q``, shape ``(s, s)``, also the terminal cost.
+        r_mat: Input weight ``R``, shape ``(n, n)``, positive definite.
+
+    Returns:
+        ``K_k``, shape ``(K, n, s)``: ``u_k = -K_k x_k``.
+    """
+    count = a_mat.shape[0]
+    gains = np.empty((count, b_mat.shape[2], a_mat.shape[1]))
+    cost = q_mat.copy()
+    for k in range(count - 1, -1, -1):
+        a, b = a_mat[k], b_mat[k]
+        sb = cost @ b
+        gains[k] = np.linalg.solve(r_mat + b.T @ sb, sb.T @ a)
+        cost = q_mat + a.T @ cost @ (a - b @ gains[k])
+        cost = 0.5 * (cost + cost.T)
+    return gains
+
+
+def closed_loop_spectral_radius(a_mat: np.ndarray, b_mat: np.ndarray, gain: np.ndarray,
+                                delay: int) -> tuple[float, complex]:
+    """Largest eigenvalue modulus of ``x_{k+1} = A x_k - B K x_{k-d}`` (delayed states stacked).
+
+    Returns:
+        ``(|λ|_max, λ)``.
+    """
+    step = closed_loop_step(a_mat, b_mat, gain, delay)
+    eig = np.linalg.eigvals(step)
+    worst = int(np.argmax(np.abs(eig)))
+    return float(np.abs(eig[worst])), complex(eig[worst])
+
+
+def closed_loop_step(a_mat: np.ndarray, b_mat: np.ndarray, gain: np.ndarray, delay: int) -> np.ndarray:
+    """The step of ``z_k = (x_k, x_{k-1}, ..., x_{k-d})`` under ``x_{k+1} = A x_k - B K x_{k-d}``.
+
+    Args:
+        a_mat: ``A``, shape ``(s, s)``.
+        b_mat: ``B``, shape ``(s, n)``.
+        gain: ``K``, shape ``(n, s)``.
+        delay: ``d`` (0: ``A - B K``).
+
+    Returns:
+        Shape ``(s (d + 1), s (d + 1))``.
+    """
+    s = a_mat.shape[0]
+    size = s * (delay + 1)
+    step = np.zeros((size, size))
+    step[:s, :s] = a_mat
+    step[:s, delay * s:] -= b_mat @ gain
+    for i in range(delay):
+        step[(i + 1) * s:(i + 2) * s, i * s:(i + 1) * s] = np.eye(s)
+    return step

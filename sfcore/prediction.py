@@ -21,10 +21,12 @@ import numpy as np
 from scipy.stats import norm
 
 from .aba_derivatives import aba_derivatives_batch
+from .control import Controller, FeedForward
 from .display import shape, summary
 from .exceptions import InvalidInputError
 from .inputs import choice, per_joint, real_number, renamed_keywords
 from .integration import hold_factor
+from .linearization import Linearisation
 from .model import Arm
 from .trajectory import Trajectory
 
@@ -42,6 +44,7 @@ class ErrorPrediction:
         covariance: Predicted end-point covariance ``Σ_p``, shape ``(T, m, m)`` [m^2].
         state_covariance: Covariance of ``(q, v)``, shape ``(T, 2n, 2n)`` [rad^2, rad^2/s, rad^2/s^2].
         method: ``"linear"`` or ``"unscented"``.
+        controller: The controller the prediction includes (`Controller.describe`).
     """
 
     t: np.ndarray
@@ -49,6 +52,7 @@ class ErrorPrediction:
     covariance: np.ndarray
     state_covariance: np.ndarray
     method: str
+    controller: str = "feedforward"
 
     def __repr__(self) -> str:
         return self.format()
@@ -57,14 +61,15 @@ class ErrorPrediction:
         """A few lines: the method, the samples, the principal spreads at the end."""
         major, minor, _ = self.principal()
         end = f"major std {1e3 * major[-1]:.3f} mm, minor std {1e3 * minor[-1]:.3f} mm"
-        return summary(f"ErrorPrediction ({self.method}): {self.t.shape[0]} samples, {self.t[-1]:.3f} s",
+        return summary(f"ErrorPrediction ({self.method}, {self.controller}): {self.t.shape[0]} samples, "
+                       f"{self.t[-1]:.3f} s",
                        [("covariance", shape(self.covariance, "m^2")), ("at the end", end)]).text()
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly: times [s] and the principal standard deviations [mm] at each sample."""
         major, minor, _ = self.principal()
-        return {"method": self.method, "t_s": self.t.tolist(), "std_major_mm": (1e3 * major).tolist(),
-                "std_minor_mm": (1e3 * minor).tolist()}
+        return {"method": self.method, "controller": self.controller, "t_s": self.t.tolist(),
+                "std_major_mm": (1e3 * major).tolist(), "std_minor_mm": (1e3 * minor).tolist()}
 
     def principal(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Principal standard deviations and axis at every sample.
@@ -85,6 +90,7 @@ def propagate_covariance(
     period: float | None = None,
     method: str = "linear",
     kappa: float = -1.5,
+    controller: Controller | None = None,
 ) -> ErrorPrediction:
     """Predict the end-point covariance along a trajectory played back under torque noise.
 
@@ -114,6 +120,11 @@ def propagate_covariance(
             overestimates the spread across the principal axis by up to 67 %, Julier's
             κ = 3 - L underestimates it by up to 50 %); ``sfcore predict`` checks it on
             further cases.
+        controller: The feedback that executes the motion (`sfcore.control`), as in
+            `sfcore.monte_carlo`. Under feedback the step is ``x_{k+1} = A_k x_k + B_k (w_k - K_j
+            x_j)`` with ``j = k - d``, ``K_j`` the law's linearisation (`FeedbackLaw.gains`), and
+            the state is augmented with the ``d`` delayed states; ``method="linear"`` only. The
+            prediction ignores saturation (it is linear).
     """
     method = choice(method, "method", METHODS)
     if not isinstance(trajectory, Trajectory):
@@ -124,6 +135,15 @@ def propagate_covariance(
     kappa = real_number(kappa, "kappa")
     dt = trajectory.dt
     hold = hold_factor(dt, dt if period is None else real_number(period, "period", positive=True))
+    if controller is not None and not isinstance(controller, Controller):
+        raise InvalidInputError(f"controller should be a sfcore.control.Controller, got {type(controller).__name__}")
+    if isinstance(controller, FeedForward):
+        controller.law(arm, trajectory)  # its options checked; the prediction ignores saturation
+    elif controller is not None:
+        if method != "linear":
+            raise InvalidInputError(f"method='{method}' predicts the feed-forward playback only; under the "
+                                    f"{controller.kind} controller use method='linear'")
+        return _propagate_closed_loop(arm, trajectory, variance, hold, controller)
     if method == "linear":
         return _propagate_linear(arm, trajectory, variance, hold)
     if not 3 * arm.n + kappa > 0:
@@ -211,6 +231,58 @@ def _linear_covariance(da_dq: np.ndarray, da_dv: np.ndarray, m_inv: np.ndarray, 
         for a in range(size):
             for b in range(n):
                 cov[a, b] += dt * cov[a, n + b]
+    return state_cov, out_cov
+
+
+def _propagate_closed_loop(arm: Arm, trajectory: Trajectory, variance: np.ndarray, hold: int,
+                           controller: Controller) -> ErrorPrediction:
+    samples, last = trajectory.n_samples, max(trajectory.n_samples - 1, 1)
+    lin = Linearisation.along(arm, trajectory.q[:last], trajectory.v[:last], trajectory.tau[:last], trajectory.dt)
+    law = controller.law(arm, trajectory, lin)
+    jac = arm.chain.jacobians(trajectory.q, arm.axes_index)
+    state_cov, out_cov = _closed_loop_covariance(lin.A, lin.B, law.gains, law.delay_steps, variance, hold, samples,
+                                                 jac)
+    return ErrorPrediction(trajectory.t, np.zeros((samples, arm.m)), out_cov, state_cov, "linear",
+                           controller.describe())
+
+
+@numba.njit(cache=True, nogil=True)
+def _closed_loop_covariance(a_mat: np.ndarray, b_mat: np.ndarray, gains: np.ndarray, delay: int,
+                            variance: np.ndarray, hold: int, samples: int,
+                            jac: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    """``P_{k+1} = F_k P_k F_kᵀ`` over ``z = (x_k, x_{k-1}, ..., x_{k-d}, w)``: ``x_{k+1} = A_k x_k +
+    B_k (w - K_{k-d} x_{k-d})``, the delayed states shifted down, the held noise reset at the
+    start of every noise period. Returns the ``x_k`` covariance ``(T, 2n, 2n)`` and ``J P_q Jᵀ``.
+    """
+    s, n, m = a_mat.shape[1], b_mat.shape[2], jac.shape[1]
+    noise = s * (delay + 1)  # where the held noise starts in z
+    size = noise + n
+    cov = np.zeros((size, size))
+    step = np.zeros((size, size))
+    state_cov = np.empty((samples, s, s))
+    out_cov = np.empty((samples, m, m))
+    for k in range(samples):
+        state_cov[k] = cov[:s, :s]
+        out_cov[k] = jac[k] @ np.ascontiguousarray(cov[:n, :n]) @ jac[k].T
+        if k == samples - 1:
+            break
+        if k % hold == 0:
+            cov[noise:, :] = 0.0
+            cov[:, noise:] = 0.0
+            for i in range(n):
+                cov[noise + i, noise + i] = variance[i]
+        step[:, :] = 0.0
+        step[:s, :s] = a_mat[k]
+        if k >= delay:
+            step[:s, delay * s:(delay + 1) * s] -= b_mat[k] @ gains[k - delay]
+        step[:s, noise:] = b_mat[k]
+        for i in range(delay):
+            for e in range(s):
+                step[(i + 1) * s + e, i * s + e] = 1.0
+        for i in range(n):
+            step[noise + i, noise + i] = 1.0
+        cov = step @ cov @ step.T
+        cov = 0.5 * (cov + cov.T)
     return state_cov, out_cov
 
 

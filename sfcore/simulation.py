@@ -1,16 +1,17 @@
-"""Batched Monte Carlo simulation of feed-forward motions under torque noise.
+"""Batched Monte Carlo simulation of motions under torque noise, feed-forward or under feedback.
 
-Each trial integrates the full nonlinear dynamics (Pinocchio's ABA, in parallel over the trials
-with ``abaInParallel``) under the nominal torque plus held Gaussian noise. Trials are batched: the
-Python loop runs over time steps only, never over trials.
+Each trial integrates the full nonlinear dynamics (the compiled batched ABA of `sfcore.aba`, or
+Pinocchio's ``abaInParallel``) under the commanded torque plus held Gaussian noise: the nominal
+torque played back, or a `sfcore.control.Controller`'s feedback law around it, evaluated for every
+trial at every control period. Trials are batched: the Python loop runs over time steps only,
+never over trials.
 """
 
 from __future__ import annotations
 
 import time
 import warnings
-from dataclasses import dataclass
-from typing import Any
+from collections.abc import Callable
 
 import numba
 import numpy as np
@@ -19,128 +20,21 @@ from tqdm import tqdm
 
 from .aba import aba_batch
 from .batched import ThreadChoice
-from .batting import HitRate
-from .display import Summary, shape, summary, vector
+from .control import Controller
+from .feedback import FeedbackLaw
 from .exceptions import DivergenceWarning, InvalidInputError
-from .inputs import as_vector, choice, nonnegative_int, per_joint, positive_int, real_number, renamed_keywords
+from .inputs import choice, nonnegative_int, per_joint, positive_int, real_number, renamed_keywords
 from .integration import INTEGRATORS, euler_step_inplace, hold_factor, rk4_step
 from .kinematics import tip_positions
 from .model import Arm
 from .noise import GaussianNoise, NoiseModel
+from .rollouts import Rollouts
 from .trajectory import Trajectory
 
 #: Largest noise array of one chunk of trials [bytes] when ``chunk_size`` is not given.
 NOISE_CHUNK_BYTES = 64 * 2**20
 #: The forward-dynamics engines of the Monte Carlo loop.
 DYNAMICS = ("compiled", "pinocchio")
-
-
-@dataclass(frozen=True, eq=False)
-class Rollouts:
-    """The end-point loci of a Monte Carlo run.
-
-    Attributes:
-        p: End-point positions of every trial at every sample, shape ``(trials, T, m)`` [m].
-        q: Joint positions, shape ``(trials, T, n)`` [rad], or None if not recorded.
-        v: Joint velocities, shape ``(trials, T, n)`` [rad/s], or None if not recorded.
-        nominal: The trajectory whose torque was played back.
-        noise_variance: Torque-noise variance per joint, shape ``(n,)`` [N^2 m^2].
-        noise_period: Period at which the noise was resampled [s].
-        seed: Seed of the noise.
-        integrator: ``"euler"`` (semi-implicit) or ``"rk4"``.
-        first_trial: Index of the first trial (trial ``first_trial + i`` is row ``i``).
-        diverged: Per trial, the first sample at which its state was no longer trustworthy
-            (non-finite, or a joint turning more than half a revolution per integration step,
-            ``|v| h > π``), or -1; shape ``(trials,)``. From that sample on the trial's
-            positions are NaN, and statistics use it up to there (a hit before it counts).
-        substeps: Integration steps per control period.
-    """
-
-    p: np.ndarray
-    q: np.ndarray | None
-    v: np.ndarray | None
-    nominal: Trajectory
-    noise_variance: np.ndarray
-    noise_period: float
-    seed: int
-    integrator: str
-    first_trial: int = 0
-    diverged: np.ndarray | None = None
-    substeps: int = 1
-
-    @property
-    def diverged_count(self) -> int:
-        """Number of trials that diverged."""
-        return 0 if self.diverged is None else int(np.sum(self.diverged >= 0))
-
-    def _summary(self) -> Summary:
-        variance = "custom noise model" if np.all(np.isnan(self.noise_variance)) else \
-            f"variance {vector(self.noise_variance, 'g')} N^2 m^2"
-        return summary(
-            f"Rollouts: {self.trials} trials of '{self.nominal.source}' ({self.nominal.n_samples} samples, "
-            f"{self.nominal.duration:.3f} s), {self.integrator}, seed {self.seed}",
-            [("noise", f"{variance}, resampled every {1e3 * self.noise_period:g} ms"),
-             ("p", shape(self.p, "m")), ("q", shape(self.q, "rad")), ("v", shape(self.v, "rad/s")),
-             ("first trial", str(self.first_trial)),
-             ("diverged", f"{self.diverged_count} of {self.trials} trials")])
-
-    def __repr__(self) -> str:
-        return self._summary().text()
-
-    def format(self) -> str:
-        """A few lines: trials, noise, shapes, divergences."""
-        return self._summary().text()
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-friendly: the run's set-up and counts (the arrays stay in the object)."""
-        return {"trials": self.trials, "first_trial": int(self.first_trial), "seed": self.seed,
-                "integrator": self.integrator, "noise_variance_N2m2": self.noise_variance.tolist(),
-                "noise_period_s": self.noise_period, "diverged_trials": self.diverged_count,
-                "nominal": self.nominal.to_dict()}
-
-    def _repr_html_(self) -> str:
-        return self._summary().html()
-
-    @property
-    def trials(self) -> int:
-        """Number of trials."""
-        return int(self.p.shape[0])
-
-    @property
-    def t(self) -> np.ndarray:
-        """Sample times, shape ``(T,)`` [s]."""
-        return self.nominal.t
-
-    def errors_at(self, times: object) -> np.ndarray:
-        """End-point errors ``p - p_nominal`` at the samples nearest ``times``.
-
-        Returns:
-            Shape ``(trials, len(times), m)`` [m].
-        """
-        idx = self.nominal.index_at(np.asarray(times, dtype=float))
-        return self.p[:, idx] - self.nominal.p[idx]
-
-    def miss_distance(self, target: object) -> np.ndarray:
-        """Closest approach of each trial's end point to ``target`` over the whole motion.
-
-        Args:
-            target: Ball centre, shape ``(m,)`` [m].
-
-        Returns:
-            Shape ``(trials,)`` [m].
-        """
-        target = as_vector(target, "target", self.p.shape[2])
-        # NaN after a divergence: each trial counts up to the sample where it diverged
-        return np.sqrt(np.nanmin(np.sum((self.p - target) ** 2, axis=2), axis=1))
-
-    def hit_rate(self, target: object, radius: float) -> HitRate:
-        """Fraction of trials whose end point passes within ``radius`` [m] of ``target``.
-
-        For the paper's task the radius is ``(D_t + D_b) / 2 = 8 mm``: the 6 mm bat touches the
-        10 mm ball.
-        """
-        radius = real_number(radius, "radius", positive=True)
-        return HitRate.from_misses(self.miss_distance(target), radius)
 
 
 @renamed_keywords(noise_var="noise_variance")
@@ -162,6 +56,7 @@ def monte_carlo(
     substeps: int = 1,
     label: str | None = None,
     dynamics: str = "compiled",
+    controller: Controller | None = None,
 ) -> Rollouts:
     """Play the trajectory's torque back, feed-forward, under torque noise, many times.
 
@@ -203,6 +98,10 @@ def monte_carlo(
         dynamics: ``"compiled"`` (default): the compiled batched ABA of `sfcore.aba`, 1.5-2 times
             faster; ``"pinocchio"``: Pinocchio's ``abaInParallel``. They agree to about 1e-13
             relative (tested); the numbers of a run do not depend on the threads either way.
+        controller: The feedback law that executes the motion (`sfcore.control`): at every
+            control period ``k`` each trial is commanded ``tau_ff[k] + u(x_{k-d})`` (clipped at
+            the effort limits if the controller saturates), plus its noise, held over the period.
+            None or `FeedForward` plays the torque back: today's numbers, bit for bit.
 
     Returns:
         The `Rollouts`. Trials that diverge (non-finite state, or ``|v| h > π`` for
@@ -240,6 +139,12 @@ def monte_carlo(
         raise InvalidInputError(f"progress should be True, False or None, got {progress!r}")
     if p_dtype not in (np.float64, np.float32):
         raise InvalidInputError(f"p_dtype should be numpy.float64 or numpy.float32, got {p_dtype!r}")
+    if controller is not None and not isinstance(controller, Controller):
+        raise InvalidInputError(f"controller should be a sfcore.control.Controller, got {type(controller).__name__}")
+    law = None if controller is None else controller.law(arm, trajectory)  # checked before any allocation
+    if law is not None and not (law.has_feedback or law.saturate):
+        law = None  # the feed-forward playback: today's loop, bit for bit
+    saturated = np.zeros(trials, dtype=np.int64) if law is not None else None
     p_all = np.empty((trials, trajectory.n_samples, arm.m), dtype=p_dtype)
     diverged = np.full(trials, -1, dtype=np.int64)
     q_all = np.empty((trials, trajectory.n_samples, arm.n)) if record_q else None
@@ -254,9 +159,15 @@ def monte_carlo(
         ids = np.arange(first_trial + start, first_trial + stop)
         # (periods, K, n): each period's noise is one contiguous block
         w = noise.sample_by_period(ids, periods, arm.n)
-        _integrate(arm, trajectory, w, hold, integrator, substeps, bar, diverged[start:stop], p_all[start:stop],
-                   None if q_all is None else q_all[start:stop], None if v_all is None else v_all[start:stop],
-                   dynamics)
+        q_chunk = None if q_all is None else q_all[start:stop]
+        v_chunk = None if v_all is None else v_all[start:stop]
+        if law is None:
+            _integrate(arm, trajectory, w, hold, integrator, substeps, bar, diverged[start:stop], p_all[start:stop],
+                       q_chunk, v_chunk, dynamics)
+        else:
+            assert saturated is not None
+            _integrate_closed_loop(arm, trajectory, law, w, hold, integrator, substeps, bar, diverged[start:stop],
+                                   saturated[start:stop], p_all[start:stop], q_chunk, v_chunk, dynamics)
     bar.close()
     count = int(np.sum(diverged >= 0))
     if count:
@@ -268,7 +179,9 @@ def monte_carlo(
             f"non-finite or a joint turned more than half a revolution per step. Statistics use each "
             f"trial up to its divergence{advice}", DivergenceWarning, stacklevel=3)  # past renamed_keywords
     return Rollouts(p_all, q_all, v_all, trajectory, variance, period, int(getattr(noise, "seed", seed)),
-                    integrator, first_trial, diverged, int(substeps))
+                    integrator, first_trial, diverged, int(substeps),
+                    None if controller is None else controller.to_dict(),
+                    saturated if law is not None and law.saturate else None)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -326,26 +239,7 @@ def _integrate(arm: Arm, trajectory: Trajectory, w: np.ndarray, hold: int, integ
     choice = ThreadChoice(arm.num_threads)
     steps = trajectory.n_samples - 1
     tau_nominal = trajectory.tau
-    if dynamics == "compiled":
-        out = np.empty((batch, arm.n))
-
-        def aba(qq: np.ndarray, vv: np.ndarray) -> np.ndarray:
-            threads = choice.next()
-            start = time.perf_counter()
-            aba_batch(arm.dynamics, qq, vv, tau, out, threads)
-            choice.record(threads, time.perf_counter() - start)
-            return out
-    else:
-        acc = np.empty((arm.n, batch), order="F")  # abaInParallel's layout: one column per trial
-        pool, continuous = arm.pool, arm.model.nq != arm.n
-
-        def aba(qq: np.ndarray, vv: np.ndarray) -> np.ndarray:
-            # (K, n) C-ordered arrays are (n, K) Fortran-ordered once transposed: no copies
-            threads = choice.next()
-            start = time.perf_counter()
-            pin.abaInParallel(threads, pool, (arm.pin_q(qq) if continuous else qq).T, vv.T, tau.T, acc)
-            choice.record(threads, time.perf_counter() - start)
-            return acc.T
+    aba = _forward_dynamics(arm, tau, choice, dynamics)
 
     tip_positions(q, *chain, axes, p_out[:, 0])
     if q_out is not None:
@@ -366,6 +260,86 @@ def _integrate(arm: Arm, trajectory: Trajectory, w: np.ndarray, hold: int, integ
                 q, v = rk4_step(q, v, h, lambda _, qq, vv: aba(qq, vv).copy())
             _flag_divergence(q, v, h, k + 1, diverged)
             tip_positions(q, *chain, axes, p_out[:, k + 1])
+        if q_out is not None:
+            q_out[:, k + 1] = q
+        if v_out is not None:
+            v_out[:, k + 1] = v
+        bar.update(batch / steps)
+
+
+def _forward_dynamics(arm: Arm, tau: np.ndarray, choice: ThreadChoice,
+                      dynamics: str) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """``aba(q, v)``: the batch's accelerations under the torque ``tau`` ``(K, n)`` as it is at the
+    call (the loops update it in place), on the threads ``choice`` picks.
+    """
+    batch = tau.shape[0]
+    if dynamics == "compiled":
+        out = np.empty((batch, arm.n))
+
+        def aba(qq: np.ndarray, vv: np.ndarray) -> np.ndarray:
+            threads = choice.next()
+            start = time.perf_counter()
+            aba_batch(arm.dynamics, qq, vv, tau, out, threads)
+            choice.record(threads, time.perf_counter() - start)
+            return out
+        return aba
+    acc = np.empty((arm.n, batch), order="F")  # abaInParallel's layout: one column per trial
+    pool, continuous = arm.pool, arm.model.nq != arm.n
+
+    def aba_pinocchio(qq: np.ndarray, vv: np.ndarray) -> np.ndarray:
+        # (K, n) C-ordered arrays are (n, K) Fortran-ordered once transposed: no copies
+        threads = choice.next()
+        start = time.perf_counter()
+        pin.abaInParallel(threads, pool, (arm.pin_q(qq) if continuous else qq).T, vv.T, tau.T, acc)
+        choice.record(threads, time.perf_counter() - start)
+        return acc.T
+    return aba_pinocchio
+
+
+def _integrate_closed_loop(arm: Arm, trajectory: Trajectory, law: FeedbackLaw, w: np.ndarray, hold: int,
+                           integrator: str, substeps: int, bar: tqdm, diverged: np.ndarray, saturated: np.ndarray,
+                           p_out: np.ndarray, q_out: np.ndarray | None, v_out: np.ndarray | None,
+                           dynamics: str) -> None:
+    """`_integrate` under a feedback law: at the start of every control period the law commands
+    each trial's torque from its state measured ``law.delay_steps`` periods before (a ring of
+    past states), held over the period like the noise.
+    """
+    batch = w.shape[1]
+    dt = trajectory.dt
+    axes = np.array(arm.axes_index, dtype=np.int64)
+    chain = arm.chain.arrays
+    q = np.repeat(trajectory.q[:1], batch, axis=0)
+    v = np.repeat(trajectory.v[:1], batch, axis=0)
+    ring = law.delay_steps + 1
+    seen_q = np.repeat(q[None], ring, axis=0)  # slot k % ring holds x_k; before the start, x_0
+    seen_v = np.repeat(v[None], ring, axis=0)
+    tau = np.empty((batch, arm.n))
+    work = np.empty((batch, arm.n))
+    choice = ThreadChoice(arm.num_threads)
+    aba = _forward_dynamics(arm, tau, choice, dynamics)
+    steps = trajectory.n_samples - 1
+    tip_positions(q, *chain, axes, p_out[:, 0])
+    if q_out is not None:
+        q_out[:, 0] = q
+    if v_out is not None:
+        v_out[:, 0] = v
+    h = dt / substeps
+    for k in range(steps):
+        seen = (k - law.delay_steps) % ring
+        law.command(arm, trajectory, k, seen_q[seen], seen_v[seen], w[k // hold], tau, saturated, work,
+                    choice.best)
+        if integrator == "euler":
+            for _ in range(substeps):
+                euler_step_inplace(q, v, aba(q, v), h)
+            _flag_divergence(q, v, h, k + 1, diverged)
+        else:
+            for _ in range(substeps):
+                q, v = rk4_step(q, v, h, lambda _, qq, vv: aba(qq, vv).copy())
+            _flag_divergence(q, v, h, k + 1, diverged)
+        tip_positions(q, *chain, axes, p_out[:, k + 1])
+        slot = (k + 1) % ring
+        seen_q[slot] = q
+        seen_v[slot] = v
         if q_out is not None:
             q_out[:, k + 1] = q
         if v_out is not None:

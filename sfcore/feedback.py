@@ -1,0 +1,127 @@
+"""A controller compiled for one trajectory: the arrays and compiled kernels that command every
+trial's torque inside the Monte Carlo loop, and the law's linearisation for the prediction.
+
+`sfcore.control` builds these (`Controller.law`); `sfcore.monte_carlo` calls
+`FeedbackLaw.command` once per control period.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numba
+import numpy as np
+
+from .inverse_dynamics import rnea_batch
+from .model import Arm
+from .trajectory import Trajectory
+
+#: The compiled laws: no feedback, linear state feedback (PD, LQR), computed torque (an RNEA).
+NO_FEEDBACK, LINEAR, COMPUTED_TORQUE = 0, 1, 2
+
+
+@dataclass(frozen=True, eq=False)
+class FeedbackLaw:
+    """A controller compiled for one trajectory on one arm.
+
+    Attributes:
+        controller: The `sfcore.control.Controller` it came from.
+        gains: The linearised feedback ``K_j`` with ``δu = -K_j δx_j``, shape ``(T - 1, n, 2n)``
+            [N m/rad, N m s/rad] (zero for `FeedForward`).
+        delay_steps: Feedback delay ``d`` in control periods.
+        limits: Effort limits, shape ``(n,)`` [N m or N] (inf where the URDF gives none or 0).
+        saturate: Clip the command at ``limits``.
+        kind_code: Which compiled law the Monte Carlo runs (none, linear, computed torque).
+        kp: Computed torque's ``ω²`` per joint, shape ``(n,)`` [1/s^2] (zeros otherwise).
+        kd: Computed torque's ``2 ζ ω``, shape ``(n,)`` [1/s].
+        tau_id: Computed torque's RNEA on the nominal, shape ``(T, n)`` [N m], subtracted so
+            that the nominal gets exactly ``tau_ff``.
+    """
+
+    controller: Any
+    gains: np.ndarray
+    delay_steps: int
+    limits: np.ndarray
+    saturate: bool
+    kind_code: int
+    kp: np.ndarray
+    kd: np.ndarray
+    tau_id: np.ndarray
+
+    @property
+    def has_feedback(self) -> bool:
+        """False for the feed-forward law."""
+        return self.kind_code != NO_FEEDBACK
+
+    def command(self, arm: Arm, trajectory: Trajectory, k: int, q_seen: np.ndarray, v_seen: np.ndarray,
+                noise: np.ndarray, tau: np.ndarray, saturated: np.ndarray, work: np.ndarray,
+                threads: int = 1) -> None:
+        """The torque of every trial for step ``k``, in place (no validation: the loop's own arrays).
+
+        Args:
+            arm: The arm.
+            trajectory: The nominal.
+            k: Control step.
+            q_seen: The measured postures ``q_{k-d}`` (the nominal start for ``k < d``), ``(K, n)``.
+            v_seen: The measured velocities, ``(K, n)``.
+            noise: Torque noise of the step, ``(K, n)`` [N m].
+            tau: Commanded torque plus noise, ``(K, n)``, written.
+            saturated: Per trial, control periods with a clipped joint so far, ``(K,)``, updated.
+            work: Scratch, ``(K, n)``.
+            threads: Threads for computed torque's RNEA.
+        """
+        j = k - self.delay_steps
+        if j < 0 or self.kind_code == NO_FEEDBACK:
+            work[:] = 0.0
+        elif self.kind_code == LINEAR:
+            _linear_feedback(q_seen, v_seen, self.gains[j], trajectory.q[j], trajectory.v[j], work)
+        else:
+            acc = np.empty_like(work)
+            _reference_acceleration(q_seen, v_seen, self.kp, self.kd, trajectory.q[j], trajectory.v[j],
+                                    trajectory.a[j], acc)
+            rnea_batch(arm.dynamics, q_seen, v_seen, acc, work, threads)
+            work -= self.tau_id[j]
+        _finish_command(work, trajectory.tau[k], noise, self.limits, self.saturate, tau, saturated)
+
+
+@numba.njit(cache=True, nogil=True)
+def _linear_feedback(q: np.ndarray, v: np.ndarray, gain: np.ndarray, q_ref: np.ndarray, v_ref: np.ndarray,
+                     out: np.ndarray) -> None:  # pragma: no cover - compiled
+    """``out = -K (x - x_ref)`` for every row, ``K`` ``(n, 2n)``."""
+    n = q.shape[1]
+    for k in range(q.shape[0]):
+        for i in range(n):
+            total = 0.0
+            for j in range(n):
+                total -= gain[i, j] * (q[k, j] - q_ref[j]) + gain[i, n + j] * (v[k, j] - v_ref[j])
+            out[k, i] = total
+
+
+@numba.njit(cache=True, nogil=True)
+def _reference_acceleration(q: np.ndarray, v: np.ndarray, kp: np.ndarray, kd: np.ndarray, q_ref: np.ndarray,
+                            v_ref: np.ndarray, a_ref: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
+    """``a_ref + K_p (q_ref - q) + K_d (v_ref - v)`` for every row."""
+    for k in range(q.shape[0]):
+        for i in range(q.shape[1]):
+            out[k, i] = a_ref[i] + kp[i] * (q_ref[i] - q[k, i]) + kd[i] * (v_ref[i] - v[k, i])
+
+
+@numba.njit(cache=True, nogil=True)
+def _finish_command(u: np.ndarray, tau_ff: np.ndarray, noise: np.ndarray, limits: np.ndarray, saturate: bool,
+                    tau: np.ndarray, saturated: np.ndarray) -> None:  # pragma: no cover - compiled
+    """``tau = clip(tau_ff + u) + noise``, counting the rows that were clipped."""
+    for k in range(u.shape[0]):
+        clipped = False
+        for i in range(u.shape[1]):
+            command = tau_ff[i] + u[k, i]
+            if saturate:
+                if command > limits[i]:
+                    command = limits[i]
+                    clipped = True
+                elif command < -limits[i]:
+                    command = -limits[i]
+                    clipped = True
+            tau[k, i] = command + noise[k, i]
+        if clipped:
+            saturated[k] += 1

@@ -1,0 +1,138 @@
+"""`Rollouts`: the end-point loci of a Monte Carlo run, and the statistics read straight off them."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .batting import HitRate
+from .display import Summary, shape, summary, vector
+from .inputs import as_vector, real_number
+from .trajectory import Trajectory
+
+
+@dataclass(frozen=True, eq=False)
+class Rollouts:
+    """The end-point loci of a Monte Carlo run.
+
+    Attributes:
+        p: End-point positions of every trial at every sample, shape ``(trials, T, m)`` [m].
+        q: Joint positions, shape ``(trials, T, n)`` [rad], or None if not recorded.
+        v: Joint velocities, shape ``(trials, T, n)`` [rad/s], or None if not recorded.
+        nominal: The trajectory whose torque was played back.
+        noise_variance: Torque-noise variance per joint, shape ``(n,)`` [N^2 m^2].
+        noise_period: Period at which the noise was resampled [s].
+        seed: Seed of the noise.
+        integrator: ``"euler"`` (semi-implicit) or ``"rk4"``.
+        first_trial: Index of the first trial (trial ``first_trial + i`` is row ``i``).
+        diverged: Per trial, the first sample at which its state was no longer trustworthy
+            (non-finite, or a joint turning more than half a revolution per integration step,
+            ``|v| h > π``), or -1; shape ``(trials,)``. From that sample on the trial's
+            positions are NaN, and statistics use it up to there (a hit before it counts).
+        substeps: Integration steps per control period.
+        controller: The controller that executed the motion (`Controller.to_dict`); None for
+            the feed-forward playback.
+        saturated: Per trial, the control periods whose command was clipped at the effort limits,
+            shape ``(trials,)``; None unless the controller saturates.
+    """
+
+    p: np.ndarray
+    q: np.ndarray | None
+    v: np.ndarray | None
+    nominal: Trajectory
+    noise_variance: np.ndarray
+    noise_period: float
+    seed: int
+    integrator: str
+    first_trial: int = 0
+    diverged: np.ndarray | None = None
+    substeps: int = 1
+    controller: dict[str, Any] | None = None
+    saturated: np.ndarray | None = None
+
+    @property
+    def saturated_fraction(self) -> float:
+        """Share of the trials' control periods whose command was clipped (0 without saturation)."""
+        if self.saturated is None:
+            return 0.0
+        return float(np.sum(self.saturated)) / (self.trials * max(self.nominal.n_samples - 1, 1))
+
+    @property
+    def diverged_count(self) -> int:
+        """Number of trials that diverged."""
+        return 0 if self.diverged is None else int(np.sum(self.diverged >= 0))
+
+    def _summary(self) -> Summary:
+        variance = "custom noise model" if np.all(np.isnan(self.noise_variance)) else \
+            f"variance {vector(self.noise_variance, 'g')} N^2 m^2"
+        return summary(
+            f"Rollouts: {self.trials} trials of '{self.nominal.source}' ({self.nominal.n_samples} samples, "
+            f"{self.nominal.duration:.3f} s), {self.integrator}, seed {self.seed}",
+            [("noise", f"{variance}, resampled every {1e3 * self.noise_period:g} ms"),
+             ("p", shape(self.p, "m")), ("q", shape(self.q, "rad")), ("v", shape(self.v, "rad/s")),
+             ("first trial", str(self.first_trial)),
+             ("controller", "feed-forward" if self.controller is None else self.controller["kind"]
+              + (f", {100 * self.saturated_fraction:.2f} % of periods saturated" if self.saturated is not None
+                 else "")),
+             ("diverged", f"{self.diverged_count} of {self.trials} trials")])
+
+    def __repr__(self) -> str:
+        return self._summary().text()
+
+    def format(self) -> str:
+        """A few lines: trials, noise, shapes, divergences."""
+        return self._summary().text()
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly: the run's set-up and counts (the arrays stay in the object)."""
+        return {"trials": self.trials, "first_trial": int(self.first_trial), "seed": self.seed,
+                "integrator": self.integrator, "noise_variance_N2m2": self.noise_variance.tolist(),
+                "noise_period_s": self.noise_period, "diverged_trials": self.diverged_count,
+                "controller": self.controller or {"kind": "feedforward"},
+                "saturated_fraction": self.saturated_fraction, "nominal": self.nominal.to_dict()}
+
+    def _repr_html_(self) -> str:
+        return self._summary().html()
+
+    @property
+    def trials(self) -> int:
+        """Number of trials."""
+        return int(self.p.shape[0])
+
+    @property
+    def t(self) -> np.ndarray:
+        """Sample times, shape ``(T,)`` [s]."""
+        return self.nominal.t
+
+    def errors_at(self, times: object) -> np.ndarray:
+        """End-point errors ``p - p_nominal`` at the samples nearest ``times``.
+
+        Returns:
+            Shape ``(trials, len(times), m)`` [m].
+        """
+        idx = self.nominal.index_at(np.asarray(times, dtype=float))
+        return self.p[:, idx] - self.nominal.p[idx]
+
+    def miss_distance(self, target: object) -> np.ndarray:
+        """Closest approach of each trial's end point to ``target`` over the whole motion.
+
+        Args:
+            target: Ball centre, shape ``(m,)`` [m].
+
+        Returns:
+            Shape ``(trials,)`` [m].
+        """
+        target = as_vector(target, "target", self.p.shape[2])
+        # NaN after a divergence: each trial counts up to the sample where it diverged
+        return np.sqrt(np.nanmin(np.sum((self.p - target) ** 2, axis=2), axis=1))
+
+    def hit_rate(self, target: object, radius: float) -> HitRate:
+        """Fraction of trials whose end point passes within ``radius`` [m] of ``target``.
+
+        For the paper's task the radius is ``(D_t + D_b) / 2 = 8 mm``: the 6 mm bat touches the
+        10 mm ball.
+        """
+        radius = real_number(radius, "radius", positive=True)
+        return HitRate.from_misses(self.miss_distance(target), radius)

@@ -1,0 +1,186 @@
+"""Controllers (sfcore.control): the feedback inside the Monte Carlo loop and in the prediction.
+
+Checked three ways: a closed form (the arm held by computed torque is a linear closed loop at a
+fixed posture, whose covariance is the discrete Lyapunov recursion), cross-checks (zero gains give
+the feed-forward numbers bit for bit; the prediction against Monte Carlo; the finite-horizon
+Riccati gain against scipy's stationary one), and every bad input's named error.
+"""
+
+import warnings
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+import sfcore
+from sfcore.control import LQR, PD, ComputedTorque, FeedForward, holding_trajectory, make_controller
+from sfcore.linearization import closed_loop_step, riccati_gains
+from sfcore.prediction import propagate_covariance
+
+
+def lyapunov_recursion(mass, kp, kd, dt, variance, steps):
+    """P_{k+1} = A P A^T + B W B^T of the double integrator under PD (semi-implicit Euler)."""
+    n = mass.shape[0]
+    eye = np.eye(n)
+    m_inv = np.linalg.inv(mass)
+    a = np.block([[eye - dt**2 * np.diag(kp), dt * eye - dt**2 * np.diag(kd)], [-dt * np.diag(kp), eye - dt * np.diag(kd)]])
+    b = np.vstack([dt**2 * m_inv, dt * m_inv])
+    cov = np.zeros((2 * n, 2 * n))
+    out = [cov]
+    for _ in range(steps):
+        cov = a @ cov @ a.T + b @ np.diag(variance) @ b.T
+        out.append(cov)
+    return np.array(out)
+
+
+def test_held_by_computed_torque_the_covariance_is_the_lyapunov_recursion(ur5):
+    q0 = np.array([0.3, -1.2, 1.4, -0.6, 1.1, 0.2])
+    hold = holding_trajectory(ur5, q0, 0.4)
+    controller = ComputedTorque(frequency_hz=3.0, damping=0.7)
+    variance = np.array([1.0, 2.0, 0.5, 0.1, 0.1, 0.05])
+    predicted = propagate_covariance(ur5, hold, variance, controller=controller).state_covariance
+    omega = 2 * np.pi * 3.0
+    expected = lyapunov_recursion(ur5.mass(q0), np.full(6, omega**2), np.full(6, 1.4 * omega), hold.dt, variance,
+                                  hold.n_samples - 1)
+    assert np.max(np.abs(predicted - expected)) <= 1e-9 * np.max(np.abs(expected))
+    # and the Monte Carlo of the same closed loop agrees with it
+    rollouts = sfcore.monte_carlo(ur5, hold, variance, 2000, seed=3, controller=controller, record_q=True)
+    sampled = np.var(rollouts.q[:, -1], axis=0)
+    np.testing.assert_allclose(sampled, np.diag(expected[-1])[:6], rtol=0.15)
+
+
+def test_zero_gains_are_the_feed_forward_playback_bit_for_bit(sr402dd, plan):
+    reference = sfcore.monte_carlo(sr402dd, plan, 25.0, 300, seed=0)
+    assert np.array_equal(sfcore.monte_carlo(sr402dd, plan, 25.0, 300, seed=0, controller=FeedForward()).p,
+                          reference.p)
+    with pytest.warns(sfcore.ControllerWarning, match="unstable"):  # the arm alone is, at its start
+        zero = sfcore.monte_carlo(sr402dd, plan, 25.0, 300, seed=0, controller=PD(kp=0, kd=0, allow_unstable=True))
+    assert np.array_equal(zero.p, reference.p)
+    open_loop = propagate_covariance(sr402dd, plan, 25.0).covariance
+    with pytest.warns(sfcore.ControllerWarning):
+        closed = propagate_covariance(sr402dd, plan, 25.0, controller=PD(kp=0, kd=0, allow_unstable=True)).covariance
+    assert np.max(np.abs(closed - open_loop)) <= 1e-12 * np.max(np.abs(open_loop))
+
+
+@pytest.mark.parametrize("controller", [
+    PD(kp=[150.0, 12.0], kd=[20.0, 2.0]),
+    ComputedTorque(frequency_hz=4.0, delay=0.003),
+    LQR(state_weight=[1e4, 1e2], torque_weight=0.5),
+])
+def test_prediction_agrees_with_monte_carlo_under_feedback(sr402dd, plan, controller):
+    rollouts = sfcore.monte_carlo(sr402dd, plan, 25.0, 3000, seed=0, controller=controller)
+    predicted = propagate_covariance(sr402dd, plan, 25.0, controller=controller).covariance
+    for k in (plan.n_samples // 3, plan.n_samples // 2, plan.n_samples - 1):
+        sampled = np.cov(rollouts.p[:, k].T)
+        major_s, major_p = np.linalg.eigvalsh(sampled)[-1], np.linalg.eigvalsh(predicted[k])[-1]
+        assert abs(major_p / major_s - 1) < 0.15, (k, major_p, major_s)
+
+
+def test_feedback_shrinks_the_error_and_is_deterministic(sr402dd, plan):
+    controller = ComputedTorque(frequency_hz=5.0, delay=0.002)
+    whole = sfcore.monte_carlo(sr402dd, plan, 25.0, 400, seed=0, controller=controller)
+    chunked = sfcore.monte_carlo(sr402dd, plan, 25.0, 400, seed=0, controller=controller, chunk_size=150)
+    assert np.array_equal(whole.p, chunked.p)
+    split = sfcore.monte_carlo(sr402dd, plan, 25.0, 250, seed=0, controller=controller, first_trial=150)
+    assert np.array_equal(split.p, whole.p[150:])
+    one_thread = sfcore.monte_carlo(sfcore.Arm.sr402dd(num_threads=1), plan, 25.0, 400, seed=0, controller=controller)
+    assert np.array_equal(one_thread.p, whole.p)
+    open_loop = sfcore.monte_carlo(sr402dd, plan, 25.0, 400, seed=0)
+    assert np.std(whole.p[:, -1], axis=0).max() < 0.2 * np.std(open_loop.p[:, -1], axis=0).max()
+    assert whole.to_dict()["controller"]["kind"] == "computed_torque"
+
+
+def test_rk4_and_pinocchio_under_feedback(sr402dd, plan):
+    controller = LQR()
+    compiled = sfcore.monte_carlo(sr402dd, plan, 25.0, 100, seed=0, controller=controller)
+    reference = sfcore.monte_carlo(sr402dd, plan, 25.0, 100, seed=0, controller=controller, dynamics="pinocchio")
+    assert np.max(np.abs(compiled.p - reference.p)) < 1e-12
+    rk4 = sfcore.monte_carlo(sr402dd, plan, 25.0, 100, seed=0, controller=controller, integrator="rk4")
+    # the same closed loop, another integrator: the same spread (the plan itself was made with Euler)
+    np.testing.assert_allclose(np.std(rk4.p[:, -1], axis=0), np.std(compiled.p[:, -1], axis=0), rtol=0.1)
+
+
+def test_saturation_is_counted_and_off_by_default(sr402dd, plan):
+    controller = PD(kp=[150.0, 12.0], kd=[20.0, 2.0])
+    free = sfcore.monte_carlo(sr402dd, plan, 25.0, 100, seed=0, controller=controller)
+    assert free.saturated is None and free.saturated_fraction == 0.0
+    wide = sfcore.monte_carlo(sr402dd, plan, 25.0, 100, seed=0, controller=PD(kp=[150.0, 12.0], kd=[20.0, 2.0],
+                                                                               saturate=True))
+    limits = sr402dd.effort_limits
+    peak = np.abs(plan.tau).max(axis=0)
+    if np.all(peak < limits):
+        assert np.array_equal(wide.p, free.p) or wide.saturated.sum() > 0
+    tight = sfcore.Arm.sr402dd()
+    tight.model.effortLimit = 0.5 * peak  # the nominal itself needs more than this
+    clipped = sfcore.monte_carlo(tight, plan, 25.0, 50, seed=0, controller=PD(kp=[150.0, 12.0], kd=[20.0, 2.0],
+                                                                               saturate=True))
+    assert clipped.saturated_fraction > 0.05
+    assert "saturated" in repr(clipped)
+
+
+def test_riccati_gain_converges_to_the_stationary_lqr():
+    a = np.array([[1.0, 0.01], [0.02, 1.0]])
+    b = np.array([[0.0], [0.01]])
+    q, r = np.diag([10.0, 1.0]), np.array([[0.1]])
+    gains = riccati_gains(np.repeat(a[None], 2000, axis=0), np.repeat(b[None], 2000, axis=0), q, r)
+    cost = scipy.linalg.solve_discrete_are(a, b, q, r)
+    stationary = np.linalg.solve(r + b.T @ cost @ b, b.T @ cost @ a)
+    np.testing.assert_allclose(gains[0], stationary, rtol=1e-9)
+
+
+def test_delayed_closed_loop_step_stacks_the_past():
+    a, b, k = np.array([[1.0]]), np.array([[1.0]]), np.array([[0.5]])
+    step = closed_loop_step(a, b, k, 2)
+    np.testing.assert_array_equal(step, [[1.0, 0.0, -0.5], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+
+
+def test_bad_controller_input_gets_a_named_error_before_work(sr402dd, plan):
+    with pytest.raises(sfcore.InvalidInputError, match="pd kp"):
+        PD(kp=-1.0, kd=1.0)
+    with pytest.raises(sfcore.InvalidInputError, match="pd kd"):
+        PD(kp=1.0, kd=float("nan"))
+    with pytest.raises(sfcore.InvalidInputError, match="one per joint"):
+        sfcore.monte_carlo(sr402dd, plan, 25.0, 10, controller=PD(kp=[1.0, 2.0, 3.0], kd=1.0))
+    with pytest.raises(sfcore.InvalidInputError, match="whole number of control periods"):
+        sfcore.monte_carlo(sr402dd, plan, 25.0, 10, controller=ComputedTorque(delay=0.0015))
+    with pytest.raises(sfcore.InvalidInputError, match="frequency_hz"):
+        ComputedTorque(frequency_hz=float("inf"))
+    with pytest.raises(sfcore.InvalidInputError, match="torque_weight"):
+        LQR(torque_weight=0.0)
+    with pytest.raises(sfcore.InvalidInputError, match="state_weight"):
+        sfcore.monte_carlo(sr402dd, plan, 25.0, 10, controller=LQR(state_weight=[1.0, 2.0, 3.0]))
+    with pytest.raises(sfcore.InvalidInputError, match="no feedback to delay"):
+        sfcore.monte_carlo(sr402dd, plan, 25.0, 10, controller=FeedForward(delay=0.001))
+    with pytest.raises(sfcore.InvalidInputError, match="controller kind"):
+        make_controller("mpc")
+    with pytest.raises(sfcore.InvalidInputError, match="takes"):
+        make_controller("pd", frequency=3)
+    with pytest.raises(sfcore.InvalidInputError, match="controller should be"):
+        sfcore.monte_carlo(sr402dd, plan, 25.0, 10, controller="pd")
+    with pytest.raises(sfcore.InvalidInputError, match="unscented"):
+        propagate_covariance(sr402dd, plan, 25.0, method="unscented", controller=LQR())
+
+
+def test_an_unstable_closed_loop_is_refused_with_its_eigenvalue_or_runs_with_a_warning(sr402dd, plan):
+    stiff = PD(kp=[150.0, 12.0], kd=[3000.0, 200.0])  # kd dt / M >> 2: the Euler step blows up
+    with pytest.raises(sfcore.UnstableControllerError, match=r"eigenvalue .*\|λ\| = "):
+        sfcore.monte_carlo(sr402dd, plan, 25.0, 10, controller=stiff)
+    with pytest.raises(sfcore.UnstableControllerError):
+        propagate_covariance(sr402dd, plan, 25.0, controller=stiff)
+    with pytest.raises(sfcore.UnstableControllerError, match="delay"):  # a long delay destabilises a stiff loop
+        ComputedTorque(frequency_hz=20.0, delay=0.03).check_at_rest(sr402dd, plan.q[0], plan.dt)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sfcore.monte_carlo(sr402dd, plan, 25.0, 4, controller=PD(kp=[150.0, 12.0], kd=[3000.0, 200.0],
+                                                                  allow_unstable=True))
+    assert any(issubclass(w.category, sfcore.ControllerWarning) for w in caught)
+
+
+def test_pd_from_bandwidth_and_the_record(sr402dd, plan):
+    pd = PD.from_bandwidth(sr402dd, plan.q[0], 2.0, damping=0.5)
+    mass = np.diag(sr402dd.mass(plan.q[0]))
+    np.testing.assert_allclose(pd.kp, mass * (4 * np.pi) ** 2)
+    np.testing.assert_allclose(pd.kd, mass * 2 * 0.5 * 4 * np.pi)
+    record = pd.to_dict()
+    assert record["kind"] == "pd" and len(record["kp"]) == 2 and record["saturate"] is False
+    assert ComputedTorque(frequency_hz=5).describe() == "computed_torque (5 Hz, damping 1)"
