@@ -280,6 +280,18 @@ class LQR(Controller):
                 raise InvalidInputError(f"lqr {name} should be a finite number {bound} or a vector of them, got {arr}")
             object.__setattr__(self, name, arr.ravel() if arr.ndim else float(arr))
 
+    @classmethod
+    def from_bandwidth(cls, arm: Arm, q: ArrayLike, frequency_hz: float, **options: Any) -> LQR:
+        """Weights that give each joint, alone, roughly the bandwidth ``frequency_hz`` [Hz]:
+        ``Q = diag(ω⁴ I, 0)`` and ``R = diag(M_ii(q))⁻²``. For one joint ``M q̈ = τ`` the stationary
+        gain is then ``K_p = M ω²``, ``K_d = √2 M ω`` (damping ratio 1/√2); on the arm the Riccati
+        recursion also weighs the coupling and gravity.
+        """
+        omega = 2 * np.pi * real_number(frequency_hz, "frequency_hz", positive=True)
+        inertia = np.diag(arm.mass(q)).copy()
+        state = np.concatenate([np.full(arm.n, omega**4), np.zeros(arm.n)])
+        return cls(state_weight=state, torque_weight=inertia**-2.0, **options)
+
     def describe(self) -> str:
         """``lqr (Q ..., R ...)``."""
         return f"lqr (Q {np.round(self.state_weight, 6).tolist()}, R {np.round(self.torque_weight, 6).tolist()})"

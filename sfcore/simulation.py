@@ -21,8 +21,8 @@ from tqdm import tqdm
 from .aba import aba_batch
 from .batched import ThreadChoice
 from .control import Controller
-from .feedback import FeedbackLaw
 from .exceptions import DivergenceWarning, InvalidInputError
+from .feedback import FeedbackLaw
 from .inputs import choice, nonnegative_int, per_joint, positive_int, real_number, renamed_keywords
 from .integration import INTEGRATORS, euler_step_inplace, hold_factor, rk4_step
 from .kinematics import tip_positions

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..control import Controller
 from ..exceptions import InvalidInputError, UnreachableError
 from ..ik import solve_ik
 from ..inputs import as_vector, per_joint, positive_int, real_number, renamed_keywords
@@ -147,6 +148,8 @@ def plan_aligned_hit(
     dt: float = 1e-3,
     iterations: int = 8,
     tolerance_deg: float = 0.5,
+    *,
+    controller: Controller | None = None,
 ) -> Trajectory:
     """Plan a hit that passes ``target`` at ``hit_time`` with the predicted error along the path.
 
@@ -164,6 +167,8 @@ def plan_aligned_hit(
         dt: Control period [s].
         iterations: Most fixed-point iterations of the arrival direction.
         tolerance_deg: Stop when the direction moves less than this [deg].
+        controller: The feedback that will execute the hit (`sfcore.control`): the error's axis
+            is then the closed loop's (`propagate_covariance` with it); None: feed-forward.
 
     Returns:
         The trajectory (``source="aligned"``, ``status="ok"``; ``"not_converged"`` when the
@@ -194,7 +199,7 @@ def plan_aligned_hit(
     status, angle, trajectory = "not_converged", float("nan"), None
     for _ in range(iterations):
         trajectory, brake_time = arrival(arm, q_start, target, direction, speed, hit_time, brake_time, dt)
-        covariance = propagate_covariance(arm, trajectory, variance).covariance[hit_index]
+        covariance = propagate_covariance(arm, trajectory, variance, controller=controller).covariance[hit_index]
         axis = np.linalg.eigh(covariance)[1][:, -1]
         axis = axis if axis @ direction >= 0 else -axis
         angle = float(np.degrees(np.arccos(min(1.0, abs(float(axis @ direction))))))

@@ -25,6 +25,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import minimize
 
+from ..control import Controller
 from ..exceptions import InvalidInputError, SfcoreError, UnreachableError
 from ..inputs import as_vector, per_joint, positive_int, real_number
 from ..model import Arm
@@ -60,6 +61,8 @@ def plan_optimised_hit(
     evaluations: int = 60,
     trials: int = 200,
     seed: int = 1,
+    *,
+    controller: Controller | None = None,
 ) -> Trajectory:
     """Plan a hit through ``target`` at ``hit_time`` with the largest sampled hit probability.
 
@@ -76,6 +79,8 @@ def plan_optimised_hit(
         evaluations: Most candidate motions the search plans and samples.
         trials: Monte Carlo trials per candidate.
         seed: Seed of those trials; keep it apart from the seed of the run that judges the plan.
+        controller: The feedback that will execute the hit (`sfcore.control`): the candidates are
+            sampled under it, and the aligned start predicted under it; None: feed-forward.
 
     Returns:
         The trajectory (``source="optimised"``; status ``"ok"``, or ``"torque_limit"``);
@@ -92,7 +97,7 @@ def plan_optimised_hit(
                                 f"got {max_speed_ratio}")
     evaluations = positive_int(evaluations, "evaluations")
     trials = positive_int(trials, "trials")
-    aligned = plan_aligned_hit(arm, target, hit_time, q0=q0, noise_variance=variance, dt=dt)
+    aligned = plan_aligned_hit(arm, target, hit_time, q0=q0, noise_variance=variance, dt=dt, controller=controller)
     q_start = aligned.q[0]
     d0 = np.asarray(aligned.params["direction"])
     mean_speed = float(np.linalg.norm(target - aligned.p[0])) / hit_time
@@ -111,8 +116,8 @@ def plan_optimised_hit(
             except SfcoreError:  # out of reach or singular on the way: the worst score
                 found[key] = (2.0, 0.0, None)
                 return found[key]
-            misses = monte_carlo(arm, motion, variance, trials, seed=seed, period=period,
-                                 progress=False).miss_distance(target)
+            misses = monte_carlo(arm, motion, variance, trials, seed=seed, period=period, progress=False,
+                                 controller=controller).miss_distance(target)
             excess = max(0.0, torque_over_limit(arm, motion) - 1.0)
             rate = smooth_hit_rate(misses, radius)
             found[key] = (1.0 - rate + 10.0 * excess, rate, motion)
@@ -160,6 +165,8 @@ def plan_optimised_windup(
     speed_ratios: tuple[float, ...] = WINDUP_SPEED_RATIOS,
     trials: int = 200,
     seed: int = 1,
+    *,
+    controller: Controller | None = None,
 ) -> Trajectory:
     """The wind-up swing (`sfcore.planning.windup.plan_windup_hit`) at the speed, among
     ``speed_ratios`` times the mean ``distance / hit_time``, with the largest sampled hit
@@ -171,6 +178,8 @@ def plan_optimised_windup(
     With the error along the whole swing, what still decides a hit is the spread across the
     path, and that depends on the speed: on the suite's Kinova the swing at twice the mean speed
     hits 62 % of the time, at the mean 42 %; on its UR5 the speeds are within 4 points.
+
+    Under a ``controller`` the swings are planned and sampled under it.
 
     Returns:
         The chosen swing; its ``params`` add ``speed_ratio``, ``sampled_hit_probability`` and
@@ -194,10 +203,11 @@ def plan_optimised_windup(
         for ratio in ratios:
             try:
                 swing = plan_windup_hit(arm, target, hit_time, q_start, variance, distance=scale * length,
-                                        speed=ratio * scale * length / hit_time, dt=dt)
+                                        speed=ratio * scale * length / hit_time, dt=dt, controller=controller)
             except UnreachableError:  # its wind-up point is out of reach
                 continue
-            rollouts = monte_carlo(arm, swing, variance, trials, seed=seed, period=period, progress=False)
+            rollouts = monte_carlo(arm, swing, variance, trials, seed=seed, period=period, progress=False,
+                                   controller=controller)
             rate = smooth_hit_rate(rollouts.miss_distance(target), radius)
             rates[f"{scale:g} x {ratio:g}"] = rate
             # within the torque limits first, then settled, then the most likely to hit

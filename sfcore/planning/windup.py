@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..control import Controller
 from ..exceptions import InvalidInputError, UnreachableError
 from ..ik import solve_ik
 from ..inputs import as_vector, per_joint, positive_int, real_number
@@ -75,6 +76,8 @@ def plan_windup_hit(
     iterations: int = 12,
     blend: float = 0.5,
     tolerance_deg: float = 0.5,
+    *,
+    controller: Controller | None = None,
 ) -> Trajectory:
     """Plan a swing into ``target`` at ``hit_time`` along the predicted error all the way, from a
     start the planner chooses.
@@ -96,6 +99,8 @@ def plan_windup_hit(
         blend: Weight of the new field in each iteration (0-1]; smaller is steadier.
         tolerance_deg: Stop when the field's directions move less than this [deg] on average,
             weighted by the speed.
+        controller: The feedback that will execute the swing (`sfcore.control`): the field is
+            then the closed loop's predicted error; None: feed-forward.
 
     Returns:
         The trajectory (``source="windup"``; status ``"ok"``, ``"not_converged"`` when the field
@@ -145,7 +150,8 @@ def plan_windup_hit(
                 raise
             break  # the field leads out of reach: the best swing so far is the answer
         q_start = q_try
-        predicted = np.linalg.eigh(propagate_covariance(arm, trajectory, variance).covariance[: hit_index + 1])[1]
+        predicted = np.linalg.eigh(propagate_covariance(arm, trajectory, variance,
+                                                       controller=controller).covariance[: hit_index + 1])[1]
         field = predicted[:, :, -1]
         field[0] = field[1]  # no error yet at the start: the first step's direction
         # principal axes have no sign: make the field continuous in time, then point it the path's way

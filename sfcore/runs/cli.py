@@ -192,10 +192,20 @@ def _cmd_robots(args: argparse.Namespace) -> None:
 
 
 def _cmd_suite(args: argparse.Namespace) -> None:
+    from ..exceptions import ConfigError
+    from .config import load_config, parse_assignments
     from .suite import SUITE_ARMS, run_suite
 
+    overrides = parse_assignments(args.set_values)
+    foreign = sorted(k for k in overrides if not k.startswith("controller."))
+    if foreign:
+        raise ConfigError(f"suite --set takes controller keys only (the tasks are the suite's), got {foreign}")
+    controller = {k.split(".", 1)[1]: v for k, v in overrides.items()}
+    if controller:  # checked like a run's [controller] before any work
+        load_config("paper_hitting").with_overrides(overrides)
+    out = args.out or "results/suite" + "".join(f"_{k}={v}" for k, v in sorted(controller.items()))
     arms = [a for a in SUITE_ARMS if not args.arms or a[0] in args.arms]
-    print(run_suite(args.out, trials=args.trials, arms=arms, figures=args.figures).format())
+    print(run_suite(out, trials=args.trials, arms=arms, figures=args.figures, controller=controller).format())
 
 
 def _cmd_configs(args: argparse.Namespace) -> None:
@@ -355,8 +365,11 @@ def build_parser() -> argparse.ArgumentParser:
                                    "Resumable.",
                        epilog="example: sfcore suite --trials 300 --arms ur5 panda")
     p.add_argument("--trials", type=int, default=1000, help="Monte Carlo trials per motion (default 1000)")
-    p.add_argument("--out", default="results/suite", help="result folder (default results/suite)")
+    p.add_argument("--out", help="result folder (default results/suite, or results/suite_KEY=VALUE... with --set)")
     p.add_argument("--arms", nargs="*", help="only these arms")
+    p.add_argument("--set", action="append", dest="set_values", metavar="controller.KEY=VALUE",
+                   help="run every arm under this controller, e.g. --set controller.kind=computed_torque "
+                        "--set controller.frequency_hz=2 (the noise is recalibrated under it)")
     p.add_argument("--figures", action="store_true",
                    help="write each arm's figures (among them the error along the paths of the line, the optimised "
                         "hit and the wind-up swing) into its folder")

@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..control import CONTROLLER_KINDS
 from ..exceptions import (
     ConfigError,
     ConfigSyntaxError,
@@ -223,6 +224,30 @@ class NoiseConfig:
 
 
 @dataclass(frozen=True, kw_only=True)
+class ControllerConfig:
+    """``[controller]``: the feedback that executes every motion (`sfcore.control`); feed-forward by default."""
+
+    kind: str = key("str", "feedforward", _choice(*CONTROLLER_KINDS),
+                    "feedforward (the torque played back), pd, computed_torque or lqr")
+    kp: tuple[float, ...] | None = key("floats", None, doc="pd: stiffness, scalar or per joint [N m/rad]; with "
+                                       "kd unset too, both come from frequency_hz and damping (K_p = M_ii w^2)")
+    kd: tuple[float, ...] | None = key("floats", None, doc="pd: damping, scalar or per joint [N m s/rad]")
+    frequency_hz: float = key("float", 2.0, _non_negative, "computed_torque (and pd without kp, kd): natural "
+                              "frequency of each joint's error [Hz]")
+    damping: float = key("float", 1.0, _non_negative, "computed_torque (and pd without kp, kd): damping ratio")
+    state_weight: tuple[float, ...] = key("floats", [1e4], doc="lqr: Q's diagonal, scalar, (w_q, w_v) or per state")
+    torque_weight: tuple[float, ...] = key("floats", [1.0], doc="lqr: R's diagonal (> 0), scalar or per joint")
+    delay: float = key("float", 0.0, _non_negative, "feedback delay, a whole number of simulation.dt [s]")
+    saturate: bool = key("bool", False, doc="clip the command at the URDF effort limits (counted in results.json)")
+    allow_unstable: bool = key("bool", False, doc="run a closed loop that is unstable at the start, with a warning")
+
+
+#: The controller keys that only some kinds read.
+CONTROLLER_KEYS_OF = {"pd": {"kp", "kd", "frequency_hz", "damping"}, "computed_torque": {"frequency_hz", "damping"},
+                      "lqr": {"state_weight", "torque_weight"}, "feedforward": set()}
+
+
+@dataclass(frozen=True, kw_only=True)
 class SimulationConfig:
     """``[simulation]``: trials, integrator, control period [s]."""
 
@@ -261,10 +286,10 @@ class ReferenceConfig:
 SECTIONS: dict[str, type] = {
     "": HeaderConfig, "robot": RobotConfig, "task": TaskConfig, "motion": MotionConfig,
     "noise": NoiseConfig, "simulation": SimulationConfig, "outputs": OutputsConfig,
-    "reference": ReferenceConfig,
+    "reference": ReferenceConfig, "controller": ControllerConfig,
 }
 _REQUIRED_TABLES = ("robot", "task", "motions", "noise")
-_TABLES = ("robot", "task", "motions", "noise", "simulation", "outputs", "reference")
+_TABLES = ("robot", "task", "motions", "noise", "simulation", "outputs", "reference", "controller")
 
 
 def _schema_of(cls: type) -> dict[str, Key]:
@@ -305,6 +330,7 @@ class ExperimentConfig:
     reference: Mapping[str, Any]
     raw: Mapping[str, Any]
     path: Path | None
+    controller: ControllerConfig = ControllerConfig()
 
     @property
     def where(self) -> str:
@@ -330,6 +356,8 @@ class ExperimentConfig:
     def with_overrides(self, overrides: Mapping[str, Any]) -> ExperimentConfig:
         """A new validated config with dotted keys replaced, e.g. ``{"motions.planned.k_s": 20}``."""
         data = copy.deepcopy(dict(self.raw))
+        if any(dotted.split(".")[0] == "controller" for dotted in overrides) and "controller" not in data:
+            data["controller"] = _jsonable(_section({}, "controller", SCHEMA["controller"], self.path))
         for dotted, value in overrides.items():
             set_dotted(data, dotted, value, self.path)
         return from_dict(data, self.path)
@@ -473,6 +501,11 @@ def from_dict(data: Mapping[str, Any], path: Path | None = None) -> ExperimentCo
                       for name, table in motions_raw.items()}
     _check_robot(raw["robot"], path)
     _check_lengths(raw, path)
+    controller = _section(tables.get("controller", {}), "controller", SCHEMA["controller"], path)
+    defaults = _section({}, "controller", SCHEMA["controller"], path)
+    _check_controller(controller, {k for k in tables.get("controller", {}) if controller[k] != defaults[k]}, path)
+    if controller != defaults:
+        raw["controller"] = controller  # a feed-forward run keeps the digest (and config.json) it had
     return ExperimentConfig(
         name=raw[""]["name"],
         description=raw[""]["description"],
@@ -485,7 +518,25 @@ def from_dict(data: Mapping[str, Any], path: Path | None = None) -> ExperimentCo
         reference={k: v for k, v in raw["reference"].items()},
         raw=_jsonable(raw),
         path=path,
+        controller=ControllerConfig(**controller),
     )
+
+
+def _check_controller(controller: dict[str, Any], given: set[str], path: Path | None) -> None:
+    """Keys of another kind set away from their defaults refused (a pd gain on computed torque
+    would be silently ignored).
+    """
+    kind = controller["kind"]
+    foreign = sorted(set(given) & (set().union(*CONTROLLER_KEYS_OF.values()) - CONTROLLER_KEYS_OF[kind]))
+    if foreign:
+        raise ConfigValueError(f"{_where(path, 'controller.' + foreign[0])} does not apply to kind = {kind!r}; its "
+                               f"keys are {sorted(CONTROLLER_KEYS_OF[kind] | {'delay', 'saturate', 'allow_unstable'})}")
+    if (controller["kp"] is None) != (controller["kd"] is None):
+        raise ConfigValueError(f"{_where(path, 'controller')}: give both kp and kd, or neither (then they come from "
+                               "frequency_hz and damping)")
+    if any(w <= 0 for w in controller["torque_weight"]):
+        raise ConfigValueError(f"{_where(path, 'controller.torque_weight')} must be > 0, "
+                               f"got {controller['torque_weight']}")
 
 
 def _jsonable(raw: Mapping[str, Any]) -> dict[str, Any]:

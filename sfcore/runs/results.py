@@ -21,6 +21,7 @@ RESULTS_SCHEMA: dict[str, str] = {
     "hit_radius_mm": "(D_t + D_b) / 2 [mm]",
     "noise": "variance_N2m2 (per joint [N^2 m^2]), period_s and seed of the torque noise",
     "trials": "Monte Carlo trials per motion",
+    "controller": "the feedback that executed every motion: its kind and options ([controller]; default feedforward)",
     "motions.NAME.kind": "the planner ('potential_field', 'straight_line', 'aligned', 'optimised', 'windup', "
                          "'retimed_line')",
     "motions.NAME.status": "planner status ('ok', 'not_reached', 'not_stopped', 'joint_limit', ...)",
@@ -33,6 +34,10 @@ RESULTS_SCHEMA: dict[str, str] = {
     "motions.NAME.hits / trials": "trials that hit / trials run",
     "motions.NAME.batting_average": "hits / trials",
     "motions.NAME.batting_average_ci95": "95 % Wilson score interval",
+    "motions.NAME.predicted_batting_average": "the linear prediction's hit probability under the same noise and "
+                                              "controller (sfcore.prediction); null where it has none",
+    "motions.NAME.saturated_fraction": "share of control periods whose command was clipped; null unless "
+                                       "controller.saturate",
     "motions.NAME.batting_average_at": "for each N of outputs.batting_average_at: hits, trials, batting_average "
                                        "and ci95 of the first N trials",
     "motions.NAME.miss_median_mm / miss_p95_mm": "median / 95th percentile closest approach [mm]",

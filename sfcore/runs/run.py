@@ -80,7 +80,9 @@ def run_experiment(cfg: ExperimentConfig, out_dir: str | Path | None = None, pro
         rollouts = scenario.simulate(trajectory, progress=progress, label=name)
         summary = hitting_summary(arm, rollouts, scenario.target, radius)
         entry = {"kind": trajectory.source, "status": trajectory.status, **summary.to_dict(),
-                 "peak_torque_Nm": float(np.abs(trajectory.tau).max())}
+                 "predicted_batting_average": scenario.predicted_batting_average(trajectory),
+                 "peak_torque_Nm": float(np.abs(trajectory.tau).max()),
+                 "saturated_fraction": None if rollouts.saturated is None else rollouts.saturated_fraction}
         if cfg.outputs.batting_average_at:
             entry["batting_average_at"] = {}
             for count in cfg.outputs.batting_average_at:
@@ -111,6 +113,7 @@ def run_experiment(cfg: ExperimentConfig, out_dir: str | Path | None = None, pro
         "target": scenario.target.tolist(),
         "hit_radius_mm": 1e3 * radius,
         "noise": {"variance_N2m2": list(cfg.noise.variance), "period_s": cfg.noise.period, "seed": cfg.noise.seed},
+        "controller": {"kind": "feedforward"} if scenario.controller is None else scenario.controller.to_dict(),
         "trials": cfg.simulation.trials,
         "motions": motions,
         "reference": dict(cfg.reference),

@@ -12,13 +12,15 @@ sweeps, tuning, the arm suite, the paper's analyses and the command line::
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..exceptions import ConfigError, IKConvergenceError, SfcoreError
+from ..control import PD, Controller, FeedForward, make_controller
+from ..exceptions import ConfigError, IKConvergenceError, InvalidInputError, SfcoreError
 from ..ik import solve_ik
 from ..integration import hold_factor
 from ..model import Arm
@@ -33,6 +35,7 @@ from ..planning import (
     retimed_line_in_reach,
     straight_line,
 )
+from ..prediction import predicted_hit_probability, propagate_covariance
 from ..simulation import Rollouts, monte_carlo
 from ..trajectory import Trajectory
 from .config import ExperimentConfig, MotionConfig, load_config
@@ -117,6 +120,29 @@ class Scenario:
         """Torque-noise variance, shape ``(1,)`` or ``(n,)`` [N^2 m^2]."""
         return np.asarray(self.config.noise.variance)
 
+    @functools.cached_property
+    def controller(self) -> Controller | None:
+        """The ``[controller]`` that executes every motion and its baselines; None for the feed-forward
+        playback (the default). A pd without kp and kd gets `PD.from_bandwidth` at the start posture.
+
+        Raises:
+            SfcoreError: A gain of the wrong length, naming the config key.
+        """
+        c = self.config.controller
+        options = {"delay": c.delay, "saturate": c.saturate, "allow_unstable": c.allow_unstable}
+        try:
+            if c.kind == "feedforward":
+                return FeedForward(**options) if c.saturate else None
+            if c.kind == "pd" and c.kp is None:
+                return PD.from_bandwidth(self.arm, self.q0, c.frequency_hz, c.damping, **options)
+            gains = {"pd": {"kp": c.kp, "kd": c.kd},
+                     "computed_torque": {"frequency_hz": c.frequency_hz, "damping": c.damping},
+                     "lqr": {"state_weight": c.state_weight, "torque_weight": c.torque_weight}}[c.kind]
+            return make_controller(c.kind, **{k: list(v) if isinstance(v, tuple) else v for k, v in gains.items()},
+                                   **options)
+        except SfcoreError as exc:
+            raise in_context(exc, f"{self.config.where}: controller") from None
+
     # ------------------------------------------------------------------------ the task
     def _task_points(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         cfg, arm = self.config, self.arm
@@ -172,6 +198,11 @@ class Scenario:
                               f"{np.round(self.start, 4).tolist()} only with joint(s) {outside} outside their "
                               f"limits (q0 = {np.round(self.q0, 4).tolist()}); choose another start or robot.q_init")
         self._check_reach(self.target, "the target", "task.target / task.target_offset")
+        if self.controller is not None:  # gains' lengths, the delay, stability while holding the start
+            try:
+                self.controller.check_at_rest(arm, self.q0, cfg.simulation.dt)
+            except SfcoreError as exc:
+                raise in_context(exc, f"{cfg.where}: controller ({cfg.controller.kind})") from None
         unknown = sorted(set(cfg.outputs.path_figure) - set(self.motion_names()))
         if unknown:
             raise ConfigError(f"{cfg.where}: outputs.path_figure names {unknown}, which this run does not have; its "
@@ -228,24 +259,25 @@ class Scenario:
                                 stop_speed=motion.stop_speed, dt=dt, time_limit=motion.time_limit,
                                 block_normalized=motion.block_normalized, direction=motion.direction,
                                 gramian_horizon=motion.gramian_horizon, noise_variance=self.noise_variance,
-                                noise_period=cfg.noise.period)
+                                noise_period=cfg.noise.period)  # the field is the paper's: feed-forward
         if motion.kind == "aligned":
             return plan_aligned_hit(arm, self.target, self.aligned_hit_time(motion), q0=self.q0, speed=motion.speed,
-                                    noise_variance=self.noise_variance, dt=dt)
+                                    noise_variance=self.noise_variance, dt=dt, controller=self.controller)
         if motion.kind == "windup":  # the speed given, or the best of a few by the planner's own trials
             if motion.speed is not None:
                 return plan_windup_hit(arm, self.target, self.aligned_hit_time(motion), q0=self.q0,
                                        noise_variance=self.noise_variance, distance=motion.distance,
-                                       speed=motion.speed, dt=dt)
+                                       speed=motion.speed, dt=dt, controller=self.controller)
             return plan_optimised_windup(arm, self.target, self.aligned_hit_time(motion), self.hit_radius, self.q0,
                                          self.noise_variance, period=cfg.noise.period, dt=dt,
                                          distance=motion.distance, trials=motion.planner_trials,
-                                         seed=cfg.noise.seed + 1)
+                                         seed=cfg.noise.seed + 1, controller=self.controller)
         if motion.kind == "optimised":  # its own trials: the run's seed + 1, so the run judges it on others
             return plan_optimised_hit(arm, self.target, self.aligned_hit_time(motion), self.hit_radius, self.q0,
                                       self.noise_variance, period=cfg.noise.period, dt=dt,
                                       max_speed_ratio=motion.max_speed_ratio, evaluations=motion.evaluations,
-                                      trials=motion.planner_trials, seed=cfg.noise.seed + 1)
+                                      trials=motion.planner_trials, seed=cfg.noise.seed + 1,
+                                      controller=self.controller)
         return straight_line(arm, self.start, self.line_end(motion), motion.duration, dt=dt, q_init=self.q0)
 
     def aligned_hit_time(self, motion: MotionConfig) -> float:
@@ -333,11 +365,24 @@ class Scenario:
                     out.append((f"{motion.name}_{kind_of}", planned, (kind_of, motion.name)))
         return out
 
+    def predicted_batting_average(self, trajectory: Trajectory) -> float | None:
+        """The linear prediction's hit probability of a motion under the config's noise, period and
+        controller (`sfcore.prediction`), in milliseconds instead of a Monte Carlo; None for a
+        nominal path at rest where it passes the ball.
+        """
+        cfg = self.config
+        try:
+            prediction = propagate_covariance(self.arm, trajectory, self.noise_variance, period=cfg.noise.period,
+                                              controller=self.controller)
+            return predicted_hit_probability(trajectory, prediction, self.target, self.hit_radius)
+        except InvalidInputError:  # the nominal passes the ball at rest: no tangent to cross
+            return None
+
     # ------------------------------------------------------------------------ simulation
     def simulate(self, motion: str | Trajectory, trials: int | None = None, noise_variance: Any = None,
                  seed: int | None = None, progress: bool | None = False, label: str | None = None) -> Rollouts:
         """Monte Carlo of a motion (a name of the config, or a trajectory) with the config's noise,
-        seed, period and integrator; ``trials``, ``noise_variance`` [N^2 m^2] and ``seed`` override
+        seed, period, integrator and controller; ``trials``, ``noise_variance`` [N^2 m^2] and ``seed`` override
         the config's.
         """
         cfg = self.config
@@ -346,4 +391,4 @@ class Scenario:
                            cfg.simulation.trials if trials is None else trials,
                            seed=cfg.noise.seed if seed is None else seed,
                            period=cfg.noise.period, integrator=cfg.simulation.integrator, progress=progress,
-                           label=label or (motion if isinstance(motion, str) else None))
+                           label=label or (motion if isinstance(motion, str) else None), controller=self.controller)
