@@ -34,13 +34,21 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
+import scipy.linalg
 from numpy.typing import ArrayLike
 
 from .exceptions import ControllerWarning, InvalidInputError, UnstableControllerError
 from .feedback import COMPUTED_TORQUE, LINEAR, NO_FEEDBACK, FeedbackLaw
 from .inputs import as_real_array, per_joint, real_number
 from .inverse_dynamics import rnea_batch
-from .linearization import Linearisation, closed_loop_spectral_radius, riccati_gains
+from .linearization import (
+    Linearisation,
+    PostureTerms,
+    closed_loop_spectral_radius,
+    linear_model,
+    posture_terms,
+    riccati_gains,
+)
 from .model import Arm
 from .trajectory import Trajectory
 
@@ -79,6 +87,17 @@ class Controller(abc.ABC):
     def _gains(self, arm: Arm, trajectory: Trajectory, lin: Linearisation) -> tuple[int, np.ndarray, np.ndarray,
                                                                                     np.ndarray]:
         """``(kind_code, gains (T-1, n, 2n), kp (n,), kd (n,))``."""
+
+    def rest_gain(self, arm: Arm, q: ArrayLike) -> np.ndarray:
+        """The continuous-time feedback ``δτ = -K δx`` that the controller applies while holding
+        ``q`` at rest, shape ``(n, 2n)``: with `sfcore.linearization.closed_loop`, the closed loop
+        whose N and Gramian go beside the open loop's (delay and saturation left out).
+        """
+        terms = posture_terms(arm, q)
+        return self._rest_gain(arm, terms)
+
+    def _rest_gain(self, arm: Arm, terms: PostureTerms) -> np.ndarray:
+        return np.zeros((arm.n, 2 * arm.n))
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly: the kind and its parameters."""
@@ -203,6 +222,9 @@ class PD(Controller):
         inertia = np.diag(arm.mass(q)).copy()
         return cls(kp=inertia * omega**2, kd=2 * zeta * omega * inertia, **options)
 
+    def _rest_gain(self, arm: Arm, terms: PostureTerms) -> np.ndarray:
+        return np.hstack([np.diag(per_joint(self.kp, "pd kp", arm.n)), np.diag(per_joint(self.kd, "pd kd", arm.n))])
+
     def describe(self) -> str:
         """``pd (kp ..., kd ...)``."""
         return f"pd (kp {np.round(self.kp, 4).tolist()}, kd {np.round(self.kd, 4).tolist()})"
@@ -235,6 +257,11 @@ class ComputedTorque(Controller):
         super().__post_init__()
         real_number(self.frequency_hz, "computed_torque frequency_hz [Hz]", nonnegative=True)
         real_number(self.damping, "computed_torque damping", nonnegative=True)
+
+    def _rest_gain(self, arm: Arm, terms: PostureTerms) -> np.ndarray:
+        # at rest ∂q̈/∂q = -M⁻¹ G and ∂q̈/∂v = 0: K = [M K_p - G, M K_d], so A - B K = [[0, I], [-K_p, -K_d]]
+        omega = 2 * np.pi * float(self.frequency_hz)
+        return np.hstack([omega**2 * terms.mass - terms.gravity_jacobian, 2 * float(self.damping) * omega * terms.mass])
 
     def describe(self) -> str:
         """``computed_torque (2 Hz, damping 1)``."""
@@ -291,6 +318,12 @@ class LQR(Controller):
         inertia = np.diag(arm.mass(q)).copy()
         state = np.concatenate([np.full(arm.n, omega**4), np.zeros(arm.n)])
         return cls(state_weight=state, torque_weight=inertia**-2.0, **options)
+
+    def _rest_gain(self, arm: Arm, terms: PostureTerms) -> np.ndarray:
+        lin = linear_model(terms)  # the stationary LQR of the rest posture's eq. (5)
+        q_diag, r_diag = self._weights(arm.n)
+        cost = scipy.linalg.solve_continuous_are(lin.A, lin.B, np.diag(q_diag), np.diag(r_diag))
+        return (lin.B.T @ cost) / r_diag[:, None]
 
     def describe(self) -> str:
         """``lqr (Q ..., R ...)``."""

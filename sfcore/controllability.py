@@ -20,9 +20,10 @@ import numba
 import numpy as np
 from scipy.linalg import expm
 
+from .control import Controller
 from .display import shape, summary, vector
 from .exceptions import InvalidInputError, SingularPostureError, SingularPostureWarning
-from .linearization import LinearModel, PostureTerms, linearize, posture_terms
+from .linearization import LinearModel, PostureTerms, closed_loop, linearize, posture_terms
 from .model import Arm
 
 #: Sources of the error direction: eq. (7)'s ``u_N1`` or the output Gramian's principal axis.
@@ -126,6 +127,8 @@ def output_controllability(
     block_normalized: bool = False,
     rtol: float | None = None,
     on_singular: str = "warn",
+    *,
+    controller: Controller | None = None,
 ) -> OutputControllability:
     """Output controllability matrix of the arm linearised at ``q`` and its SVD (eq. 5, 7, 9).
 
@@ -136,10 +139,16 @@ def output_controllability(
         rtol: Relative tolerance for the rank; default ``max(N.shape) * eps``.
         on_singular: What to do when N loses rank: ``"warn"`` (SingularPostureWarning),
             ``"raise"`` (SingularPostureError) or ``"ignore"``.
+        controller: The feedback holding ``q`` (`sfcore.control`): N is then the closed loop's,
+            ``C [B, A_cl B, ...]`` with ``A_cl = A - B K`` (`sfcore.linearization.closed_loop`);
+            None: the paper's open-loop N.
     """
     if on_singular not in ("warn", "raise", "ignore"):
         raise InvalidInputError(f"on_singular should be 'warn', 'raise' or 'ignore', got {on_singular!r}")
-    n_mat = output_controllability_matrix(linearize(arm, q), block_normalized)
+    lin = linearize(arm, q)
+    if controller is not None:
+        lin = closed_loop(lin, controller.rest_gain(arm, q))
+    n_mat = output_controllability_matrix(lin, block_normalized)
     u, s, vt = np.linalg.svd(n_mat, full_matrices=False)
     sign = _sign_fix(u)
     u = u * sign

@@ -100,6 +100,21 @@ def linear_model(terms: PostureTerms) -> LinearModel:
     return LinearModel(a_mat, b_mat, c_mat)
 
 
+def closed_loop(lin: LinearModel, gain: np.ndarray) -> LinearModel:
+    """The rest posture's model under the state feedback ``δτ = -K δx + w``: ``(A - B K, B, C)``.
+
+    The noise still enters at the torque, through ``B``, so the closed loop's output
+    controllability matrix and Gramian (`sfcore.controllability`) tell where the noise moves the
+    end point *with* the feedback, beside the open loop's N of eq. (7).
+
+    Args:
+        lin: The open-loop model of eq. (5).
+        gain: ``K``, shape ``(n, 2n)`` [N m/rad, N m s/rad] (`sfcore.control.Controller.rest_gain`).
+    """
+    a_mat, b_mat, c_mat = lin
+    return LinearModel(a_mat - b_mat @ np.asarray(gain, dtype=float), b_mat, c_mat)
+
+
 def linearize(arm: Arm, q: object) -> LinearModel:
     """Linearise the arm's dynamics, eq. (1)-(2), about the rest posture ``q``: eq. (5).
 

@@ -184,3 +184,33 @@ def test_pd_from_bandwidth_and_the_record(sr402dd, plan):
     record = pd.to_dict()
     assert record["kind"] == "pd" and len(record["kp"]) == 2 and record["saturate"] is False
     assert ComputedTorque(frequency_hz=5).describe() == "computed_torque (5 Hz, damping 1)"
+
+
+def test_the_closed_loop_at_rest_under_computed_torque_is_a_double_integrator_with_pd(ur5):
+    from sfcore.controllability import output_controllability, output_gramian
+    from sfcore.linearization import closed_loop, linearize
+
+    q = np.array([0.3, -1.2, 1.4, -0.6, 1.1, 0.2])
+    ct = ComputedTorque(frequency_hz=3.0, damping=0.8)
+    lin = closed_loop(linearize(ur5, q), ct.rest_gain(ur5, q))
+    omega, eye = 6 * np.pi, np.eye(6)
+    expected = np.block([[np.zeros((6, 6)), eye], [-omega**2 * eye, -1.6 * omega * eye]])
+    np.testing.assert_allclose(lin.A, expected, atol=1e-9 * omega**2)
+    # every block C A_cl^k B is a multiple of J M^-1: u_N1 is J M^-1's top left singular vector
+    u_jm = np.linalg.svd(ur5.jacobian(q) @ np.linalg.inv(ur5.mass(q)))[0][:, 0]
+    assert abs(output_controllability(ur5, q, controller=ct).u1 @ u_jm) == pytest.approx(1.0, abs=1e-9)
+    # a stable closed loop's Gramian tends to the continuous Lyapunov solution
+    state = scipy.linalg.solve_continuous_lyapunov(lin.A, -lin.B @ lin.B.T)
+    np.testing.assert_allclose(output_gramian(lin, 0.7), lin.C @ state @ lin.C.T, rtol=1e-6)  # tail e^-21
+
+
+def test_rest_gains_of_pd_and_lqr(sr402dd):
+    from sfcore.linearization import closed_loop, linearize
+
+    q = np.array([0.988, -1.977])
+    pd = PD(kp=[100.0, 10.0], kd=[10.0, 1.0])
+    np.testing.assert_array_equal(pd.rest_gain(sr402dd, q), [[100, 0, 10, 0], [0, 10, 0, 1]])
+    lqr = LQR.from_bandwidth(sr402dd, q, 3.0)
+    loop = closed_loop(linearize(sr402dd, q), lqr.rest_gain(sr402dd, q))
+    assert np.all(np.linalg.eigvals(loop.A).real < 0)  # LQR stabilises what gravity tips over
+    assert np.all(FeedForward().rest_gain(sr402dd, q) == 0)
