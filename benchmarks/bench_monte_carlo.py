@@ -14,7 +14,8 @@ the end point recorded every step, at 100, 1000 and 10000 trials:
             Pinocchio's and its noisy end points to sfcore's before timing), the same noise drawn
             the same way, controls assembled, a tip-site sensor, one thread per core.
 
-Then the contention rows (UR5, 1000 trials, while another process keeps one core busy: the
+Then the controllers' rows (each controller's Monte Carlo against the feed-forward one, per
+trial-step), the contention rows (UR5, 1000 trials, while another process keeps one core busy: the
 default threads against one thread), the planning time per simulated second for each direction
 source, and the prediction against sampling.
 
@@ -234,16 +235,46 @@ def _planning_rows(args: argparse.Namespace) -> None:
               f"{best / plan.duration:.3f} s per simulated second")
 
 
+def controllers(args: argparse.Namespace) -> None:
+    """Monte Carlo under each controller against the feed-forward playback, same line and trials,
+    timings interleaved (FF, PD, CT, LQR, FF, ...) so that a change in the machine's load hits all.
+    """
+    print(f"\nControllers: 1000 trials of the line, 2 Hz gains, best (median) of {args.repeats} interleaved runs; "
+          f"cost per trial-step against feed-forward")
+    print(f"{'arm':9} {'controller':16} {'trial-steps/s':>14} {'x feed-forward':>15} {'median x':>9}")
+    for arm in (sfcore.Arm.sr402dd(), sfcore.Arm.from_example("ur5"), sfcore.Arm.from_example("panda")):
+        traj = line(arm)
+        kinds = {"feedforward": None, "pd": sfcore.PD.from_bandwidth(arm, traj.q[0], 2.0),
+                 "computed_torque": sfcore.ComputedTorque(frequency_hz=2.0),
+                 "lqr": sfcore.LQR.from_bandwidth(arm, traj.q[0], 2.0)}
+        times: dict[str, list[float]] = {k: [] for k in kinds}
+        for controller in kinds.values():  # warm-up: compile
+            sfcore.monte_carlo(arm, traj, 1.0, 100, seed=0, progress=False, controller=controller)
+        for _ in range(args.repeats):
+            for kind, controller in kinds.items():
+                start = time.perf_counter()
+                sfcore.monte_carlo(arm, traj, 1.0, 1000, seed=0, progress=False, controller=controller)
+                times[kind].append(time.perf_counter() - start)
+        work = 1000 * (traj.n_samples - 1)
+        for kind in kinds:
+            print(f"{arm.name:9} {kind:16} {work / min(times[kind]):14.3e} "
+                  f"{min(times[kind]) / min(times['feedforward']):15.2f} "
+                  f"{np.median(times[kind]) / np.median(times['feedforward']):9.2f}", flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, nargs="+", default=[100, 1000, 10000])
     parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--skip", nargs="*", default=[], choices=["throughput", "contention", "planning"])
+    parser.add_argument("--skip", nargs="*", default=[],
+                        choices=["throughput", "contention", "planning", "controllers"])
     args = parser.parse_args()
     threads = os.cpu_count() or 1
     print(f"load average {os.getloadavg()[0]:.2f} at start, {threads} cores\n")
     if "throughput" not in args.skip:
         throughput(args, threads)
+    if "controllers" not in args.skip:
+        controllers(args)
     if "contention" not in args.skip:
         contention(args, threads)
     if "planning" not in args.skip:

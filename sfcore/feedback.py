@@ -13,8 +13,9 @@ from typing import Any
 import numba
 import numpy as np
 
-from .inverse_dynamics import rnea_batch
+from .inverse_dynamics import _rnea_rows
 from .model import Arm
+from .threads import usable_threads
 from .trajectory import Trajectory
 
 #: The compiled laws: no feedback, linear state feedback (PD, LQR), computed torque (an RNEA).
@@ -73,55 +74,97 @@ class FeedbackLaw:
         """
         j = k - self.delay_steps
         if j < 0 or self.kind_code == NO_FEEDBACK:
-            work[:] = 0.0
+            _no_feedback(trajectory.tau[k], noise, self.limits, self.saturate, tau, saturated)
         elif self.kind_code == LINEAR:
-            _linear_feedback(q_seen, v_seen, self.gains[j], trajectory.q[j], trajectory.v[j], work)
+            _linear_command(q_seen, v_seen, self.gains[j], trajectory.q[j], trajectory.v[j], trajectory.tau[k], noise,
+                            self.limits, self.saturate, tau, saturated)
         else:
-            acc = np.empty_like(work)
-            _reference_acceleration(q_seen, v_seen, self.kp, self.kd, trajectory.q[j], trajectory.v[j],
-                                    trajectory.a[j], acc)
-            rnea_batch(arm.dynamics, q_seen, v_seen, acc, work, threads)
-            work -= self.tau_id[j]
-        _finish_command(work, trajectory.tau[k], noise, self.limits, self.saturate, tau, saturated)
+            threads = usable_threads(threads)
+            args = (q_seen, v_seen, self.kp, self.kd, trajectory.q[j], trajectory.v[j], trajectory.a[j], self.tau_id[j],
+                    trajectory.tau[k], noise, self.limits, self.saturate, tau, saturated, work)
+            if threads > 1 and q_seen.shape[0] >= 2 * threads:
+                numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+                _computed_torque_parallel(*args, threads, *arm.dynamics.arrays)
+            else:
+                _computed_torque_rows(*args, 0, q_seen.shape[0], *arm.dynamics.arrays)
 
 
 @numba.njit(cache=True, nogil=True)
-def _linear_feedback(q: np.ndarray, v: np.ndarray, gain: np.ndarray, q_ref: np.ndarray, v_ref: np.ndarray,
-                     out: np.ndarray) -> None:  # pragma: no cover - compiled
-    """``out = -K (x - x_ref)`` for every row, ``K`` ``(n, 2n)``."""
+def _no_feedback(tau_ff: np.ndarray, noise: np.ndarray, limits: np.ndarray, saturate: bool, tau: np.ndarray,
+                 saturated: np.ndarray) -> None:  # pragma: no cover - compiled
+    """``tau = clip(tau_ff) + noise``."""
+    zero = np.zeros(tau_ff.shape[0])
+    for k in range(noise.shape[0]):
+        _finish_row(k, tau_ff, zero, noise, limits, saturate, tau, saturated)
+
+
+@numba.njit(cache=True, nogil=True)
+def _linear_command(q: np.ndarray, v: np.ndarray, gain: np.ndarray, q_ref: np.ndarray, v_ref: np.ndarray,
+                    tau_ff: np.ndarray, noise: np.ndarray, limits: np.ndarray, saturate: bool, tau: np.ndarray,
+                    saturated: np.ndarray) -> None:  # pragma: no cover - compiled
+    """``tau = clip(tau_ff - K (x - x_ref)) + noise`` for every row, ``K`` ``(n, 2n)``."""
     n = q.shape[1]
+    u = np.empty(n)
     for k in range(q.shape[0]):
         for i in range(n):
             total = 0.0
             for j in range(n):
                 total -= gain[i, j] * (q[k, j] - q_ref[j]) + gain[i, n + j] * (v[k, j] - v_ref[j])
-            out[k, i] = total
+            u[i] = total
+        _finish_row(k, tau_ff, u, noise, limits, saturate, tau, saturated)
 
 
 @numba.njit(cache=True, nogil=True)
-def _reference_acceleration(q: np.ndarray, v: np.ndarray, kp: np.ndarray, kd: np.ndarray, q_ref: np.ndarray,
-                            v_ref: np.ndarray, a_ref: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
-    """``a_ref + K_p (q_ref - q) + K_d (v_ref - v)`` for every row."""
-    for k in range(q.shape[0]):
-        for i in range(q.shape[1]):
-            out[k, i] = a_ref[i] + kp[i] * (q_ref[i] - q[k, i]) + kd[i] * (v_ref[i] - v[k, i])
+def _computed_torque_rows(q: np.ndarray, v: np.ndarray, kp: np.ndarray, kd: np.ndarray, q_ref: np.ndarray,
+                          v_ref: np.ndarray, a_ref: np.ndarray, tau_id: np.ndarray, tau_ff: np.ndarray,
+                          noise: np.ndarray, limits: np.ndarray, saturate: bool, tau: np.ndarray,
+                          saturated: np.ndarray, work: np.ndarray, first: int, last: int, rotations: np.ndarray,
+                          translations: np.ndarray, revolute: np.ndarray, index: np.ndarray, inertias: np.ndarray,
+                          armature: np.ndarray, base: np.ndarray) -> None:  # pragma: no cover - compiled
+    """``tau = clip(tau_ff + RNEA(q, v, a_ref + K_p e + K_d ė) - tau_id) + noise`` for rows
+    ``first .. last - 1``; ``work`` ``(K, n)`` holds the reference accelerations.
+    """
+    n = q.shape[1]
+    for k in range(first, last):
+        for i in range(n):
+            work[k, i] = a_ref[i] + kp[i] * (q_ref[i] - q[k, i]) + kd[i] * (v_ref[i] - v[k, i])
+    # RNEA's torques go into tau, then become the command row by row
+    _rnea_rows(q, v, work, tau, first, last, rotations, translations, revolute, index, inertias, armature, base)
+    u = np.empty(n)
+    for k in range(first, last):
+        for i in range(n):
+            u[i] = tau[k, i] - tau_id[i]
+        _finish_row(k, tau_ff, u, noise, limits, saturate, tau, saturated)
 
 
-@numba.njit(cache=True, nogil=True)
-def _finish_command(u: np.ndarray, tau_ff: np.ndarray, noise: np.ndarray, limits: np.ndarray, saturate: bool,
-                    tau: np.ndarray, saturated: np.ndarray) -> None:  # pragma: no cover - compiled
-    """``tau = clip(tau_ff + u) + noise``, counting the rows that were clipped."""
-    for k in range(u.shape[0]):
-        clipped = False
-        for i in range(u.shape[1]):
-            command = tau_ff[i] + u[k, i]
-            if saturate:
-                if command > limits[i]:
-                    command = limits[i]
-                    clipped = True
-                elif command < -limits[i]:
-                    command = -limits[i]
-                    clipped = True
-            tau[k, i] = command + noise[k, i]
-        if clipped:
-            saturated[k] += 1
+@numba.njit(cache=True, parallel=True)
+def _computed_torque_parallel(q: np.ndarray, v: np.ndarray, kp: np.ndarray, kd: np.ndarray, q_ref: np.ndarray,
+                              v_ref: np.ndarray, a_ref: np.ndarray, tau_id: np.ndarray, tau_ff: np.ndarray,
+                              noise: np.ndarray, limits: np.ndarray, saturate: bool, tau: np.ndarray,
+                              saturated: np.ndarray, work: np.ndarray, blocks: int, rotations: np.ndarray,
+                              translations: np.ndarray, revolute: np.ndarray, index: np.ndarray, inertias: np.ndarray,
+                              armature: np.ndarray, base: np.ndarray) -> None:  # pragma: no cover - compiled
+    count = q.shape[0]
+    for block in numba.prange(blocks):
+        _computed_torque_rows(q, v, kp, kd, q_ref, v_ref, a_ref, tau_id, tau_ff, noise, limits, saturate, tau,
+                              saturated, work, block * count // blocks, (block + 1) * count // blocks, rotations,
+                              translations, revolute, index, inertias, armature, base)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _finish_row(k: int, tau_ff: np.ndarray, u: np.ndarray, noise: np.ndarray, limits: np.ndarray, saturate: bool,
+                tau: np.ndarray, saturated: np.ndarray) -> None:  # pragma: no cover - compiled
+    """Row ``k``: ``tau = clip(tau_ff + u) + noise``, counting a clipped row."""
+    clipped = False
+    for i in range(u.shape[0]):
+        command = tau_ff[i] + u[i]
+        if saturate:
+            if command > limits[i]:
+                command = limits[i]
+                clipped = True
+            elif command < -limits[i]:
+                command = -limits[i]
+                clipped = True
+        tau[k, i] = command + noise[k, i]
+    if clipped:
+        saturated[k] += 1

@@ -9,7 +9,8 @@ or by classical RK4 with the torque held over the step. Torque noise is resample
 period, a whole number `hold_factor` of control periods, and held in between. Because the
 planner steps with `euler_step` and the simulator with the same arithmetic, a noise-free
 playback of a plan retraces it exactly; `euler_step_jacobian` is the derivative of that
-same step, which the covariance prediction propagates.
+same step, which the covariance prediction propagates. The compiled batch steps of the Monte
+Carlo loop (`euler_advance`, `euler_flag_tips`, `flag_divergence`) live here too.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import numba
 import numpy as np
 
 from .exceptions import InvalidInputError
+from .kinematics import tip_positions
 from .model import Arm
 
 #: The integrators of the simulator.
@@ -116,3 +118,48 @@ def step_jacobian_from_derivatives(da_dq: np.ndarray, da_dv: np.ndarray, m_inv: 
     step[:n, 2 * n:] = dt * dt * m_inv
     step[2 * n:, 2 * n:] = eye
     return step
+
+
+@numba.njit(cache=True, nogil=True)
+def flag_divergence(q: np.ndarray, v: np.ndarray, h: float, sample: int,
+                     diverged: np.ndarray) -> None:  # pragma: no cover - compiled
+    """Mark trials whose state is non-finite or turns faster than π per step ``h``; set it NaN."""
+    limit = np.pi / h
+    for k in range(q.shape[0]):
+        if diverged[k] >= 0:
+            continue
+        bad = False
+        for i in range(q.shape[1]):
+            if not (np.isfinite(q[k, i]) and abs(v[k, i]) <= limit):  # NaN fails the comparison
+                bad = True
+        if bad:
+            diverged[k] = sample
+            for i in range(q.shape[1]):
+                q[k, i] = np.nan
+                v[k, i] = np.nan
+
+@numba.njit(cache=True, nogil=True)
+def euler_advance(q: np.ndarray, v: np.ndarray, acc: np.ndarray, dt: float, chain: tuple,
+                   axes: np.ndarray, p_row: np.ndarray, noise_next: np.ndarray, tau_next: np.ndarray,
+                   tau: np.ndarray, sample: int, diverged: np.ndarray) -> None:  # pragma: no cover - compiled
+    """One Euler step of the batch in place, divergence flagged, its end points into ``p_row``
+    ``(K, m)``, and the torque ``tau = tau_next + noise_next`` for the next step: the whole loop
+    body but the ABA.
+    """
+    euler_step_inplace(q, v, acc, dt)
+    flag_divergence(q, v, dt, sample, diverged)
+    rotations, translations, revolute, index, tip = chain
+    tip_positions(q, rotations, translations, revolute, index, tip, axes, p_row)
+    for k in range(tau.shape[0]):
+        for i in range(tau.shape[1]):
+            tau[k, i] = noise_next[k, i] + tau_next[i]
+
+
+@numba.njit(cache=True, nogil=True)
+def euler_flag_tips(q: np.ndarray, v: np.ndarray, acc: np.ndarray, dt: float, chain: tuple, axes: np.ndarray,
+                     p_row: np.ndarray, sample: int, diverged: np.ndarray) -> None:  # pragma: no cover - compiled
+    """`euler_advance` without the next torque (the closed loop's law commands it)."""
+    euler_step_inplace(q, v, acc, dt)
+    flag_divergence(q, v, dt, sample, diverged)
+    rotations, translations, revolute, index, tip = chain
+    tip_positions(q, rotations, translations, revolute, index, tip, axes, p_row)

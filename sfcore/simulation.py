@@ -9,6 +9,7 @@ never over trials.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 import warnings
 from collections.abc import Callable
@@ -22,9 +23,17 @@ from .aba import aba_batch
 from .batched import ThreadChoice
 from .control import Controller
 from .exceptions import DivergenceWarning, InvalidInputError
-from .feedback import FeedbackLaw
+from .feedback import COMPUTED_TORQUE, FeedbackLaw
 from .inputs import choice, nonnegative_int, per_joint, positive_int, real_number, renamed_keywords
-from .integration import INTEGRATORS, euler_step_inplace, hold_factor, rk4_step
+from .integration import (
+    INTEGRATORS,
+    euler_advance,
+    euler_flag_tips,
+    euler_step_inplace,
+    flag_divergence,
+    hold_factor,
+    rk4_step,
+)
 from .kinematics import tip_positions
 from .model import Arm
 from .noise import GaussianNoise, NoiseModel
@@ -184,40 +193,45 @@ def monte_carlo(
                     saturated if law is not None and law.saturate else None)
 
 
-@numba.njit(cache=True, nogil=True)
-def _flag_divergence(q: np.ndarray, v: np.ndarray, h: float, sample: int,
-                     diverged: np.ndarray) -> None:  # pragma: no cover - compiled
-    """Mark trials whose state is non-finite or turns faster than π per step ``h``; set it NaN."""
-    limit = np.pi / h
-    for k in range(q.shape[0]):
-        if diverged[k] >= 0:
-            continue
-        bad = False
-        for i in range(q.shape[1]):
-            if not (np.isfinite(q[k, i]) and abs(v[k, i]) <= limit):  # NaN fails the comparison
-                bad = True
-        if bad:
-            diverged[k] = sample
-            for i in range(q.shape[1]):
-                q[k, i] = np.nan
-                v[k, i] = np.nan
-
-
-@numba.njit(cache=True, nogil=True)
-def _euler_advance(q: np.ndarray, v: np.ndarray, acc: np.ndarray, dt: float, chain: tuple,
-                   axes: np.ndarray, p_row: np.ndarray, noise_next: np.ndarray, tau_next: np.ndarray,
-                   tau: np.ndarray, sample: int, diverged: np.ndarray) -> None:  # pragma: no cover - compiled
-    """One Euler step of the batch in place, divergence flagged, its end points into ``p_row``
-    ``(K, m)``, and the torque ``tau = tau_next + noise_next`` for the next step: the whole loop
-    body but the ABA.
+def _computed_torque_loop(arm: Arm, trajectory: Trajectory, law: FeedbackLaw, w: np.ndarray, hold: int,
+                          choice: ThreadChoice, bar: tqdm, diverged: np.ndarray, p_out: np.ndarray,
+                          q_out: np.ndarray | None, v_out: np.ndarray | None, q: np.ndarray, v: np.ndarray) -> None:
+    """Computed torque without delay or saturation, one Euler step per period, at the cost of one ABA:
+    with ``τ = RNEA(q, v, a*) + δ`` the arm's acceleration is exactly ``a* + M(q)⁻¹ δ``, and
+    ``M⁻¹ δ`` is the ABA at zero velocity without gravity. ``a* = a_ref + K_p e + K_d ė``,
+    ``δ = τ_ff - RNEA(q_ref, v_ref, a_ref) + w``. The same closed loop as the RNEA-then-ABA
+    path (tested to 1e-12 m), in half the work.
     """
-    euler_step_inplace(q, v, acc, dt)
-    _flag_divergence(q, v, dt, sample, diverged)
-    rotations, translations, revolute, index, tip = chain
-    tip_positions(q, rotations, translations, revolute, index, tip, axes, p_row)
-    for k in range(tau.shape[0]):
-        for i in range(tau.shape[1]):
-            tau[k, i] = noise_next[k, i] + tau_next[i]
+    chain, axes = arm.chain.arrays, np.array(arm.axes_index, dtype=np.int64)
+    inertial = dataclasses.replace(arm.dynamics, base_acceleration=np.zeros(6))
+    still = np.zeros_like(v)
+    wanted, delta, response = np.empty_like(q), np.empty_like(q), np.empty_like(q)
+    steps = trajectory.n_samples - 1
+    for k in range(steps):
+        _computed_torque_terms(q, v, law.kp, law.kd, trajectory.q[k], trajectory.v[k], trajectory.a[k],
+                               trajectory.tau[k], law.tau_id[k], w[k // hold], wanted, delta)
+        threads = choice.next()
+        start = time.perf_counter()
+        aba_batch(inertial, q, still, delta, response, threads)
+        choice.record(threads, time.perf_counter() - start)
+        response += wanted
+        euler_flag_tips(q, v, response, trajectory.dt, chain, axes, p_out[:, k + 1], k + 1, diverged)
+        if q_out is not None:
+            q_out[:, k + 1] = q
+        if v_out is not None:
+            v_out[:, k + 1] = v
+        bar.update(q.shape[0] / steps)
+
+
+@numba.njit(cache=True, nogil=True)
+def _computed_torque_terms(q: np.ndarray, v: np.ndarray, kp: np.ndarray, kd: np.ndarray, q_ref: np.ndarray,
+                           v_ref: np.ndarray, a_ref: np.ndarray, tau_ff: np.ndarray, tau_id: np.ndarray,
+                           noise: np.ndarray, wanted: np.ndarray, delta: np.ndarray) -> None:  # pragma: no cover
+    """``a* = a_ref + K_p (q_ref - q) + K_d (v_ref - v)`` and ``δ = τ_ff - τ_id + w`` per row."""
+    for k in range(q.shape[0]):
+        for i in range(q.shape[1]):
+            wanted[k, i] = a_ref[i] + kp[i] * (q_ref[i] - q[k, i]) + kd[i] * (v_ref[i] - v[k, i])
+            delta[k, i] = tau_ff[i] - tau_id[i] + noise[k, i]
 
 
 def _integrate(arm: Arm, trajectory: Trajectory, w: np.ndarray, hold: int, integrator: str, substeps: int,
@@ -252,13 +266,13 @@ def _integrate(arm: Arm, trajectory: Trajectory, w: np.ndarray, hold: int, integ
             for _ in range(substeps - 1):
                 euler_step_inplace(q, v, aba(q, v), h)
             after = min(k + 1, steps - 1)  # the torque of the next step (none after the last)
-            _euler_advance(q, v, aba(q, v), h, chain, axes, p_out[:, k + 1], w[after // hold],
+            euler_advance(q, v, aba(q, v), h, chain, axes, p_out[:, k + 1], w[after // hold],
                            tau_nominal[after], tau, k + 1, diverged)
         else:
             np.add(w[k // hold], tau_nominal[k], out=tau)
             for _ in range(substeps):
                 q, v = rk4_step(q, v, h, lambda _, qq, vv: aba(qq, vv).copy())
-            _flag_divergence(q, v, h, k + 1, diverged)
+            flag_divergence(q, v, h, k + 1, diverged)
             tip_positions(q, *chain, axes, p_out[:, k + 1])
         if q_out is not None:
             q_out[:, k + 1] = q
@@ -324,22 +338,26 @@ def _integrate_closed_loop(arm: Arm, trajectory: Trajectory, law: FeedbackLaw, w
     if v_out is not None:
         v_out[:, 0] = v
     h = dt / substeps
+    if law.kind_code == COMPUTED_TORQUE and ring == 1 and not law.saturate and integrator == "euler" \
+            and substeps == 1 and dynamics == "compiled":
+        _computed_torque_loop(arm, trajectory, law, w, hold, choice, bar, diverged, p_out, q_out, v_out, q, v)
+        return
     for k in range(steps):
         seen = (k - law.delay_steps) % ring
-        law.command(arm, trajectory, k, seen_q[seen], seen_v[seen], w[k // hold], tau, saturated, work,
-                    choice.best)
+        law.command(arm, trajectory, k, seen_q[seen] if ring > 1 else q, seen_v[seen] if ring > 1 else v,
+                    w[k // hold], tau, saturated, work, choice.best)
         if integrator == "euler":
-            for _ in range(substeps):
+            for _ in range(substeps - 1):
                 euler_step_inplace(q, v, aba(q, v), h)
-            _flag_divergence(q, v, h, k + 1, diverged)
+            euler_flag_tips(q, v, aba(q, v), h, chain, axes, p_out[:, k + 1], k + 1, diverged)
         else:
             for _ in range(substeps):
                 q, v = rk4_step(q, v, h, lambda _, qq, vv: aba(qq, vv).copy())
-            _flag_divergence(q, v, h, k + 1, diverged)
-        tip_positions(q, *chain, axes, p_out[:, k + 1])
-        slot = (k + 1) % ring
-        seen_q[slot] = q
-        seen_v[slot] = v
+            flag_divergence(q, v, h, k + 1, diverged)
+            tip_positions(q, *chain, axes, p_out[:, k + 1])
+        if ring > 1:  # the delayed measurements: slot k % ring holds x_k
+            seen_q[(k + 1) % ring] = q
+            seen_v[(k + 1) % ring] = v
         if q_out is not None:
             q_out[:, k + 1] = q
         if v_out is not None:

@@ -214,3 +214,19 @@ def test_rest_gains_of_pd_and_lqr(sr402dd):
     loop = closed_loop(linearize(sr402dd, q), lqr.rest_gain(sr402dd, q))
     assert np.all(np.linalg.eigvals(loop.A).real < 0)  # LQR stabilises what gravity tips over
     assert np.all(FeedForward().rest_gain(sr402dd, q) == 0)
+
+
+def test_computed_torque_in_one_aba_is_the_rnea_then_aba_loop(sr402dd, plan):
+    """Without delay or saturation the loop computes a* + M^-1 delta (one ABA); with saturation on
+    but never reached it commands the RNEA's torque and integrates it: the same closed loop.
+    """
+    fast = sfcore.monte_carlo(sr402dd, plan, 25.0, 200, seed=0, controller=ComputedTorque(frequency_hz=4.0))
+    wide = sfcore.Arm.sr402dd()
+    wide.model.effortLimit = np.full(2, 1e9)
+    general = sfcore.monte_carlo(wide, plan, 25.0, 200, seed=0,
+                                 controller=ComputedTorque(frequency_hz=4.0, saturate=True))
+    assert general.saturated.sum() == 0
+    assert np.max(np.abs(fast.p - general.p)) < 1e-12
+    reference = sfcore.monte_carlo(sr402dd, plan, 25.0, 200, seed=0, controller=ComputedTorque(frequency_hz=4.0),
+                                   dynamics="pinocchio")
+    assert np.max(np.abs(fast.p - reference.p)) < 1e-12

@@ -208,6 +208,26 @@ def _cmd_suite(args: argparse.Namespace) -> None:
     print(run_suite(out, trials=args.trials, arms=arms, figures=args.figures, controller=controller).format())
 
 
+def _cmd_feedback(args: argparse.Namespace) -> None:
+    import json
+
+    from .feedback_study import STUDY_ARMS, bandwidth_study, format_bandwidth, prediction_agreement
+
+    if args.study == "agreement":
+        arms = [a for a in STUDY_ARMS if not args.arms or a[0] in args.arms]
+        print(prediction_agreement(arms, trials=args.trials or 2000).format())
+        return
+    from ..viz import fig_bandwidth, save
+
+    study = bandwidth_study(args.out, trials=args.trials or 1000, arms=args.arms or ("sr402dd", "ur5", "panda"),
+                            frequencies=args.frequencies)
+    print(format_bandwidth(study))
+    out = Path(args.out)
+    (out / "bandwidth.json").write_text(json.dumps(study, indent=2))
+    for path in save(fig_bandwidth(study), out / "bandwidth"):
+        print(path)
+
+
 def _cmd_configs(args: argparse.Namespace) -> None:
     from .config import CONFIG_DIR, load_config, packaged_configs
 
@@ -233,6 +253,7 @@ EXAMPLES = {
     "robots": "sfcore robots --all",
     "suite": "sfcore suite --trials 300 --arms ur5 panda",
     "configs": "sfcore configs",
+    "feedback": "sfcore feedback agreement --arms sr402dd --trials 1000",
 }
 
 
@@ -374,6 +395,18 @@ def build_parser() -> argparse.ArgumentParser:
                    help="write each arm's figures (among them the error along the paths of the line, the optimised "
                         "hit and the wind-up swing) into its folder")
     p.set_defaults(func=_cmd_suite)
+    p = command("feedback", help="under feedback: the prediction against Monte Carlo, or batting against bandwidth",
+                description="agreement: the closed-loop prediction against Monte Carlo on the SR-402DD, the UR5 "
+                            "and the Panda under every controller at 2 and 8 Hz. bandwidth: the suite's tasks of "
+                            "those arms under feed-forward and computed torque at each bandwidth (resumable), "
+                            "the best planner against the time-matched line, a table and a figure.")
+    p.add_argument("study", choices=("agreement", "bandwidth"))
+    p.add_argument("--trials", type=int, help="Monte Carlo trials per case (default 2000; bandwidth: 1000)")
+    p.add_argument("--arms", nargs="*", help="only these arms (sr402dd, ur5, panda)")
+    p.add_argument("--frequencies", type=float, nargs="*", default=[1.0, 2.0, 5.0, 10.0],
+                   help="bandwidth: computed torque's bandwidths [Hz] (default 1 2 5 10)")
+    p.add_argument("--out", default="results/bandwidth", help="bandwidth: result folder (default results/bandwidth)")
+    p.set_defaults(func=_cmd_feedback)
     p = command("configs", help="the configs shipped with sfcore (the paper's experiments, UR5, Panda, a sweep)")
     p.set_defaults(func=_cmd_configs)
     return parser

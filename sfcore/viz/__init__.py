@@ -4,6 +4,7 @@ imports matplotlib or meshcat.
 
 from .figures import (
     COLORS,
+    fig_bandwidth,
     fig_batting_averages,
     fig_error_clouds,
     fig_loci_and_torque,
@@ -19,6 +20,7 @@ from .scene import ArmScene, scene_for
 __all__ = [
     "COLORS",
     "ArmScene",
+    "fig_bandwidth",
     "fig_batting_averages",
     "fig_error_clouds",
     "fig_loci_and_torque",
