@@ -17,6 +17,8 @@ nav:
       - The Python API: tutorials/python-api.md
       - Notebooks and the 3-D view: tutorials/notebooks.md
       - Batch runs, sweeps and the suite: tutorials/batch.md
+      - Under the arm's own feedback: tutorials/closed-loop.md
+  - Results under feedback: results.md
   - Design notes: DESIGN.md
   - How sfcore is built: architecture.md
   - API reference:
@@ -24,6 +26,7 @@ nav:
       - Output controllability: api/controllability.md
       - Planning: api/planning.md
       - Simulation and statistics: api/simulation.md
+      - Controllers: api/control.md
       - Prediction: api/prediction.md
       - Pictures: api/viz.md
       - Errors and warnings: api/exceptions.md

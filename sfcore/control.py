@@ -117,7 +117,7 @@ class Controller(abc.ABC):
         whole = int(round(steps))
         if abs(steps - whole) > 1e-9 * max(1.0, steps):
             raise InvalidInputError(f"controller delay {self.delay} s should be a whole number of control periods "
-                                    f"(dt = {dt} s), e.g. {whole * dt:g} s")
+                                    f"(dt = {dt} s), e.g. {max(whole, 1) * dt:g} s")
         return whole
 
     def law(self, arm: Arm, trajectory: Trajectory, lin: Linearisation | None = None) -> FeedbackLaw:
@@ -160,7 +160,8 @@ class Controller(abc.ABC):
         ``q0`` at rest (gravity compensated), the start of every motion from there.
         """
         q0 = arm.check_q(q0)
-        hold = _holding(arm, q0, dt)
+        # one second held: long enough for LQR's finite-horizon gain at the start to be its stationary one
+        hold = _holding(arm, q0, dt, samples=int(round(1.0 / dt)) + 1)
         self.law(arm, hold)
 
     def _check_lengths(self, n: int) -> None:  # noqa: B027 - a hook: only kinds with per-joint gains check

@@ -348,6 +348,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("config")
     p.add_argument("--out", help="the result folder `run` would write (default results/NAME)")
     p.add_argument("--trials", type=int, help="check with this many trials")
+    p.add_argument("--set", action="append", dest="set_values", metavar="KEY=VALUE",
+                   help="override a config key as run does, e.g. --set controller.kind=pd (repeatable)")
     p.set_defaults(func=_cmd_validate)
     p = command("show", help="print the results of a finished run")
     p.add_argument("result_dir")
