@@ -93,7 +93,10 @@ class Controller(abc.ABC):
         ``q`` at rest, shape ``(n, 2n)``: with `sfcore.linearization.closed_loop`, the closed loop
         whose N and Gramian go beside the open loop's (delay and saturation left out).
         """
-        terms = posture_terms(arm, q)
+        return self._rest_gain(arm, posture_terms(arm, q))
+
+    def rest_gain_from(self, arm: Arm, terms: PostureTerms) -> np.ndarray:
+        """`rest_gain` from the posture's terms, for a caller that has them (the planner)."""
         return self._rest_gain(arm, terms)
 
     def _rest_gain(self, arm: Arm, terms: PostureTerms) -> np.ndarray:

@@ -168,3 +168,24 @@ def test_every_subcommand_has_a_description_and_an_example_that_parses():
         text = sub.format_help()
         assert sub.description and "example: sfcore " in text, name
         parser.parse_args(shlex.split(EXAMPLES[name])[1:])  # the example is a valid command line
+
+
+def test_run_under_a_controller_records_it_and_the_prediction(tmp_path):
+    out = tmp_path / "pd"
+    run = sfcore("run", CONFIG, "--out", out, "--trials", "50", "--set", "controller.kind=computed_torque",
+                 "--set", "controller.frequency_hz=3")
+    assert run.wait(timeout=300) == 0, run.stderr.read()
+    results = json.loads((out / "results.json").read_text())
+    assert results["controller"]["kind"] == "computed_torque" and results["controller"]["frequency_hz"] == 3.0
+    for motion in results["motions"].values():
+        assert motion["predicted_batting_average"] is None or 0.0 <= motion["predicted_batting_average"] <= 1.0
+    assert json.loads((out / "config.json").read_text())["controller"]["kind"] == "computed_torque"
+
+
+def test_suite_set_takes_controller_keys_only(tmp_path):
+    bad = sfcore("suite", "--arms", "sr402dd", "--set", "noise.variance=3", "--out", tmp_path / "s")
+    _, err = bad.communicate(timeout=120)
+    assert bad.returncode != 0 and "controller keys only" in err
+    bad = sfcore("suite", "--arms", "sr402dd", "--set", "controller.kind=mpc", "--out", tmp_path / "s")
+    _, err = bad.communicate(timeout=120)
+    assert bad.returncode != 0 and "controller.kind" in err and not (tmp_path / "s").exists()

@@ -2,6 +2,7 @@
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import sfcore
@@ -151,3 +152,50 @@ def test_shipped_configs_load_by_name_and_are_package_data():
     with pytest.raises(ConfigError, match="shipped configs are"):
         load_config("no_such_experiment")
     assert issubclass(sfcore.ConfigError, sfcore.SfcoreError)
+
+
+def test_the_controller_section():
+    """[controller]: feed-forward by default (the digest, and config.json, of a run without it
+    unchanged), every key checked, keys of another kind refused, --set seeds the section."""
+    from sfcore.runs.config import from_dict, load_config
+
+    base = load_config("paper_hitting")
+    assert base.controller.kind == "feedforward" and "controller" not in base.raw
+    assert base.with_overrides({"noise.seed": 0}).digest() == base.digest()
+    pd = base.with_overrides({"controller.kind": "pd", "controller.kp": [100.0, 10.0], "controller.kd": 5})
+    assert pd.controller.kp == (100.0, 10.0) and pd.controller.kd == (5.0,) and pd.raw["controller"]["kind"] == "pd"
+    assert from_dict(dict(pd.raw)).digest() == pd.digest()  # config.json reads back to the same config
+    bad = [({"controller.kind": "mpc"}, "controller.kind"),
+           ({"controller.kind": "pd", "controller.kp": 1.0}, "both kp and kd"),
+           ({"controller.kind": "lqr", "controller.kp": 1.0}, "controller.kp does not apply"),
+           ({"controller.kind": "lqr", "controller.torque_weight": 0}, "torque_weight"),
+           ({"controller.delay": -0.001}, "controller.delay"),
+           ({"controller.saturate": "yes"}, "controller.saturate"),
+           ({"controller.frequency_hz": float("nan")}, "controller.frequency_hz"),
+           ({"controller.gain": 3}, "controller.gain")]
+    for overrides, message in bad:
+        with pytest.raises(sfcore.ConfigError, match=message):
+            base.with_overrides(overrides)
+
+
+def test_a_controller_is_checked_against_the_arm_before_work():
+    from sfcore.runs import Scenario
+    from sfcore.runs.config import load_config
+
+    base = load_config("paper_hitting")
+    for overrides, error, message in [
+        ({"controller.kind": "pd", "controller.kp": [1.0, 2.0, 3.0], "controller.kd": 1.0}, sfcore.InvalidInputError,
+         "controller .*one per joint"),
+        ({"controller.kind": "computed_torque", "controller.delay": 0.0015}, sfcore.InvalidInputError,
+         "whole number of control periods"),
+        ({"controller.kind": "pd", "controller.kp": 100.0, "controller.kd": 3000.0}, sfcore.UnstableControllerError,
+         "controller .*eigenvalue"),
+    ]:
+        with pytest.raises(error, match=message):
+            Scenario(base.with_overrides(overrides))
+    allowed = base.with_overrides({"controller.kind": "pd", "controller.kp": 100.0, "controller.kd": 3000.0,
+                                   "controller.allow_unstable": True})
+    with pytest.warns(sfcore.ControllerWarning):
+        Scenario(allowed)
+    scenario = Scenario(base.with_overrides({"controller.kind": "pd"}))  # gains from the 2 Hz default
+    np.testing.assert_allclose(scenario.controller.kp, np.diag(scenario.arm.mass(scenario.q0)) * (4 * np.pi) ** 2)

@@ -185,3 +185,16 @@ def test_the_propagated_direction_holds_the_noise_over_its_period(sr402dd):
     assert np.max(np.abs(held.q - every_step.q)) > 1e-9  # the period changes the direction, so the path
     with pytest.raises(sfcore.InvalidInputError, match="whole multiple"):
         sfcore.plan_hitting(sr402dd, PAPER.ph, start=PAPER.p0, direction="propagated", noise_period=2.5e-3)
+
+
+def test_under_computed_torque_the_field_follows_the_closed_loop(ur5):
+    """Under computed torque every block of the closed loop's N, and its Gramian, is a multiple of
+    J M^-1: the 'N' and 'gramian' fields coincide, and differ from the open loop's."""
+    q0 = ur5.q_home
+    target = ur5.position(q0) + np.array([0.10, 0.15, -0.05])
+    ct = sfcore.ComputedTorque(frequency_hz=2.0)
+    by_n = sfcore.plan_hitting(ur5, target, q0=q0, direction="N", controller=ct, time_limit=0.3)
+    by_gramian = sfcore.plan_hitting(ur5, target, q0=q0, direction="gramian", controller=ct, time_limit=0.3)
+    np.testing.assert_allclose(by_n.p, by_gramian.p, atol=1e-9)
+    open_loop = sfcore.plan_hitting(ur5, target, q0=q0, direction="N", time_limit=0.3)
+    assert np.max(np.abs(open_loop.p - by_n.p)) > 1e-3

@@ -22,12 +22,13 @@ import numba
 import numpy as np
 import pinocchio as pin
 
-from ..controllability import error_direction
+from ..control import Controller
+from ..controllability import error_direction, output_controllability_matrix, output_gramian
 from ..exceptions import IKConvergenceError, InvalidInputError, PlanningError
 from ..ik import solve_ik
 from ..inputs import as_vector, choice, per_joint, real_number, renamed_keywords
 from ..integration import euler_step, euler_step_jacobian, hold_factor
-from ..linearization import posture_terms
+from ..linearization import closed_loop, linear_model, posture_terms
 from ..model import Arm
 from ..trajectory import Trajectory
 
@@ -116,6 +117,8 @@ def plan_hitting(
     gramian_horizon: float = 0.1,
     noise_variance: float | np.ndarray = 1.0,
     noise_period: float | None = None,
+    *,
+    controller: Controller | None = None,
 ) -> Trajectory:
     """Plan a hitting motion with the potential field of eq. (14)-(18).
 
@@ -156,6 +159,11 @@ def plan_hitting(
         noise_variance: Noise variance for ``"propagated"`` [N^2 m^2]; only its ratios between joints matter.
         noise_period: How long each noise sample is held, for ``"propagated"`` [s]: a whole
             multiple of ``dt``; default ``dt`` (a new sample every control period).
+        controller: The feedback that will execute the motion (`sfcore.control`): the direction
+            of ``f_s`` is then the closed loop's, with the controller's gain at the current
+            posture as if at rest (`Controller.rest_gain`): ``u_N1`` of the closed loop's N,
+            its Gramian's axis, or the covariance propagated through ``A - B K``. None: the
+            paper's open loop.
 
     Raises:
         UnreachableError: The target or start is out of reach (found by inverse kinematics).
@@ -222,6 +230,13 @@ def plan_hitting(
             p_cov = jac @ error_cov[:n, :n] @ jac.T
             if np.trace(p_cov) > 0:
                 u1 = np.linalg.eigh(p_cov)[1][:, -1]
+        gain = None if controller is None else controller.rest_gain_from(arm, terms)
+        if u1 is None and gain is not None:
+            loop = closed_loop(linear_model(terms), gain)
+            if direction == "gramian":
+                u1 = np.linalg.eigh(output_gramian(loop, gramian_horizon))[1][:, -1]
+            else:
+                u1 = np.linalg.svd(output_controllability_matrix(loop, block_normalized))[0][:, 0]
         if u1 is None:
             u1 = error_direction(arm, q, "gramian" if direction == "gramian" else "N", gramian_horizon,
                                  block_normalized, terms=terms)
@@ -238,6 +253,8 @@ def plan_hitting(
                 error_cov[:, 2 * n:] = 0.0
                 error_cov[2 * n:, 2 * n:] = np.diag(variance)
             step = euler_step_jacobian(arm, q, v, tau, dt)
+            if gain is not None:  # the feedback acts on the state through the torque's column
+                step[:2 * n, :2 * n] -= step[:2 * n, 2 * n:] @ gain
             error_cov = step @ error_cov @ step.T
         if k == max_steps:
             status = STATUS_NOT_REACHED if hit_step is None else STATUS_NOT_STOPPED

@@ -180,8 +180,9 @@ def _cmd_tune(args: argparse.Namespace) -> None:
     overrides = parse_assignments(args.set)
     if overrides:
         cfg = cfg.with_overrides(overrides)
+    method = args.method or ("unscented" if cfg.controller.kind == "feedforward" else "linear")
     result = tune_gains(cfg, motion=args.motion, generations=args.generations, population=args.population,
-                        method=args.method, seed=args.search_seed, trials=args.trials, workers=args.workers)
+                        method=method, seed=args.search_seed, trials=args.trials, workers=args.workers)
     print(result.format())
 
 
@@ -372,7 +373,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a config key, e.g. noise.variance=[100,100]")
     p.add_argument("--generations", type=int, default=8, help="differential-evolution generations (default 8)")
     p.add_argument("--population", type=int, default=6, help="population multiplier (default 6)")
-    p.add_argument("--method", choices=("unscented", "linear"), default="unscented", help="prediction method")
+    p.add_argument("--method", choices=("unscented", "linear"),
+                   help="prediction method (default unscented; linear under a controller)")
     p.add_argument("--search-seed", type=int, default=0, help="seed of the search (default 0)")
     p.add_argument("--workers", type=int, help="processes evaluating candidates (default: one per core)")
     p.add_argument("--trials", type=int, help="Monte Carlo trials of the confirmation")

@@ -259,7 +259,7 @@ class Scenario:
                                 stop_speed=motion.stop_speed, dt=dt, time_limit=motion.time_limit,
                                 block_normalized=motion.block_normalized, direction=motion.direction,
                                 gramian_horizon=motion.gramian_horizon, noise_variance=self.noise_variance,
-                                noise_period=cfg.noise.period)  # the field is the paper's: feed-forward
+                                noise_period=cfg.noise.period, controller=self.controller)
         if motion.kind == "aligned":
             return plan_aligned_hit(arm, self.target, self.aligned_hit_time(motion), q0=self.q0, speed=motion.speed,
                                     noise_variance=self.noise_variance, dt=dt, controller=self.controller)

@@ -109,7 +109,8 @@ class _Candidate:
         if plan.status != STATUS_OK or np.any(np.abs(plan.tau).max(axis=0) > limits):
             return 1.0, plan
         prediction = propagate_covariance(scenario.arm, plan, scenario.noise_variance,
-                                          period=self.cfg.noise.period, method=self.method)
+                                          period=self.cfg.noise.period, method=self.method,
+                                          controller=scenario.controller)
         return predicted_miss_probability(plan, prediction, scenario.target, self.cfg.task.hit_radius), plan
 
     def __call__(self, x: np.ndarray) -> float:
@@ -134,7 +135,8 @@ def tune_gains(cfg: ExperimentConfig, motion: str | None = None, bounds: Any = D
         cfg: The experiment config.
         motion: Which potential-field motion to tune; default: the first.
         bounds: ``((lo, hi),) * 3`` for ``k_s, k_h, k_d``.
-        method: Prediction method, ``"unscented"`` or ``"linear"``.
+        method: Prediction method, ``"unscented"`` or ``"linear"`` (``"linear"`` only, under a
+            ``[controller]``: the prediction then includes the feedback).
         generations: Differential-evolution generations.
         population: Population size multiplier (scipy's ``popsize``).
         seed: Seed of the search.
@@ -150,6 +152,9 @@ def tune_gains(cfg: ExperimentConfig, motion: str | None = None, bounds: Any = D
     if not isinstance(population, int) or isinstance(population, bool) or population < 1:
         raise InvalidInputError(f"population should be a positive integer, got {population!r}")
     target_motion = fields[0]
+    if method == "unscented" and cfg.controller.kind != "feedforward":
+        raise ConfigError(f"{cfg.where}: controller.kind = {cfg.controller.kind!r}: the unscented prediction is "
+                          f"feed-forward only; tune with method='linear' (--method linear)")
     objective = _Candidate(cfg, target_motion.name, method)
     workers = (os.cpu_count() or 1) if workers is None else workers
     if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:

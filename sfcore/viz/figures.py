@@ -336,13 +336,15 @@ def fig_bandwidth(study: Mapping[str, Any]) -> Figure:
             ax.annotate(r["best_planner"], (xi, 100 * r["best"][0]), textcoords="offset points", xytext=(0, 7),
                         ha="center", fontsize=7, color="tab:blue")
         ax.set_xticks(x, labels[:len(rows)])
+        ax.set_xlim(-0.5, len(rows) - 0.5)  # room for the planners' names
         ax.set_title(arm)
         ax.set_xlabel("computed-torque bandwidth")
         ax.set_ylim(0, 105)
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("batting average [%]")
     axes[0][-1].legend(loc="lower right", fontsize=8)
-    fig.suptitle("Feedback against the direction of the error: noise recalibrated so the line hits 40 %")
+    fig.suptitle("The best planner against the time-matched line under computed torque "
+                 "(each bandwidth's noise recalibrated so that its line hits 40 %)")
     fig.tight_layout()
     return fig
 
