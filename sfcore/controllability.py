@@ -1,12 +1,11 @@
 """The output controllability matrix N of eq. (7), its SVD (eq. 9-10), the output Gramian, and
 ``error_direction``: where joint-torque noise moves the end point most (section III-A).
 
-Under gravity the blocks ``C A^k B`` of ``N`` hold ``(-M^-1 G)^j M^-1``, of size ``|M^-1 G|^j``
-[1/s^2]^j; for a vertical arm (10-1000 s^-2) the SVD of eq. (7) follows the highest power
-``j = n - 1``, not the short-time response ``J M^-1``. Eq. (7) is the default, faithfully;
-``block_normalized=True`` (not the paper's) scales each block to unit Frobenius norm, and the
-Gramian over a short horizon is the physical alternative. For a horizontal arm (``G = 0``) the
-only non-zero block is ``J M^-1`` and all agree.
+Under gravity the blocks ``C A^k B`` of ``N`` hold ``(-M^-1 G)^j M^-1``, of size ``|M^-1 G|^j``;
+for a vertical arm (10-1000 s^-2) the SVD of eq. (7) follows the highest power ``j = n - 1``, not
+the short-time response ``J M^-1``. Eq. (7) is the default; ``block_normalized=True`` (not the
+paper's) scales each block to unit norm, and the short-horizon Gramian is the physical
+alternative. For a horizontal arm (``G = 0``) the only block is ``J M^-1`` and all agree.
 """
 
 from __future__ import annotations
@@ -47,8 +46,7 @@ def output_controllability_matrix(lin: LinearModel, block_normalized: bool = Fal
 
     Args:
         lin: The linear model of eq. (5).
-        block_normalized: Scale each non-zero block ``C A^k B`` to unit Frobenius norm
-            (not the paper's N; see the module docstring).
+        block_normalized: Scale each non-zero block ``C A^k B`` to unit norm (not the paper's N).
     """
     blocks = controllability_blocks(lin)
     if block_normalized:
@@ -60,23 +58,20 @@ def output_controllability_matrix(lin: LinearModel, block_normalized: bool = Fal
 
 def _sign_fix(u: np.ndarray) -> np.ndarray:
     """+1 or -1 per column so that each column's largest-magnitude entry is positive."""
-    idx = np.argmax(np.abs(u), axis=-2)
-    picked = np.take_along_axis(u, idx[..., None, :], axis=-2)[..., 0, :]
+    picked = np.take_along_axis(u, np.argmax(np.abs(u), axis=-2)[..., None, :], axis=-2)[..., 0, :]
     return np.where(picked < 0.0, -1.0, 1.0)
 
 
 def _rank(s: np.ndarray, shape: tuple[int, int], rtol: float | None) -> np.ndarray:
-    tol = (max(shape) * np.finfo(float).eps) if rtol is None else rtol
-    return np.sum(s > tol * s[..., :1], axis=-1)
+    return np.sum(s > ((max(shape) * np.finfo(float).eps) if rtol is None else rtol) * s[..., :1], axis=-1)
 
 
 @dataclass(frozen=True)
 class OutputControllability:
     """N of eq. (7) at one posture with its economy SVD ``N = U diag(S) Vt``, eq. (9)-(10).
 
-    Sign convention: each left singular vector (column of ``U``) is flipped so that its entry of
-    largest magnitude is positive, and the matching row of ``Vt`` with it, so ``u1`` is
-    deterministic. Its direction, not its sign, is what the paper uses.
+    Sign convention: each column of ``U`` (and the matching row of ``Vt``) is flipped so that its
+    largest-magnitude entry is positive: ``u1`` is deterministic (the paper uses its direction).
 
     Attributes:
         N: Output controllability matrix, shape ``(m, 2n^2)`` [m/(N m s^k)].
@@ -139,15 +134,12 @@ def output_controllability(
         rtol: Relative tolerance for the rank; default ``max(N.shape) * eps``.
         on_singular: What to do when N loses rank: ``"warn"`` (SingularPostureWarning),
             ``"raise"`` (SingularPostureError) or ``"ignore"``.
-        controller: The feedback holding ``q`` (`sfcore.control`): N is then the closed loop's,
-            ``C [B, A_cl B, ...]`` with ``A_cl = A - B K`` (`sfcore.linearization.closed_loop`);
-            None: the paper's open-loop N.
+        controller: The feedback holding ``q`` (`sfcore.control`): N of the closed loop
+            ``A - B K`` (`sfcore.linearization.closed_loop`); None: the paper's open-loop N.
     """
     if on_singular not in ("warn", "raise", "ignore"):
         raise InvalidInputError(f"on_singular should be 'warn', 'raise' or 'ignore', got {on_singular!r}")
-    lin = linearize(arm, q)
-    if controller is not None:
-        lin = closed_loop(lin, controller.rest_gain(arm, q))
+    lin = linearize(arm, q) if controller is None else closed_loop(linearize(arm, q), controller.rest_gain(arm, q))
     n_mat = output_controllability_matrix(lin, block_normalized)
     u, s, vt = np.linalg.svd(n_mat, full_matrices=False)
     sign = _sign_fix(u)
@@ -355,8 +347,7 @@ def gramian(terms: PostureTerms, horizon: float) -> np.ndarray:
               \Gamma_{ab} = \int_0^T σ_a(s) σ_b(s)\, ds,
 
     and ``Γ`` is integrated by Gauss-Legendre quadrature, exact to rounding for these entire
-    functions with ``16 + 8 max √|λ| T`` nodes. It agrees with Van Loan's to 1e-10 relative
-    (``tests/test_controllability.py``), compiled, at a tenth of the cost.
+    functions with ``16 + 8 max √|λ| T`` nodes: Van Loan's to 1e-10 (tested), at a tenth of the cost.
 
     Args:
         terms: The posture terms (`sfcore.linearization.posture_terms`).
@@ -378,7 +369,7 @@ def gramian(terms: PostureTerms, horizon: float) -> np.ndarray:
 def gramian_direction_from(terms: PostureTerms, horizon: float) -> np.ndarray:
     """Principal direction of `gramian`, shape ``(m,)``, largest entry positive."""
     u = np.linalg.eigh(gramian(terms, horizon))[1][:, -1]
-    return u if u[np.argmax(np.abs(u))] > 0 else -u
+    return u * np.sign(u[np.argmax(np.abs(u))])
 
 
 def gramian_direction(arm: Arm, q: object, horizon: float = 0.1) -> np.ndarray:
@@ -395,8 +386,8 @@ def error_direction(arm: Arm, q: object, source: str = "N", gramian_horizon: flo
     Args:
         arm: The arm.
         q: Posture, shape ``(n,)`` [rad or m].
-        source: ``"N"`` (``u_N1`` of eq. 7, the paper's) or ``"gramian"`` (the principal axis of
-            the output Gramian over ``gramian_horizon``, meaningful under gravity).
+        source: ``"N"`` (``u_N1`` of eq. 7, the paper's) or ``"gramian"`` (the output Gramian's
+            principal axis over ``gramian_horizon``, meaningful under gravity).
         gramian_horizon: Horizon of the Gramian [s].
         block_normalized: For ``"N"``, the block-normalised variant (see the module docstring).
         terms: The posture terms at ``q`` if the caller has them (then ``q`` is not re-read).

@@ -32,6 +32,7 @@ WING_LAYERS = [
     {"runs.run", "runs.paper"},
     {"runs.sweep", "runs.tuning", "runs.arms"},
     {"runs.suite"},
+    {"runs.feedback_study"},
     {"runs.cli", "runs.__init__"},
 ]
 LAYERS = [*CORE_LAYERS, *WING_LAYERS, {"__main__"}]  # python -m sfcore runs the wing's CLI
