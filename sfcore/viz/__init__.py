@@ -4,7 +4,6 @@ imports matplotlib or meshcat.
 
 from .figures import (
     COLORS,
-    fig_bandwidth,
     fig_batting_averages,
     fig_error_clouds,
     fig_loci_and_torque,
@@ -16,6 +15,7 @@ from .figures import (
     write_run_figures,
 )
 from .scene import ArmScene, scene_for
+from .studies import fig_bandwidth
 
 __all__ = [
     "COLORS",
