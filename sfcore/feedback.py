@@ -20,6 +20,7 @@ from .trajectory import Trajectory
 
 #: The compiled laws: no feedback, linear state feedback (PD, LQR), computed torque (an RNEA).
 NO_FEEDBACK, LINEAR, COMPUTED_TORQUE = 0, 1, 2
+_NO_SCALE = np.zeros((1, 1))  # the kernels' placeholder for "no signal-dependent noise"
 
 
 @dataclass(frozen=True, eq=False)
@@ -57,7 +58,7 @@ class FeedbackLaw:
 
     def command(self, arm: Arm, trajectory: Trajectory, k: int, q_seen: np.ndarray, v_seen: np.ndarray,
                 noise: np.ndarray, tau: np.ndarray, saturated: np.ndarray, work: np.ndarray,
-                threads: int = 1) -> None:
+                threads: int = 1, scaled: np.ndarray | None = None) -> None:
         """The torque of every trial for step ``k``, in place (no validation: the loop's own arrays).
 
         Args:
@@ -71,17 +72,21 @@ class FeedbackLaw:
             saturated: Per trial, control periods with a clipped joint so far, ``(K,)``, updated.
             work: Scratch, ``(K, n)``.
             threads: Threads for computed torque's RNEA.
+            scaled: Signal-dependent noise's ``c ε1`` of the step, ``(K, n)``: each trial then
+                also gets ``|command| c ε1`` (`sfcore.noise.SignalDependentNoise`); None: none.
         """
+        signal = scaled is not None
+        scaled = _NO_SCALE if scaled is None else scaled
         j = k - self.delay_steps
         if j < 0 or self.kind_code == NO_FEEDBACK:
-            _no_feedback(trajectory.tau[k], noise, self.limits, self.saturate, tau, saturated)
+            _no_feedback(trajectory.tau[k], noise, self.limits, self.saturate, tau, saturated, scaled, signal)
         elif self.kind_code == LINEAR:
             _linear_command(q_seen, v_seen, self.gains[j], trajectory.q[j], trajectory.v[j], trajectory.tau[k], noise,
-                            self.limits, self.saturate, tau, saturated)
+                            self.limits, self.saturate, tau, saturated, scaled, signal)
         else:
             threads = usable_threads(threads)
             args = (q_seen, v_seen, self.kp, self.kd, trajectory.q[j], trajectory.v[j], trajectory.a[j], self.tau_id[j],
-                    trajectory.tau[k], noise, self.limits, self.saturate, tau, saturated, work)
+                    trajectory.tau[k], noise, self.limits, self.saturate, tau, saturated, work, scaled, signal)
             if threads > 1 and q_seen.shape[0] >= 2 * threads:
                 numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
                 _computed_torque_parallel(*args, threads, *arm.dynamics.arrays)
@@ -91,17 +96,17 @@ class FeedbackLaw:
 
 @numba.njit(cache=True, nogil=True)
 def _no_feedback(tau_ff: np.ndarray, noise: np.ndarray, limits: np.ndarray, saturate: bool, tau: np.ndarray,
-                 saturated: np.ndarray) -> None:  # pragma: no cover - compiled
+                 saturated: np.ndarray, scaled: np.ndarray, signal: bool) -> None:  # pragma: no cover - compiled
     """``tau = clip(tau_ff) + noise``."""
     zero = np.zeros(tau_ff.shape[0])
     for k in range(noise.shape[0]):
-        _finish_row(k, tau_ff, zero, noise, limits, saturate, tau, saturated)
+        _finish_row(k, tau_ff, zero, noise, limits, saturate, tau, saturated, scaled, signal)
 
 
 @numba.njit(cache=True, nogil=True)
 def _linear_command(q: np.ndarray, v: np.ndarray, gain: np.ndarray, q_ref: np.ndarray, v_ref: np.ndarray,
                     tau_ff: np.ndarray, noise: np.ndarray, limits: np.ndarray, saturate: bool, tau: np.ndarray,
-                    saturated: np.ndarray) -> None:  # pragma: no cover - compiled
+                    saturated: np.ndarray, scaled: np.ndarray, signal: bool) -> None:  # pragma: no cover - compiled
     """``tau = clip(tau_ff - K (x - x_ref)) + noise`` for every row, ``K`` ``(n, 2n)``."""
     n = q.shape[1]
     u = np.empty(n)
@@ -111,14 +116,15 @@ def _linear_command(q: np.ndarray, v: np.ndarray, gain: np.ndarray, q_ref: np.nd
             for j in range(n):
                 total -= gain[i, j] * (q[k, j] - q_ref[j]) + gain[i, n + j] * (v[k, j] - v_ref[j])
             u[i] = total
-        _finish_row(k, tau_ff, u, noise, limits, saturate, tau, saturated)
+        _finish_row(k, tau_ff, u, noise, limits, saturate, tau, saturated, scaled, signal)
 
 
 @numba.njit(cache=True, nogil=True)
 def _computed_torque_rows(q: np.ndarray, v: np.ndarray, kp: np.ndarray, kd: np.ndarray, q_ref: np.ndarray,
                           v_ref: np.ndarray, a_ref: np.ndarray, tau_id: np.ndarray, tau_ff: np.ndarray,
                           noise: np.ndarray, limits: np.ndarray, saturate: bool, tau: np.ndarray,
-                          saturated: np.ndarray, work: np.ndarray, first: int, last: int, rotations: np.ndarray,
+                          saturated: np.ndarray, work: np.ndarray, scaled: np.ndarray, signal: bool, first: int,
+                          last: int, rotations: np.ndarray,
                           translations: np.ndarray, revolute: np.ndarray, index: np.ndarray, inertias: np.ndarray,
                           armature: np.ndarray, base: np.ndarray) -> None:  # pragma: no cover - compiled
     """``tau = clip(tau_ff + RNEA(q, v, a_ref + K_p e + K_d ė) - tau_id) + noise`` for rows
@@ -134,27 +140,31 @@ def _computed_torque_rows(q: np.ndarray, v: np.ndarray, kp: np.ndarray, kd: np.n
     for k in range(first, last):
         for i in range(n):
             u[i] = tau[k, i] - tau_id[i]
-        _finish_row(k, tau_ff, u, noise, limits, saturate, tau, saturated)
+        _finish_row(k, tau_ff, u, noise, limits, saturate, tau, saturated, scaled, signal)
 
 
 @numba.njit(cache=True, parallel=True)
 def _computed_torque_parallel(q: np.ndarray, v: np.ndarray, kp: np.ndarray, kd: np.ndarray, q_ref: np.ndarray,
                               v_ref: np.ndarray, a_ref: np.ndarray, tau_id: np.ndarray, tau_ff: np.ndarray,
                               noise: np.ndarray, limits: np.ndarray, saturate: bool, tau: np.ndarray,
-                              saturated: np.ndarray, work: np.ndarray, blocks: int, rotations: np.ndarray,
+                              saturated: np.ndarray, work: np.ndarray, scaled: np.ndarray, signal: bool, blocks: int,
+                              rotations: np.ndarray,
                               translations: np.ndarray, revolute: np.ndarray, index: np.ndarray, inertias: np.ndarray,
                               armature: np.ndarray, base: np.ndarray) -> None:  # pragma: no cover - compiled
     count = q.shape[0]
     for block in numba.prange(blocks):
         _computed_torque_rows(q, v, kp, kd, q_ref, v_ref, a_ref, tau_id, tau_ff, noise, limits, saturate, tau,
-                              saturated, work, block * count // blocks, (block + 1) * count // blocks, rotations,
-                              translations, revolute, index, inertias, armature, base)
+                              saturated, work, scaled, signal, block * count // blocks, (block + 1) * count // blocks,
+                              rotations, translations, revolute, index, inertias, armature, base)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def _finish_row(k: int, tau_ff: np.ndarray, u: np.ndarray, noise: np.ndarray, limits: np.ndarray, saturate: bool,
-                tau: np.ndarray, saturated: np.ndarray) -> None:  # pragma: no cover - compiled
-    """Row ``k``: ``tau = clip(tau_ff + u) + noise``, counting a clipped row."""
+                tau: np.ndarray, saturated: np.ndarray, scaled: np.ndarray,
+                signal: bool) -> None:  # pragma: no cover - compiled
+    """Row ``k``: ``tau = clip(tau_ff + u) + noise`` (``+ |clip(...)| c ε1`` with ``signal``),
+    counting a clipped row.
+    """
     clipped = False
     for i in range(u.shape[0]):
         command = tau_ff[i] + u[i]
@@ -165,6 +175,6 @@ def _finish_row(k: int, tau_ff: np.ndarray, u: np.ndarray, noise: np.ndarray, li
             elif command < -limits[i]:
                 command = -limits[i]
                 clipped = True
-        tau[k, i] = command + noise[k, i]
+        tau[k, i] = command + noise[k, i] + (abs(command) * scaled[k, i] if signal else 0.0)
     if clipped:
         saturated[k] += 1

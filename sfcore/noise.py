@@ -104,3 +104,69 @@ class GaussianNoise(NoiseModel):
             with ThreadPoolExecutor(workers) as pool:
                 list(pool.map(draw, unique))
         return out
+
+
+class SignalDependentNoise(NoiseModel):
+    """Torque noise whose spread grows with the command (Harris & Wolpert 1998; Todorov & Jordan
+    2002): joint ``i`` gets ``w_i = σ0_i ε0_i + c_i |τ_i| ε1_i``, ``τ`` the torque commanded at
+    that control step (feed-forward, plus feedback under a controller), ``ε0`` and ``ε1``
+    independent standard normal draws held over each noise period.
+
+    ``ε0`` is `GaussianNoise`'s stream of the same seed, so with ``c = 0`` the noise is
+    `GaussianNoise(floor_variance, seed)`'s, bit for bit; ``ε1`` is a second stream of the same
+    layout (``default_rng([seed, k // 64, 1])``): reproducible per trial, whatever the batching.
+
+    Args:
+        floor_variance: ``σ0²`` per joint, a scalar or shape ``(n,)`` [N^2 m^2].
+        torque_fraction: ``c`` per joint, a scalar or shape ``(n,)`` (dimensionless, >= 0).
+        seed: Non-negative integer seed.
+    """
+
+    def __init__(self, floor_variance: float | np.ndarray, torque_fraction: float | np.ndarray, seed: int = 0):
+        self.floor = GaussianNoise(floor_variance, seed)
+        fraction = np.atleast_1d(np.asarray(torque_fraction, dtype=float))
+        if fraction.ndim != 1 or not np.all(np.isfinite(fraction)) or np.any(fraction < 0):
+            raise InvalidInputError(f"torque_fraction should be finite and >= 0 (dimensionless), got {torque_fraction}")
+        self.torque_fraction = fraction
+        self.seed = int(seed)
+        self.variance = self.floor.variance
+
+    def per_joint(self, n: int) -> np.ndarray:
+        """The floor variance ``σ0²`` of each of ``n`` joints, shape ``(n,)`` [N^2 m^2]."""
+        return self.floor.per_joint(n)
+
+    def fraction_per_joint(self, n: int) -> np.ndarray:
+        """``c`` of each of ``n`` joints, shape ``(n,)``."""
+        if self.torque_fraction.size not in (1, n):
+            raise InvalidInputError(f"torque_fraction has {self.torque_fraction.size} entries for an arm with "
+                                    f"n = {n} joints (give 1 or {n})")
+        return np.broadcast_to(self.torque_fraction, (n,)).copy()
+
+    def variance_at(self, tau: np.ndarray) -> np.ndarray:
+        """The noise variance ``σ0² + c² τ²`` at torques ``tau`` ``(..., n)`` [N^2 m^2]."""
+        n = tau.shape[-1]
+        return self.per_joint(n) + self.fraction_per_joint(n) ** 2 * tau**2
+
+    def sample(self, trials: np.ndarray, periods: int, n: int) -> np.ndarray:
+        """The floor's samples ``σ0 ε0``, shape ``(K, periods, n)`` [N m]: the part that does not
+        depend on the torque (the simulator adds ``c |τ| ε1`` from `scaled_draws`).
+        """
+        return self.floor.sample(trials, periods, n)
+
+    def sample_by_period(self, trials: np.ndarray, periods: int, n: int) -> np.ndarray:
+        """``σ0 ε0`` period by period, ``(periods, K, n)`` [N m]."""
+        return self.floor.sample_by_period(trials, periods, n)
+
+    def scaled_draws(self, trials: np.ndarray, periods: int, n: int) -> np.ndarray:
+        """``c ε1`` period by period, shape ``(periods, K, n)``: times ``|τ|`` it is the
+        torque-dependent part.
+        """
+        fraction = self.fraction_per_joint(n)
+        trials = np.asarray(trials, dtype=int)
+        out = np.empty((periods, len(trials), n))
+        blocks = trials // GaussianNoise.BLOCK
+        for block in np.unique(blocks):
+            rows = np.flatnonzero(blocks == block)
+            draws = np.random.default_rng([self.seed, int(block), 1]).standard_normal((GaussianNoise.BLOCK, periods, n))
+            out[:, rows] = draws[trials[rows] % GaussianNoise.BLOCK].transpose(1, 0, 2) * fraction
+        return out

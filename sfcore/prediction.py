@@ -16,18 +16,19 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-import numba
 import numpy as np
 from scipy.stats import norm
 
 from .aba_derivatives import aba_derivatives_batch
 from .control import Controller, FeedForward
+from .covariance import closed_loop_covariance, open_loop_covariance
 from .display import shape, summary
 from .exceptions import InvalidInputError
 from .inputs import choice, per_joint, real_number, renamed_keywords
 from .integration import hold_factor
 from .linearization import Linearisation
 from .model import Arm
+from .noise import GaussianNoise, NoiseModel, SignalDependentNoise
 from .trajectory import Trajectory
 
 METHODS = ("linear", "unscented")
@@ -91,6 +92,7 @@ def propagate_covariance(
     method: str = "linear",
     kappa: float = -1.5,
     controller: Controller | None = None,
+    noise: NoiseModel | None = None,
 ) -> ErrorPrediction:
     """Predict the end-point covariance along a trajectory played back under torque noise.
 
@@ -125,12 +127,27 @@ def propagate_covariance(
             x_j)`` with ``j = k - d``, ``K_j`` the law's linearisation (`FeedbackLaw.gains`), and
             the state is augmented with the ``d`` delayed states; ``method="linear"`` only. The
             prediction ignores saturation (it is linear).
+        noise: The noise model instead of ``noise_variance``: a `GaussianNoise` (its variance),
+            or a `SignalDependentNoise`, whose variance ``σ0² + c² τ²`` is evaluated on the
+            nominal torque (plus, under feedback, the feedback torque's predicted variance; see
+            `sfcore.covariance.closed_loop_covariance` for what that neglects); ``"linear"`` only.
     """
     method = choice(method, "method", METHODS)
     if not isinstance(trajectory, Trajectory):
         raise InvalidInputError(f"trajectory should be a sfcore.Trajectory, got {type(trajectory).__name__}")
     if trajectory.q.shape[1] != arm.n:
         raise InvalidInputError(f"the trajectory has n = {trajectory.q.shape[1]} joints, the arm n = {arm.n}")
+    fraction = None
+    if noise is not None and not isinstance(noise, (GaussianNoise, SignalDependentNoise)):
+        raise InvalidInputError(f"noise should be a sfcore.GaussianNoise or sfcore.noise.SignalDependentNoise, got "
+                                f"{type(noise).__name__}")
+    if noise is not None:
+        noise_variance = noise.per_joint(arm.n)
+    if isinstance(noise, SignalDependentNoise):
+        fraction = noise.fraction_per_joint(arm.n)
+        if method != "linear":
+            raise InvalidInputError(f"method='{method}' predicts constant noise only; for signal-dependent noise use "
+                                    "method='linear'")
     variance = per_joint(noise_variance, "noise_variance (torque-noise variance per joint [N^2 m^2])", arm.n)
     kappa = real_number(kappa, "kappa")
     dt = trajectory.dt
@@ -143,7 +160,9 @@ def propagate_covariance(
         if method != "linear":
             raise InvalidInputError(f"method='{method}' predicts the feed-forward playback only; under the "
                                     f"{controller.kind} controller use method='linear'")
-        return _propagate_closed_loop(arm, trajectory, variance, hold, controller)
+        return _propagate_closed_loop(arm, trajectory, variance, hold, controller, fraction)
+    if fraction is not None:  # the feed-forward playback, its noise following the nominal torque
+        return _propagate_closed_loop(arm, trajectory, variance, hold, FeedForward(), fraction)
     if method == "linear":
         return _propagate_linear(arm, trajectory, variance, hold)
     if not 3 * arm.n + kappa > 0:
@@ -160,130 +179,22 @@ def _propagate_linear(arm: Arm, trajectory: Trajectory, variance: np.ndarray, ho
     da_dq, da_dv, m_inv = aba_derivatives_batch(arm.dynamics, trajectory.q[:last], trajectory.v[:last],
                                                 trajectory.tau[:last], threads=arm.num_threads)
     jac = arm.chain.jacobians(trajectory.q, arm.axes_index)
-    state_cov, out_cov = _linear_covariance(da_dq, da_dv, m_inv, jac, variance, hold, dt, samples)
+    state_cov, out_cov = open_loop_covariance(da_dq, da_dv, m_inv, jac, variance, hold, dt, samples)
     return ErrorPrediction(trajectory.t, np.zeros((samples, arm.m)), out_cov, state_cov, "linear")
 
 
-@numba.njit(cache=True, nogil=True, fastmath=True)
-def _linear_covariance(da_dq: np.ndarray, da_dv: np.ndarray, m_inv: np.ndarray, jac: np.ndarray,
-                       variance: np.ndarray, hold: int, dt: float,
-                       samples: int) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled
-    """``P_{k+1} = F_k P_k F_k^T`` over the augmented state ``(q, v, w)``, ``F_k`` the Jacobian of
-    the Euler step (`sfcore.integration.euler_step_jacobian`), the noise block reset at the
-    start of every noise period. The step is applied as its two shears, ``v' = v + dt (a_q q +
-    a_v v + M^-1 w)`` then ``q' = q + dt v'``: the same product as the full ``F P F^T`` in a third
-    of the work. Returns the ``(q, v)`` covariance ``(T, 2n, 2n)`` and ``J P_q J^T`` ``(T, m, m)``.
-    """
-    n, m = jac.shape[2], jac.shape[1]
-    size = 3 * n
-    cov = np.zeros((size, size))
-    state_cov = np.empty((samples, 2 * n, 2 * n))
-    out_cov = np.empty((samples, m, m))
-    shear = np.zeros((n, size))  # the v rows of the first shear: [dt a_q, I + dt a_v, dt M^-1]
-    rows = np.empty((n, size))
-    for k in range(samples):
-        state_cov[k] = cov[:2 * n, :2 * n]
-        for a in range(m):  # J P_q J^T, written out: BLAS calls cost more than these small products
-            for b in range(m):
-                total = 0.0
-                for i in range(n):
-                    row = 0.0
-                    for j in range(n):
-                        row += cov[i, j] * jac[k, b, j]
-                    total += jac[k, a, i] * row
-                out_cov[k, a, b] = total
-        if k == samples - 1:
-            break
-        if k % hold == 0:  # a new noise sample, independent of everything so far
-            cov[2 * n:, :] = 0.0
-            cov[:, 2 * n:] = 0.0
-            for i in range(n):
-                cov[2 * n + i, 2 * n + i] = variance[i]
-        for a in range(n):
-            for b in range(n):
-                shear[a, b] = dt * da_dq[k, a, b]
-                shear[a, n + b] = (1.0 if a == b else 0.0) + dt * da_dv[k, a, b]
-                shear[a, 2 * n + b] = dt * m_inv[k, a, b]
-        for a in range(n):  # v rows <- shear @ P
-            for b in range(size):
-                total = 0.0
-                for i in range(size):
-                    total += shear[a, i] * cov[i, b]
-                rows[a, b] = total
-        for a in range(n):
-            for b in range(size):
-                cov[n + a, b] = rows[a, b]
-        # v columns <- P @ shear^T. P is symmetric, so outside the v rows these are the new v
-        # rows transposed; only the (v, v) block needs the product.
-        for a in range(n):
-            for b in range(n):
-                total = 0.0
-                for i in range(size):
-                    total += rows[a, i] * shear[b, i]
-                cov[n + a, n + b] = total
-        for a in range(size):
-            if a < n or a >= 2 * n:
-                for b in range(n):
-                    cov[a, n + b] = rows[b, a]
-        for a in range(n):  # q' = q + dt v': rows, then columns
-            for b in range(size):
-                cov[a, b] += dt * cov[n + a, b]
-        for a in range(size):
-            for b in range(n):
-                cov[a, b] += dt * cov[a, n + b]
-    return state_cov, out_cov
-
-
 def _propagate_closed_loop(arm: Arm, trajectory: Trajectory, variance: np.ndarray, hold: int,
-                           controller: Controller) -> ErrorPrediction:
+                           controller: Controller, fraction: np.ndarray | None = None) -> ErrorPrediction:
     samples, last = trajectory.n_samples, max(trajectory.n_samples - 1, 1)
     lin = Linearisation.along(arm, trajectory.q[:last], trajectory.v[:last], trajectory.tau[:last], trajectory.dt)
     law = controller.law(arm, trajectory, lin)
     jac = arm.chain.jacobians(trajectory.q, arm.axes_index)
-    state_cov, out_cov = _closed_loop_covariance(lin.A, lin.B, law.gains, law.delay_steps, variance, hold, samples,
-                                                 jac)
+    signal = fraction is not None
+    state_cov, out_cov = closed_loop_covariance(lin.A, lin.B, law.gains, law.delay_steps, np.sqrt(variance),
+                                                np.zeros(arm.n) if fraction is None else fraction,
+                                                np.ascontiguousarray(trajectory.tau), signal, hold, samples, jac)
     return ErrorPrediction(trajectory.t, np.zeros((samples, arm.m)), out_cov, state_cov, "linear",
                            controller.describe())
-
-
-@numba.njit(cache=True, nogil=True)
-def _closed_loop_covariance(a_mat: np.ndarray, b_mat: np.ndarray, gains: np.ndarray, delay: int,
-                            variance: np.ndarray, hold: int, samples: int,
-                            jac: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled
-    """``P_{k+1} = F_k P_k F_kᵀ`` over ``z = (x_k, x_{k-1}, ..., x_{k-d}, w)``: ``x_{k+1} = A_k x_k +
-    B_k (w - K_{k-d} x_{k-d})``, the delayed states shifted down, the held noise reset at the
-    start of every noise period. Returns the ``x_k`` covariance ``(T, 2n, 2n)`` and ``J P_q Jᵀ``.
-    """
-    s, n, m = a_mat.shape[1], b_mat.shape[2], jac.shape[1]
-    noise = s * (delay + 1)  # where the held noise starts in z
-    size = noise + n
-    cov = np.zeros((size, size))
-    step = np.zeros((size, size))
-    state_cov = np.empty((samples, s, s))
-    out_cov = np.empty((samples, m, m))
-    for k in range(samples):
-        state_cov[k] = cov[:s, :s]
-        out_cov[k] = jac[k] @ np.ascontiguousarray(cov[:n, :n]) @ jac[k].T
-        if k == samples - 1:
-            break
-        if k % hold == 0:
-            cov[noise:, :] = 0.0
-            cov[:, noise:] = 0.0
-            for i in range(n):
-                cov[noise + i, noise + i] = variance[i]
-        step[:, :] = 0.0
-        step[:s, :s] = a_mat[k]
-        if k >= delay:
-            step[:s, delay * s:(delay + 1) * s] -= b_mat[k] @ gains[k - delay]
-        step[:s, noise:] = b_mat[k]
-        for i in range(delay):
-            for e in range(s):
-                step[(i + 1) * s + e, i * s + e] = 1.0
-        for i in range(n):
-            step[noise + i, noise + i] = 1.0
-        cov = step @ cov @ step.T
-        cov = 0.5 * (cov + cov.T)
-    return state_cov, out_cov
 
 
 def _sqrt_psd(cov: np.ndarray) -> np.ndarray:

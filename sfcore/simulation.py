@@ -21,7 +21,7 @@ from tqdm import tqdm
 
 from .aba import aba_batch
 from .batched import ThreadChoice
-from .control import Controller
+from .control import Controller, FeedForward
 from .exceptions import DivergenceWarning, InvalidInputError
 from .feedback import COMPUTED_TORQUE, FeedbackLaw
 from .inputs import choice, nonnegative_int, per_joint, positive_int, real_number, renamed_keywords
@@ -36,7 +36,7 @@ from .integration import (
 )
 from .kinematics import tip_positions
 from .model import Arm
-from .noise import GaussianNoise, NoiseModel
+from .noise import GaussianNoise, NoiseModel, SignalDependentNoise
 from .rollouts import Rollouts
 from .trajectory import Trajectory
 
@@ -143,7 +143,11 @@ def monte_carlo(
     hold = hold_factor(dt, period)
     steps = trajectory.n_samples - 1
     periods = -(-steps // hold)
-    variance = noise.per_joint(arm.n) if isinstance(noise, GaussianNoise) else np.full(arm.n, np.nan)
+    signal = isinstance(noise, SignalDependentNoise)
+    variance = noise.per_joint(arm.n) if isinstance(noise, (GaussianNoise, SignalDependentNoise)) \
+        else np.full(arm.n, np.nan)
+    if signal:
+        noise.fraction_per_joint(arm.n)  # its length checked before any work
     if progress is not None and not isinstance(progress, (bool, np.bool_)):
         raise InvalidInputError(f"progress should be True, False or None, got {progress!r}")
     if p_dtype not in (np.float64, np.float32):
@@ -151,7 +155,9 @@ def monte_carlo(
     if controller is not None and not isinstance(controller, Controller):
         raise InvalidInputError(f"controller should be a sfcore.control.Controller, got {type(controller).__name__}")
     law = None if controller is None else controller.law(arm, trajectory)  # checked before any allocation
-    if law is not None and not (law.has_feedback or law.saturate):
+    if law is None and signal:  # the noise follows each trial's command: the closed loop's path computes it
+        law = FeedForward().law(arm, trajectory)
+    if law is not None and not (law.has_feedback or law.saturate or signal):
         law = None  # the feed-forward playback: today's loop, bit for bit
     saturated = np.zeros(trials, dtype=np.int64) if law is not None else None
     p_all = np.empty((trials, trajectory.n_samples, arm.m), dtype=p_dtype)
@@ -168,6 +174,7 @@ def monte_carlo(
         ids = np.arange(first_trial + start, first_trial + stop)
         # (periods, K, n): each period's noise is one contiguous block
         w = noise.sample_by_period(ids, periods, arm.n)
+        scaled = noise.scaled_draws(ids, periods, arm.n) if signal else None
         q_chunk = None if q_all is None else q_all[start:stop]
         v_chunk = None if v_all is None else v_all[start:stop]
         if law is None:
@@ -175,8 +182,9 @@ def monte_carlo(
                        q_chunk, v_chunk, dynamics)
         else:
             assert saturated is not None
-            _integrate_closed_loop(arm, trajectory, law, w, hold, integrator, substeps, bar, diverged[start:stop],
-                                   saturated[start:stop], p_all[start:stop], q_chunk, v_chunk, dynamics)
+            _integrate_closed_loop(arm, trajectory, law, w, scaled, hold, integrator, substeps, bar,
+                                   diverged[start:stop], saturated[start:stop], p_all[start:stop], q_chunk, v_chunk,
+                                   dynamics)
     bar.close()
     count = int(np.sum(diverged >= 0))
     if count:
@@ -310,7 +318,8 @@ def _forward_dynamics(arm: Arm, tau: np.ndarray, choice: ThreadChoice,
     return aba_pinocchio
 
 
-def _integrate_closed_loop(arm: Arm, trajectory: Trajectory, law: FeedbackLaw, w: np.ndarray, hold: int,
+def _integrate_closed_loop(arm: Arm, trajectory: Trajectory, law: FeedbackLaw, w: np.ndarray,
+                           scaled: np.ndarray | None, hold: int,
                            integrator: str, substeps: int, bar: tqdm, diverged: np.ndarray, saturated: np.ndarray,
                            p_out: np.ndarray, q_out: np.ndarray | None, v_out: np.ndarray | None,
                            dynamics: str) -> None:
@@ -339,13 +348,13 @@ def _integrate_closed_loop(arm: Arm, trajectory: Trajectory, law: FeedbackLaw, w
         v_out[:, 0] = v
     h = dt / substeps
     if law.kind_code == COMPUTED_TORQUE and ring == 1 and not law.saturate and integrator == "euler" \
-            and substeps == 1 and dynamics == "compiled":
+            and substeps == 1 and dynamics == "compiled" and scaled is None:
         _computed_torque_loop(arm, trajectory, law, w, hold, choice, bar, diverged, p_out, q_out, v_out, q, v)
         return
     for k in range(steps):
         seen = (k - law.delay_steps) % ring
         law.command(arm, trajectory, k, seen_q[seen] if ring > 1 else q, seen_v[seen] if ring > 1 else v,
-                    w[k // hold], tau, saturated, work, choice.best)
+                    w[k // hold], tau, saturated, work, choice.best, None if scaled is None else scaled[k // hold])
         if integrator == "euler":
             for _ in range(substeps - 1):
                 euler_step_inplace(q, v, aba(q, v), h)

@@ -19,7 +19,7 @@ CORE_LAYERS = [
     {"model", "aba_derivatives"},
     {"linearization", "integration", "ik", "inverse_dynamics"},
     {"feedback"},
-    {"control"},
+    {"control", "covariance"},
     {"controllability", "simulation", "prediction"},
     {"planning", "statistics"},
     {"viz"},

@@ -1,0 +1,139 @@
+"""The compiled covariance recursions of the linear prediction (`sfcore.prediction`): the state
+covariance of the simulator's Euler step, noise held over each period, open loop and under a
+(delayed) linear feedback. Arrays in, arrays out; the prediction builds them.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+
+@numba.njit(cache=True, nogil=True, fastmath=True)
+def open_loop_covariance(da_dq: np.ndarray, da_dv: np.ndarray, m_inv: np.ndarray, jac: np.ndarray,
+                       variance: np.ndarray, hold: int, dt: float,
+                       samples: int) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    """``P_{k+1} = F_k P_k F_k^T`` over the augmented state ``(q, v, w)``, ``F_k`` the Jacobian of
+    the Euler step (`sfcore.integration.euler_step_jacobian`), the noise block reset at the
+    start of every noise period. The step is applied as its two shears, ``v' = v + dt (a_q q +
+    a_v v + M^-1 w)`` then ``q' = q + dt v'``: the same product as the full ``F P F^T`` in a third
+    of the work. Returns the ``(q, v)`` covariance ``(T, 2n, 2n)`` and ``J P_q J^T`` ``(T, m, m)``.
+    """
+    n, m = jac.shape[2], jac.shape[1]
+    size = 3 * n
+    cov = np.zeros((size, size))
+    state_cov = np.empty((samples, 2 * n, 2 * n))
+    out_cov = np.empty((samples, m, m))
+    shear = np.zeros((n, size))  # the v rows of the first shear: [dt a_q, I + dt a_v, dt M^-1]
+    rows = np.empty((n, size))
+    for k in range(samples):
+        state_cov[k] = cov[:2 * n, :2 * n]
+        for a in range(m):  # J P_q J^T, written out: BLAS calls cost more than these small products
+            for b in range(m):
+                total = 0.0
+                for i in range(n):
+                    row = 0.0
+                    for j in range(n):
+                        row += cov[i, j] * jac[k, b, j]
+                    total += jac[k, a, i] * row
+                out_cov[k, a, b] = total
+        if k == samples - 1:
+            break
+        if k % hold == 0:  # a new noise sample, independent of everything so far
+            cov[2 * n:, :] = 0.0
+            cov[:, 2 * n:] = 0.0
+            for i in range(n):
+                cov[2 * n + i, 2 * n + i] = variance[i]
+        for a in range(n):
+            for b in range(n):
+                shear[a, b] = dt * da_dq[k, a, b]
+                shear[a, n + b] = (1.0 if a == b else 0.0) + dt * da_dv[k, a, b]
+                shear[a, 2 * n + b] = dt * m_inv[k, a, b]
+        for a in range(n):  # v rows <- shear @ P
+            for b in range(size):
+                total = 0.0
+                for i in range(size):
+                    total += shear[a, i] * cov[i, b]
+                rows[a, b] = total
+        for a in range(n):
+            for b in range(size):
+                cov[n + a, b] = rows[a, b]
+        # v columns <- P @ shear^T. P is symmetric, so outside the v rows these are the new v
+        # rows transposed; only the (v, v) block needs the product.
+        for a in range(n):
+            for b in range(n):
+                total = 0.0
+                for i in range(size):
+                    total += rows[a, i] * shear[b, i]
+                cov[n + a, n + b] = total
+        for a in range(size):
+            if a < n or a >= 2 * n:
+                for b in range(n):
+                    cov[a, n + b] = rows[b, a]
+        for a in range(n):  # q' = q + dt v': rows, then columns
+            for b in range(size):
+                cov[a, b] += dt * cov[n + a, b]
+        for a in range(size):
+            for b in range(n):
+                cov[a, b] += dt * cov[a, n + b]
+    return state_cov, out_cov
+
+
+@numba.njit(cache=True, nogil=True)
+def closed_loop_covariance(a_mat: np.ndarray, b_mat: np.ndarray, gains: np.ndarray, delay: int, floor_std: np.ndarray,
+                           fraction: np.ndarray, tau_ff: np.ndarray, signal: bool, hold: int, samples: int,
+                           jac: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    """``P_{k+1} = F_k P_k F_kᵀ`` over ``z = (x_k, x_{k-1}, ..., x_{k-d}, ε)``: ``x_{k+1} = A_k x_k +
+    B_k (w_k - K_{k-d} x_{k-d})``, the delayed states shifted down, the held standard normal draws
+    ``ε`` reset to ``I`` at the start of every noise period.
+
+    The noise is ``w_k = σ0 ε0`` (constant), or with ``signal`` ``w_k = σ0 ε0 + c s_k ε1`` where
+    ``s_k = sqrt(τ_ff,k² + diag(K_j P_j K_jᵀ))`` is the RMS of the commanded torque: exact for the
+    feed-forward playback (``s_k = |τ_ff,k|``); under feedback it keeps the feedback torque's
+    variance and neglects the correlation between the held ``ε1`` and the state within a period,
+    and the product's departure from a Gaussian.
+
+    Returns:
+        The ``x_k`` covariance ``(T, 2n, 2n)`` and ``J P_q Jᵀ`` ``(T, m, m)``.
+    """
+    s, n, m = a_mat.shape[1], b_mat.shape[2], jac.shape[1]
+    noise = s * (delay + 1)  # where the held draws start in z
+    draws = 2 * n if signal else n
+    size = noise + draws
+    cov = np.zeros((size, size))
+    step = np.zeros((size, size))
+    spread = np.zeros((n, draws))  # w = spread @ ε
+    state_cov = np.empty((samples, s, s))
+    out_cov = np.empty((samples, m, m))
+    for k in range(samples):
+        state_cov[k] = cov[:s, :s]
+        out_cov[k] = jac[k] @ np.ascontiguousarray(cov[:n, :n]) @ jac[k].T
+        if k == samples - 1:
+            break
+        if k % hold == 0:
+            cov[noise:, :] = 0.0
+            cov[:, noise:] = 0.0
+            for i in range(draws):
+                cov[noise + i, noise + i] = 1.0
+        for i in range(n):
+            spread[i, i] = floor_std[i]
+        if signal:
+            feedback = np.zeros(n)
+            if k >= delay:
+                seen = np.ascontiguousarray(cov[delay * s:(delay + 1) * s, delay * s:(delay + 1) * s])
+                feedback = np.diag(gains[k - delay] @ seen @ gains[k - delay].T)
+            for i in range(n):
+                spread[i, n + i] = fraction[i] * np.sqrt(tau_ff[k, i] ** 2 + max(feedback[i], 0.0))
+        step[:, :] = 0.0
+        step[:s, :s] = a_mat[k]
+        if k >= delay:
+            step[:s, delay * s:(delay + 1) * s] -= b_mat[k] @ gains[k - delay]
+        step[:s, noise:] = np.ascontiguousarray(b_mat[k]) @ spread
+        for i in range(delay):
+            for e in range(s):
+                step[(i + 1) * s + e, i * s + e] = 1.0
+        for i in range(draws):
+            step[noise + i, noise + i] = 1.0
+        cov = step @ cov @ step.T
+        cov = 0.5 * (cov + cov.T)
+    return state_cov, out_cov
