@@ -10,6 +10,9 @@ import numpy as np
 
 from .exceptions import InvalidInputError
 
+#: The noise models, as the config's ``noise.kind`` names them.
+NOISE_KINDS = ("constant", "signal_dependent")
+
 
 class NoiseModel(abc.ABC):
     """Joint-torque noise ``w(t)``, sampled once per noise period and held in between.

@@ -199,3 +199,20 @@ def test_a_controller_is_checked_against_the_arm_before_work():
         Scenario(allowed)
     scenario = Scenario(base.with_overrides({"controller.kind": "pd"}))  # gains from the 2 Hz default
     np.testing.assert_allclose(scenario.controller.kp, np.diag(scenario.arm.mass(scenario.q0)) * (4 * np.pi) ** 2)
+
+
+def test_the_noise_kind_keys():
+    from sfcore.runs import Scenario
+    from sfcore.runs.config import load_config
+
+    base = load_config("paper_hitting")
+    assert "kind" not in base.raw["noise"] and base.noise.kind == "constant"  # the digest of old configs kept
+    loud = base.with_overrides({"noise.kind": "signal_dependent", "noise.torque_fraction": [0.1, 0.2]})
+    assert loud.raw["noise"]["kind"] == "signal_dependent" and loud.noise.torque_fraction == (0.1, 0.2)
+    for overrides, message in [({"noise.kind": "multiplicative"}, "noise.kind"),
+                               ({"noise.torque_fraction": 0.1}, "applies to kind = 'signal_dependent'"),
+                               ({"noise.kind": "signal_dependent", "noise.torque_fraction": -1}, "torque_fraction")]:
+        with pytest.raises(sfcore.ConfigError, match=message):
+            base.with_overrides(overrides)
+    with pytest.raises(sfcore.ConfigError, match="torque_fraction has 3 entries"):
+        Scenario(base.with_overrides({"noise.kind": "signal_dependent", "noise.torque_fraction": [0.1, 0.2, 0.3]}))

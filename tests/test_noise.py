@@ -18,3 +18,59 @@ def test_noise_is_held_over_the_period():
     w = sfcore.GaussianNoise([9.0, 4.0], seed=1).sample(np.arange(2000), 3, 2)
     np.testing.assert_allclose(w.reshape(-1, 2).var(0), [9.0, 4.0], rtol=0.08)
     np.testing.assert_allclose(np.corrcoef(w[:, 0, 0], w[:, 0, 1])[0, 1], 0, atol=0.06)
+
+
+def test_signal_dependent_noise_without_a_fraction_is_the_gaussian_bit_for_bit(sr402dd, plan):
+    from sfcore.noise import SignalDependentNoise
+
+    gaussian = sfcore.monte_carlo(sr402dd, plan, 25.0, 150, seed=4)
+    quiet = sfcore.monte_carlo(sr402dd, plan, noise=SignalDependentNoise(25.0, 0.0, seed=4), trials=150)
+    assert np.array_equal(gaussian.p, quiet.p)
+
+
+def test_signal_dependent_noise_is_reproducible_per_trial_and_grows_with_the_torque(sr402dd, plan):
+    from sfcore.noise import SignalDependentNoise
+
+    noise = SignalDependentNoise(1.0, [0.2, 0.1], seed=2)
+    whole = sfcore.monte_carlo(sr402dd, plan, noise=noise, trials=300, chunk_size=300)
+    parts = sfcore.monte_carlo(sr402dd, plan, noise=noise, trials=300, chunk_size=70)
+    late = sfcore.monte_carlo(sr402dd, plan, noise=noise, trials=100, first_trial=200)
+    assert np.array_equal(whole.p, parts.p) and np.array_equal(whole.p[200:], late.p)
+    draws = noise.scaled_draws(np.arange(5000), 1, 2)[0]  # c e1: zero mean, standard deviation c
+    np.testing.assert_allclose(draws.std(axis=0), [0.2, 0.1], rtol=0.05)
+    np.testing.assert_allclose(noise.variance_at(np.array([[10.0, -20.0]])), [[1.0 + 4.0, 1.0 + 4.0]])
+    # without a floor the noise is proportional to c: twice c, twice the spread (the errors are small)
+    runs = [sfcore.monte_carlo(sr402dd, plan, noise=SignalDependentNoise(0.0, c, seed=2), trials=300)
+            for c in (0.05, 0.1)]
+    np.testing.assert_allclose(np.std(runs[1].p[:, -1], axis=0) / np.std(runs[0].p[:, -1], axis=0), 2.0, rtol=0.05)
+
+
+def test_the_prediction_follows_signal_dependent_noise(sr402dd, plan):
+    """Feed-forward and under PD: the major variance at three times within 15 % of 3000 trials."""
+    from sfcore.noise import SignalDependentNoise
+    from sfcore.prediction import propagate_covariance
+
+    noise = SignalDependentNoise(2.0, 0.3, seed=0)
+    for controller in (None, sfcore.PD(kp=[150.0, 12.0], kd=[20.0, 2.0])):
+        runs = sfcore.monte_carlo(sr402dd, plan, noise=noise, trials=3000, controller=controller)
+        predicted = propagate_covariance(sr402dd, plan, 0.0, noise=noise, controller=controller).covariance
+        for k in (plan.n_samples // 3, plan.n_samples // 2, plan.n_samples - 1):
+            ratio = np.linalg.eigvalsh(predicted[k])[-1] / np.linalg.eigvalsh(np.cov(runs.p[:, k].T))[-1]
+            assert abs(ratio - 1) < 0.15, (controller, k, ratio)
+
+
+def test_bad_signal_dependent_noise_gets_a_named_error(sr402dd, plan):
+    import pytest
+
+    from sfcore.noise import SignalDependentNoise
+    from sfcore.prediction import propagate_covariance
+
+    for fraction in (-0.1, float("nan"), [[0.1]]):
+        with pytest.raises(sfcore.InvalidInputError, match="torque_fraction"):
+            SignalDependentNoise(1.0, fraction)
+    with pytest.raises(sfcore.InvalidInputError, match="torque_fraction has 3 entries"):
+        sfcore.monte_carlo(sr402dd, plan, noise=SignalDependentNoise(1.0, [0.1, 0.2, 0.3]), trials=2)
+    with pytest.raises(sfcore.InvalidInputError, match="unscented"):
+        propagate_covariance(sr402dd, plan, 1.0, method="unscented", noise=SignalDependentNoise(1.0, 0.1))
+    with pytest.raises(sfcore.InvalidInputError, match="noise should be"):
+        propagate_covariance(sr402dd, plan, 1.0, noise="loud")

@@ -24,6 +24,7 @@ from ..exceptions import InvalidInputError, UnreachableError
 from ..ik import solve_ik
 from ..inputs import as_vector, per_joint, positive_int, real_number, renamed_keywords
 from ..model import Arm
+from ..noise import NoiseModel, SignalDependentNoise
 from ..prediction import propagate_covariance
 from ..trajectory import Trajectory
 from .straight_line import follow_path
@@ -150,6 +151,7 @@ def plan_aligned_hit(
     tolerance_deg: float = 0.5,
     *,
     controller: Controller | None = None,
+    torque_fraction: float | np.ndarray = 0.0,
 ) -> Trajectory:
     """Plan a hit that passes ``target`` at ``hit_time`` with the predicted error along the path.
 
@@ -169,6 +171,8 @@ def plan_aligned_hit(
         tolerance_deg: Stop when the direction moves less than this [deg].
         controller: The feedback that will execute the hit (`sfcore.control`): the error's axis
             is then the closed loop's (`propagate_covariance` with it); None: feed-forward.
+        torque_fraction: Signal-dependent noise's ``c`` (`sfcore.noise.SignalDependentNoise`,
+            ``noise_variance`` its floor); 0: constant noise.
 
     Returns:
         The trajectory (``source="aligned"``, ``status="ok"``; ``"not_converged"`` when the
@@ -181,6 +185,7 @@ def plan_aligned_hit(
     dt = real_number(dt, "dt", positive=True)
     iterations = positive_int(iterations, "iterations")
     variance = per_joint(noise_variance, "noise_variance", arm.n)
+    noise = noise_model(variance, torque_fraction, arm.n)
     if q0 is None:
         if start is None:
             raise InvalidInputError("give the start point (start=) or the start posture (q0=)")
@@ -199,7 +204,8 @@ def plan_aligned_hit(
     status, angle, trajectory = "not_converged", float("nan"), None
     for _ in range(iterations):
         trajectory, brake_time = arrival(arm, q_start, target, direction, speed, hit_time, brake_time, dt)
-        covariance = propagate_covariance(arm, trajectory, variance, controller=controller).covariance[hit_index]
+        covariance = propagate_covariance(arm, trajectory, variance, controller=controller,
+                                          noise=noise).covariance[hit_index]
         axis = np.linalg.eigh(covariance)[1][:, -1]
         axis = axis if axis @ direction >= 0 else -axis
         angle = float(np.degrees(np.arccos(min(1.0, abs(float(axis @ direction))))))
@@ -216,3 +222,12 @@ def plan_aligned_hit(
               "direction_history": history, "speed": speed, "brake_time": brake_time,
               "predicted_axis_to_tangent_deg": angle}
     return trajectory.replace(status=status, params=params)
+
+
+def noise_model(variance: np.ndarray, torque_fraction: float | np.ndarray, n: int,
+                seed: int = 0) -> NoiseModel | None:
+    """The planners' noise: None for constant noise (``torque_fraction`` 0, the variance alone),
+    else `SignalDependentNoise` with the floor ``variance`` and ``torque_fraction`` checked for ``n``.
+    """
+    fraction = per_joint(torque_fraction, "torque_fraction (signal-dependent noise's c, dimensionless)", n)
+    return None if not np.any(fraction) else SignalDependentNoise(variance, fraction, seed)

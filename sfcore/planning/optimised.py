@@ -31,7 +31,7 @@ from ..inputs import as_vector, per_joint, positive_int, real_number
 from ..model import Arm
 from ..simulation import monte_carlo
 from ..trajectory import Trajectory
-from .aligned import arrival, plan_aligned_hit, torque_over_limit
+from .aligned import arrival, noise_model, plan_aligned_hit, torque_over_limit
 from .windup import plan_windup_hit
 
 #: Width of the smooth hit count, as a fraction of the hit radius.
@@ -63,6 +63,7 @@ def plan_optimised_hit(
     seed: int = 1,
     *,
     controller: Controller | None = None,
+    torque_fraction: float | np.ndarray = 0.0,
 ) -> Trajectory:
     """Plan a hit through ``target`` at ``hit_time`` with the largest sampled hit probability.
 
@@ -81,6 +82,8 @@ def plan_optimised_hit(
         seed: Seed of those trials; keep it apart from the seed of the run that judges the plan.
         controller: The feedback that will execute the hit (`sfcore.control`): the candidates are
             sampled under it, and the aligned start predicted under it; None: feed-forward.
+        torque_fraction: Signal-dependent noise's ``c`` (``noise_variance`` its floor): a faster
+            arrival then costs noise, and the speed is traded against it; 0: constant noise.
 
     Returns:
         The trajectory (``source="optimised"``; status ``"ok"``, or ``"torque_limit"``);
@@ -97,7 +100,9 @@ def plan_optimised_hit(
                                 f"got {max_speed_ratio}")
     evaluations = positive_int(evaluations, "evaluations")
     trials = positive_int(trials, "trials")
-    aligned = plan_aligned_hit(arm, target, hit_time, q0=q0, noise_variance=variance, dt=dt, controller=controller)
+    noise = noise_model(variance, torque_fraction, arm.n, seed)
+    aligned = plan_aligned_hit(arm, target, hit_time, q0=q0, noise_variance=variance, dt=dt, controller=controller,
+                               torque_fraction=torque_fraction)
     q_start = aligned.q[0]
     d0 = np.asarray(aligned.params["direction"])
     mean_speed = float(np.linalg.norm(target - aligned.p[0])) / hit_time
@@ -117,7 +122,7 @@ def plan_optimised_hit(
                 found[key] = (2.0, 0.0, None)
                 return found[key]
             misses = monte_carlo(arm, motion, variance, trials, seed=seed, period=period, progress=False,
-                                 controller=controller).miss_distance(target)
+                                 controller=controller, noise=noise).miss_distance(target)
             excess = max(0.0, torque_over_limit(arm, motion) - 1.0)
             rate = smooth_hit_rate(misses, radius)
             found[key] = (1.0 - rate + 10.0 * excess, rate, motion)
@@ -167,6 +172,7 @@ def plan_optimised_windup(
     seed: int = 1,
     *,
     controller: Controller | None = None,
+    torque_fraction: float | np.ndarray = 0.0,
 ) -> Trajectory:
     """The wind-up swing (`sfcore.planning.windup.plan_windup_hit`) at the speed, among
     ``speed_ratios`` times the mean ``distance / hit_time``, with the largest sampled hit
@@ -179,7 +185,8 @@ def plan_optimised_windup(
     path, and that depends on the speed: on the suite's Kinova the swing at twice the mean speed
     hits 62 % of the time, at the mean 42 %; on its UR5 the speeds are within 4 points.
 
-    Under a ``controller`` the swings are planned and sampled under it.
+    Under a ``controller`` the swings are planned and sampled under it; with a ``torque_fraction``
+    under signal-dependent noise (`sfcore.noise.SignalDependentNoise`, ``noise_variance`` its floor).
 
     Returns:
         The chosen swing; its ``params`` add ``speed_ratio``, ``sampled_hit_probability`` and
@@ -188,6 +195,7 @@ def plan_optimised_windup(
     radius = real_number(radius, "radius", positive=True)
     trials = positive_int(trials, "trials")
     variance = per_joint(noise_variance, "noise_variance (torque-noise variance per joint [N^2 m^2])", arm.n)
+    noise = noise_model(variance, torque_fraction, arm.n, seed)
     target = as_vector(target, "target", arm.m)
     q_start = arm.check_q(q0, "q0")
     length = float(np.linalg.norm(target - arm.position(q_start))) if distance is None else distance
@@ -203,11 +211,12 @@ def plan_optimised_windup(
         for ratio in ratios:
             try:
                 swing = plan_windup_hit(arm, target, hit_time, q_start, variance, distance=scale * length,
-                                        speed=ratio * scale * length / hit_time, dt=dt, controller=controller)
+                                        speed=ratio * scale * length / hit_time, dt=dt, controller=controller,
+                                        torque_fraction=torque_fraction)
             except UnreachableError:  # its wind-up point is out of reach
                 continue
             rollouts = monte_carlo(arm, swing, variance, trials, seed=seed, period=period, progress=False,
-                                   controller=controller)
+                                   controller=controller, noise=noise)
             rate = smooth_hit_rate(rollouts.miss_distance(target), radius)
             rates[f"{scale:g} x {ratio:g}"] = rate
             # within the torque limits first, then settled, then the most likely to hit

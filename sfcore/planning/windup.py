@@ -31,7 +31,7 @@ from ..inputs import as_vector, per_joint, positive_int, real_number
 from ..model import Arm
 from ..prediction import propagate_covariance
 from ..trajectory import Trajectory
-from .aligned import follow_with_brake, torque_over_limit
+from .aligned import follow_with_brake, noise_model, torque_over_limit
 
 
 def _line_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -78,6 +78,7 @@ def plan_windup_hit(
     tolerance_deg: float = 0.5,
     *,
     controller: Controller | None = None,
+    torque_fraction: float | np.ndarray = 0.0,
 ) -> Trajectory:
     """Plan a swing into ``target`` at ``hit_time`` along the predicted error all the way, from a
     start the planner chooses.
@@ -101,6 +102,7 @@ def plan_windup_hit(
             weighted by the speed.
         controller: The feedback that will execute the swing (`sfcore.control`): the field is
             then the closed loop's predicted error; None: feed-forward.
+        torque_fraction: Signal-dependent noise's ``c`` (``noise_variance`` its floor); 0: constant.
 
     Returns:
         The trajectory (``source="windup"``; status ``"ok"``, ``"not_converged"`` when the field
@@ -118,6 +120,7 @@ def plan_windup_hit(
     if blend > 1.0:
         raise InvalidInputError(f"blend should be in (0, 1], got {blend}")
     variance = per_joint(noise_variance, "noise_variance", arm.n)
+    noise = noise_model(variance, torque_fraction, arm.n)
     q_reference = arm.check_q(q0, "q0")
     p_reference = arm.position(q_reference)
     length = float(np.linalg.norm(target - p_reference)) if distance is None else real_number(
@@ -150,8 +153,8 @@ def plan_windup_hit(
                 raise
             break  # the field leads out of reach: the best swing so far is the answer
         q_start = q_try
-        predicted = np.linalg.eigh(propagate_covariance(arm, trajectory, variance,
-                                                       controller=controller).covariance[: hit_index + 1])[1]
+        predicted = np.linalg.eigh(propagate_covariance(arm, trajectory, variance, controller=controller,
+                                                       noise=noise).covariance[: hit_index + 1])[1]
         field = predicted[:, :, -1]
         field[0] = field[1]  # no error yet at the start: the first step's direction
         # principal axes have no sign: make the field continuous in time, then point it the path's way

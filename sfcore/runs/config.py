@@ -41,6 +41,7 @@ from ..exceptions import (
 )
 from ..inputs import parse_axes
 from ..integration import INTEGRATORS
+from ..noise import NOISE_KINDS
 from ..planning.potential_field import DIRECTIONS
 
 if sys.version_info >= (3, 11):
@@ -221,6 +222,10 @@ class NoiseConfig:
                                       doc="torque-noise variance, scalar or per joint [N^2 m^2]")
     period: float = key("float", 1e-3, _positive, "noise resampling period [s]")
     seed: int = key("int", 0, _non_negative, "seed; trial k's noise depends on (seed, k) only")
+    kind: str = key("str", "constant", _choice(*NOISE_KINDS), "constant, or signal_dependent: "
+                    "w = sqrt(variance) e0 + torque_fraction |tau| e1, tau the commanded torque")
+    torque_fraction: tuple[float, ...] = key("floats", [0.0], doc="signal_dependent: c, scalar or per joint "
+                                             "(dimensionless, >= 0)")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -241,6 +246,10 @@ class ControllerConfig:
     saturate: bool = key("bool", False, doc="clip the command at the URDF effort limits (counted in results.json)")
     allow_unstable: bool = key("bool", False, doc="run a closed loop that is unstable at the start, with a warning")
 
+
+#: Keys left out of a resolved config (and its digest) while they hold their defaults, so that
+#: configs written before the keys existed keep their digests; ``with_overrides`` puts them back.
+OPTIONAL_KEYS = {"noise": ("kind", "torque_fraction")}
 
 #: The controller keys that only some kinds read.
 CONTROLLER_KEYS_OF = {"pd": {"kp", "kd", "frequency_hz", "damping"}, "computed_torque": {"frequency_hz", "damping"},
@@ -358,6 +367,9 @@ class ExperimentConfig:
         data = copy.deepcopy(dict(self.raw))
         if any(dotted.split(".")[0] == "controller" for dotted in overrides) and "controller" not in data:
             data["controller"] = _jsonable(_section({}, "controller", SCHEMA["controller"], self.path))
+        for table, names in OPTIONAL_KEYS.items():
+            for name in names:
+                data[table].setdefault(name, _jsonable({"v": SCHEMA[table][name].default})["v"])
         for dotted, value in overrides.items():
             set_dotted(data, dotted, value, self.path)
         return from_dict(data, self.path)
@@ -506,13 +518,22 @@ def from_dict(data: Mapping[str, Any], path: Path | None = None) -> ExperimentCo
     _check_controller(controller, {k for k in tables.get("controller", {}) if controller[k] != defaults[k]}, path)
     if controller != defaults:
         raw["controller"] = controller  # a feed-forward run keeps the digest (and config.json) it had
+    if raw["noise"]["kind"] == "constant" and any(c != 0 for c in raw["noise"]["torque_fraction"]):
+        raise ConfigValueError(f"{_where(path, 'noise.torque_fraction')} applies to kind = 'signal_dependent' "
+                               f"(noise.kind is 'constant'); set noise.kind or drop the key")
+    noise = dict(raw["noise"])
+    for table, names in OPTIONAL_KEYS.items():
+        for name in names:
+            if raw[table][name] == (tuple(SCHEMA[table][name].default) if isinstance(SCHEMA[table][name].default, list)
+                                    else SCHEMA[table][name].default):
+                del raw[table][name]
     return ExperimentConfig(
         name=raw[""]["name"],
         description=raw[""]["description"],
         robot=RobotConfig(**raw["robot"]),
         task=TaskConfig(**raw["task"]),
         motions=tuple(MotionConfig(name=name, **motion) for name, motion in raw["motions"].items()),
-        noise=NoiseConfig(**raw["noise"]),
+        noise=NoiseConfig(**noise),
         simulation=SimulationConfig(**raw["simulation"]),
         outputs=OutputsConfig(**raw["outputs"]),
         reference={k: v for k, v in raw["reference"].items()},

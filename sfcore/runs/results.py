@@ -19,7 +19,8 @@ RESULTS_SCHEMA: dict[str, str] = {
     "robot": "arm name, joints n and outputs m",
     "target": "ball centre [m]",
     "hit_radius_mm": "(D_t + D_b) / 2 [mm]",
-    "noise": "variance_N2m2 (per joint [N^2 m^2]), period_s and seed of the torque noise",
+    "noise": "variance_N2m2 (per joint [N^2 m^2]; the floor of signal-dependent noise), period_s, seed, kind "
+             "('constant' or 'signal_dependent') and torque_fraction (c) of the torque noise",
     "trials": "Monte Carlo trials per motion",
     "controller": "the feedback that executed every motion: its kind and options ([controller]; default feedforward)",
     "motions.NAME.kind": "the planner ('potential_field', 'straight_line', 'aligned', 'optimised', 'windup', "

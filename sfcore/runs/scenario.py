@@ -24,6 +24,7 @@ from ..exceptions import ConfigError, IKConvergenceError, InvalidInputError, Sfc
 from ..ik import solve_ik
 from ..integration import hold_factor
 from ..model import Arm
+from ..noise import SignalDependentNoise
 from ..planning import (
     Gains,
     PlannerGains,
@@ -120,6 +121,21 @@ class Scenario:
         """Torque-noise variance, shape ``(1,)`` or ``(n,)`` [N^2 m^2]."""
         return np.asarray(self.config.noise.variance)
 
+    @property
+    def torque_fraction(self) -> np.ndarray:
+        """Signal-dependent noise's ``c``, shape ``(1,)`` or ``(n,)``; zero for constant noise."""
+        return np.asarray(self.config.noise.torque_fraction if self.config.noise.kind == "signal_dependent" else (0.0,))
+
+    def noise_model(self, noise_variance: Any = None, seed: int | None = None) -> SignalDependentNoise | None:
+        """The ``[noise]`` model when it is signal-dependent (None for constant noise, which
+        `monte_carlo` builds from the variance and seed), its floor ``noise_variance`` and ``seed``
+        overriding the config's.
+        """
+        if self.config.noise.kind == "constant":
+            return None
+        return SignalDependentNoise(self.noise_variance if noise_variance is None else noise_variance,
+                                    self.torque_fraction, self.config.noise.seed if seed is None else seed)
+
     @functools.cached_property
     def controller(self) -> Controller | None:
         """The ``[controller]`` that executes every motion and its baselines; None for the feed-forward
@@ -184,6 +200,9 @@ class Scenario:
             SfcoreError: ``ConfigError``, ``UnreachableError``, ... naming the file and the key.
         """
         cfg, arm = self.config, self.arm
+        if len(self.torque_fraction) not in (1, arm.n):
+            raise ConfigError(f"{cfg.where}: noise.torque_fraction has {len(self.torque_fraction)} entries; {arm.name} "
+                              f"has n = {arm.n} joints (give 1 or {arm.n})")
         if len(cfg.noise.variance) not in (1, arm.n):
             raise ConfigError(f"{cfg.where}: noise.variance has {len(cfg.noise.variance)} entries; {arm.name} has "
                               f"n = {arm.n} joints (give 1 or {arm.n})")
@@ -259,25 +278,28 @@ class Scenario:
                                 stop_speed=motion.stop_speed, dt=dt, time_limit=motion.time_limit,
                                 block_normalized=motion.block_normalized, direction=motion.direction,
                                 gramian_horizon=motion.gramian_horizon, noise_variance=self.noise_variance,
-                                noise_period=cfg.noise.period, controller=self.controller)
+                                noise_period=cfg.noise.period, controller=self.controller)  # direction only
         if motion.kind == "aligned":
             return plan_aligned_hit(arm, self.target, self.aligned_hit_time(motion), q0=self.q0, speed=motion.speed,
-                                    noise_variance=self.noise_variance, dt=dt, controller=self.controller)
+                                    noise_variance=self.noise_variance, dt=dt, controller=self.controller,
+                                    torque_fraction=self.torque_fraction)
         if motion.kind == "windup":  # the speed given, or the best of a few by the planner's own trials
             if motion.speed is not None:
                 return plan_windup_hit(arm, self.target, self.aligned_hit_time(motion), q0=self.q0,
                                        noise_variance=self.noise_variance, distance=motion.distance,
-                                       speed=motion.speed, dt=dt, controller=self.controller)
+                                       speed=motion.speed, dt=dt, controller=self.controller,
+                                       torque_fraction=self.torque_fraction)
             return plan_optimised_windup(arm, self.target, self.aligned_hit_time(motion), self.hit_radius, self.q0,
                                          self.noise_variance, period=cfg.noise.period, dt=dt,
                                          distance=motion.distance, trials=motion.planner_trials,
-                                         seed=cfg.noise.seed + 1, controller=self.controller)
+                                         seed=cfg.noise.seed + 1, controller=self.controller,
+                                         torque_fraction=self.torque_fraction)
         if motion.kind == "optimised":  # its own trials: the run's seed + 1, so the run judges it on others
             return plan_optimised_hit(arm, self.target, self.aligned_hit_time(motion), self.hit_radius, self.q0,
                                       self.noise_variance, period=cfg.noise.period, dt=dt,
                                       max_speed_ratio=motion.max_speed_ratio, evaluations=motion.evaluations,
                                       trials=motion.planner_trials, seed=cfg.noise.seed + 1,
-                                      controller=self.controller)
+                                      controller=self.controller, torque_fraction=self.torque_fraction)
         return straight_line(arm, self.start, self.line_end(motion), motion.duration, dt=dt, q_init=self.q0)
 
     def aligned_hit_time(self, motion: MotionConfig) -> float:
@@ -373,7 +395,7 @@ class Scenario:
         cfg = self.config
         try:
             prediction = propagate_covariance(self.arm, trajectory, self.noise_variance, period=cfg.noise.period,
-                                              controller=self.controller)
+                                              controller=self.controller, noise=self.noise_model())
             return predicted_hit_probability(trajectory, prediction, self.target, self.hit_radius)
         except InvalidInputError:  # the nominal passes the ball at rest: no tangent to cross
             return None
@@ -391,4 +413,5 @@ class Scenario:
                            cfg.simulation.trials if trials is None else trials,
                            seed=cfg.noise.seed if seed is None else seed,
                            period=cfg.noise.period, integrator=cfg.simulation.integrator, progress=progress,
-                           label=label or (motion if isinstance(motion, str) else None), controller=self.controller)
+                           label=label or (motion if isinstance(motion, str) else None), controller=self.controller,
+                           noise=self.noise_model(noise_variance, seed))
