@@ -229,6 +229,22 @@ def _cmd_feedback(args: argparse.Namespace) -> None:
         print(path)
 
 
+def _cmd_speed_accuracy(args: argparse.Namespace) -> None:
+    import json
+
+    from ..viz import fig_speed_accuracy, save
+    from .speed_accuracy import SPEED_ARMS, format_speed_accuracy, speed_accuracy
+
+    arms = [a for a in SPEED_ARMS if not args.arms or a[0] in args.arms]
+    study = speed_accuracy(arms, trials=args.trials, optimised=not args.no_optimised)
+    print(format_speed_accuracy(study))
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "speed_accuracy.json").write_text(json.dumps(study, indent=2))
+    for path in save(fig_speed_accuracy(study), out / "speed_accuracy"):
+        print(path)
+
+
 def _cmd_configs(args: argparse.Namespace) -> None:
     from .config import CONFIG_DIR, load_config, packaged_configs
 
@@ -255,6 +271,7 @@ EXAMPLES = {
     "suite": "sfcore suite --trials 300 --arms ur5 panda",
     "configs": "sfcore configs",
     "feedback": "sfcore feedback agreement --arms sr402dd --trials 1000",
+    "speed-accuracy": "sfcore speed-accuracy --arms sr402dd --trials 300 --no-optimised",
 }
 
 
@@ -411,6 +428,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="bandwidth: computed torque's bandwidths [Hz] (default 1 2 5 10)")
     p.add_argument("--out", default="results/bandwidth", help="bandwidth: result folder (default results/bandwidth)")
     p.set_defaults(func=_cmd_feedback)
+    p = command("speed-accuracy", help="batting average against the hit speed, constant and signal-dependent noise",
+                description="On the SR-402DD, the UR5 and the Panda: the aligned hit and the time-matched line at "
+                            "0.5-4 times the mean speed under constant noise and signal-dependent noise of the same "
+                            "variance at the mean speed, and the optimised hit's chosen speed; a table and a figure.")
+    p.add_argument("--trials", type=int, default=1000, help="Monte Carlo trials per point (default 1000)")
+    p.add_argument("--arms", nargs="*", help="only these arms (sr402dd, ur5, panda)")
+    p.add_argument("--no-optimised", action="store_true", help="leave out the optimised hits (faster)")
+    p.add_argument("--out", default="results/speed_accuracy", help="folder of the JSON and the figure")
+    p.set_defaults(func=_cmd_speed_accuracy)
     p = command("configs", help="the configs shipped with sfcore (the paper's experiments, UR5, Panda, a sweep)")
     p.set_defaults(func=_cmd_configs)
     return parser

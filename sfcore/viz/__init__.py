@@ -15,7 +15,7 @@ from .figures import (
     write_run_figures,
 )
 from .scene import ArmScene, scene_for
-from .studies import fig_bandwidth
+from .studies import fig_bandwidth, fig_speed_accuracy
 
 __all__ = [
     "COLORS",
@@ -27,6 +27,7 @@ __all__ = [
     "fig_miss_distances",
     "fig_predicted_ellipses",
     "fig_singular_vectors",
+    "fig_speed_accuracy",
     "save",
     "scene_for",
     "sweep_heatmaps",

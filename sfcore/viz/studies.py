@@ -1,4 +1,6 @@
-"""Figures of the studies over many runs: the batting average against the feedback bandwidth."""
+"""Figures of the studies over many runs: the batting average against the feedback bandwidth, and
+against the hit speed under constant and signal-dependent noise.
+"""
 
 from __future__ import annotations
 
@@ -41,4 +43,40 @@ def fig_bandwidth(study: Mapping[str, Any]) -> Figure:
     fig.suptitle("The best planner against the time-matched line under computed torque "
                  "(each bandwidth's noise recalibrated so that its line hits 40 %)")
     fig.tight_layout()
+    return fig
+
+
+def fig_speed_accuracy(study: Mapping[str, Any]) -> Figure:
+    """Batting average against the speed at the ball (in multiples of the mean speed), one panel
+    per arm (`sfcore.runs.speed_accuracy.speed_accuracy`'s result): the aligned hit and the
+    time-matched line under constant (solid) and signal-dependent (dashed) noise, with 95 %
+    intervals, and the optimised hit's chosen speed (stars).
+    """
+    arms = list(study)
+    fig, axes = plt.subplots(1, len(arms), figsize=(4.4 * len(arms), 3.8), squeeze=False, sharey=True)
+    for ax, arm in zip(axes[0], arms):
+        s = study[arm]
+        for noise, style in (("constant", "-"), ("signal_dependent", "--")):
+            rows = [r for r in s["rows"] if r["noise"] == noise]
+            x = np.array([r["ratio"] for r in rows])
+            for key, colour, name in (("aligned", "tab:green", "aligned hit"), ("line", "tab:grey", "line")):
+                rate = 100 * np.array([r[key] for r in rows])
+                ax.errorbar(x, rate[:, 0], yerr=[rate[:, 0] - rate[:, 1], rate[:, 2] - rate[:, 0]], color=colour,
+                            ls=style, marker="o", ms=3, capsize=2, label=f"{name}, {noise.replace('_', '-')}")
+            if noise in s.get("optimised", {}):
+                o = s["optimised"][noise]
+                ax.plot(o["ratio"], 100 * o["rate"][0], marker="*", ms=13, ls="none", color="tab:blue",
+                        markeredgecolor="k", label="optimised hit" if noise == "constant" else None)
+        ax.set_xscale("log", base=2)
+        ax.set_xticks([0.5, 1, 2, 4], ["0.5", "1", "2", "4"])
+        ax.set_xlabel("speed at the ball / mean speed")
+        ax.set_title(f"{arm} (mean {s['mean_speed']:.2f} m/s)")
+        ax.set_ylim(0, 105)
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("batting average [%]")
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=5, fontsize=8)
+    fig.suptitle("Speed against accuracy: constant noise (solid) and signal-dependent noise, the same variance "
+                 "at the mean speed (dashed)")
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
     return fig
