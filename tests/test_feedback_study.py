@@ -56,3 +56,11 @@ def test_bandwidth_study_table_and_figure(tmp_path):
     assert "computed_torque_5Hz" in format_bandwidth(study)
     fig = fig_bandwidth(study)
     assert len(fig.axes) == 1 and len(fig.axes[0].lines) >= 2
+
+
+def test_the_prediction_agrees_under_signal_dependent_noise_on_the_line():
+    table = prediction_agreement((("sr402dd", "paper_hitting", "planned"),), trials=1000, bandwidths=(2.0,),
+                                 noise="signal_dependent")
+    rows = [r for r in table.rows if r.motion == "straight_line"]
+    assert len(rows) == 4 and all(r.within for r in rows), table.format()
+    assert "signal_dependent noise" in table.format()

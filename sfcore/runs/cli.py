@@ -216,7 +216,7 @@ def _cmd_feedback(args: argparse.Namespace) -> None:
 
     if args.study == "agreement":
         arms = [a for a in STUDY_ARMS if not args.arms or a[0] in args.arms]
-        print(prediction_agreement(arms, trials=args.trials or 2000).format())
+        print(prediction_agreement(arms, trials=args.trials or 2000, noise=args.noise).format())
         return
     from ..viz import fig_bandwidth, save
 
@@ -424,6 +424,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("study", choices=("agreement", "bandwidth"))
     p.add_argument("--trials", type=int, help="Monte Carlo trials per case (default 2000; bandwidth: 1000)")
     p.add_argument("--arms", nargs="*", help="only these arms (sr402dd, ur5, panda)")
+    p.add_argument("--noise", choices=("constant", "signal_dependent"), default="constant",
+                   help="agreement: the noise model (signal_dependent: its variance at the motion's RMS torque)")
     p.add_argument("--frequencies", type=float, nargs="*", default=[1.0, 2.0, 5.0, 10.0],
                    help="bandwidth: computed torque's bandwidths [Hz] (default 1 2 5 10)")
     p.add_argument("--out", default="results/bandwidth", help="bandwidth: result folder (default results/bandwidth)")

@@ -27,6 +27,7 @@ import numpy as np
 
 from ..batting import HitRate
 from ..control import LQR, PD, ComputedTorque, Controller
+from ..noise import SignalDependentNoise
 from ..prediction import ErrorPrediction, predicted_hit_probability, propagate_covariance
 from ..simulation import monte_carlo
 from .scenario import Scenario
@@ -42,6 +43,8 @@ STUDY_BANDWIDTHS = (2.0, 8.0)
 AXIS_TOLERANCE_DEG, VARIANCE_TOLERANCE, BATTING_TOLERANCE, DISTINCT_AXES = 3.0, 0.15, 0.05, 1.2
 #: The predicted batting average each case's noise is scaled to.
 AGREEMENT_GOAL = 0.9
+#: Signal-dependent noise's floor, as a share of its variance at the motion's RMS torque.
+FLOOR_SHARE = 0.2
 
 
 def study_controllers(scenario: Scenario,
@@ -91,12 +94,14 @@ class AgreementTable:
 
     rows: tuple[AgreementRow, ...]
     trials: int
+    noise: str = "constant"
 
     def format(self) -> str:
         """One line per case, and how many meet every tolerance."""
         head = (f"{'arm':8}{'motion':15}{'controller':22}{'var':>9}{'s1/s2':>7}{'axis':>7}{'var p/s':>9}"
                 f"{'predicted':>11}  {'Monte Carlo (95 % CI)':24}ok")
-        lines = [f"closed-loop prediction against {self.trials} Monte Carlo trials at the hit (axis [deg] where "
+        lines = [f"closed-loop prediction against {self.trials} Monte Carlo trials at the hit, {self.noise} noise "
+                 f"(var: its variance, or at the RMS torque; axis [deg] where "
                  f"s1/s2 > {DISTINCT_AXES}; tolerances {AXIS_TOLERANCE_DEG:g} deg, "
                  f"{100 * VARIANCE_TOLERANCE:g} %, {100 * BATTING_TOLERANCE:g} points)", head]
         for r in self.rows:
@@ -126,9 +131,49 @@ def _variance_for(trajectory: Any, unit: ErrorPrediction, target: np.ndarray, ra
     return float(10.0 ** (0.5 * (low + high)))
 
 
+def _noise_for(kind: str, trajectory: Any, scale: float) -> tuple[float, SignalDependentNoise | None]:
+    """``(variance, model)``: constant noise of variance ``scale``, or signal-dependent noise with
+    that variance at the motion's RMS torque: a floor ``FLOOR_SHARE scale`` and ``c_i =
+    sqrt((1 - FLOOR_SHARE) scale) / τ_rms,i``.
+    """
+    if kind == "constant":
+        return scale, None
+    tau_rms = np.maximum(np.sqrt(np.mean(trajectory.tau**2, axis=0)), 1e-9)
+    return FLOOR_SHARE * scale, SignalDependentNoise(FLOOR_SHARE * scale, np.sqrt((1 - FLOOR_SHARE) * scale) / tau_rms)
+
+
+def _scale_for(scenario: Scenario, trajectory: Any, controller: Controller | None, kind: str,
+               goal: float = AGREEMENT_GOAL) -> tuple[float, ErrorPrediction]:
+    """The noise scale at which the predicted batting average is ``goal`` (bisection in log; the
+    prediction is re-run at each step, since under feedback a signal-dependent noise's variance
+    depends on the covariance it drives), and the prediction there.
+    """
+    period = scenario.config.noise.period
+    if kind == "constant":  # the covariance is proportional to the variance: one prediction
+        unit = propagate_covariance(scenario.arm, trajectory, 1.0, period=period, controller=controller)
+        variance = _variance_for(trajectory, unit, scenario.target, scenario.hit_radius, goal)
+        return variance, _scaled(unit, variance)
+
+    def predict(scale: float) -> ErrorPrediction:
+        variance, noise = _noise_for(kind, trajectory, scale)
+        return propagate_covariance(scenario.arm, trajectory, variance, period=period, controller=controller,
+                                    noise=noise)
+
+    low, high = -8.0, 8.0
+    for _ in range(30):
+        middle = 0.5 * (low + high)
+        rate = predicted_hit_probability(trajectory, predict(10.0**middle), scenario.target, scenario.hit_radius)
+        low, high = (middle, high) if rate > goal else (low, middle)
+    scale = float(10.0 ** (0.5 * (low + high)))
+    return scale, predict(scale)
+
+
 def prediction_agreement(arms: Sequence[tuple[str, str, str]] = STUDY_ARMS, trials: int = 2000, seed: int = 0,
-                         bandwidths: Sequence[float] = STUDY_BANDWIDTHS) -> AgreementTable:
-    """The closed-loop prediction against Monte Carlo (see the module's text)."""
+                         bandwidths: Sequence[float] = STUDY_BANDWIDTHS, noise: str = "constant") -> AgreementTable:
+    """The closed-loop prediction against Monte Carlo (see the module's text); ``noise``:
+    ``"constant"`` or ``"signal_dependent"`` (`_noise_for`: the scale is then the variance at the
+    motion's RMS torque).
+    """
     rows = []
     for arm_name, config, planned in arms:
         scenario = Scenario.load(config)
@@ -137,22 +182,21 @@ def prediction_agreement(arms: Sequence[tuple[str, str, str]] = STUDY_ARMS, tria
             trajectory = scenario.plan(motion)
             k = int(np.argmin(np.linalg.norm(trajectory.p - target, axis=1)))
             for label, controller in study_controllers(scenario, bandwidths):
-                unit = propagate_covariance(scenario.arm, trajectory, 1.0, period=scenario.config.noise.period,
-                                            controller=controller)
-                variance = _variance_for(trajectory, unit, target, radius)
+                scale, prediction = _scale_for(scenario, trajectory, controller, noise)
+                variance, model = _noise_for(noise, trajectory, scale)
                 rollouts = monte_carlo(scenario.arm, trajectory, variance, trials, seed=seed, progress=False,
-                                       period=scenario.config.noise.period, controller=controller)
-                sampled = np.cov(rollouts.p[:, k].T)
-                s_val, s_vec = np.linalg.eigh(sampled)
-                p_val, p_vec = np.linalg.eigh(variance * unit.covariance[k])
+                                       period=scenario.config.noise.period, controller=controller,
+                                       noise=None if model is None else SignalDependentNoise(
+                                           model.per_joint(scenario.arm.n), model.torque_fraction, seed))
+                s_val, s_vec = np.linalg.eigh(np.cov(rollouts.p[:, k].T))
+                p_val, p_vec = np.linalg.eigh(prediction.covariance[k])
                 cos = min(1.0, abs(float(s_vec[:, -1] @ p_vec[:, -1])))
                 rows.append(AgreementRow(
-                    arm_name, motion, label, variance,
+                    arm_name, motion, label, scale,
                     float(np.sqrt(s_val[-1] / max(s_val[-2], 1e-300))), float(np.degrees(np.arccos(cos))),
-                    float(p_val[-1] / s_val[-1]),
-                    predicted_hit_probability(trajectory, _scaled(unit, variance), target, radius),
+                    float(p_val[-1] / s_val[-1]), predicted_hit_probability(trajectory, prediction, target, radius),
                     rollouts.hit_rate(target, radius)))
-    return AgreementTable(tuple(rows), trials)
+    return AgreementTable(tuple(rows), trials, noise)
 
 
 #: The bandwidth study's arms and computed torque's bandwidths [Hz] (feed-forward first).
