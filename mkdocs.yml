@@ -18,7 +18,8 @@ nav:
       - Notebooks and the 3-D view: tutorials/notebooks.md
       - Batch runs, sweeps and the suite: tutorials/batch.md
       - Under the arm's own feedback: tutorials/closed-loop.md
-  - Results under feedback: results.md
+  - The noise models: noise.md
+  - Results under feedback and noise: results.md
   - Design notes: DESIGN.md
   - How sfcore is built: architecture.md
   - API reference:

@@ -185,7 +185,7 @@ def test_run_under_a_controller_records_it_and_the_prediction(tmp_path):
 def test_suite_set_takes_controller_keys_only(tmp_path):
     bad = sfcore("suite", "--arms", "sr402dd", "--set", "noise.variance=3", "--out", tmp_path / "s")
     _, err = bad.communicate(timeout=120)
-    assert bad.returncode != 0 and "controller keys only" in err
+    assert bad.returncode != 0 and "controller keys and" in err
     bad = sfcore("suite", "--arms", "sr402dd", "--set", "controller.kind=mpc", "--out", tmp_path / "s")
     _, err = bad.communicate(timeout=120)
     assert bad.returncode != 0 and "controller.kind" in err and not (tmp_path / "s").exists()

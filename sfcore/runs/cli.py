@@ -198,15 +198,19 @@ def _cmd_suite(args: argparse.Namespace) -> None:
     from .suite import SUITE_ARMS, run_suite
 
     overrides = parse_assignments(args.set_values)
-    foreign = sorted(k for k in overrides if not k.startswith("controller."))
+    allowed = ("noise.kind", "noise.torque_fraction")
+    foreign = sorted(k for k in overrides if not k.startswith("controller.") and k not in allowed)
     if foreign:
-        raise ConfigError(f"suite --set takes controller keys only (the tasks are the suite's), got {foreign}")
-    controller = {k.split(".", 1)[1]: v for k, v in overrides.items()}
-    if controller:  # checked like a run's [controller] before any work
+        raise ConfigError(f"suite --set takes controller keys and {list(allowed)} only (the tasks are the suite's), "
+                          f"got {foreign}")
+    controller = {k.split(".", 1)[1]: v for k, v in overrides.items() if k.startswith("controller.")}
+    noise = {k.split(".", 1)[1]: v for k, v in overrides.items() if k.startswith("noise.")}
+    if overrides:  # checked like a run's before any work
         load_config("paper_hitting").with_overrides(overrides)
-    out = args.out or "results/suite" + "".join(f"_{k}={v}" for k, v in sorted(controller.items()))
+    out = args.out or "results/suite" + "".join(f"_{k}={v}" for k, v in sorted({**controller, **noise}.items()))
     arms = [a for a in SUITE_ARMS if not args.arms or a[0] in args.arms]
-    print(run_suite(out, trials=args.trials, arms=arms, figures=args.figures, controller=controller).format())
+    print(run_suite(out, trials=args.trials, arms=arms, figures=args.figures, controller=controller,
+                    noise=noise).format())
 
 
 def _cmd_feedback(args: argparse.Namespace) -> None:

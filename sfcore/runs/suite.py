@@ -57,6 +57,7 @@ class SuiteTask:
     variance: float
     hit_time: float
     controller: tuple[tuple[str, Any], ...] = ()  # the [controller] table's (key, value) pairs
+    noise: tuple[tuple[str, Any], ...] = ()  # [noise] keys besides the variance (kind, torque_fraction)
 
     def config(self, trials: int, figures: bool = False) -> ExperimentConfig:
         """The experiment config of the task; ``figures``: write the run's figures, the error along
@@ -75,7 +76,7 @@ class SuiteTask:
                                    "baselines": ["time_matched", "own_start"]},
                         **({"straight_line": {"kind": "straight_line", "end": end, "duration": duration}}
                            if self.arm == "sr402dd" else {})},  # the paper's line sets the stretch 1.125
-            "noise": {"variance": self.variance, "seed": 0},
+            "noise": {"variance": self.variance, "seed": 0, **dict(self.noise)},
             "simulation": {"trials": trials},
             "outputs": {"figures": figures, "path_figure": ["optimised_time_matched", "optimised", "windup"]},
             **({"controller": dict(self.controller)} if self.controller else {}),
@@ -87,15 +88,20 @@ CALIBRATION_TRIALS = 400
 
 
 def calibrate(name: str, axes: str, hit_time: float = 0.3, goal: float = 0.4, radius: float = 0.008,
-              sampled: bool = True, controller: Mapping[str, Any] | None = None) -> SuiteTask:
+              sampled: bool = True, controller: Mapping[str, Any] | None = None,
+              noise: Mapping[str, Any] | None = None) -> SuiteTask:
     """The task of arm ``name``, its noise variance set so that the time-matched line hits
     ``goal`` of the time: first predicted (linear prediction, bisection over 1e-6..1e6 N^2 m^2),
     then, with ``sampled``, measured (bisection within a factor of 30 of the prediction on
     `CALIBRATION_TRIALS` Monte Carlo trials of seed 1, common random numbers throughout: the
     linear prediction misjudges some arms' lines by 25 points). Under a ``controller`` (a
     ``[controller]`` table) the line is predicted and sampled under it, as the run executes it.
+    Under signal-dependent ``noise`` (``{"kind": "signal_dependent", "torque_fraction": c}``) the
+    actuator's ``c`` is kept and the floor variance is what is calibrated (if ``c`` alone makes
+    the line miss more than ``1 - goal``, the floor ends at the bottom of the range).
     """
     table = tuple(sorted((controller or {}).items()))
+    noise_table = tuple(sorted((noise or {}).items()))
     if name == "sr402dd":
         start, ball, _, _ = _paper_task()
         hit_time, offset = PAPER_HIT_TIME, np.array(ball) - np.array(start)
@@ -103,25 +109,27 @@ def calibrate(name: str, axes: str, hit_time: float = 0.3, goal: float = 0.4, ra
         offset = reachable_offset(Arm.from_example(name, axes=axes))
     # the task's own scenario (any variance: only the line is needed), so that the line calibrated
     # is the run's time-matched baseline, from the same start, ball and stretch
-    scenario = Scenario(SuiteTask(name, axes, tuple(float(x) for x in offset), 1.0, hit_time, table).config(1),
-                        check=False)
+    scenario = Scenario(SuiteTask(name, axes, tuple(float(x) for x in offset), 1.0, hit_time, table,
+                                  noise_table).config(1), check=False)
     arm, target, line = scenario.arm, scenario.target, scenario.time_matched_line(hit_time)
     control = scenario.controller
     low, high = -6.0, 6.0  # log10 of the variance
     for _ in range(30):
         middle = 0.5 * (low + high)
-        rate = predicted_hit_probability(line, propagate_covariance(arm, line, 10.0**middle, controller=control),
-                                         target, radius)
+        prediction = propagate_covariance(arm, line, 10.0**middle, controller=control,
+                                          noise=scenario.noise_model(10.0**middle))
+        rate = predicted_hit_probability(line, prediction, target, radius)
         low, high = (middle, high) if rate > goal else (low, middle)
     if sampled:  # the run's seed is 0: the calibration's own trials are others
         low, high = 0.5 * (low + high) - 1.5, 0.5 * (low + high) + 1.5
         for _ in range(12):
             middle = 0.5 * (low + high)
             rate = monte_carlo(arm, line, 10.0**middle, CALIBRATION_TRIALS, seed=1, progress=False,
-                               controller=control).hit_rate(target, radius).rate
+                               controller=control, noise=scenario.noise_model(10.0**middle, seed=1)).hit_rate(
+                target, radius).rate
             low, high = (middle, high) if rate > goal else (low, middle)
     variance = float(f"{10.0 ** (0.5 * (low + high)):.3g}")
-    return SuiteTask(name, axes, tuple(float(x) for x in offset), variance, hit_time, table)
+    return SuiteTask(name, axes, tuple(float(x) for x in offset), variance, hit_time, table, noise_table)
 
 
 @dataclass(frozen=True)
@@ -144,17 +152,18 @@ class SuiteResult:
 
 def run_suite(out_dir: str | Path, trials: int = 1000, arms: Sequence[tuple[str, str]] = SUITE_ARMS,
               progress: bool | None = None, figures: bool = False,
-              controller: Mapping[str, Any] | None = None) -> SuiteResult:
+              controller: Mapping[str, Any] | None = None, noise: Mapping[str, Any] | None = None) -> SuiteResult:
     """Calibrate and run every task (skipping those already finished with the same config);
     one row per arm (see `format_suite`); ``figures``: each arm's folder gets its figures;
     ``controller``: a ``[controller]`` table (e.g. ``{"kind": "computed_torque", "frequency_hz":
-    2.0}``) that executes every motion, the calibration's line included.
+    2.0}``) that executes every motion, the calibration's line included; ``noise``: ``[noise]``
+    keys besides the variance (``kind``, ``torque_fraction``; see `calibrate`).
     """
     out = Path(out_dir)
     rows: list[dict[str, Any]] = []
     for name, axes in arms:
         try:
-            task = calibrate(name, axes, controller=controller)
+            task = calibrate(name, axes, controller=controller, noise=noise)
             cfg = task.config(trials, figures)
             folder = out / name
             done = folder / "results.json"
