@@ -65,8 +65,9 @@ def fig_speed_accuracy(study: Mapping[str, Any]) -> Figure:
                             ls=style, marker="o", ms=3, capsize=2, label=f"{name}, {noise.replace('_', '-')}")
             if noise in s.get("optimised", {}):
                 o = s["optimised"][noise]
-                ax.plot(o["ratio"], 100 * o["rate"][0], marker="*", ms=13, ls="none", color="tab:blue",
-                        markeredgecolor="k", label="optimised hit" if noise == "constant" else None)
+                ax.plot(o["ratio"], 100 * o["rate"][0], marker="*", ms=13, ls="none", markeredgecolor="k",
+                        color="tab:blue" if noise == "constant" else "white",
+                        label=f"optimised hit, {noise.replace('_', '-')}")
         ax.set_xscale("log", base=2)
         ax.set_xticks([0.5, 1, 2, 4], ["0.5", "1", "2", "4"])
         ax.set_xlabel("speed at the ball / mean speed")
@@ -75,7 +76,7 @@ def fig_speed_accuracy(study: Mapping[str, Any]) -> Figure:
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("batting average [%]")
     handles, labels = axes[0][0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=5, fontsize=8)
+    fig.legend(handles, labels, loc="lower center", ncol=6, fontsize=8)
     fig.suptitle("Speed against accuracy: constant noise (solid) and signal-dependent noise, the same variance "
                  "at the mean speed (dashed)")
     fig.tight_layout(rect=(0, 0.1, 1, 1))
