@@ -134,6 +134,18 @@ class SignalDependentNoise(NoiseModel):
         self.seed = int(seed)
         self.variance = self.floor.variance
 
+    @classmethod
+    def matching(cls, variance: float, tau: np.ndarray, floor_share: float = 0.2,
+                 seed: int = 0) -> SignalDependentNoise:
+        """The noise whose variance at the torques ``tau`` ``(T, n)`` [N m] is ``variance``
+        [N^2 m^2] on average over the joints and samples: the floor ``floor_share variance`` and one
+        coefficient ``c = sqrt((1 - floor_share) variance / mean τ²)`` for every joint (a coefficient
+        of variation, as in the motor-control models: one per joint would give a joint that barely
+        works, a wrist, a ``c`` of 10 or more).
+        """
+        mean_square = max(float(np.mean(np.asarray(tau, dtype=float) ** 2)), 1e-18)
+        return cls(floor_share * variance, float(np.sqrt((1 - floor_share) * variance / mean_square)), seed)
+
     def per_joint(self, n: int) -> np.ndarray:
         """The floor variance ``σ0²`` of each of ``n`` joints, shape ``(n,)`` [N^2 m^2]."""
         return self.floor.per_joint(n)

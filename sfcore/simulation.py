@@ -67,7 +67,8 @@ def monte_carlo(
     dynamics: str = "compiled",
     controller: Controller | None = None,
 ) -> Rollouts:
-    """Play the trajectory's torque back, feed-forward, under torque noise, many times.
+    """Execute the trajectory many times under torque noise: its torque played back (the default),
+    or tracked by a ``controller``.
 
     Trial ``i`` integrates ``M(q) q̈ + h + g = tau(t) + w_i(t)`` from the nominal initial state,
     with ``tau`` held over each control period and ``w_i`` resampled every noise ``period``
@@ -92,7 +93,8 @@ def monte_carlo(
         p_dtype: Storage type of the end points: ``np.float64`` or ``np.float32`` (the
             integration always runs in float64).
         noise: A custom `NoiseModel` instead of Gaussian noise (then ``noise_variance`` and
-            ``seed`` are ignored).
+            ``seed`` are ignored); a `sfcore.noise.SignalDependentNoise` adds ``c |tau| ε1`` from
+            the torque each trial commands.
         chunk_size: Trials simulated at once, to bound memory; default: as many as keep one
             chunk's noise within 64 MiB (at least 1000), since one large batch per ABA call is
             the fastest.

@@ -74,3 +74,13 @@ def test_bad_signal_dependent_noise_gets_a_named_error(sr402dd, plan):
         propagate_covariance(sr402dd, plan, 1.0, method="unscented", noise=SignalDependentNoise(1.0, 0.1))
     with pytest.raises(sfcore.InvalidInputError, match="noise should be"):
         propagate_covariance(sr402dd, plan, 1.0, noise="loud")
+
+
+def test_the_matching_signal_dependent_noise_has_the_variance_asked_at_the_torque():
+    from sfcore.noise import SignalDependentNoise
+
+    tau = np.array([[3.0, 0.1], [-4.0, 0.2]])
+    noise = SignalDependentNoise.matching(10.0, tau, floor_share=0.25)
+    assert noise.torque_fraction.shape == (1,)  # one coefficient of variation for every joint
+    np.testing.assert_allclose(np.mean(noise.variance_at(tau)), 10.0)
+    np.testing.assert_allclose(noise.per_joint(2), [2.5, 2.5])

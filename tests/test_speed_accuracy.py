@@ -15,7 +15,7 @@ def test_a_small_speed_accuracy_run_on_the_reference_arm(tmp_path):
     line = {(r["noise"], r["ratio"]): r["line"][0] for r in s["rows"]}
     assert abs(line["constant", 1.0] - 0.4) < 0.1  # the variance calibrated on it (linear prediction)
     # the same variance at the mean speed: the aligned hit at 1 x hits about as often under both noises
-    aligned = {(r["noise"], r["ratio"]): r["aligned"][0] for r in s["rows"]}
+    aligned = {(r["noise"], r["ratio"]): r["aligned"][0] for r in s["rows"] if r["aligned"] is not None}
     assert abs(aligned["constant", 1.0] - aligned["signal_dependent", 1.0]) < 0.1
     # the constant noise rewards the line's speed; the signal-dependent noise punishes four times the speed
     assert line["constant", 4.0] > line["constant", 1.0] + 0.3

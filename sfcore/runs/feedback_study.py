@@ -133,13 +133,12 @@ def _variance_for(trajectory: Any, unit: ErrorPrediction, target: np.ndarray, ra
 
 def _noise_for(kind: str, trajectory: Any, scale: float) -> tuple[float, SignalDependentNoise | None]:
     """``(variance, model)``: constant noise of variance ``scale``, or signal-dependent noise with
-    that variance at the motion's RMS torque: a floor ``FLOOR_SHARE scale`` and ``c_i =
-    sqrt((1 - FLOOR_SHARE) scale) / τ_rms,i``.
+    that variance at the motion's RMS torque, on average over the joints: a floor
+    ``FLOOR_SHARE scale`` and one ``c`` for every joint (`SignalDependentNoise.matching`).
     """
     if kind == "constant":
         return scale, None
-    tau_rms = np.maximum(np.sqrt(np.mean(trajectory.tau**2, axis=0)), 1e-9)
-    return FLOOR_SHARE * scale, SignalDependentNoise(FLOOR_SHARE * scale, np.sqrt((1 - FLOOR_SHARE) * scale) / tau_rms)
+    return FLOOR_SHARE * scale, SignalDependentNoise.matching(scale, trajectory.tau, FLOOR_SHARE)
 
 
 def _scale_for(scenario: Scenario, trajectory: Any, controller: Controller | None, kind: str,
@@ -188,6 +187,12 @@ def prediction_agreement(arms: Sequence[tuple[str, str, str]] = STUDY_ARMS, tria
                                        period=scenario.config.noise.period, controller=controller,
                                        noise=None if model is None else SignalDependentNoise(
                                            model.per_joint(scenario.arm.n), model.torque_fraction, seed))
+                if rollouts.diverged_count > trials // 10:  # the noise made the closed loop blow up: no statistics
+                    rows.append(AgreementRow(arm_name, motion, label + " (diverged)", scale, float("nan"), float("nan"),
+                                             float("nan"), predicted_hit_probability(trajectory, prediction, target,
+                                                                                     radius),
+                                             rollouts.hit_rate(target, radius)))
+                    continue
                 s_val, s_vec = np.linalg.eigh(np.cov(rollouts.p[:, k].T))
                 p_val, p_vec = np.linalg.eigh(prediction.covariance[k])
                 cos = min(1.0, abs(float(s_vec[:, -1] @ p_vec[:, -1])))

@@ -12,7 +12,8 @@ of `SPEED_RATIOS`:
 
 Two noises: constant, of variance ``V`` (the one that makes the line at ``r = 1`` hit 40 %, by
 the linear prediction), and signal-dependent with the same variance on the aligned hit at
-``r = 1``: a floor ``0.2 V`` and ``c_i = sqrt(0.8 V_i) / τ_rms,i`` (`sfcore.noise`). Then the
+``r = 1``, on average over the joints: a floor ``0.2 V`` and one ``c = sqrt(0.8 V / mean τ_rms²)``
+(`sfcore.noise.SignalDependentNoise.matching`). Then the
 optimised hit (`sfcore.planning.plan_optimised_hit`, speeds up to 4 v̄) under each noise, whose
 chosen speed is compared with the best of the grid. Each batting average is a Monte Carlo of the
 same trials (seed 0).
@@ -25,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from ..exceptions import SfcoreError
 from ..noise import SignalDependentNoise
 from ..planning import plan_aligned_hit, plan_optimised_hit, retimed_line_in_reach
 from ..prediction import predicted_hit_probability, propagate_covariance
@@ -78,19 +80,22 @@ def speed_accuracy(arms: Sequence[tuple[str, str]] = SPEED_ARMS, ratios: Sequenc
         variance = _calibrated_variance(scenario, _line_at(scenario, hit_time, mean_speed, dt))
         reference = plan_aligned_hit(arm, target, hit_time, q0=scenario.q0, speed=mean_speed, noise_variance=variance,
                                      dt=dt)
-        tau_rms = np.sqrt(np.mean(reference.tau**2, axis=0))
-        fraction = np.sqrt((1 - FLOOR_SHARE) * variance) / np.maximum(tau_rms, 1e-9)
+        fraction = float(SignalDependentNoise.matching(variance, reference.tau, FLOOR_SHARE).torque_fraction[0])
         noises = {"constant": (variance, 0.0), "signal_dependent": (FLOOR_SHARE * variance, fraction)}
         rows = []
         for noise_name, (floor, c) in noises.items():
             model = None if noise_name == "constant" else SignalDependentNoise(floor, c, seed=0)
             for ratio in ratios:
                 speed = ratio * mean_speed
-                hit = plan_aligned_hit(arm, target, hit_time, q0=scenario.q0, speed=speed, noise_variance=floor, dt=dt,
-                                       torque_fraction=c)
-                line = _line_at(scenario, hit_time, speed, dt)
-                rates = {}
-                for name, motion in (("aligned", hit), ("line", line)):
+                rates: dict[str, Any] = {}
+                for name in ("aligned", "line"):
+                    try:  # a fast arrival's follow-through can leave the workspace: that point is left out
+                        motion = (plan_aligned_hit(arm, target, hit_time, q0=scenario.q0, speed=speed,
+                                                   noise_variance=floor, dt=dt, torque_fraction=c)
+                                  if name == "aligned" else _line_at(scenario, hit_time, speed, dt))
+                    except SfcoreError as exc:
+                        rates[name], rates[f"{name}_error"] = None, f"{type(exc).__name__}: {exc}"
+                        continue
                     rate = monte_carlo(arm, motion, floor, trials, seed=0, progress=False, noise=model).hit_rate(
                         target, radius)
                     rates[name] = [rate.rate, rate.low, rate.high]
@@ -120,10 +125,11 @@ def format_speed_accuracy(study: dict[str, Any]) -> str:
                      f"{s['variance']:.3g} N^2 m^2, signal-dependent c = {np.round(s['torque_fraction'], 4).tolist()}")
         lines.append(f"  {'noise':17}{'x mean':>7}{'speed':>8}  {'aligned hit':22}{'line':22}")
         for r in s["rows"]:
-            cells = [f"{100 * x[0]:.1f} ({100 * x[1]:.1f}-{100 * x[2]:.1f})" for x in (r["aligned"], r["line"])]
+            cells = ["out of reach" if x is None else f"{100 * x[0]:.1f} ({100 * x[1]:.1f}-{100 * x[2]:.1f})"
+                     for x in (r["aligned"], r["line"])]
             lines.append(f"  {r['noise']:17}{r['ratio']:7.2f}{r['speed']:8.3f}  {cells[0]:22}{cells[1]:22}")
         for noise, o in s["optimised"].items():
-            grid = [r for r in s["rows"] if r["noise"] == noise]
+            grid = [r for r in s["rows"] if r["noise"] == noise and r["aligned"] is not None]
             best = max(grid, key=lambda r: r["aligned"][0])
             lines.append(f"  optimised, {noise}: speed {o['ratio']:.2f} x mean, {100 * o['rate'][0]:.1f} % "
                          f"({100 * o['rate'][1]:.1f}-{100 * o['rate'][2]:.1f}); grid's best {best['ratio']:g} x at "

@@ -57,9 +57,9 @@ def fig_speed_accuracy(study: Mapping[str, Any]) -> Figure:
     for ax, arm in zip(axes[0], arms):
         s = study[arm]
         for noise, style in (("constant", "-"), ("signal_dependent", "--")):
-            rows = [r for r in s["rows"] if r["noise"] == noise]
-            x = np.array([r["ratio"] for r in rows])
             for key, colour, name in (("aligned", "tab:green", "aligned hit"), ("line", "tab:grey", "line")):
+                rows = [r for r in s["rows"] if r["noise"] == noise and r[key] is not None]  # in reach
+                x = np.array([r["ratio"] for r in rows])
                 rate = 100 * np.array([r[key] for r in rows])
                 ax.errorbar(x, rate[:, 0], yerr=[rate[:, 0] - rate[:, 1], rate[:, 2] - rate[:, 0]], color=colour,
                             ls=style, marker="o", ms=3, capsize=2, label=f"{name}, {noise.replace('_', '-')}")
