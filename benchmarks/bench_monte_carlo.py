@@ -15,9 +15,10 @@ the end point recorded every step, at 100, 1000 and 10000 trials:
             the same way, controls assembled, a tip-site sensor, one thread per core.
 
 Then the controllers' rows (each controller's Monte Carlo against the feed-forward one, per
-trial-step), the contention rows (UR5, 1000 trials, while another process keeps one core busy: the
-default threads against one thread), the planning time per simulated second for each direction
-source, and the prediction against sampling.
+trial-step; computed torque with a delay takes the RNEA-then-ABA path; feed-forward under
+signal-dependent noise the closed loop's path), the contention rows (UR5, 1000 trials, while
+another process keeps one core busy: the default threads against one thread), the planning time
+per simulated second for each direction source, and the prediction against sampling.
 
 Throughput is in trial-steps per second, best of ``--repeats`` runs; ``spread`` is the slowest
 over the best sfcore run; ``peak MB`` is tracemalloc's peak during one more sfcore run.
@@ -39,6 +40,7 @@ import numpy as np
 import pinocchio as pin
 from _timing import timings
 
+from sfcore.noise import SignalDependentNoise
 from sfcore.planning.potential_field import DIRECTIONS
 
 try:
@@ -244,16 +246,19 @@ def controllers(args: argparse.Namespace) -> None:
     print(f"{'arm':9} {'controller':16} {'trial-steps/s':>14} {'x feed-forward':>15} {'median x':>9}")
     for arm in (sfcore.Arm.sr402dd(), sfcore.Arm.from_example("ur5"), sfcore.Arm.from_example("panda")):
         traj = line(arm)
-        kinds = {"feedforward": None, "pd": sfcore.PD.from_bandwidth(arm, traj.q[0], 2.0),
-                 "computed_torque": sfcore.ComputedTorque(frequency_hz=2.0),
-                 "lqr": sfcore.LQR.from_bandwidth(arm, traj.q[0], 2.0)}
+        signal = SignalDependentNoise.matching(1.0, traj.tau)
+        kinds = {"feedforward": (None, None), "pd": (sfcore.PD.from_bandwidth(arm, traj.q[0], 2.0), None),
+                 "computed_torque": (sfcore.ComputedTorque(frequency_hz=2.0), None),
+                 "lqr": (sfcore.LQR.from_bandwidth(arm, traj.q[0], 2.0), None),
+                 "ct, 2 ms delay": (sfcore.ComputedTorque(frequency_hz=2.0, delay=0.002), None),
+                 "ff, signal-dep.": (None, signal)}
         times: dict[str, list[float]] = {k: [] for k in kinds}
-        for controller in kinds.values():  # warm-up: compile
-            sfcore.monte_carlo(arm, traj, 1.0, 100, seed=0, progress=False, controller=controller)
+        for controller, noise in kinds.values():  # warm-up: compile
+            sfcore.monte_carlo(arm, traj, 1.0, 100, seed=0, progress=False, controller=controller, noise=noise)
         for _ in range(args.repeats):
-            for kind, controller in kinds.items():
+            for kind, (controller, noise) in kinds.items():
                 start = time.perf_counter()
-                sfcore.monte_carlo(arm, traj, 1.0, 1000, seed=0, progress=False, controller=controller)
+                sfcore.monte_carlo(arm, traj, 1.0, 1000, seed=0, progress=False, controller=controller, noise=noise)
                 times[kind].append(time.perf_counter() - start)
         work = 1000 * (traj.n_samples - 1)
         for kind in kinds:

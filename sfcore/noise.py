@@ -135,16 +135,20 @@ class SignalDependentNoise(NoiseModel):
         self.variance = self.floor.variance
 
     @classmethod
-    def matching(cls, variance: float, tau: np.ndarray, floor_share: float = 0.2,
-                 seed: int = 0) -> SignalDependentNoise:
-        """The noise whose variance at the torques ``tau`` ``(T, n)`` [N m] is ``variance``
-        [N^2 m^2] on average over the joints and samples: the floor ``floor_share variance`` and one
-        coefficient ``c = sqrt((1 - floor_share) variance / mean τ²)`` for every joint (a coefficient
-        of variation, as in the motor-control models: one per joint would give a joint that barely
-        works, a wrist, a ``c`` of 10 or more).
+    def matching(cls, variance: float | np.ndarray, tau: np.ndarray, floor_share: float = 0.2, seed: int = 0,
+                 per_joint: bool = False) -> SignalDependentNoise:
+        """The noise whose variance over the torques ``tau`` ``(T, n)`` [N m] is ``variance``
+        [N^2 m^2]: the floor ``floor_share variance`` and ``c = sqrt((1 - floor_share) variance /
+        mean τ²)``. By default one ``c`` for every joint, the variance matched on average over the
+        joints (a coefficient of variation, as in the motor-control models); ``per_joint`` matches
+        each joint's (a joint that barely works, a wrist, then gets a ``c`` of 10 or more, which
+        under stiff feedback makes the noise larger than the command).
         """
-        mean_square = max(float(np.mean(np.asarray(tau, dtype=float) ** 2)), 1e-18)
-        return cls(floor_share * variance, float(np.sqrt((1 - floor_share) * variance / mean_square)), seed)
+        tau = np.asarray(tau, dtype=float)
+        variance = np.asarray(variance, dtype=float)
+        mean_square = np.mean(tau**2, axis=0) if per_joint else np.mean(tau**2)
+        fraction = np.sqrt((1 - floor_share) * variance / np.maximum(mean_square, 1e-18))
+        return cls(floor_share * variance, fraction, seed)
 
     def per_joint(self, n: int) -> np.ndarray:
         """The floor variance ``σ0²`` of each of ``n`` joints, shape ``(n,)`` [N^2 m^2]."""

@@ -80,7 +80,8 @@ def speed_accuracy(arms: Sequence[tuple[str, str]] = SPEED_ARMS, ratios: Sequenc
         variance = _calibrated_variance(scenario, _line_at(scenario, hit_time, mean_speed, dt))
         reference = plan_aligned_hit(arm, target, hit_time, q0=scenario.q0, speed=mean_speed, noise_variance=variance,
                                      dt=dt)
-        fraction = float(SignalDependentNoise.matching(variance, reference.tau, FLOOR_SHARE).torque_fraction[0])
+        # per joint: the same variance as the constant noise on every joint at the mean speed
+        fraction = SignalDependentNoise.matching(variance, reference.tau, FLOOR_SHARE, per_joint=True).torque_fraction
         noises = {"constant": (variance, 0.0), "signal_dependent": (FLOOR_SHARE * variance, fraction)}
         rows = []
         for noise_name, (floor, c) in noises.items():
