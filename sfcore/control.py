@@ -88,7 +88,7 @@ class Controller(abc.ABC):
                                                                                     np.ndarray]:
         """``(kind_code, gains (T-1, n, 2n), kp (n,), kd (n,))``."""
 
-    def rest_gain(self, arm: Arm, q: ArrayLike) -> np.ndarray:
+    def rest_gain(self, arm: Arm, q: object) -> np.ndarray:
         """The continuous-time feedback ``δτ = -K δx`` that the controller applies while holding
         ``q`` at rest, shape ``(n, 2n)``: with `sfcore.linearization.closed_loop`, the closed loop
         whose N and Gramian go beside the open loop's (delay and saturation left out).

@@ -148,7 +148,7 @@ def monte_carlo(
     signal = isinstance(noise, SignalDependentNoise)
     variance = noise.per_joint(arm.n) if isinstance(noise, (GaussianNoise, SignalDependentNoise)) \
         else np.full(arm.n, np.nan)
-    if signal:
+    if isinstance(noise, SignalDependentNoise):
         noise.fraction_per_joint(arm.n)  # its length checked before any work
     if progress is not None and not isinstance(progress, (bool, np.bool_)):
         raise InvalidInputError(f"progress should be True, False or None, got {progress!r}")
@@ -176,7 +176,7 @@ def monte_carlo(
         ids = np.arange(first_trial + start, first_trial + stop)
         # (periods, K, n): each period's noise is one contiguous block
         w = noise.sample_by_period(ids, periods, arm.n)
-        scaled = noise.scaled_draws(ids, periods, arm.n) if signal else None
+        scaled = noise.scaled_draws(ids, periods, arm.n) if isinstance(noise, SignalDependentNoise) else None
         q_chunk = None if q_all is None else q_all[start:stop]
         v_chunk = None if v_all is None else v_all[start:stop]
         if law is None:

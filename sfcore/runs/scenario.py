@@ -145,15 +145,17 @@ class Scenario:
             SfcoreError: A gain of the wrong length, naming the config key.
         """
         c = self.config.controller
-        options = {"delay": c.delay, "saturate": c.saturate, "allow_unstable": c.allow_unstable}
+        options: dict[str, Any] = {"delay": c.delay, "saturate": c.saturate, "allow_unstable": c.allow_unstable}
         try:
             if c.kind == "feedforward":
                 return FeedForward(**options) if c.saturate else None
             if c.kind == "pd" and c.kp is None:
                 return PD.from_bandwidth(self.arm, self.q0, c.frequency_hz, c.damping, **options)
-            gains = {"pd": {"kp": c.kp, "kd": c.kd},
-                     "computed_torque": {"frequency_hz": c.frequency_hz, "damping": c.damping},
-                     "lqr": {"state_weight": c.state_weight, "torque_weight": c.torque_weight}}[c.kind]
+            by_kind: dict[str, dict[str, Any]] = {
+                "pd": {"kp": c.kp, "kd": c.kd},
+                "computed_torque": {"frequency_hz": c.frequency_hz, "damping": c.damping},
+                "lqr": {"state_weight": c.state_weight, "torque_weight": c.torque_weight}}
+            gains = by_kind[c.kind]
             return make_controller(c.kind, **{k: list(v) if isinstance(v, tuple) else v for k, v in gains.items()},
                                    **options)
         except SfcoreError as exc:

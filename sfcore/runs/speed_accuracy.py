@@ -82,7 +82,8 @@ def speed_accuracy(arms: Sequence[tuple[str, str]] = SPEED_ARMS, ratios: Sequenc
                                      dt=dt)
         # per joint: the same variance as the constant noise on every joint at the mean speed
         fraction = SignalDependentNoise.matching(variance, reference.tau, FLOOR_SHARE, per_joint=True).torque_fraction
-        noises = {"constant": (variance, 0.0), "signal_dependent": (FLOOR_SHARE * variance, fraction)}
+        noises: dict[str, tuple[float, Any]] = {"constant": (variance, 0.0),
+                                                "signal_dependent": (FLOOR_SHARE * variance, fraction)}
         rows = []
         for noise_name, (floor, c) in noises.items():
             model = None if noise_name == "constant" else SignalDependentNoise(floor, c, seed=0)
