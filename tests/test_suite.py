@@ -29,3 +29,13 @@ def test_the_table_names_an_arm_that_failed():
     text = SuiteResult(({"arm": "x", "error": "UnreachableError: no ball"},), folder=Path("r")).format()
     assert "UnreachableError: no ball" in text and "results in r/" in text
     assert format_suite([]).startswith("batting average")
+
+
+def test_the_calibration_under_signal_dependent_noise_keeps_the_actuators_c():
+    from sfcore.runs.suite import calibrate
+
+    task = calibrate("sr402dd", "xy", sampled=False, noise={"kind": "signal_dependent", "torque_fraction": 0.05})
+    config = task.config(100)
+    assert config.noise.kind == "signal_dependent" and config.noise.torque_fraction == (0.05,)
+    constant = calibrate("sr402dd", "xy", sampled=False)
+    assert task.variance < constant.variance  # part of the 40 % is the torque's own noise
