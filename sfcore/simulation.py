@@ -226,10 +226,7 @@ def _computed_torque_loop(arm: Arm, trajectory: Trajectory, law: FeedbackLaw, w:
         choice.record(threads, time.perf_counter() - start)
         response += wanted
         euler_flag_tips(q, v, response, trajectory.dt, chain, axes, p_out[:, k + 1], k + 1, diverged)
-        if q_out is not None:
-            q_out[:, k + 1] = q
-        if v_out is not None:
-            v_out[:, k + 1] = v
+        _record(q_out, v_out, k + 1, q, v)
         bar.update(q.shape[0] / steps)
 
 
@@ -264,12 +261,8 @@ def _integrate(arm: Arm, trajectory: Trajectory, w: np.ndarray, hold: int, integ
     steps = trajectory.n_samples - 1
     tau_nominal = trajectory.tau
     aba = _forward_dynamics(arm, tau, choice, dynamics)
-
     tip_positions(q, *chain, axes, p_out[:, 0])
-    if q_out is not None:
-        q_out[:, 0] = q
-    if v_out is not None:
-        v_out[:, 0] = v
+    _record(q_out, v_out, 0, q, v)
     h = dt / substeps
     for k in range(steps):
         if integrator == "euler":
@@ -284,11 +277,16 @@ def _integrate(arm: Arm, trajectory: Trajectory, w: np.ndarray, hold: int, integ
                 q, v = rk4_step(q, v, h, lambda _, qq, vv: aba(qq, vv).copy())
             flag_divergence(q, v, h, k + 1, diverged)
             tip_positions(q, *chain, axes, p_out[:, k + 1])
-        if q_out is not None:
-            q_out[:, k + 1] = q
-        if v_out is not None:
-            v_out[:, k + 1] = v
+        _record(q_out, v_out, k + 1, q, v)
         bar.update(batch / steps)
+
+
+def _record(q_out: np.ndarray | None, v_out: np.ndarray | None, sample: int, q: np.ndarray, v: np.ndarray) -> None:
+    """Keep the batch's joints at ``sample`` where the caller asked for them (``record_q``, ``record_v``)."""
+    if q_out is not None:
+        q_out[:, sample] = q
+    if v_out is not None:
+        v_out[:, sample] = v
 
 
 def _forward_dynamics(arm: Arm, tau: np.ndarray, choice: ThreadChoice,
@@ -344,10 +342,7 @@ def _integrate_closed_loop(arm: Arm, trajectory: Trajectory, law: FeedbackLaw, w
     aba = _forward_dynamics(arm, tau, choice, dynamics)
     steps = trajectory.n_samples - 1
     tip_positions(q, *chain, axes, p_out[:, 0])
-    if q_out is not None:
-        q_out[:, 0] = q
-    if v_out is not None:
-        v_out[:, 0] = v
+    _record(q_out, v_out, 0, q, v)
     h = dt / substeps
     if law.kind_code == COMPUTED_TORQUE and ring == 1 and not law.saturate and integrator == "euler" \
             and substeps == 1 and dynamics == "compiled" and scaled is None:
@@ -369,10 +364,7 @@ def _integrate_closed_loop(arm: Arm, trajectory: Trajectory, law: FeedbackLaw, w
         if ring > 1:  # the delayed measurements: slot k % ring holds x_k
             seen_q[(k + 1) % ring] = q
             seen_v[(k + 1) % ring] = v
-        if q_out is not None:
-            q_out[:, k + 1] = q
-        if v_out is not None:
-            v_out[:, k + 1] = v
+        _record(q_out, v_out, k + 1, q, v)
         bar.update(batch / steps)
 
 
