@@ -39,3 +39,16 @@ def test_the_calibration_under_signal_dependent_noise_keeps_the_actuators_c():
     assert config.noise.kind == "signal_dependent" and config.noise.torque_fraction == (0.05,)
     constant = calibrate("sr402dd", "xy", sampled=False)
     assert task.variance < constant.variance  # part of the 40 % is the torque's own noise
+
+
+def test_the_suites_tables_keep_their_columns_apart():
+    """A status flag makes a cell wider than its column: the column widens, the next one stays apart."""
+    cell = {"status": "not_stopped", "batting_average": 0.459, "batting_average_ci95": [0.428, 0.49],
+            "difference_from_matched": 0.1, "difference_ci95": [0.0, 0.2], "cloud_angle_to_tangent_deg": 1.0,
+            "cloud_mean_angle_to_tangent_deg": 2.0, "hit_time_s": 0.3}
+    motions = {name: dict(cell) for name in ("planned", "planned_k_s_zero", "aligned", "optimised", "windup",
+                                             "optimised_time_matched", "windup_own_start", "aligned_time_matched",
+                                             "windup_time_matched")}
+    text = format_suite([{"arm": "ur10", "n": 6, "variance": 4.85, "motions": motions}])
+    row = text.splitlines()[2]
+    assert "0.300 " in row and "[not_stopped]  45.9" in row  # t_h, then every cell two spaces apart

@@ -213,15 +213,22 @@ def format_suite(rows: Sequence[dict[str, Any]]) -> str:
         return f"{entry['cloud_angle_to_tangent_deg']:.1f} / {entry['cloud_mean_angle_to_tangent_deg']:.1f}"
 
     def table(title: str, columns: Sequence[tuple[str, str]], cell: Any, width: int) -> list[str]:
-        out = [title, f"{'arm':15}{'n':>2}{'var':>9}{'t_h':>6}" + "".join(f"{c:>{width}}" for _, c in columns)]
+        # every column as wide as its widest cell plus two, so that a status flag never runs into
+        # the next column
+        cells = {row["arm"]: [cell(row["motions"].get(name)) for name, _ in columns] for row in rows
+                 if "error" not in row}
+        widths = [max([width, len(c) + 2] + [len(v[i]) + 2 for v in cells.values()])
+                  for i, (_, c) in enumerate(columns)]
+        out = [title, f"{'arm':15}{'n':>2}{'var':>9}{'t_h':>7}"
+               + "".join(f"{c:>{w}}" for (_, c), w in zip(columns, widths))]
         for row in rows:
             if "error" in row:
                 out.append(f"{row['arm']:15}  {row['error'][:150]}")
                 continue
             m = row["motions"]
             hit = (m.get("windup") or m.get("aligned") or {}).get("hit_time_s")
-            out.append(f"{row['arm']:15}{row['n']:2d}{row['variance']:9.3g}{'-' if hit is None else f'{hit:.3f}':>6}"
-                       + "".join(f"{cell(m.get(name)):>{width}}" for name, _ in columns))
+            out.append(f"{row['arm']:15}{row['n']:2d}{row['variance']:9.3g}{'-' if hit is None else f'{hit:.3f}':>7}"
+                       + "".join(f"{v:>{w}}" for v, w in zip(cells[row["arm"]], widths)))
         return out
 
     lines = table("batting average [%] (95 % interval)", _RATES, rate, 24)
