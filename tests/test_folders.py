@@ -35,3 +35,28 @@ def test_memory_is_estimated_and_too_many_trials_refused():
     huge = cfg.with_overrides({"simulation.trials": 10_000_000})
     with pytest.raises(sfcore.ResourceError, match="fewer trials"):
         check_memory(huge.with_overrides({"motions.straight_line.duration": 400.0}), 2, 2)
+
+
+def test_a_ctrl_c_whose_exception_was_dropped_still_keeps_the_old_result(tmp_path):
+    """Python raises Ctrl-C's KeyboardInterrupt where the main thread is; inside a callback from C
+    (numba compiling, LLVM's object cache) it is printed and dropped, and the run went on to
+    replace the previous result. The command line's handler also sets a flag, read before the
+    result is committed."""
+    import os
+    import signal
+
+    from sfcore.runs import folders
+
+    out = tmp_path / "r"
+    with folders.result_folder(out) as staging:
+        (staging / "a.txt").write_text("old")
+    with folders.interrupts_remembered():
+        try:
+            os.kill(os.getpid(), signal.SIGINT)  # the handler raises here; as if a C callback ate it:
+        except KeyboardInterrupt:
+            pass
+        with pytest.raises(KeyboardInterrupt):
+            with folders.result_folder(out) as staging:
+                (staging / "a.txt").write_text("new")
+    assert (out / "a.txt").read_text() == "old" and [p.name for p in tmp_path.iterdir()] == ["r"]
+    folders.check_interrupted()  # the flag does not outlive the command

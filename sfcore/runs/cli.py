@@ -464,8 +464,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     if getattr(args, "trials", None) is not None and args.trials < 1:
         print("sfcore: error: --trials must be a positive integer", file=sys.stderr)
         return 2
+    from .folders import check_interrupted, interrupts_remembered
+
     try:
-        args.func(args)
+        with interrupts_remembered():
+            args.func(args)
+            check_interrupted()  # a Ctrl-C whose exception a C callback dropped still interrupts
         sys.stdout.flush()
     except SfcoreError as exc:
         print(f"sfcore: error: {exc}", file=sys.stderr)

@@ -21,6 +21,39 @@ from ..exceptions import OutputFolderError, ResourceError
 from ..simulation import NOISE_CHUNK_BYTES
 from .config import ExperimentConfig
 
+#: Set by the command line's SIGINT handler (`interrupts_remembered`). Python raises Ctrl-C's
+#: KeyboardInterrupt wherever the main thread is, and where that is a callback from C (numba's
+#: compiler, LLVM's object cache) the exception is printed and dropped: the run went on and
+#: replaced the previous result (found by sending SIGINT to a run while numba compiled).
+#: Checking the flag before a result is committed makes such a Ctrl-C count.
+_INTERRUPTED = threading.Event()
+
+
+@contextlib.contextmanager
+def interrupts_remembered() -> Iterator[None]:
+    """Within the block (main thread), a Ctrl-C also sets a flag that `check_interrupted` reads."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    _INTERRUPTED.clear()
+
+    def handler(signum: int, frame: Any) -> None:
+        _INTERRUPTED.set()
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        _INTERRUPTED.clear()
+
+
+def check_interrupted() -> None:
+    """Raise KeyboardInterrupt if a Ctrl-C came and its exception was lost on the way."""
+    if _INTERRUPTED.is_set():
+        raise KeyboardInterrupt
+
 
 def write_atomic(path: Path, data: bytes | str) -> None:
     """Write a file so that readers see either the old or the whole new content."""
@@ -102,6 +135,7 @@ def result_folder(out: Path) -> Iterator[Path]:
     staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent))
     try:
         yield staging
+        check_interrupted()  # a Ctrl-C lost in a C callback must not let the new result replace the old
         with _interrupts_deferred():
             backup = None
             if out.exists():
@@ -128,4 +162,5 @@ def _interrupts_deferred() -> Iterator[None]:
     finally:
         signal.signal(signal.SIGINT, previous)
         if received:
+            _INTERRUPTED.set()
             raise KeyboardInterrupt

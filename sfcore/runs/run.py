@@ -25,7 +25,7 @@ from ..simulation import Rollouts
 from ..statistics import error_clouds, hitting_summary, paired_difference
 from ..trajectory import Trajectory
 from .config import ExperimentConfig
-from .folders import check_memory, check_output_folder, result_folder, write_atomic
+from .folders import check_interrupted, check_memory, check_output_folder, result_folder, write_atomic
 from .results import RunResults
 from .scenario import Scenario
 
@@ -77,6 +77,7 @@ def run_experiment(cfg: ExperimentConfig, out_dir: str | Path | None = None, pro
     rollouts_by_motion: dict[str, Rollouts] = {}
     misses: dict[str, np.ndarray] = {}
     for name, trajectory, baseline in scenario.motions():
+        check_interrupted()  # a Ctrl-C dropped inside a compiled callback stops the run here
         rollouts = scenario.simulate(trajectory, progress=progress, label=name)
         summary = hitting_summary(arm, rollouts, scenario.target, radius)
         entry = {"kind": trajectory.source, "status": trajectory.status, **summary.to_dict(),
