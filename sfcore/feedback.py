@@ -13,9 +13,9 @@ from typing import Any
 import numba
 import numpy as np
 
+from .aba import run_rows
 from .inverse_dynamics import _rnea_rows
 from .model import Arm
-from .threads import usable_threads
 from .trajectory import Trajectory
 
 #: The compiled laws: no feedback, linear state feedback (PD, LQR), computed torque (an RNEA).
@@ -84,14 +84,11 @@ class FeedbackLaw:
             _linear_command(q_seen, v_seen, self.gains[j], trajectory.q[j], trajectory.v[j], trajectory.tau[k], noise,
                             self.limits, self.saturate, tau, saturated, scaled, signal)
         else:
-            threads = usable_threads(threads)
-            args = (q_seen, v_seen, self.kp, self.kd, trajectory.q[j], trajectory.v[j], trajectory.a[j], self.tau_id[j],
-                    trajectory.tau[k], noise, self.limits, self.saturate, tau, saturated, work, scaled, signal)
-            if threads > 1 and q_seen.shape[0] >= 2 * threads:
-                numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
-                _computed_torque_parallel(*args, threads, *arm.dynamics.arrays)
-            else:
-                _computed_torque_rows(*args, 0, q_seen.shape[0], *arm.dynamics.arrays)
+            states = (q_seen, v_seen, self.kp, self.kd, trajectory.q[j], trajectory.v[j], trajectory.a[j],
+                      self.tau_id[j], trajectory.tau[k], noise, self.limits, self.saturate, tau, saturated, work,
+                      scaled, signal)
+            run_rows(_computed_torque_rows, _computed_torque_parallel, states, q_seen.shape[0], arm.dynamics.arrays,
+                     threads)
 
 
 @numba.njit(cache=True, nogil=True)

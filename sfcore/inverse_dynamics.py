@@ -16,9 +16,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .aba import ChainDynamics, _joint_frame
+from .aba import ChainDynamics, _joint_frame, run_rows
 from .aba_derivatives import _cross_force, _cross_motion, _force_to_parent, _inertia_times, _motion_transform
-from .threads import usable_threads
 
 
 def rnea_batch(dynamics: ChainDynamics, q: np.ndarray, v: np.ndarray, a: np.ndarray, out: np.ndarray,
@@ -37,12 +36,7 @@ def rnea_batch(dynamics: ChainDynamics, q: np.ndarray, v: np.ndarray, a: np.ndar
     Returns:
         ``out``.
     """
-    threads = usable_threads(threads)
-    if threads > 1 and q.shape[0] >= 2 * threads:
-        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
-        _rnea_parallel(q, v, a, out, threads, *dynamics.arrays)
-    else:
-        _rnea_rows(q, v, a, out, 0, q.shape[0], *dynamics.arrays)
+    run_rows(_rnea_rows, _rnea_parallel, (q, v, a, out), q.shape[0], dynamics.arrays, threads)
     return out
 
 
