@@ -98,7 +98,8 @@ class AgreementTable:
 
     def format(self) -> str:
         """One line per case, and how many meet every tolerance."""
-        head = (f"{'arm':8}{'motion':15}{'controller':22}{'var':>9}{'s1/s2':>7}{'axis':>7}{'var p/s':>9}"
+        # the widest label, "computed_torque 8 Hz (diverged)", and a variance of 1e+06 keep their gaps
+        head = (f"{'arm':8}{'motion':15}{'controller':33}{'var':>10}{'s1/s2':>7}{'axis':>7}{'var p/s':>9}"
                 f"{'predicted':>11}  {'Monte Carlo (95 % CI)':24}ok")
         lines = [f"closed-loop prediction against {self.trials} Monte Carlo trials at the hit, {self.noise} noise "
                  f"(var: its variance, or at the RMS torque; axis [deg] where "
@@ -107,7 +108,7 @@ class AgreementTable:
         for r in self.rows:
             axis = f"{r.axis_angle_deg:.1f}" if r.axes_distinct else "-"
             sampled = f"{100 * r.sampled.rate:.1f} ({100 * r.sampled.low:.1f}-{100 * r.sampled.high:.1f})"
-            lines.append(f"{r.arm:8}{r.motion:15}{r.controller:22}{r.variance:9.3g}{r.std_ratio:7.2f}{axis:>7}"
+            lines.append(f"{r.arm:8}{r.motion:15}{r.controller:33}{r.variance:10.3g}{r.std_ratio:7.2f}{axis:>7}"
                          f"{r.major_variance_ratio:9.3f}{100 * r.predicted:10.1f}%  {sampled:24}"
                          f"{'yes' if r.within else 'NO'}")
         met = sum(r.within for r in self.rows)
