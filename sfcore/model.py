@@ -18,14 +18,16 @@ import pinocchio as pin
 
 from .aba import ChainDynamics
 from .batched import BatchedMethods
+from .chain import find_frame, reduce_to_chain
 from .exceptions import (
     InvalidInertiaError,
     UnsupportedJointError,
 )
 from .inputs import as_vector, parse_axes, positive_int
 from .kinematics import ChainKinematics
+from .posture import well_conditioned_posture
 from .robots import EXAMPLE_ARMS, example_urdf_path, package_dirs
-from .urdf import build_model, check_urdf, find_frame, reduce_to_chain
+from .urdf import build_model, check_urdf
 
 
 class Arm(BatchedMethods):
@@ -46,7 +48,8 @@ class Arm(BatchedMethods):
         joint_names: Names of the chain's joints, in ``q`` order.
         urdf_path: The URDF the arm came from.
         name: A short name (the robot's name, or the example name).
-        full_model: The model before joints were locked (for visual geometry).
+        full_model: The model before joints were locked (for visual geometry; a joint that
+            shares a link's name is renamed ``<name>_joint``, `sfcore.chain.joints_named_apart`).
         locked_joints: Ids, in ``full_model``, of the locked joints.
         reference_q: The full model's configuration at which joints were locked.
         q_home: A default posture, shape ``(n,)`` [rad or m].
@@ -76,19 +79,20 @@ class Arm(BatchedMethods):
                 joints not named are locked at Pinocchio's neutral configuration.
             urdf_path: The URDF file, kept for visual geometry.
             name: A short display name.
-            q_home: A default posture of the chain, shape ``(n,)``; zeros if omitted.
+            q_home: A default posture of the chain, shape ``(n,)``; if omitted, the neutral
+                posture, moved off a singularity within the limits
+                (`sfcore.posture.well_conditioned_posture`).
             num_threads: Threads for the batched dynamics; default: all cores.
             mimic: Names of mimic joints (refused on the chain: they would move independently).
         """
         self.axes_index = parse_axes(axes)
         self.axes = axes
-        self.full_model = full_model
         self.urdf_path = urdf_path
         self.name = name or full_model.name
         self.num_threads = (os.cpu_count() or 1) if num_threads is None else positive_int(num_threads, "num_threads")
 
         chain = reduce_to_chain(full_model, tip, locked, mimic)
-        self.model, self.tip = chain.model, chain.tip
+        self.model, self.tip, self.full_model = chain.model, chain.tip, chain.full_model
         self.locked_joints, self.reference_q = chain.locked_joints, chain.reference_q
         self.data = self.model.createData()
         self.tip_id = find_frame(self.model, self.tip)
@@ -100,7 +104,10 @@ class Arm(BatchedMethods):
         self.dynamics = ChainDynamics.from_model(self.model)
         self._set_q_maps()
         self._pool: pin.ModelPool | None = None
-        self.q_home = np.zeros(self.n) if q_home is None else as_vector(q_home, "q_home", self.n)
+        if q_home is None:  # the neutral posture, moved off a singularity (sfcore.posture)
+            self.q_home = well_conditioned_posture(self.jacobian, self.lower_limits, self.upper_limits)
+        else:
+            self.q_home = as_vector(q_home, "q_home", self.n)
         self._check_mass_matrix()
 
     # ----------------------------------------------------------------------------- loaders
@@ -160,7 +167,7 @@ class Arm(BatchedMethods):
         ``panda``, ``kinova``, ``xarm7``, ``z1``, ``double_pendulum``, ``sr402dd``) with their
         default tip and home posture; any other URDF file example-robot-data ships loads by its
         file name (``"talos_left_arm"``, ``sfcore robots --all``), with the end of its chain as
-        the tip, a gripper's jaw locked (`sfcore.urdf.default_tip`; a branching tree needs
+        the tip, a gripper's jaw locked (`sfcore.chain.default_tip`; a branching tree needs
         ``tip=``).
 
         Args:
@@ -176,12 +183,8 @@ class Arm(BatchedMethods):
         path = example_urdf_path(name)
         kwargs.setdefault("name", name)
         entry = EXAMPLE_ARMS.get(name)
-        if entry is None:  # any other URDF of the package: the end of its chain, limits-centred home
-            arm = cls.from_urdf(path, tip=tip, axes=axes, locked=locked, **kwargs)  # type: ignore[arg-type]
-            if "q_home" not in kwargs:
-                lo, hi = arm.lower_limits, arm.upper_limits
-                arm.q_home = np.where(np.isfinite(lo) & np.isfinite(hi) & ((lo > 0) | (hi < 0)), 0.5 * (lo + hi), 0.0)
-            return arm
+        if entry is None:  # any other URDF of the package: the end of its chain, sfcore.posture's home
+            return cls.from_urdf(path, tip=tip, axes=axes, locked=locked, **kwargs)  # type: ignore[arg-type]
         if tip is None or tip == entry.tip:  # the registry's home posture is for its own chain
             kwargs.setdefault("q_home", entry.q_home)
         return cls.from_urdf(path, tip=tip or entry.tip, axes=axes, locked=locked, **kwargs)  # type: ignore[arg-type]

@@ -26,7 +26,8 @@ class ExampleArm:
         path: URDF path relative to example-robot-data's ``robots`` folder, or absolute.
         tip: Default tip frame (the bat, tool or flange).
         description: One line for ``sfcore robots``.
-        q_home: A comfortable posture of the chain's joints [rad or m], or None for zeros.
+        q_home: A comfortable posture of the chain's joints [rad or m], or None for
+            `sfcore.posture.well_conditioned_posture`.
     """
 
     name: str

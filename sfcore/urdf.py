@@ -1,5 +1,5 @@
-"""Reading a URDF before Pinocchio does, finding frames in the model it builds, and cutting
-that model down to the serial chain from the base to the tip (the other joints locked).
+"""Reading a URDF before Pinocchio does (`sfcore.chain` cuts the model it builds down to the
+serial chain from the base to the tip).
 
 Pinocchio's URDF parser reports a malformed file only as "cannot build a model"; these checks
 run first so that the error names the link or joint at fault.
@@ -13,25 +13,18 @@ import sys
 import tempfile
 import warnings
 import xml.etree.ElementTree as ET
-from collections.abc import Mapping
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
 from .exceptions import (
-    BranchingTreeError,
     FloatingBaseError,
     InvalidInertiaError,
-    InvalidInputError,
-    UnknownFrameError,
-    UnsupportedJointError,
     UrdfNotFoundError,
     UrdfParseError,
     UrdfWarning,
 )
-from .inputs import real_number
 
 
 def _number(element: ET.Element, attribute: str, default: str, where: str, problems: list[str]) -> float:
@@ -218,137 +211,3 @@ def build_model(path: Path) -> pin.Model:
         reason = " ".join(captured.read().decode(errors="replace").split())
     raise UrdfParseError(f"Pinocchio cannot build a model from {path}: {error}"
                          + (f" (the URDF parser said: {reason[:500]})" if reason else "")) from error
-
-
-def find_frame(model: pin.Model, name: str) -> int:
-    """Frame id of ``name``, preferring a body frame when a joint shares the name."""
-    matches = [i for i, f in enumerate(model.frames) if f.name == name]
-    if not matches:
-        raise UnknownFrameError(name, [f.name for f in model.frames])
-    bodies = [i for i in matches if model.frames[i].type == pin.FrameType.BODY]
-    return bodies[0] if bodies else matches[0]
-
-
-#: Words that mark a chain's last joint as a gripper's (its jaw or finger), not the arm's.
-GRIPPER_WORDS = ("gripper", "jaw", "finger")
-#: Words that mark a frame as a tool frame, preferred when a gripper offers several.
-TOOL_WORDS = ("tool", "tcp", "eef", "end_effector")
-
-
-def default_tip(model: pin.Model, grippers: bool = True) -> str:
-    """The last leaf body frame on the last joint of an unbranched chain, unless that joint
-    moves a gripper's jaw or finger (its name says so, `GRIPPER_WORDS`, and the joint before
-    it does not, as it would in a robot that is a finger): then the gripper is locked and the
-    tip is on the arm before it: the one body there named like a tool (`TOOL_WORDS`), else its
-    one leaf body, else the body the gripper joint hangs from. ``grippers=False``: the end of
-    the chain, gripper or not.
-    """
-    children = [0] * model.njoints
-    for j in range(1, model.njoints):
-        children[model.parents[j]] += 1
-    leaf_joints = [j for j in range(1, model.njoints) if children[j] == 0]
-    parent_frames = {f.parentFrame for f in model.frames}
-    leaf_frames = [
-        f.name for i, f in enumerate(model.frames)
-        if i not in parent_frames and f.type in (pin.FrameType.BODY, pin.FrameType.FIXED_JOINT)
-    ]
-    if len(leaf_joints) > 1:
-        raise BranchingTreeError(leaf_frames)
-    last_joint = leaf_joints[0] if leaf_joints else 0
-
-    def leaf_bodies(joint: int) -> list[str]:
-        return [f.name for i, f in enumerate(model.frames)
-                if f.parentJoint == joint and i not in parent_frames and f.type == pin.FrameType.BODY]
-
-    on_last = leaf_bodies(last_joint)
-    if not on_last:
-        raise BranchingTreeError(leaf_frames)
-    def gripper_joint(joint: int) -> bool:
-        return any(word in model.names[joint].lower() for word in GRIPPER_WORDS)
-
-    if (grippers and last_joint > 0 and model.parents[last_joint] > 0 and gripper_joint(last_joint)
-            and not gripper_joint(model.parents[last_joint])):  # a hand, not a finger robot
-        before = model.parents[last_joint]
-        bodies = [f.name for f in model.frames if f.parentJoint == before and f.type == pin.FrameType.BODY]
-        named = [name for name in bodies if any(w in name.lower() for w in TOOL_WORDS)]
-        leaves = leaf_bodies(before)
-        if len(named) == 1:
-            return named[0]
-        if len(leaves) == 1:
-            return leaves[0]
-        joint_frame = model.frames[model.getFrameId(model.names[last_joint], pin.FrameType.JOINT)]
-        return model.frames[joint_frame.parentFrame].name
-    return on_last[-1]
-
-
-@dataclass(frozen=True)
-class Chain:
-    """The serial chain of a model from its base to a tip frame.
-
-    Attributes:
-        model: The reduced model: only the chain's joints move.
-        tip: The tip frame's name.
-        locked_joints: Ids, in the full model, of the joints locked (off the chain).
-        reference_q: The full model's configuration at which they were locked.
-    """
-
-    model: pin.Model
-    tip: str
-    locked_joints: list[int]
-    reference_q: np.ndarray
-
-
-def reduce_to_chain(full_model: pin.Model, tip: str | None = None, locked: Mapping[str, float] | None = None,
-                    mimic: set[str] | frozenset[str] = frozenset()) -> Chain:
-    """The chain from the base to ``tip`` (default: the end of an unbranched chain), with every
-    other joint locked by ``pinocchio.buildReducedModel`` at ``locked[name]`` [rad or m], or at
-    Pinocchio's neutral configuration for joints not named.
-
-    Raises:
-        FloatingBaseError: The model has a free flyer.
-        UnknownFrameError: ``tip`` is not a frame of the model.
-        BranchingTreeError: The tree branches and ``tip`` is None.
-        InvalidInputError: A ``locked`` joint that does not exist, is on the chain, or has nq != 1.
-        UnsupportedJointError: A joint of ``mimic`` is on the chain, the chain has no joint, or
-            Pinocchio cannot lock the joints off it.
-    """
-    for j in range(1, full_model.njoints):
-        if full_model.joints[j].shortname() == "JointModelFreeFlyer":
-            raise FloatingBaseError(f"joint {full_model.names[j]!r} is a free flyer; sfcore models fixed-base arms")
-    defaulted = tip is None
-    tip = default_tip(full_model) if tip is None else tip
-    chain = []
-    j = full_model.frames[find_frame(full_model, tip)].parentJoint
-    while j > 0:
-        chain.append(j)
-        j = full_model.parents[j]
-    on_chain = set(chain)
-    reference = pin.neutral(full_model)
-    for joint_name, value in (locked or {}).items():
-        if not full_model.existJointName(joint_name):
-            raise InvalidInputError(f"locked joint {joint_name!r} does not exist; the joints are "
-                                    f"{list(full_model.names)[1:]}")
-        jid = full_model.getJointId(joint_name)
-        if jid in on_chain:
-            raise InvalidInputError(f"joint {joint_name!r} is on the chain to {tip!r}; it cannot be locked")
-        if full_model.joints[jid].nq != 1:
-            raise InvalidInputError(f"locked joint {joint_name!r} has nq != 1; give it its neutral value")
-        reference[full_model.joints[jid].idx_q] = real_number(value, f"locked[{joint_name!r}]")
-    mimicking = sorted(mimic & {full_model.names[j] for j in on_chain})
-    if mimicking:
-        raise UnsupportedJointError(
-            f"joint(s) {mimicking} on the chain to {tip!r} mimic other joints; sfcore would treat them as "
-            "independent, a wrong model: make them fixed or remove the <mimic> elements")
-    locked_joints = [j for j in range(1, full_model.njoints) if j not in on_chain]
-    try:
-        model = pin.buildReducedModel(full_model, locked_joints, reference) if locked_joints else full_model.copy()
-    except ValueError as exc:  # Pinocchio could not tell a locked joint's frame from a link's
-        end = default_tip(full_model, grippers=False)
-        if defaulted and tip != end:  # then keep the gripper on the chain rather than fail
-            return reduce_to_chain(full_model, end, locked, mimic)
-        raise UnsupportedJointError(
-            f"Pinocchio cannot lock the joints off the chain to {tip!r} ({exc}); the usual cause is a joint "
-            "with the same name as a link: rename one of them in the URDF") from exc
-    if model.nv == 0:
-        raise UnsupportedJointError(f"the chain to {tip!r} has no moving joint")
-    return Chain(model, tip, locked_joints, reference)

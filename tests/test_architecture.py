@@ -14,7 +14,7 @@ TESTS = Path(__file__).parent
 CORE_LAYERS = [
     {"exceptions", "display"},
     {"inputs", "threads"},
-    {"urdf", "kinematics", "robots", "noise", "trajectory", "batting"},
+    {"urdf", "kinematics", "robots", "noise", "trajectory", "batting", "posture", "chain"},
     {"aba", "batched", "rollouts"},
     {"model", "aba_derivatives"},
     {"linearization", "integration", "ik", "inverse_dynamics"},

@@ -46,7 +46,8 @@ def test_any_urdf_of_example_robot_data_loads_by_its_file_name():
     assert arm.n == 6 and np.all(arm.q_home >= arm.lower_limits) and np.all(arm.q_home <= arm.upper_limits)
     # TALOS's left arm ends in its gripper's joint: that is locked, the tip is the wrist's tool
     # frame, found from the file (the registry names the same one)
-    from sfcore.urdf import build_model, default_tip
+    from sfcore.chain import default_tip
+    from sfcore.urdf import build_model
 
     assert default_tip(build_model(example_urdf_path("talos_left_arm"))) == EXAMPLE_ARMS["talos_left_arm"].tip
     with pytest.raises(sfcore.BranchingTreeError):
@@ -57,16 +58,12 @@ def test_any_urdf_of_example_robot_data_loads_by_its_file_name():
 
 def test_a_gripper_jaw_is_not_the_default_tip():
     """SO-101: its chain ends in the moving jaw; the arm ends at the gripper's tool frame, and the
-    jaw's joint is locked. A finger robot keeps its fingertip; the SO-100, whose gripper joint
-    Pinocchio cannot lock (a link of the same name), keeps its jaw rather than fail, and asking
-    for that tip explicitly gets a named error."""
-    from sfcore.urdf import build_model, default_tip
+    jaw's joint is locked. A finger robot keeps its fingertip (the SO-100: tests/test_chain.py)."""
+    from sfcore.chain import default_tip
+    from sfcore.urdf import build_model
 
     assert default_tip(build_model(example_urdf_path("so101"))) == "gripper_frame_link"
     so101 = sfcore.Arm.from_example("so101")
     assert so101.tip == "gripper_frame_link" and so101.n == 5 and "gripper" not in so101.joint_names
     assert sfcore.Arm.from_example("so101", tip="moving_jaw_so101_v1_link").n == 6  # asked for: kept
     assert sfcore.Arm.from_example("finger_edu").tip == "finger_tip_link"
-    assert sfcore.Arm.from_example("so100").tip == "jaw"
-    with pytest.raises(sfcore.UnsupportedJointError, match="rename"):
-        sfcore.Arm.from_example("so100", tip="gripper")

@@ -184,11 +184,12 @@ def test_talos_left_arm_trials_that_hit_then_diverge_count_as_hits():
     passing the ball at 0.15 s). A trial that passes the ball and later diverges is
     flagged, warned about, and counts as the hit it was; its miss distance is finite."""
     from sfcore.planning import retimed_line_in_reach
-    from sfcore.runs.arms import reachable_offset
+    from sfcore.runs.arms import BALL_OFFSET
 
-    arm = sfcore.Arm.from_example("talos_left_arm", tip="gripper_left_motor_double_link")
+    arm = sfcore.Arm.from_example("talos_left_arm", tip="gripper_left_motor_double_link",
+                                  q_home=np.zeros(7))  # the home of issue 12 (a well-conditioned one would not spin)
     start = arm.position(arm.q_home)
-    target = start + reachable_offset(arm)
+    target = start - np.array(BALL_OFFSET)  # the offset issue 12 found in reach (its IK leaves a limit)
     line = retimed_line_in_reach(arm, start, target, 0.15, stretch=2.0, q_init=arm.q_home)
     with pytest.warns(sfcore.DivergenceWarning, match="trials diverged"):
         rollouts = monte_carlo(arm, line, 300.0, 200, seed=0)

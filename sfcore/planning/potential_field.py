@@ -129,7 +129,9 @@ def plan_hitting(
     (n > m) a null-space damping ``-c (I - J^T J^{+T}) v`` that stops the self-motion without
     acting on the end point. The state advances with ``a = ABA(q, v, tau)``,
     ``v += dt a``, ``q += dt v`` (semi-implicit Euler, the simulator's default, so a noise-free
-    playback retraces the plan exactly).
+    playback retraces the plan exactly). Where the damping alone would decay faster than one
+    control period (light wrists: ``dt max eig(M^-1 D) > 1``), the damping is taken at the step's
+    end velocity instead, and the torque recorded is the one that does that.
 
     Statuses: ``"ok"`` (hit, then ``|ṗ| < stop_speed``), ``"not_reached"`` (no hit within
     ``time_limit``), ``"not_stopped"`` (hit, still moving at ``time_limit``), ``"joint_limit"``
@@ -246,6 +248,9 @@ def plan_hitting(
         if redundant:
             tau = tau - null_damping * _null_space_projector(jac) @ v
         a = pin.aba(model, data, arm.pin_q(q), v, tau).copy()
+        damping = phase.k_d * jac.T @ jac + (null_damping * _null_space_projector(jac) if redundant else 0.0)
+        if dt * _fastest_rate(terms.mass, damping) > 1.0:
+            a, tau = _implicit_damping(terms.mass, damping, a, tau, v, dt)
         rows.append((q, v, a, tau, p, p_dot))
         if direction == "propagated":
             if k % hold == 0:  # a new noise sample, independent of everything so far, held for `hold` steps
@@ -278,6 +283,24 @@ def plan_hitting(
         source="potential_field", status=status,
         hit_time=None if hit_step is None else float(hit_step * dt), target=target, params=params,
     )
+
+
+def _fastest_rate(mass: np.ndarray, damping: np.ndarray) -> float:
+    """The largest decay rate [1/s] of the damping alone, ``max eig(M^-1 D)``."""
+    return float(np.max(np.real(np.linalg.eigvals(np.linalg.solve(mass, damping)))))
+
+
+def _implicit_damping(mass: np.ndarray, damping: np.ndarray, a: np.ndarray, tau: np.ndarray, v: np.ndarray,
+                      dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """The acceleration and torque of one step with the damping ``-D v`` taken at the step's end
+    velocity, ``(M + dt D) v' = M (v + dt a) + dt D v``: on a light wrist (an SO-101's roll,
+    ~1e-5 kg m^2) eq. (17)'s end-point damping decays faster than one control period, and taken
+    at the start velocity (explicit Euler) it flips the joint over its limit within a few steps.
+    The torque returned is the one that gives ``a`` by the forward dynamics, so a noise-free
+    playback still retraces the plan.
+    """
+    v_next = np.linalg.solve(mass + dt * damping, mass @ (v + dt * a) + dt * damping @ v)
+    return (v_next - v) / dt, tau + damping @ (v - v_next)
 
 
 @numba.njit(cache=True, nogil=True)

@@ -45,21 +45,24 @@ def planar_axes(name: str) -> str:
 
 
 def reachable_offset(arm: Arm) -> np.ndarray:
-    """A ball offset from the home end point that the arm can reach [m], shape ``(m,)``: the
-    first of `BALL_OFFSET`, its opposite, their halves, then the same rotated one axis.
+    """A ball offset from the home end point that the arm can reach within its joint limits [m],
+    shape ``(m,)``: the first of `BALL_OFFSET`, its opposite, their halves, the same rotated one
+    axis, then all of these at a quarter (small arms: a finger, a flying arm's 0.3 m link pair).
 
     Raises:
         UnreachableError: None of them is in reach.
     """
     start = arm.position(arm.q_home)
     base = np.array(BALL_OFFSET)[: arm.m]
-    tries = [sign * scale * turned for turned in (base, np.roll(base, 1)) for scale in (1.0, 0.5) for sign in (1, -1)]
+    tries = [sign * scale * turned for scale in (1.0, 0.5, 0.25) for turned in (base, np.roll(base, 1))
+             for sign in (1, -1)]
     for offset in tries:
         try:
-            solve_ik(arm, start + offset, arm.q_home, tol=1e-8)
+            q = solve_ik(arm, start + offset, arm.q_home, tol=1e-8)
         except UnreachableError:
             continue
-        return offset
+        if np.all(q >= arm.lower_limits) and np.all(q <= arm.upper_limits):
+            return offset
     raise UnreachableError(f"{arm.name}: no ball tried near the home end point {np.round(start, 4)} is in reach; "
                            "give one with --offset")
 

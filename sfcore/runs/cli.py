@@ -195,7 +195,7 @@ def _cmd_robots(args: argparse.Namespace) -> None:
 def _cmd_suite(args: argparse.Namespace) -> None:
     from ..exceptions import ConfigError
     from .config import load_config, parse_assignments
-    from .suite import SUITE_ARMS, run_suite
+    from .suite import run_suite, suite_arms
 
     overrides = parse_assignments(args.set_values)
     allowed = ("noise.kind", "noise.torque_fraction")
@@ -208,7 +208,7 @@ def _cmd_suite(args: argparse.Namespace) -> None:
     if overrides:  # checked like a run's before any work
         load_config("paper_hitting").with_overrides(overrides)
     out = args.out or "results/suite" + "".join(f"_{k}={v}" for k, v in sorted({**controller, **noise}.items()))
-    arms = [a for a in SUITE_ARMS if not args.arms or a[0] in args.arms]
+    arms = suite_arms(args.arms)
     print(run_suite(out, trials=args.trials, arms=arms, figures=args.figures, controller=controller,
                     noise=noise).format())
 
@@ -412,7 +412,8 @@ def build_parser() -> argparse.ArgumentParser:
                        epilog="example: sfcore suite --trials 300 --arms ur5 panda")
     p.add_argument("--trials", type=int, default=1000, help="Monte Carlo trials per motion (default 1000)")
     p.add_argument("--out", help="result folder (default results/suite, or results/suite_KEY=VALUE... with --set)")
-    p.add_argument("--arms", nargs="*", help="only these arms")
+    p.add_argument("--arms", nargs="*",
+                   help="only these arms; any arm `sfcore robots --all` loads (default: the suite's ten)")
     p.add_argument("--set", action="append", dest="set_values", metavar="controller.KEY=VALUE",
                    help="run every arm under this controller, e.g. --set controller.kind=computed_torque "
                         "--set controller.frequency_hz=2 (the noise is recalibrated under it)")

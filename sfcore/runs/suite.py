@@ -23,8 +23,9 @@ import numpy as np
 from ..exceptions import SfcoreError
 from ..model import Arm
 from ..prediction import predicted_hit_probability, propagate_covariance
+from ..robots import example_urdf_path
 from ..simulation import monte_carlo
-from .arms import reachable_offset
+from .arms import planar_axes, reachable_offset
 from .config import ExperimentConfig, from_dict, load_config
 from .paper import SECTION_V
 from .run import run_experiment
@@ -45,6 +46,22 @@ SUITE_ARMS: tuple[tuple[str, str], ...] = (
     ("sr402dd", "xy"), ("ur3", "xyz"), ("ur5", "xyz"), ("ur10", "xyz"), ("panda", "xyz"),
     ("kinova", "xyz"), ("xarm7", "xyz"), ("z1", "xyz"), ("talos_left_arm", "xyz"), ("so101", "xyz"),
 )
+
+
+def suite_arms(names: Sequence[str] | None = None) -> list[tuple[str, str]]:
+    """The (name, axes) pairs of ``names``: the suite's own arms with their axes, any other arm
+    loadable by name (`sfcore.robots`) with the axes it moves in (`planar_axes`); None: `SUITE_ARMS`.
+
+    Raises:
+        UnknownRobotError: A name that is no loadable arm (before any work), with the names.
+    """
+    if not names:
+        return list(SUITE_ARMS)
+    known = dict(SUITE_ARMS)
+    for name in names:
+        if name not in known:
+            example_urdf_path(name)  # refuses an unknown name, listing the known ones
+    return [(name, known[name] if name in known else planar_axes(name)) for name in dict.fromkeys(names)]
 
 
 @dataclass(frozen=True)
