@@ -4,6 +4,8 @@ from pathlib import Path
 
 import pytest
 
+import sfcore
+
 from sfcore.prediction import predicted_hit_probability, propagate_covariance
 from sfcore.runs.suite import SuiteResult, calibrate, format_suite
 
@@ -52,3 +54,13 @@ def test_the_suites_tables_keep_their_columns_apart():
     text = format_suite([{"arm": "ur10", "n": 6, "variance": 4.85, "motions": motions}])
     row = text.splitlines()[2]
     assert "0.300 " in row and "[not_stopped]  45.9" in row  # t_h, then every cell two spaces apart
+
+
+def test_the_suite_takes_any_loadable_arm_and_refuses_an_unknown_name_before_work():
+    from sfcore.runs.suite import SUITE_ARMS, suite_arms
+
+    assert suite_arms(None) == list(SUITE_ARMS)
+    assert suite_arms(["ur5", "finger_edu"]) == [("ur5", "xyz"), ("finger_edu", "xyz")]
+    assert suite_arms(["double_pendulum_simple"])[0][1] in ("xy", "xz", "yz")
+    with pytest.raises(sfcore.UnknownRobotError, match="nosuch"):
+        suite_arms(["ur5", "nosuch"])
