@@ -111,6 +111,10 @@ class OutputFolderError(SfcoreError, OSError):
     """A result folder cannot be written where it was asked for."""
 
 
+class FolderBusyError(OutputFolderError):
+    """Another process is writing the same result folder."""
+
+
 class ResourceError(SfcoreError, MemoryError):
     """A run would need more memory than the machine has."""
 

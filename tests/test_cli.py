@@ -37,7 +37,52 @@ def test_ctrl_c_during_run_leaves_the_previous_result_untouched(tmp_path):
     assert second.returncode == 130
     assert err.strip().count("\n") == 0 and err.startswith("sfcore: interrupted;"), err
     assert digest(out) == before
-    assert [p.name for p in tmp_path.iterdir()] == ["paper"]  # no staging folder left behind
+    assert f"the previous result in {out} is left as it was" in err
+    assert visible(tmp_path) == ["paper"]  # no staging folder left behind
+
+
+def visible(folder: Path) -> list[str]:
+    """What is in a folder but the lock files of result folders (``.NAME.lock``, kept empty)."""
+    return sorted(p.name for p in folder.iterdir() if not p.name.endswith(".lock"))
+
+
+def test_sigterm_is_treated_as_ctrl_c(tmp_path):
+    """A scheduler's or `timeout`'s SIGTERM: exit code 143, what was kept said, the previous
+    result intact and nothing partial left; with no previous result, it says none was written."""
+    out = tmp_path / "paper"
+    first = sfcore("run", CONFIG, "--out", out, "--trials", "50")
+    assert first.wait(timeout=300) == 0, first.stderr.read()
+    before = digest(out)
+    second = sfcore("run", CONFIG, "--out", out, "--trials", "20000")
+    time.sleep(6.0)
+    second.send_signal(signal.SIGTERM)
+    _, err = second.communicate(timeout=120)
+    assert second.returncode == 143, err
+    assert err.startswith("sfcore: interrupted;") and "left as it was" in err and err.count("\n") == 1, err
+    assert digest(out) == before and visible(tmp_path) == ["paper"]
+    fresh = sfcore("run", CONFIG, "--out", tmp_path / "new", "--trials", "20000")
+    time.sleep(6.0)
+    fresh.send_signal(signal.SIGTERM)
+    _, err = fresh.communicate(timeout=120)
+    assert fresh.returncode == 143 and "no result was written" in err, err
+    assert not (tmp_path / "new").exists()
+
+
+def test_two_runs_writing_one_folder_the_second_is_refused_naming_the_first(tmp_path):
+    out = tmp_path / "paper"
+    first = sfcore("run", CONFIG, "--out", out, "--trials", "3000")
+    lock = tmp_path / ".paper.lock"
+    deadline = time.time() + 60
+    while time.time() < deadline and not (lock.is_file() and lock.read_text()):
+        time.sleep(0.1)
+    second = sfcore("run", CONFIG, "--out", out, "--trials", "50")
+    _, err = second.communicate(timeout=120)
+    assert second.returncode == 1
+    assert f"is being written by process {first.pid}" in err and err.count("\n") == 1, err
+    assert first.wait(timeout=600) == 0, first.stderr.read()
+    results = json.loads((out / "results.json").read_text())
+    assert results["trials"] == 3000  # the first run's result, whole
+    assert lock.read_text() == ""  # released
 
 
 def test_show_into_a_closed_pipe_is_quiet(tmp_path):

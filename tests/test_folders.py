@@ -1,5 +1,9 @@
 """Result folders (sfcore.runs.folders): all-new or all-old, and the checks before any work."""
 
+import os
+import stat
+from pathlib import Path
+
 import pytest
 
 import sfcore
@@ -60,3 +64,91 @@ def test_a_ctrl_c_whose_exception_was_dropped_still_keeps_the_old_result(tmp_pat
                 (staging / "a.txt").write_text("new")
     assert (out / "a.txt").read_text() == "old" and [p.name for p in tmp_path.iterdir()] == ["r"]
     folders.check_interrupted()  # the flag does not outlive the command
+
+
+def test_a_full_disk_while_saving_keeps_the_previous_result_and_says_so(tmp_path, monkeypatch):
+    """A write that fails for want of room (ENOSPC, simulated) while the result is saved: one
+    named error that says the previous result is intact; it is, and nothing partial is left."""
+    import errno
+
+    from sfcore.runs import folders, run
+
+    out = tmp_path / "r"
+    cfg = load_config("paper_error_direction").with_overrides({"simulation.trials": 20})
+    run.run_experiment(cfg, out, progress=False)
+    before = (out / "results.json").read_bytes()
+
+    def full(path, data):
+        raise OSError(errno.ENOSPC, "No space left on device", str(path))
+
+    monkeypatch.setattr(run, "write_atomic", full)
+    with pytest.raises(sfcore.OutputFolderError, match="No space left on device.*previous result in .* left as it was"):
+        run.run_experiment(cfg, out, progress=False)
+    assert (out / "results.json").read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".r.lock", "r"]
+    with pytest.raises(sfcore.OutputFolderError, match="no result was written"):
+        run.run_experiment(cfg, tmp_path / "fresh", progress=False)
+    assert not (tmp_path / "fresh").exists()
+    assert folders.kept_message(tmp_path / "fresh").startswith("no result")
+
+
+def test_what_a_killed_writer_left_is_cleaned_up_or_put_back(tmp_path):
+    """SIGKILL mid-write leaves a hidden ``.NAME.XXXXXXXX.partial`` folder (never taken for a
+    result: no reader looks at hidden names), or, mid-swap, the previous result set aside as
+    ``.NAME.PID.old`` with no ``NAME``. The next writer removes the first and puts back the second."""
+    from sfcore.runs.folders import clean_stale
+
+    out = tmp_path / "r"
+    (tmp_path / ".r.abcd_123.partial").mkdir()
+    (tmp_path / ".r.abcd_123.partial" / "results.json").write_text("half")
+    (tmp_path / ".r.4242.old").mkdir()
+    (tmp_path / ".r.4242.old" / "results.json").write_text("previous")
+    (tmp_path / ".r.b.abcdefgh.partial").mkdir()  # another folder's ("r.b"): left alone
+    done = clean_stale(out)
+    assert len(done) == 2 and any("put back" in line for line in done)
+    assert (out / "results.json").read_text() == "previous"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".r.b.abcdefgh.partial", "r"]
+    (tmp_path / ".r.abcd_123.partial").mkdir()
+    with pytest.warns(sfcore.SfcoreWarning, match="partial result of an interrupted run"):
+        with result_folder(out) as staging:
+            (staging / "results.json").write_text("new")
+    assert (out / "results.json").read_text() == "new"
+
+
+def test_one_writer_holds_a_folder_at_a_time(tmp_path):
+    """Two writers of one folder: the second is refused at once, naming the first; released,
+    the folder can be taken again. (Between processes: tests/test_cli.py.)"""
+    from sfcore.runs.folders import folder_lock
+
+    out = tmp_path / "r"
+    with folder_lock(out):
+        with pytest.raises(sfcore.FolderBusyError, match=f"being written by process {os.getpid()}"):
+            with folder_lock(out):
+                pass
+    with folder_lock(out):
+        pass
+
+
+def test_a_result_folder_is_as_readable_as_the_umask_says(tmp_path):
+    """mkdtemp's staging folder is drwx------; the result is not (a group shares results)."""
+    old = os.umask(0o022)
+    try:
+        with result_folder(tmp_path / "r") as staging:
+            (staging / "a.txt").write_text("x")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE((tmp_path / "r").stat().st_mode) == 0o755
+
+
+def test_an_unwritable_or_root_output_folder_is_one_line_naming_it(tmp_path):
+    with pytest.raises(sfcore.OutputFolderError, match="root"):
+        check_output_folder(Path("/"))
+    if os.geteuid() != 0:
+        locked = tmp_path / "ro"
+        locked.mkdir()
+        locked.chmod(0o500)
+        try:
+            with pytest.raises(sfcore.OutputFolderError, match=f"{locked} is not writable"):
+                check_output_folder(locked / "run")
+        finally:
+            locked.chmod(0o700)

@@ -5,7 +5,6 @@ from pathlib import Path
 import pytest
 
 import sfcore
-
 from sfcore.prediction import predicted_hit_probability, propagate_covariance
 from sfcore.runs.suite import SuiteResult, calibrate, format_suite
 

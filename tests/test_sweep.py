@@ -75,3 +75,31 @@ def test_bad_sweep_key_fails_before_running(tmp_path, small_sweep_cfg):
     with pytest.raises(ConfigError, match="k_z"):
         sweep(small_sweep_cfg, {"motions.planned.k_z": [1, 2]}, tmp_path / "x", progress=False)
     assert not (tmp_path / "x" / "cases").exists()
+
+
+def test_a_dask_cluster_without_workers_stops_the_sweep_with_a_named_error(tmp_path, small_sweep_cfg):
+    """Every worker gone (here: none ever joined): the sweep stops within its worker timeout with
+    a SweepError, not a hang."""
+    import time
+    import warnings
+
+    distributed = pytest.importorskip("distributed")
+    from sfcore.exceptions import SweepError
+
+    grid = {"motions.planned.k_s": [10.0, 35.0]}
+    with distributed.LocalCluster(n_workers=0, processes=False, dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        started = time.monotonic()
+        with warnings.catch_warnings(), pytest.raises(SweepError, match="no worker for 2 s"):
+            warnings.simplefilter("ignore")
+            sweep(small_sweep_cfg, grid, tmp_path / "s", scheduler=client, progress=False, worker_timeout=2.0)
+        assert time.monotonic() - started < 30
+
+
+def test_two_sweeps_of_one_folder_the_second_is_refused(tmp_path, small_sweep_cfg):
+    from sfcore.exceptions import FolderBusyError
+    from sfcore.runs.folders import folder_lock
+
+    with folder_lock(tmp_path / "s"), pytest.raises(FolderBusyError, match="being written by"):
+        sweep(small_sweep_cfg, {"motions.planned.k_s": [10.0]}, tmp_path / "s", progress=False)
+    assert not (tmp_path / "s" / "cases").exists()

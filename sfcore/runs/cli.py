@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -453,7 +454,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``sfcore`` console script.
 
     Every failure is one line on stderr, ``sfcore: error: ...``, and a non-zero exit: 1 for an
-    error, 130 for Ctrl-C (what was kept is said), 2 for bad arguments (argparse). A closed
+    error, 130 for Ctrl-C and 143 for SIGTERM (what was kept is said), 2 for bad arguments (argparse). A closed
     pipe (``sfcore show ... | head``) ends the command quietly.
     """
     parser = build_parser()
@@ -465,7 +466,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if getattr(args, "trials", None) is not None and args.trials < 1:
         print("sfcore: error: --trials must be a positive integer", file=sys.stderr)
         return 2
-    from .folders import check_interrupted, interrupts_remembered
+    from .folders import check_interrupted, interrupts_remembered, last_signal
 
     try:
         with interrupts_remembered():
@@ -475,11 +476,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SfcoreError as exc:
         print(f"sfcore: error: {exc}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
-        kept = {"run": "an earlier result folder is left as it was; no partial one is written",
-                "sweep": "finished cases are kept; rerun the same command to resume"}
-        print(f"sfcore: interrupted; {kept.get(args.command, 'nothing was written')}", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (folders.interrupts_remembered)
+        kept = {"sweep": "finished cases are kept; rerun the same command to resume",
+                "suite": "finished arms are kept; rerun the same command to resume"}
+        said = str(exc) or kept.get(args.command, "no result was written")
+        print(f"sfcore: interrupted; {said}", file=sys.stderr)
+        return 128 + (last_signal[0] if last_signal else signal.SIGINT)
     except BrokenPipeError:
         # the reader went away (e.g. `| head`): say nothing, and keep Python from complaining at exit
         devnull = os.open(os.devnull, os.O_WRONLY)

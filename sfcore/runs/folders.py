@@ -2,22 +2,29 @@
 
 A run writes into a hidden sibling folder that is renamed into place at the end
 (`result_folder`), every file through `write_atomic`; the output folder and the
-memory a run needs are checked first (`check_output_folder`, `check_memory`).
+memory a run needs are checked first (`check_output_folder`, `check_memory`). One writer
+at a time holds a folder (`folder_lock`, an advisory lock the system drops when its process
+dies, even by SIGKILL); what a killed writer left (a hidden ``.partial`` folder, or the
+previous result set aside as ``.old`` mid-swap) is cleaned up, or put back, by the next.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
+import fcntl
 import os
+import re
 import shutil
 import signal
 import tempfile
 import threading
+import warnings
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from ..exceptions import OutputFolderError, ResourceError
+from ..exceptions import FolderBusyError, OutputFolderError, ResourceError, SfcoreWarning
 from ..simulation import NOISE_CHUNK_BYTES
 from .config import ExperimentConfig
 
@@ -29,23 +36,34 @@ from .config import ExperimentConfig
 _INTERRUPTED = threading.Event()
 
 
+#: The signals a run stops on as on Ctrl-C: SIGTERM is what schedulers, ``timeout`` and ``kill`` send.
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+#: The last stop signal received within `interrupts_remembered` (for the exit code, 128 + it).
+last_signal: list[int] = []
+
+
 @contextlib.contextmanager
 def interrupts_remembered() -> Iterator[None]:
-    """Within the block (main thread), a Ctrl-C also sets a flag that `check_interrupted` reads."""
+    """Within the block (main thread), Ctrl-C and SIGTERM raise KeyboardInterrupt and set a flag
+    that `check_interrupted` reads; `last_signal` says which came.
+    """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     _INTERRUPTED.clear()
+    last_signal.clear()
 
     def handler(signum: int, frame: Any) -> None:
         _INTERRUPTED.set()
+        last_signal[:] = [signum]
         raise KeyboardInterrupt
 
-    previous = signal.signal(signal.SIGINT, handler)
+    previous = {sig: signal.signal(sig, handler) for sig in STOP_SIGNALS}
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for sig, old in previous.items():
+            signal.signal(sig, old)
         _INTERRUPTED.clear()
 
 
@@ -120,7 +138,89 @@ def check_output_folder(out: Path) -> None:
     if not parent.is_dir():
         raise OutputFolderError(f"the output folder {out} would be inside {parent}, which is a file")
     if not os.access(parent, os.W_OK | os.X_OK):
-        raise OutputFolderError(f"cannot write the output folder {out}: {parent} is not writable")
+        raise OutputFolderError(f"cannot write the output folder {out}: {parent} is not writable "
+                                "(choose another --out)")
+    if out.resolve() == Path(out.resolve().anchor):
+        raise OutputFolderError(f"the output folder {out} is the file system's root; choose a folder under it")
+
+
+def kept_message(out: Path) -> str:
+    """What an interrupted or failed write of ``out`` leaves: the previous result, or nothing."""
+    return (f"the previous result in {out} is left as it was" if (out / "results.json").is_file() or
+            (out.is_dir() and any(out.iterdir())) else f"no result was written to {out}")
+
+
+def _lock_path(out: Path) -> Path:
+    return out.parent / f".{out.name}.lock"
+
+
+@contextlib.contextmanager
+def folder_lock(out: Path) -> Iterator[None]:
+    """Hold ``out`` for one writer: another ``sfcore run`` or ``sweep`` of the same folder is
+    refused at once, naming this process. The lock (``fcntl.flock`` on ``.<name>.lock`` beside
+    the folder) goes when the process ends, however it ends: a killed writer never leaves the
+    folder held.
+
+    Raises:
+        FolderBusyError: Another process holds the folder (its pid and command are given).
+    """
+    out = Path(out)
+    check_output_folder(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    path = _lock_path(out)
+    try:
+        handle = open(path, "a+")  # noqa: SIM115 - held for the whole block
+    except OSError as exc:
+        raise OutputFolderError(f"cannot write beside the output folder {out}: {exc.strerror}") from None
+    try:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.seek(0)
+            holder = handle.read().strip() or "another process"
+            raise FolderBusyError(f"{out} is being written by {holder}; wait for it to finish or choose another "
+                                  "--out") from None
+        handle.seek(0)
+        handle.truncate()
+        handle.write(f"process {os.getpid()} ({' '.join(_command_line())})")
+        handle.flush()
+        try:
+            yield
+        finally:
+            handle.truncate(0)
+            fcntl.flock(handle, fcntl.LOCK_UN)
+    finally:
+        handle.close()
+
+
+def _command_line() -> list[str]:
+    try:
+        return Path("/proc/self/cmdline").read_bytes().decode(errors="replace").split("\0")[:-1][:6]
+    except OSError:
+        return ["sfcore"]
+
+
+def clean_stale(out: Path) -> list[str]:
+    """Remove what a killed writer of ``out`` left beside it, and put back a previous result it
+    had set aside mid-swap; call with `folder_lock` held. Returns what was done, one line each.
+    """
+    done: list[str] = []
+    if not out.parent.is_dir():
+        return done
+    partial = re.compile(rf"^\.{re.escape(out.name)}\.[A-Za-z0-9_]{{8}}\.partial$")
+    old = re.compile(rf"^\.{re.escape(out.name)}\.\d+\.old$")
+    for entry in sorted(out.parent.iterdir()):
+        if partial.match(entry.name) and entry.is_dir():
+            shutil.rmtree(entry, ignore_errors=True)
+            done.append(f"removed {entry.name}, a partial result of an interrupted run")
+        elif old.match(entry.name) and entry.is_dir():
+            if not out.exists():
+                os.rename(entry, out)
+                done.append(f"put back the previous result of {out} from {entry.name} (a run was killed mid-swap)")
+            else:
+                shutil.rmtree(entry, ignore_errors=True)
+                done.append(f"removed {entry.name}, a previous result already replaced")
+    return done
 
 
 @contextlib.contextmanager
@@ -132,10 +232,26 @@ def result_folder(out: Path) -> Iterator[Path]:
     """
     check_output_folder(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent))
+    for line in clean_stale(out):
+        warnings.warn(line, SfcoreWarning, stacklevel=3)
     try:
-        yield staging
-        check_interrupted()  # a Ctrl-C lost in a C callback must not let the new result replace the old
+        staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent))
+    except OSError as exc:
+        raise OutputFolderError(f"cannot write the output folder {out}: {exc.strerror}; {kept_message(out)}") from None
+    umask = os.umask(0)
+    os.umask(umask)
+    staging.chmod(0o777 & ~umask)  # mkdtemp's 0700 would keep the result from the user's group
+    try:
+        try:
+            yield staging
+            check_interrupted()  # a Ctrl-C lost in a C callback must not let the new result replace the old
+        except KeyboardInterrupt:
+            raise KeyboardInterrupt(kept_message(out)) from None
+        except OSError as exc:
+            if isinstance(exc, OutputFolderError) or exc.errno not in _WRITE_ERRORS:
+                raise
+            raise OutputFolderError(f"writing the result into {out} failed ({exc.strerror}); "
+                                    f"{kept_message(out)}") from exc
         with _interrupts_deferred():
             backup = None
             if out.exists():
@@ -149,6 +265,12 @@ def result_folder(out: Path) -> Iterator[Path]:
             shutil.rmtree(staging, ignore_errors=True)
 
 
+#: The errors of a write that failed for want of room or access (a full disk, a quota, a
+#: read-only or vanished file system), said in one line with what was kept.
+_WRITE_ERRORS = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM, errno.EIO, errno.ENOENT,
+                 errno.EFBIG}
+
+
 @contextlib.contextmanager
 def _interrupts_deferred() -> Iterator[None]:
     """Hold SIGINT until the block is done (main thread only; elsewhere a no-op)."""
@@ -156,11 +278,13 @@ def _interrupts_deferred() -> Iterator[None]:
         yield
         return
     received: list[Any] = []
-    previous = signal.signal(signal.SIGINT, lambda *args: received.append(args))
+    previous = {sig: signal.signal(sig, lambda *args: received.append(args)) for sig in STOP_SIGNALS}
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for sig, old in previous.items():
+            signal.signal(sig, old)
         if received:
             _INTERRUPTED.set()
+            last_signal[:] = [received[-1][0]]
             raise KeyboardInterrupt

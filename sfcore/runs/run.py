@@ -25,7 +25,15 @@ from ..simulation import Rollouts
 from ..statistics import error_clouds, hitting_summary, paired_difference
 from ..trajectory import Trajectory
 from .config import ExperimentConfig
-from .folders import check_interrupted, check_memory, check_output_folder, result_folder, write_atomic
+from .folders import (
+    check_interrupted,
+    check_memory,
+    check_output_folder,
+    folder_lock,
+    kept_message,
+    result_folder,
+    write_atomic,
+)
 from .results import RunResults
 from .scenario import Scenario
 
@@ -54,7 +62,8 @@ def run_experiment(cfg: ExperimentConfig, out_dir: str | Path | None = None, pro
                    num_threads: int | None = None) -> RunResults:
     """Plan, simulate and summarise every motion of a config; write its result folder.
 
-    Everything that can fail is checked first (`prepare`).
+    Everything that can fail is checked first (`prepare`). While it runs, the folder is held
+    (`sfcore.runs.folders.folder_lock`): a second run or sweep writing it is refused at once.
 
     Args:
         cfg: The validated config.
@@ -64,7 +73,23 @@ def run_experiment(cfg: ExperimentConfig, out_dir: str | Path | None = None, pro
 
     Returns:
         The content of ``results.json``.
+
+    Raises:
+        FolderBusyError: Another process is writing ``out_dir``.
+        KeyboardInterrupt: Ctrl-C or SIGTERM; its message says what is left in ``out_dir``.
     """
+    if out_dir is None:
+        return _run(cfg, None, progress, num_threads)
+    out = Path(out_dir)
+    with folder_lock(out):
+        try:
+            return _run(cfg, out, progress, num_threads)
+        except KeyboardInterrupt as exc:
+            raise KeyboardInterrupt(str(exc) or kept_message(out)) from None
+
+
+def _run(cfg: ExperimentConfig, out_dir: Path | None, progress: bool | None,
+         num_threads: int | None) -> RunResults:
     from .. import __version__
 
     started = time.perf_counter()

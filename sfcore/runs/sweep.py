@@ -17,6 +17,7 @@ import io
 import itertools
 import json
 import os
+import time
 import warnings
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -29,7 +30,7 @@ from tqdm import tqdm
 
 from ..exceptions import ConfigError, SfcoreWarning, SweepError
 from .config import ExperimentConfig
-from .folders import write_atomic
+from .folders import folder_lock, write_atomic
 from .run import run_case
 
 
@@ -107,6 +108,7 @@ def sweep(
     heatmap: bool = True,
     run: Callable[..., dict[str, Any]] = run_case,
     scheduler_timeout: float = 10.0,
+    worker_timeout: float = 60.0,
 ) -> SweepResult:
     """Run a config over a grid of overrides, resumably.
 
@@ -122,15 +124,29 @@ def sweep(
         run: The case runner (tests replace it).
         scheduler_timeout: How long to try to reach the Dask scheduler before a
             `SweepError` [s] (default 10).
+        worker_timeout: How long a Dask cluster may have no worker at all, cases pending,
+            before a `SweepError` [s] (default 60): when every worker has died the sweep stops
+            (finished cases kept) instead of waiting for ever.
 
     Raises:
         ConfigError: A swept key or value is not valid (checked for every case before any runs).
+        FolderBusyError: Another sweep or run is writing ``out_dir``.
+        SweepError: The Dask scheduler cannot be reached, or has had no worker for ``worker_timeout``.
     """
     out = Path(out_dir)
     cases = []
     for overrides in expand_grid(grid):
         case_cfg = cfg.with_overrides(overrides)
         cases.append((case_cfg.digest(), overrides, case_cfg))
+    with folder_lock(out):  # one sweep writes a folder at a time
+        return _sweep(cfg, grid, out, cases, workers, scheduler, progress, heatmap, run, scheduler_timeout,
+                      worker_timeout)
+
+
+def _sweep(cfg: ExperimentConfig, grid: Mapping[str, Sequence[Any]], out: Path,
+           cases: list[tuple[str, dict[str, Any], ExperimentConfig]], workers: int, scheduler: str | Any | None,
+           progress: bool | None, heatmap: bool, run: Callable[..., dict[str, Any]], scheduler_timeout: float,
+           worker_timeout: float) -> SweepResult:
     rows: dict[str, dict[str, Any]] = {}
     pending = []
     for key, overrides, case_cfg in cases:
@@ -161,7 +177,7 @@ def sweep(
         bar.write(f"sweep: {len(pending)} of {len(cases)} cases to run on {where}, {skipped} already done in {out}/")
     try:
         if scheduler is not None:
-            _run_dask(pending, out, scheduler, run, finished, bar, scheduler_timeout)
+            _run_dask(pending, out, scheduler, run, finished, bar, scheduler_timeout, worker_timeout)
         elif workers > 1:
             threads = max(1, (os.cpu_count() or 1) // workers)
             with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
@@ -186,13 +202,16 @@ def sweep(
     return SweepResult(table, ordered, len(pending), skipped, tuple(grid))
 
 
+#: How often the sweep looks at a Dask cluster's workers while it waits for cases [s].
+_POLL_S = 0.5
+
+
 def _run_dask(pending: Iterable[tuple[str, Mapping[str, Any], ExperimentConfig]], out: Path,
               scheduler: str | Any, run: Callable[..., dict[str, Any]],
               finished: Callable[[str, Mapping[str, Any], Mapping[str, Any]], None], bar: tqdm,
-              timeout: float = 10.0) -> None:
+              timeout: float = 10.0, worker_timeout: float = 60.0) -> None:
     try:
-        from distributed import Client
-        from distributed import as_completed as dask_completed
+        from distributed import Client, wait
     except ImportError as exc:  # pragma: no cover - dask is a dependency of the cluster extra
         raise ConfigError("a Dask scheduler needs `pip install 'dask[distributed]'`") from exc
     if isinstance(scheduler, Client):
@@ -212,10 +231,29 @@ def _run_dask(pending: Iterable[tuple[str, Mapping[str, Any], ExperimentConfig]]
             future = client.submit(run, case_cfg.raw, str(out / "cases" / key[:16]), 1, key=f"sfcore-{key}",
                                    pure=False)
             futures[future] = (key, overrides)
-        for future in dask_completed(list(futures)):
-            key, overrides = futures[future]
-            finished(key, overrides, future.result())
-            bar.update()
+        remaining = set(futures)
+        alone_since: float | None = None
+        while remaining:
+            try:
+                done, remaining = wait(remaining, timeout=_POLL_S, return_when="FIRST_COMPLETED")
+            except TimeoutError:  # nothing finished in this poll
+                done = set()
+            for future in done:
+                key, overrides = futures[future]
+                finished(key, overrides, future.result())
+                bar.update()
+            if not remaining:
+                break
+            # Dask reschedules a lost worker's cases on the others by itself; with no worker at
+            # all it would wait for one for ever
+            if client.nthreads():
+                alone_since = None
+            elif alone_since is None:
+                alone_since = time.monotonic()
+            elif time.monotonic() - alone_since > worker_timeout:
+                raise SweepError(f"the Dask cluster has had no worker for {worker_timeout:g} s with "
+                                 f"{len(remaining)} case{'s' if len(remaining) > 1 else ''} pending: every worker has "
+                                 "died or none joined; finished cases are kept, rerun to resume once workers run")
     finally:
         if client is not scheduler:
             client.close()
