@@ -203,7 +203,13 @@ def reduce_to_chain(full_model: pin.Model, tip: str | None = None, locked: Mappi
             raise InvalidInputError(f"joint {joint_name!r} is on the chain to {tip!r}; it cannot be locked")
         if full_model.joints[jid].nq != 1:
             raise InvalidInputError(f"locked joint {joint_name!r} has nq != 1; give it its neutral value")
-        reference[full_model.joints[jid].idx_q] = real_number(value, f"locked[{joint_name!r}]")
+        value = real_number(value, f"locked[{joint_name!r}]")
+        iq = given.joints[jid].idx_q
+        low, high = float(given.lowerPositionLimit[iq]), float(given.upperPositionLimit[iq])
+        if low < high and not low <= value <= high:  # equal limits (0 0) are URDF's "none given"
+            raise InvalidInputError(f"locked joint {joint_name!r} at {value:g} is outside its URDF range "
+                                    f"[{low:g}, {high:g}]")
+        reference[iq] = value
     mimicking = sorted(mimic & {full_model.names[j] for j in on_chain})
     if mimicking:
         raise UnsupportedJointError(

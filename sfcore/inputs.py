@@ -16,7 +16,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from .exceptions import InvalidAxesError, InvalidInputError
+from .exceptions import InvalidAxesError, InvalidInputError, ResourceError
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -136,3 +136,28 @@ def parse_axes(axes: str) -> tuple[int, ...]:
             f"axes {axes!r} is not a subset of 'xyz' without repeats; use e.g. 'xyz', 'xy' or 'xz'"
         )
     return tuple("xyz".index(c) for c in axes)
+
+
+def available_memory() -> int | None:
+    """MemAvailable from ``/proc/meminfo`` [bytes], or None where there is no such file."""
+    try:
+        with open("/proc/meminfo") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
+
+
+def check_fits_in_memory(need: int, what: str, advice: str) -> None:
+    """Refuse, before allocating, arrays of ``need`` bytes that would not fit in 90 % of the
+    memory available, rather than let numpy raise a bare MemoryError or the system swap.
+
+    Raises:
+        ResourceError: With ``what`` needs it, what is available, and ``advice``.
+    """
+    have = available_memory()
+    if have is not None and need > 0.9 * have:
+        raise ResourceError(f"{what} would need about {need / 2**30:.1f} GiB, but {have / 2**30:.1f} GiB are "
+                            f"available; {advice}")

@@ -24,7 +24,7 @@ from .control import Controller, FeedForward
 from .covariance import closed_loop_covariance, open_loop_covariance
 from .display import shape, summary
 from .exceptions import InvalidInputError
-from .inputs import choice, per_joint, real_number, renamed_keywords
+from .inputs import check_fits_in_memory, choice, per_joint, real_number, renamed_keywords
 from .integration import hold_factor
 from .linearization import Linearisation
 from .model import Arm
@@ -151,6 +151,12 @@ def propagate_covariance(
     variance = per_joint(noise_variance, "noise_variance (torque-noise variance per joint [N^2 m^2])", arm.n)
     kappa = real_number(kappa, "kappa")
     dt = trajectory.dt
+    n, samples = arm.n, trajectory.n_samples
+    # the state covariance along the motion (T, 2n, 2n), the linearisation's A and B and the
+    # derivatives (about three more of its size)
+    check_fits_in_memory(4 * 8 * samples * (2 * n) ** 2 + 8 * samples * arm.m**2,
+                         f"propagate_covariance: {samples} samples of a {2 * n}-dimensional state covariance",
+                         "predict a shorter trajectory, or a coarser one (a larger dt)")
     hold = hold_factor(dt, dt if period is None else real_number(period, "period", positive=True))
     if controller is not None and not isinstance(controller, Controller):
         raise InvalidInputError(f"controller should be a sfcore.control.Controller, got {type(controller).__name__}")

@@ -24,7 +24,16 @@ from .batched import ThreadChoice
 from .control import Controller, FeedForward
 from .exceptions import DivergenceWarning, InvalidInputError
 from .feedback import COMPUTED_TORQUE, FeedbackLaw
-from .inputs import choice, nonnegative_int, per_joint, positive_int, real_number, renamed_keywords
+from .inputs import (
+    available_memory,
+    check_fits_in_memory,
+    choice,
+    nonnegative_int,
+    per_joint,
+    positive_int,
+    real_number,
+    renamed_keywords,
+)
 from .integration import (
     INTEGRATORS,
     euler_advance,
@@ -161,6 +170,16 @@ def monte_carlo(
         law = FeedForward().law(arm, trajectory)
     if law is not None and not (law.has_feedback or law.saturate or signal):
         law = None  # the feed-forward playback: today's loop, bit for bit
+    chunk_size = (max(1000, NOISE_CHUNK_BYTES // (8 * periods * arm.n)) if chunk_size is None
+                  else positive_int(chunk_size, "chunk_size"))
+    samples, itemsize = trajectory.n_samples, np.dtype(p_dtype).itemsize
+    need = (trials * samples * (arm.m * itemsize + 8 * arm.n * (int(bool(record_q)) + int(bool(record_v))))
+            + (2 if signal else 1) * 8 * min(trials, chunk_size) * periods * arm.n + 24 * trials)
+    fit = int(trials * 0.9 * (available_memory() or 0) / need)
+    check_fits_in_memory(need, f"monte_carlo: {trials} trials of {samples} samples (end points"
+                         f"{', joint positions' if record_q else ''}{', velocities' if record_v else ''} and noise)",
+                         f"use fewer trials (about {fit} fit), p_dtype=np.float32, or split the trials into runs "
+                         "with first_trial=")
     saturated = np.zeros(trials, dtype=np.int64) if law is not None else None
     p_all = np.empty((trials, trajectory.n_samples, arm.m), dtype=p_dtype)
     diverged = np.full(trials, -1, dtype=np.int64)
@@ -169,8 +188,6 @@ def monte_carlo(
     bar = tqdm(total=trials, unit="trial", desc=f"Monte Carlo '{label or trajectory.source}'",
                bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total} trials [{elapsed}<{remaining}]",
                disable=(not progress) if progress is not None else None, leave=False)
-    chunk_size = (max(1000, NOISE_CHUNK_BYTES // (8 * periods * arm.n)) if chunk_size is None
-                  else positive_int(chunk_size, "chunk_size"))
     for start in range(0, trials, chunk_size):
         stop = min(trials, start + chunk_size)
         ids = np.arange(first_trial + start, first_trial + stop)

@@ -173,6 +173,16 @@ def check_urdf(path: Path, strict: bool = True) -> set[str]:
                 moments[0] + moments[1] >= moments[2] - tol
             if not physical:
                 reasons.append(f"principal moments {moments} (not positive semi-definite, or I1 + I2 < I3)")
+        origin = inertial.find("origin")
+        for attribute in ("xyz", "rpy"):
+            text = "0 0 0" if origin is None else origin.get(attribute, "0 0 0")
+            try:
+                finite = all(math.isfinite(float(x)) for x in text.split())
+            except ValueError:
+                finite = False
+            if not finite:
+                what = "centre of mass" if attribute == "xyz" else "orientation of the inertia"
+                reasons.append(f"{what} <origin {attribute}=\"{text}\"> (three finite numbers are needed)")
         if reasons:
             bad_inertia.append(f"{where}{' (fixed to the base)' if name in immovable else ''}: {', '.join(reasons)}")
     if problems:

@@ -78,6 +78,15 @@ BAD = [
     ("nan", BASE.replace("duration = 0.4 ", "duration = nan "), ConfigValueError, "finite"),
     ("motions not tables", BASE.replace("[motions.planned]", "[motions]\nplanned = 3\n[motions.x]"), ConfigTypeError,
      "one table per motion"),
+    # issue 23: what validate passed and run then met
+    ("reference of the wrong type", BASE.replace("planned = 1.00,", 'planned = "all",'), ConfigTypeError,
+     "reference.batting_average.planned should be a batting average"),
+    ("reference out of range", BASE.replace("planned = 1.00,", "planned = 50,"), ConfigValueError,
+     "between 0 and 1"),
+    ("reference naming no motion", BASE.replace("planned = 1.00,", "planed = 1.00,"), ConfigValueError,
+     r"reference.batting_average.planed names no motion of the run; the motions are \['aligned'"),
+    ("another kind's key", BASE.replace('kind = "straight_line"', 'kind = "straight_line"\nk_s = 10.0'),
+     ConfigValueError, r"motions.straight_line.k_s does not apply to kind = 'straight_line'; its keys are \['duration'"),
 ]
 
 
@@ -216,3 +225,29 @@ def test_the_noise_kind_keys():
             base.with_overrides(overrides)
     with pytest.raises(sfcore.ConfigError, match="torque_fraction has 3 entries"):
         Scenario(base.with_overrides({"noise.kind": "signal_dependent", "noise.torque_fraction": [0.1, 0.2, 0.3]}))
+
+
+def test_a_baseline_may_carry_a_reference_and_a_default_valued_foreign_key_is_no_error(tmp_path):
+    """A resolved config (config.json) holds every key at its default: that is no foreign key."""
+    cfg = load_config(write(tmp_path, BASE.replace("planned = 1.00,", "planned = 1.00, planned_time_matched = 0.8,")))
+    assert cfg.reference["batting_average"]["planned_time_matched"] == 0.8
+    again = sfcore.runs.config.from_dict(cfg.raw)
+    assert again.digest() == cfg.digest()
+
+
+def test_errors_while_the_arm_is_built_name_the_config_key(tmp_path):
+    from sfcore.runs.scenario import build_arm
+
+    so100 = (BASE.replace('example = "sr402dd"', 'example = "so100"\ntip = "gripper"\nlocked = { gripper = 9.0 }')
+             .replace('axes = "xy"', 'axes = "xyz"').replace("start = [0.22, 0.0]", "start = [0.2, 0.0, 0.1]")
+             .replace("target = [0.30, 0.20]", "target = [0.2, 0.1, 0.1]").replace("end = [0.31, 0.225]",
+                                                                                  "end = [0.2, 0.1, 0.2]"))
+    cases = [(BASE.replace('example = "sr402dd"', 'example = "sr402dd"\ntip = "nosuch"'), sfcore.UnknownFrameError,
+              r"robot.tip = nosuch \(robot.example = sr402dd\)"),
+             (so100, sfcore.InvalidInputError,
+              r"robot.locked \(robot.example = so100\).*gripper.* at 9 is outside its URDF range")]
+    for text, error, match in cases:
+        path = write(tmp_path, text)
+        with pytest.raises(error, match=match) as info:
+            build_arm(load_config(path))
+        assert str(path) in str(info.value)

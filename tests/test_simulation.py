@@ -203,3 +203,19 @@ def test_talos_left_arm_trials_that_hit_then_diverge_count_as_hits():
     first = int(rollouts.diverged[hit_then_diverged][0])
     k = int(np.nanargmin(np.linalg.norm(rollouts.p[hit_then_diverged][0] - target, axis=1)))
     assert k < first  # the hit came before the divergence
+
+
+def test_a_monte_carlo_that_does_not_fit_in_memory_is_refused_before_it_allocates(monkeypatch):
+    """The API refuses as the command line does: a named ResourceError with the size it would need
+    and how many trials fit, not numpy's MemoryError (or the machine swapping)."""
+    from sfcore import inputs
+
+    arm = sfcore.Arm.sr402dd()
+    line = sfcore.straight_line(arm, PAPER.p0, PAPER.pf, PAPER.duration, q_init=arm.q_home)
+    monkeypatch.setattr(inputs, "available_memory", lambda: 10 * 2**20)  # a 10 MiB machine
+    with pytest.raises(sfcore.ResourceError, match=r"monte_carlo: 100000 trials .* GiB.*about \d+ fit"):
+        monte_carlo(arm, line, 1.0, 100_000)
+    assert monte_carlo(arm, line, 1.0, 100, progress=False).p.shape[0] == 100  # 0.6 MB: fits
+    with pytest.raises(sfcore.ResourceError, match="propagate_covariance"):
+        monkeypatch.setattr(inputs, "available_memory", lambda: 2**10)
+        sfcore.prediction.propagate_covariance(arm, line, 1.0)

@@ -177,3 +177,13 @@ def test_floating_base(tmp_path):
     text = GOOD.replace('<joint name="joint1" type="revolute">', '<joint name="joint1" type="floating">')
     with pytest.raises(FloatingBaseError, match="floating"):
         sfcore.Arm.from_urdf(write(tmp_path, text))
+
+
+@pytest.mark.parametrize("origin", ['<origin xyz="nan 0 0"/>', '<origin xyz="0 inf 0"/>', '<origin rpy="0 nan 0"/>'])
+def test_a_non_finite_centre_of_mass_names_its_link(tmp_path, origin):
+    """Pinocchio loads a NaN centre of mass without a word, and every dynamics result is NaN."""
+    body = chain()
+    cut = body.rindex("<mass")
+    path = urdf(tmp_path, body[:cut] + origin + body[cut:])
+    with pytest.raises(InvalidInertiaError, match=r"link 'l2': .*<origin (xyz|rpy)=.*three finite numbers"):
+        sfcore.Arm.from_urdf(path, axes="xy")

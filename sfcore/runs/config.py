@@ -214,6 +214,18 @@ class MotionConfig:
     duration: float = key("float", 0.4, _positive, "line motion time t_f [s]")
 
 
+#: The keys each motion kind reads (besides ``kind``); another kind's key set away from its
+#: default is refused, since the planner would ignore it.
+MOTION_KEYS_OF: dict[str, frozenset[str]] = {
+    "potential_field": frozenset({"k_s", "k_h", "k_d", "k_s_after", "k_h_after", "k_d_after", "stop_speed",
+                                  "time_limit", "block_normalized", "direction", "gramian_horizon", "baselines"}),
+    "aligned": frozenset({"hit_time", "speed", "baselines"}),
+    "optimised": frozenset({"hit_time", "max_speed_ratio", "evaluations", "planner_trials", "baselines"}),
+    "windup": frozenset({"hit_time", "speed", "distance", "planner_trials", "baselines"}),
+    "straight_line": frozenset({"end", "end_offset", "duration"}),
+}
+
+
 @dataclass(frozen=True, kw_only=True)
 class NoiseConfig:
     """``[noise]``: variance [N^2 m^2], period [s], seed."""
@@ -511,6 +523,8 @@ def from_dict(data: Mapping[str, Any], path: Path | None = None) -> ExperimentCo
         )
     raw["motions"] = {name: _section(table, f"motions.{name}", SCHEMA["motion"], path)
                       for name, table in motions_raw.items()}
+    _check_motion_keys(raw["motions"], path)
+    _check_reference(raw["reference"], raw["motions"], path)
     _check_robot(raw["robot"], path)
     _check_lengths(raw, path)
     controller = _section(tables.get("controller", {}), "controller", SCHEMA["controller"], path)
@@ -541,6 +555,41 @@ def from_dict(data: Mapping[str, Any], path: Path | None = None) -> ExperimentCo
         path=path,
         controller=ControllerConfig(**controller),
     )
+
+
+def _check_reference(reference: Mapping[str, Any], motions: Mapping[str, dict[str, Any]], path: Path | None) -> None:
+    """``[reference] batting_average``: each a number in [0, 1], each naming a motion of the run
+    or one of its baselines (``NAME_time_matched``, ...).
+    """
+    table = reference["batting_average"] or {}
+    names = set()
+    for name, motion in motions.items():
+        names.add(name)
+        if motion["kind"] != "straight_line":
+            names |= {f"{name}_{b}" for b in motion["baselines"]
+                      if motion["kind"] == "potential_field" or b != "k_s_zero"}
+    for name, value in table.items():
+        where = _where(path, f"reference.batting_average.{name}")
+        if name not in names:
+            raise ConfigValueError(f"{where} names no motion of the run; the motions are {sorted(names)}")
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigTypeError(f"{where} should be a batting average between 0 and 1, got {value!r}")
+        if not 0.0 <= value <= 1.0:
+            raise ConfigValueError(f"{where} should be between 0 and 1 (a fraction of the trials), got {value!r}")
+
+
+def _check_motion_keys(motions: Mapping[str, dict[str, Any]], path: Path | None) -> None:
+    """A key of another motion kind set away from its default (potential-field gains on a straight
+    line) is refused: the planner would silently ignore it.
+    """
+    defaults = _section({"kind": "straight_line"}, "motion", SCHEMA["motion"], path)
+    for name, motion in motions.items():
+        kind = motion["kind"]
+        foreign = sorted(k for k, v in motion.items() if k not in MOTION_KEYS_OF[kind] and k != "kind"
+                         and v != defaults[k])
+        if foreign:
+            raise ConfigValueError(f"{_where(path, f'motions.{name}.{foreign[0]}')} does not apply to kind = "
+                                   f"{kind!r}; its keys are {sorted(MOTION_KEYS_OF[kind])}")
 
 
 def _check_controller(controller: dict[str, Any], given: set[str], path: Path | None) -> None:

@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import FolderBusyError, OutputFolderError, ResourceError, SfcoreWarning
+from ..inputs import available_memory
 from ..simulation import NOISE_CHUNK_BYTES
 from .config import ExperimentConfig
 
@@ -93,18 +94,6 @@ def memory_estimate(cfg: ExperimentConfig, m: int, n: int) -> int:
     trials = cfg.simulation.trials
     noise = min(NOISE_CHUNK_BYTES, 8 * max(1000, trials) * samples * n) if trials else 0
     return 8 * trials * samples * m + noise + 16 * trials
-
-
-def available_memory() -> int | None:
-    """MemAvailable from ``/proc/meminfo`` [bytes], or None where there is no such file."""
-    try:
-        with open("/proc/meminfo") as meminfo:
-            for line in meminfo:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except OSError:
-        return None
-    return None
 
 
 def check_memory(cfg: ExperimentConfig, m: int, n: int) -> int:

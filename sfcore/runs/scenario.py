@@ -20,7 +20,14 @@ from typing import Any
 import numpy as np
 
 from ..control import PD, Controller, FeedForward, make_controller
-from ..exceptions import ConfigError, IKConvergenceError, InvalidInputError, SfcoreError
+from ..exceptions import (
+    BranchingTreeError,
+    ConfigError,
+    IKConvergenceError,
+    InvalidInputError,
+    SfcoreError,
+    UnknownFrameError,
+)
 from ..ik import solve_ik
 from ..integration import hold_factor
 from ..model import Arm
@@ -68,8 +75,14 @@ def build_arm(cfg: ExperimentConfig, num_threads: int | None = None) -> Arm:
         else:
             arm = Arm.from_urdf(r.urdf, **kwargs)  # type: ignore[arg-type]
     except SfcoreError as exc:
-        key = "robot.example" if r.example is not None else "robot.urdf"
-        raise in_context(exc, f"{cfg.where}: {key} = {r.example or r.urdf!s}") from None
+        source = f"robot.example = {r.example}" if r.example is not None else f"robot.urdf = {r.urdf!s}"
+        if isinstance(exc, (UnknownFrameError, BranchingTreeError)):
+            key = f"robot.tip = {r.tip} ({source})" if r.tip is not None else f"robot.tip ({source})"
+        elif "locked" in str(exc):
+            key = f"robot.locked ({source})"
+        else:
+            key = source
+        raise in_context(exc, f"{cfg.where}: {key}") from None
     if r.q_init is not None and len(r.q_init) != arm.n:
         raise ConfigError(f"{cfg.where}: robot.q_init has {len(r.q_init)} entries; {arm.name} has n = {arm.n} joints")
     return arm
