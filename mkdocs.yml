@@ -18,8 +18,12 @@ nav:
       - Notebooks and the 3-D view: tutorials/notebooks.md
       - Batch runs, sweeps and the suite: tutorials/batch.md
       - Under the arm's own feedback: tutorials/closed-loop.md
+  - The paper's experiment: paper.md
+  - The arm suite: suite.md
   - The noise models: noise.md
   - Results under feedback and noise: results.md
+  - Prediction and gain tuning: prediction.md
+  - Performance: performance.md
   - Design notes: DESIGN.md
   - How sfcore is built: architecture.md
   - API reference:

@@ -65,9 +65,14 @@ class UnknownRobotError(SfcoreError, KeyError):
     """A robot name that sfcore cannot find among example-robot-data's arms."""
 
     def __init__(self, name: str, available: Iterable[str]):
+        import difflib
+
         self.name = name
-        self.available = list(available)
-        super().__init__(f"unknown robot {name!r}; the loadable arms are {self.available}")
+        self.available = sorted(set(available))
+        close = difflib.get_close_matches(str(name), self.available, n=3, cutoff=0.75)
+        hint = f"did you mean {' or '.join(repr(c) for c in close)}? " if close else ""
+        super().__init__(f"unknown robot {name!r}; {hint}`sfcore robots` lists the curated arms and `sfcore robots "
+                         f"--all` every URDF of example-robot-data ({len(self.available)} names)")
 
     def __str__(self) -> str:
         return str(self.args[0])

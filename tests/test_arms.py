@@ -99,3 +99,10 @@ def test_a_light_wrist_plans_with_implicit_damping_and_playback_retraces_the_pla
     assert hit.plan.status == "ok"
     replay = sfcore.simulate(hit.arm, hit.plan)
     assert np.max(np.abs(replay - hit.plan.p)) < 1e-9
+
+
+def test_singular_values_of_an_arm_under_gravity_print_in_powers_of_ten():
+    """`sfcore hit` printed the UR5's as 122949748713.0286."""
+    text = hit_near_home("ur5").format()
+    values = text.splitlines()[-1].split(")")[-1]
+    assert "e+0" in values and all(len(v.strip()) <= 10 for v in values.split(","))

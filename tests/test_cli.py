@@ -30,7 +30,7 @@ def test_ctrl_c_during_run_leaves_the_previous_result_untouched(tmp_path):
     assert first.wait(timeout=300) == 0, first.stderr.read()
     before = digest(out)
     # rerun with many trials and interrupt it once the Monte Carlo is under way
-    second = sfcore("run", CONFIG, "--out", out, "--trials", "20000")
+    second = sfcore("run", CONFIG, "--out", out, "--trials", "20000", "--force")
     time.sleep(6.0)
     second.send_signal(signal.SIGINT)
     _, err = second.communicate(timeout=120)
@@ -53,7 +53,7 @@ def test_sigterm_is_treated_as_ctrl_c(tmp_path):
     first = sfcore("run", CONFIG, "--out", out, "--trials", "50")
     assert first.wait(timeout=300) == 0, first.stderr.read()
     before = digest(out)
-    second = sfcore("run", CONFIG, "--out", out, "--trials", "20000")
+    second = sfcore("run", CONFIG, "--out", out, "--trials", "20000", "--force")
     time.sleep(6.0)
     second.send_signal(signal.SIGTERM)
     _, err = second.communicate(timeout=120)
@@ -234,3 +234,53 @@ def test_suite_set_takes_controller_keys_only(tmp_path):
     bad = sfcore("suite", "--arms", "sr402dd", "--set", "controller.kind=mpc", "--out", tmp_path / "s")
     _, err = bad.communicate(timeout=120)
     assert bad.returncode != 0 and "controller.kind" in err and not (tmp_path / "s").exists()
+
+
+def test_predict_trials_sets_the_batting_cases_too(monkeypatch):
+    """`sfcore predict --trials 200` still ran 1000 trials per batting case."""
+    from sfcore.runs import paper
+
+    seen = {}
+
+    class Quiet:
+        def format(self):
+            return ""
+
+    monkeypatch.setattr(paper, "prediction_validation", lambda trials, seed, progress: seen.update(cov=trials) or Quiet())
+    monkeypatch.setattr(paper, "batting_prediction_cases", lambda trials, seed, progress: seen.update(bat=trials) or Quiet())
+    assert main(["predict", "--trials", "200", "--no-figures"]) == 0
+    assert seen == {"cov": 200, "bat": 200}
+    assert main(["predict", "--trials", "200", "--batting-trials", "50", "--no-figures"]) == 0
+    assert seen == {"cov": 200, "bat": 50}
+    assert main(["predict", "--no-figures"]) == 0
+    assert seen == {"cov": 2000, "bat": 1000}
+
+
+def test_an_unknown_arm_in_the_suite_is_refused_before_any_work(tmp_path, capsys):
+    """`sfcore suite --arms nosuch` exited 0 with empty tables."""
+    assert main(["suite", "--arms", "nosuch", "--out", str(tmp_path / "s")]) == 1
+    err = capsys.readouterr().err
+    assert "unknown robot 'nosuch'" in err and not (tmp_path / "s").exists()
+
+
+def test_a_result_of_another_config_is_replaced_only_when_asked(tmp_path, capsys):
+    """`--out` over another config's result replaced it without a word; files that are no result
+    at all would have gone too. A rerun of the same config replaces its own."""
+    out = tmp_path / "r"
+    quick = ["run", "paper_error_direction", "--out", str(out)]
+    assert main([*quick, "--trials", "20"]) == 0
+    before = (out / "results.json").read_text()
+    capsys.readouterr()
+    assert main([*quick, "--trials", "30"]) == 1
+    err = capsys.readouterr().err
+    assert "holds the result of another config ('paper_error_direction'" in err and "--force" in err
+    assert (out / "results.json").read_text() == before
+    assert main([*quick, "--trials", "20"]) == 0  # the same config: a rerun
+    assert main([*quick, "--trials", "30", "--force"]) == 0
+    assert json.loads((out / "results.json").read_text())["trials"] == 30
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("keep me")
+    assert main(["run", "paper_error_direction", "--trials", "20", "--out", str(mine)]) == 1
+    assert "not an sfcore result" in capsys.readouterr().err and (mine / "notes.txt").is_file()
+    assert main(["validate", "paper_error_direction", "--trials", "20", "--out", str(out)]) == 1  # as run would

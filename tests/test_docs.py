@@ -71,18 +71,25 @@ def test_commands_of_a_page_run(page, tmp_path):
         assert result.returncode == 0, f"{command}: {result.stderr}"
 
 
-def test_the_readmes_commands_parse():
-    """The README's commands (shell blocks, and ``$ sfcore ...`` lines over printed output) are
-    ones the command line accepts, their configs exist (the commands that run are timed there)."""
+def test_the_commands_the_readme_and_the_docs_show_parse():
+    """Every ``$ sfcore ...`` line over printed output (README and docs) is one the command line
+    accepts and its config exists; the README's command table names every command there is."""
+    import re
+
     from sfcore.runs.cli import build_parser
     from sfcore.runs.config import load_config
 
     parser = build_parser()
-    text = (ROOT / "README.md").read_text()
-    shown = commands(text) + [line.split("#")[0].strip()[2:] for block in blocks(text, "")
-                              for line in block.splitlines() if line.startswith("$ sfcore ")]
+    shown = []
+    for text in [(ROOT / "README.md").read_text()] + [page.read_text() for page in PAGES]:
+        shown += [line.split("#")[0].strip()[2:] for block in blocks(text, "")
+                  for line in block.replace("\\\n", " ").splitlines() if line.startswith("$ sfcore ")]
     assert len(shown) >= 3
     for command in shown:
         args = parser.parse_args(shlex.split(command)[1:])  # argparse exits on a stale command
         if getattr(args, "config", None):
             load_config(ROOT / args.config if (ROOT / args.config).exists() else args.config)
+    table = re.findall(r"`sfcore ([a-z-]+)", (ROOT / "README.md").read_text())
+    subcommands = set(next(a for a in parser._actions if a.dest == "command").choices)
+    assert set(table) <= subcommands
+    assert subcommands - set(table) <= {"figures-html"}, sorted(subcommands - set(table))

@@ -10,9 +10,9 @@ def test_validation_against_2000_trials():
     unscented option brings the minor variance within 30 %."""
     validation = prediction_validation(trials=2000, seed=0)
     rows = validation.rows
-    readme = (Path(__file__).parent.parent / "README.md").read_text()
+    readme = (Path(__file__).parent.parent / "docs" / "prediction.md").read_text()
     printed = [line for line in validation.format().splitlines() if line.startswith(("line,", "planned,"))]
-    assert printed and all(line in readme for line in printed), "the README's prediction table is stale"
+    assert printed and all(line in readme for line in printed), "docs/prediction.md's prediction table is stale"
     assert len(rows) >= 14
     for r in rows:
         if r.time < 0.05:
@@ -28,9 +28,9 @@ def test_validation_against_2000_trials():
 def test_predicted_batting_averages_within_5_points():
     predictions = batting_prediction_cases(trials=1000, seed=0)
     cases = predictions.cases
-    readme = (Path(__file__).parent.parent / "README.md").read_text()
+    readme = (Path(__file__).parent.parent / "docs" / "prediction.md").read_text()
     quoted = [line for line in predictions.format().splitlines()[2:] if line.split("  ")[0] in readme]
-    assert all(line in readme for line in quoted) and len(quoted) >= 4, "the README's batting table is stale"
+    assert all(line in readme for line in quoted) and len(quoted) >= 4, "docs/prediction.md's batting table is stale"
     by_name = {c.case: c for c in cases}
     for name in ("section V planned (Table I)", "section V straight line"):
         assert abs(by_name[name].predicted_unscented - by_name[name].monte_carlo.rate) <= 0.05

@@ -1,4 +1,5 @@
-"""Every Python block of the README runs as written, in order, from the repository's root."""
+"""The README is a front door: short, its Python block runs as written, the table it quotes is
+what `make run` prints today; the numbers moved to the docs pages are re-run against those pages."""
 
 import re
 from pathlib import Path
@@ -15,7 +16,7 @@ def python_blocks(text: str) -> list[str]:
 def test_readme_python_blocks_run_in_order(monkeypatch, tmp_path):
     matplotlib.use("Agg")
     blocks = python_blocks((ROOT / "README.md").read_text())
-    assert len(blocks) >= 3
+    assert len(blocks) >= 1
     monkeypatch.chdir(ROOT)
     namespace: dict = {}
     for number, block in enumerate(blocks, 1):
@@ -26,6 +27,18 @@ def test_readme_python_blocks_run_in_order(monkeypatch, tmp_path):
 
 
 README = (ROOT / "README.md").read_text()
+PAPER_PAGE = (ROOT / "docs" / "paper.md").read_text()
+PREDICTION_PAGE = (ROOT / "docs" / "prediction.md").read_text()
+
+
+def test_the_readme_is_a_front_door():
+    """At most 200 lines; the long tables, the suite, performance and history live in docs/."""
+    assert len(README.splitlines()) <= 200
+    for page in ("docs/paper.md", "docs/suite.md", "docs/prediction.md", "docs/performance.md", "docs/results.md"):
+        assert f"]({page})" in README, page
+        assert (ROOT / page).is_file()
+    for name in ("LICENSE", "CHANGELOG.md", "CITATION.cff"):
+        assert (ROOT / name).is_file()
 
 
 def _table_rows(text: str) -> list[str]:
@@ -38,28 +51,31 @@ def test_the_readme_quotes_what_make_run_prints():
     from sfcore.runs import load_config, run_experiment
 
     cfg = load_config("paper_hitting").with_overrides({"outputs.figures": False, "outputs.html": False})
-    rows = _table_rows(run_experiment(cfg, progress=False).format())
-    assert len(rows) >= 12
+    main_table, first_trials = run_experiment(cfg, progress=False).format().split("Batting average of the first")
+    rows = _table_rows(main_table)
+    assert len(rows) >= 6
     stale = [row for row in rows if row not in README]
+    assert not stale, stale
+    stale = [row for row in _table_rows(main_table + first_trials) if row not in PAPER_PAGE]  # the whole table
     assert not stale, stale
 
 
-def test_the_readme_quotes_the_section_iii_b_tables(capsys):
+def test_the_paper_page_quotes_the_section_iii_b_tables(capsys):
     from sfcore.runs.cli import main
 
     assert main(["error-direction"]) == 0
     clouds = [line for line in capsys.readouterr().out.splitlines() if line[:7].strip().startswith("0.")]
-    assert len(clouds) == 5 and all(line in README for line in clouds), clouds
+    assert len(clouds) == 5 and all(line in PAPER_PAGE for line in clouds), clouds
     assert main(["singular"]) == 0
     first = next(line for line in capsys.readouterr().out.splitlines() if line.strip().startswith("0.000"))
-    assert first in README
+    assert first in PAPER_PAGE
 
 
-def test_the_readme_quotes_the_ur5_batting_averages():
+def test_the_prediction_page_quotes_the_ur5_batting_averages():
     from sfcore.runs import load_config, run_experiment
 
     motions = run_experiment(load_config("ur5_hitting"), progress=False)["motions"]
     quoted = ", ".join(f"{100 * motions[name]['batting_average']:.1f}"
                        for name in ("planned", "planned_gramian", "planned_tuned")) + " and " + \
         f"{100 * motions['straight_line']['batting_average']:.1f} %"
-    assert f"prints {quoted}" in README.replace("\n", " ")
+    assert f"prints {quoted}" in PREDICTION_PAGE.replace("\n", " ")

@@ -175,3 +175,13 @@ def test_the_error_along_paths_figure_tells_the_aligned_path_from_the_line(sr402
     labels = [text.get_text() for text in fig.legends[0].get_texts()]
     angles = [float(label.split("axis ")[1].split("°")[0]) for label in labels if "axis" in label]
     assert len(fig.axes) == 1 and labels[0].startswith("planned") and angles[0] < 10.0 < angles[1]
+    # its title and legend fit in the figure, and the legend stays under the panel (issue 22: the
+    # planar arm's panel was a sliver with its title and legend cut off)
+    fig.canvas.draw()
+    box = fig.bbox
+    for artist in (fig._suptitle, fig.legends[0]):
+        extent = artist.get_window_extent()
+        assert extent.x0 >= box.x0 - 1 and extent.x1 <= box.x1 + 1 and extent.y0 >= box.y0 - 1, artist
+        assert extent.y1 <= box.y1 + 1, artist
+    assert fig.legends[0].get_window_extent().y1 <= fig.axes[0].get_tightbbox().y0 + 1
+    assert fig.axes[0].get_window_extent().height > 0.4 * box.height

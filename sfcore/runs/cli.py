@@ -123,7 +123,7 @@ def _cmd_run(args: argparse.Namespace) -> None:
 
     cfg = _load(args)
     out = Path(args.out) if args.out else Path("results") / cfg.name
-    results = run_experiment(cfg, out, progress=None if not args.json else False)
+    results = run_experiment(cfg, out, progress=None if not args.json else False, replace=args.force)
     if args.json:
         print(results.to_json())
     else:
@@ -147,7 +147,7 @@ def _cmd_validate(args: argparse.Namespace) -> None:
 
     cfg = _load(args)
     out = Path(args.out) if getattr(args, "out", None) else Path("results") / cfg.name
-    scenario, need = prepare(cfg, out)
+    scenario, need = prepare(cfg, out, replace=args.force)
     print(f"{args.config}: valid. {scenario.arm} start {scenario.start.round(4).tolist()} target "
           f"{scenario.target.round(4).tolist()}, motions {[m.name for m in cfg.motions]}, {cfg.simulation.trials} "
           f"trials (at most {need / 2**20:.0f} MiB per motion), output {out}/ writable; sha256 {cfg.digest()[:12]}")
@@ -163,14 +163,16 @@ def _cmd_show(args: argparse.Namespace) -> None:
 def _cmd_predict(args: argparse.Namespace) -> None:
     from .paper import batting_prediction_cases, prediction_validation
 
-    print(prediction_validation(args.trials, args.seed, progress=None).format())
+    trials = args.trials or 2000
+    batting = args.batting_trials or args.trials or 1000  # --trials alone sets both
+    print(prediction_validation(trials, args.seed, progress=None).format())
     if not args.no_figures:
         from .paper import write_prediction_figures
 
-        for path in write_prediction_figures(args.out, trials=args.trials, seed=args.seed):
+        for path in write_prediction_figures(args.out, trials=trials, seed=args.seed):
             print(path)
     print()
-    print(batting_prediction_cases(args.batting_trials, args.seed, progress=None).format())
+    print(batting_prediction_cases(batting, args.seed, progress=None).format())
 
 
 def _cmd_tune(args: argparse.Namespace) -> None:
@@ -351,6 +353,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--trials", type=int, help="override simulation.trials")
     p.add_argument("--seed", type=int, help="override noise.seed")
     p.add_argument("--json", action="store_true", help="print results.json instead of a table")
+    p.add_argument("--force", action="store_true",
+                   help="replace the output folder even if it holds another config's result (a rerun of the same "
+                        "config always replaces its own)")
     p.add_argument("--set", action="append", dest="set_values", metavar="KEY=VALUE",
                    help="override a config key, e.g. --set motions.planned.k_s=20 (repeatable)")
     p.set_defaults(func=_cmd_run)
@@ -371,6 +376,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("config")
     p.add_argument("--out", help="the result folder `run` would write (default results/NAME)")
     p.add_argument("--trials", type=int, help="check with this many trials")
+    p.add_argument("--force", action="store_true", help="as run --force: the output folder may be replaced")
     p.add_argument("--set", action="append", dest="set_values", metavar="KEY=VALUE",
                    help="override a config key as run does, e.g. --set controller.kind=pd (repeatable)")
     p.set_defaults(func=_cmd_validate)
@@ -379,10 +385,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print results.json")
     p.set_defaults(func=_cmd_show)
     p = command("predict", help="predicted error covariance and batting averages against Monte Carlo")
-    p.add_argument("--trials", type=int, default=2000,
-                   help="Monte Carlo trials of the covariance check (default 2000)")
-    p.add_argument("--batting-trials", type=int, default=1000,
-                   help="Monte Carlo trials per batting case (default 1000)")
+    p.add_argument("--trials", type=int,
+                   help="Monte Carlo trials of the covariance check and (unless --batting-trials) of each batting "
+                        "case (default 2000 and 1000)")
+    p.add_argument("--batting-trials", type=int,
+                   help="Monte Carlo trials per batting case (default: --trials, else 1000)")
     p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
     p.add_argument("--out", default="results/prediction",
                    help="folder of the figure and scene (default results/prediction)")
@@ -463,9 +470,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 0
     args = parser.parse_args(argv)
-    if getattr(args, "trials", None) is not None and args.trials < 1:
-        print("sfcore: error: --trials must be a positive integer", file=sys.stderr)
-        return 2
+    for option in ("trials", "batting_trials"):
+        if getattr(args, option, None) is not None and getattr(args, option) < 1:
+            print(f"sfcore: error: --{option.replace('_', '-')} must be a positive integer", file=sys.stderr)
+            return 2
     from .folders import check_interrupted, interrupts_remembered, last_signal
 
     try:

@@ -13,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import errno
 import fcntl
+import json
 import os
 import re
 import shutil
@@ -131,6 +132,31 @@ def check_output_folder(out: Path) -> None:
                                 "(choose another --out)")
     if out.resolve() == Path(out.resolve().anchor):
         raise OutputFolderError(f"the output folder {out} is the file system's root; choose a folder under it")
+
+
+def check_replaceable(out: Path, digest: str, replace: bool = False) -> None:
+    """Refuse, before any work, to replace what ``out`` holds unless it is a result of the same
+    config (a rerun) or ``replace`` is set (``--force``): another config's result, or files that
+    are no sfcore result at all, are not overwritten without a word.
+
+    Raises:
+        OutputFolderError: Naming what is there and how to go on.
+    """
+    if replace or not out.is_dir() or not any(out.iterdir()):
+        return
+    results = out / "results.json"
+    if not results.is_file():
+        raise OutputFolderError(f"the output folder {out} holds files that are not an sfcore result; choose another "
+                                "--out, or pass --force to replace them")
+    try:
+        found = json.loads(results.read_text())
+    except (OSError, ValueError):
+        found = {}
+    if not isinstance(found, dict) or found.get("config_sha256") != digest:
+        name = found.get("name", "?") if isinstance(found, dict) else "?"
+        raise OutputFolderError(f"the output folder {out} holds the result of another config ({name!r}, sha256 "
+                                f"{str(found.get('config_sha256', '?'))[:12] if isinstance(found, dict) else '?'}); "
+                                "choose another --out, or pass --force to replace it")
 
 
 def kept_message(out: Path) -> str:

@@ -72,8 +72,15 @@ class SingularDirections:
         lines = [f"{'t [s]':>6}  {'p [m]':>18}  {'q [rad]':>18}  {'u_N1':>18}  singular values"]
         for k in range(self.t.size):
             lines.append(f"{self.t[k]:6.3f}  {vector(self.p[k]):>18}  {vector(self.q[k]):>18}  "
-                         f"{vector(self.u1[k]):>18}  {', '.join(f'{s:.4f}' for s in self.S[k])}")
+                         f"{vector(self.u1[k]):>18}  {', '.join(_value(s) for s in self.S[k])}")
         return "\n".join(lines)
+
+
+def _value(s: float) -> str:
+    """A singular value in four decimals, or in powers of ten when that would hide it (an arm under
+    gravity reaches 1e11: eq. (7)'s highest powers of M^-1 G).
+    """
+    return f"{s:.4f}" if 1e-3 <= abs(s) < 1e3 or s == 0 else f"{s:.4e}"
 
 
 def singular_directions(arm: Arm, trajectory: Trajectory, times: Sequence[float]) -> SingularDirections:

@@ -29,6 +29,7 @@ from .folders import (
     check_interrupted,
     check_memory,
     check_output_folder,
+    check_replaceable,
     folder_lock,
     kept_message,
     result_folder,
@@ -39,7 +40,7 @@ from .scenario import Scenario
 
 
 def prepare(cfg: ExperimentConfig, out_dir: str | Path | None = None,
-            num_threads: int | None = None) -> tuple[Scenario, int]:
+            num_threads: int | None = None, *, replace: bool = False) -> tuple[Scenario, int]:
     """Everything a run checks before any work, in the order it checks it: the output folder (when
     there is one), the arm, the memory the trials need and the task (`Scenario.check`). `sfcore
     validate` is this call, so it rejects what a run would reject before working.
@@ -52,6 +53,7 @@ def prepare(cfg: ExperimentConfig, out_dir: str | Path | None = None,
     """
     if out_dir is not None:
         check_output_folder(Path(out_dir))
+        check_replaceable(Path(out_dir), cfg.digest(), replace)
     scenario = Scenario(cfg, num_threads, check=False)
     need = check_memory(cfg, scenario.arm.m, scenario.arm.n)
     scenario.check()
@@ -59,7 +61,7 @@ def prepare(cfg: ExperimentConfig, out_dir: str | Path | None = None,
 
 
 def run_experiment(cfg: ExperimentConfig, out_dir: str | Path | None = None, progress: bool | None = None,
-                   num_threads: int | None = None) -> RunResults:
+                   num_threads: int | None = None, *, replace: bool = False) -> RunResults:
     """Plan, simulate and summarise every motion of a config; write its result folder.
 
     Everything that can fail is checked first (`prepare`). While it runs, the folder is held
@@ -70,11 +72,14 @@ def run_experiment(cfg: ExperimentConfig, out_dir: str | Path | None = None, pro
         out_dir: Result folder; None writes nothing.
         progress: Progress bars (None: on a terminal).
         num_threads: Threads for the batched dynamics (None: all cores).
+        replace: Replace ``out_dir`` even if it holds another config's result, or files that
+            are no sfcore result (``--force``); a result of the same config is always rerun.
 
     Returns:
         The content of ``results.json``.
 
     Raises:
+        OutputFolderError: ``out_dir`` holds something else and ``replace`` is not set.
         FolderBusyError: Another process is writing ``out_dir``.
         KeyboardInterrupt: Ctrl-C or SIGTERM; its message says what is left in ``out_dir``.
     """
@@ -83,17 +88,17 @@ def run_experiment(cfg: ExperimentConfig, out_dir: str | Path | None = None, pro
     out = Path(out_dir)
     with folder_lock(out):
         try:
-            return _run(cfg, out, progress, num_threads)
+            return _run(cfg, out, progress, num_threads, replace)
         except KeyboardInterrupt as exc:
             raise KeyboardInterrupt(str(exc) or kept_message(out)) from None
 
 
 def _run(cfg: ExperimentConfig, out_dir: Path | None, progress: bool | None,
-         num_threads: int | None) -> RunResults:
+         num_threads: int | None, replace: bool = False) -> RunResults:
     from .. import __version__
 
     started = time.perf_counter()
-    scenario, _ = prepare(cfg, out_dir, num_threads)
+    scenario, _ = prepare(cfg, out_dir, num_threads, replace=replace)
     arm = scenario.arm
     radius = cfg.task.hit_radius
     motions: dict[str, Any] = {}

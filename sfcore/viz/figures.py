@@ -59,8 +59,12 @@ def _legend_below(fig: Figure, ax: Axes, columns: int = 4) -> None:
     """The figure's legend under the axes, off the data."""
     handles, labels = ax.get_legend_handles_labels()
     if handles:
-        fig.legend(handles, labels, loc="lower center", ncol=min(columns, len(handles)), fontsize=8, frameon=False)
-        fig.tight_layout(rect=(0.0, 0.07 * (1 + (len(handles) - 1) // columns), 1.0, 1.0))
+        legend = fig.legend(handles, labels, loc="lower center", ncol=min(columns, len(handles)), fontsize=8,
+                            frameon=False)
+        # leave the legend's own height under the axes (measured, so long labels never overlap them)
+        fig.canvas.draw()
+        height = legend.get_window_extent().height / fig.bbox.height
+        fig.tight_layout(rect=(0.0, min(0.6, height + 0.01), 1.0, 1.0))
 
 
 def draw_arm(ax: Axes, arm: Arm, q: np.ndarray, alpha: float = 1.0, view: View = (0, 1)) -> None:
@@ -290,7 +294,12 @@ def fig_error_along_paths(arm: Arm, rollouts: Mapping[str, Rollouts], target: np
     mean angle between that axis and the path before the hit.
     """
     planes = views(arm)
-    fig, axes = plt.subplots(1, len(planes), figsize=(4.2 * len(planes), 4.4), squeeze=False)
+    # a planar arm's one panel needs the width of its legend and title too (it was a sliver), and
+    # each legend row its height
+    columns = 1 if len(planes) == 1 else 2
+    rows = -(-(len(rollouts) + 1) // columns)
+    fig, axes = plt.subplots(1, len(planes), figsize=(max(6.5, 4.2 * len(planes)), 4.4 + 0.22 * rows),
+                             squeeze=False)
     for number, (name, run) in enumerate(rollouts.items()):
         nominal, color = run.nominal, f"C{number}"
         end = (int(nominal.index_at(nominal.hit_time)[0]) if nominal.hit_time is not None  # else the closest approach
@@ -313,7 +322,7 @@ def fig_error_along_paths(arm: Arm, rollouts: Mapping[str, Rollouts], target: np
         draw_ball(ax, target, radius, view=view)
         _axes_labels(ax, arm, view)
     fig.suptitle("the error's principal axis along each path (± 2 std, to scale) up to the hit", fontsize=10)
-    _legend_below(fig, axes[0][0], columns=2)
+    _legend_below(fig, axes[0][0], columns=columns)
     return fig
 
 
