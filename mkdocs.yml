@@ -16,6 +16,9 @@ nav:
   - Tutorials:
       - The Python API: tutorials/python-api.md
       - Notebooks and the 3-D view: tutorials/notebooks.md
+      - "Notebook: the reference arm": notebooks/01_reference_arm.ipynb
+      - "Notebook: a UR5 in 3-D": notebooks/02_ur5_3d.ipynb
+      - "Notebook: the closed loop": notebooks/03_closed_loop.ipynb
       - Batch runs, sweeps and the suite: tutorials/batch.md
       - Under the arm's own feedback: tutorials/closed-loop.md
   - The paper's experiment: paper.md
@@ -42,8 +45,18 @@ markdown_extensions:
   - toc:
       permalink: true
   - pymdownx.superfences
+  - pymdownx.arithmatex:
+      generic: true
+extra_javascript:
+  - javascripts/mathjax.js
+  - https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js
 plugins:
   - search
+  - mkdocs-jupyter:
+      execute: true          # the notebooks appear with their outputs, run when the site is built
+      include: ["notebooks/*.ipynb"]
+      allow_errors: false
+      include_source: true
   - mkdocstrings:
       handlers:
         python:

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from .exceptions import InvalidInputError
 from .inputs import as_batch, as_real_array
@@ -33,11 +34,11 @@ class BatchedMethods:
     pin_q: Callable[[np.ndarray], np.ndarray]
     inverse_dynamics: Callable[..., np.ndarray]
 
-    def check_batch(self, q: object, name: str = "q") -> np.ndarray:
+    def check_batch(self, q: ArrayLike, name: str = "q") -> np.ndarray:
         """Validate a batch of postures (or velocities, torques): finite, shape ``(K, n)``."""
         return as_batch(q, name, self.n)
 
-    def _check_rows(self, **batches: object) -> list[np.ndarray]:
+    def _check_rows(self, **batches: ArrayLike) -> list[np.ndarray]:
         """Validate several batches ``(K, n)`` by name, with the same number of rows ``K``."""
         checked = [self.check_batch(x, name) for name, x in batches.items()]
         if len({x.shape[0] for x in checked}) > 1:

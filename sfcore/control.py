@@ -3,9 +3,9 @@ r"""Controllers: the feedback law that executes a trajectory on the arm.
 A trajectory's nominal is ``(q_ref, v_ref, a_ref, tau_ff)`` at every control period. A controller
 turns it into the torque the motors are commanded at step ``k``,
 
-.. math::
-
-    \tau_k = \tau_{ff,k} + u_k(\hat x_{k-d}), \qquad \hat x_j = (q_j, v_j),
+$$
+\tau_k = \tau_{ff,k} + u_k(\hat x_{k-d}), \qquad \hat x_j = (q_j, v_j),
+$$
 
 where ``d`` is the feedback delay in control periods and ``u`` vanishes on the nominal. Torque
 noise is added after the command (it is the actuator's), and the command is optionally clipped
@@ -88,7 +88,7 @@ class Controller(abc.ABC):
                                                                                     np.ndarray]:
         """``(kind_code, gains (T-1, n, 2n), kp (n,), kd (n,))``."""
 
-    def rest_gain(self, arm: Arm, q: object) -> np.ndarray:
+    def rest_gain(self, arm: Arm, q: ArrayLike) -> np.ndarray:
         """The continuous-time feedback ``δτ = -K δx`` that the controller applies while holding
         ``q`` at rest, shape ``(n, 2n)``: with `sfcore.linearization.closed_loop`, the closed loop
         whose N and Gramian go beside the open loop's (delay and saturation left out).

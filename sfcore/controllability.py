@@ -17,6 +17,7 @@ from typing import Any
 
 import numba
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.linalg import expm
 
 from .control import Controller
@@ -118,7 +119,7 @@ class OutputControllability:
 
 def output_controllability(
     arm: Arm,
-    q: object,
+    q: ArrayLike,
     block_normalized: bool = False,
     rtol: float | None = None,
     on_singular: str = "warn",
@@ -256,7 +257,7 @@ def _n_direction(mass: np.ndarray, gravity_jacobian: np.ndarray, jac: np.ndarray
 def output_gramian(lin: LinearModel, horizon: float) -> np.ndarray:
     r"""Finite-horizon output controllability Gramian of eq. (3)-(5), by Van Loan's method.
 
-    .. math:: W(T) = \int_0^T C e^{As} B B^T e^{A^T s} C^T \, ds
+    $$W(T) = \int_0^T C e^{As} B B^T e^{A^T s} C^T \, ds$$
 
     computed with one block matrix exponential (the reference for `gramian`, which is
     what the planner uses). For a horizontal arm (``G = 0``) it is
@@ -343,8 +344,7 @@ def gramian(terms: PostureTerms, horizon: float) -> np.ndarray:
     ``C e^{As} B = J R Σ(s) R^T`` with ``R = L^{-T} U`` and
     ``Σ(s) = diag(sinh(√λ_a s) / √λ_a)`` (``sin`` for ``λ_a < 0``). Hence
 
-    .. math:: W(T) = (J R) \left[(R^T R) \circ \Gamma\right] (J R)^T, \qquad
-              \Gamma_{ab} = \int_0^T σ_a(s) σ_b(s)\, ds,
+    $$W(T) = (J R) \left[(R^T R) \circ \Gamma\right] (J R)^T, \qquad \Gamma_{ab} = \int_0^T σ_a(s) σ_b(s)\, ds,$$
 
     and ``Γ`` is integrated by Gauss-Legendre quadrature, exact to rounding for these entire
     functions with ``16 + 8 max √|λ| T`` nodes: Van Loan's to 1e-10 (tested), at a tenth of the cost.
@@ -372,14 +372,14 @@ def gramian_direction_from(terms: PostureTerms, horizon: float) -> np.ndarray:
     return u * np.sign(u[np.argmax(np.abs(u))])
 
 
-def gramian_direction(arm: Arm, q: object, horizon: float = 0.1) -> np.ndarray:
+def gramian_direction(arm: Arm, q: ArrayLike, horizon: float = 0.1) -> np.ndarray:
     """Principal direction of the output Gramian over ``horizon`` [s] at posture ``q``, shape
     ``(m,)``, largest entry positive (`error_direction` with ``source="gramian"``).
     """
     return gramian_direction_from(posture_terms(arm, q), horizon)
 
 
-def error_direction(arm: Arm, q: object, source: str = "N", gramian_horizon: float = 0.1,
+def error_direction(arm: Arm, q: ArrayLike, source: str = "N", gramian_horizon: float = 0.1,
                     block_normalized: bool = False, terms: PostureTerms | None = None) -> np.ndarray:
     """The end-point direction in which torque noise acts most at posture ``q``, shape ``(m,)``.
 

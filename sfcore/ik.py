@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.optimize import least_squares
 
 from .exceptions import IKConvergenceError, UnreachableError
@@ -12,8 +13,9 @@ from .model import Arm
 
 def solve_ik(
     arm: Arm,
-    target: object,
-    q_init: object,
+    target: ArrayLike,
+    q_init: ArrayLike,
+    *,
     tol: float = 1e-10,
     max_iter: int = 200,
     damping: float = 1e-6,

@@ -8,43 +8,22 @@ what was expected and what was received, before any work is done.
 
 from __future__ import annotations
 
-import functools
 import numbers
-import warnings
-from collections.abc import Callable, Sequence
-from typing import Any, TypeVar
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .exceptions import InvalidAxesError, InvalidInputError, ResourceError
 
-F = TypeVar("F", bound=Callable[..., Any])
 
-
-def renamed_keywords(**old_to_new: str) -> Callable[[F], F]:
-    """Accept a keyword argument under its old name, with a ``DeprecationWarning`` naming the new
-    one (one name per quantity across the API, the configs and ``results.json``).
-    """
-    def decorate(function: F) -> F:
-        @functools.wraps(function)
-        def wrapper(*args: Any, **kwargs: Any) -> Any:
-            for old, new in old_to_new.items():
-                if old in kwargs:
-                    if new in kwargs:
-                        raise InvalidInputError(f"{function.__name__}: give {new}= only ({old}= is its old name)")
-                    warnings.warn(f"{function.__name__}({old}=...) is now {new}=", DeprecationWarning, stacklevel=2)
-                    kwargs[new] = kwargs.pop(old)
-            return function(*args, **kwargs)
-        return wrapper  # type: ignore[return-value]
-    return decorate
-
-
-def _describe(x: object) -> str:
+def _describe(x: Any) -> str:
     text = repr(x)
     return text if len(text) <= 80 else text[:77] + "..."
 
 
-def as_real_array(x: object, name: str) -> np.ndarray:
+def as_real_array(x: ArrayLike, name: str) -> np.ndarray:
     """``x`` as a float array of real numbers (any shape); refuse strings, ragged lists, objects,
     complex numbers and bools with an `InvalidInputError` naming ``name``.
     """
@@ -61,7 +40,7 @@ def as_real_array(x: object, name: str) -> np.ndarray:
     return arr.astype(float, copy=False)
 
 
-def as_vector(x: object, name: str, size: int) -> np.ndarray:
+def as_vector(x: ArrayLike, name: str, size: int) -> np.ndarray:
     """``x`` as a finite float vector of shape ``(size,)``, or `InvalidInputError`."""
     arr = as_real_array(x, name)
     if arr.shape != (size,):
@@ -71,7 +50,7 @@ def as_vector(x: object, name: str, size: int) -> np.ndarray:
     return arr
 
 
-def as_batch(x: object, name: str, size: int) -> np.ndarray:
+def as_batch(x: ArrayLike, name: str, size: int) -> np.ndarray:
     """``x`` as a finite float array of shape ``(K, size)``, ``K >= 1``, or `InvalidInputError`."""
     arr = as_real_array(x, name)
     if arr.ndim != 2 or arr.shape[1] != size or arr.shape[0] < 1:
@@ -81,7 +60,7 @@ def as_batch(x: object, name: str, size: int) -> np.ndarray:
     return arr
 
 
-def per_joint(x: object, name: str, n: int, nonnegative: bool = True) -> np.ndarray:
+def per_joint(x: ArrayLike, name: str, n: int, nonnegative: bool = True) -> np.ndarray:
     """A scalar or an ``(n,)`` vector as an ``(n,)`` finite float vector (e.g. a noise variance)."""
     arr = as_real_array(x, name)
     if arr.ndim > 1 or arr.size not in (1, n):
@@ -91,25 +70,25 @@ def per_joint(x: object, name: str, n: int, nonnegative: bool = True) -> np.ndar
     return np.broadcast_to(arr.ravel(), (n,)).copy()
 
 
-def _is_integer(x: object) -> bool:
+def _is_integer(x: Any) -> bool:
     return isinstance(x, (numbers.Integral, np.integer)) and not isinstance(x, (bool, np.bool_))
 
 
-def positive_int(x: object, name: str) -> int:
+def positive_int(x: Any, name: str) -> int:
     """``x`` as an int >= 1 (bools refused), or `InvalidInputError`."""
     if not _is_integer(x) or int(x) < 1:  # type: ignore[call-overload]
         raise InvalidInputError(f"{name} should be a positive integer, got {_describe(x)}")
     return int(x)  # type: ignore[call-overload]
 
 
-def nonnegative_int(x: object, name: str) -> int:
+def nonnegative_int(x: Any, name: str) -> int:
     """``x`` as an int >= 0 (bools refused), or `InvalidInputError`."""
     if not _is_integer(x) or int(x) < 0:  # type: ignore[call-overload]
         raise InvalidInputError(f"{name} should be a non-negative integer, got {_describe(x)}")
     return int(x)  # type: ignore[call-overload]
 
 
-def real_number(x: object, name: str, positive: bool = False, nonnegative: bool = False) -> float:
+def real_number(x: Any, name: str, positive: bool = False, nonnegative: bool = False) -> float:
     """``x`` as a finite float (optionally > 0 or >= 0); bools, strings and complex refused."""
     if isinstance(x, (bool, np.bool_)) or not isinstance(x, (numbers.Real, np.floating, np.integer)):
         raise InvalidInputError(f"{name} should be a real number, got {_describe(x)}")
@@ -120,7 +99,7 @@ def real_number(x: object, name: str, positive: bool = False, nonnegative: bool 
     return value
 
 
-def choice(x: object, name: str, options: Sequence[str]) -> str:
+def choice(x: Any, name: str, options: Sequence[str]) -> str:
     """``x`` if it is one of ``options``, else `InvalidInputError` listing them."""
     if not isinstance(x, str) or x not in options:
         raise InvalidInputError(f"{name} should be one of {tuple(options)}, got {_describe(x)}")

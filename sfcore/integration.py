@@ -3,7 +3,9 @@ r"""The one time discretisation shared by the planner, the simulator, the predic
 sfcore integrates the arm at its control period ``dt`` with the torque held over each period,
 by semi-implicit (symplectic) Euler,
 
-.. math:: v_{k+1} = v_k + dt\, a(q_k, v_k, \tau_k), \qquad q_{k+1} = q_k + dt\, v_{k+1},
+$$
+v_{k+1} = v_k + dt\, a(q_k, v_k, \tau_k), \qquad q_{k+1} = q_k + dt\, v_{k+1},
+$$
 
 or by classical RK4 with the torque held over the step. Torque noise is resampled every noise
 period, a whole number `hold_factor` of control periods, and held in between. Because the

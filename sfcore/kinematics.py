@@ -6,10 +6,10 @@ calls per step, as much as the ABA itself on a 6-DoF arm. Here the chain is re-e
 that every joint turns about (or slides along) z, and the tip position is evaluated from the tip
 back to the base, which needs only 3-vectors, never a rotation matrix per trial:
 
-.. math::
-
-    x \leftarrow t_{tip}, \qquad
-    x \leftarrow R_j \, \mathrm{Rot}_z(q_j) \, x + t_j \quad (j = n, \dots, 1)
+$$
+x \leftarrow t_{tip}, \qquad
+x \leftarrow R_j \, \mathrm{Rot}_z(q_j) \, x + t_j \quad (j = n, \dots, 1)
+$$
 
 (a prismatic joint adds ``q_j e_z`` instead of turning). With ``A_j`` a constant rotation taking
 z to joint j's axis, ``R_j = A_{j-1}^T R^{placement}_j A_j`` and ``t_j = A_{j-1}^T t^{placement}_j``.

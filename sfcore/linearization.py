@@ -18,6 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from .aba_derivatives import aba_derivatives_batch
 from .model import Arm
@@ -46,7 +47,7 @@ def _lower_triangle(n: int) -> tuple[np.ndarray, np.ndarray]:
     return np.tril_indices(n, -1)
 
 
-def posture_terms(arm: Arm, q: object, check: bool = True) -> PostureTerms:
+def posture_terms(arm: Arm, q: ArrayLike, check: bool = True) -> PostureTerms:
     """Evaluate `PostureTerms` at ``q`` with one forward-kinematics pass.
 
     Args:
@@ -115,7 +116,7 @@ def closed_loop(lin: LinearModel, gain: np.ndarray) -> LinearModel:
     return LinearModel(a_mat - b_mat @ np.asarray(gain, dtype=float), b_mat, c_mat)
 
 
-def linearize(arm: Arm, q: object) -> LinearModel:
+def linearize(arm: Arm, q: ArrayLike) -> LinearModel:
     """Linearise the arm's dynamics, eq. (1)-(2), about the rest posture ``q``: eq. (5).
 
     Linearising ``M q̈ + h(q, q̇) + g(q) = τ`` at ``q̇ = 0`` leaves ``M δq̈ + G δq = δτ``

@@ -12,17 +12,16 @@ from __future__ import annotations
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from .aba import ChainDynamics
 from .batched import BatchedMethods
 from .chain import find_frame, reduce_to_chain
-from .exceptions import (
-    InvalidInertiaError,
-    UnsupportedJointError,
-)
+from .exceptions import InvalidInertiaError, UnsupportedJointError
 from .inputs import as_vector, parse_axes, positive_int
 from .kinematics import ChainKinematics
 from .posture import well_conditioned_posture
@@ -119,7 +118,7 @@ class Arm(BatchedMethods):
         axes: str = "xyz",
         locked: Mapping[str, float] | None = None,
         strict: bool = True,
-        **kwargs: object,
+        **kwargs: Any,
     ) -> Arm:
         """Load a fixed-base arm from a URDF file.
 
@@ -159,7 +158,7 @@ class Arm(BatchedMethods):
         tip: str | None = None,
         axes: str = "xyz",
         locked: Mapping[str, float] | None = None,
-        **kwargs: object,
+        **kwargs: Any,
     ) -> Arm:
         """Load an arm by name: ``"sr402dd"`` (bundled) or one of example-robot-data's arms.
 
@@ -190,7 +189,7 @@ class Arm(BatchedMethods):
         return cls.from_urdf(path, tip=tip or entry.tip, axes=axes, locked=locked, **kwargs)  # type: ignore[arg-type]
 
     @classmethod
-    def sr402dd(cls, **kwargs: object) -> Arm:
+    def sr402dd(cls, **kwargs: Any) -> Arm:
         """The paper's SR-402DD reference arm, planar outputs ``"xy"``."""
         kwargs.setdefault("axes", "xy")
         return cls.from_example("sr402dd", **kwargs)  # type: ignore[arg-type]
@@ -248,7 +247,7 @@ class Arm(BatchedMethods):
         out[..., self._cont_v] = np.arctan2(q_pin[..., self._cont_q + 1], q_pin[..., self._cont_q])
         return out
 
-    def check_q(self, q: object, name: str = "q") -> np.ndarray:
+    def check_q(self, q: ArrayLike, name: str = "q") -> np.ndarray:
         """Validate one posture: finite, shape ``(n,)``; return it as a float array."""
         return as_vector(q, name, self.n)
 
@@ -279,13 +278,13 @@ class Arm(BatchedMethods):
         return np.array(self.model.effortLimit, dtype=float)
 
     # ----------------------------------------------------------------------------- one posture
-    def mass(self, q: object) -> np.ndarray:
+    def mass(self, q: ArrayLike) -> np.ndarray:
         """Joint-space inertia matrix M(q) by CRBA, eq. (1); shape ``(n, n)`` [kg m^2], symmetric."""
         q = self.check_q(q)
         upper = pin.crba(self.model, self.data, self.pin_q(q))
         return np.triu(upper) + np.triu(upper, 1).T
 
-    def bias(self, q: object, v: object) -> np.ndarray:
+    def bias(self, q: ArrayLike, v: ArrayLike) -> np.ndarray:
         """Centrifugal and Coriolis torques h(q, v) of eq. (1), gravity excluded; shape ``(n,)`` [N m]."""
         q = self.check_q(q)
         v = self.check_q(v, "v")
@@ -293,17 +292,17 @@ class Arm(BatchedMethods):
         nle = pin.nonLinearEffects(self.model, self.data, qp, v).copy()
         return nle - pin.computeGeneralizedGravity(self.model, self.data, qp)
 
-    def gravity(self, q: object) -> np.ndarray:
+    def gravity(self, q: ArrayLike) -> np.ndarray:
         """Generalised gravity g(q) of eq. (1); shape ``(n,)`` [N m]."""
         q = self.check_q(q)
         return pin.computeGeneralizedGravity(self.model, self.data, self.pin_q(q)).copy()
 
-    def gravity_jacobian(self, q: object) -> np.ndarray:
+    def gravity_jacobian(self, q: ArrayLike) -> np.ndarray:
         """G(q) = dg/dq of eq. (6) from Pinocchio's gravity derivatives; shape ``(n, n)`` [N m/rad]."""
         q = self.check_q(q)
         return np.array(pin.computeGeneralizedGravityDerivatives(self.model, self.data, self.pin_q(q)))
 
-    def jacobian(self, q: object) -> np.ndarray:
+    def jacobian(self, q: ArrayLike) -> np.ndarray:
         """J(q) = df/dq of eq. (6): translational tip Jacobian in the world-aligned frame,
         rows restricted to the output axes; shape ``(m, n)`` [m/rad].
         """
@@ -313,17 +312,17 @@ class Arm(BatchedMethods):
         )
         return np.array(full[:3][list(self.axes_index)])
 
-    def position(self, q: object) -> np.ndarray:
+    def position(self, q: ArrayLike) -> np.ndarray:
         """End-point position p = f(q) of eq. (2), shape ``(m,)`` [m]."""
         return self.world_position(q)[list(self.axes_index)]
 
-    def world_position(self, q: object) -> np.ndarray:
+    def world_position(self, q: ArrayLike) -> np.ndarray:
         """World position of the tip frame, all three axes, shape ``(3,)`` [m]."""
         q = self.check_q(q)
         pin.forwardKinematics(self.model, self.data, self.pin_q(q))
         return np.array(pin.updateFramePlacement(self.model, self.data, self.tip_id).translation)
 
-    def joint_positions(self, q: object) -> np.ndarray:
+    def joint_positions(self, q: ArrayLike) -> np.ndarray:
         """World positions of the chain's joint origins and the tip, for drawing the arm.
 
         Returns:
@@ -342,7 +341,7 @@ class Arm(BatchedMethods):
         out[..., list(self.axes_index)] = p
         return out
 
-    def jacobian_dot_v(self, q: object, v: object) -> np.ndarray:
+    def jacobian_dot_v(self, q: ArrayLike, v: ArrayLike) -> np.ndarray:
         """The velocity-product term J̇(q, v) v of the tip acceleration, shape ``(m,)`` [m/s^2].
 
         With it, the end-point acceleration is ``J(q) a + J̇ v``; computed as Pinocchio's
@@ -354,7 +353,7 @@ class Arm(BatchedMethods):
         acc = pin.getFrameClassicalAcceleration(self.model, self.data, self.tip_id, pin.LOCAL_WORLD_ALIGNED)
         return np.array(acc.linear)[list(self.axes_index)]
 
-    def forward_dynamics(self, q: object, v: object, tau: object) -> np.ndarray:
+    def forward_dynamics(self, q: ArrayLike, v: ArrayLike, tau: ArrayLike) -> np.ndarray:
         """Joint accelerations a = M^-1 (tau - h - g) by ABA; shape ``(n,)`` [rad/s^2]."""
         q = self.check_q(q)
         v = self.check_q(v, "v")
@@ -362,7 +361,7 @@ class Arm(BatchedMethods):
         return pin.aba(self.model, self.data, self.pin_q(q), v, tau).copy()
 
     def forward_dynamics_derivatives(
-        self, q: object, v: object, tau: object
+        self, q: ArrayLike, v: ArrayLike, tau: ArrayLike
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Partial derivatives of the ABA accelerations, from Pinocchio's ABA derivatives.
 
@@ -377,7 +376,7 @@ class Arm(BatchedMethods):
         m_inv = np.triu(m_inv) + np.triu(m_inv, 1).T  # Pinocchio may fill only the upper triangle
         return np.array(da_dq), np.array(da_dv), m_inv
 
-    def inverse_dynamics(self, q: object, v: object, a: object) -> np.ndarray:
+    def inverse_dynamics(self, q: ArrayLike, v: ArrayLike, a: ArrayLike) -> np.ndarray:
         """Joint torques tau = M a + h + g of eq. (1) by RNEA; shape ``(n,)`` [N m]."""
         q = self.check_q(q)
         v = self.check_q(v, "v")

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.stats import norm
 
 from .aba_derivatives import aba_derivatives_batch
@@ -24,7 +25,7 @@ from .control import Controller, FeedForward
 from .covariance import closed_loop_covariance, open_loop_covariance
 from .display import shape, summary
 from .exceptions import InvalidInputError
-from .inputs import check_fits_in_memory, choice, per_joint, real_number, renamed_keywords
+from .inputs import check_fits_in_memory, choice, per_joint, real_number
 from .integration import hold_factor
 from .linearization import Linearisation
 from .model import Arm
@@ -83,11 +84,11 @@ class ErrorPrediction:
         return np.sqrt(eigval[:, -1]), np.sqrt(eigval[:, 0]), eigvec[:, :, -1]
 
 
-@renamed_keywords(noise_var="noise_variance")
 def propagate_covariance(
     arm: Arm,
     trajectory: Trajectory,
     noise_variance: float | np.ndarray,
+    *,
     period: float | None = None,
     method: str = "linear",
     kappa: float = -1.5,
@@ -267,7 +268,7 @@ def _normal_offset(trajectory: Trajectory, prediction: ErrorPrediction,
 def predicted_miss_probability(
     trajectory: Trajectory,
     prediction: ErrorPrediction,
-    target: object,
+    target: ArrayLike,
     radius: float,
     samples: int = 200_000,
     seed: int = 0,
@@ -289,7 +290,7 @@ def predicted_miss_probability(
 def predicted_hit_probability(
     trajectory: Trajectory,
     prediction: ErrorPrediction,
-    target: object,
+    target: ArrayLike,
     radius: float,
     samples: int = 200_000,
     seed: int = 0,

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .batting import HitRate
 from .display import Summary, shape, summary, vector
@@ -106,7 +107,7 @@ class Rollouts:
         """Sample times, shape ``(T,)`` [s]."""
         return self.nominal.t
 
-    def errors_at(self, times: object) -> np.ndarray:
+    def errors_at(self, times: ArrayLike) -> np.ndarray:
         """End-point errors ``p - p_nominal`` at the samples nearest ``times``.
 
         Returns:
@@ -115,7 +116,7 @@ class Rollouts:
         idx = self.nominal.index_at(np.asarray(times, dtype=float))
         return self.p[:, idx] - self.nominal.p[idx]
 
-    def miss_distance(self, target: object) -> np.ndarray:
+    def miss_distance(self, target: ArrayLike) -> np.ndarray:
         """Closest approach of each trial's end point to ``target`` over the whole motion.
 
         Args:
@@ -128,7 +129,7 @@ class Rollouts:
         # NaN after a divergence: each trial counts up to the sample where it diverged
         return np.sqrt(np.nanmin(np.sum((self.p - target) ** 2, axis=2), axis=1))
 
-    def hit_rate(self, target: object, radius: float) -> HitRate:
+    def hit_rate(self, target: ArrayLike, radius: float) -> HitRate:
         """Fraction of trials whose end point passes within ``radius`` [m] of ``target``.
 
         For the paper's task the radius is ``(D_t + D_b) / 2 = 8 mm``: the 6 mm bat touches the

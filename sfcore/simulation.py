@@ -32,7 +32,6 @@ from .inputs import (
     per_joint,
     positive_int,
     real_number,
-    renamed_keywords,
 )
 from .integration import (
     INTEGRATORS,
@@ -55,12 +54,12 @@ NOISE_CHUNK_BYTES = 64 * 2**20
 DYNAMICS = ("compiled", "pinocchio")
 
 
-@renamed_keywords(noise_var="noise_variance")
 def monte_carlo(
     arm: Arm,
     trajectory: Trajectory,
     noise_variance: float | np.ndarray | None = None,
     trials: int = 100,
+    *,
     seed: int = 0,
     period: float | None = None,
     integrator: str = "euler",
@@ -213,7 +212,7 @@ def monte_carlo(
         warnings.warn(
             f"{count} of {trials} trials diverged (the first at t = {first:.3f} s): their state became "
             f"non-finite or a joint turned more than half a revolution per step. Statistics use each "
-            f"trial up to its divergence{advice}", DivergenceWarning, stacklevel=3)  # past renamed_keywords
+            f"trial up to its divergence{advice}", DivergenceWarning, stacklevel=2)
     return Rollouts(p_all, q_all, v_all, trajectory, variance, period, int(getattr(noise, "seed", seed)),
                     integrator, first_trial, diverged, int(substeps),
                     None if controller is None else controller.to_dict(),

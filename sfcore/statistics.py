@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .batting import HitRate
 from .controllability import error_direction, output_controllability_along
@@ -77,7 +78,7 @@ class ErrorClouds:
         return cloud_table(d["times_s"], d["std_major_mm"], d["std_minor_mm"], d["angle_to_u1_deg"])
 
 
-def error_clouds(arm: Arm, rollouts: Rollouts, times: object) -> ErrorClouds:
+def error_clouds(arm: Arm, rollouts: Rollouts, times: ArrayLike) -> ErrorClouds:
     """Covariance, principal axis and alignment with ``u_N1`` of the error at each time.
 
     Args:
@@ -229,7 +230,7 @@ class HittingSummary:
         }
 
 
-def hitting_summary(arm: Arm, rollouts: Rollouts, target: object, radius: float) -> HittingSummary:
+def hitting_summary(arm: Arm, rollouts: Rollouts, target: ArrayLike, radius: float) -> HittingSummary:
     """Summarise a Monte Carlo run of a hitting motion aimed at ``target`` [m].
 
     Args:

@@ -152,3 +152,24 @@ def test_only_named_modules_touch_parsers_and_plotting():
             assert name == "urdf.py", f"{name} calls Pinocchio's URDF model parser"
         if "buildGeomFromUrdf" in path.read_text():
             assert name == "viz/scene.py", f"{name} reads URDF geometry"
+
+
+def test_every_declared_dependency_is_used():
+    """`yourdfpy` was declared, never imported, and pulled in trimesh (about 105 MB)."""
+    import re
+
+    import tomllib
+
+    project = tomllib.loads((PACKAGE.parent / "pyproject.toml").read_text())["project"]
+    imported = set()
+    for path in modules():
+        imported |= third_party(path)
+    text = "\n".join(p.read_text() for p in modules())
+    module_of = {"pin": "pinocchio", "example-robot-data": None, "tomli": "tomli"}
+    for requirement in project["dependencies"]:
+        name = re.split(r"[<>=;\[ ]", requirement, maxsplit=1)[0]
+        module = module_of.get(name, name.replace("-", "_"))
+        if module is None:  # found through its installed files, not imported
+            assert '"example-robot-data"' in text
+            continue
+        assert module in imported or f"import {module}" in text, f"{name} is declared but never imported"

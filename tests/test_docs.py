@@ -50,7 +50,16 @@ def test_the_site_builds_strictly(tmp_path):
     result = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-q", "-d", str(tmp_path / "site")],
                             cwd=ROOT, capture_output=True, text=True, env={**os.environ, "NO_MKDOCS_2_WARNING": "1"})
     assert result.returncode == 0, result.stderr
-    assert (tmp_path / "site" / "api" / "arm" / "index.html").read_text().count("forward_dynamics") > 3
+    site = tmp_path / "site"
+    assert (site / "api" / "arm" / "index.html").read_text().count("forward_dynamics") > 3
+    # the docstrings' maths is typeset (MathJax over arithmatex), not shown as raw `.. math::`
+    for page in ("planning", "controllability", "arm", "control"):
+        html = (site / "api" / page / "index.html").read_text()
+        assert 'class="arithmatex"' in html and ".. math::" not in html, page
+    # the notebooks are pages with their outputs: executed when the site is built
+    for notebook in sorted((ROOT / "notebooks").glob("*.ipynb")):
+        html = (site / "notebooks" / notebook.stem / "index.html").read_text()
+        assert html.count("<img") >= 1 and "data:image/png;base64" in html, notebook.name
 
 
 @pytest.mark.parametrize("page", [p for p in PAGES if blocks(p.read_text(), "python")],

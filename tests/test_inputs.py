@@ -1,6 +1,5 @@
 """The input boundary (sfcore.inputs): what is converted, what is refused and how it is named."""
 
-import warnings
 
 import numpy as np
 import pytest
@@ -16,7 +15,6 @@ from sfcore.inputs import (
     per_joint,
     positive_int,
     real_number,
-    renamed_keywords,
 )
 
 
@@ -61,14 +59,3 @@ def test_counts_numbers_and_options():
         parse_axes("xx")
 
 
-def test_an_old_keyword_still_works_with_a_deprecation_warning():
-    @renamed_keywords(noise_var="noise_variance")
-    def run(noise_variance=1.0):
-        return noise_variance
-
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        assert run(noise_var=4.0) == 4.0
-    assert caught and issubclass(caught[0].category, DeprecationWarning) and "noise_variance" in str(caught[0].message)
-    with pytest.raises(InvalidInputError, match="only"):
-        run(noise_var=1.0, noise_variance=2.0)

@@ -7,7 +7,9 @@ follows a task-space path that leaves ``p_0`` at rest, passes the ball at ``t_h`
 ``v_h`` along a unit direction ``d`` and brakes along ``d`` after it (two quintic segments,
 zero acceleration at the joins). ``d`` is then chosen as the fixed point of
 
-.. math:: d \leftarrow \text{principal axis of } \Sigma_p(t_h; d),
+$$
+d \leftarrow \text{principal axis of } \Sigma_p(t_h; d),
+$$
 
 the end-point error covariance that `sfcore.prediction.propagate_covariance` predicts
 at the hit for the motion that arrives along ``d``: when it converges, the physical error
@@ -18,11 +20,12 @@ so the noise variance enters through its ratios between joints.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..control import Controller
 from ..exceptions import InvalidInputError, UnreachableError
 from ..ik import solve_ik
-from ..inputs import as_vector, per_joint, positive_int, real_number, renamed_keywords
+from ..inputs import as_vector, per_joint, positive_int, real_number
 from ..model import Arm
 from ..noise import NoiseModel, SignalDependentNoise
 from ..prediction import propagate_covariance
@@ -136,20 +139,19 @@ def torque_over_limit(arm: Arm, trajectory: Trajectory) -> float:
     return float(np.max(np.abs(trajectory.tau).max(axis=0) / limits))
 
 
-@renamed_keywords(noise_var="noise_variance")
 def plan_aligned_hit(
     arm: Arm,
-    target: object,
+    target: ArrayLike,
     hit_time: float,
-    start: object | None = None,
-    q0: object | None = None,
+    *,
+    start: ArrayLike | None = None,
+    q0: ArrayLike | None = None,
     speed: float | None = None,
     brake_time: float | None = None,
     noise_variance: float | np.ndarray = 1.0,
     dt: float = 1e-3,
     iterations: int = 8,
     tolerance_deg: float = 0.5,
-    *,
     controller: Controller | None = None,
     torque_fraction: float | np.ndarray = 0.0,
 ) -> Trajectory:

@@ -23,6 +23,7 @@ direction is already the error's all the way: it chooses the speed at the ball.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.optimize import minimize
 
 from ..control import Controller
@@ -50,18 +51,18 @@ def _normal_basis(direction: np.ndarray) -> np.ndarray:
 
 def plan_optimised_hit(
     arm: Arm,
-    target: object,
+    target: ArrayLike,
     hit_time: float,
     radius: float,
-    q0: object,
+    q0: ArrayLike,
     noise_variance: float | np.ndarray,
+    *,
     period: float | None = None,
     dt: float = 1e-3,
     max_speed_ratio: float = 4.0,
     evaluations: int = 60,
     trials: int = 200,
     seed: int = 1,
-    *,
     controller: Controller | None = None,
     torque_fraction: float | np.ndarray = 0.0,
 ) -> Trajectory:
@@ -159,18 +160,18 @@ SWING_SCALES = (1.0, 0.6)
 
 def plan_optimised_windup(
     arm: Arm,
-    target: object,
+    target: ArrayLike,
     hit_time: float,
     radius: float,
-    q0: object,
+    q0: ArrayLike,
     noise_variance: float | np.ndarray,
+    *,
     period: float | None = None,
     dt: float = 1e-3,
     distance: float | None = None,
     speed_ratios: tuple[float, ...] = WINDUP_SPEED_RATIOS,
     trials: int = 200,
     seed: int = 1,
-    *,
     controller: Controller | None = None,
     torque_fraction: float | np.ndarray = 0.0,
 ) -> Trajectory:
@@ -210,7 +211,7 @@ def plan_optimised_windup(
             break
         for ratio in ratios:
             try:
-                swing = plan_windup_hit(arm, target, hit_time, q_start, variance, distance=scale * length,
+                swing = plan_windup_hit(arm, target, hit_time, q_start, noise_variance=variance, distance=scale * length,
                                         speed=ratio * scale * length / hit_time, dt=dt, controller=controller,
                                         torque_fraction=torque_fraction)
             except UnreachableError:  # its wind-up point is out of reach

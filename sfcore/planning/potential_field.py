@@ -2,10 +2,10 @@ r"""The paper's potential-field planner, eq. (14)-(18) with the gains of Table I
 
 A virtual force ``f_p = f_s + f_h + f_d`` acts on the end point:
 
-.. math::
-
-    f_s = k_s \lVert p_h - p \rVert \operatorname{sgn}(u_{N1}^T (p_h - p))\, u_{N1}, \quad
-    f_h = k_h u_h, \quad f_d = -k_d \dot p
+$$
+f_s = k_s \lVert p_h - p \rVert \operatorname{sgn}(u_{N1}^T (p_h - p))\, u_{N1}, \quad
+f_h = k_h u_h, \quad f_d = -k_d \dot p
+$$
 
 and the joint torque is ``tau = J^T f_p`` (eq. 18), integrated through the arm's forward
 dynamics at the control period. ``f_s`` pulls the end point along the singular vector, so the
@@ -21,12 +21,13 @@ from dataclasses import asdict, dataclass, field
 import numba
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from ..control import Controller
 from ..controllability import error_direction, output_controllability_matrix, output_gramian
 from ..exceptions import IKConvergenceError, InvalidInputError, PlanningError
 from ..ik import solve_ik
-from ..inputs import as_vector, choice, per_joint, real_number, renamed_keywords
+from ..inputs import as_vector, choice, per_joint, real_number
 from ..integration import euler_step, euler_step_jacobian, hold_factor
 from ..linearization import closed_loop, linear_model, posture_terms
 from ..model import Arm
@@ -99,12 +100,12 @@ def virtual_force(p: np.ndarray, p_dot: np.ndarray, target: np.ndarray, u1: np.n
     return f_s + f_h + f_d
 
 
-@renamed_keywords(noise_var="noise_variance", target_diameter="ball_diameter")
 def plan_hitting(
     arm: Arm,
-    target: object,
-    start: object | None = None,
-    q0: object | None = None,
+    target: ArrayLike,
+    start: ArrayLike | None = None,
+    q0: ArrayLike | None = None,
+    *,
     gains: PlannerGains = TABLE_I,
     ball_diameter: float = 0.010,
     stop_speed: float = 0.005,
@@ -117,7 +118,6 @@ def plan_hitting(
     gramian_horizon: float = 0.1,
     noise_variance: float | np.ndarray = 1.0,
     noise_period: float | None = None,
-    *,
     controller: Controller | None = None,
 ) -> Trajectory:
     """Plan a hitting motion with the potential field of eq. (14)-(18).

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..exceptions import InvalidInputError, UnreachableError
 from ..ik import solve_ik
@@ -40,11 +41,12 @@ def _whole_steps(duration: float, dt: float) -> int:
 
 def straight_line(
     arm: Arm,
-    p0: object,
-    pf: object,
+    p0: ArrayLike,
+    pf: ArrayLike,
     duration: float,
+    *,
     dt: float = 1e-3,
-    q_init: object = None,
+    q_init: ArrayLike | None = None,
     posture_gain: float = 10.0,
     tracking_gains: tuple[float, float] = (400.0, 40.0),
     ik_tol: float = 1e-12,
@@ -207,12 +209,13 @@ def _integrate_redundant(arm, q_guess, t, p_des, pd_des, pdd_des, q, v, a, k_pos
 
 def retimed_line(
     arm: Arm,
-    p0: object,
-    ball: object,
+    p0: ArrayLike,
+    ball: ArrayLike,
     pass_time: float,
+    *,
     stretch: float = 1.5,
     dt: float = 1e-3,
-    q_init: object = None,
+    q_init: ArrayLike | None = None,
 ) -> Trajectory:
     """The minimum-jerk straight line from ``p0`` through ``ball``, timed to pass it at ``pass_time``.
 
@@ -256,8 +259,8 @@ def retimed_line(
 SHORTER_STRETCHES = (1.25, 1.1)
 
 
-def retimed_line_in_reach(arm: Arm, p0: object, ball: object, pass_time: float, stretch: float = 1.5,
-                          dt: float = 1e-3, q_init: object = None) -> Trajectory:
+def retimed_line_in_reach(arm: Arm, p0: ArrayLike, ball: ArrayLike, pass_time: float, *, stretch: float = 1.5,
+                          dt: float = 1e-3, q_init: ArrayLike | None = None) -> Trajectory:
     """`retimed_line`, its follow-through shortened (to `SHORTER_STRETCHES`) while
     the line would leave the workspace; the stretch used is in ``params``.
 

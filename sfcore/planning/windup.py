@@ -10,8 +10,10 @@ chooses his stance: the path is the integral curve of the error direction field,
 from the ball. With ``a(t)`` the principal axis of the predicted end-point covariance
 (`sfcore.prediction.propagate_covariance`) at time ``t`` of the current path,
 
-.. math:: p(t) = p_{ball} - \int_t^{t_h} s(u)\, a(u)\, du,
-          \qquad s(u) = v_h (3x^2 - 2x^3) + 30 (L / t_h - v_h / 2) x^2 (1 - x)^2,\ x = u / t_h,
+$$
+p(t) = p_{ball} - \int_t^{t_h} s(u)\, a(u)\, du,
+\qquad s(u) = v_h (3x^2 - 2x^3) + 30 (L / t_h - v_h / 2) x^2 (1 - x)^2,\ x = u / t_h,
+$$
 
 so the end point leaves ``p(0)`` at rest and runs a path of length ``L`` into the ball, always
 along the error, and passes it at speed ``v_h`` (default the mean ``L / t_h``, the aligned hit's),
@@ -23,6 +25,7 @@ posture is solved from the reference posture, which is also the redundant arms' 
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..control import Controller
 from ..exceptions import InvalidInputError, UnreachableError
@@ -65,9 +68,10 @@ def _swing(target: np.ndarray, axes: np.ndarray, t_fine: np.ndarray, hit_time: f
 
 def plan_windup_hit(
     arm: Arm,
-    target: object,
+    target: ArrayLike,
     hit_time: float,
-    q0: object,
+    q0: ArrayLike,
+    *,
     noise_variance: float | np.ndarray = 1.0,
     distance: float | None = None,
     speed: float | None = None,
@@ -76,7 +80,6 @@ def plan_windup_hit(
     iterations: int = 12,
     blend: float = 0.5,
     tolerance_deg: float = 0.5,
-    *,
     controller: Controller | None = None,
     torque_fraction: float | np.ndarray = 0.0,
 ) -> Trajectory:

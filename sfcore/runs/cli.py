@@ -17,13 +17,14 @@ import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from ..exceptions import SfcoreError
 
 
-def _print(result: object, as_json: bool) -> None:
+def _print(result: Any, as_json: bool) -> None:
     """A result as its table, or as JSON."""
     print(json.dumps(result.to_dict(), indent=2) if as_json else result.format())  # type: ignore[attr-defined]
 
@@ -293,7 +294,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"sfcore {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    def command(name: str, help: str, **kwargs: object) -> argparse.ArgumentParser:  # noqa: A002
+    def command(name: str, help: str, **kwargs: Any) -> argparse.ArgumentParser:  # noqa: A002
         """A subcommand whose ``--help`` has a description (default: its help line) and an example."""
         kwargs.setdefault("description", help[0].upper() + help[1:] + ".")
         kwargs.setdefault("epilog", f"example: {EXAMPLES[name]}")
