@@ -211,9 +211,9 @@ def plan_optimised_windup(
             break
         for ratio in ratios:
             try:
-                swing = plan_windup_hit(arm, target, hit_time, q_start, noise_variance=variance, distance=scale * length,
-                                        speed=ratio * scale * length / hit_time, dt=dt, controller=controller,
-                                        torque_fraction=torque_fraction)
+                swing = plan_windup_hit(arm, target, hit_time, q_start, noise_variance=variance,
+                                        distance=scale * length, speed=ratio * scale * length / hit_time, dt=dt,
+                                        controller=controller, torque_fraction=torque_fraction)
             except UnreachableError:  # its wind-up point is out of reach
                 continue
             rollouts = monte_carlo(arm, swing, variance, trials, seed=seed, period=period, progress=False,
