@@ -3,7 +3,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: help run test lint docs figures docs-figures bench clean
+.PHONY: help run test test-fast lint docs figures docs-figures bench clean
 .DEFAULT_GOAL := help
 
 ## This list.
@@ -23,6 +23,10 @@ run: $(STAMP)
 ## The tests and the notebooks (what CI runs).
 test: $(STAMP)
 	MPLBACKEND=Agg $(PY) -m pytest --nbmake tests notebooks
+
+## The unit tests only, under a minute (the slow ones, the notebooks and the docs build left out).
+test-fast: $(STAMP)
+	MPLBACKEND=Agg $(PY) -m pytest -m "not slow" -q tests
 
 ## ruff and mypy.
 lint: $(STAMP)

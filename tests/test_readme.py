@@ -74,8 +74,35 @@ def test_the_paper_page_quotes_the_section_iii_b_tables(capsys):
 def test_the_prediction_page_quotes_the_ur5_batting_averages():
     from sfcore.runs import load_config, run_experiment
 
-    motions = run_experiment(load_config("ur5_hitting"), progress=False)["motions"]
+    results = run_experiment(load_config("ur5_hitting"), progress=False)
+    motions = results["motions"]
+    beyond = _rows_of(results.format(), ("optimised", "windup"))
+    assert len(beyond) == 5 and all(row in PAPER_PAGE for row in beyond), beyond
+    windup = motions["windup"]
+    assert windup["cloud_mean_angle_to_tangent_deg"] < 10.0  # issue 22: the shipped 3-D configs show the effect
+    assert motions["windup_time_matched"]["difference_from_matched"] >= 0.15
     quoted = ", ".join(f"{100 * motions[name]['batting_average']:.1f}"
                        for name in ("planned", "planned_gramian", "planned_tuned")) + " and " + \
         f"{100 * motions['straight_line']['batting_average']:.1f} %"
     assert f"prints {quoted}" in PREDICTION_PAGE.replace("\n", " ")
+
+
+def _rows_of(text: str, names: tuple[str, ...]) -> list[str]:
+    """The rows of a printed run table that belong to motions ``names`` (with their baselines)."""
+    rows, keep = [], False
+    for line in text.splitlines():
+        if line and not line.startswith(" "):
+            keep = line.split()[0] in names
+        if keep and "%" in line:
+            rows.append(line.rstrip())
+    return rows
+
+
+def test_the_paper_page_quotes_the_panda_beyond_the_paper():
+    from sfcore.runs import load_config, run_experiment
+
+    results = run_experiment(load_config("panda_hitting"), progress=False)
+    beyond = _rows_of(results.format(), ("optimised", "windup"))
+    assert len(beyond) == 5 and all(row in PAPER_PAGE for row in beyond), beyond
+    assert results["motions"]["windup"]["cloud_mean_angle_to_tangent_deg"] < 10.0
+    assert results["motions"]["windup_time_matched"]["difference_from_matched"] >= 0.15
