@@ -65,7 +65,7 @@ from .noise import GaussianNoise, NoiseModel
 from .planning import TABLE_I, Gains, PlannerGains, plan_hitting, require_ok, straight_line
 from .robots import EXAMPLE_ARMS
 from .rollouts import Rollouts
-from .simulation import monte_carlo, simulate
+from .simulation import monte_carlo, playback, simulate
 from .statistics import ErrorClouds, error_clouds, line_angle, mean_tangent_angle, tangent_angles
 from .trajectory import Trajectory
 
@@ -135,6 +135,7 @@ __all__ = [
     "output_controllability_matrix",
     "plan_hitting",
     "require_ok",
+    "playback",
     "simulate",
     "solve_ik",
     "straight_line",

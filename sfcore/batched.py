@@ -15,8 +15,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
+from .arguments import as_batch, as_real_array
 from .exceptions import InvalidInputError
-from .inputs import as_batch, as_real_array
 from .threads import usable_threads
 
 

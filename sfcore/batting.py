@@ -7,8 +7,8 @@ from typing import Any
 
 import numpy as np
 
+from .arguments import nonnegative_int, positive_int, real_number
 from .exceptions import InvalidInputError
-from .inputs import nonnegative_int, positive_int, real_number
 
 
 @dataclass(frozen=True, eq=False)

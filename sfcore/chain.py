@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from .arguments import real_number
 from .exceptions import (
     BranchingTreeError,
     FloatingBaseError,
@@ -18,7 +19,6 @@ from .exceptions import (
     UnknownFrameError,
     UnsupportedJointError,
 )
-from .inputs import real_number
 
 
 def find_frame(model: pin.Model, name: str) -> int:

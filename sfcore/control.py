@@ -37,9 +37,9 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike
 
+from .arguments import as_real_array, per_joint, real_number
 from .exceptions import ControllerWarning, InvalidInputError, UnstableControllerError
 from .feedback import COMPUTED_TORQUE, LINEAR, NO_FEEDBACK, FeedbackLaw
-from .inputs import as_real_array, per_joint, real_number
 from .inverse_dynamics import rnea_batch
 from .linearization import (
     Linearisation,

@@ -6,8 +6,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import least_squares
 
+from .arguments import as_vector, positive_int, real_number
 from .exceptions import IKConvergenceError, UnreachableError
-from .inputs import as_vector, positive_int, real_number
 from .model import Arm
 
 

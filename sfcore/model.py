@@ -19,10 +19,10 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from .aba import ChainDynamics
+from .arguments import as_vector, parse_axes, positive_int
 from .batched import BatchedMethods
 from .chain import find_frame, reduce_to_chain
 from .exceptions import InvalidInertiaError, UnsupportedJointError
-from .inputs import as_vector, parse_axes, positive_int
 from .kinematics import ChainKinematics
 from .posture import well_conditioned_posture
 from .robots import EXAMPLE_ARMS, example_urdf_path, package_dirs

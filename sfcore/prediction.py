@@ -21,11 +21,11 @@ from numpy.typing import ArrayLike
 from scipy.stats import norm
 
 from .aba_derivatives import aba_derivatives_batch
+from .arguments import check_fits_in_memory, choice, per_joint, real_number
 from .control import Controller, FeedForward
 from .covariance import closed_loop_covariance, open_loop_covariance
 from .display import shape, summary
 from .exceptions import InvalidInputError
-from .inputs import check_fits_in_memory, choice, per_joint, real_number
 from .integration import hold_factor
 from .linearization import Linearisation
 from .model import Arm

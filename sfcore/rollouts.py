@@ -8,9 +8,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .arguments import as_vector, real_number
 from .batting import HitRate
 from .display import Summary, shape, summary, vector
-from .inputs import as_vector, real_number
 from .trajectory import Trajectory
 
 

@@ -20,11 +20,7 @@ import pinocchio as pin
 from tqdm import tqdm
 
 from .aba import aba_batch
-from .batched import ThreadChoice
-from .control import Controller, FeedForward
-from .exceptions import DivergenceWarning, InvalidInputError
-from .feedback import COMPUTED_TORQUE, FeedbackLaw
-from .inputs import (
+from .arguments import (
     available_memory,
     check_fits_in_memory,
     choice,
@@ -33,6 +29,10 @@ from .inputs import (
     positive_int,
     real_number,
 )
+from .batched import ThreadChoice
+from .control import Controller, FeedForward
+from .exceptions import DivergenceWarning, InvalidInputError
+from .feedback import COMPUTED_TORQUE, FeedbackLaw
 from .integration import (
     INTEGRATORS,
     euler_advance,
@@ -384,8 +384,17 @@ def _integrate_closed_loop(arm: Arm, trajectory: Trajectory, law: FeedbackLaw, w
         bar.update(batch / steps)
 
 
-def simulate(arm: Arm, trajectory: Trajectory, integrator: str = "euler") -> np.ndarray:
-    """Noise-free playback of the trajectory's torque; returns end points ``(T, m)`` [m]."""
+def playback(arm: Arm, trajectory: Trajectory, integrator: str = "euler") -> np.ndarray:
+    """Noise-free playback of the trajectory's torque; returns end points ``(T, m)`` [m]. (A
+    Monte Carlo under noise is `monte_carlo`.)
+    """
     rollouts = monte_carlo(arm, trajectory, noise=GaussianNoise(0.0), trials=1,
                            integrator=integrator, progress=False)
     return rollouts.p[0]
+
+
+def simulate(arm: Arm, trajectory: Trajectory, integrator: str = "euler") -> np.ndarray:
+    """Deprecated name of `playback` (it was easy to take for a Monte Carlo)."""
+    warnings.warn("sfcore.simulate is now sfcore.playback (a noise-free playback; sfcore.monte_carlo is the Monte "
+                  "Carlo)", DeprecationWarning, stacklevel=2)
+    return playback(arm, trajectory, integrator)

@@ -97,7 +97,7 @@ def test_a_light_wrist_plans_with_implicit_damping_and_playback_retraces_the_pla
     end, the plan hits, and a noise-free playback of its torque retraces it."""
     hit = hit_near_home("so101")
     assert hit.plan.status == "ok"
-    replay = sfcore.simulate(hit.arm, hit.plan)
+    replay = sfcore.playback(hit.arm, hit.plan)
     assert np.max(np.abs(replay - hit.plan.p)) < 1e-9
 
 

@@ -56,4 +56,4 @@ def test_step_jacobian_matches_finite_differences_of_the_step(ur5, rng):
 
 def test_planner_and_simulator_share_the_step(sr402dd, plan):
     """A noise-free playback of a plan retraces it exactly: the same Euler arithmetic."""
-    np.testing.assert_allclose(sfcore.simulate(sr402dd, plan), plan.p, atol=1e-12)
+    np.testing.assert_allclose(sfcore.playback(sr402dd, plan), plan.p, atol=1e-12)

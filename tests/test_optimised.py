@@ -59,7 +59,7 @@ def test_optimised_beats_the_time_matched_line_on_a_3d_arm(name):
     for motion in (plan, line):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", sfcore.DivergenceWarning)
-            misses.append(scenario.simulate(motion, trials=300).miss_distance(scenario.target))
+            misses.append(scenario.monte_carlo(motion, trials=300).miss_distance(scenario.target))
     difference, low, high = paired_difference(misses[0], misses[1], scenario.hit_radius)
     optimised, straight = (sfcore.HitRate.from_misses(m, scenario.hit_radius) for m in misses)
     assert difference >= 0.15 and optimised.low > straight.high, (optimised, straight)

@@ -83,7 +83,7 @@ def test_reference_plan_hits_before_0_4_s_and_stops(plan):
 
 
 def test_noise_free_playback_is_exact(sr402dd, plan):
-    np.testing.assert_allclose(sfcore.simulate(sr402dd, plan), plan.p, atol=1e-12)
+    np.testing.assert_allclose(sfcore.playback(sr402dd, plan), plan.p, atol=1e-12)
 
 
 def test_tangent_alignment(sr402dd, plan, line):
@@ -95,7 +95,7 @@ def test_tangent_alignment(sr402dd, plan, line):
 
 
 def test_batting_averages_reproduce_the_paper(section_v):
-    planned, line = (section_v.simulate(name, trials=1000) for name in ("planned", "straight_line"))
+    planned, line = (section_v.monte_carlo(name, trials=1000) for name in ("planned", "straight_line"))
     target, radius = section_v.target, section_v.hit_radius
     assert planned.hit_rate(target, radius).rate >= 0.95
     assert line.hit_rate(target, radius).rate <= 0.50
@@ -161,7 +161,7 @@ def test_3d_arm_hits_under_gravity(name):
     u1 = sfcore.output_controllability(arm, q0).u1
     force = virtual_force(arm.position(q0), np.zeros(3), target, u1, sfcore.TABLE_I.before)
     np.testing.assert_allclose(plan.tau[0], arm.jacobian(q0).T @ force + arm.gravity(q0), atol=1e-9)
-    np.testing.assert_allclose(sfcore.simulate(arm, plan), plan.p, atol=1e-9)
+    np.testing.assert_allclose(sfcore.playback(arm, plan), plan.p, atol=1e-9)
 
 
 def test_retimed_line_passes_the_ball_when_asked(sr402dd):

@@ -5,19 +5,19 @@ import pytest
 from conftest import PAPER
 
 import sfcore
-from sfcore.simulation import monte_carlo, simulate
+from sfcore.simulation import monte_carlo, playback
 
 
 def test_noise_free_playback_retraces_the_line(sr402dd, line):
-    drift = np.linalg.norm(simulate(sr402dd, line) - line.p, axis=1)
+    drift = np.linalg.norm(playback(sr402dd, line) - line.p, axis=1)
     assert drift.max() < 0.5e-3
-    drift_rk4 = np.linalg.norm(simulate(sr402dd, line, "rk4") - line.p, axis=1)
+    drift_rk4 = np.linalg.norm(playback(sr402dd, line, "rk4") - line.p, axis=1)
     assert drift_rk4.max() < 1e-3  # the exact response to the held torque lags by dt/2 * speed
 
 
 def test_rk4_retraces_the_midpoint_line(sr402dd):
     mid = sfcore.straight_line(sr402dd, PAPER.p0, PAPER.pf, PAPER.duration, torque_at="midpoint")
-    assert np.linalg.norm(simulate(sr402dd, mid, "rk4") - mid.p, axis=1).max() < 0.05e-3
+    assert np.linalg.norm(playback(sr402dd, mid, "rk4") - mid.p, axis=1).max() < 0.05e-3
 
 
 def test_euler_and_rk4_agree_statistically(sr402dd, line):
@@ -74,7 +74,7 @@ def test_longer_noise_period_spreads_more(sr402dd, line):
 
 
 def test_section_III_B_error_follows_the_singular_vector(sr402dd, section_iii_b):
-    clouds = sfcore.error_clouds(sr402dd, section_iii_b.simulate("straight_line", trials=500), PAPER.sample_times)
+    clouds = sfcore.error_clouds(sr402dd, section_iii_b.monte_carlo("straight_line", trials=500), PAPER.sample_times)
     assert np.all(clouds.angle_to_u1 <= 5.0), clouds.format()
     assert np.all(clouds.anisotropy > 3.0)
     assert np.all(np.diff(clouds.std_major) > 0)  # the error grows along the motion
@@ -208,7 +208,7 @@ def test_talos_left_arm_trials_that_hit_then_diverge_count_as_hits():
 def test_a_monte_carlo_that_does_not_fit_in_memory_is_refused_before_it_allocates(monkeypatch):
     """The API refuses as the command line does: a named ResourceError with the size it would need
     and how many trials fit, not numpy's MemoryError (or the machine swapping)."""
-    from sfcore import inputs
+    from sfcore import arguments as inputs
 
     arm = sfcore.Arm.sr402dd()
     line = sfcore.straight_line(arm, PAPER.p0, PAPER.pf, PAPER.duration, q_init=arm.q_home)
@@ -219,3 +219,15 @@ def test_a_monte_carlo_that_does_not_fit_in_memory_is_refused_before_it_allocate
     with pytest.raises(sfcore.ResourceError, match="propagate_covariance"):
         monkeypatch.setattr(inputs, "available_memory", lambda: 2**10)
         sfcore.prediction.propagate_covariance(arm, line, 1.0)
+
+
+def test_the_old_names_of_playback_and_of_the_scenarios_monte_carlo_warn(section_v):
+    """`sfcore.simulate` was a noise-free playback and `Scenario.simulate` a Monte Carlo: renamed
+    `playback` and `Scenario.monte_carlo`, the old names kept as deprecations."""
+    plan = section_v.plan("planned")
+    with pytest.warns(DeprecationWarning, match="sfcore.playback"):
+        old = sfcore.simulate(section_v.arm, plan)
+    assert np.array_equal(old, sfcore.playback(section_v.arm, plan))
+    with pytest.warns(DeprecationWarning, match="Scenario.monte_carlo"):
+        rollouts = section_v.simulate("planned", trials=5)
+    assert np.array_equal(rollouts.p, section_v.monte_carlo("planned", trials=5).p)

@@ -49,7 +49,7 @@ def test_the_error_runs_along_the_swing_and_it_beats_the_line(name):
     for motion in (swing, line):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", sfcore.DivergenceWarning)
-            rollouts = scenario.simulate(motion, trials=300)
+            rollouts = scenario.monte_carlo(motion, trials=300)
         summaries.append(hitting_summary(scenario.arm, rollouts, scenario.target, scenario.hit_radius))
     windup, straight = summaries
     assert windup.cloud_mean_angle <= 10.0 < straight.cloud_mean_angle  # measured, before the hit

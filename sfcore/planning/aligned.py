@@ -22,10 +22,10 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..arguments import as_vector, per_joint, positive_int, real_number
 from ..control import Controller
 from ..exceptions import InvalidInputError, UnreachableError
 from ..ik import solve_ik
-from ..inputs import as_vector, per_joint, positive_int, real_number
 from ..model import Arm
 from ..noise import NoiseModel, SignalDependentNoise
 from ..prediction import propagate_covariance

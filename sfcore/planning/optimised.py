@@ -26,9 +26,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import minimize
 
+from ..arguments import as_vector, per_joint, positive_int, real_number
 from ..control import Controller
 from ..exceptions import InvalidInputError, SfcoreError, UnreachableError
-from ..inputs import as_vector, per_joint, positive_int, real_number
 from ..model import Arm
 from ..simulation import monte_carlo
 from ..trajectory import Trajectory

@@ -23,11 +23,11 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
+from ..arguments import as_vector, choice, per_joint, real_number
 from ..control import Controller
 from ..controllability import error_direction, output_controllability_matrix, output_gramian
 from ..exceptions import IKConvergenceError, InvalidInputError, PlanningError
 from ..ik import solve_ik
-from ..inputs import as_vector, choice, per_joint, real_number
 from ..integration import euler_step, euler_step_jacobian, hold_factor
 from ..linearization import closed_loop, linear_model, posture_terms
 from ..model import Arm

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..arguments import as_vector, choice, real_number
 from ..exceptions import InvalidInputError, UnreachableError
 from ..ik import solve_ik
-from ..inputs import as_vector, choice, real_number
 from ..integration import rk4_step
 from ..model import Arm
 from ..trajectory import Trajectory

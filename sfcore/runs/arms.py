@@ -12,9 +12,9 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ..arguments import as_vector, real_number
 from ..exceptions import InvalidInputError, PlanningError, SfcoreError, UnreachableError
 from ..ik import solve_ik
-from ..inputs import as_vector, real_number
 from ..model import Arm
 from ..planning import TABLE_I, Gains, PlannerGains, plan_hitting
 from ..robots import EXAMPLE_ARMS, shipped_urdfs

@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..arguments import parse_axes
 from ..control import CONTROLLER_KINDS
 from ..exceptions import (
     ConfigError,
@@ -39,7 +40,6 @@ from ..exceptions import (
     MissingConfigKeyError,
     UnknownConfigKeyError,
 )
-from ..inputs import parse_axes
 from ..integration import INTEGRATORS
 from ..noise import NOISE_KINDS
 from ..planning.potential_field import DIRECTIONS

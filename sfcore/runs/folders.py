@@ -25,8 +25,8 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from ..arguments import available_memory
 from ..exceptions import FolderBusyError, OutputFolderError, ResourceError, SfcoreWarning
-from ..inputs import available_memory
 from ..simulation import NOISE_CHUNK_BYTES
 from .config import ExperimentConfig
 

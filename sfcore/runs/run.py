@@ -108,7 +108,7 @@ def _run(cfg: ExperimentConfig, out_dir: Path | None, progress: bool | None,
     misses: dict[str, np.ndarray] = {}
     for name, trajectory, baseline in scenario.motions():
         check_interrupted()  # a Ctrl-C dropped inside a compiled callback stops the run here
-        rollouts = scenario.simulate(trajectory, progress=progress, label=name)
+        rollouts = scenario.monte_carlo(trajectory, progress=progress, label=name)
         summary = hitting_summary(arm, rollouts, scenario.target, radius)
         entry = {"kind": trajectory.source, "status": trajectory.status, **summary.to_dict(),
                  "predicted_batting_average": scenario.predicted_batting_average(trajectory),

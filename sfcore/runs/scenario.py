@@ -6,13 +6,14 @@ sweeps, tuning, the arm suite, the paper's analyses and the command line::
     scenario = Scenario.load("paper_hitting")          # a shipped config, or a file
     plan = scenario.plan("planned")                      # Trajectory, planned once and kept
     line = scenario.baseline("planned", "time_matched")  # the fair comparison
-    rollouts = scenario.simulate("planned")              # Monte Carlo with the config's noise
+    rollouts = scenario.monte_carlo("planned")           # Monte Carlo with the config's noise
 """
 
 from __future__ import annotations
 
 import dataclasses
 import functools
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -416,7 +417,12 @@ class Scenario:
             return None
 
     # ------------------------------------------------------------------------ simulation
-    def simulate(self, motion: str | Trajectory, trials: int | None = None, noise_variance: Any = None,
+    def simulate(self, *args: Any, **kwargs: Any) -> Rollouts:
+        """Deprecated name of `monte_carlo` (``sfcore.simulate`` was a noise-free playback)."""
+        warnings.warn("Scenario.simulate is now Scenario.monte_carlo", DeprecationWarning, stacklevel=2)
+        return self.monte_carlo(*args, **kwargs)
+
+    def monte_carlo(self, motion: str | Trajectory, trials: int | None = None, noise_variance: Any = None,
                  seed: int | None = None, progress: bool | None = False, label: str | None = None) -> Rollouts:
         """Monte Carlo of a motion (a name of the config, or a trajectory) with the config's noise,
         seed, period, integrator and controller; ``trials``, ``noise_variance`` [N^2 m^2] and ``seed`` override

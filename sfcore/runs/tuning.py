@@ -181,7 +181,7 @@ def tune_gains(cfg: ExperimentConfig, motion: str | None = None, bounds: Any = D
     results = {}
     for name, gains in (("tuned", tuned), ("baseline", baseline)):
         miss, plan = objective.evaluate(gains)
-        rollouts = scenario.simulate(plan, trials=trials)
+        rollouts = scenario.monte_carlo(plan, trials=trials)
         results[name] = (1.0 - miss, rollouts.hit_rate(scenario.target, cfg.task.hit_radius), plan.hit_time)
     return TuningResult(target_motion.name, tuned, baseline, results["tuned"][0], results["baseline"][0],
                         results["tuned"][1], results["baseline"][1], results["tuned"][2], results["baseline"][2],

@@ -1,4 +1,4 @@
-"""The input boundary: turn users' arguments into checked values, or raise a named error.
+"""Argument checking at the API boundary: turn users' arguments into checked values, or raise a named error.
 
 Every public function converts its arguments through these helpers, so that a wrong shape, a
 NaN, a string where a number belongs, a complex number, a bool where a count belongs or an

@@ -1,11 +1,11 @@
-"""The input boundary (sfcore.inputs): what is converted, what is refused and how it is named."""
+"""The input boundary (sfcore.arguments): what is converted, what is refused and how it is named."""
 
 
 import numpy as np
 import pytest
 
 from sfcore import InvalidAxesError, InvalidInputError
-from sfcore.inputs import (
+from sfcore.arguments import (
     as_batch,
     as_real_array,
     as_vector,
