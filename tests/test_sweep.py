@@ -2,6 +2,7 @@
 
 from pathlib import Path
 
+import matplotlib.image
 import pytest
 
 from sfcore.exceptions import ConfigError
@@ -22,7 +23,8 @@ def test_sweep_of_16_cases_with_table_and_heatmap(tmp_path, small_sweep_cfg):
     assert result.ran == 16 and result.skipped == 0 and len(result.rows) == 16
     text = result.table.read_text().splitlines()
     assert len(text) == 17 and "planned.batting_average" in text[0]
-    assert (tmp_path / "sweep" / "heatmap_planned.png").stat().st_size > 1000
+    heatmap = matplotlib.image.imread(tmp_path / "sweep" / "heatmap_planned.png")
+    assert min(heatmap.shape[:2]) >= 200 and heatmap[..., :3].std() > 0.05  # a drawn map, not a blank canvas
     table = {(r["motions.planned.k_s"], r["motions.planned.k_h"]): r["planned.batting_average"] for r in result.rows}
     # a weak pull hits less often; the singular-direction force helps it (fixed seed: deterministic)
     assert table[(0.0, 40.0)] < table[(0.0, 100.0)]

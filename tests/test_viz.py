@@ -28,9 +28,11 @@ def test_paper_figures_are_written(paper_figures):
                  "fig7_planned_loci", "fig8_line_loci", "batting_averages", "miss_distances"):
         assert f"{stem}.png" in names and f"{stem}.svg" in names
     for path in paper_figures:
-        assert path.stat().st_size > 1000
-    image = matplotlib.image.imread(OUTPUT / "figures" / "fig6_planned_singular_vectors.png")
-    assert image.std() > 0.05  # not a blank canvas
+        if path.suffix == ".png":
+            image = matplotlib.image.imread(path)
+            assert min(image.shape[:2]) >= 200 and image[..., :3].std() > 0.02, path.name  # drawn on, not blank
+        elif path.suffix == ".svg":
+            assert path.read_text().count("<path") >= 10, path.name
 
 
 def test_static_html_is_self_contained(paper_figures):
@@ -139,7 +141,11 @@ def test_sweep_heatmap(tmp_path):
 
     rows = [{"a": a, "b": b, "m.batting_average": (a + b) / 10} for a in (1, 2) for b in (3, 4)]
     (path,) = sweep_heatmaps(rows, ["a", "b"], ["m"], tmp_path)
-    assert path.name == "heatmap_m.png" and path.stat().st_size > 1000
+    assert path.name == "heatmap_m.png"
+    image = matplotlib.image.imread(path)[..., :3]
+    # four cells of four different batting averages: at least four distinct colours, many pixels each
+    colours, counts = np.unique(image.reshape(-1, 3).round(2), axis=0, return_counts=True)
+    assert np.sum(counts > 0.01 * counts.sum()) >= 5  # the background and the four cells
 
 
 def test_a_scene_draws_an_arm_whose_meshes_are_missing(tmp_path, sr402dd):

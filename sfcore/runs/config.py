@@ -43,6 +43,7 @@ from ..exceptions import (
 from ..integration import INTEGRATORS
 from ..noise import NOISE_KINDS
 from ..planning.potential_field import DIRECTIONS
+from .planners import PLANNERS
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -56,8 +57,9 @@ __all__ = [
 
 #: The folder of the configs shipped with the package (the paper's experiments and examples).
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
-#: The planners a motion can name (``[motions.NAME] kind``).
-MOTION_KINDS = ("potential_field", "straight_line", "aligned", "optimised", "windup")
+#: The planners a motion can name (``[motions.NAME] kind``) when sfcore is imported; the config
+#: reads `sfcore.runs.planners.PLANNERS` itself, so a planner registered later is accepted too.
+MOTION_KINDS = tuple(PLANNERS)
 #: The baselines a potential-field motion can be compared with (``[motions.NAME] baselines``).
 BASELINES = ("k_s_zero", "time_matched", "own_start")
 MAX_TRIALS = 10_000_000
@@ -175,7 +177,8 @@ class MotionConfig:
     """``[motions.NAME]``: one motion to plan and simulate (``name`` is the table's name)."""
 
     name: str = field(default="", metadata={"kind": None})
-    kind: str = key("str", _REQUIRED, _choice(*MOTION_KINDS), "the planner")
+    kind: str = key("str", _REQUIRED, lambda x: None if x in PLANNERS else f"must be one of {list(PLANNERS)}",
+                    "the planner (`sfcore.runs.planners.PLANNERS`)")
     # potential_field
     k_s: float = key("float", 35.0, _non_negative, "eq. (15) gain before the hit [N/m]")
     k_h: float = key("float", 75.0, _non_negative, "eq. (16) attraction before the hit [N]")
@@ -212,18 +215,6 @@ class MotionConfig:
     end: tuple[float, ...] | None = key("vector", None, doc="end of the line [m]; default: the target")
     end_offset: tuple[float, ...] | None = key("vector", None, doc="end = start + this [m]")
     duration: float = key("float", 0.4, _positive, "line motion time t_f [s]")
-
-
-#: The keys each motion kind reads (besides ``kind``); another kind's key set away from its
-#: default is refused, since the planner would ignore it.
-MOTION_KEYS_OF: dict[str, frozenset[str]] = {
-    "potential_field": frozenset({"k_s", "k_h", "k_d", "k_s_after", "k_h_after", "k_d_after", "stop_speed",
-                                  "time_limit", "block_normalized", "direction", "gramian_horizon", "baselines"}),
-    "aligned": frozenset({"hit_time", "speed", "baselines"}),
-    "optimised": frozenset({"hit_time", "max_speed_ratio", "evaluations", "planner_trials", "baselines"}),
-    "windup": frozenset({"hit_time", "speed", "distance", "planner_trials", "baselines"}),
-    "straight_line": frozenset({"end", "end_offset", "duration"}),
-}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -565,9 +556,9 @@ def _check_reference(reference: Mapping[str, Any], motions: Mapping[str, dict[st
     names = set()
     for name, motion in motions.items():
         names.add(name)
-        if motion["kind"] != "straight_line":
-            names |= {f"{name}_{b}" for b in motion["baselines"]
-                      if motion["kind"] == "potential_field" or b != "k_s_zero"}
+        planner = PLANNERS[motion["kind"]]
+        if planner.hits:
+            names |= {f"{name}_{b}" for b in motion["baselines"] if planner.k_s_zero or b != "k_s_zero"}
     for name, value in table.items():
         where = _where(path, f"reference.batting_average.{name}")
         if name not in names:
@@ -585,11 +576,11 @@ def _check_motion_keys(motions: Mapping[str, dict[str, Any]], path: Path | None)
     defaults = _section({"kind": "straight_line"}, "motion", SCHEMA["motion"], path)
     for name, motion in motions.items():
         kind = motion["kind"]
-        foreign = sorted(k for k, v in motion.items() if k not in MOTION_KEYS_OF[kind] and k != "kind"
-                         and v != defaults[k])
+        keys = PLANNERS[kind].keys
+        foreign = sorted(k for k, v in motion.items() if k not in keys and k != "kind" and v != defaults[k])
         if foreign:
             raise ConfigValueError(f"{_where(path, f'motions.{name}.{foreign[0]}')} does not apply to kind = "
-                                   f"{kind!r}; its keys are {sorted(MOTION_KEYS_OF[kind])}")
+                                   f"{kind!r}; its keys are {sorted(keys)}")
 
 
 def _check_controller(controller: dict[str, Any], given: set[str], path: Path | None) -> None:

@@ -34,20 +34,13 @@ from ..integration import hold_factor
 from ..model import Arm
 from ..noise import SignalDependentNoise
 from ..planning import (
-    Gains,
-    PlannerGains,
-    plan_aligned_hit,
-    plan_hitting,
-    plan_optimised_hit,
-    plan_optimised_windup,
-    plan_windup_hit,
     retimed_line_in_reach,
-    straight_line,
 )
 from ..prediction import predicted_hit_probability, propagate_covariance
 from ..simulation import Rollouts, monte_carlo
 from ..trajectory import Trajectory
 from .config import ExperimentConfig, MotionConfig, load_config
+from .planners import PLANNERS, Task, line_end
 
 #: Hit time of an aligned motion when no potential-field motion gives one [s].
 DEFAULT_ALIGNED_HIT_TIME = 0.3
@@ -200,11 +193,7 @@ class Scenario:
 
     def line_end(self, motion: MotionConfig) -> np.ndarray:
         """Where a straight-line motion ends [m]: its ``end``, ``start + end_offset``, else the ball."""
-        if motion.end is not None:
-            return np.asarray(motion.end)
-        if motion.end_offset is not None:
-            return self.start + np.asarray(motion.end_offset)
-        return self.target
+        return line_end(self.task(), motion)
 
     def check(self) -> None:
         """Everything about the task that can fail, checked before any work: the start posture
@@ -283,40 +272,22 @@ class Scenario:
 
     def plan_motion(self, motion: MotionConfig) -> Trajectory:
         """Plan a motion described like the config's ``[motions.NAME]`` (e.g. with other gains,
-        ``dataclasses.replace(scenario.config.motion("planned"), k_s=0.0)``), from this task.
+        ``dataclasses.replace(scenario.config.motion("planned"), k_s=0.0)``), from this task, by
+        its kind's planner (`sfcore.runs.planners.PLANNERS`).
         """
-        cfg, arm = self.config, self.arm
-        dt = cfg.simulation.dt
-        if motion.kind == "potential_field":
-            gains = PlannerGains(Gains(motion.k_s, motion.k_h, motion.k_d),
-                                 Gains(motion.k_s_after, motion.k_h_after, motion.k_d_after))
-            return plan_hitting(arm, self.target, q0=self.q0, gains=gains, ball_diameter=cfg.task.ball_diameter,
-                                stop_speed=motion.stop_speed, dt=dt, time_limit=motion.time_limit,
-                                block_normalized=motion.block_normalized, direction=motion.direction,
-                                gramian_horizon=motion.gramian_horizon, noise_variance=self.noise_variance,
-                                noise_period=cfg.noise.period, controller=self.controller)  # direction only
-        if motion.kind == "aligned":
-            return plan_aligned_hit(arm, self.target, self.aligned_hit_time(motion), q0=self.q0, speed=motion.speed,
-                                    noise_variance=self.noise_variance, dt=dt, controller=self.controller,
-                                    torque_fraction=self.torque_fraction)
-        if motion.kind == "windup":  # the speed given, or the best of a few by the planner's own trials
-            if motion.speed is not None:
-                return plan_windup_hit(arm, self.target, self.aligned_hit_time(motion), q0=self.q0,
-                                       noise_variance=self.noise_variance, distance=motion.distance,
-                                       speed=motion.speed, dt=dt, controller=self.controller,
-                                       torque_fraction=self.torque_fraction)
-            return plan_optimised_windup(arm, self.target, self.aligned_hit_time(motion), self.hit_radius, self.q0,
-                                         self.noise_variance, period=cfg.noise.period, dt=dt,
-                                         distance=motion.distance, trials=motion.planner_trials,
-                                         seed=cfg.noise.seed + 1, controller=self.controller,
-                                         torque_fraction=self.torque_fraction)
-        if motion.kind == "optimised":  # its own trials: the run's seed + 1, so the run judges it on others
-            return plan_optimised_hit(arm, self.target, self.aligned_hit_time(motion), self.hit_radius, self.q0,
-                                      self.noise_variance, period=cfg.noise.period, dt=dt,
-                                      max_speed_ratio=motion.max_speed_ratio, evaluations=motion.evaluations,
-                                      trials=motion.planner_trials, seed=cfg.noise.seed + 1,
-                                      controller=self.controller, torque_fraction=self.torque_fraction)
-        return straight_line(arm, self.start, self.line_end(motion), motion.duration, dt=dt, q_init=self.q0)
+        return PLANNERS[motion.kind].plan(self.task(motion), motion)
+
+    def task(self, motion: MotionConfig | None = None) -> Task:
+        """The frozen task every planner plans from (`sfcore.runs.planners.Task`); with
+        ``motion``, its hit time resolved for a kind that takes one.
+        """
+        cfg = self.config
+        hit_time = (self.aligned_hit_time(motion) if motion is not None and PLANNERS[motion.kind].uses_hit_time
+                    else None)
+        return Task(arm=self.arm, q0=self.q0, start=self.start, target=self.target, hit_time=hit_time,
+                    radius=self.hit_radius, ball_diameter=cfg.task.ball_diameter, noise_variance=self.noise_variance,
+                    noise_period=cfg.noise.period, seed=cfg.noise.seed, torque_fraction=self.torque_fraction,
+                    controller=self.controller, dt=cfg.simulation.dt)
 
     def aligned_hit_time(self, motion: MotionConfig) -> float:
         """An aligned or optimised motion's hit time [s]: its own, else the first potential-field motion's (so
@@ -381,9 +352,10 @@ class Scenario:
         names = []
         for motion in self.config.motions:
             names.append(motion.name)
-            if motion.kind != "straight_line":
+            planner = PLANNERS[motion.kind]
+            if planner.hits:
                 names += [f"{motion.name}_{kind_of}" for kind_of in motion.baselines
-                          if motion.kind == "potential_field" or kind_of != "k_s_zero"]
+                          if planner.k_s_zero or kind_of != "k_s_zero"]
         return names
 
     def motions(self) -> list[tuple[str, Trajectory, tuple[str, str] | None]]:
@@ -393,10 +365,11 @@ class Scenario:
         out: list[tuple[str, Trajectory, tuple[str, str] | None]] = []
         for motion in self.config.motions:
             out.append((motion.name, self.plan(motion.name), None))
-            if motion.kind == "straight_line":
+            planner = PLANNERS[motion.kind]
+            if not planner.hits:
                 continue
             for kind_of in motion.baselines:
-                if motion.kind != "potential_field" and kind_of == "k_s_zero":
+                if not planner.k_s_zero and kind_of == "k_s_zero":
                     continue  # no singular-direction force to switch off
                 planned = self.baseline(motion.name, kind_of)
                 if planned is not None:
