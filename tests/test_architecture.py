@@ -27,7 +27,7 @@ CORE_LAYERS = [
 ]
 #: The application wing (sfcore.runs), on top of the whole core, in its own layers.
 WING_LAYERS = [
-    {"runs.planners"},
+    {"runs.planners", "runs.schema", "runs.overrides"},
     {"runs.config"},
     {"runs.scenario", "runs.folders", "runs.results"},
     {"runs.run", "runs.paper"},

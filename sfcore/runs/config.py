@@ -3,8 +3,10 @@
 A config describes one experiment: the robot, the task (start, ball), one or more motions to
 compare, the torque noise, the simulation and the outputs. Every key is declared once, as a
 field of the section's dataclass below, with its type, default, check and meaning in the
-field's metadata; `SCHEMA` is derived from those fields, so the schema and the objects
-cannot drift apart. Dataclass metadata rather
+field's metadata (`sfcore.runs.schema.key`); `SCHEMA` is derived from those fields, so the
+schema and the objects cannot drift apart. The motion kinds and the keys each reads come from
+the planner registry (`sfcore.runs.planners`); dotted-key overrides and ``--set`` parsing are in
+`sfcore.runs.overrides`. Dataclass metadata rather
 than pydantic: the checks reuse the core's own constants and errors, there is no second
 dependency, and the frozen dataclasses are what the rest of the wing reads.
 
@@ -19,31 +21,43 @@ The paper's two experiments and the other examples ship with the package (``conf
 from __future__ import annotations
 
 import copy
-import dataclasses
 import hashlib
 import json
 import math
 import sys
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..arguments import parse_axes
 from ..control import CONTROLLER_KINDS
 from ..exceptions import (
     ConfigError,
     ConfigSyntaxError,
     ConfigTypeError,
     ConfigValueError,
-    InvalidAxesError,
     MissingConfigKeyError,
     UnknownConfigKeyError,
 )
 from ..integration import INTEGRATORS
 from ..noise import NOISE_KINDS
 from ..planning.potential_field import DIRECTIONS
+from .overrides import located, parse_assignments, parse_grid, parse_value, set_dotted
 from .planners import PLANNERS
+from .schema import (
+    REQUIRED,
+    Key,
+    distinct_names_from,
+    key,
+    must_be_at_least_one,
+    must_be_non_negative,
+    must_be_positive,
+    one_of,
+    schema_of,
+    trial_count,
+    trial_counts,
+    valid_axes,
+)
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -62,77 +76,6 @@ CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 MOTION_KINDS = tuple(PLANNERS)
 #: The baselines a potential-field motion can be compared with (``[motions.NAME] baselines``).
 BASELINES = ("k_s_zero", "time_matched", "own_start")
-MAX_TRIALS = 10_000_000
-
-_REQUIRED: Any = dataclasses.MISSING
-
-
-# ---------------------------------------------------------------------------- checks
-def _positive(x: float) -> str | None:
-    return None if x > 0 else "must be > 0"
-
-
-def _non_negative(x: float) -> str | None:
-    return None if x >= 0 else "must be >= 0"
-
-
-def _at_least_one(x: float) -> str | None:
-    return None if x >= 1 else "must be >= 1"
-
-
-def _choice(*allowed: str) -> Callable[[Any], str | None]:
-    return lambda x: None if x in allowed else f"must be one of {list(allowed)}"
-
-
-def _subset(*allowed: str) -> Callable[[Any], str | None]:
-    return lambda x: None if set(x) <= set(allowed) and len(set(x)) == len(x) else \
-        f"must be distinct names from {list(allowed)}"
-
-
-def _axes(x: str) -> str | None:
-    try:
-        parse_axes(x)
-    except InvalidAxesError:
-        return "must be a non-empty subset of 'xyz' without repeats, e.g. 'xy' or 'xyz'"
-    return None
-
-
-def _trials(x: int) -> str | None:
-    return None if 1 <= x <= MAX_TRIALS else f"must be between 1 and {MAX_TRIALS}"
-
-
-def _counts(x: tuple[int, ...]) -> str | None:
-    return None if all(1 <= c <= MAX_TRIALS for c in x) else f"must be trial counts between 1 and {MAX_TRIALS}"
-
-
-# ---------------------------------------------------------------------------- declaring a key
-def key(kind: str, default: Any = _REQUIRED, check: Callable[[Any], str | None] | None = None,
-        doc: str = "") -> Any:
-    """A config key as a dataclass field: ``kind`` is one of ``str, int, float, bool, vector``
-    (a list of numbers), ``floats`` (a number or a list of non-negative numbers), ``times`` (a
-    list of non-negative numbers, may be empty), ``counts`` (a list of integers), ``table``,
-    ``strings``; ``check`` returns an error message or None; ``doc`` gives the meaning and unit.
-    """
-    metadata = {"kind": kind, "check": check, "doc": doc}
-    if isinstance(default, (list, tuple)):
-        frozen = tuple(default)
-        return field(default_factory=lambda: frozen, metadata=metadata)
-    return field(default=default, metadata=metadata)
-
-
-@dataclass(frozen=True)
-class Key:
-    """One key of `SCHEMA`: its kind, default (``None`` when required and ``required``
-    set), check and meaning, read from the field that declares it.
-    """
-
-    kind: str
-    default: Any
-    required: bool
-    check: Callable[[Any], str | None] | None
-    doc: str
-
-
 # ---------------------------------------------------------------------------- the sections
 @dataclass(frozen=True, kw_only=True)
 class HeaderConfig:
@@ -149,7 +92,7 @@ class RobotConfig:
     example: str | None = key("str", None, doc="an arm name from `sfcore robots` (or give urdf)")
     urdf: str | None = key("str", None, doc="URDF path, relative to the config file")
     tip: str | None = key("str", None, doc="tip frame; default: the robot's default")
-    axes: str = key("str", "xyz", _axes, "output axes")
+    axes: str = key("str", "xyz", valid_axes, "output axes")
     q_init: tuple[float, ...] | None = key("vector", None,
                                            doc="start posture / IK guess [rad]; default: the robot's home")
     locked: Mapping[str, float] | None = key("table", None, doc="positions of off-chain joints to lock, by name")
@@ -163,8 +106,8 @@ class TaskConfig:
     start_offset: tuple[float, ...] | None = key("vector", None, doc="start = home end point + this [m]")
     target: tuple[float, ...] | None = key("vector", None, doc="ball centre [m]")
     target_offset: tuple[float, ...] | None = key("vector", None, doc="target = start + this [m]")
-    ball_diameter: float = key("float", 0.010, _positive, "D_t [m]")
-    bat_diameter: float = key("float", 0.006, _non_negative, "D_b [m]; hit radius (D_t + D_b) / 2")
+    ball_diameter: float = key("float", 0.010, must_be_positive, "D_t [m]")
+    bat_diameter: float = key("float", 0.006, must_be_non_negative, "D_b [m]; hit radius (D_t + D_b) / 2")
 
     @property
     def hit_radius(self) -> float:
@@ -177,55 +120,55 @@ class MotionConfig:
     """``[motions.NAME]``: one motion to plan and simulate (``name`` is the table's name)."""
 
     name: str = field(default="", metadata={"kind": None})
-    kind: str = key("str", _REQUIRED, lambda x: None if x in PLANNERS else f"must be one of {list(PLANNERS)}",
+    kind: str = key("str", REQUIRED, lambda x: None if x in PLANNERS else f"must be one of {list(PLANNERS)}",
                     "the planner (`sfcore.runs.planners.PLANNERS`)")
     # potential_field
-    k_s: float = key("float", 35.0, _non_negative, "eq. (15) gain before the hit [N/m]")
-    k_h: float = key("float", 75.0, _non_negative, "eq. (16) attraction before the hit [N]")
-    k_d: float = key("float", 30.0, _non_negative, "eq. (17) damping before the hit [N s/m]")
-    k_s_after: float = key("float", 0.0, _non_negative, "k_s after the hit [N/m]")
-    k_h_after: float = key("float", 0.0, _non_negative, "k_h after the hit [N]")
-    k_d_after: float = key("float", 40.0, _non_negative, "k_d after the hit [N s/m]")
-    stop_speed: float = key("float", 0.005, _positive, "end of motion after the hit [m/s]")
-    time_limit: float = key("float", 2.0, _positive, "longest motion [s]")
+    k_s: float = key("float", 35.0, must_be_non_negative, "eq. (15) gain before the hit [N/m]")
+    k_h: float = key("float", 75.0, must_be_non_negative, "eq. (16) attraction before the hit [N]")
+    k_d: float = key("float", 30.0, must_be_non_negative, "eq. (17) damping before the hit [N s/m]")
+    k_s_after: float = key("float", 0.0, must_be_non_negative, "k_s after the hit [N/m]")
+    k_h_after: float = key("float", 0.0, must_be_non_negative, "k_h after the hit [N]")
+    k_d_after: float = key("float", 40.0, must_be_non_negative, "k_d after the hit [N s/m]")
+    stop_speed: float = key("float", 0.005, must_be_positive, "end of motion after the hit [m/s]")
+    time_limit: float = key("float", 2.0, must_be_positive, "longest motion [s]")
     block_normalized: bool = key("bool", False, doc="u_N1 from the block-normalised N")
-    direction: str = key("str", "N", _choice(*DIRECTIONS), "source of the f_s direction")
-    gramian_horizon: float = key("float", 0.1, _positive, "horizon of the Gramian direction [s]")
+    direction: str = key("str", "N", one_of(*DIRECTIONS), "source of the f_s direction")
+    gramian_horizon: float = key("float", 0.1, must_be_positive, "horizon of the Gramian direction [s]")
     baselines: tuple[str, ...] = key(
-        "strings", ["k_s_zero", "time_matched"], _subset(*BASELINES),
+        "strings", ["k_s_zero", "time_matched"], distinct_names_from(*BASELINES),
         "fair comparisons run beside this motion: the same planner with k_s = 0, the straight line from the "
         "task's start through the ball retimed to pass it at this motion's hit time, and (own_start) that line "
         "from this motion's own start, for a motion that chooses its start (windup)")
     # aligned, optimised and windup (beyond the paper: sfcore.planning.aligned, .optimised, .windup)
-    hit_time: float | None = key("float", None, _positive,
+    hit_time: float | None = key("float", None, must_be_positive,
                                  "aligned, optimised, windup: when to pass the ball [s]; default: the first "
                                  "potential_field motion's hit time, else 0.3 s")
-    speed: float | None = key("float", None, _positive,
+    speed: float | None = key("float", None, must_be_positive,
                               "aligned, windup: end-point speed at the ball [m/s]; default: aligned the approach's "
                               "mean speed, windup the best of 0.5-2 times it by the planner's own trials")
-    max_speed_ratio: float = key("float", 4.0, _at_least_one,
+    max_speed_ratio: float = key("float", 4.0, must_be_at_least_one,
                                  "optimised: fastest speed at the ball, in multiples of the approach's mean speed")
-    evaluations: int = key("int", 60, _trials, "optimised: most candidate motions the search tries")
-    distance: float | None = key("float", None, _positive,
+    evaluations: int = key("int", 60, trial_count, "optimised: most candidate motions the search tries")
+    distance: float | None = key("float", None, must_be_positive,
                                  "windup: length of the swing into the ball [m]; default: from the task's start")
-    planner_trials: int = key("int", 200, _trials,
+    planner_trials: int = key("int", 200, trial_count,
                               "optimised, windup: Monte Carlo trials per candidate, of seed noise.seed + 1 "
                               "(not the run's)")
     # straight_line
     end: tuple[float, ...] | None = key("vector", None, doc="end of the line [m]; default: the target")
     end_offset: tuple[float, ...] | None = key("vector", None, doc="end = start + this [m]")
-    duration: float = key("float", 0.4, _positive, "line motion time t_f [s]")
+    duration: float = key("float", 0.4, must_be_positive, "line motion time t_f [s]")
 
 
 @dataclass(frozen=True, kw_only=True)
 class NoiseConfig:
     """``[noise]``: variance [N^2 m^2], period [s], seed."""
 
-    variance: tuple[float, ...] = key("floats", _REQUIRED,
+    variance: tuple[float, ...] = key("floats", REQUIRED,
                                       doc="torque-noise variance, scalar or per joint [N^2 m^2]")
-    period: float = key("float", 1e-3, _positive, "noise resampling period [s]")
-    seed: int = key("int", 0, _non_negative, "seed; trial k's noise depends on (seed, k) only")
-    kind: str = key("str", "constant", _choice(*NOISE_KINDS), "constant, or signal_dependent: "
+    period: float = key("float", 1e-3, must_be_positive, "noise resampling period [s]")
+    seed: int = key("int", 0, must_be_non_negative, "seed; trial k's noise depends on (seed, k) only")
+    kind: str = key("str", "constant", one_of(*NOISE_KINDS), "constant, or signal_dependent: "
                     "w = sqrt(variance) e0 + torque_fraction |tau| e1, tau the commanded torque")
     torque_fraction: tuple[float, ...] = key("floats", [0.0], doc="signal_dependent: c, scalar or per joint "
                                              "(dimensionless, >= 0)")
@@ -235,17 +178,17 @@ class NoiseConfig:
 class ControllerConfig:
     """``[controller]``: the feedback that executes every motion (`sfcore.control`); feed-forward by default."""
 
-    kind: str = key("str", "feedforward", _choice(*CONTROLLER_KINDS),
+    kind: str = key("str", "feedforward", one_of(*CONTROLLER_KINDS),
                     "feedforward (the torque played back), pd, computed_torque or lqr")
     kp: tuple[float, ...] | None = key("floats", None, doc="pd: stiffness, scalar or per joint [N m/rad]; with "
                                        "kd unset too, both come from frequency_hz and damping (K_p = M_ii w^2)")
     kd: tuple[float, ...] | None = key("floats", None, doc="pd: damping, scalar or per joint [N m s/rad]")
-    frequency_hz: float = key("float", 2.0, _non_negative, "computed_torque (and pd without kp, kd): natural "
+    frequency_hz: float = key("float", 2.0, must_be_non_negative, "computed_torque (and pd without kp, kd): natural "
                               "frequency of each joint's error [Hz]")
-    damping: float = key("float", 1.0, _non_negative, "computed_torque (and pd without kp, kd): damping ratio")
+    damping: float = key("float", 1.0, must_be_non_negative, "computed_torque (and pd without kp, kd): damping ratio")
     state_weight: tuple[float, ...] = key("floats", [1e4], doc="lqr: Q's diagonal, scalar, (w_q, w_v) or per state")
     torque_weight: tuple[float, ...] = key("floats", [1.0], doc="lqr: R's diagonal (> 0), scalar or per joint")
-    delay: float = key("float", 0.0, _non_negative, "feedback delay, a whole number of simulation.dt [s]")
+    delay: float = key("float", 0.0, must_be_non_negative, "feedback delay, a whole number of simulation.dt [s]")
     saturate: bool = key("bool", False, doc="clip the command at the URDF effort limits (counted in results.json)")
     allow_unstable: bool = key("bool", False, doc="run a closed loop that is unstable at the start, with a warning")
 
@@ -263,9 +206,9 @@ CONTROLLER_KEYS_OF = {"pd": {"kp", "kd", "frequency_hz", "damping"}, "computed_t
 class SimulationConfig:
     """``[simulation]``: trials, integrator, control period [s]."""
 
-    trials: int = key("int", 1000, _trials, "Monte Carlo trials")
-    integrator: str = key("str", "euler", _choice(*INTEGRATORS), "integrator")
-    dt: float = key("float", 1e-3, _positive, "control period [s]")
+    trials: int = key("int", 1000, trial_count, "Monte Carlo trials")
+    integrator: str = key("str", "euler", one_of(*INTEGRATORS), "integrator")
+    dt: float = key("float", 1e-3, must_be_positive, "control period [s]")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -280,7 +223,7 @@ class OutputsConfig:
     path_figure: tuple[str, ...] = key("strings", [], doc="motions drawn in figures/error_along_paths.png, by "
                                        "their names in results.json (e.g. a baseline 'planned_time_matched'); "
                                        "default: every motion")
-    batting_average_at: tuple[int, ...] = key("counts", [], _counts,
+    batting_average_at: tuple[int, ...] = key("counts", [], trial_counts,
                                               "also report the batting average of the first N trials, for "
                                               "each N (the paper's experiment had 50)")
 
@@ -304,20 +247,8 @@ _REQUIRED_TABLES = ("robot", "task", "motions", "noise")
 _TABLES = ("robot", "task", "motions", "noise", "simulation", "outputs", "reference", "controller")
 
 
-def _schema_of(cls: type) -> dict[str, Key]:
-    keys = {}
-    for f in dataclasses.fields(cls):
-        if f.metadata.get("kind") is None:
-            continue
-        required = f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
-        default = None if required else (f.default if f.default is not dataclasses.MISSING
-                                         else list(f.default_factory()))  # type: ignore[misc,operator]
-        keys[f.name] = Key(f.metadata["kind"], default, required, f.metadata["check"], f.metadata["doc"])
-    return keys
-
-
 #: Every key of every section, derived from the dataclasses above.
-SCHEMA: dict[str, dict[str, Key]] = {name: _schema_of(cls) for name, cls in SECTIONS.items()}
+SCHEMA: dict[str, dict[str, Key]] = {name: schema_of(cls) for name, cls in SECTIONS.items()}
 
 
 # ---------------------------------------------------------------------------- the config
@@ -379,10 +310,6 @@ class ExperimentConfig:
 
 
 # ---------------------------------------------------------------------------- validation
-def _where(path: Path | None, name: str) -> str:
-    return f"{path if path is not None else '<config>'}: {name}"
-
-
 def _numbers(items: Any) -> bool:
     return isinstance(items, list) and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in items)
 
@@ -440,15 +367,15 @@ def _section(data: Mapping[str, Any], name: str, schema: Mapping[str, Key], path
     if unknown:
         label = f"[{name}] " if name else ""
         raise UnknownConfigKeyError(
-            f"{_where(path, label + unknown[0])} is not a known key; the keys are {sorted(schema)}"
+            f"{located(path, label + unknown[0])} is not a known key; the keys are {sorted(schema)}"
         )
     out = {}
     for key_name, spec in schema.items():
         dotted = f"{name}.{key_name}" if name else key_name
         if key_name in data:
-            out[key_name] = _coerce(data[key_name], spec, _where(path, dotted))
+            out[key_name] = _coerce(data[key_name], spec, located(path, dotted))
         elif spec.required:
-            raise MissingConfigKeyError(f"{_where(path, dotted)} is required ({spec.doc})")
+            raise MissingConfigKeyError(f"{located(path, dotted)} is required ({spec.doc})")
         else:
             out[key_name] = tuple(spec.default) if isinstance(spec.default, list) else spec.default
     return out
@@ -456,13 +383,13 @@ def _section(data: Mapping[str, Any], name: str, schema: Mapping[str, Key], path
 
 def _check_robot(robot: dict[str, Any], path: Path | None) -> None:
     if (robot["example"] is None) == (robot["urdf"] is None):
-        raise ConfigValueError(f"{_where(path, 'robot')}: give exactly one of example = NAME or urdf = PATH")
+        raise ConfigValueError(f"{located(path, 'robot')}: give exactly one of example = NAME or urdf = PATH")
     if robot["example"] is not None:
         from ..robots import EXAMPLE_ARMS, shipped_urdfs
 
         if robot["example"] not in EXAMPLE_ARMS and robot["example"] not in shipped_urdfs():
             raise ConfigValueError(
-                f"{_where(path, 'robot.example')} = {robot['example']!r} is not a known arm; "
+                f"{located(path, 'robot.example')} = {robot['example']!r} is not a known arm; "
                 f"the curated arms are {sorted(EXAMPLE_ARMS)} (`sfcore robots --all` lists the others)"
             )
     if robot["urdf"] is not None and path is not None and not Path(robot["urdf"]).is_absolute():
@@ -476,17 +403,17 @@ def _check_lengths(raw: dict[str, Any], path: Path | None) -> None:
     for name in ("start", "start_offset", "target", "target_offset"):
         if task[name] is not None and len(task[name]) != m:
             raise ConfigValueError(
-                f"{_where(path, 'task.' + name)} has {len(task[name])} entries; the output axes {axes!r} need {m}"
+                f"{located(path, 'task.' + name)} has {len(task[name])} entries; the output axes {axes!r} need {m}"
             )
     if (task["target"] is None) == (task["target_offset"] is None):
-        raise ConfigValueError(f"{_where(path, 'task')}: give exactly one of target or target_offset")
+        raise ConfigValueError(f"{located(path, 'task')}: give exactly one of target or target_offset")
     if task["start"] is not None and task["start_offset"] is not None:
-        raise ConfigValueError(f"{_where(path, 'task')}: give start or start_offset, not both")
+        raise ConfigValueError(f"{located(path, 'task')}: give start or start_offset, not both")
     for motion_name, motion in raw["motions"].items():
         for name in ("end", "end_offset"):
             if motion[name] is not None and len(motion[name]) != m:
                 raise ConfigValueError(
-                    f"{_where(path, f'motions.{motion_name}.{name}')} has {len(motion[name])} entries; need {m}"
+                    f"{located(path, f'motions.{motion_name}.{name}')} has {len(motion[name])} entries; need {m}"
                 )
 
 
@@ -498,18 +425,18 @@ def from_dict(data: Mapping[str, Any], path: Path | None = None) -> ExperimentCo
     unknown = sorted(set(tables) - set(_TABLES))
     if unknown:
         raise UnknownConfigKeyError(
-            f"{_where(path, '[' + unknown[0] + ']')} is not a known section; the sections are {list(_TABLES)}"
+            f"{located(path, '[' + unknown[0] + ']')} is not a known section; the sections are {list(_TABLES)}"
         )
     for required in _REQUIRED_TABLES:
         if required not in tables:
-            raise MissingConfigKeyError(f"{_where(path, '[' + required + ']')} section is required")
+            raise MissingConfigKeyError(f"{located(path, '[' + required + ']')} section is required")
     raw: dict[str, Any] = {"": _section(top, "", SCHEMA[""], path)}
     for name in ("robot", "task", "noise", "simulation", "outputs", "reference"):
         raw[name] = _section(tables.get(name, {}), name, SCHEMA[name], path)
     motions_raw = tables["motions"]
     if not motions_raw or not all(isinstance(v, dict) for v in motions_raw.values()):
         raise ConfigTypeError(
-            f"{_where(path, '[motions]')} should hold one table per motion, e.g. [motions.planned] "
+            f"{located(path, '[motions]')} should hold one table per motion, e.g. [motions.planned] "
             "with kind = 'potential_field'"
         )
     raw["motions"] = {name: _section(table, f"motions.{name}", SCHEMA["motion"], path)
@@ -524,7 +451,7 @@ def from_dict(data: Mapping[str, Any], path: Path | None = None) -> ExperimentCo
     if controller != defaults:
         raw["controller"] = controller  # a feed-forward run keeps the digest (and config.json) it had
     if raw["noise"]["kind"] == "constant" and any(c != 0 for c in raw["noise"]["torque_fraction"]):
-        raise ConfigValueError(f"{_where(path, 'noise.torque_fraction')} applies to kind = 'signal_dependent' "
+        raise ConfigValueError(f"{located(path, 'noise.torque_fraction')} applies to kind = 'signal_dependent' "
                                f"(noise.kind is 'constant'); set noise.kind or drop the key")
     noise = dict(raw["noise"])
     for table, names in OPTIONAL_KEYS.items():
@@ -560,7 +487,7 @@ def _check_reference(reference: Mapping[str, Any], motions: Mapping[str, dict[st
         if planner.hits:
             names |= {f"{name}_{b}" for b in motion["baselines"] if planner.k_s_zero or b != "k_s_zero"}
     for name, value in table.items():
-        where = _where(path, f"reference.batting_average.{name}")
+        where = located(path, f"reference.batting_average.{name}")
         if name not in names:
             raise ConfigValueError(f"{where} names no motion of the run; the motions are {sorted(names)}")
         if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -579,7 +506,7 @@ def _check_motion_keys(motions: Mapping[str, dict[str, Any]], path: Path | None)
         keys = PLANNERS[kind].keys
         foreign = sorted(k for k, v in motion.items() if k not in keys and k != "kind" and v != defaults[k])
         if foreign:
-            raise ConfigValueError(f"{_where(path, f'motions.{name}.{foreign[0]}')} does not apply to kind = "
+            raise ConfigValueError(f"{located(path, f'motions.{name}.{foreign[0]}')} does not apply to kind = "
                                    f"{kind!r}; its keys are {sorted(keys)}")
 
 
@@ -590,13 +517,13 @@ def _check_controller(controller: dict[str, Any], given: set[str], path: Path | 
     kind = controller["kind"]
     foreign = sorted(set(given) & (set().union(*CONTROLLER_KEYS_OF.values()) - CONTROLLER_KEYS_OF[kind]))
     if foreign:
-        raise ConfigValueError(f"{_where(path, 'controller.' + foreign[0])} does not apply to kind = {kind!r}; its "
+        raise ConfigValueError(f"{located(path, 'controller.' + foreign[0])} does not apply to kind = {kind!r}; its "
                                f"keys are {sorted(CONTROLLER_KEYS_OF[kind] | {'delay', 'saturate', 'allow_unstable'})}")
     if (controller["kp"] is None) != (controller["kd"] is None):
-        raise ConfigValueError(f"{_where(path, 'controller')}: give both kp and kd, or neither (then they come from "
+        raise ConfigValueError(f"{located(path, 'controller')}: give both kp and kd, or neither (then they come from "
                                "frequency_hz and damping)")
     if any(w <= 0 for w in controller["torque_weight"]):
-        raise ConfigValueError(f"{_where(path, 'controller.torque_weight')} must be > 0, "
+        raise ConfigValueError(f"{located(path, 'controller.torque_weight')} must be > 0, "
                                f"got {controller['torque_weight']}")
 
 
@@ -644,74 +571,3 @@ def load_config(path: str | Path) -> ExperimentConfig:
     except tomllib.TOMLDecodeError as exc:
         raise ConfigSyntaxError(f"{path}: not valid TOML: {exc}") from exc
     return from_dict(data, path)
-
-
-def set_dotted(data: dict[str, Any], dotted: str, value: Any, path: Path | None = None) -> None:
-    """Set ``a.b.c`` in a nested dict; top-level keys live under the ``""`` section."""
-    parts = dotted.split(".")
-    if len(parts) == 1:
-        parts = ["", *parts]
-    node = data
-    for part in parts[:-1]:
-        if not isinstance(node, dict) or part not in node:
-            raise UnknownConfigKeyError(f"{_where(path, dotted)}: there is no {part!r} to set")
-        node = node[part]
-    if not isinstance(node, dict) or parts[-1] not in node:
-        allowed = sorted(node) if isinstance(node, dict) else []
-        raise UnknownConfigKeyError(f"{_where(path, dotted)} is not a key of the config; the keys there are {allowed}")
-    node[parts[-1]] = value
-
-
-def parse_value(text: str) -> Any:
-    """Parse one ``--set`` value as TOML (``20``, ``1e-3``, ``true``, ``[1, 2]``, ``"rk4"``);
-    a bare word that is not TOML is taken as a string.
-    """
-    try:
-        return tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
-        return text
-
-
-def parse_assignments(items: list[str] | None) -> dict[str, Any]:
-    """``--set KEY=VALUE`` items as overrides ``{KEY: value}`` (values parsed as TOML).
-
-    Raises:
-        ConfigError: An item that is not ``KEY=VALUE``.
-    """
-    overrides = {}
-    for item in items or []:
-        name, sep, value = item.partition("=")
-        if not sep or not name.strip():
-            raise ConfigError(f"--set {item!r} should look like KEY=VALUE, e.g. noise.variance=[100,100]")
-        overrides[name.strip()] = parse_value(value.strip())
-    return overrides
-
-
-def parse_grid(items: list[str]) -> dict[str, list[Any]]:
-    """``--set KEY=V1,V2,...`` items as a sweep grid ``{KEY: [v1, v2, ...]}`` (values parsed as TOML;
-    commas inside brackets belong to a vector).
-
-    Raises:
-        ConfigError: An item that is not ``KEY=V1,V2,...``.
-    """
-    grid: dict[str, list[Any]] = {}
-    for item in items:
-        name, sep, values = item.partition("=")
-        if not sep or not name or not values:
-            raise ConfigError(f"--set {item!r} should look like KEY=V1,V2,... e.g. motions.planned.k_s=10,35")
-        grid[name.strip()] = [parse_value(v.strip()) for v in _split_values(values)]
-    return grid
-
-
-def _split_values(text: str) -> list[str]:
-    """Split on commas that are not inside brackets, so that vectors can be swept."""
-    parts, depth, current = [], 0, ""
-    for char in text:
-        depth += char == "["
-        depth -= char == "]"
-        if char == "," and depth == 0:
-            parts.append(current)
-            current = ""
-        else:
-            current += char
-    return [*parts, current]
