@@ -1,7 +1,7 @@
 """Sigma-point spread: minor-axis variance ratio (unscented / 2000-trial Monte Carlo) for three κ.
 
 Run: ``python benchmarks/kappa_scan.py``. It is how the default κ = -1.5 of
-``propagate_covariance(method="unscented")`` was chosen (see the README).
+``propagate_covariance(method="unscented")`` was chosen (see docs/prediction.md).
 """
 import numpy as np
 

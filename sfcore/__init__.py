@@ -1,6 +1,6 @@
 """sfcore: plan arm motions whose disturbance-induced end-point error runs along the path.
 
-The flat public API of the core; see the README for a tour. The application wing (configs,
+The flat public API of the core; see the README and the docs for a tour. The application wing (configs,
 runs, sweeps, tuning, the arm suite, the paper's analyses, the command line) is
 `sfcore.runs`, built on this API; the core never imports it.
 """

@@ -3,7 +3,7 @@
 The aligned hit (`sfcore.planning.aligned`) puts the predicted error's principal axis along the
 path at the ball. That is the right aim when the cloud is a cigar, not when it is flat (its
 second axis then lies across the path) or bent (the linear prediction misjudges it), and on
-such arms it can hit less often than a straight line (the README's suite table). This planner
+such arms it can hit less often than a straight line (docs/suite.md). This planner
 aims at the batting average itself: among the motions of the aligned hit's family (rest at the
 start, ``speed * d`` at the ball at ``hit_time``, brake after it), it searches the arrival
 direction ``d`` and the speed for the largest hit probability, starting from the aligned hit.
