@@ -11,6 +11,7 @@ from numpy.typing import ArrayLike
 from .arguments import as_vector, real_number
 from .batting import HitRate
 from .display import Summary, shape, summary, vector
+from .exceptions import InvalidInputError
 from .trajectory import Trajectory
 
 
@@ -125,9 +126,7 @@ class Rollouts:
         Returns:
             Shape ``(trials,)`` [m].
         """
-        target = as_vector(target, "target", self.p.shape[2])
-        # NaN after a divergence: each trial counts up to the sample where it diverged
-        return np.sqrt(np.nanmin(np.sum((self.p - target) ** 2, axis=2), axis=1))
+        return closest_approach(self.p, as_vector(target, "target", self.p.shape[2]))
 
     def hit_rate(self, target: ArrayLike, radius: float) -> HitRate:
         """Fraction of trials whose end point passes within ``radius`` [m] of ``target``.
@@ -137,3 +136,89 @@ class Rollouts:
         """
         radius = real_number(radius, "radius", positive=True)
         return HitRate.from_misses(self.miss_distance(target), radius)
+
+
+def closest_approach(p: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """Each trial's closest approach to ``target`` over the samples, shape ``(trials,)`` [m]; NaN
+    samples (after a divergence) are skipped, so a trial counts up to where it diverged.
+    """
+    return np.sqrt(np.nanmin(np.sum((p - target) ** 2, axis=2), axis=1))
+
+
+@dataclass(frozen=True, eq=False)
+class StreamedRollouts:
+    """What a streamed Monte Carlo (``monte_carlo(..., keep="statistics")``) keeps instead of
+    every end point: each trial's closest approach to the ball, and the end points at a few
+    samples (the error clouds). Memory grows with the trials, not with trials x samples.
+
+    Attributes:
+        miss: Each trial's closest approach to ``target``, shape ``(trials,)`` [m], the same
+            numbers `Rollouts.miss_distance` gives.
+        target: The ball centre the misses are measured to, shape ``(m,)`` [m].
+        kept: The sample indices whose end points are kept, shape ``(K,)``.
+        p_kept: End points at those samples, shape ``(trials, K, m)`` [m].
+        nominal, noise_variance, noise_period, seed, integrator, first_trial, diverged, substeps,
+        controller, saturated: As in `Rollouts`.
+    """
+
+    miss: np.ndarray
+    target: np.ndarray
+    kept: np.ndarray
+    p_kept: np.ndarray
+    nominal: Trajectory
+    noise_variance: np.ndarray
+    noise_period: float
+    seed: int
+    integrator: str
+    first_trial: int = 0
+    diverged: np.ndarray | None = None
+    substeps: int = 1
+    controller: dict[str, Any] | None = None
+    saturated: np.ndarray | None = None
+
+    @property
+    def trials(self) -> int:
+        """Number of trials."""
+        return int(self.miss.shape[0])
+
+    @property
+    def diverged_count(self) -> int:
+        """Number of trials that diverged."""
+        return 0 if self.diverged is None else int(np.sum(self.diverged >= 0))
+
+    def __repr__(self) -> str:
+        return summary(f"StreamedRollouts: {self.trials} trials of '{self.nominal.source}' (statistics only)",
+                       [("target", vector(self.target)), ("kept samples", str(self.kept.tolist())),
+                        ("p_kept", shape(self.p_kept, "m")),
+                        ("diverged", f"{self.diverged_count} of {self.trials} trials")]).text()
+
+    def miss_distance(self, target: ArrayLike | None = None) -> np.ndarray:
+        """Each trial's closest approach to the ball, shape ``(trials,)`` [m].
+
+        Raises:
+            InvalidInputError: ``target`` is not the ball the run measured to (the end points
+                needed for another one were not kept).
+        """
+        if target is not None:
+            other = as_vector(target, "target", self.target.size)
+            if not np.array_equal(other, self.target):
+                raise InvalidInputError(f"this streamed run kept the misses to {self.target.tolist()} only, not "
+                                        f"{other.tolist()}; run again with that target (or keep='all')")
+        return self.miss
+
+    def hit_rate(self, target: ArrayLike | None, radius: float) -> HitRate:
+        """Fraction of trials that passed within ``radius`` [m] of the ball (see `Rollouts.hit_rate`)."""
+        return HitRate.from_misses(self.miss_distance(target), real_number(radius, "radius", positive=True))
+
+    def errors_at(self, times: ArrayLike) -> np.ndarray:
+        """End-point errors at kept samples nearest ``times``, shape ``(trials, len(times), m)`` [m].
+
+        Raises:
+            InvalidInputError: A time whose sample was not kept.
+        """
+        idx = self.nominal.index_at(np.asarray(times, dtype=float))
+        missing = sorted(set(np.atleast_1d(idx).tolist()) - set(self.kept.tolist()))
+        if missing:
+            raise InvalidInputError(f"samples {missing} were not kept; keep them with cloud_times=")
+        columns = [int(np.flatnonzero(self.kept == k)[0]) for k in np.atleast_1d(idx)]
+        return self.p_kept[:, columns] - self.nominal.p[np.atleast_1d(idx)]

@@ -9,18 +9,15 @@ never over trials.
 
 from __future__ import annotations
 
-import dataclasses
-import time
 import warnings
-from collections.abc import Callable
+from typing import Literal, overload
 
-import numba
 import numpy as np
-import pinocchio as pin
+from numpy.typing import ArrayLike
 from tqdm import tqdm
 
-from .aba import aba_batch
 from .arguments import (
+    as_vector,
     available_memory,
     check_fits_in_memory,
     choice,
@@ -29,29 +26,73 @@ from .arguments import (
     positive_int,
     real_number,
 )
-from .batched import ThreadChoice
 from .control import Controller, FeedForward
 from .exceptions import DivergenceWarning, InvalidInputError
-from .feedback import COMPUTED_TORQUE, FeedbackLaw
-from .integration import (
-    INTEGRATORS,
-    euler_advance,
-    euler_flag_tips,
-    euler_step_inplace,
-    flag_divergence,
-    hold_factor,
-    rk4_step,
-)
-from .kinematics import tip_positions
+from .integration import INTEGRATORS, hold_factor
 from .model import Arm
 from .noise import GaussianNoise, NoiseModel, SignalDependentNoise
-from .rollouts import Rollouts
+from .rollouts import Rollouts, StreamedRollouts, closest_approach
+from .stepping import integrate, integrate_closed_loop
 from .trajectory import Trajectory
 
 #: Largest noise array of one chunk of trials [bytes] when ``chunk_size`` is not given.
 NOISE_CHUNK_BYTES = 64 * 2**20
 #: The forward-dynamics engines of the Monte Carlo loop.
 DYNAMICS = ("compiled", "pinocchio")
+
+
+@overload
+def monte_carlo(
+    arm: Arm,
+    trajectory: Trajectory,
+    noise_variance: float | np.ndarray | None = None,
+    trials: int = 100,
+    *,
+    seed: int = 0,
+    period: float | None = None,
+    integrator: str = "euler",
+    record_q: bool = False,
+    record_v: bool = False,
+    p_dtype: type = np.float64,
+    noise: NoiseModel | None = None,
+    chunk_size: int | None = None,
+    first_trial: int = 0,
+    progress: bool | None = None,
+    substeps: int = 1,
+    label: str | None = None,
+    dynamics: str = "compiled",
+    controller: Controller | None = None,
+    keep: Literal["all"] = "all",
+    target: ArrayLike | None = None,
+    cloud_times: ArrayLike = (),
+) -> Rollouts: ...
+
+
+@overload
+def monte_carlo(
+    arm: Arm,
+    trajectory: Trajectory,
+    noise_variance: float | np.ndarray | None = None,
+    trials: int = 100,
+    *,
+    seed: int = 0,
+    period: float | None = None,
+    integrator: str = "euler",
+    record_q: bool = False,
+    record_v: bool = False,
+    p_dtype: type = np.float64,
+    noise: NoiseModel | None = None,
+    chunk_size: int | None = None,
+    first_trial: int = 0,
+    progress: bool | None = None,
+    substeps: int = 1,
+    label: str | None = None,
+    dynamics: str = "compiled",
+    controller: Controller | None = None,
+    keep: Literal["statistics"],
+    target: ArrayLike | None = None,
+    cloud_times: ArrayLike = (),
+) -> StreamedRollouts: ...
 
 
 def monte_carlo(
@@ -74,7 +115,10 @@ def monte_carlo(
     label: str | None = None,
     dynamics: str = "compiled",
     controller: Controller | None = None,
-) -> Rollouts:
+    keep: str = "all",
+    target: ArrayLike | None = None,
+    cloud_times: ArrayLike = (),
+) -> Rollouts | StreamedRollouts:
     """Execute the trajectory many times under torque noise: its torque played back (the default),
     or tracked by a ``controller``.
 
@@ -83,10 +127,9 @@ def monte_carlo(
     and held in between. Integration steps at the trajectory's ``dt``: semi-implicit Euler
     (``v += dt a; q += dt v``) or classical RK4 with the torque held over the step.
 
-    Memory: ``p`` takes ``trials * T * m * 8`` bytes (6.4 MB per 1000 trials of the 0.4 s
-    SR-402DD line; half with ``p_dtype=np.float32``, whose 7 digits resolve 0.1 µm on a metre-sized
-    arm) and the noise of one chunk ``chunk_size * T * n * 8`` bytes; ``record_q`` and ``record_v``
-    add ``trials * T * n * 8`` each.
+    Memory: ``p`` takes ``trials * T * m * 8`` bytes (half with ``p_dtype=np.float32``), one chunk's
+    noise ``chunk_size * T * n * 8``; ``record_q``, ``record_v`` add ``trials * T * n * 8`` each;
+    ``keep="statistics"`` keeps ``trials * (K m + 2) * 8`` (a run that does not fit is refused).
 
     Args:
         arm: The arm.
@@ -112,7 +155,6 @@ def monte_carlo(
             a finer integration for stiff or light arms whose trials diverge at ``dt``. With
             more than one, a noise-free playback no longer retraces a plan exactly (the plan
             was made at ``dt``).
-
         label: Names the motion on the progress bar (default: the trajectory's source).
         dynamics: ``"compiled"`` (default): the compiled batched ABA of `sfcore.aba`, 1.5-2 times
             faster; ``"pinocchio"``: Pinocchio's ``abaInParallel``. They agree to about 1e-13
@@ -121,6 +163,11 @@ def monte_carlo(
             control period ``k`` each trial is commanded ``tau_ff[k] + u(x_{k-d})`` (clipped at
             the effort limits if the controller saturates), plus its noise, held over the period.
             None or `FeedForward` plays the torque back: today's numbers, bit for bit.
+        keep: ``"all"``: every end point (`Rollouts`); ``"statistics"``: only each trial's closest
+            approach to ``target`` and the end points at ``cloud_times`` [s] and at the nominal's
+            hit (`StreamedRollouts`, the same numbers, bit for bit, for any number of trials).
+        target: The ball, shape ``(m,)`` [m], for ``keep="statistics"``.
+        cloud_times: Times whose end points ``keep="statistics"`` keeps [s].
 
     Returns:
         The `Rollouts`. Trials that diverge (non-finite state, or ``|v| h > π`` for
@@ -171,16 +218,30 @@ def monte_carlo(
         law = None  # the feed-forward playback: today's loop, bit for bit
     chunk_size = (max(1000, NOISE_CHUNK_BYTES // (8 * periods * arm.n)) if chunk_size is None
                   else positive_int(chunk_size, "chunk_size"))
+    keep = choice(keep, "keep", ("all", "statistics"))
+    stream = keep == "statistics"
+    ball = np.zeros(arm.m)
+    if stream:
+        if target is None or record_q or record_v:
+            raise InvalidInputError("keep='statistics' needs target= (the ball) and keeps no joint history "
+                                    "(record_q / record_v need keep='all')")
+        ball = as_vector(target, "target", arm.m)
+        hit = [] if trajectory.hit_time is None else [trajectory.hit_time]
+        kept = np.unique(trajectory.index_at(np.concatenate([np.atleast_1d(np.asarray(cloud_times, float)), hit])))
     samples, itemsize = trajectory.n_samples, np.dtype(p_dtype).itemsize
-    need = (trials * samples * (arm.m * itemsize + 8 * arm.n * (int(bool(record_q)) + int(bool(record_v))))
-            + (2 if signal else 1) * 8 * min(trials, chunk_size) * periods * arm.n + 24 * trials)
+    stored = (min(trials, chunk_size) if stream else trials) * samples * arm.m * itemsize  # the end points held
+    need = (stored + trials * samples * 8 * arm.n * (int(bool(record_q)) + int(bool(record_v)))
+            + (2 if signal else 1) * 8 * min(trials, chunk_size) * periods * arm.n + 24 * trials
+            + (trials * (kept.size * arm.m + 1) * itemsize if stream else 0))
     fit = int(trials * 0.9 * (available_memory() or 0) / need)
     check_fits_in_memory(need, f"monte_carlo: {trials} trials of {samples} samples (end points"
                          f"{', joint positions' if record_q else ''}{', velocities' if record_v else ''} and noise)",
                          f"use fewer trials (about {fit} fit), p_dtype=np.float32, or split the trials into runs "
                          "with first_trial=")
     saturated = np.zeros(trials, dtype=np.int64) if law is not None else None
-    p_all = np.empty((trials, trajectory.n_samples, arm.m), dtype=p_dtype)
+    p_all = None if stream else np.empty((trials, trajectory.n_samples, arm.m), dtype=p_dtype)
+    miss = np.empty(trials) if stream else None
+    p_kept = np.empty((trials, kept.size, arm.m), dtype=p_dtype) if stream else None
     diverged = np.full(trials, -1, dtype=np.int64)
     q_all = np.empty((trials, trajectory.n_samples, arm.n)) if record_q else None
     v_all = np.empty((trials, trajectory.n_samples, arm.n)) if record_v else None
@@ -195,14 +256,17 @@ def monte_carlo(
         scaled = noise.scaled_draws(ids, periods, arm.n) if isinstance(noise, SignalDependentNoise) else None
         q_chunk = None if q_all is None else q_all[start:stop]
         v_chunk = None if v_all is None else v_all[start:stop]
+        p_chunk = np.empty((stop - start, samples, arm.m), dtype=p_dtype) if p_all is None else p_all[start:stop]
         if law is None:
-            _integrate(arm, trajectory, w, hold, integrator, substeps, bar, diverged[start:stop], p_all[start:stop],
+            integrate(arm, trajectory, w, hold, integrator, substeps, bar, diverged[start:stop], p_chunk,
                        q_chunk, v_chunk, dynamics)
         else:
             assert saturated is not None
-            _integrate_closed_loop(arm, trajectory, law, w, scaled, hold, integrator, substeps, bar,
-                                   diverged[start:stop], saturated[start:stop], p_all[start:stop], q_chunk, v_chunk,
-                                   dynamics)
+            integrate_closed_loop(arm, trajectory, law, w, scaled, hold, integrator, substeps, bar,
+                                   diverged[start:stop], saturated[start:stop], p_chunk, q_chunk, v_chunk, dynamics)
+        if miss is not None and p_kept is not None:  # streamed: reduce the chunk, then let it go
+            miss[start:stop] = closest_approach(p_chunk, ball)
+            p_kept[start:stop] = p_chunk[:, kept]
     bar.close()
     count = int(np.sum(diverged >= 0))
     if count:
@@ -213,175 +277,13 @@ def monte_carlo(
             f"{count} of {trials} trials diverged (the first at t = {first:.3f} s): their state became "
             f"non-finite or a joint turned more than half a revolution per step. Statistics use each "
             f"trial up to its divergence{advice}", DivergenceWarning, stacklevel=2)
-    return Rollouts(p_all, q_all, v_all, trajectory, variance, period, int(getattr(noise, "seed", seed)),
-                    integrator, first_trial, diverged, int(substeps),
-                    None if controller is None else controller.to_dict(),
-                    saturated if law is not None and law.saturate else None)
-
-
-def _computed_torque_loop(arm: Arm, trajectory: Trajectory, law: FeedbackLaw, w: np.ndarray, hold: int,
-                          choice: ThreadChoice, bar: tqdm, diverged: np.ndarray, p_out: np.ndarray,
-                          q_out: np.ndarray | None, v_out: np.ndarray | None, q: np.ndarray, v: np.ndarray) -> None:
-    """Computed torque without delay or saturation, one Euler step per period, at the cost of one ABA:
-    with ``τ = RNEA(q, v, a*) + δ`` the arm's acceleration is exactly ``a* + M(q)⁻¹ δ``, and
-    ``M⁻¹ δ`` is the ABA at zero velocity without gravity. ``a* = a_ref + K_p e + K_d ė``,
-    ``δ = τ_ff - RNEA(q_ref, v_ref, a_ref) + w``. The same closed loop as the RNEA-then-ABA
-    path (tested to 1e-12 m), in half the work.
-    """
-    chain, axes = arm.chain.arrays, np.array(arm.axes_index, dtype=np.int64)
-    inertial = dataclasses.replace(arm.dynamics, base_acceleration=np.zeros(6))
-    still = np.zeros_like(v)
-    wanted, delta, response = np.empty_like(q), np.empty_like(q), np.empty_like(q)
-    steps = trajectory.n_samples - 1
-    for k in range(steps):
-        _computed_torque_terms(q, v, law.kp, law.kd, trajectory.q[k], trajectory.v[k], trajectory.a[k],
-                               trajectory.tau[k], law.tau_id[k], w[k // hold], wanted, delta)
-        threads = choice.next()
-        start = time.perf_counter()
-        aba_batch(inertial, q, still, delta, response, threads)
-        choice.record(threads, time.perf_counter() - start)
-        response += wanted
-        euler_flag_tips(q, v, response, trajectory.dt, chain, axes, p_out[:, k + 1], k + 1, diverged)
-        _record(q_out, v_out, k + 1, q, v)
-        bar.update(q.shape[0] / steps)
-
-
-@numba.njit(cache=True, nogil=True)
-def _computed_torque_terms(q: np.ndarray, v: np.ndarray, kp: np.ndarray, kd: np.ndarray, q_ref: np.ndarray,
-                           v_ref: np.ndarray, a_ref: np.ndarray, tau_ff: np.ndarray, tau_id: np.ndarray,
-                           noise: np.ndarray, wanted: np.ndarray, delta: np.ndarray) -> None:  # pragma: no cover
-    """``a* = a_ref + K_p (q_ref - q) + K_d (v_ref - v)`` and ``δ = τ_ff - τ_id + w`` per row."""
-    for k in range(q.shape[0]):
-        for i in range(q.shape[1]):
-            wanted[k, i] = a_ref[i] + kp[i] * (q_ref[i] - q[k, i]) + kd[i] * (v_ref[i] - v[k, i])
-            delta[k, i] = tau_ff[i] - tau_id[i] + noise[k, i]
-
-
-def _integrate(arm: Arm, trajectory: Trajectory, w: np.ndarray, hold: int, integrator: str, substeps: int,
-               bar: tqdm, diverged: np.ndarray, p_out: np.ndarray, q_out: np.ndarray | None,
-               v_out: np.ndarray | None, dynamics: str = "compiled") -> None:
-    """Integrate one chunk of trials, writing end points ``(K, T, m)`` (and joints) in place.
-
-    Per control period this is one ``abaInParallel`` call (four for RK4) and one compiled call
-    for everything else (Euler update, tip positions, next torque): the loop stays close to the
-    bare ABA even for 100 trials.
-    """
-    batch = w.shape[1]
-    dt = trajectory.dt
-    axes = np.array(arm.axes_index, dtype=np.int64)
-    chain = arm.chain.arrays
-    q = np.repeat(trajectory.q[:1], batch, axis=0)
-    v = np.repeat(trajectory.v[:1], batch, axis=0)
-    tau = w[0] + trajectory.tau[0]
-    choice = ThreadChoice(arm.num_threads)
-    steps = trajectory.n_samples - 1
-    tau_nominal = trajectory.tau
-    aba = _forward_dynamics(arm, tau, choice, dynamics)
-    tip_positions(q, *chain, axes, p_out[:, 0])
-    _record(q_out, v_out, 0, q, v)
-    h = dt / substeps
-    for k in range(steps):
-        if integrator == "euler":
-            for _ in range(substeps - 1):
-                euler_step_inplace(q, v, aba(q, v), h)
-            after = min(k + 1, steps - 1)  # the torque of the next step (none after the last)
-            euler_advance(q, v, aba(q, v), h, chain, axes, p_out[:, k + 1], w[after // hold],
-                           tau_nominal[after], tau, k + 1, diverged)
-        else:
-            np.add(w[k // hold], tau_nominal[k], out=tau)
-            for _ in range(substeps):
-                q, v = rk4_step(q, v, h, lambda _, qq, vv: aba(qq, vv).copy())
-            flag_divergence(q, v, h, k + 1, diverged)
-            tip_positions(q, *chain, axes, p_out[:, k + 1])
-        _record(q_out, v_out, k + 1, q, v)
-        bar.update(batch / steps)
-
-
-def _record(q_out: np.ndarray | None, v_out: np.ndarray | None, sample: int, q: np.ndarray, v: np.ndarray) -> None:
-    """Keep the batch's joints at ``sample`` where the caller asked for them (``record_q``, ``record_v``)."""
-    if q_out is not None:
-        q_out[:, sample] = q
-    if v_out is not None:
-        v_out[:, sample] = v
-
-
-def _forward_dynamics(arm: Arm, tau: np.ndarray, choice: ThreadChoice,
-                      dynamics: str) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
-    """``aba(q, v)``: the batch's accelerations under the torque ``tau`` ``(K, n)`` as it is at the
-    call (the loops update it in place), on the threads ``choice`` picks.
-    """
-    batch = tau.shape[0]
-    if dynamics == "compiled":
-        out = np.empty((batch, arm.n))
-
-        def aba(qq: np.ndarray, vv: np.ndarray) -> np.ndarray:
-            threads = choice.next()
-            start = time.perf_counter()
-            aba_batch(arm.dynamics, qq, vv, tau, out, threads)
-            choice.record(threads, time.perf_counter() - start)
-            return out
-        return aba
-    acc = np.empty((arm.n, batch), order="F")  # abaInParallel's layout: one column per trial
-    pool, continuous = arm.pool, arm.model.nq != arm.n
-
-    def aba_pinocchio(qq: np.ndarray, vv: np.ndarray) -> np.ndarray:
-        # (K, n) C-ordered arrays are (n, K) Fortran-ordered once transposed: no copies
-        threads = choice.next()
-        start = time.perf_counter()
-        pin.abaInParallel(threads, pool, (arm.pin_q(qq) if continuous else qq).T, vv.T, tau.T, acc)
-        choice.record(threads, time.perf_counter() - start)
-        return acc.T
-    return aba_pinocchio
-
-
-def _integrate_closed_loop(arm: Arm, trajectory: Trajectory, law: FeedbackLaw, w: np.ndarray,
-                           scaled: np.ndarray | None, hold: int,
-                           integrator: str, substeps: int, bar: tqdm, diverged: np.ndarray, saturated: np.ndarray,
-                           p_out: np.ndarray, q_out: np.ndarray | None, v_out: np.ndarray | None,
-                           dynamics: str) -> None:
-    """`_integrate` under a feedback law: at the start of every control period the law commands
-    each trial's torque from its state measured ``law.delay_steps`` periods before (a ring of
-    past states), held over the period like the noise.
-    """
-    batch = w.shape[1]
-    dt = trajectory.dt
-    axes = np.array(arm.axes_index, dtype=np.int64)
-    chain = arm.chain.arrays
-    q = np.repeat(trajectory.q[:1], batch, axis=0)
-    v = np.repeat(trajectory.v[:1], batch, axis=0)
-    ring = law.delay_steps + 1
-    seen_q = np.repeat(q[None], ring, axis=0)  # slot k % ring holds x_k; before the start, x_0
-    seen_v = np.repeat(v[None], ring, axis=0)
-    tau = np.empty((batch, arm.n))
-    work = np.empty((batch, arm.n))
-    choice = ThreadChoice(arm.num_threads)
-    aba = _forward_dynamics(arm, tau, choice, dynamics)
-    steps = trajectory.n_samples - 1
-    tip_positions(q, *chain, axes, p_out[:, 0])
-    _record(q_out, v_out, 0, q, v)
-    h = dt / substeps
-    if law.kind_code == COMPUTED_TORQUE and ring == 1 and not law.saturate and integrator == "euler" \
-            and substeps == 1 and dynamics == "compiled" and scaled is None:
-        _computed_torque_loop(arm, trajectory, law, w, hold, choice, bar, diverged, p_out, q_out, v_out, q, v)
-        return
-    for k in range(steps):
-        seen = (k - law.delay_steps) % ring
-        law.command(arm, trajectory, k, seen_q[seen] if ring > 1 else q, seen_v[seen] if ring > 1 else v,
-                    w[k // hold], tau, saturated, work, choice.best, None if scaled is None else scaled[k // hold])
-        if integrator == "euler":
-            for _ in range(substeps - 1):
-                euler_step_inplace(q, v, aba(q, v), h)
-            euler_flag_tips(q, v, aba(q, v), h, chain, axes, p_out[:, k + 1], k + 1, diverged)
-        else:
-            for _ in range(substeps):
-                q, v = rk4_step(q, v, h, lambda _, qq, vv: aba(qq, vv).copy())
-            flag_divergence(q, v, h, k + 1, diverged)
-            tip_positions(q, *chain, axes, p_out[:, k + 1])
-        if ring > 1:  # the delayed measurements: slot k % ring holds x_k
-            seen_q[(k + 1) % ring] = q
-            seen_v[(k + 1) % ring] = v
-        _record(q_out, v_out, k + 1, q, v)
-        bar.update(batch / steps)
+    setup = (trajectory, variance, period, int(getattr(noise, "seed", seed)), integrator, first_trial, diverged,
+             int(substeps), None if controller is None else controller.to_dict(),
+             saturated if law is not None and law.saturate else None)
+    if miss is not None and p_kept is not None:
+        return StreamedRollouts(miss, ball, kept, p_kept, *setup)
+    assert p_all is not None
+    return Rollouts(p_all, q_all, v_all, *setup)
 
 
 def playback(arm: Arm, trajectory: Trajectory, integrator: str = "euler") -> np.ndarray:

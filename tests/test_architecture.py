@@ -19,7 +19,7 @@ CORE_LAYERS = [
     {"model", "aba_derivatives"},
     {"linearization", "integration", "ik", "inverse_dynamics"},
     {"feedback"},
-    {"control", "covariance"},
+    {"control", "covariance", "stepping"},
     {"controllability", "simulation", "prediction"},
     {"planning", "statistics"},
     {"viz"},

@@ -231,3 +231,37 @@ def test_the_old_names_of_playback_and_of_the_scenarios_monte_carlo_warn(section
     with pytest.warns(DeprecationWarning, match="Scenario.monte_carlo"):
         rollouts = section_v.simulate("planned", trials=5)
     assert np.array_equal(rollouts.p, section_v.monte_carlo("planned", trials=5).p)
+
+
+def test_streamed_statistics_are_the_full_runs_numbers_bit_for_bit(sr402dd, section_v):
+    """keep="statistics" keeps each trial's closest approach and the clouds at a few times, chunk
+    by chunk: the same misses, hits and kept end points as the full array, for any chunking."""
+    from sfcore.rollouts import StreamedRollouts
+
+    plan = section_v.plan("planned")
+    target = section_v.target
+    full = monte_carlo(sr402dd, plan, 25.0, 3000, seed=0, progress=False)
+    streamed = monte_carlo(sr402dd, plan, 25.0, 3000, seed=0, progress=False, keep="statistics", target=target,
+                           cloud_times=[0.05, 0.1], chunk_size=700)
+    assert isinstance(streamed, StreamedRollouts) and streamed.p_kept.shape == (3000, 3, 2)  # two times and the hit
+    assert np.array_equal(streamed.miss_distance(), full.miss_distance(target))
+    ours, theirs = streamed.hit_rate(target, 0.008), full.hit_rate(target, 0.008)
+    assert (ours.hits, ours.trials, ours.low, ours.high) == (theirs.hits, theirs.trials, theirs.low, theirs.high)
+    assert np.array_equal(streamed.errors_at([0.05, plan.hit_time]), full.errors_at([0.05, plan.hit_time]))
+    with pytest.raises(sfcore.InvalidInputError, match="kept the misses to"):
+        streamed.hit_rate([0.0, 0.0], 0.008)
+    with pytest.raises(sfcore.InvalidInputError, match="not kept"):
+        streamed.errors_at([0.3])
+    with pytest.raises(sfcore.InvalidInputError, match="needs target="):
+        monte_carlo(sr402dd, plan, 25.0, 10, keep="statistics")
+    with pytest.raises(sfcore.InvalidInputError, match="keep"):
+        monte_carlo(sr402dd, plan, 25.0, 10, keep="some")
+
+
+def test_streamed_statistics_under_feedback_too(sr402dd, section_v):
+    plan = section_v.plan("planned")
+    held = sfcore.control.ComputedTorque(frequency_hz=2.0)
+    full = monte_carlo(sr402dd, plan, 25.0, 600, seed=1, progress=False, controller=held)
+    streamed = monte_carlo(sr402dd, plan, 25.0, 600, seed=1, progress=False, controller=held, keep="statistics",
+                           target=section_v.target, chunk_size=250)
+    assert np.array_equal(streamed.miss, full.miss_distance(section_v.target))

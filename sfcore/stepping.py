@@ -1,0 +1,189 @@
+"""The step loops of the Monte Carlo: one chunk of trials integrated over the whole horizon,
+the torque played back (`integrate`) or commanded by a feedback law every control period
+(`integrate_closed_loop`), recording end points and flagging diverged trials as they go.
+`sfcore.simulation.monte_carlo` draws the noise and hands each chunk to one of them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+
+import numba
+import numpy as np
+import pinocchio as pin
+from tqdm import tqdm
+
+from .aba import aba_batch
+from .batched import ThreadChoice
+from .feedback import COMPUTED_TORQUE, FeedbackLaw
+from .integration import euler_advance, euler_flag_tips, euler_step_inplace, flag_divergence, rk4_step
+from .kinematics import tip_positions
+from .model import Arm
+from .trajectory import Trajectory
+
+
+def _computed_torque_loop(arm: Arm, trajectory: Trajectory, law: FeedbackLaw, w: np.ndarray, hold: int,
+                          choice: ThreadChoice, bar: tqdm, diverged: np.ndarray, p_out: np.ndarray,
+                          q_out: np.ndarray | None, v_out: np.ndarray | None, q: np.ndarray, v: np.ndarray) -> None:
+    """Computed torque without delay or saturation, one Euler step per period, at the cost of one ABA:
+    with ``τ = RNEA(q, v, a*) + δ`` the arm's acceleration is exactly ``a* + M(q)⁻¹ δ``, and
+    ``M⁻¹ δ`` is the ABA at zero velocity without gravity. ``a* = a_ref + K_p e + K_d ė``,
+    ``δ = τ_ff - RNEA(q_ref, v_ref, a_ref) + w``. The same closed loop as the RNEA-then-ABA
+    path (tested to 1e-12 m), in half the work.
+    """
+    chain, axes = arm.chain.arrays, np.array(arm.axes_index, dtype=np.int64)
+    inertial = dataclasses.replace(arm.dynamics, base_acceleration=np.zeros(6))
+    still = np.zeros_like(v)
+    wanted, delta, response = np.empty_like(q), np.empty_like(q), np.empty_like(q)
+    steps = trajectory.n_samples - 1
+    for k in range(steps):
+        _computed_torque_terms(q, v, law.kp, law.kd, trajectory.q[k], trajectory.v[k], trajectory.a[k],
+                               trajectory.tau[k], law.tau_id[k], w[k // hold], wanted, delta)
+        threads = choice.next()
+        start = time.perf_counter()
+        aba_batch(inertial, q, still, delta, response, threads)
+        choice.record(threads, time.perf_counter() - start)
+        response += wanted
+        euler_flag_tips(q, v, response, trajectory.dt, chain, axes, p_out[:, k + 1], k + 1, diverged)
+        _record(q_out, v_out, k + 1, q, v)
+        bar.update(q.shape[0] / steps)
+
+
+@numba.njit(cache=True, nogil=True)
+def _computed_torque_terms(q: np.ndarray, v: np.ndarray, kp: np.ndarray, kd: np.ndarray, q_ref: np.ndarray,
+                           v_ref: np.ndarray, a_ref: np.ndarray, tau_ff: np.ndarray, tau_id: np.ndarray,
+                           noise: np.ndarray, wanted: np.ndarray, delta: np.ndarray) -> None:  # pragma: no cover
+    """``a* = a_ref + K_p (q_ref - q) + K_d (v_ref - v)`` and ``δ = τ_ff - τ_id + w`` per row."""
+    for k in range(q.shape[0]):
+        for i in range(q.shape[1]):
+            wanted[k, i] = a_ref[i] + kp[i] * (q_ref[i] - q[k, i]) + kd[i] * (v_ref[i] - v[k, i])
+            delta[k, i] = tau_ff[i] - tau_id[i] + noise[k, i]
+
+
+def integrate(arm: Arm, trajectory: Trajectory, w: np.ndarray, hold: int, integrator: str, substeps: int,
+               bar: tqdm, diverged: np.ndarray, p_out: np.ndarray, q_out: np.ndarray | None,
+               v_out: np.ndarray | None, dynamics: str = "compiled") -> None:
+    """Integrate one chunk of trials, writing end points ``(K, T, m)`` (and joints) in place.
+
+    Per control period this is one ``abaInParallel`` call (four for RK4) and one compiled call
+    for everything else (Euler update, tip positions, next torque): the loop stays close to the
+    bare ABA even for 100 trials.
+    """
+    batch = w.shape[1]
+    dt = trajectory.dt
+    axes = np.array(arm.axes_index, dtype=np.int64)
+    chain = arm.chain.arrays
+    q = np.repeat(trajectory.q[:1], batch, axis=0)
+    v = np.repeat(trajectory.v[:1], batch, axis=0)
+    tau = w[0] + trajectory.tau[0]
+    choice = ThreadChoice(arm.num_threads)
+    steps = trajectory.n_samples - 1
+    tau_nominal = trajectory.tau
+    aba = _forward_dynamics(arm, tau, choice, dynamics)
+    tip_positions(q, *chain, axes, p_out[:, 0])
+    _record(q_out, v_out, 0, q, v)
+    h = dt / substeps
+    for k in range(steps):
+        if integrator == "euler":
+            for _ in range(substeps - 1):
+                euler_step_inplace(q, v, aba(q, v), h)
+            after = min(k + 1, steps - 1)  # the torque of the next step (none after the last)
+            euler_advance(q, v, aba(q, v), h, chain, axes, p_out[:, k + 1], w[after // hold],
+                           tau_nominal[after], tau, k + 1, diverged)
+        else:
+            np.add(w[k // hold], tau_nominal[k], out=tau)
+            for _ in range(substeps):
+                q, v = rk4_step(q, v, h, lambda _, qq, vv: aba(qq, vv).copy())
+            flag_divergence(q, v, h, k + 1, diverged)
+            tip_positions(q, *chain, axes, p_out[:, k + 1])
+        _record(q_out, v_out, k + 1, q, v)
+        bar.update(batch / steps)
+
+
+def _record(q_out: np.ndarray | None, v_out: np.ndarray | None, sample: int, q: np.ndarray, v: np.ndarray) -> None:
+    """Keep the batch's joints at ``sample`` where the caller asked for them (``record_q``, ``record_v``)."""
+    if q_out is not None:
+        q_out[:, sample] = q
+    if v_out is not None:
+        v_out[:, sample] = v
+
+
+def _forward_dynamics(arm: Arm, tau: np.ndarray, choice: ThreadChoice,
+                      dynamics: str) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """``aba(q, v)``: the batch's accelerations under the torque ``tau`` ``(K, n)`` as it is at the
+    call (the loops update it in place), on the threads ``choice`` picks.
+    """
+    batch = tau.shape[0]
+    if dynamics == "compiled":
+        out = np.empty((batch, arm.n))
+
+        def aba(qq: np.ndarray, vv: np.ndarray) -> np.ndarray:
+            threads = choice.next()
+            start = time.perf_counter()
+            aba_batch(arm.dynamics, qq, vv, tau, out, threads)
+            choice.record(threads, time.perf_counter() - start)
+            return out
+        return aba
+    acc = np.empty((arm.n, batch), order="F")  # abaInParallel's layout: one column per trial
+    pool, continuous = arm.pool, arm.model.nq != arm.n
+
+    def aba_pinocchio(qq: np.ndarray, vv: np.ndarray) -> np.ndarray:
+        # (K, n) C-ordered arrays are (n, K) Fortran-ordered once transposed: no copies
+        threads = choice.next()
+        start = time.perf_counter()
+        pin.abaInParallel(threads, pool, (arm.pin_q(qq) if continuous else qq).T, vv.T, tau.T, acc)
+        choice.record(threads, time.perf_counter() - start)
+        return acc.T
+    return aba_pinocchio
+
+
+def integrate_closed_loop(arm: Arm, trajectory: Trajectory, law: FeedbackLaw, w: np.ndarray,
+                           scaled: np.ndarray | None, hold: int,
+                           integrator: str, substeps: int, bar: tqdm, diverged: np.ndarray, saturated: np.ndarray,
+                           p_out: np.ndarray, q_out: np.ndarray | None, v_out: np.ndarray | None,
+                           dynamics: str) -> None:
+    """`_integrate` under a feedback law: at the start of every control period the law commands
+    each trial's torque from its state measured ``law.delay_steps`` periods before (a ring of
+    past states), held over the period like the noise.
+    """
+    batch = w.shape[1]
+    dt = trajectory.dt
+    axes = np.array(arm.axes_index, dtype=np.int64)
+    chain = arm.chain.arrays
+    q = np.repeat(trajectory.q[:1], batch, axis=0)
+    v = np.repeat(trajectory.v[:1], batch, axis=0)
+    ring = law.delay_steps + 1
+    seen_q = np.repeat(q[None], ring, axis=0)  # slot k % ring holds x_k; before the start, x_0
+    seen_v = np.repeat(v[None], ring, axis=0)
+    tau = np.empty((batch, arm.n))
+    work = np.empty((batch, arm.n))
+    choice = ThreadChoice(arm.num_threads)
+    aba = _forward_dynamics(arm, tau, choice, dynamics)
+    steps = trajectory.n_samples - 1
+    tip_positions(q, *chain, axes, p_out[:, 0])
+    _record(q_out, v_out, 0, q, v)
+    h = dt / substeps
+    if law.kind_code == COMPUTED_TORQUE and ring == 1 and not law.saturate and integrator == "euler" \
+            and substeps == 1 and dynamics == "compiled" and scaled is None:
+        _computed_torque_loop(arm, trajectory, law, w, hold, choice, bar, diverged, p_out, q_out, v_out, q, v)
+        return
+    for k in range(steps):
+        seen = (k - law.delay_steps) % ring
+        law.command(arm, trajectory, k, seen_q[seen] if ring > 1 else q, seen_v[seen] if ring > 1 else v,
+                    w[k // hold], tau, saturated, work, choice.best, None if scaled is None else scaled[k // hold])
+        if integrator == "euler":
+            for _ in range(substeps - 1):
+                euler_step_inplace(q, v, aba(q, v), h)
+            euler_flag_tips(q, v, aba(q, v), h, chain, axes, p_out[:, k + 1], k + 1, diverged)
+        else:
+            for _ in range(substeps):
+                q, v = rk4_step(q, v, h, lambda _, qq, vv: aba(qq, vv).copy())
+            flag_divergence(q, v, h, k + 1, diverged)
+            tip_positions(q, *chain, axes, p_out[:, k + 1])
+        if ring > 1:  # the delayed measurements: slot k % ring holds x_k
+            seen_q[(k + 1) % ring] = q
+            seen_v[(k + 1) % ring] = v
+        _record(q_out, v_out, k + 1, q, v)
+        bar.update(batch / steps)
