@@ -220,7 +220,7 @@ def monte_carlo(
                   else positive_int(chunk_size, "chunk_size"))
     keep = choice(keep, "keep", ("all", "statistics"))
     stream = keep == "statistics"
-    ball = np.zeros(arm.m)
+    ball, kept = np.zeros(arm.m), np.zeros(0, dtype=int)  # the streamed run's ball and kept samples
     if stream:
         if target is None or record_q or record_v:
             raise InvalidInputError("keep='statistics' needs target= (the ball) and keeps no joint history "
@@ -232,7 +232,7 @@ def monte_carlo(
     stored = (min(trials, chunk_size) if stream else trials) * samples * arm.m * itemsize  # the end points held
     need = (stored + trials * samples * 8 * arm.n * (int(bool(record_q)) + int(bool(record_v)))
             + (2 if signal else 1) * 8 * min(trials, chunk_size) * periods * arm.n + 24 * trials
-            + (trials * (kept.size * arm.m + 1) * itemsize if stream else 0))
+            + trials * (kept.size * arm.m + 1) * itemsize * int(stream))
     fit = int(trials * 0.9 * (available_memory() or 0) / need)
     check_fits_in_memory(need, f"monte_carlo: {trials} trials of {samples} samples (end points"
                          f"{', joint positions' if record_q else ''}{', velocities' if record_v else ''} and noise)",

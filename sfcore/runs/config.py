@@ -65,15 +65,15 @@ else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
 __all__ = [
-    "BASELINES", "CONFIG_DIR", "MOTION_KINDS", "SCHEMA", "ExperimentConfig", "Key", "MotionConfig",
+    "BASELINES", "CONFIG_DIR", "SCHEMA", "ExperimentConfig", "Key", "MotionConfig",
     "from_dict", "load_config", "packaged_configs", "parse_assignments", "parse_grid", "parse_value", "set_dotted",
 ]
 
 #: The folder of the configs shipped with the package (the paper's experiments and examples).
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
-#: The planners a motion can name (``[motions.NAME] kind``) when sfcore is imported; the config
-#: reads `sfcore.runs.planners.PLANNERS` itself, so a planner registered later is accepted too.
-MOTION_KINDS = tuple(PLANNERS)
+# The kinds a motion can name are sfcore.runs.planners.PLANNERS, read at validation (not copied
+# here), so that a planner registered after import is accepted.
+
 #: The baselines a potential-field motion can be compared with (``[motions.NAME] baselines``).
 BASELINES = ("k_s_zero", "time_matched", "own_start")
 # ---------------------------------------------------------------------------- the sections
