@@ -27,9 +27,10 @@ CORE_LAYERS = [
 ]
 #: The application wing (sfcore.runs), on top of the whole core, in its own layers.
 WING_LAYERS = [
-    {"runs.planners", "runs.schema", "runs.overrides"},
+    {"runs.planners", "runs.schema", "runs.overrides", "runs.folders", "runs.results"},
     {"runs.config"},
-    {"runs.scenario", "runs.folders", "runs.results"},
+    {"runs.validation"},
+    {"runs.scenario"},
     {"runs.run", "runs.paper"},
     {"runs.sweep", "runs.tuning", "runs.arms"},
     {"runs.suite"},

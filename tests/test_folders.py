@@ -8,7 +8,7 @@ import pytest
 
 import sfcore
 from sfcore.runs import load_config
-from sfcore.runs.folders import check_memory, check_output_folder, memory_estimate, result_folder, write_atomic
+from sfcore.runs.folders import check_output_folder, result_folder, write_atomic
 
 
 def test_a_failed_write_leaves_the_old_folder_and_no_staging(tmp_path):
@@ -31,14 +31,6 @@ def test_an_output_folder_in_the_way_is_refused(tmp_path):
         check_output_folder(tmp_path / "file")
     with pytest.raises(sfcore.OutputFolderError, match="inside"):
         check_output_folder(tmp_path / "file" / "run")
-
-
-def test_memory_is_estimated_and_too_many_trials_refused():
-    cfg = load_config("paper_error_direction")
-    assert memory_estimate(cfg, 2, 2) >= 8 * 500 * 401 * 2  # the end points of one motion
-    huge = cfg.with_overrides({"simulation.trials": 10_000_000})
-    with pytest.raises(sfcore.ResourceError, match="fewer trials"):
-        check_memory(huge.with_overrides({"motions.straight_line.duration": 400.0}), 2, 2)
 
 
 def test_a_ctrl_c_whose_exception_was_dropped_still_keeps_the_old_result(tmp_path):

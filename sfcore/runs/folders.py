@@ -1,8 +1,8 @@
 """Result folders that are all-new or all-old, and the checks a run passes before any work.
 
 A run writes into a hidden sibling folder that is renamed into place at the end
-(`result_folder`), every file through `write_atomic`; the output folder and the
-memory a run needs are checked first (`check_output_folder`, `check_memory`). One writer
+(`result_folder`), every file through `write_atomic`; the output folder is checked first
+(`check_output_folder`, `check_replaceable`). One writer
 at a time holds a folder (`folder_lock`, an advisory lock the system drops when its process
 dies, even by SIGKILL); what a killed writer left (a hidden ``.partial`` folder, or the
 previous result set aside as ``.old`` mid-swap) is cleaned up, or put back, by the next.
@@ -25,10 +25,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from ..arguments import available_memory
-from ..exceptions import FolderBusyError, OutputFolderError, ResourceError, SfcoreWarning
-from ..simulation import NOISE_CHUNK_BYTES
-from .config import ExperimentConfig
+from ..exceptions import FolderBusyError, OutputFolderError, SfcoreWarning
 
 #: Set by the command line's SIGINT handler (`interrupts_remembered`). Python raises Ctrl-C's
 #: KeyboardInterrupt wherever the main thread is, and where that is a callback from C (numba's
@@ -81,36 +78,6 @@ def write_atomic(path: Path, data: bytes | str) -> None:
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     tmp.write_bytes(data.encode() if isinstance(data, str) else data)
     os.replace(tmp, path)
-
-
-def memory_estimate(cfg: ExperimentConfig, m: int, n: int) -> int:
-    """Upper bound [bytes] of the memory a run of ``cfg`` needs for one motion's Monte Carlo: the
-    end points ``8 trials T m`` with ``T`` the longest motion's samples (a potential-field motion
-    may run to its time limit), one chunk of noise (at most 64 MiB), and the miss distances.
-    """
-    seconds = max(mo.time_limit if mo.kind == "potential_field" else
-                  1.25 * (mo.hit_time or 2.0) if mo.kind in ("aligned", "optimised", "windup") else mo.duration
-                  for mo in cfg.motions)
-    samples = int(round(seconds / cfg.simulation.dt)) + 1
-    trials = cfg.simulation.trials
-    noise = min(NOISE_CHUNK_BYTES, 8 * max(1000, trials) * samples * n) if trials else 0
-    return 8 * trials * samples * m + noise + 16 * trials
-
-
-def check_memory(cfg: ExperimentConfig, m: int, n: int) -> int:
-    """Refuse, before any work, a run that would not fit in the available memory.
-
-    Raises:
-        ResourceError: With the estimate and what is available.
-    """
-    need = memory_estimate(cfg, m, n)
-    have = available_memory()
-    if have is not None and need > 0.9 * have:
-        raise ResourceError(
-            f"{cfg.where}: simulation.trials = {cfg.simulation.trials} would need about "
-            f"{need / 2**30:.1f} GiB for one motion's end points and noise, but {have / 2**30:.1f} GiB "
-            f"are available; use fewer trials (about {int(cfg.simulation.trials * 0.9 * have / need)} fit)")
-    return need
 
 
 def check_output_folder(out: Path) -> None:

@@ -116,13 +116,15 @@ def unregister(kind: str) -> None:
     PLANNERS.pop(kind, None)
 
 
-def line_end(task: Task, motion: Any) -> np.ndarray:
-    """Where a straight-line motion ends [m]: its ``end``, ``start + end_offset``, else the ball."""
+def line_end(motion: Any, start: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """Where a straight-line motion from ``start`` ends [m]: its ``end``, ``start + end_offset``,
+    else the ball ``target``.
+    """
     if motion.end is not None:
         return np.asarray(motion.end)
     if motion.end_offset is not None:
-        return task.start + np.asarray(motion.end_offset)
-    return task.target
+        return start + np.asarray(motion.end_offset)
+    return target
 
 
 # ---------------------------------------------------------------------------- the built-in kinds
@@ -165,7 +167,8 @@ def _optimised(task: Task, motion: Any) -> Trajectory:
 
 
 def _straight_line(task: Task, motion: Any) -> Trajectory:
-    return straight_line(task.arm, task.start, line_end(task, motion), motion.duration, dt=task.dt, q_init=task.q0)
+    end = line_end(motion, task.start, task.target)
+    return straight_line(task.arm, task.start, end, motion.duration, dt=task.dt, q_init=task.q0)
 
 
 _BASELINES = frozenset({"baselines"})

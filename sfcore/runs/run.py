@@ -27,7 +27,6 @@ from ..trajectory import Trajectory
 from .config import ExperimentConfig
 from .folders import (
     check_interrupted,
-    check_memory,
     check_output_folder,
     check_replaceable,
     folder_lock,
@@ -37,16 +36,19 @@ from .folders import (
 )
 from .results import RunResults
 from .scenario import Scenario
+from .validation import build_arm, check_memory, validate
 
 
 def prepare(cfg: ExperimentConfig, out_dir: str | Path | None = None,
             num_threads: int | None = None, *, replace: bool = False) -> tuple[Scenario, int]:
     """Everything a run checks before any work, in the order it checks it: the output folder (when
-    there is one), the arm, the memory the trials need and the task (`Scenario.check`). `sfcore
-    validate` is this call, so it rejects what a run would reject before working.
+    there is one), the arm, the memory the trials need, and the task against the arm
+    (`sfcore.runs.validation.validate`, which plans nothing). `sfcore validate` is this call, so
+    it rejects what a run would reject before working; a run then plans every motion before its
+    first Monte Carlo, so a planner's failure (a singular line) also comes before any sampling.
 
     Returns:
-        The checked scenario and the memory estimate of one motion [bytes].
+        The scenario (nothing planned yet) and the memory estimate of one motion [bytes].
 
     Raises:
         SfcoreError: The first problem found, naming the config file and the key.
@@ -54,10 +56,10 @@ def prepare(cfg: ExperimentConfig, out_dir: str | Path | None = None,
     if out_dir is not None:
         check_output_folder(Path(out_dir))
         check_replaceable(Path(out_dir), cfg.digest(), replace)
-    scenario = Scenario(cfg, num_threads, check=False)
-    need = check_memory(cfg, scenario.arm.m, scenario.arm.n)
-    scenario.check()
-    return scenario, need
+    arm = build_arm(cfg, num_threads)
+    need = check_memory(cfg, arm.m, arm.n)
+    setup = validate(cfg, arm)
+    return Scenario(cfg, num_threads, arm=arm, setup=setup), need
 
 
 def run_experiment(cfg: ExperimentConfig, out_dir: str | Path | None = None, progress: bool | None = None,

@@ -12,7 +12,6 @@ sweeps, tuning, the arm suite, the paper's analyses and the command line::
 from __future__ import annotations
 
 import dataclasses
-import functools
 import warnings
 from collections.abc import Mapping
 from pathlib import Path
@@ -20,17 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from ..control import PD, Controller, FeedForward, make_controller
-from ..exceptions import (
-    BranchingTreeError,
-    ConfigError,
-    IKConvergenceError,
-    InvalidInputError,
-    SfcoreError,
-    UnknownFrameError,
-)
-from ..ik import solve_ik
-from ..integration import hold_factor
+from ..exceptions import InvalidInputError, SfcoreError
 from ..model import Arm
 from ..noise import SignalDependentNoise
 from ..planning import (
@@ -41,6 +30,7 @@ from ..simulation import Rollouts, monte_carlo
 from ..trajectory import Trajectory
 from .config import ExperimentConfig, MotionConfig, load_config
 from .planners import PLANNERS, Task, line_end
+from .validation import ValidTask, build_arm, in_context, motion_names, resolve_task, torque_fraction, validate
 
 #: Hit time of an aligned motion when no potential-field motion gives one [s].
 DEFAULT_ALIGNED_HIT_TIME = 0.3
@@ -48,62 +38,36 @@ DEFAULT_ALIGNED_HIT_TIME = 0.3
 DEFAULT_STRETCH = 1.5
 
 
-def in_context(exc: SfcoreError, where: str) -> SfcoreError:
-    """The same error (same type, for callers that catch it) with the config file and key first."""
-    exc.args = (f"{where}: {exc}", *exc.args[1:])
-    return exc
-
-
-def build_arm(cfg: ExperimentConfig, num_threads: int | None = None) -> Arm:
-    """The arm of a config's ``[robot]`` section.
-
-    Raises:
-        SfcoreError: The loader's own error (``UrdfNotFoundError``, ``UnknownRobotError``, ...),
-            its message prefixed with the config file and the ``[robot]`` key.
-    """
-    r = cfg.robot
-    kwargs: dict[str, Any] = {"tip": r.tip, "axes": r.axes, "locked": r.locked, "num_threads": num_threads}
-    try:
-        if r.example is not None:
-            arm = Arm.from_example(r.example, **kwargs)
-        else:
-            arm = Arm.from_urdf(r.urdf, **kwargs)  # type: ignore[arg-type]
-    except SfcoreError as exc:
-        source = f"robot.example = {r.example}" if r.example is not None else f"robot.urdf = {r.urdf!s}"
-        if isinstance(exc, (UnknownFrameError, BranchingTreeError)):
-            key = f"robot.tip = {r.tip} ({source})" if r.tip is not None else f"robot.tip ({source})"
-        elif "locked" in str(exc):
-            key = f"robot.locked ({source})"
-        else:
-            key = source
-        raise in_context(exc, f"{cfg.where}: {key}") from None
-    if r.q_init is not None and len(r.q_init) != arm.n:
-        raise ConfigError(f"{cfg.where}: robot.q_init has {len(r.q_init)} entries; {arm.name} has n = {arm.n} joints")
-    return arm
-
-
 class Scenario:
-    """One experiment config with its arm and task: the start posture ``q0`` (n,) [rad], the
-    start point and the ball centre (m,) [m], and every motion planned on request and kept.
+    """One experiment config with its arm and its validated task: the start posture ``q0`` (n,)
+    [rad], the start point and the ball centre (m,) [m], the controller; every motion is planned
+    on request (`plan`), once, and kept. Building a scenario plans nothing.
 
     Args:
         config: The validated config.
         num_threads: Threads for the batched dynamics (None: all cores).
-        check: Check the whole task before any work (`check`); on by default.
+        check: Validate the task against the arm (`sfcore.runs.validation.validate`) before any
+            work; on by default. Without it, only what resolving the task needs is checked.
+        arm: The config's arm, when the caller has built it (`build_arm`).
+        setup: The task `validate` (or `resolve_task`) returned for this config and ``arm``.
 
     Raises:
         SfcoreError: The arm does not load, or (``check``) the task cannot be done: the message
             names the config file and the key.
     """
 
-    def __init__(self, config: ExperimentConfig, num_threads: int | None = None, check: bool = True):
+    def __init__(self, config: ExperimentConfig, num_threads: int | None = None, check: bool = True, *,
+                 arm: Arm | None = None, setup: ValidTask | None = None):
+        if setup is not None and arm is None:
+            raise InvalidInputError("Scenario(setup=) needs the arm it was validated on (arm=)")
         self.config = config
         self.num_threads = num_threads
-        self.arm = build_arm(config, num_threads)
-        self.q0, self.start, self.target = self._task_points()
+        self.arm = build_arm(config, num_threads) if arm is None else arm
+        if setup is None:
+            setup = validate(config, self.arm) if check else resolve_task(config, self.arm)
+        self.setup = setup
+        self.q0, self.start, self.target, self.controller = setup.q0, setup.start, setup.target, setup.controller
         self._plans: dict[tuple[str, str], Trajectory | None] = {}
-        if check:
-            self.check()
 
     @classmethod
     def load(cls, path: str | Path, overrides: Mapping[str, Any] | None = None, **kwargs: Any) -> Scenario:
@@ -118,6 +82,10 @@ class Scenario:
         return (f"Scenario({self.config.name!r}: {self.arm.name}, start {np.round(self.start, 4).tolist()}, "
                 f"ball {np.round(self.target, 4).tolist()}, motions {[m.name for m in self.config.motions]})")
 
+    def check(self) -> None:
+        """Validate the task against the arm (`sfcore.runs.validation.validate`); plans nothing."""
+        validate(self.config, self.arm)
+
     @property
     def hit_radius(self) -> float:
         """(D_t + D_b) / 2 [m]."""
@@ -131,7 +99,7 @@ class Scenario:
     @property
     def torque_fraction(self) -> np.ndarray:
         """Signal-dependent noise's ``c``, shape ``(1,)`` or ``(n,)``; zero for constant noise."""
-        return np.asarray(self.config.noise.torque_fraction if self.config.noise.kind == "signal_dependent" else (0.0,))
+        return torque_fraction(self.config)
 
     def noise_model(self, noise_variance: Any = None, seed: int | None = None) -> SignalDependentNoise | None:
         """The ``[noise]`` model when it is signal-dependent (None for constant noise, which
@@ -143,118 +111,9 @@ class Scenario:
         return SignalDependentNoise(self.noise_variance if noise_variance is None else noise_variance,
                                     self.torque_fraction, self.config.noise.seed if seed is None else seed)
 
-    @functools.cached_property
-    def controller(self) -> Controller | None:
-        """The ``[controller]`` that executes every motion and its baselines; None for the feed-forward
-        playback (the default). A pd without kp and kd gets `PD.from_bandwidth` at the start posture.
-
-        Raises:
-            SfcoreError: A gain of the wrong length, naming the config key.
-        """
-        c = self.config.controller
-        options: dict[str, Any] = {"delay": c.delay, "saturate": c.saturate, "allow_unstable": c.allow_unstable}
-        try:
-            if c.kind == "feedforward":
-                return FeedForward(**options) if c.saturate else None
-            if c.kind == "pd" and c.kp is None:
-                return PD.from_bandwidth(self.arm, self.q0, c.frequency_hz, c.damping, **options)
-            by_kind: dict[str, dict[str, Any]] = {
-                "pd": {"kp": c.kp, "kd": c.kd},
-                "computed_torque": {"frequency_hz": c.frequency_hz, "damping": c.damping},
-                "lqr": {"state_weight": c.state_weight, "torque_weight": c.torque_weight}}
-            gains = by_kind[c.kind]
-            return make_controller(c.kind, **{k: list(v) if isinstance(v, tuple) else v for k, v in gains.items()},
-                                   **options)
-        except SfcoreError as exc:
-            raise in_context(exc, f"{self.config.where}: controller") from None
-
-    # ------------------------------------------------------------------------ the task
-    def _task_points(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        cfg, arm = self.config, self.arm
-        t = cfg.task
-        vectors = (("robot.q_init", cfg.robot.q_init), ("task.start", t.start), ("task.start_offset", t.start_offset),
-                   ("task.target", t.target), ("task.target_offset", t.target_offset))
-        for name, vector in vectors:
-            joints = name == "robot.q_init"
-            if vector is not None and len(vector) != (arm.n if joints else arm.m):
-                what = f"n = {arm.n} joints" if joints else f"m = {arm.m} output axes ({arm.axes})"
-                raise ConfigError(f"{cfg.where}: {name} has {len(vector)} entries; {arm.name} has {what}")
-        q_guess = np.asarray(cfg.robot.q_init) if cfg.robot.q_init is not None else arm.q_home
-        if t.start is not None:
-            start = np.asarray(t.start)
-        else:
-            start = arm.position(q_guess) + (np.asarray(t.start_offset) if t.start_offset else 0.0)
-        try:
-            q0 = solve_ik(arm, start, q_guess, label="the start point")
-        except SfcoreError as exc:
-            raise in_context(exc, f"{cfg.where}: task.start / task.start_offset") from None
-        target = np.asarray(t.target) if t.target is not None else start + np.asarray(t.target_offset)
-        return q0, start, target
-
     def line_end(self, motion: MotionConfig) -> np.ndarray:
         """Where a straight-line motion ends [m]: its ``end``, ``start + end_offset``, else the ball."""
-        return line_end(self.task(), motion)
-
-    def check(self) -> None:
-        """Everything about the task that can fail, checked before any work: the start posture
-        within the joint limits, the target and every line's end within reach, every straight line
-        planned (it takes milliseconds; a singular one fails here), vector lengths against ``n``
-        and ``m``, the noise period and line durations against ``dt``.
-
-        Raises:
-            SfcoreError: ``ConfigError``, ``UnreachableError``, ... naming the file and the key.
-        """
-        cfg, arm = self.config, self.arm
-        if len(self.torque_fraction) not in (1, arm.n):
-            raise ConfigError(f"{cfg.where}: noise.torque_fraction has {len(self.torque_fraction)} entries; {arm.name} "
-                              f"has n = {arm.n} joints (give 1 or {arm.n})")
-        if len(cfg.noise.variance) not in (1, arm.n):
-            raise ConfigError(f"{cfg.where}: noise.variance has {len(cfg.noise.variance)} entries; {arm.name} has "
-                              f"n = {arm.n} joints (give 1 or {arm.n})")
-        try:
-            hold_factor(cfg.simulation.dt, cfg.noise.period)
-        except SfcoreError as exc:
-            raise in_context(exc, f"{cfg.where}: noise.period") from None
-        lower, upper = arm.lower_limits, arm.upper_limits
-        outside = [arm.joint_names[i] for i in range(arm.n) if not lower[i] <= self.q0[i] <= upper[i]]
-        if outside:
-            raise ConfigError(f"{cfg.where}: task.start / task.start_offset: the arm reaches the start "
-                              f"{np.round(self.start, 4).tolist()} only with joint(s) {outside} outside their "
-                              f"limits (q0 = {np.round(self.q0, 4).tolist()}); choose another start or robot.q_init")
-        self._check_reach(self.target, "the target", "task.target / task.target_offset")
-        if self.controller is not None:  # gains' lengths, the delay, stability while holding the start
-            try:
-                self.controller.check_at_rest(arm, self.q0, cfg.simulation.dt)
-            except SfcoreError as exc:
-                raise in_context(exc, f"{cfg.where}: controller ({cfg.controller.kind})") from None
-        unknown = sorted(set(cfg.outputs.path_figure) - set(self.motion_names()))
-        if unknown:
-            raise ConfigError(f"{cfg.where}: outputs.path_figure names {unknown}, which this run does not have; its "
-                              f"motions are {self.motion_names()}")
-        for motion in cfg.motions:
-            if motion.kind != "straight_line":
-                continue
-            steps = motion.duration / cfg.simulation.dt
-            if abs(steps - round(steps)) > 1e-6 * steps:
-                raise ConfigError(f"{cfg.where}: motions.{motion.name}.duration = {motion.duration} s should be a "
-                                  f"whole multiple of simulation.dt = {cfg.simulation.dt} s")
-            end = self.line_end(motion)
-            if end.shape != (arm.m,):
-                raise ConfigError(f"{cfg.where}: motions.{motion.name}.end has {end.size} entries; "
-                                  f"the arm has m = {arm.m} outputs")
-            self._check_reach(end, f"the end of motions.{motion.name}", f"motions.{motion.name}.end / end_offset")
-            try:  # a line is planned in milliseconds: plan it now (kept), so that a singular one fails here
-                self.plan(motion.name)
-            except SfcoreError as exc:
-                raise in_context(exc, f"{cfg.where}: motions.{motion.name}") from None
-
-    def _check_reach(self, point: np.ndarray, label: str, keys: str) -> None:
-        try:
-            solve_ik(self.arm, point, self.q0, tol=1e-8, label=label)
-        except IKConvergenceError:
-            pass  # slow convergence is no proof that the point is out of reach
-        except SfcoreError as exc:
-            raise in_context(exc, f"{self.config.where}: {keys}") from None
+        return line_end(motion, self.start, self.target)
 
     # ------------------------------------------------------------------------ planning
     def plan(self, name: str) -> Trajectory:
@@ -262,10 +121,16 @@ class Scenario:
 
         Raises:
             ConfigError: No such motion.
+            SfcoreError: The planner's own error (a singular line, ...), naming the config file
+                and ``motions.NAME``.
         """
         key = (name, "")
         if key not in self._plans:
-            self._plans[key] = self.plan_motion(self.config.motion(name))
+            motion = self.config.motion(name)
+            try:
+                self._plans[key] = self.plan_motion(motion)
+            except SfcoreError as exc:
+                raise in_context(exc, f"{self.config.where}: motions.{name}") from None
         planned = self._plans[key]
         assert planned is not None
         return planned
@@ -349,14 +214,7 @@ class Scenario:
 
     def motion_names(self) -> list[str]:
         """The names `motions` gives (each planned motion, then its baselines), without planning."""
-        names = []
-        for motion in self.config.motions:
-            names.append(motion.name)
-            planner = PLANNERS[motion.kind]
-            if planner.hits:
-                names += [f"{motion.name}_{kind_of}" for kind_of in motion.baselines
-                          if planner.k_s_zero or kind_of != "k_s_zero"]
-        return names
+        return motion_names(self.config)
 
     def motions(self) -> list[tuple[str, Trajectory, tuple[str, str] | None]]:
         """Every motion the config asks for, in order, each planned motion followed by its

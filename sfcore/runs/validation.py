@@ -1,0 +1,258 @@
+"""A config held against its arm before any work: a pure function that plans nothing.
+
+`validate` is what `sfcore run` and `sfcore validate` both check, in the order they check it,
+after the config's own keys (`sfcore.runs.config`) and before anything is planned or sampled::
+
+    arm = build_arm(cfg)
+    setup = validate(cfg, arm)        # ValidTask: q0, start, ball, controller; or a named error
+    scenario = Scenario(cfg, arm=arm, setup=setup)   # plans lazily, on request
+
+It solves the start's inverse kinematics (the start posture is part of the task) and the
+reach of the target and of every line's end, builds the controller and checks it holding the
+start, and bounds the memory; it plans no motion. A planner that fails later (a singular
+line) fails in `Scenario.plan`, with the motion's key, before any Monte Carlo of the run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..arguments import available_memory
+from ..control import PD, Controller, FeedForward, make_controller
+from ..exceptions import (
+    BranchingTreeError,
+    ConfigError,
+    IKConvergenceError,
+    ResourceError,
+    SfcoreError,
+    UnknownFrameError,
+)
+from ..ik import solve_ik
+from ..integration import hold_factor
+from ..model import Arm
+from ..simulation import NOISE_CHUNK_BYTES
+from .config import ExperimentConfig, MotionConfig
+from .planners import PLANNERS, line_end
+
+
+@dataclass(frozen=True)
+class ValidTask:
+    """What validation resolves from a config and its arm, and every planner starts from.
+
+    Attributes:
+        q0: Start posture, shape ``(n,)`` [rad or m], inside the joint limits.
+        start: Start point, shape ``(m,)`` [m].
+        target: Ball centre, shape ``(m,)`` [m].
+        controller: The ``[controller]``, checked holding ``q0``; None for feed-forward playback.
+    """
+
+    q0: np.ndarray
+    start: np.ndarray
+    target: np.ndarray
+    controller: Controller | None
+
+
+def in_context(exc: SfcoreError, where: str) -> SfcoreError:
+    """The same error (same type, for callers that catch it) with the config file and key first."""
+    exc.args = (f"{where}: {exc}", *exc.args[1:])
+    return exc
+
+
+def build_arm(cfg: ExperimentConfig, num_threads: int | None = None) -> Arm:
+    """The arm of a config's ``[robot]`` section.
+
+    Raises:
+        SfcoreError: The loader's own error (``UrdfNotFoundError``, ``UnknownRobotError``, ...),
+            its message prefixed with the config file and the ``[robot]`` key.
+    """
+    r = cfg.robot
+    kwargs: dict[str, Any] = {"tip": r.tip, "axes": r.axes, "locked": r.locked, "num_threads": num_threads}
+    try:
+        if r.example is not None:
+            arm = Arm.from_example(r.example, **kwargs)
+        else:
+            arm = Arm.from_urdf(r.urdf, **kwargs)  # type: ignore[arg-type]
+    except SfcoreError as exc:
+        source = f"robot.example = {r.example}" if r.example is not None else f"robot.urdf = {r.urdf!s}"
+        if isinstance(exc, (UnknownFrameError, BranchingTreeError)):
+            key = f"robot.tip = {r.tip} ({source})" if r.tip is not None else f"robot.tip ({source})"
+        elif "locked" in str(exc):
+            key = f"robot.locked ({source})"
+        else:
+            key = source
+        raise in_context(exc, f"{cfg.where}: {key}") from None
+    if r.q_init is not None and len(r.q_init) != arm.n:
+        raise ConfigError(f"{cfg.where}: robot.q_init has {len(r.q_init)} entries; {arm.name} has n = {arm.n} joints")
+    return arm
+
+
+def torque_fraction(cfg: ExperimentConfig) -> np.ndarray:
+    """Signal-dependent noise's ``c``, shape ``(1,)`` or ``(n,)``; zero for constant noise."""
+    return np.asarray(cfg.noise.torque_fraction if cfg.noise.kind == "signal_dependent" else (0.0,))
+
+
+def resolve_task(cfg: ExperimentConfig, arm: Arm) -> ValidTask:
+    """The start posture, start point, ball and controller of a config, checked only as far as
+    resolving them needs (vector lengths, the start's IK, the gains' lengths): what a scenario
+    rebuilt in a worker process needs. `validate` checks the rest.
+
+    Raises:
+        SfcoreError: ``ConfigError``, ``UnreachableError``, ... naming the file and the key.
+    """
+    t = cfg.task
+    vectors = (("robot.q_init", cfg.robot.q_init), ("task.start", t.start), ("task.start_offset", t.start_offset),
+               ("task.target", t.target), ("task.target_offset", t.target_offset))
+    for name, vector in vectors:
+        joints = name == "robot.q_init"
+        if vector is not None and len(vector) != (arm.n if joints else arm.m):
+            what = f"n = {arm.n} joints" if joints else f"m = {arm.m} output axes ({arm.axes})"
+            raise ConfigError(f"{cfg.where}: {name} has {len(vector)} entries; {arm.name} has {what}")
+    q_guess = np.asarray(cfg.robot.q_init) if cfg.robot.q_init is not None else arm.q_home
+    if t.start is not None:
+        start = np.asarray(t.start)
+    else:
+        start = arm.position(q_guess) + (np.asarray(t.start_offset) if t.start_offset else 0.0)
+    try:
+        q0 = solve_ik(arm, start, q_guess, label="the start point")
+    except SfcoreError as exc:
+        raise in_context(exc, f"{cfg.where}: task.start / task.start_offset") from None
+    target = np.asarray(t.target) if t.target is not None else start + np.asarray(t.target_offset)
+    return ValidTask(q0=q0, start=start, target=target, controller=build_controller(cfg, arm, q0))
+
+
+def build_controller(cfg: ExperimentConfig, arm: Arm, q0: np.ndarray) -> Controller | None:
+    """The ``[controller]`` that executes every motion and its baselines; None for the
+    feed-forward playback (the default). A pd without kp and kd gets `PD.from_bandwidth` at ``q0``.
+
+    Raises:
+        SfcoreError: A gain of the wrong length, naming the config key.
+    """
+    c = cfg.controller
+    options: dict[str, Any] = {"delay": c.delay, "saturate": c.saturate, "allow_unstable": c.allow_unstable}
+    try:
+        if c.kind == "feedforward":
+            return FeedForward(**options) if c.saturate else None
+        if c.kind == "pd" and c.kp is None:
+            return PD.from_bandwidth(arm, q0, c.frequency_hz, c.damping, **options)
+        by_kind: dict[str, dict[str, Any]] = {
+            "pd": {"kp": c.kp, "kd": c.kd},
+            "computed_torque": {"frequency_hz": c.frequency_hz, "damping": c.damping},
+            "lqr": {"state_weight": c.state_weight, "torque_weight": c.torque_weight}}
+        gains = by_kind[c.kind]
+        return make_controller(c.kind, **{k: list(v) if isinstance(v, tuple) else v for k, v in gains.items()},
+                               **options)
+    except SfcoreError as exc:
+        raise in_context(exc, f"{cfg.where}: controller") from None
+
+
+def validate(cfg: ExperimentConfig, arm: Arm) -> ValidTask:
+    """Everything about a config's task that can fail, checked against its arm before any work,
+    planning nothing: vector lengths against ``n`` and ``m``, the noise period against ``dt``, the
+    start posture inside the joint limits, the target and every line's end within reach, the
+    controller holding the start, the figure's motion names, line durations against ``dt``.
+
+    Returns:
+        The resolved task (`resolve_task`).
+
+    Raises:
+        SfcoreError: ``ConfigError``, ``UnreachableError``, ... naming the file and the key.
+    """
+    task = resolve_task(cfg, arm)
+    fraction = torque_fraction(cfg)
+    for key, entries in (("noise.torque_fraction", len(fraction)), ("noise.variance", len(cfg.noise.variance))):
+        if entries not in (1, arm.n):
+            raise ConfigError(f"{cfg.where}: {key} has {entries} entries; {arm.name} has n = {arm.n} joints "
+                              f"(give 1 or {arm.n})")
+    try:
+        hold_factor(cfg.simulation.dt, cfg.noise.period)
+    except SfcoreError as exc:
+        raise in_context(exc, f"{cfg.where}: noise.period") from None
+    outside = [arm.joint_names[i] for i in range(arm.n)
+               if not arm.lower_limits[i] <= task.q0[i] <= arm.upper_limits[i]]
+    if outside:
+        raise ConfigError(f"{cfg.where}: task.start / task.start_offset: the arm reaches the start "
+                          f"{np.round(task.start, 4).tolist()} only with joint(s) {outside} outside their "
+                          f"limits (q0 = {np.round(task.q0, 4).tolist()}); choose another start or robot.q_init")
+    _check_reach(cfg, arm, task, task.target, "the target", "task.target / task.target_offset")
+    if task.controller is not None:  # gains' lengths, the delay, stability while holding the start
+        try:
+            task.controller.check_at_rest(arm, task.q0, cfg.simulation.dt)
+        except SfcoreError as exc:
+            raise in_context(exc, f"{cfg.where}: controller ({cfg.controller.kind})") from None
+    names = motion_names(cfg)
+    unknown = sorted(set(cfg.outputs.path_figure) - set(names))
+    if unknown:
+        raise ConfigError(f"{cfg.where}: outputs.path_figure names {unknown}, which this run does not have; its "
+                          f"motions are {names}")
+    for motion in cfg.motions:
+        if motion.kind != "straight_line":
+            continue
+        steps = motion.duration / cfg.simulation.dt
+        if abs(steps - round(steps)) > 1e-6 * steps:
+            raise ConfigError(f"{cfg.where}: motions.{motion.name}.duration = {motion.duration} s should be a "
+                              f"whole multiple of simulation.dt = {cfg.simulation.dt} s")
+        end = line_end(motion, task.start, task.target)
+        if end.shape != (arm.m,):
+            raise ConfigError(f"{cfg.where}: motions.{motion.name}.end has {end.size} entries; "
+                              f"the arm has m = {arm.m} outputs")
+        _check_reach(cfg, arm, task, end, f"the end of motions.{motion.name}",
+                     f"motions.{motion.name}.end / end_offset")
+    return task
+
+
+def _check_reach(cfg: ExperimentConfig, arm: Arm, task: ValidTask, point: np.ndarray, label: str, keys: str) -> None:
+    try:
+        solve_ik(arm, point, task.q0, tol=1e-8, label=label)
+    except IKConvergenceError:
+        pass  # slow convergence is no proof that the point is out of reach
+    except SfcoreError as exc:
+        raise in_context(exc, f"{cfg.where}: {keys}") from None
+
+
+def motion_names(cfg: ExperimentConfig) -> list[str]:
+    """The names a run of ``cfg`` gives its motions (each planned motion, then its baselines)."""
+    names = []
+    for motion in cfg.motions:
+        names.append(motion.name)
+        planner = PLANNERS[motion.kind]
+        if planner.hits:
+            names += [f"{motion.name}_{kind_of}" for kind_of in motion.baselines
+                      if planner.k_s_zero or kind_of != "k_s_zero"]
+    return names
+
+
+def memory_estimate(cfg: ExperimentConfig, m: int, n: int) -> int:
+    """Upper bound [bytes] of the memory a run of ``cfg`` needs for one motion's Monte Carlo: the
+    end points ``8 trials T m`` with ``T`` the longest motion's samples (a potential-field motion
+    may run to its time limit, a hit to 1.25 times its hit time), one chunk of noise (at most
+    64 MiB), and the miss distances.
+    """
+    def seconds(mo: MotionConfig) -> float:
+        if mo.kind == "potential_field":
+            return mo.time_limit
+        return 1.25 * (mo.hit_time or 2.0) if PLANNERS[mo.kind].uses_hit_time else mo.duration
+
+    samples = int(round(max(seconds(mo) for mo in cfg.motions) / cfg.simulation.dt)) + 1
+    trials = cfg.simulation.trials
+    noise = min(NOISE_CHUNK_BYTES, 8 * max(1000, trials) * samples * n) if trials else 0
+    return 8 * trials * samples * m + noise + 16 * trials
+
+
+def check_memory(cfg: ExperimentConfig, m: int, n: int) -> int:
+    """Refuse, before any work, a run that would not fit in the available memory; returns the
+    estimate [bytes] (`memory_estimate`).
+
+    Raises:
+        ResourceError: With the estimate and what is available.
+    """
+    need = memory_estimate(cfg, m, n)
+    have = available_memory()
+    if have is not None and need > 0.9 * have:
+        raise ResourceError(
+            f"{cfg.where}: simulation.trials = {cfg.simulation.trials} would need about "
+            f"{need / 2**30:.1f} GiB for one motion's end points and noise, but {have / 2**30:.1f} GiB "
+            f"are available; use fewer trials (about {int(cfg.simulation.trials * 0.9 * have / need)} fit)")
+    return need

@@ -1,0 +1,87 @@
+"""A config held against its arm before any work (sfcore.runs.validation): the checks a run and
+`sfcore validate` share, which plan nothing; a planner's own failure comes later, still before
+any Monte Carlo, naming the motion's key."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import sfcore
+from sfcore.runs import planners
+from sfcore.runs.config import load_config
+from sfcore.runs.run import prepare, run_experiment
+from sfcore.runs.scenario import Scenario
+from sfcore.runs.validation import (
+    build_arm,
+    check_memory,
+    memory_estimate,
+    motion_names,
+    resolve_task,
+    validate,
+)
+
+
+@pytest.fixture
+def planners_that_fail(monkeypatch):
+    """Every registered planner replaced by one that raises: whatever plans, fails."""
+    def refuse(task, motion):
+        raise sfcore.PlanningError(f"planned {motion.name}")
+
+    for kind, planner in list(planners.PLANNERS.items()):
+        monkeypatch.setitem(planners.PLANNERS, kind, dataclasses.replace(planner, plan=refuse))
+
+
+def test_validation_plans_nothing(planners_that_fail):
+    cfg = load_config("paper_hitting")
+    arm = build_arm(cfg)
+    setup = validate(cfg, arm)
+    assert setup.q0.shape == (arm.n,) and setup.target.shape == (arm.m,)
+    scenario, need = prepare(cfg)  # what `sfcore validate` runs
+    assert need > 0 and scenario.motion_names() == motion_names(cfg)
+    with pytest.raises(sfcore.PlanningError, match="motions.planned: planned planned"):
+        scenario.plan("planned")  # planning happens on request, with the motion's key
+
+
+def test_a_planner_failure_comes_before_any_monte_carlo_and_names_the_key(monkeypatch):
+    cfg = load_config("paper_error_direction").with_overrides({"simulation.trials": 10})
+    sampled = []
+    monkeypatch.setattr(Scenario, "monte_carlo", lambda self, *a, **k: sampled.append(a) or None)
+
+    def singular(task, motion):
+        raise sfcore.SingularPostureError("the line crosses a singular posture")
+
+    line = planners.PLANNERS["straight_line"]
+    monkeypatch.setitem(planners.PLANNERS, "straight_line", dataclasses.replace(line, plan=singular))
+    with pytest.raises(sfcore.SingularPostureError, match=r"paper_error_direction.*motions\.straight_line: the line"):
+        run_experiment(cfg)
+    assert sampled == []
+
+
+def test_a_scenario_built_from_a_validated_setup_does_no_work_again(monkeypatch):
+    cfg = load_config("paper_error_direction")
+    arm = build_arm(cfg)
+    setup = validate(cfg, arm)
+    monkeypatch.setattr("sfcore.runs.scenario.validate", lambda *a: pytest.fail("validated twice"))
+    monkeypatch.setattr("sfcore.runs.scenario.build_arm", lambda *a: pytest.fail("loaded twice"))
+    scenario = Scenario(cfg, arm=arm, setup=setup)
+    assert scenario.arm is arm and scenario.q0 is setup.q0 and scenario.controller is setup.controller
+    with pytest.raises(sfcore.InvalidInputError, match="arm="):
+        Scenario(cfg, setup=setup)
+
+
+def test_resolving_checks_less_than_validating():
+    """A worker rebuilding a scenario resolves the task; only validation checks the target's reach."""
+    cfg = load_config("paper_error_direction").with_overrides({"task.target": [0.5, 0.0]})
+    arm = build_arm(cfg)
+    np.testing.assert_array_equal(resolve_task(cfg, arm).target, [0.5, 0.0])
+    with pytest.raises(sfcore.UnreachableError, match="task.target"):
+        validate(cfg, arm)
+
+
+def test_memory_is_estimated_and_too_many_trials_refused():
+    cfg = load_config("paper_error_direction")
+    assert memory_estimate(cfg, 2, 2) >= 8 * 500 * 401 * 2  # the end points of one motion
+    huge = cfg.with_overrides({"simulation.trials": 10_000_000})
+    with pytest.raises(sfcore.ResourceError, match="fewer trials"):
+        check_memory(huge.with_overrides({"motions.straight_line.duration": 400.0}), 2, 2)
