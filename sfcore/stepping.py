@@ -2,10 +2,17 @@
 the torque played back (`integrate`) or commanded by a feedback law every control period
 (`integrate_closed_loop`), recording end points and flagging diverged trials as they go.
 `sfcore.simulation.monte_carlo` draws the noise and hands each chunk to one of them.
+
+The default playback (Euler, the compiled ABA) runs the whole horizon in one compiled call per
+block of trials (`horizon_rows`): no Python per step, and threads take blocks from a queue, so
+no thread waits for another at any step (a per-step barrier is what a busy core stalls). Each
+trial is integrated alone by the same compiled code whatever the block or thread that runs it:
+the numbers do not depend on the thread count or the block size.
 """
 
 from __future__ import annotations
 
+import concurrent.futures
 import dataclasses
 import time
 from collections.abc import Callable
@@ -15,13 +22,18 @@ import numpy as np
 import pinocchio as pin
 from tqdm import tqdm
 
-from .aba import aba_batch
+from .aba import _aba_rows, aba_batch
 from .batched import ThreadChoice
 from .feedback import COMPUTED_TORQUE, FeedbackLaw
 from .integration import euler_advance, euler_flag_tips, euler_step_inplace, flag_divergence, rk4_step
 from .kinematics import tip_positions
 from .model import Arm
+from .threads import usable_threads
 from .trajectory import Trajectory
+
+#: Trials in one block of the whole-horizon playback: enough to amortise a call (~20 us), few
+#: enough that every thread gets several blocks of a 1000-trial chunk (UR5: ~25 ms a block).
+HORIZON_BLOCK = 64
 
 
 def _computed_torque_loop(arm: Arm, trajectory: Trajectory, law: FeedbackLaw, w: np.ndarray, hold: int,
@@ -62,15 +74,83 @@ def _computed_torque_terms(q: np.ndarray, v: np.ndarray, kp: np.ndarray, kd: np.
             delta[k, i] = tau_ff[i] - tau_id[i] + noise[k, i]
 
 
+@numba.njit(cache=True, nogil=True)
+def horizon_rows(first: int, last: int, q0: np.ndarray, v0: np.ndarray, w: np.ndarray, hold: int,
+                 tau_nominal: np.ndarray, h: float, substeps: int, dynamics: tuple, chain: tuple, axes: np.ndarray,
+                 p_out: np.ndarray, diverged: np.ndarray) -> None:  # pragma: no cover - compiled
+    """The Euler playback of trials ``first .. last - 1`` over the whole horizon in one call:
+    ``substeps`` steps of ``h`` per control period, the torque ``tau_nominal[k] + w[k // hold]``,
+    divergence flagged, the end points into ``p_out[first:last]`` ``(K, T, m)``. The loop body
+    is `integrate`'s per-step one (`_aba_rows`, `euler_step_inplace`, `euler_advance`) on a block.
+    """
+    count = last - first
+    n = q0.shape[0]
+    q = np.empty((count, n))
+    v = np.empty((count, n))
+    tau = np.empty((count, n))
+    acc = np.empty((count, n))
+    for k in range(count):
+        for i in range(n):
+            q[k, i] = q0[i]
+            v[k, i] = v0[i]
+            tau[k, i] = w[0, first + k, i] + tau_nominal[0, i]
+    rotations, translations, revolute, index, tip = chain
+    tip_positions(q, rotations, translations, revolute, index, tip, axes, p_out[first:last, 0])
+    flags = diverged[first:last]
+    steps = tau_nominal.shape[0] - 1
+    rot, trans, rev, idx, inertias, armature, base = dynamics
+    for k in range(steps):
+        for _ in range(substeps - 1):
+            _aba_rows(q, v, tau, acc, 0, count, rot, trans, rev, idx, inertias, armature, base)
+            euler_step_inplace(q, v, acc, h)
+        _aba_rows(q, v, tau, acc, 0, count, rot, trans, rev, idx, inertias, armature, base)
+        after = min(k + 1, steps - 1)  # the torque of the next step (none after the last)
+        euler_advance(q, v, acc, h, chain, axes, p_out[first:last, k + 1], w[after // hold, first:last],
+                      tau_nominal[after], tau, k + 1, flags)
+
+
+def integrate_horizon(arm: Arm, trajectory: Trajectory, w: np.ndarray, hold: int, substeps: int, bar: tqdm,
+                      diverged: np.ndarray, p_out: np.ndarray, threads: int | None = None,
+                      block: int = HORIZON_BLOCK) -> None:
+    """`integrate`'s Euler playback on the compiled ABA, the whole horizon one compiled call per
+    block of ``block`` trials, blocks spread over ``threads`` threads (None: the arm's) from a
+    queue. Writes ``p_out`` ``(K, T, m)`` and ``diverged`` ``(K,)`` in place.
+    """
+    batch = w.shape[1]
+    threads = usable_threads(arm.num_threads if threads is None else threads)
+    args = (trajectory.q[0].copy(), trajectory.v[0].copy(), w, hold, trajectory.tau, trajectory.dt / substeps,
+            substeps, arm.dynamics.arrays, arm.chain.arrays, np.array(arm.axes_index, dtype=np.int64), p_out,
+            diverged)
+    edges = list(range(0, batch, block)) + [batch]
+    blocks = list(zip(edges[:-1], edges[1:]))
+    if threads == 1 or len(blocks) == 1:
+        for first, last in blocks:
+            horizon_rows(first, last, *args)
+            bar.update(last - first)
+        return
+    with concurrent.futures.ThreadPoolExecutor(min(threads, len(blocks))) as pool:
+        futures = {pool.submit(horizon_rows, first, last, *args): last - first for first, last in blocks}
+        try:
+            for done in concurrent.futures.as_completed(futures):
+                done.result()
+                bar.update(futures[done])
+        finally:  # Ctrl-C: the blocks not started are dropped, the running ones end in milliseconds
+            for future in futures:
+                future.cancel()
+
+
 def integrate(arm: Arm, trajectory: Trajectory, w: np.ndarray, hold: int, integrator: str, substeps: int,
                bar: tqdm, diverged: np.ndarray, p_out: np.ndarray, q_out: np.ndarray | None,
                v_out: np.ndarray | None, dynamics: str = "compiled") -> None:
     """Integrate one chunk of trials, writing end points ``(K, T, m)`` (and joints) in place.
 
-    Per control period this is one ``abaInParallel`` call (four for RK4) and one compiled call
-    for everything else (Euler update, tip positions, next torque): the loop stays close to the
-    bare ABA even for 100 trials.
+    The default (Euler on the compiled ABA, no joints recorded) is `integrate_horizon`. Otherwise,
+    per control period, one batched ABA call (four for RK4) and one compiled call for everything
+    else (Euler update, tip positions, next torque).
     """
+    if integrator == "euler" and dynamics == "compiled" and q_out is None and v_out is None:
+        integrate_horizon(arm, trajectory, w, hold, substeps, bar, diverged, p_out)
+        return
     batch = w.shape[1]
     dt = trajectory.dt
     axes = np.array(arm.axes_index, dtype=np.int64)
