@@ -25,38 +25,15 @@ from .controllability import (
     output_controllability_matrix,
 )
 from .exceptions import (
-    BranchingTreeError,
-    ConfigError,
-    ConfigSyntaxError,
-    ConfigTypeError,
-    ConfigValueError,
     ControllerWarning,
     DivergenceWarning,
-    FloatingBaseError,
-    FolderBusyError,
-    IKConvergenceError,
-    InvalidAxesError,
-    InvalidInertiaError,
     InvalidInputError,
-    MissingConfigKeyError,
-    OutputFolderError,
     PlanningError,
-    ResourceError,
     SfcoreError,
     SfcoreWarning,
-    SingularPostureError,
-    SingularPostureWarning,
-    SweepError,
-    UnknownConfigKeyError,
-    UnknownFrameError,
-    UnknownRobotError,
     UnreachableError,
     UnstableControllerError,
-    UnsupportedJointError,
     UrdfError,
-    UrdfNotFoundError,
-    UrdfParseError,
-    UrdfWarning,
 )
 from .ik import solve_ik
 from .linearization import LinearModel, linearize
@@ -84,47 +61,24 @@ __all__ = [
     "UnstableControllerError",
     "holding_trajectory",
     "make_controller",
-    "BranchingTreeError",
-    "ConfigError",
-    "ConfigSyntaxError",
-    "ConfigTypeError",
-    "ConfigValueError",
-    "MissingConfigKeyError",
-    "UnknownConfigKeyError",
     "DivergenceWarning",
     "ControllabilityPath",
     "ErrorClouds",
-    "FloatingBaseError",
     "Gains",
     "GaussianNoise",
     "HitRate",
-    "IKConvergenceError",
-    "InvalidAxesError",
-    "InvalidInertiaError",
     "InvalidInputError",
-    "OutputFolderError",
-    "FolderBusyError",
     "LinearModel",
     "NoiseModel",
     "OutputControllability",
     "PlannerGains",
     "PlanningError",
-    "ResourceError",
     "Rollouts",
     "SfcoreError",
     "SfcoreWarning",
-    "SingularPostureError",
-    "SingularPostureWarning",
-    "SweepError",
     "Trajectory",
-    "UnknownFrameError",
-    "UnknownRobotError",
     "UnreachableError",
-    "UnsupportedJointError",
     "UrdfError",
-    "UrdfNotFoundError",
-    "UrdfParseError",
-    "UrdfWarning",
     "error_clouds",
     "line_angle",
     "linearize",
@@ -142,3 +96,28 @@ __all__ = [
     "tangent_angles",
     "wilson_interval",
 ]
+
+
+#: Names 0.1.0 exported here that live elsewhere now: the exceptions users rarely catch one by
+#: one in `sfcore.exceptions`, the configs', sweeps' and result folders' in `sfcore.runs`.
+_MOVED = {name: "sfcore.exceptions" for name in (
+    "BranchingTreeError", "FloatingBaseError", "IKConvergenceError", "InvalidAxesError", "InvalidInertiaError",
+    "ResourceError", "SingularPostureError", "SingularPostureWarning", "UnknownFrameError", "UnknownRobotError",
+    "UnsupportedJointError", "UrdfNotFoundError", "UrdfParseError", "UrdfWarning")}
+_MOVED.update({name: "sfcore.runs" for name in (
+    "ConfigError", "ConfigSyntaxError", "ConfigTypeError", "ConfigValueError", "MissingConfigKeyError",
+    "UnknownConfigKeyError", "SweepError", "OutputFolderError", "FolderBusyError")})
+
+
+def __getattr__(name: str) -> object:
+    """The 0.1.0 names of `_MOVED`, with a DeprecationWarning that says where they are now."""
+    if name in _MOVED:
+        import importlib
+        import warnings
+
+        where = _MOVED[name]
+        warnings.warn(f"sfcore.{name} is deprecated: use {where}.{name}", DeprecationWarning, stacklevel=2)
+        module = "sfcore.runs.errors" if where == "sfcore.runs" else where  # the wing, lazily: see the page
+        return getattr(importlib.import_module(module), name)
+    raise AttributeError(f"module 'sfcore' has no attribute {name!r}")
+

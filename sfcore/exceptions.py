@@ -108,44 +108,17 @@ class IKConvergenceError(SfcoreError):
     """Inverse kinematics did not converge at a sample."""
 
 
-class SweepError(SfcoreError):
-    """A sweep cannot run its cases where it was asked to (e.g. no Dask scheduler there)."""
 
-
-class OutputFolderError(SfcoreError, OSError):
-    """A result folder cannot be written where it was asked for."""
-
-
-class FolderBusyError(OutputFolderError):
-    """Another process is writing the same result folder."""
 
 
 class ResourceError(SfcoreError, MemoryError):
     """A run would need more memory than the machine has."""
 
 
-class ConfigError(SfcoreError):
-    """An experiment config that cannot be used; the message names the file and the key."""
 
 
-class ConfigSyntaxError(ConfigError):
-    """The config file is not valid TOML (or not UTF-8 text)."""
 
 
-class UnknownConfigKeyError(ConfigError):
-    """A section or key that the config schema does not have."""
-
-
-class MissingConfigKeyError(ConfigError):
-    """A required config key is absent."""
-
-
-class ConfigTypeError(ConfigError):
-    """A config value of the wrong type."""
-
-
-class ConfigValueError(ConfigError):
-    """A config value of the right type but out of range or not among the allowed choices."""
 
 
 class SfcoreWarning(UserWarning):
@@ -166,3 +139,20 @@ class SingularPostureWarning(SfcoreWarning):
 
 class ControllerWarning(SfcoreWarning):
     """A controller runs where it is unstable (allowed by the user), or saturated the torque."""
+
+
+#: The application wing's errors, defined in `sfcore.runs.errors` since 0.2; here they resolve
+#: there on first use, with a DeprecationWarning (0.1.0 defined them in this module).
+_MOVED_TO_RUNS = ("ConfigError", "ConfigSyntaxError", "UnknownConfigKeyError", "MissingConfigKeyError",
+                  "ConfigTypeError", "ConfigValueError", "SweepError", "OutputFolderError", "FolderBusyError")
+
+
+def __getattr__(name: str) -> type:
+    if name in _MOVED_TO_RUNS:
+        import importlib
+        import warnings
+
+        warnings.warn(f"sfcore.exceptions.{name} is now sfcore.runs.{name}", DeprecationWarning, stacklevel=2)
+        return getattr(importlib.import_module("sfcore.runs.errors"), name)  # the wing, lazily: see the page
+    raise AttributeError(f"module 'sfcore.exceptions' has no attribute {name!r}")
+

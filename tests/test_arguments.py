@@ -4,7 +4,7 @@
 import numpy as np
 import pytest
 
-from sfcore import InvalidAxesError, InvalidInputError
+from sfcore import InvalidInputError
 from sfcore.arguments import (
     as_batch,
     as_real_array,
@@ -16,6 +16,7 @@ from sfcore.arguments import (
     positive_int,
     real_number,
 )
+from sfcore.exceptions import InvalidAxesError
 
 
 @pytest.mark.parametrize("bad", ["0.1", [1, [2, 3]], {"a": 1}, [1 + 2j], [True, False], np.array([1, None])])

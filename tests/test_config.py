@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import sfcore
-from sfcore import (
+from sfcore.runs import (
     ConfigError,
     ConfigSyntaxError,
     ConfigTypeError,
@@ -116,7 +116,7 @@ def test_urdf_path_is_relative_to_the_config(tmp_path):
     arm = build_arm(cfg)
     assert arm.n == 2 and arm.tip == "bat" and Path(cfg.robot.urdf).is_absolute()
     bad = load_config(write(tmp_path, text.replace("robots/mine.urdf", "robots/none.urdf")))
-    from sfcore import UrdfNotFoundError
+    from sfcore.exceptions import UrdfNotFoundError
 
     with pytest.raises(UrdfNotFoundError, match="none.urdf"):
         build_arm(bad)
@@ -160,7 +160,7 @@ def test_shipped_configs_load_by_name_and_are_package_data():
     assert load_config("paper_hitting").path == load_config("paper_hitting.toml").path
     with pytest.raises(ConfigError, match="shipped configs are"):
         load_config("no_such_experiment")
-    assert issubclass(sfcore.ConfigError, sfcore.SfcoreError)
+    assert issubclass(sfcore.runs.ConfigError, sfcore.SfcoreError)
 
 
 def test_the_controller_section():
@@ -183,7 +183,7 @@ def test_the_controller_section():
            ({"controller.frequency_hz": float("nan")}, "controller.frequency_hz"),
            ({"controller.gain": 3}, "controller.gain")]
     for overrides, message in bad:
-        with pytest.raises(sfcore.ConfigError, match=message):
+        with pytest.raises(sfcore.runs.ConfigError, match=message):
             base.with_overrides(overrides)
 
 
@@ -221,9 +221,9 @@ def test_the_noise_kind_keys():
     for overrides, message in [({"noise.kind": "multiplicative"}, "noise.kind"),
                                ({"noise.torque_fraction": 0.1}, "applies to kind = 'signal_dependent'"),
                                ({"noise.kind": "signal_dependent", "noise.torque_fraction": -1}, "torque_fraction")]:
-        with pytest.raises(sfcore.ConfigError, match=message):
+        with pytest.raises(sfcore.runs.ConfigError, match=message):
             base.with_overrides(overrides)
-    with pytest.raises(sfcore.ConfigError, match="torque_fraction has 3 entries"):
+    with pytest.raises(sfcore.runs.ConfigError, match="torque_fraction has 3 entries"):
         Scenario(base.with_overrides({"noise.kind": "signal_dependent", "noise.torque_fraction": [0.1, 0.2, 0.3]}))
 
 
@@ -242,7 +242,7 @@ def test_errors_while_the_arm_is_built_name_the_config_key(tmp_path):
              .replace('axes = "xy"', 'axes = "xyz"').replace("start = [0.22, 0.0]", "start = [0.2, 0.0, 0.1]")
              .replace("target = [0.30, 0.20]", "target = [0.2, 0.1, 0.1]").replace("end = [0.31, 0.225]",
                                                                                   "end = [0.2, 0.1, 0.2]"))
-    cases = [(BASE.replace('example = "sr402dd"', 'example = "sr402dd"\ntip = "nosuch"'), sfcore.UnknownFrameError,
+    cases = [(BASE.replace('example = "sr402dd"', 'example = "sr402dd"\ntip = "nosuch"'), sfcore.exceptions.UnknownFrameError,
               r"robot.tip = nosuch \(robot.example = sr402dd\)"),
              (so100, sfcore.InvalidInputError,
               r"robot.locked \(robot.example = so100\).*gripper.* at 9 is outside its URDF range")]

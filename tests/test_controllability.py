@@ -65,10 +65,10 @@ def test_block_normalized_is_a_different_option(ur5):
 
 def test_singular_posture_is_flagged(sr402dd):
     stretched = np.array([0.3, 0.0])  # theta2 = 0: J loses rank
-    with pytest.warns(sfcore.SingularPostureWarning, match="rank 1"):
+    with pytest.warns(sfcore.exceptions.SingularPostureWarning, match="rank 1"):
         oc = sfcore.output_controllability(sr402dd, stretched)
     assert oc.rank == 1 and not oc.full_rank
-    with pytest.raises(sfcore.SingularPostureError):
+    with pytest.raises(sfcore.exceptions.SingularPostureError):
         sfcore.output_controllability(sr402dd, stretched, on_singular="raise")
     with warnings.catch_warnings():
         warnings.simplefilter("error")

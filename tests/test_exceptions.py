@@ -1,9 +1,7 @@
 """The error and warning families (sfcore.exceptions): every error an SfcoreError, every warning an SfcoreWarning."""
 
 import sfcore
-from sfcore import (
-    SfcoreError,
-)
+from sfcore import SfcoreError
 
 
 def test_every_error_is_an_sfcore_error():
@@ -14,15 +12,10 @@ def test_every_error_is_an_sfcore_error():
 
 
 def test_warnings_are_sfcore_warnings():
-    assert issubclass(sfcore.SingularPostureWarning, sfcore.SfcoreWarning)
+    assert issubclass(sfcore.exceptions.SingularPostureWarning, sfcore.SfcoreWarning)
     assert issubclass(sfcore.SfcoreWarning, UserWarning)
 
 
-def test_the_config_errors_are_one_family_exported_by_the_core():
-    import sfcore.exceptions as exceptions
-
-    for name in ("ConfigSyntaxError", "UnknownConfigKeyError", "MissingConfigKeyError", "ConfigTypeError",
-                 "ConfigValueError"):
-        cls = getattr(sfcore, name)
-        assert cls is getattr(exceptions, name) and issubclass(cls, sfcore.ConfigError)
-    assert issubclass(sfcore.ConfigError, sfcore.SfcoreError)
+def test_the_top_level_exports_a_few_errors_to_catch():
+    exported = [name for name in sfcore.__all__ if name.endswith(("Error", "Warning"))]
+    assert len(exported) <= 10 and "SfcoreError" in exported and "UrdfError" in exported

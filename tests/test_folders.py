@@ -27,9 +27,9 @@ def test_a_failed_write_leaves_the_old_folder_and_no_staging(tmp_path):
 
 def test_an_output_folder_in_the_way_is_refused(tmp_path):
     (tmp_path / "file").write_text("x")
-    with pytest.raises(sfcore.OutputFolderError, match="is a file"):
+    with pytest.raises(sfcore.runs.OutputFolderError, match="is a file"):
         check_output_folder(tmp_path / "file")
-    with pytest.raises(sfcore.OutputFolderError, match="inside"):
+    with pytest.raises(sfcore.runs.OutputFolderError, match="inside"):
         check_output_folder(tmp_path / "file" / "run")
 
 
@@ -74,11 +74,11 @@ def test_a_full_disk_while_saving_keeps_the_previous_result_and_says_so(tmp_path
         raise OSError(errno.ENOSPC, "No space left on device", str(path))
 
     monkeypatch.setattr(run, "write_atomic", full)
-    with pytest.raises(sfcore.OutputFolderError, match="No space left on device.*previous result in .* left as it was"):
+    with pytest.raises(sfcore.runs.OutputFolderError, match="No space left on device.*previous result in .* left as it was"):
         run.run_experiment(cfg, out, progress=False)
     assert (out / "results.json").read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == [".r.lock", "r"]
-    with pytest.raises(sfcore.OutputFolderError, match="no result was written"):
+    with pytest.raises(sfcore.runs.OutputFolderError, match="no result was written"):
         run.run_experiment(cfg, tmp_path / "fresh", progress=False)
     assert not (tmp_path / "fresh").exists()
     assert folders.kept_message(tmp_path / "fresh").startswith("no result")
@@ -114,7 +114,7 @@ def test_one_writer_holds_a_folder_at_a_time(tmp_path):
 
     out = tmp_path / "r"
     with folder_lock(out):
-        with pytest.raises(sfcore.FolderBusyError, match=f"being written by process {os.getpid()}"):
+        with pytest.raises(sfcore.runs.FolderBusyError, match=f"being written by process {os.getpid()}"):
             with folder_lock(out):
                 pass
     with folder_lock(out):
@@ -133,14 +133,14 @@ def test_a_result_folder_is_as_readable_as_the_umask_says(tmp_path):
 
 
 def test_an_unwritable_or_root_output_folder_is_one_line_naming_it(tmp_path):
-    with pytest.raises(sfcore.OutputFolderError, match="root"):
+    with pytest.raises(sfcore.runs.OutputFolderError, match="root"):
         check_output_folder(Path("/"))
     if os.geteuid() != 0:
         locked = tmp_path / "ro"
         locked.mkdir()
         locked.chmod(0o500)
         try:
-            with pytest.raises(sfcore.OutputFolderError, match=f"{locked} is not writable"):
+            with pytest.raises(sfcore.runs.OutputFolderError, match=f"{locked} is not writable"):
                 check_output_folder(locked / "run")
         finally:
             locked.chmod(0o700)

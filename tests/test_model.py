@@ -5,10 +5,8 @@ import pinocchio as pin
 import pytest
 
 import sfcore
-from sfcore import (
-    InvalidAxesError,
-    InvalidInputError,
-)
+from sfcore import InvalidInputError
+from sfcore.exceptions import InvalidAxesError
 
 
 def paper_mass(q):

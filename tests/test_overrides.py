@@ -16,9 +16,9 @@ def test_assignments_and_grids():
         "noise.variance": [100, 100], "simulation.trials": 20}
     assert parse_grid(["motions.planned.k_s=10,35", "noise.variance=[1,2],[3,4]"]) == {
         "motions.planned.k_s": [10, 35], "noise.variance": [[1, 2], [3, 4]]}  # commas inside brackets stay
-    with pytest.raises(sfcore.ConfigError, match="KEY=VALUE"):
+    with pytest.raises(sfcore.runs.ConfigError, match="KEY=VALUE"):
         parse_assignments(["noise.variance"])
-    with pytest.raises(sfcore.ConfigError, match="KEY=V1,V2"):
+    with pytest.raises(sfcore.runs.ConfigError, match="KEY=V1,V2"):
         parse_grid(["motions.planned.k_s="])
 
 
@@ -27,8 +27,8 @@ def test_a_dotted_key_is_set_only_where_it_exists():
     set_dotted(data, "noise.seed", 3)
     set_dotted(data, "name", "y")
     assert data == {"": {"name": "y"}, "noise": {"seed": 3}}
-    with pytest.raises(sfcore.UnknownConfigKeyError, match=r"noise.sed is not a key of the config; the keys there are \['seed'\]"):
+    with pytest.raises(sfcore.runs.UnknownConfigKeyError, match=r"noise.sed is not a key of the config; the keys there are \['seed'\]"):
         set_dotted(data, "noise.sed", 1)
-    with pytest.raises(sfcore.UnknownConfigKeyError, match="there is no 'nosuch'"):
+    with pytest.raises(sfcore.runs.UnknownConfigKeyError, match="there is no 'nosuch'"):
         set_dotted(data, "nosuch.key", 1)
     assert located(None, "noise.seed") == "<config>: noise.seed"

@@ -73,10 +73,10 @@ def test_a_planner_added_by_one_register_line_plans_from_a_config_and_sfcore_run
 def test_the_config_refuses_a_kind_nobody_registered_and_another_kinds_keys(tmp_path, hold):
     path = tmp_path / "toy.toml"
     path.write_text(TOY.replace('kind = "hold"', 'kind = "nosuch"'))
-    with pytest.raises(sfcore.ConfigValueError, match=r"motions.still.kind must be one of \[.*'hold'"):
+    with pytest.raises(sfcore.runs.ConfigValueError, match=r"motions.still.kind must be one of \[.*'hold'"):
         load_config(path)
     path.write_text(TOY.replace("duration = 0.2", "duration = 0.2\nk_s = 3.0"))
-    with pytest.raises(sfcore.ConfigValueError, match=r"motions.still.k_s does not apply to kind = 'hold'; its keys "
+    with pytest.raises(sfcore.runs.ConfigValueError, match=r"motions.still.k_s does not apply to kind = 'hold'; its keys "
                                                        r"are \['duration'\]"):
         load_config(path)
 
@@ -86,5 +86,5 @@ def test_once_unregistered_the_kind_is_refused(tmp_path):
     unregister("hold")
     path = tmp_path / "toy.toml"
     path.write_text(TOY)
-    with pytest.raises(sfcore.ConfigValueError, match="kind must be one of"):
+    with pytest.raises(sfcore.runs.ConfigValueError, match="kind must be one of"):
         load_config(path)

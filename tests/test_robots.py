@@ -4,9 +4,7 @@ import numpy as np
 import pytest
 
 import sfcore
-from sfcore import (
-    UnknownRobotError,
-)
+from sfcore.exceptions import UnknownRobotError
 from sfcore.robots import EXAMPLE_ARMS, example_urdf_path
 
 
@@ -50,16 +48,16 @@ def test_any_urdf_of_example_robot_data_loads_by_its_file_name():
     from sfcore.urdf import build_model
 
     assert default_tip(build_model(example_urdf_path("talos_left_arm"))) == EXAMPLE_ARMS["talos_left_arm"].tip
-    with pytest.raises(sfcore.BranchingTreeError):
+    with pytest.raises(sfcore.exceptions.BranchingTreeError):
         sfcore.Arm.from_example("talos_full_v2")  # a humanoid: tip= picks the chain
-    with pytest.raises(sfcore.UnknownRobotError, match="sfcore robots --all") as info:
+    with pytest.raises(sfcore.exceptions.UnknownRobotError, match="sfcore robots --all") as info:
         sfcore.Arm.from_example("no_such_robot")
     assert "talos_left_arm" in info.value.available and "did you mean" not in str(info.value)
 
 
 def test_a_misspelt_robot_gets_a_suggestion_not_a_list():
     """`sfcore hit ur55` listed about 80 names, some twice."""
-    with pytest.raises(sfcore.UnknownRobotError, match="did you mean 'ur5'") as info:
+    with pytest.raises(sfcore.exceptions.UnknownRobotError, match="did you mean 'ur5'") as info:
         sfcore.Arm.from_example("ur55")
     assert len(str(info.value)) < 200
     assert len(info.value.available) == len(set(info.value.available))

@@ -22,7 +22,7 @@ def test_the_task_is_the_configs(section_v):
 def test_motions_are_planned_once_by_name(section_v):
     plan = section_v.plan("planned")
     assert section_v.plan("planned") is plan and plan.status == "ok"
-    with pytest.raises(sfcore.ConfigError, match="the motions are"):
+    with pytest.raises(sfcore.runs.ConfigError, match="the motions are"):
         section_v.plan("nope")
 
 
@@ -59,11 +59,11 @@ def test_a_start_beyond_the_joint_limits_is_refused_before_any_work():
     """The SR-402DD reaches its base only folded, theta2 = -pi, just past its limit: the plan
     would stop at its first sample, so validate refuses it and names the key."""
     cfg = load_config("paper_error_direction").with_overrides({"task.start": [0.0, 0.0]})
-    with pytest.raises(sfcore.ConfigError, match="task.start.*outside their limits"):
+    with pytest.raises(sfcore.runs.ConfigError, match="task.start.*outside their limits"):
         Scenario(cfg)
 
 
 def test_a_path_figure_of_a_motion_the_run_lacks_is_refused_before_work():
     cfg = load_config("paper_hitting").with_overrides({"outputs.path_figure": ["planned", "no_such_motion"]})
-    with pytest.raises(sfcore.ConfigError, match="no_such_motion.*planned_time_matched"):
+    with pytest.raises(sfcore.runs.ConfigError, match="no_such_motion.*planned_time_matched"):
         Scenario(cfg)

@@ -213,10 +213,10 @@ def test_a_monte_carlo_that_does_not_fit_in_memory_is_refused_before_it_allocate
     arm = sfcore.Arm.sr402dd()
     line = sfcore.straight_line(arm, PAPER.p0, PAPER.pf, PAPER.duration, q_init=arm.q_home)
     monkeypatch.setattr(inputs, "available_memory", lambda: 10 * 2**20)  # a 10 MiB machine
-    with pytest.raises(sfcore.ResourceError, match=r"monte_carlo: 100000 trials .* GiB.*about \d+ fit"):
+    with pytest.raises(sfcore.exceptions.ResourceError, match=r"monte_carlo: 100000 trials .* GiB.*about \d+ fit"):
         monte_carlo(arm, line, 1.0, 100_000)
     assert monte_carlo(arm, line, 1.0, 100, progress=False).p.shape[0] == 100  # 0.6 MB: fits
-    with pytest.raises(sfcore.ResourceError, match="propagate_covariance"):
+    with pytest.raises(sfcore.exceptions.ResourceError, match="propagate_covariance"):
         monkeypatch.setattr(inputs, "available_memory", lambda: 2**10)
         sfcore.prediction.propagate_covariance(arm, line, 1.0)
 

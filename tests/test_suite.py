@@ -61,5 +61,5 @@ def test_the_suite_takes_any_loadable_arm_and_refuses_an_unknown_name_before_wor
     assert suite_arms(None) == list(SUITE_ARMS)
     assert suite_arms(["ur5", "finger_edu"]) == [("ur5", "xyz"), ("finger_edu", "xyz")]
     assert suite_arms(["double_pendulum_simple"])[0][1] in ("xy", "xz", "yz")
-    with pytest.raises(sfcore.UnknownRobotError, match="nosuch"):
+    with pytest.raises(sfcore.exceptions.UnknownRobotError, match="nosuch"):
         suite_arms(["ur5", "nosuch"])

@@ -5,8 +5,7 @@ from pathlib import Path
 import matplotlib.image
 import pytest
 
-from sfcore.exceptions import ConfigError
-from sfcore.runs import load_config, sweep
+from sfcore.runs import ConfigError, load_config, sweep
 from sfcore.runs.run import run_case
 
 CONFIGS = Path(__file__).parent.parent / "configs"
@@ -86,7 +85,7 @@ def test_a_dask_cluster_without_workers_stops_the_sweep_with_a_named_error(tmp_p
     import warnings
 
     distributed = pytest.importorskip("distributed")
-    from sfcore.exceptions import SweepError
+    from sfcore.runs import SweepError
 
     grid = {"motions.planned.k_s": [10.0, 35.0]}
     with distributed.LocalCluster(n_workers=0, processes=False, dashboard_address=None) as cluster, \
@@ -99,7 +98,7 @@ def test_a_dask_cluster_without_workers_stops_the_sweep_with_a_named_error(tmp_p
 
 
 def test_two_sweeps_of_one_folder_the_second_is_refused(tmp_path, small_sweep_cfg):
-    from sfcore.exceptions import FolderBusyError
+    from sfcore.runs import FolderBusyError
     from sfcore.runs.folders import folder_lock
 
     with folder_lock(tmp_path / "s"), pytest.raises(FolderBusyError, match="being written by"):

@@ -72,7 +72,7 @@ def test_unreachable_sample_is_named(sr402dd):
 
 
 def test_ik_convergence_error(sr402dd):
-    with pytest.raises(sfcore.IKConvergenceError, match="residual"):
+    with pytest.raises(sfcore.exceptions.IKConvergenceError, match="residual"):
         sfcore.solve_ik(sr402dd, [0.1, 0.3], [1.0, -1.5], max_iter=2)
 
 

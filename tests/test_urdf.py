@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import sfcore
-from sfcore import (
+from sfcore.exceptions import (
     BranchingTreeError,
     FloatingBaseError,
     InvalidInertiaError,
@@ -52,13 +52,13 @@ def test_a_clean_chain_loads(tmp_path):
     (chain() + '<joint name="j3" type="fixed"><parent link="l2"/><child link="l1"/></joint>', "two parents"),
 ])
 def test_structural_problems_are_named(tmp_path, body, message):
-    with pytest.raises(sfcore.UrdfParseError, match=message.replace("$", r"\$").replace("{", r"\{").replace("(", r"\(")):
+    with pytest.raises(sfcore.exceptions.UrdfParseError, match=message.replace("$", r"\$").replace("{", r"\{").replace("(", r"\(")):
         sfcore.Arm.from_urdf(urdf(tmp_path, body))
 
 
 def test_every_problem_at_once_and_no_robot_name(tmp_path):
     body = chain(limit='<limit lower="2" upper="1" effort="1" velocity="1"/>').replace('name="j2"', 'name="j1"')
-    with pytest.raises(sfcore.UrdfParseError) as info:
+    with pytest.raises(sfcore.exceptions.UrdfParseError) as info:
         sfcore.Arm.from_urdf(urdf(tmp_path, body, robot_name=None))
     text = str(info.value)
     assert "no name attribute" in text and "defined 2 times" in text and "lower limit 2.0 > upper" in text
@@ -71,22 +71,22 @@ def test_every_bad_inertia_is_named_and_strict_false_loads(tmp_path):
                            triangle + '</inertial></link><joint name="j2"')
     body = body[:body.rindex("<inertia")] + triangle + "</inertial></link>"
     path = urdf(tmp_path, body)
-    with pytest.raises(sfcore.InvalidInertiaError) as info:
+    with pytest.raises(sfcore.exceptions.InvalidInertiaError) as info:
         sfcore.Arm.from_urdf(path)
     assert "'l1'" in str(info.value) and "'l2'" in str(info.value) and "strict=False" in str(info.value)
-    with pytest.warns(sfcore.UrdfWarning, match="loaded anyway"):
+    with pytest.warns(sfcore.exceptions.UrdfWarning, match="loaded anyway"):
         sfcore.Arm.from_urdf(path, strict=False, axes="xy")
 
 
 def test_an_impossible_inertia_that_cannot_move_only_warns(tmp_path):
-    with pytest.warns(sfcore.UrdfWarning, match="'base' \\(fixed to the base\\)"):
+    with pytest.warns(sfcore.exceptions.UrdfWarning, match="'base' \\(fixed to the base\\)"):
         arm = sfcore.Arm.from_urdf(urdf(tmp_path, chain(base_inertia="-1")), axes="xy")
     assert np.all(np.isfinite(arm.mass(np.zeros(2))))
 
 
 def test_a_mimic_joint_on_the_chain_is_refused_and_off_it_is_fine(tmp_path):
     on_chain = chain().replace('<child link="l2"/>', '<child link="l2"/><mimic joint="j1"/>')
-    with pytest.raises(sfcore.UnsupportedJointError, match="mimic"):
+    with pytest.raises(sfcore.exceptions.UnsupportedJointError, match="mimic"):
         sfcore.Arm.from_urdf(urdf(tmp_path, on_chain))
     with warnings.catch_warnings():
         warnings.simplefilter("error")
@@ -95,10 +95,10 @@ def test_a_mimic_joint_on_the_chain_is_refused_and_off_it_is_fine(tmp_path):
 
 
 def test_a_folder_and_the_parsers_own_reason(tmp_path):
-    with pytest.raises(sfcore.UrdfNotFoundError, match="is a folder"):
+    with pytest.raises(sfcore.exceptions.UrdfNotFoundError, match="is a folder"):
         sfcore.Arm.from_urdf(tmp_path)
     weird = chain().replace('type="revolute"', 'type="wobbly"', 1)
-    with pytest.raises(sfcore.UrdfParseError, match="cannot build a model"):
+    with pytest.raises(sfcore.exceptions.UrdfParseError, match="cannot build a model"):
         sfcore.Arm.from_urdf(urdf(tmp_path, weird))
 
 

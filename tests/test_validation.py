@@ -49,11 +49,11 @@ def test_a_planner_failure_comes_before_any_monte_carlo_and_names_the_key(monkey
     monkeypatch.setattr(Scenario, "monte_carlo", lambda self, *a, **k: sampled.append(a) or None)
 
     def singular(task, motion):
-        raise sfcore.SingularPostureError("the line crosses a singular posture")
+        raise sfcore.exceptions.SingularPostureError("the line crosses a singular posture")
 
     line = planners.PLANNERS["straight_line"]
     monkeypatch.setitem(planners.PLANNERS, "straight_line", dataclasses.replace(line, plan=singular))
-    with pytest.raises(sfcore.SingularPostureError, match=r"paper_error_direction.*motions\.straight_line: the line"):
+    with pytest.raises(sfcore.exceptions.SingularPostureError, match=r"paper_error_direction.*motions\.straight_line: the line"):
         run_experiment(cfg)
     assert sampled == []
 
@@ -83,5 +83,5 @@ def test_memory_is_estimated_and_too_many_trials_refused():
     cfg = load_config("paper_error_direction")
     assert memory_estimate(cfg, 2, 2) >= 8 * 500 * 401 * 2  # the end points of one motion
     huge = cfg.with_overrides({"simulation.trials": 10_000_000})
-    with pytest.raises(sfcore.ResourceError, match="fewer trials"):
+    with pytest.raises(sfcore.exceptions.ResourceError, match="fewer trials"):
         check_memory(huge.with_overrides({"motions.straight_line.duration": 400.0}), 2, 2)

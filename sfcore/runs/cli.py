@@ -197,8 +197,8 @@ def _cmd_robots(args: argparse.Namespace) -> None:
 
 
 def _cmd_suite(args: argparse.Namespace) -> None:
-    from ..exceptions import ConfigError
     from .config import load_config, parse_assignments
+    from .errors import ConfigError
     from .suite import run_suite, suite_arms
 
     overrides = parse_assignments(args.set_values)

@@ -31,7 +31,10 @@ from pathlib import Path
 from typing import Any
 
 from ..control import CONTROLLER_KINDS
-from ..exceptions import (
+from ..integration import INTEGRATORS
+from ..noise import NOISE_KINDS
+from ..planning.potential_field import DIRECTIONS
+from .errors import (
     ConfigError,
     ConfigSyntaxError,
     ConfigTypeError,
@@ -39,9 +42,6 @@ from ..exceptions import (
     MissingConfigKeyError,
     UnknownConfigKeyError,
 )
-from ..integration import INTEGRATORS
-from ..noise import NOISE_KINDS
-from ..planning.potential_field import DIRECTIONS
 from .overrides import located, parse_assignments, parse_grid, parse_value, set_dotted
 from .planners import PLANNERS
 from .schema import (

@@ -34,7 +34,8 @@ class ConfigValueError(ConfigError):
 
 class SweepError(SfcoreError):
     """A sweep (or a run on a Dask cluster) cannot run its cases where it was asked to: no
-    scheduler there, or no worker left."""
+    scheduler there, or no worker left.
+    """
 
 
 class OutputFolderError(SfcoreError, OSError):
@@ -44,7 +45,3 @@ class OutputFolderError(SfcoreError, OSError):
 class FolderBusyError(OutputFolderError):
     """Another process is writing the same result folder."""
 
-
-#: The names, for the deprecated ``sfcore.ConfigError`` and ``sfcore.exceptions.ConfigError``.
-ERRORS = ("ConfigError", "ConfigSyntaxError", "UnknownConfigKeyError", "MissingConfigKeyError", "ConfigTypeError",
-          "ConfigValueError", "SweepError", "OutputFolderError", "FolderBusyError")

@@ -25,7 +25,8 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from ..exceptions import FolderBusyError, OutputFolderError, SfcoreWarning
+from ..exceptions import SfcoreWarning
+from .errors import FolderBusyError, OutputFolderError
 
 #: Set by the command line's SIGINT handler (`interrupts_remembered`). Python raises Ctrl-C's
 #: KeyboardInterrupt wherever the main thread is, and where that is a callback from C (numba's

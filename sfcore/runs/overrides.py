@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ..exceptions import ConfigError, UnknownConfigKeyError
+from .errors import ConfigError, UnknownConfigKeyError
 
 if sys.version_info >= (3, 11):
     import tomllib

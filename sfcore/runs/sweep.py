@@ -28,8 +28,9 @@ from typing import Any
 
 from tqdm import tqdm
 
-from ..exceptions import ConfigError, SfcoreWarning, SweepError
+from ..exceptions import SfcoreWarning
 from .config import ExperimentConfig
+from .errors import ConfigError, SweepError
 from .folders import folder_lock, write_atomic
 from .run import run_case
 

@@ -18,10 +18,11 @@ from scipy.optimize import differential_evolution
 from tqdm import tqdm
 
 from ..batting import HitRate
-from ..exceptions import ConfigError, InvalidInputError
+from ..exceptions import InvalidInputError
 from ..planning.potential_field import STATUS_OK
 from ..prediction import predicted_miss_probability, propagate_covariance
 from .config import ExperimentConfig
+from .errors import ConfigError
 from .scenario import Scenario
 
 #: Search box of (k_s [N/m], k_h [N], k_d [N s/m]).

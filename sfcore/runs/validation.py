@@ -22,19 +22,13 @@ import numpy as np
 
 from ..arguments import available_memory
 from ..control import PD, Controller, FeedForward, make_controller
-from ..exceptions import (
-    BranchingTreeError,
-    ConfigError,
-    IKConvergenceError,
-    ResourceError,
-    SfcoreError,
-    UnknownFrameError,
-)
+from ..exceptions import BranchingTreeError, IKConvergenceError, ResourceError, SfcoreError, UnknownFrameError
 from ..ik import solve_ik
 from ..integration import hold_factor
 from ..model import Arm
 from ..simulation import NOISE_CHUNK_BYTES
 from .config import ExperimentConfig, MotionConfig
+from .errors import ConfigError
 from .planners import PLANNERS, line_end
 
 
