@@ -186,6 +186,13 @@ class StreamedRollouts:
         """Number of trials that diverged."""
         return 0 if self.diverged is None else int(np.sum(self.diverged >= 0))
 
+    @property
+    def saturated_fraction(self) -> float:
+        """Share of the trials' control periods whose command was clipped (see `Rollouts`)."""
+        if self.saturated is None:
+            return 0.0
+        return float(np.sum(self.saturated)) / (self.trials * max(self.nominal.n_samples - 1, 1))
+
     def __repr__(self) -> str:
         return summary(f"StreamedRollouts: {self.trials} trials of '{self.nominal.source}' (statistics only)",
                        [("target", vector(self.target)), ("kept samples", str(self.kept.tolist())),

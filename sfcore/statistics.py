@@ -13,7 +13,7 @@ from .controllability import error_direction, output_controllability_along
 from .display import cloud_table, summary
 from .exceptions import InvalidInputError
 from .model import Arm
-from .simulation import Rollouts
+from .rollouts import Rollouts, StreamedRollouts
 from .trajectory import Trajectory
 
 
@@ -78,7 +78,7 @@ class ErrorClouds:
         return cloud_table(d["times_s"], d["std_major_mm"], d["std_minor_mm"], d["angle_to_u1_deg"])
 
 
-def error_clouds(arm: Arm, rollouts: Rollouts, times: ArrayLike) -> ErrorClouds:
+def error_clouds(arm: Arm, rollouts: Rollouts | StreamedRollouts, times: ArrayLike) -> ErrorClouds:
     """Covariance, principal axis and alignment with ``u_N1`` of the error at each time.
 
     Args:
@@ -230,17 +230,39 @@ class HittingSummary:
         }
 
 
-def hitting_summary(arm: Arm, rollouts: Rollouts, target: ArrayLike, radius: float) -> HittingSummary:
+def hitting_summary(arm: Arm, rollouts: Rollouts | StreamedRollouts, target: ArrayLike,
+                    radius: float) -> HittingSummary:
     """Summarise a Monte Carlo run of a hitting motion aimed at ``target`` [m].
 
     Args:
         arm: The arm.
-        rollouts: The Monte Carlo run of the motion.
+        rollouts: The Monte Carlo run of the motion: every end point (`Rollouts`), or a streamed
+            run (`StreamedRollouts`) that kept the misses to ``target`` and the end points at
+            `summary_times`.
         target: Ball centre, shape ``(m,)`` [m].
         radius: Hit radius [m].
     """
     trajectory = rollouts.nominal
     target = np.asarray(target, dtype=float)
+    hit_time, closest, at, moving = _summary_samples(trajectory, target, radius)
+    nominal_dist = float(np.linalg.norm(trajectory.p[closest] - target))
+    direction, horizon = planned_direction(trajectory)
+    until = hit_time if hit_time is not None else float(trajectory.t[closest])
+    mean_angle, max_angle = mean_tangent_angle(arm, trajectory, until=until, direction=direction,
+                                               gramian_horizon=horizon)
+    cloud_angle, normal_std = _cloud_at(rollouts, at)
+    angles = [_cloud_at(rollouts, int(k))[0] for k in moving]
+    cloud_mean = float(np.nanmean(angles)) if angles and not np.all(np.isnan(angles)) else float("nan")
+    return HittingSummary(hit_time, trajectory.duration, nominal_dist, mean_angle,
+                          max_angle, rollouts.miss_distance(target), float(radius), rollouts.diverged_count,
+                          cloud_angle, normal_std, cloud_mean)
+
+
+def _summary_samples(trajectory: Trajectory, target: np.ndarray,
+                     radius: float) -> tuple[float | None, int, int, list[int]]:
+    """The hit time, the nominal's closest sample, the sample of the hit (or of the closest
+    approach) and the moving samples before it (at most 60) whose clouds `hitting_summary` reads.
+    """
     nominal_dist = np.linalg.norm(trajectory.p - target, axis=1)
     closest = int(np.argmin(nominal_dist))
     # A hit time only for a nominal motion that hits: the planner's, or, for a motion without a
@@ -251,26 +273,26 @@ def hitting_summary(arm: Arm, rollouts: Rollouts, target: ArrayLike, radius: flo
         hit_time = None
     else:
         hit_time = float(trajectory.t[closest])
-    direction, horizon = planned_direction(trajectory)
-    until = hit_time if hit_time is not None else float(trajectory.t[closest])
-    mean_angle, max_angle = mean_tangent_angle(arm, trajectory, until=until, direction=direction,
-                                               gramian_horizon=horizon)
     at = closest if hit_time is None else int(trajectory.index_at(hit_time)[0])
-    cloud_angle, normal_std = _cloud_at(rollouts, at)
     samples = np.unique(np.linspace(1, at, min(at, 60)).astype(int)) if at >= 1 else np.array([], dtype=int)
-    moving = [k for k in samples if np.linalg.norm(trajectory.p_dot[k]) > 1e-3]
-    angles = [_cloud_at(rollouts, int(k))[0] for k in moving]
-    cloud_mean = float(np.nanmean(angles)) if angles and not np.all(np.isnan(angles)) else float("nan")
-    return HittingSummary(hit_time, trajectory.duration, float(nominal_dist[closest]), mean_angle,
-                          max_angle, rollouts.miss_distance(target), float(radius), rollouts.diverged_count,
-                          cloud_angle, normal_std, cloud_mean)
+    moving = [int(k) for k in samples if np.linalg.norm(trajectory.p_dot[k]) > 1e-3]
+    return hit_time, closest, at, moving
 
 
-def _cloud_at(rollouts: Rollouts, k: int) -> tuple[float, tuple[float, ...]]:
+def summary_times(trajectory: Trajectory, target: ArrayLike, radius: float) -> np.ndarray:
+    """The times [s] whose end points `hitting_summary` reads (the hit, and up to 60 moving
+    samples before it): what a streamed Monte Carlo (``keep="statistics"``) must keep
+    (``cloud_times=``) for the summary to be the full array's.
+    """
+    _, _, at, moving = _summary_samples(trajectory, np.asarray(target, dtype=float), radius)
+    return trajectory.t[np.array([*moving, at], dtype=int)]
+
+
+def _cloud_at(rollouts: Rollouts | StreamedRollouts, k: int) -> tuple[float, tuple[float, ...]]:
     """Principal-axis angle to the tangent [deg] and normal standard deviations [m] of the error
     cloud at sample ``k`` (trials that diverged before it left out).
     """
-    errors = rollouts.p[:, k].astype(float) - rollouts.nominal.p[k]
+    errors = rollouts.errors_at([rollouts.nominal.t[k]])[:, 0].astype(float)
     errors = errors[np.all(np.isfinite(errors), axis=1)]
     tangent = rollouts.nominal.p_dot[k]
     speed = float(np.linalg.norm(tangent))

@@ -137,8 +137,10 @@ def test_the_schema_is_the_dataclass_fields():
     for section, cls in SECTIONS.items():
         declared = {f.name for f in dataclasses.fields(cls) if f.metadata.get("kind")}
         assert set(SCHEMA[section]) == declared
-    raw = load_config("paper_error_direction").raw
-    assert set(raw["simulation"]) == set(SCHEMA["simulation"])
+    from sfcore.runs.config import OPTIONAL_KEYS
+
+    raw = load_config("paper_error_direction").raw  # the keys added since 0.1.0 only when set
+    assert set(raw["simulation"]) | set(OPTIONAL_KEYS["simulation"]) == set(SCHEMA["simulation"])
     assert raw["simulation"]["integrator"] == SCHEMA["simulation"]["integrator"].default == "euler"
     assert SCHEMA["noise"]["variance"].required and not SCHEMA["noise"]["seed"].required
 

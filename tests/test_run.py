@@ -53,3 +53,24 @@ def test_error_clouds_are_reported_at_the_configured_times(tmp_path):
     assert clouds["times_s"] == pytest.approx(list(cfg.outputs.cloud_times))
     assert all(angle <= 5.0 for angle in clouds["angle_to_u1_deg"])  # section III-B: along u_N1
     assert "angle to u_N1" in run_experiment(cfg, progress=False).format()
+
+
+def test_a_run_with_streamed_statistics_reports_the_full_arrays_numbers():
+    """Issue 21: ``[simulation] keep = "statistics"`` keeps each trial's closest approach and the
+    clouds the summary reads, and results.json is the same, number for number."""
+    cfg = load_config("paper_hitting").with_overrides({"simulation.trials": 200, "outputs.cloud_times": [0.05, 0.1],
+                                                       "outputs.figures": False, "outputs.html": False,
+                                                       "outputs.batting_average_at": [50]})
+    full = run_experiment(cfg, progress=False).to_dict()
+    streamed = run_experiment(cfg.with_overrides({"simulation.keep": "statistics"}), progress=False).to_dict()
+    assert streamed["motions"] == full["motions"] and len(full["motions"]) >= 5
+    assert streamed["config_sha256"] != full["config_sha256"]
+    assert cfg.with_overrides({"simulation.keep": "all"}).digest() == cfg.digest()  # the default keeps digests
+
+
+def test_streamed_statistics_refuse_figures_before_work():
+    from sfcore.runs import ConfigValueError
+
+    cfg = load_config("paper_hitting")
+    with pytest.raises(ConfigValueError, match=r"simulation.keep.*outputs.figures = true"):
+        cfg.with_overrides({"simulation.keep": "statistics", "outputs.figures": True})

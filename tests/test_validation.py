@@ -85,3 +85,10 @@ def test_memory_is_estimated_and_too_many_trials_refused():
     huge = cfg.with_overrides({"simulation.trials": 10_000_000})
     with pytest.raises(sfcore.exceptions.ResourceError, match="fewer trials"):
         check_memory(huge.with_overrides({"motions.straight_line.duration": 400.0}), 2, 2)
+
+
+def test_streamed_statistics_bound_the_estimate():
+    cfg = load_config("paper_error_direction").with_overrides({"simulation.trials": 1_000_000})
+    full = memory_estimate(cfg, 2, 2)
+    streamed = memory_estimate(cfg.with_overrides({"simulation.keep": "statistics"}), 2, 2)
+    assert full > 8 * 1_000_000 * 401 * 2 and streamed < full / 5

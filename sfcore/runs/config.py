@@ -195,7 +195,7 @@ class ControllerConfig:
 
 #: Keys left out of a resolved config (and its digest) while they hold their defaults, so that
 #: configs written before the keys existed keep their digests; ``with_overrides`` puts them back.
-OPTIONAL_KEYS = {"noise": ("kind", "torque_fraction")}
+OPTIONAL_KEYS = {"noise": ("kind", "torque_fraction"), "simulation": ("keep",)}
 
 #: The controller keys that only some kinds read.
 CONTROLLER_KEYS_OF = {"pd": {"kp", "kd", "frequency_hz", "damping"}, "computed_torque": {"frequency_hz", "damping"},
@@ -204,11 +204,15 @@ CONTROLLER_KEYS_OF = {"pd": {"kp", "kd", "frequency_hz", "damping"}, "computed_t
 
 @dataclass(frozen=True, kw_only=True)
 class SimulationConfig:
-    """``[simulation]``: trials, integrator, control period [s]."""
+    """``[simulation]``: trials, integrator, control period [s], what the Monte Carlo keeps."""
 
     trials: int = key("int", 1000, trial_count, "Monte Carlo trials")
     integrator: str = key("str", "euler", one_of(*INTEGRATORS), "integrator")
     dt: float = key("float", 1e-3, must_be_positive, "control period [s]")
+    keep: str = key("str", "all", one_of("all", "statistics"),
+                    "what the Monte Carlo keeps: every end point ('all'), or only what results.json needs "
+                    "('statistics': each trial's closest approach and the clouds the summary reads, so memory "
+                    "grows with the trials, not trials x samples; no figures or scene)")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -453,6 +457,10 @@ def from_dict(data: Mapping[str, Any], path: Path | None = None) -> ExperimentCo
     if raw["noise"]["kind"] == "constant" and any(c != 0 for c in raw["noise"]["torque_fraction"]):
         raise ConfigValueError(f"{located(path, 'noise.torque_fraction')} applies to kind = 'signal_dependent' "
                                f"(noise.kind is 'constant'); set noise.kind or drop the key")
+    if raw["simulation"]["keep"] == "statistics" and (raw["outputs"]["figures"] or raw["outputs"]["html"]):
+        drawn = [f"outputs.{k} = true" for k in ("figures", "html") if raw["outputs"][k]]
+        raise ConfigValueError(f"{located(path, 'simulation.keep')} = 'statistics' keeps no end points to draw, but "
+                               f"{' and '.join(drawn)}; set keep = 'all' or turn them off")
     noise = dict(raw["noise"])
     for table, names in OPTIONAL_KEYS.items():
         for name in names:

@@ -144,7 +144,8 @@ def prediction_validation(trials: int = 2000, seed: int = 0, progress: bool | No
     cases = ((f"line, {line.noise_variance.max():g} N^2m^2", line, line.plan("straight_line")),
              (f"planned, {hit.noise_variance.max():g} N^2m^2", hit, hit.plan("planned")))
     for name, scenario, trajectory in cases:
-        rollouts = scenario.monte_carlo(trajectory, trials=trials, seed=seed, progress=progress, label=name)
+        rollouts = scenario.monte_carlo(trajectory, trials=trials, seed=seed, progress=progress, label=name,
+                                        keep="all")
         linear = propagate_covariance(scenario.arm, trajectory, scenario.noise_variance, method="linear")
         unscented = propagate_covariance(scenario.arm, trajectory, scenario.noise_variance, method="unscented")
         times = np.round(np.arange(0.05, min(0.4, trajectory.duration) + 1e-9, 0.05), 3)
@@ -250,14 +251,14 @@ def write_paper_figures(out_dir: str | Path, trials: int = 500, seed: int = 0, h
     written = []
     written += save(fig_singular_vectors(arm, line, (0.0, *times), "Fig. 3: singular vectors, straight line"),
                     out / "fig3_line_singular_vectors")
-    clouds = direction.monte_carlo(line, trials=trials, seed=seed)
+    clouds = direction.monte_carlo(line, trials=trials, seed=seed, keep="all")
     written += save(fig_error_clouds(arm, clouds, times, f"Fig. 4: error clouds ({trials} trials, "
                                      f"{direction.noise_variance.max():g} N²m²) and $u_{{N1}}$"),
                     out / "fig4_error_clouds")
     plan_times = np.linspace(0.0, plan.hit_time or plan.duration, 6)
     written += save(fig_singular_vectors(arm, plan, plan_times, "Fig. 6: planned motion and singular vectors"),
                     out / "fig6_planned_singular_vectors")
-    runs = {name: hit.monte_carlo(name, trials=trials, seed=seed) for name in ("planned", "straight_line")}
+    runs = {name: hit.monte_carlo(name, trials=trials, seed=seed, keep="all") for name in ("planned", "straight_line")}
     variance = f"{hit.noise_variance.max():g} N²m²"
     written += save(fig_loci_and_torque(arm, runs["planned"], target, radius, f"Fig. 7: planned motion, {variance}"),
                     out / "fig7_planned_loci")
@@ -287,7 +288,7 @@ def write_prediction_figures(out_dir: str | Path, trials: int = 2000, seed: int 
     cases = (("line", direction, direction.plan("straight_line"), sample_times(direction)),
              ("planned", hit, hit.plan("planned"), (0.08, 0.149, 0.2, 0.3, 0.4)))
     for name, scenario, trajectory, times in cases:
-        rollouts = scenario.monte_carlo(trajectory, trials=trials, seed=seed)
+        rollouts = scenario.monte_carlo(trajectory, trials=trials, seed=seed, keep="all")
         predictions = {m: propagate_covariance(scenario.arm, trajectory, scenario.noise_variance, method=m)
                        for m in ("linear", "unscented")}
         fig = fig_predicted_ellipses(scenario.arm, rollouts, predictions, times,

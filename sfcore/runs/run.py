@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from ..rollouts import StreamedRollouts
 from ..simulation import Rollouts
 from ..statistics import error_clouds, hitting_summary, paired_difference
 from ..trajectory import Trajectory
@@ -106,7 +107,7 @@ def _run(cfg: ExperimentConfig, out_dir: Path | None, progress: bool | None,
     motions: dict[str, Any] = {}
     arrays: dict[str, np.ndarray] = {}
     trajectories: dict[str, Trajectory] = {}
-    rollouts_by_motion: dict[str, Rollouts] = {}
+    rollouts_by_motion: dict[str, Rollouts | StreamedRollouts] = {}
     misses: dict[str, np.ndarray] = {}
     for name, trajectory, baseline in scenario.motions():
         check_interrupted()  # a Ctrl-C dropped inside a compiled callback stops the run here
@@ -166,10 +167,12 @@ def _run(cfg: ExperimentConfig, out_dir: Path | None, progress: bool | None,
     return results
 
 
-def _write_views(scenario: Scenario, trajectories: Mapping[str, Trajectory], rollouts: Mapping[str, Rollouts],
-                 out: Path) -> None:
+def _write_views(scenario: Scenario, trajectories: Mapping[str, Trajectory],
+                 streamed_or_not: Mapping[str, Rollouts | StreamedRollouts], out: Path) -> None:
     from .. import viz
 
+    # the config refuses figures and the scene with simulation.keep = "statistics"
+    rollouts = {name: r for name, r in streamed_or_not.items() if isinstance(r, Rollouts)}
     cfg, radius = scenario.config, scenario.hit_radius
     if cfg.outputs.figures:
         viz.write_run_figures(scenario.arm, trajectories, rollouts, scenario.target, radius, out / "figures",

@@ -15,7 +15,7 @@ import dataclasses
 import warnings
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, overload
 
 import numpy as np
 
@@ -26,7 +26,9 @@ from ..planning import (
     retimed_line_in_reach,
 )
 from ..prediction import predicted_hit_probability, propagate_covariance
+from ..rollouts import StreamedRollouts
 from ..simulation import Rollouts, monte_carlo
+from ..statistics import summary_times
 from ..trajectory import Trajectory
 from .config import ExperimentConfig, MotionConfig, load_config
 from .planners import PLANNERS, Task, line_end
@@ -248,22 +250,46 @@ class Scenario:
             return None
 
     # ------------------------------------------------------------------------ simulation
-    def simulate(self, *args: Any, **kwargs: Any) -> Rollouts:
+    def simulate(self, *args: Any, **kwargs: Any) -> Rollouts | StreamedRollouts:
         """Deprecated name of `monte_carlo` (``sfcore.simulate`` was a noise-free playback)."""
         warnings.warn("Scenario.simulate is now Scenario.monte_carlo", DeprecationWarning, stacklevel=2)
         return self.monte_carlo(*args, **kwargs)
 
+    @overload
     def monte_carlo(self, motion: str | Trajectory, trials: int | None = None, noise_variance: Any = None,
-                 seed: int | None = None, progress: bool | None = False, label: str | None = None) -> Rollouts:
+                    seed: int | None = None, progress: bool | None = False, label: str | None = None, *,
+                    keep: Literal["all"]) -> Rollouts: ...
+
+    @overload
+    def monte_carlo(self, motion: str | Trajectory, trials: int | None = None, noise_variance: Any = None,
+                    seed: int | None = None, progress: bool | None = False, label: str | None = None, *,
+                    keep: Literal["statistics"]) -> StreamedRollouts: ...
+
+    @overload
+    def monte_carlo(self, motion: str | Trajectory, trials: int | None = None, noise_variance: Any = None,
+                    seed: int | None = None, progress: bool | None = False, label: str | None = None, *,
+                    keep: None = None) -> Rollouts | StreamedRollouts: ...
+
+    def monte_carlo(self, motion: str | Trajectory, trials: int | None = None, noise_variance: Any = None,
+                    seed: int | None = None, progress: bool | None = False, label: str | None = None, *,
+                    keep: str | None = None) -> Rollouts | StreamedRollouts:
         """Monte Carlo of a motion (a name of the config, or a trajectory) with the config's noise,
         seed, period, integrator and controller; ``trials``, ``noise_variance`` [N^2 m^2] and ``seed`` override
-        the config's.
+        the config's. ``keep`` (default: ``simulation.keep``): ``"all"`` keeps every end point
+        (`Rollouts`); ``"statistics"`` streams (`StreamedRollouts`): each trial's closest approach
+        to the ball and the end points at the times the summary (`sfcore.statistics.summary_times`)
+        and ``outputs.cloud_times`` read.
         """
         cfg = self.config
         trajectory = self.plan(motion) if isinstance(motion, str) else motion
+        streamed: dict[str, Any] = {}
+        if (cfg.simulation.keep if keep is None else keep) == "statistics":
+            clouds = [t for t in cfg.outputs.cloud_times if t <= trajectory.duration + 1e-9]
+            times = np.concatenate([summary_times(trajectory, self.target, self.hit_radius), clouds])
+            streamed = {"keep": "statistics", "target": self.target, "cloud_times": times}
         return monte_carlo(self.arm, trajectory, self.noise_variance if noise_variance is None else noise_variance,
                            cfg.simulation.trials if trials is None else trials,
                            seed=cfg.noise.seed if seed is None else seed,
                            period=cfg.noise.period, integrator=cfg.simulation.integrator, progress=progress,
                            label=label or (motion if isinstance(motion, str) else None), controller=self.controller,
-                           noise=self.noise_model(noise_variance, seed))
+                           noise=self.noise_model(noise_variance, seed), **streamed)

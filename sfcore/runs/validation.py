@@ -222,7 +222,8 @@ def memory_estimate(cfg: ExperimentConfig, m: int, n: int) -> int:
     """Upper bound [bytes] of the memory a run of ``cfg`` needs for one motion's Monte Carlo: the
     end points ``8 trials T m`` with ``T`` the longest motion's samples (a potential-field motion
     may run to its time limit, a hit to 1.25 times its hit time), one chunk of noise (at most
-    64 MiB), and the miss distances.
+    64 MiB), and the miss distances. Streamed (``simulation.keep = "statistics"``), one chunk's
+    end points and each trial's kept clouds (at most 61 samples and ``outputs.cloud_times``).
     """
     def seconds(mo: MotionConfig) -> float:
         if mo.kind == "potential_field":
@@ -231,7 +232,11 @@ def memory_estimate(cfg: ExperimentConfig, m: int, n: int) -> int:
 
     samples = int(round(max(seconds(mo) for mo in cfg.motions) / cfg.simulation.dt)) + 1
     trials = cfg.simulation.trials
+    chunk = max(1000, NOISE_CHUNK_BYTES // (8 * samples * n))  # monte_carlo's default chunk
     noise = min(NOISE_CHUNK_BYTES, 8 * max(1000, trials) * samples * n) if trials else 0
+    if cfg.simulation.keep == "statistics":
+        kept = min(samples, 61 + len(cfg.outputs.cloud_times))
+        return 8 * min(trials, chunk) * samples * m + noise + 8 * trials * (kept * m + 2)
     return 8 * trials * samples * m + noise + 16 * trials
 
 
