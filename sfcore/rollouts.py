@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -229,3 +231,42 @@ class StreamedRollouts:
             raise InvalidInputError(f"samples {missing} were not kept; keep them with cloud_times=")
         columns = [int(np.flatnonzero(self.kept == k)[0]) for k in np.atleast_1d(idx)]
         return self.p_kept[:, columns] - self.nominal.p[np.atleast_1d(idx)]
+
+
+def concatenate(parts: Sequence[Rollouts | StreamedRollouts]) -> Rollouts | StreamedRollouts:
+    """One run from consecutive chunks of trials of one Monte Carlo (``first_trial`` following on),
+    e.g. the chunks a Dask cluster ran: the same value one call over all the trials gives.
+
+    Raises:
+        InvalidInputError: The parts are not consecutive chunks of one run (other kinds, nominal,
+            noise, ball or kept samples; a gap or an overlap in the trials).
+    """
+    if not parts:
+        raise InvalidInputError("concatenate needs at least one part")
+    first = parts[0]
+    at = first.first_trial
+    for part in parts:
+        if type(part) is not type(first) or part.nominal is not first.nominal and not np.array_equal(
+                part.nominal.p, first.nominal.p) or part.seed != first.seed:
+            raise InvalidInputError("concatenate takes chunks of one Monte Carlo (the same kind, nominal and seed)")
+        if part.first_trial != at:
+            raise InvalidInputError(f"a chunk starts at trial {part.first_trial}, expected {at}: the chunks must "
+                                    "follow on, in order")
+        at += part.trials
+
+    def optional(name: str) -> np.ndarray | None:
+        arrays = [getattr(part, name) for part in parts]
+        return None if any(a is None for a in arrays) else np.concatenate(arrays)
+
+    def required(name: str) -> np.ndarray:
+        return np.concatenate([getattr(part, name) for part in parts])
+
+    if isinstance(first, StreamedRollouts):
+        streamed = [part for part in parts if isinstance(part, StreamedRollouts)]
+        if any(not np.array_equal(part.kept, first.kept) or not np.array_equal(part.target, first.target)
+               for part in streamed):
+            raise InvalidInputError("concatenate takes streamed chunks that kept the same samples for the same ball")
+        return dataclasses.replace(first, miss=required("miss"), p_kept=required("p_kept"),
+                                   diverged=optional("diverged"), saturated=optional("saturated"))
+    return dataclasses.replace(first, p=required("p"), q=optional("q"), v=optional("v"), diverged=optional("diverged"),
+                               saturated=optional("saturated"))

@@ -28,7 +28,7 @@ CORE_LAYERS = [
 #: The application wing (sfcore.runs), on top of the whole core, in its own layers.
 WING_LAYERS = [
     {"runs.errors"},
-    {"runs.planners", "runs.schema", "runs.overrides", "runs.folders", "runs.results"},
+    {"runs.planners", "runs.schema", "runs.overrides", "runs.folders", "runs.results", "runs.cluster"},
     {"runs.config"},
     {"runs.validation"},
     {"runs.scenario"},

@@ -1,6 +1,5 @@
 """The application wing's errors (sfcore.runs.errors), and where 0.1.0's names for them went."""
 
-import sfcore
 
 
 def test_the_application_errors_live_in_the_wing_and_the_old_names_still_resolve():

@@ -1,6 +1,8 @@
 """Rollouts (sfcore.rollouts): the statistics read off the loci."""
 
 import numpy as np
+import pytest
+from conftest import PAPER
 
 import sfcore
 from sfcore.control import PD
@@ -22,3 +24,22 @@ def test_the_record_names_the_controller(sr402dd, plan):
     assert open_loop.to_dict()["controller"] == {"kind": "feedforward"} and open_loop.saturated_fraction == 0.0
     closed = sfcore.monte_carlo(sr402dd, plan, 25.0, 5, seed=0, controller=PD(kp=100.0, kd=10.0))
     assert closed.to_dict()["controller"]["kind"] == "pd" and "controller   pd" in closed.format()
+
+
+def test_chunks_of_a_run_concatenate_to_the_run(sr402dd):
+    from sfcore.exceptions import InvalidInputError
+    from sfcore.rollouts import concatenate
+
+    line = sfcore.straight_line(sr402dd, PAPER.p0, PAPER.pf, PAPER.duration, q_init=sr402dd.q_home)
+    whole = sfcore.monte_carlo(sr402dd, line, 9.0, 30, seed=2, progress=False)
+    parts = [sfcore.monte_carlo(sr402dd, line, 9.0, count, seed=2, first_trial=first, progress=False)
+             for first, count in ((0, 10), (10, 20))]
+    joined = concatenate(parts)
+    assert np.array_equal(joined.p, whole.p) and np.array_equal(joined.diverged, whole.diverged)
+    options = {"keep": "statistics", "target": PAPER.pf, "cloud_times": [0.1, 0.2]}
+    streamed = concatenate([sfcore.monte_carlo(sr402dd, line, 9.0, count, seed=2, first_trial=first, progress=False,
+                                               **options) for first, count in ((0, 10), (10, 20))])
+    assert np.array_equal(streamed.miss, whole.miss_distance(PAPER.pf))
+    np.testing.assert_array_equal(streamed.errors_at([0.1, 0.2]), whole.errors_at([0.1, 0.2]))
+    with pytest.raises(InvalidInputError, match="follow on"):
+        concatenate(parts[::-1])

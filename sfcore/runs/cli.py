@@ -124,7 +124,8 @@ def _cmd_run(args: argparse.Namespace) -> None:
 
     cfg = _load(args)
     out = Path(args.out) if args.out else Path("results") / cfg.name
-    results = run_experiment(cfg, out, progress=None if not args.json else False, replace=args.force)
+    results = run_experiment(cfg, out, progress=None if not args.json else False, replace=args.force,
+                             scheduler=args.scheduler, scheduler_timeout=args.scheduler_timeout)
     if args.json:
         print(results.to_json())
     else:
@@ -359,6 +360,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "config always replaces its own)")
     p.add_argument("--set", action="append", dest="set_values", metavar="KEY=VALUE",
                    help="override a config key, e.g. --set motions.planned.k_s=20 (repeatable)")
+    p.add_argument("--scheduler", help="a Dask scheduler address, tcp://HOST:PORT: each motion's trials run on its "
+                                       "workers, with a local run's numbers")
+    p.add_argument("--scheduler-timeout", type=float, default=10.0,
+                   help="seconds to try to reach the scheduler before failing (default 10)")
     p.set_defaults(func=_cmd_run)
     p = command("sweep", help="run a config over a grid of keys, resumably, in parallel")
     p.add_argument("config", help="the base TOML config")

@@ -25,6 +25,7 @@ from ..rollouts import StreamedRollouts
 from ..simulation import Rollouts
 from ..statistics import error_clouds, hitting_summary, paired_difference
 from ..trajectory import Trajectory
+from .cluster import connect
 from .config import ExperimentConfig
 from .folders import (
     check_interrupted,
@@ -64,7 +65,8 @@ def prepare(cfg: ExperimentConfig, out_dir: str | Path | None = None,
 
 
 def run_experiment(cfg: ExperimentConfig, out_dir: str | Path | None = None, progress: bool | None = None,
-                   num_threads: int | None = None, *, replace: bool = False) -> RunResults:
+                   num_threads: int | None = None, *, replace: bool = False, scheduler: str | Any = None,
+                   scheduler_timeout: float = 10.0, worker_timeout: float = 60.0) -> RunResults:
     """Plan, simulate and summarise every motion of a config; write its result folder.
 
     Everything that can fail is checked first (`prepare`). While it runs, the folder is held
@@ -77,31 +79,52 @@ def run_experiment(cfg: ExperimentConfig, out_dir: str | Path | None = None, pro
         num_threads: Threads for the batched dynamics (None: all cores).
         replace: Replace ``out_dir`` even if it holds another config's result, or files that
             are no sfcore result (``--force``); a result of the same config is always rerun.
+        scheduler: A Dask scheduler address (``"tcp://HOST:PORT"``) or a ``distributed.Client``:
+            each motion's trials run there in chunks (`Scenario.monte_carlo` with ``client=``),
+            with the numbers of a local run; the result folder is written here.
+        scheduler_timeout: How long to try to reach ``scheduler`` [s].
+        worker_timeout: How long the cluster may have no worker, chunks pending, before the run
+            stops [s].
 
     Returns:
         The content of ``results.json``.
 
     Raises:
+        SweepError: ``scheduler`` cannot be reached, or has had no worker for ``worker_timeout``.
         OutputFolderError: ``out_dir`` holds something else and ``replace`` is not set.
         FolderBusyError: Another process is writing ``out_dir``.
         KeyboardInterrupt: Ctrl-C or SIGTERM; its message says what is left in ``out_dir``.
     """
+    cluster = (scheduler, scheduler_timeout, worker_timeout)
     if out_dir is None:
-        return _run(cfg, None, progress, num_threads)
+        return _run(cfg, None, progress, num_threads, False, cluster)
     out = Path(out_dir)
     with folder_lock(out):
         try:
-            return _run(cfg, out, progress, num_threads, replace)
+            return _run(cfg, out, progress, num_threads, replace, cluster)
         except KeyboardInterrupt as exc:
             raise KeyboardInterrupt(str(exc) or kept_message(out)) from None
 
 
-def _run(cfg: ExperimentConfig, out_dir: Path | None, progress: bool | None,
-         num_threads: int | None, replace: bool = False) -> RunResults:
-    from .. import __version__
-
+def _run(cfg: ExperimentConfig, out_dir: Path | None, progress: bool | None, num_threads: int | None,
+         replace: bool, cluster: tuple[Any, float, float]) -> RunResults:
     started = time.perf_counter()
     scenario, _ = prepare(cfg, out_dir, num_threads, replace=replace)
+    scheduler, scheduler_timeout, worker_timeout = cluster
+    if scheduler is None:
+        return _simulate(cfg, scenario, out_dir, progress, started)
+    client, owned = connect(scheduler, scheduler_timeout)
+    try:
+        return _simulate(cfg, scenario, out_dir, progress, started, client, worker_timeout)
+    finally:
+        if owned:
+            client.close()
+
+
+def _simulate(cfg: ExperimentConfig, scenario: Scenario, out_dir: Path | None, progress: bool | None,
+              started: float, client: Any = None, worker_timeout: float = 60.0) -> RunResults:
+    from .. import __version__
+
     arm = scenario.arm
     radius = cfg.task.hit_radius
     motions: dict[str, Any] = {}
@@ -111,7 +134,8 @@ def _run(cfg: ExperimentConfig, out_dir: Path | None, progress: bool | None,
     misses: dict[str, np.ndarray] = {}
     for name, trajectory, baseline in scenario.motions():
         check_interrupted()  # a Ctrl-C dropped inside a compiled callback stops the run here
-        rollouts = scenario.monte_carlo(trajectory, progress=progress, label=name)
+        rollouts = scenario.monte_carlo(trajectory, progress=progress, label=name, client=client,
+                                        worker_timeout=worker_timeout)
         summary = hitting_summary(arm, rollouts, scenario.target, radius)
         entry = {"kind": trajectory.source, "status": trajectory.status, **summary.to_dict(),
                  "predicted_batting_average": scenario.predicted_batting_average(trajectory),

@@ -12,12 +12,15 @@ sweeps, tuning, the arm suite, the paper's analyses and the command line::
 from __future__ import annotations
 
 import dataclasses
+import functools
+import json
 import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Literal, overload
 
 import numpy as np
+from tqdm import tqdm
 
 from ..exceptions import InvalidInputError, SfcoreError
 from ..model import Arm
@@ -26,10 +29,11 @@ from ..planning import (
     retimed_line_in_reach,
 )
 from ..prediction import predicted_hit_probability, propagate_covariance
-from ..rollouts import StreamedRollouts
+from ..rollouts import StreamedRollouts, concatenate
 from ..simulation import Rollouts, monte_carlo
 from ..statistics import summary_times
 from ..trajectory import Trajectory
+from .cluster import finished
 from .config import ExperimentConfig, MotionConfig, load_config
 from .planners import PLANNERS, Task, line_end
 from .validation import ValidTask, build_arm, in_context, motion_names, resolve_task, torque_fraction, validate
@@ -258,27 +262,40 @@ class Scenario:
     @overload
     def monte_carlo(self, motion: str | Trajectory, trials: int | None = None, noise_variance: Any = None,
                     seed: int | None = None, progress: bool | None = False, label: str | None = None, *,
-                    keep: Literal["all"]) -> Rollouts: ...
+                    keep: Literal["all"], first_trial: int = 0, client: Any = None,
+                    worker_timeout: float = 60.0) -> Rollouts: ...
 
     @overload
     def monte_carlo(self, motion: str | Trajectory, trials: int | None = None, noise_variance: Any = None,
                     seed: int | None = None, progress: bool | None = False, label: str | None = None, *,
-                    keep: Literal["statistics"]) -> StreamedRollouts: ...
+                    keep: Literal["statistics"], first_trial: int = 0, client: Any = None,
+                    worker_timeout: float = 60.0) -> StreamedRollouts: ...
 
     @overload
     def monte_carlo(self, motion: str | Trajectory, trials: int | None = None, noise_variance: Any = None,
                     seed: int | None = None, progress: bool | None = False, label: str | None = None, *,
-                    keep: None = None) -> Rollouts | StreamedRollouts: ...
+                    keep: None = None, first_trial: int = 0, client: Any = None,
+                    worker_timeout: float = 60.0) -> Rollouts | StreamedRollouts: ...
 
     def monte_carlo(self, motion: str | Trajectory, trials: int | None = None, noise_variance: Any = None,
                     seed: int | None = None, progress: bool | None = False, label: str | None = None, *,
-                    keep: str | None = None) -> Rollouts | StreamedRollouts:
+                    keep: str | None = None, first_trial: int = 0, client: Any = None,
+                    worker_timeout: float = 60.0) -> Rollouts | StreamedRollouts:
         """Monte Carlo of a motion (a name of the config, or a trajectory) with the config's noise,
         seed, period, integrator and controller; ``trials``, ``noise_variance`` [N^2 m^2] and ``seed`` override
         the config's. ``keep`` (default: ``simulation.keep``): ``"all"`` keeps every end point
         (`Rollouts`); ``"statistics"`` streams (`StreamedRollouts`): each trial's closest approach
         to the ball and the end points at the times the summary (`sfcore.statistics.summary_times`)
-        and ``outputs.cloud_times`` read.
+        and ``outputs.cloud_times`` read. ``first_trial`` numbers the trials (trial ``i`` draws the
+        same noise in any split of a run).
+
+        With a ``distributed.Client`` (``client=``), the trials run on its workers in chunks
+        (`CLUSTER_CHUNKS` per worker), each worker rebuilding the arm from the config once; the
+        chunks are joined in order (`sfcore.rollouts.concatenate`), so the numbers are a local
+        run's, bit for bit. Dask recomputes a lost worker's chunks on the others.
+
+        Raises:
+            SweepError: The cluster has had no worker for ``worker_timeout`` seconds.
         """
         cfg = self.config
         trajectory = self.plan(motion) if isinstance(motion, str) else motion
@@ -287,9 +304,56 @@ class Scenario:
             clouds = [t for t in cfg.outputs.cloud_times if t <= trajectory.duration + 1e-9]
             times = np.concatenate([summary_times(trajectory, self.target, self.hit_radius), clouds])
             streamed = {"keep": "statistics", "target": self.target, "cloud_times": times}
+        trials = cfg.simulation.trials if trials is None else trials
+        if client is not None:
+            return self._on_cluster(client, trajectory, trials, noise_variance, seed, first_trial, streamed,
+                                    worker_timeout, progress, label)
         return monte_carlo(self.arm, trajectory, self.noise_variance if noise_variance is None else noise_variance,
-                           cfg.simulation.trials if trials is None else trials,
-                           seed=cfg.noise.seed if seed is None else seed,
+                           trials, seed=cfg.noise.seed if seed is None else seed, first_trial=first_trial,
                            period=cfg.noise.period, integrator=cfg.simulation.integrator, progress=progress,
                            label=label or (motion if isinstance(motion, str) else None), controller=self.controller,
                            noise=self.noise_model(noise_variance, seed), **streamed)
+
+    def _on_cluster(self, client: Any, trajectory: Trajectory, trials: int, noise_variance: Any, seed: int | None,
+                    first_trial: int, streamed: dict[str, Any], worker_timeout: float, progress: bool | None,
+                    label: str | None) -> Rollouts | StreamedRollouts:
+        workers = max(1, len(client.nthreads()))
+        chunks = min(trials, CLUSTER_CHUNKS * workers)
+        edges = [trials * i // chunks for i in range(chunks + 1)]
+        raw = json.dumps(self.config.raw, sort_keys=True)
+        futures = {client.submit(_monte_carlo_chunk, raw, trajectory, first_trial + lo, hi - lo, noise_variance,
+                                 seed, streamed, pure=False): i for i, (lo, hi) in enumerate(zip(edges, edges[1:]))}
+        parts: dict[int, Rollouts | StreamedRollouts] = {}
+        with tqdm(total=trials, unit="trial", desc=f"Monte Carlo '{label or trajectory.source}' on Dask",
+                  disable=(not progress) if progress is not None else None) as bar:
+            for future in finished(client, futures, worker_timeout, what="chunk"):
+                part = future.result()
+                parts[futures[future]] = part
+                bar.update(part.trials)
+        return concatenate([parts[i] for i in range(chunks)])
+
+
+#: Chunks of trials per Dask worker in a run on a cluster: a few, so that a slow or lost worker's
+#: share is taken up by the others.
+CLUSTER_CHUNKS = 4
+
+
+@functools.lru_cache(maxsize=4)
+def _worker_scenario(raw: str) -> Scenario:
+    """The scenario of a resolved config on a Dask worker, built once per worker process; one
+    thread, since the worker processes share the machine's cores.
+    """
+    from .config import from_dict
+
+    return Scenario(from_dict(json.loads(raw)), num_threads=1, check=False)
+
+
+def _monte_carlo_chunk(raw: str, trajectory: Trajectory, first_trial: int, trials: int, noise_variance: Any,
+                       seed: int | None, streamed: dict[str, Any]) -> Rollouts | StreamedRollouts:
+    """One chunk of a run's trials on a Dask worker (`Scenario.monte_carlo` with ``client=``)."""
+    scenario = _worker_scenario(raw)
+    return monte_carlo(scenario.arm, trajectory, scenario.noise_variance if noise_variance is None else noise_variance,
+                       trials, seed=scenario.config.noise.seed if seed is None else seed, first_trial=first_trial,
+                       period=scenario.config.noise.period, integrator=scenario.config.simulation.integrator,
+                       progress=False, controller=scenario.controller,
+                       noise=scenario.noise_model(noise_variance, seed), **streamed)

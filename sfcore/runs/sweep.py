@@ -17,8 +17,6 @@ import io
 import itertools
 import json
 import os
-import time
-import warnings
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -28,9 +26,10 @@ from typing import Any
 
 from tqdm import tqdm
 
-from ..exceptions import SfcoreWarning
+from .cluster import connect
+from .cluster import finished as cluster_finished
 from .config import ExperimentConfig
-from .errors import ConfigError, SweepError
+from .errors import SweepError
 from .folders import folder_lock, write_atomic
 from .run import run_case
 
@@ -203,60 +202,24 @@ def _sweep(cfg: ExperimentConfig, grid: Mapping[str, Sequence[Any]], out: Path,
     return SweepResult(table, ordered, len(pending), skipped, tuple(grid))
 
 
-#: How often the sweep looks at a Dask cluster's workers while it waits for cases [s].
-_POLL_S = 0.5
-
-
 def _run_dask(pending: Iterable[tuple[str, Mapping[str, Any], ExperimentConfig]], out: Path,
               scheduler: str | Any, run: Callable[..., dict[str, Any]],
               finished: Callable[[str, Mapping[str, Any], Mapping[str, Any]], None], bar: tqdm,
               timeout: float = 10.0, worker_timeout: float = 60.0) -> None:
-    try:
-        from distributed import Client, wait
-    except ImportError as exc:  # pragma: no cover - dask is a dependency of the cluster extra
-        raise ConfigError("a Dask scheduler needs `pip install 'dask[distributed]'`") from exc
-    if isinstance(scheduler, Client):
-        client = scheduler
-    else:
-        try:
-            client = Client(scheduler, timeout=timeout)
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise SweepError(f"cannot reach the Dask scheduler {scheduler!r} within {timeout:g} s "
-                             f"({type(exc).__name__}); check the address (tcp://HOST:PORT) and that it runs") from None
-        if not client.scheduler_info().get("workers"):
-            warnings.warn(f"the Dask scheduler {scheduler!r} has no worker connected yet: cases wait until one "
-                          "joins", SfcoreWarning, stacklevel=3)
+    client, owned = connect(scheduler, timeout)
     try:
         futures = {}
         for key, overrides, case_cfg in pending:
             future = client.submit(run, case_cfg.raw, str(out / "cases" / key[:16]), 1, key=f"sfcore-{key}",
                                    pure=False)
             futures[future] = (key, overrides)
-        remaining = set(futures)
-        alone_since: float | None = None
-        while remaining:
-            try:
-                done, remaining = wait(remaining, timeout=_POLL_S, return_when="FIRST_COMPLETED")
-            except TimeoutError:  # nothing finished in this poll
-                done = set()
-            for future in done:
+        try:
+            for future in cluster_finished(client, futures, worker_timeout, what="case"):
                 key, overrides = futures[future]
                 finished(key, overrides, future.result())
                 bar.update()
-            if not remaining:
-                break
-            # Dask reschedules a lost worker's cases on the others by itself; with no worker at
-            # all it would wait for one for ever
-            if client.nthreads():
-                alone_since = None
-            elif alone_since is None:
-                alone_since = time.monotonic()
-            elif time.monotonic() - alone_since > worker_timeout:
-                raise SweepError(f"the Dask cluster has had no worker for {worker_timeout:g} s with "
-                                 f"{len(remaining)} case{'s' if len(remaining) > 1 else ''} pending: every worker has "
-                                 "died or none joined; finished cases are kept, rerun to resume once workers run")
+        except SweepError as exc:
+            raise SweepError(f"{exc}; finished cases are kept, rerun to resume once workers run") from None
     finally:
-        if client is not scheduler:
+        if owned:
             client.close()
-
-
