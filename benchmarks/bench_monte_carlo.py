@@ -5,7 +5,8 @@ the end point recorded every step, at 100, 1000 and 10000 trials:
 
 - sfcore:   ``sfcore.monte_carlo`` (noise generation, integration, end points, all included),
             with its default compiled ABA (``sfcore.aba``);
-- ceiling:  the same number of bare calls of that compiled ABA over the batch, nothing else;
+- ceiling:  the same ABA work as bare compiled calls laid out as sfcore's kernel runs it (one call
+            per block of trials over the whole horizon, blocks over the threads), nothing else;
 - Pinocchio ceiling: the same number of bare ``pinocchio.abaInParallel`` calls (the issue's
             ceiling; sfcore's own loop on Pinocchio's ABA is ``dynamics="pinocchio"``);
 - loop:     what a user would write by hand, ``pin.aba`` + ``pin.forwardKinematics`` per trial
@@ -21,7 +22,9 @@ another process keeps one core busy: the default threads against one thread), th
 per simulated second for each direction source, and the prediction against sampling.
 
 Throughput is in trial-steps per second, best of ``--repeats`` runs; ``spread`` is the slowest
-over the best sfcore run; ``peak MB`` is tracemalloc's peak during one more sfcore run.
+over the best sfcore run; ``peak MB`` is tracemalloc's peak during one more sfcore run. GFLOP/s
+counts `FLOPS_PER_JOINT` per joint and trial-step (counted off the kernel's code), beside the
+machine's practical peak (a large matrix product on OpenBLAS).
 Run: ``make bench`` or ``python benchmarks/bench_monte_carlo.py``.
 """
 
@@ -36,10 +39,12 @@ import os
 import time
 import tracemalloc
 
+import numba
 import numpy as np
 import pinocchio as pin
 from _timing import timings
 
+from sfcore.aba import _aba_rows
 from sfcore.noise import SignalDependentNoise
 from sfcore.planning.potential_field import DIRECTIONS
 
@@ -106,21 +111,52 @@ def hand_loop(arm: sfcore.Arm, traj: sfcore.Trajectory, trials: int) -> float:
     return (time.perf_counter() - start) / (trials * steps)
 
 
+@numba.njit(cache=True, nogil=True)
+def _bare_block(first: int, last: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray, out: np.ndarray, steps: int,
+                dynamics: tuple) -> None:  # pragma: no cover - compiled
+    rot, trans, rev, idx, inertias, armature, base = dynamics
+    for _ in range(steps):
+        _aba_rows(q, v, tau, out, first, last, rot, trans, rev, idx, inertias, armature, base)
+
+
 def compiled_ceiling(arm: sfcore.Arm, traj: sfcore.Trajectory, trials: int, repeats: int) -> float:
-    """Best time of the bare compiled ABA calls [s]."""
-    from sfcore.aba import aba_batch
+    """Best time of the bare compiled ABA over the same trials and steps [s], laid out as sfcore's
+    kernel runs it (`sfcore.stepping.integrate_horizon`): one compiled call per block of trials
+    over the whole horizon, the blocks spread over the threads from a queue; nothing but the ABA.
+    """
+    from concurrent.futures import ThreadPoolExecutor
+
+    from sfcore.stepping import HORIZON_BLOCK
 
     rng = np.random.default_rng(0)
     q = traj.q[0] + 0.01 * rng.standard_normal((trials, arm.n))
     v, tau = rng.standard_normal((trials, arm.n)), rng.standard_normal((trials, arm.n))
     out = np.empty((trials, arm.n))
-    threads, steps = arm.num_threads, traj.n_samples - 1
+    steps = traj.n_samples - 1
+    edges = list(range(0, trials, HORIZON_BLOCK)) + [trials]
+    blocks = list(zip(edges[:-1], edges[1:]))
+    with ThreadPoolExecutor(arm.num_threads) as pool:
+        def run() -> None:
+            for future in [pool.submit(_bare_block, lo, hi, q, v, tau, out, steps, arm.dynamics.arrays)
+                           for lo, hi in blocks]:
+                future.result()
 
-    def run() -> None:
-        for _ in range(steps):
-            aba_batch(arm.dynamics, q, v, tau, out, threads)
+        return min(timings(repeats, run))
 
-    return min(timings(repeats, run))
+
+def peak_gflops(threads: int, repeats: int = 3) -> float:
+    """The machine's practical double-precision peak [GFLOP/s]: a 2000 x 2000 matrix product on
+    OpenBLAS (its AVX-512 kernels, all cores), 2 n^3 flops."""
+    a = np.random.default_rng(0).standard_normal((2000, 2000))
+    return 2 * 2000**3 / min(timings(repeats, lambda: a @ a)) / 1e9
+
+
+#: Floating-point operations of `sfcore.aba._aba_rows` per joint and trial-step, counted off its
+#: code: 161 outwards (joint frame 18, velocities 42, I v 66, v x* I v 30, bias 5), 830 inwards
+#: (I^A - U U^T / D 78, bias force 90, B M B^T on four 3x3 blocks 432, the shift by r 180,
+#: the force to the parent 48, pivot 2), 63 outwards again; plus 26 for the Euler step, the tip
+#: position and the next torque. The sine and cosine are not counted.
+FLOPS_PER_JOINT = 1080
 
 
 def ceiling(arm: sfcore.Arm, traj: sfcore.Trajectory, trials: int, repeats: int) -> float:
@@ -147,9 +183,12 @@ def _busy() -> None:
 def throughput(args: argparse.Namespace, threads: int) -> None:
     print(f"Monte Carlo, threads = {threads} (OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY')}), "
           f"best of {args.repeats}, trial-steps/s\n")
+    peak = peak_gflops(threads)
+    print(f"the machine's practical peak (2000 x 2000 matrix product, OpenBLAS, {threads} threads): "
+          f"{peak:.1f} GFLOP/s; sfcore's GFLOP/s count {FLOPS_PER_JOINT} flops per joint and trial-step\n")
     print(f"{'arm':9} {'trials':>6} {'sfcore':>10} {'spread':>6} {'ceiling':>10} {'of ceil.':>8} "
           f"{'pin ceil.':>10} {'x pin':>6} {'MuJoCo':>10} {'x MuJoCo':>8} {'hand loop':>10} {'x loop':>7} "
-          f"{'peak MB':>8}")
+          f"{'GFLOP/s':>8} {'of peak':>7} {'peak MB':>8}")
     arms = [sfcore.Arm.sr402dd(), sfcore.Arm.from_example("ur5"), sfcore.Arm.from_example("panda")]
     for arm in arms:
         traj = line(arm)
@@ -169,8 +208,9 @@ def throughput(args: argparse.Namespace, threads: int) -> None:
             rate = work / min(ours)
             tracemalloc.start()
             sfcore.monte_carlo(arm, traj, variance, trials, seed=0, progress=False)
-            peak = tracemalloc.get_traced_memory()[1] / 2**20
+            held = tracemalloc.get_traced_memory()[1] / 2**20
             tracemalloc.stop()
+            gflops = rate * arm.n * FLOPS_PER_JOINT / 1e9
             row = (f"{arm.name:9} {trials:6d} {rate:10.3e} {max(ours) / min(ours):6.2f} {top:10.3e} "
                    f"{rate / top:8.0%} {pin_top:10.3e} {rate / pin_top:6.2f} ")
             if mj is not None:
@@ -178,7 +218,7 @@ def throughput(args: argparse.Namespace, threads: int) -> None:
                 row += f"{theirs:10.3e} {rate / theirs:8.2f} "
             else:
                 row += f"{'-':>10} {'-':>8} "
-            print(row + f"{loop:10.3e} {rate / loop:7.1f} {peak:8.1f}", flush=True)
+            print(row + f"{loop:10.3e} {rate / loop:7.1f} {gflops:8.2f} {gflops / peak:7.1%} {held:8.1f}", flush=True)
 
 
 def contention(args: argparse.Namespace, threads: int) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from ..arguments import as_vector, choice, real_number
@@ -162,12 +163,34 @@ def follow_path(arm: Arm, t_fine: np.ndarray, p_des: np.ndarray, pd_des: np.ndar
     return t, q, v, a, tau, p, p_dot
 
 
+def _tip_terms(arm: Arm, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The tip's ``p (m,)``, ``J (m, n)`` and ``J̇ v (m,)`` at the follower's own state, in one
+    kinematics pass and unchecked (the follower's states are finite: it stops where they are not).
+    The same quantities as `Arm.position`, `Arm.jacobian` and `Arm.jacobian_dot_v`, which each
+    check their arguments and run the kinematics again: the follower calls them ~300 000 times in
+    the arm suite, where they took most of the planning time.
+    """
+    model, data, axes = arm.model, arm.data, list(arm.axes_index)
+    q_pin = arm.pin_q(q)
+    pin.computeJointJacobians(model, data, q_pin)
+    pin.forwardKinematics(model, data, q_pin, v, np.zeros(arm.n))
+    p = pin.updateFramePlacement(model, data, arm.tip_id).translation[axes]
+    jac = pin.getFrameJacobian(model, data, arm.tip_id, pin.LOCAL_WORLD_ALIGNED)[:3][axes]
+    jdv = pin.getFrameClassicalAcceleration(model, data, arm.tip_id, pin.LOCAL_WORLD_ALIGNED).linear[axes]
+    return p, jac, jdv
+
+
 def _redundant_acceleration(arm, q_k, v_k, q_rest, p_d, pd_d, pdd_d, k_post, kp, kd):
-    jac = arm.jacobian(q_k)
-    pinv = np.linalg.pinv(jac)
-    task = pdd_d + kd * (pd_d - jac @ v_k) + kp * (p_d - arm.position(q_k)) - arm.jacobian_dot_v(q_k, v_k)
-    null = np.eye(arm.n) - pinv @ jac
-    return pinv @ task + null @ (-2.0 * np.sqrt(k_post) * v_k + k_post * (q_rest - q_k))
+    position, jac, jdv = _tip_terms(arm, q_k, v_k)
+    # J⁺ = Jᵀ (J Jᵀ)⁻¹ for a J of full row rank (the follower stops before a singularity): an
+    # m x m solve instead of an SVD; equal to numpy's pinv to rounding
+    try:
+        pinv = np.linalg.solve(jac @ jac.T, jac).T
+    except np.linalg.LinAlgError:  # singular: the SVD's pseudo-inverse, and the run-away check stops it
+        pinv = np.linalg.pinv(jac)
+    task = pdd_d + kd * (pd_d - jac @ v_k) + kp * (p_d - position) - jdv
+    posture = -2.0 * np.sqrt(k_post) * v_k + k_post * (q_rest - q_k)
+    return pinv @ (task - jac @ posture) + posture  # J⁺ task + (I - J⁺ J) posture
 
 
 def _integrate_redundant(arm, q_guess, t, p_des, pd_des, pdd_des, q, v, a, k_post, gains, ik_tol):
