@@ -27,8 +27,8 @@ CORE_LAYERS = [
 ]
 #: The application wing (sfcore.runs), on top of the whole core, in its own layers.
 WING_LAYERS = [
-    {"runs.errors"},
-    {"runs.planners", "runs.schema", "runs.overrides", "runs.folders", "runs.results", "runs.cluster"},
+    {"runs.errors", "runs.schema"},
+    {"runs.planners", "runs.overrides", "runs.folders", "runs.results", "runs.cluster"},
     {"runs.config"},
     {"runs.validation"},
     {"runs.scenario"},

@@ -2,6 +2,7 @@
 and a planner added by one `register` line plans from a config, `sfcore run` included."""
 
 import json
+from dataclasses import dataclass
 
 import numpy as np
 import pytest
@@ -10,7 +11,8 @@ import sfcore
 from sfcore.control import holding_trajectory
 from sfcore.runs import load_config
 from sfcore.runs.cli import main
-from sfcore.runs.planners import PLANNERS, Planner, Task, register, unregister
+from sfcore.runs.planners import PLANNERS, Motion, Planner, Task, register, unregister
+from sfcore.runs.schema import key, must_be_positive
 
 TOY = """
 name = "toy"
@@ -25,7 +27,7 @@ target = [0.30, 0.20]
 
 [motions.still]
 kind = "hold"
-duration = 0.2
+seconds = 0.2
 
 [noise]
 variance = 25.0
@@ -35,14 +37,21 @@ trials = 50
 """
 
 
-def plan_hold(task: Task, motion) -> sfcore.Trajectory:
-    """A toy planner: the arm held at its start for the motion's ``duration``."""
-    return holding_trajectory(task.arm, task.q0, motion.duration, task.dt)
+@dataclass(frozen=True, kw_only=True)
+class HoldMotion(Motion):
+    """A toy kind with a key no other kind has."""
+
+    seconds: float = key("float", 0.3, must_be_positive, "how long to hold [s]")
+
+
+def plan_hold(task: Task, motion: HoldMotion) -> sfcore.Trajectory:
+    """A toy planner: the arm held at its start for the motion's ``seconds``."""
+    return holding_trajectory(task.arm, task.q0, motion.seconds, task.dt)
 
 
 @pytest.fixture
 def hold():
-    planner = register(Planner("hold", plan_hold, keys=frozenset({"duration"}), hits=False, doc="stay put"))
+    planner = register(Planner("hold", plan_hold, HoldMotion, hits=False, doc="stay put"))
     yield planner
     unregister("hold")
 
@@ -57,7 +66,8 @@ def test_a_planner_added_by_one_register_line_plans_from_a_config_and_sfcore_run
     path = tmp_path / "toy.toml"
     path.write_text(TOY)
     cfg = load_config(path)
-    assert cfg.motion("still").kind == "hold"
+    assert cfg.motion("still", HoldMotion).seconds == 0.2  # its own key, declared in its own class
+    assert cfg.raw["motions"]["still"]["seconds"] == 0.2
     out = tmp_path / "out"
     assert main(["run", str(path), "--out", str(out)]) == 0
     printed = capsys.readouterr().out
@@ -75,16 +85,42 @@ def test_the_config_refuses_a_kind_nobody_registered_and_another_kinds_keys(tmp_
     path.write_text(TOY.replace('kind = "hold"', 'kind = "nosuch"'))
     with pytest.raises(sfcore.runs.ConfigValueError, match=r"motions.still.kind must be one of \[.*'hold'"):
         load_config(path)
-    path.write_text(TOY.replace("duration = 0.2", "duration = 0.2\nk_s = 3.0"))
+    path.write_text(TOY.replace("seconds = 0.2", "seconds = 0.2\nk_s = 3.0"))
     with pytest.raises(sfcore.runs.ConfigValueError, match=r"motions.still.k_s does not apply to kind = 'hold'; its keys "
-                                                       r"are \['duration'\]"):
+                                                       r"are \['seconds'\]"):
         load_config(path)
 
 
-def test_once_unregistered_the_kind_is_refused(tmp_path):
-    register(Planner("hold", plan_hold, keys=frozenset({"duration"}), hits=False))
+def test_once_unregistered_the_kind_and_its_keys_are_refused(tmp_path):
+    register(Planner("hold", plan_hold, HoldMotion, hits=False))
     unregister("hold")
     path = tmp_path / "toy.toml"
     path.write_text(TOY)
+    with pytest.raises(sfcore.runs.UnknownConfigKeyError, match="seconds is not a known key"):
+        load_config(path)
+    path.write_text(TOY.replace("seconds = 0.2", ""))
     with pytest.raises(sfcore.runs.ConfigValueError, match="kind must be one of"):
         load_config(path)
+
+
+def test_a_planner_declares_its_keys_in_a_motion_class_with_one_default_per_key():
+    with pytest.raises(TypeError, match="subclass of sfcore.runs.planners.Motion"):
+        register(Planner("bad", plan_hold, dict, hits=False))  # type: ignore[arg-type]
+
+    @dataclass(frozen=True, kw_only=True)
+    class Clash(Motion):
+        duration: float = key("float", 9.0, must_be_positive, "the line's key with another default")
+
+    with pytest.raises(ValueError, match="'duration' defaults to 9.0, but 'straight_line' gives it 0.4"):
+        register(Planner("clash", plan_hold, Clash, hits=False))
+    assert "bad" not in PLANNERS and "clash" not in PLANNERS
+    assert PLANNERS["windup"].keys == {"baselines", "hit_time", "planner_trials", "speed", "distance"}
+
+
+def test_the_resolved_form_of_the_shipped_configs_keeps_its_digests():
+    """The per-kind options changed the Python objects, not the resolved config: a result folder
+    written before is still the same config (digests of 2026-12-16, before the change)."""
+    assert load_config("paper_hitting").digest() == "f067c3bef88118b8e7a3d68fcad638440fb108fd0b47c59c6796a6d3407038db"
+    assert load_config("paper_error_direction").digest() == (
+        "8be393c020d51a8ec00207b51d3c24b79e884d03a1401ca401265e9f6800db75")
+    assert load_config("ur5_hitting").digest() == "0338e6b28df9d78cb9394506f19ef4f813a7c4f5bc367032c259ea7ad802f6fa"

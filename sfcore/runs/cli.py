@@ -56,6 +56,7 @@ def _cmd_paper(args: argparse.Namespace) -> None:
 def _cmd_error_direction(args: argparse.Namespace) -> None:
     from .config import load_config
     from .paper import SECTION_III_B
+    from .planners import StraightLineMotion
     from .run import run_experiment
 
     cfg = load_config(SECTION_III_B).with_overrides(_paper_overrides(args))
@@ -66,7 +67,7 @@ def _cmd_error_direction(args: argparse.Namespace) -> None:
         return
     from ..display import cloud_table
 
-    line = cfg.motion("straight_line")
+    line = cfg.motion("straight_line", StraightLineMotion)
     print(f"Section III-B ({cfg.path}): straight line {list(cfg.task.start or ())} -> {list(line.end or ())} m in "
           f"{line.duration} s, noise variance {cfg.noise.variance[0]:g} N^2m^2 per joint, {cfg.simulation.trials} "
           f"trials, seed {cfg.noise.seed}, {cfg.simulation.integrator}")

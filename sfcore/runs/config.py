@@ -26,14 +26,13 @@ import json
 import math
 import sys
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar, overload
 
 from ..control import CONTROLLER_KINDS
 from ..integration import INTEGRATORS
 from ..noise import NOISE_KINDS
-from ..planning.potential_field import DIRECTIONS
 from .errors import (
     ConfigError,
     ConfigSyntaxError,
@@ -43,13 +42,11 @@ from .errors import (
     UnknownConfigKeyError,
 )
 from .overrides import located, parse_assignments, parse_grid, parse_value, set_dotted
-from .planners import PLANNERS
+from .planners import BASELINES, PLANNERS, Motion, motion_schema
 from .schema import (
     REQUIRED,
     Key,
-    distinct_names_from,
     key,
-    must_be_at_least_one,
     must_be_non_negative,
     must_be_positive,
     one_of,
@@ -69,13 +66,13 @@ __all__ = [
     "from_dict", "load_config", "packaged_configs", "parse_assignments", "parse_grid", "parse_value", "set_dotted",
 ]
 
+M = TypeVar("M", bound=Motion)
+
 #: The folder of the configs shipped with the package (the paper's experiments and examples).
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 # The kinds a motion can name are sfcore.runs.planners.PLANNERS, read at validation (not copied
 # here), so that a planner registered after import is accepted.
 
-#: The baselines a potential-field motion can be compared with (``[motions.NAME] baselines``).
-BASELINES = ("k_s_zero", "time_matched", "own_start")
 # ---------------------------------------------------------------------------- the sections
 @dataclass(frozen=True, kw_only=True)
 class HeaderConfig:
@@ -115,49 +112,18 @@ class TaskConfig:
         return 0.5 * (self.ball_diameter + self.bat_diameter)
 
 
-@dataclass(frozen=True, kw_only=True)
-class MotionConfig:
-    """``[motions.NAME]``: one motion to plan and simulate (``name`` is the table's name)."""
+#: ``[motions.NAME]`` resolved: the table's kind's options (`sfcore.runs.planners.Motion`); the
+#: name 0.1.0 gave the one class that held every kind's keys.
+MotionConfig = Motion
 
-    name: str = field(default="", metadata={"kind": None})
-    kind: str = key("str", REQUIRED, lambda x: None if x in PLANNERS else f"must be one of {list(PLANNERS)}",
-                    "the planner (`sfcore.runs.planners.PLANNERS`)")
-    # potential_field
-    k_s: float = key("float", 35.0, must_be_non_negative, "eq. (15) gain before the hit [N/m]")
-    k_h: float = key("float", 75.0, must_be_non_negative, "eq. (16) attraction before the hit [N]")
-    k_d: float = key("float", 30.0, must_be_non_negative, "eq. (17) damping before the hit [N s/m]")
-    k_s_after: float = key("float", 0.0, must_be_non_negative, "k_s after the hit [N/m]")
-    k_h_after: float = key("float", 0.0, must_be_non_negative, "k_h after the hit [N]")
-    k_d_after: float = key("float", 40.0, must_be_non_negative, "k_d after the hit [N s/m]")
-    stop_speed: float = key("float", 0.005, must_be_positive, "end of motion after the hit [m/s]")
-    time_limit: float = key("float", 2.0, must_be_positive, "longest motion [s]")
-    block_normalized: bool = key("bool", False, doc="u_N1 from the block-normalised N")
-    direction: str = key("str", "N", one_of(*DIRECTIONS), "source of the f_s direction")
-    gramian_horizon: float = key("float", 0.1, must_be_positive, "horizon of the Gramian direction [s]")
-    baselines: tuple[str, ...] = key(
-        "strings", ["k_s_zero", "time_matched"], distinct_names_from(*BASELINES),
-        "fair comparisons run beside this motion: the same planner with k_s = 0, the straight line from the "
-        "task's start through the ball retimed to pass it at this motion's hit time, and (own_start) that line "
-        "from this motion's own start, for a motion that chooses its start (windup)")
-    # aligned, optimised and windup (beyond the paper: sfcore.planning.aligned, .optimised, .windup)
-    hit_time: float | None = key("float", None, must_be_positive,
-                                 "aligned, optimised, windup: when to pass the ball [s]; default: the first "
-                                 "potential_field motion's hit time, else 0.3 s")
-    speed: float | None = key("float", None, must_be_positive,
-                              "aligned, windup: end-point speed at the ball [m/s]; default: aligned the approach's "
-                              "mean speed, windup the best of 0.5-2 times it by the planner's own trials")
-    max_speed_ratio: float = key("float", 4.0, must_be_at_least_one,
-                                 "optimised: fastest speed at the ball, in multiples of the approach's mean speed")
-    evaluations: int = key("int", 60, trial_count, "optimised: most candidate motions the search tries")
-    distance: float | None = key("float", None, must_be_positive,
-                                 "windup: length of the swing into the ball [m]; default: from the task's start")
-    planner_trials: int = key("int", 200, trial_count,
-                              "optimised, windup: Monte Carlo trials per candidate, of seed noise.seed + 1 "
-                              "(not the run's)")
-    # straight_line
-    end: tuple[float, ...] | None = key("vector", None, doc="end of the line [m]; default: the target")
-    end_offset: tuple[float, ...] | None = key("vector", None, doc="end = start + this [m]")
-    duration: float = key("float", 0.4, must_be_positive, "line motion time t_f [s]")
+#: The keys every motion of a resolved config carries, whatever its kind (with their defaults
+#: where the kind does not take them): the keys of 0.1.0, whose resolved configs held every key in
+#: every motion, so that their digests stay. A key that a planner added since appears only in the
+#: motions of its kind.
+LEGACY_MOTION_KEYS = frozenset({
+    "kind", "k_s", "k_h", "k_d", "k_s_after", "k_h_after", "k_d_after", "stop_speed", "time_limit",
+    "block_normalized", "direction", "gramian_horizon", "baselines", "hit_time", "speed", "max_speed_ratio",
+    "evaluations", "distance", "planner_trials", "end", "end_offset", "duration"})
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -243,7 +209,7 @@ class ReferenceConfig:
 #: The sections: TOML table name -> the dataclass that declares its keys ("" is the top level,
 #: "motion" the schema of each ``[motions.NAME]`` table).
 SECTIONS: dict[str, type] = {
-    "": HeaderConfig, "robot": RobotConfig, "task": TaskConfig, "motion": MotionConfig,
+    "": HeaderConfig, "robot": RobotConfig, "task": TaskConfig,
     "noise": NoiseConfig, "simulation": SimulationConfig, "outputs": OutputsConfig,
     "reference": ReferenceConfig, "controller": ControllerConfig,
 }
@@ -251,8 +217,10 @@ _REQUIRED_TABLES = ("robot", "task", "motions", "noise")
 _TABLES = ("robot", "task", "motions", "noise", "simulation", "outputs", "reference", "controller")
 
 
-#: Every key of every section, derived from the dataclasses above.
+#: Every key of every section, derived from the dataclasses above; ``"motion"``: the keys of the
+#: built-in motion kinds (`sfcore.runs.planners.motion_schema` also has those registered since).
 SCHEMA: dict[str, dict[str, Key]] = {name: schema_of(cls) for name, cls in SECTIONS.items()}
+SCHEMA["motion"] = motion_schema()
 
 
 # ---------------------------------------------------------------------------- the config
@@ -270,7 +238,7 @@ class ExperimentConfig:
     description: str
     robot: RobotConfig
     task: TaskConfig
-    motions: tuple[MotionConfig, ...]
+    motions: tuple[Motion, ...]
     noise: NoiseConfig
     simulation: SimulationConfig
     outputs: OutputsConfig
@@ -284,14 +252,24 @@ class ExperimentConfig:
         """How errors name this config: its file, else its name."""
         return str(self.path) if self.path is not None else self.name
 
-    def motion(self, name: str) -> MotionConfig:
-        """The motion called ``name``.
+    @overload
+    def motion(self, name: str) -> Motion: ...
+
+    @overload
+    def motion(self, name: str, options: type[M]) -> M: ...
+
+    def motion(self, name: str, options: type[Motion] = Motion) -> Motion:
+        """The motion called ``name``, resolved into its kind's options (`sfcore.runs.planners`);
+        with ``options`` (e.g. ``PotentialFieldMotion``), checked to be of that kind.
 
         Raises:
-            ConfigError: No such motion (the message lists the motions).
+            ConfigError: No such motion (the message lists the motions), or not of that kind.
         """
         for motion in self.motions:
             if motion.name == name:
+                if not isinstance(motion, options):
+                    raise ConfigError(f"{self.where}: motions.{name} is kind = {motion.kind!r}, not the "
+                                      f"{options.__name__} asked for")
                 return motion
         raise ConfigError(f"{self.where}: no motion {name!r}; the motions are {[m.name for m in self.motions]}")
 
@@ -443,9 +421,15 @@ def from_dict(data: Mapping[str, Any], path: Path | None = None) -> ExperimentCo
             f"{located(path, '[motions]')} should hold one table per motion, e.g. [motions.planned] "
             "with kind = 'potential_field'"
         )
-    raw["motions"] = {name: _section(table, f"motions.{name}", SCHEMA["motion"], path)
-                      for name, table in motions_raw.items()}
-    _check_motion_keys(raw["motions"], path)
+    union = motion_schema()
+    raw["motions"] = {name: _section(table, f"motions.{name}", union, path) for name, table in motions_raw.items()}
+    _check_motion_keys(raw["motions"], union, path)
+    motions = tuple(PLANNERS[m["kind"]].options(name=name, **{k: m[k] for k in PLANNERS[m["kind"]].schema})
+                    for name, m in raw["motions"].items())
+    for motion in raw["motions"].values():  # the resolved form: 0.1.0's keys, and the kind's own
+        own = PLANNERS[motion["kind"]].schema
+        for name in [k for k in motion if k not in LEGACY_MOTION_KEYS and k not in own]:
+            del motion[name]
     _check_reference(raw["reference"], raw["motions"], path)
     _check_robot(raw["robot"], path)
     _check_lengths(raw, path)
@@ -472,7 +456,7 @@ def from_dict(data: Mapping[str, Any], path: Path | None = None) -> ExperimentCo
         description=raw[""]["description"],
         robot=RobotConfig(**raw["robot"]),
         task=TaskConfig(**raw["task"]),
-        motions=tuple(MotionConfig(name=name, **motion) for name, motion in raw["motions"].items()),
+        motions=motions,
         noise=NoiseConfig(**noise),
         simulation=SimulationConfig(**raw["simulation"]),
         outputs=OutputsConfig(**raw["outputs"]),
@@ -504,11 +488,12 @@ def _check_reference(reference: Mapping[str, Any], motions: Mapping[str, dict[st
             raise ConfigValueError(f"{where} should be between 0 and 1 (a fraction of the trials), got {value!r}")
 
 
-def _check_motion_keys(motions: Mapping[str, dict[str, Any]], path: Path | None) -> None:
+def _check_motion_keys(motions: Mapping[str, dict[str, Any]], union: Mapping[str, Key], path: Path | None) -> None:
     """A key of another motion kind set away from its default (potential-field gains on a straight
     line) is refused: the planner would silently ignore it.
     """
-    defaults = _section({"kind": "straight_line"}, "motion", SCHEMA["motion"], path)
+    defaults = {name: tuple(spec.default) if isinstance(spec.default, list) else spec.default
+                for name, spec in union.items() if not spec.required}
     for name, motion in motions.items():
         kind = motion["kind"]
         keys = PLANNERS[kind].keys

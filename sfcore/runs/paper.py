@@ -25,6 +25,7 @@ from ..model import Arm
 from ..prediction import predicted_hit_probability, propagate_covariance
 from ..statistics import line_angle
 from ..trajectory import Trajectory
+from .planners import PotentialFieldMotion
 from .scenario import Scenario
 
 #: The shipped configs of the paper's two experiments.
@@ -199,7 +200,7 @@ def batting_prediction_cases(trials: int = 1000, seed: int = 0, progress: bool |
     with other gains (cases of the gain sweep), and other noise levels.
     """
     hit = section_v()
-    planned = hit.config.motion("planned")
+    planned = hit.config.motion("planned", PotentialFieldMotion)
     cases: list[tuple[str, Trajectory, Any]] = [
         ("section V planned (Table I)", hit.plan("planned"), None),
         ("section V straight line", hit.plan("straight_line"), None),

@@ -1,23 +1,29 @@
 """The motion kinds a config can name (``[motions.NAME] kind``): a registry of planners, each a
-function of one frozen `Task` and its motion's keys.
+function of one frozen `Task` and its motion's options, a dataclass of the kind's own keys.
 
-The config reads the registry for the kinds it accepts and the keys each reads (another kind's
-key set away from its default is refused); the scenario plans every motion through it and gives
-the fair baselines each kind supports. Adding a planner is one function and one `register`
-line::
+The config reads the registry for the kinds it accepts and the keys each takes (its options'
+fields; another kind's key set away from its default is refused) and resolves each
+``[motions.NAME]`` table into its kind's options; the scenario plans every motion through it
+and gives the fair baselines each kind supports. Adding a planner is one options class, one
+function and one `register` line, in one file::
 
-    def plan_hold(task: Task, motion: Any) -> Trajectory:
-        ...  # plan from task.arm, task.q0, task.target, ... and the motion's keys (motion.duration)
+    @dataclass(frozen=True, kw_only=True)
+    class HoldMotion(Motion):
+        seconds: float = key("float", 0.4, must_be_positive, "how long to hold [s]")
 
-    register(Planner("hold", plan_hold, keys=frozenset({"duration"}), hits=False))
+    def plan_hold(task: Task, motion: HoldMotion) -> Trajectory:
+        ...  # plan from task.arm, task.q0, task.target, ... and motion.seconds
 
-and ``kind = "hold"`` then plans in every config, ``sfcore run`` included (tests/test_planners.py).
+    register(Planner("hold", plan_hold, HoldMotion, hits=False))
+
+and ``kind = "hold"`` (with ``seconds = ...``) then plans in every config, ``sfcore run``
+included (tests/test_planners.py).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -34,7 +40,115 @@ from ..planning import (
     plan_windup_hit,
     straight_line,
 )
+from ..planning.potential_field import DIRECTIONS
 from ..trajectory import Trajectory
+from .schema import (
+    REQUIRED,
+    Key,
+    distinct_names_from,
+    key,
+    must_be_at_least_one,
+    must_be_non_negative,
+    must_be_positive,
+    one_of,
+    schema_of,
+    trial_count,
+)
+
+#: The baselines a hitting motion can be compared with (``[motions.NAME] baselines``).
+BASELINES = ("k_s_zero", "time_matched", "own_start")
+
+
+# ---------------------------------------------------------------------------- the motions' keys
+@dataclass(frozen=True, kw_only=True)
+class Motion:
+    """``[motions.NAME]``: the keys every motion has; each kind's options add its own."""
+
+    name: str = field(default="", metadata={"kind": None})
+    kind: str = key("str", REQUIRED, lambda x: None if x in PLANNERS else f"must be one of {list(PLANNERS)}",
+                    "the planner (`sfcore.runs.planners.PLANNERS`)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class HitMotion(Motion):
+    """A motion that passes the ball, judged against its fair baselines."""
+
+    baselines: tuple[str, ...] = key(
+        "strings", ["k_s_zero", "time_matched"], distinct_names_from(*BASELINES),
+        "fair comparisons run beside this motion: the same planner with k_s = 0, the straight line from the "
+        "task's start through the ball retimed to pass it at this motion's hit time, and (own_start) that line "
+        "from this motion's own start, for a motion that chooses its start (windup)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class TimedHitMotion(HitMotion):
+    """A hit at a given time (beyond the paper: sfcore.planning.aligned, .optimised, .windup)."""
+
+    hit_time: float | None = key("float", None, must_be_positive,
+                                 "when to pass the ball [s]; default: the first potential_field motion's hit "
+                                 "time, else 0.3 s")
+
+
+@dataclass(frozen=True, kw_only=True)
+class SampledHitMotion(TimedHitMotion):
+    """A hit chosen by the planner's own Monte Carlo trials."""
+
+    planner_trials: int = key("int", 200, trial_count,
+                              "Monte Carlo trials per candidate, of seed noise.seed + 1 (not the run's)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class PotentialFieldMotion(HitMotion):
+    """``kind = "potential_field"``: the paper's planner, eq. (14)-(18)."""
+
+    k_s: float = key("float", 35.0, must_be_non_negative, "eq. (15) gain before the hit [N/m]")
+    k_h: float = key("float", 75.0, must_be_non_negative, "eq. (16) attraction before the hit [N]")
+    k_d: float = key("float", 30.0, must_be_non_negative, "eq. (17) damping before the hit [N s/m]")
+    k_s_after: float = key("float", 0.0, must_be_non_negative, "k_s after the hit [N/m]")
+    k_h_after: float = key("float", 0.0, must_be_non_negative, "k_h after the hit [N]")
+    k_d_after: float = key("float", 40.0, must_be_non_negative, "k_d after the hit [N s/m]")
+    stop_speed: float = key("float", 0.005, must_be_positive, "end of motion after the hit [m/s]")
+    time_limit: float = key("float", 2.0, must_be_positive, "longest motion [s]")
+    block_normalized: bool = key("bool", False, doc="u_N1 from the block-normalised N")
+    direction: str = key("str", "N", one_of(*DIRECTIONS), "source of the f_s direction")
+    gramian_horizon: float = key("float", 0.1, must_be_positive, "horizon of the Gramian direction [s]")
+
+
+@dataclass(frozen=True, kw_only=True)
+class StraightLineMotion(Motion):
+    """``kind = "straight_line"``: the paper's minimum-jerk line, eq. (13)."""
+
+    end: tuple[float, ...] | None = key("vector", None, doc="end of the line [m]; default: the target")
+    end_offset: tuple[float, ...] | None = key("vector", None, doc="end = start + this [m]")
+    duration: float = key("float", 0.4, must_be_positive, "line motion time t_f [s]")
+
+
+@dataclass(frozen=True, kw_only=True)
+class AlignedMotion(TimedHitMotion):
+    """``kind = "aligned"``: the predicted error along the path at the ball."""
+
+    speed: float | None = key("float", None, must_be_positive,
+                              "end-point speed at the ball [m/s]; default: the approach's mean speed")
+
+
+@dataclass(frozen=True, kw_only=True)
+class OptimisedMotion(SampledHitMotion):
+    """``kind = "optimised"``: arrival direction and speed for the largest sampled batting average."""
+
+    max_speed_ratio: float = key("float", 4.0, must_be_at_least_one,
+                                 "fastest speed at the ball, in multiples of the approach's mean speed")
+    evaluations: int = key("int", 60, trial_count, "most candidate motions the search tries")
+
+
+@dataclass(frozen=True, kw_only=True)
+class WindupMotion(SampledHitMotion):
+    """``kind = "windup"``: the start chosen so that the error runs along the whole swing."""
+
+    speed: float | None = key("float", None, must_be_positive,
+                              "end-point speed at the ball [m/s]; default: the best of 0.5-2 times the "
+                              "approach's mean speed by the planner's own trials")
+    distance: float | None = key("float", None, must_be_positive,
+                                 "length of the swing into the ball [m]; default: from the task's start")
 
 
 @dataclass(frozen=True)
@@ -79,9 +193,10 @@ class Planner:
 
     Attributes:
         kind: Its name in configs (``kind = "..."``).
-        plan: ``(task, motion) -> Trajectory``; ``motion`` is the ``[motions.NAME]`` table as a
-            `sfcore.runs.config.MotionConfig` (its keys as attributes).
-        keys: The keys of ``[motions.NAME]`` it reads (besides ``kind``).
+        plan: ``(task, motion) -> Trajectory``; ``motion`` is the ``[motions.NAME]`` table
+            resolved into ``options``.
+        options: Its `Motion` subclass: the keys of ``[motions.NAME]`` it takes, as fields
+            declared with `sfcore.runs.schema.key` (kind, default, check, meaning).
         hits: It passes a ball at a hit time, so it is judged against the time-matched lines
             (``baselines``); False for a plain motion such as the straight line.
         uses_hit_time: It takes the task's hit time (its ``hit_time`` key, else the first
@@ -92,11 +207,21 @@ class Planner:
 
     kind: str
     plan: Callable[[Task, Any], Trajectory]
-    keys: frozenset[str]
+    options: type[Motion]
     hits: bool = True
     uses_hit_time: bool = False
     k_s_zero: bool = False
     doc: str = ""
+
+    @property
+    def keys(self) -> frozenset[str]:
+        """The keys of ``[motions.NAME]`` it takes (besides ``kind``)."""
+        return frozenset(self.schema) - {"kind"}
+
+    @property
+    def schema(self) -> dict[str, Key]:
+        """Its keys as `sfcore.runs.schema.Key` (``kind`` included)."""
+        return schema_of(self.options)
 
 
 #: The registered planners, by kind, in the order they were registered.
@@ -107,6 +232,14 @@ def register(planner: Planner) -> Planner:
     """Add a planner (or replace the one of the same kind); returns it."""
     if not isinstance(planner, Planner):
         raise TypeError(f"register takes a sfcore.runs.planners.Planner, got {type(planner).__name__}")
+    if not (isinstance(planner.options, type) and issubclass(planner.options, Motion)):
+        raise TypeError(f"planner {planner.kind!r}: options must be a subclass of sfcore.runs.planners.Motion")
+    for name, spec in planner.schema.items():  # one key, one meaning of its default, across the kinds
+        for other in PLANNERS.values():
+            theirs = other.schema.get(name)
+            if other.kind != planner.kind and theirs is not None and theirs.default != spec.default:
+                raise ValueError(f"planner {planner.kind!r}: key {name!r} defaults to {spec.default!r}, but "
+                                 f"{other.kind!r} gives it {theirs.default!r}; use another name")
     PLANNERS[planner.kind] = planner
     return planner
 
@@ -114,6 +247,14 @@ def register(planner: Planner) -> Planner:
 def unregister(kind: str) -> None:
     """Remove a planner (tests add toy ones)."""
     PLANNERS.pop(kind, None)
+
+
+def motion_schema() -> dict[str, Key]:
+    """Every key a ``[motions.NAME]`` table may hold: ``kind`` and the keys of the registered kinds."""
+    union: dict[str, Key] = {}
+    for planner in PLANNERS.values():
+        union.update({name: spec for name, spec in planner.schema.items() if name not in union})
+    return union or schema_of(Motion)
 
 
 def line_end(motion: Any, start: np.ndarray, target: np.ndarray) -> np.ndarray:
@@ -171,17 +312,13 @@ def _straight_line(task: Task, motion: Any) -> Trajectory:
     return straight_line(task.arm, task.start, end, motion.duration, dt=task.dt, q_init=task.q0)
 
 
-_BASELINES = frozenset({"baselines"})
-register(Planner("potential_field", _potential_field, frozenset({
-    "k_s", "k_h", "k_d", "k_s_after", "k_h_after", "k_d_after", "stop_speed", "time_limit", "block_normalized",
-    "direction", "gramian_horizon"}) | _BASELINES, k_s_zero=True,
-    doc="the paper's potential field, eq. (14)-(18) (sfcore.plan_hitting)"))
-register(Planner("straight_line", _straight_line, frozenset({"end", "end_offset", "duration"}), hits=False,
+register(Planner("potential_field", _potential_field, PotentialFieldMotion, k_s_zero=True,
+                 doc="the paper's potential field, eq. (14)-(18) (sfcore.plan_hitting)"))
+register(Planner("straight_line", _straight_line, StraightLineMotion, hits=False,
                  doc="the paper's minimum-jerk straight line, eq. (13) (sfcore.straight_line)"))
-register(Planner("aligned", _aligned, frozenset({"hit_time", "speed"}) | _BASELINES, uses_hit_time=True,
+register(Planner("aligned", _aligned, AlignedMotion, uses_hit_time=True,
                  doc="the predicted error along the path at the ball (sfcore.planning.aligned)"))
-register(Planner("optimised", _optimised,
-                 frozenset({"hit_time", "max_speed_ratio", "evaluations", "planner_trials"}) | _BASELINES,
-                 uses_hit_time=True, doc="direction and speed at the ball for the largest sampled batting average"))
-register(Planner("windup", _windup, frozenset({"hit_time", "speed", "distance", "planner_trials"}) | _BASELINES,
-                 uses_hit_time=True, doc="the start chosen so that the error runs along the whole swing"))
+register(Planner("optimised", _optimised, OptimisedMotion, uses_hit_time=True,
+                 doc="direction and speed at the ball for the largest sampled batting average"))
+register(Planner("windup", _windup, WindupMotion, uses_hit_time=True,
+                 doc="the start chosen so that the error runs along the whole swing"))

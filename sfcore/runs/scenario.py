@@ -34,8 +34,8 @@ from ..simulation import Rollouts, monte_carlo
 from ..statistics import summary_times
 from ..trajectory import Trajectory
 from .cluster import finished
-from .config import ExperimentConfig, MotionConfig, load_config
-from .planners import PLANNERS, Task, line_end
+from .config import ExperimentConfig, load_config
+from .planners import PLANNERS, Motion, PotentialFieldMotion, StraightLineMotion, Task, line_end
 from .validation import ValidTask, build_arm, in_context, motion_names, resolve_task, torque_fraction, validate
 
 #: Hit time of an aligned motion when no potential-field motion gives one [s].
@@ -117,7 +117,7 @@ class Scenario:
         return SignalDependentNoise(self.noise_variance if noise_variance is None else noise_variance,
                                     self.torque_fraction, self.config.noise.seed if seed is None else seed)
 
-    def line_end(self, motion: MotionConfig) -> np.ndarray:
+    def line_end(self, motion: Motion) -> np.ndarray:
         """Where a straight-line motion ends [m]: its ``end``, ``start + end_offset``, else the ball."""
         return line_end(motion, self.start, self.target)
 
@@ -141,14 +141,14 @@ class Scenario:
         assert planned is not None
         return planned
 
-    def plan_motion(self, motion: MotionConfig) -> Trajectory:
+    def plan_motion(self, motion: Motion) -> Trajectory:
         """Plan a motion described like the config's ``[motions.NAME]`` (e.g. with other gains,
         ``dataclasses.replace(scenario.config.motion("planned"), k_s=0.0)``), from this task, by
         its kind's planner (`sfcore.runs.planners.PLANNERS`).
         """
         return PLANNERS[motion.kind].plan(self.task(motion), motion)
 
-    def task(self, motion: MotionConfig | None = None) -> Task:
+    def task(self, motion: Motion | None = None) -> Task:
         """The frozen task every planner plans from (`sfcore.runs.planners.Task`); with
         ``motion``, its hit time resolved for a kind that takes one.
         """
@@ -160,12 +160,13 @@ class Scenario:
                     noise_period=cfg.noise.period, seed=cfg.noise.seed, torque_fraction=self.torque_fraction,
                     controller=self.controller, dt=cfg.simulation.dt)
 
-    def aligned_hit_time(self, motion: MotionConfig) -> float:
+    def aligned_hit_time(self, motion: Motion) -> float:
         """An aligned or optimised motion's hit time [s]: its own, else the first potential-field motion's (so
         that the two are compared at the same moment), else `DEFAULT_ALIGNED_HIT_TIME`.
         """
-        if motion.hit_time is not None:
-            return motion.hit_time
+        own = getattr(motion, "hit_time", None)  # the kinds that use a hit time take the key
+        if own is not None:
+            return float(own)
         for other in self.config.motions:
             if other.kind == "potential_field":
                 hit_time = self.plan(other.name).hit_time
@@ -187,7 +188,8 @@ class Scenario:
         key = (name, baseline)
         if key not in self._plans:
             if baseline == "k_s_zero":
-                self._plans[key] = self.plan_motion(dataclasses.replace(self.config.motion(name), k_s=0.0))
+                self._plans[key] = self.plan_motion(
+                    dataclasses.replace(self.config.motion(name, PotentialFieldMotion), k_s=0.0))
             else:
                 planned = self.plan(name)
                 own = baseline == "own_start"
@@ -210,7 +212,7 @@ class Scenario:
         """How far past the ball the config's own line through the ball goes (as a multiple)."""
         to_ball = self.target - self.start
         for motion in self.config.motions:
-            if motion.kind != "straight_line" or (motion.end is None and motion.end_offset is None):
+            if not isinstance(motion, StraightLineMotion) or (motion.end is None and motion.end_offset is None):
                 continue
             to_end = self.line_end(motion) - self.start
             ratio = float(to_end @ to_ball / (to_ball @ to_ball))
@@ -232,7 +234,7 @@ class Scenario:
             planner = PLANNERS[motion.kind]
             if not planner.hits:
                 continue
-            for kind_of in motion.baselines:
+            for kind_of in getattr(motion, "baselines", ()):
                 if not planner.k_s_zero and kind_of == "k_s_zero":
                     continue  # no singular-direction force to switch off
                 planned = self.baseline(motion.name, kind_of)

@@ -28,6 +28,7 @@ from ..simulation import monte_carlo
 from .arms import planar_axes, reachable_offset
 from .config import ExperimentConfig, from_dict, load_config
 from .paper import SECTION_V
+from .planners import StraightLineMotion
 from .run import run_experiment
 from .scenario import Scenario
 
@@ -38,7 +39,7 @@ PAPER_HIT_TIME = 0.149
 def _paper_task() -> tuple[list[float], list[float], list[float], float]:
     """Section V's start and ball [m], its line's end [m] and duration [s], from its config."""
     cfg = load_config(SECTION_V)
-    line = cfg.motion("straight_line")
+    line = cfg.motion("straight_line", StraightLineMotion)
     return list(cfg.task.start or ()), list(cfg.task.target or ()), list(line.end or ()), line.duration
 
 #: The suite's arms: (name, output axes).

@@ -23,6 +23,7 @@ from ..planning.potential_field import STATUS_OK
 from ..prediction import predicted_miss_probability, propagate_covariance
 from .config import ExperimentConfig
 from .errors import ConfigError
+from .planners import PotentialFieldMotion
 from .scenario import Scenario
 
 #: Search box of (k_s [N/m], k_h [N], k_d [N s/m]).
@@ -106,7 +107,8 @@ class _Candidate:
         limits = scenario.arm.effort_limits
         limits = np.where(limits > 0, limits, np.inf)
         k_s, k_h, k_d = (float(x) for x in gains)
-        plan = scenario.plan_motion(dataclasses.replace(self.cfg.motion(self.motion), k_s=k_s, k_h=k_h, k_d=k_d))
+        motion = self.cfg.motion(self.motion, PotentialFieldMotion)
+        plan = scenario.plan_motion(dataclasses.replace(motion, k_s=k_s, k_h=k_h, k_d=k_d))
         if plan.status != STATUS_OK or np.any(np.abs(plan.tau).max(axis=0) > limits):
             return 1.0, plan
         prediction = propagate_covariance(scenario.arm, plan, scenario.noise_variance,
@@ -145,7 +147,7 @@ def tune_gains(cfg: ExperimentConfig, motion: str | None = None, bounds: Any = D
         workers: Processes that evaluate candidates; default: one per core.
         progress: Show a progress bar (candidates evaluated); None shows one on a terminal.
     """
-    fields = [m for m in cfg.motions if m.kind == "potential_field" and (motion is None or m.name == motion)]
+    fields = [m for m in cfg.motions if isinstance(m, PotentialFieldMotion) and (motion is None or m.name == motion)]
     if not fields:
         raise ConfigError(f"{cfg.where}: no potential_field motion named {motion!r} to tune")
     if not isinstance(generations, int) or isinstance(generations, bool) or generations < 1:

@@ -27,9 +27,9 @@ from ..ik import solve_ik
 from ..integration import hold_factor
 from ..model import Arm
 from ..simulation import NOISE_CHUNK_BYTES
-from .config import ExperimentConfig, MotionConfig
+from .config import ExperimentConfig
 from .errors import ConfigError
-from .planners import PLANNERS, line_end
+from .planners import PLANNERS, Motion, PotentialFieldMotion, StraightLineMotion, line_end
 
 
 @dataclass(frozen=True)
@@ -182,7 +182,7 @@ def validate(cfg: ExperimentConfig, arm: Arm) -> ValidTask:
         raise ConfigError(f"{cfg.where}: outputs.path_figure names {unknown}, which this run does not have; its "
                           f"motions are {names}")
     for motion in cfg.motions:
-        if motion.kind != "straight_line":
+        if not isinstance(motion, StraightLineMotion):
             continue
         steps = motion.duration / cfg.simulation.dt
         if abs(steps - round(steps)) > 1e-6 * steps:
@@ -213,7 +213,7 @@ def motion_names(cfg: ExperimentConfig) -> list[str]:
         names.append(motion.name)
         planner = PLANNERS[motion.kind]
         if planner.hits:
-            names += [f"{motion.name}_{kind_of}" for kind_of in motion.baselines
+            names += [f"{motion.name}_{kind_of}" for kind_of in getattr(motion, "baselines", ())
                       if planner.k_s_zero or kind_of != "k_s_zero"]
     return names
 
@@ -225,10 +225,12 @@ def memory_estimate(cfg: ExperimentConfig, m: int, n: int) -> int:
     64 MiB), and the miss distances. Streamed (``simulation.keep = "statistics"``), one chunk's
     end points and each trial's kept clouds (at most 61 samples and ``outputs.cloud_times``).
     """
-    def seconds(mo: MotionConfig) -> float:
-        if mo.kind == "potential_field":
+    def seconds(mo: Motion) -> float:
+        if isinstance(mo, PotentialFieldMotion):
             return mo.time_limit
-        return 1.25 * (mo.hit_time or 2.0) if PLANNERS[mo.kind].uses_hit_time else mo.duration
+        if PLANNERS[mo.kind].uses_hit_time:
+            return 1.25 * (getattr(mo, "hit_time", None) or 2.0)
+        return float(getattr(mo, "duration", 2.0))  # a kind without a duration: 2 s, like a potential field
 
     samples = int(round(max(seconds(mo) for mo in cfg.motions) / cfg.simulation.dt)) + 1
     trials = cfg.simulation.trials
