@@ -192,6 +192,68 @@ def tip_jacobians(q: np.ndarray, rotations: np.ndarray, translations: np.ndarray
                 out[k, i, index[j]] = col[axes[i]]
 
 
+@numba.njit(cache=True, nogil=True)
+def tip_terms(q: np.ndarray, v: np.ndarray, rotations: np.ndarray, translations: np.ndarray,
+              revolute: np.ndarray, index: np.ndarray, tip: np.ndarray, axes: np.ndarray, p_out: np.ndarray,
+              j_out: np.ndarray, jdv_out: np.ndarray) -> None:  # pragma: no cover - compiled
+    """The tip's position ``p_out (m,)``, translational Jacobian ``j_out (m, n)`` and velocity
+    product ``jdv_out (m,)`` = J̇(q, v) v (world-aligned, rows ``axes``) of one state, in one pass.
+
+    Walking out from the base, each joint's axis ``z_j`` and origin ``o_j`` are fixed in its
+    parent link, so ``ż_j = ω × z_j`` and ``ȯ_j = ȯ + ω × (o_j - o)`` with ``ω``, ``o``, ``ȯ``
+    the parent's angular velocity, origin and its velocity; then ``J̇_j = ż_j × (p - o_j) +
+    z_j × (ṗ - ȯ_j)`` for a joint that turns and ``ż_j`` for one that slides, and
+    ``J̇ v = Σ_j J̇_j v_j``: Pinocchio's classical tip acceleration at zero joint acceleration
+    (``tests/test_kinematics.py``).
+    """
+    joints = rotations.shape[0]
+    origin = np.empty((joints, 3))
+    axis = np.empty((joints, 3))
+    axis_dot = np.empty((joints, 3))
+    origin_dot = np.empty((joints, 3))
+    rot = np.eye(3)
+    pos = np.zeros(3)
+    pos_dot = np.zeros(3)
+    w = np.zeros(3)
+    for j in range(joints):
+        t, r = translations[j], rotations[j]
+        o = pos + rot @ t
+        od = pos_dot + np.cross(w, o - pos)
+        rot = rot @ r
+        z = rot[:, 2].copy()
+        zd = np.cross(w, z)
+        origin[j], axis[j], axis_dot[j], origin_dot[j] = o, z, zd, od
+        angle, rate = q[index[j]], v[index[j]]
+        if revolute[j]:
+            c, s_ = np.cos(angle), np.sin(angle)
+            turned = rot.copy()
+            for a in range(3):
+                turned[a, 0] = c * rot[a, 0] + s_ * rot[a, 1]
+                turned[a, 1] = c * rot[a, 1] - s_ * rot[a, 0]
+            rot = turned
+            w = w + z * rate
+            pos, pos_dot = o, od
+        else:
+            pos = o + z * angle
+            pos_dot = od + zd * angle + z * rate
+    p = pos + rot @ tip
+    p_dot = pos_dot + np.cross(w, p - pos)
+    jdv = np.zeros(3)
+    for j in range(joints):
+        rate = v[index[j]]
+        if revolute[j]:
+            col = np.cross(axis[j], p - origin[j])
+            jdv += (np.cross(axis_dot[j], p - origin[j]) + np.cross(axis[j], p_dot - origin_dot[j])) * rate
+        else:
+            col = axis[j].copy()
+            jdv += axis_dot[j] * rate
+        for i in range(axes.shape[0]):
+            j_out[i, index[j]] = col[axes[i]]
+    for i in range(axes.shape[0]):
+        p_out[i] = p[axes[i]]
+        jdv_out[i] = jdv[axes[i]]
+
+
 @dataclass(frozen=True, eq=False)
 class ChainKinematics:
     """The chain from the base to a tip frame, re-expressed for batched forward kinematics.

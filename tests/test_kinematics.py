@@ -64,3 +64,27 @@ def test_prismatic_chain_slides_along_its_axis():
     tip0 = np.array([0.1, 0.0, 0.0]) + 0.2 * np.array([0.0, -np.sin(0.3), np.cos(0.3)])
     q = np.array([[0.0], [0.5], [-0.25]])
     np.testing.assert_allclose(chain.world_positions(q), tip0 + q * axis, atol=1e-15)
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda", "kinova", "xarm7", "z1", "sr402dd", "scara"])
+def test_tip_terms_are_pinocchios_position_jacobian_and_velocity_product(name, rng, tmp_path):
+    """The follower's one-pass p, J and J̇ v (sfcore.kinematics.tip_terms) against Pinocchio's
+    frame placement, frame Jacobian and classical acceleration at zero q̈, on the registry arms
+    and a revolute-prismatic-continuous chain with tilted frames."""
+    from sfcore.kinematics import tip_terms
+
+    if name == "scara":
+        from test_model import SCARA
+
+        (tmp_path / "scara.urdf").write_text(SCARA)
+        arm = sfcore.Arm.from_urdf(tmp_path / "scara.urdf", axes="xz")
+    else:
+        arm = sfcore.Arm.from_example(name)
+    axes = np.array(arm.axes_index, dtype=np.int64)
+    for _ in range(10):
+        q, v = rng.uniform(-2, 2, arm.n), rng.uniform(-3, 3, arm.n)
+        p, jac, jdv = np.empty(arm.m), np.zeros((arm.m, arm.n)), np.empty(arm.m)
+        tip_terms(q, v, *arm.chain.arrays, axes, p, jac, jdv)
+        np.testing.assert_allclose(p, arm.position(q), atol=1e-13)
+        np.testing.assert_allclose(jac, arm.jacobian(q), atol=1e-13)
+        np.testing.assert_allclose(jdv, arm.jacobian_dot_v(q, v), atol=1e-12 * max(1.0, np.abs(jdv).max()))

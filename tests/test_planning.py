@@ -198,3 +198,33 @@ def test_under_computed_torque_the_field_follows_the_closed_loop(ur5):
     np.testing.assert_allclose(by_n.p, by_gramian.p, atol=1e-9)
     open_loop = sfcore.plan_hitting(ur5, target, q0=q0, direction="N", time_limit=0.3)
     assert np.max(np.abs(open_loop.p - by_n.p)) > 1e-3
+
+
+def test_the_compiled_path_follower_is_the_python_reference(monkeypatch):
+    """The redundant arms' follower (sfcore.planning.follower) runs compiled; at a singular
+    posture it hands the path to the same law in Python on Pinocchio with the SVD's pseudo-inverse.
+    Both give the same line on the UR5 and the Panda, to 1e-12 rad."""
+    from sfcore.planning import follower
+
+    for name in ("ur5", "panda"):
+        arm = sfcore.Arm.from_example(name)
+        start = arm.position(arm.q_home)
+        compiled = sfcore.straight_line(arm, start, start + np.array([0.1, -0.08, 0.05]), 0.3, q_init=arm.q_home)
+        with monkeypatch.context() as patched:
+            patched.setattr(follower, "_follow", lambda *args: follower.SINGULAR)  # as at a singular posture
+            reference = sfcore.straight_line(arm, start, start + np.array([0.1, -0.08, 0.05]), 0.3,
+                                             q_init=arm.q_home)
+        assert np.abs(compiled.q - reference.q).max() < 1e-12 and np.abs(compiled.tau - reference.tau).max() < 1e-9
+
+
+def test_the_compiled_law_refuses_a_singular_jacobian(sr402dd):
+    """Stretched out (theta2 = 0) the planar arm's J has rank 1: J J^T is not positive definite."""
+    from sfcore.planning.follower import _acceleration
+
+    axes = np.array(sr402dd.axes_index, dtype=np.int64)
+    out = np.empty(2)
+    for q, regular in ((np.zeros(2), False), (np.array([0.0, 1.0]), True)):
+        path = np.tile(sr402dd.position(q), (2, 1))
+        assert _acceleration(0, 0.0, q, np.zeros(2), q, path, 0 * path, 0 * path, 10.0, 400.0, 40.0,
+                             sr402dd.chain.arrays, axes, out) == regular
+    assert np.linalg.matrix_rank(sr402dd.jacobian(np.zeros(2))) == 1

@@ -3,15 +3,14 @@
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from ..arguments import as_vector, choice, real_number
 from ..exceptions import InvalidInputError, UnreachableError
 from ..ik import solve_ik
-from ..integration import rk4_step
 from ..model import Arm
 from ..trajectory import Trajectory
+from .follower import follow_redundant
 
 
 def minimum_jerk(duration: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -147,8 +146,8 @@ def follow_path(arm: Arm, t_fine: np.ndarray, p_des: np.ndarray, pd_des: np.ndar
             v[k] = np.linalg.solve(jac, pd_des[k])
             a[k] = np.linalg.solve(jac, pdd_des[k] - arm.jacobian_dot_v(q_k, v[k]))
     elif arm.n > arm.m:
-        _integrate_redundant(arm, q_guess, t_fine, p_des, pd_des, pdd_des, q, v, a,
-                             posture_gain, tracking_gains, ik_tol)
+        follow_redundant(arm, q_guess, t_fine, p_des, pd_des, pdd_des, q, v, a, posture_gain, tracking_gains,
+                         ik_tol)
     else:
         raise InvalidInputError(f"the arm has n = {arm.n} joints for m = {arm.m} outputs; "
                                 "use fewer output axes")
@@ -161,73 +160,6 @@ def follow_path(arm: Arm, t_fine: np.ndarray, p_des: np.ndarray, pd_des: np.ndar
     p = arm.position_batch(q)
     p_dot = np.einsum("kmn,kn->km", arm.jacobian_batch(q), v)
     return t, q, v, a, tau, p, p_dot
-
-
-def _tip_terms(arm: Arm, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The tip's ``p (m,)``, ``J (m, n)`` and ``J̇ v (m,)`` at the follower's own state, in one
-    kinematics pass and unchecked (the follower's states are finite: it stops where they are not).
-    The same quantities as `Arm.position`, `Arm.jacobian` and `Arm.jacobian_dot_v`, which each
-    check their arguments and run the kinematics again: the follower calls them ~300 000 times in
-    the arm suite, where they took most of the planning time.
-    """
-    model, data, axes = arm.model, arm.data, list(arm.axes_index)
-    q_pin = arm.pin_q(q)
-    pin.computeJointJacobians(model, data, q_pin)
-    pin.forwardKinematics(model, data, q_pin, v, np.zeros(arm.n))
-    p = pin.updateFramePlacement(model, data, arm.tip_id).translation[axes]
-    jac = pin.getFrameJacobian(model, data, arm.tip_id, pin.LOCAL_WORLD_ALIGNED)[:3][axes]
-    jdv = pin.getFrameClassicalAcceleration(model, data, arm.tip_id, pin.LOCAL_WORLD_ALIGNED).linear[axes]
-    return p, jac, jdv
-
-
-def _redundant_acceleration(arm, q_k, v_k, q_rest, p_d, pd_d, pdd_d, k_post, kp, kd):
-    position, jac, jdv = _tip_terms(arm, q_k, v_k)
-    # J⁺ = Jᵀ (J Jᵀ)⁻¹ for a J of full row rank (the follower stops before a singularity): an
-    # m x m solve instead of an SVD; equal to numpy's pinv to rounding
-    try:
-        pinv = np.linalg.solve(jac @ jac.T, jac).T
-    except np.linalg.LinAlgError:  # singular: the SVD's pseudo-inverse, and the run-away check stops it
-        pinv = np.linalg.pinv(jac)
-    task = pdd_d + kd * (pd_d - jac @ v_k) + kp * (p_d - position) - jdv
-    posture = -2.0 * np.sqrt(k_post) * v_k + k_post * (q_rest - q_k)
-    return pinv @ (task - jac @ posture) + posture  # J⁺ task + (I - J⁺ J) posture
-
-
-def _integrate_redundant(arm, q_guess, t, p_des, pd_des, pdd_des, q, v, a, k_post, gains, ik_tol):
-    """RK4 over the closed-loop resolved-acceleration law; the desired path is interpolated
-    linearly between samples at the half steps.
-    """
-    kp, kd = gains
-    dt = t[1] - t[0]
-    q_k = solve_ik(arm, p_des[0], q_guess, tol=ik_tol, label="sample 0 (t = 0 s)")
-    v_k = np.linalg.pinv(arm.jacobian(q_k)) @ pd_des[0]
-    q_rest = q_k.copy()
-
-    def accel(k0, frac, qq, vv):
-        k1 = min(k0 + 1, len(t) - 1)
-        mix = lambda x: (1 - frac) * x[k0] + frac * x[k1]  # noqa: E731
-        return _redundant_acceleration(arm, qq, vv, q_rest, mix(p_des), mix(pd_des), mix(pdd_des),
-                                       k_post, kp, kd)
-
-    for k in range(len(t)):
-        if not (np.all(np.isfinite(q_k)) and np.all(np.isfinite(v_k))) or np.abs(v_k).max() * dt > np.pi:
-            raise UnreachableError(
-                f"the redundant arm could not follow the path: its joints run away at t = {t[k]:.4f} s "
-                f"(p = {p_des[k]}); the path may leave the workspace or pass a singularity"
-            )
-        q[k], v[k] = q_k, v_k
-        a[k] = accel(k, 0.0, q_k, v_k)
-        if k == len(t) - 1:
-            break
-        q_k, v_k = rk4_step(q_k, v_k, dt, lambda frac, qq, vv, k=k: accel(k, frac, qq, vv), a1=a[k])
-    residual = np.linalg.norm(arm.position_batch(q) - p_des, axis=1)
-    worst = int(np.argmax(residual))
-    if residual[worst] > 1e-4:
-        raise UnreachableError(
-            f"the redundant arm could not follow the line: {residual[worst] * 1e3:.2f} mm off at "
-            f"sample {worst} (t = {t[worst]:.4f} s, p = {p_des[worst]}); the path may leave the "
-            "workspace or pass a singularity"
-        )
 
 
 def retimed_line(
