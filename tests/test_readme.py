@@ -106,3 +106,17 @@ def test_the_paper_page_quotes_the_panda_beyond_the_paper():
     assert len(beyond) == 5 and all(row in PAPER_PAGE for row in beyond), beyond
     assert results["motions"]["windup"]["cloud_mean_angle_to_tangent_deg"] < 10.0
     assert results["motions"]["windup_time_matched"]["difference_from_matched"] >= 0.15
+
+
+def test_the_readmes_speed_against_mujoco_is_the_performance_pages_latest_table():
+    """The README quotes the range of the 'x MuJoCo' column of the first table of
+    docs/performance.md (the latest `bench_monte_carlo.py` run), rounded to one decimal."""
+    page = (ROOT / "docs" / "performance.md").read_text()
+    table = page[page.index("```\nthe machine's practical peak"):]
+    table = table[:table.index("\n```", 4)]
+    # a row: arm, trials, sfcore, spread, ceiling, of ceil., pin ceil., x pin, MuJoCo, x MuJoCo, ...
+    ratios = [float(line.split()[9]) for line in table.splitlines()
+              if line.split() and line.split()[0] in ("sr402dd", "ur5", "panda")]
+    readme = (ROOT / "README.md").read_text()
+    low, high = re.search(r"Monte Carlo runs at ([\d.]+)-([\d.]+) times MuJoCo", readme).groups()
+    assert (float(low), float(high)) == (round(min(ratios), 1), round(max(ratios), 1))
