@@ -10,6 +10,7 @@ never over trials.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
 from typing import Literal, overload
 
 import numpy as np
@@ -32,7 +33,7 @@ from .integration import INTEGRATORS, hold_factor
 from .model import Arm
 from .noise import GaussianNoise, NoiseModel, SignalDependentNoise
 from .rollouts import Rollouts, StreamedRollouts, closest_approach
-from .stepping import integrate, integrate_closed_loop
+from .stepping import integrate, integrate_closed_loop, integrate_horizon
 from .trajectory import Trajectory
 
 #: Largest noise array of one chunk of trials [bytes] when ``chunk_size`` is not given.
@@ -251,17 +252,21 @@ def monte_carlo(
     for start in range(0, trials, chunk_size):
         stop = min(trials, start + chunk_size)
         ids = np.arange(first_trial + start, first_trial + stop)
-        # (periods, K, n): each period's noise is one contiguous block
-        w = noise.sample_by_period(ids, periods, arm.n)
-        scaled = noise.scaled_draws(ids, periods, arm.n) if isinstance(noise, SignalDependentNoise) else None
         q_chunk = None if q_all is None else q_all[start:stop]
         v_chunk = None if v_all is None else v_all[start:stop]
         p_chunk = np.empty((stop - start, samples, arm.m), dtype=p_dtype) if p_all is None else p_all[start:stop]
-        if law is None:
-            integrate(arm, trajectory, w, hold, integrator, substeps, bar, diverged[start:stop], p_chunk,
-                       q_chunk, v_chunk, dynamics)
+        if law is None and integrator == "euler" and dynamics == "compiled" and q_chunk is None and v_chunk is None:
+            # the default playback: each block of trials draws its noise in its own thread
+            integrate_horizon(arm, trajectory, _block_noise(noise, ids, periods, arm.n), hold, substeps, bar,
+                              diverged[start:stop], p_chunk, first_trial=int(ids[0]))
+        elif law is None:
+            integrate(arm, trajectory, noise.sample_by_period(ids, periods, arm.n), hold, integrator, substeps, bar,
+                      diverged[start:stop], p_chunk, q_chunk, v_chunk, dynamics)
         else:
             assert saturated is not None
+            # (periods, K, n): each period's noise is one contiguous block
+            w = noise.sample_by_period(ids, periods, arm.n)
+            scaled = noise.scaled_draws(ids, periods, arm.n) if isinstance(noise, SignalDependentNoise) else None
             integrate_closed_loop(arm, trajectory, law, w, scaled, hold, integrator, substeps, bar,
                                    diverged[start:stop], saturated[start:stop], p_chunk, q_chunk, v_chunk, dynamics)
         if miss is not None and p_kept is not None:  # streamed: reduce the chunk, then let it go
@@ -300,3 +305,15 @@ def simulate(arm: Arm, trajectory: Trajectory, integrator: str = "euler") -> np.
     warnings.warn("sfcore.simulate is now sfcore.playback (a noise-free playback; sfcore.monte_carlo is the Monte "
                   "Carlo)", DeprecationWarning, stacklevel=2)
     return playback(arm, trajectory, integrator)
+
+
+def _block_noise(noise: NoiseModel, ids: np.ndarray, periods: int, n: int) -> Callable[[int, int], np.ndarray]:
+    """``draw(first, last)``: the noise ``(periods, last - first, n)`` of the chunk's trials
+    ``ids[first:last]``, drawn in the calling thread (a trial's noise depends on its id only).
+    """
+    def draw(first: int, last: int) -> np.ndarray:
+        if isinstance(noise, GaussianNoise):
+            return noise.sample_by_period(ids[first:last], periods, n, threads=1)
+        return noise.sample_by_period(ids[first:last], periods, n)
+    return draw
+

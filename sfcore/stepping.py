@@ -109,27 +109,38 @@ def horizon_rows(first: int, last: int, q0: np.ndarray, v0: np.ndarray, w: np.nd
                       tau_nominal[after], tau, k + 1, flags)
 
 
-def integrate_horizon(arm: Arm, trajectory: Trajectory, w: np.ndarray, hold: int, substeps: int, bar: tqdm,
-                      diverged: np.ndarray, p_out: np.ndarray, threads: int | None = None,
-                      block: int = HORIZON_BLOCK) -> None:
+def integrate_horizon(arm: Arm, trajectory: Trajectory, w: np.ndarray | Callable[[int, int], np.ndarray],
+                      hold: int, substeps: int, bar: tqdm, diverged: np.ndarray, p_out: np.ndarray,
+                      threads: int | None = None, block: int = HORIZON_BLOCK, first_trial: int = 0) -> None:
     """`integrate`'s Euler playback on the compiled ABA, the whole horizon one compiled call per
     block of ``block`` trials, blocks spread over ``threads`` threads (None: the arm's) from a
     queue. Writes ``p_out`` ``(K, T, m)`` and ``diverged`` ``(K,)`` in place.
+
+    ``w`` is the chunk's noise ``(periods, K, n)``, or ``w(first, last)`` that draws the noise of
+    the chunk's trials ``first .. last - 1``: then each block draws its own in its thread, while
+    the other threads integrate (and no chunk-wide noise array is held). Blocks start at trials
+    whose number (``first_trial`` + row) is a multiple of ``block``, as the noise's streams do
+    (`sfcore.noise.GaussianNoise.BLOCK`), so that no stream is drawn twice.
     """
-    batch = w.shape[1]
+    batch = p_out.shape[0]
     threads = usable_threads(arm.num_threads if threads is None else threads)
-    args = (trajectory.q[0].copy(), trajectory.v[0].copy(), w, hold, trajectory.tau, trajectory.dt / substeps,
-            substeps, arm.dynamics.arrays, arm.chain.arrays, np.array(arm.axes_index, dtype=np.int64), p_out,
-            diverged)
-    edges = list(range(0, batch, block)) + [batch]
-    blocks = list(zip(edges[:-1], edges[1:]))
+    constants = (trajectory.q[0].copy(), trajectory.v[0].copy())
+    rest = (hold, trajectory.tau, trajectory.dt / substeps, substeps, arm.dynamics.arrays, arm.chain.arrays,
+            np.array(arm.axes_index, dtype=np.int64))
+
+    def run(first: int, last: int) -> None:
+        noise = w(first, last) if callable(w) else w[:, first:last]
+        horizon_rows(0, last - first, *constants, noise, *rest, p_out[first:last], diverged[first:last])
+
+    edges = [0, *range(-first_trial % block or block, batch, block), batch]
+    blocks = [(lo, hi) for lo, hi in zip(edges[:-1], edges[1:]) if hi > lo]
     if threads == 1 or len(blocks) == 1:
         for first, last in blocks:
-            horizon_rows(first, last, *args)
+            run(first, last)
             bar.update(last - first)
         return
     with concurrent.futures.ThreadPoolExecutor(min(threads, len(blocks))) as pool:
-        futures = {pool.submit(horizon_rows, first, last, *args): last - first for first, last in blocks}
+        futures = {pool.submit(run, first, last): last - first for first, last in blocks}
         try:
             for done in concurrent.futures.as_completed(futures):
                 done.result()
