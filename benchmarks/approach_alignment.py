@@ -16,7 +16,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 import sfcore
-from sfcore.planning.aligned import _quintic, plan_aligned_hit
+from sfcore.planning.aligned import _quintic, plan_aligned
 from sfcore.planning.straight_line import follow_path
 from sfcore.prediction import propagate_covariance
 from sfcore.runs.arms import reachable_offset
@@ -62,7 +62,7 @@ def main() -> None:
         p0 = arm.position(q0)
         ball = p0 + reachable_offset(arm)
         hit_time, dt = 0.3, 1e-3
-        base = plan_aligned_hit(arm, ball, hit_time, q0=q0)
+        base = plan_aligned(arm, ball, hit_time, q0=q0)
         direction, speed = np.array(base.params["direction"]), base.params["speed"]
         brake = base.params["brake_time"]
         middle = 0.5 * (p0 + ball)

@@ -59,9 +59,9 @@ except ImportError:  # MuJoCo is an optional benchmark dependency
 def line(arm: sfcore.Arm) -> sfcore.Trajectory:
     """A 0.399 s line (399 steps) from the arm's home or the paper's start."""
     if arm.name == "sr402dd":
-        return sfcore.straight_line(arm, (0.22, 0.0), (0.31, 0.225), 0.399)
+        return sfcore.plan_straight_line(arm, (0.22, 0.0), (0.31, 0.225), 0.399)
     p0 = arm.position(arm.q_home)
-    return sfcore.straight_line(arm, p0, p0 + np.array([0.1, 0.1, -0.05]), 0.399)
+    return sfcore.plan_straight_line(arm, p0, p0 + np.array([0.1, 0.1, -0.05]), 0.399)
 
 
 class MujocoRun:
@@ -268,7 +268,7 @@ def _planning_rows(args: argparse.Namespace) -> None:
 
         def run() -> None:
             nonlocal plan
-            plan = sfcore.plan_hitting(arm, p0 + np.array([0.10, 0.15, -0.05]), q0=arm.q_home,
+            plan = sfcore.plan_potential_field(arm, p0 + np.array([0.10, 0.15, -0.05]), q0=arm.q_home,
                                        direction=direction, gramian_horizon=0.1)
 
         best = min(timings(args.repeats, run))

@@ -20,7 +20,7 @@ def main() -> None:
     ur5 = sfcore.Arm.from_example("ur5")
     p0 = ur5.position(ur5.q_home)
     cases = [("SR-402DD plan", arm, paper.plan("planned"), paper.noise_variance),
-             ("UR5 line", ur5, sfcore.straight_line(ur5, p0, p0 + np.array([0.1, 0.1, -0.05]), 0.4), 1.0)]
+             ("UR5 line", ur5, sfcore.plan_straight_line(ur5, p0, p0 + np.array([0.1, 0.1, -0.05]), 0.4), 1.0)]
     print(f"{'case':15} {'steps':>5} {'MC 1000 [s]':>12} {'linear [s]':>11} {'ratio':>7} "
           f"{'unscented [s]':>14} {'ratio':>7}")
     for name, a, traj, var in cases:

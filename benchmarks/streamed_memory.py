@@ -28,7 +28,7 @@ def main() -> None:
     arm = sfcore.Arm.from_example("ur5")
     p0 = arm.position(arm.q_home)
     target = p0 + np.array([0.05, 0.05, -0.025])
-    line = sfcore.straight_line(arm, p0, p0 + np.array([0.1, 0.1, -0.05]), 0.399, q_init=arm.q_home)
+    line = sfcore.plan_straight_line(arm, p0, p0 + np.array([0.1, 0.1, -0.05]), 0.399, q_init=arm.q_home)
     variance, radius, first = 150.0, 0.008, 10_000  # a line that hits about a fifth of the time
     sfcore.monte_carlo(arm, line, variance, 10, seed=0, progress=False, keep="statistics", target=target)  # compile
     before = max_rss_mib()

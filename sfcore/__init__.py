@@ -39,7 +39,7 @@ from .ik import solve_ik
 from .linearization import LinearModel, linearize
 from .model import Arm
 from .noise import GaussianNoise, NoiseModel
-from .planning import TABLE_I, Gains, PlannerGains, plan_hitting, require_ok, straight_line
+from .planning import TABLE_I, Gains, PlannerGains, plan_potential_field, plan_straight_line, require_ok
 from .robots import EXAMPLE_ARMS
 from .rollouts import Rollouts
 from .simulation import monte_carlo, playback, simulate
@@ -87,12 +87,12 @@ __all__ = [
     "output_controllability",
     "output_controllability_along",
     "output_controllability_matrix",
-    "plan_hitting",
+    "plan_potential_field",
     "require_ok",
     "playback",
     "simulate",
     "solve_ik",
-    "straight_line",
+    "plan_straight_line",
     "tangent_angles",
     "wilson_interval",
 ]
@@ -109,8 +109,19 @@ _MOVED.update({name: "sfcore.runs" for name in (
     "UnknownConfigKeyError", "SweepError", "OutputFolderError", "FolderBusyError")})
 
 
+#: 0.1.0's names of the planners, before they took their config kinds' names (``plan_<kind>``).
+_RENAMED = {"plan_hitting": "plan_potential_field", "straight_line": "plan_straight_line"}
+
+
 def __getattr__(name: str) -> object:
-    """The 0.1.0 names of `_MOVED`, with a DeprecationWarning that says where they are now."""
+    """The 0.1.0 names of `_MOVED` and `_RENAMED`, with a DeprecationWarning that says where
+    they are now.
+    """
+    if name in _RENAMED:
+        import warnings
+
+        warnings.warn(f"sfcore.{name} is now sfcore.{_RENAMED[name]}", DeprecationWarning, stacklevel=2)
+        return globals()[_RENAMED[name]]
     if name in _MOVED:
         import importlib
         import warnings

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import sfcore
-from sfcore.planning import plan_aligned_hit, retimed_line
+from sfcore.planning import plan_aligned, retimed_line
 from sfcore.planning.aligned import hit_path
 from sfcore.statistics import hitting_summary, paired_difference
 
@@ -39,12 +39,12 @@ def compare(arm, plan, line, variance, trials=300):
 def test_aligned_beats_the_time_matched_line(case):
     if case == "sr402dd":
         arm, variance = sfcore.Arm.sr402dd(), 25.0
-        plan = plan_aligned_hit(arm, [0.3, 0.2], 0.149, start=[0.22, 0.0], noise_variance=variance)
+        plan = plan_aligned(arm, [0.3, 0.2], 0.149, start=[0.22, 0.0], noise_variance=variance)
         stretch, bar = 1.125, 0.10
     else:
         arm, variance = sfcore.Arm.from_example("panda"), 1.0
         target = arm.position(arm.q_home) + np.array([0.10, 0.15, -0.05])
-        plan = plan_aligned_hit(arm, target, 0.186, q0=arm.q_home, noise_variance=variance)
+        plan = plan_aligned(arm, target, 0.186, q0=arm.q_home, noise_variance=variance)
         stretch, bar = 1.5, 0.15  # the bar for 3-D arms: 15 points
     assert plan.status == "ok" and plan.params["peak_torque_over_limit"] <= 1.0
     line = retimed_line(arm, plan.p[0], plan.target, plan.hit_time, stretch=stretch, q_init=plan.q[0])

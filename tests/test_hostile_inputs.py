@@ -62,7 +62,7 @@ def arm():
 
 @pytest.fixture(scope="module")
 def line(arm):
-    return sfcore.straight_line(arm, (0.22, 0.0), (0.31, 0.225), 0.05)
+    return sfcore.plan_straight_line(arm, (0.22, 0.0), (0.31, 0.225), 0.05)
 
 
 @SETTINGS
@@ -103,7 +103,7 @@ def test_monte_carlo(arm, line, noise_var, trials, seed, period, integrator, chu
        direction=maybe(st.sampled_from(["N", "gramian", "propagated"])), noise_var=maybe(st.floats(0, 10)),
        horizon=maybe(st.floats(1e-3, 0.2)), diameter=maybe(st.floats(1e-3, 0.05)))
 def test_plan_hitting(arm, target, dt, direction, noise_var, horizon, diameter):
-    plan = call(sfcore.plan_hitting, arm, target, start=[0.22, 0.0], dt=dt, time_limit=0.05,
+    plan = call(sfcore.plan_potential_field, arm, target, start=[0.22, 0.0], dt=dt, time_limit=0.05,
                 direction=direction, noise_variance=noise_var, gramian_horizon=horizon, ball_diameter=diameter)
     if plan is not None:
         assert finite(plan.q) and finite(plan.tau) and finite(plan.p)
@@ -113,7 +113,7 @@ def test_plan_hitting(arm, target, dt, direction, noise_var, horizon, diameter):
 @given(p0=maybe(vector(2, 0.3)), pf=maybe(vector(2, 0.3)), duration=maybe(st.floats(0.01, 0.1)),
        dt=maybe(st.sampled_from([1e-3, 5e-3])))
 def test_straight_line(arm, p0, pf, duration, dt):
-    line = call(sfcore.straight_line, arm, p0, pf, duration, dt=dt)
+    line = call(sfcore.plan_straight_line, arm, p0, pf, duration, dt=dt)
     if line is not None:
         assert finite(line.q) and finite(line.tau)
 

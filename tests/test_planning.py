@@ -103,14 +103,14 @@ def test_batting_averages_reproduce_the_paper(section_v):
 
 
 def test_status_not_reached(sr402dd):
-    plan = sfcore.plan_hitting(sr402dd, PAPER.ph, start=PAPER.p0, time_limit=0.05)
+    plan = sfcore.plan_potential_field(sr402dd, PAPER.ph, start=PAPER.p0, time_limit=0.05)
     assert plan.status == STATUS_NOT_REACHED and plan.hit_time is None
     with pytest.raises(sfcore.PlanningError, match="not_reached"):
         sfcore.require_ok(plan)
 
 
 def test_status_not_stopped(sr402dd):
-    plan = sfcore.plan_hitting(sr402dd, PAPER.ph, start=PAPER.p0, time_limit=0.2)
+    plan = sfcore.plan_potential_field(sr402dd, PAPER.ph, start=PAPER.p0, time_limit=0.2)
     assert plan.status == STATUS_NOT_STOPPED and plan.hit_time is not None
 
 
@@ -120,27 +120,27 @@ def test_status_joint_limit(tmp_path):
     path = tmp_path / "tight.urdf"
     path.write_text(text)
     arm = sfcore.Arm.from_urdf(path, axes="xy", q_home=[0.988, -1.977])
-    plan = sfcore.plan_hitting(arm, PAPER.ph, start=PAPER.p0)
+    plan = sfcore.plan_potential_field(arm, PAPER.ph, start=PAPER.p0)
     assert plan.status == STATUS_JOINT_LIMIT
     assert plan.q[-1, 1] > -1.5
 
 
 def test_unreachable_target(sr402dd):
     with pytest.raises(sfcore.UnreachableError, match="out of reach"):
-        sfcore.plan_hitting(sr402dd, [0.5, 0.0], start=PAPER.p0)
+        sfcore.plan_potential_field(sr402dd, [0.5, 0.0], start=PAPER.p0)
 
 
 def test_bad_planner_inputs(sr402dd):
     with pytest.raises(sfcore.InvalidInputError, match="start"):
-        sfcore.plan_hitting(sr402dd, PAPER.ph)
+        sfcore.plan_potential_field(sr402dd, PAPER.ph)
     with pytest.raises(sfcore.InvalidInputError, match="target"):
-        sfcore.plan_hitting(sr402dd, [0.3, np.nan], start=PAPER.p0)
+        sfcore.plan_potential_field(sr402dd, [0.3, np.nan], start=PAPER.p0)
     with pytest.raises(sfcore.InvalidInputError, match="time_limit"):
-        sfcore.plan_hitting(sr402dd, PAPER.ph, start=PAPER.p0, time_limit=-1)
+        sfcore.plan_potential_field(sr402dd, PAPER.ph, start=PAPER.p0, time_limit=-1)
 
 
 def test_custom_gains_change_the_path(sr402dd, plan):
-    weak = sfcore.plan_hitting(sr402dd, PAPER.ph, start=PAPER.p0,
+    weak = sfcore.plan_potential_field(sr402dd, PAPER.ph, start=PAPER.p0,
                                gains=PlannerGains(Gains(0.0, 75.0, 30.0), Gains(0.0, 0.0, 40.0)))
     assert weak.status == "ok"
     assert sfcore.mean_tangent_angle(sr402dd, weak)[0] > sfcore.mean_tangent_angle(sr402dd, plan)[0]
@@ -151,7 +151,7 @@ def test_3d_arm_hits_under_gravity(name):
     arm = sfcore.Arm.from_example(name)
     start = arm.position(arm.q_home)
     target = start + np.array([0.1, 0.15, -0.05])
-    plan = sfcore.plan_hitting(arm, target, q0=arm.q_home)
+    plan = sfcore.plan_potential_field(arm, target, q0=arm.q_home)
     assert plan.status == "ok"
     hit = int(round(plan.hit_time / plan.dt))
     assert np.linalg.norm(plan.p[hit] - target) < 0.005
@@ -179,12 +179,12 @@ def test_retimed_line_passes_the_ball_when_asked(sr402dd):
 def test_the_propagated_direction_holds_the_noise_over_its_period(sr402dd):
     """The "propagated" direction models the noise as the simulator draws it: held for its
     period (here 5 ms), not a new sample every 1 ms control period."""
-    every_step = sfcore.plan_hitting(sr402dd, PAPER.ph, start=PAPER.p0, direction="propagated")
-    held = sfcore.plan_hitting(sr402dd, PAPER.ph, start=PAPER.p0, direction="propagated", noise_period=5e-3)
+    every_step = sfcore.plan_potential_field(sr402dd, PAPER.ph, start=PAPER.p0, direction="propagated")
+    held = sfcore.plan_potential_field(sr402dd, PAPER.ph, start=PAPER.p0, direction="propagated", noise_period=5e-3)
     assert held.params["noise_period"] == pytest.approx(5e-3) and every_step.params["noise_period"] == pytest.approx(1e-3)
     assert np.max(np.abs(held.q - every_step.q)) > 1e-9  # the period changes the direction, so the path
     with pytest.raises(sfcore.InvalidInputError, match="whole multiple"):
-        sfcore.plan_hitting(sr402dd, PAPER.ph, start=PAPER.p0, direction="propagated", noise_period=2.5e-3)
+        sfcore.plan_potential_field(sr402dd, PAPER.ph, start=PAPER.p0, direction="propagated", noise_period=2.5e-3)
 
 
 def test_under_computed_torque_the_field_follows_the_closed_loop(ur5):
@@ -193,10 +193,10 @@ def test_under_computed_torque_the_field_follows_the_closed_loop(ur5):
     q0 = ur5.q_home
     target = ur5.position(q0) + np.array([0.10, 0.15, -0.05])
     ct = sfcore.ComputedTorque(frequency_hz=2.0)
-    by_n = sfcore.plan_hitting(ur5, target, q0=q0, direction="N", controller=ct, time_limit=0.3)
-    by_gramian = sfcore.plan_hitting(ur5, target, q0=q0, direction="gramian", controller=ct, time_limit=0.3)
+    by_n = sfcore.plan_potential_field(ur5, target, q0=q0, direction="N", controller=ct, time_limit=0.3)
+    by_gramian = sfcore.plan_potential_field(ur5, target, q0=q0, direction="gramian", controller=ct, time_limit=0.3)
     np.testing.assert_allclose(by_n.p, by_gramian.p, atol=1e-9)
-    open_loop = sfcore.plan_hitting(ur5, target, q0=q0, direction="N", time_limit=0.3)
+    open_loop = sfcore.plan_potential_field(ur5, target, q0=q0, direction="N", time_limit=0.3)
     assert np.max(np.abs(open_loop.p - by_n.p)) > 1e-3
 
 
@@ -209,10 +209,10 @@ def test_the_compiled_path_follower_is_the_python_reference(monkeypatch):
     for name in ("ur5", "panda"):
         arm = sfcore.Arm.from_example(name)
         start = arm.position(arm.q_home)
-        compiled = sfcore.straight_line(arm, start, start + np.array([0.1, -0.08, 0.05]), 0.3, q_init=arm.q_home)
+        compiled = sfcore.plan_straight_line(arm, start, start + np.array([0.1, -0.08, 0.05]), 0.3, q_init=arm.q_home)
         with monkeypatch.context() as patched:
             patched.setattr(follower, "_follow", lambda *args: follower.SINGULAR)  # as at a singular posture
-            reference = sfcore.straight_line(arm, start, start + np.array([0.1, -0.08, 0.05]), 0.3,
+            reference = sfcore.plan_straight_line(arm, start, start + np.array([0.1, -0.08, 0.05]), 0.3,
                                              q_init=arm.q_home)
         assert np.abs(compiled.q - reference.q).max() < 1e-12 and np.abs(compiled.tau - reference.tau).max() < 1e-9
 
@@ -228,3 +228,20 @@ def test_the_compiled_law_refuses_a_singular_jacobian(sr402dd):
         assert _acceleration(0, 0.0, q, np.zeros(2), q, path, 0 * path, 0 * path, 10.0, 400.0, 40.0,
                              sr402dd.chain.arrays, axes, out) == regular
     assert np.linalg.matrix_rank(sr402dd.jacobian(np.zeros(2))) == 1
+
+
+def test_the_planners_are_named_after_their_config_kinds_and_the_old_names_warn():
+    """Issue 22: one pattern, plan_<kind> (`kind = "aligned"` plans with plan_aligned); 0.1.0's
+    names still resolve, with a DeprecationWarning naming the new one."""
+    from sfcore import planning
+    from sfcore.runs.planners import PLANNERS
+
+    for kind in PLANNERS:
+        assert callable(getattr(planning, f"plan_{kind}")), kind
+    for old, new in (("plan_hitting", "plan_potential_field"), ("plan_aligned_hit", "plan_aligned"),
+                     ("plan_optimised_hit", "plan_optimised"), ("plan_windup_hit", "plan_windup")):
+        with pytest.warns(DeprecationWarning, match=f"sfcore.planning.{new}"):
+            assert getattr(planning, old) is getattr(planning, new)
+    for old, new in (("plan_hitting", "plan_potential_field"), ("straight_line", "plan_straight_line")):
+        with pytest.warns(DeprecationWarning, match=f"sfcore.{new}"):
+            assert getattr(sfcore, old) is getattr(sfcore, new)

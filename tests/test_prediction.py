@@ -48,7 +48,7 @@ def test_held_noise_is_modelled(sr402dd, line):
 
 def test_unscented_on_a_case_it_was_not_tuned_on(ur5):
     start = ur5.position(ur5.q_home)
-    line = sfcore.straight_line(ur5, start, start + np.array([0.1, 0.1, -0.05]), 0.4)
+    line = sfcore.plan_straight_line(ur5, start, start + np.array([0.1, 0.1, -0.05]), 0.4)
     mc = sfcore.monte_carlo(ur5, line, 1.0, 2000, seed=3)
     predicted = propagate_covariance(ur5, line, 1.0, method="unscented")
     for k in line.index_at([0.1, 0.2, 0.3, 0.4]):
@@ -98,7 +98,7 @@ def test_hit_and_miss_probabilities_are_complementary(sr402dd, plan):
 def test_3d_hit_probability(ur5):
     start = ur5.position(ur5.q_home)
     target = start + np.array([0.1, 0.15, -0.05])
-    plan = sfcore.plan_hitting(ur5, target, q0=ur5.q_home)
+    plan = sfcore.plan_potential_field(ur5, target, q0=ur5.q_home)
     prediction = propagate_covariance(ur5, plan, 1.0)
     predicted = predicted_hit_probability(plan, prediction, target, 0.008)
     mc = sfcore.monte_carlo(ur5, plan, 1.0, 1000, seed=0).hit_rate(target, 0.008)
@@ -116,12 +116,12 @@ def test_bad_prediction_inputs(sr402dd, line):
 
 @pytest.mark.parametrize("direction", ["gramian", "propagated"])
 def test_planner_directions(sr402dd, plan, direction):
-    other = sfcore.plan_hitting(sr402dd, PAPER.ph, start=PAPER.p0, direction=direction)
+    other = sfcore.plan_potential_field(sr402dd, PAPER.ph, start=PAPER.p0, direction=direction)
     assert other.status == "ok"
     # for a horizontal arm the three directions are (nearly) u_N1, so the plans (nearly) coincide
     np.testing.assert_allclose(other.p[: plan.n_samples], plan.p[: other.n_samples], atol=1e-5)
     with pytest.raises(sfcore.InvalidInputError, match="direction"):
-        sfcore.plan_hitting(sr402dd, PAPER.ph, start=PAPER.p0, direction="up")
+        sfcore.plan_potential_field(sr402dd, PAPER.ph, start=PAPER.p0, direction="up")
 
 
 def test_under_gravity_the_gramian_not_N_predicts_the_error_direction(ur5):

@@ -30,7 +30,7 @@ def test_chunks_of_a_run_concatenate_to_the_run(sr402dd):
     from sfcore.exceptions import InvalidInputError
     from sfcore.rollouts import concatenate
 
-    line = sfcore.straight_line(sr402dd, PAPER.p0, PAPER.pf, PAPER.duration, q_init=sr402dd.q_home)
+    line = sfcore.plan_straight_line(sr402dd, PAPER.p0, PAPER.pf, PAPER.duration, q_init=sr402dd.q_home)
     whole = sfcore.monte_carlo(sr402dd, line, 9.0, 30, seed=2, progress=False)
     parts = [sfcore.monte_carlo(sr402dd, line, 9.0, count, seed=2, first_trial=first, progress=False)
              for first, count in ((0, 10), (10, 20))]

@@ -16,7 +16,7 @@ def test_noise_free_playback_retraces_the_line(sr402dd, line):
 
 
 def test_rk4_retraces_the_midpoint_line(sr402dd):
-    mid = sfcore.straight_line(sr402dd, PAPER.p0, PAPER.pf, PAPER.duration, torque_at="midpoint")
+    mid = sfcore.plan_straight_line(sr402dd, PAPER.p0, PAPER.pf, PAPER.duration, torque_at="midpoint")
     assert np.linalg.norm(playback(sr402dd, mid, "rk4") - mid.p, axis=1).max() < 0.05e-3
 
 
@@ -211,7 +211,7 @@ def test_a_monte_carlo_that_does_not_fit_in_memory_is_refused_before_it_allocate
     from sfcore import arguments as inputs
 
     arm = sfcore.Arm.sr402dd()
-    line = sfcore.straight_line(arm, PAPER.p0, PAPER.pf, PAPER.duration, q_init=arm.q_home)
+    line = sfcore.plan_straight_line(arm, PAPER.p0, PAPER.pf, PAPER.duration, q_init=arm.q_home)
     monkeypatch.setattr(inputs, "available_memory", lambda: 10 * 2**20)  # a 10 MiB machine
     with pytest.raises(sfcore.exceptions.ResourceError, match=r"monte_carlo: 100000 trials .* GiB.*about \d+ fit"):
         monte_carlo(arm, line, 1.0, 100_000)

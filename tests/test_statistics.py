@@ -53,7 +53,7 @@ def test_tangent_angles_with_the_gramian_direction(sr402dd, line, ur5):
     with pytest.raises(sfcore.InvalidInputError, match="direction"):
         sfcore.tangent_angles(sr402dd, line, direction="propagated")
     start = ur5.position(ur5.q_home)
-    plan = sfcore.plan_hitting(ur5, start + np.array([0.1, 0.15, -0.05]), q0=ur5.q_home, direction="gramian")
+    plan = sfcore.plan_potential_field(ur5, start + np.array([0.1, 0.15, -0.05]), q0=ur5.q_home, direction="gramian")
     from sfcore.statistics import planned_direction
 
     assert planned_direction(plan) == ("gramian", 0.1)

@@ -11,7 +11,7 @@ from sfcore.stepping import integrate
 
 
 def test_one_chunk_integrated_alone_is_that_chunk_of_the_run(sr402dd):
-    line = sfcore.straight_line(sr402dd, PAPER.p0, PAPER.pf, PAPER.duration, q_init=sr402dd.q_home)
+    line = sfcore.plan_straight_line(sr402dd, PAPER.p0, PAPER.pf, PAPER.duration, q_init=sr402dd.q_home)
     run = sfcore.monte_carlo(sr402dd, line, 9.0, 40, seed=3, progress=False)
     steps = line.n_samples - 1
     ids = np.arange(10, 25)
@@ -26,7 +26,7 @@ def test_one_chunk_integrated_alone_is_that_chunk_of_the_run(sr402dd):
 def _ur5_chunk(ur5, trials, seed=5):
     """A UR5 line and its noise for ``trials`` trials, hold 2 (the noise period twice dt)."""
     start = ur5.position(ur5.q_home)
-    line = sfcore.straight_line(ur5, start, start + np.array([0.15, -0.1, 0.05]), 0.4, q_init=ur5.q_home)
+    line = sfcore.plan_straight_line(ur5, start, start + np.array([0.15, -0.1, 0.05]), 0.4, q_init=ur5.q_home)
     steps = line.n_samples - 1
     w = GaussianNoise(4.0, seed=seed).sample_by_period(np.arange(trials), (steps + 1) // 2, ur5.n)
     return line, w

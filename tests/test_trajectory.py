@@ -50,11 +50,11 @@ def test_torque_is_inverse_dynamics(line, sr402dd):
 
 
 def test_midpoint_torque_option(sr402dd):
-    mid = sfcore.straight_line(sr402dd, [0.22, 0], [0.31, 0.225], 0.4, torque_at="midpoint")
-    at = sfcore.straight_line(sr402dd, [0.22, 0], [0.31, 0.225], 0.4)
+    mid = sfcore.plan_straight_line(sr402dd, [0.22, 0], [0.31, 0.225], 0.4, torque_at="midpoint")
+    at = sfcore.plan_straight_line(sr402dd, [0.22, 0], [0.31, 0.225], 0.4)
     np.testing.assert_allclose(mid.tau[10], 0.5 * (at.tau[10] + at.tau[11]), atol=5e-3)
     with pytest.raises(sfcore.InvalidInputError, match="torque_at"):
-        sfcore.straight_line(sr402dd, [0.22, 0], [0.31, 0.225], 0.4, torque_at="end")
+        sfcore.plan_straight_line(sr402dd, [0.22, 0], [0.31, 0.225], 0.4, torque_at="end")
 
 
 def test_ik_residual_and_branch(sr402dd):
@@ -68,7 +68,7 @@ def test_ik_residual_and_branch(sr402dd):
 
 def test_unreachable_sample_is_named(sr402dd):
     with pytest.raises(sfcore.UnreachableError, match="sample .* out of reach"):
-        sfcore.straight_line(sr402dd, [0.22, 0], [0.5, 0.0], 0.4)
+        sfcore.plan_straight_line(sr402dd, [0.22, 0], [0.5, 0.0], 0.4)
 
 
 def test_ik_convergence_error(sr402dd):
@@ -78,11 +78,11 @@ def test_ik_convergence_error(sr402dd):
 
 def test_bad_line_inputs(sr402dd):
     with pytest.raises(sfcore.InvalidInputError, match="whole multiple"):
-        sfcore.straight_line(sr402dd, [0.22, 0], [0.31, 0.225], 0.4005)
+        sfcore.plan_straight_line(sr402dd, [0.22, 0], [0.31, 0.225], 0.4005)
     with pytest.raises(sfcore.InvalidInputError, match="p0"):
-        sfcore.straight_line(sr402dd, [0.22, np.nan], [0.31, 0.225], 0.4)
+        sfcore.plan_straight_line(sr402dd, [0.22, np.nan], [0.31, 0.225], 0.4)
     with pytest.raises(sfcore.InvalidInputError, match="pf"):
-        sfcore.straight_line(sr402dd, [0.22, 0], [0.31, 0.225, 0.0], 0.4)
+        sfcore.plan_straight_line(sr402dd, [0.22, 0], [0.31, 0.225, 0.0], 0.4)
 
 
 @pytest.mark.parametrize("name", ["ur5", "panda"])
@@ -90,7 +90,7 @@ def test_redundant_line(name):
     arm = sfcore.Arm.from_example(name)
     p0 = arm.position(arm.q_home)
     pf = p0 + np.array([0.1, -0.1, 0.05])
-    tr = sfcore.straight_line(arm, p0, pf, 0.5, q_init=arm.q_home)
+    tr = sfcore.plan_straight_line(arm, p0, pf, 0.5, q_init=arm.q_home)
     s = minimum_jerk(0.5, 1e-3)[1]
     np.testing.assert_allclose(tr.p, p0 + np.outer(s, pf - p0), atol=1e-5)
     # q, v and a are mutually consistent (q is the integral of v)

@@ -45,7 +45,7 @@ def test_static_html_is_self_contained(paper_figures):
 def test_scene_for_a_3d_arm(tmp_path):
     arm = sfcore.Arm.from_example("ur5")
     start = arm.position(arm.q_home)
-    plan = sfcore.plan_hitting(arm, start + np.array([0.1, 0.15, -0.05]), q0=arm.q_home)
+    plan = sfcore.plan_potential_field(arm, start + np.array([0.1, 0.15, -0.05]), q0=arm.q_home)
     scene = scene_for(arm, plan, target=plan.target, radius=0.008)
     try:
         path = scene.save_html(tmp_path / "ur5.html")
@@ -158,7 +158,7 @@ def test_a_scene_draws_an_arm_whose_meshes_are_missing(tmp_path, sr402dd):
     path = tmp_path / "arm.urdf"
     path.write_text(text)
     arm = sfcore.Arm.from_urdf(path, tip="bat", axes="xy", q_home=sr402dd.q_home)
-    line = sfcore.straight_line(arm, (0.22, 0.0), (0.31, 0.225), 0.05)
+    line = sfcore.plan_straight_line(arm, (0.22, 0.0), (0.31, 0.225), 0.05)
     from sfcore import viz
 
     with pytest.warns(sfcore.SfcoreWarning, match="drawn without them"):

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import sfcore
-from sfcore.planning import plan_windup_hit
+from sfcore.planning import plan_windup
 from sfcore.runs.arms import reachable_offset
 from sfcore.runs.scenario import Scenario
 from sfcore.runs.suite import SuiteTask
@@ -18,7 +18,7 @@ from sfcore.statistics import hitting_summary
 
 def test_the_swing_starts_at_rest_and_passes_the_ball_on_time(sr402dd):
     q0 = sfcore.solve_ik(sr402dd, np.array([0.22, 0.0]), sr402dd.q_home)
-    swing = plan_windup_hit(sr402dd, [0.3, 0.2], 0.149, q0, noise_variance=25.0)
+    swing = plan_windup(sr402dd, [0.3, 0.2], 0.149, q0, noise_variance=25.0)
     k = int(round(0.149 / swing.dt))
     np.testing.assert_allclose(swing.p[k], [0.3, 0.2], atol=1e-6)
     np.testing.assert_allclose(swing.p_dot[0], 0.0, atol=1e-9)
@@ -29,9 +29,9 @@ def test_the_swing_starts_at_rest_and_passes_the_ball_on_time(sr402dd):
 
 def test_bad_options_are_named(sr402dd):
     with pytest.raises(sfcore.InvalidInputError, match="blend"):
-        plan_windup_hit(sr402dd, [0.3, 0.2], 0.149, sr402dd.q_home, blend=2.0)
+        plan_windup(sr402dd, [0.3, 0.2], 0.149, sr402dd.q_home, blend=2.0)
     with pytest.raises(sfcore.InvalidInputError, match="distance"):
-        plan_windup_hit(sr402dd, [0.3, 0.2], 0.149, sr402dd.q_home, distance=-0.1)
+        plan_windup(sr402dd, [0.3, 0.2], 0.149, sr402dd.q_home, distance=-0.1)
 
 
 #: The suite's tasks of two arms, with the variances the suite calibrated [N^2 m^2].

@@ -139,7 +139,7 @@ def torque_over_limit(arm: Arm, trajectory: Trajectory) -> float:
     return float(np.max(np.abs(trajectory.tau).max(axis=0) / limits))
 
 
-def plan_aligned_hit(
+def plan_aligned(
     arm: Arm,
     target: ArrayLike,
     hit_time: float,

@@ -32,8 +32,8 @@ from ..exceptions import InvalidInputError, SfcoreError, UnreachableError
 from ..model import Arm
 from ..simulation import monte_carlo
 from ..trajectory import Trajectory
-from .aligned import arrival, noise_model, plan_aligned_hit, torque_over_limit
-from .windup import plan_windup_hit
+from .aligned import arrival, noise_model, plan_aligned, torque_over_limit
+from .windup import plan_windup
 
 #: Width of the smooth hit count, as a fraction of the hit radius.
 SMOOTHING = 0.1
@@ -49,7 +49,7 @@ def _normal_basis(direction: np.ndarray) -> np.ndarray:
     return np.linalg.svd(direction[None, :])[2][1:]
 
 
-def plan_optimised_hit(
+def plan_optimised(
     arm: Arm,
     target: ArrayLike,
     hit_time: float,
@@ -102,7 +102,7 @@ def plan_optimised_hit(
     evaluations = positive_int(evaluations, "evaluations")
     trials = positive_int(trials, "trials")
     noise = noise_model(variance, torque_fraction, arm.n, seed)
-    aligned = plan_aligned_hit(arm, target, hit_time, q0=q0, noise_variance=variance, dt=dt, controller=controller,
+    aligned = plan_aligned(arm, target, hit_time, q0=q0, noise_variance=variance, dt=dt, controller=controller,
                                torque_fraction=torque_fraction)
     q_start = aligned.q[0]
     d0 = np.asarray(aligned.params["direction"])
@@ -175,7 +175,7 @@ def plan_optimised_windup(
     controller: Controller | None = None,
     torque_fraction: float | np.ndarray = 0.0,
 ) -> Trajectory:
-    """The wind-up swing (`sfcore.planning.windup.plan_windup_hit`) at the speed, among
+    """The wind-up swing (`sfcore.planning.windup.plan_windup`) at the speed, among
     ``speed_ratios`` times the mean ``distance / hit_time``, with the largest sampled hit
     probability (the smooth count of `smooth_hit_rate` on ``trials`` trials of ``seed``). A swing
     within the URDF torque limits beats one beyond them, a settled field (status ``"ok"``) one
@@ -211,7 +211,7 @@ def plan_optimised_windup(
             break
         for ratio in ratios:
             try:
-                swing = plan_windup_hit(arm, target, hit_time, q_start, noise_variance=variance,
+                swing = plan_windup(arm, target, hit_time, q_start, noise_variance=variance,
                                         distance=scale * length, speed=ratio * scale * length / hit_time, dt=dt,
                                         controller=controller, torque_fraction=torque_fraction)
             except UnreachableError:  # its wind-up point is out of reach

@@ -100,7 +100,7 @@ def virtual_force(p: np.ndarray, p_dot: np.ndarray, target: np.ndarray, u1: np.n
     return f_s + f_h + f_d
 
 
-def plan_hitting(
+def plan_potential_field(
     arm: Arm,
     target: ArrayLike,
     start: ArrayLike | None = None,

@@ -39,7 +39,7 @@ def _whole_steps(duration: float, dt: float) -> int:
     return int(round(steps))
 
 
-def straight_line(
+def plan_straight_line(
     arm: Arm,
     p0: ArrayLike,
     pf: ArrayLike,
@@ -123,7 +123,7 @@ def follow_path(arm: Arm, t_fine: np.ndarray, p_des: np.ndarray, pd_des: np.ndar
     """Joint motion and feed-forward torque that make the end point follow a task-space path.
 
     The path is sampled every half control period (``t_fine``, the samples are the even points,
-    the midpoints the odd ones); see `straight_line` for the non-redundant (exact inverse
+    the midpoints the odd ones); see `plan_straight_line` for the non-redundant (exact inverse
     kinematics) and redundant (resolved acceleration with a null-space posture task) cases and
     for ``torque_at``.
 
@@ -205,7 +205,7 @@ def retimed_line(
     fraction = 1.0 / stretch
     tau = brentq(lambda x: 10 * x**3 - 15 * x**4 + 6 * x**5 - fraction, 0.0, 1.0, xtol=1e-14)
     steps = max(1, int(round(pass_time / tau / dt)))
-    line = straight_line(arm, p0, p0 + stretch * (ball - p0), steps * dt, dt=dt, q_init=q_init)
+    line = plan_straight_line(arm, p0, p0 + stretch * (ball - p0), steps * dt, dt=dt, q_init=q_init)
     params = dict(line.params, matched_pass_time=pass_time, ball=ball.tolist(), stretch=stretch)
     return line.replace(params=params)
 

@@ -66,7 +66,7 @@ def _swing(target: np.ndarray, axes: np.ndarray, t_fine: np.ndarray, hit_time: f
     return position, velocity, np.gradient(velocity, h, axis=0)
 
 
-def plan_windup_hit(
+def plan_windup(
     arm: Arm,
     target: ArrayLike,
     hit_time: float,

@@ -16,7 +16,7 @@ from ..arguments import as_vector, real_number
 from ..exceptions import InvalidInputError, PlanningError, SfcoreError, UnreachableError
 from ..ik import solve_ik
 from ..model import Arm
-from ..planning import TABLE_I, Gains, PlannerGains, plan_hitting
+from ..planning import TABLE_I, Gains, PlannerGains, plan_potential_field
 from ..robots import EXAMPLE_ARMS, shipped_urdfs
 from ..statistics import mean_tangent_angle
 from ..trajectory import Trajectory
@@ -113,7 +113,7 @@ class QuickHit:
 
 
 #: What ``sfcore hit --set`` may change: Table I's gains before and after the hit, and these
-#: keywords of `sfcore.plan_hitting`.
+#: keywords of `sfcore.plan_potential_field`.
 HIT_OPTIONS = ("k_s", "k_h", "k_d", "k_s_after", "k_h_after", "k_d_after", "stop_speed", "time_limit",
                "ball_diameter", "gramian_horizon", "null_damping")
 
@@ -141,7 +141,7 @@ def hit_near_home(robot: str, axes: str | None = None, offset: Any = None, direc
             raise UnreachableError(f"--offset needs {arm.m} numbers for the axes {arm.axes!r}, got {len(offset)}")
         offset = as_vector(offset, "--offset", arm.m)
     target = start + (reachable_offset(arm) if offset is None else offset)
-    plan = plan_hitting(arm, target, q0=arm.q_home, gains=PlannerGains(before, after),
+    plan = plan_potential_field(arm, target, q0=arm.q_home, gains=PlannerGains(before, after),
                         block_normalized=block_normalized, direction=direction, **values)  # type: ignore[arg-type]
     angles = singular = None
     if plan.hit_time is not None:

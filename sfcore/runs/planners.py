@@ -33,12 +33,12 @@ from ..model import Arm
 from ..planning import (
     Gains,
     PlannerGains,
-    plan_aligned_hit,
-    plan_hitting,
-    plan_optimised_hit,
+    plan_aligned,
+    plan_optimised,
     plan_optimised_windup,
-    plan_windup_hit,
-    straight_line,
+    plan_potential_field,
+    plan_straight_line,
+    plan_windup,
 )
 from ..planning.potential_field import DIRECTIONS
 from ..trajectory import Trajectory
@@ -272,7 +272,7 @@ def line_end(motion: Any, start: np.ndarray, target: np.ndarray) -> np.ndarray:
 def _potential_field(task: Task, motion: Any) -> Trajectory:
     gains = PlannerGains(Gains(motion.k_s, motion.k_h, motion.k_d),
                          Gains(motion.k_s_after, motion.k_h_after, motion.k_d_after))
-    return plan_hitting(task.arm, task.target, q0=task.q0, gains=gains, ball_diameter=task.ball_diameter,
+    return plan_potential_field(task.arm, task.target, q0=task.q0, gains=gains, ball_diameter=task.ball_diameter,
                         stop_speed=motion.stop_speed, dt=task.dt, time_limit=motion.time_limit,
                         block_normalized=motion.block_normalized, direction=motion.direction,
                         gramian_horizon=motion.gramian_horizon, noise_variance=task.noise_variance,
@@ -281,7 +281,7 @@ def _potential_field(task: Task, motion: Any) -> Trajectory:
 
 def _aligned(task: Task, motion: Any) -> Trajectory:
     assert task.hit_time is not None
-    return plan_aligned_hit(task.arm, task.target, task.hit_time, q0=task.q0, speed=motion.speed,
+    return plan_aligned(task.arm, task.target, task.hit_time, q0=task.q0, speed=motion.speed,
                             noise_variance=task.noise_variance, dt=task.dt, controller=task.controller,
                             torque_fraction=task.torque_fraction)
 
@@ -289,7 +289,7 @@ def _aligned(task: Task, motion: Any) -> Trajectory:
 def _windup(task: Task, motion: Any) -> Trajectory:
     assert task.hit_time is not None
     if motion.speed is not None:
-        return plan_windup_hit(task.arm, task.target, task.hit_time, task.q0, noise_variance=task.noise_variance,
+        return plan_windup(task.arm, task.target, task.hit_time, task.q0, noise_variance=task.noise_variance,
                                distance=motion.distance, speed=motion.speed, dt=task.dt, controller=task.controller,
                                torque_fraction=task.torque_fraction)
     # the speed at the ball: the best of a few, by the planner's own trials (seed + 1)
@@ -301,7 +301,7 @@ def _windup(task: Task, motion: Any) -> Trajectory:
 
 def _optimised(task: Task, motion: Any) -> Trajectory:
     assert task.hit_time is not None
-    return plan_optimised_hit(task.arm, task.target, task.hit_time, task.radius, task.q0, task.noise_variance,
+    return plan_optimised(task.arm, task.target, task.hit_time, task.radius, task.q0, task.noise_variance,
                               period=task.noise_period, dt=task.dt, max_speed_ratio=motion.max_speed_ratio,
                               evaluations=motion.evaluations, trials=motion.planner_trials, seed=task.seed + 1,
                               controller=task.controller, torque_fraction=task.torque_fraction)
@@ -309,13 +309,13 @@ def _optimised(task: Task, motion: Any) -> Trajectory:
 
 def _straight_line(task: Task, motion: Any) -> Trajectory:
     end = line_end(motion, task.start, task.target)
-    return straight_line(task.arm, task.start, end, motion.duration, dt=task.dt, q_init=task.q0)
+    return plan_straight_line(task.arm, task.start, end, motion.duration, dt=task.dt, q_init=task.q0)
 
 
 register(Planner("potential_field", _potential_field, PotentialFieldMotion, k_s_zero=True,
-                 doc="the paper's potential field, eq. (14)-(18) (sfcore.plan_hitting)"))
+                 doc="the paper's potential field, eq. (14)-(18) (sfcore.plan_potential_field)"))
 register(Planner("straight_line", _straight_line, StraightLineMotion, hits=False,
-                 doc="the paper's minimum-jerk straight line, eq. (13) (sfcore.straight_line)"))
+                 doc="the paper's minimum-jerk straight line, eq. (13) (sfcore.plan_straight_line)"))
 register(Planner("aligned", _aligned, AlignedMotion, uses_hit_time=True,
                  doc="the predicted error along the path at the ball (sfcore.planning.aligned)"))
 register(Planner("optimised", _optimised, OptimisedMotion, uses_hit_time=True,

@@ -5,7 +5,7 @@ On each arm (the SR-402DD, the UR5 and the Panda, their shipped configs) the hit
 config's aligned hit's, and the mean speed ``v̄ = |ball - start| / T``. For each speed ratio ``r``
 of `SPEED_RATIOS`:
 
-- the aligned hit arrives at the ball at ``r v̄`` at ``T`` (`sfcore.planning.plan_aligned_hit`,
+- the aligned hit arrives at the ball at ``r v̄`` at ``T`` (`sfcore.planning.plan_aligned`,
   its direction predicted under the noise at hand): the family the optimised hit searches;
 - the time-matched line passes the ball at ``r v̄`` (the min-jerk line through the ball, retimed:
   its speed at the ball is inversely proportional to its pass time).
@@ -14,7 +14,7 @@ Two noises: constant, of variance ``V`` (the one that makes the line at ``r = 1`
 the linear prediction), and signal-dependent with the same variance on the aligned hit at
 ``r = 1``, on average over the joints: a floor ``0.2 V`` and one ``c = sqrt(0.8 V / mean τ_rms²)``
 (`sfcore.noise.SignalDependentNoise.matching`). Then the
-optimised hit (`sfcore.planning.plan_optimised_hit`, speeds up to 4 v̄) under each noise, whose
+optimised hit (`sfcore.planning.plan_optimised`, speeds up to 4 v̄) under each noise, whose
 chosen speed is compared with the best of the grid. Each batting average is a Monte Carlo of the
 same trials (seed 0).
 """
@@ -28,7 +28,7 @@ import numpy as np
 
 from ..exceptions import SfcoreError
 from ..noise import SignalDependentNoise
-from ..planning import plan_aligned_hit, plan_optimised_hit, retimed_line_in_reach
+from ..planning import plan_aligned, plan_optimised, retimed_line_in_reach
 from ..prediction import predicted_hit_probability, propagate_covariance
 from ..simulation import monte_carlo
 from .scenario import Scenario
@@ -78,7 +78,7 @@ def speed_accuracy(arms: Sequence[tuple[str, str]] = SPEED_ARMS, ratios: Sequenc
         hit_time = scenario.aligned_hit_time(scenario.config.motion("aligned"))
         mean_speed = float(np.linalg.norm(target - scenario.start)) / hit_time
         variance = _calibrated_variance(scenario, _line_at(scenario, hit_time, mean_speed, dt))
-        reference = plan_aligned_hit(arm, target, hit_time, q0=scenario.q0, speed=mean_speed, noise_variance=variance,
+        reference = plan_aligned(arm, target, hit_time, q0=scenario.q0, speed=mean_speed, noise_variance=variance,
                                      dt=dt)
         # per joint: the same variance as the constant noise on every joint at the mean speed
         fraction = SignalDependentNoise.matching(variance, reference.tau, FLOOR_SHARE, per_joint=True).torque_fraction
@@ -92,7 +92,7 @@ def speed_accuracy(arms: Sequence[tuple[str, str]] = SPEED_ARMS, ratios: Sequenc
                 rates: dict[str, Any] = {}
                 for name in ("aligned", "line"):
                     try:  # a fast arrival's follow-through can leave the workspace: that point is left out
-                        motion = (plan_aligned_hit(arm, target, hit_time, q0=scenario.q0, speed=speed,
+                        motion = (plan_aligned(arm, target, hit_time, q0=scenario.q0, speed=speed,
                                                    noise_variance=floor, dt=dt, torque_fraction=c)
                                   if name == "aligned" else _line_at(scenario, hit_time, speed, dt))
                     except SfcoreError as exc:
@@ -106,7 +106,7 @@ def speed_accuracy(arms: Sequence[tuple[str, str]] = SPEED_ARMS, ratios: Sequenc
         if optimised:
             for noise_name, (floor, c) in noises.items():
                 model = None if noise_name == "constant" else SignalDependentNoise(floor, c, seed=0)
-                best = plan_optimised_hit(arm, target, hit_time, radius, scenario.q0, floor, dt=dt,
+                best = plan_optimised(arm, target, hit_time, radius, scenario.q0, floor, dt=dt,
                                           max_speed_ratio=max(ratios), evaluations=evaluations, torque_fraction=c)
                 rate = monte_carlo(arm, best, floor, trials, seed=0, progress=False, noise=model).hit_rate(target,
                                                                                                        radius)
