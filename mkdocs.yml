@@ -54,6 +54,7 @@ plugins:
   - search
   - mkdocs-jupyter:
       execute: true          # the notebooks appear with their outputs, run when the site is built
+      cache: false           # its cache key ignores the environment: a build under MPLBACKEND=Agg cached no figures
       include: ["notebooks/*.ipynb"]
       allow_errors: false
       include_source: true

@@ -47,8 +47,10 @@ def commands(text: str) -> list[str]:
 
 def test_the_site_builds_strictly(tmp_path):
     pytest.importorskip("mkdocs")
+    # the notebooks run in a kernel of their own; MPLBACKEND=Agg (make test's) would keep their figures out
+    env = {k: v for k, v in os.environ.items() if k != "MPLBACKEND"} | {"NO_MKDOCS_2_WARNING": "1"}
     result = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-q", "-d", str(tmp_path / "site")],
-                            cwd=ROOT, capture_output=True, text=True, env={**os.environ, "NO_MKDOCS_2_WARNING": "1"})
+                            cwd=ROOT, capture_output=True, text=True, env=env)
     assert result.returncode == 0, result.stderr
     site = tmp_path / "site"
     assert (site / "api" / "arm" / "index.html").read_text().count("forward_dynamics") > 3
