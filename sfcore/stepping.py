@@ -129,7 +129,9 @@ def integrate_horizon(arm: Arm, trajectory: Trajectory, w: np.ndarray | Callable
             np.array(arm.axes_index, dtype=np.int64))
 
     def run(first: int, last: int) -> None:
-        noise = w(first, last) if callable(w) else w[:, first:last]
+        # one C-contiguous layout whatever the caller passes: one compiled specialisation (numba's
+        # on-disk cache is shared by every process, and fewer specialisations race less)
+        noise = np.ascontiguousarray(w(first, last) if callable(w) else w[:, first:last])
         horizon_rows(0, last - first, *constants, noise, *rest, p_out[first:last], diverged[first:last])
 
     edges = [0, *range(-first_trial % block or block, batch, block), batch]
