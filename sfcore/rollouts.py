@@ -17,8 +17,32 @@ from .exceptions import InvalidInputError
 from .trajectory import Trajectory
 
 
+class _Counts:
+    """What a Monte Carlo's record counts, whatever it kept of the end points."""
+
+    diverged: np.ndarray | None
+    saturated: np.ndarray | None
+    nominal: Trajectory
+
+    @property
+    def trials(self) -> int:  # pragma: no cover - each record says how it counts its trials
+        raise NotImplementedError
+
+    @property
+    def diverged_count(self) -> int:
+        """Number of trials that diverged."""
+        return 0 if self.diverged is None else int(np.sum(self.diverged >= 0))
+
+    @property
+    def saturated_fraction(self) -> float:
+        """Share of the trials' control periods whose command was clipped (0 without saturation)."""
+        if self.saturated is None:
+            return 0.0
+        return float(np.sum(self.saturated)) / (self.trials * max(self.nominal.n_samples - 1, 1))
+
+
 @dataclass(frozen=True, eq=False)
-class Rollouts:
+class Rollouts(_Counts):
     """The end-point loci of a Monte Carlo run.
 
     Attributes:
@@ -55,18 +79,6 @@ class Rollouts:
     substeps: int = 1
     controller: dict[str, Any] | None = None
     saturated: np.ndarray | None = None
-
-    @property
-    def saturated_fraction(self) -> float:
-        """Share of the trials' control periods whose command was clipped (0 without saturation)."""
-        if self.saturated is None:
-            return 0.0
-        return float(np.sum(self.saturated)) / (self.trials * max(self.nominal.n_samples - 1, 1))
-
-    @property
-    def diverged_count(self) -> int:
-        """Number of trials that diverged."""
-        return 0 if self.diverged is None else int(np.sum(self.diverged >= 0))
 
     def _summary(self) -> Summary:
         variance = "custom noise model" if np.all(np.isnan(self.noise_variance)) else \
@@ -148,7 +160,7 @@ def closest_approach(p: np.ndarray, target: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True, eq=False)
-class StreamedRollouts:
+class StreamedRollouts(_Counts):
     """What a streamed Monte Carlo (``monte_carlo(..., keep="statistics")``) keeps instead of
     every end point: each trial's closest approach to the ball, and the end points at a few
     samples (the error clouds). Memory grows with the trials, not with trials x samples.
@@ -182,18 +194,6 @@ class StreamedRollouts:
     def trials(self) -> int:
         """Number of trials."""
         return int(self.miss.shape[0])
-
-    @property
-    def diverged_count(self) -> int:
-        """Number of trials that diverged."""
-        return 0 if self.diverged is None else int(np.sum(self.diverged >= 0))
-
-    @property
-    def saturated_fraction(self) -> float:
-        """Share of the trials' control periods whose command was clipped (see `Rollouts`)."""
-        if self.saturated is None:
-            return 0.0
-        return float(np.sum(self.saturated)) / (self.trials * max(self.nominal.n_samples - 1, 1))
 
     def __repr__(self) -> str:
         return summary(f"StreamedRollouts: {self.trials} trials of '{self.nominal.source}' (statistics only)",
