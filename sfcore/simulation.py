@@ -33,7 +33,8 @@ from .integration import INTEGRATORS, hold_factor
 from .model import Arm
 from .noise import GaussianNoise, NoiseModel, SignalDependentNoise
 from .rollouts import Rollouts, StreamedRollouts, closest_approach
-from .stepping import integrate, integrate_closed_loop, integrate_horizon
+from .stepping import HORIZON_BLOCK, integrate, integrate_closed_loop, integrate_horizon
+from .threads import usable_threads
 from .trajectory import Trajectory
 
 #: Largest noise array of one chunk of trials [bytes] when ``chunk_size`` is not given.
@@ -256,9 +257,13 @@ def monte_carlo(
         v_chunk = None if v_all is None else v_all[start:stop]
         p_chunk = np.empty((stop - start, samples, arm.m), dtype=p_dtype) if p_all is None else p_all[start:stop]
         if law is None and integrator == "euler" and dynamics == "compiled" and q_chunk is None and v_chunk is None:
-            # the default playback: each block of trials draws its noise in its own thread
+            # the default playback: each block of trials draws its noise in its own thread; a chunk
+            # too small for two 64-trial blocks per thread is cut finer, so that no thread idles
+            threads = usable_threads(arm.num_threads)
+            small = stop - start < 2 * threads * HORIZON_BLOCK
             integrate_horizon(arm, trajectory, _block_noise(noise, ids, periods, arm.n), hold, substeps, bar,
-                              diverged[start:stop], p_chunk, first_trial=int(ids[0]))
+                              diverged[start:stop], p_chunk, first_trial=0 if small else int(ids[0]),
+                              block=-(-(stop - start) // (2 * threads)) if small else HORIZON_BLOCK)
         elif law is None:
             integrate(arm, trajectory, noise.sample_by_period(ids, periods, arm.n), hold, integrator, substeps, bar,
                       diverged[start:stop], p_chunk, q_chunk, v_chunk, dynamics)
