@@ -33,7 +33,7 @@ from .integration import INTEGRATORS, hold_factor
 from .model import Arm
 from .noise import GaussianNoise, NoiseModel, SignalDependentNoise
 from .rollouts import Rollouts, StreamedRollouts, closest_approach
-from .stepping import HORIZON_BLOCK, integrate, integrate_closed_loop, integrate_horizon
+from .stepping import HORIZON_BLOCK, integrate, integrate_closed_loop, integrate_horizon, plays_whole_horizon
 from .threads import usable_threads
 from .trajectory import Trajectory
 
@@ -256,7 +256,7 @@ def monte_carlo(
         q_chunk = None if q_all is None else q_all[start:stop]
         v_chunk = None if v_all is None else v_all[start:stop]
         p_chunk = np.empty((stop - start, samples, arm.m), dtype=p_dtype) if p_all is None else p_all[start:stop]
-        if law is None and integrator == "euler" and dynamics == "compiled" and q_chunk is None and v_chunk is None:
+        if law is None and plays_whole_horizon(integrator, dynamics, q_chunk, v_chunk):
             # the default playback: each block of trials draws its noise in its own thread; a chunk
             # too small for two 64-trial blocks per thread is cut finer, so that no thread idles
             threads = usable_threads(arm.num_threads)

@@ -152,6 +152,20 @@ def integrate_horizon(arm: Arm, trajectory: Trajectory, w: np.ndarray | Callable
                 future.cancel()
 
 
+def plays_whole_horizon(integrator: str, dynamics: str, q_out: np.ndarray | None, v_out: np.ndarray | None) -> bool:
+    """Whether a feed-forward chunk takes `integrate_horizon` (Euler on the compiled ABA, no joint
+    history recorded) rather than the per-step loop of `integrate`.
+    """
+    return integrator == "euler" and dynamics == "compiled" and q_out is None and v_out is None
+
+
+def _start(arm: Arm, trajectory: Trajectory, batch: int) -> tuple[np.ndarray, tuple, np.ndarray, np.ndarray]:
+    """The per-step loops' output axes, chain arrays, and every trial's start posture and velocity ``(K, n)``."""
+    q = np.repeat(trajectory.q[:1], batch, axis=0)
+    v = np.repeat(trajectory.v[:1], batch, axis=0)
+    return np.array(arm.axes_index, dtype=np.int64), arm.chain.arrays, q, v
+
+
 def integrate(arm: Arm, trajectory: Trajectory, w: np.ndarray, hold: int, integrator: str, substeps: int,
                bar: tqdm, diverged: np.ndarray, p_out: np.ndarray, q_out: np.ndarray | None,
                v_out: np.ndarray | None, dynamics: str = "compiled") -> None:
@@ -161,15 +175,12 @@ def integrate(arm: Arm, trajectory: Trajectory, w: np.ndarray, hold: int, integr
     per control period, one batched ABA call (four for RK4) and one compiled call for everything
     else (Euler update, tip positions, next torque).
     """
-    if integrator == "euler" and dynamics == "compiled" and q_out is None and v_out is None:
+    if plays_whole_horizon(integrator, dynamics, q_out, v_out):
         integrate_horizon(arm, trajectory, w, hold, substeps, bar, diverged, p_out)
         return
     batch = w.shape[1]
     dt = trajectory.dt
-    axes = np.array(arm.axes_index, dtype=np.int64)
-    chain = arm.chain.arrays
-    q = np.repeat(trajectory.q[:1], batch, axis=0)
-    v = np.repeat(trajectory.v[:1], batch, axis=0)
+    axes, chain, q, v = _start(arm, trajectory, batch)
     tau = w[0] + trajectory.tau[0]
     choice = ThreadChoice(arm.num_threads)
     steps = trajectory.n_samples - 1
@@ -243,10 +254,7 @@ def integrate_closed_loop(arm: Arm, trajectory: Trajectory, law: FeedbackLaw, w:
     """
     batch = w.shape[1]
     dt = trajectory.dt
-    axes = np.array(arm.axes_index, dtype=np.int64)
-    chain = arm.chain.arrays
-    q = np.repeat(trajectory.q[:1], batch, axis=0)
-    v = np.repeat(trajectory.v[:1], batch, axis=0)
+    axes, chain, q, v = _start(arm, trajectory, batch)
     ring = law.delay_steps + 1
     seen_q = np.repeat(q[None], ring, axis=0)  # slot k % ring holds x_k; before the start, x_0
     seen_v = np.repeat(v[None], ring, axis=0)
