@@ -20,7 +20,6 @@ import functools
 
 import numba
 import numpy as np
-import pinocchio as pin
 
 from ..exceptions import UnreachableError
 from ..ik import solve_ik
@@ -160,24 +159,12 @@ def _follow(q_k: np.ndarray, v_k: np.ndarray, q_rest: np.ndarray, dt: float, p_d
     return FOLLOWED
 
 
-def tip_terms_of(arm: Arm, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Pinocchio's tip ``p (m,)``, ``J (m, n)`` and ``J̇ v (m,)``, unchecked, in one kinematics pass."""
-    model, data, axes = arm.model, arm.data, list(arm.axes_index)
-    q_pin = arm.pin_q(q)
-    pin.computeJointJacobians(model, data, q_pin)
-    pin.forwardKinematics(model, data, q_pin, v, np.zeros(arm.n))
-    p = pin.updateFramePlacement(model, data, arm.tip_id).translation[axes]
-    jac = pin.getFrameJacobian(model, data, arm.tip_id, pin.LOCAL_WORLD_ALIGNED)[:3][axes]
-    jdv = pin.getFrameClassicalAcceleration(model, data, arm.tip_id, pin.LOCAL_WORLD_ALIGNED).linear[axes]
-    return p, jac, jdv
-
-
-def acceleration_in_python(arm: Arm, q_k: np.ndarray, v_k: np.ndarray, q_rest: np.ndarray, p_d: np.ndarray,
-                           pd_d: np.ndarray, pdd_d: np.ndarray, k_post: float, kp: float, kd: float) -> np.ndarray:
+def _acceleration_in_python(arm: Arm, q_k: np.ndarray, v_k: np.ndarray, q_rest: np.ndarray, p_d: np.ndarray,
+                            pd_d: np.ndarray, pdd_d: np.ndarray, k_post: float, kp: float, kd: float) -> np.ndarray:
     """The law on Pinocchio with the SVD's pseudo-inverse: the reference, and the follower at a
     singular posture.
     """
-    position, jac, jdv = tip_terms_of(arm, q_k, v_k)
+    position, jac, jdv = arm.position(q_k), arm.jacobian(q_k), arm.jacobian_dot_v(q_k, v_k)
     pinv = np.linalg.pinv(jac)
     task = pdd_d + kd * (pd_d - jac @ v_k) + kp * (p_d - position) - jdv
     posture = -2.0 * np.sqrt(k_post) * v_k + k_post * (q_rest - q_k)
@@ -195,7 +182,7 @@ def _follow_in_python(arm: Arm, q_k: np.ndarray, v_k: np.ndarray, q_rest: np.nda
         def mix(x: np.ndarray) -> np.ndarray:
             return (1 - frac) * x[k0] + frac * x[k1]
 
-        return acceleration_in_python(arm, qq, vv, q_rest, mix(p_des), mix(pd_des), mix(pdd_des), k_post, kp, kd)
+        return _acceleration_in_python(arm, qq, vv, q_rest, mix(p_des), mix(pd_des), mix(pdd_des), k_post, kp, kd)
 
     for k in range(len(t)):
         if not (np.all(np.isfinite(q_k)) and np.all(np.isfinite(v_k))) or np.abs(v_k).max() * dt > np.pi:

@@ -301,14 +301,15 @@ class Scenario:
         """
         cfg = self.config
         trajectory = self.plan(motion) if isinstance(motion, str) else motion
+        kept: Literal["all", "statistics"] = "statistics" if (keep or cfg.simulation.keep) == "statistics" else "all"
         streamed: dict[str, Any] = {}
-        if (cfg.simulation.keep if keep is None else keep) == "statistics":
+        if kept == "statistics":
             clouds = [t for t in cfg.outputs.cloud_times if t <= trajectory.duration + 1e-9]
             times = np.concatenate([summary_times(trajectory, self.target, self.hit_radius), clouds])
             streamed = {"keep": "statistics", "target": self.target, "cloud_times": times}
         trials = cfg.simulation.trials if trials is None else trials
         if client is not None:
-            return self._on_cluster(client, trajectory, trials, noise_variance, seed, first_trial, streamed,
+            return self._on_cluster(client, trajectory, trials, noise_variance, seed, first_trial, kept,
                                     worker_timeout, progress, label)
         return monte_carlo(self.arm, trajectory, self.noise_variance if noise_variance is None else noise_variance,
                            trials, seed=cfg.noise.seed if seed is None else seed, first_trial=first_trial,
@@ -317,14 +318,14 @@ class Scenario:
                            noise=self.noise_model(noise_variance, seed), **streamed)
 
     def _on_cluster(self, client: Any, trajectory: Trajectory, trials: int, noise_variance: Any, seed: int | None,
-                    first_trial: int, streamed: dict[str, Any], worker_timeout: float, progress: bool | None,
-                    label: str | None) -> Rollouts | StreamedRollouts:
+                    first_trial: int, keep: Literal["all", "statistics"], worker_timeout: float,
+                    progress: bool | None, label: str | None) -> Rollouts | StreamedRollouts:
         workers = max(1, len(client.nthreads()))
         chunks = min(trials, CLUSTER_CHUNKS * workers)
         edges = [trials * i // chunks for i in range(chunks + 1)]
         raw = json.dumps(self.config.raw, sort_keys=True)
         futures = {client.submit(_monte_carlo_chunk, raw, trajectory, first_trial + lo, hi - lo, noise_variance,
-                                 seed, streamed, pure=False): i for i, (lo, hi) in enumerate(zip(edges, edges[1:]))}
+                                 seed, keep, pure=False): i for i, (lo, hi) in enumerate(zip(edges, edges[1:]))}
         parts: dict[int, Rollouts | StreamedRollouts] = {}
         with tqdm(total=trials, unit="trial", desc=f"Monte Carlo '{label or trajectory.source}' on Dask",
                   disable=(not progress) if progress is not None else None) as bar:
@@ -351,11 +352,9 @@ def _worker_scenario(raw: str) -> Scenario:
 
 
 def _monte_carlo_chunk(raw: str, trajectory: Trajectory, first_trial: int, trials: int, noise_variance: Any,
-                       seed: int | None, streamed: dict[str, Any]) -> Rollouts | StreamedRollouts:
-    """One chunk of a run's trials on a Dask worker (`Scenario.monte_carlo` with ``client=``)."""
-    scenario = _worker_scenario(raw)
-    return monte_carlo(scenario.arm, trajectory, scenario.noise_variance if noise_variance is None else noise_variance,
-                       trials, seed=scenario.config.noise.seed if seed is None else seed, first_trial=first_trial,
-                       period=scenario.config.noise.period, integrator=scenario.config.simulation.integrator,
-                       progress=False, controller=scenario.controller,
-                       noise=scenario.noise_model(noise_variance, seed), **streamed)
+                       seed: int | None, keep: Literal["all", "statistics"]) -> Rollouts | StreamedRollouts:
+    """One chunk of a run's trials on a Dask worker (`Scenario.monte_carlo` with ``client=``): the
+    worker's own scenario of the same config, from trial ``first_trial``.
+    """
+    return _worker_scenario(raw).monte_carlo(trajectory, trials, noise_variance, seed, keep=keep,
+                                             first_trial=first_trial)
