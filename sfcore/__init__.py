@@ -15,6 +15,8 @@ import os as _os
 # pinocchio; a value the user set is kept.
 _os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
+# before the first kernel is defined: every kernel's cache stamped with all of sfcore's sources
+from . import compiled_cache as _compiled_cache  # noqa: F401  (installs itself)
 from .batting import HitRate, wilson_interval
 from .control import LQR, PD, ComputedTorque, Controller, FeedForward, holding_trajectory, make_controller
 from .controllability import (

@@ -7,7 +7,9 @@ only: every joint of the chain is re-expressed, as in `sfcore.kinematics`, so th
 about (or slides along) its own z axis, which makes the joint's motion subspace a unit vector
 ``e_2`` (revolute) or ``e_5`` (prismatic) of the spatial (angular; linear) coordinates: the
 articulated inertia's column, its pivot and the projections are single entries, and the
-parent transform is one rotation ``B = R_j Rz(q_j)`` and one offset ``r_j``.
+parent transform is one rotation ``B = R_j Rz(q_j)`` and one offset ``r_j``. The frames are then
+turned about their z axes as Denavit and Hartenberg's are, so that ``R_j = Rx(alpha_j) Rz(theta_j)``:
+``B`` is two plane rotations, and turning the articulated inertia costs half of a general rotation.
 
 With ``X_j`` the motion transform from joint ``j-1``'s frame to joint ``j``'s, ``I_j`` the body's
 spatial inertia and ``S_j`` its subspace, per trial:
@@ -38,7 +40,7 @@ class ChainDynamics:
     """A serial chain's constants for the compiled ABA, every joint's axis along its own z.
 
     Attributes:
-        rotations: ``R_j``, shape ``(n, 3, 3)``: joint ``j``'s aligned frame in ``j-1``'s at q = 0.
+        rotations: ``R_j = Rx(alpha_j) Rz(theta_j)`` (n, 3, 3): joint ``j``'s frame in ``j-1``'s at q = 0.
         translations: ``r_j``, shape ``(n, 3)`` [m]: its origin there.
         revolute: True for a joint that turns, False for one that slides, shape ``(n,)``.
         index: Each joint's index in ``q``, shape ``(n,)``.
@@ -82,26 +84,53 @@ class ChainDynamics:
             com = align.T @ np.asarray(inertia.lever)
             rotational = align.T @ np.asarray(inertia.inertia) @ align  # about the centre of mass
             skew = np.array([[0.0, -com[2], com[1]], [com[2], 0.0, -com[0]], [-com[1], com[0], 0.0]])
-            spatial = np.zeros((6, 6))
-            spatial[:3, :3] = rotational + inertia.mass * skew @ skew.T
-            spatial[:3, 3:] = inertia.mass * skew
-            spatial[3:, :3] = inertia.mass * skew.T
-            spatial[3:, 3:] = inertia.mass * np.eye(3)
-            inertias.append(spatial)
+            inertias.append(np.block([[rotational + inertia.mass * skew @ skew.T, inertia.mass * skew],
+                                      [inertia.mass * skew.T, inertia.mass * np.eye(3)]]))
             previous = align
         base = np.zeros(6)
         base[3:] = -np.asarray(model.gravity.linear)
-        return cls(np.ascontiguousarray(rotations, dtype=float).reshape(-1, 3, 3),
-                   np.ascontiguousarray(translations, dtype=float).reshape(-1, 3),
-                   np.array(revolute, dtype=np.bool_), np.array(index, dtype=np.int64),
-                   np.ascontiguousarray(inertias, dtype=float).reshape(-1, 6, 6),
-                   np.array(model.armature, dtype=float), base)
+        return cls._turned(np.array(rotations, dtype=float).reshape(-1, 3, 3),
+                           np.array(translations, dtype=float).reshape(-1, 3), np.array(revolute, dtype=np.bool_),
+                           np.array(index, dtype=np.int64), np.array(inertias, dtype=float).reshape(-1, 6, 6),
+                           np.array(model.armature, dtype=float), base)
+
+    @classmethod
+    def _turned(cls, rotations: np.ndarray, translations: np.ndarray, revolute: np.ndarray, index: np.ndarray,
+                inertias: np.ndarray, armature: np.ndarray, base: np.ndarray) -> ChainDynamics:
+        """The chain with every frame (the base's too) turned about its z: ``R_j = Rx(alpha_j) Rz(theta_j)``."""
+        n = len(rotations)
+        turn = np.zeros(n + 1)  # frame j's turn about its z; j = 0 is the base's
+        for j in range(n):
+            w = rotations[j][:, 2]  # joint j's axis in its parent's frame
+            if np.hypot(w[0], w[1]) > 1e-12:
+                turn[j] = np.arctan2(-w[0], w[1])
+        rz = [_rz(angle) for angle in turn]
+        for j in range(n):
+            turned = rz[j].T @ rotations[j] @ rz[j + 1]
+            alpha = np.arctan2(-turned[1, 2], turned[2, 2])
+            theta = np.arctan2(-turned[0, 1], turned[0, 0])
+            rotations[j] = _rx(alpha) @ _rz(theta)
+            assert np.allclose(rotations[j], turned, atol=1e-9), "the turned frame is Rx Rz"
+            translations[j] = rz[j].T @ translations[j]
+            spatial = np.kron(np.eye(2), rz[j + 1].T)
+            inertias[j] = spatial @ inertias[j] @ spatial.T
+        base = np.kron(np.eye(2), rz[0].T) @ base
+        return cls(np.ascontiguousarray(rotations), np.ascontiguousarray(translations), revolute, index,
+                   np.ascontiguousarray(inertias), armature, base)
 
     @property
     def arrays(self) -> tuple[np.ndarray, ...]:
         """The arguments of `aba_batch` after the states."""
         return (self.rotations, self.translations, self.revolute, self.index, self.inertias, self.armature,
                 self.base_acceleration)
+
+
+def _rz(a: float) -> np.ndarray:
+    return np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]])
+
+
+def _rx(a: float) -> np.ndarray:
+    return np.array([[1.0, 0.0, 0.0], [0.0, np.cos(a), -np.sin(a)], [0.0, np.sin(a), np.cos(a)]])
 
 
 # Fused multiply-adds and reassociation make the kernel 10-12 % faster (UR5, Panda); NaN and
@@ -112,21 +141,21 @@ def _aba_rows(q: np.ndarray, v: np.ndarray, tau: np.ndarray, out: np.ndarray, fi
               rotations: np.ndarray, translations: np.ndarray, revolute: np.ndarray, index: np.ndarray,
               inertias: np.ndarray, armature: np.ndarray, base: np.ndarray) -> None:  # pragma: no cover - compiled
     """ABA for the trials ``first .. last - 1`` (rows of ``q``, ``v``, ``tau`` ``(K, n)``), the
-    accelerations into ``out`` ``(K, n)``.
+    accelerations into ``out`` ``(K, n)``. ``B_j = Rx(alpha_j) Rz(theta_j + q_j)`` (`ChainDynamics`)
+    is applied as two plane rotations, never as a matrix.
     """
     n = rotations.shape[0]
-    rot = np.empty((n, 3, 3))  # child -> parent rotation B_j = R_j Rz(q_j)
+    turn = np.empty((n, 2))  # cos and sin of theta_j + q_j (of theta_j for a joint that slides)
     off = np.empty((n, 3))  # child origin in the parent frame r_j
-    vel = np.empty((n, 6))
     bias_acc = np.empty((n, 6))  # c_j
-    ia = np.empty((n, 6, 6))
+    ia = np.empty((n, 6, 6))  # I^A_j, kept symmetric
     pa = np.empty((n, 6))
     pivot = np.empty(n)  # D_j
     residual = np.empty(n)  # u_j
     h = np.empty(6)
     ia_a = np.empty((6, 6))
+    shifted = np.empty((3, 3))
     pa_a = np.empty(6)
-    tmp = np.empty((6, 6))
     acc = np.empty(6)
     for k in range(first, last):
         # 1. outwards: transforms, velocities, bias accelerations and forces
@@ -134,19 +163,21 @@ def _aba_rows(q: np.ndarray, v: np.ndarray, tau: np.ndarray, out: np.ndarray, fi
         for j in range(n):
             col = index[j]
             angle, rate = q[k, col], v[k, col]
-            _joint_frame(rotations[j], translations[j], revolute[j], angle, rot[j], off[j])
-            b = rot[j]
-            o0, o1, o2 = off[j, 0], off[j, 1], off[j, 2]
+            r, t = rotations[j], translations[j]
+            ca, sa = r[2, 2], -r[1, 2]
+            if revolute[j]:
+                cq, sq = np.cos(angle), np.sin(angle)
+                c, s = r[0, 0] * cq + r[0, 1] * sq, r[0, 0] * sq - r[0, 1] * cq
+                o0, o1, o2 = t[0], t[1], t[2]
+            else:
+                c, s = r[0, 0], -r[0, 1]
+                o0, o1, o2 = t[0], t[1] - sa * angle, t[2] + ca * angle
+            turn[j, 0], turn[j, 1] = c, s
+            off[j, 0], off[j, 1], off[j, 2] = o0, o1, o2
             # (w, v) = (Bᵀ w_p, Bᵀ (v_p - r × w_p))
-            lv0 = vp0 - (o1 * wp2 - o2 * wp1)
-            lv1 = vp1 - (o2 * wp0 - o0 * wp2)
-            lv2 = vp2 - (o0 * wp1 - o1 * wp0)
-            w0 = b[0, 0] * wp0 + b[1, 0] * wp1 + b[2, 0] * wp2
-            w1 = b[0, 1] * wp0 + b[1, 1] * wp1 + b[2, 1] * wp2
-            w2 = b[0, 2] * wp0 + b[1, 2] * wp1 + b[2, 2] * wp2
-            u0 = b[0, 0] * lv0 + b[1, 0] * lv1 + b[2, 0] * lv2
-            u1 = b[0, 1] * lv0 + b[1, 1] * lv1 + b[2, 1] * lv2
-            u2 = b[0, 2] * lv0 + b[1, 2] * lv1 + b[2, 2] * lv2
+            w0, w1, w2 = _to_child(wp0, wp1, wp2, ca, sa, c, s)
+            u0, u1, u2 = _to_child(vp0 - (o1 * wp2 - o2 * wp1), vp1 - (o2 * wp0 - o0 * wp2),
+                                   vp2 - (o0 * wp1 - o1 * wp0), ca, sa, c, s)
             if revolute[j]:
                 w2 += rate
                 # c = v × (rate e_z, 0) = (w × rate e_z, u × rate e_z)
@@ -156,7 +187,6 @@ def _aba_rows(q: np.ndarray, v: np.ndarray, tau: np.ndarray, out: np.ndarray, fi
                 u2 += rate
                 bias_acc[j, 0], bias_acc[j, 1], bias_acc[j, 2] = 0.0, 0.0, 0.0
                 bias_acc[j, 3], bias_acc[j, 4], bias_acc[j, 5] = w1 * rate, -w0 * rate, 0.0
-            vel[j, 0], vel[j, 1], vel[j, 2], vel[j, 3], vel[j, 4], vel[j, 5] = w0, w1, w2, u0, u1, u2
             inertia = inertias[j]
             for a in range(6):
                 h[a] = (inertia[a, 0] * w0 + inertia[a, 1] * w1 + inertia[a, 2] * w2
@@ -174,61 +204,47 @@ def _aba_rows(q: np.ndarray, v: np.ndarray, tau: np.ndarray, out: np.ndarray, fi
             wp0, wp1, wp2, vp0, vp1, vp2 = w0, w1, w2, u0, u1, u2
         # 2. inwards: articulated inertias and bias forces
         for j in range(n - 1, -1, -1):
+            own = ia[j]
             axis = 2 if revolute[j] else 5
-            d = ia[j, axis, axis] + armature[index[j]]
+            d = own[axis, axis] + armature[index[j]]
             u = tau[k, index[j]] - pa[j, axis]
             pivot[j], residual[j] = d, u
             if j == 0:
                 continue
+            for a in range(6):  # I^a = I^A - U Uᵀ / D
+                ua = own[a, axis] / d
+                for e in range(a, 6):
+                    ia_a[a, e] = ia_a[e, a] = own[a, e] - ua * own[e, axis]
+            # p^a = p^A + U u / D + I^a c, where c_2 = c_5 = 0 (and c_0 = c_1 = 0 for a joint that slides)
+            ud, c0, c1, c3, c4 = u / d, bias_acc[j, 0], bias_acc[j, 1], bias_acc[j, 3], bias_acc[j, 4]
             for a in range(6):
-                ua = ia[j, a, axis] / d
-                for e in range(6):
-                    ia_a[a, e] = ia[j, a, e] - ua * ia[j, e, axis]
-            for a in range(6):
-                s_ = pa[j, a] + ia[j, a, axis] * (u / d)
-                for e in range(6):
-                    s_ += ia_a[a, e] * bias_acc[j, e]
-                pa_a[a] = s_
-            b = rot[j]
+                pa_a[a] = (pa[j, a] + own[a, axis] * ud + ia_a[a, 0] * c0 + ia_a[a, 1] * c1 + ia_a[a, 3] * c3
+                           + ia_a[a, 4] * c4)
+            # into the parent's orientation, B I^a Bᵀ: Rz(theta + q), then Rx(alpha)
+            c, s, ca, sa = turn[j, 0], turn[j, 1], rotations[j, 2, 2], -rotations[j, 1, 2]
+            _turn_symmetric(ia_a, 0, 1, c, s)
+            _turn_symmetric(ia_a, 1, 2, ca, sa)
+            # then shift by r: [[A + r×Gᵀ - (G + r×C) r×, G + r×C], [(G + r×C)ᵀ, C]] of [[A, G], [Gᵀ, C]]
             o0, o1, o2 = off[j, 0], off[j, 1], off[j, 2]
-            # rotate every 3x3 block into the parent's orientation: B M Bᵀ
-            for blk_r in range(2):
-                for blk_c in range(2):
-                    for a in range(3):
-                        for e in range(3):
-                            s_ = 0.0
-                            for f in range(3):
-                                s_ += ia_a[3 * blk_r + a, 3 * blk_c + f] * b[e, f]
-                            tmp[a, e] = s_  # M Bᵀ
-                    for a in range(3):
-                        for e in range(3):
-                            s_ = 0.0
-                            for f in range(3):
-                                s_ += b[a, f] * tmp[f, e]
-                            ia_a[3 * blk_r + a, 3 * blk_c + e] = s_
-            # then shift by r: [[A + r×Bᵀ - (B + r×C) r×, B + r×C], [Bᵀ - C r×, C]]
-            for a in range(3):  # tmp = [B + r×C, A + r×Bᵀ] (the top rows, before the last product)
+            for a in range(3):
                 for e in range(3):
-                    tmp[a, e] = ia_a[a, 3 + e] + _cross_row(o0, o1, o2, a, ia_a[3, 3 + e], ia_a[4, 3 + e],
-                                                            ia_a[5, 3 + e])
-                    tmp[a, 3 + e] = ia_a[a, e] + _cross_row(o0, o1, o2, a, ia_a[3, e], ia_a[4, e], ia_a[5, e])
+                    shifted[a, e] = ia_a[a, 3 + e] + _cross_row(o0, o1, o2, a, ia_a[3, 3 + e], ia_a[4, 3 + e],
+                                                                ia_a[5, 3 + e])
             parent = ia[j - 1]
             for a in range(3):
                 for e in range(3):
-                    # top left: A + r×Bᵀ - (B + r×C) r×; the rest as in the comment above
-                    m_rx = _row_times_skew(tmp[a, 0], tmp[a, 1], tmp[a, 2], o0, o1, o2, e)
-                    parent[a, e] += tmp[a, 3 + e] - m_rx
-                    parent[a, 3 + e] += tmp[a, e]
+                    parent[a, 3 + e] += shifted[a, e]
+                    parent[3 + e, a] += shifted[a, e]
                     parent[3 + a, 3 + e] += ia_a[3 + a, 3 + e]
-                    c_rx = _row_times_skew(ia_a[3 + a, 3], ia_a[3 + a, 4], ia_a[3 + a, 5], o0, o1, o2, e)
-                    parent[3 + a, e] += ia_a[3 + a, e] - c_rx
+                for e in range(a, 3):
+                    top = (ia_a[a, e] + _cross_row(o0, o1, o2, a, ia_a[3, e], ia_a[4, e], ia_a[5, e])
+                           - _row_times_skew(shifted[a, 0], shifted[a, 1], shifted[a, 2], o0, o1, o2, e))
+                    parent[a, e] += top
+                    if e != a:
+                        parent[e, a] += top
             # the bias force to the parent: (B n + r × (B f), B f)
-            f0 = b[0, 0] * pa_a[3] + b[0, 1] * pa_a[4] + b[0, 2] * pa_a[5]
-            f1 = b[1, 0] * pa_a[3] + b[1, 1] * pa_a[4] + b[1, 2] * pa_a[5]
-            f2 = b[2, 0] * pa_a[3] + b[2, 1] * pa_a[4] + b[2, 2] * pa_a[5]
-            n0 = b[0, 0] * pa_a[0] + b[0, 1] * pa_a[1] + b[0, 2] * pa_a[2]
-            n1 = b[1, 0] * pa_a[0] + b[1, 1] * pa_a[1] + b[1, 2] * pa_a[2]
-            n2 = b[2, 0] * pa_a[0] + b[2, 1] * pa_a[1] + b[2, 2] * pa_a[2]
+            f0, f1, f2 = _to_parent(pa_a[3], pa_a[4], pa_a[5], ca, sa, c, s)
+            n0, n1, n2 = _to_parent(pa_a[0], pa_a[1], pa_a[2], ca, sa, c, s)
             pa[j - 1, 0] += n0 + o1 * f2 - o2 * f1
             pa[j - 1, 1] += n1 + o2 * f0 - o0 * f2
             pa[j - 1, 2] += n2 + o0 * f1 - o1 * f0
@@ -239,18 +255,14 @@ def _aba_rows(q: np.ndarray, v: np.ndarray, tau: np.ndarray, out: np.ndarray, fi
         for a in range(6):
             acc[a] = base[a]
         for j in range(n):
-            b = rot[j]
+            c, s, ca, sa = turn[j, 0], turn[j, 1], rotations[j, 2, 2], -rotations[j, 1, 2]
             o0, o1, o2 = off[j, 0], off[j, 1], off[j, 2]
             wp0, wp1, wp2, vp0, vp1, vp2 = acc[0], acc[1], acc[2], acc[3], acc[4], acc[5]
-            lv0 = vp0 - (o1 * wp2 - o2 * wp1)
-            lv1 = vp1 - (o2 * wp0 - o0 * wp2)
-            lv2 = vp2 - (o0 * wp1 - o1 * wp0)
-            acc[0] = b[0, 0] * wp0 + b[1, 0] * wp1 + b[2, 0] * wp2 + bias_acc[j, 0]
-            acc[1] = b[0, 1] * wp0 + b[1, 1] * wp1 + b[2, 1] * wp2 + bias_acc[j, 1]
-            acc[2] = b[0, 2] * wp0 + b[1, 2] * wp1 + b[2, 2] * wp2 + bias_acc[j, 2]
-            acc[3] = b[0, 0] * lv0 + b[1, 0] * lv1 + b[2, 0] * lv2 + bias_acc[j, 3]
-            acc[4] = b[0, 1] * lv0 + b[1, 1] * lv1 + b[2, 1] * lv2 + bias_acc[j, 4]
-            acc[5] = b[0, 2] * lv0 + b[1, 2] * lv1 + b[2, 2] * lv2 + bias_acc[j, 5]
+            w0, w1, w2 = _to_child(wp0, wp1, wp2, ca, sa, c, s)
+            u0, u1, u2 = _to_child(vp0 - (o1 * wp2 - o2 * wp1), vp1 - (o2 * wp0 - o0 * wp2),
+                                   vp2 - (o0 * wp1 - o1 * wp0), ca, sa, c, s)
+            acc[0], acc[1], acc[2] = w0 + bias_acc[j, 0], w1 + bias_acc[j, 1], w2 + bias_acc[j, 2]
+            acc[3], acc[4], acc[5] = u0 + bias_acc[j, 3], u1 + bias_acc[j, 4], u2 + bias_acc[j, 5]
             axis = 2 if revolute[j] else 5
             s_ = 0.0
             for a in range(6):
@@ -258,6 +270,46 @@ def _aba_rows(q: np.ndarray, v: np.ndarray, tau: np.ndarray, out: np.ndarray, fi
             qdd = (residual[j] - s_) / pivot[j]
             acc[axis] += qdd
             out[k, index[j]] = qdd
+
+
+@numba.njit(cache=True, inline="always")
+def _to_child(x0: float, x1: float, x2: float, ca: float, sa: float, c: float,
+              s: float) -> tuple[float, float, float]:  # pragma: no cover - compiled
+    """``Bᵀ x``, ``B = Rx(alpha) Rz(psi)``: ``Rx(alpha)ᵀ`` (cos, sin ``ca, sa``), then ``Rz(psi)ᵀ`` (``c, s``)."""
+    y1 = ca * x1 + sa * x2
+    return c * x0 + s * y1, c * y1 - s * x0, ca * x2 - sa * x1
+
+
+@numba.njit(cache=True, inline="always")
+def _to_parent(x0: float, x1: float, x2: float, ca: float, sa: float, c: float,
+               s: float) -> tuple[float, float, float]:  # pragma: no cover - compiled
+    """``B x`` for ``B = Rx(alpha) Rz(psi)``: ``Rz(psi)``, then ``Rx(alpha)``."""
+    y1 = s * x0 + c * x1
+    return c * x0 - s * x1, ca * y1 - sa * x2, sa * y1 + ca * x2
+
+
+@numba.njit(cache=True, inline="always")
+def _turn_symmetric(m: np.ndarray, i: int, j: int, c: float, s: float) -> None:  # pragma: no cover - compiled
+    """``m <- G m Gᵀ``, ``m`` (6, 6) symmetric, ``G`` turning both 3-blocks in axes ``i < j``' plane by (c, s)."""
+    cc, ss, cs, k = c * c, s * s, c * s, 3 - i - j  # k: the axis that stays
+    for o in (k, k + 3):  # the entries with one index on the fixed axis: vectors
+        for p in (i, i + 3):
+            x, y = m[p, o], m[p + j - i, o]
+            m[p, o] = m[o, p] = c * x - s * y
+            m[p + j - i, o] = m[o, p + j - i] = s * x + c * y
+    for p in (i, i + 3):  # the two symmetric 2x2 blocks on the diagonal
+        pj = p + j - i
+        a, b, d = m[p, p], m[p, pj], m[pj, pj]
+        m[p, p] = cc * a - 2.0 * cs * b + ss * d
+        m[pj, pj] = ss * a + 2.0 * cs * b + cc * d
+        m[p, pj] = m[pj, p] = cs * (a - d) + (cc - ss) * b
+    # the 2x2 block between the two 3-blocks: G (.) Gᵀ, rows then columns
+    a, b, e, f = m[i, i + 3], m[i, j + 3], m[j, i + 3], m[j, j + 3]
+    ra, rb, re, rf = c * a - s * e, c * b - s * f, s * a + c * e, s * b + c * f
+    m[i, i + 3] = m[i + 3, i] = c * ra - s * rb
+    m[i, j + 3] = m[j + 3, i] = s * ra + c * rb
+    m[j, i + 3] = m[i + 3, j] = c * re - s * rf
+    m[j, j + 3] = m[j + 3, j] = s * re + c * rf
 
 
 @numba.njit(cache=True, inline="always")
@@ -275,10 +327,8 @@ def _joint_frame(r: np.ndarray, translation: np.ndarray, revolute: bool, angle: 
             rot[a, 2] = r[a, 2]
             off[a] = translation[a]
     else:
+        rot[:, :] = r
         for a in range(3):
-            rot[a, 0] = r[a, 0]
-            rot[a, 1] = r[a, 1]
-            rot[a, 2] = r[a, 2]
             off[a] = translation[a] + r[a, 2] * angle
 
 
@@ -295,8 +345,7 @@ def _cross_row(o0: float, o1: float, o2: float, a: int, x0: float, x1: float, x2
 @numba.njit(cache=True, inline="always")
 def _row_times_skew(m0: float, m1: float, m2: float, o0: float, o1: float, o2: float,
                     e: int) -> float:  # pragma: no cover
-    """Entry ``e`` of the row vector ``m r×`` (``r×`` the skew matrix of r)."""
-    # r× = [[0, -o2, o1], [o2, 0, -o0], [-o1, o0, 0]]
+    """Entry ``e`` of the row vector ``m r×``, ``r× = [[0, -o2, o1], [o2, 0, -o0], [-o1, o0, 0]]``."""
     if e == 0:
         return m1 * o2 - m2 * o1
     if e == 1:

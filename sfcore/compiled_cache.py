@@ -1,0 +1,69 @@
+"""numba's on-disk cache of sfcore's compiled kernels, kept whole: any change to any of sfcore's
+sources recompiles every kernel.
+
+numba checks a cached kernel against the stamp (modification time and size) of the file that
+defines it, and no other. A kernel that calls a kernel of another file (`sfcore.stepping`'s
+horizon loop inlines `sfcore.aba`'s ABA) therefore kept the old callee after only the callee's
+file changed: the whole-horizon Monte Carlo ran the previous ABA, silently, until its own file
+changed too (found when an edited ABA agreed with the closed loop to 3e-16 m instead of bit for
+bit; a stale cache is also the likeliest cause of an earlier one-off failure of the threads test).
+Here every sfcore kernel is stamped with one digest of all of sfcore's sources instead. The
+cache stays where numba keeps it (``__pycache__`` beside the source, else the user's cache
+folder); a kernel of another package is left to numba's own locators.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+from pathlib import Path
+from typing import Any
+
+from numba.core import caching
+
+PACKAGE = Path(__file__).resolve().parent
+
+
+@functools.cache
+def sources_digest() -> str:
+    """SHA-256 of every ``.py`` file of the sfcore package, in path order."""
+    digest = hashlib.sha256()
+    for path in sorted(PACKAGE.rglob("*.py")):
+        digest.update(str(path.relative_to(PACKAGE)).encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+def _ours(py_file: str) -> bool:
+    return Path(py_file).resolve().is_relative_to(PACKAGE)
+
+
+def _stamped(locator: Any) -> type:
+    """``locator`` for sfcore's files only, each stamped with `sources_digest`."""
+
+    class Stamped(locator):  # type: ignore[misc, valid-type]
+        def get_source_stamp(self) -> tuple[str, str]:
+            return ("sfcore", sources_digest())
+
+        @classmethod
+        def from_function(cls, py_func: Any, py_file: str) -> Any:
+            return super().from_function(py_func, py_file) if _ours(py_file) else None
+
+    Stamped.__name__ = Stamped.__qualname__ = f"Sfcore{locator.__name__}"
+    return Stamped
+
+
+#: numba's own locators, in numba's order: a user's NUMBA_CACHE_DIR, ``__pycache__`` beside the
+#: source, the user's cache folder (a read-only install).
+_LOCATORS = [_stamped(locator) for locator in
+             (caching.UserProvidedCacheLocator, caching.InTreeCacheLocator, caching.UserWideCacheLocator)]
+
+
+def install() -> None:
+    """Put the stamped locators first in numba's list (once); kernels defined after this use them."""
+    locators = caching.CacheImpl._locator_classes
+    if _LOCATORS[0] not in locators:
+        locators[0:0] = _LOCATORS
+
+
+install()
