@@ -31,7 +31,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import UnsupportedJointError
-from .kinematics import _PRISMATIC, SUPPORTED_JOINTS, _joint_axis, _z_to
+from .kinematics import _PRISMATIC, SUPPORTED_JOINTS, _joint_axis, _z_to, sincos
 from .threads import usable_threads
 
 
@@ -152,11 +152,13 @@ def _aba_rows(q: np.ndarray, v: np.ndarray, tau: np.ndarray, out: np.ndarray, fi
     pa = np.empty((n, 6))
     pivot = np.empty(n)  # D_j
     residual = np.empty(n)  # u_j
-    h = np.empty(6)
-    ia_a = np.empty((6, 6))
-    shifted = np.empty((3, 3))
-    pa_a = np.empty(6)
-    acc = np.empty(6)
+    h, pa_a, acc = np.empty(6), np.empty(6), np.empty(6)
+    ia_a, shifted = np.empty((6, 6)), np.empty((3, 3))
+    angles, sines, cosines = np.empty(last - first), np.empty((n, last - first)), np.empty((n, last - first))
+    for j in range(n):  # the joints' sin and cos for the whole block at once, in vector lanes
+        for k in range(first, last):
+            angles[k - first] = q[k, index[j]]
+        sincos(angles, sines[j], cosines[j])
     for k in range(first, last):
         # 1. outwards: transforms, velocities, bias accelerations and forces
         wp0 = wp1 = wp2 = vp0 = vp1 = vp2 = 0.0
@@ -166,7 +168,7 @@ def _aba_rows(q: np.ndarray, v: np.ndarray, tau: np.ndarray, out: np.ndarray, fi
             r, t = rotations[j], translations[j]
             ca, sa = r[2, 2], -r[1, 2]
             if revolute[j]:
-                cq, sq = np.cos(angle), np.sin(angle)
+                cq, sq = cosines[j, k - first], sines[j, k - first]
                 c, s = r[0, 0] * cq + r[0, 1] * sq, r[0, 0] * sq - r[0, 1] * cq
                 o0, o1, o2 = t[0], t[1], t[2]
             else:
