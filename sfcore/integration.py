@@ -142,11 +142,12 @@ def flag_divergence(q: np.ndarray, v: np.ndarray, h: float, sample: int,
 
 @numba.njit(cache=True, nogil=True)
 def euler_advance(q: np.ndarray, v: np.ndarray, acc: np.ndarray, dt: float, chain: tuple,
-                   axes: np.ndarray, p_row: np.ndarray, noise_next: np.ndarray, tau_next: np.ndarray,
-                   tau: np.ndarray, sample: int, diverged: np.ndarray) -> None:  # pragma: no cover - compiled
+                   axes: np.ndarray, p_row: np.ndarray, noise_next: np.ndarray, std: np.ndarray,
+                   tau_next: np.ndarray, tau: np.ndarray, sample: int,
+                   diverged: np.ndarray) -> None:  # pragma: no cover - compiled
     """One Euler step of the batch in place, divergence flagged, its end points into ``p_row``
-    ``(K, m)``, and the torque ``tau = tau_next + noise_next`` for the next step: the whole loop
-    body but the ABA.
+    ``(K, m)``, and the torque ``tau = tau_next + std noise_next`` for the next step: the whole
+    loop body but the ABA.
     """
     euler_step_inplace(q, v, acc, dt)
     flag_divergence(q, v, dt, sample, diverged)
@@ -154,7 +155,7 @@ def euler_advance(q: np.ndarray, v: np.ndarray, acc: np.ndarray, dt: float, chai
     tip_positions(q, rotations, translations, revolute, index, tip, axes, p_row)
     for k in range(tau.shape[0]):
         for i in range(tau.shape[1]):
-            tau[k, i] = noise_next[k, i] + tau_next[i]
+            tau[k, i] = noise_next[k, i] * std[i] + tau_next[i]
 
 
 @numba.njit(cache=True, nogil=True)

@@ -77,6 +77,25 @@ class GaussianNoise(NoiseModel):
         """See `NoiseModel.sample`."""
         return self.sample_by_period(trials, periods, n).transpose(1, 0, 2).copy()
 
+    def standard_by_trial(self, trials: np.ndarray, periods: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """The standard normal draws of ``trials`` trial-major, ``(K, periods, n)``, and the
+        standard deviation per joint ``(n,)`` [N m]: the noise is their product (the numbers of
+        `sample`). Consecutive trials of one block are a view of its draws: no copy.
+        """
+        trials = np.asarray(trials, dtype=int)
+        blocks = trials // self.BLOCK
+        parts = []
+        for block in np.unique(blocks):
+            picked = trials[blocks == block] % self.BLOCK
+            draws = np.random.default_rng([self.seed, int(block)]).standard_normal((self.BLOCK, periods, n))
+            consecutive = np.all(np.diff(picked) == 1)
+            parts.append(draws[picked[0]:picked[-1] + 1] if consecutive else draws[picked])
+        order = np.argsort(blocks, kind="stable")
+        joined = parts[0] if len(parts) == 1 else np.concatenate(parts)
+        if np.any(order != np.arange(len(trials))):
+            joined = joined[np.argsort(order, kind="stable")]
+        return joined, np.sqrt(self.per_joint(n))
+
     def sample_by_period(self, trials: np.ndarray, periods: int, n: int,
                          threads: int | None = None) -> np.ndarray:
         """See `NoiseModel.sample_by_period`; blocks are drawn on ``threads`` threads

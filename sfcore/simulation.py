@@ -312,13 +312,15 @@ def simulate(arm: Arm, trajectory: Trajectory, integrator: str = "euler") -> np.
     return playback(arm, trajectory, integrator)
 
 
-def _block_noise(noise: NoiseModel, ids: np.ndarray, periods: int, n: int) -> Callable[[int, int], np.ndarray]:
-    """``draw(first, last)``: the noise ``(periods, last - first, n)`` of the chunk's trials
-    ``ids[first:last]``, drawn in the calling thread (a trial's noise depends on its id only).
+def _block_noise(noise: NoiseModel, ids: np.ndarray, periods: int,
+                 n: int) -> Callable[[int, int], tuple[np.ndarray, np.ndarray]]:
+    """``draw(first, last)``: the noise of the chunk's trials ``ids[first:last]`` as
+    `sfcore.stepping.integrate_horizon` takes it, ``(draws (K, periods, n), std (n,))``, drawn in
+    the calling thread (a trial's noise depends on its id only).
     """
-    def draw(first: int, last: int) -> np.ndarray:
+    def draw(first: int, last: int) -> tuple[np.ndarray, np.ndarray]:
         if isinstance(noise, GaussianNoise):
-            return noise.sample_by_period(ids[first:last], periods, n, threads=1)
-        return noise.sample_by_period(ids[first:last], periods, n)
+            return noise.standard_by_trial(ids[first:last], periods, n)
+        return noise.sample(ids[first:last], periods, n), np.ones(n)
     return draw
 

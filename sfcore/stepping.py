@@ -75,11 +75,12 @@ def _computed_torque_terms(q: np.ndarray, v: np.ndarray, kp: np.ndarray, kd: np.
 
 
 @numba.njit(cache=True, nogil=True)
-def horizon_rows(first: int, last: int, q0: np.ndarray, v0: np.ndarray, w: np.ndarray, hold: int,
+def horizon_rows(first: int, last: int, q0: np.ndarray, v0: np.ndarray, w: np.ndarray, std: np.ndarray, hold: int,
                  tau_nominal: np.ndarray, h: float, substeps: int, dynamics: tuple, chain: tuple, axes: np.ndarray,
                  p_out: np.ndarray, diverged: np.ndarray) -> None:  # pragma: no cover - compiled
     """The Euler playback of trials ``first .. last - 1`` over the whole horizon in one call:
-    ``substeps`` steps of ``h`` per control period, the torque ``tau_nominal[k] + w[k // hold]``,
+    ``substeps`` steps of ``h`` per control period, the torque ``tau_nominal[k] + std w[:, k // hold]``
+    (``w`` trial-major, ``(K, periods, n)``: a noise block as it is drawn),
     divergence flagged, the end points into ``p_out[first:last]`` ``(K, T, m)``. The loop body
     is `integrate`'s per-step one (`_aba_rows`, `euler_step_inplace`, `euler_advance`) on a block.
     """
@@ -93,7 +94,7 @@ def horizon_rows(first: int, last: int, q0: np.ndarray, v0: np.ndarray, w: np.nd
         for i in range(n):
             q[k, i] = q0[i]
             v[k, i] = v0[i]
-            tau[k, i] = w[0, first + k, i] + tau_nominal[0, i]
+            tau[k, i] = w[first + k, 0, i] * std[i] + tau_nominal[0, i]
     rotations, translations, revolute, index, tip = chain
     tip_positions(q, rotations, translations, revolute, index, tip, axes, p_out[first:last, 0])
     flags = diverged[first:last]
@@ -105,11 +106,12 @@ def horizon_rows(first: int, last: int, q0: np.ndarray, v0: np.ndarray, w: np.nd
             euler_step_inplace(q, v, acc, h)
         _aba_rows(q, v, tau, acc, 0, count, rot, trans, rev, idx, inertias, armature, base)
         after = min(k + 1, steps - 1)  # the torque of the next step (none after the last)
-        euler_advance(q, v, acc, h, chain, axes, p_out[first:last, k + 1], w[after // hold, first:last],
+        euler_advance(q, v, acc, h, chain, axes, p_out[first:last, k + 1], w[first:last, after // hold], std,
                       tau_nominal[after], tau, k + 1, flags)
 
 
-def integrate_horizon(arm: Arm, trajectory: Trajectory, w: np.ndarray | Callable[[int, int], np.ndarray],
+def integrate_horizon(arm: Arm, trajectory: Trajectory,
+                      w: np.ndarray | Callable[[int, int], tuple[np.ndarray, np.ndarray]],
                       hold: int, substeps: int, bar: tqdm, diverged: np.ndarray, p_out: np.ndarray,
                       threads: int | None = None, block: int = HORIZON_BLOCK, first_trial: int = 0) -> None:
     """`integrate`'s Euler playback on the compiled ABA, the whole horizon one compiled call per
@@ -117,7 +119,9 @@ def integrate_horizon(arm: Arm, trajectory: Trajectory, w: np.ndarray | Callable
     queue. Writes ``p_out`` ``(K, T, m)`` and ``diverged`` ``(K,)`` in place.
 
     ``w`` is the chunk's noise ``(periods, K, n)``, or ``w(first, last)`` that draws the noise of
-    the chunk's trials ``first .. last - 1``: then each block draws its own in its thread, while
+    the chunk's trials ``first .. last - 1`` as ``(draws (K, periods, n), std (n,))``, the noise
+    being ``std * draws`` (trial-major, as a generator draws it: no copy, the kernel scales it
+    with the same product): then each block draws its own in its thread, while
     the other threads integrate (and no chunk-wide noise array is held). Blocks start at trials
     whose number (``first_trial`` + row) is a multiple of ``block``, as the noise's streams do
     (`sfcore.noise.GaussianNoise.BLOCK`), so that no stream is drawn twice.
@@ -131,8 +135,12 @@ def integrate_horizon(arm: Arm, trajectory: Trajectory, w: np.ndarray | Callable
     def run(first: int, last: int) -> None:
         # one C-contiguous layout whatever the caller passes: one compiled specialisation (numba's
         # on-disk cache is shared by every process, and fewer specialisations race less)
-        noise = np.ascontiguousarray(w(first, last) if callable(w) else w[:, first:last])
-        horizon_rows(0, last - first, *constants, noise, *rest, p_out[first:last], diverged[first:last])
+        if callable(w):
+            draws, std = w(first, last)
+        else:
+            draws, std = w[:, first:last].transpose(1, 0, 2), np.ones(w.shape[2])
+        horizon_rows(0, last - first, *constants, np.ascontiguousarray(draws), std, *rest, p_out[first:last],
+                     diverged[first:last])
 
     edges = [0, *range(-first_trial % block or block, batch, block), batch]
     blocks = [(lo, hi) for lo, hi in zip(edges[:-1], edges[1:]) if hi > lo]
@@ -189,12 +197,13 @@ def integrate(arm: Arm, trajectory: Trajectory, w: np.ndarray, hold: int, integr
     tip_positions(q, *chain, axes, p_out[:, 0])
     _record(q_out, v_out, 0, q, v)
     h = dt / substeps
+    unscaled = np.ones(arm.n)  # w comes scaled
     for k in range(steps):
         if integrator == "euler":
             for _ in range(substeps - 1):
                 euler_step_inplace(q, v, aba(q, v), h)
             after = min(k + 1, steps - 1)  # the torque of the next step (none after the last)
-            euler_advance(q, v, aba(q, v), h, chain, axes, p_out[:, k + 1], w[after // hold],
+            euler_advance(q, v, aba(q, v), h, chain, axes, p_out[:, k + 1], w[after // hold], unscaled,
                            tau_nominal[after], tau, k + 1, diverged)
         else:
             np.add(w[k // hold], tau_nominal[k], out=tau)

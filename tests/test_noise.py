@@ -1,6 +1,7 @@
 """Torque-noise models (sfcore.noise): per-trial streams independent of blocks and chunks, held noise."""
 
 import numpy as np
+import pytest
 
 import sfcore
 
@@ -84,3 +85,12 @@ def test_the_matching_signal_dependent_noise_has_the_variance_asked_at_the_torqu
     assert noise.torque_fraction.shape == (1,)  # one coefficient of variation for every joint
     np.testing.assert_allclose(np.mean(noise.variance_at(tau)), 10.0)
     np.testing.assert_allclose(noise.per_joint(2), [2.5, 2.5])
+
+
+@pytest.mark.parametrize("trials", [np.arange(64, 128), np.arange(70, 100), np.array([200, 3, 64, 65, 1, 130]),
+                                    np.arange(30, 170)])
+def test_draws_by_trial_times_std_are_the_samples_bit_for_bit(trials):
+    noise = sfcore.GaussianNoise([4.0, 0.25, 1.0], seed=7)
+    draws, std = noise.standard_by_trial(trials, 9, 3)
+    assert draws.shape == (len(trials), 9, 3)
+    assert np.array_equal(draws * std, noise.sample(trials, 9, 3))
