@@ -151,12 +151,14 @@ def peak_gflops(threads: int, repeats: int = 3) -> float:
     return 2 * 2000**3 / min(timings(repeats, lambda: a @ a)) / 1e9
 
 
-#: Floating-point operations of `sfcore.aba._aba_rows` per joint and trial-step, counted off its
-#: code: 161 outwards (joint frame 18, velocities 42, I v 66, v x* I v 30, bias 5), 830 inwards
-#: (I^A - U U^T / D 78, bias force 90, B M B^T on four 3x3 blocks 432, the shift by r 180,
-#: the force to the parent 48, pivot 2), 63 outwards again; plus 26 for the Euler step, the tip
-#: position and the next torque. The sine and cosine are not counted.
-FLOPS_PER_JOINT = 1080
+#: Floating-point operations of `sfcore.aba._aba_rows` per revolute joint and trial-step,
+#: counted off its code: 143 outwards (the turn's cos and sin 6, velocities 37, I v 66,
+#: v x* I v 30, bias 4), 443 inwards (pivot and divisions 9, the upper triangle of
+#: I^A - U U^T / D 42, bias force 60, the two plane turns of B I^a B^T 170, the shift by r 120,
+#: the force to the parent 42), 56 outwards again; plus 27 for the Euler step, the tip position
+#: and the next torque. The sines and cosines are not counted. (The kernel before the turned
+#: frames of 2026-12-16 counted 1080: four general 3x3 rotations of the inertia's blocks.)
+FLOPS_PER_JOINT = 669
 
 
 def ceiling(arm: sfcore.Arm, traj: sfcore.Trajectory, trials: int, repeats: int) -> float:
