@@ -59,3 +59,20 @@ def test_compiled_aba_is_the_papers_closed_form(sr402dd, rng):
     expected = np.stack([np.linalg.solve(paper_mass(q[k]), tau[k] - paper_bias(q[k], v[k])) for k in range(20)])
     np.testing.assert_allclose(aba_batch(sr402dd.dynamics, q, v, tau, np.empty_like(q)), expected, rtol=1e-10,
                                atol=1e-10)
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda", "xarm7", "so101"])
+def test_the_frames_are_turned_so_that_each_joint_rotation_is_rx_rz(name):
+    """The kernel reads B_j = Rx(alpha) Rz(theta + q) off R_j: R_j e_z has no x part, and R_j is
+    Rx(alpha) Rz(theta) exactly; the turn changes no mass and keeps gravity's size."""
+    arm = sfcore.Arm.from_example(name)
+    dynamics = ChainDynamics.from_model(arm.model)
+    r = dynamics.rotations
+    assert np.all(r[:, 0, 2] == 0.0)
+    alpha, theta = np.arctan2(-r[:, 1, 2], r[:, 2, 2]), np.arctan2(-r[:, 0, 1], r[:, 0, 0])
+    for j in range(arm.n):
+        ca, sa, ct, st = np.cos(alpha[j]), np.sin(alpha[j]), np.cos(theta[j]), np.sin(theta[j])
+        expected = np.array([[ct, -st, 0.0], [ca * st, ca * ct, -sa], [sa * st, sa * ct, ca]])
+        np.testing.assert_allclose(r[j], expected, atol=1e-15)
+    np.testing.assert_allclose(dynamics.inertias[:, 5, 5], [arm.model.inertias[j].mass for j in range(1, arm.n + 1)])
+    assert np.isclose(np.linalg.norm(dynamics.base_acceleration[3:]), np.linalg.norm(arm.model.gravity.linear))
