@@ -1,5 +1,5 @@
-"""numba's on-disk cache of sfcore's compiled kernels, kept whole: any change to any of sfcore's
-sources recompiles every kernel.
+"""numba's on-disk cache of sfcore's compiled kernels, kept whole: a change to any compiled
+module recompiles every kernel.
 
 numba checks a cached kernel against the stamp (modification time and size) of the file that
 defines it, and no other. A kernel that calls a kernel of another file (`sfcore.stepping`'s
@@ -7,9 +7,11 @@ horizon loop inlines `sfcore.aba`'s ABA) therefore kept the old callee after onl
 file changed: the whole-horizon Monte Carlo ran the previous ABA, silently, until its own file
 changed too (found when an edited ABA agreed with the closed loop to 3e-16 m instead of bit for
 bit; a stale cache is also the likeliest cause of an earlier one-off failure of the threads test).
-Here every sfcore kernel is stamped with one digest of all of sfcore's sources instead. The
-cache stays where numba keeps it (``__pycache__`` beside the source, else the user's cache
-folder); a kernel of another package is left to numba's own locators.
+Here every sfcore kernel is stamped with one digest of the sources of every compiled module (a
+file that imports numba) instead: what a kernel can call, and the constants it reads, live there
+(``tests/test_compiled_cache.py`` holds the modules to that). The cache stays where numba keeps it
+(``__pycache__`` beside the source, else the user's cache folder); a kernel of another package is
+left to numba's own locators.
 """
 
 from __future__ import annotations
@@ -24,11 +26,20 @@ from numba.core import caching
 PACKAGE = Path(__file__).resolve().parent
 
 
+def compiled_modules() -> list[Path]:
+    """The package's files that import numba, in path order."""
+    return [path for path in sorted(PACKAGE.rglob("*.py")) if _imports_numba(path.read_text(encoding="utf-8"))]
+
+
+def _imports_numba(source: str) -> bool:
+    return any(line.startswith(("import numba", "from numba")) for line in source.splitlines())
+
+
 @functools.cache
 def sources_digest() -> str:
-    """SHA-256 of every ``.py`` file of the sfcore package, in path order."""
+    """SHA-256 of the sources of `compiled_modules`."""
     digest = hashlib.sha256()
-    for path in sorted(PACKAGE.rglob("*.py")):
+    for path in compiled_modules():
         digest.update(str(path.relative_to(PACKAGE)).encode())
         digest.update(path.read_bytes())
     return digest.hexdigest()

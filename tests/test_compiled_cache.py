@@ -2,6 +2,8 @@
 so that a change to a callee's file recompiles its callers (numba alone checks only the
 caller's own file); kernels of other packages keep numba's own stamp."""
 
+import ast
+
 import numba
 import pytest
 
@@ -18,19 +20,44 @@ def test_sfcore_kernels_carry_the_digest_of_all_sources(kernel):
     assert locator.get_source_stamp() == ("sfcore", compiled_cache.sources_digest())
 
 
-def test_the_digest_follows_every_source_file(tmp_path, monkeypatch):
-    (tmp_path / "a.py").write_text("x = 1\n")
+def test_the_digest_follows_every_compiled_module(tmp_path, monkeypatch):
+    (tmp_path / "a.py").write_text("import numba\nx = 1\n")
     (tmp_path / "sub").mkdir()
-    (tmp_path / "sub" / "b.py").write_text("y = 2\n")
+    (tmp_path / "sub" / "b.py").write_text("from numba import njit\ny = 2\n")
+    (tmp_path / "c.py").write_text("z = 3  # no kernel here\n")
     monkeypatch.setattr(compiled_cache, "PACKAGE", tmp_path)
     compiled_cache.sources_digest.cache_clear()
     try:
+        assert [p.name for p in compiled_cache.compiled_modules()] == ["a.py", "b.py"]
         before = compiled_cache.sources_digest()
-        (tmp_path / "sub" / "b.py").write_text("y = 3\n")  # a callee's file, not the caller's
+        (tmp_path / "c.py").write_text("z = 4\n")
+        compiled_cache.sources_digest.cache_clear()
+        assert compiled_cache.sources_digest() == before
+        (tmp_path / "sub" / "b.py").write_text("from numba import njit\ny = 3\n")  # a callee's file
         compiled_cache.sources_digest.cache_clear()
         assert compiled_cache.sources_digest() != before
     finally:
         compiled_cache.sources_digest.cache_clear()
+
+
+def test_kernels_read_constants_of_compiled_modules_only():
+    """numba freezes the globals a kernel reads: a constant imported from a module outside the
+    digest could change without recompiling it, so compiled modules import constants
+    (UPPER_CASE names) only from compiled modules."""
+    compiled = {p.relative_to(compiled_cache.PACKAGE).with_suffix("").as_posix().replace("/", ".")
+                for p in compiled_cache.compiled_modules()}
+    offending = []
+    for path in compiled_cache.compiled_modules():
+        package = path.relative_to(compiled_cache.PACKAGE).parent.parts
+        for node in ast.walk(ast.parse(path.read_text())):
+            if not isinstance(node, ast.ImportFrom) or not node.level:
+                continue
+            base = list(package[: len(package) - (node.level - 1)])
+            module = ".".join(base + (node.module.split(".") if node.module else []))
+            constants = [a.name for a in node.names if a.name.lstrip("_").isupper()]
+            if constants and module not in compiled:
+                offending.append((path.name, module, constants))
+    assert not offending, offending
 
 
 def test_kernels_of_other_packages_keep_numbas_stamp():
