@@ -43,6 +43,13 @@ NOISE_CHUNK_BYTES = 64 * 2**20
 DYNAMICS = ("compiled", "pinocchio")
 
 
+def default_chunk_size(periods: int, n: int) -> int:
+    """Trials per chunk when ``chunk_size`` is not given: a chunk's noise ``(trials, periods, n)``
+    within `NOISE_CHUNK_BYTES`, and at least 1000 trials.
+    """
+    return max(1000, NOISE_CHUNK_BYTES // (8 * periods * n))
+
+
 @overload
 def monte_carlo(
     arm: Arm,
@@ -218,8 +225,7 @@ def monte_carlo(
         law = FeedForward().law(arm, trajectory)
     if law is not None and not (law.has_feedback or law.saturate or signal):
         law = None  # the feed-forward playback: today's loop, bit for bit
-    chunk_size = (max(1000, NOISE_CHUNK_BYTES // (8 * periods * arm.n)) if chunk_size is None
-                  else positive_int(chunk_size, "chunk_size"))
+    chunk_size = default_chunk_size(periods, arm.n) if chunk_size is None else positive_int(chunk_size, "chunk_size")
     keep = choice(keep, "keep", ("all", "statistics"))
     stream = keep == "statistics"
     ball, kept = np.zeros(arm.m), np.zeros(0, dtype=int)  # the streamed run's ball and kept samples

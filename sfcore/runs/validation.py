@@ -26,7 +26,7 @@ from ..exceptions import BranchingTreeError, IKConvergenceError, ResourceError, 
 from ..ik import solve_ik
 from ..integration import hold_factor
 from ..model import Arm
-from ..simulation import NOISE_CHUNK_BYTES
+from ..simulation import NOISE_CHUNK_BYTES, default_chunk_size
 from .config import ExperimentConfig
 from .errors import ConfigError
 from .planners import PLANNERS, Motion, PotentialFieldMotion, StraightLineMotion, line_end
@@ -234,7 +234,7 @@ def memory_estimate(cfg: ExperimentConfig, m: int, n: int) -> int:
 
     samples = int(round(max(seconds(mo) for mo in cfg.motions) / cfg.simulation.dt)) + 1
     trials = cfg.simulation.trials
-    chunk = max(1000, NOISE_CHUNK_BYTES // (8 * samples * n))  # monte_carlo's default chunk
+    chunk = default_chunk_size(samples, n)  # monte_carlo's (samples bound the noise periods)
     noise = min(NOISE_CHUNK_BYTES, 8 * max(1000, trials) * samples * n) if trials else 0
     if cfg.simulation.keep == "statistics":
         kept = min(samples, 61 + len(cfg.outputs.cloud_times))
