@@ -70,7 +70,9 @@ _C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.1359
 SINCOS_FAST_RANGE = 1e6
 
 
-@numba.njit(cache=True, nogil=True)
+# fastmath stated off: numba would otherwise compile this for a fastmath caller (the ABA) with the
+# caller's flags, reassociate the two-part reduction, and cache that version for every caller.
+@numba.njit(cache=True, nogil=True, fastmath=False)
 def sincos(x: np.ndarray, s_out: np.ndarray, c_out: np.ndarray) -> None:  # pragma: no cover - compiled
     """``sin(x)`` and ``cos(x)`` of a flat array, in place; NaN and inf give NaN."""
     for i in range(x.shape[0]):

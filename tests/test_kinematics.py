@@ -88,3 +88,31 @@ def test_tip_terms_are_pinocchios_position_jacobian_and_velocity_product(name, r
         np.testing.assert_allclose(p, arm.position(q), atol=1e-13)
         np.testing.assert_allclose(jac, arm.jacobian(q), atol=1e-13)
         np.testing.assert_allclose(jdv, arm.jacobian_dot_v(q, v), atol=1e-12 * max(1.0, np.abs(jdv).max()))
+
+
+@pytest.mark.slow
+def test_sincos_stays_exact_after_a_fastmath_kernel_compiled_it(tmp_path):
+    """numba compiles a callee for a fastmath caller with the caller's flags and keeps that one
+    for every caller; sincos states fastmath off, so the ABA (fastmath) compiling it first, with
+    an empty cache, leaves it within 1 ulp."""
+    import os
+    import subprocess
+    import sys
+
+    script = """
+import numpy as np
+import sfcore
+from sfcore.aba import aba_batch
+from sfcore.kinematics import sincos
+arm = sfcore.Arm.from_example("ur5")
+q = np.zeros((4, arm.n))
+aba_batch(arm.dynamics, q, q.copy(), q.copy(), np.empty_like(q))
+x = np.random.default_rng(0).uniform(-1e5, 1e5, 100_000)
+s, c = np.empty_like(x), np.empty_like(x)
+sincos(x, s, c)
+print(max((np.abs(s - np.sin(x)) / np.spacing(np.abs(np.sin(x)))).max(),
+          (np.abs(c - np.cos(x)) / np.spacing(np.abs(np.cos(x)))).max()))
+"""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, check=True)
+    assert float(out.stdout.split()[-1]) <= 1.0, out.stdout
