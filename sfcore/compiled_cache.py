@@ -64,16 +64,24 @@ def _stamped(locator: Any) -> type:
     return Stamped
 
 
+def _numba(name: str) -> Any:
+    """A class of numba's caching module by its name, public since numba 0.60, private before."""
+    return getattr(caching, name, None) or getattr(caching, f"_{name}", None)
+
+
 #: numba's own locators, in numba's order: a user's NUMBA_CACHE_DIR, ``__pycache__`` beside the
 #: source, the user's cache folder (a read-only install).
-_LOCATORS = [_stamped(locator) for locator in
-             (caching.UserProvidedCacheLocator, caching.InTreeCacheLocator, caching.UserWideCacheLocator)]
+_NUMBAS = [_numba(name) for name in ("UserProvidedCacheLocator", "InTreeCacheLocator", "UserWideCacheLocator")]
+_LOCATORS = [_stamped(locator) for locator in _NUMBAS if locator is not None]
 
 
 def install() -> None:
-    """Put the stamped locators first in numba's list (once); kernels defined after this use them."""
-    locators = caching.CacheImpl._locator_classes
-    if _LOCATORS[0] not in locators:
+    """Put the stamped locators first in numba's list (once); kernels defined after this use them.
+    A numba without the list keeps its own locators (and numba's own check of each file alone).
+    """
+    impl = _numba("CacheImpl")
+    locators = getattr(impl, "_locator_classes", None)
+    if isinstance(locators, list) and len(_LOCATORS) == 3 and _LOCATORS[0] not in locators:
         locators[0:0] = _LOCATORS
 
 
