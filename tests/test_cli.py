@@ -8,6 +8,8 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 from sfcore.runs.cli import main
 
 ROOT = Path(__file__).parent.parent
@@ -227,6 +229,40 @@ def test_run_under_a_controller_records_it_and_the_prediction(tmp_path):
     assert json.loads((out / "config.json").read_text())["controller"]["kind"] == "computed_torque"
 
 
+def test_every_command_that_writes_refuses_an_unusable_folder_before_any_work(tmp_path, capsys):
+    """`figures`, `predict`, `speed-accuracy`, `feedback bandwidth` and `suite` did their Monte
+    Carlo first and then failed on a raw ``[Errno 17]`` (or, the suite, per arm with exit 0)."""
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    commands = [["figures"], ["predict"], ["speed-accuracy", "--arms", "sr402dd"], ["paper"],
+                ["feedback", "bandwidth", "--arms", "sr402dd"], ["suite", "--arms", "sr402dd"],
+                ["sweep", str(CONFIG), "--set", "noise.seed=1,2"], ["run", str(CONFIG)]]
+    for command in commands:
+        for out, message in ((blocker, "is a file"), (blocker / "below", "which is a file")):
+            started = time.perf_counter()
+            assert main([*command, "--out", str(out)]) == 1, command
+            err = capsys.readouterr().err
+            assert err.startswith("sfcore: error: the output folder") and message in err, (command, err)
+            assert err.count("\n") == 1 and time.perf_counter() - started < 5.0, command
+    assert blocker.read_text() == "x"
+
+
+def test_worker_counts_below_one_are_refused(tmp_path, capsys):
+    """`sfcore sweep --workers 0` ran its cases as if given 1."""
+    for argv in (["sweep", str(CONFIG), "--set", "noise.seed=1,2", "--workers", "0", "--out", str(tmp_path / "w")],
+                 ["tune", str(CONFIG), "--workers", "-1"]):
+        assert main(argv) == 2
+        assert "--workers must be a positive integer" in capsys.readouterr().err
+    assert not (tmp_path / "w").exists()
+    from sfcore.exceptions import InvalidInputError
+    from sfcore.runs.config import load_config
+    from sfcore.runs.sweep import sweep
+
+    with pytest.raises(InvalidInputError, match="workers"):
+        sweep(load_config(CONFIG), {"noise.seed": [1]}, tmp_path / "w", workers=0)
+    assert not (tmp_path / "w").exists()
+
+
 def test_suite_set_takes_controller_keys_only(tmp_path):
     bad = sfcore("suite", "--arms", "sr402dd", "--set", "noise.variance=3", "--out", tmp_path / "s")
     _, err = bad.communicate(timeout=120)
@@ -234,6 +270,7 @@ def test_suite_set_takes_controller_keys_only(tmp_path):
     bad = sfcore("suite", "--arms", "sr402dd", "--set", "controller.kind=mpc", "--out", tmp_path / "s")
     _, err = bad.communicate(timeout=120)
     assert bad.returncode != 0 and "controller.kind" in err and not (tmp_path / "s").exists()
+    assert "suite --set: controller.kind must be one of" in err and "paper_hitting.toml" not in err
 
 
 def test_predict_trials_sets_the_batting_cases_too(monkeypatch):

@@ -20,6 +20,7 @@ def test_results_round_trip_and_print(tmp_path):
     assert again == results.to_dict() and isinstance(again, RunResults)
     text = again.format()
     assert "straight_line" in text and "error clouds against u_N1" in text and "50 trials" in text
+    assert all(line == line.rstrip() for line in text.splitlines())  # no trailing blanks after empty columns
     (tmp_path / "r" / "results.json").write_text("{")
     with pytest.raises(sfcore.SfcoreError, match="corrupt"):
         RunResults.load(tmp_path / "r")

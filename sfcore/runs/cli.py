@@ -211,8 +211,12 @@ def _cmd_suite(args: argparse.Namespace) -> None:
                           f"got {foreign}")
     controller = {k.split(".", 1)[1]: v for k, v in overrides.items() if k.startswith("controller.")}
     noise = {k.split(".", 1)[1]: v for k, v in overrides.items() if k.startswith("noise.")}
-    if overrides:  # checked like a run's before any work
-        load_config("paper_hitting").with_overrides(overrides)
+    if overrides:  # checked like a run's before any work, against a task of the suite's
+        template = load_config("paper_hitting")
+        try:
+            template.with_overrides(overrides)
+        except ConfigError as exc:  # the user gave no file: name the option, not the template's path
+            raise ConfigError(f"suite --set: {str(exc).removeprefix(f'{template.path}: ')}") from None
     out = args.out or "results/suite" + "".join(f"_{k}={v}" for k, v in sorted({**controller, **noise}.items()))
     arms = suite_arms(args.arms)
     print(run_suite(out, trials=args.trials, arms=arms, figures=args.figures, controller=controller,
@@ -477,13 +481,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 0
     args = parser.parse_args(argv)
-    for option in ("trials", "batting_trials"):
+    for option in ("trials", "batting_trials", "workers"):
         if getattr(args, option, None) is not None and getattr(args, option) < 1:
             print(f"sfcore: error: --{option.replace('_', '-')} must be a positive integer", file=sys.stderr)
             return 2
     from .folders import check_interrupted, interrupts_remembered, last_signal
 
     try:
+        if getattr(args, "out", None):  # every command that writes: an unusable folder fails before any work
+            from .folders import check_output_folder
+
+            check_output_folder(Path(args.out))
         with interrupts_remembered():
             args.func(args)
             check_interrupted()  # a Ctrl-C whose exception a C callback dropped still interrupts

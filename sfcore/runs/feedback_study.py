@@ -30,6 +30,7 @@ from ..control import LQR, PD, ComputedTorque, Controller
 from ..noise import SignalDependentNoise
 from ..prediction import ErrorPrediction, predicted_hit_probability, propagate_covariance
 from ..simulation import monte_carlo
+from .folders import check_output_folder
 from .scenario import Scenario
 from .suite import SUITE_ARMS, SuiteResult, run_suite
 
@@ -223,6 +224,7 @@ def bandwidth_study(out_dir: str | Path, trials: int = 1000, arms: Sequence[str]
         with each batting average as ``[rate, low, high]``.
     """
     out = Path(out_dir)
+    check_output_folder(out)
     suite_arms = [a for a in SUITE_ARMS if a[0] in arms]
     table: dict[str, list[dict[str, Any]]] = {a: [] for a, _ in suite_arms}
     settings: list[tuple[str, dict[str, Any]]] = [("feedforward", {})]

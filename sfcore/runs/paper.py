@@ -25,6 +25,7 @@ from ..model import Arm
 from ..prediction import predicted_hit_probability, propagate_covariance
 from ..statistics import line_angle
 from ..trajectory import Trajectory
+from .folders import check_output_folder
 from .planners import PotentialFieldMotion
 from .scenario import Scenario
 
@@ -246,6 +247,7 @@ def write_paper_figures(out_dir: str | Path, trials: int = 500, seed: int = 0, h
     )
 
     out = Path(out_dir)
+    check_output_folder(out)  # before the Monte Carlo, not when the first figure is saved
     direction, hit = section_iii_b(), section_v()
     arm, line, plan = hit.arm, direction.plan("straight_line"), hit.plan("planned")
     times, radius, target = sample_times(direction), hit.hit_radius, hit.target
@@ -284,6 +286,7 @@ def write_prediction_figures(out_dir: str | Path, trials: int = 2000, seed: int 
     from ..viz import fig_predicted_ellipses, save, scene_for
 
     out = Path(out_dir)
+    check_output_folder(out)
     direction, hit = section_iii_b(), section_v()
     written: list[Path] = []
     cases = (("line", direction, direction.plan("straight_line"), sample_times(direction)),

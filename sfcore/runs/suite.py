@@ -27,6 +27,7 @@ from ..robots import example_urdf_path
 from ..simulation import monte_carlo
 from .arms import planar_axes, reachable_offset
 from .config import ExperimentConfig, from_dict, load_config
+from .folders import check_output_folder
 from .paper import SECTION_V
 from .planners import StraightLineMotion
 from .run import run_experiment
@@ -178,6 +179,7 @@ def run_suite(out_dir: str | Path, trials: int = 1000, arms: Sequence[tuple[str,
     keys besides the variance (``kind``, ``torque_fraction``; see `calibrate`).
     """
     out = Path(out_dir)
+    check_output_folder(out)  # an unusable folder fails once, before any arm is calibrated
     rows: list[dict[str, Any]] = []
     for name, axes in arms:
         try:

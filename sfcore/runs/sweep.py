@@ -26,6 +26,7 @@ from typing import Any
 
 from tqdm import tqdm
 
+from ..arguments import positive_int
 from .cluster import connect
 from .cluster import finished as cluster_finished
 from .config import ExperimentConfig
@@ -133,6 +134,7 @@ def sweep(
         FolderBusyError: Another sweep or run is writing ``out_dir``.
         SweepError: The Dask scheduler cannot be reached, or has had no worker for ``worker_timeout``.
     """
+    workers = positive_int(workers, "workers")
     out = Path(out_dir)
     cases = []
     for overrides in expand_grid(grid):
