@@ -157,7 +157,8 @@ class RunResults(dict):  # type: ignore[type-arg]
                 lines += ["", f"{name}: Monte Carlo error clouds against u_N1",
                           cloud_table(clouds["times_s"], clouds["std_major_mm"], clouds["std_minor_mm"],
                                       clouds["angle_to_u1_deg"])]
-        return "\n".join(line.rstrip() for line in "\n".join(lines).splitlines())  # empty last columns: no trailing blanks
+        # rows whose last columns are empty end without blanks
+        return "\n".join(line.rstrip() for line in "\n".join(lines).splitlines())
 
     def _first_trials(self) -> list[str]:
         lines: list[str] = []
