@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.stats import norm
+from scipy.special import ndtr  # the normal CDF; scipy.stats would add 0.4 s to every import
 
 from .aba_derivatives import aba_derivatives_batch
 from .arguments import check_fits_in_memory, choice, per_joint, real_number
@@ -282,7 +282,7 @@ def predicted_miss_probability(
         return 0.0
     if offset.size == 1:
         sigma = float(np.sqrt(max(cov[0, 0], 1e-30)))
-        return float(norm.sf((radius - offset[0]) / sigma) + norm.cdf((-radius - offset[0]) / sigma))
+        return float(ndtr(-(radius - offset[0]) / sigma) + ndtr((-radius - offset[0]) / sigma))
     draws = np.random.default_rng(seed).multivariate_normal(offset, cov, size=samples, method="eigh")
     return float(np.mean(np.linalg.norm(draws, axis=1) >= radius))
 
