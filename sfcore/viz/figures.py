@@ -61,9 +61,9 @@ def _legend_below(fig: Figure, ax: Axes, columns: int = 4) -> None:
     if handles:
         legend = fig.legend(handles, labels, loc="lower center", ncol=min(columns, len(handles)), fontsize=8,
                             frameon=False)
-        # leave the legend's own height under the axes (measured, so long labels never overlap them)
-        fig.canvas.draw()
-        height = legend.get_window_extent().height / fig.bbox.height
+        # leave the legend's own height under the axes (measured, so long labels never overlap them);
+        # the legend alone is laid out for it, not the whole figure
+        height = legend.get_window_extent(fig.canvas.get_renderer()).height / fig.bbox.height
         fig.tight_layout(rect=(0.0, min(0.6, height + 0.01), 1.0, 1.0))
 
 
