@@ -9,7 +9,9 @@ what was expected and what was received, before any work is done.
 from __future__ import annotations
 
 import numbers
+import os
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -104,6 +106,20 @@ def choice(x: Any, name: str, options: Sequence[str]) -> str:
     if not isinstance(x, str) or x not in options:
         raise InvalidInputError(f"{name} should be one of {tuple(options)}, got {_describe(x)}")
     return x
+
+
+def optional_name(x: Any, name: str) -> str | None:
+    """``x`` if it is None or a string (a frame's or a joint's name), else `InvalidInputError`."""
+    if x is not None and not isinstance(x, str):
+        raise InvalidInputError(f"{name} should be a name (a string) or None, got {_describe(x)}")
+    return x
+
+
+def as_path(x: Any, name: str) -> Path:
+    """``x`` as a `pathlib.Path` if it is a ``str`` or an ``os.PathLike``, else `InvalidInputError`."""
+    if not isinstance(x, (str, os.PathLike)) or isinstance(x, bytes):
+        raise InvalidInputError(f"{name} should be a file path (str or pathlib.Path), got {_describe(x)}")
+    return Path(x)
 
 
 def parse_axes(axes: str) -> tuple[int, ...]:

@@ -194,6 +194,8 @@ def reduce_to_chain(full_model: pin.Model, tip: str | None = None, locked: Mappi
         j = full_model.parents[j]
     on_chain = set(chain)
     reference = pin.neutral(full_model)
+    if locked is not None and not isinstance(locked, Mapping):
+        raise InvalidInputError(f"locked should map joint names to positions [rad or m], got {locked!r}")
     for joint_name, value in (locked or {}).items():
         if not given.existJointName(joint_name):
             raise InvalidInputError(f"locked joint {joint_name!r} does not exist; the joints are "

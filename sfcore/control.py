@@ -358,7 +358,7 @@ def make_controller(kind: str = "feedforward", **options: Any) -> Controller:
     """A controller by kind name (``controller.kind`` of a config) and its options."""
     classes: dict[str, type[Controller]] = {"feedforward": FeedForward, "pd": PD, "computed_torque": ComputedTorque,
                                             "lqr": LQR}
-    if kind not in classes:
+    if not isinstance(kind, str) or kind not in classes:
         raise InvalidInputError(f"controller kind should be one of {CONTROLLER_KINDS}, got {kind!r}")
     cls = classes[kind]
     unknown = sorted(set(options) - set(cls.__dataclass_fields__))

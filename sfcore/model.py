@@ -19,7 +19,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from .aba import ChainDynamics
-from .arguments import as_vector, parse_axes, positive_int
+from .arguments import as_path, as_vector, optional_name, parse_axes, positive_int
 from .batched import BatchedMethods
 from .chain import find_frame, reduce_to_chain
 from .exceptions import InvalidInertiaError, UnsupportedJointError
@@ -142,7 +142,7 @@ class Arm(BatchedMethods):
             UnknownFrameError: ``tip`` is not a frame of the model.
             BranchingTreeError: The tree branches and ``tip`` is None.
         """
-        path = Path(path)
+        path = as_path(path, "path")
         mimic = check_urdf(path, strict=bool(strict))
         try:
             return cls(build_model(path), tip=tip, axes=axes, locked=locked, urdf_path=path, mimic=mimic,
@@ -184,7 +184,7 @@ class Arm(BatchedMethods):
         entry = EXAMPLE_ARMS.get(name)
         if entry is None:  # any other URDF of the package: the end of its chain, sfcore.posture's home
             return cls.from_urdf(path, tip=tip, axes=axes, locked=locked, **kwargs)  # type: ignore[arg-type]
-        if tip is None or tip == entry.tip:  # the registry's home posture is for its own chain
+        if optional_name(tip, "tip") in (None, entry.tip):  # the registry's home posture is for its own chain
             kwargs.setdefault("q_home", entry.q_home)
         return cls.from_urdf(path, tip=tip or entry.tip, axes=axes, locked=locked, **kwargs)  # type: ignore[arg-type]
 

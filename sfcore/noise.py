@@ -8,6 +8,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
+from .arguments import as_real_array
 from .exceptions import InvalidInputError
 
 #: The noise models, as the config's ``noise.kind`` names them.
@@ -55,8 +56,8 @@ class GaussianNoise(NoiseModel):
     """
 
     def __init__(self, variance: float | np.ndarray, seed: int = 0):
-        var = np.atleast_1d(np.asarray(variance, dtype=float))
-        if var.ndim != 1 or not np.all(np.isfinite(var)) or np.any(var < 0):
+        var = np.atleast_1d(as_real_array(variance, "noise variance"))
+        if var.ndim != 1 or var.size == 0 or not np.all(np.isfinite(var)) or np.any(var < 0):
             raise InvalidInputError(f"noise variance should be finite and >= 0 [N^2 m^2], got {variance}")
         if not isinstance(seed, (int, np.integer)) or seed < 0:
             raise InvalidInputError(f"seed should be a non-negative integer, got {seed!r}")

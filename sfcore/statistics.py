@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .arguments import as_real_array, choice, positive_int, real_number
 from .batting import HitRate
 from .controllability import error_direction, output_controllability_along
 from .display import cloud_table, summary
@@ -23,8 +24,10 @@ def line_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     Singular vectors and principal axes have no sign, so the angle of ``a`` and ``-b`` is the
     same as that of ``a`` and ``b``. NaN where either is NaN or zero.
     """
-    a = np.asarray(a, dtype=float)
-    b = np.asarray(b, dtype=float)
+    a, b = as_real_array(a, "a"), as_real_array(b, "b")
+    if a.ndim == 0 or b.ndim == 0 or a.shape[-1] != b.shape[-1]:
+        raise InvalidInputError(f"line_angle takes vectors along the last axis of equal length, got shapes "
+                                f"{a.shape} and {b.shape}")
     with np.errstate(invalid="ignore", divide="ignore"):
         cos = np.abs(np.sum(a * b, axis=-1)) / (np.linalg.norm(a, axis=-1) * np.linalg.norm(b, axis=-1))
     return np.degrees(np.arccos(np.clip(cos, 0.0, 1.0)))
@@ -136,8 +139,8 @@ def tangent_angles(arm: Arm, trajectory: Trajectory, stride: int = 1, direction:
         ``(t, angle)``: times ``(K,)`` [s] and angles ``(K,)`` [deg] in [0, 90]; NaN where the end
         point is at rest (no tangent).
     """
-    idx = np.arange(0, trajectory.n_samples, stride)
-    u1 = _directions(arm, trajectory.q[idx], direction, gramian_horizon)
+    idx = np.arange(0, trajectory.n_samples, positive_int(stride, "stride"))
+    u1 = _directions(arm, trajectory.q[idx], choice(direction, "direction", ("N", "gramian")), gramian_horizon)
     return trajectory.t[idx], line_angle(u1, trajectory.tangent()[idx])
 
 
@@ -151,7 +154,7 @@ def mean_tangent_angle(arm: Arm, trajectory: Trajectory, until: float | None = N
     `tangent_angles`.
     """
     t, angle = tangent_angles(arm, trajectory, stride, direction, gramian_horizon)
-    end = until if until is not None else (trajectory.hit_time if trajectory.hit_time is not None
+    end = real_number(until, "until") if until is not None else (trajectory.hit_time if trajectory.hit_time is not None
                                            else trajectory.duration)
     keep = (t <= end + 1e-12) & np.isfinite(angle)
     if not keep.any():

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from .arguments import as_real_array
 from .display import Summary, summary, vector
 from .exceptions import InvalidInputError
 
@@ -102,7 +103,9 @@ class Trajectory:
 
     def index_at(self, time: float | np.ndarray) -> np.ndarray:
         """Index of the sample nearest to each ``time`` [s]; error if outside ``[0, duration]``."""
-        time = np.atleast_1d(np.asarray(time, dtype=float))
+        time = np.atleast_1d(as_real_array(time, "time"))
+        if not np.all(np.isfinite(time)):  # NaN compares False and would become a garbage index
+            raise InvalidInputError(f"times should be finite, got {time}")
         if np.any(time < -0.5 * self.dt) or np.any(time > self.duration + 0.5 * self.dt):
             raise InvalidInputError(
                 f"times {time} are outside the trajectory's [0, {self.duration:.4f}] s"

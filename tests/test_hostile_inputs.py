@@ -143,6 +143,41 @@ def test_wilson_interval(hits, trials):
         assert 0.0 <= low <= high <= 1.0 and finite(interval)
 
 
+@SETTINGS
+@given(stride=maybe(st.integers(1, 20)), direction=maybe(st.sampled_from(["N", "gramian"])),
+       until=st.one_of(st.none(), maybe(st.floats(0.0, 0.05))), time=maybe(st.floats(0.0, 0.05)))
+def test_statistics_and_trajectory_lookups(arm, line, stride, direction, until, time):
+    """A stride of 0 divided by zero, NaN times became garbage indices, a 2-D direction was ambiguous."""
+    angles = call(sfcore.tangent_angles, arm, line, stride, direction)
+    assert angles is None or (angles[0].size >= 1 and finite(angles[0]))
+    call(sfcore.mean_tangent_angle, arm, line, until)
+    index = call(line.index_at, time)
+    if index is not None:
+        assert np.all((0 <= index) & (index < line.n_samples))
+    call(sfcore.line_angle, time, [1.0, 0.0])
+
+
+@SETTINGS
+@given(path=HOSTILE, tip=st.one_of(st.none(), HOSTILE), locked=st.one_of(st.none(), HOSTILE),
+       kind=maybe(st.sampled_from(["pd", "lqr", "feedforward"])), variance=maybe(st.floats(0.0, 30.0)))
+def test_loaders_controllers_and_noise(path, tip, locked, kind, variance):
+    """Non-path paths, array tips, non-mapping locks, unhashable controller kinds and text
+    variances raised TypeError, ValueError or AttributeError."""
+    call(sfcore.Arm.from_urdf, path)
+    call(sfcore.Arm.from_example, "sr402dd", tip=tip, locked=locked)
+    call(sfcore.make_controller, kind)
+    noise = call(sfcore.GaussianNoise, variance)
+    assert noise is None or (noise.variance.size >= 1 and finite(noise.variance))
+
+
+@SETTINGS
+@given(target=maybe(vector(2, 0.3)), radius=st.one_of(st.none(), maybe(st.floats(0.001, 0.05))))
+def test_scene_ball(arm, line, target, radius):
+    from sfcore import viz
+
+    call(viz.scene_for, arm, line, target=target, radius=radius, glyphs=2)
+
+
 CONFIGS = sorted((__import__("pathlib").Path(__file__).parent.parent / "configs").glob("*.toml"))
 
 

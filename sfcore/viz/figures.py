@@ -63,7 +63,7 @@ def _legend_below(fig: Figure, ax: Axes, columns: int = 4) -> None:
                             frameon=False)
         # leave the legend's own height under the axes (measured, so long labels never overlap them);
         # the legend alone is laid out for it, not the whole figure
-        height = legend.get_window_extent(fig.canvas.get_renderer()).height / fig.bbox.height
+        height = legend.get_window_extent().height / fig.bbox.height
         fig.tight_layout(rect=(0.0, min(0.6, height + 0.01), 1.0, 1.0))
 
 

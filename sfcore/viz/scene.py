@@ -21,6 +21,7 @@ import pinocchio as pin
 from meshcat.animation import Animation
 from pinocchio.visualize import MeshcatVisualizer
 
+from ..arguments import as_vector, real_number
 from ..controllability import output_controllability_along
 from ..exceptions import SfcoreError
 from ..model import Arm
@@ -307,7 +308,12 @@ def _visual_model(arm: Arm) -> pin.GeometryModel:
 def scene_for(arm: Arm, trajectory: Trajectory, rollouts: Rollouts | None = None, target: np.ndarray | None = None,
               radius: float | None = None, ball_radius: float | None = 0.005, glyphs: int = 16,
               visualizer: meshcat.Visualizer | None = None) -> ArmScene:
-    """A complete scene of one motion: arm, path, glyphs, ball, loci, legend and animation."""
+    """A complete scene of one motion: arm, path, glyphs, ball, loci, legend and animation.
+
+    ``target`` is the ball's centre, shape ``(m,)`` [m], and ``radius`` the hit radius [m].
+    """
+    target = None if target is None else as_vector(target, "target", arm.m)  # checked before the scene opens
+    radius = None if radius is None else real_number(radius, "radius", positive=True)
     scene = ArmScene(arm, visualizer)
     scene.display(trajectory.q[0])
     scene.add_path(trajectory)
