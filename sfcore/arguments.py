@@ -52,6 +52,16 @@ def as_vector(x: ArrayLike, name: str, size: int) -> np.ndarray:
     return arr
 
 
+def as_points(x: ArrayLike, name: str, size: int) -> np.ndarray:
+    """``x`` as a float array of shape ``(..., size)`` (NaN allowed: a sample that diverged), or
+    `InvalidInputError`.
+    """
+    arr = as_real_array(x, name)
+    if arr.ndim == 0 or arr.shape[-1] != size:
+        raise InvalidInputError(f"{name} should have shape (..., {size}), its shape is {arr.shape}")
+    return arr
+
+
 def as_batch(x: ArrayLike, name: str, size: int) -> np.ndarray:
     """``x`` as a finite float array of shape ``(K, size)``, ``K >= 1``, or `InvalidInputError`."""
     arr = as_real_array(x, name)
@@ -98,6 +108,22 @@ def real_number(x: Any, name: str, positive: bool = False, nonnegative: bool = F
     if not np.isfinite(value) or (positive and value <= 0) or (nonnegative and value < 0):
         bound = " > 0" if positive else (" >= 0" if nonnegative else "")
         raise InvalidInputError(f"{name} should be a finite number{bound}, got {_describe(x)}")
+    return value
+
+
+#: The most control periods one motion may last (10^7: 2.8 hours at 1 ms; one joint's samples
+#: alone would take 80 MB).
+MAX_STEPS = 10**7
+
+
+def bounded_duration(x: Any, name: str, dt: float) -> float:
+    """``x`` as a positive duration [s] of at most `MAX_STEPS` control periods ``dt`` [s] (checked
+    already), else `InvalidInputError`.
+    """
+    value = real_number(x, name, positive=True)
+    if value / dt > MAX_STEPS:
+        raise InvalidInputError(f"{name} = {value:g} s is {value / dt:.3g} control periods of {dt:g} s; "
+                                f"at most {MAX_STEPS:.0e}")
     return value
 
 

@@ -37,7 +37,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike
 
-from .arguments import as_real_array, per_joint, real_number
+from .arguments import as_real_array, bounded_duration, per_joint, real_number
 from .exceptions import ControllerWarning, InvalidInputError, UnstableControllerError
 from .feedback import COMPUTED_TORQUE, LINEAR, NO_FEEDBACK, FeedbackLaw
 from .inverse_dynamics import rnea_batch
@@ -379,7 +379,8 @@ def _holding(arm: Arm, q0: np.ndarray, dt: float, samples: int = 3) -> Trajector
 def holding_trajectory(arm: Arm, q0: ArrayLike, duration: float, dt: float = 1e-3) -> Trajectory:
     """The arm held at rest at ``q0`` for ``duration`` [s] by the gravity torque ``g(q0)``."""
     q0 = arm.check_q(q0)
-    samples = int(round(real_number(duration, "duration", positive=True) / dt)) + 1
+    dt = real_number(dt, "dt", positive=True)
+    samples = int(round(bounded_duration(duration, "duration", dt) / dt)) + 1
     return _holding(arm, q0, dt, samples)
 
 

@@ -19,7 +19,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from .aba import ChainDynamics
-from .arguments import as_path, as_vector, optional_name, parse_axes, positive_int
+from .arguments import as_path, as_points, as_vector, optional_name, parse_axes, positive_int
 from .batched import BatchedMethods
 from .chain import find_frame, reduce_to_chain
 from .exceptions import InvalidInertiaError, UnsupportedJointError
@@ -336,7 +336,7 @@ class Arm(BatchedMethods):
 
     def embed(self, p: np.ndarray) -> np.ndarray:
         """Place output-axis vectors ``(..., m)`` into 3-D ``(..., 3)``, zeros on the other axes."""
-        p = np.asarray(p, dtype=float)
+        p = as_points(p, "p", self.m)
         out = np.zeros(p.shape[:-1] + (3,))
         out[..., list(self.axes_index)] = p
         return out

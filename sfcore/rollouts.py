@@ -128,7 +128,7 @@ class Rollouts(_Counts):
         Returns:
             Shape ``(trials, len(times), m)`` [m].
         """
-        idx = self.nominal.index_at(np.asarray(times, dtype=float))
+        idx = self.nominal.index_at(times)
         return self.p[:, idx] - self.nominal.p[idx]
 
     def miss_distance(self, target: ArrayLike) -> np.ndarray:
@@ -225,7 +225,7 @@ class StreamedRollouts(_Counts):
         Raises:
             InvalidInputError: A time whose sample was not kept.
         """
-        idx = self.nominal.index_at(np.asarray(times, dtype=float))
+        idx = self.nominal.index_at(times)
         missing = sorted(set(np.atleast_1d(idx).tolist()) - set(self.kept.tolist()))
         if missing:
             raise InvalidInputError(f"samples {missing} were not kept; keep them with cloud_times=")

@@ -89,7 +89,9 @@ def error_clouds(arm: Arm, rollouts: Rollouts | StreamedRollouts, times: ArrayLi
         rollouts: A Monte Carlo run.
         times: Times at which to look, shape ``(k,)`` [s]; each is rounded to the nearest sample.
     """
-    times = np.atleast_1d(np.asarray(times, dtype=float))
+    times = np.atleast_1d(as_real_array(times, "times"))
+    if times.ndim != 1:
+        raise InvalidInputError(f"times should have shape (k,), its shape is {times.shape}")
     idx = rollouts.nominal.index_at(times)
     errors = rollouts.errors_at(times)
     mean = errors.mean(axis=0)

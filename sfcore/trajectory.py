@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import json
 import os
+import zipfile
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from .arguments import as_real_array
+from .arguments import as_path, as_real_array
 from .display import Summary, summary, vector
 from .exceptions import InvalidInputError
 
@@ -101,7 +103,7 @@ class Trajectory:
         with np.errstate(invalid="ignore", divide="ignore"):
             return np.where(speed > min_speed, self.p_dot / speed, np.nan)
 
-    def index_at(self, time: float | np.ndarray) -> np.ndarray:
+    def index_at(self, time: ArrayLike) -> np.ndarray:
         """Index of the sample nearest to each ``time`` [s]; error if outside ``[0, duration]``."""
         time = np.atleast_1d(as_real_array(time, "time"))
         if not np.all(np.isfinite(time)):  # NaN compares False and would become a garbage index
@@ -118,7 +120,7 @@ class Trajectory:
 
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write the trajectory to a ``.npz`` file (written atomically) and return its path."""
-        path = Path(path)
+        path = as_path(path, "path")
         meta = {"dt": self.dt, "source": self.source, "status": self.status,
                 "hit_time": self.hit_time, "params": self.params}
         arrays = {name: getattr(self, name) for name in _ARRAYS}
@@ -131,11 +133,21 @@ class Trajectory:
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> Trajectory:
-        """Read a trajectory written by `save`."""
-        with np.load(path, allow_pickle=False) as data:
-            meta = json.loads(str(data["meta"]))
-            arrays = {name: data[name] for name in _ARRAYS}
-            target = data["target"] if "target" in data else None
+        """Read a trajectory written by `save`.
+
+        Raises:
+            InvalidInputError: No such file, or not a file that `save` wrote.
+        """
+        path = as_path(path, "path")
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                meta = json.loads(str(data["meta"]))
+                arrays = {name: data[name] for name in _ARRAYS}
+                target = data["target"] if "target" in data else None
+        except FileNotFoundError:
+            raise InvalidInputError(f"no trajectory file at {path}") from None
+        except (OSError, KeyError, ValueError, zipfile.BadZipFile) as exc:
+            raise InvalidInputError(f"{path} is not a trajectory written by Trajectory.save ({exc})") from None
         return cls(**arrays, target=target, **meta)
 
     def to_dict(self) -> dict[str, Any]:

@@ -171,6 +171,34 @@ def test_loaders_controllers_and_noise(path, tip, locked, kind, variance):
 
 
 @SETTINGS
+@given(hit_time=st.one_of(maybe(st.floats(0.05, 0.4)), st.just(1e308)),
+       stretch=st.one_of(maybe(st.floats(1.1, 3.0)), st.just(1e308)), dt=maybe(st.just(1e-3)),
+       path=HOSTILE, times=maybe(st.lists(st.floats(0.0, 0.05), min_size=1, max_size=3)),
+       p=maybe(vector(2, 0.3)))
+def test_durations_paths_and_points(arm, line, tmp_path_factory, hit_time, stretch, dt, path, times, p):
+    """A hit time of 1e308 s overflowed a sample count, a stretch of 1e308 divided by zero, a
+    holding trajectory took any dt, a path that is no path was a TypeError, 2-D times an einsum error."""
+    from sfcore.planning import plan_windup, retimed_line
+
+    q0 = line.q[0]
+    call(plan_windup, arm, (0.3, 0.2), hit_time, q0, iterations=1, dt=dt)
+    call(retimed_line, arm, (0.22, 0.0), (0.3, 0.2), hit_time, stretch=stretch, dt=dt)
+    held = call(sfcore.holding_trajectory, arm, q0, hit_time, dt)
+    assert held is None or finite(held.q)
+    call(sfcore.Trajectory.load, path)
+    if not isinstance(path, str):  # a name would be written (into the working folder): refused types only
+        call(line.save, path)
+    call(sfcore.require_ok, path)
+    call(arm.embed, p)
+    rollouts = sfcore.monte_carlo(arm, line, 1.0, 3, progress=False)
+    clouds = call(sfcore.error_clouds, arm, rollouts, times)
+    assert clouds is None or finite(clouds.covariance)
+    corrupt = tmp_path_factory.mktemp("t") / "x.npz"
+    corrupt.write_bytes(b"not a zip")
+    assert call(sfcore.Trajectory.load, corrupt) is None
+
+
+@SETTINGS
 @given(target=maybe(vector(2, 0.3)), radius=st.one_of(st.none(), maybe(st.floats(0.001, 0.05))))
 def test_scene_ball(arm, line, target, radius):
     from sfcore import viz

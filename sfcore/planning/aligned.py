@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..arguments import as_vector, per_joint, positive_int, real_number
+from ..arguments import as_vector, bounded_duration, per_joint, positive_int, real_number
 from ..control import Controller
 from ..exceptions import InvalidInputError, UnreachableError
 from ..ik import solve_ik
@@ -183,8 +183,8 @@ def plan_aligned(
         predicted angle between the error's principal axis and the tangent at the hit.
     """
     target = as_vector(target, "target", arm.m)
-    hit_time = real_number(hit_time, "hit_time", positive=True)
     dt = real_number(dt, "dt", positive=True)
+    hit_time = bounded_duration(hit_time, "hit_time", dt)
     iterations = positive_int(iterations, "iterations")
     variance = per_joint(noise_variance, "noise_variance", arm.n)
     noise = noise_model(variance, torque_fraction, arm.n)

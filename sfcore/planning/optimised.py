@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import minimize
 
-from ..arguments import as_vector, per_joint, positive_int, real_number
+from ..arguments import as_vector, bounded_duration, per_joint, positive_int, real_number
 from ..control import Controller
 from ..exceptions import InvalidInputError, SfcoreError, UnreachableError
 from ..model import Arm
@@ -92,7 +92,7 @@ def plan_optimised(
         aligned start and of the result, and the evaluations used.
     """
     target = as_vector(target, "target", arm.m)
-    hit_time = real_number(hit_time, "hit_time", positive=True)
+    hit_time = bounded_duration(hit_time, "hit_time", real_number(dt, "dt", positive=True))
     radius = real_number(radius, "radius", positive=True)
     variance = per_joint(noise_variance, "noise_variance (torque-noise variance per joint [N^2 m^2])", arm.n)
     max_speed_ratio = real_number(max_speed_ratio, "max_speed_ratio")

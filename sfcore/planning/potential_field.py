@@ -23,7 +23,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from ..arguments import as_vector, choice, per_joint, real_number
+from ..arguments import as_vector, bounded_duration, choice, per_joint, real_number
 from ..control import Controller
 from ..controllability import error_direction, output_controllability_matrix, output_gramian
 from ..exceptions import IKConvergenceError, InvalidInputError, PlanningError
@@ -185,8 +185,7 @@ def plan_potential_field(
     for name, flag in (("gravity_compensation", gravity_compensation), ("block_normalized", block_normalized)):
         if not isinstance(flag, (bool, np.bool_)):
             raise InvalidInputError(f"{name} should be True or False, got {flag!r}")
-    if time_limit / dt > 1e7:
-        raise InvalidInputError(f"time_limit / dt = {time_limit / dt:.3g} steps; at most 1e7")
+    bounded_duration(time_limit, "time_limit", dt)
     if start is not None:
         start = as_vector(start, "start", arm.m)
     if q0 is None:
@@ -311,6 +310,8 @@ def _null_space_projector(jac: np.ndarray) -> np.ndarray:  # pragma: no cover - 
 
 def require_ok(trajectory: Trajectory) -> Trajectory:
     """Return the trajectory if its status is ``"ok"``; raise PlanningError otherwise."""
+    if not isinstance(trajectory, Trajectory):
+        raise InvalidInputError(f"require_ok takes a sfcore.Trajectory, got {type(trajectory).__name__}")
     if trajectory.status != STATUS_OK:
         raise PlanningError(
             f"the {trajectory.source} plan ended with status {trajectory.status!r} at "

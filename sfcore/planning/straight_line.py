@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..arguments import as_vector, choice, real_number
+from ..arguments import as_vector, bounded_duration, choice, real_number
 from ..exceptions import InvalidInputError, UnreachableError
 from ..ik import solve_ik
 from ..model import Arm
@@ -197,11 +197,12 @@ def retimed_line(
 
     p0 = as_vector(p0, "p0", arm.m)
     ball = as_vector(ball, "ball", arm.m)
-    pass_time = real_number(pass_time, "pass_time", positive=True)
-    stretch = real_number(stretch, "stretch", positive=True)
     dt = real_number(dt, "dt", positive=True)
-    if stretch <= 1.0:
-        raise InvalidInputError(f"stretch should be > 1 (the line goes past the ball), got {stretch}")
+    pass_time = bounded_duration(pass_time, "pass_time", dt)
+    stretch = real_number(stretch, "stretch", positive=True)
+    if not 1.0 < stretch <= MAX_STRETCH:
+        raise InvalidInputError(f"stretch should be > 1 (the line goes past the ball) and at most {MAX_STRETCH:g}, "
+                                f"got {stretch}")
     fraction = 1.0 / stretch
     tau = brentq(lambda x: 10 * x**3 - 15 * x**4 + 6 * x**5 - fraction, 0.0, 1.0, xtol=1e-14)
     steps = max(1, int(round(pass_time / tau / dt)))
@@ -209,6 +210,10 @@ def retimed_line(
     params = dict(line.params, matched_pass_time=pass_time, ball=ball.tolist(), stretch=stretch)
     return line.replace(params=params)
 
+
+#: The longest follow-through of a retimed line, as a multiple of the distance to the ball: beyond
+#: it the ball is passed in the first 10^-5 of the motion.
+MAX_STRETCH = 100.0
 
 #: Follow-throughs tried, longest first, when a retimed line would leave the workspace.
 SHORTER_STRETCHES = (1.25, 1.1)
