@@ -133,10 +133,10 @@ def _rx(a: float) -> np.ndarray:
     return np.array([[1.0, 0.0, 0.0], [0.0, np.cos(a), -np.sin(a)], [0.0, np.sin(a), np.cos(a)]])
 
 
-# Fused multiply-adds and reassociation make the kernel 10-12 % faster (UR5, Panda); NaN and
-# infinity keep their meaning (no "nnan"/"ninf"), so a diverging trial is still flagged. End
-# points move by < 1e-15 m against strict IEEE order (checked on the README's runs).
-@numba.njit(cache=True, nogil=True, fastmath={"contract", "reassoc", "nsz", "arcp"})
+# Fused multiply-adds; NaN and infinity keep their meaning (a diverging trial is flagged); and no
+# reassociation: with it, each kernel embedding these rows (threaded, whole-horizon) reordered them
+# its own way, a row's last bits depending on which kernel a process loaded first from the cache.
+@numba.njit(cache=True, nogil=True, fastmath={"contract", "nsz", "arcp"})
 def _aba_rows(q: np.ndarray, v: np.ndarray, tau: np.ndarray, out: np.ndarray, first: int, last: int,
               rotations: np.ndarray, translations: np.ndarray, revolute: np.ndarray, index: np.ndarray,
               inertias: np.ndarray, armature: np.ndarray, base: np.ndarray) -> None:  # pragma: no cover - compiled

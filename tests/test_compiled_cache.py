@@ -76,3 +76,36 @@ def test_installing_twice_adds_the_locators_once():
     sfcore.compiled_cache.install()
     assert numba.core.caching.CacheImpl._locator_classes == before
     assert sum(c.__name__.startswith("Sfcore") for c in before) == 3
+
+
+_LOAD_ORDER = """
+import hashlib, sys
+import numpy as np
+import sfcore
+from sfcore.aba import aba_batch
+from sfcore.aba_derivatives import aba_derivatives_batch
+from sfcore.inverse_dynamics import rnea_batch
+arm = sfcore.Arm.from_example("ur5")
+rng = np.random.default_rng(0)
+q, v, tau = rng.uniform(-3, 3, (50, 6)), rng.normal(0, 2, (50, 6)), rng.normal(0, 5, (50, 6))
+kernels = {"aba": lambda threads: aba_batch(arm.dynamics, q, v, tau, np.empty_like(q), threads=threads),
+           "rnea": lambda threads: rnea_batch(arm.dynamics, q, v, tau, np.empty_like(q), threads=threads),
+           "aba_derivatives": lambda threads: np.concatenate(
+               [x.ravel() for x in aba_derivatives_batch(arm.dynamics, q, v, tau, threads=threads)])}
+for name, kernel in kernels.items():
+    parallel = kernel(2)  # the threaded kernel loaded before the one-thread kernel
+    print(name, np.array_equal(parallel, kernel(1)))
+"""
+
+
+@pytest.mark.slow
+def test_threaded_and_one_thread_kernels_agree_bit_for_bit_whatever_loads_first():
+    """With reassociation allowed, the threaded ABA loaded from the cache before the one-thread
+    one ran its own re-optimised copy of the per-row kernel: results differed in the last bits
+    (1e-14) from one thread's, depending on which kernel a process happened to load first."""
+    import subprocess
+    import sys
+
+    for _ in range(2):  # the first run may compile (and then agree trivially); the second loads from the cache
+        out = subprocess.run([sys.executable, "-c", _LOAD_ORDER], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["aba", "True", "rnea", "True", "aba_derivatives", "True"], out.stdout

@@ -43,9 +43,9 @@ def _play(ur5, line, w, **options):
 
 
 def test_the_whole_horizon_kernel_is_the_step_loop_and_independent_of_threads_and_blocks(ur5):
-    """Issue 21: the playback in one compiled call per block equals the per-step loop (within
-    1e-12 m: the same operations, compiled in another context) and is bit for bit the same for
-    every thread count and block size."""
+    """Issue 21: the playback in one compiled call per block equals the per-step loop bit for bit
+    (the same operations compiled in another context: with reassociation allowed they differed
+    by 1e-12 m) and is bit for bit the same for every thread count and block size."""
     line, w = _ur5_chunk(ur5, 150)
     p, diverged = _play(ur5, line, w, threads=1, block=64)
     for threads, block in ((2, 64), (2, 7), (1, 150), (2, 1)):
@@ -57,5 +57,5 @@ def test_the_whole_horizon_kernel_is_the_step_loop_and_independent_of_threads_an
     joints = np.empty((w.shape[1], line.n_samples, ur5.n))
     with tqdm(disable=True) as bar:
         integrate(ur5, line, w, 2, "euler", 1, bar, flags, stepped, joints, None)
-    assert np.abs(stepped - p).max() < 1e-12 and np.array_equal(flags, diverged)
+    assert np.array_equal(stepped, p) and np.array_equal(flags, diverged)
     assert np.all(diverged == -1) and np.isfinite(p).all()
