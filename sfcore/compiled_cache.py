@@ -12,12 +12,21 @@ file that imports numba) instead: what a kernel can call, and the constants it r
 (``tests/test_compiled_cache.py`` holds the modules to that). The cache stays where numba keeps it
 (``__pycache__`` beside the source, else the user's cache folder); a kernel of another package is
 left to numba's own locators.
+
+numba also rewrites a kernel's index (which compiled overload is in which data file) without a
+lock: two processes compiling at once (a sweep's workers on a new install) each read the index,
+pick the first free data file and write their own view back, so an overload is lost, or, when
+the writes interleave, one overload's key names the other's code. sfcore's index files are read
+and written under a file lock (`SfcoreIndexDataCacheFile`).
 """
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import functools
 import hashlib
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -75,14 +84,60 @@ _NUMBAS = [_numba(name) for name in ("UserProvidedCacheLocator", "InTreeCacheLoc
 _LOCATORS = [_stamped(locator) for locator in _NUMBAS if locator is not None]
 
 
+@contextlib.contextmanager
+def _locked(index_path: str, exclusive: bool) -> Iterator[None]:
+    """Hold ``index_path``'s lock file (shared to read, exclusive to write); without one (a cache
+    folder that cannot be written, so no process writes it either) go on unlocked.
+    """
+    try:
+        handle = open(index_path + ".lock", "a")  # noqa: SIM115 - held for the block
+    except OSError:
+        yield
+        return
+    with handle:
+        fcntl.flock(handle, fcntl.LOCK_EX if exclusive else fcntl.LOCK_SH)
+        yield
+
+
+_INDEX_FILE = _numba("IndexDataCacheFile")
+
+
+class SfcoreIndexDataCacheFile(_INDEX_FILE):  # type: ignore[misc, valid-type]
+    """numba's index and data files of one kernel; for sfcore's kernels (the stamp of
+    `_stamped`), a save (read the index, pick a data file, write both) is one step under an
+    exclusive lock and a load reads under a shared one, so that concurrent processes neither drop
+    each other's overloads nor pair a key with another overload's code.
+    """
+
+    def _ours(self) -> bool:
+        return isinstance(self._source_stamp, tuple) and self._source_stamp[:1] == ("sfcore",)
+
+    def save(self, key: Any, data: Any) -> None:
+        """Save one overload as numba does, in one step under the index's exclusive lock."""
+        if not self._ours():
+            return super().save(key, data)
+        with _locked(self._index_path, exclusive=True):
+            super().save(key, data)
+
+    def load(self, key: Any) -> Any:
+        """Load one overload as numba does (None if absent), under the index's shared lock."""
+        if not self._ours():
+            return super().load(key)
+        with _locked(self._index_path, exclusive=False):
+            return super().load(key)
+
+
 def install() -> None:
-    """Put the stamped locators first in numba's list (once); kernels defined after this use them.
-    A numba without the list keeps its own locators (and numba's own check of each file alone).
+    """Put the stamped locators first in numba's list and the locked index files in numba's
+    cache (once); kernels defined after this use them. A numba without the list keeps its own
+    locators (and numba's own check of each file alone).
     """
     impl = _numba("CacheImpl")
     locators = getattr(impl, "_locator_classes", None)
     if isinstance(locators, list) and len(_LOCATORS) == 3 and _LOCATORS[0] not in locators:
         locators[0:0] = _LOCATORS
+    name = "IndexDataCacheFile" if hasattr(caching, "IndexDataCacheFile") else "_IndexDataCacheFile"
+    setattr(caching, name, SfcoreIndexDataCacheFile)  # Cache.__init__ builds one by this name
 
 
 install()

@@ -109,3 +109,33 @@ def test_threaded_and_one_thread_kernels_agree_bit_for_bit_whatever_loads_first(
     for _ in range(2):  # the first run may compile (and then agree trivially); the second loads from the cache
         out = subprocess.run([sys.executable, "-c", _LOAD_ORDER], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["aba", "True", "rnea", "True", "aba_derivatives", "True"], out.stdout
+
+
+def _save_and_load(args):
+    path, worker, rounds = args
+    index = compiled_cache.SfcoreIndexDataCacheFile(cache_path=path, filename_base="kernel-1.py311",
+                                                    source_stamp=("sfcore", "digest"))
+    wrong = missing = 0
+    for r in range(rounds):
+        key = ("overload", worker, r % 3)
+        index.save(key, ("code of", key))
+        got = index.load(key)
+        missing += got is None
+        wrong += got is not None and got != ("code of", key)
+    return wrong, missing
+
+
+def test_processes_compiling_at_once_neither_lose_nor_swap_overloads(tmp_path):
+    """numba rewrites a kernel's index unlocked: eight processes saving overloads of one kernel at
+    once lost 7-12 entries and once loaded another overload's data for a key in this loop (numba's
+    own `IndexDataCacheFile`); under the lock, none."""
+    import multiprocessing
+
+    from sfcore.aba import _aba_rows
+
+    assert isinstance(_aba_rows._cache._cache_file, compiled_cache.SfcoreIndexDataCacheFile)
+    with multiprocessing.get_context("fork").Pool(8) as pool:
+        counts = pool.map(_save_and_load, [(str(tmp_path), worker, 400) for worker in range(8)])
+    assert counts == [(0, 0)] * 8
+    assert {p.name for p in tmp_path.iterdir() if p.suffix == ".nbc"} == {
+        f"kernel-1.py311.{i}.nbc" for i in range(1, 25)}  # one data file for each of the 24 overloads
