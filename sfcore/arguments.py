@@ -143,7 +143,7 @@ def optional_name(x: Any, name: str) -> str | None:
 
 def as_path(x: Any, name: str) -> Path:
     """``x`` as a `pathlib.Path` if it is a ``str`` or an ``os.PathLike``, else `InvalidInputError`."""
-    if not isinstance(x, (str, os.PathLike)) or isinstance(x, bytes):
+    if not isinstance(x, (str, os.PathLike)):
         raise InvalidInputError(f"{name} should be a file path (str or pathlib.Path), got {_describe(x)}")
     return Path(x)
 

@@ -1,16 +1,22 @@
 """The input boundary (sfcore.arguments): what is converted, what is refused and how it is named."""
 
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from sfcore import InvalidInputError
 from sfcore.arguments import (
+    MAX_STEPS,
     as_batch,
+    as_path,
+    as_points,
     as_real_array,
     as_vector,
+    bounded_duration,
     choice,
     nonnegative_int,
+    optional_name,
     parse_axes,
     per_joint,
     positive_int,
@@ -60,3 +66,26 @@ def test_counts_numbers_and_options():
         parse_axes("xx")
 
 
+
+
+def test_durations_are_bounded_in_control_periods():
+    assert bounded_duration(0.3, "hit_time", 1e-3) == 0.3
+    assert bounded_duration(1e4, "hit_time", 1e-3) == 1e4  # exactly MAX_STEPS periods
+    for bad, message in ((1e308, "at most 1e\\+07"), (1e4 + 1e-3, "control periods"), (0.0, "> 0"),
+                         (float("nan"), "finite"), ("x", "number")):
+        with pytest.raises(InvalidInputError, match=message):
+            bounded_duration(bad, "hit_time", 1e-3)
+    assert MAX_STEPS == 10**7
+
+
+def test_names_paths_and_points():
+    assert optional_name(None, "tip") is None and optional_name("tool0", "tip") == "tool0"
+    assert as_path("a/b.urdf", "path") == Path("a/b.urdf") and as_path(Path("x"), "path") == Path("x")
+    assert as_points([[1.0, 2.0]], "p", 2).shape == (1, 2) and np.isnan(as_points([np.nan, 0.0], "p", 2)).any()
+    for call, message in ((lambda: optional_name(np.zeros(2), "tip"), "a name"),
+                          (lambda: as_path(b"x.urdf", "path"), "file path"),
+                          (lambda: as_path(None, "path"), "file path"),
+                          (lambda: as_points(1.0, "p", 2), r"\(\.\.\., 2\)"),
+                          (lambda: as_points([1.0, 2.0, 3.0], "p", 2), r"\(\.\.\., 2\)")):
+        with pytest.raises(InvalidInputError, match=message):
+            call()
