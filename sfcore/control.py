@@ -56,6 +56,9 @@ from .trajectory import Trajectory
 CONTROLLER_KINDS = ("feedforward", "pd", "computed_torque", "lqr")
 #: Spectral radius above which a closed loop counts as unstable (1 is marginal: an undamped loop).
 STABILITY_MARGIN = 1.0 + 1e-9
+#: The longest feedback delay in control periods (0.1 s at 1 ms): the stability check and the
+#: prediction stack the ``d + 1`` delayed states, an eigenproblem of size ``2 n (d + 1)``.
+MAX_DELAY_STEPS = 100
 
 
 
@@ -64,8 +67,8 @@ class Controller(abc.ABC):
     """A feedback law around a trajectory's nominal (see the module's text).
 
     Attributes:
-        delay: Feedback delay [s], a whole number of control periods: the command of step ``k``
-            uses the state measured at step ``k - d``.
+        delay: Feedback delay [s], a whole number of control periods (at most `MAX_DELAY_STEPS`):
+            the command of step ``k`` uses the state measured at step ``k - d``.
         saturate: Clip the commanded torque at the URDF effort limits (joints with no limit, or
             0, are not clipped); `sfcore.Rollouts.saturated` counts the clipped periods.
         allow_unstable: Run a closed loop that is unstable at the start posture (with a
@@ -117,6 +120,9 @@ class Controller(abc.ABC):
     def delay_steps(self, dt: float) -> int:
         """The delay in control periods; `InvalidInputError` unless it is a whole number of ``dt``."""
         steps = self.delay / dt
+        if steps > MAX_DELAY_STEPS:  # the stability check and the prediction stack d + 1 states
+            raise InvalidInputError(f"controller delay {self.delay} s is {steps:.3g} control periods of {dt} s; "
+                                    f"at most {MAX_DELAY_STEPS}")
         whole = int(round(steps))
         if abs(steps - whole) > 1e-9 * max(1.0, steps):
             raise InvalidInputError(f"controller delay {self.delay} s should be a whole number of control periods "

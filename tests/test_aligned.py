@@ -51,3 +51,10 @@ def test_aligned_beats_the_time_matched_line(case):
     (aligned, straight), (difference, low, high) = compare(arm, plan, line, variance)
     assert aligned.cloud_angle < 3.0 < 15.0 < straight.cloud_angle  # measured, at the hit
     assert difference >= bar and low > 0.0, (difference, low, high)
+
+
+def test_a_brake_time_beyond_the_step_bound_is_refused_before_planning():
+    """A brake time of 1e308 s overflowed the sample count (OverflowError)."""
+    arm = sfcore.Arm.sr402dd()
+    with pytest.raises(sfcore.InvalidInputError, match="brake_time = 1e\\+308 s .* at most 1e\\+07"):
+        plan_aligned(arm, (0.3, 0.2), 0.2, start=(0.22, 0.0), brake_time=1e308)

@@ -143,6 +143,9 @@ def test_bad_controller_input_gets_a_named_error_before_work(sr402dd, plan):
         sfcore.monte_carlo(sr402dd, plan, 25.0, 10, controller=PD(kp=[1.0, 2.0, 3.0], kd=1.0))
     with pytest.raises(sfcore.InvalidInputError, match="whole number of control periods"):
         sfcore.monte_carlo(sr402dd, plan, 25.0, 10, controller=ComputedTorque(delay=0.0015))
+    for long in (3.7, 1e308):  # 3.7 s: a stability check of 7400 stacked states ran for minutes; 1e308 overflowed
+        with pytest.raises(sfcore.InvalidInputError, match="at most 100"):
+            sfcore.monte_carlo(sr402dd, plan, 25.0, 10, controller=PD(kp=1.0, kd=1.0, delay=long))
     with pytest.raises(sfcore.InvalidInputError, match="frequency_hz"):
         ComputedTorque(frequency_hz=float("inf"))
     with pytest.raises(sfcore.InvalidInputError, match="torque_weight"):

@@ -199,7 +199,7 @@ def plan_aligned(
     if distance < 1e-6:
         raise InvalidInputError("the ball is at the start point: there is no path to plan")
     speed = distance / hit_time if speed is None else real_number(speed, "speed", positive=True)
-    brake_time = hit_time / 4 if brake_time is None else real_number(brake_time, "brake_time", positive=True)
+    brake_time = hit_time / 4 if brake_time is None else bounded_duration(brake_time, "brake_time", dt)
     direction = (target - p0) / distance
     history = [direction.tolist()]
     hit_index = int(round(hit_time / dt))

@@ -36,7 +36,7 @@ def _whole_steps(duration: float, dt: float) -> int:
         raise InvalidInputError(
             f"duration {duration} s should be a positive whole multiple of dt = {dt} s"
         )
-    return int(round(steps))
+    return int(round(bounded_duration(duration, "duration", dt) / dt))
 
 
 def plan_straight_line(

@@ -135,7 +135,7 @@ def plan_windup(
     if speed > 2.0 * mean_speed * (1 + 1e-9):
         raise InvalidInputError(f"speed should be at most twice the mean speed, {2 * mean_speed:.4g} m/s (a faster "
                                 f"pass would back up on the way), got {speed:.4g}")
-    brake_time = hit_time / 4 if brake_time is None else real_number(brake_time, "brake_time", positive=True)
+    brake_time = hit_time / 4 if brake_time is None else bounded_duration(brake_time, "brake_time", dt)
     hit_index = int(round(hit_time / dt))
     t_fine = np.arange(2 * hit_index + 1) * (dt / 2)
     axes = np.tile((target - p_reference) / np.linalg.norm(target - p_reference), (t_fine.size, 1))
