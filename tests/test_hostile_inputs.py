@@ -6,6 +6,7 @@ NaN and inf, bools where counts belong, wrong shapes, huge and negative numbers)
 of examples is bounded so that the suite stays within a minute or two in CI.
 """
 
+import functools
 import math
 import warnings
 
@@ -58,6 +59,11 @@ def call(fn, *args, **kwargs):
 @pytest.fixture(scope="module")
 def arm():
     return sfcore.Arm.sr402dd()
+
+
+@functools.cache
+def _rollouts(arm, line):
+    return sfcore.monte_carlo(arm, line, 1.0, 3, progress=False)
 
 
 @pytest.fixture(scope="module")
@@ -191,15 +197,14 @@ def test_durations_paths_and_points(arm, line, tmp_path_factory, hit_time, stret
         call(line.save, path)
     call(sfcore.require_ok, path)
     call(arm.embed, p)
-    rollouts = sfcore.monte_carlo(arm, line, 1.0, 3, progress=False)
-    clouds = call(sfcore.error_clouds, arm, rollouts, times)
+    clouds = call(sfcore.error_clouds, arm, _rollouts(arm, line), times)
     assert clouds is None or finite(clouds.covariance)
     corrupt = tmp_path_factory.mktemp("t") / "x.npz"
     corrupt.write_bytes(b"not a zip")
     assert call(sfcore.Trajectory.load, corrupt) is None
 
 
-@SETTINGS
+@settings(SETTINGS, max_examples=20)  # a scene takes 0.1 s to build; its arguments are checked before that
 @given(target=maybe(vector(2, 0.3)), radius=st.one_of(st.none(), maybe(st.floats(0.001, 0.05))))
 def test_scene_ball(arm, line, target, radius):
     from sfcore import viz
