@@ -136,8 +136,7 @@ def install() -> None:
     locators = getattr(impl, "_locator_classes", None)
     if isinstance(locators, list) and len(_LOCATORS) == 3 and _LOCATORS[0] not in locators:
         locators[0:0] = _LOCATORS
-    name = "IndexDataCacheFile" if hasattr(caching, "IndexDataCacheFile") else "_IndexDataCacheFile"
-    setattr(caching, name, SfcoreIndexDataCacheFile)  # Cache.__init__ builds one by this name
+    setattr(caching, _INDEX_FILE.__name__, SfcoreIndexDataCacheFile)  # Cache.__init__ builds one by this name
 
 
 install()

@@ -156,8 +156,10 @@ def mean_tangent_angle(arm: Arm, trajectory: Trajectory, until: float | None = N
     `tangent_angles`.
     """
     t, angle = tangent_angles(arm, trajectory, stride, direction, gramian_horizon)
-    end = real_number(until, "until") if until is not None else (trajectory.hit_time if trajectory.hit_time is not None
-                                           else trajectory.duration)
+    if until is not None:
+        end = real_number(until, "until")
+    else:
+        end = trajectory.hit_time if trajectory.hit_time is not None else trajectory.duration
     keep = (t <= end + 1e-12) & np.isfinite(angle)
     if not keep.any():
         return float("nan"), float("nan")

@@ -92,7 +92,8 @@ def plan_optimised(
         aligned start and of the result, and the evaluations used.
     """
     target = as_vector(target, "target", arm.m)
-    hit_time = bounded_duration(hit_time, "hit_time", real_number(dt, "dt", positive=True))
+    dt = real_number(dt, "dt", positive=True)
+    hit_time = bounded_duration(hit_time, "hit_time", dt)
     radius = real_number(radius, "radius", positive=True)
     variance = per_joint(noise_variance, "noise_variance (torque-noise variance per joint [N^2 m^2])", arm.n)
     max_speed_ratio = real_number(max_speed_ratio, "max_speed_ratio")
