@@ -1,5 +1,5 @@
-"""The output controllability matrix N of eq. (7), its SVD (eq. 9-10), the output Gramian, and
-``error_direction``: where joint-torque noise moves the end point most (section III-A).
+"""The output controllability matrix N of eq. (7), its SVD (eq. 9-10), and ``error_direction``
+(N's or the output Gramian's, `sfcore.gramian`): where joint-torque noise moves the end point most (section III-A).
 
 Under gravity the blocks ``C A^k B`` of ``N`` hold ``(-M^-1 G)^j M^-1``, of size ``|M^-1 G|^j``;
 for a vertical arm (10-1000 s^-2) the SVD of eq. (7) follows the highest power ``j = n - 1``, not
@@ -10,7 +10,6 @@ alternative. For a horizontal arm (``G = 0``) the only block is ``J M^-1`` and a
 
 from __future__ import annotations
 
-import functools
 import warnings
 from dataclasses import dataclass
 from typing import Any
@@ -18,13 +17,19 @@ from typing import Any
 import numba
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.linalg import expm
 
 from .control import Controller
 from .display import shape, summary, vector
 from .exceptions import InvalidInputError, SingularPostureError, SingularPostureWarning
+from .gramian import (  # noqa: F401  (the Gramian lived here; kept importable)
+    gramian,
+    gramian_direction,
+    gramian_direction_from,
+    output_gramian,
+)
 from .linearization import LinearModel, PostureTerms, closed_loop, linearize, posture_terms
 from .model import Arm
+from .sign_convention import positive_first, sign_fix
 
 #: Sources of the error direction: eq. (7)'s ``u_N1`` or the output Gramian's principal axis.
 DIRECTION_SOURCES = ("N", "gramian")
@@ -55,12 +60,6 @@ def output_controllability_matrix(lin: LinearModel, block_normalized: bool = Fal
         scale = np.where(norms > 0.0, 1.0 / np.where(norms > 0.0, norms, 1.0), 0.0)
         blocks = blocks * scale[:, None, None]
     return np.concatenate(list(blocks), axis=1)
-
-
-def _sign_fix(u: np.ndarray) -> np.ndarray:
-    """+1 or -1 per column so that each column's largest-magnitude entry is positive."""
-    picked = np.take_along_axis(u, np.argmax(np.abs(u), axis=-2)[..., None, :], axis=-2)[..., 0, :]
-    return np.where(picked < 0.0, -1.0, 1.0)
 
 
 def _rank(s: np.ndarray, shape: tuple[int, int], rtol: float | None) -> np.ndarray:
@@ -143,7 +142,7 @@ def output_controllability(
     lin = linearize(arm, q) if controller is None else closed_loop(linearize(arm, q), controller.rest_gain(arm, q))
     n_mat = output_controllability_matrix(lin, block_normalized)
     u, s, vt = np.linalg.svd(n_mat, full_matrices=False)
-    sign = _sign_fix(u)
+    sign = sign_fix(u)
     u = u * sign
     vt = vt * sign[:, None]
     rank = int(_rank(s, n_mat.shape, rtol))
@@ -212,7 +211,7 @@ def output_controllability_along(
     n_mats = np.stack([output_controllability_matrix(linearize(arm, q), block_normalized)
                        for q in q_path])
     u, s, _ = np.linalg.svd(n_mats, full_matrices=False)
-    u = u * _sign_fix(u)[:, None, :]
+    u = u * sign_fix(u)[:, None, :]
     return ControllabilityPath(n_mats, u, s, _rank(s, n_mats.shape[1:], rtol))
 
 
@@ -251,132 +250,7 @@ def n_direction(terms: PostureTerms, block_normalized: bool = False) -> np.ndarr
 def _n_direction(mass: np.ndarray, gravity_jacobian: np.ndarray, jac: np.ndarray,
                  block_normalized: bool) -> np.ndarray:  # pragma: no cover - compiled
     u = np.linalg.svd(_nonzero_blocks(mass, gravity_jacobian, jac, block_normalized), full_matrices=False)[0][:, 0]
-    return u if u[np.argmax(np.abs(u))] > 0 else -u
-
-
-def output_gramian(lin: LinearModel, horizon: float) -> np.ndarray:
-    r"""Finite-horizon output controllability Gramian of eq. (3)-(5), by Van Loan's method.
-
-    $$W(T) = \int_0^T C e^{As} B B^T e^{A^T s} C^T \, ds$$
-
-    computed with one block matrix exponential (the reference for `gramian`, which is
-    what the planner uses). For a horizontal arm (``G = 0``) it is
-    ``(T^3 / 3) J M^-1 M^-T J^T``, whose principal direction is ``u_N1``; under gravity it weighs
-    the powers of ``M^-1 G`` by what they do within ``T`` rather than by their size alone.
-
-    Args:
-        lin: The linear model.
-        horizon: ``T`` [s].
-
-    Returns:
-        Shape ``(m, m)`` [m^2 / (N^2 m^2 s)].
-    """
-    _check_horizon(horizon)
-    a_mat, b_mat, c_mat = lin
-    size = a_mat.shape[0]
-    block = np.zeros((2 * size, 2 * size))
-    block[:size, :size] = -a_mat
-    block[:size, size:] = b_mat @ b_mat.T
-    block[size:, size:] = a_mat.T
-    exp = expm(block * horizon)
-    state = exp[size:, size:].T @ exp[:size, size:]
-    state = 0.5 * (state + state.T)
-    return c_mat @ state @ c_mat.T
-
-
-def _check_horizon(horizon: float) -> None:
-    if not (isinstance(horizon, (int, float, np.floating)) and np.isfinite(horizon) and horizon > 0):
-        raise InvalidInputError(f"the Gramian horizon should be a finite number > 0 s, got {horizon!r}")
-
-
-@numba.njit(cache=True, nogil=True)
-def _gramian_modal(mass: np.ndarray, gravity_jacobian: np.ndarray, jac: np.ndarray, horizon: float,
-                   x: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, float]:  # pragma: no cover
-    """`gramian` with the Gauss-Legendre rule ``(x, w)`` on [-1, 1]; also returns
-    ``max √|λ| T``, from which the caller checks that the rule had enough nodes.
-    """
-    chol = np.linalg.cholesky(mass)
-    inv_l = np.linalg.inv(chol)
-    h_mat = -(inv_l @ gravity_jacobian @ inv_l.T)
-    lam, u = np.linalg.eigh(0.5 * (h_mat + h_mat.T))
-    r_mat = inv_l.T @ u
-    n, nodes = lam.shape[0], x.shape[0]
-    sigma = np.empty((nodes, n))
-    for k in range(nodes):
-        s = 0.5 * horizon * (x[k] + 1.0)
-        for a in range(n):
-            x2 = lam[a] * s * s
-            if abs(x2) < 1e-6:
-                sigma[k, a] = s * (1.0 + x2 / 6.0 + x2 * x2 / 120.0)
-            elif x2 > 0:
-                root = np.sqrt(x2)
-                sigma[k, a] = s * np.sinh(root) / root
-            else:
-                root = np.sqrt(-x2)
-                sigma[k, a] = s * np.sin(root) / root
-    gamma = np.zeros((n, n))
-    for k in range(nodes):
-        weight = 0.5 * horizon * w[k]
-        for a in range(n):
-            for b in range(n):
-                gamma[a, b] += weight * sigma[k, a] * sigma[k, b]
-    jr = jac @ r_mat
-    core = (r_mat.T @ r_mat) * gamma
-    out = jr @ core @ jr.T
-    return 0.5 * (out + out.T), np.sqrt(np.max(np.abs(lam))) * horizon
-
-
-@functools.lru_cache(maxsize=64)
-def _gauss_legendre(nodes: int) -> tuple[np.ndarray, np.ndarray]:
-    return np.polynomial.legendre.leggauss(nodes)
-
-
-def _nodes_for(scale: float) -> int:
-    """Gauss-Legendre nodes for modes up to ``√|λ| T = scale`` (rounded up to a multiple of 8)."""
-    return int(8 * np.ceil((16 + 8 * scale) / 8))
-
-
-def gramian(terms: PostureTerms, horizon: float) -> np.ndarray:
-    r"""The output Gramian `output_gramian` in closed modal form, without an exponential.
-
-    With ``M = L L^T`` and ``K = -M^{-1} G = L^{-T} H L^T``, ``H = -L^{-1} G L^{-T} = U Λ U^T``
-    symmetric (``G`` is the Hessian of the potential energy), the impulse response of eq. (5) is
-    ``C e^{As} B = J R Σ(s) R^T`` with ``R = L^{-T} U`` and
-    ``Σ(s) = diag(sinh(√λ_a s) / √λ_a)`` (``sin`` for ``λ_a < 0``). Hence
-
-    $$W(T) = (J R) \left[(R^T R) \circ \Gamma\right] (J R)^T, \qquad \Gamma_{ab} = \int_0^T σ_a(s) σ_b(s)\, ds,$$
-
-    and ``Γ`` is integrated by Gauss-Legendre quadrature, exact to rounding for these entire
-    functions with ``16 + 8 max √|λ| T`` nodes: Van Loan's to 1e-10 (tested), at a tenth of the cost.
-
-    Args:
-        terms: The posture terms (`sfcore.linearization.posture_terms`).
-        horizon: ``T`` [s].
-
-    Returns:
-        Shape ``(m, m)`` [m^2 / (N^2 m^2 s)].
-    """
-    _check_horizon(horizon)
-    nodes = 24
-    while True:
-        x, w = _gauss_legendre(nodes)
-        out, scale = _gramian_modal(terms.mass, terms.gravity_jacobian, terms.jacobian, float(horizon), x, w)
-        if _nodes_for(scale) <= nodes:
-            return out
-        nodes = _nodes_for(scale)
-
-
-def gramian_direction_from(terms: PostureTerms, horizon: float) -> np.ndarray:
-    """Principal direction of `gramian`, shape ``(m,)``, largest entry positive."""
-    u = np.linalg.eigh(gramian(terms, horizon))[1][:, -1]
-    return u * np.sign(u[np.argmax(np.abs(u))])
-
-
-def gramian_direction(arm: Arm, q: ArrayLike, horizon: float = 0.1) -> np.ndarray:
-    """Principal direction of the output Gramian over ``horizon`` [s] at posture ``q``, shape
-    ``(m,)``, largest entry positive (`error_direction` with ``source="gramian"``).
-    """
-    return gramian_direction_from(posture_terms(arm, q), horizon)
+    return positive_first(u)
 
 
 def error_direction(arm: Arm, q: ArrayLike, source: str = "N", gramian_horizon: float = 0.1,

@@ -93,12 +93,87 @@ def well_conditioned_posture(jacobian: Callable[[np.ndarray], np.ndarray], lower
                      - BARRIER * np.sum(np.log(np.maximum(room, 1e-12))))
 
     # A singular neutral posture is often a stationary point of the cost (a stretched planar arm
-    # sits where moving the elbow either way helps equally), so the search also starts off it.
+    # sits where moving the elbow either way helps equally), so the search also starts off it:
+    # each joint bent either way, and a few fixed random bends of all of them.
     rng = np.random.default_rng(0)
-    starts = [start] + [np.clip(start + rng.choice((-0.6, 0.6), size=start.size), lo, hi) for _ in range(6)]
-    best = min((minimize(cost, q, method="L-BFGS-B", bounds=list(zip(lo, hi, strict=True)),
-                         options={"maxiter": 200}) for q in starts), key=lambda r: r.fun)
-    return np.clip(best.x, lo, hi)
+    bends = [sign * 0.6 * np.eye(start.size)[i] for i in range(start.size) for sign in (-1.0, 1.0)]
+    bends += [rng.choice((-0.6, 0.6), size=start.size) for _ in range(6)]
+    starts = [start] + [np.clip(start + bend, lo, hi) for bend in bends]
+    found = [minimize(cost, q, method="L-BFGS-B", bounds=list(zip(lo, hi, strict=True)),
+                      options={"maxiter": 200}) for q in starts]
+    # Only the searches that end near the least cost can tie; one of each cluster is polished.
+    least = min(r.fun for r in found)
+    near: list[np.ndarray] = []
+    for r in sorted(found, key=lambda r: r.fun):
+        if r.fun <= least + 1e-4 * max(1.0, abs(least)) and all(np.max(np.abs(r.x - q)) > 1e-3 for q in near):
+            near.append(r.x)
+    return choose_optimum([_polish(cost, q, lo, hi) for q in near], cost)
+
+
+def choose_optimum(candidates: list[np.ndarray], cost: Callable[[np.ndarray], float], *,
+                   cost_tolerance: float = 1e-7, posture_tolerance: float = 1e-6) -> np.ndarray:
+    """The best of several local optima, by a rule that rounding cannot flip; shape ``(n,)``.
+
+    Mirror optima (an elbow bent up or down) have equal costs in exact arithmetic, and which one
+    a search reaches first, or which one looks better in the last bit, depends on the BLAS kernel.
+    So all candidates within ``cost_tolerance`` (relative, at least absolute) of the least cost tie,
+    and of those the lexicographically smallest posture wins, comparing joint by joint and calling
+    two angles equal within ``posture_tolerance`` [rad or m].
+
+    Args:
+        candidates: Local optima, each of shape ``(n,)``, polished to well within ``posture_tolerance``.
+        cost: The cost they minimise.
+        cost_tolerance: Relative cost difference under which two optima tie.
+        posture_tolerance: Joint difference under which two optima agree in that joint.
+    """
+    costs = np.array([cost(q) for q in candidates])
+    least = float(np.min(costs))
+    tied = [q for q, c in zip(candidates, costs, strict=True) if c <= least + cost_tolerance * max(1.0, abs(least))]
+    best = tied[0]
+    for q in tied[1:]:
+        for a, b in zip(q, best, strict=True):
+            if abs(a - b) > posture_tolerance:
+                if a < b:
+                    best = q
+                break
+    return best
+
+
+def _polish(cost: Callable[[np.ndarray], float], q: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+            step: float = 1e-4, iterations: int = 20) -> np.ndarray:
+    """Newton's method on central differences, from a search's end to the optimum itself.
+
+    A quasi-Newton search stops at its tolerance, somewhere within about 1e-5 rad of the optimum
+    that depends on rounding; this polish moves on to where the central-difference gradient
+    vanishes, which rounding moves by only about ``eps |cost| / step`` over the cost's curvature
+    (1e-10 rad here). Joints at a bound of the box stay there.
+    """
+    q = np.clip(np.asarray(q, dtype=float), lo, hi)
+    n = q.size
+    eye = np.eye(n)
+
+    def gradient(x: np.ndarray) -> np.ndarray:
+        return np.array([(cost(x + step * e) - cost(x - step * e)) / (2 * step) for e in eye])
+
+    free = (q > lo + step) & (q < hi - step)
+    if not free.any():
+        return q
+    # The Hessian once, at the search's end (a chord method: the search left q close enough that
+    # it converges in a few steps, and its fixed point does not depend on the Hessian).
+    hessian = np.array([(gradient(q + step * e) - gradient(q - step * e)) / (2 * step) for e in eye])
+    hessian = 0.5 * (hessian + hessian.T)[np.ix_(free, free)]
+    if np.any(np.linalg.eigvalsh(hessian) <= 0.0):  # not a minimum: leave it as the search left it
+        return q
+    for _ in range(iterations):
+        delta = np.zeros(n)
+        delta[free] = -np.linalg.solve(hessian, gradient(q)[free])
+        moved = np.clip(q + delta, lo, hi)
+        if not cost(moved) <= cost(q) + 1e-12 * max(1.0, abs(cost(q))):
+            break
+        q, shift = moved, float(np.max(np.abs(moved - q)))
+        if shift < 1e-13:
+            break
+    return q
 
 
 def _box(lower: np.ndarray, upper: np.ndarray, centre: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -13,13 +13,13 @@ TESTS = Path(__file__).parent
 #: Packages (planning, viz) count as one module.
 CORE_LAYERS = [
     {"exceptions", "display"},
-    {"arguments", "threads", "compiled_cache"},
+    {"arguments", "threads", "compiled_cache", "sign_convention"},
     {"urdf", "kinematics", "robots", "noise", "trajectory", "batting", "posture", "chain"},
     {"aba", "batched", "rollouts"},
     {"model", "aba_derivatives"},
     {"linearization", "integration", "ik", "inverse_dynamics"},
     {"feedback"},
-    {"control", "covariance", "stepping"},
+    {"control", "covariance", "stepping", "gramian"},
     {"controllability", "simulation", "prediction"},
     {"planning", "statistics"},
     {"viz"},

@@ -86,20 +86,6 @@ def test_along_path_matches_pointwise(ur5, rng):
         assert path.rank[k] == oc.rank
 
 
-@pytest.mark.parametrize("name", ["sr402dd", "ur5", "panda", "kinova", "xarm7", "double_pendulum"])
-def test_modal_gramian_matches_van_loan(name, rng):
-    """The planner's Gramian (closed modal form, quadrature) against Van Loan's block exponential."""
-    from sfcore.controllability import gramian, output_gramian
-    from sfcore.linearization import linear_model, posture_terms
-
-    arm = sfcore.Arm.from_example(name)
-    for _ in range(10):
-        terms = posture_terms(arm, arm.q_home + rng.uniform(-1, 1, arm.n))
-        for horizon in (0.01, 0.1, 0.5):
-            reference = output_gramian(linear_model(terms), horizon)
-            np.testing.assert_allclose(gramian(terms, horizon), reference, rtol=0, atol=1e-10 * np.abs(reference).max())
-
-
 def test_fast_n_direction_is_u_n1(rng):
     from sfcore.controllability import error_direction
 

@@ -65,3 +65,32 @@ def test_small_arms_by_file_name_get_a_home_inside_their_limits_and_off_singular
 def test_a_given_home_is_kept():
     arm = sfcore.Arm.from_example("finger_edu", q_home=[0.0, 0.0, 0.0])
     assert np.array_equal(arm.q_home, np.zeros(3))
+
+
+def test_of_two_mirror_maxima_the_lexicographically_smallest_is_the_home():
+    """Issue 30: a stretched planar arm has two mirror maxima, q2 = +-1.37 (with the pull); which one
+    a search reaches from the singular start was decided by rounding in the BLAS kernel. The rule:
+    of the optima tied within 1e-7 in cost, the smallest posture joint by joint, equal within 1e-6."""
+    inf = np.full(2, np.inf)
+    q = well_conditioned_posture(planar_jacobian, -inf, inf)
+    assert q[1] < 0 and abs(q[0]) < 1e-9
+
+
+def test_the_home_is_polished_to_the_optimum_not_left_at_the_searchs_tolerance():
+    """The polished home satisfies the closed form cot|q2| = 2 PULL |q2| to 1e-9, where the
+    quasi-Newton search alone stopped within about 1e-5 of it."""
+    inf = np.full(2, np.inf)
+    q = well_conditioned_posture(planar_jacobian, -inf, inf)
+    assert abs(1.0 / np.tan(abs(q[1])) - 2 * PULL * abs(q[1])) < 1e-9
+
+
+def test_choose_optimum_breaks_ties_by_a_rule_and_keeps_a_clear_winner():
+    from sfcore.posture import choose_optimum
+
+    def cost(q):
+        return float(q[1] ** 2 - 1) ** 2 + 1e-3 * (q[0] == 5.0)
+
+    tied = [np.array([3e-8, 1.0]), np.array([-3e-8, -1.0])]
+    assert choose_optimum(tied, cost)[1] == -1.0
+    assert choose_optimum(tied[::-1], cost)[1] == -1.0  # the order found does not matter
+    assert choose_optimum([np.array([5.0, -1.0]), np.array([0.0, 1.0])], cost)[1] == 1.0  # a better cost wins
