@@ -26,8 +26,8 @@ from numpy.typing import ArrayLike
 from ..arguments import as_vector, bounded_duration, choice, per_joint, real_number
 from ..control import Controller
 from ..controllability import error_direction, output_controllability_matrix
-from ..gramian import output_gramian
 from ..exceptions import IKConvergenceError, InvalidInputError, PlanningError
+from ..gramian import output_gramian
 from ..ik import solve_ik
 from ..integration import euler_step, euler_step_jacobian, hold_factor
 from ..linearization import closed_loop, linear_model, posture_terms
