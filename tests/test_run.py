@@ -24,7 +24,7 @@ def test_run_writes_a_result_folder(tmp_path):
     assert results["motions"]["planned"]["batting_average_at"]["50"]["trials"] == 50
     assert set(results["motions"]["planned"]) >= {k.split(".")[2].split(" ")[0] for k in RESULTS_SCHEMA
                                                   if k.startswith("motions.NAME.") and "baseline" not in k
-                                                  and "matched" not in k and "clouds" not in k}
+                                                  and "matched" not in k and "clouds" not in k and "error" not in k}
 
 
 def test_every_planned_motion_gets_its_fair_baselines(tmp_path):
@@ -74,3 +74,46 @@ def test_streamed_statistics_refuse_figures_before_work():
     cfg = load_config("paper_hitting")
     with pytest.raises(ConfigValueError, match=r"simulation.keep.*outputs.figures = true"):
         cfg.with_overrides({"simulation.keep": "statistics", "outputs.figures": True})
+
+
+def test_a_motion_whose_planner_fails_is_its_own_cell_and_the_others_still_run(tmp_path, monkeypatch):
+    """Issue 30: in the suite, one motion that raised (a redundant UR5 whose joints ran away) lost
+    the arm's whole row. Now its cell holds the error, and every other motion is planned, sampled
+    and compared; the table says which failed and why."""
+    from sfcore import UnreachableError
+    from sfcore.runs.scenario import Scenario
+
+    planned = Scenario.plan_motion
+
+    def aligned_fails(self, motion):
+        if motion.name == "aligned":
+            raise UnreachableError("the redundant arm could not follow the path: its joints run away at t = 0.1 s")
+        return planned(self, motion)
+
+    monkeypatch.setattr(Scenario, "plan_motion", aligned_fails)
+    cfg = load_config(CONFIGS / "paper_hitting.toml").with_overrides({"simulation.trials": 50})
+    results = run_experiment(cfg, tmp_path / "r", progress=False)
+    motions = results["motions"]
+    assert motions["aligned"] == {"kind": "aligned", "status": "error", "error": "UnreachableError: "
+                                  + str(motions["aligned"]["error"]).split(": ", 1)[1]}
+    assert "joints run away" in motions["aligned"]["error"] and "motions.aligned" in motions["aligned"]["error"]
+    assert "aligned_time_matched" not in motions  # a baseline of nothing
+    for name in ("planned", "planned_k_s_zero", "planned_time_matched", "straight_line"):
+        assert motions[name]["trials"] == 50
+    assert motions["planned_time_matched"]["difference_from_matched"] is not None
+    text = RunResults.load(tmp_path / "r").format()
+    assert "aligned" in text and "not planned" in text and "joints run away" in text
+
+
+def test_a_run_whose_every_motion_fails_raises_the_first_error(tmp_path, monkeypatch):
+    from sfcore import UnreachableError
+    from sfcore.runs.scenario import Scenario
+
+    def fails(self, motion):
+        raise UnreachableError(f"{motion.name} cannot be reached")
+
+    monkeypatch.setattr(Scenario, "plan_motion", fails)
+    cfg = load_config(CONFIGS / "paper_hitting.toml").with_overrides({"simulation.trials": 20})
+    with pytest.raises(UnreachableError, match="planned cannot be reached"):
+        run_experiment(cfg, tmp_path / "r", progress=False)
+    assert not (tmp_path / "r" / "results.json").exists()

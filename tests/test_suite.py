@@ -63,3 +63,20 @@ def test_the_suite_takes_any_loadable_arm_and_refuses_an_unknown_name_before_wor
     assert suite_arms(["double_pendulum_simple"])[0][1] in ("xy", "xz", "yz")
     with pytest.raises(sfcore.exceptions.UnknownRobotError, match="nosuch"):
         suite_arms(["ur5", "nosuch"])
+
+
+def test_a_motion_that_failed_is_one_cell_of_the_arms_row():
+    """Issue 30: the arm's other motions keep their numbers; the failed one reads "error" and its
+    message follows the tables."""
+    from sfcore.runs.suite import format_suite
+
+    ok = {"status": "ok", "batting_average": 0.5, "batting_average_ci95": [0.4, 0.6], "hit_time_s": 0.3,
+          "cloud_angle_to_tangent_deg": 10.0, "cloud_mean_angle_to_tangent_deg": 12.0}
+    line = dict(ok, difference_from_matched=0.1, difference_ci95=[0.0, 0.2])
+    rows = [{"arm": "ur5_robot", "n": 6, "variance": 1.0,
+             "motions": {"planned": ok, "windup": {"kind": "windup", "status": "error",
+                                                   "error": "UnreachableError: its joints run away at t = 0.3145 s"},
+                         "optimised": ok, "optimised_time_matched": line}}]
+    text = format_suite(rows)
+    assert "50.0 (40.0-60.0)" in text and "error" in text.splitlines()[1 + 1]
+    assert "ur5_robot windup: UnreachableError: its joints run away" in text

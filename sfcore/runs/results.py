@@ -25,7 +25,9 @@ RESULTS_SCHEMA: dict[str, str] = {
     "controller": "the feedback that executed every motion: its kind and options ([controller]; default feedforward)",
     "motions.NAME.kind": "the planner ('potential_field', 'straight_line', 'aligned', 'optimised', 'windup', "
                          "'retimed_line')",
-    "motions.NAME.status": "planner status ('ok', 'not_reached', 'not_stopped', 'joint_limit', ...)",
+    "motions.NAME.status": "planner status ('ok', 'not_reached', 'not_stopped', 'joint_limit', ...; 'error' when "
+                           "the planner raised)",
+    "motions.NAME.error": "only for status 'error': the planner's error and message; the motion has no other key",
     "motions.NAME.hit_time_s": "nominal hit time (planner's, or a line's closest approach within the radius) [s]; "
                                "null when the nominal motion does not hit",
     "motions.NAME.stop_time_s": "duration of the nominal motion [s]",
@@ -127,10 +129,15 @@ class RunResults(dict):  # type: ignore[type-arg]
                  f"{'motion':24}{'status':>12}{'hit t [s]':>10}{'stop [s]':>9}{'angle [deg]':>12}{'cloud mean':>11}"
                  f"{'at hit':>7}"
                  f"{'normal std [mm]':>16}{'batting average (95 % CI)':>30}{'planned minus':>22}{'paper':>7}"]
+        failed = []
         for name, m in self["motions"].items():
             ref = reference.get(name)
             paper = f"{100 * ref:.0f} %" if ref is not None else ""
             label = _BASELINE_LABELS.get(m.get("baseline", ""), name) if "baseline" in m else name
+            if "error" in m:  # its planner raised: the row says so, the message follows the table
+                lines.append(f"{label:24}{m['status']:>12}   (not planned: see below)")
+                failed.append(f"{name}: {m['error']}")
+                continue
             if "difference_from_matched" in m:
                 d, (dlo, dhi) = m["difference_from_matched"], m["difference_ci95"]
                 versus = f"{100 * d:+.1f} ({100 * dlo:+.1f}, {100 * dhi:+.1f})"
@@ -143,6 +150,8 @@ class RunResults(dict):  # type: ignore[type-arg]
                 f"{_degrees(m.get('cloud_angle_to_tangent_deg')):>7}{normal:>16}"
                 f"{_percent(m['batting_average'], *m['batting_average_ci95']):>30}{versus:>22}{paper:>7}"
             )
+        if failed:
+            lines += ["", "motions whose planner failed:", *(f"  {line}" for line in failed)]
         source = (self.get("reference") or {}).get("source")
         if source:
             lines.append(f"\npaper: {source}")

@@ -37,7 +37,7 @@ from .folders import (
     write_atomic,
 )
 from .results import RunResults
-from .scenario import Scenario
+from .scenario import MotionFailure, Scenario
 from .validation import build_arm, check_memory, validate
 
 
@@ -134,6 +134,9 @@ def _simulate(cfg: ExperimentConfig, scenario: Scenario, out_dir: Path | None, p
     misses: dict[str, np.ndarray] = {}
     for name, trajectory, baseline in scenario.motions():
         check_interrupted()  # a Ctrl-C dropped inside a compiled callback stops the run here
+        if isinstance(trajectory, MotionFailure):  # its own cell, with its error; the others run
+            motions[name] = trajectory.to_dict()
+            continue
         rollouts = scenario.monte_carlo(trajectory, progress=progress, label=name, client=client,
                                         worker_timeout=worker_timeout)
         summary = hitting_summary(arm, rollouts, scenario.target, radius)
@@ -150,7 +153,7 @@ def _simulate(cfg: ExperimentConfig, scenario: Scenario, out_dir: Path | None, p
         if cfg.outputs.cloud_times:
             times = [t for t in cfg.outputs.cloud_times if t <= trajectory.duration + 1e-9]
             entry["error_clouds"] = error_clouds(arm, rollouts, times).to_dict() if times else None
-        if baseline is not None:
+        if baseline is not None and baseline[1] in misses:
             baseline_kind, matched = baseline
             difference, low, high = paired_difference(misses[matched], summary.miss, radius)
             entry.update({"baseline": baseline_kind, "matched_to": matched,

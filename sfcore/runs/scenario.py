@@ -44,6 +44,18 @@ DEFAULT_ALIGNED_HIT_TIME = 0.3
 DEFAULT_STRETCH = 1.5
 
 
+@dataclasses.dataclass(frozen=True)
+class MotionFailure:
+    """A motion of the config whose planner raised: its kind and the error (`Scenario.motions`)."""
+
+    kind: str
+    error: SfcoreError
+
+    def to_dict(self) -> dict[str, Any]:
+        """The motion's cell in ``results.json``: its kind, status ``"error"`` and the message."""
+        return {"kind": self.kind, "status": "error", "error": f"{type(self.error).__name__}: {self.error}"}
+
+
 class Scenario:
     """One experiment config with its arm and its validated task: the start posture ``q0`` (n,)
     [rad], the start point and the ball centre (m,) [m], the controller; every motion is planned
@@ -224,22 +236,40 @@ class Scenario:
         """The names `motions` gives (each planned motion, then its baselines), without planning."""
         return motion_names(self.config)
 
-    def motions(self) -> list[tuple[str, Trajectory, tuple[str, str] | None]]:
+    def motions(self) -> list[tuple[str, Trajectory | MotionFailure, tuple[str, str] | None]]:
         """Every motion the config asks for, in order, each planned motion followed by its
         baselines: ``(name, trajectory, (baseline, matched motion) or None)``.
+
+        A motion whose planner raises (an arm that cannot follow its path, a line through a
+        singularity) is a `MotionFailure` in its place, with the error, and its baselines are
+        left out; the other motions are still planned. Every motion failing raises the first error.
         """
-        out: list[tuple[str, Trajectory, tuple[str, str] | None]] = []
+        out: list[tuple[str, Trajectory | MotionFailure, tuple[str, str] | None]] = []
+        first_error: SfcoreError | None = None
         for motion in self.config.motions:
-            out.append((motion.name, self.plan(motion.name), None))
+            try:
+                out.append((motion.name, self.plan(motion.name), None))
+            except SfcoreError as exc:
+                first_error = first_error or exc
+                out.append((motion.name, MotionFailure(motion.kind, exc), None))
+                continue
             planner = PLANNERS[motion.kind]
             if not planner.hits:
                 continue
             for kind_of in getattr(motion, "baselines", ()):
                 if not planner.k_s_zero and kind_of == "k_s_zero":
                     continue  # no singular-direction force to switch off
-                planned = self.baseline(motion.name, kind_of)
+                name = f"{motion.name}_{kind_of}"
+                try:
+                    planned = self.baseline(motion.name, kind_of)
+                except SfcoreError as exc:
+                    out.append((name, MotionFailure(kind_of, in_context(exc, f"{self.config.where}: motions.{name}")),
+                                (kind_of, motion.name)))
+                    continue
                 if planned is not None:
-                    out.append((f"{motion.name}_{kind_of}", planned, (kind_of, motion.name)))
+                    out.append((name, planned, (kind_of, motion.name)))
+        if first_error is not None and all(isinstance(t, MotionFailure) for _, t, _ in out):
+            raise first_error
         return out
 
     def predicted_batting_average(self, trajectory: Trajectory) -> float | None:

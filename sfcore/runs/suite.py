@@ -77,6 +77,7 @@ class SuiteTask:
     hit_time: float
     controller: tuple[tuple[str, Any], ...] = ()  # the [controller] table's (key, value) pairs
     noise: tuple[tuple[str, Any], ...] = ()  # [noise] keys besides the variance (kind, torque_fraction)
+    calibrated_on: str = "line"  # what hits `goal` of the time: the time-matched line, or Table I's plan
 
     def config(self, trials: int, figures: bool = False) -> ExperimentConfig:
         """The experiment config of the task; ``figures``: write the run's figures, the error along
@@ -113,7 +114,9 @@ def calibrate(name: str, axes: str, hit_time: float = 0.3, goal: float = 0.4, ra
     ``goal`` of the time: first predicted (linear prediction, bisection over 1e-6..1e6 N^2 m^2),
     then, with ``sampled``, measured (bisection within a factor of 30 of the prediction on
     `CALIBRATION_TRIALS` Monte Carlo trials of seed 1, common random numbers throughout: the
-    linear prediction misjudges some arms' lines by 25 points). Under a ``controller`` (a
+    linear prediction misjudges some arms' lines by 25 points). Where the line cannot be planned (a
+    redundant arm whose joints run away along it), Table I's plan is calibrated instead and the
+    task says so (``calibrated_on``). Under a ``controller`` (a
     ``[controller]`` table) the line is predicted and sampled under it, as the run executes it.
     Under signal-dependent ``noise`` (``{"kind": "signal_dependent", "torque_fraction": c}``) the
     actuator's ``c`` is kept and the floor variance is what is calibrated (if ``c`` alone makes
@@ -130,7 +133,11 @@ def calibrate(name: str, axes: str, hit_time: float = 0.3, goal: float = 0.4, ra
     # is the run's time-matched baseline, from the same start, ball and stretch
     scenario = Scenario(SuiteTask(name, axes, tuple(float(x) for x in offset), 1.0, hit_time, table,
                                   noise_table).config(1), check=False)
-    arm, target, line = scenario.arm, scenario.target, scenario.time_matched_line(hit_time)
+    arm, target = scenario.arm, scenario.target
+    try:
+        line, calibrated_on = scenario.time_matched_line(hit_time), "line"
+    except SfcoreError:  # the line cannot be followed (a redundant arm running away): Table I's plan sets the noise
+        line, calibrated_on = scenario.plan("planned"), "Table I"
     control = scenario.controller
     low, high = -6.0, 6.0  # log10 of the variance
     for _ in range(30):
@@ -148,7 +155,8 @@ def calibrate(name: str, axes: str, hit_time: float = 0.3, goal: float = 0.4, ra
                 target, radius).rate
             low, high = (middle, high) if rate > goal else (low, middle)
     variance = float(f"{10.0 ** (0.5 * (low + high)):.3g}")
-    return SuiteTask(name, axes, tuple(float(x) for x in offset), variance, hit_time, table, noise_table)
+    return SuiteTask(name, axes, tuple(float(x) for x in offset), variance, hit_time, table, noise_table,
+                     calibrated_on)
 
 
 @dataclass(frozen=True)
@@ -193,7 +201,8 @@ def run_suite(out_dir: str | Path, trials: int = 1000, arms: Sequence[tuple[str,
         except SfcoreError as exc:  # the table says which arm failed and why; the others run
             rows.append({"arm": name, "error": f"{type(exc).__name__}: {exc}"})
             continue
-        rows.append({"arm": name, "n": results["robot"]["n"], "variance": task.variance, "motions": results["motions"]})
+        rows.append({"arm": name, "n": results["robot"]["n"], "variance": task.variance,
+                     "calibrated_on": task.calibrated_on, "motions": results["motions"]})
     return SuiteResult(tuple(rows), out)
 
 
@@ -217,18 +226,20 @@ def format_suite(rows: Sequence[dict[str, Any]]) -> str:
     def rate(m: dict[str, Any] | None) -> str:
         if m is None:
             return "-"
+        if "error" in m:
+            return "error"
         lo, hi = m["batting_average_ci95"]
         flag = "" if m["status"] == "ok" else f" [{m['status']}]"
         return f"{100 * m['batting_average']:.1f} ({100 * lo:.1f}-{100 * hi:.1f}){flag}"
 
     def versus(baseline: dict[str, Any] | None) -> str:
-        if baseline is None:
+        if baseline is None or "difference_from_matched" not in baseline:
             return "-"
         d, (lo, hi) = baseline["difference_from_matched"], baseline["difference_ci95"]
         return f"{100 * d:+.1f} ({100 * lo:+.1f}, {100 * hi:+.1f})"
 
     def angles(entry: dict[str, Any] | None) -> str:
-        if entry is None:
+        if entry is None or "error" in entry:
             return "-"
         return f"{entry['cloud_angle_to_tangent_deg']:.1f} / {entry['cloud_mean_angle_to_tangent_deg']:.1f}"
 
@@ -246,7 +257,7 @@ def format_suite(rows: Sequence[dict[str, Any]]) -> str:
                 out.append(f"{row['arm']:15}  {row['error'][:150]}")
                 continue
             m = row["motions"]
-            hit = (m.get("windup") or m.get("aligned") or {}).get("hit_time_s")
+            hit = next((m[k].get("hit_time_s") for k in ("windup", "aligned") if k in m and "error" not in m[k]), None)
             out.append(f"{row['arm']:15}{row['n']:2d}{row['variance']:9.3g}{'-' if hit is None else f'{hit:.3f}':>7}"
                        + "".join(f"{v:>{w}}" for v, w in zip(cells[row["arm"]], widths)))
         return out
@@ -255,4 +266,13 @@ def format_suite(rows: Sequence[dict[str, Any]]) -> str:
     lines += [""] + table("minus the line, same trials [points] (95 % interval)", _DIFFERENCES, versus, 24)
     lines += [""] + table("cloud's principal axis to the tangent [deg]: at the hit / mean before it", _ANGLES,
                           angles, 15)
+    failed = [f"  {row['arm']} {name}: {m['error'][:200]}" for row in rows if "error" not in row
+              for name, m in row["motions"].items() if "error" in m]
+    if failed:
+        lines += ["", "motions whose planner failed (the arm's others ran):", *failed]
+    other = [f"  {row['arm']}: {row['calibrated_on']}" for row in rows
+             if row.get("calibrated_on", "line") != "line"]
+    if other:
+        lines += ["", "noise calibrated on another motion than the time-matched line (which cannot be planned):",
+                  *other]
     return "\n".join(lines)

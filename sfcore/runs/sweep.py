@@ -80,11 +80,12 @@ def _row(case_key: str, overrides: Mapping[str, Any], results: Mapping[str, Any]
     row.update({k: json.dumps(v) if isinstance(v, (list, dict)) else v for k, v in overrides.items()})
     for name, m in results["motions"].items():
         row[f"{name}.status"] = m["status"]
-        row[f"{name}.batting_average"] = m["batting_average"]
-        row[f"{name}.ci95_low"], row[f"{name}.ci95_high"] = m["batting_average_ci95"]
-        row[f"{name}.hit_time_s"] = m["hit_time_s"]
-        row[f"{name}.mean_tangent_angle_deg"] = m["mean_tangent_angle_deg"]
-        row[f"{name}.miss_median_mm"] = m["miss_median_mm"]
+        nan = float("nan")  # a motion whose planner failed has its error and no numbers
+        row[f"{name}.batting_average"] = m.get("batting_average", nan)
+        row[f"{name}.ci95_low"], row[f"{name}.ci95_high"] = m.get("batting_average_ci95", (nan, nan))
+        row[f"{name}.hit_time_s"] = m.get("hit_time_s")
+        row[f"{name}.mean_tangent_angle_deg"] = m.get("mean_tangent_angle_deg", nan)
+        row[f"{name}.miss_median_mm"] = m.get("miss_median_mm", nan)
     return row
 
 
