@@ -3,9 +3,9 @@ pins satisfy pyproject.toml's ranges (whose lower bounds are the tested versions
 install of the Makefile takes it."""
 
 import re
-import tomllib
 from pathlib import Path
 
+import tomllib
 from packaging.requirements import Requirement
 from packaging.version import Version
 
