@@ -4,6 +4,10 @@ repo_url: https://github.com/sfcore/sfcore
 docs_dir: docs
 site_dir: site
 strict: true
+# pages are page.html, not page/index.html, so that the site works opened from disk (file://)
+use_directory_urls: false
+hooks:
+  - mkdocs_hooks.py   # MathJax copied from a Python package into the site: maths offline
 theme:
   name: material
   features:
@@ -49,9 +53,10 @@ markdown_extensions:
       generic: true
 extra_javascript:
   - javascripts/mathjax.js
-  - https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js
+  - javascripts/mathjax/tex-mml-chtml.js   # copied in by mkdocs_hooks.py, no CDN
 plugins:
   - search
+  - offline             # search and navigation from file:// as well
   - mkdocs-jupyter:
       execute: true          # the notebooks appear with their outputs, run when the site is built
       cache: false           # its cache key ignores the environment: a build under MPLBACKEND=Agg cached no figures
@@ -61,6 +66,7 @@ plugins:
   - mkdocstrings:
       handlers:
         python:
+          paths: ["."]   # the checkout's sources, whatever is installed
           options:
             docstring_style: google
             show_source: false

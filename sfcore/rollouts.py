@@ -164,6 +164,8 @@ class StreamedRollouts(_Counts):
     """What a streamed Monte Carlo (``monte_carlo(..., keep="statistics")``) keeps instead of
     every end point: each trial's closest approach to the ball, and the end points at a few
     samples (the error clouds). Memory grows with the trials, not with trials x samples.
+    The fields ``nominal``, ``noise_variance``, ``noise_period``, ``seed``, ``integrator``,
+    ``first_trial``, ``diverged``, ``substeps``, ``controller`` and ``saturated`` are as in `Rollouts`.
 
     Attributes:
         miss: Each trial's closest approach to ``target``, shape ``(trials,)`` [m], the same
@@ -171,8 +173,6 @@ class StreamedRollouts(_Counts):
         target: The ball centre the misses are measured to, shape ``(m,)`` [m].
         kept: The sample indices whose end points are kept, shape ``(K,)``.
         p_kept: End points at those samples, shape ``(trials, K, m)`` [m].
-        nominal, noise_variance, noise_period, seed, integrator, first_trial, diverged, substeps,
-        controller, saturated: As in `Rollouts`.
     """
 
     miss: np.ndarray

@@ -73,6 +73,8 @@ SLOW = (
     "tests/test_docs.py::test_commands_of_a_page_run",
     "tests/test_docs.py::test_python_blocks_of_a_page_run_in_order",
     "tests/test_docs.py::test_the_site_builds_strictly",
+    "tests/test_docs.py::test_the_maths_renders_offline_from_disk",
+    "tests/test_docs.py::test_the_site_links_pages_as_files_so_that_it_works_from_disk",
     "tests/test_feedback_study.py::test_bandwidth_study_table_and_figure",
     "tests/test_feedback_study.py::test_the_closed_loop_prediction_agrees_with_monte_carlo_on_the_line",
     "tests/test_feedback_study.py::test_the_prediction_agrees_under_signal_dependent_noise_on_the_line",
