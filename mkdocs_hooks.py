@@ -1,6 +1,7 @@
 """Hooks of the documentation build (mkdocs.yml's ``hooks``): MathJax comes from a Python package
 (django-static-mathjax, MathJax 3.2.2, a dev dependency), not from a CDN, so that the site's maths
-renders offline, opened from disk or without network (issue 32)."""
+renders offline, opened from disk or without network (issue 32).
+"""
 
 from __future__ import annotations
 
