@@ -265,6 +265,21 @@ def _normal_offset(trajectory: Trajectory, prediction: ErrorPrediction,
     return offset, basis.T @ prediction.covariance[k] @ basis
 
 
+def predicted_mean_angle(trajectory: Trajectory, prediction: ErrorPrediction, until: float) -> float:
+    """Mean angle [deg] between the predicted error's principal axis and the path's tangent, over
+    the moving samples up to ``until`` [s]: under a controller, the closed loop's counterpart of
+    u_N1's angle (`sfcore.statistics.mean_tangent_angle`); NaN when no sample moves.
+    """
+    keep = (trajectory.t <= until + 1e-12) & (np.linalg.norm(trajectory.p_dot, axis=1) > 1e-9)
+    keep[0] = False  # the start: no error yet, its axis is rounding
+    if not keep.any():
+        return float("nan")
+    axis = prediction.principal()[2][keep]
+    tangent = trajectory.p_dot[keep] / np.linalg.norm(trajectory.p_dot[keep], axis=1, keepdims=True)
+    cosine = np.minimum(1.0, np.abs(np.sum(axis * tangent, axis=1)))
+    return float(np.mean(np.degrees(np.arccos(cosine))))
+
+
 def predicted_miss_probability(
     trajectory: Trajectory,
     prediction: ErrorPrediction,

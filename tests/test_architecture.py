@@ -27,7 +27,7 @@ CORE_LAYERS = [
 ]
 #: The application wing (sfcore.runs), on top of the whole core, in its own layers.
 WING_LAYERS = [
-    {"runs.errors", "runs.schema"},
+    {"runs.errors", "runs.schema", "runs.progress"},
     {"runs.planners", "runs.overrides", "runs.folders", "runs.results", "runs.cluster"},
     {"runs.config"},
     {"runs.validation"},

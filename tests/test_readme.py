@@ -53,7 +53,8 @@ def test_the_readme_quotes_what_make_run_prints():
     cfg = load_config("paper_hitting").with_overrides({"outputs.figures": False, "outputs.html": False})
     main_table, first_trials = run_experiment(cfg, progress=False).format().split("Batting average of the first")
     rows = _table_rows(main_table)
-    assert len(rows) >= 6
+    assert len(rows) >= 12  # the motions and their batting averages, two blocks
+    assert max(len(line) for line in main_table.splitlines()) <= 100  # issue 32: no wrap in a terminal
     stale = [row for row in rows if row not in README]
     assert not stale, stale
     stale = [row for row in _table_rows(main_table + first_trials) if row not in PAPER_PAGE]  # the whole table
@@ -77,7 +78,8 @@ def test_the_prediction_page_quotes_the_ur5_batting_averages():
     results = run_experiment(load_config("ur5_hitting"), progress=False)
     motions = results["motions"]
     beyond = _rows_of(results.format(), ("optimised", "windup"))
-    assert len(beyond) == 5 and all(row in PAPER_PAGE for row in beyond), beyond
+    assert len(beyond) == 10 and all(row in PAPER_PAGE for row in beyond), beyond  # both blocks
+    assert max(len(line) for line in results.format().splitlines()) <= 100  # issue 32: it fits
     windup = motions["windup"]
     assert windup["cloud_mean_angle_to_tangent_deg"] < 10.0  # issue 22: the shipped 3-D configs show the effect
     assert motions["windup_time_matched"]["difference_from_matched"] >= 0.15
@@ -103,7 +105,8 @@ def test_the_paper_page_quotes_the_panda_beyond_the_paper():
 
     results = run_experiment(load_config("panda_hitting"), progress=False)
     beyond = _rows_of(results.format(), ("optimised", "windup"))
-    assert len(beyond) == 5 and all(row in PAPER_PAGE for row in beyond), beyond
+    assert len(beyond) == 10 and all(row in PAPER_PAGE for row in beyond), beyond  # both blocks
+    assert max(len(line) for line in results.format().splitlines()) <= 100
     assert results["motions"]["windup"]["cloud_mean_angle_to_tangent_deg"] < 10.0
     assert results["motions"]["windup_time_matched"]["difference_from_matched"] >= 0.15
 

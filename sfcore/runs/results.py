@@ -5,8 +5,11 @@
 from __future__ import annotations
 
 import json
+import textwrap
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from ..display import cloud_table
 from ..exceptions import SfcoreError
@@ -57,6 +60,12 @@ RESULTS_SCHEMA: dict[str, str] = {
     "motions.NAME.error_clouds": "at outputs.cloud_times: times_s, std_major_mm, std_minor_mm, angle_to_u1_deg "
                                  "(section III-B)",
     "motions.NAME.peak_torque_Nm": "largest nominal joint torque [N m]",
+    "motions.NAME.peak_torque_over_limit": "largest ratio of a joint's peak nominal torque to its URDF effort limit; "
+                                           "null when the URDF gives none",
+    "motions.NAME.predicted_mean_angle_to_tangent_deg": "mean angle before the hit between the predicted error's "
+                                                        "principal axis (under the controller) and the tangent [deg]",
+    "motions.NAME.start_m": "where the nominal motion starts [m]",
+    "task_start_m": "the task's start point [m]",
     "reference": "published numbers to compare with (from the config's [reference])",
 }
 
@@ -71,6 +80,11 @@ def _seconds(value: float | None) -> str:
 
 def _degrees(value: float | None) -> str:
     return "-" if value is None or value != value else f"{value:.1f}"
+
+
+def _normal(stds: list[float] | None) -> str:
+    """The error across the path: its one standard deviation in 2-D, both axes' root-sum-square in 3-D."""
+    return "-" if not stds else f"{float(np.sqrt(np.sum(np.square(stds)))):.1f}"
 
 
 def _percent(rate: float, low: float, high: float) -> str:
@@ -114,53 +128,56 @@ class RunResults(dict):  # type: ignore[type-arg]
         return cls(data)
 
     def format(self) -> str:
-        """A plain-text summary table, with reference numbers if any.
+        """A plain-text summary in two blocks of at most 100 columns, each column explained below.
 
-        Baselines follow the motion they are matched to, indented, with the difference of batting
-        averages (planned minus baseline, paired over the same trials) and its 95 % interval;
-        then the batting averages of the first trials and the error clouds, where the config
-        asked for them.
+        The first block is the motions (status, times, angles, the error across the path, the peak
+        torque against its limit); the second their batting averages, the prediction's beside the
+        sampled one, and for a baseline the matched motion minus it (paired over the same trials)
+        with its 95 % interval. Baselines follow the motion they are matched to, indented. Then
+        where motions start, saturation, failed planners, reference numbers, the batting averages
+        of the first trials and the error clouds, where there are any.
         """
-        reference = (self.get("reference") or {}).get("batting_average") or {}
-        lines = [f"{self['name']}: {self['robot']['name']} (n = {self['robot']['n']}), "
-                 f"{self['trials']} trials, noise variance {self['noise']['variance_N2m2']} N^2m^2 "
-                 f"every {1e3 * self['noise']['period_s']:g} ms, hit within {self['hit_radius_mm']:g} mm",
-                 "",
-                 f"{'motion':24}{'status':>12}{'hit t [s]':>10}{'stop [s]':>9}{'angle [deg]':>12}{'cloud mean':>11}"
-                 f"{'at hit':>7}"
-                 f"{'normal std [mm]':>16}{'batting average (95 % CI)':>30}{'planned minus':>22}{'paper':>7}"]
+        motions = self["motions"]
+        labels = {name: (_BASELINE_LABELS.get(m.get("baseline", ""), name) if "baseline" in m else name)
+                  for name, m in motions.items()}
+        width = max([24, *(len(label) + 2 for label in labels.values())])
+        closed_loop = (self.get("controller") or {}).get("kind", "feedforward") != "feedforward"
+        lines = [*self._header(), "",
+                 f"{'motion':{width}}{'status':>13}{'t_h [s]':>9}{'stop [s]':>10}{'angle':>7}{'cloud':>7}"
+                 f"{'at hit':>8}{'normal':>8}{'torque':>8}"]
         failed = []
-        for name, m in self["motions"].items():
-            ref = reference.get(name)
-            paper = f"{100 * ref:.0f} %" if ref is not None else ""
-            label = _BASELINE_LABELS.get(m.get("baseline", ""), name) if "baseline" in m else name
+        for name, m in motions.items():
             if "error" in m:  # its planner raised: the row says so, the message follows the table
-                lines.append(f"{label:24}{m['status']:>12}   (not planned: see below)")
+                lines.append(f"{labels[name]:{width}}{m['status']:>13}   (not planned: see below)")
                 failed.append(f"{name}: {m['error']}")
                 continue
+            angle = m.get("predicted_mean_angle_to_tangent_deg") if closed_loop else m["mean_tangent_angle_deg"]
+            over = m.get("peak_torque_over_limit")
+            torque = "-" if over is None else f"{100 * over:.0f} %" + ("!" if over > 1.0 else " ")
+            lines.append(f"{labels[name]:{width}}{m['status']:>13}{_seconds(m['hit_time_s']):>9}"
+                         f"{m['stop_time_s']:10.3f}{_degrees(angle):>7}"
+                         f"{_degrees(m.get('cloud_mean_angle_to_tangent_deg')):>7}"
+                         f"{_degrees(m.get('cloud_angle_to_tangent_deg')):>8}{_normal(m.get('normal_std_mm')):>8}"
+                         f"{torque:>9}")
+        reference = (self.get("reference") or {}).get("batting_average") or {}
+        lines += ["", f"{'motion':{width}}{'batting average (95 % CI)':>27}{'predicted':>11}"
+                      f"{'minus (95 % CI)':>24}{'paper' if reference else '':>7}"]
+        for name, m in motions.items():
+            if "error" in m:
+                continue
+            ref = reference.get(name)
+            predicted = m.get("predicted_batting_average")
+            versus = ""
             if "difference_from_matched" in m:
                 d, (dlo, dhi) = m["difference_from_matched"], m["difference_ci95"]
                 versus = f"{100 * d:+.1f} ({100 * dlo:+.1f}, {100 * dhi:+.1f})"
-            else:
-                versus = ""
-            normal = "/".join(f"{s:.1f}" for s in m.get("normal_std_mm", [])) or "-"
-            lines.append(
-                f"{label:24}{m['status']:>12}{_seconds(m['hit_time_s']):>10}{m['stop_time_s']:9.3f}"
-                f"{m['mean_tangent_angle_deg']:12.1f}{_degrees(m.get('cloud_mean_angle_to_tangent_deg')):>11}"
-                f"{_degrees(m.get('cloud_angle_to_tangent_deg')):>7}{normal:>16}"
-                f"{_percent(m['batting_average'], *m['batting_average_ci95']):>30}{versus:>22}{paper:>7}"
-            )
-        if failed:
-            lines += ["", "motions whose planner failed:", *(f"  {line}" for line in failed)]
-        source = (self.get("reference") or {}).get("source")
-        if source:
-            lines.append(f"\npaper: {source}")
-        if any("baseline" in m for m in self["motions"].values()):
-            lines.append("k_s = 0: the same planner without the singular-direction force; line, same t_h: the "
-                         "straight line through the ball retimed to pass it at the planned hit time (same start, "
-                         "ball and noise)")
+            lines.append(f"{labels[name]:{width}}{_percent(m['batting_average'], *m['batting_average_ci95']):>27}"
+                         f"{'-' if predicted is None else f'{100 * predicted:.1f} %':>11}{versus:>24}"
+                         f"{'' if ref is None else f'{100 * ref:.0f} %':>7}")
+        lines += ["", *self._legend(closed_loop, any("baseline" in m for m in motions.values()))]
+        lines += self._notes(failed)
         lines += self._first_trials()
-        for name, m in self["motions"].items():
+        for name, m in motions.items():
             clouds = m.get("error_clouds")
             if clouds:
                 lines += ["", f"{name}: Monte Carlo error clouds against u_N1",
@@ -168,6 +185,66 @@ class RunResults(dict):  # type: ignore[type-arg]
                                       clouds["angle_to_u1_deg"])]
         # rows whose last columns are empty end without blanks
         return "\n".join(line.rstrip() for line in "\n".join(lines).splitlines())
+
+    def _header(self) -> list[str]:
+        """The run, the noise and the controller, each on a line of its own."""
+        noise, robot = self["noise"], self["robot"]
+        every = f"every {1e3 * noise['period_s']:g} ms"
+        if noise.get("kind", "constant") == "signal_dependent":
+            text = (f"noise: signal-dependent, floor variance {noise['variance_N2m2']} N^2m^2 plus "
+                    f"c = {noise.get('torque_fraction')} of the torque, {every}")
+        else:
+            text = f"noise: constant, variance {noise['variance_N2m2']} N^2m^2 {every}"
+        controller = dict(self.get("controller") or {"kind": "feedforward"})
+        kind = controller.pop("kind", "feedforward")
+        options = ", ".join(f"{k} = {v}" for k, v in controller.items() if v not in (None, False, 0, 0.0, [], ""))
+        lines = [f"{self['name']}: {robot['name']} (n = {robot['n']}), {self['trials']} trials, "
+                 f"hit within {self['hit_radius_mm']:g} mm",
+                 text, "controller: " + ("feed-forward (the planned torque played back)" if kind == "feedforward"
+                                         else f"{kind}" + (f" ({options})" if options else ""))]
+        return [wrapped for line in lines for wrapped in textwrap.wrap(line, 100, subsequent_indent="  ")]
+
+    @staticmethod
+    def _legend(closed_loop: bool, baselines: bool) -> list[str]:
+        angle = ("the predicted closed-loop error axis's mean angle to the path before the hit [deg]" if closed_loop
+                 else "u_N1's mean angle to the path before the hit [deg]")
+        lines = ["  t_h, stop  the nominal's hit time and its end [s]",
+                 f"  angle      {angle}",
+                 "  cloud      the Monte Carlo error cloud's principal axis to the path, mean before the hit [deg]",
+                 "  at hit     the same at the hit (or the closest approach) [deg]",
+                 "  normal     the error's standard deviation across the path at the hit [mm] (both axes in 3-D)",
+                 "  torque     the peak joint torque over that joint's URDF effort limit (! above it)",
+                 "  predicted  the linear prediction's batting average (sfcore.prediction), from no trials"]
+        if baselines:
+            lines += ["  minus      the matched motion's batting average minus this baseline's, trial by trial",
+                      "  k_s = 0    the same planner without the singular-direction force",
+                      "  line, same t_h   the straight line through the ball, retimed to pass it at the planned",
+                      "                   hit time (same start, ball and noise); 'and start': from its start"]
+        return lines
+
+    def _notes(self, failed: list[str]) -> list[str]:
+        lines: list[str] = []
+        start = self.get("task_start_m")
+        if start is not None:
+            moved = [(name, m["start_m"]) for name, m in self["motions"].items() if m.get("start_m") is not None
+                     and np.linalg.norm(np.subtract(m["start_m"], start)) > 1e-3]
+            for name, p in moved:
+                distance = float(np.linalg.norm(np.subtract(p, start)))
+                lines.append(f"{name} starts at ({', '.join(f'{x:.3f}' for x in p)}) m, {1e3 * distance:.0f} mm "
+                             f"from the task's start")
+        saturated = [f"{name} {100 * m['saturated_fraction']:.1f} %" for name, m in self["motions"].items()
+                     if m.get("saturated_fraction")]
+        if saturated:
+            lines.append("saturated (share of control periods clipped): " + ", ".join(saturated))
+        lines = [wrapped for line in lines for wrapped in textwrap.wrap(line, 100, subsequent_indent="  ")]
+        if failed:
+            lines += ["motions whose planner failed:",
+                      *(wrapped for line in failed for wrapped in textwrap.wrap(line, 98, initial_indent="  ",
+                                                                                subsequent_indent="    "))]
+        source = (self.get("reference") or {}).get("source")
+        if source:
+            lines += textwrap.wrap(f"paper: {source}", 100, subsequent_indent="  ")
+        return [""] + lines if lines else []
 
     def _first_trials(self) -> list[str]:
         lines: list[str] = []

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import io
 import json
+import sys
 import time
 from collections.abc import Mapping
 from pathlib import Path
@@ -21,6 +22,8 @@ from typing import Any
 
 import numpy as np
 
+from ..planning.aligned import torque_over_limit
+from ..prediction import predicted_mean_angle
 from ..rollouts import StreamedRollouts
 from ..simulation import Rollouts
 from ..statistics import error_clouds, hitting_summary, paired_difference
@@ -36,6 +39,7 @@ from .folders import (
     result_folder,
     write_atomic,
 )
+from .progress import stage
 from .results import RunResults
 from .scenario import MotionFailure, Scenario
 from .validation import build_arm, check_memory, validate
@@ -132,17 +136,27 @@ def _simulate(cfg: ExperimentConfig, scenario: Scenario, out_dir: Path | None, p
     trajectories: dict[str, Trajectory] = {}
     rollouts_by_motion: dict[str, Rollouts | StreamedRollouts] = {}
     misses: dict[str, np.ndarray] = {}
-    for name, trajectory, baseline in scenario.motions():
+    # through a pipe the Monte Carlo's bars are off: a line per motion instead (a terminal has the bars)
+    lines = progress is None and not sys.stderr.isatty()
+    for name, trajectory, baseline in scenario.motions(progress=progress):
         check_interrupted()  # a Ctrl-C dropped inside a compiled callback stops the run here
         if isinstance(trajectory, MotionFailure):  # its own cell, with its error; the others run
             motions[name] = trajectory.to_dict()
             continue
-        rollouts = scenario.monte_carlo(trajectory, progress=progress, label=name, client=client,
-                                        worker_timeout=worker_timeout)
+        with stage(f"Monte Carlo {name}: {cfg.simulation.trials} trials", enabled=lines):
+            rollouts = scenario.monte_carlo(trajectory, progress=progress, label=name, client=client,
+                                            worker_timeout=worker_timeout)
         summary = hitting_summary(arm, rollouts, scenario.target, radius)
+        prediction = scenario.prediction(trajectory)
+        until = summary.hit_time if summary.hit_time is not None else trajectory.duration
+        over = torque_over_limit(arm, trajectory)
         entry = {"kind": trajectory.source, "status": trajectory.status, **summary.to_dict(),
-                 "predicted_batting_average": scenario.predicted_batting_average(trajectory),
+                 "predicted_batting_average": scenario.predicted_batting_average(trajectory, prediction),
+                 "predicted_mean_angle_to_tangent_deg": _finite_or_none(predicted_mean_angle(trajectory, prediction,
+                                                                                             until)),
                  "peak_torque_Nm": float(np.abs(trajectory.tau).max()),
+                 "peak_torque_over_limit": over if np.isfinite(over) and over > 0 else None,
+                 "start_m": trajectory.p[0].tolist(),
                  "saturated_fraction": None if rollouts.saturated is None else rollouts.saturated_fraction}
         if cfg.outputs.batting_average_at:
             entry["batting_average_at"] = {}
@@ -172,6 +186,7 @@ def _simulate(cfg: ExperimentConfig, scenario: Scenario, out_dir: Path | None, p
         "elapsed_s": time.perf_counter() - started,
         "robot": {"name": arm.name, "n": arm.n, "m": arm.m, "axes": arm.axes, "tip": arm.tip},
         "target": scenario.target.tolist(),
+        "task_start_m": scenario.start.tolist(),
         "hit_radius_mm": 1e3 * radius,
         "noise": {"variance_N2m2": list(cfg.noise.variance), "period_s": cfg.noise.period, "seed": cfg.noise.seed,
                   "kind": cfg.noise.kind, "torque_fraction": list(scenario.torque_fraction)},
@@ -188,10 +203,15 @@ def _simulate(cfg: ExperimentConfig, scenario: Scenario, out_dir: Path | None, p
                 np.savez_compressed(buffer, **arrays)  # type: ignore[arg-type]
                 write_atomic(out / "arrays.npz", buffer.getvalue())
             if cfg.outputs.figures or cfg.outputs.html:
-                _write_views(scenario, trajectories, rollouts_by_motion, out)
+                with stage("figures and the 3-D scene", enabled=progress is not False):
+                    _write_views(scenario, trajectories, rollouts_by_motion, out)
             results["elapsed_s"] = time.perf_counter() - started
             write_atomic(out / "results.json", results.to_json())
     return results
+
+
+def _finite_or_none(value: float) -> float | None:
+    return value if np.isfinite(value) else None
 
 
 def _write_views(scenario: Scenario, trajectories: Mapping[str, Trajectory],

@@ -28,7 +28,7 @@ from ..noise import SignalDependentNoise
 from ..planning import (
     retimed_line_in_reach,
 )
-from ..prediction import predicted_hit_probability, propagate_covariance
+from ..prediction import ErrorPrediction, predicted_hit_probability, propagate_covariance
 from ..rollouts import StreamedRollouts, concatenate
 from ..simulation import Rollouts, monte_carlo
 from ..statistics import summary_times
@@ -36,6 +36,7 @@ from ..trajectory import Trajectory
 from .cluster import finished
 from .config import ExperimentConfig, load_config
 from .planners import PLANNERS, Motion, PotentialFieldMotion, StraightLineMotion, Task, line_end
+from .progress import stage
 from .validation import ValidTask, build_arm, in_context, motion_names, resolve_task, torque_fraction, validate
 
 #: Hit time of an aligned motion when no potential-field motion gives one [s].
@@ -236,9 +237,11 @@ class Scenario:
         """The names `motions` gives (each planned motion, then its baselines), without planning."""
         return motion_names(self.config)
 
-    def motions(self) -> list[tuple[str, Trajectory | MotionFailure, tuple[str, str] | None]]:
+    def motions(self, progress: bool | None = False) -> list[tuple[str, Trajectory | MotionFailure,
+                                                                  tuple[str, str] | None]]:
         """Every motion the config asks for, in order, each planned motion followed by its
-        baselines: ``(name, trajectory, (baseline, matched motion) or None)``.
+        baselines: ``(name, trajectory, (baseline, matched motion) or None)``; ``progress`` (not
+        False) says on standard error what is being planned (`sfcore.runs.progress`).
 
         A motion whose planner raises (an arm that cannot follow its path, a line through a
         singularity) is a `MotionFailure` in its place, with the error, and its baselines are
@@ -248,7 +251,8 @@ class Scenario:
         first_error: SfcoreError | None = None
         for motion in self.config.motions:
             try:
-                out.append((motion.name, self.plan(motion.name), None))
+                with stage(f"planning {motion.name} ({motion.kind})", enabled=progress is not False):
+                    out.append((motion.name, self.plan(motion.name), None))
             except SfcoreError as exc:
                 first_error = first_error or exc
                 out.append((motion.name, MotionFailure(motion.kind, exc), None))
@@ -261,7 +265,8 @@ class Scenario:
                     continue  # no singular-direction force to switch off
                 name = f"{motion.name}_{kind_of}"
                 try:
-                    planned = self.baseline(motion.name, kind_of)
+                    with stage(f"planning {name} (baseline)", enabled=progress is not False):
+                        planned = self.baseline(motion.name, kind_of)
                 except SfcoreError as exc:
                     out.append((name, MotionFailure(kind_of, in_context(exc, f"{self.config.where}: motions.{name}")),
                                 (kind_of, motion.name)))
@@ -272,15 +277,20 @@ class Scenario:
             raise first_error
         return out
 
-    def predicted_batting_average(self, trajectory: Trajectory) -> float | None:
-        """The linear prediction's hit probability of a motion under the config's noise, period and
-        controller (`sfcore.prediction`), in milliseconds instead of a Monte Carlo; None for a
-        nominal path at rest where it passes the ball.
+    def prediction(self, trajectory: Trajectory) -> ErrorPrediction:
+        """The linear prediction of a motion's error under the config's noise, period and
+        controller (`sfcore.prediction.propagate_covariance`), in milliseconds instead of a Monte Carlo.
         """
-        cfg = self.config
+        return propagate_covariance(self.arm, trajectory, self.noise_variance, period=self.config.noise.period,
+                                    controller=self.controller, noise=self.noise_model())
+
+    def predicted_batting_average(self, trajectory: Trajectory,
+                                  prediction: ErrorPrediction | None = None) -> float | None:
+        """The linear prediction's hit probability of a motion (`prediction`, or the one given);
+        None for a nominal path at rest where it passes the ball.
+        """
         try:
-            prediction = propagate_covariance(self.arm, trajectory, self.noise_variance, period=cfg.noise.period,
-                                              controller=self.controller, noise=self.noise_model())
+            prediction = self.prediction(trajectory) if prediction is None else prediction
             return predicted_hit_probability(trajectory, prediction, self.target, self.hit_radius)
         except InvalidInputError:  # the nominal passes the ball at rest: no tangent to cross
             return None

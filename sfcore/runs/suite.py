@@ -30,6 +30,7 @@ from .config import ExperimentConfig, from_dict, load_config
 from .folders import check_output_folder
 from .paper import SECTION_V
 from .planners import StraightLineMotion
+from .progress import stage
 from .run import run_experiment
 from .scenario import Scenario
 
@@ -191,7 +192,8 @@ def run_suite(out_dir: str | Path, trials: int = 1000, arms: Sequence[tuple[str,
     rows: list[dict[str, Any]] = []
     for name, axes in arms:
         try:
-            task = calibrate(name, axes, controller=controller, noise=noise)
+            with stage(f"suite: calibrating {name}'s noise", enabled=progress is not False):
+                task = calibrate(name, axes, controller=controller, noise=noise)
             cfg = task.config(trials, figures)
             folder = out / name
             done = folder / "results.json"
