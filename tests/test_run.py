@@ -117,3 +117,18 @@ def test_a_run_whose_every_motion_fails_raises_the_first_error(tmp_path, monkeyp
     with pytest.raises(UnreachableError, match="planned cannot be reached"):
         run_experiment(cfg, tmp_path / "r", progress=False)
     assert not (tmp_path / "r" / "results.json").exists()
+
+
+def test_a_run_through_a_pipe_says_what_it_does_stage_by_stage(tmp_path, capsys):
+    """Issue 32: piped to a file, a run printed nothing for minutes (its bars are for a terminal).
+    Each planning stage and each Monte Carlo now has a line when it starts and one when it ends,
+    on standard error, and a long stage one every 5 s (sfcore.runs.progress)."""
+    cfg = load_config(CONFIGS / "paper_hitting.toml").with_overrides(
+        {"simulation.trials": 50, "outputs.figures": False, "outputs.html": False})
+    run_experiment(cfg, tmp_path / "r")  # progress=None: lines, since stderr is no terminal here
+    err = capsys.readouterr().err.splitlines()
+    for stage in ("planning planned (potential_field)", "planning planned_time_matched (baseline)",
+                  "Monte Carlo planned: 50 trials", "Monte Carlo straight_line: 50 trials"):
+        assert f"{stage} ..." in err and any(line.startswith(f"{stage}: ") for line in err), (stage, err)
+    run_experiment(cfg, tmp_path / "r", progress=False)
+    assert capsys.readouterr().err == ""

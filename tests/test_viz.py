@@ -7,6 +7,7 @@ import tempfile
 from pathlib import Path
 
 import matplotlib.image
+import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
@@ -172,7 +173,7 @@ def test_a_scene_draws_an_arm_whose_meshes_are_missing(tmp_path, sr402dd):
 def test_the_error_along_paths_figure_tells_the_aligned_path_from_the_line(sr402dd, plan, section_v):
     """Section V: the planned path's cloud runs along it (5.8 deg on average), the paper's line's
     does not (21.9 deg): the legend's angles say so, one panel for a planar arm."""
-    from sfcore.viz.figures import fig_error_along_paths
+    from sfcore.viz.run_figures import fig_error_along_paths
 
     runs = {"planned": sfcore.monte_carlo(sr402dd, plan, section_v.noise_variance, 300, seed=0),
             "straight_line": sfcore.monte_carlo(sr402dd, section_v.plan("straight_line"), section_v.noise_variance,
@@ -191,3 +192,47 @@ def test_the_error_along_paths_figure_tells_the_aligned_path_from_the_line(sr402
         assert extent.y1 <= box.y1 + 1, artist
     assert fig.legends[0].get_window_extent().y1 <= fig.axes[0].get_tightbbox().y0 + 1
     assert fig.axes[0].get_window_extent().height > 0.4 * box.height
+
+
+class _Misses:
+    """Stands for a Monte Carlo run in the comparison figures: its trials' closest approaches."""
+
+    def __init__(self, seed):
+        self.misses = np.random.default_rng(seed).gamma(2.0, 0.003, size=400)
+
+    def miss_distance(self, target):
+        return self.misses
+
+
+PAPER_MOTIONS = ("planned", "planned_k_s_zero", "planned_time_matched", "aligned", "aligned_time_matched",
+                 "straight_line")
+
+
+@pytest.mark.parametrize("count", [6, 12, 25])
+def test_the_miss_distances_show_every_motion_each_in_its_own_style(count):
+    """Issue 32: the figure zipped the motions with four colours, so that make run's six motions
+    showed four and the paper's straight line was missing."""
+    from sfcore.viz import fig_miss_distances, motion_styles
+
+    names = [*PAPER_MOTIONS, *(f"a_motion_with_a_rather_long_name_{i}" for i in range(count - 6))]
+    fig = fig_miss_distances({name: _Misses(i) for i, name in enumerate(names)}, np.zeros(2), 0.008)
+    drawn = [p.get_label() for p in fig.axes[0].patches if not p.get_label().startswith("_")]
+    assert drawn == names
+    legend = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert all(n in legend for n in names)
+    styles = motion_styles(count)
+    assert len({(tuple(np.round(c, 6)), str(s)) for c, s in styles}) == count
+    plt.close(fig)
+
+
+def test_the_batting_average_labels_do_not_overlap():
+    from sfcore.batting import HitRate
+    from sfcore.viz import fig_batting_averages
+
+    names = [*PAPER_MOTIONS, "windup_own_start", "optimised_time_matched"]
+    fig = fig_batting_averages({n: HitRate.from_misses(np.r_[np.zeros(400), np.ones(600)], 0.5) for n in names})
+    fig.canvas.draw()
+    boxes = [t.get_window_extent() for t in fig.axes[0].get_xticklabels()]
+    assert len(boxes) == len(names)
+    assert not any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1:])
+    plt.close(fig)
