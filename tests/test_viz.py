@@ -69,8 +69,8 @@ def _chromium():
     return None
 
 
-def screenshot(page: Path, shot: Path) -> np.ndarray:
-    """The pixels ``(H, W, 3)`` of a headless Chromium screenshot of an HTML page (900 x 700)."""
+def screenshot(page: Path, shot: Path, size: tuple[int, int] = (900, 700)) -> np.ndarray:
+    """The pixels ``(H, W, 3)`` of a headless Chromium screenshot of an HTML page (``size`` in px)."""
     browser = _chromium()
     if browser is None:
         if os.environ.get("CI"):
@@ -83,7 +83,7 @@ def screenshot(page: Path, shot: Path) -> np.ndarray:
             [browser, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
              "--disable-background-networking", "--disable-component-update", "--disable-sync",
              f"--user-data-dir={profile}", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-             "--window-size=900,700", "--virtual-time-budget=10000", f"--screenshot={shot}", page.resolve().as_uri()],
+             f"--window-size={size[0]},{size[1]}", "--virtual-time-budget=10000", f"--screenshot={shot}", page.resolve().as_uri()],
             check=True, capture_output=True, timeout=120,
         )
     pixels = (matplotlib.image.imread(shot)[:, :, :3] * 255).astype(int)
@@ -236,3 +236,17 @@ def test_the_batting_average_labels_do_not_overlap():
     assert len(boxes) == len(names)
     assert not any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1:])
     plt.close(fig)
+
+
+@pytest.mark.parametrize("width", [900, 1280, 1600, 2400])
+def test_the_scene_has_one_legend_that_fits_at_every_width(paper_figures, width):
+    """Issue 32: the page showed the legend twice, the HTML overlay and a white card in the 3-D
+    scene, which the frame cut off at 1280-1600 px. The exported page hides the card; the overlay,
+    in the top-left corner, shows every swatch at every width."""
+    pixels = screenshot(OUTPUT / "figures" / "scene.html", OUTPUT / "browser" / f"scene_{width}.png", (width, 800))
+    corner = (slice(0, 160), slice(0, 360))
+    for name in ("path", "glyph", "ball", "loci"):
+        assert colour_mask(pixels, name, 25)[corner].sum() >= 50, f"the legend's {name} swatch is missing at {width}"
+    white = np.all(pixels >= 245, axis=2)
+    white[corner] = False
+    assert white.sum() < 2000, f"a white card of {white.sum()} px besides the overlay at {width} px"

@@ -229,9 +229,15 @@ class ArmScene:
         """One self-contained HTML page of the scene (meshcat's ``static_html``), with the legend
         as an HTML overlay in the top-left corner.
         """
-        page = self.vis.static_html()
         if not self.legend_entries:
-            return page
+            return self.vis.static_html()
+        # the page has the legend as an overlay, readable at any width: the 3-D card would be a
+        # second copy, cut off by the frame at some widths, so it is hidden in the export
+        self.vis[f"{ROOT}/legend"].set_property("visible", False)
+        try:
+            page = self.vis.static_html()
+        finally:
+            self.vis[f"{ROOT}/legend"].set_property("visible", True)
         items = "".join(
             f'<div style="margin:3px 0"><span style="display:inline-block;width:26px;height:8px;'
             f'background:{colour};margin-right:8px;vertical-align:middle"></span>{html.escape(label)}</div>'
