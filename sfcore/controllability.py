@@ -29,6 +29,7 @@ from .gramian import (  # noqa: F401  (the Gramian lived here; kept importable)
 )
 from .linearization import LinearModel, PostureTerms, closed_loop, linearize, posture_terms
 from .model import Arm
+from .posture import generic_rank
 from .sign_convention import positive_first, sign_fix
 
 #: Sources of the error direction: eq. (7)'s ``u_N1`` or the output Gramian's principal axis.
@@ -148,12 +149,29 @@ def output_controllability(
     rank = int(_rank(s, n_mat.shape, rtol))
     if rank < arm.m:
         message = (f"N has rank {rank} < m = {arm.m} at q = {np.asarray(q)}: a singular posture, "
-                   f"singular values {s}")
+                   f"singular values {s}") if not (hint := planar_hint(arm)) else hint
         if on_singular == "raise":
             raise SingularPostureError(message)
         if on_singular == "warn":
             warnings.warn(message, SingularPostureWarning, stacklevel=2)
     return OutputControllability(n_mat, u, s, vt, rank)
+
+
+def planar_hint(arm: Arm) -> str:
+    """What to say when N loses rank because the arm moves in a plane at every posture (a planar
+    URDF loaded with the default ``axes="xyz"``), not at one singular posture: the axes to load it
+    with; "" when the arm is not planar in its output axes.
+    """
+    rank = generic_rank(arm.jacobian, arm.lower_limits, arm.upper_limits)
+    if rank >= arm.m:
+        return ""
+    normal = np.linalg.svd(arm.jacobian(arm.q_home))[0][:, -1]  # the output direction it never moves in
+    still = int(np.argmax(np.abs(normal)))
+    axes = "".join(axis for i, axis in enumerate(arm.axes) if i != still)
+    advice = (f"load it with axes={axes!r}, the axes it moves in" if abs(abs(normal[still]) - 1.0) < 1e-9
+              else f"choose {rank} output axes it moves in")
+    return (f"{arm.name} moves in a plane: its Jacobian has rank {rank} < m = {arm.m} at every posture, so N "
+            f"has too; {advice} (Arm.from_urdf(..., axes=...), or robot.axes in a config)")
 
 
 @dataclass(frozen=True)

@@ -66,7 +66,13 @@ class Trajectory:
                 )
 
     def _summary(self) -> Summary:
-        hit = "no hit" if self.hit_time is None else f"hit at {self.hit_time:.3f} s"
+        if self.hit_time is not None:
+            hit = f"hit at {self.hit_time:.3f} s"
+        elif self.target is not None and np.allclose(self.target, self.p[-1], atol=1e-6):
+            # a line's target is its end point: it does what it was asked, there is no ball to hit
+            hit = f"passes its end point at {self.duration:.3f} s"
+        else:
+            hit = "no hit"
         rows = [("samples", f"{self.n_samples} every {1e3 * self.dt:g} ms, {self.duration:.3f} s"),
                 ("joints, outputs", f"n = {self.q.shape[1]}, m = {self.p.shape[1]}"),
                 ("end point [m]", f"{vector(self.p[0])} -> {vector(self.p[-1])}")]

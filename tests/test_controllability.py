@@ -7,6 +7,7 @@ import pytest
 
 import sfcore
 from sfcore.controllability import controllability_blocks
+from sfcore.exceptions import SingularPostureWarning
 
 
 def test_sr402dd_N_is_J_Minv_block(sr402dd, rng):
@@ -105,3 +106,16 @@ def test_error_direction_refuses_an_unknown_source(ur5):
         error_direction(ur5, ur5.q_home, "covariance")
     with pytest.raises(sfcore.InvalidInputError, match="horizon"):
         error_direction(ur5, ur5.q_home, "gramian", gramian_horizon=float("nan"))
+
+
+def test_a_planar_arm_loaded_in_three_axes_is_told_which_axes_it_moves_in():
+    """Issue 32: the SR-402DD with the default axes="xyz" warned of "a singular posture"; its
+    Jacobian has rank 2 at every posture, and the warning now names axes='xy'."""
+    arm = sfcore.Arm.from_example("sr402dd", axes="xyz")
+    with pytest.warns(SingularPostureWarning, match=r"moves in a plane.*axes='xy'"):
+        sfcore.output_controllability(arm, arm.q_home)
+
+
+def test_a_singular_posture_of_a_spatial_arm_is_still_called_one(sr402dd):
+    with pytest.warns(SingularPostureWarning, match="a singular posture"):
+        sfcore.output_controllability(sr402dd, np.array([0.3, 0.0]))  # stretched: rank 1

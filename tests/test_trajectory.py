@@ -115,3 +115,11 @@ def test_trajectory_validates_shapes(line):
         line.index_at(0.5)
 
 
+
+
+def test_a_line_says_it_passes_its_end_point_not_that_it_missed(sr402dd):
+    """Issue 32: a straight line printed "no hit": its target is its end point, and it reaches it."""
+    import sfcore
+
+    line = sfcore.plan_straight_line(sr402dd, [0.22, 0.0], [0.31, 0.225], 0.4)
+    assert "passes its end point at 0.400 s" in repr(line) and "no hit" not in repr(line)

@@ -92,3 +92,27 @@ def test_streamed_statistics_bound_the_estimate():
     full = memory_estimate(cfg, 2, 2)
     streamed = memory_estimate(cfg.with_overrides({"simulation.keep": "statistics"}), 2, 2)
     assert full > 8 * 1_000_000 * 401 * 2 and streamed < full / 5
+
+
+def test_a_ball_given_in_the_tip_frame_is_placed_in_front_of_the_tool():
+    """Issue 32: a user needed Pinocchio's oMf to put the ball "in front of the tool". With
+    task.target_in = "tip", task.target is 3 coordinates in the tip frame at the start posture."""
+    import pinocchio as pin
+
+    from sfcore.runs.config import from_dict
+
+    raw = {"name": "tool", "robot": {"example": "ur5"}, "task": {"target": [0.0, 0.0, 0.1], "target_in": "tip"},
+           "motions": {"line": {"kind": "straight_line", "end_offset": [0.0, 0.0, 0.05], "duration": 0.5}},
+           "noise": {"variance": 1.0}}
+    cfg = from_dict(raw)
+    arm = sfcore.Arm.from_example("ur5")
+    task = resolve_task(cfg, arm)
+    pin.forwardKinematics(arm.model, arm.data, arm.pin_q(task.q0))
+    tool = pin.updateFramePlacement(arm.model, arm.data, arm.tip_id)
+    np.testing.assert_allclose(task.target, tool.translation + 0.1 * tool.rotation[:, 2], atol=1e-12)
+    assert abs(np.linalg.norm(task.target - task.start) - 0.1) < 1e-9
+    assert "target_in" not in load_config("ur5_hitting").raw["task"]  # absent by default: digests stay
+    with pytest.raises(sfcore.runs.ConfigError, match=r"target_in = 'tip' takes task.target as the 3 coordinates"):
+        resolve_task(from_dict({**raw, "task": {"target_offset": [0.0, 0.0, 0.1], "target_in": "tip"}}), arm)
+    with pytest.raises(sfcore.runs.ConfigError, match="target_in"):
+        from_dict({**raw, "task": {"target": [0.0, 0.0, 0.1], "target_in": "tool"}})

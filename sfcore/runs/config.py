@@ -103,6 +103,9 @@ class TaskConfig:
     start_offset: tuple[float, ...] | None = key("vector", None, doc="start = home end point + this [m]")
     target: tuple[float, ...] | None = key("vector", None, doc="ball centre [m]")
     target_offset: tuple[float, ...] | None = key("vector", None, doc="target = start + this [m]")
+    target_in: str = key("str", "world", one_of("world", "tip"),
+                         "the frame of task.target: world, or tip (3 entries in the tip frame at the start "
+                         "posture, e.g. [0, 0, 0.1] is 10 cm along the tool's z axis)")
     ball_diameter: float = key("float", 0.010, must_be_positive, "D_t [m]")
     bat_diameter: float = key("float", 0.006, must_be_non_negative, "D_b [m]; hit radius (D_t + D_b) / 2")
 
@@ -161,7 +164,7 @@ class ControllerConfig:
 
 #: Keys left out of a resolved config (and its digest) while they hold their defaults, so that
 #: configs written before the keys existed keep their digests; ``with_overrides`` puts them back.
-OPTIONAL_KEYS = {"noise": ("kind", "torque_fraction"), "simulation": ("keep",)}
+OPTIONAL_KEYS = {"noise": ("kind", "torque_fraction"), "simulation": ("keep",), "task": ("target_in",)}
 
 #: The controller keys that only some kinds read.
 CONTROLLER_KEYS_OF = {"pd": {"kp", "kd", "frequency_hz", "damping"}, "computed_torque": {"frequency_hz", "damping"},

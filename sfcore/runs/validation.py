@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from ..arguments import available_memory
 from ..control import PD, Controller, FeedForward, make_controller
@@ -97,8 +98,13 @@ def resolve_task(cfg: ExperimentConfig, arm: Arm) -> ValidTask:
         SfcoreError: ``ConfigError``, ``UnreachableError``, ... naming the file and the key.
     """
     t = cfg.task
+    in_tip = t.target_in == "tip"
+    if in_tip and (t.target is None or len(t.target) != 3):
+        raise ConfigError(f"{cfg.where}: task.target_in = 'tip' takes task.target as the 3 coordinates of the ball "
+                          f"in the tip frame ({arm.tip}) at the start posture [m], e.g. [0.0, 0.0, 0.1]"
+                          + ("" if t.target is None else f"; it has {len(t.target)}"))
     vectors = (("robot.q_init", cfg.robot.q_init), ("task.start", t.start), ("task.start_offset", t.start_offset),
-               ("task.target", t.target), ("task.target_offset", t.target_offset))
+               ("task.target", None if in_tip else t.target), ("task.target_offset", t.target_offset))
     for name, vector in vectors:
         joints = name == "robot.q_init"
         if vector is not None and len(vector) != (arm.n if joints else arm.m):
@@ -113,8 +119,19 @@ def resolve_task(cfg: ExperimentConfig, arm: Arm) -> ValidTask:
         q0 = solve_ik(arm, start, q_guess, label="the start point")
     except SfcoreError as exc:
         raise in_context(exc, f"{cfg.where}: task.start / task.start_offset") from None
-    target = np.asarray(t.target) if t.target is not None else start + np.asarray(t.target_offset)
+    if in_tip:
+        target = tip_frame_point(arm, q0, np.asarray(t.target, dtype=float))
+    else:
+        target = np.asarray(t.target) if t.target is not None else start + np.asarray(t.target_offset)
     return ValidTask(q0=q0, start=start, target=target, controller=build_controller(cfg, arm, q0))
+
+
+def tip_frame_point(arm: Arm, q: np.ndarray, point: np.ndarray) -> np.ndarray:
+    """A point given in the tip frame at posture ``q``, shape ``(3,)`` [m], in the arm's output
+    axes, shape ``(m,)`` [m] (``task.target_in = "tip"``: "10 cm in front of the tool")."""
+    pin.forwardKinematics(arm.model, arm.data, arm.pin_q(q))
+    placement = pin.updateFramePlacement(arm.model, arm.data, arm.tip_id)
+    return np.asarray(placement.act(point))[list(arm.axes_index)]
 
 
 def build_controller(cfg: ExperimentConfig, arm: Arm, q0: np.ndarray) -> Controller | None:
