@@ -128,7 +128,8 @@ def resolve_task(cfg: ExperimentConfig, arm: Arm) -> ValidTask:
 
 def tip_frame_point(arm: Arm, q: np.ndarray, point: np.ndarray) -> np.ndarray:
     """A point given in the tip frame at posture ``q``, shape ``(3,)`` [m], in the arm's output
-    axes, shape ``(m,)`` [m] (``task.target_in = "tip"``: "10 cm in front of the tool")."""
+    axes, shape ``(m,)`` [m] (``task.target_in = "tip"``: "10 cm in front of the tool").
+    """
     pin.forwardKinematics(arm.model, arm.data, arm.pin_q(q))
     placement = pin.updateFramePlacement(arm.model, arm.data, arm.tip_id)
     return np.asarray(placement.act(point))[list(arm.axes_index)]
