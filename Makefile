@@ -2,6 +2,8 @@
 SHELL := /bin/bash
 VENV ?= .venv
 PY := $(VENV)/bin/python
+#: sfcore alone (what `make run` needs), and with the tests', docs' and linters' tools (`make test`).
+RUN_STAMP := $(VENV)/.installed-run
 STAMP := $(VENV)/.installed
 #: The versions CI tested; every install here takes them (`make lock` rewrites it, `make test-latest` checks newer).
 LOCK := constraints.txt
@@ -15,14 +17,18 @@ KERNEL_TESTS := tests/test_posture.py tests/test_arms.py tests/test_paper.py tes
 help:
 	@awk '/^## /{doc=substr($$0, 4); next} /^[a-z-]+:/{if (doc) {sub(/:.*/, "", $$1); printf "  make %-13s %s\n", $$1, doc}; doc=""}' $(MAKEFILE_LIST)
 
-$(STAMP): pyproject.toml $(LOCK)
+$(RUN_STAMP): pyproject.toml $(LOCK)
 	python3 -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -c $(LOCK) -e .
+	touch $(RUN_STAMP)
+
+$(STAMP): $(RUN_STAMP)
 	$(PY) -m pip install --quiet -c $(LOCK) -e ".[dev]"
 	touch $(STAMP)
 
 ## The main job: the paper's section V experiment from its config (results/paper_hitting/).
-run: $(STAMP)
+run: $(RUN_STAMP)
 	$(VENV)/bin/sfcore run configs/paper_hitting.toml
 
 ## The tests and the notebooks, then the kernel-sensitive tests on another BLAS kernel and one thread (what CI runs).
@@ -60,11 +66,11 @@ docs: $(STAMP)
 	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict
 
 ## The paper's figures and the meshcat scene (results/figures).
-figures: $(STAMP)
+figures: $(RUN_STAMP)
 	$(VENV)/bin/sfcore figures --out results/figures
 
 ## Refresh the README's pictures in docs/figures.
-docs-figures: $(STAMP)
+docs-figures: $(RUN_STAMP)
 	$(VENV)/bin/sfcore figures --out results/docs-figures --no-html
 	mkdir -p docs/figures && cp results/docs-figures/*.png docs/figures/
 

@@ -26,6 +26,7 @@ import contextlib
 import fcntl
 import functools
 import hashlib
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -113,9 +114,13 @@ class SfcoreIndexDataCacheFile(_INDEX_FILE):  # type: ignore[misc, valid-type]
         return isinstance(self._source_stamp, tuple) and self._source_stamp[:1] == ("sfcore",)
 
     def save(self, key: Any, data: Any) -> None:
-        """Save one overload as numba does, in one step under the index's exclusive lock."""
+        """Save one overload as numba does, in one step under the index's exclusive lock; the
+        first save of a process says, once, that the kernels are being compiled (a first run is
+        otherwise silent for half a minute, issue 32).
+        """
         if not self._ours():
             return super().save(key, data)
+        _say_compiling()
         with _locked(self._index_path, exclusive=True):
             super().save(key, data)
 
@@ -125,6 +130,12 @@ class SfcoreIndexDataCacheFile(_INDEX_FILE):  # type: ignore[misc, valid-type]
             return super().load(key)
         with _locked(self._index_path, exclusive=False):
             return super().load(key)
+
+
+@functools.cache
+def _say_compiling() -> None:
+    print("sfcore: compiling its kernels with numba, once per install or update (about 30-40 s on 2 cores); "
+          "later runs load them from the cache", file=sys.stderr, flush=True)
 
 
 def install() -> None:

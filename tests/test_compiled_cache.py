@@ -3,6 +3,9 @@ so that a change to a callee's file recompiles its callers (numba alone checks o
 caller's own file); kernels of other packages keep numba's own stamp."""
 
 import ast
+import os
+import subprocess
+import sys
 
 import numba
 import pytest
@@ -139,3 +142,17 @@ def test_processes_compiling_at_once_neither_lose_nor_swap_overloads(tmp_path):
     assert counts == [(0, 0)] * 8
     assert {p.name for p in tmp_path.iterdir() if p.suffix == ".nbc"} == {
         f"kernel-1.py311.{i}.nbc" for i in range(1, 25)}  # one data file for each of the 24 overloads
+
+
+@pytest.mark.slow
+def test_a_first_compile_says_so_once_and_a_cached_run_is_quiet(tmp_path):
+    """Issue 32: a first run was silent for half a minute while numba compiled."""
+    code = "import numpy as np; from sfcore.sign_convention import positive_first; positive_first(np.ones(2))"
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+
+    def stderr() -> str:
+        return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stderr
+
+    first = stderr()
+    assert first.count("sfcore: compiling its kernels with numba") == 1, first
+    assert "compiling" not in stderr()
