@@ -21,6 +21,7 @@ def test_results_round_trip_and_print(tmp_path):
     text = again.format()
     assert "straight_line" in text and "error clouds against u_N1" in text and "50 trials" in text
     assert all(line == line.rstrip() for line in text.splitlines())  # no trailing blanks after empty columns
+    assert max(len(line) for line in text.splitlines()) <= 100  # issue 32: the shipped configs' tables fit
     (tmp_path / "r" / "results.json").write_text("{")
     with pytest.raises(sfcore.SfcoreError, match="corrupt"):
         RunResults.load(tmp_path / "r")

@@ -31,6 +31,7 @@ from ..control import Controller
 from ..exceptions import InvalidInputError, SfcoreError, UnreachableError
 from ..model import Arm
 from ..simulation import monte_carlo
+from ..ties import first_least, less
 from ..trajectory import Trajectory
 from .aligned import arrival, noise_model, plan_aligned, torque_over_limit
 from .windup import plan_windup
@@ -141,7 +142,7 @@ def plan_optimised(
     start_rate = candidate(x0)[1]
     result = minimize(lambda x: candidate(x)[0], x0, method="Nelder-Mead", bounds=bounds,
                       options={"maxfev": evaluations, "initial_simplex": simplex, "xatol": 1e-3, "fatol": 1e-4})
-    _, rate, best = min(found.values(), key=lambda item: item[0])
+    _, rate, best = first_least(found.values(), key=lambda item: (item[0],))  # a tie: the first evaluated
     if best is None:  # no candidate was reachable: the aligned hit itself is what there is
         best, rate = aligned, start_rate
     direction = best.p_dot[int(round(hit_time / dt))]
@@ -223,7 +224,7 @@ def plan_optimised_windup(
             rates[f"{scale:g} x {ratio:g}"] = rate
             # within the torque limits first, then settled, then the most likely to hit
             rank = (float(swing.params["peak_torque_over_limit"]) <= 1.0, swing.status == "ok", rate)
-            if best is None or rank > best[0]:
+            if best is None or less(best[0], rank):  # a tie within rounding keeps the earlier swing
                 best = (rank, ratio, swing)
     if best is None:
         raise UnreachableError(f"every wind-up point of swings {list(SWING_SCALES)} times {length:.3f} m long is out "

@@ -33,6 +33,7 @@ from ..exceptions import InvalidInputError, UnreachableError
 from ..ik import solve_ik
 from ..model import Arm
 from ..prediction import propagate_covariance
+from ..ties import less
 from ..trajectory import Trajectory
 from .aligned import follow_with_brake, noise_model, torque_over_limit
 
@@ -175,7 +176,7 @@ def plan_windup(
         moving = samples[np.linalg.norm(trajectory.p_dot[samples], axis=1) > 1e-3]
         angles = _line_angle(field[moving], trajectory.p_dot[moving])
         rank = (torque_over_limit(arm, trajectory) > 1.0, float(np.mean(angles)))  # within the limits first
-        if best is None or rank < best[0]:
+        if best is None or less(rank, best[0]):  # a tie within rounding keeps the earlier swing
             best = (rank, trajectory, angles, moved)
         if moved < tolerance_deg:
             status = "ok"
