@@ -65,3 +65,50 @@ def wilson_interval(hits: int, trials: int, z: float = 1.959963984540054) -> tup
     centre = (phat + z**2 / (2 * trials)) / denom
     half = z * np.sqrt(phat * (1 - phat) / trials + z**2 / (4 * trials**2)) / denom
     return max(0.0, float(centre - half)), min(1.0, float(centre + half))
+
+
+@dataclass(frozen=True, eq=False)
+class HitRadius:
+    """The radius within which a share of the trials pass the ball: ``r95`` for ``share = 0.95``,
+    the batting average's dual. Where the error is linear in the noise, it scales with the noise's
+    standard deviation, so the ratio of two motions' radii is a property of the motions, whatever
+    the noise level (the batting average at one radius saturates at 0 or 100 %).
+
+    Attributes:
+        radius: The ``share`` quantile of the trials' closest approaches [m].
+        low, high: Its 95 % interval, from the order statistics (distribution-free) [m].
+        share: The share of trials that pass within ``radius``.
+        trials: How many trials.
+    """
+
+    radius: float
+    low: float
+    high: float
+    share: float
+    trials: int
+
+    @classmethod
+    def from_misses(cls, miss: np.ndarray, share: float = 0.95) -> HitRadius:
+        """From each trial's closest approach ``miss``, shape ``(trials,)`` [m]. The interval is
+        ``[x_(l), x_(u)]``, the order statistics whose ranks bracket ``share`` x trials with
+        95 % binomial probability (Conover's distribution-free quantile interval).
+        """
+        from scipy.stats import binom
+
+        miss = np.sort(np.asarray(miss, dtype=float))
+        if miss.ndim != 1 or miss.size < 2:
+            raise InvalidInputError(f"a hit radius needs the misses of at least 2 trials, shape (trials,); "
+                                    f"got {miss.shape}")
+        share = real_number(share, "share", positive=True)
+        if share >= 1.0:
+            raise InvalidInputError(f"share should be in (0, 1), got {share}")
+        n = miss.size
+        low_rank = int(binom.ppf(0.025, n, share))  # 0-based indices of the bracketing order statistics
+        high_rank = min(n - 1, int(binom.ppf(0.975, n, share)))
+        return cls(float(np.quantile(miss, share)), float(miss[max(0, low_rank - 1)]), float(miss[high_rank]),
+                   share, n)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly, in millimetres: ``r95_mm`` and ``r95_ci95_mm`` for ``share = 0.95``."""
+        name = f"r{100 * self.share:g}"
+        return {f"{name}_mm": 1e3 * self.radius, f"{name}_ci95_mm": [1e3 * self.low, 1e3 * self.high]}

@@ -12,7 +12,11 @@ from .arguments import as_real_array
 from .exceptions import InvalidInputError
 
 #: The noise models, as the config's ``noise.kind`` names them.
-NOISE_KINDS = ("constant", "signal_dependent")
+NOISE_KINDS = ("constant", "signal_dependent", "actuator")
+#: The actuator model's defaults (docs/noise.md gives the sources): a floor of 1 % of each joint's
+#: URDF effort limit (its standard deviation) and a signal-dependent share of 5 % of the command.
+ACTUATOR_FLOOR_SHARE = 0.01
+ACTUATOR_TORQUE_FRACTION = 0.05
 
 
 class NoiseModel(abc.ABC):
@@ -153,6 +157,29 @@ class SignalDependentNoise(NoiseModel):
         self.torque_fraction = fraction
         self.seed = int(seed)
         self.variance = self.floor.variance
+
+    @classmethod
+    def actuator(cls, effort_limits: np.ndarray, floor_share: float = ACTUATOR_FLOOR_SHARE,
+                 torque_fraction: float | np.ndarray = ACTUATOR_TORQUE_FRACTION, seed: int = 0) -> SignalDependentNoise:
+        """Noise grounded in the actuators: a floor whose standard deviation is ``floor_share`` of
+        each joint's effort limit (torque ripple, current-sensor noise), plus ``torque_fraction`` of
+        the command (Harris & Wolpert 1998; Jones, Hamilton & Wolpert 2002), docs/noise.md.
+
+        Args:
+            effort_limits: Each joint's effort limit, shape ``(n,)`` [N m], all > 0.
+            floor_share: ``σ0_i / effort_limit_i`` (dimensionless, >= 0).
+            torque_fraction: ``c``, a scalar or shape ``(n,)`` (dimensionless, >= 0).
+            seed: Non-negative integer seed.
+
+        Raises:
+            InvalidInputError: A limit that is not finite and > 0, or a negative share.
+        """
+        limits = np.atleast_1d(np.asarray(effort_limits, dtype=float))
+        if limits.ndim != 1 or not np.all(np.isfinite(limits)) or np.any(limits <= 0):
+            raise InvalidInputError(f"the actuator noise needs every joint's effort limit > 0 [N m], got {limits}")
+        if not (np.isfinite(floor_share) and floor_share >= 0):
+            raise InvalidInputError(f"floor_share should be a finite share >= 0 of the effort limit, got {floor_share}")
+        return cls((floor_share * limits) ** 2, torque_fraction, seed)
 
     @classmethod
     def matching(cls, variance: float | np.ndarray, tau: np.ndarray, floor_share: float = 0.2, seed: int = 0,

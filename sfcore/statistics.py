@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .arguments import as_real_array, choice, positive_int, real_number
-from .batting import HitRate
+from .batting import HitRadius, HitRate
 from .controllability import error_direction, output_controllability_along
 from .display import cloud_table, summary
 from .exceptions import InvalidInputError
@@ -230,6 +230,7 @@ class HittingSummary:
             "batting_average_ci95": [rate.low, rate.high],
             "miss_median_mm": 1e3 * float(np.median(self.miss)),
             "miss_p95_mm": 1e3 * float(np.percentile(self.miss, 95)),
+            **HitRadius.from_misses(self.miss, 0.95).to_dict(),
             "diverged_trials": self.diverged,
             "cloud_angle_to_tangent_deg": self.cloud_angle,
             "normal_std_mm": [1e3 * s for s in self.normal_std],

@@ -37,10 +37,16 @@ def test_ctrl_c_during_run_leaves_the_previous_result_untouched(tmp_path):
     second.send_signal(signal.SIGINT)
     _, err = second.communicate(timeout=120)
     assert second.returncode == 130
-    assert err.strip().count("\n") == 0 and err.startswith("sfcore: interrupted;"), err
+    assert messages(err) == [err.strip().splitlines()[-1]] and messages(err)[0].startswith("sfcore: interrupted;"), err
     assert digest(out) == before
     assert f"the previous result in {out} is left as it was" in err
     assert visible(tmp_path) == ["paper"]  # no staging folder left behind
+
+
+def messages(err: str) -> list[str]:
+    """The command's own messages on standard error, without its progress lines (sfcore.runs.progress)
+    and the note of a first compile: one line each."""
+    return [line for line in err.splitlines() if line.startswith("sfcore: ") and not line.startswith("sfcore: compiling")]
 
 
 def visible(folder: Path) -> list[str]:
@@ -60,7 +66,7 @@ def test_sigterm_is_treated_as_ctrl_c(tmp_path):
     second.send_signal(signal.SIGTERM)
     _, err = second.communicate(timeout=120)
     assert second.returncode == 143, err
-    assert err.startswith("sfcore: interrupted;") and "left as it was" in err and err.count("\n") == 1, err
+    assert len(messages(err)) == 1 and messages(err)[0].startswith("sfcore: interrupted;") and "left as it was" in err, err
     assert digest(out) == before and visible(tmp_path) == ["paper"]
     fresh = sfcore("run", CONFIG, "--out", tmp_path / "new", "--trials", "20000")
     time.sleep(6.0)

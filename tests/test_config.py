@@ -142,7 +142,9 @@ def test_the_schema_is_the_dataclass_fields():
     raw = load_config("paper_error_direction").raw  # the keys added since 0.1.0 only when set
     assert set(raw["simulation"]) | set(OPTIONAL_KEYS["simulation"]) == set(SCHEMA["simulation"])
     assert raw["simulation"]["integrator"] == SCHEMA["simulation"]["integrator"].default == "euler"
-    assert SCHEMA["noise"]["variance"].required and not SCHEMA["noise"]["seed"].required
+    assert SCHEMA["task"]["target"].default is None and not SCHEMA["noise"]["seed"].required
+    # noise.variance: required unless kind = 'actuator' (a check of from_dict, tests/test_validation.py)
+    assert not SCHEMA["noise"]["variance"].required
 
 
 def test_the_config_reuses_the_cores_rules(tmp_path):

@@ -94,3 +94,23 @@ def test_draws_by_trial_times_std_are_the_samples_bit_for_bit(trials):
     draws, std = noise.standard_by_trial(trials, 9, 3)
     assert draws.shape == (len(trials), 9, 3)
     assert np.array_equal(draws * std, noise.sample(trials, 9, 3))
+
+
+def test_the_actuator_noise_is_a_share_of_each_effort_limit_plus_a_share_of_the_command():
+    """Issue 35: physical noise from the URDF: sigma0_i = floor_share x effort_i, and c |tau|."""
+    from sfcore.noise import ACTUATOR_FLOOR_SHARE, ACTUATOR_TORQUE_FRACTION, SignalDependentNoise
+
+    ur5 = np.array([150.0, 150.0, 150.0, 28.0, 28.0, 28.0])
+    noise = SignalDependentNoise.actuator(ur5, seed=3)
+    np.testing.assert_allclose(noise.per_joint(6), (ACTUATOR_FLOOR_SHARE * ur5) ** 2)
+    np.testing.assert_allclose(noise.fraction_per_joint(6), ACTUATOR_TORQUE_FRACTION)
+    tau = np.array([100.0, 0.0, 0.0, 10.0, 0.0, 0.0])
+    np.testing.assert_allclose(noise.variance_at(tau[None])[0], (0.01 * ur5) ** 2 + (0.05 * tau) ** 2)
+
+
+def test_the_actuator_noise_refuses_an_arm_without_effort_limits():
+    from sfcore.exceptions import InvalidInputError
+    from sfcore.noise import SignalDependentNoise
+
+    with pytest.raises(InvalidInputError, match="effort limit"):
+        SignalDependentNoise.actuator(np.array([10.0, 0.0]))

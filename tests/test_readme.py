@@ -123,3 +123,18 @@ def test_the_readmes_speed_against_mujoco_is_the_performance_pages_latest_table(
     readme = (ROOT / "README.md").read_text()
     low, high = re.search(r"Monte Carlo runs at ([\d.]+)-([\d.]+) times MuJoCo", readme).groups()
     assert (float(low), float(high)) == (round(min(ratios), 1), round(max(ratios), 1))
+
+
+def test_the_noise_page_quotes_the_ur5_at_physical_noise():
+    """docs/noise.md: the actuator model on the UR5 (configs/ur5_physical.toml), r95 beside the
+    batting averages; the aligned hit's r95 is under 0.9 times the time-matched line's."""
+    from sfcore.runs import load_config, run_experiment
+
+    results = run_experiment(load_config("ur5_physical"), progress=False)
+    page = (ROOT / "docs" / "noise.md").read_text()
+    block = [row for row in _table_rows(results.format()) if "% (" in row]  # the batting averages' block
+    assert block and all(row in page for row in block), block
+    m = results["motions"]
+    assert m["aligned"]["r95_ci95_mm"][1] < m["aligned_time_matched"]["r95_ci95_mm"][0]  # the intervals apart
+    assert m["aligned"]["r95_mm"] < 0.9 * m["aligned_time_matched"]["r95_mm"]
+    assert max(len(line) for line in results.format().splitlines()) <= 100

@@ -116,3 +116,23 @@ def test_a_ball_given_in_the_tip_frame_is_placed_in_front_of_the_tool():
         resolve_task(from_dict({**raw, "task": {"target_offset": [0.0, 0.0, 0.1], "target_in": "tip"}}), arm)
     with pytest.raises(sfcore.runs.ConfigError, match="target_in"):
         from_dict({**raw, "task": {"target": [0.0, 0.0, 0.1], "target_in": "tool"}})
+
+
+def test_the_actuator_noise_from_a_config_needs_no_variance_saturates_and_refuses_missing_limits():
+    """Issue 35: kind = 'actuator' takes the floor from the URDF's effort limits (1 % by default)
+    and c = 0.05, clips commands at the limits, and refuses an arm whose URDF has none."""
+    from sfcore.runs.config import from_dict
+
+    raw = {"name": "physical", "robot": {"example": "ur5"}, "task": {"target_offset": [0.1, 0.1, 0.05]},
+           "motions": {"line": {"kind": "straight_line", "duration": 0.4}}, "noise": {"kind": "actuator"}}
+    scenario = Scenario(from_dict(raw))
+    np.testing.assert_allclose(scenario.noise_variance, (0.01 * scenario.arm.effort_limits) ** 2)
+    assert scenario.torque_fraction.tolist() == [0.05]
+    assert scenario.controller is not None and scenario.controller.saturate
+    with pytest.raises(sfcore.runs.ConfigError, match="drop noise.variance"):
+        from_dict({**raw, "noise": {"kind": "actuator", "variance": 4.0}})
+    with pytest.raises(sfcore.runs.ConfigError, match=r"noise.variance is required for kind = 'constant'"):
+        from_dict({**raw, "noise": {}})
+    limitless = {**raw, "robot": {"example": "double_pendulum"}, "task": {"target_offset": [0.05, 0.0, 0.0]}}
+    with pytest.raises(sfcore.runs.ConfigError, match=r"effort limit.*none"):
+        validate(from_dict(limitless), sfcore.Arm.from_example("double_pendulum"))

@@ -30,6 +30,11 @@
   moment so that each tensor is positive definite and satisfies the triangle inequality.
 
   tests/test_model.py checks CRBA against eq. (11) and RNEA against eq. (12) at random states.
+
+  Limits. The paper gives none; effort (200 and 50 N m) and velocity are sfcore's assumptions of a
+  direct-drive motor's order. The velocity was 10 rad/s, but the paper's planned motion, which the
+  real arm ran 50 times (section V), peaks at 10.9 rad/s, and its time-matched line at 13.7: the
+  arm is faster than that, so the limit is 20 rad/s (what sfcore's tables flag a plan against).
 -->
 <robot name="sr402dd">
   <material name="base_grey"><color rgba="0.35 0.35 0.38 1"/></material>
@@ -50,7 +55,7 @@
     <child link="link1"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-3.14159" upper="3.14159" effort="200" velocity="10"/>
+    <limit lower="-3.14159" upper="3.14159" effort="200" velocity="20"/>
   </joint>
 
   <link name="link1">
@@ -76,7 +81,7 @@
     <child link="link2"/>
     <origin xyz="0.2 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-3.14159" upper="3.14159" effort="50" velocity="10"/>
+    <limit lower="-3.14159" upper="3.14159" effort="50" velocity="20"/>
   </joint>
 
   <link name="link2">

@@ -32,7 +32,7 @@ from typing import Any, TypeVar, overload
 
 from ..control import CONTROLLER_KINDS
 from ..integration import INTEGRATORS
-from ..noise import NOISE_KINDS
+from ..noise import ACTUATOR_TORQUE_FRACTION, NOISE_KINDS
 from .errors import (
     ConfigError,
     ConfigSyntaxError,
@@ -44,7 +44,6 @@ from .errors import (
 from .overrides import located, parse_assignments, parse_grid, parse_value, set_dotted
 from .planners import BASELINES, PLANNERS, Motion, motion_schema
 from .schema import (
-    REQUIRED,
     Key,
     key,
     must_be_non_negative,
@@ -133,14 +132,17 @@ LEGACY_MOTION_KEYS = frozenset({
 class NoiseConfig:
     """``[noise]``: variance [N^2 m^2], period [s], seed."""
 
-    variance: tuple[float, ...] = key("floats", REQUIRED,
-                                      doc="torque-noise variance, scalar or per joint [N^2 m^2]")
+    variance: tuple[float, ...] | None = key("floats", None, doc="torque-noise variance, scalar or per joint "
+                                             "[N^2 m^2] (the floor of signal_dependent; not for actuator)")
     period: float = key("float", 1e-3, must_be_positive, "noise resampling period [s]")
     seed: int = key("int", 0, must_be_non_negative, "seed; trial k's noise depends on (seed, k) only")
     kind: str = key("str", "constant", one_of(*NOISE_KINDS), "constant, or signal_dependent: "
-                    "w = sqrt(variance) e0 + torque_fraction |tau| e1, tau the commanded torque")
-    torque_fraction: tuple[float, ...] = key("floats", [0.0], doc="signal_dependent: c, scalar or per joint "
-                                             "(dimensionless, >= 0)")
+                    "w = sqrt(variance) e0 + torque_fraction |tau| e1, tau the commanded torque; or actuator: "
+                    "the same with sqrt(variance) = floor_share x the joint's URDF effort limit, saturation on")
+    torque_fraction: tuple[float, ...] = key("floats", [0.0], doc="signal_dependent and actuator: c, scalar or "
+                                             "per joint (dimensionless, >= 0; actuator's default 0.05)")
+    floor_share: float = key("float", 0.01, must_be_non_negative, "actuator: the floor's standard deviation as a "
+                             "share of each joint's effort limit (docs/noise.md)")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -164,7 +166,8 @@ class ControllerConfig:
 
 #: Keys left out of a resolved config (and its digest) while they hold their defaults, so that
 #: configs written before the keys existed keep their digests; ``with_overrides`` puts them back.
-OPTIONAL_KEYS = {"noise": ("kind", "torque_fraction"), "simulation": ("keep",), "task": ("target_in",)}
+OPTIONAL_KEYS = {"noise": ("kind", "torque_fraction", "floor_share"), "simulation": ("keep",),
+                 "task": ("target_in",)}
 
 #: The controller keys that only some kinds read.
 CONTROLLER_KEYS_OF = {"pd": {"kp", "kd", "frequency_hz", "damping"}, "computed_torque": {"frequency_hz", "damping"},
@@ -441,6 +444,19 @@ def from_dict(data: Mapping[str, Any], path: Path | None = None) -> ExperimentCo
     _check_controller(controller, {k for k in tables.get("controller", {}) if controller[k] != defaults[k]}, path)
     if controller != defaults:
         raw["controller"] = controller  # a feed-forward run keeps the digest (and config.json) it had
+    noise = raw["noise"]
+    if noise["kind"] == "actuator":
+        if noise["variance"] is not None:
+            raise ConfigValueError(f"{located(path, 'noise.variance')}: kind = 'actuator' sets the floor from the "
+                                   f"effort limits (noise.floor_share); drop noise.variance")
+        if "torque_fraction" not in tables["noise"]:
+            noise["torque_fraction"] = (ACTUATOR_TORQUE_FRACTION,)
+    elif noise["variance"] is None:
+        raise MissingConfigKeyError(f"{located(path, 'noise.variance')} is required for kind = {noise['kind']!r} "
+                                    f"(torque-noise variance, scalar or per joint [N^2 m^2]), or use kind = 'actuator'")
+    if noise["kind"] != "actuator" and noise["floor_share"] != 0.01:
+        raise ConfigValueError(f"{located(path, 'noise.floor_share')} applies to kind = 'actuator'; set noise.kind "
+                               f"or drop the key")
     if raw["noise"]["kind"] == "constant" and any(c != 0 for c in raw["noise"]["torque_fraction"]):
         raise ConfigValueError(f"{located(path, 'noise.torque_fraction')} applies to kind = 'signal_dependent' "
                                f"(noise.kind is 'constant'); set noise.kind or drop the key")

@@ -47,6 +47,8 @@ RESULTS_SCHEMA: dict[str, str] = {
     "motions.NAME.batting_average_at": "for each N of outputs.batting_average_at: hits, trials, batting_average "
                                        "and ci95 of the first N trials",
     "motions.NAME.miss_median_mm / miss_p95_mm": "median / 95th percentile closest approach [mm]",
+    "motions.NAME.r95_mm / r95_ci95_mm": "radius within which 95 % of the trials pass the ball, with its 95 % "
+                                         "order-statistic interval [mm] (sfcore.batting.HitRadius)",
     "motions.NAME.diverged_trials": "trials whose integration diverged; each counts up to its divergence",
     "motions.NAME.baseline": "for a fair comparison: 'k_s_zero' or 'time_matched' (absent for the config's motions)",
     "motions.NAME.matched_to": "the planned motion a baseline is compared with (same start, ball and noise)",
@@ -65,6 +67,8 @@ RESULTS_SCHEMA: dict[str, str] = {
     "motions.NAME.predicted_mean_angle_to_tangent_deg": "mean angle before the hit between the predicted error's "
                                                         "principal axis (under the controller) and the tangent [deg]",
     "motions.NAME.start_m": "where the nominal motion starts [m]",
+    "motions.NAME.peak_speed_over_limit": "largest ratio of a joint's peak nominal speed to its URDF velocity limit; "
+                                          "null when the URDF gives none",
     "task_start_m": "the task's start point [m]",
     "reference": "published numbers to compare with (from the config's [reference])",
 }
@@ -80,6 +84,21 @@ def _seconds(value: float | None) -> str:
 
 def _degrees(value: float | None) -> str:
     return "-" if value is None or value != value else f"{value:.1f}"
+
+
+def _status(m: dict[str, Any]) -> str:
+    """The planner's status, except that a plan the URDF's limits do not allow is never shown "ok"."""
+    if m["status"] != "ok":
+        return m["status"]
+    if (m.get("peak_torque_over_limit") or 0.0) > 1.0:
+        return "over_torque"
+    if (m.get("peak_speed_over_limit") or 0.0) > 1.0:
+        return "over_speed"
+    return "ok"
+
+
+def _rounded(values: list[float]) -> str:
+    return "[" + ", ".join(f"{v:.3g}" for v in values) + "]"
 
 
 def _normal(stds: list[float] | None) -> str:
@@ -154,14 +173,15 @@ class RunResults(dict):  # type: ignore[type-arg]
             angle = m.get("predicted_mean_angle_to_tangent_deg") if closed_loop else m["mean_tangent_angle_deg"]
             over = m.get("peak_torque_over_limit")
             torque = "-" if over is None else f"{100 * over:.0f} %" + ("!" if over > 1.0 else " ")
-            lines.append(f"{labels[name]:{width}}{m['status']:>13}{_seconds(m['hit_time_s']):>9}"
+            status = _status(m)
+            lines.append(f"{labels[name]:{width}}{status:>13}{_seconds(m['hit_time_s']):>9}"
                          f"{m['stop_time_s']:10.3f}{_degrees(angle):>7}"
                          f"{_degrees(m.get('cloud_mean_angle_to_tangent_deg')):>7}"
                          f"{_degrees(m.get('cloud_angle_to_tangent_deg')):>8}{_normal(m.get('normal_std_mm')):>8}"
                          f"{torque:>9}")
         reference = (self.get("reference") or {}).get("batting_average") or {}
-        lines += ["", f"{'motion':{width}}{'batting average (95 % CI)':>27}{'predicted':>11}"
-                      f"{'minus (95 % CI)':>24}{'paper' if reference else '':>7}"]
+        lines += ["", f"{'motion':{width}}{'batting average (95 % CI)':>26}{'r95 [mm]':>10}{'predicted':>11}"
+                      f"{'minus (95 % CI)':>22}{'paper' if reference else '':>7}"]
         for name, m in motions.items():
             if "error" in m:
                 continue
@@ -171,8 +191,10 @@ class RunResults(dict):  # type: ignore[type-arg]
             if "difference_from_matched" in m:
                 d, (dlo, dhi) = m["difference_from_matched"], m["difference_ci95"]
                 versus = f"{100 * d:+.1f} ({100 * dlo:+.1f}, {100 * dhi:+.1f})"
-            lines.append(f"{labels[name]:{width}}{_percent(m['batting_average'], *m['batting_average_ci95']):>27}"
-                         f"{'-' if predicted is None else f'{100 * predicted:.1f} %':>11}{versus:>24}"
+            r95 = m.get("r95_mm")
+            lines.append(f"{labels[name]:{width}}{_percent(m['batting_average'], *m['batting_average_ci95']):>26}"
+                         f"{'-' if r95 is None else f'{r95:.1f}':>10}"
+                         f"{'-' if predicted is None else f'{100 * predicted:.1f} %':>11}{versus:>22}"
                          f"{'' if ref is None else f'{100 * ref:.0f} %':>7}")
         lines += ["", *self._legend(closed_loop, any("baseline" in m for m in motions.values()))]
         lines += self._notes(failed)
@@ -190,9 +212,14 @@ class RunResults(dict):  # type: ignore[type-arg]
         """The run, the noise and the controller, each on a line of its own."""
         noise, robot = self["noise"], self["robot"]
         every = f"every {1e3 * noise['period_s']:g} ms"
-        if noise.get("kind", "constant") == "signal_dependent":
+        if noise.get("kind") == "actuator":
+            fraction = _rounded(noise.get("torque_fraction") or [0.0])
+            text = (f"noise: actuator, a floor of {100 * noise['floor_share']:g} % of each effort limit (variance "
+                    f"{_rounded(noise['variance_N2m2'])} N^2m^2) plus c = {fraction} of the torque, {every}; "
+                    f"commands clipped at the effort limits")
+        elif noise.get("kind", "constant") == "signal_dependent":
             text = (f"noise: signal-dependent, floor variance {noise['variance_N2m2']} N^2m^2 plus "
-                    f"c = {noise.get('torque_fraction')} of the torque, {every}")
+                    f"c = {_rounded(noise.get('torque_fraction') or [0.0])} of the torque, {every}")
         else:
             text = f"noise: constant, variance {noise['variance_N2m2']} N^2m^2 {every}"
         controller = dict(self.get("controller") or {"kind": "feedforward"})
@@ -202,18 +229,22 @@ class RunResults(dict):  # type: ignore[type-arg]
                  f"hit within {self['hit_radius_mm']:g} mm",
                  text, "controller: " + ("feed-forward (the planned torque played back)" if kind == "feedforward"
                                          else f"{kind}" + (f" ({options})" if options else ""))]
+        if kind == "feedforward" and controller.get("saturate"):
+            lines[-1] = "controller: feed-forward (the planned torque played back), clipped at the effort limits"
         return [wrapped for line in lines for wrapped in textwrap.wrap(line, 100, subsequent_indent="  ")]
 
     @staticmethod
     def _legend(closed_loop: bool, baselines: bool) -> list[str]:
         angle = ("the predicted closed-loop error axis's mean angle to the path before the hit [deg]" if closed_loop
                  else "u_N1's mean angle to the path before the hit [deg]")
-        lines = ["  t_h, stop  the nominal's hit time and its end [s]",
+        lines = ["  status     the planner's; over_torque / over_speed: it needs more than the URDF's limits",
+                 "  t_h, stop  the nominal's hit time and its end [s]",
                  f"  angle      {angle}",
                  "  cloud      the Monte Carlo error cloud's principal axis to the path, mean before the hit [deg]",
                  "  at hit     the same at the hit (or the closest approach) [deg]",
                  "  normal     the error's standard deviation across the path at the hit [mm] (both axes in 3-D)",
                  "  torque     the peak joint torque over that joint's URDF effort limit (! above it)",
+                 "  r95        the radius within which 95 % of the trials pass the ball [mm] (interval: results.json)",
                  "  predicted  the linear prediction's batting average (sfcore.prediction), from no trials"]
         if baselines:
             lines += ["  minus      the matched motion's batting average minus this baseline's, trial by trial",
@@ -232,6 +263,10 @@ class RunResults(dict):  # type: ignore[type-arg]
                 distance = float(np.linalg.norm(np.subtract(p, start)))
                 lines.append(f"{name} starts at ({', '.join(f'{x:.3f}' for x in p)}) m, {1e3 * distance:.0f} mm "
                              f"from the task's start")
+        fast = [f"{name} {100 * m['peak_speed_over_limit']:.0f} %" for name, m in self["motions"].items()
+                if (m.get("peak_speed_over_limit") or 0.0) > 1.0]
+        if fast:
+            lines.append("peak joint speed over the URDF velocity limit: " + ", ".join(fast))
         saturated = [f"{name} {100 * m['saturated_fraction']:.1f} %" for name, m in self["motions"].items()
                      if m.get("saturated_fraction")]
         if saturated:

@@ -37,7 +37,16 @@ from .cluster import finished
 from .config import ExperimentConfig, load_config
 from .planners import PLANNERS, Motion, PotentialFieldMotion, StraightLineMotion, Task, line_end
 from .progress import stage
-from .validation import ValidTask, build_arm, in_context, motion_names, resolve_task, torque_fraction, validate
+from .validation import (
+    ValidTask,
+    build_arm,
+    in_context,
+    motion_names,
+    noise_floor_variance,
+    resolve_task,
+    torque_fraction,
+    validate,
+)
 
 #: Hit time of an aligned motion when no potential-field motion gives one [s].
 DEFAULT_ALIGNED_HIT_TIME = 0.3
@@ -112,8 +121,10 @@ class Scenario:
 
     @property
     def noise_variance(self) -> np.ndarray:
-        """Torque-noise variance, shape ``(1,)`` or ``(n,)`` [N^2 m^2]."""
-        return np.asarray(self.config.noise.variance)
+        """Torque-noise variance, shape ``(1,)`` or ``(n,)`` [N^2 m^2] (the floor of signal-dependent
+        noise; of the actuator model, ``(floor_share x effort limit)^2``).
+        """
+        return noise_floor_variance(self.config, self.arm)
 
     @property
     def torque_fraction(self) -> np.ndarray:

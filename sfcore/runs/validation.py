@@ -85,8 +85,26 @@ def build_arm(cfg: ExperimentConfig, num_threads: int | None = None) -> Arm:
 
 
 def torque_fraction(cfg: ExperimentConfig) -> np.ndarray:
-    """Signal-dependent noise's ``c``, shape ``(1,)`` or ``(n,)``; zero for constant noise."""
-    return np.asarray(cfg.noise.torque_fraction if cfg.noise.kind == "signal_dependent" else (0.0,))
+    """Signal-dependent (or actuator) noise's ``c``, shape ``(1,)`` or ``(n,)``; zero for constant noise."""
+    return np.asarray(cfg.noise.torque_fraction if cfg.noise.kind != "constant" else (0.0,))
+
+
+def noise_floor_variance(cfg: ExperimentConfig, arm: Arm) -> np.ndarray:
+    """The noise's (floor) variance, shape ``(1,)`` or ``(n,)`` [N^2 m^2]: ``noise.variance``, or
+    for the actuator model ``(floor_share x effort limit)^2`` per joint.
+
+    Raises:
+        ConfigError: The actuator model on an arm whose URDF gives a joint no effort limit (0).
+    """
+    if cfg.noise.kind != "actuator":
+        return np.asarray(cfg.noise.variance)
+    limits = arm.effort_limits
+    missing = [arm.joint_names[i] for i in range(arm.n) if not (np.isfinite(limits[i]) and limits[i] > 0)]
+    if missing:
+        raise ConfigError(f"{cfg.where}: noise.kind = 'actuator' sets the noise from each joint's effort limit, and "
+                          f"the URDF gives joint(s) {missing} none (0); add <limit effort=...> to the URDF, or use "
+                          f"kind = 'signal_dependent' with noise.variance")
+    return (cfg.noise.floor_share * limits) ** 2
 
 
 def resolve_task(cfg: ExperimentConfig, arm: Arm) -> ValidTask:
@@ -143,10 +161,12 @@ def build_controller(cfg: ExperimentConfig, arm: Arm, q0: np.ndarray) -> Control
         SfcoreError: A gain of the wrong length, naming the config key.
     """
     c = cfg.controller
-    options: dict[str, Any] = {"delay": c.delay, "saturate": c.saturate, "allow_unstable": c.allow_unstable}
+    # the actuator model is of a real arm's actuators: their commands clip at the effort limits
+    saturate = c.saturate or cfg.noise.kind == "actuator"
+    options: dict[str, Any] = {"delay": c.delay, "saturate": saturate, "allow_unstable": c.allow_unstable}
     try:
         if c.kind == "feedforward":
-            return FeedForward(**options) if c.saturate else None
+            return FeedForward(**options) if saturate else None
         if c.kind == "pd" and c.kp is None:
             return PD.from_bandwidth(arm, q0, c.frequency_hz, c.damping, **options)
         by_kind: dict[str, dict[str, Any]] = {
@@ -174,7 +194,8 @@ def validate(cfg: ExperimentConfig, arm: Arm) -> ValidTask:
     """
     task = resolve_task(cfg, arm)
     fraction = torque_fraction(cfg)
-    for key, entries in (("noise.torque_fraction", len(fraction)), ("noise.variance", len(cfg.noise.variance))):
+    floor = noise_floor_variance(cfg, arm)
+    for key, entries in (("noise.torque_fraction", len(fraction)), ("noise.variance", len(floor))):
         if entries not in (1, arm.n):
             raise ConfigError(f"{cfg.where}: {key} has {entries} entries; {arm.name} has n = {arm.n} joints "
                               f"(give 1 or {arm.n})")
