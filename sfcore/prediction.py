@@ -280,6 +280,17 @@ def predicted_mean_angle(trajectory: Trajectory, prediction: ErrorPrediction, un
     return float(np.mean(np.degrees(np.arccos(cosine))))
 
 
+def normal_spread(trajectory: Trajectory, prediction: ErrorPrediction, target: ArrayLike) -> float:
+    """The predicted error's root-mean-square spread across the path where the nominal passes
+    ``target`` [m]: ``sqrt(trace(N^T Σ_p N))``, what r95 scales with while the error is linear.
+
+    Raises:
+        InvalidInputError: The nominal is at rest there (no tangent).
+    """
+    _, cov = _normal_offset(trajectory, prediction, np.asarray(target, dtype=float))
+    return float(np.sqrt(max(float(np.trace(cov)), 0.0)))
+
+
 def predicted_miss_probability(
     trajectory: Trajectory,
     prediction: ErrorPrediction,

@@ -30,10 +30,12 @@ import numpy as np
 
 from ..control import Controller
 from ..model import Arm
+from ..noise import SignalDependentNoise
 from ..planning import (
     Gains,
     PlannerGains,
     plan_aligned,
+    plan_best_timed_line,
     plan_optimised,
     plan_optimised_windup,
     plan_potential_field,
@@ -54,6 +56,12 @@ from .schema import (
     schema_of,
     trial_count,
 )
+
+
+def _a_window(x: tuple[float, ...]) -> str | None:
+    """A check: two times ``[t_min, t_max]`` with ``0 < t_min < t_max`` [s]."""
+    return None if len(x) == 2 and 0.0 < x[0] < x[1] else "must be [t_min, t_max] with 0 < t_min < t_max [s]"
+
 
 #: The baselines a hitting motion can be compared with (``[motions.NAME] baselines``).
 BASELINES = ("k_s_zero", "time_matched", "own_start")
@@ -149,6 +157,15 @@ class WindupMotion(SampledHitMotion):
                               "approach's mean speed by the planner's own trials")
     distance: float | None = key("float", None, must_be_positive,
                                  "length of the swing into the ball [m]; default: from the task's start")
+
+
+@dataclass(frozen=True, kw_only=True)
+class BestTimedLineMotion(Motion):
+    """``kind = "best_timed_line"``: the straight line through the ball at its best hit time."""
+
+    hit_window: tuple[float, ...] = key("floats", [0.1, 1.0], _a_window,
+                                        "[t_min, t_max]: the hit times searched [s]")
+    candidates: int = key("int", 25, trial_count, "hit times tried evenly over the window, before refining")
 
 
 @dataclass(frozen=True)
@@ -307,6 +324,14 @@ def _optimised(task: Task, motion: Any) -> Trajectory:
                               controller=task.controller, torque_fraction=task.torque_fraction)
 
 
+def _best_timed_line(task: Task, motion: Any) -> Trajectory:
+    noise = None if not np.any(task.torque_fraction) else SignalDependentNoise(
+        task.noise_variance, task.torque_fraction, task.seed)
+    return plan_best_timed_line(task.arm, task.start, task.target, tuple(motion.hit_window),
+                                noise_variance=task.noise_variance, candidates=motion.candidates, dt=task.dt,
+                                q_init=task.q0, period=task.noise_period, controller=task.controller, noise=noise)
+
+
 def _straight_line(task: Task, motion: Any) -> Trajectory:
     end = line_end(motion, task.start, task.target)
     return plan_straight_line(task.arm, task.start, end, motion.duration, dt=task.dt, q_init=task.q0)
@@ -322,3 +347,6 @@ register(Planner("optimised", _optimised, OptimisedMotion, uses_hit_time=True,
                  doc="direction and speed at the ball for the largest sampled batting average"))
 register(Planner("windup", _windup, WindupMotion, uses_hit_time=True,
                  doc="the start chosen so that the error runs along the whole swing"))
+register(Planner("best_timed_line", _best_timed_line, BestTimedLineMotion,
+                 doc="the straight line through the ball at the hit time in hit_window with the least predicted "
+                     "error across the path, within the URDF's limits: the fair baseline for timing"))

@@ -1,0 +1,114 @@
+"""Beyond the paper, a fair baseline for timing: the best-timed line (issue 35). The minimum-jerk
+straight line from the start through the ball, with its hit time searched within a window: the
+best line a user free to choose the speed could have run. A planner that beats only the line at
+its own hit time may win by timing alone; one that beats this line wins by its path.
+
+The hit time is chosen by the linear prediction (`sfcore.prediction`), not by sampling: among the
+candidates within the URDF's effort and velocity limits, the one whose predicted error across the
+path at the ball is smallest (its root-mean-square normal spread, which r95 scales with in the
+linear regime); a tie within rounding goes to the earlier time (`sfcore.ties`). Candidates over a
+limit count only if all are, and then the least over wins, with status ``"over_limits"``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..arguments import as_vector, bounded_duration, positive_int
+from ..control import Controller
+from ..exceptions import InvalidInputError, SfcoreError, UnreachableError
+from ..model import Arm
+from ..noise import NoiseModel
+from ..prediction import normal_spread, propagate_covariance
+from ..ties import first_least
+from ..trajectory import Trajectory
+from .aligned import torque_over_limit
+from .straight_line import retimed_line_in_reach
+
+
+def speed_over_limit(arm: Arm, trajectory: Trajectory) -> float:
+    """The largest ratio of a joint's peak speed to its URDF velocity limit (joints without one,
+    0, do not count); above 1 the plan is faster than the URDF allows.
+    """
+    limits = np.asarray(arm.model.velocityLimit, dtype=float)[: arm.n]
+    limits = np.where(limits > 0, limits, np.inf)
+    return float(np.max(np.abs(trajectory.v).max(axis=0) / limits))
+
+
+def plan_best_timed_line(arm: Arm, start: ArrayLike, target: ArrayLike, window: tuple[float, float], *,
+                         noise_variance: ArrayLike, candidates: int = 25, stretch: float = 1.5, dt: float = 1e-3,
+                         q_init: ArrayLike | None = None, period: float = 1e-3, controller: Controller | None = None,
+                         noise: NoiseModel | None = None) -> Trajectory:
+    """The straight line through the ball whose hit time in ``window`` gives the smallest
+    predicted error across the path at the ball, within the limits (module docstring).
+
+    Args:
+        arm: The arm.
+        start: Start point, shape ``(m,)`` [m].
+        target: Ball centre, shape ``(m,)`` [m].
+        window: ``(t_min, t_max)``, the hit times searched [s], ``0 < t_min < t_max``.
+        noise_variance: Torque-noise variance, scalar or shape ``(n,)`` [N^2 m^2] (the floor of
+            ``noise``).
+        candidates: Hit times tried, evenly spaced over the window (then the best's neighbours halved).
+        stretch: How far past the ball the line goes, in multiples of the distance to it.
+        dt: Control period [s].
+        q_init: Posture to start the IK from, shape ``(n,)`` [rad or m].
+        period: Noise period [s].
+        controller: The feedback that executes the line (None: feed-forward).
+        noise: A signal-dependent model, if any (its variance then depends on the torque).
+
+    Returns:
+        The line (``source="best_timed_line"``), ``params`` holding the hit time, every candidate's
+        predicted spread [m] and its limit ratios. Status ``"ok"``, or ``"over_limits"``.
+
+    Raises:
+        InvalidInputError: An empty or negative window, or fewer than 2 candidates.
+        UnreachableError: No hit time in the window gives a line the arm can follow.
+    """
+    t_min, t_max = (float(x) for x in window)
+    if not (np.isfinite(t_min) and np.isfinite(t_max) and 0.0 < t_min < t_max):
+        raise InvalidInputError(f"the hit window should be [t_min, t_max] with 0 < t_min < t_max [s], got {window}")
+    bounded_duration(t_max, "the hit window's end", dt)
+    candidates = positive_int(candidates, "candidates")
+    if candidates < 2:
+        raise InvalidInputError(f"candidates should be at least 2, got {candidates}")
+    start, target = as_vector(start, "start", arm.m), as_vector(target, "target", arm.m)
+    variance = np.asarray(noise_variance, dtype=float)
+    tried: dict[float, tuple[tuple[bool, float], Trajectory, float, float]] = {}
+
+    def attempt(hit_time: float) -> None:
+        hit_time = round(hit_time / dt) * dt
+        if hit_time in tried or hit_time < t_min - 1e-12 or hit_time > t_max + 1e-12:
+            return
+        try:
+            line = retimed_line_in_reach(arm, start, target, hit_time, stretch=stretch, dt=dt, q_init=q_init)
+            prediction = propagate_covariance(arm, line, variance, period=period, controller=controller,
+                                              noise=noise)
+            spread = normal_spread(line, prediction, target)
+        except (UnreachableError, SfcoreError):
+            return
+        torque, speed = torque_over_limit(arm, line), speed_over_limit(arm, line)
+        over = max(torque, speed)
+        tried[hit_time] = ((over > 1.0, spread if over <= 1.0 else over), line, torque, speed)
+
+    for hit_time in np.linspace(t_min, t_max, candidates):
+        attempt(float(hit_time))
+    if not tried:
+        raise UnreachableError(f"no straight line through the ball at a hit time in [{t_min}, {t_max}] s can be "
+                               f"followed by {arm.name}")
+    step = (t_max - t_min) / (candidates - 1)
+    for _ in range(4):  # halve the grid around the best so far
+        step /= 2.0
+        best = first_least(sorted(tried), key=lambda t: tried[t][0])
+        attempt(best - step)
+        attempt(best + step)
+    best = first_least(sorted(tried), key=lambda t: tried[t][0])  # a tie: the earlier hit time
+    (over_limits, _), line, torque, speed = tried[best]
+    params = {"hit_time": best, "window": [t_min, t_max], "peak_torque_over_limit": torque,
+              "peak_speed_over_limit": speed,
+              "candidates": {f"{t:.4f}": {"normal_spread_m": None if score[0] else score[1],
+                                          "over_limit": max(torque_t, speed_t)}
+                             for t, (score, _, torque_t, speed_t) in sorted(tried.items())}}
+    return line.replace(source="best_timed_line", status="over_limits" if over_limits else "ok",
+                        params={**line.params, **params})

@@ -1,0 +1,53 @@
+"""The best-timed line (sfcore.planning.best_timed, issue 35): the straight line through the ball
+at the hit time in a window with the least predicted error across the path, within the limits."""
+
+import numpy as np
+import pytest
+
+import sfcore
+from sfcore.planning import plan_best_timed_line
+from sfcore.planning.best_timed import speed_over_limit
+from sfcore.prediction import normal_spread, propagate_covariance
+
+
+def test_the_chosen_hit_time_is_the_least_predicted_spread_within_the_limits(sr402dd):
+    """Cross-check: replan the line at every candidate time and confirm none within the limits
+    beats the chosen one's predicted normal spread."""
+    start, target = np.array([0.22, 0.0]), np.array([0.30, 0.20])
+    line = plan_best_timed_line(sr402dd, start, target, (0.1, 0.6), noise_variance=25.0, candidates=11,
+                                q_init=sfcore.Arm.sr402dd().q_home)
+    chosen = line.params["hit_time"]
+    assert 0.1 <= chosen <= 0.6 and line.status == "ok" and line.source == "best_timed_line"
+    within = {t: c["normal_spread_m"] for t, c in line.params["candidates"].items() if c["normal_spread_m"] is not None}
+    assert min(within.values()) == pytest.approx(within[f"{chosen:.4f}"], abs=1e-15)
+    again = propagate_covariance(sr402dd, line, 25.0)
+    assert normal_spread(line, again, target) == pytest.approx(within[f"{chosen:.4f}"], rel=1e-9)
+    assert speed_over_limit(sr402dd, line) <= 1.0
+
+
+def test_under_constant_noise_the_fastest_line_within_the_limits_wins(ur5):
+    """Constant noise does not grow with the command: the error across the path shrinks the less
+    time it has to grow, so the best line is the fastest the velocity and effort limits allow."""
+    start = ur5.position(ur5.q_home)
+    line = plan_best_timed_line(ur5, start, start + np.array([0.1, 0.1, 0.05]), (0.1, 1.0), noise_variance=4.0,
+                                q_init=ur5.q_home)
+    over = max(line.params["peak_torque_over_limit"], line.params["peak_speed_over_limit"])
+    assert 0.9 < over <= 1.0  # at the limit, not beyond it
+    faster = [float(t) for t, c in line.params["candidates"].items() if float(t) < line.params["hit_time"]]
+    assert all(line.params["candidates"][f"{t:.4f}"]["over_limit"] > 1.0 for t in faster)
+
+
+@pytest.mark.parametrize("window", [(0.5, 0.5), (0.6, 0.2), (-0.1, 0.3), (0.0, 0.3), (0.1, float("inf"))])
+def test_an_empty_or_negative_window_is_refused_before_any_work(sr402dd, window):
+    with pytest.raises(sfcore.InvalidInputError, match="hit window"):
+        plan_best_timed_line(sr402dd, [0.22, 0.0], [0.30, 0.20], window, noise_variance=25.0)
+
+
+def test_a_config_window_is_checked_when_the_config_loads():
+    from sfcore.runs.config import from_dict
+    from sfcore.runs.errors import ConfigError
+
+    raw = {"name": "w", "robot": {"example": "sr402dd"}, "task": {"start": [0.22, 0.0], "target": [0.3, 0.2]},
+           "motions": {"best": {"kind": "best_timed_line", "hit_window": [0.4, 0.2]}}, "noise": {"variance": 25.0}}
+    with pytest.raises(ConfigError, match="hit_window"):
+        from_dict(raw)
