@@ -35,7 +35,7 @@ WING_LAYERS = [
     {"runs.run", "runs.paper"},
     {"runs.sweep", "runs.tuning", "runs.arms"},
     {"runs.suite"},
-    {"runs.feedback_study", "runs.speed_accuracy"},
+    {"runs.feedback_study", "runs.speed_accuracy", "runs.which_motion"},
     {"runs.cli", "runs.__init__"},
 ]
 LAYERS = [*CORE_LAYERS, *WING_LAYERS, {"__main__"}]  # python -m sfcore runs the wing's CLI

@@ -12,6 +12,9 @@ limit count only if all are, and then the least over wins, with status ``"over_l
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -36,12 +39,75 @@ def speed_over_limit(arm: Arm, trajectory: Trajectory) -> float:
     return float(np.max(np.abs(trajectory.v).max(axis=0) / limits))
 
 
+def best_hit_time(arm: Arm, plan_at: Callable[[float], Trajectory], target: np.ndarray, window: tuple[float, float],
+                  *, noise_variance: ArrayLike, candidates: int = 25, dt: float = 1e-3, period: float = 1e-3,
+                  controller: Controller | None = None, noise: NoiseModel | None = None,
+                  refinements: int = 4) -> tuple[Trajectory, dict[str, Any]]:
+    """The motion ``plan_at(hit_time)`` whose hit time in ``window`` gives the least predicted
+    error across the path at ``target``, within the URDF's limits (the module docstring's rule):
+    ``candidates`` times evenly over the window, then ``refinements`` halvings around the best.
+
+    Returns:
+        The motion and a record: the hit time, the window, the limit ratios of the chosen motion,
+        every candidate's predicted spread [m] (None when over a limit) and limit ratio, and
+        ``over_limits`` (True when no candidate is within them).
+
+    Raises:
+        InvalidInputError: An empty or negative window, or fewer than 2 candidates.
+        UnreachableError: No hit time in the window gives a motion the arm can follow.
+    """
+    t_min, t_max = (float(x) for x in window)
+    if not (np.isfinite(t_min) and np.isfinite(t_max) and 0.0 < t_min < t_max):
+        raise InvalidInputError(f"the hit window should be [t_min, t_max] with 0 < t_min < t_max [s], got {window}")
+    bounded_duration(t_max, "the hit window's end", dt)
+    candidates = positive_int(candidates, "candidates")
+    if candidates < 2:
+        raise InvalidInputError(f"candidates should be at least 2, got {candidates}")
+    variance = np.asarray(noise_variance, dtype=float)
+    tried: dict[float, tuple[tuple[bool, float], Trajectory, float, float]] = {}
+
+    def attempt(hit_time: float) -> None:
+        hit_time = round(round(hit_time / dt) * dt, 12)
+        if hit_time in tried or hit_time < t_min - 1e-12 or hit_time > t_max + 1e-12:
+            return
+        try:
+            motion = plan_at(hit_time)
+            prediction = propagate_covariance(arm, motion, variance, period=period, controller=controller,
+                                              noise=noise)
+            spread = normal_spread(motion, prediction, target)
+        except SfcoreError:  # out of reach, or at rest at the ball: not a candidate
+            return
+        torque, speed = torque_over_limit(arm, motion), speed_over_limit(arm, motion)
+        over = max(torque, speed)
+        tried[hit_time] = ((over > 1.0, spread if over <= 1.0 else over), motion, torque, speed)
+
+    for hit_time in np.linspace(t_min, t_max, candidates):
+        attempt(float(hit_time))
+    if not tried:
+        raise UnreachableError(f"no motion through the ball at a hit time in [{t_min}, {t_max}] s can be followed "
+                               f"by {arm.name}")
+    step = (t_max - t_min) / (candidates - 1)
+    for _ in range(refinements):  # halve the grid around the best so far
+        step /= 2.0
+        best = first_least(sorted(tried), key=lambda t: tried[t][0])
+        attempt(best - step)
+        attempt(best + step)
+    best = first_least(sorted(tried), key=lambda t: tried[t][0])  # a tie: the earlier hit time
+    (over_limits, _), motion, torque, speed = tried[best]
+    record = {"hit_time": best, "window": [t_min, t_max], "peak_torque_over_limit": torque,
+              "peak_speed_over_limit": speed, "over_limits": over_limits,
+              "candidates": {f"{t:.4f}": {"normal_spread_m": None if score[0] else score[1],
+                                          "over_limit": max(torque_t, speed_t)}
+                             for t, (score, _, torque_t, speed_t) in sorted(tried.items())}}
+    return motion, record
+
+
 def plan_best_timed_line(arm: Arm, start: ArrayLike, target: ArrayLike, window: tuple[float, float], *,
                          noise_variance: ArrayLike, candidates: int = 25, stretch: float = 1.5, dt: float = 1e-3,
                          q_init: ArrayLike | None = None, period: float = 1e-3, controller: Controller | None = None,
                          noise: NoiseModel | None = None) -> Trajectory:
     """The straight line through the ball whose hit time in ``window`` gives the smallest
-    predicted error across the path at the ball, within the limits (module docstring).
+    predicted error across the path at the ball, within the limits (`best_hit_time`).
 
     Args:
         arm: The arm.
@@ -59,56 +125,17 @@ def plan_best_timed_line(arm: Arm, start: ArrayLike, target: ArrayLike, window: 
         noise: A signal-dependent model, if any (its variance then depends on the torque).
 
     Returns:
-        The line (``source="best_timed_line"``), ``params`` holding the hit time, every candidate's
-        predicted spread [m] and its limit ratios. Status ``"ok"``, or ``"over_limits"``.
+        The line (``source="best_timed_line"``), ``params`` holding `best_hit_time`'s record.
+        Status ``"ok"``, or ``"over_limits"`` when no hit time keeps it within the limits.
 
     Raises:
         InvalidInputError: An empty or negative window, or fewer than 2 candidates.
         UnreachableError: No hit time in the window gives a line the arm can follow.
     """
-    t_min, t_max = (float(x) for x in window)
-    if not (np.isfinite(t_min) and np.isfinite(t_max) and 0.0 < t_min < t_max):
-        raise InvalidInputError(f"the hit window should be [t_min, t_max] with 0 < t_min < t_max [s], got {window}")
-    bounded_duration(t_max, "the hit window's end", dt)
-    candidates = positive_int(candidates, "candidates")
-    if candidates < 2:
-        raise InvalidInputError(f"candidates should be at least 2, got {candidates}")
     start, target = as_vector(start, "start", arm.m), as_vector(target, "target", arm.m)
-    variance = np.asarray(noise_variance, dtype=float)
-    tried: dict[float, tuple[tuple[bool, float], Trajectory, float, float]] = {}
-
-    def attempt(hit_time: float) -> None:
-        hit_time = round(hit_time / dt) * dt
-        if hit_time in tried or hit_time < t_min - 1e-12 or hit_time > t_max + 1e-12:
-            return
-        try:
-            line = retimed_line_in_reach(arm, start, target, hit_time, stretch=stretch, dt=dt, q_init=q_init)
-            prediction = propagate_covariance(arm, line, variance, period=period, controller=controller,
-                                              noise=noise)
-            spread = normal_spread(line, prediction, target)
-        except (UnreachableError, SfcoreError):
-            return
-        torque, speed = torque_over_limit(arm, line), speed_over_limit(arm, line)
-        over = max(torque, speed)
-        tried[hit_time] = ((over > 1.0, spread if over <= 1.0 else over), line, torque, speed)
-
-    for hit_time in np.linspace(t_min, t_max, candidates):
-        attempt(float(hit_time))
-    if not tried:
-        raise UnreachableError(f"no straight line through the ball at a hit time in [{t_min}, {t_max}] s can be "
-                               f"followed by {arm.name}")
-    step = (t_max - t_min) / (candidates - 1)
-    for _ in range(4):  # halve the grid around the best so far
-        step /= 2.0
-        best = first_least(sorted(tried), key=lambda t: tried[t][0])
-        attempt(best - step)
-        attempt(best + step)
-    best = first_least(sorted(tried), key=lambda t: tried[t][0])  # a tie: the earlier hit time
-    (over_limits, _), line, torque, speed = tried[best]
-    params = {"hit_time": best, "window": [t_min, t_max], "peak_torque_over_limit": torque,
-              "peak_speed_over_limit": speed,
-              "candidates": {f"{t:.4f}": {"normal_spread_m": None if score[0] else score[1],
-                                          "over_limit": max(torque_t, speed_t)}
-                             for t, (score, _, torque_t, speed_t) in sorted(tried.items())}}
-    return line.replace(source="best_timed_line", status="over_limits" if over_limits else "ok",
-                        params={**line.params, **params})
+    line, record = best_hit_time(
+        arm, lambda t: retimed_line_in_reach(arm, start, target, t, stretch=stretch, dt=dt, q_init=q_init), target,
+        window, noise_variance=noise_variance, candidates=candidates, dt=dt, period=period, controller=controller,
+        noise=noise)
+    return line.replace(source="best_timed_line", status="over_limits" if record["over_limits"] else "ok",
+                        params={**line.params, **record})

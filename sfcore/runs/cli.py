@@ -224,6 +224,13 @@ def _cmd_suite(args: argparse.Namespace) -> None:
                     noise=noise).format())
 
 
+def _cmd_which_motion(args: argparse.Namespace) -> None:
+    from .suite import suite_arms
+    from .which_motion import run_which_motion
+
+    print(run_which_motion(args.out, trials=args.trials, arms=suite_arms(args.arms)).format())
+
+
 def _cmd_feedback(args: argparse.Namespace) -> None:
     import json
 
@@ -284,6 +291,7 @@ EXAMPLES = {
     "tune": "sfcore tune paper_hitting --set 'noise.variance=[100.0, 100.0]'",
     "robots": "sfcore robots --all",
     "suite": "sfcore suite --trials 300 --arms ur5 panda",
+    "which-motion": "sfcore which-motion --trials 500 --arms sr402dd ur5",
     "configs": "sfcore configs",
     "feedback": "sfcore feedback agreement --arms sr402dd --trials 1000",
     "speed-accuracy": "sfcore speed-accuracy --arms sr402dd --trials 300 --no-optimised",
@@ -441,6 +449,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="write each arm's figures (among them the error along the paths of the line, the optimised "
                         "hit and the wind-up swing) into its folder")
     p.set_defaults(func=_cmd_suite)
+    p = command("which-motion", help="at physical noise, the best-timed line against the aligned hit, arm by arm",
+                description="On each suite arm at the actuator noise (1 % of the effort limits plus 5 % of the "
+                            "command, saturation on): the straight line and the aligned hit, each at its own best "
+                            "hit time in 0.1-1.0 s within the URDF's limits, judged by r95 with its interval. "
+                            "Resumable.",
+                epilog="example: sfcore which-motion --trials 500 --arms sr402dd ur5")
+    p.add_argument("--trials", type=int, default=2000, help="Monte Carlo trials per motion (default 2000)")
+    p.add_argument("--out", default="results/which_motion", help="result folder (default results/which_motion)")
+    p.add_argument("--arms", nargs="*", help="only these arms (default: the suite's ten)")
+    p.set_defaults(func=_cmd_which_motion)
     p = command("feedback", help="under feedback: the prediction against Monte Carlo, or batting against bandwidth",
                 description="agreement: the closed-loop prediction against Monte Carlo on the SR-402DD, the UR5 "
                             "and the Panda under every controller at 2 and 8 Hz. bandwidth: the suite's tasks of "
@@ -502,7 +520,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (folders.interrupts_remembered)
         kept = {"sweep": "finished cases are kept; rerun the same command to resume",
-                "suite": "finished arms are kept; rerun the same command to resume"}
+                "suite": "finished arms are kept; rerun the same command to resume",
+                "which-motion": "finished arms are kept; rerun the same command to resume"}
         said = str(exc) or kept.get(args.command, "no result was written")
         print(f"sfcore: interrupted; {said}", file=sys.stderr)
         return 128 + (last_signal[0] if last_signal else signal.SIGINT)

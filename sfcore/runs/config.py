@@ -169,6 +169,10 @@ class ControllerConfig:
 OPTIONAL_KEYS = {"noise": ("kind", "torque_fraction", "floor_share"), "simulation": ("keep",),
                  "task": ("target_in",)}
 
+#: Motion keys added to a kind after configs of it existed: left out of the resolved config while
+#: unset (None), as `OPTIONAL_KEYS` are.
+OPTIONAL_MOTION_KEYS = frozenset({"hit_window"})
+
 #: The controller keys that only some kinds read.
 CONTROLLER_KEYS_OF = {"pd": {"kp", "kd", "frequency_hz", "damping"}, "computed_torque": {"frequency_hz", "damping"},
                       "lqr": {"state_weight", "torque_weight"}, "feedforward": set()}
@@ -292,6 +296,9 @@ class ExperimentConfig:
         for table, names in OPTIONAL_KEYS.items():
             for name in names:
                 data[table].setdefault(name, _jsonable({"v": SCHEMA[table][name].default})["v"])
+        for motion in data["motions"].values():
+            for name in OPTIONAL_MOTION_KEYS & set(PLANNERS[motion["kind"]].schema):
+                motion.setdefault(name, None)
         for dotted, value in overrides.items():
             set_dotted(data, dotted, value, self.path)
         return from_dict(data, self.path)
@@ -435,6 +442,10 @@ def from_dict(data: Mapping[str, Any], path: Path | None = None) -> ExperimentCo
     for motion in raw["motions"].values():  # the resolved form: 0.1.0's keys, and the kind's own
         own = PLANNERS[motion["kind"]].schema
         for name in [k for k in motion if k not in LEGACY_MOTION_KEYS and k not in own]:
+            del motion[name]
+        # a key added to a kind after its configs were written appears only when it is set, so
+        # that their digests (and result folders) stay
+        for name in [k for k in motion if k in OPTIONAL_MOTION_KEYS and motion[k] is None]:
             del motion[name]
     _check_reference(raw["reference"], raw["motions"], path)
     _check_robot(raw["robot"], path)

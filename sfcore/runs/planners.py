@@ -42,6 +42,7 @@ from ..planning import (
     plan_straight_line,
     plan_windup,
 )
+from ..planning.best_timed import best_hit_time
 from ..planning.potential_field import DIRECTIONS
 from ..trajectory import Trajectory
 from .schema import (
@@ -62,6 +63,9 @@ def _a_window(x: tuple[float, ...]) -> str | None:
     """A check: two times ``[t_min, t_max]`` with ``0 < t_min < t_max`` [s]."""
     return None if len(x) == 2 and 0.0 < x[0] < x[1] else "must be [t_min, t_max] with 0 < t_min < t_max [s]"
 
+
+#: The hit times a best-timed line searches when its motion gives no ``hit_window`` [s].
+DEFAULT_HIT_WINDOW = (0.1, 1.0)
 
 #: The baselines a hitting motion can be compared with (``[motions.NAME] baselines``).
 BASELINES = ("k_s_zero", "time_matched", "own_start")
@@ -137,6 +141,9 @@ class AlignedMotion(TimedHitMotion):
 
     speed: float | None = key("float", None, must_be_positive,
                               "end-point speed at the ball [m/s]; default: the approach's mean speed")
+    hit_window: tuple[float, ...] | None = key("floats", None, _a_window,
+                                               "[t_min, t_max]: search the hit time there (the least predicted "
+                                               "error across the path within the limits) instead of hit_time [s]")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -163,8 +170,9 @@ class WindupMotion(SampledHitMotion):
 class BestTimedLineMotion(Motion):
     """``kind = "best_timed_line"``: the straight line through the ball at its best hit time."""
 
-    hit_window: tuple[float, ...] = key("floats", [0.1, 1.0], _a_window,
-                                        "[t_min, t_max]: the hit times searched [s]")
+    hit_window: tuple[float, ...] | None = key("floats", None, _a_window,
+                                               "[t_min, t_max]: the hit times searched [s]; default "
+                                               f"{list(DEFAULT_HIT_WINDOW)}")
     candidates: int = key("int", 25, trial_count, "hit times tried evenly over the window, before refining")
 
 
@@ -298,6 +306,17 @@ def _potential_field(task: Task, motion: Any) -> Trajectory:
 
 def _aligned(task: Task, motion: Any) -> Trajectory:
     assert task.hit_time is not None
+    if motion.hit_window is not None:  # the aligned hit at its own best time
+        noise = None if not np.any(task.torque_fraction) else SignalDependentNoise(
+            task.noise_variance, task.torque_fraction, task.seed)
+        hit, record = best_hit_time(
+            task.arm, lambda t: plan_aligned(task.arm, task.target, t, q0=task.q0, speed=motion.speed,
+                                             noise_variance=task.noise_variance, dt=task.dt,
+                                             controller=task.controller, torque_fraction=task.torque_fraction),
+            task.target, tuple(motion.hit_window), noise_variance=task.noise_variance, candidates=13, dt=task.dt,
+            period=task.noise_period, controller=task.controller, noise=noise)
+        return hit.replace(params={**hit.params, "hit_time_search": record},
+                           status="over_limits" if record["over_limits"] else hit.status)
     return plan_aligned(task.arm, task.target, task.hit_time, q0=task.q0, speed=motion.speed,
                             noise_variance=task.noise_variance, dt=task.dt, controller=task.controller,
                             torque_fraction=task.torque_fraction)
@@ -327,7 +346,8 @@ def _optimised(task: Task, motion: Any) -> Trajectory:
 def _best_timed_line(task: Task, motion: Any) -> Trajectory:
     noise = None if not np.any(task.torque_fraction) else SignalDependentNoise(
         task.noise_variance, task.torque_fraction, task.seed)
-    return plan_best_timed_line(task.arm, task.start, task.target, tuple(motion.hit_window),
+    window = DEFAULT_HIT_WINDOW if motion.hit_window is None else tuple(motion.hit_window)
+    return plan_best_timed_line(task.arm, task.start, task.target, window,
                                 noise_variance=task.noise_variance, candidates=motion.candidates, dt=task.dt,
                                 q_init=task.q0, period=task.noise_period, controller=task.controller, noise=noise)
 
