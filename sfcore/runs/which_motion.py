@@ -12,6 +12,7 @@ reaches 1, the direction adds nothing that the trials can see.
 from __future__ import annotations
 
 import json
+import textwrap
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,8 +27,9 @@ from .progress import stage
 from .run import run_experiment
 from .suite import SUITE_ARMS, _paper_task
 
-#: The hit times searched [s].
-WINDOW = (0.1, 1.0)
+#: The hit times searched [s]: from faster than any suite arm's limits allow to slower than its
+#: slowest (the Kinova's and TALOS's velocity limits do not let them hit within 1 s).
+WINDOW = (0.05, 2.0)
 
 
 def which_motion_config(arm: str, axes: str, trials: int) -> ExperimentConfig:
@@ -85,11 +87,15 @@ def run_which_motion(out_dir: str | Path, trials: int = 2000, arms: Sequence[tup
     return WhichMotion(tuple(rows), out)
 
 
+def _mm(x: float) -> str:
+    return f"{x:.2f}" if x < 10 else f"{x:.1f}" if x < 100 else f"{x:.0f}"
+
+
 def _r95(m: dict[str, Any] | None) -> str:
     if m is None or "r95_mm" not in m:
         return "-"
     low, high = m["r95_ci95_mm"]
-    return f"{m['r95_mm']:.2f} ({low:.2f}-{high:.2f})"
+    return f"{_mm(m['r95_mm'])} ({_mm(low)}-{_mm(high)})"
 
 
 def format_which_motion(rows: Sequence[dict[str, Any]]) -> str:
@@ -117,10 +123,16 @@ def format_which_motion(rows: Sequence[dict[str, Any]]) -> str:
         at_t = _r95(line).split(" ")[0] + ("!" if over else " ")
         lines.append(f"{row['arm']:14}{best['hit_time_s'] or 0:9.3f}{_r95(best):>19}{aligned['hit_time_s'] or 0:12.3f}"
                      f"{_r95(aligned):>19}{at_t:>9}{ratio:6.2f} ({low:.2f}-{high:.2f})")
-        verdicts.append("direction adds" if high < 1.0 else "speed wins" if low > 1.0 else "no difference seen")
+        if "over_limits" in (best["status"], aligned["status"]):
+            verdicts.append("no motion within the limits in the window")
+        else:
+            verdicts.append("direction adds" if high < 1.0 else "speed wins" if low > 1.0 else "no difference seen")
+        lines[-1] += " over" if verdicts[-1].startswith("no motion") else ""
     counts = {v: verdicts.count(v) for v in dict.fromkeys(verdicts)}
     lines += ["", "line: the best-timed line; aligned: the aligned hit at its own best hit time; line@t: the line",
               "retimed to the aligned hit's time (! over the URDF's limits); aligned/line: the aligned hit's r95",
-              "over the best-timed line's (range: from the intervals' ends); times in s, r95 [mm] (95 % interval)",
-              "verdicts: " + ", ".join(f"{v} on {c} arm{'s' if c != 1 else ''}" for v, c in counts.items())]
+              "over the best-timed line's (range: from the intervals' ends); times in s, r95 [mm] (95 % interval);",
+              "over: no hit time in the window keeps that arm's motions within the URDF's limits",
+              *textwrap.wrap("verdicts: " + ", ".join(f"{v} on {c} arm{'s' if c != 1 else ''}"
+                                                      for v, c in counts.items()), 100)]
     return "\n".join(lines)
