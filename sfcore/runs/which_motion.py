@@ -127,12 +127,13 @@ def format_which_motion(rows: Sequence[dict[str, Any]]) -> str:
             verdicts.append("no motion within the limits in the window")
         else:
             verdicts.append("direction adds" if high < 1.0 else "speed wins" if low > 1.0 else "no difference seen")
-        lines[-1] += " over" if verdicts[-1].startswith("no motion") else ""
+        if verdicts[-1].startswith("no motion"):  # the arm's name marked, within the 100 columns
+            lines[-1] = (f"{row['arm'] + '*':14}" + lines[-1][14:]) if len(row["arm"]) < 14 else lines[-1] + "*"
     counts = {v: verdicts.count(v) for v in dict.fromkeys(verdicts)}
     lines += ["", "line: the best-timed line; aligned: the aligned hit at its own best hit time; line@t: the line",
               "retimed to the aligned hit's time (! over the URDF's limits); aligned/line: the aligned hit's r95",
               "over the best-timed line's (range: from the intervals' ends); times in s, r95 [mm] (95 % interval);",
-              "over: no hit time in the window keeps that arm's motions within the URDF's limits",
+              "*: no hit time in the window keeps that arm's motions within the URDF's limits",
               *textwrap.wrap("verdicts: " + ", ".join(f"{v} on {c} arm{'s' if c != 1 else ''}"
                                                       for v, c in counts.items()), 100)]
     return "\n".join(lines)
