@@ -28,4 +28,4 @@ def test_the_table_says_where_the_direction_adds_and_where_it_does_not():
     assert max(len(line) for line in text.splitlines()) <= 100
     assert "0.50 (0.43-0.58)" in text and "2.50!" in text  # the ratio's range; a baseline over its limits flagged
     assert "direction adds on 1 arm" in text and "no difference seen on 1 arm" in text and "out of reach" in text
-    assert "no motion within the limits in the window on 1 arm" in text  # not counted as the direction's win
+    assert "no motion within the limits in the window on 1 arm" in " ".join(text.split())  # not the direction's win
