@@ -29,3 +29,17 @@ def test_the_table_says_where_the_direction_adds_and_where_it_does_not():
     assert "0.50 (0.43-0.58)" in text and "2.50!" in text  # the ratio's range; a baseline over its limits flagged
     assert "direction adds on 1 arm" in text and "no difference seen on 1 arm" in text and "out of reach" in text
     assert "no motion within the limits in the window on 1 arm" in " ".join(text.split())  # not the direction's win
+
+
+def test_the_command_takes_controller_keys_only_and_checks_them_before_work(capsys):
+    from sfcore.runs.cli import main
+
+    assert main(["which-motion", "--set", "noise.variance=4", "--out", "/tmp/never_written"]) == 1
+    assert "takes controller keys only" in capsys.readouterr().err
+    assert main(["which-motion", "--set", "controller.kind=nonsense", "--out", "/tmp/never_written"]) == 1
+    assert "controller.kind" in capsys.readouterr().err
+
+
+def test_a_controller_executes_both_motions():
+    cfg = which_motion_config("sr402dd", "xy", 100, {"kind": "computed_torque", "frequency_hz": 5.0})
+    assert cfg.controller.kind == "computed_torque" and cfg.controller.frequency_hz == 5.0

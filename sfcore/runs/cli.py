@@ -225,10 +225,25 @@ def _cmd_suite(args: argparse.Namespace) -> None:
 
 
 def _cmd_which_motion(args: argparse.Namespace) -> None:
+    from .config import load_config, parse_assignments
+    from .errors import ConfigError
     from .suite import suite_arms
     from .which_motion import run_which_motion
 
-    print(run_which_motion(args.out, trials=args.trials, arms=suite_arms(args.arms)).format())
+    overrides = parse_assignments(args.set_values)
+    foreign = sorted(k for k in overrides if not k.startswith("controller."))
+    if foreign:
+        raise ConfigError(f"which-motion --set takes controller keys only (the tasks and the noise are the study's), "
+                          f"got {foreign}")
+    if overrides:  # checked like a run's before any work
+        template = load_config("paper_hitting")
+        try:
+            template.with_overrides(overrides)
+        except ConfigError as exc:
+            raise ConfigError(f"which-motion --set: {str(exc).removeprefix(f'{template.path}: ')}") from None
+    controller = {k.split(".", 1)[1]: v for k, v in overrides.items()}
+    out = args.out or "results/which_motion" + "".join(f"_{k}={v}" for k, v in sorted(controller.items()))
+    print(run_which_motion(out, trials=args.trials, arms=suite_arms(args.arms), controller=controller).format())
 
 
 def _cmd_feedback(args: argparse.Namespace) -> None:
@@ -456,8 +471,11 @@ def build_parser() -> argparse.ArgumentParser:
                             "Resumable.",
                 epilog="example: sfcore which-motion --trials 500 --arms sr402dd ur5")
     p.add_argument("--trials", type=int, default=2000, help="Monte Carlo trials per motion (default 2000)")
-    p.add_argument("--out", default="results/which_motion", help="result folder (default results/which_motion)")
+    p.add_argument("--out", help="result folder (default results/which_motion, or results/which_motion_KEY=VALUE...)")
     p.add_argument("--arms", nargs="*", help="only these arms (default: the suite's ten)")
+    p.add_argument("--set", action="append", dest="set_values", metavar="controller.KEY=VALUE",
+                   help="run every motion under this controller, e.g. --set controller.kind=computed_torque "
+                        "--set controller.frequency_hz=5")
     p.set_defaults(func=_cmd_which_motion)
     p = command("feedback", help="under feedback: the prediction against Monte Carlo, or batting against bandwidth",
                 description="agreement: the closed-loop prediction against Monte Carlo on the SR-402DD, the UR5 "

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import json
 import textwrap
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -32,9 +32,11 @@ from .suite import SUITE_ARMS, _paper_task
 WINDOW = (0.05, 2.0)
 
 
-def which_motion_config(arm: str, axes: str, trials: int) -> ExperimentConfig:
+def which_motion_config(arm: str, axes: str, trials: int,
+                        controller: Mapping[str, Any] | None = None) -> ExperimentConfig:
     """The experiment of one arm: its suite task, the actuator noise, the best-timed line and the
-    aligned hit at its own best time (with the line retimed to that time).
+    aligned hit at its own best time (with the line retimed to that time); ``controller``: a
+    ``[controller]`` table that executes both (default feed-forward).
     """
     if arm == "sr402dd":
         start, ball, _, _ = _paper_task()
@@ -50,6 +52,7 @@ def which_motion_config(arm: str, axes: str, trials: int) -> ExperimentConfig:
         "noise": {"kind": "actuator", "seed": 0},
         "simulation": {"trials": trials},
         "outputs": {"figures": False, "html": False},
+        **({"controller": dict(controller)} if controller else {}),
     })
 
 
@@ -66,15 +69,17 @@ class WhichMotion:
 
 
 def run_which_motion(out_dir: str | Path, trials: int = 2000, arms: Sequence[tuple[str, str]] = SUITE_ARMS,
-                     progress: bool | None = None) -> WhichMotion:
-    """Run every arm's experiment (skipping those finished with the same config); one row each."""
+                     progress: bool | None = None, controller: Mapping[str, Any] | None = None) -> WhichMotion:
+    """Run every arm's experiment (skipping those finished with the same config); one row each;
+    ``controller`` executes every motion (e.g. ``{"kind": "computed_torque", "frequency_hz": 5.0}``).
+    """
     out = Path(out_dir)
     check_output_folder(out)
     rows: list[dict[str, Any]] = []
     for name, axes in arms:
         try:
             with stage(f"which motion: {name}", enabled=progress is not False):
-                cfg = which_motion_config(name, axes, trials)
+                cfg = which_motion_config(name, axes, trials, controller)
                 folder = out / name
                 done = folder / "results.json"
                 results = json.loads(done.read_text()) if done.is_file() else None
