@@ -27,6 +27,7 @@ nav:
       - Under the arm's own feedback: tutorials/closed-loop.md
   - The paper's experiment: paper.md
   - The arm suite: suite.md
+  - Which motion to run: which-motion.md
   - The noise models: noise.md
   - Results under feedback and noise: results.md
   - Prediction and gain tuning: prediction.md
