@@ -199,25 +199,37 @@ def _cmd_robots(args: argparse.Namespace) -> None:
     print(robot_catalog(args.all))
 
 
-def _cmd_suite(args: argparse.Namespace) -> None:
+def _study_overrides(set_values: list[str] | None, command: str,
+                     allowed: Sequence[str] = ()) -> dict[str, dict[str, Any]]:
+    """A study's ``--set``: controller keys (and ``allowed`` others), checked like a run's before any
+    work against a task of the paper's; returns them by table, e.g. ``{"controller": {...}, "noise": {...}}``.
+    """
     from .config import load_config, parse_assignments
     from .errors import ConfigError
-    from .suite import run_suite, suite_arms
 
-    overrides = parse_assignments(args.set_values)
-    allowed = ("noise.kind", "noise.torque_fraction")
+    overrides = parse_assignments(set_values)
     foreign = sorted(k for k in overrides if not k.startswith("controller.") and k not in allowed)
     if foreign:
-        raise ConfigError(f"suite --set takes controller keys and {list(allowed)} only (the tasks are the suite's), "
-                          f"got {foreign}")
-    controller = {k.split(".", 1)[1]: v for k, v in overrides.items() if k.startswith("controller.")}
-    noise = {k.split(".", 1)[1]: v for k, v in overrides.items() if k.startswith("noise.")}
-    if overrides:  # checked like a run's before any work, against a task of the suite's
+        what = "controller keys" + (f" and {list(allowed)}" if allowed else "")
+        raise ConfigError(f"{command} --set takes {what} only (the tasks are the study's), got {foreign}")
+    if overrides:
         template = load_config("paper_hitting")
         try:
             template.with_overrides(overrides)
         except ConfigError as exc:  # the user gave no file: name the option, not the template's path
-            raise ConfigError(f"suite --set: {str(exc).removeprefix(f'{template.path}: ')}") from None
+            raise ConfigError(f"{command} --set: {str(exc).removeprefix(f'{template.path}: ')}") from None
+    tables: dict[str, dict[str, Any]] = {"controller": {}, "noise": {}}
+    for dotted, value in overrides.items():
+        table, name = dotted.split(".", 1)
+        tables[table][name] = value
+    return tables
+
+
+def _cmd_suite(args: argparse.Namespace) -> None:
+    from .suite import run_suite, suite_arms
+
+    tables = _study_overrides(args.set_values, "suite", ("noise.kind", "noise.torque_fraction"))
+    controller, noise = tables["controller"], tables["noise"]
     out = args.out or "results/suite" + "".join(f"_{k}={v}" for k, v in sorted({**controller, **noise}.items()))
     arms = suite_arms(args.arms)
     print(run_suite(out, trials=args.trials, arms=arms, figures=args.figures, controller=controller,
@@ -225,23 +237,10 @@ def _cmd_suite(args: argparse.Namespace) -> None:
 
 
 def _cmd_which_motion(args: argparse.Namespace) -> None:
-    from .config import load_config, parse_assignments
-    from .errors import ConfigError
     from .suite import suite_arms
     from .which_motion import run_which_motion
 
-    overrides = parse_assignments(args.set_values)
-    foreign = sorted(k for k in overrides if not k.startswith("controller."))
-    if foreign:
-        raise ConfigError(f"which-motion --set takes controller keys only (the tasks and the noise are the study's), "
-                          f"got {foreign}")
-    if overrides:  # checked like a run's before any work
-        template = load_config("paper_hitting")
-        try:
-            template.with_overrides(overrides)
-        except ConfigError as exc:
-            raise ConfigError(f"which-motion --set: {str(exc).removeprefix(f'{template.path}: ')}") from None
-    controller = {k.split(".", 1)[1]: v for k, v in overrides.items()}
+    controller = _study_overrides(args.set_values, "which-motion")["controller"]
     out = args.out or "results/which_motion" + "".join(f"_{k}={v}" for k, v in sorted(controller.items()))
     print(run_which_motion(out, trials=args.trials, arms=suite_arms(args.arms), controller=controller).format())
 

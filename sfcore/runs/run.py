@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from ..planning.aligned import torque_over_limit
+from ..planning.best_timed import speed_over_limit
 from ..prediction import predicted_mean_angle
 from ..rollouts import StreamedRollouts
 from ..simulation import Rollouts
@@ -150,14 +151,14 @@ def _simulate(cfg: ExperimentConfig, scenario: Scenario, out_dir: Path | None, p
         prediction = scenario.prediction(trajectory)
         until = summary.hit_time if summary.hit_time is not None else trajectory.duration
         over = torque_over_limit(arm, trajectory)
-        too_fast = _speed_over_limit(arm, trajectory)
+        too_fast = speed_over_limit(arm, trajectory)
         entry = {"kind": trajectory.source, "status": trajectory.status, **summary.to_dict(),
                  "predicted_batting_average": scenario.predicted_batting_average(trajectory, prediction),
                  "predicted_mean_angle_to_tangent_deg": _finite_or_none(predicted_mean_angle(trajectory, prediction,
                                                                                              until)),
                  "peak_torque_Nm": float(np.abs(trajectory.tau).max()),
                  "peak_torque_over_limit": over if np.isfinite(over) and over > 0 else None,
-                 "peak_speed_over_limit": too_fast,
+                 "peak_speed_over_limit": too_fast if np.isfinite(too_fast) and too_fast > 0 else None,
                  "start_m": trajectory.p[0].tolist(),
                  "saturated_fraction": None if rollouts.saturated is None else rollouts.saturated_fraction}
         if cfg.outputs.batting_average_at:
@@ -211,16 +212,6 @@ def _simulate(cfg: ExperimentConfig, scenario: Scenario, out_dir: Path | None, p
             results["elapsed_s"] = time.perf_counter() - started
             write_atomic(out / "results.json", results.to_json())
     return results
-
-
-def _speed_over_limit(arm: Any, trajectory: Trajectory) -> float | None:
-    """The largest ratio of a joint's peak nominal speed to its URDF velocity limit; None when the
-    URDF gives none (0).
-    """
-    limits = np.asarray(arm.model.velocityLimit, dtype=float)[: arm.n]
-    limits = np.where(limits > 0, limits, np.inf)
-    ratio = float(np.max(np.abs(trajectory.v).max(axis=0) / limits))
-    return ratio if np.isfinite(ratio) and ratio > 0 else None
 
 
 def _finite_or_none(value: float) -> float | None:
