@@ -37,11 +37,11 @@ test: $(STAMP)
 	MPLBACKEND=Agg OPENBLAS_CORETYPE=Sandybridge OPENBLAS_NUM_THREADS=1 NUMBA_NUM_THREADS=1 \
 		$(PY) -m pytest -q -p no:cacheprovider $(KERNEL_TESTS)
 
-## The newest versions that pyproject.toml's ranges allow, in .venv-latest: what moved, then the unit tests.
+## The newest versions that pyproject.toml's ranges allow (dev and bench extras), in .venv-latest: what moved, then the unit tests.
 test-latest:
 	python3 -m venv .venv-latest
 	.venv-latest/bin/pip install --quiet --upgrade pip
-	.venv-latest/bin/pip install --quiet --upgrade --upgrade-strategy eager -e ".[dev]"
+	.venv-latest/bin/pip install --quiet --upgrade --upgrade-strategy eager -e ".[dev,bench]"
 	@.venv-latest/bin/pip freeze --exclude-editable | grep -v '^sfcore' > .venv-latest/freeze.txt
 	@echo "versions that differ from $(LOCK) (< tested, > newest):"
 	@diff <(grep -v '^#' $(LOCK) | sort) <(sort .venv-latest/freeze.txt) | grep '^[<>]' || echo "  none"
