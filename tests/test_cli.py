@@ -101,7 +101,8 @@ def test_show_into_a_closed_pipe_is_quiet(tmp_path):
     assert shell.stdout.strip() == "{" and "Traceback" not in shell.stderr and "Error" not in shell.stderr
 
 
-def test_one_line_errors_before_any_work(tmp_path, capsys):
+def test_one_line_errors_before_any_work(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # the default results/ folder: not the checkout's, where `make run` wrote one
     blocker = tmp_path / "file"
     blocker.write_text("x")
     cases = [
@@ -133,7 +134,8 @@ def test_bare_sfcore_prints_help(capsys):
     assert "usage: sfcore" in capsys.readouterr().out
 
 
-def test_validate_fails_with_file_and_key_on_what_run_would_reject(tmp_path, capsys):
+def test_validate_fails_with_file_and_key_on_what_run_would_reject(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # validate checks the default results/ folder, which `make run` fills in the checkout
     text = CONFIG.read_text()
     cases = [
         (text.replace("variance = [25.0, 25.0]", "variance = [25.0, 25.0, 25.0]"), "noise.variance"),
