@@ -93,8 +93,6 @@ class HitRadius:
         ``[x_(l), x_(u)]``, the order statistics whose ranks bracket ``share`` x trials with
         95 % binomial probability (Conover's distribution-free quantile interval).
         """
-        from scipy.stats import binom
-
         miss = np.sort(np.asarray(miss, dtype=float))
         if miss.ndim != 1 or miss.size < 2:
             raise InvalidInputError(f"a hit radius needs the misses of at least 2 trials, shape (trials,); "
@@ -103,8 +101,8 @@ class HitRadius:
         if share >= 1.0:
             raise InvalidInputError(f"share should be in (0, 1), got {share}")
         n = miss.size
-        low_rank = int(binom.ppf(0.025, n, share))  # 0-based indices of the bracketing order statistics
-        high_rank = min(n - 1, int(binom.ppf(0.975, n, share)))
+        low_rank, high_rank = _binomial_quantiles(n, share, (0.025, 0.975))  # ranks bracketing the quantile
+        high_rank = min(n - 1, high_rank)
         return cls(float(np.quantile(miss, share)), float(miss[max(0, low_rank - 1)]), float(miss[high_rank]),
                    share, n)
 
@@ -112,3 +110,14 @@ class HitRadius:
         """JSON-friendly, in millimetres: ``r95_mm`` and ``r95_ci95_mm`` for ``share = 0.95``."""
         name = f"r{100 * self.share:g}"
         return {f"{name}_mm": 1e3 * self.radius, f"{name}_ci95_mm": [1e3 * self.low, 1e3 * self.high]}
+
+
+def _binomial_quantiles(n: int, p: float, levels: tuple[float, float]) -> tuple[int, int]:
+    """The smallest ``k`` with ``P(Binomial(n, p) <= k) >= level``, for each level (scipy.stats'
+    ``binom.ppf``, from scipy.special's cumulative binomial, so that a run need not import scipy.stats).
+    """
+    from scipy.special import bdtr
+
+    cdf = bdtr(np.arange(n + 1), n, p)
+    low, high = (int(np.searchsorted(cdf, level - 1e-12 * level, side="left")) for level in levels)
+    return low, high
