@@ -466,7 +466,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = command("which-motion", help="at physical noise, the best-timed line against the aligned hit, arm by arm",
                 description="On each suite arm at the actuator noise (1 % of the effort limits plus 5 % of the "
                             "command, saturation on): the straight line and the aligned hit, each at its own best "
-                            "hit time in 0.1-1.0 s within the URDF's limits, judged by r95 with its interval. "
+                            "hit time in 0.05-2.0 s within the URDF's limits, judged by r95 with its interval. "
                             "Resumable.",
                 epilog="example: sfcore which-motion --trials 500 --arms sr402dd ur5")
     p.add_argument("--trials", type=int, default=2000, help="Monte Carlo trials per motion (default 2000)")

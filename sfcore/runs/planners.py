@@ -304,11 +304,17 @@ def _potential_field(task: Task, motion: Any) -> Trajectory:
                         noise_period=task.noise_period, controller=task.controller)  # the direction only
 
 
+def _signal_noise(task: Task) -> SignalDependentNoise | None:
+    """The task's noise model for a prediction: signal-dependent when ``c`` is not zero, else None."""
+    if not np.any(task.torque_fraction):
+        return None
+    return SignalDependentNoise(task.noise_variance, task.torque_fraction, task.seed)
+
+
 def _aligned(task: Task, motion: Any) -> Trajectory:
     assert task.hit_time is not None
     if motion.hit_window is not None:  # the aligned hit at its own best time
-        noise = None if not np.any(task.torque_fraction) else SignalDependentNoise(
-            task.noise_variance, task.torque_fraction, task.seed)
+        noise = _signal_noise(task)
         hit, record = best_hit_time(
             task.arm, lambda t: plan_aligned(task.arm, task.target, t, q0=task.q0, speed=motion.speed,
                                              noise_variance=task.noise_variance, dt=task.dt,
@@ -344,8 +350,7 @@ def _optimised(task: Task, motion: Any) -> Trajectory:
 
 
 def _best_timed_line(task: Task, motion: Any) -> Trajectory:
-    noise = None if not np.any(task.torque_fraction) else SignalDependentNoise(
-        task.noise_variance, task.torque_fraction, task.seed)
+    noise = _signal_noise(task)
     window = DEFAULT_HIT_WINDOW if motion.hit_window is None else tuple(motion.hit_window)
     return plan_best_timed_line(task.arm, task.start, task.target, window,
                                 noise_variance=task.noise_variance, candidates=motion.candidates, dt=task.dt,

@@ -92,6 +92,11 @@ def run_which_motion(out_dir: str | Path, trials: int = 2000, arms: Sequence[tup
     return WhichMotion(tuple(rows), out)
 
 
+def _time(m: dict[str, Any]) -> str:
+    """A motion's hit time [s], or "-" when its nominal does not hit (not 0.000)."""
+    return "-" if m.get("hit_time_s") is None else f"{m['hit_time_s']:.3f}"
+
+
 def _mm(x: float) -> str:
     return f"{x:.2f}" if x < 10 else f"{x:.1f}" if x < 100 else f"{x:.0f}"
 
@@ -126,7 +131,7 @@ def format_which_motion(rows: Sequence[dict[str, Any]]) -> str:
         over = line is not None and max(line.get("peak_torque_over_limit") or 0.0,
                                         line.get("peak_speed_over_limit") or 0.0) > 1.0
         at_t = _r95(line).split(" ")[0] + ("!" if over else " ")
-        lines.append(f"{row['arm']:14}{best['hit_time_s'] or 0:9.3f}{_r95(best):>19}{aligned['hit_time_s'] or 0:12.3f}"
+        lines.append(f"{row['arm']:14}{_time(best):>9}{_r95(best):>19}{_time(aligned):>12}"
                      f"{_r95(aligned):>19}{at_t:>9}{ratio:6.2f} ({low:.2f}-{high:.2f})")
         if "over_limits" in (best["status"], aligned["status"]):
             verdicts.append("no motion within the limits in the window")
