@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.special import ndtr  # the normal CDF; scipy.stats would add 0.4 s to every import
+from scipy.special import ndtr, ndtri  # the normal CDF; scipy.stats would add 0.4 s to every import
 
 from .aba_derivatives import aba_derivatives_batch
 from .arguments import check_fits_in_memory, choice, per_joint, real_number
@@ -289,6 +289,38 @@ def normal_spread(trajectory: Trajectory, prediction: ErrorPrediction, target: A
     """
     _, cov = _normal_offset(trajectory, prediction, np.asarray(target, dtype=float))
     return float(np.sqrt(max(float(np.trace(cov)), 0.0)))
+
+
+def gaussian_radius(covariance: ArrayLike, share: float = 0.95) -> float:
+    """The radius of the disc about 0 that holds ``share`` of a zero-mean Gaussian [m]: the
+    predicted r95 (``share=0.95``) of the offset across the path, covariance shape ``(k, k)``,
+    ``k`` = 1 (planar arm) or 2 [m^2]. Closed form for one axis; for two, the probability
+    ``E_z[2Φ(sqrt((r² - λ₂ z²) / λ₁)) - 1]`` over the minor axis' ``z`` by 64-point Gauss-Legendre
+    quadrature, solved for ``r`` by Brent's method (continuous in the covariance, so that an
+    optimiser can difference it).
+    """
+    from scipy.optimize import brentq
+
+    cov = np.atleast_2d(np.asarray(covariance, dtype=float))
+    if cov.shape[0] == 1:
+        return float(np.sqrt(max(cov[0, 0], 0.0)) * ndtri(0.5 + share / 2))
+    major, minor = (float(x) for x in np.maximum(np.linalg.eigvalsh(cov)[::-1], 0.0))
+    if major <= 0.0:
+        return 0.0
+    minor = max(minor, 1e-18 * major)
+    nodes, weights = _LEGENDRE
+
+    def inside(r: float) -> float:
+        half = min(r / np.sqrt(minor), 8.0)
+        z = half * nodes
+        core = np.sqrt(np.maximum(r * r - minor * z * z, 0.0) / major)
+        return float(half * np.sum(weights * np.exp(-z * z / 2) * (2 * ndtr(core) - 1)) / np.sqrt(2 * np.pi))
+
+    top = 5.0 * np.sqrt(major + minor)
+    return float(brentq(lambda r: inside(r) - share, 0.0, top, xtol=1e-12 * top, rtol=1e-12))
+
+
+_LEGENDRE = np.polynomial.legendre.leggauss(64)
 
 
 def predicted_miss_probability(

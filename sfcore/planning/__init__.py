@@ -3,13 +3,15 @@ the config kind that plans with it (`sfcore.runs.planners`).
 """
 
 from .aligned import plan_aligned
+from .best_motion import plan_best_motion
 from .best_timed import plan_best_timed_line
 from .optimised import plan_optimised, plan_optimised_windup
 from .potential_field import TABLE_I, Gains, PlannerGains, plan_potential_field, require_ok, virtual_force
 from .straight_line import minimum_jerk, plan_straight_line, retimed_line, retimed_line_in_reach
 from .windup import plan_windup
 
-__all__ = ["TABLE_I", "Gains", "PlannerGains", "minimum_jerk", "plan_aligned", "plan_best_timed_line", "plan_optimised",
+__all__ = ["TABLE_I", "Gains", "PlannerGains", "minimum_jerk", "plan_aligned", "plan_best_motion", "plan_best_timed_line",
+           "plan_optimised",
            "plan_optimised_windup", "plan_potential_field", "plan_straight_line", "plan_windup", "require_ok",
            "retimed_line", "retimed_line_in_reach", "virtual_force"]
 

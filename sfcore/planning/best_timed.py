@@ -39,13 +39,22 @@ def speed_over_limit(arm: Arm, trajectory: Trajectory) -> float:
     return float(np.max(np.abs(trajectory.v).max(axis=0) / limits))
 
 
+def speed_at_ball(trajectory: Trajectory, target: np.ndarray) -> float:
+    """The end point's speed where the nominal path comes closest to ``target`` [m/s]."""
+    k = int(np.argmin(np.linalg.norm(trajectory.p - target, axis=1)))
+    return float(np.linalg.norm(trajectory.p_dot[k]))
+
+
 def best_hit_time(arm: Arm, plan_at: Callable[[float], Trajectory], target: np.ndarray, window: tuple[float, float],
                   *, noise_variance: ArrayLike, candidates: int = 25, dt: float = 1e-3, period: float = 1e-3,
                   controller: Controller | None = None, noise: NoiseModel | None = None,
-                  refinements: int = 4) -> tuple[Trajectory, dict[str, Any]]:
+                  refinements: int = 4, hit_speed: tuple[float, float] | None = None,
+                  ) -> tuple[Trajectory, dict[str, Any]]:
     """The motion ``plan_at(hit_time)`` whose hit time in ``window`` gives the least predicted
     error across the path at ``target``, within the URDF's limits (the module docstring's rule):
     ``candidates`` times evenly over the window, then ``refinements`` halvings around the best.
+    With ``hit_speed = (v_min, v_max)`` [m/s], only motions whose speed at the ball is within it
+    are candidates.
 
     Returns:
         The motion and a record: the hit time, the window, the limit ratios of the chosen motion,
@@ -77,6 +86,8 @@ def best_hit_time(arm: Arm, plan_at: Callable[[float], Trajectory], target: np.n
             spread = normal_spread(motion, prediction, target)
         except SfcoreError:  # out of reach, or at rest at the ball: not a candidate
             return
+        if hit_speed is not None and not hit_speed[0] <= speed_at_ball(motion, target) <= hit_speed[1]:
+            return
         torque, speed = torque_over_limit(arm, motion), speed_over_limit(arm, motion)
         over = max(torque, speed)
         tried[hit_time] = ((over > 1.0, spread if over <= 1.0 else over), motion, torque, speed)
@@ -84,8 +95,9 @@ def best_hit_time(arm: Arm, plan_at: Callable[[float], Trajectory], target: np.n
     for hit_time in np.linspace(t_min, t_max, candidates):
         attempt(float(hit_time))
     if not tried:
-        raise UnreachableError(f"no motion through the ball at a hit time in [{t_min}, {t_max}] s can be followed "
-                               f"by {arm.name}")
+        speed = "" if hit_speed is None else f" at a speed in [{hit_speed[0]}, {hit_speed[1]}] m/s"
+        raise UnreachableError(f"no motion through the ball at a hit time in [{t_min}, {t_max}] s{speed} can be "
+                               f"followed by {arm.name}")
     step = (t_max - t_min) / (candidates - 1)
     for _ in range(refinements):  # halve the grid around the best so far
         step /= 2.0
@@ -105,7 +117,7 @@ def best_hit_time(arm: Arm, plan_at: Callable[[float], Trajectory], target: np.n
 def plan_best_timed_line(arm: Arm, start: ArrayLike, target: ArrayLike, window: tuple[float, float], *,
                          noise_variance: ArrayLike, candidates: int = 25, stretch: float = 1.5, dt: float = 1e-3,
                          q_init: ArrayLike | None = None, period: float = 1e-3, controller: Controller | None = None,
-                         noise: NoiseModel | None = None) -> Trajectory:
+                         noise: NoiseModel | None = None, hit_speed: tuple[float, float] | None = None) -> Trajectory:
     """The straight line through the ball whose hit time in ``window`` gives the smallest
     predicted error across the path at the ball, within the limits (`best_hit_time`).
 
@@ -123,19 +135,38 @@ def plan_best_timed_line(arm: Arm, start: ArrayLike, target: ArrayLike, window: 
         period: Noise period [s].
         controller: The feedback that executes the line (None: feed-forward).
         noise: A signal-dependent model, if any (its variance then depends on the torque).
+        hit_speed: ``(v_min, v_max)``: the end point's speed the hit needs at the ball [m/s]; the
+            window is first narrowed to the hit times whose line passes at such a speed (a line's
+            speed at the ball goes as one over its hit time).
 
     Returns:
         The line (``source="best_timed_line"``), ``params`` holding `best_hit_time`'s record.
         Status ``"ok"``, or ``"over_limits"`` when no hit time keeps it within the limits.
 
     Raises:
-        InvalidInputError: An empty or negative window, or fewer than 2 candidates.
-        UnreachableError: No hit time in the window gives a line the arm can follow.
+        InvalidInputError: An empty or negative window or speed range, or fewer than 2 candidates.
+        UnreachableError: No hit time in the window gives a line the arm can follow (at the speed).
     """
     start, target = as_vector(start, "start", arm.m), as_vector(target, "target", arm.m)
-    line, record = best_hit_time(
-        arm, lambda t: retimed_line_in_reach(arm, start, target, t, stretch=stretch, dt=dt, q_init=q_init), target,
-        window, noise_variance=noise_variance, candidates=candidates, dt=dt, period=period, controller=controller,
-        noise=noise)
+
+    def plan_at(t: float) -> Trajectory:
+        return retimed_line_in_reach(arm, start, target, t, stretch=stretch, dt=dt, q_init=q_init)
+
+    if hit_speed is not None:
+        v_min, v_max = (float(x) for x in hit_speed)
+        if not (np.isfinite(v_min) and np.isfinite(v_max) and 0.0 <= v_min < v_max):
+            raise InvalidInputError(f"hit_speed should be [v_min, v_max] with 0 <= v_min < v_max [m/s], got "
+                                    f"{hit_speed}")
+        hit_speed = (v_min, v_max)
+        middle = round(0.5 * (window[0] + window[1]) / dt) * dt
+        reach = speed_at_ball(plan_at(middle), target) * middle  # speed x hit time, the same for every line
+        narrowed = (max(window[0], reach / v_max), min(window[1], reach / v_min if v_min > 0 else np.inf))
+        if not narrowed[0] < narrowed[1]:
+            raise UnreachableError(f"no line through the ball within the hit window {list(window)} s passes it at "
+                                   f"{v_min}-{v_max} m/s (its speed there is {reach / window[1]:.3g}-"
+                                   f"{reach / window[0]:.3g} m/s)")
+        window = narrowed
+    line, record = best_hit_time(arm, plan_at, target, window, noise_variance=noise_variance, candidates=candidates,
+                                 dt=dt, period=period, controller=controller, noise=noise, hit_speed=hit_speed)
     return line.replace(source="best_timed_line", status="over_limits" if record["over_limits"] else "ok",
                         params={**line.params, **record})

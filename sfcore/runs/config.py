@@ -171,7 +171,7 @@ OPTIONAL_KEYS = {"noise": ("kind", "torque_fraction", "floor_share"), "simulatio
 
 #: Motion keys added to a kind after configs of it existed: left out of the resolved config while
 #: unset (None), as `OPTIONAL_KEYS` are.
-OPTIONAL_MOTION_KEYS = frozenset({"hit_window"})
+OPTIONAL_MOTION_KEYS = frozenset({"hit_window", "hit_speed"})
 
 #: The controller keys that only some kinds read.
 CONTROLLER_KEYS_OF = {"pd": {"kp", "kd", "frequency_hz", "damping"}, "computed_torque": {"frequency_hz", "damping"},

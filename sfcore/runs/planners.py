@@ -35,6 +35,7 @@ from ..planning import (
     Gains,
     PlannerGains,
     plan_aligned,
+    plan_best_motion,
     plan_best_timed_line,
     plan_optimised,
     plan_optimised_windup,
@@ -62,6 +63,11 @@ from .schema import (
 def _a_window(x: tuple[float, ...]) -> str | None:
     """A check: two times ``[t_min, t_max]`` with ``0 < t_min < t_max`` [s]."""
     return None if len(x) == 2 and 0.0 < x[0] < x[1] else "must be [t_min, t_max] with 0 < t_min < t_max [s]"
+
+
+def _a_speed_range(x: tuple[float, ...]) -> str | None:
+    """A check: two speeds ``[v_min, v_max]`` with ``0 <= v_min < v_max`` [m/s]."""
+    return None if len(x) == 2 and 0.0 <= x[0] < x[1] else "must be [v_min, v_max] with 0 <= v_min < v_max [m/s]"
 
 
 #: The hit times a best-timed line searches when its motion gives no ``hit_window`` [s].
@@ -174,6 +180,23 @@ class BestTimedLineMotion(Motion):
                                                "[t_min, t_max]: the hit times searched [s]; default "
                                                f"{list(DEFAULT_HIT_WINDOW)}")
     candidates: int = key("int", 25, trial_count, "hit times tried evenly over the window, before refining")
+    hit_speed: tuple[float, ...] | None = key("floats", None, _a_speed_range,
+                                              "[v_min, v_max]: the end point's speed the hit needs at the ball "
+                                              "[m/s]; default: any")
+
+
+@dataclass(frozen=True, kw_only=True)
+class BestMotion(HitMotion):
+    """``kind = "best_motion"``: the whole motion and hit time with the least predicted r95."""
+
+    hit_window: tuple[float, ...] | None = key("floats", None, _a_window,
+                                               "[t_min, t_max]: the hit times allowed [s]; default "
+                                               f"{list(DEFAULT_HIT_WINDOW)}")
+    hit_speed: tuple[float, ...] | None = key("floats", None, _a_speed_range,
+                                              "[v_min, v_max]: the end point's speed the hit needs at the ball "
+                                              "[m/s]; default: any")
+    bumps: int = key("int", 3, trial_count, "shape functions per joint on top of the quintic approach")
+    iterations: int = key("int", 60, trial_count, "most SLSQP iterations")
 
 
 @dataclass(frozen=True)
@@ -354,7 +377,17 @@ def _best_timed_line(task: Task, motion: Any) -> Trajectory:
     window = DEFAULT_HIT_WINDOW if motion.hit_window is None else tuple(motion.hit_window)
     return plan_best_timed_line(task.arm, task.start, task.target, window,
                                 noise_variance=task.noise_variance, candidates=motion.candidates, dt=task.dt,
-                                q_init=task.q0, period=task.noise_period, controller=task.controller, noise=noise)
+                                q_init=task.q0, period=task.noise_period, controller=task.controller, noise=noise,
+                                hit_speed=None if motion.hit_speed is None else tuple(motion.hit_speed))
+
+
+def _best_motion(task: Task, motion: Any) -> Trajectory:
+    window = DEFAULT_HIT_WINDOW if motion.hit_window is None else tuple(motion.hit_window)
+    return plan_best_motion(task.arm, task.start, task.target, window, q0=task.q0,
+                            noise_variance=task.noise_variance, noise=_signal_noise(task), period=task.noise_period,
+                            controller=task.controller,
+                            hit_speed=None if motion.hit_speed is None else tuple(motion.hit_speed),
+                            bumps=motion.bumps, iterations=motion.iterations, dt=task.dt)
 
 
 def _straight_line(task: Task, motion: Any) -> Trajectory:
@@ -375,3 +408,6 @@ register(Planner("windup", _windup, WindupMotion, uses_hit_time=True,
 register(Planner("best_timed_line", _best_timed_line, BestTimedLineMotion,
                  doc="the straight line through the ball at the hit time in hit_window with the least predicted "
                      "error across the path, within the URDF's limits: the fair baseline for timing"))
+register(Planner("best_motion", _best_motion, BestMotion,
+                 doc="the joint trajectory and hit time in hit_window with the least predicted r95, within the "
+                     "URDF's limits, under the run's controller and noise (sfcore.planning.best_motion)"))

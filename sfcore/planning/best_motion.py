@@ -1,0 +1,365 @@
+r"""Beyond the paper, the whole motion optimised for the hit (issue 35): the joint trajectory and
+the hit time that give the smallest predicted miss, within the URDF's effort, velocity and joint
+limits, under the controller and the noise model that will execute it.
+
+The other planners answer "where should the error point at this hit time"; this one answers
+"which motion should the arm run". Its decision is the whole approach, in joint space:
+
+.. math::
+
+    q(t) = H_5\big(q_0, 0, 0;\ q_h, \dot q_h, \ddot q_h;\ t / t_h\big)
+           + \sum_{j<K} c_j\, \tau^3 (1 - \tau)^3 P_j(2\tau - 1), \qquad \tau = t / t_h,
+
+a quintic Hermite from rest at the start posture to the hit state ``(q_h, q̇_h, q̈_h)`` plus
+``K`` bumps per joint (Legendre polynomials in a window that leaves both ends untouched), then a
+quintic brake from the hit state to rest ``T_b`` later. The variables are ``t_h`` (within the
+task's window), ``q_h``, ``q̇_h``, ``q̈_h``, the bumps' coefficients and ``T_b``: ``3n + nK + 2``
+numbers. The constraints: the end point is at the ball at ``t_h`` (``FK(q_h) = ball``), every
+joint within its effort, velocity and position limits at every sample, and optionally the end
+point's speed at the ball within ``hit_speed``.
+
+The objective is the predicted radius that holds 95 % of the hits (r95): the linear prediction
+(`sfcore.prediction.propagate_covariance`, with the controller and the noise model, signal-
+dependent noise on the nominal torque included) gives the error's covariance across the path at
+the hit, and `sfcore.prediction.gaussian_radius` the radius of that Gaussian's 95 % disc. r95 is
+used rather than the batting average at the task's radius because at physical noise a ball is
+often hit every time, where the batting average has no gradient; in the linear regime both rank
+motions alike. The sampled check is the run's own Monte Carlo.
+
+The engine is scipy's SLSQP on finite differences: the prediction costs a few milliseconds, so
+a gradient of 40 variables is a fraction of a second, and the problem is small and dense. It is
+started from the best-timed line (`sfcore.planning.best_timed`), fitted into this family, so it
+only returns a motion the prediction ranks at least as good as that line; a tie within rounding
+goes to the start (`sfcore.ties`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.polynomial import legendre
+from numpy.typing import ArrayLike
+
+from ..arguments import as_vector, bounded_duration, positive_int, real_number
+from ..control import Controller
+from ..exceptions import InvalidInputError, SfcoreError
+from ..inverse_dynamics import rnea_batch
+from ..model import Arm
+from ..noise import NoiseModel
+from ..prediction import gaussian_radius, propagate_covariance
+from ..trajectory import Trajectory
+from .best_timed import plan_best_timed_line, speed_over_limit
+from .aligned import torque_over_limit
+
+
+def _hermite5(y0: np.ndarray, v0: np.ndarray, a0: np.ndarray, y1: np.ndarray, v1: np.ndarray, a1: np.ndarray,
+              h: float, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The quintic from ``(y0, v0, a0)`` to ``(y1, v1, a1)`` over ``h`` seconds at ``tau = t / h``
+    (shape ``(T,)``); returns position, velocity and acceleration, each ``(T, n)``.
+    """
+    s = tau[:, None]
+    s2, s3, s4, s5 = s**2, s**3, s**4, s**5
+    basis = (1 - 10 * s3 + 15 * s4 - 6 * s5, s - 6 * s3 + 8 * s4 - 3 * s5, 0.5 * (s2 - 3 * s3 + 3 * s4 - s5),
+             10 * s3 - 15 * s4 + 6 * s5, -4 * s3 + 7 * s4 - 3 * s5, 0.5 * (s3 - 2 * s4 + s5))
+    d1 = (-30 * s2 + 60 * s3 - 30 * s4, 1 - 18 * s2 + 32 * s3 - 15 * s4, 0.5 * (2 * s - 9 * s2 + 12 * s3 - 5 * s4),
+          30 * s2 - 60 * s3 + 30 * s4, -12 * s2 + 28 * s3 - 15 * s4, 0.5 * (3 * s2 - 8 * s3 + 5 * s4))
+    d2 = (-60 * s + 180 * s2 - 120 * s3, -36 * s + 96 * s2 - 60 * s3, 0.5 * (2 - 18 * s + 36 * s2 - 20 * s3),
+          60 * s - 180 * s2 + 120 * s3, -24 * s + 84 * s2 - 60 * s3, 0.5 * (6 * s - 24 * s2 + 20 * s3))
+    ends = (y0, h * v0, h * h * a0, y1, h * v1, h * h * a1)
+    p = sum(b * e for b, e in zip(basis, ends))
+    v = sum(b * e for b, e in zip(d1, ends)) / h
+    a = sum(b * e for b, e in zip(d2, ends)) / h**2
+    return p, v, a
+
+
+def _bump_coefficients(count: int) -> np.ndarray:
+    """Power-series coefficients of the shape functions ``w(τ) P_j(2τ - 1)``, ``w = τ^3 (1 - τ)^3``
+    (zero with their first two derivatives at both ends), and of their first two derivatives in
+    ``τ``: shape ``(3, count, count + 7)``.
+    """
+    window = np.polynomial.Polynomial([0, 0, 0, 1, -3, 3, -1])
+    out = np.zeros((3, count, count + 7))
+    for j in range(count):
+        shape = window * np.polynomial.Polynomial(legendre.leg2poly(np.eye(count)[j]))(
+            np.polynomial.Polynomial([-1, 2]))
+        for order in range(3):
+            coef = shape.deriv(order).coef
+            out[order, j, : coef.size] = coef
+    return out
+
+
+def _bumps(tau: np.ndarray, coefficients: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The shape functions (`_bump_coefficients`) at ``tau = t / h`` and their first two time
+    derivatives; each ``(T, count)``.
+    """
+    powers = tau[:, None] ** np.arange(coefficients.shape[2])
+    return powers @ coefficients[0].T, powers @ coefficients[1].T / h, powers @ coefficients[2].T / h**2
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """Where each part of the decision vector sits, and its scale (the optimiser sees x / scale)."""
+
+    n: int
+    bumps: int
+
+    @property
+    def coefficients(self) -> np.ndarray:
+        return _bump_coefficients(self.bumps)
+
+    @property
+    def size(self) -> int:
+        return 3 * self.n + self.n * self.bumps + 2
+
+    def split(self, x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
+        n, k = self.n, self.bumps
+        return (float(x[0]), x[1:1 + n], x[1 + n:1 + 2 * n], x[1 + 2 * n:1 + 3 * n],
+                x[1 + 3 * n:1 + 3 * n + n * k].reshape(k, n), float(x[-1]))
+
+
+def _joint_motion(q0: np.ndarray, x: np.ndarray, layout: _Layout, coefficients: np.ndarray,
+                  dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
+    """The motion of decision ``x``, every ``dt`` from 0 to the end of the brake: ``t, q, v, a``
+    and the hit time [s].
+    """
+    hit_time, q_h, v_h, a_h, c, brake = layout.split(x)
+    steps = int(np.ceil((hit_time + brake) / dt - 1e-9)) + 1  # the last sample at rest
+    t = np.arange(steps) * dt
+    before = t <= hit_time + 1e-9
+    tau = t[before] / hit_time
+    zero = np.zeros_like(q0)
+    q1, v1, a1 = _hermite5(q0, zero, zero, q_h, v_h, a_h, hit_time, tau)
+    b, db, ddb = _bumps(tau, coefficients, hit_time)
+    q1, v1, a1 = q1 + b @ c, v1 + db @ c, a1 + ddb @ c
+    stop = q_h + v_h * brake / 2
+    s = np.minimum((t[~before] - hit_time) / brake, 1.0)
+    q2, v2, a2 = _hermite5(q_h, v_h, a_h, stop, zero, zero, brake, s)
+    return t, np.vstack([q1, q2]), np.vstack([v1, v2]), np.vstack([a1, a2]), hit_time
+
+
+def _fit(reference: Trajectory, hit_index: int, layout: _Layout) -> np.ndarray:
+    """The decision vector closest to ``reference`` (a motion through the ball at sample
+    ``hit_index``): its hit state, and the bumps fitted to its approach by least squares.
+    """
+    dt = reference.dt
+    hit_time = hit_index * dt
+    brake = max(reference.duration - hit_time, 4 * dt)
+    q_h, v_h, a_h = reference.q[hit_index], reference.v[hit_index], reference.a[hit_index]
+    tau = reference.t[: hit_index + 1] / hit_time
+    zero = np.zeros(layout.n)
+    base = _hermite5(reference.q[0], zero, zero, q_h, v_h, a_h, hit_time, tau)[0]
+    b = _bumps(tau, layout.coefficients, hit_time)[0]
+    c = np.linalg.lstsq(b, reference.q[: hit_index + 1] - base, rcond=None)[0]
+    return np.concatenate([[hit_time], q_h, v_h, a_h, c.ravel(), [brake]])
+
+
+class _Problem:
+    """The objective and the constraints of one plan, each evaluated once per decision vector."""
+
+    def __init__(self, arm: Arm, q0: np.ndarray, target: np.ndarray, layout: _Layout, dt: float,
+                 variance: np.ndarray, period: float, controller: Controller | None, noise: NoiseModel | None,
+                 share: float, hit_speed: tuple[float, float] | None):
+        self.arm, self.q0, self.target, self.layout, self.dt = arm, q0, target, layout, dt
+        self.variance, self.period, self.controller, self.noise, self.share = variance, period, controller, noise, share
+        self.effort = np.where(arm.effort_limits > 0, arm.effort_limits, np.inf)
+        speed = np.asarray(arm.model.velocityLimit, dtype=float)[: arm.n]
+        self.speed = np.where(speed > 0, speed, np.inf)
+        self.lower, self.upper = arm.lower_limits, arm.upper_limits
+        self.coefficients = layout.coefficients
+        self.hit_speed = hit_speed
+        self.best: tuple[np.ndarray, float] | None = None
+        self.evaluations = 0
+        self._cache: dict[bytes, dict[str, Any]] = {}
+
+    def trajectory(self, x: np.ndarray) -> Trajectory:
+        t, q, v, a, hit_time = _joint_motion(self.q0, x, self.layout, self.coefficients, self.dt)
+        tau = rnea_batch(self.arm.dynamics, q, v, a, np.empty_like(q))  # compiled: ~40 calls per iteration
+        p = self.arm.position_batch(q)
+        p_dot = np.einsum("kmn,kn->km", self.arm.jacobian_batch(q), v)
+        return Trajectory(t=t, q=q, v=v, a=a, tau=tau, p=p, p_dot=p_dot, dt=self.dt, source="best_motion",
+                          hit_time=hit_time, target=self.target)
+
+    def evaluate(self, x: np.ndarray) -> dict[str, Any]:
+        """The constraints' margins and the predicted r95 [m] of decision ``x`` (cached); the best
+        feasible decision seen with its hit on a control sample is kept (`best`).
+        """
+        key = x.tobytes()
+        if key in self._cache:
+            return self._cache[key]
+        self.evaluations += 1
+        if len(self._cache) > 512:
+            self._cache.clear()
+        motion = self.trajectory(x)
+        n = self.layout.n
+        q_h, v_h = x[1:1 + n], x[1 + n:1 + 2 * n]
+        speed = float(np.linalg.norm(self.arm.jacobian(q_h) @ v_h))
+        margins = [1.0 - np.abs(motion.tau).max(axis=0) / self.effort,
+                   1.0 - np.abs(motion.v).max(axis=0) / self.speed,
+                   np.where(np.isfinite(self.lower), motion.q.min(axis=0) - self.lower, 1.0),
+                   np.where(np.isfinite(self.upper), self.upper - motion.q.max(axis=0), 1.0)]
+        if self.hit_speed is not None:
+            margins.append(np.array([speed - self.hit_speed[0], self.hit_speed[1] - speed]))
+        out: dict[str, Any] = {"at_ball": self.arm.position(q_h) - self.target, "hit_speed": speed,
+                               "margins": np.concatenate(margins), "r95": self.r95(motion, float(x[0]), v_h)}
+        on_grid = abs(x[0] / self.dt - round(x[0] / self.dt)) < 1e-9
+        if (on_grid and out["margins"].min() >= 0.0 and np.abs(out["at_ball"]).max() <= 1e-6
+                and (self.best is None or out["r95"] < self.best[1] - 1e-12)):
+            self.best = (x.copy(), out["r95"])
+        self._cache[key] = out
+        return out
+
+    def r95(self, motion: Trajectory, hit_time: float, v_h: np.ndarray) -> float:
+        """The predicted r95 [m] at the hit: the covariance across the path interpolated between
+        the samples either side of ``hit_time``, so that it is continuous in the hit time.
+        """
+        try:
+            prediction = propagate_covariance(self.arm, motion, self.variance, period=self.period,
+                                              controller=self.controller, noise=self.noise)
+        except SfcoreError:
+            return float("inf")
+        k = min(int(np.floor(hit_time / self.dt + 1e-9)), motion.n_samples - 2)
+        w = hit_time / self.dt - k
+        cov = (1 - w) * prediction.covariance[k] + w * prediction.covariance[k + 1]
+        tangent = self.arm.jacobian(motion.q[k]) @ v_h
+        norm = np.linalg.norm(tangent)
+        if norm < 1e-9:
+            return float("inf")
+        tangent = tangent / norm
+        m = tangent.size
+        basis = np.linalg.svd(np.eye(m) - np.outer(tangent, tangent))[0][:, : m - 1]
+        return gaussian_radius(basis.T @ cov @ basis, self.share)
+
+
+def plan_best_motion(
+    arm: Arm,
+    start: ArrayLike,
+    target: ArrayLike,
+    window: tuple[float, float],
+    *,
+    q0: ArrayLike | None = None,
+    noise_variance: ArrayLike,
+    noise: NoiseModel | None = None,
+    period: float = 1e-3,
+    controller: Controller | None = None,
+    hit_speed: tuple[float, float] | None = None,
+    bumps: int = 3,
+    iterations: int = 60,
+    dt: float = 1e-3,
+) -> Trajectory:
+    """The motion through the ball with the smallest predicted r95 (the module docstring).
+
+    Args:
+        arm: The arm.
+        start: Start point, shape ``(m,)`` [m].
+        target: Ball centre, shape ``(m,)`` [m].
+        window: ``(t_min, t_max)``, the hit times allowed [s], ``0 < t_min < t_max``.
+        q0: Start posture, shape ``(n,)`` [rad or m]; default: inverse kinematics of ``start``.
+        noise_variance: Torque-noise variance, scalar or shape ``(n,)`` [N^2 m^2] (the floor of ``noise``).
+        noise: A signal-dependent model, if any.
+        period: Noise period [s].
+        controller: The feedback that executes the motion (None: feed-forward).
+        hit_speed: ``(v_min, v_max)``, the end point's speed the hit needs at the ball [m/s]; None: any.
+        bumps: Shape functions per joint on top of the quintic approach.
+        iterations: Most SLSQP iterations.
+        dt: Control period [s].
+
+    Returns:
+        The motion (``source="best_motion"``), its hit on a control sample; status ``"ok"``, or
+        ``"over_limits"`` when the optimiser ends outside a limit (its start, the best-timed line,
+        was then outside too). ``params`` holds the predicted r95 of the start and of the result
+        [m], the limit ratios, the hit time and speed, and the optimiser's message.
+
+    Raises:
+        InvalidInputError: An empty or negative window or speed range, or ``bumps`` < 1.
+        UnreachableError: No line through the ball within the window to start from.
+    """
+    start, target = as_vector(start, "start", arm.m), as_vector(target, "target", arm.m)
+    dt = real_number(dt, "dt", positive=True)
+    t_min, t_max = (float(x) for x in window)
+    if not (np.isfinite(t_min) and np.isfinite(t_max) and 0.0 < t_min < t_max):
+        raise InvalidInputError(f"the hit window should be [t_min, t_max] with 0 < t_min < t_max [s], got {window}")
+    bounded_duration(t_max, "the hit window's end", dt)
+    if hit_speed is not None:
+        v_min, v_max = (float(x) for x in hit_speed)
+        if not (np.isfinite(v_min) and np.isfinite(v_max) and 0.0 <= v_min < v_max):
+            raise InvalidInputError(f"hit_speed should be [v_min, v_max] with 0 <= v_min < v_max [m/s], got "
+                                    f"{hit_speed}")
+    bumps = positive_int(bumps, "bumps")
+    iterations = positive_int(iterations, "iterations")
+    variance = np.broadcast_to(np.asarray(noise_variance, dtype=float), (arm.n,)).copy()
+    line = plan_best_timed_line(arm, start, target, window, noise_variance=variance, dt=dt, q_init=q0,
+                                period=period, controller=controller, noise=noise, hit_speed=hit_speed)
+    hit_index = int(round(line.params["hit_time"] / dt))
+    layout = _Layout(arm.n, bumps)
+    problem = _Problem(arm, line.q[0], target, layout, dt, variance, period, controller, noise, 0.95, hit_speed)
+    x_line = _fit(line, hit_index, layout)
+    r_line = problem.evaluate(x_line)["r95"]
+    n = arm.n
+    scale = np.concatenate([[x_line[0]], np.ones(n), np.maximum(1.0, np.abs(x_line[1 + n:1 + 2 * n])),
+                            np.maximum(10.0, np.abs(x_line[1 + 2 * n:1 + 3 * n])), np.full(n * bumps, 0.1),
+                            [x_line[-1]]])
+    lower = np.full(layout.size, -np.inf)
+    upper = np.full(layout.size, np.inf)
+    lower[0], upper[0] = t_min, t_max
+    lower[-1], upper[-1] = 4 * dt, max(4 * dt, 2.0 * x_line[-1])
+    # 1: everything free, the limits held with a margin that SLSQP's last steps may use up
+    x = _solve(problem, x_line, scale, lower, upper, iterations, margin=0.01)
+    # 2: the hit time rounded to a control sample and held, the rest polished back within the limits
+    x[0] = float(np.clip(round(x[0] / dt) * dt, t_min, t_max))
+    lower[0] = upper[0] = x[0]
+    x = _solve(problem, x, scale, lower, upper, max(10, iterations // 4), margin=0.002)
+    best = x_line if problem.best is None or problem.best[1] >= r_line else _polish(problem, problem.best[0], target)
+    final = problem.evaluate(best)
+    motion = problem.trajectory(best)
+    torque, speed = torque_over_limit(arm, motion), speed_over_limit(arm, motion)
+    params = {"predicted_r95_m": final["r95"], "predicted_r95_line_m": r_line, "hit_time": float(best[0]),
+              "line_hit_time": hit_index * dt, "hit_speed_m_s": final["hit_speed"], "brake_time": float(best[-1]),
+              "window": [t_min, t_max], "peak_torque_over_limit": torque, "peak_speed_over_limit": speed,
+              "bumps": bumps, "kept_the_line": best is x_line, "evaluations": problem.evaluations}
+    status = "over_limits" if max(torque, speed) > 1.0 + 1e-9 else "ok"
+    return motion.replace(status=status, params=params, hit_time=float(best[0]))
+
+
+def _solve(problem: _Problem, x0: np.ndarray, scale: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+           iterations: int, margin: float) -> np.ndarray:
+    """SLSQP from ``x0`` on the variables whose bounds differ (the others held), the objective
+    ``log r95``, the limits held with ``margin``; returns where it ended (the best feasible
+    point it passed is in ``problem.best``).
+    """
+    from scipy.optimize import minimize
+
+    free = lower < upper
+    r0 = problem.evaluate(x0)["r95"]
+
+    def full(y: np.ndarray) -> np.ndarray:
+        x = x0.copy()
+        x[free] = y * scale[free]
+        return x
+
+    result = minimize(
+        lambda y: float(np.log(problem.evaluate(full(y))["r95"] / r0)), x0[free] / scale[free], method="SLSQP",
+        bounds=list(zip(lower[free] / scale[free], upper[free] / scale[free])),
+        constraints=[{"type": "eq", "fun": lambda y: problem.evaluate(full(y))["at_ball"] * 1e3},
+                     {"type": "ineq", "fun": lambda y: problem.evaluate(full(y))["margins"] - margin}],
+        options={"maxiter": iterations, "ftol": 1e-7})
+    return full(result.x)
+
+
+def _polish(problem: _Problem, x: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """``x`` with its hit posture moved back onto the ball after the hit time was rounded (a few
+    Gauss-Newton steps on ``FK(q_h) = ball``, least change).
+    """
+    n = problem.layout.n
+    x = x.copy()
+    for _ in range(5):
+        q_h = x[1:1 + n]
+        error = problem.arm.position(q_h) - target
+        if np.linalg.norm(error) < 1e-10:
+            break
+        jac = problem.arm.jacobian(q_h)
+        x[1:1 + n] = q_h - np.linalg.pinv(jac) @ error
+    return x
+
+
