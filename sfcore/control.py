@@ -76,6 +76,9 @@ class Controller(abc.ABC):
     """
 
     kind: ClassVar[str]
+    #: The law at a sample depends on the motion after it (LQR's Riccati recursion runs back from
+    #: the end), so a prediction up to the hit must still be given the whole motion.
+    looks_ahead: ClassVar[bool] = False
     delay: float = 0.0
     saturate: bool = False
     allow_unstable: bool = False
@@ -304,6 +307,7 @@ class LQR(Controller):
     """
 
     kind: ClassVar[str] = "lqr"
+    looks_ahead: ClassVar[bool] = True
     state_weight: Any = 1e4
     torque_weight: Any = 1.0
 

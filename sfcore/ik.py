@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
+import pinocchio as pin
 from numpy.typing import ArrayLike
 from scipy.optimize import least_squares
 
@@ -19,7 +22,7 @@ def solve_ik(
     tol: float = 1e-10,
     max_iter: int = 200,
     damping: float = 1e-6,
-    label: str = "",
+    label: str | Callable[[], str] = "",
 ) -> np.ndarray:
     """Find a posture whose end point is ``target``, starting from ``q_init``.
 
@@ -35,7 +38,8 @@ def solve_ik(
         tol: Stop when the residual ``|target - p(q)|`` is below this [m].
         max_iter: Iteration limit.
         damping: λ of the damped pseudo-inverse [m].
-        label: Names the sample in error messages, e.g. ``"sample 12 (t = 0.012 s)"``.
+        label: Names the sample in error messages, e.g. ``"sample 12 (t = 0.012 s)"``, or a
+            function that returns it (called only for an error).
 
     Returns:
         The posture, shape ``(n,)``.
@@ -51,16 +55,36 @@ def solve_ik(
     tol = real_number(tol, "tol", positive=True)
     max_iter = positive_int(max_iter, "max_iter")
     damping = real_number(damping, "damping", nonnegative=True)
+    return newton_ik(arm, target, q, tol, max_iter, damping, label)
+
+
+def tip_position(arm: Arm, q: np.ndarray) -> np.ndarray:
+    """`Arm.position` without its check, for inner loops (the same arithmetic), shape ``(m,)`` [m]."""
+    pin.forwardKinematics(arm.model, arm.data, arm.pin_q(q))
+    return np.array(pin.updateFramePlacement(arm.model, arm.data, arm.tip_id).translation)[list(arm.axes_index)]
+
+
+def tip_jacobian(arm: Arm, q: np.ndarray) -> np.ndarray:
+    """`Arm.jacobian` without its check, for inner loops (the same arithmetic), shape ``(m, n)``."""
+    full = pin.computeFrameJacobian(arm.model, arm.data, arm.pin_q(q), arm.tip_id, pin.LOCAL_WORLD_ALIGNED)
+    return np.array(full[:3][list(arm.axes_index)])
+
+
+def newton_ik(arm: Arm, target: np.ndarray, q: np.ndarray, tol: float, max_iter: int, damping: float,
+              label: str | Callable[[], str] = "") -> np.ndarray:
+    """`solve_ik` on checked arguments (``q`` a float copy it may keep): the inner loop of the
+    path followers, which call it once per sample.
+    """
     eye = np.eye(arm.m)
     best_q, best_residual = q, np.inf
     for _ in range(max_iter):
-        err = target - arm.position(q)
+        err = target - tip_position(arm, q)
         residual = float(np.linalg.norm(err))
         if residual < best_residual:
             best_q, best_residual = q, residual
         if residual < tol:
             return q
-        jac = arm.jacobian(q)
+        jac = tip_jacobian(arm, q)
         # Levenberg-Marquardt damping that grows with the residual (Sugihara 2011): Newton-like
         # near the solution, a stable gradient step far from it.
         lam2 = residual**2 + damping**2
@@ -73,6 +97,7 @@ def solve_ik(
     residual = float(np.linalg.norm(fit.fun))
     if residual < tol:
         return np.asarray(fit.x)
+    label = label() if callable(label) else label
     where = f" at {label}" if label else ""
     jac = arm.jacobian(fit.x)
     # At the edge of the workspace the error is normal to every direction the tip can move.

@@ -152,11 +152,30 @@ class Rollouts(_Counts):
         return HitRate.from_misses(self.miss_distance(target), radius)
 
 
-def closest_approach(p: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """Each trial's closest approach to ``target`` over the samples, shape ``(trials,)`` [m]; NaN
-    samples (after a divergence) are skipped, so a trial counts up to where it diverged.
+def closest_approach(p: np.ndarray, target: np.ndarray, rows: int = 512) -> np.ndarray:
+    """Each trial's closest approach to ``target``, shape ``(trials,)`` [m]: the least distance
+    from ``target`` to the end point's path, taken as straight between consecutive samples.
+    Segments with a NaN end (after a divergence) are skipped, so a trial counts up to where it
+    diverged.
+
+    Between the samples, not at them: at 3.7 m/s and a 1 ms period the samples are 3.7 mm apart,
+    and a path through the ball would be measured as missing it by up to half of that.
+    ``rows`` trials at a time bound the temporary arrays.
     """
-    return np.sqrt(np.nanmin(np.sum((p - target) ** 2, axis=2), axis=1))
+    out = np.empty(p.shape[0])
+    for first in range(0, p.shape[0], rows):
+        chunk = p[first:first + rows]
+        start, step = chunk[:, :-1] - target, np.diff(chunk, axis=1)
+        length2 = np.sum(step * step, axis=2)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            along = np.clip(-np.sum(start * step, axis=2) / length2, 0.0, 1.0)
+        along = np.where(length2 > 0.0, along, 0.0)
+        nearest = start + along[..., None] * step
+        dist2 = np.sum(nearest * nearest, axis=2)
+        if chunk.shape[1] == 1:  # one sample: no segment
+            dist2 = np.sum((chunk - target) ** 2, axis=2)
+        out[first:first + rows] = np.sqrt(np.nanmin(dist2, axis=1))
+    return out
 
 
 @dataclass(frozen=True, eq=False)

@@ -8,15 +8,39 @@ import sfcore
 from sfcore.control import PD
 
 
+def _segment_distance(points, target):
+    """The least distance from ``target`` to the polyline ``points`` (T, m), one segment at a time."""
+    best = np.inf
+    for a, b in zip(points[:-1], points[1:]):
+        step = b - a
+        s = 0.0 if step @ step == 0 else min(1.0, max(0.0, float((target - a) @ step / (step @ step))))
+        best = min(best, float(np.linalg.norm(a + s * step - target)))
+    return best
+
+
 def test_miss_distance_is_the_closest_approach_up_to_a_divergence(sr402dd, plan):
     rollouts = sfcore.monte_carlo(sr402dd, plan, 25.0, 20, seed=0)
     target = plan.target
-    expected = np.min(np.linalg.norm(rollouts.p - target, axis=2), axis=1)
-    np.testing.assert_allclose(rollouts.miss_distance(target), expected)
+    expected = [_segment_distance(p, target) for p in rollouts.p]
+    np.testing.assert_allclose(rollouts.miss_distance(target), expected, rtol=1e-12)
+    # never more than the closest sample, which it was measured at before
+    assert np.all(rollouts.miss_distance(target) <= np.min(np.linalg.norm(rollouts.p - target, axis=2), axis=1))
     rollouts.p[0, 100:] = np.nan  # a trial that diverged at sample 100 counts up to there
-    assert np.isclose(rollouts.miss_distance(target)[0], np.min(np.linalg.norm(rollouts.p[0, :100] - target, axis=1)))
+    assert np.isclose(rollouts.miss_distance(target)[0], _segment_distance(rollouts.p[0, :100], target))
     assert rollouts.hit_rate(target, 0.008).trials == 20
     np.testing.assert_allclose(rollouts.errors_at([0.1])[:, 0], rollouts.p[:, 100] - plan.p[100])
+
+
+def test_a_fast_path_through_the_ball_between_two_samples_misses_it_by_nothing():
+    """At 3.7 m/s and 1 ms the samples are 3.7 mm apart: a path through the ball midway between
+    two of them was measured 1.85 mm away when the miss was the closest sample."""
+    from sfcore.rollouts import closest_approach
+
+    t = np.arange(10) * 1e-3
+    path = np.stack([3.7 * t, 0.0005 + 0 * t], axis=1)[None]  # passes 0.5 mm from the ball
+    ball = np.array([3.7 * 4.5e-3, 0.0])
+    assert closest_approach(path, ball)[0] == pytest.approx(0.0005, rel=1e-9)
+    assert closest_approach(path[:, :1], ball)[0] == pytest.approx(np.linalg.norm(path[0, 0] - ball))  # one sample
 
 
 def test_the_record_names_the_controller(sr402dd, plan):

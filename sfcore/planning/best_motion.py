@@ -50,8 +50,9 @@ from ..model import Arm
 from ..noise import NoiseModel
 from ..prediction import gaussian_radius, propagate_covariance
 from ..trajectory import Trajectory
-from .best_timed import plan_best_timed_line, speed_over_limit
 from .aligned import torque_over_limit
+from .best_timed import plan_best_timed_line, speed_over_limit
+from .straight_line import retimed_line_in_reach
 
 
 def _hermite5(y0: np.ndarray, v0: np.ndarray, a0: np.ndarray, y1: np.ndarray, v1: np.ndarray, a1: np.ndarray,
@@ -214,12 +215,14 @@ class _Problem:
         """The predicted r95 [m] at the hit: the covariance across the path interpolated between
         the samples either side of ``hit_time``, so that it is continuous in the hit time.
         """
+        k = min(int(np.floor(hit_time / self.dt + 1e-9)), motion.n_samples - 2)
+        if self.controller is None or not self.controller.looks_ahead:  # the motion after the hit does not count
+            motion = _head(motion, k + 2)
         try:
             prediction = propagate_covariance(self.arm, motion, self.variance, period=self.period,
                                               controller=self.controller, noise=self.noise)
         except SfcoreError:
             return float("inf")
-        k = min(int(np.floor(hit_time / self.dt + 1e-9)), motion.n_samples - 2)
         w = hit_time / self.dt - k
         cov = (1 - w) * prediction.covariance[k] + w * prediction.covariance[k + 1]
         tangent = self.arm.jacobian(motion.q[k]) @ v_h
@@ -230,6 +233,12 @@ class _Problem:
         m = tangent.size
         basis = np.linalg.svd(np.eye(m) - np.outer(tangent, tangent))[0][:, : m - 1]
         return gaussian_radius(basis.T @ cov @ basis, self.share)
+
+
+def _head(motion: Trajectory, samples: int) -> Trajectory:
+    """The first ``samples`` samples of ``motion``."""
+    return motion.replace(**{name: getattr(motion, name)[:samples] for name in ("t", "q", "v", "a", "tau", "p",
+                                                                                "p_dot")})
 
 
 def plan_best_motion(
@@ -245,7 +254,7 @@ def plan_best_motion(
     controller: Controller | None = None,
     hit_speed: tuple[float, float] | None = None,
     bumps: int = 3,
-    iterations: int = 60,
+    iterations: int = 40,
     dt: float = 1e-3,
 ) -> Trajectory:
     """The motion through the ball with the smallest predicted r95 (the module docstring).
@@ -262,7 +271,8 @@ def plan_best_motion(
         controller: The feedback that executes the motion (None: feed-forward).
         hit_speed: ``(v_min, v_max)``, the end point's speed the hit needs at the ball [m/s]; None: any.
         bumps: Shape functions per joint on top of the quintic approach.
-        iterations: Most SLSQP iterations.
+        iterations: Most SLSQP iterations from each start (then a quarter of it, at least 10, with
+            the hit time on a control sample).
         dt: Control period [s].
 
     Returns:
@@ -300,17 +310,26 @@ def plan_best_motion(
     scale = np.concatenate([[x_line[0]], np.ones(n), np.maximum(1.0, np.abs(x_line[1 + n:1 + 2 * n])),
                             np.maximum(10.0, np.abs(x_line[1 + 2 * n:1 + 3 * n])), np.full(n * bumps, 0.1),
                             [x_line[-1]]])
-    lower = np.full(layout.size, -np.inf)
-    upper = np.full(layout.size, np.inf)
-    lower[0], upper[0] = t_min, t_max
-    lower[-1], upper[-1] = 4 * dt, max(4 * dt, 2.0 * x_line[-1])
-    # 1: everything free, the limits held with a margin that SLSQP's last steps may use up
-    x = _solve(problem, x_line, scale, lower, upper, iterations, margin=0.01)
-    # 2: the hit time rounded to a control sample and held, the rest polished back within the limits
-    x[0] = float(np.clip(round(x[0] / dt) * dt, t_min, t_max))
-    lower[0] = upper[0] = x[0]
-    x = _solve(problem, x, scale, lower, upper, max(10, iterations // 4), margin=0.002)
-    best = x_line if problem.best is None or problem.best[1] >= r_line else _polish(problem, problem.best[0], target)
+    starts = [x_line]
+    if t_max > 1.5 * hit_index * dt and hit_speed is None:  # the other side of the time: the slowest line
+        try:
+            slow = retimed_line_in_reach(arm, start, target, t_max, dt=dt, q_init=line.q[0])
+            starts.append(_fit(slow, int(round(t_max / dt)), layout))
+        except SfcoreError:
+            pass
+    for x0 in starts:
+        lower, upper = np.full(layout.size, -np.inf), np.full(layout.size, np.inf)
+        lower[0], upper[0] = t_min, t_max
+        lower[-1], upper[-1] = 4 * dt, max(4 * dt, 2.0 * x0[-1], 2.0 * x_line[-1])
+        # 1: everything free, the limits held with a margin that SLSQP's last steps may use up
+        x = _solve(problem, x0, scale, lower, upper, iterations, margin=0.01)
+        # 2: the hit time rounded to a control sample and held, the rest polished back within the limits
+        x[0] = float(np.clip(round(x[0] / dt) * dt, t_min, t_max))
+        lower[0] = upper[0] = x[0]
+        _solve(problem, x, scale, lower, upper, max(10, iterations // 4), margin=0.002)
+    line_ok = problem.evaluate(x_line)["margins"].min() >= 0.0
+    improved = problem.best is not None and (problem.best[1] < r_line or not line_ok)
+    best = _polish(problem, problem.best[0], target) if improved and problem.best is not None else x_line
     final = problem.evaluate(best)
     motion = problem.trajectory(best)
     torque, speed = torque_over_limit(arm, motion), speed_over_limit(arm, motion)

@@ -7,7 +7,7 @@ from numpy.typing import ArrayLike
 
 from ..arguments import as_vector, bounded_duration, choice, real_number
 from ..exceptions import InvalidInputError, UnreachableError
-from ..ik import solve_ik
+from ..ik import newton_ik, tip_jacobian
 from ..model import Arm
 from ..trajectory import Trajectory
 from .follower import follow_redundant
@@ -135,13 +135,16 @@ def follow_path(arm: Arm, t_fine: np.ndarray, p_des: np.ndarray, pd_des: np.ndar
     v = np.empty((points, arm.n))
     a = np.empty((points, arm.n))
     if arm.n == arm.m:
-        q_k = q_guess
+        q_k = arm.check_q(q_guess, "q_guess").copy()
+        p_des = np.ascontiguousarray(p_des, dtype=float)
         for k in range(points):
-            label = f"sample {k / 2:g} (t = {t_fine[k]:.4f} s, p = {p_des[k]})"
-            q_k = solve_ik(arm, p_des[k], q_k, tol=ik_tol, label=label)
-            jac = arm.jacobian(q_k)
+            def label(k: int = k) -> str:  # formatted only for an error (a tenth of the time otherwise)
+                return f"sample {k / 2:g} (t = {t_fine[k]:.4f} s, p = {p_des[k]})"
+
+            q_k = newton_ik(arm, p_des[k], q_k, ik_tol, 200, 1e-6, label)
+            jac = tip_jacobian(arm, q_k)
             if abs(np.linalg.det(jac)) < 1e-9:
-                raise UnreachableError(f"the arm is singular at {label}: J has determinant ~0")
+                raise UnreachableError(f"the arm is singular at {label()}: J has determinant ~0")
             q[k] = q_k
             v[k] = np.linalg.solve(jac, pd_des[k])
             a[k] = np.linalg.solve(jac, pdd_des[k] - arm.jacobian_dot_v(q_k, v[k]))

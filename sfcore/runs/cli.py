@@ -241,8 +241,10 @@ def _cmd_which_motion(args: argparse.Namespace) -> None:
     from .which_motion import run_which_motion
 
     controller = _study_overrides(args.set_values, "which-motion")["controller"]
-    out = args.out or "results/which_motion" + "".join(f"_{k}={v}" for k, v in sorted(controller.items()))
-    print(run_which_motion(out, trials=args.trials, arms=suite_arms(args.arms), controller=controller).format())
+    out = args.out or ("results/which_motion" + ("_speed" if args.speed else "")
+                       + "".join(f"_{k}={v}" for k, v in sorted(controller.items())))
+    print(run_which_motion(out, trials=args.trials, arms=suite_arms(args.arms), controller=controller,
+                           speed=args.speed).format())
 
 
 def _cmd_feedback(args: argparse.Namespace) -> None:
@@ -463,13 +465,17 @@ def build_parser() -> argparse.ArgumentParser:
                    help="write each arm's figures (among them the error along the paths of the line, the optimised "
                         "hit and the wind-up swing) into its folder")
     p.set_defaults(func=_cmd_suite)
-    p = command("which-motion", help="at physical noise, the best-timed line against the aligned hit, arm by arm",
+    p = command("which-motion", help="at physical noise, the best motion against the best-timed line and the aligned "
+                                     "hit, arm by arm",
                 description="On each suite arm at the actuator noise (1 % of the effort limits plus 5 % of the "
-                            "command, saturation on): the straight line and the aligned hit, each at its own best "
-                            "hit time in 0.05-2.0 s within the URDF's limits, judged by r95 with its interval. "
+                            "command, saturation on): the straight line, the aligned hit and the best motion (the "
+                            "optimiser), each at its own best hit time in 0.05-2.0 s within the URDF's limits, "
+                            "judged by r95 with its interval and by the batting average where the line hits 50 %. "
                             "Resumable.",
                 epilog="example: sfcore which-motion --trials 500 --arms sr402dd ur5")
     p.add_argument("--trials", type=int, default=2000, help="Monte Carlo trials per motion (default 2000)")
+    p.add_argument("--speed", action="store_true",
+                   help="each motion at the speed the hit needs at the ball: the suite's mean speed, plus or minus 20 %%")
     p.add_argument("--out", help="result folder (default results/which_motion, or results/which_motion_KEY=VALUE...)")
     p.add_argument("--arms", nargs="*", help="only these arms (default: the suite's ten)")
     p.add_argument("--set", action="append", dest="set_values", metavar="controller.KEY=VALUE",

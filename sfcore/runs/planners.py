@@ -196,7 +196,7 @@ class BestMotion(HitMotion):
                                               "[v_min, v_max]: the end point's speed the hit needs at the ball "
                                               "[m/s]; default: any")
     bumps: int = key("int", 3, trial_count, "shape functions per joint on top of the quintic approach")
-    iterations: int = key("int", 60, trial_count, "most SLSQP iterations")
+    iterations: int = key("int", 40, trial_count, "most SLSQP iterations from each start")
 
 
 @dataclass(frozen=True)

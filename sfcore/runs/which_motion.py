@@ -1,12 +1,14 @@
 """Which motion to run (issue 35): on each suite arm at noise it can have (the actuator model:
 1 % of each joint's effort limit plus 5 % of the command, saturation on, docs/noise.md), the
-best-timed line against the aligned hit at its own best hit time and the straight line retimed
-to that time, judged by r95 with its interval (the batting average at 8 mm saturates at such
-noise). Each arm is one ordinary experiment config (`run_experiment`), finished arms are kept.
+best-timed line, the aligned hit at its own best hit time and the best motion (the optimiser,
+`sfcore.planning.best_motion`), judged by r95 with its interval and by the batting average at
+the radius where the best-timed line hits 50 % (at 8 mm such noise is hit every time). Each arm
+is one ordinary experiment config (`run_experiment`), finished arms are kept.
 
-What it answers: with the hit time free, does the error's direction add anything to speed? The
-ratio of the aligned hit's r95 to the best-timed line's says it arm by arm; where its interval
-reaches 1, the direction adds nothing that the trials can see.
+What it answers: with the hit time free (or with the speed the hit needs at the ball, ``speed``),
+which motion hits most often, and how much does the error's direction add to timing? The ratio
+of the best motion's r95 to the best-timed line's says it arm by arm; where its interval reaches
+1, the direction adds nothing that the trials can see.
 """
 
 from __future__ import annotations
@@ -18,6 +20,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from ..batting import wilson_interval
 from ..exceptions import SfcoreError
 from ..model import Arm
 from .arms import reachable_offset
@@ -25,35 +30,78 @@ from .config import ExperimentConfig, from_dict
 from .folders import check_output_folder
 from .progress import stage
 from .run import run_experiment
-from .suite import SUITE_ARMS, _paper_task
+from .suite import PAPER_HIT_TIME, SUITE_ARMS, _paper_task
 
 #: The hit times searched [s]: from faster than any suite arm's limits allow to slower than its
 #: slowest (the Kinova's and TALOS's velocity limits do not let them hit within 1 s).
 WINDOW = (0.05, 2.0)
 
+#: The suite's hit time on the arms other than the SR-402DD [s]: its mean speed is the ball's
+#: distance over it.
+SUITE_HIT_TIME = 0.3
 
-def which_motion_config(arm: str, axes: str, trials: int,
-                        controller: Mapping[str, Any] | None = None) -> ExperimentConfig:
-    """The experiment of one arm: its suite task, the actuator noise, the best-timed line and the
-    aligned hit at its own best time (with the line retimed to that time); ``controller``: a
-    ``[controller]`` table that executes both (default feed-forward).
+#: The motions of each arm's run, in the table's order.
+MOTIONS = ("best_line", "aligned", "best_motion")
+
+
+def required_speed(arm: str, axes: str) -> tuple[float, float]:
+    """The speed the hit needs at the ball in the ``speed`` study [m/s]: the suite's mean speed
+    (the ball's distance from the start over the suite's hit time) plus or minus 20 %.
+    """
+    if arm == "sr402dd":
+        start, ball, _, _ = _paper_task()
+        mean = float(np.linalg.norm(np.subtract(ball, start))) / PAPER_HIT_TIME
+    else:
+        mean = float(np.linalg.norm(reachable_offset(Arm.from_example(arm, axes=axes)))) / SUITE_HIT_TIME
+    return 0.8 * mean, 1.2 * mean
+
+
+def which_motion_config(arm: str, axes: str, trials: int, controller: Mapping[str, Any] | None = None,
+                        speed: bool = False) -> ExperimentConfig:
+    """The experiment of one arm: its suite task, the actuator noise, the best-timed line, the
+    aligned hit at its own best time and the best motion; ``controller``: a ``[controller]``
+    table that executes them (default feed-forward); ``speed``: each at the `required_speed`.
     """
     if arm == "sr402dd":
         start, ball, _, _ = _paper_task()
         task: dict[str, Any] = {"start": start, "target": ball}
     else:
         task = {"target_offset": [float(x) for x in reachable_offset(Arm.from_example(arm, axes=axes))]}
+    window = list(WINDOW)
+    motions: dict[str, dict[str, Any]] = {
+        "best_line": {"kind": "best_timed_line", "hit_window": window},
+        "aligned": {"kind": "aligned", "hit_window": window, "baselines": []},
+        "best_motion": {"kind": "best_motion", "hit_window": window, "baselines": []}}
+    if speed:
+        low, high = required_speed(arm, axes)
+        motions["best_line"]["hit_speed"] = motions["best_motion"]["hit_speed"] = [low, high]
+        motions["aligned"]["speed"] = 0.5 * (low + high)
     return from_dict({
-        "name": f"which_motion_{arm}",
+        "name": f"which_motion_{arm}" + ("_speed" if speed else ""),
         "robot": {"example": arm, "axes": axes},
         "task": task,
-        "motions": {"best_line": {"kind": "best_timed_line", "hit_window": list(WINDOW)},
-                    "aligned": {"kind": "aligned", "hit_window": list(WINDOW), "baselines": ["time_matched"]}},
+        "motions": motions,
         "noise": {"kind": "actuator", "seed": 0},
         "simulation": {"trials": trials},
         "outputs": {"figures": False, "html": False},
         **({"controller": dict(controller)} if controller else {}),
     })
+
+
+def rates_at_line_median(folder: Path, motions: Sequence[str] = MOTIONS) -> dict[str, Any]:
+    """The batting average of each motion at ``r50``, the radius where the best-timed line hits
+    50 % (its median closest approach), with Wilson intervals, from the run's ``arrays.npz``.
+    """
+    with np.load(folder / "arrays.npz") as arrays:
+        misses = {name: arrays[f"{name}.miss_distance"] for name in motions if f"{name}.miss_distance" in arrays}
+    if "best_line" not in misses:
+        return {}
+    r50 = float(np.median(misses["best_line"]))
+    out: dict[str, Any] = {"r50_mm": 1e3 * r50}
+    for name, miss in misses.items():
+        hits = int(np.sum(miss < r50))
+        out[name] = [hits / miss.size, *wilson_interval(hits, miss.size)]
+    return out
 
 
 @dataclass(frozen=True)
@@ -69,9 +117,11 @@ class WhichMotion:
 
 
 def run_which_motion(out_dir: str | Path, trials: int = 2000, arms: Sequence[tuple[str, str]] = SUITE_ARMS,
-                     progress: bool | None = None, controller: Mapping[str, Any] | None = None) -> WhichMotion:
+                     progress: bool | None = None, controller: Mapping[str, Any] | None = None,
+                     speed: bool = False) -> WhichMotion:
     """Run every arm's experiment (skipping those finished with the same config); one row each;
-    ``controller`` executes every motion (e.g. ``{"kind": "computed_torque", "frequency_hz": 5.0}``).
+    ``controller`` executes every motion (e.g. ``{"kind": "computed_torque", "frequency_hz": 5.0}``);
+    ``speed``: at the `required_speed`.
     """
     out = Path(out_dir)
     check_output_folder(out)
@@ -79,16 +129,17 @@ def run_which_motion(out_dir: str | Path, trials: int = 2000, arms: Sequence[tup
     for name, axes in arms:
         try:
             with stage(f"which motion: {name}", enabled=progress is not False):
-                cfg = which_motion_config(name, axes, trials, controller)
+                cfg = which_motion_config(name, axes, trials, controller, speed)
                 folder = out / name
                 done = folder / "results.json"
                 results = json.loads(done.read_text()) if done.is_file() else None
                 if results is None or results.get("config_sha256") != cfg.digest():
                     results = run_experiment(cfg, folder, progress=progress, replace=True)
+                rates = rates_at_line_median(folder)
         except SfcoreError as exc:
             rows.append({"arm": name, "error": f"{type(exc).__name__}: {exc}"})
             continue
-        rows.append({"arm": name, "n": results["robot"]["n"], "motions": results["motions"]})
+        rows.append({"arm": name, "n": results["robot"]["n"], "motions": results["motions"], "at_r50": rates})
     return WhichMotion(tuple(rows), out)
 
 
@@ -108,42 +159,66 @@ def _r95(m: dict[str, Any] | None) -> str:
     return f"{_mm(m['r95_mm'])} ({_mm(low)}-{_mm(high)})"
 
 
+def _ratio(a: dict[str, Any], b: dict[str, Any]) -> tuple[float, float, float]:
+    """``a``'s r95 over ``b``'s, and its range from the intervals' ends."""
+    (a_low, a_high), (b_low, b_high) = a["r95_ci95_mm"], b["r95_ci95_mm"]
+    return a["r95_mm"] / b["r95_mm"], a_low / b_high, a_high / b_low
+
+
+def _rate(x: Sequence[float] | None) -> str:
+    return "-" if not x else f"{100 * x[0]:.1f} ({100 * x[1]:.1f}-{100 * x[2]:.1f})"
+
+
 def format_which_motion(rows: Sequence[dict[str, Any]]) -> str:
-    """One line per arm: the best-timed line's and the aligned hit's hit times and r95 [mm] with
-    their 95 % intervals, the line at the aligned hit's time, and the ratio aligned / best line
-    (its range from the intervals' ends); then what the ratio says.
+    """Two blocks, one line per arm. First the hit times and r95 [mm] of the best-timed line, the
+    aligned hit and the best motion (with its 95 % interval), and the best motion's r95 over the
+    line's and over the better of the other two (ranges from the intervals' ends); then each
+    motion's batting average at r50, the radius where the line hits 50 %. Then what they say.
     """
-    lines = [f"{'arm':14}{'line t_h':>9}{'r95 [mm]':>19}{'aligned t_h':>12}{'r95 [mm]':>19}{'line@t':>9}"
-             f"{'aligned/line':>17}"]
-    verdicts = []
+    lines = [f"{'arm':12}{'line':>13}{'aligned':>14}{'best motion':>24}{'best/line':>18}{'best/others':>18}",
+             f"{'':12}{'t_h':>6}{'r95':>7}{'t_h':>7}{'r95':>7}{'t_h':>7}{'r95 (95 % CI)':>17}"]
+    block = [f"{'arm':12}{'r50 [mm]':>9}{'line':>20}{'aligned':>20}{'best motion':>20}"]
+    verdicts, beats = [], []
     for row in rows:
         if "error" in row:
-            lines.append(f"{row['arm']:14}  {row['error'][:84]}".rstrip())
+            lines.append(f"{row['arm']:12}  {row['error'][:86]}".rstrip())
             continue
         m = row["motions"]
-        best, aligned, line = m.get("best_line"), m.get("aligned"), m.get("aligned_time_matched")
-        if not best or not aligned or "r95_mm" not in best or "r95_mm" not in aligned:
-            lines.append(f"{row['arm']:14}  {'; '.join(v.get('error', '') for v in (best or {}, aligned or {}))[:84]}")
+        got = [m.get(name) for name in MOTIONS]
+        if any(x is None or "r95_mm" not in x for x in got):
+            errors = "; ".join(x.get("error", "") for x in got if x is not None and "r95_mm" not in x)
+            lines.append(f"{row['arm']:12}  {errors[:86]}")
             continue
-        ratio = aligned["r95_mm"] / best["r95_mm"]
-        (a_low, a_high), (b_low, b_high) = aligned["r95_ci95_mm"], best["r95_ci95_mm"]
-        low, high = a_low / b_high, a_high / b_low
-        over = line is not None and max(line.get("peak_torque_over_limit") or 0.0,
-                                        line.get("peak_speed_over_limit") or 0.0) > 1.0
-        at_t = _r95(line).split(" ")[0] + ("!" if over else " ")
-        lines.append(f"{row['arm']:14}{_time(best):>9}{_r95(best):>19}{_time(aligned):>12}"
-                     f"{_r95(aligned):>19}{at_t:>9}{ratio:6.2f} ({low:.2f}-{high:.2f})")
-        if "over_limits" in (best["status"], aligned["status"]):
+        line, aligned, best = got
+        to_line, to_others = _ratio(best, line), _ratio(best, min(line, aligned, key=lambda x: x["r95_mm"]))
+        lines.append(f"{row['arm']:12}{_time(line):>6}{_mm(line['r95_mm']):>7}{_time(aligned):>7}"
+                     f"{_mm(aligned['r95_mm']):>7}{_time(best):>7}{_r95(best):>17}"
+                     f"{to_line[0]:7.2f} ({to_line[1]:.2f}-{to_line[2]:.2f}){to_others[0]:7.2f} "
+                     f"({to_others[1]:.2f}-{to_others[2]:.2f})")
+        rates = row.get("at_r50") or {}
+        if rates:
+            block.append(f"{row['arm']:12}{rates['r50_mm']:9.2f}" + "".join(f"{_rate(rates.get(name)):>20}"
+                                                                           for name in MOTIONS))
+        if "over_limits" in (line["status"], best["status"]):
             verdicts.append("no motion within the limits in the window")
+            lines[-1] = (f"{row['arm'] + '*':12}" + lines[-1][12:]) if len(row["arm"]) < 12 else lines[-1] + "*"
         else:
-            verdicts.append("direction adds" if high < 1.0 else "speed wins" if low > 1.0 else "no difference seen")
-        if verdicts[-1].startswith("no motion"):  # the arm's name marked, within the 100 columns
-            lines[-1] = (f"{row['arm'] + '*':14}" + lines[-1][14:]) if len(row["arm"]) < 14 else lines[-1] + "*"
+            verdicts.append("direction adds" if to_line[2] < 1.0 else "timing alone" if to_line[1] > 1.0
+                            else "no difference seen")
+            beats.append("beats the others" if to_others[2] < 1.0 else "behind the others" if to_others[1] > 1.0
+                         else "level with the others")
     counts = {v: verdicts.count(v) for v in dict.fromkeys(verdicts)}
-    lines += ["", "line: the best-timed line; aligned: the aligned hit at its own best hit time; line@t: the line",
-              "retimed to the aligned hit's time (! over the URDF's limits); aligned/line: the aligned hit's r95",
-              "over the best-timed line's (range: from the intervals' ends); times in s, r95 [mm] (95 % interval);",
-              "*: no hit time in the window keeps that arm's motions within the URDF's limits",
-              *textwrap.wrap("verdicts: " + ", ".join(f"{v} on {c} arm{'s' if c != 1 else ''}"
-                                                      for v, c in counts.items()), 100)]
+    others = {v: beats.count(v) for v in dict.fromkeys(beats)}
+    lines += ["", *block, "",
+              *textwrap.wrap(
+                  "line: the best-timed line; aligned: the aligned hit at its own best hit time; best motion: the "
+                  "optimiser (sfcore.planning.best_motion); times in s, r95 [mm]; best/line, best/others: the best "
+                  "motion's r95 over the line's and over the better of the line and the aligned hit (range: from "
+                  "the intervals' ends); r50: the radius where the line hits 50 %, the batting averages there [%] "
+                  "(95 % interval); *: no hit time in the window keeps that arm's motions within the URDF's "
+                  "limits", 100),
+              *textwrap.wrap("the direction, once timing is free: " + ", ".join(
+                  f"{v} on {c} arm{'s' if c != 1 else ''}" for v, c in counts.items()), 100),
+              *textwrap.wrap("the best motion: " + ", ".join(f"{v} on {c} arm{'s' if c != 1 else ''}"
+                                                             for v, c in others.items()), 100)]
     return "\n".join(lines)

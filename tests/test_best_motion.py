@@ -1,0 +1,148 @@
+"""The whole motion optimised for the hit (sfcore.planning.best_motion, issue 35): its family of
+motions checked by closed forms and finite differences, the predicted r95 against its closed form
+and sampling, and the planner against the best-timed line it starts from.
+"""
+
+import numpy as np
+import pytest
+
+from sfcore import Arm, InvalidInputError, UnreachableError
+from sfcore.noise import SignalDependentNoise
+from sfcore.planning import best_motion as bm
+from sfcore.planning import plan_best_motion, plan_best_timed_line
+from sfcore.prediction import gaussian_radius
+
+
+def test_the_quintic_meets_its_six_end_conditions():
+    rng = np.random.default_rng(0)
+    y0, v0, a0, y1, v1, a1 = rng.normal(size=(6, 3))
+    p, v, a = bm._hermite5(y0, v0, a0, y1, v1, a1, 0.7, np.array([0.0, 1.0]))
+    np.testing.assert_allclose(p, [y0, y1], atol=1e-12)
+    np.testing.assert_allclose(v, [v0, v1], atol=1e-12)
+    np.testing.assert_allclose(a, [a0, a1], atol=1e-12)
+
+
+def test_the_bumps_vanish_with_two_derivatives_at_both_ends_and_differentiate_right():
+    coefficients = bm._bump_coefficients(4)
+    b, db, ddb = bm._bumps(np.array([0.0, 1.0]), coefficients, 0.5)
+    np.testing.assert_allclose(np.concatenate([b, db, ddb]), 0.0, atol=1e-12)
+    tau = np.linspace(0.1, 0.9, 9)
+    h, step = 0.5, 1e-6
+    b, db, ddb = bm._bumps(tau, coefficients, h)
+    plus, minus = bm._bumps(tau + step, coefficients, h)[0], bm._bumps(tau - step, coefficients, h)[0]
+    np.testing.assert_allclose(db, (plus - minus) / (2 * step * h), rtol=1e-6, atol=1e-8)
+    plus, minus = bm._bumps(tau + step, coefficients, h)[1], bm._bumps(tau - step, coefficients, h)[1]
+    np.testing.assert_allclose(ddb, (plus - minus) / (2 * step * h), rtol=1e-6, atol=1e-6)
+
+
+def test_the_joint_motion_starts_at_rest_passes_the_hit_state_and_stops():
+    layout = bm._Layout(2, 3)
+    rng = np.random.default_rng(1)
+    q0 = np.array([0.3, -0.4])
+    x = np.concatenate([[0.25], [0.5, 0.2], [2.0, -1.0], [5.0, 3.0], 0.1 * rng.normal(size=6), [0.12]])
+    t, q, v, a, hit_time = bm._joint_motion(q0, x, layout, layout.coefficients, 1e-3)
+    k = int(round(hit_time / 1e-3))
+    np.testing.assert_allclose(q[0], q0)
+    np.testing.assert_allclose(v[0], 0.0, atol=1e-12)
+    np.testing.assert_allclose([q[k], v[k], a[k]], [[0.5, 0.2], [2.0, -1.0], [5.0, 3.0]], atol=1e-12)
+    np.testing.assert_allclose(v[-1], 0.0, atol=1e-12)  # at rest at the end of the brake
+    np.testing.assert_allclose(q[-1], [0.5, 0.2] + np.array([2.0, -1.0]) * 0.12 / 2, atol=1e-12)
+    # v and a are the time derivatives of q (central differences every 0.1 ms, on each side of
+    # the hit, where the jerk may jump)
+    t, q, v, a, _ = bm._joint_motion(q0, x, layout, layout.coefficients, 1e-4)
+    k, step = int(round(hit_time / 1e-4)), 2e-4
+    for first, last in ((1, k - 1), (k + 1, q.shape[0] - 2)):
+        inner = slice(first, last)
+        np.testing.assert_allclose(v[inner], (q[first + 1:last + 1] - q[first - 1:last - 1]) / step, atol=1e-5)
+        np.testing.assert_allclose(a[inner], (v[first + 1:last + 1] - v[first - 1:last - 1]) / step, atol=1e-3)
+
+
+def test_gaussian_radius_matches_the_closed_forms_and_sampling():
+    assert gaussian_radius([[4.0]]) == pytest.approx(2.0 * 1.959963984540054, rel=1e-12)
+    # a circular Gaussian: r95 = sigma sqrt(-2 ln 0.05)
+    assert gaussian_radius(np.eye(2) * 9.0) == pytest.approx(3.0 * np.sqrt(-2 * np.log(0.05)), rel=1e-5)
+    # a flat one tends to the 1-D radius of its major axis
+    assert gaussian_radius(np.diag([1.0, 1e-12])) == pytest.approx(1.959963984540054, rel=1e-5)
+    cov = np.array([[2.0, 0.5], [0.5, 1.0]])
+    draws = np.random.default_rng(0).multivariate_normal(np.zeros(2), cov, size=400_000)
+    assert gaussian_radius(cov) == pytest.approx(np.quantile(np.linalg.norm(draws, axis=1), 0.95), rel=5e-3)
+    assert gaussian_radius(cov, 0.5) == pytest.approx(np.quantile(np.linalg.norm(draws, axis=1), 0.5), rel=5e-3)
+
+
+@pytest.fixture(scope="module")
+def planar_task():
+    arm = Arm.from_example("sr402dd", axes="xy")
+    start, target = np.array([0.22, 0.0]), np.array([0.30, 0.20])  # the paper's section V task
+    q0 = None
+    noise = SignalDependentNoise.actuator(arm.effort_limits)
+    return arm, q0, start, target, noise
+
+
+@pytest.fixture(scope="module")
+def planar_plan(planar_task):
+    arm, q0, start, target, noise = planar_task
+    return plan_best_motion(arm, start, target, (0.1, 0.8), q0=q0, noise_variance=noise.per_joint(2), noise=noise,
+                            iterations=30)
+
+
+def test_the_best_motion_passes_the_ball_within_the_limits_and_beats_its_start(planar_task, planar_plan):
+    arm, _, start, target, noise = planar_task
+    motion = planar_plan
+    assert motion.source == "best_motion" and motion.status == "ok"
+    k = int(round(motion.hit_time / motion.dt))
+    assert abs(k * motion.dt - motion.hit_time) < 1e-12  # the hit on a control sample
+    assert np.linalg.norm(motion.p[k] - target) < 1e-6
+    assert motion.params["peak_torque_over_limit"] <= 1.0 and motion.params["peak_speed_over_limit"] <= 1.0
+    assert np.all(np.abs(motion.v[-1]) < 1e-9)  # it stops
+    line = plan_best_timed_line(arm, start, target, (0.1, 0.8), noise_variance=noise.per_joint(2), noise=noise)
+    # its start is the line fitted into its family: the same motion to within 1 % in r95
+    assert motion.params["predicted_r95_line_m"] == pytest.approx(_r95(arm, line, target, noise), rel=0.01)
+    # on this light horizontal arm the direction halves the miss (docs/which-motion.md)
+    assert motion.params["predicted_r95_m"] < 0.8 * motion.params["predicted_r95_line_m"]
+
+
+def _r95(arm, trajectory, target, noise):
+    from sfcore.prediction import _normal_offset, propagate_covariance
+
+    prediction = propagate_covariance(arm, trajectory, noise.per_joint(arm.n), noise=noise)
+    return gaussian_radius(_normal_offset(trajectory, prediction, target)[1])
+
+
+def test_the_predicted_r95_is_the_sampled_one(planar_task, planar_plan):
+    """The objective is honest: 4000 Monte Carlo trials of the plan (saturation on, as the run
+    does) have an r95 within 10 % of the predicted one."""
+    from sfcore import monte_carlo
+    from sfcore.batting import HitRadius
+    from sfcore.control import FeedForward
+
+    arm, _, _, target, noise = planar_task
+    rollouts = monte_carlo(arm, planar_plan, trials=4000, noise=noise, controller=FeedForward(saturate=True))
+    miss = rollouts.miss_distance(target)
+    assert HitRadius.from_misses(miss).radius == pytest.approx(planar_plan.params["predicted_r95_m"], rel=0.1)
+
+
+def test_a_required_speed_holds_at_the_ball(planar_task):
+    arm, q0, start, target, noise = planar_task
+    motion = plan_best_motion(arm, start, target, (0.1, 0.8), q0=q0, noise_variance=noise.per_joint(2), noise=noise,
+                              hit_speed=(1.0, 1.2), iterations=20)
+    assert 1.0 - 1e-6 <= motion.params["hit_speed_m_s"] <= 1.2 + 1e-6
+
+
+@pytest.mark.parametrize("window", [(0.5, 0.2), (-0.1, 0.3), (0.0, 0.3), (0.2, float("nan"))])
+def test_an_empty_or_negative_window_is_refused_before_any_work(planar_task, window):
+    arm, q0, start, target, noise = planar_task
+    with pytest.raises(InvalidInputError, match="hit window"):
+        plan_best_motion(arm, start, target, window, q0=q0, noise_variance=1.0)
+
+
+@pytest.mark.parametrize("speed", [(1.2, 1.0), (-1.0, 1.0)])
+def test_a_bad_speed_range_is_refused(planar_task, speed):
+    arm, q0, start, target, _ = planar_task
+    with pytest.raises(InvalidInputError, match="hit_speed"):
+        plan_best_motion(arm, start, target, (0.1, 0.8), q0=q0, noise_variance=1.0, hit_speed=speed)
+
+
+def test_a_speed_no_line_in_the_window_reaches_is_a_named_error(planar_task):
+    arm, q0, start, target, _ = planar_task
+    with pytest.raises(UnreachableError, match="m/s"):
+        plan_best_motion(arm, start, target, (0.5, 0.8), q0=q0, noise_variance=1.0, hit_speed=(50.0, 60.0))
