@@ -79,6 +79,7 @@ bench: $(STAMP)
 	$(PY) -m pip install --quiet -c $(LOCK) -e ".[bench]"
 	$(PY) benchmarks/bench_monte_carlo.py
 	$(PY) benchmarks/bench_prediction.py
+	$(PY) benchmarks/bench_best_motion.py --arms sr402dd ur5 panda
 
 ## Remove .venv and results.
 clean:

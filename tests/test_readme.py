@@ -138,5 +138,7 @@ def test_the_noise_page_quotes_the_ur5_at_physical_noise():
     assert m["aligned"]["r95_ci95_mm"][1] < m["aligned_time_matched"]["r95_ci95_mm"][0]  # the intervals apart
     assert m["aligned"]["r95_mm"] < 0.9 * m["aligned_time_matched"]["r95_mm"]
     assert m["best_line"]["r95_ci95_mm"][1] < m["aligned"]["r95_ci95_mm"][0]  # timing free: the fast line wins
+    assert m["best_motion"]["r95_ci95_mm"][1] < m["best_line"]["r95_ci95_mm"][0]  # and the best motion beats it
+    assert m["best_motion"]["status"] == "ok" and m["best_motion"]["peak_torque_over_limit"] <= 1.0
     assert m["best_line"]["peak_speed_over_limit"] <= 1.0 and m["best_line"]["status"] == "ok"
     assert max(len(line) for line in results.format().splitlines()) <= 100

@@ -1,34 +1,55 @@
 """Which motion to run (sfcore.runs.which_motion, issue 35): at physical noise, the best-timed line
 against the aligned hit at its own best hit time, by r95 with its interval."""
 
-from sfcore.runs.which_motion import WINDOW, format_which_motion, which_motion_config
+import numpy as np
+import pytest
+
+from sfcore.runs.which_motion import WINDOW, format_which_motion, required_speed, which_motion_config
 
 
-def test_each_arm_is_an_ordinary_config_at_physical_noise_with_both_motions_free_in_time():
+def test_each_arm_is_an_ordinary_config_at_physical_noise_with_the_motions_free_in_time():
     cfg = which_motion_config("sr402dd", "xy", 100)
     assert cfg.noise.kind == "actuator" and cfg.noise.variance is None
-    assert [m.kind for m in cfg.motions] == ["best_timed_line", "aligned"]
+    assert [m.kind for m in cfg.motions] == ["best_timed_line", "aligned", "best_motion"]
     assert all(m.hit_window == WINDOW for m in cfg.motions)
+    assert all(getattr(m, "hit_speed", None) is None for m in cfg.motions)
     assert which_motion_config("sr402dd", "xy", 100).digest() == cfg.digest()  # resumable: the same config
 
 
-def _motion(r95, low, high, t=0.2, over=0.5):
-    return {"status": "ok", "r95_mm": r95, "r95_ci95_mm": [low, high], "hit_time_s": t, "peak_speed_over_limit": over}
+def test_the_speed_study_holds_every_motion_to_the_suites_mean_speed_plus_or_minus_20_percent():
+    low, high = required_speed("sr402dd", "xy")
+    assert high / low == pytest.approx(1.5) and 0.5 * (low + high) == pytest.approx(np.hypot(0.08, 0.20) / 0.149)
+    cfg = which_motion_config("sr402dd", "xy", 100, speed=True)
+    line, aligned, best = cfg.motions
+    assert line.hit_speed == best.hit_speed == pytest.approx((low, high)) and aligned.speed == pytest.approx(
+        0.5 * (low + high))
+    assert cfg.digest() != which_motion_config("sr402dd", "xy", 100).digest()
 
 
-def test_the_table_says_where_the_direction_adds_and_where_it_does_not():
-    rows = [{"arm": "a", "n": 2, "motions": {"best_line": _motion(2.0, 1.9, 2.1), "aligned": _motion(1.0, 0.9, 1.1),
-                                              "aligned_time_matched": _motion(2.5, 2.4, 2.6, over=1.2)}},
-            {"arm": "b", "n": 6, "motions": {"best_line": _motion(2.0, 1.8, 2.2), "aligned": _motion(2.0, 1.8, 2.2),
-                                              "aligned_time_matched": _motion(2.1, 2.0, 2.2)}},
+def _motion(r95, low, high, t=0.2, status="ok"):
+    return {"status": status, "r95_mm": r95, "r95_ci95_mm": [low, high], "hit_time_s": t}
+
+
+def test_the_table_says_where_the_direction_adds_and_where_the_best_motion_stands():
+    rates = {"r50_mm": 1.5, "best_line": [0.5, 0.45, 0.55], "aligned": [0.7, 0.65, 0.75], "best_motion": [0.9, 0.88,
+                                                                                                          0.92]}
+    rows = [{"arm": "a", "n": 2, "at_r50": rates,
+             "motions": {"best_line": _motion(2.0, 1.9, 2.1), "aligned": _motion(1.5, 1.4, 1.6),
+                         "best_motion": _motion(1.0, 0.9, 1.1)}},
+            {"arm": "b", "n": 6, "motions": {"best_line": _motion(2.0, 1.8, 2.2), "aligned": _motion(2.4, 2.2, 2.6),
+                                              "best_motion": _motion(2.0, 1.8, 2.2)}},
             {"arm": "c", "error": "UnreachableError: out of reach"},
-            {"arm": "d", "n": 6, "motions": {"best_line": {**_motion(9.0, 8.0, 10.0), "status": "over_limits"},
-                                              "aligned": _motion(8.0, 7.0, 9.0), "aligned_time_matched": _motion(9, 8, 10)}}]
+            {"arm": "d", "n": 6, "motions": {"best_line": _motion(9.0, 8.0, 10.0, status="over_limits"),
+                                              "aligned": _motion(8.0, 7.0, 9.0), "best_motion": _motion(9, 8, 10)}}]
     text = format_which_motion(rows)
     assert max(len(line) for line in text.splitlines()) <= 100
-    assert "0.50 (0.43-0.58)" in text and "2.50!" in text  # the ratio's range; a baseline over its limits flagged
-    assert "direction adds on 1 arm" in text and "no difference seen on 1 arm" in text and "out of reach" in text
-    assert "no motion within the limits in the window on 1 arm" in " ".join(text.split())  # not the direction's win
+    assert "0.50 (0.43-0.58)" in text  # best over line, its range from the intervals' ends
+    assert "0.67 (0.56-0.79)" in text  # best over the better of the others (the aligned hit here)
+    assert "90.0 (88.0-92.0)" in text and "1.50" in text  # the batting averages where the line hits 50 %
+    flat = " ".join(text.split())
+    assert "direction adds on 1 arm" in flat and "no difference seen on 1 arm" in flat and "out of reach" in text
+    assert "beats the others on 1 arm" in flat and "level with the others on 1 arm" in flat
+    assert "no motion within the limits in the window on 1 arm" in flat  # not the direction's win
 
 
 def test_the_command_takes_controller_keys_only_and_checks_them_before_work(capsys):
@@ -40,6 +61,6 @@ def test_the_command_takes_controller_keys_only_and_checks_them_before_work(caps
     assert "controller.kind" in capsys.readouterr().err
 
 
-def test_a_controller_executes_both_motions():
+def test_a_controller_executes_every_motion():
     cfg = which_motion_config("sr402dd", "xy", 100, {"kind": "computed_torque", "frequency_hz": 5.0})
     assert cfg.controller.kind == "computed_torque" and cfg.controller.frequency_hz == 5.0

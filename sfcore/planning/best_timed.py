@@ -149,8 +149,12 @@ def plan_best_timed_line(arm: Arm, start: ArrayLike, target: ArrayLike, window: 
     """
     start, target = as_vector(start, "start", arm.m), as_vector(target, "target", arm.m)
 
+    reach = [stretch]  # the longest follow-through that stayed in the workspace: the path is the same at every time
+
     def plan_at(t: float) -> Trajectory:
-        return retimed_line_in_reach(arm, start, target, t, stretch=stretch, dt=dt, q_init=q_init)
+        line = retimed_line_in_reach(arm, start, target, t, stretch=reach[0], dt=dt, q_init=q_init)
+        reach[0] = line.params["stretch"]
+        return line
 
     if hit_speed is not None:
         v_min, v_max = (float(x) for x in hit_speed)

@@ -154,11 +154,9 @@ def follow_path(arm: Arm, t_fine: np.ndarray, p_des: np.ndarray, pd_des: np.ndar
     else:
         raise InvalidInputError(f"the arm has n = {arm.n} joints for m = {arm.m} outputs; "
                                 "use fewer output axes")
-    tau_fine = arm.inverse_dynamics_batch(q, v, a)
-    if torque_at == "midpoint":
-        tau = np.concatenate([tau_fine[1::2], tau_fine[-1:]])
-    else:
-        tau = tau_fine[::2]
+    # the torque only where it is used (row by row, the same numbers as on the whole fine grid)
+    rows = np.r_[1:points:2, points - 1] if torque_at == "midpoint" else np.arange(0, points, 2)
+    tau = arm.inverse_dynamics_batch(q[rows], v[rows], a[rows])
     q, v, a, t = q[::2], v[::2], a[::2], t_fine[::2]
     p = arm.position_batch(q)
     p_dot = np.einsum("kmn,kn->km", arm.jacobian_batch(q), v)

@@ -193,7 +193,7 @@ def format_which_motion(rows: Sequence[dict[str, Any]]) -> str:
         to_line, to_others = _ratio(best, line), _ratio(best, min(line, aligned, key=lambda x: x["r95_mm"]))
         lines.append(f"{row['arm']:12}{_time(line):>6}{_mm(line['r95_mm']):>7}{_time(aligned):>7}"
                      f"{_mm(aligned['r95_mm']):>7}{_time(best):>7}{_r95(best):>17}"
-                     f"{to_line[0]:7.2f} ({to_line[1]:.2f}-{to_line[2]:.2f}){to_others[0]:7.2f} "
+                     f"{to_line[0]:6.2f} ({to_line[1]:.2f}-{to_line[2]:.2f}){to_others[0]:6.2f} "
                      f"({to_others[1]:.2f}-{to_others[2]:.2f})")
         rates = row.get("at_r50") or {}
         if rates:

@@ -1,0 +1,53 @@
+"""How long the best motion (sfcore.planning.best_motion) takes to plan, arm by arm (issue 35's
+bar: at most 60 s per arm on the 2-core machine), against its own start, the best-timed line,
+planned in the same run: each arm's which-motion task at the actuator noise, feed-forward and
+under computed torque at 5 Hz. One untimed warm-up plan (numba's kernels), then ``--repeats``
+timings of each; the load before and after. Run: ``python benchmarks/bench_best_motion.py``
+(``--arms ur5 panda``, ``--repeats 3``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+from sfcore.runs.scenario import Scenario
+from sfcore.runs.suite import SUITE_ARMS
+from sfcore.runs.which_motion import which_motion_config
+
+
+def _seconds(scenario: Scenario, name: str, repeats: int) -> tuple[float, float, object]:
+    times, plan = [], None
+    for _ in range(repeats):
+        fresh = Scenario(scenario.config)  # nothing planned yet
+        start = time.perf_counter()
+        plan = fresh.plan(name)
+        times.append(time.perf_counter() - start)
+    return min(times), max(times), plan
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--arms", nargs="*", default=[name for name, _ in SUITE_ARMS])
+    parser.add_argument("--repeats", type=int, default=1)
+    args = parser.parse_args()
+    axes = dict(SUITE_ARMS)
+    print(f"load before: {os.getloadavg()[0]:.2f} (1-min average; {os.cpu_count()} cores)")
+    Scenario(which_motion_config("sr402dd", "xy", 100)).plan("best_line")  # warm-up: numba's kernels
+    print(f"{'arm':16}{'controller':>12}{'line [s]':>10}{'best motion [s]':>18}{'spread':>9}"
+          f"{'r95 line/best (pred.)':>23}{'status':>8}")
+    for arm in args.arms:
+        for label, controller in (("ff", None), ("ct 5 Hz", {"kind": "computed_torque", "frequency_hz": 5.0})):
+            scenario = Scenario(which_motion_config(arm, axes.get(arm, "xyz"), 100, controller))
+            line, _, _ = _seconds(scenario, "best_line", args.repeats)
+            best, worst, plan = _seconds(scenario, "best_motion", args.repeats)
+            p = plan.params
+            ratio = p["predicted_r95_line_m"] / p["predicted_r95_m"]
+            print(f"{arm:16}{label:>12}{line:10.1f}{best:18.1f}{worst - best:9.1f}{ratio:23.2f}{plan.status:>8}",
+                  flush=True)
+    print(f"load after: {os.getloadavg()[0]:.2f}")
+
+
+if __name__ == "__main__":
+    main()
