@@ -136,3 +136,43 @@ def test_the_actuator_noise_from_a_config_needs_no_variance_saturates_and_refuse
     limitless = {**raw, "robot": {"example": "double_pendulum"}, "task": {"target_offset": [0.05, 0.0, 0.0]}}
     with pytest.raises(sfcore.runs.ConfigError, match=r"effort limit.*none"):
         validate(from_dict(limitless), sfcore.Arm.from_example("double_pendulum"))
+
+
+def test_the_motions_held_to_the_limits_refuse_an_arm_without_them_before_any_work(planners_that_fail):
+    """Issue 35: best_motion and best_timed_line hold every joint to its effort and velocity
+    limits; an arm that gives a joint none is refused before planning, and the config can give
+    the limits itself (robot.effort_limits / velocity_limits, one per joint)."""
+    from sfcore.runs.config import from_dict
+    from sfcore.runs.validation import build_arm
+
+    robot = {"example": "double_pendulum", "axes": "yz"}
+    raw = {"name": "limits", "robot": robot, "task": {"target_offset": [-0.1, -0.15]},
+           "motions": {"best": {"kind": "best_motion", "hit_window": [0.1, 1.0]}}, "noise": {"variance": 1.0}}
+    cfg = from_dict(raw)
+    with pytest.raises(sfcore.runs.ConfigError, match=r"motions \['best'\] hold every joint to its effort limit"):
+        validate(cfg, build_arm(cfg))
+    arm = sfcore.Arm.from_example("double_pendulum")
+    given = from_dict({**raw, "robot": {**robot, "effort_limits": [5.0] * arm.n,
+                                        "velocity_limits": [3.0] * arm.n}})
+    limited = build_arm(given)
+    np.testing.assert_allclose(limited.effort_limits, 5.0)
+    np.testing.assert_allclose(np.asarray(limited.model.velocityLimit)[: arm.n], 3.0)
+    validate(given, limited)  # now it passes, and plans nothing (planners_that_fail)
+    with pytest.raises(sfcore.runs.ConfigError, match="robot.effort_limits must all be > 0"):
+        from_dict({**raw, "robot": {**robot, "effort_limits": [0.0] * arm.n}})
+    with pytest.raises(sfcore.runs.ConfigError, match=r"robot.velocity_limits has 1 entries"):
+        build_arm(from_dict({**raw, "robot": {**robot, "velocity_limits": [3.0]}}))
+    # the digest of a config without the keys is the one it had before they existed
+    assert "effort_limits" not in from_dict(raw).raw["robot"]
+
+
+def test_a_searched_hit_time_bounds_the_memory_estimate_by_its_window():
+    from sfcore.runs.config import from_dict
+    from sfcore.runs.validation import memory_estimate
+
+    raw = {"name": "w", "robot": {"example": "sr402dd", "axes": "xy"}, "task": {"start": [0.22, 0.0],
+           "target": [0.3, 0.2]}, "noise": {"variance": 1.0}, "simulation": {"trials": 1000}}
+    short = from_dict({**raw, "motions": {"b": {"kind": "best_motion", "hit_window": [0.1, 0.4]}}})
+    long = from_dict({**raw, "motions": {"b": {"kind": "best_motion", "hit_window": [0.1, 2.0]}}})
+    # the end points alone: 1000 trials x 2.5 x the window's end / dt samples x m = 2 outputs x 8 bytes
+    assert memory_estimate(long, 2, 2) - memory_estimate(short, 2, 2) >= 8 * 1000 * 2 * 2.5 * (2.0 - 0.4) / 1e-3

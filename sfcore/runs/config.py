@@ -92,6 +92,12 @@ class RobotConfig:
     q_init: tuple[float, ...] | None = key("vector", None,
                                            doc="start posture / IK guess [rad]; default: the robot's home")
     locked: Mapping[str, float] | None = key("table", None, doc="positions of off-chain joints to lock, by name")
+    effort_limits: tuple[float, ...] | None = key(
+        "vector", None, lambda x: None if all(v > 0 for v in x) else "must all be > 0 [N m or N]",
+        "each joint's effort limit [N m or N], instead of the URDF's (for a URDF that gives none)")
+    velocity_limits: tuple[float, ...] | None = key(
+        "vector", None, lambda x: None if all(v > 0 for v in x) else "must all be > 0 [rad/s or m/s]",
+        "each joint's velocity limit [rad/s or m/s], instead of the URDF's")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -167,6 +173,7 @@ class ControllerConfig:
 #: Keys left out of a resolved config (and its digest) while they hold their defaults, so that
 #: configs written before the keys existed keep their digests; ``with_overrides`` puts them back.
 OPTIONAL_KEYS = {"noise": ("kind", "torque_fraction", "floor_share"), "simulation": ("keep",),
+                 "robot": ("effort_limits", "velocity_limits"),
                  "task": ("target_in",)}
 
 #: Motion keys added to a kind after configs of it existed: left out of the resolved config while

@@ -251,6 +251,10 @@ class Planner:
             potential-field motion's).
         k_s_zero: It has a singular-direction force to switch off (the ``k_s_zero`` baseline).
         doc: One line for the docs and the config's schema.
+        needs_limits: It holds the motion to every joint's effort and velocity limit, so the run
+            refuses, before any work, an arm that gives a joint none (0).
+        longest: ``motion -> seconds``: the longest motion it can plan with these options, for
+            the memory estimate; None: its ``duration``, else 2 s.
     """
 
     kind: str
@@ -260,6 +264,8 @@ class Planner:
     uses_hit_time: bool = False
     k_s_zero: bool = False
     doc: str = ""
+    needs_limits: bool = False
+    longest: Callable[[Any], float] | None = None
 
     @property
     def keys(self) -> frozenset[str]:
@@ -405,9 +411,15 @@ register(Planner("optimised", _optimised, OptimisedMotion, uses_hit_time=True,
                  doc="direction and speed at the ball for the largest sampled batting average"))
 register(Planner("windup", _windup, WindupMotion, uses_hit_time=True,
                  doc="the start chosen so that the error runs along the whole swing"))
-register(Planner("best_timed_line", _best_timed_line, BestTimedLineMotion,
+def _window_end(motion: Any) -> float:
+    """A motion whose hit time is searched ends within 2.5 times the window's end: the line's
+    follow-through (1.8 times its hit time at the longest stretch), the best motion's brake."""
+    return 2.5 * (DEFAULT_HIT_WINDOW if motion.hit_window is None else motion.hit_window)[1]
+
+
+register(Planner("best_timed_line", _best_timed_line, BestTimedLineMotion, needs_limits=True, longest=_window_end,
                  doc="the straight line through the ball at the hit time in hit_window with the least predicted "
                      "error across the path, within the URDF's limits: the fair baseline for timing"))
-register(Planner("best_motion", _best_motion, BestMotion,
+register(Planner("best_motion", _best_motion, BestMotion, needs_limits=True, longest=_window_end,
                  doc="the joint trajectory and hit time in hit_window with the least predicted r95, within the "
                      "URDF's limits, under the run's controller and noise (sfcore.planning.best_motion)"))

@@ -81,6 +81,14 @@ def build_arm(cfg: ExperimentConfig, num_threads: int | None = None) -> Arm:
         raise in_context(exc, f"{cfg.where}: {key}") from None
     if r.q_init is not None and len(r.q_init) != arm.n:
         raise ConfigError(f"{cfg.where}: robot.q_init has {len(r.q_init)} entries; {arm.name} has n = {arm.n} joints")
+    for name, field in (("effort_limits", "effortLimit"), ("velocity_limits", "velocityLimit")):
+        given = getattr(r, name)
+        if given is None:
+            continue
+        if len(given) != arm.n or arm.model.nv != arm.n:
+            raise ConfigError(f"{cfg.where}: robot.{name} has {len(given)} entries; {arm.name} has n = {arm.n} "
+                              f"joints (give one per joint, in the order {arm.joint_names})")
+        getattr(arm.model, field)[:] = np.asarray(given, dtype=float)  # the model's own limits, not a new attribute
     return arm
 
 
@@ -193,6 +201,15 @@ def validate(cfg: ExperimentConfig, arm: Arm) -> ValidTask:
         SfcoreError: ``ConfigError``, ``UnreachableError``, ... naming the file and the key.
     """
     task = resolve_task(cfg, arm)
+    limited = [m.name for m in cfg.motions if PLANNERS[m.kind].needs_limits]
+    for what, limits, key_name in (("effort", arm.effort_limits, "effort_limits"),
+                                   ("velocity", np.asarray(arm.model.velocityLimit, dtype=float)[: arm.n],
+                                    "velocity_limits")):
+        missing = [arm.joint_names[i] for i in range(arm.n) if not (np.isfinite(limits[i]) and limits[i] > 0)]
+        if limited and missing:
+            raise ConfigError(f"{cfg.where}: motions {limited} hold every joint to its {what} limit, and the URDF "
+                              f"gives joint(s) {missing} none (0); add <limit {what}=...> to the URDF, or give "
+                              f"robot.{key_name} (one per joint, in the order {arm.joint_names})")
     fraction = torque_fraction(cfg)
     floor = noise_floor_variance(cfg, arm)
     for key, entries in (("noise.torque_fraction", len(fraction)), ("noise.variance", len(floor))):
@@ -265,6 +282,9 @@ def memory_estimate(cfg: ExperimentConfig, m: int, n: int) -> int:
     end points and each trial's kept clouds (at most 61 samples and ``outputs.cloud_times``).
     """
     def seconds(mo: Motion) -> float:
+        longest = PLANNERS[mo.kind].longest
+        if longest is not None:
+            return float(longest(mo))
         if isinstance(mo, PotentialFieldMotion):
             return mo.time_limit
         if PLANNERS[mo.kind].uses_hit_time:
