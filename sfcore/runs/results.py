@@ -42,11 +42,16 @@ RESULTS_SCHEMA: dict[str, str] = {
     "motions.NAME.batting_average_ci95": "95 % Wilson score interval",
     "motions.NAME.predicted_batting_average": "the linear prediction's hit probability under the same noise and "
                                               "controller (sfcore.prediction); null where it has none",
+    "motions.NAME.predicted_normal_std_mm": "the linear prediction's principal standard deviations across the path "
+                                            "at the ball [mm] (m - 1 of them); absent where it has none",
+    "motions.NAME.predicted_r95_mm": "the radius holding 95 % of that Gaussian (sfcore.prediction.gaussian_radius) "
+                                     "[mm]",
     "motions.NAME.saturated_fraction": "share of control periods whose command was clipped; null unless "
                                        "controller.saturate",
     "motions.NAME.batting_average_at": "for each N of outputs.batting_average_at: hits, trials, batting_average "
                                        "and ci95 of the first N trials",
-    "motions.NAME.miss_median_mm / miss_p95_mm": "median / 95th percentile closest approach [mm]",
+    "motions.NAME.miss_median_mm / miss_p95_mm": "median / 95th percentile closest approach [mm] (the path between "
+                                                  "samples taken as straight)",
     "motions.NAME.r95_mm / r95_ci95_mm": "radius within which 95 % of the trials pass the ball, with its 95 % "
                                          "order-statistic interval [mm] (sfcore.batting.HitRadius)",
     "motions.NAME.diverged_trials": "trials whose integration diverged; each counts up to its divergence",

@@ -22,9 +22,10 @@ from typing import Any
 
 import numpy as np
 
+from ..exceptions import InvalidInputError
 from ..planning.aligned import torque_over_limit
 from ..planning.best_timed import speed_over_limit
-from ..prediction import predicted_mean_angle
+from ..prediction import ErrorPrediction, gaussian_radius, normal_covariance, predicted_mean_angle
 from ..rollouts import StreamedRollouts
 from ..simulation import Rollouts
 from ..statistics import error_clouds, hitting_summary, paired_difference
@@ -156,6 +157,7 @@ def _simulate(cfg: ExperimentConfig, scenario: Scenario, out_dir: Path | None, p
                  "predicted_batting_average": scenario.predicted_batting_average(trajectory, prediction),
                  "predicted_mean_angle_to_tangent_deg": _finite_or_none(predicted_mean_angle(trajectory, prediction,
                                                                                              until)),
+                 **_predicted_spread(trajectory, prediction, scenario.target),
                  "peak_torque_Nm": float(np.abs(trajectory.tau).max()),
                  "peak_torque_over_limit": over if np.isfinite(over) and over > 0 else None,
                  "peak_speed_over_limit": too_fast if np.isfinite(too_fast) and too_fast > 0 else None,
@@ -212,6 +214,17 @@ def _simulate(cfg: ExperimentConfig, scenario: Scenario, out_dir: Path | None, p
             results["elapsed_s"] = time.perf_counter() - started
             write_atomic(out / "results.json", results.to_json())
     return results
+
+
+def _predicted_spread(trajectory: Trajectory, prediction: ErrorPrediction, target: np.ndarray) -> dict[str, Any]:
+    """The linear prediction's error across the path at the ball: its principal standard
+    deviations [mm] and the r95 of that Gaussian [mm] (empty for a nominal at rest there)."""
+    try:
+        cov = normal_covariance(trajectory, prediction, target)
+    except InvalidInputError:
+        return {}
+    std = np.sqrt(np.maximum(np.linalg.eigvalsh(cov)[::-1], 0.0))
+    return {"predicted_normal_std_mm": (1e3 * std).tolist(), "predicted_r95_mm": 1e3 * gaussian_radius(cov)}
 
 
 def _finite_or_none(value: float) -> float | None:

@@ -25,6 +25,7 @@ import numpy as np
 from ..batting import wilson_interval
 from ..exceptions import SfcoreError
 from ..model import Arm
+from ..prediction import gaussian_hit_probability
 from .arms import reachable_offset
 from .config import ExperimentConfig, from_dict
 from .folders import check_output_folder
@@ -88,9 +89,12 @@ def which_motion_config(arm: str, axes: str, trials: int, controller: Mapping[st
     })
 
 
-def rates_at_line_median(folder: Path, motions: Sequence[str] = MOTIONS) -> dict[str, Any]:
+def rates_at_line_median(folder: Path, results: Mapping[str, Any] | None = None,
+                         motions: Sequence[str] = MOTIONS) -> dict[str, Any]:
     """The batting average of each motion at ``r50``, the radius where the best-timed line hits
-    50 % (its median closest approach), with Wilson intervals, from the run's ``arrays.npz``.
+    50 % (its median closest approach), with Wilson intervals, from the run's ``arrays.npz``;
+    with ``results`` (its ``results.json``'s motions), also the linear prediction's there
+    (``predicted``, by name).
     """
     with np.load(folder / "arrays.npz") as arrays:
         misses = {name: arrays[f"{name}.miss_distance"] for name in motions if f"{name}.miss_distance" in arrays}
@@ -98,9 +102,13 @@ def rates_at_line_median(folder: Path, motions: Sequence[str] = MOTIONS) -> dict
         return {}
     r50 = float(np.median(misses["best_line"]))
     out: dict[str, Any] = {"r50_mm": 1e3 * r50}
+    out["predicted"] = {}
     for name, miss in misses.items():
         hits = int(np.sum(miss < r50))
         out[name] = [hits / miss.size, *wilson_interval(hits, miss.size)]
+        std = (results or {}).get(name, {}).get("predicted_normal_std_mm")
+        if std:
+            out["predicted"][name] = gaussian_hit_probability(np.diag((1e-3 * np.asarray(std)) ** 2), r50)
     return out
 
 
@@ -135,7 +143,7 @@ def run_which_motion(out_dir: str | Path, trials: int = 2000, arms: Sequence[tup
                 results = json.loads(done.read_text()) if done.is_file() else None
                 if results is None or results.get("config_sha256") != cfg.digest():
                     results = run_experiment(cfg, folder, progress=progress, replace=True)
-                rates = rates_at_line_median(folder)
+                rates = rates_at_line_median(folder, results["motions"])
         except SfcoreError as exc:
             rows.append({"arm": name, "error": f"{type(exc).__name__}: {exc}"})
             continue
@@ -177,7 +185,7 @@ def format_which_motion(rows: Sequence[dict[str, Any]]) -> str:
     """
     lines = [f"{'arm':12}{'line':>13}{'aligned':>14}{'best motion':>24}{'best/line':>18}{'best/others':>18}",
              f"{'':12}{'t_h':>6}{'r95':>7}{'t_h':>7}{'r95':>7}{'t_h':>7}{'r95 (95 % CI)':>17}"]
-    block = [f"{'arm':12}{'r50 [mm]':>9}{'line':>20}{'aligned':>20}{'best motion':>20}"]
+    block = [f"{'arm':12}{'r50 [mm]':>9}{'line':>20}{'aligned':>20}{'best motion':>20}{'predicted':>11}"]
     verdicts, beats = [], []
     for row in rows:
         if "error" in row:
@@ -197,8 +205,10 @@ def format_which_motion(rows: Sequence[dict[str, Any]]) -> str:
                      f"({to_others[1]:.2f}-{to_others[2]:.2f})")
         rates = row.get("at_r50") or {}
         if rates:
+            predicted = (rates.get("predicted") or {}).get("best_motion")
             block.append(f"{row['arm']:12}{rates['r50_mm']:9.2f}" + "".join(f"{_rate(rates.get(name)):>20}"
-                                                                           for name in MOTIONS))
+                                                                           for name in MOTIONS)
+                         + ("" if predicted is None else f"{100 * predicted:11.1f}"))
         if "over_limits" in (line["status"], best["status"]):
             verdicts.append("no motion within the limits in the window")
             lines[-1] = (f"{row['arm'] + '*':12}" + lines[-1][12:]) if len(row["arm"]) < 12 else lines[-1] + "*"
@@ -215,7 +225,7 @@ def format_which_motion(rows: Sequence[dict[str, Any]]) -> str:
                   "optimiser (sfcore.planning.best_motion); times in s, r95 [mm]; best/line, best/others: the best "
                   "motion's r95 over the line's and over the better of the line and the aligned hit (range: from "
                   "the intervals' ends); r50: the radius where the line hits 50 %, the batting averages there [%] "
-                  "(95 % interval); *: no hit time in the window keeps that arm's motions within the URDF's "
+                  "(95 % interval), and the linear prediction's for the best motion; *: no hit time in the window keeps that arm's motions within the URDF's "
                   "limits", 100),
               *textwrap.wrap("the direction, once timing is free: " + ", ".join(
                   f"{v} on {c} arm{'s' if c != 1 else ''}" for v, c in counts.items()), 100),
