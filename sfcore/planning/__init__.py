@@ -10,9 +10,9 @@ from .potential_field import TABLE_I, Gains, PlannerGains, plan_potential_field,
 from .straight_line import minimum_jerk, plan_straight_line, retimed_line, retimed_line_in_reach
 from .windup import plan_windup
 
-__all__ = ["TABLE_I", "Gains", "PlannerGains", "minimum_jerk", "plan_aligned", "plan_best_motion", "plan_best_timed_line",
-           "plan_optimised",
-           "plan_optimised_windup", "plan_potential_field", "plan_straight_line", "plan_windup", "require_ok",
+__all__ = ["TABLE_I", "Gains", "PlannerGains", "minimum_jerk", "plan_aligned", "plan_best_motion",
+           "plan_best_timed_line", "plan_optimised", "plan_optimised_windup", "plan_potential_field",
+           "plan_straight_line", "plan_windup", "require_ok",
            "retimed_line", "retimed_line_in_reach", "virtual_force"]
 
 #: 0.1.0's names of the planners, before they took their config kinds' names (``plan_<kind>``).

@@ -69,9 +69,9 @@ def _hermite5(y0: np.ndarray, v0: np.ndarray, a0: np.ndarray, y1: np.ndarray, v1
     d2 = (-60 * s + 180 * s2 - 120 * s3, -36 * s + 96 * s2 - 60 * s3, 0.5 * (2 - 18 * s + 36 * s2 - 20 * s3),
           60 * s - 180 * s2 + 120 * s3, -24 * s + 84 * s2 - 60 * s3, 0.5 * (6 * s - 24 * s2 + 20 * s3))
     ends = (y0, h * v0, h * h * a0, y1, h * v1, h * h * a1)
-    p = sum(b * e for b, e in zip(basis, ends))
-    v = sum(b * e for b, e in zip(d1, ends)) / h
-    a = sum(b * e for b, e in zip(d2, ends)) / h**2
+    p = np.asarray(sum(b * e for b, e in zip(basis, ends)))
+    v = np.asarray(sum(b * e for b, e in zip(d1, ends))) / h
+    a = np.asarray(sum(b * e for b, e in zip(d2, ends))) / h**2
     return p, v, a
 
 

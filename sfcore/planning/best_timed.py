@@ -95,8 +95,8 @@ def best_hit_time(arm: Arm, plan_at: Callable[[float], Trajectory], target: np.n
     for hit_time in np.linspace(t_min, t_max, candidates):
         attempt(float(hit_time))
     if not tried:
-        speed = "" if hit_speed is None else f" at a speed in [{hit_speed[0]}, {hit_speed[1]}] m/s"
-        raise UnreachableError(f"no motion through the ball at a hit time in [{t_min}, {t_max}] s{speed} can be "
+        at_speed = "" if hit_speed is None else f" at a speed in [{hit_speed[0]}, {hit_speed[1]}] m/s"
+        raise UnreachableError(f"no motion through the ball at a hit time in [{t_min}, {t_max}] s{at_speed} can be "
                                f"followed by {arm.name}")
     step = (t_max - t_min) / (candidates - 1)
     for _ in range(refinements):  # halve the grid around the best so far
@@ -163,12 +163,12 @@ def plan_best_timed_line(arm: Arm, start: ArrayLike, target: ArrayLike, window: 
                                     f"{hit_speed}")
         hit_speed = (v_min, v_max)
         middle = round(0.5 * (window[0] + window[1]) / dt) * dt
-        reach = speed_at_ball(plan_at(middle), target) * middle  # speed x hit time, the same for every line
-        narrowed = (max(window[0], reach / v_max), min(window[1], reach / v_min if v_min > 0 else np.inf))
+        distance = speed_at_ball(plan_at(middle), target) * middle  # speed x hit time, the same for every line
+        narrowed = (max(window[0], distance / v_max), min(window[1], distance / v_min if v_min > 0 else np.inf))
         if not narrowed[0] < narrowed[1]:
             raise UnreachableError(f"no line through the ball within the hit window {list(window)} s passes it at "
-                                   f"{v_min}-{v_max} m/s (its speed there is {reach / window[1]:.3g}-"
-                                   f"{reach / window[0]:.3g} m/s)")
+                                   f"{v_min}-{v_max} m/s (its speed there is {distance / window[1]:.3g}-"
+                                   f"{distance / window[0]:.3g} m/s)")
         window = narrowed
     line, record = best_hit_time(arm, plan_at, target, window, noise_variance=noise_variance, candidates=candidates,
                                  dt=dt, period=period, controller=controller, noise=noise, hit_speed=hit_speed)

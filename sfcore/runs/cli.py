@@ -475,7 +475,8 @@ def build_parser() -> argparse.ArgumentParser:
                 epilog="example: sfcore which-motion --trials 500 --arms sr402dd ur5")
     p.add_argument("--trials", type=int, default=2000, help="Monte Carlo trials per motion (default 2000)")
     p.add_argument("--speed", action="store_true",
-                   help="each motion at the speed the hit needs at the ball: the suite's mean speed, plus or minus 20 %%")
+                   help="each motion at the speed the hit needs at the ball: the suite's mean speed, plus or "
+                        "minus 20 %%")
     p.add_argument("--out", help="result folder (default results/which_motion, or results/which_motion_KEY=VALUE...)")
     p.add_argument("--arms", nargs="*", help="only these arms (default: the suite's ten)")
     p.add_argument("--set", action="append", dest="set_values", metavar="controller.KEY=VALUE",

@@ -413,7 +413,8 @@ register(Planner("windup", _windup, WindupMotion, uses_hit_time=True,
                  doc="the start chosen so that the error runs along the whole swing"))
 def _window_end(motion: Any) -> float:
     """A motion whose hit time is searched ends within 2.5 times the window's end: the line's
-    follow-through (1.8 times its hit time at the longest stretch), the best motion's brake."""
+    follow-through (1.8 times its hit time at the longest stretch), the best motion's brake.
+    """
     return 2.5 * (DEFAULT_HIT_WINDOW if motion.hit_window is None else motion.hit_window)[1]
 
 

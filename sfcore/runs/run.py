@@ -157,7 +157,7 @@ def _simulate(cfg: ExperimentConfig, scenario: Scenario, out_dir: Path | None, p
                  "predicted_batting_average": scenario.predicted_batting_average(trajectory, prediction),
                  "predicted_mean_angle_to_tangent_deg": _finite_or_none(predicted_mean_angle(trajectory, prediction,
                                                                                              until)),
-                 **_predicted_spread(trajectory, prediction, scenario.target),
+                 **predicted_spread(trajectory, prediction, scenario.target),
                  "peak_torque_Nm": float(np.abs(trajectory.tau).max()),
                  "peak_torque_over_limit": over if np.isfinite(over) and over > 0 else None,
                  "peak_speed_over_limit": too_fast if np.isfinite(too_fast) and too_fast > 0 else None,
@@ -216,9 +216,10 @@ def _simulate(cfg: ExperimentConfig, scenario: Scenario, out_dir: Path | None, p
     return results
 
 
-def _predicted_spread(trajectory: Trajectory, prediction: ErrorPrediction, target: np.ndarray) -> dict[str, Any]:
+def predicted_spread(trajectory: Trajectory, prediction: ErrorPrediction, target: np.ndarray) -> dict[str, Any]:
     """The linear prediction's error across the path at the ball: its principal standard
-    deviations [mm] and the r95 of that Gaussian [mm] (empty for a nominal at rest there)."""
+    deviations [mm] and the r95 of that Gaussian [mm] (empty for a nominal at rest there).
+    """
     try:
         cov = normal_covariance(trajectory, prediction, target)
     except InvalidInputError:

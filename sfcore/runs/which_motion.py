@@ -28,9 +28,10 @@ from ..model import Arm
 from ..prediction import gaussian_hit_probability
 from .arms import reachable_offset
 from .config import ExperimentConfig, from_dict
-from .folders import check_output_folder
+from .folders import check_output_folder, write_atomic
 from .progress import stage
-from .run import run_experiment
+from .run import predicted_spread, run_experiment
+from .scenario import Scenario
 from .suite import PAPER_HIT_TIME, SUITE_ARMS, _paper_task
 
 #: The hit times searched [s]: from faster than any suite arm's limits allow to slower than its
@@ -89,6 +90,23 @@ def which_motion_config(arm: str, axes: str, trials: int, controller: Mapping[st
     })
 
 
+def _with_predictions(cfg: ExperimentConfig, folder: Path, results: dict[str, Any]) -> dict[str, Any]:
+    """``results`` with each motion's predicted spread across the path (``predicted_r95_mm``,
+    ``predicted_normal_std_mm``), for a folder written before ``results.json`` held them: the
+    motions planned again (the same plans: planning is deterministic) and predicted, the file
+    rewritten whole.
+    """
+    missing = [name for name, m in results["motions"].items() if "r95_mm" in m and "predicted_normal_std_mm" not in m]
+    if not missing:
+        return results
+    scenario = Scenario(cfg)
+    for name in missing:
+        motion = scenario.plan(name)
+        results["motions"][name].update(predicted_spread(motion, scenario.prediction(motion), scenario.target))
+    write_atomic(folder / "results.json", json.dumps(results, indent=2))
+    return results
+
+
 def rates_at_line_median(folder: Path, results: Mapping[str, Any] | None = None,
                          motions: Sequence[str] = MOTIONS) -> dict[str, Any]:
     """The batting average of each motion at ``r50``, the radius where the best-timed line hits
@@ -143,6 +161,8 @@ def run_which_motion(out_dir: str | Path, trials: int = 2000, arms: Sequence[tup
                 results = json.loads(done.read_text()) if done.is_file() else None
                 if results is None or results.get("config_sha256") != cfg.digest():
                     results = run_experiment(cfg, folder, progress=progress, replace=True)
+                else:
+                    results = _with_predictions(cfg, folder, results)
                 rates = rates_at_line_median(folder, results["motions"])
         except SfcoreError as exc:
             rows.append({"arm": name, "error": f"{type(exc).__name__}: {exc}"})
@@ -225,7 +245,8 @@ def format_which_motion(rows: Sequence[dict[str, Any]]) -> str:
                   "optimiser (sfcore.planning.best_motion); times in s, r95 [mm]; best/line, best/others: the best "
                   "motion's r95 over the line's and over the better of the line and the aligned hit (range: from "
                   "the intervals' ends); r50: the radius where the line hits 50 %, the batting averages there [%] "
-                  "(95 % interval), and the linear prediction's for the best motion; *: no hit time in the window keeps that arm's motions within the URDF's "
+                  "(95 % interval), and the linear prediction's for the best motion; *: no hit time in the window "
+                  "keeps that arm's motions within the URDF's "
                   "limits", 100),
               *textwrap.wrap("the direction, once timing is free: " + ", ".join(
                   f"{v} on {c} arm{'s' if c != 1 else ''}" for v, c in counts.items()), 100),
