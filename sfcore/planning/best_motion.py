@@ -5,10 +5,10 @@ limits, under the controller and the noise model that will execute it.
 The other planners answer "where should the error point at this hit time"; this one answers
 "which motion should the arm run". Its decision is the whole approach, in joint space:
 
-.. math::
-
-    q(t) = H_5\big(q_0, 0, 0;\ q_h, \dot q_h, \ddot q_h;\ t / t_h\big)
-           + \sum_{j<K} c_j\, \tau^3 (1 - \tau)^3 P_j(2\tau - 1), \qquad \tau = t / t_h,
+$$
+q(t) = H_5\big(q_0, 0, 0;\ q_h, \dot q_h, \ddot q_h;\ t / t_h\big)
+       + \sum_{j<K} c_j\, \tau^3 (1 - \tau)^3 P_j(2\tau - 1), \qquad \tau = t / t_h,
+$$
 
 a quintic Hermite from rest at the start posture to the hit state ``(q_h, q̇_h, q̈_h)`` plus
 ``K`` bumps per joint (Legendre polynomials in a window that leaves both ends untouched), then a
