@@ -142,3 +142,20 @@ def test_the_noise_page_quotes_the_ur5_at_physical_noise():
     assert m["best_motion"]["status"] == "ok" and m["best_motion"]["peak_torque_over_limit"] <= 1.0
     assert m["best_line"]["peak_speed_over_limit"] <= 1.0 and m["best_line"]["status"] == "ok"
     assert max(len(line) for line in results.format().splitlines()) <= 100
+
+
+def test_the_which_motion_page_quotes_the_panda_at_physical_noise():
+    """docs/which-motion.md: configs/panda_physical.toml, the best motion against the best-timed
+    line with the hit time free; the best motion's r95 interval below the line's, within the limits."""
+    from sfcore.runs import load_config, run_experiment
+
+    results = run_experiment(load_config("panda_physical"), progress=False)
+    page = (ROOT / "docs" / "which-motion.md").read_text()
+    block = [row for row in _table_rows(results.format()) if "% (" in row]
+    assert len(block) == 2 and all(row in page for row in block), block
+    m = results["motions"]
+    assert m["best_motion"]["r95_ci95_mm"][1] < m["best_line"]["r95_ci95_mm"][0]
+    assert m["best_motion"]["status"] == "ok" and max(m["best_motion"]["peak_torque_over_limit"],
+                                                      m["best_motion"]["peak_speed_over_limit"]) <= 1.0
+    # the prediction that chose it is honest: within 10 % of the trials' r95
+    assert abs(m["best_motion"]["predicted_r95_mm"] / m["best_motion"]["r95_mm"] - 1) < 0.1

@@ -50,6 +50,8 @@ def test_the_table_says_where_the_direction_adds_and_where_the_best_motion_stand
     assert "direction adds on 1 arm" in flat and "no difference seen on 1 arm" in flat and "out of reach" in text
     assert "beats the others on 1 arm" in flat and "level with the others on 1 arm" in flat
     assert "no motion within the limits in the window on 1 arm" in flat  # not the direction's win
+    assert "beats the line by 10 points or more, the intervals apart, with an r95 at most 0.8 times the " \
+           "line's, on 1 of 1 arms" in flat
 
 
 def test_the_command_takes_controller_keys_only_and_checks_them_before_work(capsys):

@@ -206,7 +206,7 @@ def format_which_motion(rows: Sequence[dict[str, Any]]) -> str:
     lines = [f"{'arm':12}{'line':>13}{'aligned':>14}{'best motion':>24}{'best/line':>18}{'best/others':>18}",
              f"{'':12}{'t_h':>6}{'r95':>7}{'t_h':>7}{'r95':>7}{'t_h':>7}{'r95 (95 % CI)':>17}"]
     block = [f"{'arm':12}{'r50 [mm]':>9}{'line':>20}{'aligned':>20}{'best motion':>20}{'predicted':>11}"]
-    verdicts, beats = [], []
+    verdicts, beats, clear = [], [], []
     for row in rows:
         if "error" in row:
             lines.append(f"{row['arm']:12}  {row['error'][:86]}".rstrip())
@@ -224,6 +224,9 @@ def format_which_motion(rows: Sequence[dict[str, Any]]) -> str:
                      f"{to_line[0]:6.2f} ({to_line[1]:.2f}-{to_line[2]:.2f}){to_others[0]:6.2f} "
                      f"({to_others[1]:.2f}-{to_others[2]:.2f})")
         rates = row.get("at_r50") or {}
+        if rates.get("best_motion") and rates.get("best_line"):  # 10 points or more, intervals apart, r95 <= 0.8
+            gain = rates["best_motion"][0] - rates["best_line"][0]
+            clear.append(gain >= 0.10 and rates["best_motion"][1] > rates["best_line"][2] and to_line[0] <= 0.8)
         if rates:
             predicted = (rates.get("predicted") or {}).get("best_motion")
             block.append(f"{row['arm']:12}{rates['r50_mm']:9.2f}" + "".join(f"{_rate(rates.get(name)):>20}"
@@ -251,5 +254,8 @@ def format_which_motion(rows: Sequence[dict[str, Any]]) -> str:
               *textwrap.wrap("the direction, once timing is free: " + ", ".join(
                   f"{v} on {c} arm{'s' if c != 1 else ''}" for v, c in counts.items()), 100),
               *textwrap.wrap("the best motion: " + ", ".join(f"{v} on {c} arm{'s' if c != 1 else ''}"
-                                                             for v, c in others.items()), 100)]
+                                                             for v, c in others.items()), 100),
+              *textwrap.wrap(f"at r50 the best motion beats the line by 10 points or more, the intervals "
+                             f"apart, with an r95 at most 0.8 times the line's, on {sum(clear)} of {len(clear)} arms",
+                             100)]
     return "\n".join(lines)
