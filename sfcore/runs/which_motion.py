@@ -203,25 +203,25 @@ def format_which_motion(rows: Sequence[dict[str, Any]]) -> str:
     line's and over the better of the other two (ranges from the intervals' ends); then each
     motion's batting average at r50, the radius where the line hits 50 %. Then what they say.
     """
-    lines = [f"{'arm':12}{'line':>13}{'aligned':>14}{'best motion':>24}{'best/line':>18}{'best/others':>18}",
-             f"{'':12}{'t_h':>6}{'r95':>7}{'t_h':>7}{'r95':>7}{'t_h':>7}{'r95 (95 % CI)':>17}"]
-    block = [f"{'arm':12}{'r50 [mm]':>9}{'line':>20}{'aligned':>20}{'best motion':>20}{'predicted':>11}"]
+    lines = [f"{'arm':14}{'line':>13}{'aligned':>14}{'best motion':>24}{'best/line':>17}{'best/others':>17}",
+             f"{'':14}{'t_h':>6}{'r95':>7}{'t_h':>7}{'r95':>7}{'t_h':>7}{'r95 (95 % CI)':>17}"]
+    block = [f"{'arm':14}{'r50 [mm]':>9}{'line':>20}{'aligned':>20}{'best motion':>20}{'predicted':>11}"]
     verdicts, beats, clear = [], [], []
     for row in rows:
         if "error" in row:
-            lines.append(f"{row['arm']:12}  {row['error'][:86]}".rstrip())
+            lines.append(f"{row['arm']:14}  {row['error'][:84]}".rstrip())
             continue
         m = row["motions"]
         got = [m.get(name) for name in MOTIONS]
         if any(x is None or "r95_mm" not in x for x in got):
             errors = "; ".join(x.get("error", "") for x in got if x is not None and "r95_mm" not in x)
-            lines.append(f"{row['arm']:12}  {errors[:86]}")
+            lines.append(f"{row['arm']:14}  {errors[:84]}")
             continue
         line, aligned, best = got
         to_line, to_others = _ratio(best, line), _ratio(best, min(line, aligned, key=lambda x: x["r95_mm"]))
-        lines.append(f"{row['arm']:12}{_time(line):>6}{_mm(line['r95_mm']):>7}{_time(aligned):>7}"
+        lines.append(f"{row['arm']:14}{_time(line):>6}{_mm(line['r95_mm']):>7}{_time(aligned):>7}"
                      f"{_mm(aligned['r95_mm']):>7}{_time(best):>7}{_r95(best):>17}"
-                     f"{to_line[0]:6.2f} ({to_line[1]:.2f}-{to_line[2]:.2f}){to_others[0]:6.2f} "
+                     f"{to_line[0]:5.2f} ({to_line[1]:.2f}-{to_line[2]:.2f}){to_others[0]:5.2f} "
                      f"({to_others[1]:.2f}-{to_others[2]:.2f})")
         rates = row.get("at_r50") or {}
         if rates.get("best_motion") and rates.get("best_line"):  # 10 points or more, intervals apart, r95 <= 0.8
@@ -229,12 +229,12 @@ def format_which_motion(rows: Sequence[dict[str, Any]]) -> str:
             clear.append(gain >= 0.10 and rates["best_motion"][1] > rates["best_line"][2] and to_line[0] <= 0.8)
         if rates:
             predicted = (rates.get("predicted") or {}).get("best_motion")
-            block.append(f"{row['arm']:12}{rates['r50_mm']:9.2f}" + "".join(f"{_rate(rates.get(name)):>20}"
+            block.append(f"{row['arm']:14}{rates['r50_mm']:9.2f}" + "".join(f"{_rate(rates.get(name)):>20}"
                                                                            for name in MOTIONS)
                          + ("" if predicted is None else f"{100 * predicted:11.1f}"))
         if "over_limits" in (line["status"], best["status"]):
             verdicts.append("no motion within the limits in the window")
-            lines[-1] = (f"{row['arm'] + '*':12}" + lines[-1][12:]) if len(row["arm"]) < 12 else lines[-1] + "*"
+            lines[-1] = (f"{row['arm'] + '*':14}" + lines[-1][14:]) if len(row["arm"]) < 14 else lines[-1] + "*"
         else:
             verdicts.append("direction adds" if to_line[2] < 1.0 else "timing alone" if to_line[1] > 1.0
                             else "no difference seen")
