@@ -291,6 +291,14 @@ def normal_spread(trajectory: Trajectory, prediction: ErrorPrediction, target: A
     return float(np.sqrt(max(float(np.trace(cov)), 0.0)))
 
 
+def _finite_covariance(covariance: ArrayLike) -> np.ndarray:
+    cov = np.atleast_2d(np.asarray(covariance, dtype=float))
+    if not np.all(np.isfinite(cov)):
+        raise InvalidInputError("the covariance across the path has non-finite entries: the linear prediction "
+                                "diverged (an unstable open loop over a long motion)")
+    return cov
+
+
 def gaussian_hit_probability(covariance: ArrayLike, radius: float) -> float:
     """The probability that a zero-mean Gaussian offset across the path, covariance shape
     ``(k, k)`` with ``k`` = 1 (planar arm) or 2 [m^2], is shorter than ``radius`` [m]: closed
@@ -298,7 +306,7 @@ def gaussian_hit_probability(covariance: ArrayLike, radius: float) -> float:
     by 64-point Gauss-Legendre quadrature (smooth in the covariance, so that an optimiser can
     difference it).
     """
-    cov = np.atleast_2d(np.asarray(covariance, dtype=float))
+    cov = _finite_covariance(covariance)
     if cov.shape[0] == 1:
         sigma = np.sqrt(max(cov[0, 0], 0.0))
         return 1.0 if sigma == 0.0 else float(2 * ndtr(radius / sigma) - 1)
@@ -320,7 +328,7 @@ def gaussian_radius(covariance: ArrayLike, share: float = 0.95) -> float:
     """
     from scipy.optimize import brentq
 
-    cov = np.atleast_2d(np.asarray(covariance, dtype=float))
+    cov = _finite_covariance(covariance)
     if cov.shape[0] == 1:
         return float(np.sqrt(max(cov[0, 0], 0.0)) * ndtri(0.5 + share / 2))
     major, minor = (float(x) for x in np.maximum(np.linalg.eigvalsh(cov)[::-1], 0.0))

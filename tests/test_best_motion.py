@@ -146,3 +146,14 @@ def test_a_speed_no_line_in_the_window_reaches_is_a_named_error(planar_task):
     arm, q0, start, target, _ = planar_task
     with pytest.raises(UnreachableError, match="m/s"):
         plan_best_motion(arm, start, target, (0.5, 0.8), q0=q0, noise_variance=1.0, hit_speed=(50.0, 60.0))
+
+
+def test_a_prediction_that_diverged_is_a_named_error_not_a_nan():
+    """An unstable open loop over a long motion can make the linear prediction overflow; the
+    radius then says so (the optimiser scores it as no candidate) instead of a NaN to brentq."""
+    with pytest.raises(InvalidInputError, match="diverged"):
+        gaussian_radius(np.array([[np.nan, 0.0], [0.0, 1.0]]))
+    from sfcore.prediction import gaussian_hit_probability
+
+    with pytest.raises(InvalidInputError, match="diverged"):
+        gaussian_hit_probability(np.array([[np.inf]]), 0.01)

@@ -232,7 +232,10 @@ class _Problem:
         tangent = tangent / norm
         m = tangent.size
         basis = np.linalg.svd(np.eye(m) - np.outer(tangent, tangent))[0][:, : m - 1]
-        return gaussian_radius(basis.T @ cov @ basis, self.share)
+        try:
+            return gaussian_radius(basis.T @ cov @ basis, self.share)
+        except SfcoreError:  # the prediction diverged: no candidate
+            return float("inf")
 
 
 def _head(motion: Trajectory, samples: int) -> Trajectory:
@@ -351,6 +354,8 @@ def _solve(problem: _Problem, x0: np.ndarray, scale: np.ndarray, lower: np.ndarr
 
     free = lower < upper
     r0 = problem.evaluate(x0)["r95"]
+    if not np.isfinite(r0):  # no prediction to descend from (it diverged there)
+        return x0.copy()
 
     def full(y: np.ndarray) -> np.ndarray:
         x = x0.copy()
@@ -358,7 +363,8 @@ def _solve(problem: _Problem, x0: np.ndarray, scale: np.ndarray, lower: np.ndarr
         return x
 
     result = minimize(
-        lambda y: float(np.log(problem.evaluate(full(y))["r95"] / r0)), x0[free] / scale[free], method="SLSQP",
+        lambda y: float(np.log(min(problem.evaluate(full(y))["r95"], 1e6 * r0) / r0)), x0[free] / scale[free],
+        method="SLSQP",
         bounds=list(zip(lower[free] / scale[free], upper[free] / scale[free])),
         constraints=[{"type": "eq", "fun": lambda y: problem.evaluate(full(y))["at_ball"] * 1e3},
                      {"type": "ineq", "fun": lambda y: problem.evaluate(full(y))["margins"] - margin}],
