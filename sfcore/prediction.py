@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.special import ndtr, ndtri  # the normal CDF; scipy.stats would add 0.4 s to every import
+from scipy.special import ndtr  # the normal CDF; scipy.stats would add 0.4 s to every import
 
 from .aba_derivatives import aba_derivatives_batch
 from .arguments import check_fits_in_memory, choice, per_joint, real_number
@@ -291,53 +291,6 @@ def normal_spread(trajectory: Trajectory, prediction: ErrorPrediction, target: A
     return float(np.sqrt(max(float(np.trace(cov)), 0.0)))
 
 
-def _finite_covariance(covariance: ArrayLike) -> np.ndarray:
-    cov = np.atleast_2d(np.asarray(covariance, dtype=float))
-    if not np.all(np.isfinite(cov)):
-        raise InvalidInputError("the covariance across the path has non-finite entries: the linear prediction "
-                                "diverged (an unstable open loop over a long motion)")
-    return cov
-
-
-def gaussian_hit_probability(covariance: ArrayLike, radius: float) -> float:
-    """The probability that a zero-mean Gaussian offset across the path, covariance shape
-    ``(k, k)`` with ``k`` = 1 (planar arm) or 2 [m^2], is shorter than ``radius`` [m]: closed
-    form for one axis; for two, ``E_z[2Φ(sqrt((r² - λ₂ z²) / λ₁)) - 1]`` over the minor axis' ``z``
-    by 64-point Gauss-Legendre quadrature (smooth in the covariance, so that an optimiser can
-    difference it).
-    """
-    cov = _finite_covariance(covariance)
-    if cov.shape[0] == 1:
-        sigma = np.sqrt(max(cov[0, 0], 0.0))
-        return 1.0 if sigma == 0.0 else float(2 * ndtr(radius / sigma) - 1)
-    major, minor = (float(x) for x in np.maximum(np.linalg.eigvalsh(cov)[::-1], 0.0))
-    if major <= 0.0:
-        return 1.0
-    minor = max(minor, 1e-18 * major)
-    nodes, weights = _LEGENDRE
-    half = min(radius / np.sqrt(minor), 8.0)
-    z = half * nodes
-    core = np.sqrt(np.maximum(radius * radius - minor * z * z, 0.0) / major)
-    return float(half * np.sum(weights * np.exp(-z * z / 2) * (2 * ndtr(core) - 1)) / np.sqrt(2 * np.pi))
-
-
-def gaussian_radius(covariance: ArrayLike, share: float = 0.95) -> float:
-    """The radius of the disc about 0 that holds ``share`` of a zero-mean Gaussian offset across
-    the path [m] (`gaussian_hit_probability`, solved for the radius by Brent's method; closed
-    form for one axis): the predicted r95 for ``share=0.95``.
-    """
-    from scipy.optimize import brentq
-
-    cov = _finite_covariance(covariance)
-    if cov.shape[0] == 1:
-        return float(np.sqrt(max(cov[0, 0], 0.0)) * ndtri(0.5 + share / 2))
-    major, minor = (float(x) for x in np.maximum(np.linalg.eigvalsh(cov)[::-1], 0.0))
-    if major <= 0.0:
-        return 0.0
-    top = 5.0 * np.sqrt(major + max(minor, 1e-18 * major))  # P(top) > 0.96 (Chebyshev: 1 - 1/25)
-    return float(brentq(lambda r: gaussian_hit_probability(cov, r) - share, 0.0, top, xtol=1e-12 * top, rtol=1e-12))
-
-
 def normal_covariance(trajectory: Trajectory, prediction: ErrorPrediction, target: ArrayLike) -> np.ndarray:
     """The predicted covariance of the error across the path where the nominal passes
     ``target``, shape ``(m - 1, m - 1)`` [m^2] (the principal axes of what decides a hit).
@@ -348,7 +301,6 @@ def normal_covariance(trajectory: Trajectory, prediction: ErrorPrediction, targe
     return _normal_offset(trajectory, prediction, np.asarray(target, dtype=float))[1]
 
 
-_LEGENDRE = np.polynomial.legendre.leggauss(64)
 
 
 def predicted_miss_probability(

@@ -14,7 +14,7 @@ TESTS = Path(__file__).parent
 CORE_LAYERS = [
     {"exceptions", "display"},
     {"arguments", "threads", "compiled_cache", "sign_convention", "ties"},
-    {"urdf", "kinematics", "robots", "noise", "trajectory", "batting", "posture", "chain"},
+    {"urdf", "kinematics", "robots", "noise", "trajectory", "batting", "posture", "chain", "gaussian_disc"},
     {"aba", "batched", "rollouts"},
     {"model", "aba_derivatives"},
     {"linearization", "integration", "ik", "inverse_dynamics"},

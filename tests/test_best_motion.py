@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from sfcore import Arm, InvalidInputError, UnreachableError
+from sfcore.gaussian_disc import gaussian_radius
 from sfcore.noise import SignalDependentNoise
 from sfcore.planning import best_motion as bm
 from sfcore.planning import plan_best_motion, plan_best_timed_line
-from sfcore.prediction import gaussian_radius
 
 
 def test_the_quintic_meets_its_six_end_conditions():
@@ -55,18 +55,6 @@ def test_the_joint_motion_starts_at_rest_passes_the_hit_state_and_stops():
         inner = slice(first, last)
         np.testing.assert_allclose(v[inner], (q[first + 1:last + 1] - q[first - 1:last - 1]) / step, atol=1e-5)
         np.testing.assert_allclose(a[inner], (v[first + 1:last + 1] - v[first - 1:last - 1]) / step, atol=1e-3)
-
-
-def test_gaussian_radius_matches_the_closed_forms_and_sampling():
-    assert gaussian_radius([[4.0]]) == pytest.approx(2.0 * 1.959963984540054, rel=1e-12)
-    # a circular Gaussian: r95 = sigma sqrt(-2 ln 0.05)
-    assert gaussian_radius(np.eye(2) * 9.0) == pytest.approx(3.0 * np.sqrt(-2 * np.log(0.05)), rel=1e-5)
-    # a flat one tends to the 1-D radius of its major axis
-    assert gaussian_radius(np.diag([1.0, 1e-12])) == pytest.approx(1.959963984540054, rel=1e-5)
-    cov = np.array([[2.0, 0.5], [0.5, 1.0]])
-    draws = np.random.default_rng(0).multivariate_normal(np.zeros(2), cov, size=400_000)
-    assert gaussian_radius(cov) == pytest.approx(np.quantile(np.linalg.norm(draws, axis=1), 0.95), rel=5e-3)
-    assert gaussian_radius(cov, 0.5) == pytest.approx(np.quantile(np.linalg.norm(draws, axis=1), 0.5), rel=5e-3)
 
 
 @pytest.fixture(scope="module")
@@ -146,14 +134,3 @@ def test_a_speed_no_line_in_the_window_reaches_is_a_named_error(planar_task):
     arm, q0, start, target, _ = planar_task
     with pytest.raises(UnreachableError, match="m/s"):
         plan_best_motion(arm, start, target, (0.5, 0.8), q0=q0, noise_variance=1.0, hit_speed=(50.0, 60.0))
-
-
-def test_a_prediction_that_diverged_is_a_named_error_not_a_nan():
-    """An unstable open loop over a long motion can make the linear prediction overflow; the
-    radius then says so (the optimiser scores it as no candidate) instead of a NaN to brentq."""
-    with pytest.raises(InvalidInputError, match="diverged"):
-        gaussian_radius(np.array([[np.nan, 0.0], [0.0, 1.0]]))
-    from sfcore.prediction import gaussian_hit_probability
-
-    with pytest.raises(InvalidInputError, match="diverged"):
-        gaussian_hit_probability(np.array([[np.inf]]), 0.01)

@@ -21,7 +21,7 @@ point's speed at the ball within ``hit_speed``.
 The objective is the predicted radius that holds 95 % of the hits (r95): the linear prediction
 (`sfcore.prediction.propagate_covariance`, with the controller and the noise model, signal-
 dependent noise on the nominal torque included) gives the error's covariance across the path at
-the hit, and `sfcore.prediction.gaussian_radius` the radius of that Gaussian's 95 % disc. r95 is
+the hit, and `sfcore.gaussian_disc.gaussian_radius` the radius of that Gaussian's 95 % disc. r95 is
 used rather than the batting average at the task's radius because at physical noise a ball is
 often hit every time, where the batting average has no gradient; in the linear regime both rank
 motions alike. The sampled check is the run's own Monte Carlo.
@@ -45,10 +45,11 @@ from numpy.typing import ArrayLike
 from ..arguments import as_vector, bounded_duration, positive_int, real_number
 from ..control import Controller
 from ..exceptions import InvalidInputError, SfcoreError
+from ..gaussian_disc import gaussian_radius
 from ..inverse_dynamics import rnea_batch
 from ..model import Arm
 from ..noise import NoiseModel
-from ..prediction import gaussian_radius, propagate_covariance
+from ..prediction import propagate_covariance
 from ..trajectory import Trajectory
 from .aligned import torque_over_limit
 from .best_timed import plan_best_timed_line, speed_over_limit

@@ -44,7 +44,7 @@ RESULTS_SCHEMA: dict[str, str] = {
                                               "controller (sfcore.prediction); null where it has none",
     "motions.NAME.predicted_normal_std_mm": "the linear prediction's principal standard deviations across the path "
                                             "at the ball [mm] (m - 1 of them); absent where it has none",
-    "motions.NAME.predicted_r95_mm": "the radius holding 95 % of that Gaussian (sfcore.prediction.gaussian_radius) "
+    "motions.NAME.predicted_r95_mm": "the radius holding 95 % of that Gaussian (sfcore.gaussian_disc.gaussian_radius) "
                                      "[mm]",
     "motions.NAME.saturated_fraction": "share of control periods whose command was clipped; null unless "
                                        "controller.saturate",

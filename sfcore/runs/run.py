@@ -23,9 +23,10 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import InvalidInputError
+from ..gaussian_disc import gaussian_radius
 from ..planning.aligned import torque_over_limit
 from ..planning.best_timed import speed_over_limit
-from ..prediction import ErrorPrediction, gaussian_radius, normal_covariance, predicted_mean_angle
+from ..prediction import ErrorPrediction, normal_covariance, predicted_mean_angle
 from ..rollouts import StreamedRollouts
 from ..simulation import Rollouts
 from ..statistics import error_clouds, hitting_summary, paired_difference

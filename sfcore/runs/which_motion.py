@@ -24,8 +24,8 @@ import numpy as np
 
 from ..batting import wilson_interval
 from ..exceptions import SfcoreError
+from ..gaussian_disc import gaussian_hit_probability
 from ..model import Arm
-from ..prediction import gaussian_hit_probability
 from .arms import reachable_offset
 from .config import ExperimentConfig, from_dict
 from .folders import check_output_folder, write_atomic
