@@ -236,7 +236,7 @@ def format_which_motion(rows: Sequence[dict[str, Any]]) -> str:
             verdicts.append("no motion within the limits in the window")
             lines[-1] = (f"{row['arm'] + '*':14}" + lines[-1][14:]) if len(row["arm"]) < 14 else lines[-1] + "*"
         else:
-            verdicts.append("direction adds" if to_line[2] < 1.0 else "timing alone" if to_line[1] > 1.0
+            verdicts.append("direction adds" if to_line[2] < 1.0 else "the line better" if to_line[1] > 1.0
                             else "no difference seen")
             beats.append("beats the others" if to_others[2] < 1.0 else "behind the others" if to_others[1] > 1.0
                          else "level with the others")
