@@ -40,7 +40,7 @@ def test_the_joint_motion_starts_at_rest_passes_the_hit_state_and_stops():
     rng = np.random.default_rng(1)
     q0 = np.array([0.3, -0.4])
     x = np.concatenate([[0.25], [0.5, 0.2], [2.0, -1.0], [5.0, 3.0], 0.1 * rng.normal(size=6), [0.12]])
-    t, q, v, a, hit_time = bm._joint_motion(q0, x, layout, layout.coefficients, 1e-3)
+    t, q, v, a, hit_time = bm._joint_motion(q0, x, layout, 1e-3)
     k = int(round(hit_time / 1e-3))
     np.testing.assert_allclose(q[0], q0)
     np.testing.assert_allclose(v[0], 0.0, atol=1e-12)
@@ -49,7 +49,7 @@ def test_the_joint_motion_starts_at_rest_passes_the_hit_state_and_stops():
     np.testing.assert_allclose(q[-1], [0.5, 0.2] + np.array([2.0, -1.0]) * 0.12 / 2, atol=1e-12)
     # v and a are the time derivatives of q (central differences every 0.1 ms, on each side of
     # the hit, where the jerk may jump)
-    t, q, v, a, _ = bm._joint_motion(q0, x, layout, layout.coefficients, 1e-4)
+    t, q, v, a, _ = bm._joint_motion(q0, x, layout, 1e-4)
     k, step = int(round(hit_time / 1e-4)), 2e-4
     for first, last in ((1, k - 1), (k + 1, q.shape[0] - 2)):
         inner = slice(first, last)

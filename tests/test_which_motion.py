@@ -66,3 +66,13 @@ def test_the_command_takes_controller_keys_only_and_checks_them_before_work(caps
 def test_a_controller_executes_every_motion():
     cfg = which_motion_config("sr402dd", "xy", 100, {"kind": "computed_torque", "frequency_hz": 5.0})
     assert cfg.controller.kind == "computed_torque" and cfg.controller.frequency_hz == 5.0
+
+
+def test_the_widest_row_still_fits_100_columns():
+    """Ratios of 100 and more, four-digit radii and the longest arm name."""
+    rows = [{"arm": "talos_left_arm", "n": 7,
+             "motions": {"best_line": _motion(1.0, 0.9, 1.1, t=1.513, status="over_limits"),
+                         "aligned": _motion(0.5, 0.45, 0.55), "best_motion": _motion(1234.0, 1100.0, 1400.0)}}]
+    text = format_which_motion(rows)
+    assert max(len(line) for line in text.splitlines()) <= 100
+    assert "1234 (1000-1556)" in text and "2468 (2000-3111)" in text  # no decimals from 100 on

@@ -36,15 +36,16 @@ goes to the start (`sfcore.ties`).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
 from numpy.polynomial import legendre
 from numpy.typing import ArrayLike
 
-from ..arguments import as_vector, bounded_duration, positive_int, real_number
+from ..arguments import as_vector, positive_int, real_number
 from ..control import Controller
-from ..exceptions import InvalidInputError, SfcoreError
+from ..exceptions import SfcoreError
 from ..gaussian_disc import gaussian_radius
 from ..inverse_dynamics import rnea_batch
 from ..model import Arm
@@ -52,7 +53,7 @@ from ..noise import NoiseModel
 from ..prediction import propagate_covariance
 from ..trajectory import Trajectory
 from .aligned import torque_over_limit
-from .best_timed import plan_best_timed_line, speed_over_limit
+from .best_timed import checked_speed_range, checked_window, plan_best_timed_line, speed_over_limit, velocity_limits
 from .straight_line import retimed_line_in_reach
 
 
@@ -102,13 +103,14 @@ def _bumps(tau: np.ndarray, coefficients: np.ndarray, h: float) -> tuple[np.ndar
 
 @dataclass(frozen=True)
 class _Layout:
-    """Where each part of the decision vector sits, and its scale (the optimiser sees x / scale)."""
+    """Where each part of the decision vector sits: ``[t_h, q_h (n), q̇_h (n), q̈_h (n), c (K, n), T_b]``."""
 
     n: int
     bumps: int
 
-    @property
+    @cached_property
     def coefficients(self) -> np.ndarray:
+        """`_bump_coefficients` of ``bumps`` shape functions."""
         return _bump_coefficients(self.bumps)
 
     @property
@@ -121,7 +123,7 @@ class _Layout:
                 x[1 + 3 * n:1 + 3 * n + n * k].reshape(k, n), float(x[-1]))
 
 
-def _joint_motion(q0: np.ndarray, x: np.ndarray, layout: _Layout, coefficients: np.ndarray,
+def _joint_motion(q0: np.ndarray, x: np.ndarray, layout: _Layout,
                   dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
     """The motion of decision ``x``, every ``dt`` from 0 to the end of the brake: ``t, q, v, a``
     and the hit time [s].
@@ -133,7 +135,7 @@ def _joint_motion(q0: np.ndarray, x: np.ndarray, layout: _Layout, coefficients: 
     tau = t[before] / hit_time
     zero = np.zeros_like(q0)
     q1, v1, a1 = _hermite5(q0, zero, zero, q_h, v_h, a_h, hit_time, tau)
-    b, db, ddb = _bumps(tau, coefficients, hit_time)
+    b, db, ddb = _bumps(tau, layout.coefficients, hit_time)
     q1, v1, a1 = q1 + b @ c, v1 + db @ c, a1 + ddb @ c
     stop = q_h + v_h * brake / 2
     s = np.minimum((t[~before] - hit_time) / brake, 1.0)
@@ -166,17 +168,15 @@ class _Problem:
         self.arm, self.q0, self.target, self.layout, self.dt = arm, q0, target, layout, dt
         self.variance, self.period, self.controller, self.noise, self.share = variance, period, controller, noise, share
         self.effort = np.where(arm.effort_limits > 0, arm.effort_limits, np.inf)
-        speed = np.asarray(arm.model.velocityLimit, dtype=float)[: arm.n]
-        self.speed = np.where(speed > 0, speed, np.inf)
+        self.speed = np.where(velocity_limits(arm) > 0, velocity_limits(arm), np.inf)
         self.lower, self.upper = arm.lower_limits, arm.upper_limits
-        self.coefficients = layout.coefficients
         self.hit_speed = hit_speed
         self.best: tuple[np.ndarray, float] | None = None
         self.evaluations = 0
         self._cache: dict[bytes, dict[str, Any]] = {}
 
     def trajectory(self, x: np.ndarray) -> Trajectory:
-        t, q, v, a, hit_time = _joint_motion(self.q0, x, self.layout, self.coefficients, self.dt)
+        t, q, v, a, hit_time = _joint_motion(self.q0, x, self.layout, self.dt)
         tau = rnea_batch(self.arm.dynamics, q, v, a, np.empty_like(q))  # compiled: ~40 calls per iteration
         p = self.arm.position_batch(q)
         p_dot = np.einsum("kmn,kn->km", self.arm.jacobian_batch(q), v)
@@ -194,8 +194,7 @@ class _Problem:
         if len(self._cache) > 512:
             self._cache.clear()
         motion = self.trajectory(x)
-        n = self.layout.n
-        q_h, v_h = x[1:1 + n], x[1 + n:1 + 2 * n]
+        _, q_h, v_h, *_ = self.layout.split(x)
         speed = float(np.linalg.norm(self.arm.jacobian(q_h) @ v_h))
         margins = [1.0 - np.abs(motion.tau).max(axis=0) / self.effort,
                    1.0 - np.abs(motion.v).max(axis=0) / self.speed,
@@ -291,15 +290,9 @@ def plan_best_motion(
     """
     start, target = as_vector(start, "start", arm.m), as_vector(target, "target", arm.m)
     dt = real_number(dt, "dt", positive=True)
-    t_min, t_max = (float(x) for x in window)
-    if not (np.isfinite(t_min) and np.isfinite(t_max) and 0.0 < t_min < t_max):
-        raise InvalidInputError(f"the hit window should be [t_min, t_max] with 0 < t_min < t_max [s], got {window}")
-    bounded_duration(t_max, "the hit window's end", dt)
+    t_min, t_max = checked_window(window, dt)
     if hit_speed is not None:
-        v_min, v_max = (float(x) for x in hit_speed)
-        if not (np.isfinite(v_min) and np.isfinite(v_max) and 0.0 <= v_min < v_max):
-            raise InvalidInputError(f"hit_speed should be [v_min, v_max] with 0 <= v_min < v_max [m/s], got "
-                                    f"{hit_speed}")
+        hit_speed = checked_speed_range(hit_speed)
     bumps = positive_int(bumps, "bumps")
     iterations = positive_int(iterations, "iterations")
     variance = np.broadcast_to(np.asarray(noise_variance, dtype=float), (arm.n,)).copy()

@@ -30,13 +30,44 @@ from .aligned import torque_over_limit
 from .straight_line import retimed_line_in_reach
 
 
+def velocity_limits(arm: Arm) -> np.ndarray:
+    """Each joint's URDF velocity limit, shape ``(n,)`` [rad/s or m/s] (0 where the URDF gives none)."""
+    return np.asarray(arm.model.velocityLimit, dtype=float)[: arm.n]
+
+
 def speed_over_limit(arm: Arm, trajectory: Trajectory) -> float:
     """The largest ratio of a joint's peak speed to its URDF velocity limit (joints without one,
     0, do not count); above 1 the plan is faster than the URDF allows.
     """
-    limits = np.asarray(arm.model.velocityLimit, dtype=float)[: arm.n]
+    limits = velocity_limits(arm)
     limits = np.where(limits > 0, limits, np.inf)
     return float(np.max(np.abs(trajectory.v).max(axis=0) / limits))
+
+
+def checked_window(window: tuple[float, float], dt: float) -> tuple[float, float]:
+    """``(t_min, t_max)`` [s] as floats, checked: finite, ``0 < t_min < t_max``, ``t_max`` a motion
+    of at most the longest duration at ``dt``.
+
+    Raises:
+        InvalidInputError: Otherwise.
+    """
+    t_min, t_max = (float(x) for x in window)
+    if not (np.isfinite(t_min) and np.isfinite(t_max) and 0.0 < t_min < t_max):
+        raise InvalidInputError(f"the hit window should be [t_min, t_max] with 0 < t_min < t_max [s], got {window}")
+    bounded_duration(t_max, "the hit window's end", dt)
+    return t_min, t_max
+
+
+def checked_speed_range(hit_speed: tuple[float, float]) -> tuple[float, float]:
+    """``(v_min, v_max)`` [m/s] as floats, checked: finite, ``0 <= v_min < v_max``.
+
+    Raises:
+        InvalidInputError: Otherwise.
+    """
+    v_min, v_max = (float(x) for x in hit_speed)
+    if not (np.isfinite(v_min) and np.isfinite(v_max) and 0.0 <= v_min < v_max):
+        raise InvalidInputError(f"hit_speed should be [v_min, v_max] with 0 <= v_min < v_max [m/s], got {hit_speed}")
+    return v_min, v_max
 
 
 def speed_at_ball(trajectory: Trajectory, target: np.ndarray) -> float:
@@ -65,10 +96,7 @@ def best_hit_time(arm: Arm, plan_at: Callable[[float], Trajectory], target: np.n
         InvalidInputError: An empty or negative window, or fewer than 2 candidates.
         UnreachableError: No hit time in the window gives a motion the arm can follow.
     """
-    t_min, t_max = (float(x) for x in window)
-    if not (np.isfinite(t_min) and np.isfinite(t_max) and 0.0 < t_min < t_max):
-        raise InvalidInputError(f"the hit window should be [t_min, t_max] with 0 < t_min < t_max [s], got {window}")
-    bounded_duration(t_max, "the hit window's end", dt)
+    t_min, t_max = checked_window(window, dt)
     candidates = positive_int(candidates, "candidates")
     if candidates < 2:
         raise InvalidInputError(f"candidates should be at least 2, got {candidates}")
@@ -157,11 +185,7 @@ def plan_best_timed_line(arm: Arm, start: ArrayLike, target: ArrayLike, window: 
         return line
 
     if hit_speed is not None:
-        v_min, v_max = (float(x) for x in hit_speed)
-        if not (np.isfinite(v_min) and np.isfinite(v_max) and 0.0 <= v_min < v_max):
-            raise InvalidInputError(f"hit_speed should be [v_min, v_max] with 0 <= v_min < v_max [m/s], got "
-                                    f"{hit_speed}")
-        hit_speed = (v_min, v_max)
+        v_min, v_max = hit_speed = checked_speed_range(hit_speed)
         middle = round(0.5 * (window[0] + window[1]) / dt) * dt
         distance = speed_at_ball(plan_at(middle), target) * middle  # speed x hit time, the same for every line
         narrowed = (max(window[0], distance / v_max), min(window[1], distance / v_min if v_min > 0 else np.inf))

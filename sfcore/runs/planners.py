@@ -73,6 +73,28 @@ def _a_speed_range(x: tuple[float, ...]) -> str | None:
 #: The hit times a best-timed line searches when its motion gives no ``hit_window`` [s].
 DEFAULT_HIT_WINDOW = (0.1, 1.0)
 
+def _hit_window_key() -> Any:
+    """``hit_window``, one declaration for the kinds that search their hit time."""
+    return key("floats", None, _a_window,
+               f"[t_min, t_max]: the hit times searched [s]; default {list(DEFAULT_HIT_WINDOW)}")
+
+
+def _hit_speed_key() -> Any:
+    """``hit_speed``, one declaration for the kinds that can be held to a speed at the ball."""
+    return key("floats", None, _a_speed_range, "[v_min, v_max]: the end point's speed the hit needs at the ball "
+               "[m/s]; default: any")
+
+
+def _window(motion: Any) -> tuple[float, float]:
+    """A motion's ``hit_window``, else `DEFAULT_HIT_WINDOW` [s]."""
+    return DEFAULT_HIT_WINDOW if motion.hit_window is None else (motion.hit_window[0], motion.hit_window[1])
+
+
+def _speed(motion: Any) -> tuple[float, float] | None:
+    """A motion's ``hit_speed`` [m/s], or None."""
+    return None if motion.hit_speed is None else (motion.hit_speed[0], motion.hit_speed[1])
+
+
 #: The baselines a hitting motion can be compared with (``[motions.NAME] baselines``).
 BASELINES = ("k_s_zero", "time_matched", "own_start")
 
@@ -176,25 +198,17 @@ class WindupMotion(SampledHitMotion):
 class BestTimedLineMotion(Motion):
     """``kind = "best_timed_line"``: the straight line through the ball at its best hit time."""
 
-    hit_window: tuple[float, ...] | None = key("floats", None, _a_window,
-                                               "[t_min, t_max]: the hit times searched [s]; default "
-                                               f"{list(DEFAULT_HIT_WINDOW)}")
+    hit_window: tuple[float, ...] | None = _hit_window_key()
     candidates: int = key("int", 25, trial_count, "hit times tried evenly over the window, before refining")
-    hit_speed: tuple[float, ...] | None = key("floats", None, _a_speed_range,
-                                              "[v_min, v_max]: the end point's speed the hit needs at the ball "
-                                              "[m/s]; default: any")
+    hit_speed: tuple[float, ...] | None = _hit_speed_key()
 
 
 @dataclass(frozen=True, kw_only=True)
 class BestMotion(HitMotion):
     """``kind = "best_motion"``: the whole motion and hit time with the least predicted r95."""
 
-    hit_window: tuple[float, ...] | None = key("floats", None, _a_window,
-                                               "[t_min, t_max]: the hit times allowed [s]; default "
-                                               f"{list(DEFAULT_HIT_WINDOW)}")
-    hit_speed: tuple[float, ...] | None = key("floats", None, _a_speed_range,
-                                              "[v_min, v_max]: the end point's speed the hit needs at the ball "
-                                              "[m/s]; default: any")
+    hit_window: tuple[float, ...] | None = _hit_window_key()
+    hit_speed: tuple[float, ...] | None = _hit_speed_key()
     bumps: int = key("int", 3, trial_count, "shape functions per joint on top of the quintic approach")
     iterations: int = key("int", 40, trial_count, "most SLSQP iterations from each start")
 
@@ -380,20 +394,17 @@ def _optimised(task: Task, motion: Any) -> Trajectory:
 
 def _best_timed_line(task: Task, motion: Any) -> Trajectory:
     noise = _signal_noise(task)
-    window = DEFAULT_HIT_WINDOW if motion.hit_window is None else tuple(motion.hit_window)
-    return plan_best_timed_line(task.arm, task.start, task.target, window,
+    return plan_best_timed_line(task.arm, task.start, task.target, _window(motion),
                                 noise_variance=task.noise_variance, candidates=motion.candidates, dt=task.dt,
                                 q_init=task.q0, period=task.noise_period, controller=task.controller, noise=noise,
-                                hit_speed=None if motion.hit_speed is None else tuple(motion.hit_speed))
+                                hit_speed=_speed(motion))
 
 
 def _best_motion(task: Task, motion: Any) -> Trajectory:
-    window = DEFAULT_HIT_WINDOW if motion.hit_window is None else tuple(motion.hit_window)
-    return plan_best_motion(task.arm, task.start, task.target, window, q0=task.q0,
+    return plan_best_motion(task.arm, task.start, task.target, _window(motion), q0=task.q0,
                             noise_variance=task.noise_variance, noise=_signal_noise(task), period=task.noise_period,
-                            controller=task.controller,
-                            hit_speed=None if motion.hit_speed is None else tuple(motion.hit_speed),
-                            bumps=motion.bumps, iterations=motion.iterations, dt=task.dt)
+                            controller=task.controller, hit_speed=_speed(motion), bumps=motion.bumps,
+                            iterations=motion.iterations, dt=task.dt)
 
 
 def _straight_line(task: Task, motion: Any) -> Trajectory:
@@ -415,7 +426,7 @@ def _window_end(motion: Any) -> float:
     """A motion whose hit time is searched ends within 2.5 times the window's end: the line's
     follow-through (1.8 times its hit time at the longest stretch), the best motion's brake.
     """
-    return 2.5 * (DEFAULT_HIT_WINDOW if motion.hit_window is None else motion.hit_window)[1]
+    return 2.5 * _window(motion)[1]
 
 
 register(Planner("best_timed_line", _best_timed_line, BestTimedLineMotion, needs_limits=True, longest=_window_end,

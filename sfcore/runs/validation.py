@@ -27,6 +27,7 @@ from ..exceptions import BranchingTreeError, IKConvergenceError, ResourceError, 
 from ..ik import solve_ik
 from ..integration import hold_factor
 from ..model import Arm
+from ..planning.best_timed import velocity_limits
 from ..simulation import NOISE_CHUNK_BYTES, default_chunk_size
 from .config import ExperimentConfig
 from .errors import ConfigError
@@ -203,7 +204,7 @@ def validate(cfg: ExperimentConfig, arm: Arm) -> ValidTask:
     task = resolve_task(cfg, arm)
     limited = [m.name for m in cfg.motions if PLANNERS[m.kind].needs_limits]
     for what, limits, key_name in (("effort", arm.effort_limits, "effort_limits"),
-                                   ("velocity", np.asarray(arm.model.velocityLimit, dtype=float)[: arm.n],
+                                   ("velocity", velocity_limits(arm),
                                     "velocity_limits")):
         missing = [arm.joint_names[i] for i in range(arm.n) if not (np.isfinite(limits[i]) and limits[i] > 0)]
         if limited and missing:

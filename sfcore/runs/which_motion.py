@@ -193,6 +193,13 @@ def _ratio(a: dict[str, Any], b: dict[str, Any]) -> tuple[float, float, float]:
     return a["r95_mm"] / b["r95_mm"], a_low / b_high, a_high / b_low
 
 
+def _ratio_text(ratio: tuple[float, float, float]) -> str:
+    """A ratio and its range, two decimals below 10, one below 100, none above: it fits 16 columns."""
+    digits = 2 if max(ratio) < 10 else 1 if max(ratio) < 100 else 0
+    value, low, high = (f"{x:.{digits}f}" for x in ratio)
+    return f"{value} ({low}-{high})"
+
+
 def _rate(x: Sequence[float] | None) -> str:
     return "-" if not x else f"{100 * x[0]:.1f} ({100 * x[1]:.1f}-{100 * x[2]:.1f})"
 
@@ -221,8 +228,7 @@ def format_which_motion(rows: Sequence[dict[str, Any]]) -> str:
         to_line, to_others = _ratio(best, line), _ratio(best, min(line, aligned, key=lambda x: x["r95_mm"]))
         lines.append(f"{row['arm']:14}{_time(line):>6}{_mm(line['r95_mm']):>7}{_time(aligned):>7}"
                      f"{_mm(aligned['r95_mm']):>7}{_time(best):>7}{_r95(best):>17}"
-                     f"{to_line[0]:5.2f} ({to_line[1]:.2f}-{to_line[2]:.2f}){to_others[0]:5.2f} "
-                     f"({to_others[1]:.2f}-{to_others[2]:.2f})")
+                     f"{_ratio_text(to_line):>17}{_ratio_text(to_others):>17}")
         rates = row.get("at_r50") or {}
         if rates.get("best_motion") and rates.get("best_line"):  # 10 points or more, intervals apart, r95 <= 0.8
             gain = rates["best_motion"][0] - rates["best_line"][0]
