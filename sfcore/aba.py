@@ -31,6 +31,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import UnsupportedJointError
+from .fixed_order import matmul as mm  # the constants the same under every BLAS kernel
 from .kinematics import _PRISMATIC, SUPPORTED_JOINTS, _joint_axis, _z_to, sincos
 from .threads import usable_threads
 
@@ -76,19 +77,18 @@ class ChainDynamics:
                                             "revolute, continuous or prismatic joints")
             placement = model.jointPlacements[j]
             align = _z_to(_joint_axis(joint, neutral))
-            rotations.append(previous.T @ np.asarray(placement.rotation) @ align)
-            translations.append(previous.T @ np.asarray(placement.translation))
+            rotations.append(mm(mm(previous.T, np.asarray(placement.rotation)), align))
+            translations.append(mm(previous.T, np.asarray(placement.translation)))
             revolute.append(joint.shortname() not in _PRISMATIC)
             index.append(joint.idx_v)
             inertia = model.inertias[j]
-            com = align.T @ np.asarray(inertia.lever)
-            rotational = align.T @ np.asarray(inertia.inertia) @ align  # about the centre of mass
+            com = mm(align.T, np.asarray(inertia.lever))
+            rotational = mm(mm(align.T, np.asarray(inertia.inertia)), align)  # about the centre of mass
             skew = np.array([[0.0, -com[2], com[1]], [com[2], 0.0, -com[0]], [-com[1], com[0], 0.0]])
-            inertias.append(np.block([[rotational + inertia.mass * skew @ skew.T, inertia.mass * skew],
+            inertias.append(np.block([[rotational + inertia.mass * mm(skew, skew.T), inertia.mass * skew],
                                       [inertia.mass * skew.T, inertia.mass * np.eye(3)]]))
             previous = align
-        base = np.zeros(6)
-        base[3:] = -np.asarray(model.gravity.linear)
+        base = np.concatenate([np.zeros(3), -np.asarray(model.gravity.linear)])
         return cls._turned(np.array(rotations, dtype=float).reshape(-1, 3, 3),
                            np.array(translations, dtype=float).reshape(-1, 3), np.array(revolute, dtype=np.bool_),
                            np.array(index, dtype=np.int64), np.array(inertias, dtype=float).reshape(-1, 6, 6),
@@ -106,15 +106,15 @@ class ChainDynamics:
                 turn[j] = np.arctan2(-w[0], w[1])
         rz = [_rz(angle) for angle in turn]
         for j in range(n):
-            turned = rz[j].T @ rotations[j] @ rz[j + 1]
+            turned = mm(mm(rz[j].T, rotations[j]), rz[j + 1])
             alpha = np.arctan2(-turned[1, 2], turned[2, 2])
             theta = np.arctan2(-turned[0, 1], turned[0, 0])
-            rotations[j] = _rx(alpha) @ _rz(theta)
+            rotations[j] = mm(_rx(alpha), _rz(theta))
             assert np.allclose(rotations[j], turned, atol=1e-9), "the turned frame is Rx Rz"
-            translations[j] = rz[j].T @ translations[j]
+            translations[j] = mm(rz[j].T, translations[j])
             spatial = np.kron(np.eye(2), rz[j + 1].T)
-            inertias[j] = spatial @ inertias[j] @ spatial.T
-        base = np.kron(np.eye(2), rz[0].T) @ base
+            inertias[j] = mm(mm(spatial, inertias[j]), spatial.T)
+        base = mm(np.kron(np.eye(2), rz[0].T), base)
         return cls(np.ascontiguousarray(rotations), np.ascontiguousarray(translations), revolute, index,
                    np.ascontiguousarray(inertias), armature, base)
 

@@ -37,6 +37,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike
 
+from . import fixed_order
 from .arguments import as_real_array, bounded_duration, per_joint, real_number
 from .exceptions import ControllerWarning, InvalidInputError, UnstableControllerError
 from .feedback import COMPUTED_TORQUE, LINEAR, NO_FEEDBACK, FeedbackLaw
@@ -287,8 +288,9 @@ class ComputedTorque(Controller):
         kp = np.full(arm.n, omega**2)
         kd = np.full(arm.n, 2 * float(self.damping) * omega)
         # δu = ∂RNEA/∂q δq + ∂RNEA/∂v δv - M (K_p δq + K_d δv), and ∂RNEA/∂(q, v) = -M ∂q̈/∂(q, v)
-        mass = np.linalg.inv(lin.m_inv)
-        gains = np.concatenate([mass @ (lin.da_dq + np.diag(kp)), mass @ (lin.da_dv + np.diag(kd))], axis=2)
+        mass = fixed_order.inverse(lin.m_inv)  # not BLAS: the best motion's optimiser amplifies a last bit
+        gains = np.concatenate([fixed_order.matmul(mass, lin.da_dq + np.diag(kp)),
+                                fixed_order.matmul(mass, lin.da_dv + np.diag(kd))], axis=2)
         return COMPUTED_TORQUE, gains, kp, kd
 
 

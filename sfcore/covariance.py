@@ -8,6 +8,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from .fixed_order import product, product_into, product_transposed
+
 
 @numba.njit(cache=True, nogil=True, fastmath=True)
 def open_loop_covariance(da_dq: np.ndarray, da_dv: np.ndarray, m_inv: np.ndarray, jac: np.ndarray,
@@ -80,6 +82,18 @@ def open_loop_covariance(da_dq: np.ndarray, da_dv: np.ndarray, m_inv: np.ndarray
 
 
 @numba.njit(cache=True, nogil=True)
+def _step_rows(top: np.ndarray, p: np.ndarray, out: np.ndarray, s: int, delay: int,
+               noise: int) -> None:  # pragma: no cover - compiled
+    """``out = F p`` for the step ``F`` of `closed_loop_covariance`: its top ``s`` rows ``top``
+    times ``p``, then the delayed states shifted down one slot and the held draws copied.
+    """
+    product_into(top, p, out[:s])
+    for i in range(delay):
+        out[(i + 1) * s:(i + 2) * s] = p[i * s:(i + 1) * s]
+    out[noise:] = p[noise:]
+
+
+@numba.njit(cache=True, nogil=True)
 def closed_loop_covariance(a_mat: np.ndarray, b_mat: np.ndarray, gains: np.ndarray, delay: int, floor_std: np.ndarray,
                            fraction: np.ndarray, tau_ff: np.ndarray, signal: bool, hold: int, samples: int,
                            jac: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled
@@ -101,13 +115,14 @@ def closed_loop_covariance(a_mat: np.ndarray, b_mat: np.ndarray, gains: np.ndarr
     draws = 2 * n if signal else n
     size = noise + draws
     cov = np.zeros((size, size))
-    step = np.zeros((size, size))
+    work = np.empty((size, size))
+    top = np.zeros((s, size))
     spread = np.zeros((n, draws))  # w = spread @ ε
     state_cov = np.empty((samples, s, s))
     out_cov = np.empty((samples, m, m))
     for k in range(samples):
         state_cov[k] = cov[:s, :s]
-        out_cov[k] = jac[k] @ np.ascontiguousarray(cov[:n, :n]) @ jac[k].T
+        out_cov[k] = product_transposed(product(jac[k], cov[:n, :n]), jac[k])
         if k == samples - 1:
             break
         if k % hold == 0:
@@ -120,20 +135,18 @@ def closed_loop_covariance(a_mat: np.ndarray, b_mat: np.ndarray, gains: np.ndarr
         if signal:
             feedback = np.zeros(n)
             if k >= delay:
-                seen = np.ascontiguousarray(cov[delay * s:(delay + 1) * s, delay * s:(delay + 1) * s])
-                feedback = np.diag(gains[k - delay] @ seen @ gains[k - delay].T)
+                seen = cov[delay * s:(delay + 1) * s, delay * s:(delay + 1) * s]
+                feedback = np.diag(product_transposed(product(gains[k - delay], seen), gains[k - delay]))
             for i in range(n):
                 spread[i, n + i] = fraction[i] * np.sqrt(tau_ff[k, i] ** 2 + max(feedback[i], 0.0))
-        step[:, :] = 0.0
-        step[:s, :s] = a_mat[k]
+        top[:, :] = 0.0  # the rows of x_{k+1} in F; below them the delayed states shift down, the draws stay
+        top[:, :s] = a_mat[k]
         if k >= delay:
-            step[:s, delay * s:(delay + 1) * s] -= b_mat[k] @ gains[k - delay]
-        step[:s, noise:] = np.ascontiguousarray(b_mat[k]) @ spread
-        for i in range(delay):
-            for e in range(s):
-                step[(i + 1) * s + e, i * s + e] = 1.0
-        for i in range(draws):
-            step[noise + i, noise + i] = 1.0
-        cov = step @ cov @ step.T
+            top[:, delay * s:(delay + 1) * s] -= product(b_mat[k], gains[k - delay])
+        top[:, noise:] = product(b_mat[k], spread)
+        # F P F^T = F (F P)^T for a symmetric P, each product the top rows' and a shift, in a fixed
+        # order (sfcore.fixed_order: numba's @ calls BLAS, whose last bit moves with its kernel)
+        _step_rows(top, cov, work, s, delay, noise)
+        _step_rows(top, np.ascontiguousarray(work.T), cov, s, delay, noise)
         cov = 0.5 * (cov + cov.T)
     return state_cov, out_cov

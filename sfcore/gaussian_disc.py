@@ -23,6 +23,30 @@ def _finite_covariance(covariance: ArrayLike) -> np.ndarray:
     return cov
 
 
+def across_path_basis(tangent: ArrayLike) -> np.ndarray:
+    """An orthonormal basis of the plane (or line) across the path, shape ``(m, m - 1)``, for a
+    tangent ``(m,)`` (any length but 0): the columns of the Householder reflection that maps the
+    tangent onto its largest axis, that axis left out. Closed form, so that its last bit does not
+    move with the BLAS kernel (an SVD's does); the disc's radius does not depend on the choice.
+    """
+    t = np.asarray(tangent, dtype=float)
+    t = t / float(np.sqrt(np.sum(t * t)))
+    k = int(np.argmax(np.abs(t)))  # the first largest: a rule for ties
+    v = t.copy()
+    v[k] += 1.0 if t[k] >= 0.0 else -1.0
+    reflection = np.eye(t.size) - (2.0 / float(np.sum(v * v))) * v[:, None] * v[None, :]
+    return np.delete(reflection, k, axis=1)
+
+
+def _axes(cov: np.ndarray) -> tuple[float, float]:
+    """The eigenvalues of a symmetric 2x2 covariance, larger first and clipped at 0, in closed
+    form (LAPACK's would move with the BLAS kernel in the last bit, which an optimiser amplifies).
+    """
+    mean, half = 0.5 * (cov[0, 0] + cov[1, 1]), 0.5 * (cov[0, 0] - cov[1, 1])
+    spread = float(np.hypot(half, 0.5 * (cov[0, 1] + cov[1, 0])))
+    return max(mean + spread, 0.0), max(mean - spread, 0.0)
+
+
 def gaussian_hit_probability(covariance: ArrayLike, radius: float) -> float:
     """The probability that a zero-mean Gaussian offset across the path, covariance shape
     ``(k, k)`` with ``k`` = 1 (planar arm) or 2 [m^2], is shorter than ``radius`` [m]: closed
@@ -34,7 +58,7 @@ def gaussian_hit_probability(covariance: ArrayLike, radius: float) -> float:
     if cov.shape[0] == 1:
         sigma = np.sqrt(max(cov[0, 0], 0.0))
         return 1.0 if sigma == 0.0 else float(2 * ndtr(radius / sigma) - 1)
-    major, minor = (float(x) for x in np.maximum(np.linalg.eigvalsh(cov)[::-1], 0.0))
+    major, minor = _axes(cov)
     if major <= 0.0:
         return 1.0
     minor = max(minor, 1e-18 * major)
@@ -55,7 +79,7 @@ def gaussian_radius(covariance: ArrayLike, share: float = 0.95) -> float:
     cov = _finite_covariance(covariance)
     if cov.shape[0] == 1:
         return float(np.sqrt(max(cov[0, 0], 0.0)) * ndtri(0.5 + share / 2))
-    major, minor = (float(x) for x in np.maximum(np.linalg.eigvalsh(cov)[::-1], 0.0))
+    major, minor = _axes(cov)
     if major <= 0.0:
         return 0.0
     top = 5.0 * np.sqrt(major + max(minor, 1e-18 * major))  # P(top) > 0.96 (Chebyshev: 1 - 1/25)

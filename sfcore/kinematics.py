@@ -26,6 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import UnsupportedJointError
+from .fixed_order import matmul
 
 _REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
 _CONTINUOUS = {"JointModelRUBX", "JointModelRUBY", "JointModelRUBZ",
@@ -297,8 +298,8 @@ class ChainKinematics:
                 raise UnsupportedJointError("the reduced model is not a chain")
             placement = model.jointPlacements[j]
             align = _z_to(_joint_axis(joint, neutral))
-            rotations.append(previous.T @ np.asarray(placement.rotation) @ align)
-            translations.append(previous.T @ np.asarray(placement.translation))
+            rotations.append(matmul(matmul(previous.T, np.asarray(placement.rotation)), align))
+            translations.append(matmul(previous.T, np.asarray(placement.translation)))
             revolute.append(short not in _PRISMATIC)
             index.append(joint.idx_v)
             previous = align
@@ -308,7 +309,7 @@ class ChainKinematics:
             translations=np.ascontiguousarray(translations, dtype=float).reshape(-1, 3),
             revolute=np.array(revolute, dtype=np.bool_),
             index=np.array(index, dtype=np.int64),
-            tip_offset=previous.T @ tip,
+            tip_offset=matmul(previous.T, tip),
         )
 
     @property

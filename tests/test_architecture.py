@@ -13,7 +13,7 @@ TESTS = Path(__file__).parent
 #: Packages (planning, viz) count as one module.
 CORE_LAYERS = [
     {"exceptions", "display"},
-    {"arguments", "threads", "compiled_cache", "sign_convention", "ties"},
+    {"arguments", "threads", "compiled_cache", "sign_convention", "ties", "fixed_order"},
     {"urdf", "kinematics", "robots", "noise", "trajectory", "batting", "posture", "chain", "gaussian_disc"},
     {"aba", "batched", "rollouts"},
     {"model", "aba_derivatives"},

@@ -9,38 +9,38 @@ import pytest
 from sfcore import Arm, InvalidInputError, UnreachableError
 from sfcore.gaussian_disc import gaussian_radius
 from sfcore.noise import SignalDependentNoise
-from sfcore.planning import best_motion as bm
+from sfcore.planning import motion_family as mf
 from sfcore.planning import plan_best_motion, plan_best_timed_line
 
 
 def test_the_quintic_meets_its_six_end_conditions():
     rng = np.random.default_rng(0)
     y0, v0, a0, y1, v1, a1 = rng.normal(size=(6, 3))
-    p, v, a = bm._hermite5(y0, v0, a0, y1, v1, a1, 0.7, np.array([0.0, 1.0]))
+    p, v, a = mf.hermite5(y0, v0, a0, y1, v1, a1, 0.7, np.array([0.0, 1.0]))
     np.testing.assert_allclose(p, [y0, y1], atol=1e-12)
     np.testing.assert_allclose(v, [v0, v1], atol=1e-12)
     np.testing.assert_allclose(a, [a0, a1], atol=1e-12)
 
 
 def test_the_bumps_vanish_with_two_derivatives_at_both_ends_and_differentiate_right():
-    coefficients = bm._bump_coefficients(4)
-    b, db, ddb = bm._bumps(np.array([0.0, 1.0]), coefficients, 0.5)
+    coefficients = mf.bump_coefficients(4)
+    b, db, ddb = mf.bumps(np.array([0.0, 1.0]), coefficients, 0.5)
     np.testing.assert_allclose(np.concatenate([b, db, ddb]), 0.0, atol=1e-12)
     tau = np.linspace(0.1, 0.9, 9)
     h, step = 0.5, 1e-6
-    b, db, ddb = bm._bumps(tau, coefficients, h)
-    plus, minus = bm._bumps(tau + step, coefficients, h)[0], bm._bumps(tau - step, coefficients, h)[0]
+    b, db, ddb = mf.bumps(tau, coefficients, h)
+    plus, minus = mf.bumps(tau + step, coefficients, h)[0], mf.bumps(tau - step, coefficients, h)[0]
     np.testing.assert_allclose(db, (plus - minus) / (2 * step * h), rtol=1e-6, atol=1e-8)
-    plus, minus = bm._bumps(tau + step, coefficients, h)[1], bm._bumps(tau - step, coefficients, h)[1]
+    plus, minus = mf.bumps(tau + step, coefficients, h)[1], mf.bumps(tau - step, coefficients, h)[1]
     np.testing.assert_allclose(ddb, (plus - minus) / (2 * step * h), rtol=1e-6, atol=1e-6)
 
 
 def test_the_joint_motion_starts_at_rest_passes_the_hit_state_and_stops():
-    layout = bm._Layout(2, 3)
+    layout = mf.Layout(2, 3)
     rng = np.random.default_rng(1)
     q0 = np.array([0.3, -0.4])
     x = np.concatenate([[0.25], [0.5, 0.2], [2.0, -1.0], [5.0, 3.0], 0.1 * rng.normal(size=6), [0.12]])
-    t, q, v, a, hit_time = bm._joint_motion(q0, x, layout, 1e-3)
+    t, q, v, a, hit_time = mf.joint_motion(q0, x, layout, 1e-3)
     k = int(round(hit_time / 1e-3))
     np.testing.assert_allclose(q[0], q0)
     np.testing.assert_allclose(v[0], 0.0, atol=1e-12)
@@ -49,7 +49,7 @@ def test_the_joint_motion_starts_at_rest_passes_the_hit_state_and_stops():
     np.testing.assert_allclose(q[-1], [0.5, 0.2] + np.array([2.0, -1.0]) * 0.12 / 2, atol=1e-12)
     # v and a are the time derivatives of q (central differences every 0.1 ms, on each side of
     # the hit, where the jerk may jump)
-    t, q, v, a, _ = bm._joint_motion(q0, x, layout, 1e-4)
+    t, q, v, a, _ = mf.joint_motion(q0, x, layout, 1e-4)
     k, step = int(round(hit_time / 1e-4)), 2e-4
     for first, last in ((1, k - 1), (k + 1, q.shape[0] - 2)):
         inner = slice(first, last)
@@ -134,3 +134,61 @@ def test_a_speed_no_line_in_the_window_reaches_is_a_named_error(planar_task):
     arm, q0, start, target, _ = planar_task
     with pytest.raises(UnreachableError, match="m/s"):
         plan_best_motion(arm, start, target, (0.5, 0.8), q0=q0, noise_variance=1.0, hit_speed=(50.0, 60.0))
+
+
+_PLAN_DIGEST = """
+import hashlib, sys, numpy as np
+from sfcore import Arm
+from sfcore.control import ComputedTorque
+from sfcore.noise import SignalDependentNoise
+from sfcore.planning.best_motion import plan_best_motion
+arm = Arm.from_example("sr402dd", axes="xy")
+noise = SignalDependentNoise.actuator(arm.effort_limits)
+controller = ComputedTorque(frequency_hz=5.0) if sys.argv[1] == "ct" else None
+motion = plan_best_motion(arm, [0.22, 0.0], [0.30, 0.20], (0.1, 0.8), noise_variance=noise.per_joint(2), noise=noise,
+                          controller=controller, iterations=4)
+print(hashlib.sha1(motion.q.tobytes() + motion.tau.tobytes()).hexdigest(), motion.params["kept_the_line"])
+"""
+
+
+@pytest.mark.parametrize("controller", ["ff", "ct"])
+def test_the_plan_is_the_same_to_the_bit_under_another_blas_kernel_and_one_thread(controller):
+    """An optimiser amplifies a last bit into the plan (scipy's SLSQP ended 2 % apart in r95 on
+    this task): the best motion's every step is in a fixed order, so another BLAS kernel and one
+    thread give the same plan, bit for bit (feed-forward, and under computed torque)."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "OPENBLAS_CORETYPE": "Sandybridge", "OPENBLAS_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}
+    runs = [subprocess.run([sys.executable, "-c", _PLAN_DIGEST, controller], env=e, capture_output=True, text=True,
+                           check=True).stdout.split() for e in (env, None)]
+    assert runs[0] == runs[1]
+    assert runs[0][1] == "False"  # it moved off its start, so the optimiser's own steps are compared too
+
+
+def test_the_plan_is_retraced_exactly_without_noise_under_computed_torque(planar_task):
+    """Sampled with the Euler step's own rates (`sfcore.integration.euler_rates`), the best motion
+    passes the ball exactly in a noise-free playback under computed torque. With the quintic's
+    rates the Panda's best motion missed by 0.26 mm beside an r95 of 0.1 mm, which the zero-mean
+    prediction could not see."""
+    from sfcore import monte_carlo
+    from sfcore.control import ComputedTorque
+
+    arm, q0, start, target, noise = planar_task
+    controller = ComputedTorque(frequency_hz=5.0)
+    motion = plan_best_motion(arm, start, target, (0.1, 0.8), q0=q0, noise_variance=noise.per_joint(2), noise=noise,
+                              controller=controller, iterations=3)
+    assert monte_carlo(arm, motion, trials=1, noise_variance=0.0, controller=controller).miss_distance(target)[0] < 1e-9
+
+
+def test_slsqp_finds_a_constrained_minimum():
+    """The fixed-order SLSQP on a closed form: the point of the unit disc on the line y = x / 2
+    nearest to (2, 1) is (2, 1) / sqrt(5)."""
+    from sfcore.planning.slsqp import minimise
+
+    def values(y):
+        return np.array([(y[0] - 2) ** 2 + (y[1] - 1) ** 2]), np.array([y[1] - y[0] / 2]), np.array([1 - y @ y])
+
+    y = minimise(values, np.zeros(2), np.full(2, -5.0), np.full(2, 5.0), iterations=50)
+    np.testing.assert_allclose(y, np.array([2.0, 1.0]) / np.sqrt(5.0), atol=1e-6)

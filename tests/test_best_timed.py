@@ -51,3 +51,20 @@ def test_a_config_window_is_checked_when_the_config_loads():
            "motions": {"best": {"kind": "best_timed_line", "hit_window": [0.4, 0.2]}}, "noise": {"variance": 25.0}}
     with pytest.raises(ConfigError, match="hit_window"):
         from_dict(raw)
+
+
+@pytest.mark.parametrize("controller", [None, "computed_torque"])
+def test_the_line_is_retraced_exactly_without_noise(sr402dd, controller):
+    """The best-timed line is sampled with the rates the simulator's Euler step turns back into
+    its postures, so a noise-free playback passes the ball exactly, open loop and under
+    computed torque (the quintic's own rates left an offset of O(dt): a fair line beside the
+    best motion, which is sampled so too)."""
+    from sfcore import monte_carlo
+    from sfcore.control import ComputedTorque, FeedForward
+
+    start, target = np.array([0.22, 0.0]), np.array([0.30, 0.20])
+    ctrl = ComputedTorque(frequency_hz=5.0) if controller else FeedForward()
+    line = plan_best_timed_line(sr402dd, start, target, (0.1, 0.6), noise_variance=25.0, candidates=6,
+                                controller=ctrl if controller else None)
+    played = monte_carlo(sr402dd, line, trials=1, noise_variance=0.0, controller=ctrl)
+    assert played.miss_distance(target)[0] < 1e-9

@@ -37,3 +37,19 @@ def test_a_prediction_that_diverged_is_a_named_error_not_a_nan():
         gaussian_radius(np.array([[np.nan, 0.0], [0.0, 1.0]]))
     with pytest.raises(InvalidInputError, match="diverged"):
         gaussian_hit_probability(np.array([[np.inf]]), 0.01)
+
+
+@pytest.mark.parametrize("tangent", [[0.3, -2.0], [1.0, 0.0, 0.0], [0.2, -0.5, 0.9], [-1.0, -1.0, 1.0]])
+def test_the_basis_across_the_path_is_orthonormal_and_across_the_tangent(tangent):
+    from sfcore.gaussian_disc import across_path_basis
+
+    basis = across_path_basis(tangent)
+    m = len(tangent)
+    assert basis.shape == (m, m - 1)
+    np.testing.assert_allclose(basis.T @ basis, np.eye(m - 1), atol=1e-14)
+    np.testing.assert_allclose(np.asarray(tangent) @ basis, 0.0, atol=1e-14)
+    # the radius does not depend on which basis of the plane: the SVD's gives the same r95
+    cov = np.diag(np.arange(1.0, m + 1)) * 1e-6 + 2e-7
+    t = np.asarray(tangent) / np.linalg.norm(tangent)
+    svd = np.linalg.svd(np.eye(m) - np.outer(t, t))[0][:, : m - 1]
+    assert gaussian_radius(basis.T @ cov @ basis) == pytest.approx(gaussian_radius(svd.T @ cov @ svd), rel=1e-9)

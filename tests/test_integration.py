@@ -57,3 +57,21 @@ def test_step_jacobian_matches_finite_differences_of_the_step(ur5, rng):
 def test_planner_and_simulator_share_the_step(sr402dd, plan):
     """A noise-free playback of a plan retraces it exactly: the same Euler arithmetic."""
     np.testing.assert_allclose(sfcore.playback(sr402dd, plan), plan.p, atol=1e-12)
+
+
+def test_euler_rates_are_retraced_exactly_by_the_step(rng):
+    """`euler_rates` inverts the step: stepping from rest with its accelerations gives back every
+    posture (to rounding), where the curve's own rates drift by O(dt)."""
+    from sfcore.integration import euler_rates
+
+    dt, t = 1e-3, np.arange(300) * 1e-3
+    q = np.stack([np.sin(3 * t) ** 2, 0.5 * t**3 - t**2], axis=1)
+    v, a = euler_rates(q, dt)
+    assert np.all(v[0] == 0.0) and np.all(a[-1] == 0.0)
+    qk, vk = q[0].copy(), v[0].copy()
+    for k in range(len(t) - 1):
+        qk, vk = euler_step(qk, vk, a[k], dt)
+        np.testing.assert_allclose(qk, q[k + 1], atol=1e-12)
+    # and they are the curve's rates to first order in dt (backward and central differences)
+    np.testing.assert_allclose(v[1:, 1], 1.5 * t[1:] ** 2 - 2 * t[1:], atol=2 * dt)
+    np.testing.assert_allclose(a[1:-1, 1], 3 * t[1:-1] - 2, atol=1e-9 + 3 * dt)

@@ -35,18 +35,18 @@ goes to the start (`sfcore.ties`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from functools import cached_property
+import math
 from typing import Any
 
 import numpy as np
-from numpy.polynomial import legendre
 from numpy.typing import ArrayLike
 
 from ..arguments import as_vector, positive_int, real_number
 from ..control import Controller
 from ..exceptions import SfcoreError
-from ..gaussian_disc import gaussian_radius
+from ..fixed_order import matmul, norm, solve
+from ..gaussian_disc import across_path_basis, gaussian_radius
+from ..integration import euler_rates
 from ..inverse_dynamics import rnea_batch
 from ..model import Arm
 from ..noise import NoiseModel
@@ -54,115 +54,15 @@ from ..prediction import propagate_covariance
 from ..trajectory import Trajectory
 from .aligned import torque_over_limit
 from .best_timed import checked_speed_range, checked_window, plan_best_timed_line, speed_over_limit, velocity_limits
+from .motion_family import Layout, fit, joint_motion, snapped
+from .slsqp import minimise
 from .straight_line import retimed_line_in_reach
-
-
-def _hermite5(y0: np.ndarray, v0: np.ndarray, a0: np.ndarray, y1: np.ndarray, v1: np.ndarray, a1: np.ndarray,
-              h: float, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The quintic from ``(y0, v0, a0)`` to ``(y1, v1, a1)`` over ``h`` seconds at ``tau = t / h``
-    (shape ``(T,)``); returns position, velocity and acceleration, each ``(T, n)``.
-    """
-    s = tau[:, None]
-    s2, s3, s4, s5 = s**2, s**3, s**4, s**5
-    basis = (1 - 10 * s3 + 15 * s4 - 6 * s5, s - 6 * s3 + 8 * s4 - 3 * s5, 0.5 * (s2 - 3 * s3 + 3 * s4 - s5),
-             10 * s3 - 15 * s4 + 6 * s5, -4 * s3 + 7 * s4 - 3 * s5, 0.5 * (s3 - 2 * s4 + s5))
-    d1 = (-30 * s2 + 60 * s3 - 30 * s4, 1 - 18 * s2 + 32 * s3 - 15 * s4, 0.5 * (2 * s - 9 * s2 + 12 * s3 - 5 * s4),
-          30 * s2 - 60 * s3 + 30 * s4, -12 * s2 + 28 * s3 - 15 * s4, 0.5 * (3 * s2 - 8 * s3 + 5 * s4))
-    d2 = (-60 * s + 180 * s2 - 120 * s3, -36 * s + 96 * s2 - 60 * s3, 0.5 * (2 - 18 * s + 36 * s2 - 20 * s3),
-          60 * s - 180 * s2 + 120 * s3, -24 * s + 84 * s2 - 60 * s3, 0.5 * (6 * s - 24 * s2 + 20 * s3))
-    ends = (y0, h * v0, h * h * a0, y1, h * v1, h * h * a1)
-    p = np.asarray(sum(b * e for b, e in zip(basis, ends)))
-    v = np.asarray(sum(b * e for b, e in zip(d1, ends))) / h
-    a = np.asarray(sum(b * e for b, e in zip(d2, ends))) / h**2
-    return p, v, a
-
-
-def _bump_coefficients(count: int) -> np.ndarray:
-    """Power-series coefficients of the shape functions ``w(τ) P_j(2τ - 1)``, ``w = τ^3 (1 - τ)^3``
-    (zero with their first two derivatives at both ends), and of their first two derivatives in
-    ``τ``: shape ``(3, count, count + 7)``.
-    """
-    window = np.polynomial.Polynomial([0, 0, 0, 1, -3, 3, -1])
-    out = np.zeros((3, count, count + 7))
-    for j in range(count):
-        shape = window * np.polynomial.Polynomial(legendre.leg2poly(np.eye(count)[j]))(
-            np.polynomial.Polynomial([-1, 2]))
-        for order in range(3):
-            coef = shape.deriv(order).coef
-            out[order, j, : coef.size] = coef
-    return out
-
-
-def _bumps(tau: np.ndarray, coefficients: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The shape functions (`_bump_coefficients`) at ``tau = t / h`` and their first two time
-    derivatives; each ``(T, count)``.
-    """
-    powers = tau[:, None] ** np.arange(coefficients.shape[2])
-    return powers @ coefficients[0].T, powers @ coefficients[1].T / h, powers @ coefficients[2].T / h**2
-
-
-@dataclass(frozen=True)
-class _Layout:
-    """Where each part of the decision vector sits: ``[t_h, q_h (n), q̇_h (n), q̈_h (n), c (K, n), T_b]``."""
-
-    n: int
-    bumps: int
-
-    @cached_property
-    def coefficients(self) -> np.ndarray:
-        """`_bump_coefficients` of ``bumps`` shape functions."""
-        return _bump_coefficients(self.bumps)
-
-    @property
-    def size(self) -> int:
-        return 3 * self.n + self.n * self.bumps + 2
-
-    def split(self, x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
-        n, k = self.n, self.bumps
-        return (float(x[0]), x[1:1 + n], x[1 + n:1 + 2 * n], x[1 + 2 * n:1 + 3 * n],
-                x[1 + 3 * n:1 + 3 * n + n * k].reshape(k, n), float(x[-1]))
-
-
-def _joint_motion(q0: np.ndarray, x: np.ndarray, layout: _Layout,
-                  dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
-    """The motion of decision ``x``, every ``dt`` from 0 to the end of the brake: ``t, q, v, a``
-    and the hit time [s].
-    """
-    hit_time, q_h, v_h, a_h, c, brake = layout.split(x)
-    steps = int(np.ceil((hit_time + brake) / dt - 1e-9)) + 1  # the last sample at rest
-    t = np.arange(steps) * dt
-    before = t <= hit_time + 1e-9
-    tau = t[before] / hit_time
-    zero = np.zeros_like(q0)
-    q1, v1, a1 = _hermite5(q0, zero, zero, q_h, v_h, a_h, hit_time, tau)
-    b, db, ddb = _bumps(tau, layout.coefficients, hit_time)
-    q1, v1, a1 = q1 + b @ c, v1 + db @ c, a1 + ddb @ c
-    stop = q_h + v_h * brake / 2
-    s = np.minimum((t[~before] - hit_time) / brake, 1.0)
-    q2, v2, a2 = _hermite5(q_h, v_h, a_h, stop, zero, zero, brake, s)
-    return t, np.vstack([q1, q2]), np.vstack([v1, v2]), np.vstack([a1, a2]), hit_time
-
-
-def _fit(reference: Trajectory, hit_index: int, layout: _Layout) -> np.ndarray:
-    """The decision vector closest to ``reference`` (a motion through the ball at sample
-    ``hit_index``): its hit state, and the bumps fitted to its approach by least squares.
-    """
-    dt = reference.dt
-    hit_time = hit_index * dt
-    brake = max(reference.duration - hit_time, 4 * dt)
-    q_h, v_h, a_h = reference.q[hit_index], reference.v[hit_index], reference.a[hit_index]
-    tau = reference.t[: hit_index + 1] / hit_time
-    zero = np.zeros(layout.n)
-    base = _hermite5(reference.q[0], zero, zero, q_h, v_h, a_h, hit_time, tau)[0]
-    b = _bumps(tau, layout.coefficients, hit_time)[0]
-    c = np.linalg.lstsq(b, reference.q[: hit_index + 1] - base, rcond=None)[0]
-    return np.concatenate([[hit_time], q_h, v_h, a_h, c.ravel(), [brake]])
 
 
 class _Problem:
     """The objective and the constraints of one plan, each evaluated once per decision vector."""
 
-    def __init__(self, arm: Arm, q0: np.ndarray, target: np.ndarray, layout: _Layout, dt: float,
+    def __init__(self, arm: Arm, q0: np.ndarray, target: np.ndarray, layout: Layout, dt: float,
                  variance: np.ndarray, period: float, controller: Controller | None, noise: NoiseModel | None,
                  share: float, hit_speed: tuple[float, float] | None):
         self.arm, self.q0, self.target, self.layout, self.dt = arm, q0, target, layout, dt
@@ -171,12 +71,14 @@ class _Problem:
         self.speed = np.where(velocity_limits(arm) > 0, velocity_limits(arm), np.inf)
         self.lower, self.upper = arm.lower_limits, arm.upper_limits
         self.hit_speed = hit_speed
-        self.best: tuple[np.ndarray, float] | None = None
+        self.best: tuple[np.ndarray, float] | None = None  # the best feasible decision, its hit on a sample
+        self.best_free: tuple[np.ndarray, float] | None = None  # the best feasible one at any hit time
         self.evaluations = 0
         self._cache: dict[bytes, dict[str, Any]] = {}
 
     def trajectory(self, x: np.ndarray) -> Trajectory:
-        t, q, v, a, hit_time = _joint_motion(self.q0, x, self.layout, self.dt)
+        t, q, _, _, hit_time = joint_motion(self.q0, x, self.layout, self.dt)
+        v, a = euler_rates(q, self.dt)  # played back exactly without noise (sfcore.integration)
         tau = rnea_batch(self.arm.dynamics, q, v, a, np.empty_like(q))  # compiled: ~40 calls per iteration
         p = self.arm.position_batch(q)
         p_dot = np.einsum("kmn,kn->km", self.arm.jacobian_batch(q), v)
@@ -195,7 +97,7 @@ class _Problem:
             self._cache.clear()
         motion = self.trajectory(x)
         _, q_h, v_h, *_ = self.layout.split(x)
-        speed = float(np.linalg.norm(self.arm.jacobian(q_h) @ v_h))
+        speed = norm(matmul(self.arm.jacobian(q_h), v_h))
         margins = [1.0 - np.abs(motion.tau).max(axis=0) / self.effort,
                    1.0 - np.abs(motion.v).max(axis=0) / self.speed,
                    np.where(np.isfinite(self.lower), motion.q.min(axis=0) - self.lower, 1.0),
@@ -204,9 +106,11 @@ class _Problem:
             margins.append(np.array([speed - self.hit_speed[0], self.hit_speed[1] - speed]))
         out: dict[str, Any] = {"at_ball": self.arm.position(q_h) - self.target, "hit_speed": speed,
                                "margins": np.concatenate(margins), "r95": self.r95(motion, float(x[0]), v_h)}
+        feasible = out["margins"].min() >= 0.0 and np.abs(out["at_ball"]).max() <= 1e-6
+        if feasible and (self.best_free is None or out["r95"] < self.best_free[1] - 1e-12):
+            self.best_free = (x.copy(), out["r95"])
         on_grid = abs(x[0] / self.dt - round(x[0] / self.dt)) < 1e-9
-        if (on_grid and out["margins"].min() >= 0.0 and np.abs(out["at_ball"]).max() <= 1e-6
-                and (self.best is None or out["r95"] < self.best[1] - 1e-12)):
+        if feasible and on_grid and (self.best is None or out["r95"] < self.best[1] - 1e-12):
             self.best = (x.copy(), out["r95"])
         self._cache[key] = out
         return out
@@ -225,15 +129,12 @@ class _Problem:
             return float("inf")
         w = hit_time / self.dt - k
         cov = (1 - w) * prediction.covariance[k] + w * prediction.covariance[k + 1]
-        tangent = self.arm.jacobian(motion.q[k]) @ v_h
-        norm = np.linalg.norm(tangent)
-        if norm < 1e-9:
+        tangent = matmul(self.arm.jacobian(motion.q[k]), v_h)
+        if norm(tangent) < 1e-9:
             return float("inf")
-        tangent = tangent / norm
-        m = tangent.size
-        basis = np.linalg.svd(np.eye(m) - np.outer(tangent, tangent))[0][:, : m - 1]
+        basis = across_path_basis(tangent)
         try:
-            return gaussian_radius(basis.T @ cov @ basis, self.share)
+            return gaussian_radius(matmul(matmul(basis.T, cov), basis), self.share)
         except SfcoreError:  # the prediction diverged: no candidate
             return float("inf")
 
@@ -257,7 +158,7 @@ def plan_best_motion(
     controller: Controller | None = None,
     hit_speed: tuple[float, float] | None = None,
     bumps: int = 3,
-    iterations: int = 40,
+    iterations: int = 80,
     dt: float = 1e-3,
 ) -> Trajectory:
     """The motion through the ball with the smallest predicted r95 (the module docstring).
@@ -274,7 +175,7 @@ def plan_best_motion(
         controller: The feedback that executes the motion (None: feed-forward).
         hit_speed: ``(v_min, v_max)``, the end point's speed the hit needs at the ball [m/s]; None: any.
         bumps: Shape functions per joint on top of the quintic approach.
-        iterations: Most SLSQP iterations from each start (then a quarter of it, at least 10, with
+        iterations: Most SLSQP iterations (gradients) from each start (then a quarter of it, at least 10, with
             the hit time on a control sample).
         dt: Control period [s].
 
@@ -299,19 +200,25 @@ def plan_best_motion(
     line = plan_best_timed_line(arm, start, target, window, noise_variance=variance, dt=dt, q_init=q0,
                                 period=period, controller=controller, noise=noise, hit_speed=hit_speed)
     hit_index = int(round(line.params["hit_time"] / dt))
-    layout = _Layout(arm.n, bumps)
-    problem = _Problem(arm, line.q[0], target, layout, dt, variance, period, controller, noise, 0.95, hit_speed)
-    x_line = _fit(line, hit_index, layout)
+    layout = Layout(arm.n, bumps)
+    # The start snapped to 2^-30 of each entry's size: the line's last bits move with the BLAS
+    # kernel (its inverse kinematics), and the optimiser would amplify them into the plan.
+    problem = _Problem(arm, snapped(line.q[0]), target, layout, dt, variance, period, controller, noise, 0.95,
+                       hit_speed)
+    x_line = snapped(fit(line, hit_index, layout))
+    x_line[0] = hit_index * dt  # on its control sample, exactly
     r_line = problem.evaluate(x_line)["r95"]
     n = arm.n
     scale = np.concatenate([[x_line[0]], np.ones(n), np.maximum(1.0, np.abs(x_line[1 + n:1 + 2 * n])),
                             np.maximum(10.0, np.abs(x_line[1 + 2 * n:1 + 3 * n])), np.full(n * bumps, 0.1),
                             [x_line[-1]]])
     starts = [x_line]
-    if t_max > 1.5 * hit_index * dt and hit_speed is None:  # the other side of the time: the slowest line
+    if t_max > 1.5 * hit_index * dt and hit_speed is None and _slow_end_competes(line.params["candidates"],
+                                                                               line.params["hit_time"]):
         try:
             slow = retimed_line_in_reach(arm, start, target, t_max, dt=dt, q_init=line.q[0])
-            starts.append(_fit(slow, int(round(t_max / dt)), layout))
+            starts.append(snapped(fit(slow, int(round(t_max / dt)), layout)))
+            starts[-1][0] = int(round(t_max / dt)) * dt
         except SfcoreError:
             pass
     for x0 in starts:
@@ -319,7 +226,10 @@ def plan_best_motion(
         lower[0], upper[0] = t_min, t_max
         lower[-1], upper[-1] = 4 * dt, max(4 * dt, 2.0 * x0[-1], 2.0 * x_line[-1])
         # 1: everything free, the limits held with a margin that SLSQP's last steps may use up
+        problem.best_free = None
         x = _solve(problem, x0, scale, lower, upper, iterations, margin=0.01)
+        if problem.best_free is not None:  # SLSQP's last iterate may be outside a limit, or worse
+            x = problem.best_free[0].copy()
         # 2: the hit time rounded to a control sample and held, the rest polished back within the limits
         x[0] = float(np.clip(round(x[0] / dt) * dt, t_min, t_max))
         lower[0] = upper[0] = x[0]
@@ -338,14 +248,28 @@ def plan_best_motion(
     return motion.replace(status=status, params=params, hit_time=float(best[0]))
 
 
+def _slow_end_competes(candidates: dict[str, dict[str, Any]], hit_time: float) -> bool:
+    """Whether the slowest line tried (`best_hit_time`'s record) is predicted within
+    `SLOW_START_RATIO` of the best line's spread across the path, so that a second start there
+    may pay. Measured on the ten suite arms (docs/which-motion.md): feed-forward, the slowest line
+    is 30 to 10^8 times worse, and a start there costs the most (the longest motion) and never
+    won; under computed torque at 5 Hz it is within 1.05 times, and it often won.
+    """
+    spreads = {float(t): c["normal_spread_m"] for t, c in candidates.items()}
+    near, far = spreads.get(round(hit_time, 4)), spreads[max(spreads)]
+    return near is not None and far is not None and far <= SLOW_START_RATIO * near
+
+
+#: How close the slowest line's predicted spread must be to the best line's for a second start.
+SLOW_START_RATIO = 2.0
+
+
 def _solve(problem: _Problem, x0: np.ndarray, scale: np.ndarray, lower: np.ndarray, upper: np.ndarray,
            iterations: int, margin: float) -> np.ndarray:
-    """SLSQP from ``x0`` on the variables whose bounds differ (the others held), the objective
-    ``log r95``, the limits held with ``margin``; returns where it ended (the best feasible
-    point it passed is in ``problem.best``).
+    """SLSQP (`sfcore.planning.slsqp`, in a fixed order) from ``x0`` on the variables whose
+    bounds differ (the others held), the objective ``log r95``, the limits held with ``margin``;
+    returns where it ended (the best feasible point it passed is in ``problem.best``).
     """
-    from scipy.optimize import minimize
-
     free = lower < upper
     r0 = problem.evaluate(x0)["r95"]
     if not np.isfinite(r0):  # no prediction to descend from (it diverged there)
@@ -356,14 +280,12 @@ def _solve(problem: _Problem, x0: np.ndarray, scale: np.ndarray, lower: np.ndarr
         x[free] = y * scale[free]
         return x
 
-    result = minimize(
-        lambda y: float(np.log(min(problem.evaluate(full(y))["r95"], 1e6 * r0) / r0)), x0[free] / scale[free],
-        method="SLSQP",
-        bounds=list(zip(lower[free] / scale[free], upper[free] / scale[free])),
-        constraints=[{"type": "eq", "fun": lambda y: problem.evaluate(full(y))["at_ball"] * 1e3},
-                     {"type": "ineq", "fun": lambda y: problem.evaluate(full(y))["margins"] - margin}],
-        options={"maxiter": iterations, "ftol": 1e-7})
-    return full(result.x)
+    def values(y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        out = problem.evaluate(full(y))
+        return (np.array([math.log(min(out["r95"], 1e6 * r0) / r0)]), out["at_ball"] * 1e3, out["margins"] - margin)
+
+    return full(minimise(values, x0[free] / scale[free], lower[free] / scale[free], upper[free] / scale[free],
+                         iterations))
 
 
 def _polish(problem: _Problem, x: np.ndarray, target: np.ndarray) -> np.ndarray:
@@ -375,10 +297,10 @@ def _polish(problem: _Problem, x: np.ndarray, target: np.ndarray) -> np.ndarray:
     for _ in range(5):
         q_h = x[1:1 + n]
         error = problem.arm.position(q_h) - target
-        if np.linalg.norm(error) < 1e-10:
+        if norm(error) < 1e-10:
             break
-        jac = problem.arm.jacobian(q_h)
-        x[1:1 + n] = q_h - np.linalg.pinv(jac) @ error
+        jac = problem.arm.jacobian(q_h)  # the least-norm step, in a fixed order (sfcore.fixed_order)
+        x[1:1 + n] = q_h - matmul(jac.T, solve(matmul(jac, jac.T), error))
     return x
 
 

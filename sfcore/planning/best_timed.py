@@ -21,6 +21,8 @@ from numpy.typing import ArrayLike
 from ..arguments import as_vector, bounded_duration, positive_int
 from ..control import Controller
 from ..exceptions import InvalidInputError, SfcoreError, UnreachableError
+from ..integration import euler_rates
+from ..inverse_dynamics import rnea_batch
 from ..model import Arm
 from ..noise import NoiseModel
 from ..prediction import normal_spread, propagate_covariance
@@ -142,6 +144,16 @@ def best_hit_time(arm: Arm, plan_at: Callable[[float], Trajectory], target: np.n
     return motion, record
 
 
+def played_by_euler(arm: Arm, motion: Trajectory) -> Trajectory:
+    """``motion`` with the rates the simulator's Euler step turns back into its postures
+    (`sfcore.integration.euler_rates`) and their RNEA torques: retraced exactly without noise.
+    A fair line beside the best motion, which is sampled so too.
+    """
+    v, a = euler_rates(motion.q, motion.dt)
+    tau = rnea_batch(arm.dynamics, motion.q, v, a, np.empty_like(motion.q))
+    return motion.replace(v=v, a=a, tau=tau, p_dot=np.einsum("kmn,kn->km", arm.jacobian_batch(motion.q), v))
+
+
 def plan_best_timed_line(arm: Arm, start: ArrayLike, target: ArrayLike, window: tuple[float, float], *,
                          noise_variance: ArrayLike, candidates: int = 25, stretch: float = 1.5, dt: float = 1e-3,
                          q_init: ArrayLike | None = None, period: float = 1e-3, controller: Controller | None = None,
@@ -182,7 +194,7 @@ def plan_best_timed_line(arm: Arm, start: ArrayLike, target: ArrayLike, window: 
     def plan_at(t: float) -> Trajectory:
         line = retimed_line_in_reach(arm, start, target, t, stretch=reach[0], dt=dt, q_init=q_init)
         reach[0] = line.params["stretch"]
-        return line
+        return played_by_euler(arm, line)
 
     if hit_speed is not None:
         v_min, v_max = hit_speed = checked_speed_range(hit_speed)

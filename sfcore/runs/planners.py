@@ -210,7 +210,7 @@ class BestMotion(HitMotion):
     hit_window: tuple[float, ...] | None = _hit_window_key()
     hit_speed: tuple[float, ...] | None = _hit_speed_key()
     bumps: int = key("int", 3, trial_count, "shape functions per joint on top of the quintic approach")
-    iterations: int = key("int", 40, trial_count, "most SLSQP iterations from each start")
+    iterations: int = key("int", 80, trial_count, "most SLSQP iterations (gradients) from each start")
 
 
 @dataclass(frozen=True)

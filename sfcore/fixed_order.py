@@ -1,0 +1,139 @@
+"""Small dense products, inverses and solves in a fixed order of operations, so that their last
+bit does not depend on the BLAS kernel, the CPU's vector width or the thread count.
+
+numpy's ``@`` and ``np.linalg`` (and ``@`` inside numba) call OpenBLAS, which picks its kernel
+for the CPU at load time (``OPENBLAS_CORETYPE``): a Sandybridge kernel sums without fused
+multiply-adds, a SkylakeX one with them, so a 6x6 product differs in its last bit. That is
+harmless for a result read to a few digits, but an optimiser amplifies it: the best motion's
+SLSQP (`sfcore.planning.best_motion`) ended 2 % apart in its predicted r95 on the SR-402DD from
+one bit of difference (docs/which-motion.md). These functions sum each entry left to right in
+plain IEEE arithmetic (``einsum`` without its BLAS path, or loops compiled without fast-math),
+the same on every x86-64 machine. They are for the small matrices of a model (at most a few
+dozen rows); big ones belong to BLAS.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+
+def matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a @ b`` for matrices ``(..., i, j) @ (..., j, k)`` (leading dimensions broadcast), each
+    entry summed over ``j`` in order: ``einsum``'s own loop, never BLAS (``optimize=False``).
+    """
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if a.ndim == 1 and b.ndim == 1:
+        return np.einsum("j,j->", a, b, optimize=False)
+    if b.ndim == 1:
+        return np.einsum("...ij,...j->...i", a, b, optimize=False)
+    if a.ndim == 1:
+        return np.einsum("j,...jk->...k", a, b, optimize=False)
+    return np.einsum("...ij,...jk->...ik", a, b, optimize=False)
+
+
+def norm(x: np.ndarray) -> float:
+    """The Euclidean norm of a vector ``(k,)``, by ``math.hypot`` (``np.linalg.norm`` calls BLAS)."""
+    import math
+
+    return math.hypot(*(float(v) for v in np.ravel(x)))
+
+
+@numba.njit(cache=True, nogil=True)
+def product_into(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover - compiled
+    """``out[:] = a @ b`` for 2-D ``a (i, j)``, ``b (j, k)``, ``out (i, k)`` (not overlapping
+    ``a`` or ``b``), inside compiled code (numba's ``@`` calls BLAS): each entry summed over
+    ``j`` in order, as rows of ``a`` times rows of ``b`` (the inner loop runs along ``k``, which
+    the compiler vectorises without reordering a sum).
+    """
+    for i in range(a.shape[0]):
+        row = out[i]
+        row[:] = 0.0
+        for j in range(a.shape[1]):
+            aij = a[i, j]
+            bj = b[j]
+            for k in range(row.size):
+                row[k] += aij * bj[k]
+
+
+@numba.njit(cache=True, nogil=True)
+def product(a: np.ndarray, b: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+    """``a @ b`` for 2-D ``a (i, j)``, ``b (j, k)`` inside compiled code (`product_into`)."""
+    out = np.empty((a.shape[0], b.shape[1]))
+    product_into(a, b, out)
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def product_transposed(a: np.ndarray, b: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+    """``a @ b.T`` for 2-D ``a (i, j)``, ``b (k, j)``, inside compiled code: each entry summed over
+    ``j`` in order.
+    """
+    rows, inner, cols = a.shape[0], a.shape[1], b.shape[0]
+    out = np.zeros((rows, cols))
+    for i in range(rows):
+        for k in range(cols):
+            total = 0.0
+            for j in range(inner):
+                total += a[i, j] * b[k, j]
+            out[i, k] = total
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _inverse(a: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+    """Gauss-Jordan elimination with partial pivoting (the first largest pivot) of one square matrix."""
+    n = a.shape[0]
+    work = a.copy()
+    out = np.eye(n)
+    for col in range(n):
+        pivot = col
+        for row in range(col + 1, n):
+            if abs(work[row, col]) > abs(work[pivot, col]):
+                pivot = row
+        if work[pivot, col] == 0.0:
+            raise ValueError("singular matrix")
+        if pivot != col:
+            for k in range(n):
+                work[col, k], work[pivot, k] = work[pivot, k], work[col, k]
+                out[col, k], out[pivot, k] = out[pivot, k], out[col, k]
+        scale = 1.0 / work[col, col]
+        for k in range(n):
+            work[col, k] *= scale
+            out[col, k] *= scale
+        for row in range(n):
+            factor = work[row, col]
+            if row != col and factor != 0.0:
+                for k in range(n):
+                    work[row, k] -= factor * work[col, k]
+                    out[row, k] -= factor * out[col, k]
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _inverse_batch(a: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+    out = np.empty_like(a)
+    for i in range(a.shape[0]):
+        out[i] = _inverse(a[i])
+    return out
+
+
+def inverse(a: np.ndarray) -> np.ndarray:
+    """The inverse of square matrices ``(..., n, n)`` by Gauss-Jordan elimination with partial
+    pivoting, in a fixed order; raises ``numpy.linalg.LinAlgError`` for an exactly singular one.
+    """
+    a = np.ascontiguousarray(a, dtype=float)
+    if a.ndim < 2 or a.shape[-1] != a.shape[-2]:
+        raise ValueError(f"inverse() takes square matrices (..., n, n), got shape {a.shape}")
+    flat = a.reshape(-1, a.shape[-1], a.shape[-1])
+    try:
+        return _inverse_batch(flat).reshape(a.shape)
+    except ValueError as err:
+        raise np.linalg.LinAlgError(str(err)) from None
+
+
+def solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a^-1 b`` for a square ``a (n, n)`` and ``b (n,)`` or ``(n, k)``, in a fixed order
+    (`inverse`, then `matmul`; for the small, well-conditioned systems of a model).
+    """
+    return matmul(inverse(a), b)

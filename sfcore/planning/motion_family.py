@@ -1,0 +1,134 @@
+r"""The best motion's family of joint trajectories (`sfcore.planning.best_motion`): a quintic
+Hermite from rest at the start posture to the hit state, plus windowed Legendre bumps, then a
+quintic brake to rest; and its decision vector ``[t_h, q_h, q̇_h, q̈_h, c (K, n), T_b]``.
+
+$$
+q(t) = H_5\big(q_0, 0, 0;\ q_h, \dot q_h, \ddot q_h;\ t / t_h\big)
+       + \sum_{j<K} c_j\, \tau^3 (1 - \tau)^3 P_j(2\tau - 1), \qquad \tau = t / t_h.
+$$
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+from numpy.polynomial import legendre
+
+from ..fixed_order import matmul
+from ..trajectory import Trajectory
+
+
+def hermite5(y0: np.ndarray, v0: np.ndarray, a0: np.ndarray, y1: np.ndarray, v1: np.ndarray, a1: np.ndarray,
+              h: float, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The quintic from ``(y0, v0, a0)`` to ``(y1, v1, a1)`` over ``h`` seconds at ``tau = t / h``
+    (shape ``(T,)``); returns position, velocity and acceleration, each ``(T, n)``.
+    """
+    s = tau[:, None]
+    s2, s3, s4, s5 = s**2, s**3, s**4, s**5
+    basis = (1 - 10 * s3 + 15 * s4 - 6 * s5, s - 6 * s3 + 8 * s4 - 3 * s5, 0.5 * (s2 - 3 * s3 + 3 * s4 - s5),
+             10 * s3 - 15 * s4 + 6 * s5, -4 * s3 + 7 * s4 - 3 * s5, 0.5 * (s3 - 2 * s4 + s5))
+    d1 = (-30 * s2 + 60 * s3 - 30 * s4, 1 - 18 * s2 + 32 * s3 - 15 * s4, 0.5 * (2 * s - 9 * s2 + 12 * s3 - 5 * s4),
+          30 * s2 - 60 * s3 + 30 * s4, -12 * s2 + 28 * s3 - 15 * s4, 0.5 * (3 * s2 - 8 * s3 + 5 * s4))
+    d2 = (-60 * s + 180 * s2 - 120 * s3, -36 * s + 96 * s2 - 60 * s3, 0.5 * (2 - 18 * s + 36 * s2 - 20 * s3),
+          60 * s - 180 * s2 + 120 * s3, -24 * s + 84 * s2 - 60 * s3, 0.5 * (6 * s - 24 * s2 + 20 * s3))
+    ends = (y0, h * v0, h * h * a0, y1, h * v1, h * h * a1)
+    p = np.asarray(sum(b * e for b, e in zip(basis, ends)))
+    v = np.asarray(sum(b * e for b, e in zip(d1, ends))) / h
+    a = np.asarray(sum(b * e for b, e in zip(d2, ends))) / h**2
+    return p, v, a
+
+
+def bump_coefficients(count: int) -> np.ndarray:
+    """Power-series coefficients of the shape functions ``w(τ) P_j(2τ - 1)``, ``w = τ^3 (1 - τ)^3``
+    (zero with their first two derivatives at both ends), and of their first two derivatives in
+    ``τ``: shape ``(3, count, count + 7)``.
+    """
+    window = np.polynomial.Polynomial([0, 0, 0, 1, -3, 3, -1])
+    out = np.zeros((3, count, count + 7))
+    for j in range(count):
+        shape = window * np.polynomial.Polynomial(legendre.leg2poly(np.eye(count)[j]))(
+            np.polynomial.Polynomial([-1, 2]))
+        for order in range(3):
+            coef = shape.deriv(order).coef
+            out[order, j, : coef.size] = coef
+    return out
+
+
+def bumps(tau: np.ndarray, coefficients: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The shape functions (`bump_coefficients`) at ``tau = t / h`` and their first two time
+    derivatives; each ``(T, count)``.
+    """
+    powers = tau[:, None] ** np.arange(coefficients.shape[2])
+    return (matmul(powers, coefficients[0].T), matmul(powers, coefficients[1].T) / h,
+            matmul(powers, coefficients[2].T) / h**2)
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where each part of the decision vector sits: ``[t_h, q_h (n), q̇_h (n), q̈_h (n), c (K, n), T_b]``."""
+
+    n: int
+    bumps: int
+
+    @cached_property
+    def coefficients(self) -> np.ndarray:
+        """`bump_coefficients` of ``bumps`` shape functions."""
+        return bump_coefficients(self.bumps)
+
+    @property
+    def size(self) -> int:
+        """The decision's length, ``3n + nK + 2``."""
+        return 3 * self.n + self.n * self.bumps + 2
+
+    def split(self, x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
+        """``(t_h, q_h, q̇_h, q̈_h, c (K, n), T_b)`` of a decision ``x``."""
+        n, k = self.n, self.bumps
+        return (float(x[0]), x[1:1 + n], x[1 + n:1 + 2 * n], x[1 + 2 * n:1 + 3 * n],
+                x[1 + 3 * n:1 + 3 * n + n * k].reshape(k, n), float(x[-1]))
+
+
+def joint_motion(q0: np.ndarray, x: np.ndarray, layout: Layout,
+                  dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
+    """The motion of decision ``x``, every ``dt`` from 0 to the end of the brake: ``t, q, v, a``
+    and the hit time [s].
+    """
+    hit_time, q_h, v_h, a_h, c, brake = layout.split(x)
+    steps = int(np.ceil((hit_time + brake) / dt - 1e-9)) + 2  # the last two samples at rest: its Euler rate 0 too
+    t = np.arange(steps) * dt
+    before = t <= hit_time + 1e-9
+    tau = t[before] / hit_time
+    zero = np.zeros_like(q0)
+    q1, v1, a1 = hermite5(q0, zero, zero, q_h, v_h, a_h, hit_time, tau)
+    b, db, ddb = bumps(tau, layout.coefficients, hit_time)
+    q1, v1, a1 = q1 + matmul(b, c), v1 + matmul(db, c), a1 + matmul(ddb, c)
+    stop = q_h + v_h * brake / 2
+    s = np.minimum((t[~before] - hit_time) / brake, 1.0)
+    q2, v2, a2 = hermite5(q_h, v_h, a_h, stop, zero, zero, brake, s)
+    return t, np.vstack([q1, q2]), np.vstack([v1, v2]), np.vstack([a1, a2]), hit_time
+
+
+def fit(reference: Trajectory, hit_index: int, layout: Layout) -> np.ndarray:
+    """The decision vector closest to ``reference`` (a motion through the ball at sample
+    ``hit_index``): its hit state, and the bumps fitted to its approach by least squares.
+    """
+    dt = reference.dt
+    hit_time = hit_index * dt
+    brake = max(reference.duration - hit_time, 4 * dt)
+    q_h, v_h, a_h = reference.q[hit_index], reference.v[hit_index], reference.a[hit_index]
+    tau = reference.t[: hit_index + 1] / hit_time
+    zero = np.zeros(layout.n)
+    base = hermite5(reference.q[0], zero, zero, q_h, v_h, a_h, hit_time, tau)[0]
+    b = bumps(tau, layout.coefficients, hit_time)[0]
+    c = np.linalg.lstsq(b, reference.q[: hit_index + 1] - base, rcond=None)[0]
+    return np.concatenate([[hit_time], q_h, v_h, a_h, c.ravel(), [brake]])
+
+
+def snapped(x: np.ndarray) -> np.ndarray:
+    """``x`` rounded to 2^-30 of each entry's own power of two (exact arithmetic: a change of
+    the last bits moves the result only when it straddles a step, about once in 10^7).
+    """
+    exponent = np.frexp(np.where(x == 0.0, 1.0, x))[1]
+    quantum = np.ldexp(1.0, exponent - 30)
+    return np.round(x / quantum) * quantum

@@ -1,0 +1,87 @@
+"""The fixed-order products and inverses: equal to numpy's (BLAS's) to rounding, and the same to
+the bit under another BLAS kernel and thread count, which numpy's are not."""
+
+import hashlib
+import os
+import subprocess
+import sys
+
+import numba
+import numpy as np
+import pytest
+
+from sfcore import fixed_order
+
+RNG = np.random.default_rng(7)
+
+
+@pytest.mark.parametrize("shape_a, shape_b", [((3, 3), (3, 3)), ((6, 6), (6,)), ((4,), (4, 5)), ((2, 5, 7), (2, 7, 3)),
+                                              ((7,), (7,))])
+def test_matmul_is_numpys_to_rounding(shape_a, shape_b):
+    a, b = RNG.normal(size=shape_a), RNG.normal(size=shape_b)
+    np.testing.assert_allclose(fixed_order.matmul(a, b), a @ b, rtol=1e-13, atol=1e-13)
+
+
+def test_the_compiled_products_are_numpys_to_rounding():
+    a, b, c = RNG.normal(size=(5, 9)), RNG.normal(size=(9, 4)), RNG.normal(size=(4, 9))
+    np.testing.assert_allclose(fixed_order.product(a, b), a @ b, rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(fixed_order.product_transposed(a, c), a @ c.T, rtol=1e-13, atol=1e-13)
+    out = np.full((5, 4), np.nan)
+    fixed_order.product_into(a, b, out)
+    np.testing.assert_allclose(out, a @ b, rtol=1e-13, atol=1e-13)
+
+
+def test_the_inverse_and_solve_are_numpys_to_rounding():
+    a = RNG.normal(size=(3, 6, 6)) + 6 * np.eye(6)  # well conditioned, pivots needed (no symmetry)
+    np.testing.assert_allclose(fixed_order.inverse(a), np.linalg.inv(a), rtol=1e-11, atol=1e-13)
+    permutation = np.eye(4)[[2, 0, 3, 1]]  # a zero first pivot: partial pivoting swaps rows
+    np.testing.assert_array_equal(fixed_order.inverse(permutation), permutation.T)
+    b = RNG.normal(size=6)
+    np.testing.assert_allclose(fixed_order.solve(a[0], b), np.linalg.solve(a[0], b), rtol=1e-11)
+
+
+def test_a_singular_or_non_square_matrix_is_refused():
+    with pytest.raises(np.linalg.LinAlgError, match="singular"):
+        fixed_order.inverse(np.array([[1.0, 2.0], [2.0, 4.0]]))
+    with pytest.raises(ValueError, match="square"):
+        fixed_order.inverse(np.ones((2, 3)))
+
+
+def test_norm_is_the_euclidean_norm():
+    assert fixed_order.norm(np.array([3.0, 4.0, 12.0])) == 13.0
+    assert fixed_order.norm(np.zeros(3)) == 0.0
+
+
+_DIGEST = """
+import hashlib, numpy as np
+from sfcore import fixed_order
+rng = np.random.default_rng(3)
+a, b = rng.normal(size=(12, 14, 14)), rng.normal(size=(12, 14, 14))
+parts = [fixed_order.matmul(a, b), fixed_order.inverse(a + 5 * np.eye(14)), fixed_order.product(a[0], b[0])]
+print(hashlib.sha1(b"".join(np.ascontiguousarray(p).tobytes() for p in parts)).hexdigest())
+"""
+
+
+def test_the_products_are_the_same_to_the_bit_under_another_blas_kernel():
+    """Under ``OPENBLAS_CORETYPE=Sandybridge`` (no fused multiply-add) and one thread, the bits
+    are the default kernel's; numpy's ``@`` of the same matrices is checked to differ, or the
+    test would not tell."""
+    env = {**os.environ, "OPENBLAS_CORETYPE": "Sandybridge", "OPENBLAS_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}
+    other = subprocess.run([sys.executable, "-c", _DIGEST], env=env, capture_output=True, text=True, check=True)
+    here = subprocess.run([sys.executable, "-c", _DIGEST], capture_output=True, text=True, check=True)
+    assert other.stdout.strip() == here.stdout.strip()
+    blas = _DIGEST.replace("fixed_order.matmul(a, b)", "a @ b").replace("fixed_order.inverse(", "np.linalg.inv(")
+    blas_other = subprocess.run([sys.executable, "-c", blas], env=env, capture_output=True, text=True, check=True)
+    blas_here = subprocess.run([sys.executable, "-c", blas], capture_output=True, text=True, check=True)
+    if os.environ.get("OPENBLAS_CORETYPE", "").lower() != "sandybridge":  # else both runs use one kernel
+        assert blas_other.stdout.strip() != blas_here.stdout.strip()
+
+
+def test_the_compiled_product_is_callable_from_compiled_code():
+    @numba.njit
+    def twice(a):
+        return fixed_order.product(a, a)
+
+    a = RNG.normal(size=(4, 4))
+    np.testing.assert_allclose(twice(a), a @ a, rtol=1e-13)
+    assert hashlib.sha1(twice(a).tobytes()).hexdigest() == hashlib.sha1(fixed_order.product(a, a).tobytes()).hexdigest()
