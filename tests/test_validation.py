@@ -166,6 +166,32 @@ def test_the_motions_held_to_the_limits_refuse_an_arm_without_them_before_any_wo
     assert "effort_limits" not in from_dict(raw).raw["robot"]
 
 
+def test_a_ball_no_motion_reaches_within_the_window_is_refused_before_any_work(planners_that_fail):
+    """Issue 35: the end point moves at most sum_j v_j R_j within the velocity limits (R_j the
+    reach of the chain beyond joint j), so a ball farther than that times the window's end is
+    refused before planning, by the config (naming the key) and by the planner's own API."""
+    from sfcore.planning import plan_best_timed_line
+    from sfcore.planning.best_timed import earliest_hit
+    from sfcore.runs.config import from_dict
+    from sfcore.runs.validation import build_arm
+
+    raw = {"name": "w", "robot": {"example": "sr402dd", "axes": "xy"}, "task": {"start": [0.22, 0.0],
+           "target": [0.3, 0.2]}, "noise": {"kind": "actuator"},
+           "motions": {"b": {"kind": "best_motion", "hit_window": [0.005, 0.01]}}}
+    cfg = from_dict(raw)
+    arm = build_arm(cfg)
+    earliest = earliest_hit(arm, [0.22, 0.0], [0.3, 0.2])
+    assert 0.01 < earliest < 0.1  # the paper's task, 0.22 m, at the SR-402DD's limits
+    with pytest.raises(sfcore.runs.ConfigError, match=r"motions.b.hit_window.*before 0.0\d+ s"):
+        validate(cfg, arm)
+    validate(from_dict({**raw, "motions": {"b": {"kind": "best_motion", "hit_window": [0.01, 0.5]}}}), arm)
+    with pytest.raises(sfcore.UnreachableError, match="widen the window"):
+        plan_best_timed_line(arm, [0.22, 0.0], [0.3, 0.2], (0.005, 0.01), noise_variance=1.0)
+    # the bound is sound: the best-timed line the planner finds is slower than it
+    line = plan_best_timed_line(arm, [0.22, 0.0], [0.3, 0.2], (0.01, 0.5), noise_variance=1.0, candidates=6)
+    assert line.params["hit_time"] > earliest
+
+
 def test_a_searched_hit_time_bounds_the_memory_estimate_by_its_window():
     from sfcore.runs.config import from_dict
     from sfcore.runs.validation import memory_estimate

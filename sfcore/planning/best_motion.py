@@ -12,9 +12,11 @@ $$
 
 a quintic Hermite from rest at the start posture to the hit state ``(q_h, q̇_h, q̈_h)`` plus
 ``K`` bumps per joint (Legendre polynomials in a window that leaves both ends untouched), then a
-quintic brake from the hit state to rest ``T_b`` later. The variables are ``t_h`` (within the
-task's window), ``q_h``, ``q̇_h``, ``q̈_h``, the bumps' coefficients and ``T_b``: ``3n + nK + 2``
-numbers. The constraints: the end point is at the ball at ``t_h`` (``FK(q_h) = ball``), every
+quintic brake from the hit state to rest ``T_b`` later (`sfcore.planning.motion_family`). The
+variables are ``t_h`` (within the task's window), ``q_h``, ``q̇_h``, ``q̈_h``, the bumps'
+coefficients and ``T_b``: ``3n + nK + 2`` numbers. The motion is sampled with the Euler step's own
+rates (`sfcore.integration.euler_rates`), so that it is retraced exactly without noise.
+The constraints: the end point is at the ball at ``t_h`` (``FK(q_h) = ball``), every
 joint within its effort, velocity and position limits at every sample, and optionally the end
 point's speed at the ball within ``hit_speed``.
 
@@ -26,11 +28,12 @@ used rather than the batting average at the task's radius because at physical no
 often hit every time, where the batting average has no gradient; in the linear regime both rank
 motions alike. The sampled check is the run's own Monte Carlo.
 
-The engine is scipy's SLSQP on finite differences: the prediction costs a few milliseconds, so
-a gradient of 40 variables is a fraction of a second, and the problem is small and dense. It is
-started from the best-timed line (`sfcore.planning.best_timed`), fitted into this family, so it
-only returns a motion the prediction ranks at least as good as that line; a tie within rounding
-goes to the start (`sfcore.ties`).
+The engine is SLSQP on finite differences (`sfcore.planning.slsqp`, NLopt's, every step in a
+fixed order so that the plan is the same under every BLAS kernel): the prediction costs a few
+milliseconds, so a gradient of 40 variables is a fraction of a second, and the problem is small
+and dense. It is started from the best-timed line (`sfcore.planning.best_timed`), fitted into
+this family, so it only returns a motion the prediction ranks at least as good as that line; a
+tie within rounding goes to the start (`sfcore.ties`).
 """
 
 from __future__ import annotations
@@ -51,6 +54,7 @@ from ..inverse_dynamics import rnea_batch
 from ..model import Arm
 from ..noise import NoiseModel
 from ..prediction import propagate_covariance
+from ..ties import less
 from ..trajectory import Trajectory
 from .aligned import torque_over_limit
 from .best_timed import checked_speed_range, checked_window, plan_best_timed_line, speed_over_limit, velocity_limits
@@ -235,7 +239,7 @@ def plan_best_motion(
         lower[0] = upper[0] = x[0]
         _solve(problem, x, scale, lower, upper, max(10, iterations // 4), margin=0.002)
     line_ok = problem.evaluate(x_line)["margins"].min() >= 0.0
-    improved = problem.best is not None and (problem.best[1] < r_line or not line_ok)
+    improved = problem.best is not None and (less((problem.best[1],), (r_line,)) or not line_ok)  # a tie: the line
     best = _polish(problem, problem.best[0], target) if improved and problem.best is not None else x_line
     final = problem.evaluate(best)
     motion = problem.trajectory(best)

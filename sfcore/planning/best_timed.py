@@ -60,6 +60,30 @@ def checked_window(window: tuple[float, float], dt: float) -> tuple[float, float
     return t_min, t_max
 
 
+def earliest_hit(arm: Arm, start: ArrayLike, target: ArrayLike) -> float:
+    """A lower bound on the time [s] any motion from rest at ``start`` needs to reach ``target``
+    within the URDF's velocity limits, from the chain's geometry alone (planning nothing): the end
+    point moves at most ``Σ_j v_j R_j`` (``R_j`` the longest the chain beyond joint ``j`` can
+    reach: its links' lengths plus its sliders' strokes) or ``v_j`` for a slider. 0 when a limit
+    is missing or a stroke unbounded (no bound).
+    """
+    speeds = velocity_limits(arm)
+    if not np.all(np.isfinite(speeds) & (speeds > 0)):
+        return 0.0
+    chain = arm.chain
+    order = np.asarray(chain.index)  # chain joint j moves q[order[j]]
+    revolute = np.asarray(chain.revolute, dtype=bool)
+    lengths = np.linalg.norm(chain.translations, axis=1)
+    strokes = np.where(revolute, 0.0, np.maximum(np.abs(arm.lower_limits), np.abs(arm.upper_limits))[order])
+    if not np.all(np.isfinite(strokes)):
+        return 0.0
+    fastest = 0.0
+    for j in range(len(order)):
+        beyond = float(np.sum(lengths[j + 1:]) + np.linalg.norm(chain.tip_offset) + np.sum(strokes[j + 1:]))
+        fastest += speeds[order[j]] * (beyond if revolute[j] else 1.0)
+    return float(np.linalg.norm(np.subtract(target, start))) / fastest
+
+
 def checked_speed_range(hit_speed: tuple[float, float]) -> tuple[float, float]:
     """``(v_min, v_max)`` [m/s] as floats, checked: finite, ``0 <= v_min < v_max``.
 
@@ -188,6 +212,11 @@ def plan_best_timed_line(arm: Arm, start: ArrayLike, target: ArrayLike, window: 
         UnreachableError: No hit time in the window gives a line the arm can follow (at the speed).
     """
     start, target = as_vector(start, "start", arm.m), as_vector(target, "target", arm.m)
+    window = checked_window(window, dt)
+    if (earliest := earliest_hit(arm, start, target)) > window[1]:
+        raise UnreachableError(f"the ball is {np.linalg.norm(target - start):.3g} m from the start: within "
+                               f"{arm.name}'s velocity limits no motion reaches it before {earliest:.3g} s, after the "
+                               f"hit window's end, {window[1]} s; widen the window")
 
     reach = [stretch]  # the longest follow-through that stayed in the workspace: the path is the same at every time
 

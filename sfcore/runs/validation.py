@@ -27,11 +27,11 @@ from ..exceptions import BranchingTreeError, IKConvergenceError, ResourceError, 
 from ..ik import solve_ik
 from ..integration import hold_factor
 from ..model import Arm
-from ..planning.best_timed import velocity_limits
+from ..planning.best_timed import earliest_hit, velocity_limits
 from ..simulation import NOISE_CHUNK_BYTES, default_chunk_size
 from .config import ExperimentConfig
 from .errors import ConfigError
-from .planners import PLANNERS, Motion, PotentialFieldMotion, StraightLineMotion, line_end
+from .planners import DEFAULT_HIT_WINDOW, PLANNERS, Motion, PotentialFieldMotion, StraightLineMotion, line_end
 
 
 @dataclass(frozen=True)
@@ -211,6 +211,14 @@ def validate(cfg: ExperimentConfig, arm: Arm) -> ValidTask:
             raise ConfigError(f"{cfg.where}: motions {limited} hold every joint to its {what} limit, and the URDF "
                               f"gives joint(s) {missing} none (0); add <limit {what}=...> to the URDF, or give "
                               f"robot.{key_name} (one per joint, in the order {arm.joint_names})")
+    for motion in cfg.motions:  # a ball no motion can reach within the window (a bound, planning nothing)
+        if motion.name not in limited:
+            continue
+        window = DEFAULT_HIT_WINDOW if motion.hit_window is None else motion.hit_window
+        if (earliest := earliest_hit(arm, task.start, task.target)) > window[1]:
+            raise ConfigError(f"{cfg.where}: motions.{motion.name}.hit_window = {list(window)} s: within the URDF's "
+                              f"velocity limits no motion reaches the ball before {earliest:.3g} s; widen the window "
+                              f"(its end at least {earliest:.3g} s)")
     fraction = torque_fraction(cfg)
     floor = noise_floor_variance(cfg, arm)
     for key, entries in (("noise.torque_fraction", len(fraction)), ("noise.variance", len(floor))):
