@@ -214,7 +214,7 @@ def validate(cfg: ExperimentConfig, arm: Arm) -> ValidTask:
     for motion in cfg.motions:  # a ball no motion can reach within the window (a bound, planning nothing)
         if motion.name not in limited:
             continue
-        window = DEFAULT_HIT_WINDOW if motion.hit_window is None else motion.hit_window
+        window = getattr(motion, "hit_window", None) or DEFAULT_HIT_WINDOW  # the kinds held to the limits have one
         if (earliest := earliest_hit(arm, task.start, task.target)) > window[1]:
             raise ConfigError(f"{cfg.where}: motions.{motion.name}.hit_window = {list(window)} s: within the URDF's "
                               f"velocity limits no motion reaches the ball before {earliest:.3g} s; widen the window "
