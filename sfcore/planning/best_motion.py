@@ -49,15 +49,20 @@ from ..control import Controller
 from ..exceptions import SfcoreError
 from ..fixed_order import matmul, norm, solve
 from ..gaussian_disc import across_path_basis, gaussian_radius
-from ..integration import euler_rates
-from ..inverse_dynamics import rnea_batch
 from ..model import Arm
 from ..noise import NoiseModel
 from ..prediction import propagate_covariance
 from ..ties import less
 from ..trajectory import Trajectory
 from .aligned import torque_over_limit
-from .best_timed import checked_speed_range, checked_window, plan_best_timed_line, speed_over_limit, velocity_limits
+from .best_timed import (
+    checked_speed_range,
+    checked_window,
+    euler_played,
+    plan_best_timed_line,
+    speed_over_limit,
+    velocity_limits,
+)
 from .motion_family import Layout, fit, joint_motion, snapped
 from .slsqp import minimise
 from .straight_line import retimed_line_in_reach
@@ -82,12 +87,9 @@ class _Problem:
 
     def trajectory(self, x: np.ndarray) -> Trajectory:
         t, q, _, _, hit_time = joint_motion(self.q0, x, self.layout, self.dt)
-        v, a = euler_rates(q, self.dt)  # played back exactly without noise (sfcore.integration)
-        tau = rnea_batch(self.arm.dynamics, q, v, a, np.empty_like(q))  # compiled: ~40 calls per iteration
-        p = self.arm.position_batch(q)
-        p_dot = np.einsum("kmn,kn->km", self.arm.jacobian_batch(q), v)
-        return Trajectory(t=t, q=q, v=v, a=a, tau=tau, p=p, p_dot=p_dot, dt=self.dt, source="best_motion",
-                          hit_time=hit_time, target=self.target)
+        v, a, tau, p_dot = euler_played(self.arm, q, self.dt)  # retraced exactly without noise
+        return Trajectory(t=t, q=q, v=v, a=a, tau=tau, p=self.arm.position_batch(q), p_dot=p_dot, dt=self.dt,
+                          source="best_motion", hit_time=hit_time, target=self.target)
 
     def evaluate(self, x: np.ndarray) -> dict[str, Any]:
         """The constraints' margins and the predicted r95 [m] of decision ``x`` (cached); the best

@@ -173,9 +173,17 @@ def played_by_euler(arm: Arm, motion: Trajectory) -> Trajectory:
     (`sfcore.integration.euler_rates`) and their RNEA torques: retraced exactly without noise.
     A fair line beside the best motion, which is sampled so too.
     """
-    v, a = euler_rates(motion.q, motion.dt)
-    tau = rnea_batch(arm.dynamics, motion.q, v, a, np.empty_like(motion.q))
-    return motion.replace(v=v, a=a, tau=tau, p_dot=np.einsum("kmn,kn->km", arm.jacobian_batch(motion.q), v))
+    v, a, tau, p_dot = euler_played(arm, motion.q, motion.dt)
+    return motion.replace(v=v, a=a, tau=tau, p_dot=p_dot)
+
+
+def euler_played(arm: Arm, q: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """For postures ``q (T, n)`` every ``dt``: the Euler step's own rates (`euler_rates`), their
+    RNEA torques and the end point's velocity, ``v, a, tau (T, n)`` and ``p_dot (T, m)``.
+    """
+    v, a = euler_rates(q, dt)
+    tau = rnea_batch(arm.dynamics, q, v, a, np.empty_like(q))  # compiled: the best motion calls it per evaluation
+    return v, a, tau, np.einsum("kmn,kn->km", arm.jacobian_batch(q), v)
 
 
 def plan_best_timed_line(arm: Arm, start: ArrayLike, target: ArrayLike, window: tuple[float, float], *,
