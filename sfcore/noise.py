@@ -45,6 +45,47 @@ class NoiseModel(abc.ABC):
         """
         return np.ascontiguousarray(self.sample(trials, periods, n).transpose(1, 0, 2))
 
+    # What the simulator and the prediction ask of a model (they never ask what class it is).
+    #: The noise also grows with each trial's command: the simulator then adds
+    #: ``|command| x command_draws`` to `sample`'s part (`SignalDependentNoise`).
+    depends_on_command: bool = False
+
+    def floor_variance(self, n: int) -> np.ndarray | None:
+        """The variance of the part that does not depend on the command, per joint, shape ``(n,)``
+        [N^2 m^2]; None for a model that only samples (it cannot be predicted).
+        """
+        return None
+
+    def command_share(self, n: int) -> np.ndarray:
+        """``c`` per joint, shape ``(n,)``: the command-dependent part's standard deviation per unit
+        of command (zero for a model that does not depend on it).
+        """
+        return np.zeros(n)
+
+    def command_draws(self, trials: np.ndarray, periods: int, n: int) -> np.ndarray:
+        """``c ε1`` period by period, shape ``(periods, K, n)``, for a model that
+        `depends_on_command`: times ``|command|`` it is the command-dependent part.
+        """
+        raise NotImplementedError(f"{type(self).__name__} does not depend on the command")
+
+    def standard_draws(self, trials: np.ndarray, periods: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """The samples trial-major as ``(draws (K, periods, n), std (n,))``, their product the
+        noise [N m]: the feed-forward kernel scales the draws itself.
+        """
+        return self.sample(trials, periods, n), np.ones(n)
+
+    def replaced(self, variance: float | np.ndarray | None = None, seed: int | None = None) -> NoiseModel:
+        """The same model with another floor ``variance`` [N^2 m^2] or ``seed`` (None keeps it):
+        what a calibration scales and a planner's own trials reseed.
+
+        Raises:
+            InvalidInputError: A model without those parameters, asked to change them.
+        """
+        if variance is None and seed is None:
+            return self
+        raise InvalidInputError(f"{type(self).__name__} has no floor variance or seed to replace; give the model "
+                                f"itself instead of a variance or seed")
+
 
 class GaussianNoise(NoiseModel):
     """Zero-mean Gaussian torque noise, independent per joint and per period.
@@ -77,6 +118,18 @@ class GaussianNoise(NoiseModel):
         return np.broadcast_to(self.variance, (n,)).copy()
 
     BLOCK = 64
+
+    def floor_variance(self, n: int) -> np.ndarray:
+        """See `NoiseModel.floor_variance`: the variance, shape ``(n,)`` [N^2 m^2]."""
+        return self.per_joint(n)
+
+    def standard_draws(self, trials: np.ndarray, periods: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """See `NoiseModel.standard_draws` (`standard_by_trial`)."""
+        return self.standard_by_trial(trials, periods, n)
+
+    def replaced(self, variance: float | np.ndarray | None = None, seed: int | None = None) -> GaussianNoise:
+        """See `NoiseModel.replaced`."""
+        return GaussianNoise(self.variance if variance is None else variance, self.seed if seed is None else seed)
 
     def sample(self, trials: np.ndarray, periods: int, n: int) -> np.ndarray:
         """See `NoiseModel.sample`."""
@@ -197,9 +250,28 @@ class SignalDependentNoise(NoiseModel):
         fraction = np.sqrt((1 - floor_share) * variance / np.maximum(mean_square, 1e-18))
         return cls(floor_share * variance, fraction, seed)
 
+    depends_on_command = True
+
     def per_joint(self, n: int) -> np.ndarray:
         """The floor variance ``σ0²`` of each of ``n`` joints, shape ``(n,)`` [N^2 m^2]."""
         return self.floor.per_joint(n)
+
+    def floor_variance(self, n: int) -> np.ndarray:
+        """See `NoiseModel.floor_variance`: ``σ0²``, shape ``(n,)`` [N^2 m^2]."""
+        return self.per_joint(n)
+
+    def command_share(self, n: int) -> np.ndarray:
+        """See `NoiseModel.command_share`: ``c``, shape ``(n,)``."""
+        return self.fraction_per_joint(n)
+
+    def command_draws(self, trials: np.ndarray, periods: int, n: int) -> np.ndarray:
+        """See `NoiseModel.command_draws` (`scaled_draws`)."""
+        return self.scaled_draws(trials, periods, n)
+
+    def replaced(self, variance: float | np.ndarray | None = None, seed: int | None = None) -> SignalDependentNoise:
+        """See `NoiseModel.replaced`: ``c`` kept."""
+        return SignalDependentNoise(self.variance if variance is None else variance, self.torque_fraction,
+                                    self.seed if seed is None else seed)
 
     def fraction_per_joint(self, n: int) -> np.ndarray:
         """``c`` of each of ``n`` joints, shape ``(n,)``."""

@@ -29,7 +29,7 @@ from .exceptions import InvalidInputError
 from .integration import hold_factor
 from .linearization import Linearisation
 from .model import Arm
-from .noise import GaussianNoise, NoiseModel, SignalDependentNoise
+from .noise import NoiseModel
 from .trajectory import Trajectory
 
 METHODS = ("linear", "unscented")
@@ -87,7 +87,7 @@ class ErrorPrediction:
 def propagate_covariance(
     arm: Arm,
     trajectory: Trajectory,
-    noise_variance: float | np.ndarray,
+    noise_variance: float | np.ndarray | None = None,
     *,
     period: float | None = None,
     method: str = "linear",
@@ -114,7 +114,7 @@ def propagate_covariance(
     Args:
         arm: The arm.
         trajectory: The nominal motion.
-        noise_variance: Variance per joint, scalar or shape ``(n,)`` [N^2 m^2].
+        noise_variance: Variance per joint, scalar or shape ``(n,)`` [N^2 m^2] (or give ``noise``).
         period: Noise period [s], a whole multiple of ``dt``; default ``dt``.
         method: ``"linear"`` or ``"unscented"``.
         kappa: κ of the sigma points (``"unscented"``): weight ``κ / (L + κ)`` on the mean and
@@ -128,8 +128,9 @@ def propagate_covariance(
             x_j)`` with ``j = k - d``, ``K_j`` the law's linearisation (`FeedbackLaw.gains`), and
             the state is augmented with the ``d`` delayed states; ``method="linear"`` only. The
             prediction ignores saturation (it is linear).
-        noise: The noise model instead of ``noise_variance``: a `GaussianNoise` (its variance),
-            or a `SignalDependentNoise`, whose variance ``σ0² + c² τ²`` is evaluated on the
+        noise: The noise model instead of ``noise_variance``: any `sfcore.NoiseModel` that gives
+            its `floor_variance` (a `GaussianNoise`); one that `depends_on_command` (a
+            `SignalDependentNoise`) has the variance ``σ0² + c² τ²`` (``c`` its `command_share`), evaluated on the
             nominal torque (plus, under feedback, the feedback torque's predicted variance; see
             `sfcore.covariance.closed_loop_covariance` for what that neglects); ``"linear"`` only.
     """
@@ -139,13 +140,19 @@ def propagate_covariance(
     if trajectory.q.shape[1] != arm.n:
         raise InvalidInputError(f"the trajectory has n = {trajectory.q.shape[1]} joints, the arm n = {arm.n}")
     fraction = None
-    if noise is not None and not isinstance(noise, (GaussianNoise, SignalDependentNoise)):
-        raise InvalidInputError(f"noise should be a sfcore.GaussianNoise or sfcore.noise.SignalDependentNoise, got "
-                                f"{type(noise).__name__}")
+    if noise is not None and not isinstance(noise, NoiseModel):
+        raise InvalidInputError(f"noise should be a sfcore.NoiseModel, got {type(noise).__name__}")
     if noise is not None:
-        noise_variance = noise.per_joint(arm.n)
-    if isinstance(noise, SignalDependentNoise):
-        fraction = noise.fraction_per_joint(arm.n)
+        floor = noise.floor_variance(arm.n)
+        if floor is None:
+            raise InvalidInputError(f"{type(noise).__name__} gives no floor_variance(n): the prediction needs the "
+                                    f"noise's variance (implement floor_variance, and command_share if it grows "
+                                    f"with the command)")
+        noise_variance = floor
+    elif noise_variance is None:
+        raise InvalidInputError("give noise_variance (variance per joint [N^2 m^2]) or a noise model (noise=)")
+    if noise is not None and noise.depends_on_command:
+        fraction = noise.command_share(arm.n)
         if method != "linear":
             raise InvalidInputError(f"method='{method}' predicts constant noise only; for signal-dependent noise use "
                                     "method='linear'")
@@ -161,7 +168,7 @@ def propagate_covariance(
     hold = hold_factor(dt, dt if period is None else real_number(period, "period", positive=True))
     if controller is not None and not isinstance(controller, Controller):
         raise InvalidInputError(f"controller should be a sfcore.control.Controller, got {type(controller).__name__}")
-    if isinstance(controller, FeedForward):
+    if controller is not None and not controller.feeds_back:
         controller.law(arm, trajectory)  # its options checked; the prediction ignores saturation
     elif controller is not None:
         if method != "linear":

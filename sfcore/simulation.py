@@ -31,7 +31,7 @@ from .control import Controller, FeedForward
 from .exceptions import DivergenceWarning, InvalidInputError
 from .integration import INTEGRATORS, hold_factor
 from .model import Arm
-from .noise import GaussianNoise, NoiseModel, SignalDependentNoise
+from .noise import GaussianNoise, NoiseModel
 from .rollouts import Rollouts, StreamedRollouts, closest_approach
 from .stepping import HORIZON_BLOCK, integrate, integrate_closed_loop, integrate_horizon, plays_whole_horizon
 from .threads import usable_threads
@@ -209,11 +209,11 @@ def monte_carlo(
     hold = hold_factor(dt, period)
     steps = trajectory.n_samples - 1
     periods = -(-steps // hold)
-    signal = isinstance(noise, SignalDependentNoise)
-    variance = noise.per_joint(arm.n) if isinstance(noise, (GaussianNoise, SignalDependentNoise)) \
-        else np.full(arm.n, np.nan)
-    if isinstance(noise, SignalDependentNoise):
-        noise.fraction_per_joint(arm.n)  # its length checked before any work
+    signal = noise.depends_on_command
+    floor = noise.floor_variance(arm.n)  # its length checked before any work
+    variance = np.full(arm.n, np.nan) if floor is None else floor
+    if signal:
+        noise.command_share(arm.n)
     if progress is not None and not isinstance(progress, (bool, np.bool_)):
         raise InvalidInputError(f"progress should be True, False or None, got {progress!r}")
     if p_dtype not in (np.float64, np.float32):
@@ -277,7 +277,7 @@ def monte_carlo(
             assert saturated is not None
             # (periods, K, n): each period's noise is one contiguous block
             w = noise.sample_by_period(ids, periods, arm.n)
-            scaled = noise.scaled_draws(ids, periods, arm.n) if isinstance(noise, SignalDependentNoise) else None
+            scaled = noise.command_draws(ids, periods, arm.n) if signal else None
             integrate_closed_loop(arm, trajectory, law, w, scaled, hold, integrator, substeps, bar,
                                    diverged[start:stop], saturated[start:stop], p_chunk, q_chunk, v_chunk, dynamics)
         if miss is not None and p_kept is not None:  # streamed: reduce the chunk, then let it go
@@ -325,8 +325,6 @@ def _block_noise(noise: NoiseModel, ids: np.ndarray, periods: int,
     the calling thread (a trial's noise depends on its id only).
     """
     def draw(first: int, last: int) -> tuple[np.ndarray, np.ndarray]:
-        if isinstance(noise, GaussianNoise):
-            return noise.standard_by_trial(ids[first:last], periods, n)
-        return noise.sample(ids[first:last], periods, n), np.ones(n)
+        return noise.standard_draws(ids[first:last], periods, n)
     return draw
 

@@ -134,8 +134,11 @@ def test_the_schema_is_the_dataclass_fields():
     config has exactly those keys with the declared defaults."""
     import dataclasses
 
+    from sfcore.runs.config import KIND_SECTIONS
+
     for section, cls in SECTIONS.items():
-        declared = {f.name for f in dataclasses.fields(cls) if f.metadata.get("kind")}
+        classes = [entry.options for entry in KIND_SECTIONS[section].values()] if section in KIND_SECTIONS else [cls]
+        declared = {f.name for c in classes for f in dataclasses.fields(c) if f.metadata.get("kind")}
         assert set(SCHEMA[section]) == declared
     from sfcore.runs.config import OPTIONAL_KEYS
 
@@ -143,8 +146,10 @@ def test_the_schema_is_the_dataclass_fields():
     assert set(raw["simulation"]) | set(OPTIONAL_KEYS["simulation"]) == set(SCHEMA["simulation"])
     assert raw["simulation"]["integrator"] == SCHEMA["simulation"]["integrator"].default == "euler"
     assert SCHEMA["task"]["target"].default is None and not SCHEMA["noise"]["seed"].required
-    # noise.variance: required unless kind = 'actuator' (a check of from_dict, tests/test_validation.py)
-    assert not SCHEMA["noise"]["variance"].required
+    # noise.variance: required by the kinds that take it; the actuator's floor comes from the limits
+    from sfcore.runs.noises import NOISES
+
+    assert NOISES["constant"].schema["variance"].required and "variance" not in NOISES["actuator"].schema
 
 
 def test_the_config_reuses_the_cores_rules(tmp_path):

@@ -16,7 +16,6 @@ from sfcore.runs.validation import (
     build_arm,
     check_memory,
     memory_estimate,
-    motion_names,
     resolve_task,
     validate,
 )
@@ -38,7 +37,7 @@ def test_validation_plans_nothing(planners_that_fail):
     setup = validate(cfg, arm)
     assert setup.q0.shape == (arm.n,) and setup.target.shape == (arm.m,)
     scenario, need = prepare(cfg)  # what `sfcore validate` runs
-    assert need > 0 and scenario.motion_names() == motion_names(cfg)
+    assert need > 0 and scenario.motion_names() == cfg.motion_names
     with pytest.raises(sfcore.PlanningError, match="motions.planned: planned planned"):
         scenario.plan("planned")  # planning happens on request, with the motion's key
 
@@ -127,7 +126,7 @@ def test_the_actuator_noise_from_a_config_needs_no_variance_saturates_and_refuse
            "motions": {"line": {"kind": "straight_line", "duration": 0.4}}, "noise": {"kind": "actuator"}}
     scenario = Scenario(from_dict(raw))
     np.testing.assert_allclose(scenario.noise_variance, (0.01 * scenario.arm.effort_limits) ** 2)
-    assert scenario.torque_fraction.tolist() == [0.05]
+    assert scenario.torque_fraction.tolist() == [0.05] * scenario.arm.n
     assert scenario.controller is not None and scenario.controller.saturate
     with pytest.raises(sfcore.runs.ConfigError, match="drop noise.variance"):
         from_dict({**raw, "noise": {"kind": "actuator", "variance": 4.0}})

@@ -30,9 +30,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypeVar, overload
 
-from ..control import CONTROLLER_KINDS
 from ..integration import INTEGRATORS
-from ..noise import ACTUATOR_TORQUE_FRACTION, NOISE_KINDS
+from .controllers import CONTROLLERS, ControllerOptions
 from .errors import (
     ConfigError,
     ConfigSyntaxError,
@@ -41,8 +40,10 @@ from .errors import (
     MissingConfigKeyError,
     UnknownConfigKeyError,
 )
+from .noises import NOISES, NoiseOptions
 from .overrides import located, parse_assignments, parse_grid, parse_value, set_dotted
-from .planners import BASELINES, PLANNERS, Motion, motion_schema
+from .planners import BASELINES, PLANNERS, Motion, motion_names, motion_schema
+from .registry import Registry
 from .schema import (
     Key,
     key,
@@ -134,40 +135,23 @@ LEGACY_MOTION_KEYS = frozenset({
     "evaluations", "distance", "planner_trials", "end", "end_offset", "duration"})
 
 
-@dataclass(frozen=True, kw_only=True)
-class NoiseConfig:
-    """``[noise]``: variance [N^2 m^2], period [s], seed."""
+#: ``[noise]`` and ``[controller]`` resolved: their kind's options (`sfcore.runs.noises`,
+#: `sfcore.runs.controllers`); the names 0.1.0 gave the one class that held every kind's keys.
+NoiseConfig = NoiseOptions
+ControllerConfig = ControllerOptions
 
-    variance: tuple[float, ...] | None = key("floats", None, doc="torque-noise variance, scalar or per joint "
-                                             "[N^2 m^2] (the floor of signal_dependent; not for actuator)")
-    period: float = key("float", 1e-3, must_be_positive, "noise resampling period [s]")
-    seed: int = key("int", 0, must_be_non_negative, "seed; trial k's noise depends on (seed, k) only")
-    kind: str = key("str", "constant", one_of(*NOISE_KINDS), "constant, or signal_dependent: "
-                    "w = sqrt(variance) e0 + torque_fraction |tau| e1, tau the commanded torque; or actuator: "
-                    "the same with sqrt(variance) = floor_share x the joint's URDF effort limit, saturation on")
-    torque_fraction: tuple[float, ...] = key("floats", [0.0], doc="signal_dependent and actuator: c, scalar or "
-                                             "per joint (dimensionless, >= 0; actuator's default 0.05)")
-    floor_share: float = key("float", 0.01, must_be_non_negative, "actuator: the floor's standard deviation as a "
-                             "share of each joint's effort limit (docs/noise.md)")
-
-
-@dataclass(frozen=True, kw_only=True)
-class ControllerConfig:
-    """``[controller]``: the feedback that executes every motion (`sfcore.control`); feed-forward by default."""
-
-    kind: str = key("str", "feedforward", one_of(*CONTROLLER_KINDS),
-                    "feedforward (the torque played back), pd, computed_torque or lqr")
-    kp: tuple[float, ...] | None = key("floats", None, doc="pd: stiffness, scalar or per joint [N m/rad]; with "
-                                       "kd unset too, both come from frequency_hz and damping (K_p = M_ii w^2)")
-    kd: tuple[float, ...] | None = key("floats", None, doc="pd: damping, scalar or per joint [N m s/rad]")
-    frequency_hz: float = key("float", 2.0, must_be_non_negative, "computed_torque (and pd without kp, kd): natural "
-                              "frequency of each joint's error [Hz]")
-    damping: float = key("float", 1.0, must_be_non_negative, "computed_torque (and pd without kp, kd): damping ratio")
-    state_weight: tuple[float, ...] = key("floats", [1e4], doc="lqr: Q's diagonal, scalar, (w_q, w_v) or per state")
-    torque_weight: tuple[float, ...] = key("floats", [1.0], doc="lqr: R's diagonal (> 0), scalar or per joint")
-    delay: float = key("float", 0.0, must_be_non_negative, "feedback delay, a whole number of simulation.dt [s]")
-    saturate: bool = key("bool", False, doc="clip the command at the URDF effort limits (counted in results.json)")
-    allow_unstable: bool = key("bool", False, doc="run a closed loop that is unstable at the start, with a warning")
+#: The keys of ``[noise]`` and ``[controller]`` that a resolved config holds whatever the kind
+#: (with 0.1.0's defaults where the kind does not take them), so that digests stay; a key that a
+#: kind added since appears only under its kind.
+LEGACY_KIND_KEYS: dict[str, dict[str, Any]] = {
+    "noise": {"variance": None, "period": 1e-3, "seed": 0, "kind": "constant", "torque_fraction": (0.0,),
+              "floor_share": 0.01},
+    "controller": {"kind": "feedforward", "kp": None, "kd": None, "frequency_hz": 2.0, "damping": 1.0,
+                   "state_weight": (1e4,), "torque_weight": (1.0,), "delay": 0.0, "saturate": False,
+                   "allow_unstable": False},
+}
+#: The families of the sections whose keys depend on their kind.
+KIND_SECTIONS: dict[str, Registry[Any]] = {"noise": NOISES, "controller": CONTROLLERS}
 
 
 #: Keys left out of a resolved config (and its digest) while they hold their defaults, so that
@@ -179,11 +163,6 @@ OPTIONAL_KEYS = {"noise": ("kind", "torque_fraction", "floor_share"), "simulatio
 #: Motion keys added to a kind after configs of it existed: left out of the resolved config while
 #: unset (None), as `OPTIONAL_KEYS` are.
 OPTIONAL_MOTION_KEYS = frozenset({"hit_window", "hit_speed"})
-
-#: The controller keys that only some kinds read.
-CONTROLLER_KEYS_OF = {"pd": {"kp", "kd", "frequency_hz", "damping"}, "computed_torque": {"frequency_hz", "damping"},
-                      "lqr": {"state_weight", "torque_weight"}, "feedforward": set()}
-
 
 @dataclass(frozen=True, kw_only=True)
 class SimulationConfig:
@@ -227,8 +206,8 @@ class ReferenceConfig:
 #: "motion" the schema of each ``[motions.NAME]`` table).
 SECTIONS: dict[str, type] = {
     "": HeaderConfig, "robot": RobotConfig, "task": TaskConfig,
-    "noise": NoiseConfig, "simulation": SimulationConfig, "outputs": OutputsConfig,
-    "reference": ReferenceConfig, "controller": ControllerConfig,
+    "noise": NoiseOptions, "simulation": SimulationConfig, "outputs": OutputsConfig,
+    "reference": ReferenceConfig, "controller": ControllerOptions,
 }
 _REQUIRED_TABLES = ("robot", "task", "motions", "noise")
 _TABLES = ("robot", "task", "motions", "noise", "simulation", "outputs", "reference", "controller")
@@ -238,6 +217,8 @@ _TABLES = ("robot", "task", "motions", "noise", "simulation", "outputs", "refere
 #: built-in motion kinds (`sfcore.runs.planners.motion_schema` also has those registered since).
 SCHEMA: dict[str, dict[str, Key]] = {name: schema_of(cls) for name, cls in SECTIONS.items()}
 SCHEMA["motion"] = motion_schema()
+SCHEMA["noise"] = NOISES.schema()
+SCHEMA["controller"] = CONTROLLERS.schema()
 
 
 # ---------------------------------------------------------------------------- the config
@@ -256,13 +237,13 @@ class ExperimentConfig:
     robot: RobotConfig
     task: TaskConfig
     motions: tuple[Motion, ...]
-    noise: NoiseConfig
+    noise: NoiseOptions
     simulation: SimulationConfig
     outputs: OutputsConfig
     reference: Mapping[str, Any]
     raw: Mapping[str, Any]
     path: Path | None
-    controller: ControllerConfig = ControllerConfig()
+    controller: ControllerOptions = ControllerOptions()
 
     @property
     def where(self) -> str:
@@ -290,6 +271,11 @@ class ExperimentConfig:
                 return motion
         raise ConfigError(f"{self.where}: no motion {name!r}; the motions are {[m.name for m in self.motions]}")
 
+    @property
+    def motion_names(self) -> list[str]:
+        """The names a run gives its motions (each planned motion, then its baselines)."""
+        return motion_names(self.motions)
+
     def digest(self) -> str:
         """SHA-256 of the resolved config (canonical JSON), the key of a sweep case."""
         text = json.dumps(self.raw, sort_keys=True, separators=(",", ":"))
@@ -299,10 +285,11 @@ class ExperimentConfig:
         """A new validated config with dotted keys replaced, e.g. ``{"motions.planned.k_s": 20}``."""
         data = copy.deepcopy(dict(self.raw))
         if any(dotted.split(".")[0] == "controller" for dotted in overrides) and "controller" not in data:
-            data["controller"] = _jsonable(_section({}, "controller", SCHEMA["controller"], self.path))
+            data["controller"] = _jsonable(dict(LEGACY_KIND_KEYS["controller"]))
         for table, names in OPTIONAL_KEYS.items():
             for name in names:
-                data[table].setdefault(name, _jsonable({"v": SCHEMA[table][name].default})["v"])
+                default = LEGACY_KIND_KEYS[table][name] if table in LEGACY_KIND_KEYS else SCHEMA[table][name].default
+                data[table].setdefault(name, _jsonable({"v": default})["v"])
         for motion in data["motions"].values():
             for name in OPTIONAL_MOTION_KEYS & set(PLANNERS[motion["kind"]].schema):
                 motion.setdefault(name, None)
@@ -433,8 +420,9 @@ def from_dict(data: Mapping[str, Any], path: Path | None = None) -> ExperimentCo
         if required not in tables:
             raise MissingConfigKeyError(f"{located(path, '[' + required + ']')} section is required")
     raw: dict[str, Any] = {"": _section(top, "", SCHEMA[""], path)}
-    for name in ("robot", "task", "noise", "simulation", "outputs", "reference"):
+    for name in ("robot", "task", "simulation", "outputs", "reference"):
         raw[name] = _section(tables.get(name, {}), name, SCHEMA[name], path)
+    raw["noise"], noise = _kind_table(tables["noise"], "noise", path)
     motions_raw = tables["motions"]
     if not motions_raw or not all(isinstance(v, dict) for v in motions_raw.values()):
         raise ConfigTypeError(
@@ -457,36 +445,17 @@ def from_dict(data: Mapping[str, Any], path: Path | None = None) -> ExperimentCo
     _check_reference(raw["reference"], raw["motions"], path)
     _check_robot(raw["robot"], path)
     _check_lengths(raw, path)
-    controller = _section(tables.get("controller", {}), "controller", SCHEMA["controller"], path)
-    defaults = _section({}, "controller", SCHEMA["controller"], path)
-    _check_controller(controller, {k for k in tables.get("controller", {}) if controller[k] != defaults[k]}, path)
-    if controller != defaults:
-        raw["controller"] = controller  # a feed-forward run keeps the digest (and config.json) it had
-    noise = raw["noise"]
-    if noise["kind"] == "actuator":
-        if noise["variance"] is not None:
-            raise ConfigValueError(f"{located(path, 'noise.variance')}: kind = 'actuator' sets the floor from the "
-                                   f"effort limits (noise.floor_share); drop noise.variance")
-        if "torque_fraction" not in tables["noise"]:
-            noise["torque_fraction"] = (ACTUATOR_TORQUE_FRACTION,)
-    elif noise["variance"] is None:
-        raise MissingConfigKeyError(f"{located(path, 'noise.variance')} is required for kind = {noise['kind']!r} "
-                                    f"(torque-noise variance, scalar or per joint [N^2 m^2]), or use kind = 'actuator'")
-    if noise["kind"] != "actuator" and noise["floor_share"] != 0.01:
-        raise ConfigValueError(f"{located(path, 'noise.floor_share')} applies to kind = 'actuator'; set noise.kind "
-                               f"or drop the key")
-    if raw["noise"]["kind"] == "constant" and any(c != 0 for c in raw["noise"]["torque_fraction"]):
-        raise ConfigValueError(f"{located(path, 'noise.torque_fraction')} applies to kind = 'signal_dependent' "
-                               f"(noise.kind is 'constant'); set noise.kind or drop the key")
+    resolved, controller = _kind_table(tables.get("controller", {}), "controller", path)
+    if resolved != LEGACY_KIND_KEYS["controller"]:
+        raw["controller"] = resolved  # a feed-forward run keeps the digest (and config.json) it had
     if raw["simulation"]["keep"] == "statistics" and (raw["outputs"]["figures"] or raw["outputs"]["html"]):
         drawn = [f"outputs.{k} = true" for k in ("figures", "html") if raw["outputs"][k]]
         raise ConfigValueError(f"{located(path, 'simulation.keep')} = 'statistics' keeps no end points to draw, but "
                                f"{' and '.join(drawn)}; set keep = 'all' or turn them off")
-    noise = dict(raw["noise"])
     for table, names in OPTIONAL_KEYS.items():
         for name in names:
-            if raw[table][name] == (tuple(SCHEMA[table][name].default) if isinstance(SCHEMA[table][name].default, list)
-                                    else SCHEMA[table][name].default):
+            default = LEGACY_KIND_KEYS[table][name] if table in LEGACY_KIND_KEYS else _default(SCHEMA[table][name])
+            if raw[table][name] == default:
                 del raw[table][name]
     return ExperimentConfig(
         name=raw[""]["name"],
@@ -494,13 +463,13 @@ def from_dict(data: Mapping[str, Any], path: Path | None = None) -> ExperimentCo
         robot=RobotConfig(**raw["robot"]),
         task=TaskConfig(**raw["task"]),
         motions=motions,
-        noise=NoiseConfig(**noise),
+        noise=noise,
         simulation=SimulationConfig(**raw["simulation"]),
         outputs=OutputsConfig(**raw["outputs"]),
         reference={k: v for k, v in raw["reference"].items()},
         raw=_jsonable(raw),
         path=path,
-        controller=ControllerConfig(**controller),
+        controller=controller,
     )
 
 
@@ -540,21 +509,55 @@ def _check_motion_keys(motions: Mapping[str, dict[str, Any]], union: Mapping[str
                                    f"{kind!r}; its keys are {sorted(keys)}")
 
 
-def _check_controller(controller: dict[str, Any], given: set[str], path: Path | None) -> None:
-    """Keys of another kind set away from their defaults refused (a pd gain on computed torque
-    would be silently ignored).
+def _default(spec: Key) -> Any:
+    """A key's default as a resolved config holds it (a list default as a tuple)."""
+    return tuple(spec.default) if isinstance(spec.default, list) else spec.default
+
+
+def _kind_table(data: Mapping[str, Any], name: str, path: Path | None) -> tuple[dict[str, Any], Any]:
+    """A ``[noise]`` or ``[controller]`` table read against its kind's own keys (`KIND_SECTIONS`):
+    coerced, checked, the kind's defaults filled in. A key of another kind is refused unless it
+    holds a default (the resolved form of a config keeps 0.1.0's keys).
+
+    Returns:
+        The resolved table (0.1.0's keys, `LEGACY_KIND_KEYS`, with their defaults where the kind
+        has none, then the kind's own) and the kind's options.
     """
-    kind = controller["kind"]
-    foreign = sorted(set(given) & (set().union(*CONTROLLER_KEYS_OF.values()) - CONTROLLER_KEYS_OF[kind]))
-    if foreign:
-        raise ConfigValueError(f"{located(path, 'controller.' + foreign[0])} does not apply to kind = {kind!r}; its "
-                               f"keys are {sorted(CONTROLLER_KEYS_OF[kind] | {'delay', 'saturate', 'allow_unstable'})}")
-    if (controller["kp"] is None) != (controller["kd"] is None):
-        raise ConfigValueError(f"{located(path, 'controller')}: give both kp and kd, or neither (then they come from "
-                               "frequency_hz and damping)")
-    if any(w <= 0 for w in controller["torque_weight"]):
-        raise ConfigValueError(f"{located(path, 'controller.torque_weight')} must be > 0, "
-                               f"got {controller['torque_weight']}")
+    registry = KIND_SECTIONS[name]
+    union = registry.schema()
+    unknown = sorted(set(data) - set(union))
+    if unknown:
+        raise UnknownConfigKeyError(f"{located(path, f'[{name}] ' + unknown[0])} is not a known key; the keys are "
+                                    f"{sorted(union)}")
+    kind = _coerce(data.get("kind", union["kind"].default), union["kind"], located(path, f"{name}.kind"))
+    entry = registry[kind]
+    own, legacy = entry.schema, LEGACY_KIND_KEYS[name]
+    for key_name in sorted(set(data) - set(own)):
+        where = located(path, f"{name}.{key_name}")
+        if data[key_name] is None and legacy.get(key_name, 0) is None:
+            continue  # the resolved form's placeholder of a key this kind does not take
+        value = _coerce(data[key_name], union[key_name], where)
+        holders = [other for other in registry.values() if key_name in other.schema]
+        if value not in [_default(other.schema[key_name]) for other in holders] + [legacy.get(key_name)]:
+            raise ConfigValueError(f"{where} does not apply to kind = {kind!r} (it applies to kind = "
+                                   f"{' or '.join(repr(other.kind) for other in holders)}); its keys are "
+                                   f"{sorted(entry.keys)}: set {name}.kind or drop {name}.{key_name}")
+    values: dict[str, Any] = {}
+    for key_name, spec in own.items():
+        where = located(path, f"{name}.{key_name}")
+        if data.get(key_name) is not None or (key_name in data and not spec.required):
+            values[key_name] = _coerce(data[key_name], spec, where)
+        elif spec.required:
+            raise MissingConfigKeyError(f"{where} is required for kind = {kind!r} ({spec.doc})")
+        else:
+            values[key_name] = _default(spec)
+    options = entry.options(**values)
+    problem = entry.check(options) if getattr(entry, "check", None) else None
+    if problem:
+        raise ConfigValueError(f"{located(path, name)}: {problem}")
+    resolved = {k: values.get(k, default) for k, default in legacy.items()}
+    resolved.update({k: v for k, v in values.items() if k not in legacy})
+    return resolved, options
 
 
 def _jsonable(raw: Mapping[str, Any]) -> dict[str, Any]:

@@ -45,3 +45,9 @@ class OutputFolderError(SfcoreError, OSError):
 class FolderBusyError(OutputFolderError):
     """Another process is writing the same result folder."""
 
+
+
+def in_context(exc: SfcoreError, where: str) -> SfcoreError:
+    """The same error (same type, for callers that catch it) with the config file and key first."""
+    exc.args = (f"{where}: {exc}", *exc.args[1:])
+    return exc

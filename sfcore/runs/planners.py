@@ -24,13 +24,14 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from ..control import Controller
+from ..exceptions import InvalidInputError
 from ..model import Arm
-from ..noise import SignalDependentNoise
+from ..noise import NoiseModel
 from ..planning import (
     Gains,
     PlannerGains,
@@ -46,6 +47,7 @@ from ..planning import (
 from ..planning.best_timed import best_hit_time
 from ..planning.potential_field import DIRECTIONS
 from ..trajectory import Trajectory
+from .registry import Kind, Registry, family, register
 from .schema import (
     REQUIRED,
     Key,
@@ -55,7 +57,6 @@ from .schema import (
     must_be_non_negative,
     must_be_positive,
     one_of,
-    schema_of,
     trial_count,
 )
 
@@ -222,14 +223,14 @@ class Task:
         q0: Start posture, shape ``(n,)`` [rad or m].
         start: Start point, shape ``(m,)`` [m].
         target: Ball centre, shape ``(m,)`` [m].
-        hit_time: When to pass the ball [s] (the motion's own, else the first potential-field
-            motion's, else 0.3 s), for kinds that take one (`Planner.uses_hit_time`); else None.
+        hit_time: When to pass the ball [s] (the motion's own, else that of the first motion whose
+            kind `Planner.lends_hit_time`, else 0.3 s), for kinds that take one
+            (`Planner.uses_hit_time`); else None.
         radius: Hit radius (D_t + D_b) / 2 [m].
         ball_diameter: D_t [m].
-        noise_variance: Torque-noise variance, shape ``(1,)`` or ``(n,)`` [N^2 m^2].
+        noise: The run's torque noise (`sfcore.NoiseModel`, of the run's seed).
         noise_period: Noise period [s].
         seed: The run's noise seed; planners that sample use ``seed + 1`` (never the run's trials).
-        torque_fraction: Signal-dependent noise's ``c``, shape ``(1,)`` or ``(n,)`` (zero: constant noise).
         controller: The feedback that executes the motion, or None (feed-forward).
         dt: Control period [s].
     """
@@ -241,16 +242,41 @@ class Task:
     hit_time: float | None
     radius: float
     ball_diameter: float
-    noise_variance: np.ndarray
+    noise: NoiseModel
     noise_period: float
     seed: int
-    torque_fraction: np.ndarray
     controller: Controller | None
     dt: float
 
+    @property
+    def noise_variance(self) -> np.ndarray:
+        """The noise's (floor) variance per joint, shape ``(n,)`` [N^2 m^2].
+
+        Raises:
+            InvalidInputError: A noise model that gives none (it only samples): a planner that
+                predicts cannot plan under it.
+        """
+        floor = self.noise.floor_variance(self.arm.n)
+        if floor is None:
+            raise InvalidInputError(f"{type(self.noise).__name__} gives no floor_variance: this planner predicts the "
+                                    f"error and needs the noise's variance")
+        return floor
+
+    @property
+    def torque_fraction(self) -> np.ndarray:
+        """The noise's share ``c`` of the command per joint, shape ``(n,)`` (zero: constant noise)."""
+        return self.noise.command_share(self.arm.n)
+
+    @property
+    def prediction_noise(self) -> NoiseModel | None:
+        """The noise for a planner's prediction: the model when it depends on the command, else
+        None (the prediction then takes `noise_variance`).
+        """
+        return self.noise if self.noise.depends_on_command else None
+
 
 @dataclass(frozen=True)
-class Planner:
+class Planner(Kind):
     """One motion kind.
 
     Attributes:
@@ -261,15 +287,21 @@ class Planner:
             declared with `sfcore.runs.schema.key` (kind, default, check, meaning).
         hits: It passes a ball at a hit time, so it is judged against the time-matched lines
             (``baselines``); False for a plain motion such as the straight line.
-        uses_hit_time: It takes the task's hit time (its ``hit_time`` key, else the first
-            potential-field motion's).
-        k_s_zero: It has a singular-direction force to switch off (the ``k_s_zero`` baseline).
+        uses_hit_time: It takes the task's hit time (its ``hit_time`` key, else the hit time of
+            the first motion whose kind `lends_hit_time`).
+        k_s_zero: It has a singular-direction force to switch off (the ``k_s_zero`` baseline):
+            its options have a ``k_s`` key, and the baseline is the motion with ``k_s = 0``.
         doc: One line for the docs and the config's schema.
         needs_limits: It holds the motion to every joint's effort and velocity limit, so the run
             refuses, before any work, an arm that gives a joint none (0).
         longest: ``motion -> seconds``: the longest motion it can plan with these options, for
-            the memory estimate; None: its ``duration``, else 2 s.
+            the memory estimate; None: its ``duration`` key, else 1.25 times its ``hit_time``,
+            else 2 s.
+        lends_hit_time: Its planned hit time is the one the kinds that `uses_hit_time` take when
+            their motion gives none (the paper's potential field).
     """
+
+    base: ClassVar[type] = Motion
 
     kind: str
     plan: Callable[[Task, Any], Trajectory]
@@ -280,49 +312,49 @@ class Planner:
     doc: str = ""
     needs_limits: bool = False
     longest: Callable[[Any], float] | None = None
+    lends_hit_time: bool = False
 
-    @property
-    def keys(self) -> frozenset[str]:
-        """The keys of ``[motions.NAME]`` it takes (besides ``kind``)."""
-        return frozenset(self.schema) - {"kind"}
+    def check_entry(self) -> None:
+        """A ``k_s_zero`` kind needs a ``k_s`` key (its baseline sets it to 0)."""
+        if self.k_s_zero and "k_s" not in self.schema:
+            raise TypeError(f"planner {self.kind!r}: k_s_zero=True sets the motion's k_s to 0 for its baseline, but "
+                            f"{self.options.__name__} has no k_s key")
 
-    @property
-    def schema(self) -> dict[str, Key]:
-        """Its keys as `sfcore.runs.schema.Key` (``kind`` included)."""
-        return schema_of(self.options)
+    def longest_motion(self, motion: Any) -> float:
+        """The longest motion [s] it can plan with ``motion``'s options (`longest`)."""
+        if self.longest is not None:
+            return float(self.longest(motion))
+        if isinstance(getattr(motion, "duration", None), float):
+            return float(motion.duration)
+        if self.uses_hit_time:
+            return 1.25 * (getattr(motion, "hit_time", None) or 2.0)
+        return 2.0
 
 
 #: The registered planners, by kind, in the order they were registered.
-PLANNERS: dict[str, Planner] = {}
-
-
-def register(planner: Planner) -> Planner:
-    """Add a planner (or replace the one of the same kind); returns it."""
-    if not isinstance(planner, Planner):
-        raise TypeError(f"register takes a sfcore.runs.planners.Planner, got {type(planner).__name__}")
-    if not (isinstance(planner.options, type) and issubclass(planner.options, Motion)):
-        raise TypeError(f"planner {planner.kind!r}: options must be a subclass of sfcore.runs.planners.Motion")
-    for name, spec in planner.schema.items():  # one key, one meaning of its default, across the kinds
-        for other in PLANNERS.values():
-            theirs = other.schema.get(name)
-            if other.kind != planner.kind and theirs is not None and theirs.default != spec.default:
-                raise ValueError(f"planner {planner.kind!r}: key {name!r} defaults to {spec.default!r}, but "
-                                 f"{other.kind!r} gives it {theirs.default!r}; use another name")
-    PLANNERS[planner.kind] = planner
-    return planner
+PLANNERS: Registry[Planner] = family(Registry("planner", Planner))
 
 
 def unregister(kind: str) -> None:
     """Remove a planner (tests add toy ones)."""
-    PLANNERS.pop(kind, None)
+    PLANNERS.unregister(kind)
 
 
 def motion_schema() -> dict[str, Key]:
     """Every key a ``[motions.NAME]`` table may hold: ``kind`` and the keys of the registered kinds."""
-    union: dict[str, Key] = {}
-    for planner in PLANNERS.values():
-        union.update({name: spec for name, spec in planner.schema.items() if name not in union})
-    return union or schema_of(Motion)
+    return PLANNERS.schema()
+
+
+def motion_names(motions: tuple[Motion, ...]) -> list[str]:
+    """The names a run of these motions gives them (each planned motion, then its baselines)."""
+    names = []
+    for motion in motions:
+        names.append(motion.name)
+        planner = PLANNERS[motion.kind]
+        if planner.hits:
+            names += [f"{motion.name}_{kind_of}" for kind_of in getattr(motion, "baselines", ())
+                      if planner.k_s_zero or kind_of != "k_s_zero"]
+    return names
 
 
 def line_end(motion: Any, start: np.ndarray, target: np.ndarray) -> np.ndarray:
@@ -347,17 +379,10 @@ def _potential_field(task: Task, motion: Any) -> Trajectory:
                         noise_period=task.noise_period, controller=task.controller)  # the direction only
 
 
-def _signal_noise(task: Task) -> SignalDependentNoise | None:
-    """The task's noise model for a prediction: signal-dependent when ``c`` is not zero, else None."""
-    if not np.any(task.torque_fraction):
-        return None
-    return SignalDependentNoise(task.noise_variance, task.torque_fraction, task.seed)
-
-
 def _aligned(task: Task, motion: Any) -> Trajectory:
     assert task.hit_time is not None
     if motion.hit_window is not None:  # the aligned hit at its own best time
-        noise = _signal_noise(task)
+        noise = task.prediction_noise
         hit, record = best_hit_time(
             task.arm, lambda t: plan_aligned(task.arm, task.target, t, q0=task.q0, speed=motion.speed,
                                              noise_variance=task.noise_variance, dt=task.dt,
@@ -393,7 +418,7 @@ def _optimised(task: Task, motion: Any) -> Trajectory:
 
 
 def _best_timed_line(task: Task, motion: Any) -> Trajectory:
-    noise = _signal_noise(task)
+    noise = task.prediction_noise
     return plan_best_timed_line(task.arm, task.start, task.target, _window(motion),
                                 noise_variance=task.noise_variance, candidates=motion.candidates, dt=task.dt,
                                 q_init=task.q0, period=task.noise_period, controller=task.controller, noise=noise,
@@ -402,7 +427,7 @@ def _best_timed_line(task: Task, motion: Any) -> Trajectory:
 
 def _best_motion(task: Task, motion: Any) -> Trajectory:
     return plan_best_motion(task.arm, task.start, task.target, _window(motion), q0=task.q0,
-                            noise_variance=task.noise_variance, noise=_signal_noise(task), period=task.noise_period,
+                            noise_variance=task.noise_variance, noise=task.prediction_noise, period=task.noise_period,
                             controller=task.controller, hit_speed=_speed(motion), bumps=motion.bumps,
                             iterations=motion.iterations, dt=task.dt)
 
@@ -412,7 +437,8 @@ def _straight_line(task: Task, motion: Any) -> Trajectory:
     return plan_straight_line(task.arm, task.start, end, motion.duration, dt=task.dt, q_init=task.q0)
 
 
-register(Planner("potential_field", _potential_field, PotentialFieldMotion, k_s_zero=True,
+register(Planner("potential_field", _potential_field, PotentialFieldMotion, k_s_zero=True, lends_hit_time=True,
+                 longest=lambda motion: motion.time_limit,
                  doc="the paper's potential field, eq. (14)-(18) (sfcore.plan_potential_field)"))
 register(Planner("straight_line", _straight_line, StraightLineMotion, hits=False,
                  doc="the paper's minimum-jerk straight line, eq. (13) (sfcore.plan_straight_line)"))

@@ -24,7 +24,7 @@ from tqdm import tqdm
 
 from ..exceptions import InvalidInputError, SfcoreError
 from ..model import Arm
-from ..noise import SignalDependentNoise
+from ..noise import NoiseModel
 from ..planning import (
     retimed_line_in_reach,
 )
@@ -35,18 +35,10 @@ from ..statistics import summary_times
 from ..trajectory import Trajectory
 from .cluster import finished
 from .config import ExperimentConfig, load_config
-from .planners import PLANNERS, Motion, PotentialFieldMotion, StraightLineMotion, Task, line_end
+from .errors import in_context
+from .planners import PLANNERS, Motion, StraightLineMotion, Task, line_end
 from .progress import stage
-from .validation import (
-    ValidTask,
-    build_arm,
-    in_context,
-    motion_names,
-    noise_floor_variance,
-    resolve_task,
-    torque_fraction,
-    validate,
-)
+from .validation import ValidTask, build_arm, resolve_task, validate
 
 #: Hit time of an aligned motion when no potential-field motion gives one [s].
 DEFAULT_ALIGNED_HIT_TIME = 0.3
@@ -120,26 +112,28 @@ class Scenario:
         return self.config.task.hit_radius
 
     @property
+    def noise(self) -> NoiseModel:
+        """The ``[noise]`` model (`sfcore.NoiseModel`), built once at validation."""
+        return self.setup.noise
+
+    @property
     def noise_variance(self) -> np.ndarray:
-        """Torque-noise variance, shape ``(1,)`` or ``(n,)`` [N^2 m^2] (the floor of signal-dependent
-        noise; of the actuator model, ``(floor_share x effort limit)^2``).
+        """The noise's variance, shape ``(n,)`` [N^2 m^2] (the floor of signal-dependent noise; of
+        the actuator model, ``(floor_share x effort limit)^2``); NaN for a model that gives none.
         """
-        return noise_floor_variance(self.config, self.arm)
+        floor = self.noise.floor_variance(self.arm.n)
+        return np.full(self.arm.n, np.nan) if floor is None else floor
 
     @property
     def torque_fraction(self) -> np.ndarray:
-        """Signal-dependent noise's ``c``, shape ``(1,)`` or ``(n,)``; zero for constant noise."""
-        return torque_fraction(self.config)
+        """The noise's share ``c`` of the command per joint, shape ``(n,)``; zero for constant noise."""
+        return self.noise.command_share(self.arm.n)
 
-    def noise_model(self, noise_variance: Any = None, seed: int | None = None) -> SignalDependentNoise | None:
-        """The ``[noise]`` model when it is signal-dependent (None for constant noise, which
-        `monte_carlo` builds from the variance and seed), its floor ``noise_variance`` and ``seed``
-        overriding the config's.
+    def noise_model(self, noise_variance: Any = None, seed: int | None = None) -> NoiseModel:
+        """The ``[noise]`` model, its floor ``noise_variance`` [N^2 m^2] and ``seed`` overriding the
+        config's (`sfcore.NoiseModel.replaced`).
         """
-        if self.config.noise.kind == "constant":
-            return None
-        return SignalDependentNoise(self.noise_variance if noise_variance is None else noise_variance,
-                                    self.torque_fraction, self.config.noise.seed if seed is None else seed)
+        return self.noise.replaced(noise_variance, seed)
 
     def line_end(self, motion: Motion) -> np.ndarray:
         """Where a straight-line motion ends [m]: its ``end``, ``start + end_offset``, else the ball."""
@@ -180,19 +174,20 @@ class Scenario:
         hit_time = (self.aligned_hit_time(motion) if motion is not None and PLANNERS[motion.kind].uses_hit_time
                     else None)
         return Task(arm=self.arm, q0=self.q0, start=self.start, target=self.target, hit_time=hit_time,
-                    radius=self.hit_radius, ball_diameter=cfg.task.ball_diameter, noise_variance=self.noise_variance,
-                    noise_period=cfg.noise.period, seed=cfg.noise.seed, torque_fraction=self.torque_fraction,
-                    controller=self.controller, dt=cfg.simulation.dt)
+                    radius=self.hit_radius, ball_diameter=cfg.task.ball_diameter, noise=self.noise,
+                    noise_period=cfg.noise.period, seed=cfg.noise.seed, controller=self.controller,
+                    dt=cfg.simulation.dt)
 
     def aligned_hit_time(self, motion: Motion) -> float:
-        """An aligned or optimised motion's hit time [s]: its own, else the first potential-field motion's (so
-        that the two are compared at the same moment), else `DEFAULT_ALIGNED_HIT_TIME`.
+        """An aligned or optimised motion's hit time [s]: its own, else that of the first motion whose
+        kind lends its hit time (the paper's potential field: so that the two are compared at the
+        same moment), else `DEFAULT_ALIGNED_HIT_TIME`.
         """
         own = getattr(motion, "hit_time", None)  # the kinds that use a hit time take the key
         if own is not None:
             return float(own)
         for other in self.config.motions:
-            if other.kind == "potential_field":
+            if PLANNERS[other.kind].lends_hit_time:
                 hit_time = self.plan(other.name).hit_time
                 if hit_time is not None:
                     return hit_time
@@ -212,8 +207,8 @@ class Scenario:
         key = (name, baseline)
         if key not in self._plans:
             if baseline == "k_s_zero":
-                self._plans[key] = self.plan_motion(
-                    dataclasses.replace(self.config.motion(name, PotentialFieldMotion), k_s=0.0))
+                # a kind registered with k_s_zero has a k_s key (sfcore.runs.planners.Planner)
+                self._plans[key] = self.plan_motion(dataclasses.replace(self.config.motion(name), k_s=0.0))
             else:
                 planned = self.plan(name)
                 own = baseline == "own_start"
@@ -246,7 +241,7 @@ class Scenario:
 
     def motion_names(self) -> list[str]:
         """The names `motions` gives (each planned motion, then its baselines), without planning."""
-        return motion_names(self.config)
+        return self.config.motion_names
 
     def motions(self, progress: bool | None = False) -> list[tuple[str, Trajectory | MotionFailure,
                                                                   tuple[str, str] | None]]:
@@ -292,8 +287,8 @@ class Scenario:
         """The linear prediction of a motion's error under the config's noise, period and
         controller (`sfcore.prediction.propagate_covariance`), in milliseconds instead of a Monte Carlo.
         """
-        return propagate_covariance(self.arm, trajectory, self.noise_variance, period=self.config.noise.period,
-                                    controller=self.controller, noise=self.noise_model())
+        return propagate_covariance(self.arm, trajectory, period=self.config.noise.period, controller=self.controller,
+                                    noise=self.noise)
 
     def predicted_batting_average(self, trajectory: Trajectory,
                                   prediction: ErrorPrediction | None = None) -> float | None:
@@ -362,8 +357,8 @@ class Scenario:
         if client is not None:
             return self._on_cluster(client, trajectory, trials, noise_variance, seed, first_trial, kept,
                                     worker_timeout, progress, label)
-        return monte_carlo(self.arm, trajectory, self.noise_variance if noise_variance is None else noise_variance,
-                           trials, seed=cfg.noise.seed if seed is None else seed, first_trial=first_trial,
+        return monte_carlo(self.arm, trajectory, None, trials, seed=cfg.noise.seed if seed is None else seed,
+                           first_trial=first_trial,
                            period=cfg.noise.period, integrator=cfg.simulation.integrator, progress=progress,
                            label=label or (motion if isinstance(motion, str) else None), controller=self.controller,
                            noise=self.noise_model(noise_variance, seed), **streamed)

@@ -4,7 +4,7 @@
 after the config's own keys (`sfcore.runs.config`) and before anything is planned or sampled::
 
     arm = build_arm(cfg)
-    setup = validate(cfg, arm)        # ValidTask: q0, start, ball, controller; or a named error
+    setup = validate(cfg, arm)        # ValidTask: q0, start, ball, controller, noise; or a named error
     scenario = Scenario(cfg, arm=arm, setup=setup)   # plans lazily, on request
 
 It solves the start's inverse kinematics (the start posture is part of the task) and the
@@ -15,6 +15,7 @@ line) fails in `Scenario.plan`, with the motion's key, before any Monte Carlo of
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
@@ -22,16 +23,19 @@ import numpy as np
 import pinocchio as pin
 
 from ..arguments import available_memory
-from ..control import PD, Controller, FeedForward, make_controller
+from ..control import Controller
 from ..exceptions import BranchingTreeError, IKConvergenceError, ResourceError, SfcoreError, UnknownFrameError
 from ..ik import solve_ik
 from ..integration import hold_factor
 from ..model import Arm
+from ..noise import NoiseModel
 from ..planning.best_timed import earliest_hit, velocity_limits
 from ..simulation import NOISE_CHUNK_BYTES, default_chunk_size
 from .config import ExperimentConfig
-from .errors import ConfigError
-from .planners import DEFAULT_HIT_WINDOW, PLANNERS, Motion, PotentialFieldMotion, StraightLineMotion, line_end
+from .controllers import CONTROLLERS
+from .errors import ConfigError, in_context
+from .noises import NOISES
+from .planners import DEFAULT_HIT_WINDOW, PLANNERS, StraightLineMotion, line_end
 
 
 @dataclass(frozen=True)
@@ -43,18 +47,14 @@ class ValidTask:
         start: Start point, shape ``(m,)`` [m].
         target: Ball centre, shape ``(m,)`` [m].
         controller: The ``[controller]``, checked holding ``q0``; None for feed-forward playback.
+        noise: The ``[noise]`` model (`sfcore.NoiseModel`), of the config's seed.
     """
 
     q0: np.ndarray
     start: np.ndarray
     target: np.ndarray
     controller: Controller | None
-
-
-def in_context(exc: SfcoreError, where: str) -> SfcoreError:
-    """The same error (same type, for callers that catch it) with the config file and key first."""
-    exc.args = (f"{where}: {exc}", *exc.args[1:])
-    return exc
+    noise: NoiseModel
 
 
 def build_arm(cfg: ExperimentConfig, num_threads: int | None = None) -> Arm:
@@ -93,27 +93,24 @@ def build_arm(cfg: ExperimentConfig, num_threads: int | None = None) -> Arm:
     return arm
 
 
-def torque_fraction(cfg: ExperimentConfig) -> np.ndarray:
-    """Signal-dependent (or actuator) noise's ``c``, shape ``(1,)`` or ``(n,)``; zero for constant noise."""
-    return np.asarray(cfg.noise.torque_fraction if cfg.noise.kind != "constant" else (0.0,))
-
-
-def noise_floor_variance(cfg: ExperimentConfig, arm: Arm) -> np.ndarray:
-    """The noise's (floor) variance, shape ``(1,)`` or ``(n,)`` [N^2 m^2]: ``noise.variance``, or
-    for the actuator model ``(floor_share x effort limit)^2`` per joint.
+def build_noise(cfg: ExperimentConfig, arm: Arm) -> NoiseModel:
+    """The ``[noise]`` model of its kind (`sfcore.runs.noises.NOISES`), seeded with ``noise.seed``,
+    its lengths checked against the arm's joints.
 
     Raises:
-        ConfigError: The actuator model on an arm whose URDF gives a joint no effort limit (0).
+        ConfigError: A model the arm cannot have (the actuator's without effort limits), or a
+            per-joint value of the wrong length, naming the key.
     """
-    if cfg.noise.kind != "actuator":
-        return np.asarray(cfg.noise.variance)
-    limits = arm.effort_limits
-    missing = [arm.joint_names[i] for i in range(arm.n) if not (np.isfinite(limits[i]) and limits[i] > 0)]
-    if missing:
-        raise ConfigError(f"{cfg.where}: noise.kind = 'actuator' sets the noise from each joint's effort limit, and "
-                          f"the URDF gives joint(s) {missing} none (0); add <limit effort=...> to the URDF, or use "
-                          f"kind = 'signal_dependent' with noise.variance")
-    return (cfg.noise.floor_share * limits) ** 2
+    try:
+        model = NOISES[cfg.noise.kind].build(cfg.noise, arm)
+    except SfcoreError as exc:
+        raise in_context(exc, cfg.where) from None
+    try:  # the per-joint values against the arm's joints
+        model.floor_variance(arm.n)
+        model.command_share(arm.n)
+    except SfcoreError as exc:
+        raise ConfigError(f"{cfg.where}: noise ({cfg.noise.kind}): {exc}") from None
+    return model
 
 
 def resolve_task(cfg: ExperimentConfig, arm: Arm) -> ValidTask:
@@ -150,7 +147,8 @@ def resolve_task(cfg: ExperimentConfig, arm: Arm) -> ValidTask:
         target = tip_frame_point(arm, q0, np.asarray(t.target, dtype=float))
     else:
         target = np.asarray(t.target) if t.target is not None else start + np.asarray(t.target_offset)
-    return ValidTask(q0=q0, start=start, target=target, controller=build_controller(cfg, arm, q0))
+    return ValidTask(q0=q0, start=start, target=target, controller=build_controller(cfg, arm, q0),
+                     noise=build_noise(cfg, arm))
 
 
 def tip_frame_point(arm: Arm, q: np.ndarray, point: np.ndarray) -> np.ndarray:
@@ -169,22 +167,11 @@ def build_controller(cfg: ExperimentConfig, arm: Arm, q0: np.ndarray) -> Control
     Raises:
         SfcoreError: A gain of the wrong length, naming the config key.
     """
-    c = cfg.controller
-    # the actuator model is of a real arm's actuators: their commands clip at the effort limits
-    saturate = c.saturate or cfg.noise.kind == "actuator"
-    options: dict[str, Any] = {"delay": c.delay, "saturate": saturate, "allow_unstable": c.allow_unstable}
+    options = cfg.controller
+    if NOISES[cfg.noise.kind].saturates:  # a model of real actuators: their commands clip at the effort limits
+        options = dataclasses.replace(options, saturate=True)
     try:
-        if c.kind == "feedforward":
-            return FeedForward(**options) if saturate else None
-        if c.kind == "pd" and c.kp is None:
-            return PD.from_bandwidth(arm, q0, c.frequency_hz, c.damping, **options)
-        by_kind: dict[str, dict[str, Any]] = {
-            "pd": {"kp": c.kp, "kd": c.kd},
-            "computed_torque": {"frequency_hz": c.frequency_hz, "damping": c.damping},
-            "lqr": {"state_weight": c.state_weight, "torque_weight": c.torque_weight}}
-        gains = by_kind[c.kind]
-        return make_controller(c.kind, **{k: list(v) if isinstance(v, tuple) else v for k, v in gains.items()},
-                               **options)
+        return CONTROLLERS[options.kind].build(options, arm, q0)
     except SfcoreError as exc:
         raise in_context(exc, f"{cfg.where}: controller") from None
 
@@ -219,12 +206,6 @@ def validate(cfg: ExperimentConfig, arm: Arm) -> ValidTask:
             raise ConfigError(f"{cfg.where}: motions.{motion.name}.hit_window = {list(window)} s: within the URDF's "
                               f"velocity limits no motion reaches the ball before {earliest:.3g} s; widen the window "
                               f"(its end at least {earliest:.3g} s)")
-    fraction = torque_fraction(cfg)
-    floor = noise_floor_variance(cfg, arm)
-    for key, entries in (("noise.torque_fraction", len(fraction)), ("noise.variance", len(floor))):
-        if entries not in (1, arm.n):
-            raise ConfigError(f"{cfg.where}: {key} has {entries} entries; {arm.name} has n = {arm.n} joints "
-                              f"(give 1 or {arm.n})")
     try:
         hold_factor(cfg.simulation.dt, cfg.noise.period)
     except SfcoreError as exc:
@@ -241,7 +222,7 @@ def validate(cfg: ExperimentConfig, arm: Arm) -> ValidTask:
             task.controller.check_at_rest(arm, task.q0, cfg.simulation.dt)
         except SfcoreError as exc:
             raise in_context(exc, f"{cfg.where}: controller ({cfg.controller.kind})") from None
-    names = motion_names(cfg)
+    names = cfg.motion_names
     unknown = sorted(set(cfg.outputs.path_figure) - set(names))
     if unknown:
         raise ConfigError(f"{cfg.where}: outputs.path_figure names {unknown}, which this run does not have; its "
@@ -271,18 +252,6 @@ def _check_reach(cfg: ExperimentConfig, arm: Arm, task: ValidTask, point: np.nda
         raise in_context(exc, f"{cfg.where}: {keys}") from None
 
 
-def motion_names(cfg: ExperimentConfig) -> list[str]:
-    """The names a run of ``cfg`` gives its motions (each planned motion, then its baselines)."""
-    names = []
-    for motion in cfg.motions:
-        names.append(motion.name)
-        planner = PLANNERS[motion.kind]
-        if planner.hits:
-            names += [f"{motion.name}_{kind_of}" for kind_of in getattr(motion, "baselines", ())
-                      if planner.k_s_zero or kind_of != "k_s_zero"]
-    return names
-
-
 def memory_estimate(cfg: ExperimentConfig, m: int, n: int) -> int:
     """Upper bound [bytes] of the memory a run of ``cfg`` needs for one motion's Monte Carlo: the
     end points ``8 trials T m`` with ``T`` the longest motion's samples (a potential-field motion
@@ -290,17 +259,7 @@ def memory_estimate(cfg: ExperimentConfig, m: int, n: int) -> int:
     64 MiB), and the miss distances. Streamed (``simulation.keep = "statistics"``), one chunk's
     end points and each trial's kept clouds (at most 61 samples and ``outputs.cloud_times``).
     """
-    def seconds(mo: Motion) -> float:
-        longest = PLANNERS[mo.kind].longest
-        if longest is not None:
-            return float(longest(mo))
-        if isinstance(mo, PotentialFieldMotion):
-            return mo.time_limit
-        if PLANNERS[mo.kind].uses_hit_time:
-            return 1.25 * (getattr(mo, "hit_time", None) or 2.0)
-        return float(getattr(mo, "duration", 2.0))  # a kind without a duration: 2 s, like a potential field
-
-    samples = int(round(max(seconds(mo) for mo in cfg.motions) / cfg.simulation.dt)) + 1
+    samples = int(round(max(PLANNERS[mo.kind].longest_motion(mo) for mo in cfg.motions) / cfg.simulation.dt)) + 1
     trials = cfg.simulation.trials
     chunk = default_chunk_size(samples, n)  # monte_carlo's (samples bound the noise periods)
     noise = min(NOISE_CHUNK_BYTES, 8 * max(1000, trials) * samples * n) if trials else 0
