@@ -11,6 +11,7 @@ by `make_controller` (`CONTROLLER_CLASSES`).
 from __future__ import annotations
 
 import abc
+import dataclasses
 import warnings
 from dataclasses import dataclass
 from typing import Any, ClassVar
@@ -91,7 +92,7 @@ class Controller(abc.ABC):
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly: the kind and its parameters."""
         out: dict[str, Any] = {"kind": self.kind}
-        for name in self.__dataclass_fields__:
+        for name in (f.name for f in dataclasses.fields(self)):  # its parameters, not its class's flags
             value = getattr(self, name)
             out[name] = np.asarray(value).tolist() if isinstance(value, np.ndarray) else value
         return out
@@ -204,9 +205,9 @@ def holding(arm: Arm, q0: np.ndarray, dt: float, samples: int = 3) -> Trajectory
 
 
 def make_controller(kind: str = "feedforward", **options: Any) -> Controller:
-    """A controller by kind name (``controller.kind`` of a config) and its options."""
-    import sfcore.control  # noqa: F401  (the built-in kinds)
-
+    """A controller by kind name (``controller.kind`` of a config) and its options: any subclass
+    with a ``kind`` (the built-in ones are `sfcore.control`'s, imported with sfcore).
+    """
     if not isinstance(kind, str) or kind not in CONTROLLER_CLASSES:
         raise InvalidInputError(f"controller kind should be one of {tuple(CONTROLLER_CLASSES)}, got {kind!r}")
     cls = CONTROLLER_CLASSES[kind]

@@ -19,7 +19,8 @@ CORE_LAYERS = [
     {"model", "aba_derivatives"},
     {"linearization", "integration", "ik", "inverse_dynamics"},
     {"feedback"},
-    {"control", "covariance", "stepping", "gramian"},
+    {"controller", "covariance", "stepping", "gramian"},
+    {"control"},
     {"controllability", "simulation", "prediction"},
     {"planning", "statistics"},
     {"viz"},
@@ -28,7 +29,8 @@ CORE_LAYERS = [
 #: The application wing (sfcore.runs), on top of the whole core, in its own layers.
 WING_LAYERS = [
     {"runs.errors", "runs.schema", "runs.progress"},
-    {"runs.planners", "runs.overrides", "runs.folders", "runs.results", "runs.cluster"},
+    {"runs.registry", "runs.overrides", "runs.folders", "runs.results", "runs.cluster"},
+    {"runs.planners", "runs.controllers", "runs.noises", "runs.plugins"},
     {"runs.config"},
     {"runs.validation"},
     {"runs.scenario"},

@@ -68,7 +68,7 @@ def _cmd_error_direction(args: argparse.Namespace) -> None:
     from ..display import cloud_table
 
     line = cfg.motion("straight_line", StraightLineMotion)
-    variance = (cfg.noise.variance or (0.0,))[0]
+    variance = (getattr(cfg.noise, "variance", None) or (0.0,))[0]  # the paper's constant noise
     print(f"Section III-B ({cfg.path}): straight line {list(cfg.task.start or ())} -> {list(line.end or ())} m in "
           f"{line.duration} s, noise variance {variance:g} N^2m^2 per joint, {cfg.simulation.trials} "
           f"trials, seed {cfg.noise.seed}, {cfg.simulation.integrator}")

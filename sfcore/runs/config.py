@@ -43,6 +43,7 @@ from .errors import (
 from .noises import NOISES, NoiseOptions
 from .overrides import located, parse_assignments, parse_grid, parse_value, set_dotted
 from .planners import BASELINES, PLANNERS, Motion, motion_names, motion_schema
+from .plugins import import_plugins, resolved_plugins
 from .registry import Registry
 from .schema import (
     Key,
@@ -80,6 +81,8 @@ class HeaderConfig:
 
     name: str = key("str", "experiment", doc="name of the experiment (the default output folder)")
     description: str = key("str", "", doc="free text")
+    plugins: tuple[str, ...] = key("strings", [], doc="Python files (beside the config) or modules that register "
+                                   "their own planner, controller or noise kinds, imported first (sfcore.runs.plugins)")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -156,7 +159,7 @@ KIND_SECTIONS: dict[str, Registry[Any]] = {"noise": NOISES, "controller": CONTRO
 
 #: Keys left out of a resolved config (and its digest) while they hold their defaults, so that
 #: configs written before the keys existed keep their digests; ``with_overrides`` puts them back.
-OPTIONAL_KEYS = {"noise": ("kind", "torque_fraction", "floor_share"), "simulation": ("keep",),
+OPTIONAL_KEYS = {"": ("plugins",), "noise": ("kind", "torque_fraction", "floor_share"), "simulation": ("keep",),
                  "robot": ("effort_limits", "velocity_limits"),
                  "task": ("target_in",)}
 
@@ -420,6 +423,8 @@ def from_dict(data: Mapping[str, Any], path: Path | None = None) -> ExperimentCo
         if required not in tables:
             raise MissingConfigKeyError(f"{located(path, '[' + required + ']')} section is required")
     raw: dict[str, Any] = {"": _section(top, "", SCHEMA[""], path)}
+    raw[""]["plugins"] = resolved_plugins(raw[""]["plugins"], path)
+    import_plugins(raw[""]["plugins"], path)  # their kinds registered before the kinds are read
     for name in ("robot", "task", "simulation", "outputs", "reference"):
         raw[name] = _section(tables.get(name, {}), name, SCHEMA[name], path)
     raw["noise"], noise = _kind_table(tables["noise"], "noise", path)

@@ -23,7 +23,8 @@ RESULTS_SCHEMA: dict[str, str] = {
     "target": "ball centre [m]",
     "hit_radius_mm": "(D_t + D_b) / 2 [mm]",
     "noise": "variance_N2m2 (per joint [N^2 m^2]; the floor of signal-dependent noise), period_s, seed, kind "
-             "('constant' or 'signal_dependent') and torque_fraction (c) of the torque noise",
+             "('constant', 'signal_dependent', 'actuator' or a registered kind), torque_fraction (c) per joint and the "
+             "kind's other keys (floor_share)",
     "trials": "Monte Carlo trials per motion",
     "controller": "the feedback that executed every motion: its kind and options ([controller]; default feedforward)",
     "motions.NAME.kind": "the planner ('potential_field', 'straight_line', 'aligned', 'optimised', 'windup', "
@@ -225,8 +226,11 @@ class RunResults(dict):  # type: ignore[type-arg]
         elif noise.get("kind", "constant") == "signal_dependent":
             text = (f"noise: signal-dependent, floor variance {noise['variance_N2m2']} N^2m^2 plus "
                     f"c = {_rounded(noise.get('torque_fraction') or [0.0])} of the torque, {every}")
-        else:
+        elif noise.get("kind", "constant") == "constant":
             text = f"noise: constant, variance {noise['variance_N2m2']} N^2m^2 {every}"
+        else:  # a registered kind: its keys
+            own = ", ".join(f"{k} = {v}" for k, v in noise.items() if k not in ("kind", "period_s", "seed"))
+            text = f"noise: {noise['kind']} ({own}) {every}"
         controller = dict(self.get("controller") or {"kind": "feedforward"})
         kind = controller.pop("kind", "feedforward")
         options = ", ".join(f"{k} = {v}" for k, v in controller.items() if v not in (None, False, 0, 0.0, [], ""))

@@ -42,6 +42,7 @@ from .folders import (
     result_folder,
     write_atomic,
 )
+from .noises import NOISES
 from .progress import stage
 from .results import RunResults
 from .scenario import MotionFailure, Scenario
@@ -194,9 +195,7 @@ def _simulate(cfg: ExperimentConfig, scenario: Scenario, out_dir: Path | None, p
         "target": scenario.target.tolist(),
         "task_start_m": scenario.start.tolist(),
         "hit_radius_mm": 1e3 * radius,
-        "noise": {"variance_N2m2": scenario.noise_variance.tolist(), "period_s": cfg.noise.period,
-                  "seed": cfg.noise.seed, "kind": cfg.noise.kind, "torque_fraction": scenario.torque_fraction.tolist(),
-                  **({"floor_share": cfg.noise.floor_share} if cfg.noise.kind == "actuator" else {})},
+        "noise": noise_entry(scenario),
         "controller": {"kind": "feedforward"} if scenario.controller is None else scenario.controller.to_dict(),
         "trials": cfg.simulation.trials,
         "motions": motions,
@@ -215,6 +214,19 @@ def _simulate(cfg: ExperimentConfig, scenario: Scenario, out_dir: Path | None, p
             results["elapsed_s"] = time.perf_counter() - started
             write_atomic(out / "results.json", results.to_json())
     return results
+
+
+def noise_entry(scenario: Scenario) -> dict[str, Any]:
+    """``results.json``'s noise: the model's variance and share of the command per joint, the
+    period, seed and kind, and the kind's other keys (the actuator's ``floor_share``).
+    """
+    cfg = scenario.config
+    floor = scenario.noise.floor_variance(scenario.arm.n)
+    own = {name: getattr(cfg.noise, name) for name in NOISES[cfg.noise.kind].keys
+           if name not in ("variance", "torque_fraction", "period", "seed")}
+    return {"variance_N2m2": None if floor is None else floor.tolist(), "period_s": cfg.noise.period,
+            "seed": cfg.noise.seed, "kind": cfg.noise.kind, "torque_fraction": scenario.torque_fraction.tolist(),
+            **{name: list(v) if isinstance(v, tuple) else v for name, v in own.items()}}
 
 
 def predicted_spread(trajectory: Trajectory, prediction: ErrorPrediction, target: np.ndarray) -> dict[str, Any]:

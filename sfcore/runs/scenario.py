@@ -208,7 +208,8 @@ class Scenario:
         if key not in self._plans:
             if baseline == "k_s_zero":
                 # a kind registered with k_s_zero has a k_s key (sfcore.runs.planners.Planner)
-                self._plans[key] = self.plan_motion(dataclasses.replace(self.config.motion(name), k_s=0.0))
+                without: Any = self.config.motion(name)
+                self._plans[key] = self.plan_motion(dataclasses.replace(without, k_s=0.0))
             else:
                 planned = self.plan(name)
                 own = baseline == "own_start"
