@@ -17,7 +17,7 @@ CORE_LAYERS = [
     {"urdf", "kinematics", "robots", "noise", "trajectory", "batting", "posture", "chain", "gaussian_disc"},
     {"aba", "batched", "rollouts"},
     {"model", "aba_derivatives"},
-    {"linearization", "integration", "ik", "inverse_dynamics"},
+    {"linearization", "integration", "ik", "inverse_dynamics", "limits"},
     {"feedback"},
     {"controller", "covariance", "stepping", "gramian"},
     {"control"},
@@ -178,3 +178,50 @@ def test_every_declared_dependency_is_used():
             assert '"example-robot-data"' in text
             continue
         assert module in imported or f"import {module}" in text, f"{name} is declared but never imported"
+
+
+def test_a_run_flows_one_way_validation_first_and_never_again():
+    """Issue 31: a run validates before it plans (no function of sfcore/planning runs before
+    `validate` returns), and after validation never calls into runs/validation.py again (it reads
+    the validated task and the config). Held with `sys.setprofile` on a 20-trial run of the paper's
+    hitting config and of the UR5's physical one (the actuator noise, saturation, the best-timed line).
+    """
+    import sys
+
+    import sfcore.runs.run as run
+    import sfcore.runs.validation as validation
+    from sfcore.runs import load_config
+
+    from sfcore.runs.config import from_dict
+
+    validation_file, planning = validation.__file__, str(PACKAGE / "planning")
+    for name in ("paper_hitting", "ur5_physical"):
+        raw = dict(load_config(name).raw)  # the UR5's quick motions only (its best motion plans for a minute)
+        raw["motions"] = {k: v for k, v in raw["motions"].items() if v["kind"] != "best_motion"}
+        cfg = from_dict(raw).with_overrides({"simulation.trials": 20})
+        state, wrong = {"validated": False}, []
+
+        def validated(*args, **kwargs):
+            task = original(*args, **kwargs)
+            state["validated"] = True
+            return task
+
+        def watch(frame, event, arg):
+            if event != "call":
+                return
+            file = frame.f_code.co_filename
+            if state["validated"] and file == validation_file:
+                wrong.append(f"after validation: runs/validation.py:{frame.f_code.co_name}")
+            elif not state["validated"] and file.startswith(planning):
+                wrong.append(f"before validation is over: planning {frame.f_code.co_name}")
+
+        original = run.validate
+        run.validate = validated
+        sys.setprofile(watch)
+        try:
+            run.run_experiment(cfg, progress=False)
+        finally:
+            sys.setprofile(None)
+            run.validate = original
+        assert state["validated"] and not wrong, (name, sorted(set(wrong)))
+

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 import sfcore
+from sfcore.limits import speed_over_limit
 from sfcore.planning import plan_best_timed_line
-from sfcore.planning.best_timed import speed_over_limit
 from sfcore.prediction import normal_spread, propagate_covariance
 
 

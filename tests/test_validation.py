@@ -169,8 +169,8 @@ def test_a_ball_no_motion_reaches_within_the_window_is_refused_before_any_work(p
     """Issue 35: the end point moves at most sum_j v_j R_j within the velocity limits (R_j the
     reach of the chain beyond joint j), so a ball farther than that times the window's end is
     refused before planning, by the config (naming the key) and by the planner's own API."""
+    from sfcore.limits import earliest_hit
     from sfcore.planning import plan_best_timed_line
-    from sfcore.planning.best_timed import earliest_hit
     from sfcore.runs.config import from_dict
     from sfcore.runs.validation import build_arm
 

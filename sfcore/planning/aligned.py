@@ -26,6 +26,7 @@ from ..arguments import as_vector, bounded_duration, per_joint, positive_int, re
 from ..control import Controller
 from ..exceptions import InvalidInputError, UnreachableError
 from ..ik import solve_ik
+from ..limits import torque_over_limit
 from ..model import Arm
 from ..noise import NoiseModel, SignalDependentNoise
 from ..prediction import propagate_covariance
@@ -129,14 +130,6 @@ def arrival(arm: Arm, q_start: np.ndarray, target: np.ndarray, direction: np.nda
     """
     approach = _approach(arm.position(q_start), target, direction, speed, hit_time, dt)
     return follow_with_brake(arm, q_start, approach, target, hit_time, brake_time, dt, "aligned", speed * direction)
-
-
-def torque_over_limit(arm: Arm, trajectory: Trajectory) -> float:
-    """The largest ratio of a joint's peak feed-forward torque to its URDF effort limit (joints
-    without a limit do not count); above 1 the plan needs more than the URDF allows.
-    """
-    limits = np.where(arm.effort_limits > 0, arm.effort_limits, np.inf)
-    return float(np.max(np.abs(trajectory.tau).max(axis=0) / limits))
 
 
 def plan_aligned(

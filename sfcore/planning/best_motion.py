@@ -49,19 +49,17 @@ from ..control import Controller
 from ..exceptions import SfcoreError
 from ..fixed_order import matmul, norm, solve
 from ..gaussian_disc import across_path_basis, gaussian_radius
+from ..limits import speed_over_limit, torque_over_limit, velocity_limits
 from ..model import Arm
 from ..noise import NoiseModel
 from ..prediction import propagate_covariance
 from ..ties import less
 from ..trajectory import Trajectory
-from .aligned import torque_over_limit
 from .best_timed import (
     checked_speed_range,
     checked_window,
     euler_played,
     plan_best_timed_line,
-    speed_over_limit,
-    velocity_limits,
 )
 from .motion_family import Layout, fit, joint_motion, snapped
 from .slsqp import minimise

@@ -29,11 +29,12 @@ from scipy.optimize import minimize
 from ..arguments import as_vector, bounded_duration, per_joint, positive_int, real_number
 from ..control import Controller
 from ..exceptions import InvalidInputError, SfcoreError, UnreachableError
+from ..limits import torque_over_limit
 from ..model import Arm
 from ..simulation import monte_carlo
 from ..ties import first_least, less
 from ..trajectory import Trajectory
-from .aligned import arrival, noise_model, plan_aligned, torque_over_limit
+from .aligned import arrival, noise_model, plan_aligned
 from .windup import plan_windup
 
 #: Width of the smooth hit count, as a fraction of the hit radius.

@@ -31,11 +31,12 @@ from ..arguments import as_vector, bounded_duration, per_joint, positive_int, re
 from ..control import Controller
 from ..exceptions import InvalidInputError, UnreachableError
 from ..ik import solve_ik
+from ..limits import torque_over_limit
 from ..model import Arm
 from ..prediction import propagate_covariance
 from ..ties import less
 from ..trajectory import Trajectory
-from .aligned import follow_with_brake, noise_model, torque_over_limit
+from .aligned import follow_with_brake, noise_model
 
 
 def _line_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:

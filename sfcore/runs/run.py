@@ -24,8 +24,7 @@ import numpy as np
 
 from ..exceptions import InvalidInputError
 from ..gaussian_disc import gaussian_radius
-from ..planning.aligned import torque_over_limit
-from ..planning.best_timed import speed_over_limit
+from ..limits import speed_over_limit, torque_over_limit
 from ..prediction import ErrorPrediction, normal_covariance, predicted_mean_angle
 from ..rollouts import StreamedRollouts
 from ..simulation import Rollouts

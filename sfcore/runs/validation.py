@@ -27,9 +27,9 @@ from ..control import Controller
 from ..exceptions import BranchingTreeError, IKConvergenceError, ResourceError, SfcoreError, UnknownFrameError
 from ..ik import solve_ik
 from ..integration import hold_factor
+from ..limits import earliest_hit, velocity_limits
 from ..model import Arm
 from ..noise import NoiseModel
-from ..planning.best_timed import earliest_hit, velocity_limits
 from ..simulation import NOISE_CHUNK_BYTES, default_chunk_size
 from .config import ExperimentConfig
 from .controllers import CONTROLLERS
