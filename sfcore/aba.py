@@ -23,7 +23,6 @@ spatial inertia and ``S_j`` its subspace, per trial:
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numba
@@ -33,7 +32,7 @@ import pinocchio as pin
 from .exceptions import UnsupportedJointError
 from .fixed_order import matmul as mm  # the constants the same under every BLAS kernel
 from .kinematics import _PRISMATIC, SUPPORTED_JOINTS, _joint_axis, _z_to, sincos
-from .threads import usable_threads
+from .threads import run_rows
 
 
 @dataclass(frozen=True, eq=False)
@@ -384,17 +383,3 @@ def aba_batch(dynamics: ChainDynamics, q: np.ndarray, v: np.ndarray, tau: np.nda
     """
     run_rows(_aba_rows, _aba_parallel, (q, v, tau, out), q.shape[0], dynamics.arrays, threads)
     return out
-
-
-def run_rows(rows: Callable[..., None], parallel: Callable[..., None], states: tuple, count: int,
-             arrays: tuple, threads: int) -> None:
-    """Run a compiled per-row kernel over ``count`` rows: ``rows(*states, first, last, *arrays)`` in
-    the calling thread, or ``parallel(*states, blocks, *arrays)`` over numba's threads when there
-    are ``threads`` > 1 (one in a forked process, `sfcore.threads`) and rows enough for them.
-    """
-    threads = usable_threads(threads)
-    if threads > 1 and count >= 2 * threads:
-        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
-        parallel(*states, threads, *arrays)
-    else:
-        rows(*states, 0, count, *arrays)

@@ -33,6 +33,7 @@ class BatchedMethods:
 
     pin_q: Callable[[np.ndarray], np.ndarray]
     inverse_dynamics: Callable[..., np.ndarray]
+    _inverse_dynamics: Callable[..., np.ndarray]
 
     def check_batch(self, q: ArrayLike, name: str = "q") -> np.ndarray:
         """Validate a batch of postures (or velocities, torques): finite, shape ``(K, n)``."""
@@ -116,7 +117,7 @@ class BatchedMethods:
     def inverse_dynamics_batch(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """RNEA along a path, shapes ``(K, n)`` in and out [N m]."""
         q, v, a = self._check_rows(q=q, v=v, a=a)
-        return np.stack([self.inverse_dynamics(*row) for row in zip(q, v, a)])
+        return np.stack([self._inverse_dynamics(*row) for row in zip(q, v, a)])  # checked above, once
 
 
 class ThreadChoice:

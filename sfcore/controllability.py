@@ -27,7 +27,7 @@ from .gramian import (  # noqa: F401  (the Gramian lived here; kept importable)
     gramian_direction_from,
     output_gramian,
 )
-from .linearization import LinearModel, PostureTerms, closed_loop, linearize, posture_terms
+from .linearization import LinearModel, PostureTerms, closed_loop, linear_model, linearize, posture_terms
 from .model import Arm
 from .posture import generic_rank
 from .sign_convention import positive_first, sign_fix
@@ -226,8 +226,8 @@ def output_controllability_along(
         rtol: Relative tolerance for the rank.
     """
     q_path = arm.check_batch(q_path)
-    n_mats = np.stack([output_controllability_matrix(linearize(arm, q), block_normalized)
-                       for q in q_path])
+    n_mats = np.stack([output_controllability_matrix(linear_model(posture_terms(arm, q, check=False)),
+                                                     block_normalized) for q in q_path])  # checked above, once
     u, s, _ = np.linalg.svd(n_mats, full_matrices=False)
     u = u * sign_fix(u)[:, None, :]
     return ControllabilityPath(n_mats, u, s, _rank(s, n_mats.shape[1:], rtol))

@@ -13,9 +13,9 @@ from typing import Any
 import numba
 import numpy as np
 
-from .aba import run_rows
 from .inverse_dynamics import _rnea_rows
 from .model import Arm
+from .threads import run_rows
 from .trajectory import Trajectory
 
 #: The compiled laws: no feedback, linear state feedback (PD, LQR), computed torque (an RNEA).

@@ -16,8 +16,9 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .aba import ChainDynamics, _joint_frame, run_rows
+from .aba import ChainDynamics, _joint_frame
 from .aba_derivatives import _cross_force, _cross_motion, _force_to_parent, _inertia_times, _motion_transform
+from .threads import run_rows
 
 
 def rnea_batch(dynamics: ChainDynamics, q: np.ndarray, v: np.ndarray, a: np.ndarray, out: np.ndarray,

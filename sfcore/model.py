@@ -22,6 +22,7 @@ from .aba import ChainDynamics
 from .arguments import as_path, as_points, as_vector, optional_name, parse_axes, positive_int
 from .batched import BatchedMethods
 from .chain import find_frame, reduce_to_chain
+from .coordinates import CoordinateMap
 from .exceptions import InvalidInertiaError, UnsupportedJointError
 from .kinematics import ChainKinematics
 from .posture import well_conditioned_posture
@@ -101,7 +102,7 @@ class Arm(BatchedMethods):
 
         self.chain = ChainKinematics.from_model(self.model, self.tip_id)
         self.dynamics = ChainDynamics.from_model(self.model)
-        self._set_q_maps()
+        self.coordinates = CoordinateMap(self.model)
         self._pool: pin.ModelPool | None = None
         if q_home is None:  # the neutral posture, moved off a singularity (sfcore.posture)
             self.q_home = well_conditioned_posture(self.jacobian, self.lower_limits, self.upper_limits)
@@ -195,14 +196,6 @@ class Arm(BatchedMethods):
         return cls.from_example("sr402dd", **kwargs)  # type: ignore[arg-type]
 
     # ----------------------------------------------------------------------------- setup
-    def _set_q_maps(self) -> None:
-        joints = [self.model.joints[j] for j in range(1, self.model.njoints)]
-        simple, continuous = [jt for jt in joints if jt.nq == 1], [jt for jt in joints if jt.nq != 1]
-        self._simple_q = np.array([jt.idx_q for jt in simple], dtype=int)
-        self._simple_v = np.array([jt.idx_v for jt in simple], dtype=int)
-        self._cont_q = np.array([jt.idx_q for jt in continuous], dtype=int)  # (cos, sin) start here
-        self._cont_v = np.array([jt.idx_v for jt in continuous], dtype=int)
-
     def _check_mass_matrix(self) -> None:
         try:
             np.linalg.cholesky(self.mass(self.q_home))
@@ -216,36 +209,17 @@ class Arm(BatchedMethods):
     @property
     def continuous_joints(self) -> list[str]:
         """Names of the chain's continuous joints (stored as (cos, sin) by Pinocchio)."""
-        return [self.joint_names[i] for i in self._cont_v]
+        return [self.joint_names[i] for i in self.coordinates.continuous_v]
 
     def pin_q(self, q: np.ndarray) -> np.ndarray:
-        """Map postures from joint angles to Pinocchio configurations.
-
-        Args:
-            q: Joint angles/positions, shape ``(..., n)`` [rad or m].
-
-        Returns:
-            Pinocchio configurations, shape ``(..., model.nq)``.
+        """Joint angles ``(..., n)`` [rad or m] to Pinocchio configurations ``(..., model.nq)``
+        (`sfcore.coordinates.CoordinateMap`).
         """
-        q = np.asarray(q, dtype=float)
-        if self.model.nq == self.n:
-            return q
-        out = np.empty(q.shape[:-1] + (self.model.nq,))
-        out[..., self._simple_q] = q[..., self._simple_v]
-        angles = q[..., self._cont_v]
-        out[..., self._cont_q] = np.cos(angles)
-        out[..., self._cont_q + 1] = np.sin(angles)
-        return out
+        return self.coordinates.to_pin(q)
 
     def from_pin_q(self, q_pin: np.ndarray) -> np.ndarray:
         """Inverse of `pin_q`: Pinocchio configurations ``(..., nq)`` to angles ``(..., n)``."""
-        q_pin = np.asarray(q_pin, dtype=float)
-        if self.model.nq == self.n:
-            return q_pin
-        out = np.empty(q_pin.shape[:-1] + (self.n,))
-        out[..., self._simple_v] = q_pin[..., self._simple_q]
-        out[..., self._cont_v] = np.arctan2(q_pin[..., self._cont_q + 1], q_pin[..., self._cont_q])
-        return out
+        return self.coordinates.from_pin(q_pin)
 
     def check_q(self, q: ArrayLike, name: str = "q") -> np.ndarray:
         """Validate one posture: finite, shape ``(n,)``; return it as a float array."""
@@ -253,8 +227,9 @@ class Arm(BatchedMethods):
 
     def _limits(self) -> tuple[np.ndarray, np.ndarray]:
         lo, hi = np.full(self.n, -np.inf), np.full(self.n, np.inf)
-        lo[self._simple_v] = self.model.lowerPositionLimit[self._simple_q]
-        hi[self._simple_v] = self.model.upperPositionLimit[self._simple_q]
+        simple_q, simple_v = self.coordinates.simple_q, self.coordinates.simple_v
+        lo[simple_v] = self.model.lowerPositionLimit[simple_q]
+        hi[simple_v] = self.model.upperPositionLimit[simple_q]
         # lower == upper (URDFs often write 0 0 for "not given") would freeze the joint: no limit
         unset = lo == hi
         lo[unset], hi[unset] = -np.inf, np.inf
@@ -347,8 +322,10 @@ class Arm(BatchedMethods):
         With it, the end-point acceleration is ``J(q) a + J̇ v``; computed as Pinocchio's
         classical frame acceleration at zero joint acceleration.
         """
-        q = self.check_q(q)
-        v = self.check_q(v, "v")
+        return self._jacobian_dot_v(self.check_q(q), self.check_q(v, "v"))
+
+    def _jacobian_dot_v(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """`jacobian_dot_v` unchecked, for the core's inner loops (their arrays checked once)."""
         pin.forwardKinematics(self.model, self.data, self.pin_q(q), v, np.zeros(self.n))
         acc = pin.getFrameClassicalAcceleration(self.model, self.data, self.tip_id, pin.LOCAL_WORLD_ALIGNED)
         return np.array(acc.linear)[list(self.axes_index)]
@@ -378,9 +355,10 @@ class Arm(BatchedMethods):
 
     def inverse_dynamics(self, q: ArrayLike, v: ArrayLike, a: ArrayLike) -> np.ndarray:
         """Joint torques tau = M a + h + g of eq. (1) by RNEA; shape ``(n,)`` [N m]."""
-        q = self.check_q(q)
-        v = self.check_q(v, "v")
-        a = self.check_q(a, "a")
+        return self._inverse_dynamics(self.check_q(q), self.check_q(v, "v"), self.check_q(a, "a"))
+
+    def _inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """`inverse_dynamics` unchecked, for the core's inner loops (their arrays checked once)."""
         return pin.rnea(self.model, self.data, self.pin_q(q), v, a).copy()
 
     # ----------------------------------------------------------------------------- misc

@@ -13,7 +13,7 @@ TESTS = Path(__file__).parent
 #: Packages (planning, viz) count as one module.
 CORE_LAYERS = [
     {"exceptions", "display"},
-    {"arguments", "threads", "compiled_cache", "sign_convention", "ties", "fixed_order"},
+    {"arguments", "threads", "compiled_cache", "sign_convention", "ties", "fixed_order", "coordinates"},
     {"urdf", "kinematics", "robots", "noise", "trajectory", "batting", "posture", "chain", "gaussian_disc"},
     {"aba", "batched", "rollouts"},
     {"model", "aba_derivatives"},
@@ -184,44 +184,89 @@ def test_a_run_flows_one_way_validation_first_and_never_again():
     """Issue 31: a run validates before it plans (no function of sfcore/planning runs before
     `validate` returns), and after validation never calls into runs/validation.py again (it reads
     the validated task and the config). Held with `sys.setprofile` on a 20-trial run of the paper's
-    hitting config and of the UR5's physical one (the actuator noise, saturation, the best-timed line).
+    hitting config and of the UR5's physical one (the actuator noise, saturation, the best-timed
+    line; its best motion left out, which plans for a minute). It fails on 6ab8550's
+    `Scenario.torque_fraction`, which called back into validation.
     """
+    from sfcore.runs import load_config
+    from sfcore.runs.config import from_dict
+
+    for name in ("paper_hitting", "ur5_physical"):
+        raw = dict(load_config(name).raw)
+        raw["motions"] = {k: v for k, v in raw["motions"].items() if v["kind"] != "best_motion"}
+        wrong = _calls_out_of_order(from_dict(raw).with_overrides({"simulation.trials": 20}))
+        assert not wrong, (name, wrong)
+
+
+def _calls_out_of_order(cfg):
+    """The calls of a run of ``cfg`` into sfcore/planning before validation is over, and into
+    runs/validation.py after it."""
     import sys
 
     import sfcore.runs.run as run
     import sfcore.runs.validation as validation
-    from sfcore.runs import load_config
-
-    from sfcore.runs.config import from_dict
 
     validation_file, planning = validation.__file__, str(PACKAGE / "planning")
-    for name in ("paper_hitting", "ur5_physical"):
-        raw = dict(load_config(name).raw)  # the UR5's quick motions only (its best motion plans for a minute)
-        raw["motions"] = {k: v for k, v in raw["motions"].items() if v["kind"] != "best_motion"}
-        cfg = from_dict(raw).with_overrides({"simulation.trials": 20})
-        state, wrong = {"validated": False}, []
+    state, wrong = {"validated": False}, set()
+    original = run.validate
 
-        def validated(*args, **kwargs):
-            task = original(*args, **kwargs)
-            state["validated"] = True
-            return task
+    def validated(*args, **kwargs):
+        task = original(*args, **kwargs)
+        state["validated"] = True
+        return task
 
-        def watch(frame, event, arg):
-            if event != "call":
-                return
-            file = frame.f_code.co_filename
-            if state["validated"] and file == validation_file:
-                wrong.append(f"after validation: runs/validation.py:{frame.f_code.co_name}")
-            elif not state["validated"] and file.startswith(planning):
-                wrong.append(f"before validation is over: planning {frame.f_code.co_name}")
+    def watch(frame, event, arg):
+        if event != "call":
+            return
+        file = frame.f_code.co_filename
+        if state["validated"] and file == validation_file:
+            wrong.add(f"after validation: runs/validation.py:{frame.f_code.co_name}")
+        elif not state["validated"] and file.startswith(planning):
+            wrong.add(f"before validation is over: planning {frame.f_code.co_name}")
 
-        original = run.validate
-        run.validate = validated
-        sys.setprofile(watch)
-        try:
-            run.run_experiment(cfg, progress=False)
-        finally:
-            sys.setprofile(None)
-            run.validate = original
-        assert state["validated"] and not wrong, (name, sorted(set(wrong)))
+    run.validate = validated
+    sys.setprofile(watch)
+    try:
+        run.run_experiment(cfg, progress=False)
+    finally:
+        sys.setprofile(None)
+        run.validate = original
+    assert state["validated"]
+    return sorted(wrong)
 
+
+def test_postures_are_checked_once_per_public_call():
+    """Issue 31: the checked API (`Arm.check_q`) stays at the boundary; the core's inner loops use
+    unchecked internals. On `make run`'s config (20 trials), the posture checks are at most the
+    calls from the wing into the core's public functions (10,177 checks before, from the path
+    follower, the batched RNEA and N along the path)."""
+    import sys
+
+    import sfcore.model as model
+    from sfcore.runs import load_config
+    from sfcore.runs.run import run_experiment
+
+    core, wing = str(PACKAGE) + "/", str(PACKAGE / "runs") + "/"
+    counts = {"check_q": 0, "public": 0}
+
+    def in_core(file: str) -> bool:
+        return file.startswith(core) and not file.startswith(wing)
+
+    def watch(frame, event, arg):
+        if event != "call":
+            return
+        code = frame.f_code
+        if code is model.Arm.check_q.__code__:
+            counts["check_q"] += 1
+        elif in_core(code.co_filename) and not code.co_name.startswith("_") and frame.f_back is not None \
+                and not in_core(frame.f_back.f_code.co_filename):
+            counts["public"] += 1
+
+    cfg = load_config("paper_hitting").with_overrides({"simulation.trials": 20})
+    run_experiment(cfg, progress=False)  # compiled and cached first
+    sys.setprofile(watch)
+    try:
+        run_experiment(cfg, progress=False)
+    finally:
+        sys.setprofile(None)
+    assert 0 < counts["check_q"] <= counts["public"], counts

@@ -37,7 +37,7 @@ def _motion(**extra):
 
 
 def _results(controller=None, noise_kind="signal_dependent"):
-    return RunResults({
+    return RunResults.from_dict({
         "name": "a_long_experiment_name", "robot": {"name": "ur5", "n": 6}, "trials": 2000, "hit_radius_mm": 8.0,
         "noise": {"variance_N2m2": [2.25, 2.25, 0.6, 0.08, 0.08, 0.08], "period_s": 0.001, "kind": noise_kind,
                   "torque_fraction": [0.05] * 6},

@@ -17,7 +17,7 @@ def test_run_writes_a_result_folder(tmp_path):
     results = run_experiment(cfg, tmp_path / "run", progress=False)
     for name in ("config.json", "results.json", "arrays.npz"):
         assert (tmp_path / "run" / name).is_file()
-    assert RunResults.load(tmp_path / "run") == json.loads(json.dumps(results))
+    assert RunResults.load(tmp_path / "run") == json.loads(json.dumps(results.to_dict()))
     assert json.loads((tmp_path / "run" / "config.json").read_text()) == cfg.raw
     arrays = np.load(tmp_path / "run" / "arrays.npz")
     assert arrays["planned.miss_distance"].shape == (100,)

@@ -147,7 +147,7 @@ def follow_path(arm: Arm, t_fine: np.ndarray, p_des: np.ndarray, pd_des: np.ndar
                 raise UnreachableError(f"the arm is singular at {label()}: J has determinant ~0")
             q[k] = q_k
             v[k] = np.linalg.solve(jac, pd_des[k])
-            a[k] = np.linalg.solve(jac, pdd_des[k] - arm.jacobian_dot_v(q_k, v[k]))
+            a[k] = np.linalg.solve(jac, pdd_des[k] - arm._jacobian_dot_v(q_k, v[k]))  # q_k from the IK, checked
     elif arm.n > arm.m:
         follow_redundant(arm, q_guess, t_fine, p_des, pd_des, pdd_des, q, v, a, posture_gain, tracking_gains,
                          ik_tol)

@@ -1,11 +1,13 @@
-"""What a run measured, as ``results.json`` holds it: `RESULTS_SCHEMA`, and
-`RunResults`, which reads, writes and prints itself.
+"""What a run measured, as ``results.json`` holds it: `RunResults`, a frozen record that reads,
+writes and prints itself, and the schema derived from it (`RESULTS_SCHEMA`, `json_schema`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import textwrap
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -14,69 +16,58 @@ import numpy as np
 from ..display import cloud_table
 from ..exceptions import SfcoreError
 
-RESULTS_SCHEMA: dict[str, str] = {
-    "name": "experiment name",
-    "config_sha256": "hash of the resolved config (config.json)",
-    "sfcore_version": "version that produced the results",
-    "elapsed_s": "wall time of the run [s]",
-    "robot": "arm name, joints n and outputs m",
-    "target": "ball centre [m]",
-    "hit_radius_mm": "(D_t + D_b) / 2 [mm]",
-    "noise": "variance_N2m2 (per joint [N^2 m^2]; the floor of signal-dependent noise), period_s, seed, kind "
-             "('constant', 'signal_dependent', 'actuator' or a registered kind), torque_fraction (c) per joint and the "
-             "kind's other keys (floor_share)",
-    "trials": "Monte Carlo trials per motion",
-    "controller": "the feedback that executed every motion: its kind and options ([controller]; default feedforward)",
-    "motions.NAME.kind": "the planner ('potential_field', 'straight_line', 'aligned', 'optimised', 'windup', "
+#: The keys of each ``motions.NAME`` entry (a dict per motion: the planners and the summary
+#: fill it), with their meanings and units.
+MOTION_SCHEMA: dict[str, str] = {
+    'motions.NAME.kind': "the planner ('potential_field', 'straight_line', 'aligned', 'optimised', 'windup', "
                          "'retimed_line')",
-    "motions.NAME.status": "planner status ('ok', 'not_reached', 'not_stopped', 'joint_limit', ...; 'error' when "
-                           "the planner raised)",
-    "motions.NAME.error": "only for status 'error': the planner's error and message; the motion has no other key",
-    "motions.NAME.hit_time_s": "nominal hit time (planner's, or a line's closest approach within the radius) [s]; "
-                               "null when the nominal motion does not hit",
-    "motions.NAME.stop_time_s": "duration of the nominal motion [s]",
-    "motions.NAME.nominal_miss_mm": "closest approach of the nominal path to the ball [mm]",
-    "motions.NAME.mean_tangent_angle_deg": "mean angle between u_N1 and the tangent before the hit [deg]",
-    "motions.NAME.max_tangent_angle_deg": "largest such angle [deg]",
-    "motions.NAME.hits / trials": "trials that hit / trials run",
-    "motions.NAME.batting_average": "hits / trials",
-    "motions.NAME.batting_average_ci95": "95 % Wilson score interval",
-    "motions.NAME.predicted_batting_average": "the linear prediction's hit probability under the same noise and "
-                                              "controller (sfcore.prediction); null where it has none",
-    "motions.NAME.predicted_normal_std_mm": "the linear prediction's principal standard deviations across the path "
-                                            "at the ball [mm] (m - 1 of them); absent where it has none",
-    "motions.NAME.predicted_r95_mm": "the radius holding 95 % of that Gaussian (sfcore.gaussian_disc.gaussian_radius) "
-                                     "[mm]",
-    "motions.NAME.saturated_fraction": "share of control periods whose command was clipped; null unless "
-                                       "controller.saturate",
-    "motions.NAME.batting_average_at": "for each N of outputs.batting_average_at: hits, trials, batting_average "
-                                       "and ci95 of the first N trials",
-    "motions.NAME.miss_median_mm / miss_p95_mm": "median / 95th percentile closest approach [mm] (the path between "
-                                                  "samples taken as straight)",
-    "motions.NAME.r95_mm / r95_ci95_mm": "radius within which 95 % of the trials pass the ball, with its 95 % "
-                                         "order-statistic interval [mm] (sfcore.batting.HitRadius)",
-    "motions.NAME.diverged_trials": "trials whose integration diverged; each counts up to its divergence",
-    "motions.NAME.baseline": "for a fair comparison: 'k_s_zero' or 'time_matched' (absent for the config's motions)",
-    "motions.NAME.matched_to": "the planned motion a baseline is compared with (same start, ball and noise)",
-    "motions.NAME.difference_from_matched / difference_ci95":
-        "batting average of the matched motion minus the baseline's, paired over the same trials, and its 95 % CI",
-    "motions.NAME.cloud_angle_to_tangent_deg": "angle of the Monte Carlo error cloud's principal axis to the path "
-                                               "tangent at the hit (or the closest approach) [deg]",
-    "motions.NAME.normal_std_mm": "standard deviations of the error normal to the path there (m - 1 values) [mm]",
-    "motions.NAME.cloud_mean_angle_to_tangent_deg": "mean before the hit of the angle between the Monte Carlo "
-                                                    "error cloud's principal axis and the tangent [deg]",
-    "motions.NAME.error_clouds": "at outputs.cloud_times: times_s, std_major_mm, std_minor_mm, angle_to_u1_deg "
-                                 "(section III-B)",
-    "motions.NAME.peak_torque_Nm": "largest nominal joint torque [N m]",
-    "motions.NAME.peak_torque_over_limit": "largest ratio of a joint's peak nominal torque to its URDF effort limit; "
-                                           "null when the URDF gives none",
-    "motions.NAME.predicted_mean_angle_to_tangent_deg": "mean angle before the hit between the predicted error's "
-                                                        "principal axis (under the controller) and the tangent [deg]",
-    "motions.NAME.start_m": "where the nominal motion starts [m]",
-    "motions.NAME.peak_speed_over_limit": "largest ratio of a joint's peak nominal speed to its URDF velocity limit; "
-                                          "null when the URDF gives none",
-    "task_start_m": "the task's start point [m]",
-    "reference": "published numbers to compare with (from the config's [reference])",
+    'motions.NAME.status': "planner status ('ok', 'not_reached', 'not_stopped', 'joint_limit', ...; 'error' when the "
+                           'planner raised)',
+    'motions.NAME.error': "only for status 'error': the planner's error and message; the motion has no other key",
+    'motions.NAME.hit_time_s': "nominal hit time (planner's, or a line's closest approach within the radius) [s]; "
+                               'null when the nominal motion does not hit',
+    'motions.NAME.stop_time_s': 'duration of the nominal motion [s]',
+    'motions.NAME.nominal_miss_mm': 'closest approach of the nominal path to the ball [mm]',
+    'motions.NAME.mean_tangent_angle_deg': 'mean angle between u_N1 and the tangent before the hit [deg]',
+    'motions.NAME.max_tangent_angle_deg': 'largest such angle [deg]',
+    'motions.NAME.hits / trials': 'trials that hit / trials run',
+    'motions.NAME.batting_average': 'hits / trials',
+    'motions.NAME.batting_average_ci95': '95 % Wilson score interval',
+    'motions.NAME.predicted_batting_average': "the linear prediction's hit probability under the same noise and "
+                                              'controller (sfcore.prediction); null where it has none',
+    'motions.NAME.predicted_normal_std_mm': "the linear prediction's principal standard deviations across the path at"
+                                            ' the ball [mm] (m - 1 of them); absent where it has none',
+    'motions.NAME.predicted_r95_mm': 'the radius holding 95 % of that Gaussian (sfcore.gaussian_disc.gaussian_radius)'
+                                     ' [mm]',
+    'motions.NAME.saturated_fraction': 'share of control periods whose command was clipped; null unless '
+                                       'controller.saturate',
+    'motions.NAME.batting_average_at': 'for each N of outputs.batting_average_at: hits, trials, batting_average and '
+                                       'ci95 of the first N trials',
+    'motions.NAME.miss_median_mm / miss_p95_mm': 'median / 95th percentile closest approach [mm] (the path between '
+                                                 'samples taken as straight)',
+    'motions.NAME.r95_mm / r95_ci95_mm': 'radius within which 95 % of the trials pass the ball, with its 95 % order-'
+                                         'statistic interval [mm] (sfcore.batting.HitRadius)',
+    'motions.NAME.diverged_trials': 'trials whose integration diverged; each counts up to its divergence',
+    'motions.NAME.baseline': "for a fair comparison: 'k_s_zero' or 'time_matched' (absent for the config's motions)",
+    'motions.NAME.matched_to': 'the planned motion a baseline is compared with (same start, ball and noise)',
+    'motions.NAME.difference_from_matched / difference_ci95': 'batting average of the matched motion minus the '
+                                                              "baseline's, paired over the same trials, and its 95 % "
+                                                              'CI',
+    'motions.NAME.cloud_angle_to_tangent_deg': "angle of the Monte Carlo error cloud's principal axis to the path "
+                                               'tangent at the hit (or the closest approach) [deg]',
+    'motions.NAME.normal_std_mm': 'standard deviations of the error normal to the path there (m - 1 values) [mm]',
+    'motions.NAME.cloud_mean_angle_to_tangent_deg': 'mean before the hit of the angle between the Monte Carlo error '
+                                                    "cloud's principal axis and the tangent [deg]",
+    'motions.NAME.error_clouds': 'at outputs.cloud_times: times_s, std_major_mm, std_minor_mm, angle_to_u1_deg '
+                                 '(section III-B)',
+    'motions.NAME.peak_torque_Nm': 'largest nominal joint torque [N m]',
+    'motions.NAME.peak_torque_over_limit': "largest ratio of a joint's peak nominal torque to its URDF effort limit; "
+                                           'null when the URDF gives none',
+    'motions.NAME.predicted_mean_angle_to_tangent_deg': "mean angle before the hit between the predicted error's "
+                                                        'principal axis (under the controller) and the tangent [deg]',
+    'motions.NAME.start_m': 'where the nominal motion starts [m]',
+    'motions.NAME.peak_speed_over_limit': "largest ratio of a joint's peak nominal speed to its URDF velocity limit; "
+                                          'null when the URDF gives none',
 }
 
 _REQUIRED = ("name", "robot", "trials", "noise", "motions", "hit_radius_mm")
@@ -116,18 +107,106 @@ def _percent(rate: float, low: float, high: float) -> str:
     return f"{100 * rate:.1f} % ({100 * low:.1f}-{100 * high:.1f})"
 
 
-class RunResults(dict):  # type: ignore[type-arg]
-    """The content of a run's ``results.json`` (a dict; keys in `RESULTS_SCHEMA`), which
-    prints itself as a table (`format`).
+#: What changed in ``results.json``, by ``results_version`` (a file without one is version 1).
+RESULTS_VERSIONS = {
+    1: "sfcore 0.1-0.4",
+    2: "noise.variance_N2m2 and noise.torque_fraction per joint (were as the config gave them); controller without "
+       "its class's flags (looks_ahead); a registered noise kind's own keys under noise",
+}
+RESULTS_VERSION = max(RESULTS_VERSIONS)
+
+
+def _entry(doc: str, optional: bool = False) -> Any:
+    """A field of `RunResults`: its meaning and unit (``results.json``'s documentation) and
+    whether older files may lack it.
     """
+    return dataclasses.field(default=None, metadata={"doc": doc, "optional": True}) if optional else \
+        dataclasses.field(metadata={"doc": doc, "optional": False})
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class RunResults(Mapping[str, Any]):
+    """What a run measured, as its ``results.json`` holds it: frozen, read like a mapping
+    (``results["motions"]["planned"]["batting_average"]``), and printed as a table (`format`).
+
+    Each field is a top-level key of ``results.json``; `RESULTS_SCHEMA` and `json_schema` are
+    derived from the fields, `MOTION_SCHEMA` documents each motion's entry. `from_dict` reads
+    any version (`RESULTS_VERSIONS`); keys it does not know are kept in ``extra``.
+    """
+
+    name: str = _entry("experiment name")
+    robot: Mapping[str, Any] = _entry("arm name, joints n and outputs m (and its tip and axes)")
+    hit_radius_mm: float = _entry("(D_t + D_b) / 2 [mm]")
+    noise: Mapping[str, Any] = _entry(
+        "variance_N2m2 (per joint [N^2 m^2]; the floor of signal-dependent noise), period_s, seed, kind "
+        "('constant', 'signal_dependent', 'actuator' or a registered kind), torque_fraction (c) per joint and the "
+        "kind's other keys (floor_share)")
+    trials: int = _entry("Monte Carlo trials per motion")
+    motions: Mapping[str, Mapping[str, Any]] = _entry("one entry per motion, by name (keys: MOTION_SCHEMA)")
+    config_sha256: str | None = _entry("hash of the resolved config (config.json)", optional=True)
+    sfcore_version: str | None = _entry("version that produced the results", optional=True)
+    elapsed_s: float | None = _entry("wall time of the run [s]", optional=True)
+    target: list[float] | None = _entry("ball centre [m]", optional=True)
+    task_start_m: list[float] | None = _entry("the task's start point [m]", optional=True)
+    controller: Mapping[str, Any] | None = _entry(
+        "the feedback that executed every motion: its kind and options ([controller]; default feedforward)",
+        optional=True)
+    reference: Mapping[str, Any] | None = _entry("published numbers to compare with (from the config's "
+                                                 "[reference])", optional=True)
+    results_version: int = dataclasses.field(default=1, metadata={
+        "doc": "what the file's keys mean (sfcore.runs.results.RESULTS_VERSIONS; absent: 1)", "optional": True})
+    extra: Mapping[str, Any] = dataclasses.field(default_factory=dict, metadata={"doc": "", "optional": True})
+
+    # ------------------------------------------------------------------------ a mapping
+    def _keys(self) -> list[str]:
+        order = [*_JSON_ORDER, *(f.name for f in _FIELDS if f.name not in _JSON_ORDER)]
+        present = [k for k in order if k != "extra" and getattr(self, k) is not None
+                   and not (k == "results_version" and self.results_version == 1)]
+        return present + list(self.extra)
+
+    def __getitem__(self, key: str) -> Any:
+        if key in self.extra:
+            return self.extra[key]
+        if key in _FIELD_NAMES and key != "extra" and key in self._keys():
+            return getattr(self, key)
+        raise KeyError(key)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._keys())
+
+    def __len__(self) -> int:
+        return len(self._keys())
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Mapping) and dict(self.items()) == dict(other.items())
+
+    __hash__ = None  # type: ignore[assignment]
+
+    # ------------------------------------------------------------------------ as data
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> RunResults:
+        """Results from ``results.json``'s content, of any version (missing keys are None).
+
+        Raises:
+            SfcoreError: A required key (name, robot, trials, noise, motions, hit_radius_mm) missing.
+        """
+        missing = [key for key in _REQUIRED if key not in data]
+        if missing:
+            raise SfcoreError(f"results are incomplete (no {', '.join(missing)})")
+        known = {k: v for k, v in data.items() if k in _FIELD_NAMES and k != "extra"}
+        return cls(**known, extra={k: v for k, v in data.items() if k not in _FIELD_NAMES})
 
     def to_dict(self) -> dict[str, Any]:
         """A plain, JSON-ready copy."""
-        return json.loads(json.dumps(self))
+        return json.loads(json.dumps(dict(self.items())))
 
     def to_json(self) -> str:
         """``results.json``'s text."""
-        return json.dumps(self, indent=2)
+        return json.dumps(dict(self.items()), indent=2)
+
+    def replace(self, **changes: Any) -> RunResults:
+        """A copy with some fields replaced."""
+        return dataclasses.replace(self, **changes)
 
     @classmethod
     def load(cls, result_dir: str | Path) -> RunResults:
@@ -150,7 +229,7 @@ class RunResults(dict):  # type: ignore[type-arg]
         missing = [key for key in _REQUIRED if not isinstance(data, dict) or key not in data]
         if missing:
             raise SfcoreError(f"{path} is incomplete (no {', '.join(missing)}); rerun the experiment")
-        return cls(data)
+        return cls.from_dict(data)
 
     def format(self) -> str:
         """A plain-text summary in two blocks of at most 100 columns, each column explained below.
@@ -299,3 +378,35 @@ class RunResults(dict):  # type: ignore[type-arg]
                 lines.append(f"  {name:24} first {count:>5}: {r['hits']}/{r['trials']} = "
                              f"{_percent(r['batting_average'], *r['ci95'])}")
         return lines
+
+
+_FIELDS = [f for f in dataclasses.fields(RunResults) if f.name != "extra"]
+_FIELD_NAMES = frozenset(f.name for f in dataclasses.fields(RunResults))
+#: The order of results.json's keys (the order runs have written them in).
+_JSON_ORDER = ("name", "config_sha256", "sfcore_version", "elapsed_s", "robot", "target", "task_start_m",
+               "hit_radius_mm", "noise", "controller", "trials", "motions", "reference", "results_version")
+
+#: Every key of ``results.json`` with its meaning and unit: `RunResults`'s fields, then
+#: `MOTION_SCHEMA` (derived, not written twice).
+RESULTS_SCHEMA: dict[str, str] = {**{f.name: f.metadata["doc"] for f in _FIELDS}, **MOTION_SCHEMA}
+
+_JSON_TYPES = {"str": "string", "float": "number", "int": "integer"}
+
+
+def json_schema() -> dict[str, Any]:
+    """``results.json``'s JSON Schema (draft 2020-12), from `RunResults`'s fields and `MOTION_SCHEMA`."""
+    def of(annotation: str) -> dict[str, Any]:
+        base = annotation.replace(" | None", "")
+        if base in _JSON_TYPES:
+            kind: dict[str, Any] = {"type": _JSON_TYPES[base]}
+        elif base.startswith("list"):
+            kind = {"type": "array", "items": {"type": "number"}}
+        else:
+            kind = {"type": "object"}
+        return {"anyOf": [kind, {"type": "null"}]} if "None" in annotation else kind
+
+    properties = {f.name: {**of(str(f.type)), "description": f.metadata["doc"]} for f in _FIELDS}
+    motion = {key.split(".", 2)[2]: {"description": doc} for key, doc in MOTION_SCHEMA.items()}
+    properties["motions"]["additionalProperties"] = {"type": "object", "properties": motion}
+    return {"$schema": "https://json-schema.org/draft/2020-12/schema", "title": "sfcore results.json",
+            "type": "object", "required": list(_REQUIRED), "properties": properties}

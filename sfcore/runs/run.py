@@ -43,7 +43,7 @@ from .folders import (
 )
 from .noises import NOISES
 from .progress import stage
-from .results import RunResults
+from .results import RESULTS_VERSION, RunResults
 from .scenario import MotionFailure, Scenario
 from .validation import build_arm, check_memory, validate
 
@@ -185,21 +185,14 @@ def _simulate(cfg: ExperimentConfig, scenario: Scenario, out_dir: Path | None, p
         for field in ("t", "q", "tau", "p"):
             arrays[f"{name}.{field}"] = getattr(trajectory, field)
         arrays[f"{name}.miss_distance"] = summary.miss
-    results = RunResults({
-        "name": cfg.name,
-        "config_sha256": cfg.digest(),
-        "sfcore_version": __version__,
-        "elapsed_s": time.perf_counter() - started,
-        "robot": {"name": arm.name, "n": arm.n, "m": arm.m, "axes": arm.axes, "tip": arm.tip},
-        "target": scenario.target.tolist(),
-        "task_start_m": scenario.start.tolist(),
-        "hit_radius_mm": 1e3 * radius,
-        "noise": noise_entry(scenario),
-        "controller": {"kind": "feedforward"} if scenario.controller is None else scenario.controller.to_dict(),
-        "trials": cfg.simulation.trials,
-        "motions": motions,
-        "reference": dict(cfg.reference),
-    })
+    results = RunResults(
+        name=cfg.name, config_sha256=cfg.digest(), sfcore_version=__version__,
+        elapsed_s=time.perf_counter() - started,
+        robot={"name": arm.name, "n": arm.n, "m": arm.m, "axes": arm.axes, "tip": arm.tip},
+        target=scenario.target.tolist(), task_start_m=scenario.start.tolist(), hit_radius_mm=1e3 * radius,
+        noise=noise_entry(scenario),
+        controller={"kind": "feedforward"} if scenario.controller is None else scenario.controller.to_dict(),
+        trials=cfg.simulation.trials, motions=motions, reference=dict(cfg.reference), results_version=RESULTS_VERSION)
     if out_dir is not None:
         with result_folder(Path(out_dir)) as out:
             write_atomic(out / "config.json", json.dumps(cfg.raw, indent=2))
@@ -210,7 +203,7 @@ def _simulate(cfg: ExperimentConfig, scenario: Scenario, out_dir: Path | None, p
             if cfg.outputs.figures or cfg.outputs.html:
                 with stage("figures and the 3-D scene", enabled=progress is not False):
                     _write_views(scenario, trajectories, rollouts_by_motion, out)
-            results["elapsed_s"] = time.perf_counter() - started
+            results = results.replace(elapsed_s=time.perf_counter() - started)
             write_atomic(out / "results.json", results.to_json())
     return results
 

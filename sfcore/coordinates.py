@@ -1,0 +1,55 @@
+"""sfcore's joint coordinates against Pinocchio's configuration: one angle (or position) per
+joint for sfcore, where Pinocchio stores a continuous joint as ``(cos, sin)``.
+
+An `sfcore.Arm` holds one `CoordinateMap` of its reduced model; ``Arm.pin_q`` and
+``Arm.from_pin_q`` are its two directions.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+
+class CoordinateMap:
+    """The map between joint angles ``(..., n)`` and Pinocchio configurations ``(..., nq)``.
+
+    Attributes:
+        n: Joints (the tangent dimension, ``model.nv``).
+        nq: Pinocchio's configuration size (``n`` plus one per continuous joint).
+        simple_q, simple_v: The configuration and tangent index of each one-coordinate joint.
+        continuous_q, continuous_v: The same of each continuous joint (its ``(cos, sin)`` start
+            at ``continuous_q``).
+    """
+
+    def __init__(self, model: Any):
+        joints = [model.joints[j] for j in range(1, model.njoints)]
+        simple, continuous = [jt for jt in joints if jt.nq == 1], [jt for jt in joints if jt.nq != 1]
+        self.n, self.nq = int(model.nv), int(model.nq)
+        self.simple_q = np.array([jt.idx_q for jt in simple], dtype=int)
+        self.simple_v = np.array([jt.idx_v for jt in simple], dtype=int)
+        self.continuous_q = np.array([jt.idx_q for jt in continuous], dtype=int)
+        self.continuous_v = np.array([jt.idx_v for jt in continuous], dtype=int)
+
+    def to_pin(self, q: np.ndarray) -> np.ndarray:
+        """Joint angles/positions ``(..., n)`` [rad or m] to Pinocchio configurations ``(..., nq)``."""
+        q = np.asarray(q, dtype=float)
+        if self.nq == self.n:
+            return q
+        out = np.empty(q.shape[:-1] + (self.nq,))
+        out[..., self.simple_q] = q[..., self.simple_v]
+        angles = q[..., self.continuous_v]
+        out[..., self.continuous_q] = np.cos(angles)
+        out[..., self.continuous_q + 1] = np.sin(angles)
+        return out
+
+    def from_pin(self, q_pin: np.ndarray) -> np.ndarray:
+        """Inverse of `to_pin`: Pinocchio configurations ``(..., nq)`` to angles ``(..., n)``."""
+        q_pin = np.asarray(q_pin, dtype=float)
+        if self.nq == self.n:
+            return q_pin
+        out = np.empty(q_pin.shape[:-1] + (self.n,))
+        out[..., self.simple_v] = q_pin[..., self.simple_q]
+        out[..., self.continuous_v] = np.arctan2(q_pin[..., self.continuous_q + 1], q_pin[..., self.continuous_q])
+        return out
