@@ -44,7 +44,7 @@ from .noise import GaussianNoise, NoiseModel
 from .planning import TABLE_I, Gains, PlannerGains, plan_potential_field, plan_straight_line, require_ok
 from .robots import EXAMPLE_ARMS
 from .rollouts import Rollouts
-from .simulation import monte_carlo, playback, simulate
+from .simulation import monte_carlo, playback, simulate  # noqa: F401  (simulate: deprecated, not in __all__)
 from .statistics import ErrorClouds, error_clouds, line_angle, mean_tangent_angle, tangent_angles
 from .trajectory import Trajectory
 
@@ -92,7 +92,6 @@ __all__ = [
     "plan_potential_field",
     "require_ok",
     "playback",
-    "simulate",
     "solve_ik",
     "plan_straight_line",
     "tangent_angles",

@@ -8,11 +8,13 @@ what was expected and what was received, before any work is done.
 
 from __future__ import annotations
 
+import functools
 import numbers
 import os
-from collections.abc import Sequence
+import warnings
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -182,3 +184,30 @@ def check_fits_in_memory(need: int, what: str, advice: str) -> None:
     if have is not None and need > 0.9 * have:
         raise ResourceError(f"{what} would need about {need / 2**30:.1f} GiB, but {have / 2**30:.1f} GiB are "
                             f"available; {advice}")
+
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def keyword_only_since(*names: str, head: int = 3) -> Callable[[F], F]:
+    """Accept, with a DeprecationWarning, the arguments ``names`` given positionally after the
+    ``head`` positional ones, for a function whose signature made them keyword-only (the
+    planners' shared head ``(arm, target, hit_time, *, q0, ...)``).
+    """
+    def decorate(function: F) -> F:
+        @functools.wraps(function)
+        def wrapper(*args: Any, **kwargs: Any) -> Any:
+            if len(args) > head:
+                extra = args[head:]
+                if len(extra) > len(names):
+                    raise TypeError(f"{function.__name__} takes {head} positional arguments, got {len(args)}")
+                given = dict(zip(names, extra))
+                warnings.warn(f"{function.__name__}: give {', '.join(f'{n}=' for n in given)} by name (they are "
+                              f"keyword-only, after (arm, target, hit_time))", DeprecationWarning, stacklevel=2)
+                clash = sorted(set(given) & set(kwargs))
+                if clash:
+                    raise TypeError(f"{function.__name__} got {clash} both by position and by name")
+                args, kwargs = args[:head], {**given, **kwargs}
+            return function(*args, **kwargs)
+        return wrapper  # type: ignore[return-value]
+    return decorate

@@ -27,14 +27,16 @@ def test_the_smooth_count_is_a_step_at_the_radius():
 
 def test_bad_options_are_named(sr402dd):
     with pytest.raises(sfcore.InvalidInputError, match="max_speed_ratio"):
-        plan_optimised(sr402dd, [0.3, 0.2], 0.149, 0.008, sr402dd.q_home, 25.0, max_speed_ratio=0.5)
+        plan_optimised(sr402dd, [0.3, 0.2], 0.149, radius=0.008, q0=sr402dd.q_home, noise_variance=25.0,
+                       max_speed_ratio=0.5)
     with pytest.raises(sfcore.InvalidInputError, match="radius"):
-        plan_optimised(sr402dd, [0.3, 0.2], 0.149, -1.0, sr402dd.q_home, 25.0)
+        plan_optimised(sr402dd, [0.3, 0.2], 0.149, radius=-1.0, q0=sr402dd.q_home, noise_variance=25.0)
 
 
 def test_the_plan_keeps_its_promises(sr402dd):
     q0 = sfcore.solve_ik(sr402dd, np.array([0.22, 0.0]), sr402dd.q_home)
-    plan = plan_optimised(sr402dd, [0.3, 0.2], 0.149, 0.008, q0, 158.0, evaluations=20, trials=100)
+    plan = plan_optimised(sr402dd, [0.3, 0.2], 0.149, radius=0.008, q0=q0, noise_variance=158.0, evaluations=20,
+                          trials=100)
     k = int(round(0.149 / plan.dt))
     np.testing.assert_allclose(plan.p[k], [0.3, 0.2], atol=1e-6)
     mean_speed = np.linalg.norm(np.array([0.3, 0.2]) - plan.p[0]) / 0.149

@@ -18,7 +18,7 @@ from sfcore.statistics import hitting_summary
 
 def test_the_swing_starts_at_rest_and_passes_the_ball_on_time(sr402dd):
     q0 = sfcore.solve_ik(sr402dd, np.array([0.22, 0.0]), sr402dd.q_home)
-    swing = plan_windup(sr402dd, [0.3, 0.2], 0.149, q0, noise_variance=25.0)
+    swing = plan_windup(sr402dd, [0.3, 0.2], 0.149, q0=q0, noise_variance=25.0)
     k = int(round(0.149 / swing.dt))
     np.testing.assert_allclose(swing.p[k], [0.3, 0.2], atol=1e-6)
     np.testing.assert_allclose(swing.p_dot[0], 0.0, atol=1e-9)
@@ -29,9 +29,9 @@ def test_the_swing_starts_at_rest_and_passes_the_ball_on_time(sr402dd):
 
 def test_bad_options_are_named(sr402dd):
     with pytest.raises(sfcore.InvalidInputError, match="blend"):
-        plan_windup(sr402dd, [0.3, 0.2], 0.149, sr402dd.q_home, blend=2.0)
+        plan_windup(sr402dd, [0.3, 0.2], 0.149, q0=sr402dd.q_home, blend=2.0)
     with pytest.raises(sfcore.InvalidInputError, match="distance"):
-        plan_windup(sr402dd, [0.3, 0.2], 0.149, sr402dd.q_home, distance=-0.1)
+        plan_windup(sr402dd, [0.3, 0.2], 0.149, q0=sr402dd.q_home, distance=-0.1)
 
 
 #: The suite's tasks of two arms, with the variances the suite calibrated [N^2 m^2].
@@ -55,3 +55,20 @@ def test_the_error_runs_along_the_swing_and_it_beats_the_line(name):
     assert windup.cloud_mean_angle <= 10.0 < straight.cloud_mean_angle  # measured, before the hit
     a, b = windup.batting_average(), straight.batting_average()
     assert a.rate - b.rate >= 0.15 and a.low > b.high, (a, b)
+
+
+def test_the_planners_share_one_keyword_only_head_and_old_positional_calls_warn(sr402dd):
+    """Issue 31: plan_aligned, plan_windup, plan_optimised(_windup) take (arm, target, hit_time, *,
+    q0=, ...); a call that gave q0 by position still plans, with a DeprecationWarning."""
+    import inspect
+
+    from sfcore.planning import plan_aligned, plan_optimised, plan_optimised_windup
+
+    for planner in (plan_aligned, plan_windup, plan_optimised, plan_optimised_windup):
+        parameters = list(inspect.signature(planner).parameters.values())
+        assert [p.name for p in parameters[:3]] == ["arm", "target", "hit_time"]
+        assert all(p.kind is p.KEYWORD_ONLY for p in parameters[3:]) and "q0" in [p.name for p in parameters]
+    with pytest.warns(DeprecationWarning, match=r"plan_windup: give q0= by name"):
+        old = plan_windup(sr402dd, [0.3, 0.2], 0.149, sr402dd.q_home, noise_variance=25.0)
+    new = plan_windup(sr402dd, [0.3, 0.2], 0.149, q0=sr402dd.q_home, noise_variance=25.0)
+    np.testing.assert_array_equal(old.q, new.q)

@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import minimize
 
-from ..arguments import as_vector, bounded_duration, per_joint, positive_int, real_number
+from ..arguments import as_vector, bounded_duration, keyword_only_since, per_joint, positive_int, real_number
 from ..control import Controller
 from ..exceptions import InvalidInputError, SfcoreError, UnreachableError
 from ..limits import torque_over_limit
@@ -51,14 +51,15 @@ def _normal_basis(direction: np.ndarray) -> np.ndarray:
     return np.linalg.svd(direction[None, :])[2][1:]
 
 
+@keyword_only_since('radius', 'q0', 'noise_variance')
 def plan_optimised(
     arm: Arm,
     target: ArrayLike,
     hit_time: float,
-    radius: float,
-    q0: ArrayLike,
-    noise_variance: float | np.ndarray,
     *,
+    q0: ArrayLike,
+    radius: float,
+    noise_variance: float | np.ndarray,
     period: float | None = None,
     dt: float = 1e-3,
     max_speed_ratio: float = 4.0,
@@ -161,14 +162,15 @@ WINDUP_SPEED_RATIOS = (0.5, 1.0, 1.5, 2.0)
 SWING_SCALES = (1.0, 0.6)
 
 
+@keyword_only_since('radius', 'q0', 'noise_variance')
 def plan_optimised_windup(
     arm: Arm,
     target: ArrayLike,
     hit_time: float,
-    radius: float,
-    q0: ArrayLike,
-    noise_variance: float | np.ndarray,
     *,
+    q0: ArrayLike,
+    radius: float,
+    noise_variance: float | np.ndarray,
     period: float | None = None,
     dt: float = 1e-3,
     distance: float | None = None,
@@ -214,7 +216,7 @@ def plan_optimised_windup(
             break
         for ratio in ratios:
             try:
-                swing = plan_windup(arm, target, hit_time, q_start, noise_variance=variance,
+                swing = plan_windup(arm, target, hit_time, q0=q_start, noise_variance=variance,
                                         distance=scale * length, speed=ratio * scale * length / hit_time, dt=dt,
                                         controller=controller, torque_fraction=torque_fraction)
             except UnreachableError:  # its wind-up point is out of reach

@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..arguments import as_vector, bounded_duration, per_joint, positive_int, real_number
+from ..arguments import as_vector, bounded_duration, keyword_only_since, per_joint, positive_int, real_number
 from ..control import Controller
 from ..exceptions import InvalidInputError, UnreachableError
 from ..ik import solve_ik
@@ -68,12 +68,13 @@ def _swing(target: np.ndarray, axes: np.ndarray, t_fine: np.ndarray, hit_time: f
     return position, velocity, np.gradient(velocity, h, axis=0)
 
 
+@keyword_only_since('q0')
 def plan_windup(
     arm: Arm,
     target: ArrayLike,
     hit_time: float,
-    q0: ArrayLike,
     *,
+    q0: ArrayLike,
     noise_variance: float | np.ndarray = 1.0,
     distance: float | None = None,
     speed: float | None = None,

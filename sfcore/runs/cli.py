@@ -50,7 +50,7 @@ def _cmd_paper(args: argparse.Namespace) -> None:
             print(results.format())
             print(f"\nresults in {out}/ ({results['elapsed_s']:.1f} s)\n")
     if args.json:
-        print(json.dumps(everything, indent=2))
+        print(json.dumps({name: results.to_dict() for name, results in everything.items()}, indent=2))
 
 
 def _cmd_error_direction(args: argparse.Namespace) -> None:

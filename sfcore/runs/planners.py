@@ -399,11 +399,12 @@ def _aligned(task: Task, motion: Any) -> Trajectory:
 def _windup(task: Task, motion: Any) -> Trajectory:
     assert task.hit_time is not None
     if motion.speed is not None:
-        return plan_windup(task.arm, task.target, task.hit_time, task.q0, noise_variance=task.noise_variance,
+        return plan_windup(task.arm, task.target, task.hit_time, q0=task.q0, noise_variance=task.noise_variance,
                                distance=motion.distance, speed=motion.speed, dt=task.dt, controller=task.controller,
                                torque_fraction=task.torque_fraction)
     # the speed at the ball: the best of a few, by the planner's own trials (seed + 1)
-    return plan_optimised_windup(task.arm, task.target, task.hit_time, task.radius, task.q0, task.noise_variance,
+    return plan_optimised_windup(task.arm, task.target, task.hit_time, radius=task.radius, q0=task.q0,
+                                 noise_variance=task.noise_variance,
                                  period=task.noise_period, dt=task.dt, distance=motion.distance,
                                  trials=motion.planner_trials, seed=task.seed + 1, controller=task.controller,
                                  torque_fraction=task.torque_fraction)
@@ -411,7 +412,8 @@ def _windup(task: Task, motion: Any) -> Trajectory:
 
 def _optimised(task: Task, motion: Any) -> Trajectory:
     assert task.hit_time is not None
-    return plan_optimised(task.arm, task.target, task.hit_time, task.radius, task.q0, task.noise_variance,
+    return plan_optimised(task.arm, task.target, task.hit_time, radius=task.radius, q0=task.q0,
+                          noise_variance=task.noise_variance,
                               period=task.noise_period, dt=task.dt, max_speed_ratio=motion.max_speed_ratio,
                               evaluations=motion.evaluations, trials=motion.planner_trials, seed=task.seed + 1,
                               controller=task.controller, torque_fraction=task.torque_fraction)

@@ -106,7 +106,7 @@ def speed_accuracy(arms: Sequence[tuple[str, str]] = SPEED_ARMS, ratios: Sequenc
         if optimised:
             for noise_name, (floor, c) in noises.items():
                 model = None if noise_name == "constant" else SignalDependentNoise(floor, c, seed=0)
-                best = plan_optimised(arm, target, hit_time, radius, scenario.q0, floor, dt=dt,
+                best = plan_optimised(arm, target, hit_time, radius=radius, q0=scenario.q0, noise_variance=floor, dt=dt,
                                           max_speed_ratio=max(ratios), evaluations=evaluations, torque_fraction=c)
                 rate = monte_carlo(arm, best, floor, trials, seed=0, progress=False, noise=model).hit_rate(target,
                                                                                                        radius)

@@ -199,7 +199,8 @@ def run_suite(out_dir: str | Path, trials: int = 1000, arms: Sequence[tuple[str,
             done = folder / "results.json"
             results = json.loads(done.read_text()) if done.is_file() else None
             if results is None or results.get("config_sha256") != cfg.digest():
-                results = run_experiment(cfg, folder, progress=progress, replace=True)  # the suite's own folder
+                results = run_experiment(cfg, folder, progress=progress,
+                                         replace=True).to_dict()  # the suite's own folder
         except SfcoreError as exc:  # the table says which arm failed and why; the others run
             rows.append({"arm": name, "error": f"{type(exc).__name__}: {exc}"})
             continue

@@ -160,7 +160,7 @@ def run_which_motion(out_dir: str | Path, trials: int = 2000, arms: Sequence[tup
                 done = folder / "results.json"
                 results = json.loads(done.read_text()) if done.is_file() else None
                 if results is None or results.get("config_sha256") != cfg.digest():
-                    results = run_experiment(cfg, folder, progress=progress, replace=True)
+                    results = run_experiment(cfg, folder, progress=progress, replace=True).to_dict()
                 else:
                     results = _with_predictions(cfg, folder, results)
                 rates = rates_at_line_median(folder, results["motions"])
