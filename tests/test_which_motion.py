@@ -9,7 +9,7 @@ from sfcore.runs.which_motion import WINDOW, format_which_motion, required_speed
 
 def test_each_arm_is_an_ordinary_config_at_physical_noise_with_the_motions_free_in_time():
     cfg = which_motion_config("sr402dd", "xy", 100)
-    assert cfg.noise.kind == "actuator" and cfg.noise.variance is None
+    assert cfg.noise.kind == "actuator" and not hasattr(cfg.noise, "variance")  # the floor from the limits
     assert [m.kind for m in cfg.motions] == ["best_timed_line", "aligned", "best_motion"]
     assert all(m.hit_window == WINDOW for m in cfg.motions)
     assert all(getattr(m, "hit_speed", None) is None for m in cfg.motions)

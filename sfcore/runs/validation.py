@@ -101,8 +101,14 @@ def build_noise(cfg: ExperimentConfig, arm: Arm) -> NoiseModel:
         ConfigError: A model the arm cannot have (the actuator's without effort limits), or a
             per-joint value of the wrong length, naming the key.
     """
+    entry = NOISES[cfg.noise.kind]
+    for key, spec in entry.schema.items():  # every per-joint key: one value, or one per joint
+        given = getattr(cfg.noise, key)
+        if spec.kind == "floats" and given is not None and len(given) not in (1, arm.n):
+            raise ConfigError(f"{cfg.where}: noise.{key} has {len(given)} entries; {arm.name} has n = {arm.n} "
+                              f"joints (give 1 or {arm.n})")
     try:
-        model = NOISES[cfg.noise.kind].build(cfg.noise, arm)
+        model = entry.build(cfg.noise, arm)
     except SfcoreError as exc:
         raise in_context(exc, cfg.where) from None
     try:  # the per-joint values against the arm's joints
