@@ -25,6 +25,7 @@ nav:
       - "Notebook: the closed loop": notebooks/03_closed_loop.ipynb
       - Batch runs, sweeps and the suite: tutorials/batch.md
       - Under the arm's own feedback: tutorials/closed-loop.md
+      - Your own planner, controller or noise model: tutorials/own-kinds.md
   - The paper's experiment: paper.md
   - The arm suite: suite.md
   - Which motion to run: which-motion.md

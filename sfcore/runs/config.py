@@ -216,12 +216,20 @@ _REQUIRED_TABLES = ("robot", "task", "motions", "noise")
 _TABLES = ("robot", "task", "motions", "noise", "simulation", "outputs", "reference", "controller")
 
 
-#: Every key of every section, derived from the dataclasses above; ``"motion"``: the keys of the
-#: built-in motion kinds (`sfcore.runs.planners.motion_schema` also has those registered since).
-SCHEMA: dict[str, dict[str, Key]] = {name: schema_of(cls) for name, cls in SECTIONS.items()}
-SCHEMA["motion"] = motion_schema()
-SCHEMA["noise"] = NOISES.schema()
-SCHEMA["controller"] = CONTROLLERS.schema()
+#: Every key of every section, derived from the dataclasses above; ``"motion"``, ``"noise"`` and
+#: ``"controller"``: the keys of every kind registered (`sfcore.runs.registry`), read when asked.
+class _Schema(dict):  # type: ignore[type-arg]
+    """The sections' keys; ``motion``, ``noise`` and ``controller`` read from their registries
+    each time, so that a kind registered since is in them.
+    """
+
+    def __getitem__(self, name: str) -> dict[str, Key]:
+        live = {"motion": motion_schema, "noise": NOISES.schema, "controller": CONTROLLERS.schema}
+        return live[name]() if name in live else super().__getitem__(name)
+
+
+SCHEMA: dict[str, dict[str, Key]] = _Schema({name: schema_of(cls) for name, cls in SECTIONS.items()})
+SCHEMA.update(motion=motion_schema(), noise=NOISES.schema(), controller=CONTROLLERS.schema())  # for items()
 
 
 # ---------------------------------------------------------------------------- the config
@@ -293,6 +301,19 @@ class ExperimentConfig:
             for name in names:
                 default = LEGACY_KIND_KEYS[table][name] if table in LEGACY_KIND_KEYS else SCHEMA[table][name].default
                 data[table].setdefault(name, _jsonable({"v": default})["v"])
+        for table, registry in KIND_SECTIONS.items():  # another kind: the old kind's own keys go
+            old, new = data.get(table, {}).get("kind"), overrides.get(f"{table}.kind")
+            if table in data and new in registry and old in registry and new != old:
+                for name in set(registry[str(old)].keys) - set(registry[str(new)].keys):
+                    if name in LEGACY_KIND_KEYS[table]:
+                        data[table][name] = _jsonable({"v": LEGACY_KIND_KEYS[table][name]})["v"]
+                    else:
+                        data[table].pop(name, None)
+            kind = new if new in registry else old
+            if table in data and kind in registry:  # the kind's own keys can be set
+                for name, spec in registry[str(kind)].schema.items():
+                    if not spec.required:
+                        data[table].setdefault(name, _jsonable({"v": spec.default})["v"])
         for motion in data["motions"].values():
             for name in OPTIONAL_MOTION_KEYS & set(PLANNERS[motion["kind"]].schema):
                 motion.setdefault(name, None)
