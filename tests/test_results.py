@@ -71,3 +71,22 @@ def test_the_table_fits_100_columns_and_says_what_the_run_was():
 def test_feed_forward_shows_u_n1_s_angle_and_constant_noise_its_variance():
     text = _results(noise_kind="constant").format()
     assert "83.8" in text and "controller: feed-forward" in text and "noise: constant, variance [2.25" in text
+
+
+def test_a_version_1_results_file_still_reads_and_prints(tmp_path):
+    """Issue 31: results.json gained results_version = 2 (the noise per joint, the controller
+    without its class's flags); a folder written before (version 1, as 6ab8550 wrote it, keys
+    this version does not know kept) reads, prints and writes back unchanged."""
+    import json
+
+    old = _results({"kind": "pd", "looks_ahead": False, "delay": 0.0, "kp": 1.0}).to_dict()
+    old["noise"]["torque_fraction"] = [0.05]  # as the config gave it
+    old["a_key_of_another_version"] = {"x": 1}
+    assert "results_version" not in old
+    (tmp_path / "r").mkdir()
+    (tmp_path / "r" / "results.json").write_text(json.dumps(old))
+    again = RunResults.load(tmp_path / "r")
+    assert again.results_version == 1 and again == old and json.loads(again.to_json()) == old
+    assert "c = [0.05]" in again.format()
+    with pytest.raises(sfcore.SfcoreError, match="incomplete"):
+        RunResults.from_dict({"name": "x"})
