@@ -119,10 +119,13 @@ MAX_STEPS = 10**7
 
 
 def bounded_duration(x: Any, name: str, dt: float) -> float:
-    """``x`` as a positive duration [s] of at most `MAX_STEPS` control periods ``dt`` [s] (checked
-    already), else `InvalidInputError`.
+    """``x`` as a duration [s] of at least one and at most `MAX_STEPS` control periods ``dt`` [s]
+    (checked already), else `InvalidInputError` (a hit time of 1e-264 s was zero samples, and an
+    index error deep in a planner).
     """
     value = real_number(x, name, positive=True)
+    if value / dt < 0.5:
+        raise InvalidInputError(f"{name} = {value:g} s is shorter than one control period, dt = {dt:g} s")
     if value / dt > MAX_STEPS:
         raise InvalidInputError(f"{name} = {value:g} s is {value / dt:.3g} control periods of {dt:g} s; "
                                 f"at most {MAX_STEPS:.0e}")
@@ -202,7 +205,8 @@ def keyword_only_since(*names: str, head: int = 3) -> Callable[[F], F]:
                 if len(extra) > len(names):
                     raise TypeError(f"{function.__name__} takes {head} positional arguments, got {len(args)}")
                 given = dict(zip(names, extra))
-                warnings.warn(f"{function.__name__}: give {', '.join(f'{n}=' for n in given)} by name (they are "
+                warnings.warn(f"{function.__module__.rsplit('.', 1)[0]}.{function.__name__}: give "
+                              f"{', '.join(f'{n}=' for n in given)} by name (they are "
                               f"keyword-only, after (arm, target, hit_time))", DeprecationWarning, stacklevel=2)
                 clash = sorted(set(given) & set(kwargs))
                 if clash:

@@ -187,7 +187,7 @@ def test_durations_paths_and_points(arm, line, tmp_path_factory, hit_time, stret
     from sfcore.planning import plan_windup, retimed_line
 
     q0 = line.q[0]
-    call(plan_windup, arm, (0.3, 0.2), hit_time, q0, iterations=1, dt=dt)
+    call(plan_windup, arm, (0.3, 0.2), hit_time, q0=q0, iterations=1, dt=dt)
     call(sfcore.plan_straight_line, arm, (0.22, 0.0), (0.3, 0.2), 0.4, dt=1e-300 if isinstance(stretch, float) and stretch == 1e308 else dt)
     call(retimed_line, arm, (0.22, 0.0), (0.3, 0.2), hit_time, stretch=stretch, dt=dt)
     held = call(sfcore.holding_trajectory, arm, q0, hit_time, dt)

@@ -68,7 +68,7 @@ def test_the_planners_share_one_keyword_only_head_and_old_positional_calls_warn(
         parameters = list(inspect.signature(planner).parameters.values())
         assert [p.name for p in parameters[:3]] == ["arm", "target", "hit_time"]
         assert all(p.kind is p.KEYWORD_ONLY for p in parameters[3:]) and "q0" in [p.name for p in parameters]
-    with pytest.warns(DeprecationWarning, match=r"plan_windup: give q0= by name"):
+    with pytest.warns(DeprecationWarning, match=r"sfcore.planning.plan_windup: give q0= by name"):
         old = plan_windup(sr402dd, [0.3, 0.2], 0.149, sr402dd.q_home, noise_variance=25.0)
     new = plan_windup(sr402dd, [0.3, 0.2], 0.149, q0=sr402dd.q_home, noise_variance=25.0)
     np.testing.assert_array_equal(old.q, new.q)

@@ -245,11 +245,12 @@ def plan_potential_field(
         tau = jac.T @ virtual_force(p, p_dot, target, u1, phase)
         if gravity_compensation:
             tau = tau + terms.gravity
-        if redundant:
-            tau = tau - null_damping * _null_space_projector(jac) @ v
+        projector = _null_space_projector(jac) if redundant else None
+        if projector is not None:
+            tau = tau - null_damping * projector @ v
         a = pin.aba(model, data, arm.pin_q(q), v, tau).copy()
-        damping = phase.k_d * jac.T @ jac + (null_damping * _null_space_projector(jac) if redundant else 0.0)
-        if dt * _fastest_rate(terms.mass, damping) > 1.0:
+        damping = phase.k_d * jac.T @ jac + (null_damping * projector if projector is not None else 0.0)
+        if _damping_outruns_the_step(terms.mass, damping, dt):
             a, tau = _implicit_damping(terms.mass, damping, a, tau, v, dt)
         rows.append((q, v, a, tau, p, p_dot))
         if direction == "propagated":
@@ -285,9 +286,17 @@ def plan_potential_field(
     )
 
 
-def _fastest_rate(mass: np.ndarray, damping: np.ndarray) -> float:
-    """The largest decay rate [1/s] of the damping alone, ``max eig(M^-1 D)``."""
-    return float(np.max(np.real(np.linalg.eigvals(np.linalg.solve(mass, damping)))))
+def _damping_outruns_the_step(mass: np.ndarray, damping: np.ndarray, dt: float) -> bool:
+    """``dt max eig(M^-1 D) > 1``: the damping alone decays faster than one step. With ``M``
+    positive definite and ``D`` symmetric and positive semi-definite, the eigenvalues of
+    ``M^-1 D`` are real and >= 0, so the largest is at most their sum, the trace; the eigenproblem
+    is solved only when the trace passes ``1/dt`` (a light wrist), not at every step (it was a
+    third of the UR5's planning time).
+    """
+    ratio = np.linalg.solve(mass, damping)
+    if dt * float(np.trace(ratio)) <= 1.0:
+        return False
+    return dt * float(np.max(np.real(np.linalg.eigvals(ratio)))) > 1.0
 
 
 def _implicit_damping(mass: np.ndarray, damping: np.ndarray, a: np.ndarray, tau: np.ndarray, v: np.ndarray,
