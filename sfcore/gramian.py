@@ -15,7 +15,7 @@ from scipy.linalg import expm
 from .exceptions import InvalidInputError
 from .linearization import LinearModel, PostureTerms, posture_terms
 from .model import Arm
-from .sign_convention import sign_fix
+from .sign_convention import positive_first
 
 
 def output_gramian(lin: LinearModel, horizon: float) -> np.ndarray:
@@ -132,8 +132,8 @@ def gramian(terms: PostureTerms, horizon: float) -> np.ndarray:
 
 def gramian_direction_from(terms: PostureTerms, horizon: float) -> np.ndarray:
     """Principal direction of `gramian`, shape ``(m,)``, largest entry positive."""
-    u = np.linalg.eigh(gramian(terms, horizon))[1][:, -1]
-    return u * sign_fix(u[:, None])[0]
+    u = np.ascontiguousarray(np.linalg.eigh(gramian(terms, horizon))[1][:, -1])
+    return positive_first(u)  # compiled: numpy's sign_fix cost a sixth of the Gramian planner's time
 
 
 def gramian_direction(arm: Arm, q: ArrayLike, horizon: float = 0.1) -> np.ndarray:

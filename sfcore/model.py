@@ -346,9 +346,11 @@ class Arm(BatchedMethods):
             ``(da/dq, da/dv, da/dtau = M^-1)``, each shape ``(n, n)`` [1/s^2, 1/s, 1/(kg m^2)];
             ``da/dq`` is with respect to the plain joint angles (Pinocchio's tangent space).
         """
-        q = self.check_q(q)
-        v = self.check_q(v, "v")
-        tau = self.check_q(tau, "tau")
+        return self._forward_dynamics_derivatives(self.check_q(q), self.check_q(v, "v"), self.check_q(tau, "tau"))
+
+    def _forward_dynamics_derivatives(self, q: np.ndarray, v: np.ndarray,
+                                      tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """`forward_dynamics_derivatives` unchecked, for the core's inner loops."""
         da_dq, da_dv, m_inv = pin.computeABADerivatives(self.model, self.data, self.pin_q(q), v, tau)
         m_inv = np.triu(m_inv) + np.triu(m_inv, 1).T  # Pinocchio may fill only the upper triangle
         return np.array(da_dq), np.array(da_dv), m_inv

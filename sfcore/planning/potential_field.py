@@ -29,7 +29,7 @@ from ..controllability import error_direction, output_controllability_matrix
 from ..exceptions import IKConvergenceError, InvalidInputError, PlanningError
 from ..gramian import output_gramian
 from ..ik import solve_ik
-from ..integration import euler_step, euler_step_jacobian, hold_factor
+from ..integration import euler_step, hold_factor, step_jacobian_from_derivatives
 from ..linearization import closed_loop, linear_model, posture_terms
 from ..model import Arm
 from ..trajectory import Trajectory
@@ -258,7 +258,7 @@ def plan_potential_field(
                 error_cov[2 * n:, :] = 0.0
                 error_cov[:, 2 * n:] = 0.0
                 error_cov[2 * n:, 2 * n:] = np.diag(variance)
-            step = euler_step_jacobian(arm, q, v, tau, dt)
+            step = step_jacobian_from_derivatives(*arm._forward_dynamics_derivatives(q, v, tau), dt)  # q, v: ours
             if gain is not None:  # the feedback acts on the state through the torque's column
                 step[:2 * n, :2 * n] -= step[:2 * n, 2 * n:] @ gain
             error_cov = step @ error_cov @ step.T
