@@ -293,10 +293,41 @@ def _damping_outruns_the_step(mass: np.ndarray, damping: np.ndarray, dt: float) 
     is solved only when the trace passes ``1/dt`` (a light wrist), not at every step (it was a
     third of the UR5's planning time).
     """
-    ratio = np.linalg.solve(mass, damping)
-    if dt * float(np.trace(ratio)) <= 1.0:
+    if dt * _trace_of_solve(mass, damping) <= 1.0:
         return False
-    return dt * float(np.max(np.real(np.linalg.eigvals(ratio)))) > 1.0
+    return dt * float(np.max(np.real(np.linalg.eigvals(np.linalg.solve(mass, damping))))) > 1.0
+
+
+@numba.njit(cache=True, nogil=True)
+def _trace_of_solve(mass: np.ndarray, damping: np.ndarray) -> float:  # pragma: no cover - compiled
+    """``trace(M^-1 D)`` by a Cholesky factor of ``M`` (n <= 7: LAPACK's call would cost more)."""
+    n = mass.shape[0]
+    low = np.zeros((n, n))
+    for j in range(n):
+        total = mass[j, j]
+        for k in range(j):
+            total -= low[j, k] * low[j, k]
+        low[j, j] = np.sqrt(total)
+        for i in range(j + 1, n):
+            total = mass[i, j]
+            for k in range(j):
+                total -= low[i, k] * low[j, k]
+            low[i, j] = total / low[j, j]
+    trace = 0.0
+    column = np.empty(n)
+    for c in range(n):  # column c of M^-1 D: L y = d_c, then L^T x = y; x[c] is the diagonal entry
+        for i in range(n):
+            total = damping[i, c]
+            for k in range(i):
+                total -= low[i, k] * column[k]
+            column[i] = total / low[i, i]
+        for i in range(n - 1, -1, -1):
+            total = column[i]
+            for k in range(i + 1, n):
+                total -= low[k, i] * column[k]
+            column[i] = total / low[i, i]
+        trace += column[c]
+    return trace
 
 
 def _implicit_damping(mass: np.ndarray, damping: np.ndarray, a: np.ndarray, tau: np.ndarray, v: np.ndarray,
