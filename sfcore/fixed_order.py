@@ -137,3 +137,42 @@ def solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     (`inverse`, then `matmul`; for the small, well-conditioned systems of a model).
     """
     return matmul(inverse(a), b)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def cholesky_into(a: np.ndarray, low: np.ndarray, tolerance: float) -> bool:  # pragma: no cover - compiled
+    """The lower Cholesky factor of the symmetric ``a`` (k, k) into ``low`` (zeros above), row by
+    row; False, with ``low`` partly written, where a pivot is not above ``tolerance`` times its
+    diagonal entry (``a`` not positive definite enough).
+    """
+    k = a.shape[0]
+    for i in range(k):
+        for j in range(i + 1):
+            s_ = a[i, j]
+            for m in range(j):
+                s_ -= low[i, m] * low[j, m]
+            if i == j:
+                if not s_ > tolerance * (a[i, i] + 1e-300):
+                    return False
+                low[i, i] = np.sqrt(s_)
+            else:
+                low[i, j] = s_ / low[j, j]
+    return True
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def cholesky_solve_into(low: np.ndarray, rhs: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover - compiled
+    """``out = (L L^T)^-1 rhs`` for the factor ``low`` of `cholesky_into`: ``L y = rhs``, then
+    ``L^T out = y``, in place in ``out`` (k,).
+    """
+    k = low.shape[0]
+    for i in range(k):
+        s_ = rhs[i]
+        for m in range(i):
+            s_ -= low[i, m] * out[m]
+        out[i] = s_ / low[i, i]
+    for i in range(k - 1, -1, -1):
+        s_ = out[i]
+        for m in range(i + 1, k):
+            s_ -= low[m, i] * out[m]
+        out[i] = s_ / low[i, i]

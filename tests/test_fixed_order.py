@@ -85,3 +85,28 @@ def test_the_compiled_product_is_callable_from_compiled_code():
     a = RNG.normal(size=(4, 4))
     np.testing.assert_allclose(twice(a), a @ a, rtol=1e-13)
     assert hashlib.sha1(twice(a).tobytes()).hexdigest() == hashlib.sha1(fixed_order.product(a, a).tobytes()).hexdigest()
+
+
+def test_the_compiled_cholesky_solve_is_lapacks_and_refuses_a_matrix_that_is_not_positive_definite():
+    import numba
+
+    from sfcore.fixed_order import cholesky_into, cholesky_solve_into
+
+    @numba.njit
+    def solve(a, b, tolerance):
+        low = np.zeros_like(a)
+        out = np.empty(a.shape[0])
+        if not cholesky_into(a, low, tolerance):
+            return False, low, out
+        cholesky_solve_into(low, b, out)
+        return True, low, out
+
+    rng = np.random.default_rng(3)
+    for k in (1, 3, 7):
+        g = rng.normal(size=(k, k))
+        a, b = g @ g.T + k * np.eye(k), rng.normal(size=k)
+        ok, low, x = solve(a, b, 1e-14)
+        assert ok
+        np.testing.assert_allclose(low, np.linalg.cholesky(a), rtol=1e-13, atol=1e-14)
+        np.testing.assert_allclose(x, np.linalg.solve(a, b), rtol=1e-12)
+    assert not solve(np.array([[1.0, 2.0], [2.0, 1.0]]), np.ones(2), 0.0)[0]  # eigenvalues 3 and -1

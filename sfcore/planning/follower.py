@@ -22,6 +22,7 @@ import numba
 import numpy as np
 
 from ..exceptions import UnreachableError
+from ..fixed_order import cholesky_into, cholesky_solve_into
 from ..ik import solve_ik
 from ..integration import rk4_step
 from ..kinematics import tip_terms
@@ -95,28 +96,10 @@ def _acceleration(k0: int, frac: float, q: np.ndarray, v: np.ndarray, q_rest: np
         rhs[i] = task - jac[i] @ posture
     gram = jac @ jac.T
     low = np.zeros((m, m))  # Cholesky factor of J J^T
-    for i in range(m):
-        for j in range(i + 1):
-            s_ = gram[i, j]
-            for k in range(j):
-                s_ -= low[i, k] * low[j, k]
-            if i == j:
-                if not s_ > 1e-14 * (gram[i, i] + 1e-300):
-                    return False
-                low[i, i] = np.sqrt(s_)
-            else:
-                low[i, j] = s_ / low[j, j]
+    if not cholesky_into(gram, low, 1e-14):
+        return False
     y = np.empty(m)
-    for i in range(m):  # L y = rhs, then L^T y = y
-        s_ = rhs[i]
-        for k in range(i):
-            s_ -= low[i, k] * y[k]
-        y[i] = s_ / low[i, i]
-    for i in range(m - 1, -1, -1):
-        s_ = y[i]
-        for k in range(i + 1, m):
-            s_ -= low[k, i] * y[k]
-        y[i] = s_ / low[i, i]
+    cholesky_solve_into(low, rhs, y)  # (J J^T)^-1 rhs
     for j in range(n):  # J^+ (task - J posture) + posture
         s_ = posture[j]
         for i in range(m):

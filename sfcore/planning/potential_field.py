@@ -27,6 +27,7 @@ from ..arguments import as_vector, bounded_duration, choice, per_joint, real_num
 from ..control import Controller
 from ..controllability import error_direction, output_controllability_matrix
 from ..exceptions import IKConvergenceError, InvalidInputError, PlanningError
+from ..fixed_order import cholesky_into, cholesky_solve_into
 from ..gramian import output_gramian
 from ..ik import solve_ik
 from ..integration import euler_step, hold_factor, step_jacobian_from_derivatives
@@ -300,32 +301,16 @@ def _damping_outruns_the_step(mass: np.ndarray, damping: np.ndarray, dt: float) 
 
 @numba.njit(cache=True, nogil=True)
 def _trace_of_solve(mass: np.ndarray, damping: np.ndarray) -> float:  # pragma: no cover - compiled
-    """``trace(M^-1 D)`` by a Cholesky factor of ``M`` (n <= 7: LAPACK's call would cost more)."""
+    """``trace(M^-1 D)`` by a Cholesky factor of ``M`` (n <= 7: LAPACK's call would cost more);
+    inf where ``M`` is not positive definite (the caller then solves the eigenproblem).
+    """
     n = mass.shape[0]
     low = np.zeros((n, n))
-    for j in range(n):
-        total = mass[j, j]
-        for k in range(j):
-            total -= low[j, k] * low[j, k]
-        low[j, j] = np.sqrt(total)
-        for i in range(j + 1, n):
-            total = mass[i, j]
-            for k in range(j):
-                total -= low[i, k] * low[j, k]
-            low[i, j] = total / low[j, j]
-    trace = 0.0
-    column = np.empty(n)
-    for c in range(n):  # column c of M^-1 D: L y = d_c, then L^T x = y; x[c] is the diagonal entry
-        for i in range(n):
-            total = damping[i, c]
-            for k in range(i):
-                total -= low[i, k] * column[k]
-            column[i] = total / low[i, i]
-        for i in range(n - 1, -1, -1):
-            total = column[i]
-            for k in range(i + 1, n):
-                total -= low[k, i] * column[k]
-            column[i] = total / low[i, i]
+    if not cholesky_into(mass, low, 0.0):
+        return np.inf
+    trace, column = 0.0, np.empty(n)
+    for c in range(n):  # column c of M^-1 D; its entry c is on the diagonal
+        cholesky_solve_into(low, damping[c], column)  # D symmetric: its row c is its column c
         trace += column[c]
     return trace
 
