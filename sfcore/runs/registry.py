@@ -28,7 +28,7 @@ class Kind:
     Attributes:
         kind: Its name (``kind = "..."`` in a config).
         options: Its options class: the keys it takes, as fields declared with `key`.
-        doc: One line for the docs and ``sfcore schema``.
+        doc: One line for the docs and the config's schema.
     """
 
     kind: str
