@@ -578,7 +578,7 @@ def _kind_table(data: Mapping[str, Any], name: str, path: Path | None) -> tuple[
         else:
             values[key_name] = _default(spec)
     options = entry.options(**values)
-    problem = entry.check(options) if getattr(entry, "check", None) else None
+    problem = entry.check(options) if entry.check is not None else None
     if problem:
         raise ConfigValueError(f"{located(path, name)}: {problem}")
     resolved = {k: values.get(k, default) for k, default in legacy.items()}

@@ -16,6 +16,7 @@ register a user's own kinds).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any, ClassVar, Generic, TypeVar
 
 from .schema import Key, schema_of
@@ -34,6 +35,9 @@ class Kind:
     kind: str
     options: type
     doc: str
+    #: ``options -> message or None``: a rule between the kind's keys that no one key's check can
+    #: hold (a family whose entries have none leaves it None).
+    check: Callable[[Any], str | None] | None = None
     #: The family's options base class; an entry's options must subclass it.
     base: ClassVar[type]
 

@@ -158,16 +158,17 @@ class RunResults(Mapping[str, Any]):
     extra: Mapping[str, Any] = dataclasses.field(default_factory=dict, metadata={"doc": "", "optional": True})
 
     # ------------------------------------------------------------------------ a mapping
+    def _present(self, key: str) -> bool:
+        """A field results.json holds: set, and results_version only from version 2 on."""
+        return getattr(self, key) is not None and not (key == "results_version" and self.results_version == 1)
+
     def _keys(self) -> list[str]:
-        order = [*_JSON_ORDER, *(f.name for f in _FIELDS if f.name not in _JSON_ORDER)]
-        present = [k for k in order if k != "extra" and getattr(self, k) is not None
-                   and not (k == "results_version" and self.results_version == 1)]
-        return present + list(self.extra)
+        return [k for k in _JSON_ORDER if self._present(k)] + list(self.extra)
 
     def __getitem__(self, key: str) -> Any:
         if key in self.extra:
             return self.extra[key]
-        if key in _FIELD_NAMES and key != "extra" and key in self._keys():
+        if key in _JSON_ORDER and self._present(key):
             return getattr(self, key)
         raise KeyError(key)
 
@@ -226,10 +227,12 @@ class RunResults(Mapping[str, Any]):
             data = json.loads(path.read_text())
         except (json.JSONDecodeError, UnicodeDecodeError) as exc:
             raise SfcoreError(f"{path} is corrupt ({exc}); rerun the experiment") from None
-        missing = [key for key in _REQUIRED if not isinstance(data, dict) or key not in data]
-        if missing:
-            raise SfcoreError(f"{path} is incomplete (no {', '.join(missing)}); rerun the experiment")
-        return cls.from_dict(data)
+        if not isinstance(data, dict):
+            raise SfcoreError(f"{path} is incomplete (no {', '.join(_REQUIRED)}); rerun the experiment")
+        try:
+            return cls.from_dict(data)
+        except SfcoreError as exc:  # the required keys, checked in one place
+            raise SfcoreError(f"{path}: {exc}; rerun the experiment") from None
 
     def format(self) -> str:
         """A plain-text summary in two blocks of at most 100 columns, each column explained below.
@@ -385,6 +388,7 @@ _FIELD_NAMES = frozenset(f.name for f in dataclasses.fields(RunResults))
 #: The order of results.json's keys (the order runs have written them in).
 _JSON_ORDER = ("name", "config_sha256", "sfcore_version", "elapsed_s", "robot", "target", "task_start_m",
                "hit_radius_mm", "noise", "controller", "trials", "motions", "reference", "results_version")
+assert set(_JSON_ORDER) == {f.name for f in _FIELDS}, "every field of RunResults has its place in results.json"
 
 #: Every key of ``results.json`` with its meaning and unit: `RunResults`'s fields, then
 #: `MOTION_SCHEMA` (derived, not written twice).
