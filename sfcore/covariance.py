@@ -96,7 +96,8 @@ def _step_rows(top: np.ndarray, p: np.ndarray, out: np.ndarray, s: int, delay: i
 @numba.njit(cache=True, nogil=True)
 def closed_loop_covariance(a_mat: np.ndarray, b_mat: np.ndarray, gains: np.ndarray, delay: int, floor_std: np.ndarray,
                            fraction: np.ndarray, tau_ff: np.ndarray, signal: bool, hold: int, samples: int,
-                           jac: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+                           jac: np.ndarray, keep: int = -1) -> tuple[np.ndarray, np.ndarray,
+                                                                     np.ndarray]:  # pragma: no cover - compiled
     """``P_{k+1} = F_k P_k F_kᵀ`` over ``z = (x_k, x_{k-1}, ..., x_{k-d}, ε)``: ``x_{k+1} = A_k x_k +
     B_k (w_k - K_{k-d} x_{k-d})``, the delayed states shifted down, the held standard normal draws
     ``ε`` reset to ``I`` at the start of every noise period.
@@ -108,7 +109,10 @@ def closed_loop_covariance(a_mat: np.ndarray, b_mat: np.ndarray, gains: np.ndarr
     and the product's departure from a Gaussian.
 
     Returns:
-        The ``x_k`` covariance ``(T, 2n, 2n)`` and ``J P_q Jᵀ`` ``(T, m, m)``.
+        The ``x_k`` covariance ``(T, 2n, 2n)``, ``J P_q Jᵀ`` ``(T, m, m)``, and the covariance of
+        ``(x_k, ..., x_{k-d})`` at sample ``k = keep`` (before its noise period's draws are
+        reset), shape ``(s (d + 1), s (d + 1))``, where a draw of the closed loop can start
+        (`sfcore.approach`); zero if ``keep`` is not a sample.
     """
     s, n, m = a_mat.shape[1], b_mat.shape[2], jac.shape[1]
     noise = s * (delay + 1)  # where the held draws start in z
@@ -120,9 +124,12 @@ def closed_loop_covariance(a_mat: np.ndarray, b_mat: np.ndarray, gains: np.ndarr
     spread = np.zeros((n, draws))  # w = spread @ ε
     state_cov = np.empty((samples, s, s))
     out_cov = np.empty((samples, m, m))
+    kept = np.zeros((noise, noise))
     for k in range(samples):
         state_cov[k] = cov[:s, :s]
         out_cov[k] = product_transposed(product(jac[k], cov[:n, :n]), jac[k])
+        if k == keep:
+            kept[:, :] = cov[:noise, :noise]
         if k == samples - 1:
             break
         if k % hold == 0:
@@ -149,4 +156,4 @@ def closed_loop_covariance(a_mat: np.ndarray, b_mat: np.ndarray, gains: np.ndarr
         _step_rows(top, cov, work, s, delay, noise)
         _step_rows(top, np.ascontiguousarray(work.T), cov, s, delay, noise)
         cov = 0.5 * (cov + cov.T)
-    return state_cov, out_cov
+    return state_cov, out_cov, kept

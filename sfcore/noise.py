@@ -8,7 +8,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from .arguments import as_real_array
+from .arguments import as_real_array, per_joint
 from .exceptions import InvalidInputError
 
 #: The noise models, as the config's ``noise.kind`` names them.
@@ -308,3 +308,27 @@ class SignalDependentNoise(NoiseModel):
             draws = np.random.default_rng([self.seed, int(block), 1]).standard_normal((GaussianNoise.BLOCK, periods, n))
             out[:, rows] = draws[trials[rows] % GaussianNoise.BLOCK].transpose(1, 0, 2) * fraction
         return out
+
+
+def noise_terms(n: int, noise_variance: float | np.ndarray | None,
+                noise: NoiseModel | None) -> tuple[np.ndarray, np.ndarray | None]:
+    """What a prediction needs of the noise of an ``n``-joint arm: the floor's variance per joint
+    ``(n,)`` [N^2 m^2], and ``c`` per joint ``(n,)`` for a model that `depends_on_command` (else
+    None), from ``noise_variance`` or from a `NoiseModel`'s `floor_variance` and `command_share`.
+
+    Raises:
+        InvalidInputError: Neither is given, ``noise`` is not a model, or it gives no variance.
+    """
+    if noise is not None and not isinstance(noise, NoiseModel):
+        raise InvalidInputError(f"noise should be a sfcore.NoiseModel, got {type(noise).__name__}")
+    if noise is not None:
+        floor = noise.floor_variance(n)
+        if floor is None:
+            raise InvalidInputError(f"{type(noise).__name__} gives no floor_variance(n): the prediction needs the "
+                                    f"noise's variance (implement floor_variance, and command_share if it grows "
+                                    f"with the command)")
+        noise_variance = floor
+    elif noise_variance is None:
+        raise InvalidInputError("give noise_variance (variance per joint [N^2 m^2]) or a noise model (noise=)")
+    fraction = noise.command_share(n) if noise is not None and noise.depends_on_command else None
+    return per_joint(noise_variance, "noise_variance (torque-noise variance per joint [N^2 m^2])", n), fraction

@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike
 from scipy.special import ndtr  # the normal CDF; scipy.stats would add 0.4 s to every import
 
 from .aba_derivatives import aba_derivatives_batch
-from .arguments import check_fits_in_memory, choice, per_joint, real_number
+from .arguments import check_fits_in_memory, choice, real_number
 from .control import Controller, FeedForward
 from .covariance import closed_loop_covariance, open_loop_covariance
 from .display import shape, summary
@@ -29,7 +29,7 @@ from .exceptions import InvalidInputError
 from .integration import hold_factor
 from .linearization import Linearisation
 from .model import Arm
-from .noise import NoiseModel
+from .noise import NoiseModel, noise_terms
 from .trajectory import Trajectory
 
 METHODS = ("linear", "unscented")
@@ -139,24 +139,10 @@ def propagate_covariance(
         raise InvalidInputError(f"trajectory should be a sfcore.Trajectory, got {type(trajectory).__name__}")
     if trajectory.q.shape[1] != arm.n:
         raise InvalidInputError(f"the trajectory has n = {trajectory.q.shape[1]} joints, the arm n = {arm.n}")
-    fraction = None
-    if noise is not None and not isinstance(noise, NoiseModel):
-        raise InvalidInputError(f"noise should be a sfcore.NoiseModel, got {type(noise).__name__}")
-    if noise is not None:
-        floor = noise.floor_variance(arm.n)
-        if floor is None:
-            raise InvalidInputError(f"{type(noise).__name__} gives no floor_variance(n): the prediction needs the "
-                                    f"noise's variance (implement floor_variance, and command_share if it grows "
-                                    f"with the command)")
-        noise_variance = floor
-    elif noise_variance is None:
-        raise InvalidInputError("give noise_variance (variance per joint [N^2 m^2]) or a noise model (noise=)")
-    if noise is not None and noise.depends_on_command:
-        fraction = noise.command_share(arm.n)
-        if method != "linear":
-            raise InvalidInputError(f"method='{method}' predicts constant noise only; for signal-dependent noise use "
-                                    "method='linear'")
-    variance = per_joint(noise_variance, "noise_variance (torque-noise variance per joint [N^2 m^2])", arm.n)
+    variance, fraction = noise_terms(arm.n, noise_variance, noise)
+    if fraction is not None and method != "linear":
+        raise InvalidInputError(f"method='{method}' predicts constant noise only; for signal-dependent noise use "
+                                "method='linear'")
     kappa = real_number(kappa, "kappa")
     dt = trajectory.dt
     n, samples = arm.n, trajectory.n_samples
@@ -204,7 +190,7 @@ def _propagate_closed_loop(arm: Arm, trajectory: Trajectory, variance: np.ndarra
     law = controller.law(arm, trajectory, lin)
     jac = arm.chain.jacobians(trajectory.q, arm.axes_index)
     signal = fraction is not None
-    state_cov, out_cov = closed_loop_covariance(lin.A, lin.B, law.gains, law.delay_steps, np.sqrt(variance),
+    state_cov, out_cov, _ = closed_loop_covariance(lin.A, lin.B, law.gains, law.delay_steps, np.sqrt(variance),
                                                 np.zeros(arm.n) if fraction is None else fraction,
                                                 np.ascontiguousarray(trajectory.tau), signal, hold, samples, jac)
     return ErrorPrediction(trajectory.t, np.zeros((samples, arm.m)), out_cov, state_cov, "linear",

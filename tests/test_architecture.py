@@ -21,7 +21,7 @@ CORE_LAYERS = [
     {"feedback"},
     {"controller", "covariance", "stepping", "gramian"},
     {"control"},
-    {"controllability", "simulation", "prediction"},
+    {"controllability", "simulation", "prediction", "approach"},
     {"planning", "statistics"},
     {"viz"},
     {"__init__"},  # the public API of the core

@@ -22,13 +22,13 @@ def test_the_closed_loop_recursion_without_gains_is_the_open_loop_one(rng):
     b_mat = np.concatenate([dt * dt * m_inv, dt * m_inv], axis=1)
     for hold in (1, 3):
         open_state, open_out = open_loop_covariance(da_dq, da_dv, m_inv, jac, variance, hold, dt, steps + 1)
-        state, out = closed_loop_covariance(a_mat, b_mat, np.zeros((steps, n, 2 * n)), 0, np.sqrt(variance),
+        state, out, _ = closed_loop_covariance(a_mat, b_mat, np.zeros((steps, n, 2 * n)), 0, np.sqrt(variance),
                                             np.zeros(n), np.zeros((steps + 1, n)), False, hold, steps + 1, jac)
         np.testing.assert_allclose(state, open_state, rtol=1e-9, atol=1e-12 * np.abs(open_state).max())
         np.testing.assert_allclose(out, open_out, rtol=1e-9, atol=1e-12 * np.abs(open_out).max())
         # a floor of 0 and a torque fraction c on a constant torque tau: the variance c^2 tau^2
         tau = np.tile([2.0, 3.0], (steps + 1, 1))
-        signal, _ = closed_loop_covariance(a_mat, b_mat, np.zeros((steps, n, 2 * n)), 0, np.zeros(n),
+        signal, _, _ = closed_loop_covariance(a_mat, b_mat, np.zeros((steps, n, 2 * n)), 0, np.zeros(n),
                                            np.sqrt(variance) / tau[0], tau, True, hold, steps + 1, jac)
         np.testing.assert_allclose(signal, open_state, rtol=1e-9, atol=1e-12 * np.abs(open_state).max())
 
@@ -39,7 +39,7 @@ def test_a_time_invariant_loop_is_the_discrete_lyapunov_recursion(rng):
     b = rng.normal(0, 0.1, (s, n))
     k = rng.normal(0, 0.5, (n, s))
     jac = np.tile(np.eye(n), (steps + 1, 1, 1))
-    state, _ = closed_loop_covariance(np.repeat(a[None], steps, 0), np.repeat(b[None], steps, 0),
+    state, _, _ = closed_loop_covariance(np.repeat(a[None], steps, 0), np.repeat(b[None], steps, 0),
                                       np.repeat(k[None], steps, 0), 0, np.array([1.0, 2.0]), np.zeros(n),
                                       np.zeros((steps + 1, n)), False, 1, steps + 1, jac)
     closed, expected = a - b @ k, np.zeros((s, s))

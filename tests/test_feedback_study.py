@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 
 from sfcore.runs.feedback_study import (
-    VARIANCE_TOLERANCE,
     AgreementRow,
     bandwidth_study,
     format_bandwidth,
@@ -15,34 +14,45 @@ from sfcore.runs.feedback_study import (
 
 @pytest.fixture(scope="module")
 def sr402dd_agreement():
-    return prediction_agreement((("sr402dd", "paper_hitting", "planned"),), trials=1000, bandwidths=(2.0, 8.0))
+    return prediction_agreement((("sr402dd", "paper_hitting", "planned"),), trials=2000, bandwidths=(2.0, 8.0))
 
 
-def test_the_closed_loop_prediction_agrees_with_monte_carlo_on_the_line(sr402dd_agreement):
-    rows = [r for r in sr402dd_agreement.rows if r.motion == "straight_line"]
-    assert {r.controller.split()[0] for r in rows} == {"feedforward", "pd", "computed_torque", "lqr"}
-    assert all(r.within for r in rows), sr402dd_agreement.format()
-
-
-def test_the_covariance_on_the_planned_motion(sr402dd_agreement):
-    """On the Table I plan the noise that a 90 % batting average takes bends the cloud: the linear
-    prediction overestimates the major variance by 2-22 % (1000 trials; most under PD, as at 2000,
-    see docs/results.md); the axis stays within a degree.
+def test_at_physical_noise_the_closest_approach_agrees_with_monte_carlo(sr402dd_agreement):
+    """Noise 1 % of the effort limits, the radius scaled to a predicted 90 %: every case within
+    every tolerance, while the Gaussian at the hit sample is 8-10 points off on the Table I plan
+    under the stiff loops and says 100 % on the line (docs/results.md).
     """
-    rows = [r for r in sr402dd_agreement.rows if r.motion == "planned"]
-    assert all(abs(r.major_variance_ratio - 1) <= VARIANCE_TOLERANCE + 0.1 for r in rows), sr402dd_agreement.format()
-    assert all(r.axis_angle_deg < 1.0 for r in rows)
+    rows = sr402dd_agreement.rows
+    assert {r.controller.split()[0] for r in rows} == {"feedforward", "pd", "computed_torque", "lqr"}
+    assert all(r.within and r.physical for r in rows), sr402dd_agreement.format()
+    stiff = [r for r in rows if r.controller in ("pd 8 Hz", "computed_torque 8 Hz")]
+    assert all(abs(r.at_sample - r.sampled.rate) > 0.05 for r in stiff), sr402dd_agreement.format()
     text = sr402dd_agreement.format()
-    assert "cases within every tolerance" in text and text.count("\n") == len(sr402dd_agreement.rows) + 2
+    assert "14 of 14 cases within every tolerance" in text and max(len(line) for line in text.splitlines()[3:]) <= 120
+
+
+def test_calibrated_the_bent_cloud_is_predicted_by_the_closest_approach():
+    """Today's calibration (the noise scaled to 90 % at the hit sample) on the Table I plan: the
+    cloud bends, the trials hit 76-84 % under feed-forward and LQR at 2 Hz, and the closest
+    approach says so within 5 points where the Gaussian at the sample is 6-14 points off.
+    """
+    table = prediction_agreement((("sr402dd", "paper_hitting", "planned"),), trials=2000, bandwidths=(2.0,),
+                                 mode="calibrated")
+    bent = [r for r in table.rows if r.motion == "planned" and r.controller in ("feedforward", "lqr 2 Hz")]
+    assert len(bent) == 2 and all(abs(r.at_sample - r.sampled.rate) > 0.05 for r in bent), table.format()
+    assert all(abs(r.predicted - r.sampled.rate) <= 0.05 for r in table.rows), table.format()
+    assert "at physical noise" in table.format()
 
 
 def test_a_row_without_distinct_axes_is_judged_without_its_axis():
     from sfcore.batting import HitRate
 
     rate = HitRate.from_misses(np.array([0.0] * 90 + [1.0] * 10), 0.5)
-    row = AgreementRow("a", "m", "c", 1.0, 1.1, 40.0, 1.0, 0.9, rate)
-    assert not row.axes_distinct and row.within
-    assert not AgreementRow("a", "m", "c", 1.0, 2.0, 40.0, 1.0, 0.9, rate).within
+    head = ("a", "m", "c", 0.01, 0.0, 0.5)
+    row = AgreementRow(*head, 1.1, 40.0, 1.0, 0.9, 0.5, rate)
+    assert not row.axes_distinct and row.within and row.physical
+    assert not AgreementRow(*head, 2.0, 40.0, 1.0, 0.9, 0.9, rate).within
+    assert not AgreementRow("a", "m", "c", 1.5, 0.0, 0.5, 1.1, 0.0, 1.0, 0.9, 0.9, rate).physical
 
 
 def test_bandwidth_study_table_and_figure(tmp_path):
@@ -58,9 +68,15 @@ def test_bandwidth_study_table_and_figure(tmp_path):
     assert len(fig.axes) == 1 and len(fig.axes[0].lines) >= 2
 
 
-def test_the_prediction_agrees_under_signal_dependent_noise_on_the_line():
+def test_the_prediction_agrees_under_signal_dependent_noise():
     table = prediction_agreement((("sr402dd", "paper_hitting", "planned"),), trials=1000, bandwidths=(2.0,),
                                  noise="signal_dependent")
-    rows = [r for r in table.rows if r.motion == "straight_line"]
-    assert len(rows) == 4 and all(r.within for r in rows), table.format()
+    assert len(table.rows) == 8 and all(r.within and r.command_share == 0.05 for r in table.rows), table.format()
     assert "signal_dependent noise" in table.format()
+
+
+def test_the_study_refuses_an_unknown_mode():
+    from sfcore.exceptions import InvalidInputError
+
+    with pytest.raises(InvalidInputError, match="mode"):
+        prediction_agreement((), mode="loud")

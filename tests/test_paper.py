@@ -37,3 +37,5 @@ def test_predicted_batting_averages_within_5_points():
     others = [c for c in cases if not c.case.startswith("section V")]
     close = [c for c in others if abs(c.predicted_unscented - c.monte_carlo.rate) <= 0.05]
     assert len(close) >= 4
+    # the closest approach on every case, the k_s = 0, k_h = 40 plan's bent cloud included
+    assert all(abs(c.predicted_closest - c.monte_carlo.rate) <= 0.03 for c in cases), predictions.format()

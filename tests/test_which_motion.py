@@ -31,8 +31,9 @@ def _motion(r95, low, high, t=0.2, status="ok"):
 
 
 def test_the_table_says_where_the_direction_adds_and_where_the_best_motion_stands():
-    rates = {"r50_mm": 1.5, "best_line": [0.5, 0.45, 0.55], "aligned": [0.7, 0.65, 0.75], "best_motion": [0.9, 0.88,
-                                                                                                          0.92]}
+    rates = {"r50_mm": 1.5, "best_line": [0.5, 0.45, 0.55], "aligned": [0.7, 0.65, 0.75],
+             "best_motion": [0.9, 0.88, 0.92], "predicted": {"best_motion": 0.893},
+             "predicted_gaussian": {"best_motion": 0.612}}
     rows = [{"arm": "a", "n": 2, "at_r50": rates,
              "motions": {"best_line": _motion(2.0, 1.9, 2.1), "aligned": _motion(1.5, 1.4, 1.6),
                          "best_motion": _motion(1.0, 0.9, 1.1)}},
@@ -46,6 +47,7 @@ def test_the_table_says_where_the_direction_adds_and_where_the_best_motion_stand
     assert "0.50 (0.43-0.58)" in text  # best over line, its range from the intervals' ends
     assert "0.67 (0.56-0.79)" in text  # best over the better of the others (the aligned hit here)
     assert "90.0 (88.0-92.0)" in text and "1.50" in text  # the batting averages where the line hits 50 %
+    assert "89.3      61.2" in text  # the closest approach's prediction there, and the Gaussian's
     flat = " ".join(text.split())
     assert "direction adds on 1 arm" in flat and "no difference seen on 1 arm" in flat and "out of reach" in text
     assert "beats the others on 1 arm" in flat and "level with the others on 1 arm" in flat

@@ -254,7 +254,7 @@ def _cmd_feedback(args: argparse.Namespace) -> None:
 
     if args.study == "agreement":
         arms = [a for a in STUDY_ARMS if not args.arms or a[0] in args.arms]
-        print(prediction_agreement(arms, trials=args.trials or 2000, noise=args.noise).format())
+        print(prediction_agreement(arms, trials=args.trials or 10_000, noise=args.noise, mode=args.mode).format())
         return
     from ..viz import fig_bandwidth, save
 
@@ -489,10 +489,14 @@ def build_parser() -> argparse.ArgumentParser:
                             "those arms under feed-forward and computed torque at each bandwidth (resumable), "
                             "the best planner against the time-matched line, a table and a figure.")
     p.add_argument("study", choices=("agreement", "bandwidth"))
-    p.add_argument("--trials", type=int, help="Monte Carlo trials per case (default 2000; bandwidth: 1000)")
+    p.add_argument("--trials", type=int, help="Monte Carlo trials per case (default 10000; bandwidth: 1000)")
     p.add_argument("--arms", nargs="*", help="only these arms (sr402dd, ur5, panda)")
     p.add_argument("--noise", choices=("constant", "signal_dependent"), default="constant",
-                   help="agreement: the noise model (signal_dependent: its variance at the motion's RMS torque)")
+                   help="agreement: the noise model (signal_dependent: 5 %% of the command, or calibrated, its "
+                        "variance at the motion's RMS torque)")
+    p.add_argument("--mode", choices=("physical", "calibrated"), default="physical",
+                   help="agreement: physical noise (1 %% of each effort limit) and the radius scaled to a predicted "
+                        "90 %% (default), or the ball kept and the noise scaled to 90 %% at the hit sample")
     p.add_argument("--frequencies", type=float, nargs="*", default=[1.0, 2.0, 5.0, 10.0],
                    help="bandwidth: computed torque's bandwidths [Hz] (default 1 2 5 10)")
     p.add_argument("--out", default="results/bandwidth", help="bandwidth: result folder (default results/bandwidth)")

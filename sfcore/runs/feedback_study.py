@@ -4,16 +4,18 @@ against the feedback bandwidth.
 `prediction_agreement` runs, on the SR-402DD, the UR5 and the Panda (their shipped configs), each
 config's straight line and its planned (SR-402DD) or aligned (UR5, Panda) motion under every
 controller at a low and a high gain (`study_controllers`), and compares at the hit the linear
-prediction (`sfcore.prediction.propagate_covariance` with the controller) with 2000 Monte Carlo
-trials: the principal axis, the major variance and the batting average. The noise of each case is
-scaled so that the *predicted* batting average is `AGREEMENT_GOAL` (the linear model's covariance
-is proportional to the variance): at the configs' own noise every closed loop hits every time,
-which would make the comparison empty; at 50 % the SR-402DD's errors are large enough to bend
-(its Monte Carlo variance then departs from the linear one by up to 2x, open loop too).
+prediction (`sfcore.prediction.propagate_covariance` with the controller) with Monte Carlo
+trials: the principal axis, the major variance and the batting average, predicted by the closest
+approach (`sfcore.approach.predict_hit`) and, beside it, by the Gaussian at the hit sample
+(`sfcore.prediction.predicted_hit_probability`).
 
-`bandwidth_study` runs the arm suite's tasks under feed-forward and computed torque at several
-bandwidths, each recalibrated so that its time-matched line hits 40 %, and draws the best
-planner's and the line's batting averages against the bandwidth.
+Two modes. ``"physical"`` (the default) keeps the noise an arm can have: a floor whose standard
+deviation is 1 % of each joint's effort limit and, for signal-dependent noise, 5 % of the command
+(`sfcore.noise.ACTUATOR_FLOOR_SHARE`, `ACTUATOR_TORQUE_FRACTION`), and scales the ball's radius
+until the closest-approach prediction says `AGREEMENT_GOAL`. ``"calibrated"`` keeps the ball and
+scales the noise until the Gaussian at the hit sample says `AGREEMENT_GOAL` (the study before the
+closest approach; at the configs' own noise every closed loop hits every time): it reaches noise
+no actuator has (`AgreementRow.physical` says which cases keep within the effort limits).
 """
 
 from __future__ import annotations
@@ -25,9 +27,18 @@ from typing import Any
 
 import numpy as np
 
+from ..approach import predict_hit
+from ..arguments import choice
 from ..batting import HitRate
 from ..control import LQR, PD, ComputedTorque, Controller
-from ..noise import SignalDependentNoise
+from ..noise import (
+    ACTUATOR_FLOOR_SHARE,
+    ACTUATOR_TORQUE_FRACTION,
+    GaussianNoise,
+    NoiseModel,
+    SignalDependentNoise,
+    noise_terms,
+)
 from ..prediction import ErrorPrediction, predicted_hit_probability, propagate_covariance
 from ..simulation import monte_carlo
 from .folders import check_output_folder
@@ -42,10 +53,16 @@ STUDY_BANDWIDTHS = (2.0, 8.0)
 #: Tolerances of the issue that asked for the study: axis [deg] (where the two largest standard
 #: deviations differ by more than `DISTINCT_AXES`), major variance (relative), batting average.
 AXIS_TOLERANCE_DEG, VARIANCE_TOLERANCE, BATTING_TOLERANCE, DISTINCT_AXES = 3.0, 0.15, 0.05, 1.2
-#: The predicted batting average each case's noise is scaled to.
+#: The predicted batting average each case's radius (physical) or noise (calibrated) is scaled to.
 AGREEMENT_GOAL = 0.9
-#: Signal-dependent noise's floor, as a share of its variance at the motion's RMS torque.
+#: Signal-dependent noise's floor in the calibrated mode, as a share of its variance at the
+#: motion's RMS torque.
 FLOOR_SHARE = 0.2
+#: The study's modes.
+MODES = ("physical", "calibrated")
+#: Physical, for the calibrated mode: no noise floor's standard deviation above the joint's
+#: effort limit, and no signal-dependent share of the command above this.
+PHYSICAL_COMMAND_LIMIT = 0.5
 
 
 def study_controllers(scenario: Scenario,
@@ -64,17 +81,33 @@ def study_controllers(scenario: Scenario,
 
 @dataclass(frozen=True)
 class AgreementRow:
-    """One case: the predicted and sampled error at the hit, and the batting averages."""
+    """One case: the predicted and sampled error at the hit, and the batting averages.
+
+    Attributes:
+        floor_share: The largest noise floor's standard deviation over the joint's effort limit.
+        command_share: The largest signal-dependent share of the command ``c`` (0: constant noise).
+        radius: The ball's radius [m].
+        std_ratio, axis_angle_deg, major_variance_ratio: The sampled covariance at the hit
+            sample against the linear prediction's.
+        predicted: The closest approach's predicted batting average (`sfcore.approach`).
+        at_sample: The Gaussian at the hit sample's (`sfcore.prediction.predicted_hit_probability`).
+        sampled: The Monte Carlo's.
+        diverged: More than a tenth of the trials diverged (no statistics).
+    """
 
     arm: str
     motion: str
     controller: str
-    variance: float
+    floor_share: float
+    command_share: float
+    radius: float
     std_ratio: float
     axis_angle_deg: float
     major_variance_ratio: float
     predicted: float
+    at_sample: float
     sampled: HitRate
+    diverged: bool = False
 
     @property
     def axes_distinct(self) -> bool:
@@ -82,10 +115,15 @@ class AgreementRow:
         return self.std_ratio > DISTINCT_AXES
 
     @property
+    def physical(self) -> bool:
+        """The noise an actuator can have: no floor above the effort limit, ``c`` at most 0.5."""
+        return self.floor_share <= 1.0 and self.command_share <= PHYSICAL_COMMAND_LIMIT
+
+    @property
     def within(self) -> bool:
         """Every tolerance met (the axis only where it is defined)."""
         axis_ok = not self.axes_distinct or self.axis_angle_deg <= AXIS_TOLERANCE_DEG
-        return (axis_ok and abs(self.major_variance_ratio - 1) <= VARIANCE_TOLERANCE
+        return (not self.diverged and axis_ok and abs(self.major_variance_ratio - 1) <= VARIANCE_TOLERANCE
                 and abs(self.predicted - self.sampled.rate) <= BATTING_TOLERANCE)
 
 
@@ -96,24 +134,34 @@ class AgreementTable:
     rows: tuple[AgreementRow, ...]
     trials: int
     noise: str = "constant"
+    mode: str = "physical"
 
     def format(self) -> str:
         """One line per case, and how many meet every tolerance."""
-        # the widest label, "computed_torque 8 Hz (diverged)", and a variance of 1e+06 keep their gaps
-        head = (f"{'arm':8}{'motion':15}{'controller':33}{'var':>10}{'s1/s2':>7}{'axis':>7}{'var p/s':>9}"
-                f"{'predicted':>11}  {'Monte Carlo (95 % CI)':24}ok")
-        lines = [f"closed-loop prediction against {self.trials} Monte Carlo trials at the hit, {self.noise} noise "
-                 f"(var: its variance, or at the RMS torque; axis [deg] where "
-                 f"s1/s2 > {DISTINCT_AXES}; tolerances {AXIS_TOLERANCE_DEG:g} deg, "
-                 f"{100 * VARIANCE_TOLERANCE:g} %, {100 * BATTING_TOLERANCE:g} points)", head]
+        scaled = ("the radius scaled to a predicted 90 %" if self.mode == "physical"
+                  else "the noise scaled to 90 % at the hit sample")
+        lines = [f"{self.noise} noise, {self.mode} ({scaled}); {self.trials} Monte Carlo trials per case",
+                 f"sigma: the largest noise floor's std over the joint's effort limit [%]; c: the share of the "
+                 f"command; axis [deg] where s1/s2 > {DISTINCT_AXES}",
+                 f"closest: the closest approach's prediction; at t_h: the Gaussian at the hit sample; "
+                 f"tolerances {AXIS_TOLERANCE_DEG:g} deg, {100 * VARIANCE_TOLERANCE:g} %, "
+                 f"{100 * BATTING_TOLERANCE:g} points (closest)",
+                 f"{'arm':8}{'motion':14}{'controller':21}{'sigma':>7}{'c':>5}{'r [mm]':>8}{'s1/s2':>6}{'axis':>5}"
+                 f"{'var p/s':>8}{'closest':>8}{'at t_h':>7} {'MC (95 % CI)':19}ok"]
         for r in self.rows:
             axis = f"{r.axis_angle_deg:.1f}" if r.axes_distinct else "-"
             sampled = f"{100 * r.sampled.rate:.1f} ({100 * r.sampled.low:.1f}-{100 * r.sampled.high:.1f})"
-            lines.append(f"{r.arm:8}{r.motion:15}{r.controller:33}{r.variance:10.3g}{r.std_ratio:7.2f}{axis:>7}"
-                         f"{r.major_variance_ratio:9.3f}{100 * r.predicted:10.1f}%  {sampled:24}"
-                         f"{'yes' if r.within else 'NO'}")
+            ok = "div" if r.diverged else ("yes" if r.within else "NO")
+            lines.append(f"{r.arm:8}{r.motion:14}{r.controller:21}{100 * r.floor_share:7.3g}{r.command_share:5.2g}"
+                         f"{1e3 * r.radius:8.4g}{r.std_ratio:6.2f}{axis:>5}{r.major_variance_ratio:8.3f}"
+                         f"{100 * r.predicted:8.1f}{100 * r.at_sample:7.1f} {sampled:19}{ok}")
         met = sum(r.within for r in self.rows)
         lines.append(f"{met} of {len(self.rows)} cases within every tolerance")
+        if self.mode == "calibrated":
+            physical = [r for r in self.rows if r.physical]
+            close = sum(abs(r.predicted - r.sampled.rate) <= BATTING_TOLERANCE and not r.diverged for r in physical)
+            lines.append(f"{len(physical)} cases at physical noise (sigma <= 100 %, c <= {PHYSICAL_COMMAND_LIMIT:g}), "
+                         f"{close} of them within {100 * BATTING_TOLERANCE:g} points")
         return "\n".join(lines)
 
 
@@ -169,41 +217,77 @@ def _scale_for(scenario: Scenario, trajectory: Any, controller: Controller | Non
     return scale, predict(scale)
 
 
-def prediction_agreement(arms: Sequence[tuple[str, str, str]] = STUDY_ARMS, trials: int = 2000, seed: int = 0,
-                         bandwidths: Sequence[float] = STUDY_BANDWIDTHS, noise: str = "constant") -> AgreementTable:
-    """The closed-loop prediction against Monte Carlo (see the module's text); ``noise``:
-    ``"constant"`` or ``"signal_dependent"`` (`_noise_for`: the scale is then the variance at the
-    motion's RMS torque).
+def physical_noise(scenario: Scenario, kind: str, seed: int = 0) -> NoiseModel:
+    """The physical mode's noise: a floor of 1 % of each joint's effort limit (its standard
+    deviation), plus 5 % of the command for ``kind="signal_dependent"``.
     """
+    floor = (ACTUATOR_FLOOR_SHARE * scenario.arm.effort_limits) ** 2
+    if kind == "constant":
+        return GaussianNoise(floor, seed)
+    return SignalDependentNoise(floor, ACTUATOR_TORQUE_FRACTION, seed)
+
+
+def _calibrated_noise(scenario: Scenario, trajectory: Any, controller: Controller | None, kind: str,
+                      seed: int) -> tuple[NoiseModel, ErrorPrediction]:
+    """The calibrated mode's noise (`_scale_for`) as a model, and its linear prediction."""
+    scale, prediction = _scale_for(scenario, trajectory, controller, kind)
+    variance, model = _noise_for(kind, trajectory, scale)
+    if model is None:
+        return GaussianNoise(variance, seed), prediction
+    return SignalDependentNoise(model.per_joint(scenario.arm.n), model.torque_fraction, seed), prediction
+
+
+def agreement_case(scenario: Scenario, trajectory: Any, controller: Controller | None, noise: str = "constant",
+                   mode: str = "physical", trials: int = 10_000, seed: int = 0,
+                   labels: tuple[str, str, str] = ("", "", "")) -> AgreementRow:
+    """One case of `prediction_agreement`: ``labels`` are its arm, motion and controller."""
+    arm, target, period = scenario.arm, scenario.target, scenario.config.noise.period
+    if mode == "physical":
+        model = physical_noise(scenario, noise, seed)
+        prediction = propagate_covariance(arm, trajectory, period=period, controller=controller, noise=model)
+        hit = predict_hit(arm, trajectory, target, noise=model, period=period, controller=controller)
+        radius = float(np.quantile(hit.miss, AGREEMENT_GOAL))
+    else:
+        model, prediction = _calibrated_noise(scenario, trajectory, controller, noise, seed)
+        hit = predict_hit(arm, trajectory, target, noise=model, period=period, controller=controller)
+        radius = scenario.hit_radius
+    floor, share = noise_terms(arm.n, None, model)
+    floor_share = float(np.max(np.sqrt(floor) / arm.effort_limits))
+    command_share = 0.0 if share is None else float(np.max(share))
+    rollouts = monte_carlo(arm, trajectory, None, trials, seed=seed, progress=False, period=period,
+                           controller=controller, noise=model)
+    at_sample = predicted_hit_probability(trajectory, prediction, target, radius)
+    head = (*labels, floor_share, command_share, radius)
+    sampled_rate = rollouts.hit_rate(target, radius)
+    if rollouts.diverged_count > trials // 10:  # the noise made the closed loop blow up: no statistics
+        return AgreementRow(*head, float("nan"), float("nan"), float("nan"), hit.hit_probability(radius), at_sample,
+                            sampled_rate, diverged=True)
+    k = int(np.argmin(np.linalg.norm(trajectory.p - target, axis=1)))
+    at_hit = rollouts.p[:, k]
+    at_hit = at_hit[np.all(np.isfinite(at_hit), axis=1)]  # a trial that diverged before the hit has no end point
+    s_val, s_vec = np.linalg.eigh(np.cov(at_hit.T))
+    p_val, p_vec = np.linalg.eigh(prediction.covariance[k])
+    cos = min(1.0, abs(float(s_vec[:, -1] @ p_vec[:, -1])))
+    return AgreementRow(*head, float(np.sqrt(s_val[-1] / max(s_val[-2], 1e-300))), float(np.degrees(np.arccos(cos))),
+                        float(p_val[-1] / s_val[-1]), hit.hit_probability(radius), at_sample, sampled_rate)
+
+
+def prediction_agreement(arms: Sequence[tuple[str, str, str]] = STUDY_ARMS, trials: int = 10_000, seed: int = 0,
+                         bandwidths: Sequence[float] = STUDY_BANDWIDTHS, noise: str = "constant",
+                         mode: str = "physical") -> AgreementTable:
+    """The closed-loop prediction against Monte Carlo (see the module's text); ``noise``:
+    ``"constant"`` or ``"signal_dependent"``; ``mode``: ``"physical"`` or ``"calibrated"``.
+    """
+    mode, noise = choice(mode, "mode", MODES), choice(noise, "noise", ("constant", "signal_dependent"))
     rows = []
     for arm_name, config, planned in arms:
         scenario = Scenario.load(config)
-        target, radius = scenario.target, scenario.hit_radius
         for motion in ("straight_line", planned):
             trajectory = scenario.plan(motion)
-            k = int(np.argmin(np.linalg.norm(trajectory.p - target, axis=1)))
             for label, controller in study_controllers(scenario, bandwidths):
-                scale, prediction = _scale_for(scenario, trajectory, controller, noise)
-                variance, model = _noise_for(noise, trajectory, scale)
-                rollouts = monte_carlo(scenario.arm, trajectory, variance, trials, seed=seed, progress=False,
-                                       period=scenario.config.noise.period, controller=controller,
-                                       noise=None if model is None else SignalDependentNoise(
-                                           model.per_joint(scenario.arm.n), model.torque_fraction, seed))
-                if rollouts.diverged_count > trials // 10:  # the noise made the closed loop blow up: no statistics
-                    rows.append(AgreementRow(arm_name, motion, label + " (diverged)", scale, float("nan"), float("nan"),
-                                             float("nan"), predicted_hit_probability(trajectory, prediction, target,
-                                                                                     radius),
-                                             rollouts.hit_rate(target, radius)))
-                    continue
-                s_val, s_vec = np.linalg.eigh(np.cov(rollouts.p[:, k].T))
-                p_val, p_vec = np.linalg.eigh(prediction.covariance[k])
-                cos = min(1.0, abs(float(s_vec[:, -1] @ p_vec[:, -1])))
-                rows.append(AgreementRow(
-                    arm_name, motion, label, scale,
-                    float(np.sqrt(s_val[-1] / max(s_val[-2], 1e-300))), float(np.degrees(np.arccos(cos))),
-                    float(p_val[-1] / s_val[-1]), predicted_hit_probability(trajectory, prediction, target, radius),
-                    rollouts.hit_rate(target, radius)))
-    return AgreementTable(tuple(rows), trials, noise)
+                rows.append(agreement_case(scenario, trajectory, controller, noise, mode, trials, seed,
+                                           (arm_name, motion, label)))
+    return AgreementTable(tuple(rows), trials, noise, mode)
 
 
 #: The bandwidth study's arms and computed torque's bandwidths [Hz] (feed-forward first).

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from ..approach import predict_hit
 from ..batting import HitRate
 from ..controllability import output_controllability_along
 from ..display import vector
@@ -169,6 +170,7 @@ class BattingPrediction:
     predicted_linear: float
     predicted_unscented: float
     monte_carlo: HitRate
+    predicted_closest: float = float("nan")
 
 
 @dataclass(frozen=True)
@@ -183,22 +185,26 @@ class BattingPredictions:
         """JSON-friendly: one dict per case."""
         return {"trials": self.trials, "hit_radius_mm": 1e3 * self.radius,
                 "cases": [{"case": c.case, "predicted_linear": c.predicted_linear,
-                           "predicted_unscented": c.predicted_unscented, "monte_carlo": c.monte_carlo.to_dict()}
-                          for c in self.cases]}
+                           "predicted_unscented": c.predicted_unscented, "predicted_closest": c.predicted_closest,
+                           "monte_carlo": c.monte_carlo.to_dict()} for c in self.cases]}
 
     def format(self) -> str:
-        """One line per case: predicted (linear, unscented) and the Monte Carlo batting average."""
+        """One line per case: predicted (the Gaussian at the hit sample of the linear and the
+        unscented covariance, the closest approach) and the Monte Carlo batting average.
+        """
         lines = [f"Predicted and Monte Carlo batting averages ({self.trials} trials, hit radius "
-                 f"{1e3 * self.radius:g} mm)", f"{'case':34}{'linear':>9}{'unscented':>11}  Monte Carlo"]
+                 f"{1e3 * self.radius:g} mm)",
+                 f"{'case':34}{'linear':>9}{'unscented':>11}{'closest':>9}  Monte Carlo"]
         for c in self.cases:
-            lines.append(f"{c.case:34}{100 * c.predicted_linear:8.1f}%{100 * c.predicted_unscented:10.1f}%  "
-                         f"{c.monte_carlo}")
+            lines.append(f"{c.case:34}{100 * c.predicted_linear:8.1f}%{100 * c.predicted_unscented:10.1f}%"
+                         f"{100 * c.predicted_closest:8.1f}%  {c.monte_carlo}")
         return "\n".join(lines)
 
 
 def batting_prediction_cases(trials: int = 1000, seed: int = 0, progress: bool | None = False) -> BattingPredictions:
     """Predicted and Monte Carlo batting averages: both motions of section V, planned motions
-    with other gains (cases of the gain sweep), and other noise levels.
+    with other gains (cases of the gain sweep), and other noise levels; predicted by the Gaussian
+    at the hit sample (linear and unscented covariance) and by the closest approach.
     """
     hit = section_v()
     planned = hit.config.motion("planned", PotentialFieldMotion)
@@ -219,7 +225,9 @@ def batting_prediction_cases(trials: int = 1000, seed: int = 0, progress: bool |
         predicted = [predicted_hit_probability(trajectory, propagate_covariance(hit.arm, trajectory, variance,
                                                                                 method=m), hit.target, hit.hit_radius)
                      for m in ("linear", "unscented")]
-        out.append(BattingPrediction(name, predicted[0], predicted[1], rollouts.hit_rate(hit.target, hit.hit_radius)))
+        closest = predict_hit(hit.arm, trajectory, hit.target, variance, period=hit.config.noise.period, seed=seed)
+        out.append(BattingPrediction(name, predicted[0], predicted[1], rollouts.hit_rate(hit.target, hit.hit_radius),
+                                     closest.hit_probability(hit.hit_radius)))
     return BattingPredictions(tuple(out), trials, hit.hit_radius)
 
 

@@ -35,6 +35,9 @@ MOTION_SCHEMA: dict[str, str] = {
     'motions.NAME.batting_average_ci95': '95 % Wilson score interval',
     'motions.NAME.predicted_batting_average': "the linear prediction's hit probability under the same noise and "
                                               'controller (sfcore.prediction); null where it has none',
+    'motions.NAME.predicted_closest_approach': "the closest approach's prediction (sfcore.approach): its batting "
+                                               'average at the radius, r95_mm with r95_interval_mm, draws, '
+                                               'window_samples, edge_share; null where it has none',
     'motions.NAME.predicted_normal_std_mm': "the linear prediction's principal standard deviations across the path at"
                                             ' the ball [mm] (m - 1 of them); absent where it has none',
     'motions.NAME.predicted_r95_mm': 'the radius holding 95 % of that Gaussian (sfcore.gaussian_disc.gaussian_radius)'
@@ -112,6 +115,8 @@ RESULTS_VERSIONS = {
     1: "sfcore 0.1-0.4",
     2: "noise.variance_N2m2 and noise.torque_fraction per joint (were as the config gave them); controller without "
        "its class's flags (looks_ahead); a registered noise kind's own keys under noise",
+    3: "motions.NAME.predicted_closest_approach: the closest approach's prediction (sfcore.approach) beside the "
+       "Gaussian at the hit sample's predicted_batting_average",
 }
 RESULTS_VERSION = max(RESULTS_VERSIONS)
 

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from ..approach import HitPrediction
 from ..exceptions import InvalidInputError
 from ..gaussian_disc import gaussian_radius
 from ..limits import speed_over_limit, torque_over_limit
@@ -156,6 +157,7 @@ def _simulate(cfg: ExperimentConfig, scenario: Scenario, out_dir: Path | None, p
         too_fast = speed_over_limit(arm, trajectory)
         entry = {"kind": trajectory.source, "status": trajectory.status, **summary.to_dict(),
                  "predicted_batting_average": scenario.predicted_batting_average(trajectory, prediction),
+                 "predicted_closest_approach": _closest_approach_entry(scenario.predicted_hit(trajectory), radius),
                  "predicted_mean_angle_to_tangent_deg": _finite_or_none(predicted_mean_angle(trajectory, prediction,
                                                                                              until)),
                  **predicted_spread(trajectory, prediction, scenario.target),
@@ -219,6 +221,11 @@ def noise_entry(scenario: Scenario) -> dict[str, Any]:
     return {"variance_N2m2": None if floor is None else floor.tolist(), "period_s": cfg.noise.period,
             "seed": cfg.noise.seed, "kind": cfg.noise.kind, "torque_fraction": scenario.torque_fraction.tolist(),
             **{name: list(v) if isinstance(v, tuple) else v for name, v in own.items()}}
+
+
+def _closest_approach_entry(hit: HitPrediction | None, radius: float) -> dict[str, Any] | None:
+    """results.json's ``predicted_closest_approach`` of a motion (`sfcore.approach.HitPrediction.to_dict`)."""
+    return None if hit is None else hit.to_dict(radius)
 
 
 def predicted_spread(trajectory: Trajectory, prediction: ErrorPrediction, target: np.ndarray) -> dict[str, Any]:

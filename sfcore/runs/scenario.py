@@ -22,6 +22,7 @@ from typing import Any, Literal, overload
 import numpy as np
 from tqdm import tqdm
 
+from ..approach import HitPrediction, predict_hit
 from ..exceptions import InvalidInputError, SfcoreError
 from ..model import Arm
 from ..noise import NoiseModel
@@ -300,6 +301,17 @@ class Scenario:
             prediction = self.prediction(trajectory) if prediction is None else prediction
             return predicted_hit_probability(trajectory, prediction, self.target, self.hit_radius)
         except InvalidInputError:  # the nominal passes the ball at rest: no tangent to cross
+            return None
+
+    def predicted_hit(self, trajectory: Trajectory) -> HitPrediction | None:
+        """The closest-approach prediction of a motion's trials under the config's noise, period
+        and controller (`sfcore.approach.predict_hit`); None for a nominal at rest where it passes
+        the ball.
+        """
+        try:
+            return predict_hit(self.arm, trajectory, self.target, noise=self.noise, period=self.config.noise.period,
+                               controller=self.controller)
+        except InvalidInputError:  # the nominal passes the ball at rest: no closest approach
             return None
 
     # ------------------------------------------------------------------------ simulation

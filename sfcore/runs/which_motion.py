@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from ..approach import probability_from_quantiles
 from ..batting import wilson_interval
 from ..exceptions import SfcoreError
 from ..gaussian_disc import gaussian_hit_probability
@@ -91,18 +92,25 @@ def which_motion_config(arm: str, axes: str, trials: int, controller: Mapping[st
 
 
 def _with_predictions(cfg: ExperimentConfig, folder: Path, results: dict[str, Any]) -> dict[str, Any]:
-    """``results`` with each motion's predicted spread across the path (``predicted_r95_mm``,
-    ``predicted_normal_std_mm``), for a folder written before ``results.json`` held them: the
-    motions planned again (the same plans: planning is deterministic) and predicted, the file
-    rewritten whole.
+    """``results`` with each motion's predictions (``predicted_r95_mm``, ``predicted_normal_std_mm``
+    and ``predicted_closest_approach``), for a folder written before ``results.json`` held them:
+    the motions planned again and predicted, the file rewritten whole. A motion planned again
+    that is not the one the folder ran (its hit time, duration or peak torque differ) gets none.
     """
-    missing = [name for name, m in results["motions"].items() if "r95_mm" in m and "predicted_normal_std_mm" not in m]
+    missing = [name for name, m in results["motions"].items()
+               if "r95_mm" in m and ("predicted_normal_std_mm" not in m or "predicted_closest_approach" not in m)]
     if not missing:
         return results
     scenario = Scenario(cfg)
     for name in missing:
-        motion = scenario.plan(name)
-        results["motions"][name].update(predicted_spread(motion, scenario.prediction(motion), scenario.target))
+        motion, entry = scenario.plan(name), results["motions"][name]
+        same = (np.isclose(motion.duration, entry["stop_time_s"], rtol=0, atol=1e-9)
+                and np.isclose(float(np.abs(motion.tau).max()), entry["peak_torque_Nm"], rtol=1e-9, atol=0))
+        if not same:
+            continue
+        entry.update(predicted_spread(motion, scenario.prediction(motion), scenario.target))
+        hit = scenario.predicted_hit(motion)
+        entry["predicted_closest_approach"] = None if hit is None else hit.to_dict(cfg.task.hit_radius)
     write_atomic(folder / "results.json", json.dumps(results, indent=2))
     return results
 
@@ -111,8 +119,9 @@ def rates_at_line_median(folder: Path, results: Mapping[str, Any] | None = None,
                          motions: Sequence[str] = MOTIONS) -> dict[str, Any]:
     """The batting average of each motion at ``r50``, the radius where the best-timed line hits
     50 % (its median closest approach), with Wilson intervals, from the run's ``arrays.npz``;
-    with ``results`` (its ``results.json``'s motions), also the linear prediction's there
-    (``predicted``, by name).
+    with ``results`` (its ``results.json``'s motions), also the predictions there, by name: the
+    closest approach's (``predicted``, `sfcore.approach`) and the Gaussian across the path's
+    (``predicted_gaussian``).
     """
     with np.load(folder / "arrays.npz") as arrays:
         misses = {name: arrays[f"{name}.miss_distance"] for name in motions if f"{name}.miss_distance" in arrays}
@@ -120,13 +129,17 @@ def rates_at_line_median(folder: Path, results: Mapping[str, Any] | None = None,
         return {}
     r50 = float(np.median(misses["best_line"]))
     out: dict[str, Any] = {"r50_mm": 1e3 * r50}
-    out["predicted"] = {}
+    out["predicted"], out["predicted_gaussian"] = {}, {}
     for name, miss in misses.items():
         hits = int(np.sum(miss < r50))
         out[name] = [hits / miss.size, *wilson_interval(hits, miss.size)]
-        std = (results or {}).get(name, {}).get("predicted_normal_std_mm")
-        if std:
-            out["predicted"][name] = gaussian_hit_probability(np.diag((1e-3 * np.asarray(std)) ** 2), r50)
+        entry = (results or {}).get(name, {})
+        if entry.get("predicted_normal_std_mm"):
+            std = 1e-3 * np.asarray(entry["predicted_normal_std_mm"])
+            out["predicted_gaussian"][name] = gaussian_hit_probability(np.diag(std**2), r50)
+        if (entry.get("predicted_closest_approach") or {}).get("miss_quantiles_mm"):
+            quantiles = entry["predicted_closest_approach"]["miss_quantiles_mm"]
+            out["predicted"][name] = probability_from_quantiles(quantiles, 1e3 * r50)
     return out
 
 
@@ -212,7 +225,8 @@ def format_which_motion(rows: Sequence[dict[str, Any]]) -> str:
     """
     lines = [f"{'arm':14}{'line':>13}{'aligned':>14}{'best motion':>24}{'best/line':>17}{'best/others':>17}",
              f"{'':14}{'t_h':>6}{'r95':>7}{'t_h':>7}{'r95':>7}{'t_h':>7}{'r95 (95 % CI)':>17}"]
-    block = [f"{'arm':14}{'r50 [mm]':>9}{'line':>20}{'aligned':>20}{'best motion':>20}{'predicted':>11}"]
+    block = [f"{'arm':14}{'r50 [mm]':>9}{'line':>19}{'aligned':>19}{'best motion':>19}{'predicted':>10}"
+             f"{'gaussian':>10}"]
     verdicts, beats, clear = [], [], []
     for row in rows:
         if "error" in row:
@@ -234,10 +248,10 @@ def format_which_motion(rows: Sequence[dict[str, Any]]) -> str:
             gain = rates["best_motion"][0] - rates["best_line"][0]
             clear.append(gain >= 0.10 and rates["best_motion"][1] > rates["best_line"][2] and to_line[0] <= 0.8)
         if rates:
-            predicted = (rates.get("predicted") or {}).get("best_motion")
-            block.append(f"{row['arm']:14}{rates['r50_mm']:9.2f}" + "".join(f"{_rate(rates.get(name)):>20}"
+            predicted = [(rates.get(key) or {}).get("best_motion") for key in ("predicted", "predicted_gaussian")]
+            block.append(f"{row['arm']:14}{rates['r50_mm']:9.2f}" + "".join(f"{_rate(rates.get(name)):>19}"
                                                                            for name in MOTIONS)
-                         + ("" if predicted is None else f"{100 * predicted:11.1f}"))
+                         + "".join("-".rjust(10) if p is None else f"{100 * p:10.1f}" for p in predicted))
         if "over_limits" in (line["status"], best["status"]):
             verdicts.append("no motion within the limits in the window")
             lines[-1] = (f"{row['arm'] + '*':14}" + lines[-1][14:]) if len(row["arm"]) < 14 else lines[-1] + "*"
@@ -254,7 +268,8 @@ def format_which_motion(rows: Sequence[dict[str, Any]]) -> str:
                   "optimiser (sfcore.planning.best_motion); times in s, r95 [mm]; best/line, best/others: the best "
                   "motion's r95 over the line's and over the better of the line and the aligned hit (range: from "
                   "the intervals' ends); r50: the radius where the line hits 50 %, the batting averages there [%] "
-                  "(95 % interval), and the linear prediction's for the best motion; *: no hit time in the window "
+                  "(95 % interval), and the best motion's predicted by the closest approach (sfcore.approach) and by "
+                  "the Gaussian across the path at the hit sample; *: no hit time in the window "
                   "keeps that arm's motions within the URDF's "
                   "limits", 100),
               *textwrap.wrap("the direction, once timing is free: " + ", ".join(
