@@ -6,7 +6,8 @@ Two tables. The first: the SR-402DD's section V plan at the paper's noise and a 
 played back (the cases of docs/prediction.md). The second, the closest approach where the
 planners and the agreement study use it: physical noise (1 % of each effort limit), the
 SR-402DD's Table I plan and the UR5's and Panda's aligned hits, played back and under computed
-torque at 5 Hz, each with the time of the controller's law alone (which the Monte Carlo builds too).
+torque at 5 Hz (CT), each with the time of the controller's law alone (which the Monte Carlo
+builds too).
 
 Run: ``python benchmarks/bench_prediction.py`` (``make bench`` runs it too).
 """
@@ -52,14 +53,14 @@ def closest_approach_rows() -> None:
         arm, target, period = scenario.arm, scenario.target, scenario.config.noise.period
         traj = scenario.plan(motion)
         noise = GaussianNoise((0.01 * arm.effort_limits) ** 2)
-        controllers = (("feed-forward", None), ("computed torque 5 Hz", sfcore.ComputedTorque(frequency_hz=5.0)))
+        controllers = (("feed-forward", None), ("CT 5 Hz", sfcore.ComputedTorque(frequency_hz=5.0)))
         for label, controller in controllers:
             t_mc = best_of(3, lambda: sfcore.monte_carlo(arm, traj, None, 1000, seed=0, progress=False, period=period,
                                                          noise=noise, controller=controller))
             t_law = 0.0 if controller is None else best_of(3, lambda: controller.law(arm, traj))
             t_hit = best_of(5, lambda: predict_hit(arm, traj, target, noise=noise, period=period,
                                                    controller=controller))
-            print(f"{config + ' ' + motion + ', ' + label:34} {traj.n_samples - 1:5d} {t_mc:12.3f} "
+            print(f"{config.split('_')[0] + ' ' + motion + ', ' + label:34} {traj.n_samples - 1:5d} {t_mc:12.3f} "
                   f"{t_law:8.4f} {t_hit:12.4f} {t_mc / t_hit:7.1f}")
 
 

@@ -329,6 +329,7 @@ def _closest_approaches(mean: np.ndarray, root: np.ndarray, start: np.ndarray, s
     command = np.empty((n, draws))
     posture = np.empty((draws * width, n))  # every draw's postures, then one batched kinematics
     point = np.empty((draws * width, m))
+    # explicit loops over the draws: numba's array expressions would allocate a temporary each
     for i in range(slots):  # x_{first - i} in slot (first - i) mod slots
         slot = (first - i) % slots
         for a in range(s):
@@ -337,7 +338,12 @@ def _closest_approaches(mean: np.ndarray, root: np.ndarray, start: np.ndarray, s
             for b in range(root.shape[1]):
                 weight = root[i * s + a, b]
                 if weight != 0.0:
-                    row += weight * start[b]
+                    column = start[b]
+                    for d in range(draws):
+                        row[d] += weight * column[d]
+    feedback = False
+    for value in gains.ravel():
+        feedback = feedback or value != 0.0
     for k in range(first, stop + 1):
         x = ring[k % slots]
         for j in range(n):
@@ -347,23 +353,35 @@ def _closest_approaches(mean: np.ndarray, root: np.ndarray, start: np.ndarray, s
             break
         eps = steps[(k - first) // hold]
         command[:, :] = 0.0
-        if k >= delay:
+        if feedback and k >= delay:
             seen = ring[(k - delay) % slots]
             for i in range(n):
+                row = command[i]
                 for j in range(s):
-                    command[i] -= gains[k - delay, i, j] * seen[j]
+                    gain = gains[k - delay, i, j]
+                    column = seen[j]
+                    for d in range(draws):
+                        row[d] -= gain * column[d]
         for i in range(n):  # the torque into the arm: the feedback plus the noise
+            row, floor, share = command[i], floor_std[i], fraction[i]
+            ff, e0, e1 = tau_ff[k, i], eps[i], eps[n + i] if signal else eps[i]
             if signal:
-                command[i] += floor_std[i] * eps[i] + fraction[i] * np.abs(tau_ff[k, i] + command[i]) * eps[n + i]
+                for d in range(draws):
+                    row[d] += floor * e0[d] + share * np.abs(ff + row[d]) * e1[d]
             else:
-                command[i] += floor_std[i] * eps[i]
+                for d in range(draws):
+                    row[d] += floor * e0[d]
         for a in range(s):
             row = state[a]
             row[:] = residual[k, a]
             for b in range(s):
-                row += a_mat[k, a, b] * x[b]
+                weight, column = a_mat[k, a, b], x[b]
+                for d in range(draws):
+                    row[d] += weight * column[d]
             for b in range(n):
-                row += b_mat[k, a, b] * command[b]
+                weight, column = b_mat[k, a, b], command[b]
+                for d in range(draws):
+                    row[d] += weight * column[d]
         ring[(k + 1) % slots] = state
     tip_positions(posture, rotations, translations, revolute, index, tip, axes, point)
     edge = 0

@@ -152,7 +152,8 @@ class AgreementTable:
             axis = f"{r.axis_angle_deg:.1f}" if r.axes_distinct else "-"
             sampled = f"{100 * r.sampled.rate:.1f} ({100 * r.sampled.low:.1f}-{100 * r.sampled.high:.1f})"
             ok = "div" if r.diverged else ("yes" if r.within else "NO")
-            lines.append(f"{r.arm:8}{r.motion:14}{r.controller:21}{100 * r.floor_share:7.3g}{r.command_share:5.2g}"
+            lines.append(f"{r.arm:8}{r.motion:14}{r.controller:21}{_short(100 * r.floor_share):>7}"
+                         f"{_short(r.command_share):>5}"
                          f"{1e3 * r.radius:8.4g}{r.std_ratio:6.2f}{axis:>5}{r.major_variance_ratio:8.3f}"
                          f"{100 * r.predicted:8.1f}{100 * r.at_sample:7.1f} {sampled:19}{ok}")
         met = sum(r.within for r in self.rows)
@@ -163,6 +164,11 @@ class AgreementTable:
             lines.append(f"{len(physical)} cases at physical noise (sigma <= 100 %, c <= {PHYSICAL_COMMAND_LIMIT:g}), "
                          f"{close} of them within {100 * BATTING_TOLERANCE:g} points")
         return "\n".join(lines)
+
+
+def _short(x: float) -> str:
+    """At most four characters for a share up to 9999: 0.05, 1.4, 24, 1360."""
+    return f"{x:.0f}" if x >= 99.5 else f"{x:.2f}" if x < 1 else f"{x:.1f}"
 
 
 def _scaled(prediction: ErrorPrediction, scale: float) -> ErrorPrediction:
