@@ -16,11 +16,14 @@ import functools
 from dataclasses import dataclass
 from typing import NamedTuple
 
+import numba
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from .aba_derivatives import aba_derivatives_batch
+from .exceptions import InvalidInputError
+from .fixed_order import cholesky_into, cholesky_solve_into, product
 from .model import Arm
 
 
@@ -168,7 +171,9 @@ class Linearisation:
 
 
 def riccati_gains(a_mat: np.ndarray, b_mat: np.ndarray, q_mat: np.ndarray, r_mat: np.ndarray) -> np.ndarray:
-    """Finite-horizon discrete LQR gains by the backward Riccati recursion.
+    """Finite-horizon discrete LQR gains by the backward Riccati recursion, compiled, each product
+    and solve in a fixed order (`sfcore.fixed_order`: LAPACK's solve moved the gains' last bit,
+    and with them every LQR result, with the BLAS kernel).
 
     Args:
         a_mat: ``A_k``, shape ``(K, s, s)``.
@@ -178,17 +183,40 @@ def riccati_gains(a_mat: np.ndarray, b_mat: np.ndarray, q_mat: np.ndarray, r_mat
 
     Returns:
         ``K_k``, shape ``(K, n, s)``: ``u_k = -K_k x_k``.
+
+    Raises:
+        InvalidInputError: ``R + Bᵀ S B`` is not positive definite at some step.
     """
-    count = a_mat.shape[0]
-    gains = np.empty((count, b_mat.shape[2], a_mat.shape[1]))
+    gains, ok = _riccati(np.ascontiguousarray(a_mat, dtype=float), np.ascontiguousarray(b_mat, dtype=float),
+                         np.ascontiguousarray(q_mat, dtype=float), np.ascontiguousarray(r_mat, dtype=float))
+    if not ok:
+        raise InvalidInputError("LQR: R + B^T S B is not positive definite; give R positive definite (r > 0)")
+    return gains
+
+
+@numba.njit(cache=True, nogil=True)
+def _riccati(a_mat: np.ndarray, b_mat: np.ndarray, q_mat: np.ndarray,
+             r_mat: np.ndarray) -> tuple[np.ndarray, bool]:  # pragma: no cover - compiled
+    count, s, n = a_mat.shape[0], a_mat.shape[1], b_mat.shape[2]
+    gains = np.empty((count, n, s))
     cost = q_mat.copy()
+    low = np.zeros((n, n))
+    column = np.empty(n)
+    solved = np.empty(n)
     for k in range(count - 1, -1, -1):
         a, b = a_mat[k], b_mat[k]
-        sb = cost @ b
-        gains[k] = np.linalg.solve(r_mat + b.T @ sb, sb.T @ a)
-        cost = q_mat + a.T @ cost @ (a - b @ gains[k])
+        sb = product(cost, b)  # S B (s, n)
+        lhs = r_mat + product(np.ascontiguousarray(b.T), sb)
+        rhs = product(np.ascontiguousarray(sb.T), a)  # Bᵀ S A (n, s)
+        if not cholesky_into(lhs, low, 1e-14):
+            return gains, False
+        for j in range(s):
+            column[:] = rhs[:, j]
+            cholesky_solve_into(low, column, solved)
+            gains[k, :, j] = solved
+        cost = q_mat + product(product(np.ascontiguousarray(a.T), cost), a - product(b, gains[k]))
         cost = 0.5 * (cost + cost.T)
-    return gains
+    return gains, True
 
 
 def closed_loop_spectral_radius(a_mat: np.ndarray, b_mat: np.ndarray, gain: np.ndarray,
