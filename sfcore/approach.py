@@ -45,9 +45,10 @@ from numpy.typing import ArrayLike
 from .arguments import as_vector, nonnegative_int, positive_int, real_number
 from .batting import HitRadius, HitRate
 from .control import Controller, FeedForward
-from .covariance import closed_loop_covariance
+from .covariance import closed_loop_covariance, closed_loop_mean
 from .display import summary
 from .exceptions import InvalidInputError
+from .fixed_order import psd_root
 from .integration import hold_factor
 from .kinematics import tip_positions
 from .linearization import Linearisation
@@ -57,6 +58,8 @@ from .trajectory import Trajectory
 
 #: Draws per block: each block's noise is drawn from the one stream ``default_rng(seed)`` in turn.
 BLOCK = 512
+#: About the most memory a block of draws takes [bytes].
+BLOCK_BYTES = 64 * 2**20
 #: The shares of hits whose radii `HitPrediction.quantiles` gives.
 QUANTILE_SHARES = np.arange(1, 100) / 100.0
 #: The window is widened while more than this share of the draws is closest at its edge.
@@ -226,13 +229,17 @@ def predict_hit(
         first = (max(k - half, 0) // hold) * hold  # a period starts there: the held draws are new
         stop = min(k + half, samples - 1)
         _, kept = covariance(first)
-        root = _psd_root(kept)
-        mean = _mean_at(lin.A, lin.B, law.gains, law.delay_steps, residual, first)
+        root = psd_root(kept)
+        mean = closed_loop_mean(lin.A, lin.B, law.gains, law.delay_steps, residual, first)
         miss = np.empty(draws)
         edge = 0
         rng = np.random.default_rng(seed)  # block by block from one stream: the same draws on any machine
-        for block in range(0, draws, BLOCK):
-            count = min(BLOCK, draws - block)
+        # a block's noise, postures and end points, at most about `BLOCK_BYTES` (a long window
+        # takes smaller blocks; the block size depends on the window only, so the draws stay fixed)
+        per_draw = 8 * (stop - first + 1) * ((2 if signal else 1) * arm.n + arm.n + arm.m)
+        size = max(16, min(BLOCK, BLOCK_BYTES // per_draw))
+        for block in range(0, draws, size):
+            count = min(size, draws - block)
             start = rng.standard_normal((root.shape[0], count))
             steps = rng.standard_normal(((stop - first) // hold + 1, 2 * arm.n if signal else arm.n, count))
             edge += _closest_approaches(mean, root, start, steps, lin.A, lin.B, law.gains, law.delay_steps,
@@ -243,63 +250,6 @@ def predict_hit(
             break
         half *= 2
     return HitPrediction(miss, k, (first, stop), edge / draws, seed, controller.describe())
-
-
-@numba.njit(cache=True, nogil=True)
-def _psd_root(cov: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
-    """A lower-triangular ``L`` with ``L Lᵀ = cov`` for a positive semi-definite ``cov``: Cholesky
-    in a fixed order, a pivot at or below ``1e-14`` of the largest diagonal giving a zero column
-    (the delayed states of a loop nearly repeat each other; at the start nothing is uncertain).
-    """
-    size = cov.shape[0]
-    low = np.zeros((size, size))
-    scale = 0.0
-    for i in range(size):
-        scale = max(scale, cov[i, i])
-    tolerance = 1e-14 * scale
-    for j in range(size):
-        pivot = cov[j, j]
-        for c in range(j):
-            pivot -= low[j, c] * low[j, c]
-        if pivot <= tolerance:
-            continue
-        low[j, j] = np.sqrt(pivot)
-        for i in range(j + 1, size):
-            total = cov[i, j]
-            for c in range(j):
-                total -= low[i, c] * low[j, c]
-            low[i, j] = total / low[j, j]
-    return low
-
-
-@numba.njit(cache=True, nogil=True)
-def _mean_at(a_mat: np.ndarray, b_mat: np.ndarray, gains: np.ndarray, delay: int, residual: np.ndarray,
-             first: int) -> np.ndarray:  # pragma: no cover - compiled
-    """``(x_first, ..., x_{first-delay})`` of the noise-free linear loop ``x_{k+1} = A_k x_k - B_k
-    K_{k-d} x_{k-d} + r_k`` from ``x_0 = 0`` (earlier states zero), shape ``(s (d + 1),)``.
-    """
-    s, n = a_mat.shape[1], b_mat.shape[2]
-    path = np.zeros((first + 1, s))
-    command = np.empty(n)
-    for k in range(first):
-        for i in range(n):
-            total = 0.0
-            if k >= delay:
-                for j in range(s):
-                    total -= gains[k - delay, i, j] * path[k - delay, j]
-            command[i] = total
-        for a in range(s):
-            total = residual[k, a]
-            for b in range(s):
-                total += a_mat[k, a, b] * path[k, b]
-            for b in range(n):
-                total += b_mat[k, a, b] * command[b]
-            path[k + 1, a] = total
-    out = np.zeros(s * (delay + 1))
-    for i in range(delay + 1):
-        if first - i >= 0:
-            out[i * s:(i + 1) * s] = path[first - i]
-    return out
 
 
 @numba.njit(cache=True, nogil=True)

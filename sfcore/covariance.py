@@ -157,3 +157,35 @@ def closed_loop_covariance(a_mat: np.ndarray, b_mat: np.ndarray, gains: np.ndarr
         _step_rows(top, np.ascontiguousarray(work.T), cov, s, delay, noise)
         cov = 0.5 * (cov + cov.T)
     return state_cov, out_cov, kept
+
+
+@numba.njit(cache=True, nogil=True)
+def closed_loop_mean(a_mat: np.ndarray, b_mat: np.ndarray, gains: np.ndarray, delay: int, residual: np.ndarray,
+             first: int) -> np.ndarray:  # pragma: no cover - compiled
+    """``(x_first, ..., x_{first-delay})`` of the noise-free linear loop ``x_{k+1} = A_k x_k - B_k
+    K_{k-d} x_{k-d} + r_k`` from ``x_0 = 0`` (earlier states zero), shape ``(s (d + 1),)``: the
+    mean of the linear prediction's error where the nominal's Euler steps leave residuals
+    ``r_k`` ``(K, s)`` (`sfcore.approach`).
+    """
+    s, n = a_mat.shape[1], b_mat.shape[2]
+    path = np.zeros((first + 1, s))
+    command = np.empty(n)
+    for k in range(first):
+        for i in range(n):
+            total = 0.0
+            if k >= delay:
+                for j in range(s):
+                    total -= gains[k - delay, i, j] * path[k - delay, j]
+            command[i] = total
+        for a in range(s):
+            total = residual[k, a]
+            for b in range(s):
+                total += a_mat[k, a, b] * path[k, b]
+            for b in range(n):
+                total += b_mat[k, a, b] * command[b]
+            path[k + 1, a] = total
+    out = np.zeros(s * (delay + 1))
+    for i in range(delay + 1):
+        if first - i >= 0:
+            out[i * s:(i + 1) * s] = path[first - i]
+    return out

@@ -176,3 +176,30 @@ def cholesky_solve_into(low: np.ndarray, rhs: np.ndarray, out: np.ndarray) -> No
         for m in range(i + 1, k):
             s_ -= low[m, i] * out[m]
         out[i] = s_ / low[i, i]
+
+
+@numba.njit(cache=True, nogil=True)
+def psd_root(cov: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+    """A lower-triangular ``L`` with ``L Lᵀ = cov`` for a positive semi-definite ``cov``: Cholesky
+    in a fixed order, a pivot at or below ``1e-14`` of the largest diagonal giving a zero column
+    (the delayed states of a loop nearly repeat each other; at the start nothing is uncertain).
+    """
+    size = cov.shape[0]
+    low = np.zeros((size, size))
+    scale = 0.0
+    for i in range(size):
+        scale = max(scale, cov[i, i])
+    tolerance = 1e-14 * scale
+    for j in range(size):
+        pivot = cov[j, j]
+        for c in range(j):
+            pivot -= low[j, c] * low[j, c]
+        if pivot <= tolerance:
+            continue
+        low[j, j] = np.sqrt(pivot)
+        for i in range(j + 1, size):
+            total = cov[i, j]
+            for c in range(j):
+                total -= low[i, c] * low[j, c]
+            low[i, j] = total / low[j, j]
+    return low

@@ -5,7 +5,7 @@ search or a tie could make differently on another CPU. Usage: ``python kernel_fi
 - every serial arm's home posture (`sfcore.posture`'s search and its mirror rule);
 - the Table I hit near every serial arm's home: status, hit time, mean angle;
 - the paper's section V run (``make run``'s config, 400 trials): each motion's status, hit time,
-  hits, angles and printed table;
+  hits, the closest approach's predicted hits, angles and printed table;
 - a two-arm suite (calibration by bisection, then the optimised hit's Nelder-Mead), 200 trials.
 """
 
@@ -22,8 +22,15 @@ from sfcore.runs.arms import hit_near_home
 from sfcore.runs.suite import run_suite
 
 
+def _closest_hits(m):
+    """The closest approach's predicted hits out of its draws (sfcore.approach), or None."""
+    closest = m.get("predicted_closest_approach")
+    return None if not closest else round(closest["batting_average"] * closest["draws"])
+
+
 def _motions(motions):
     return {name: {"status": m["status"], "hit_time_s": m.get("hit_time_s"), "hits": m.get("hits"),
+                   "predicted_hits": _closest_hits(m),
                    "angles_deg": [m.get(k) for k in ("mean_tangent_angle_deg", "cloud_angle_to_tangent_deg",
                                                      "cloud_mean_angle_to_tangent_deg")]}
             for name, m in motions.items()}

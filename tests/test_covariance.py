@@ -46,3 +46,23 @@ def test_a_time_invariant_loop_is_the_discrete_lyapunov_recursion(rng):
     for step in range(steps):
         expected = closed @ expected @ closed.T + b @ np.diag([1.0, 4.0]) @ b.T
         np.testing.assert_allclose(state[step + 1], expected, rtol=1e-10, atol=1e-14)
+
+
+def test_the_closed_loop_mean_is_the_delayed_loop_stepped_by_hand(rng):
+    """`closed_loop_mean`: the noise-free loop x_{k+1} = A x_k - B K x_{k-d} + r_k from zero,
+    and the stacked (x_first, ..., x_{first-d}) it returns, against a plain loop."""
+    from sfcore.covariance import closed_loop_mean
+
+    s, n, steps, delay, first = 4, 2, 30, 2, 17
+    a_mat = np.eye(s) + rng.normal(0, 0.05, (steps, s, s))
+    b_mat = rng.normal(0, 0.1, (steps, s, n))
+    gains = rng.normal(0, 0.5, (steps, n, s))
+    residual = rng.normal(0, 1e-3, (steps, s))
+    path = [np.zeros(s)]
+    for k in range(first):
+        command = -gains[k - delay] @ path[k - delay] if k >= delay else np.zeros(n)
+        path.append(a_mat[k] @ path[k] + b_mat[k] @ command + residual[k])
+    expected = np.concatenate([path[first - i] for i in range(delay + 1)])
+    np.testing.assert_allclose(closed_loop_mean(a_mat, b_mat, gains, delay, residual, first), expected,
+                               rtol=1e-12, atol=1e-15)
+    assert np.all(closed_loop_mean(a_mat, b_mat, gains, delay, residual, 0) == 0.0)

@@ -110,3 +110,18 @@ def test_the_compiled_cholesky_solve_is_lapacks_and_refuses_a_matrix_that_is_not
         np.testing.assert_allclose(low, np.linalg.cholesky(a), rtol=1e-13, atol=1e-14)
         np.testing.assert_allclose(x, np.linalg.solve(a, b), rtol=1e-12)
     assert not solve(np.array([[1.0, 2.0], [2.0, 1.0]]), np.ones(2), 0.0)[0]  # eigenvalues 3 and -1
+
+
+def test_the_semidefinite_root_reproduces_a_rank_deficient_covariance(rng):
+    """`psd_root`: L L^T = cov for a covariance of rank 3 in 6 (a zero column where a pivot
+    vanishes), lower triangular, and the Cholesky factor where cov is definite."""
+    from sfcore.fixed_order import psd_root
+
+    factor = rng.normal(size=(6, 3))
+    cov = factor @ factor.T
+    low = psd_root(cov)
+    np.testing.assert_allclose(low @ low.T, cov, atol=1e-12 * np.abs(cov).max())
+    assert np.all(np.triu(low, 1) == 0.0)
+    definite = cov + np.eye(6)
+    np.testing.assert_allclose(psd_root(definite), np.linalg.cholesky(definite), rtol=1e-12, atol=1e-14)
+    assert np.all(psd_root(np.zeros((4, 4))) == 0.0)

@@ -52,6 +52,7 @@ def compare_fingerprints(a: dict, b: dict) -> list[str]:
             same(f"{where}.{name}.status", p[name]["status"], q[name]["status"])
             same(f"{where}.{name}.hit_time_s", p[name]["hit_time_s"], q[name]["hit_time_s"], 1e-12)
             same(f"{where}.{name}.hits", p[name]["hits"], q[name]["hits"], 1)  # within one trial
+            same(f"{where}.{name}.predicted_hits", p[name].get("predicted_hits"), q[name].get("predicted_hits"), 1)
             same(f"{where}.{name}.angles_deg", p[name]["angles_deg"], q[name]["angles_deg"], 1e-6)
 
     if set(a["homes"]) != set(b["homes"]):
