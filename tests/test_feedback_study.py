@@ -28,7 +28,7 @@ def test_at_physical_noise_the_closest_approach_agrees_with_monte_carlo(sr402dd_
     stiff = [r for r in rows if r.controller in ("pd 8 Hz", "computed_torque 8 Hz")]
     assert all(abs(r.at_sample - r.sampled.rate) > 0.05 for r in stiff), sr402dd_agreement.format()
     text = sr402dd_agreement.format()
-    assert "14 of 14 cases within every tolerance" in text and max(len(line) for line in text.splitlines()[3:]) <= 120
+    assert "14 of 14 cases within every tolerance" in text and max(len(line) for line in text.splitlines()) <= 120
 
 
 def test_calibrated_the_bent_cloud_is_predicted_by_the_closest_approach():

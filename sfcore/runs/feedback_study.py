@@ -141,11 +141,11 @@ class AgreementTable:
         scaled = ("the radius scaled to a predicted 90 %" if self.mode == "physical"
                   else "the noise scaled to 90 % at the hit sample")
         lines = [f"{self.noise} noise, {self.mode} ({scaled}); {self.trials} Monte Carlo trials per case",
-                 f"sigma: the largest noise floor's std over the joint's effort limit [%]; c: the share of the "
-                 f"command; axis [deg] where s1/s2 > {DISTINCT_AXES}",
+                 f"sigma: largest noise floor std over its effort limit [%]; c: share of the command; "
+                 f"axis [deg] where s1/s2 > {DISTINCT_AXES}",
                  f"closest: the closest approach's prediction; at t_h: the Gaussian at the hit sample; "
                  f"tolerances {AXIS_TOLERANCE_DEG:g} deg, {100 * VARIANCE_TOLERANCE:g} %, "
-                 f"{100 * BATTING_TOLERANCE:g} points (closest)",
+                 f"{100 * BATTING_TOLERANCE:g} points",
                  f"{'arm':8}{'motion':14}{'controller':21}{'sigma':>7}{'c':>5}{'r [mm]':>8}{'s1/s2':>6}{'axis':>5}"
                  f"{'var p/s':>8}{'closest':>8}{'at t_h':>7} {'MC (95 % CI)':19}ok"]
         for r in self.rows:
