@@ -80,3 +80,16 @@ def test_the_study_refuses_an_unknown_mode():
 
     with pytest.raises(InvalidInputError, match="mode"):
         prediction_agreement((), mode="loud")
+
+
+def test_the_closest_approach_figure_has_the_trials_and_both_predictions():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from sfcore.runs import Scenario
+    from sfcore.runs.feedback_study import closest_approach_figure
+
+    fig = closest_approach_figure(Scenario.load("paper_hitting"), trials=200)
+    assert len(fig.axes) == 2 and all(len(ax.lines) == 4 for ax in fig.axes)  # three curves and the ball
+    assert {t.get_text() for t in fig.legends[0].get_texts()} == {"Monte Carlo", "closest approach",
+                                                                  "Gaussian at the hit sample"}

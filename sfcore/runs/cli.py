@@ -171,9 +171,14 @@ def _cmd_predict(args: argparse.Namespace) -> None:
     batting = args.batting_trials or args.trials or 1000  # --trials alone sets both
     print(prediction_validation(trials, args.seed, progress=None).format())
     if not args.no_figures:
-        from .paper import write_prediction_figures
+        from ..viz import save
+        from .feedback_study import closest_approach_figure
+        from .paper import section_v, write_prediction_figures
 
         for path in write_prediction_figures(args.out, trials=trials, seed=args.seed):
+            print(path)
+        for path in save(closest_approach_figure(section_v(), trials, args.seed),
+                         Path(args.out) / "prediction_closest_approach"):
             print(path)
     print()
     print(batting_prediction_cases(batting, args.seed, progress=None).format())

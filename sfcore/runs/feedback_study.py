@@ -296,6 +296,31 @@ def prediction_agreement(arms: Sequence[tuple[str, str, str]] = STUDY_ARMS, tria
     return AgreementTable(tuple(rows), trials, noise, mode)
 
 
+def closest_approach_figure(hit: Scenario, trials: int = 2000, seed: int = 0) -> Any:
+    """The Table I plan's batting average against the radius where its cloud bends: feed-forward
+    and under LQR at 2 Hz, the noise scaled so that the Gaussian at the hit sample says 90 % at the
+    8 mm ball (cases of ``sfcore feedback agreement --mode calibrated``): the trials, the closest
+    approach's prediction and the Gaussian at the hit sample.
+    """
+    from ..viz import fig_batting_against_radius
+
+    plan, target, period = hit.plan("planned"), hit.target, hit.config.noise.period
+    radii = np.linspace(0.0, 2.5 * hit.hit_radius, 101)[1:]
+    panels = {}
+    for label, controller in (("feed-forward", None), ("LQR 2 Hz", LQR.from_bandwidth(hit.arm, hit.q0, 2.0))):
+        variance, prediction = _scale_for(hit, plan, controller, "constant")
+        miss = monte_carlo(hit.arm, plan, variance, trials, seed=seed, period=period, controller=controller,
+                           progress=False).miss_distance(target)
+        closest = predict_hit(hit.arm, plan, target, variance, period=period, controller=controller)
+        panels[f"Table I plan, {label}, {variance:.3g} N²m²"] = {
+            "Monte Carlo": (radii, np.array([np.mean(miss < r) for r in radii])),
+            "closest approach": (radii, np.array([closest.hit_probability(r) for r in radii])),
+            "Gaussian at the hit sample": (radii, np.array([predicted_hit_probability(plan, prediction, target, r)
+                                                            for r in radii]))}
+    return fig_batting_against_radius(panels, hit.hit_radius, f"the batting average against the radius, {trials} "
+                                      "trials: where the cloud bends")
+
+
 #: The bandwidth study's arms and computed torque's bandwidths [Hz] (feed-forward first).
 BANDWIDTH_ARMS = ("sr402dd", "ur5", "panda")
 BANDWIDTH_FREQUENCIES = (1.0, 2.0, 5.0, 10.0)

@@ -315,3 +315,4 @@ def write_prediction_figures(out_dir: str | Path, trials: int = 2000, seed: int 
             finally:
                 scene.close()
     return written
+

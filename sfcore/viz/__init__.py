@@ -4,6 +4,7 @@ imports matplotlib or meshcat.
 
 from .figures import (
     COLORS,
+    fig_batting_against_radius,
     fig_error_clouds,
     fig_loci_and_torque,
     fig_predicted_ellipses,
@@ -25,6 +26,7 @@ __all__ = [
     "COLORS",
     "ArmScene",
     "fig_bandwidth",
+    "fig_batting_against_radius",
     "fig_batting_averages",
     "fig_error_along_paths",
     "fig_error_clouds",

@@ -208,6 +208,33 @@ def fig_predicted_ellipses(arm: Arm, rollouts: Rollouts, predictions: Mapping[st
     return fig
 
 
+def fig_batting_against_radius(panels: Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray]]], radius: float,
+                               title: str) -> Figure:
+    """The batting average against the ball's radius, one panel per case: each curve a name and
+    ``(radii [m], batting average)``, the sampled one named ``"Monte Carlo"``; ``radius`` [m] the
+    task's ball, marked.
+    """
+    fig, axes = plt.subplots(1, len(panels), figsize=(3.6 * len(panels), 3.3), squeeze=False)
+    styles = {"Monte Carlo": (COLORS["path"], "-", 2.5)}
+    others = [("#d62728", "--", 1.5), ("#9467bd", ":", 1.8), ("#8c564b", "-.", 1.5)]
+    for i, (ax, (case, curves)) in enumerate(zip(axes[0], panels.items())):
+        extra = iter(others)
+        for name, (radii, share) in curves.items():
+            color, style, width = styles.get(name) or next(extra)
+            ax.plot(1e3 * np.asarray(radii), 100 * np.asarray(share), style, color=color, lw=width, label=name)
+        ax.axvline(1e3 * radius, color="0.5", lw=0.8)
+        ax.set_title(case, fontsize=9)
+        ax.set_xlabel("ball radius [mm]", fontsize=8)
+        ax.set_ylim(0, 100)
+        ax.tick_params(labelsize=7)
+        ax.grid(True, alpha=0.3)
+        if i == 0:
+            ax.set_ylabel("batting average [%]", fontsize=8)
+    fig.suptitle(title, fontsize=10)
+    _legend_below(fig, axes[0][0])
+    return fig
+
+
 def fig_loci_and_torque(arm: Arm, rollouts: Rollouts, target: np.ndarray, radius: float, title: str,
                         max_loci: int = 50, ball_radius: float | None = 0.005) -> Figure:
     """Figs. 7 and 8: (a) noisy end-point loci around the nominal path (a 3-D arm in three
