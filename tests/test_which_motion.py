@@ -47,7 +47,7 @@ def test_the_table_says_where_the_direction_adds_and_where_the_best_motion_stand
     assert "0.50 (0.43-0.58)" in text  # best over line, its range from the intervals' ends
     assert "0.67 (0.56-0.79)" in text  # best over the better of the others (the aligned hit here)
     assert "90.0 (88.0-92.0)" in text and "1.50" in text  # the batting averages where the line hits 50 %
-    assert "89.3      61.2" in text  # the closest approach's prediction there, and the Gaussian's
+    assert "89.3     61.2" in text  # the closest approach's prediction there, and the Gaussian's
     flat = " ".join(text.split())
     assert "direction adds on 1 arm" in flat and "no difference seen on 1 arm" in flat and "out of reach" in text
     assert "beats the others on 1 arm" in flat and "level with the others on 1 arm" in flat

@@ -225,8 +225,8 @@ def format_which_motion(rows: Sequence[dict[str, Any]]) -> str:
     """
     lines = [f"{'arm':14}{'line':>13}{'aligned':>14}{'best motion':>24}{'best/line':>17}{'best/others':>17}",
              f"{'':14}{'t_h':>6}{'r95':>7}{'t_h':>7}{'r95':>7}{'t_h':>7}{'r95 (95 % CI)':>17}"]
-    block = [f"{'arm':14}{'r50 [mm]':>9}{'line':>19}{'aligned':>19}{'best motion':>19}{'predicted':>10}"
-             f"{'gaussian':>10}"]
+    block = [f"{'arm':14}{'r50 [mm]':>8}{'line':>20}{'aligned':>20}{'best motion':>20}{'closest':>9}"
+             f"{'gaussian':>9}"]
     verdicts, beats, clear = [], [], []
     for row in rows:
         if "error" in row:
@@ -249,9 +249,9 @@ def format_which_motion(rows: Sequence[dict[str, Any]]) -> str:
             clear.append(gain >= 0.10 and rates["best_motion"][1] > rates["best_line"][2] and to_line[0] <= 0.8)
         if rates:
             predicted = [(rates.get(key) or {}).get("best_motion") for key in ("predicted", "predicted_gaussian")]
-            block.append(f"{row['arm']:14}{rates['r50_mm']:9.2f}" + "".join(f"{_rate(rates.get(name)):>19}"
+            block.append(f"{row['arm']:14}{rates['r50_mm']:8.2f}" + "".join(f"{_rate(rates.get(name)):>20}"
                                                                            for name in MOTIONS)
-                         + "".join("-".rjust(10) if p is None else f"{100 * p:10.1f}" for p in predicted))
+                         + "".join("-".rjust(9) if p is None else f"{100 * p:9.1f}" for p in predicted))
         if "over_limits" in (line["status"], best["status"]):
             verdicts.append("no motion within the limits in the window")
             lines[-1] = (f"{row['arm'] + '*':14}" + lines[-1][14:]) if len(row["arm"]) < 14 else lines[-1] + "*"
@@ -268,8 +268,9 @@ def format_which_motion(rows: Sequence[dict[str, Any]]) -> str:
                   "optimiser (sfcore.planning.best_motion); times in s, r95 [mm]; best/line, best/others: the best "
                   "motion's r95 over the line's and over the better of the line and the aligned hit (range: from "
                   "the intervals' ends); r50: the radius where the line hits 50 %, the batting averages there [%] "
-                  "(95 % interval), and the best motion's predicted by the closest approach (sfcore.approach) and by "
-                  "the Gaussian across the path at the hit sample; *: no hit time in the window "
+                  "(95 % interval), and the best motion's predicted by the closest approach (closest, "
+                  "sfcore.approach) and by the Gaussian across the path at the hit sample (gaussian); *: no hit "
+                  "time in the window "
                   "keeps that arm's motions within the URDF's "
                   "limits", 100),
               *textwrap.wrap("the direction, once timing is free: " + ", ".join(
