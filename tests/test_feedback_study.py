@@ -6,6 +6,7 @@ import pytest
 
 from sfcore.runs.feedback_study import (
     AgreementRow,
+    AgreementTable,
     bandwidth_study,
     format_bandwidth,
     prediction_agreement,
@@ -53,6 +54,12 @@ def test_a_row_without_distinct_axes_is_judged_without_its_axis():
     assert not row.axes_distinct and row.within and row.physical
     assert not AgreementRow(*head, 2.0, 40.0, 1.0, 0.9, 0.9, rate).within
     assert not AgreementRow("a", "m", "c", 1.5, 0.0, 0.5, 1.1, 0.0, 1.0, 0.9, 0.9, rate).physical
+    # the widest row: the longest controller, a floor of 1360 %, every trial a hit (the interval 100.0-100.0)
+    every = HitRate.from_misses(np.zeros(10_000), 0.5)
+    wide = AgreementRow("sr402dd", "straight_line", "computed_torque 8 Hz", 13.6, 6.0, 0.09159, 13.86, 40.0,
+                        61.592, 1.0, 1.0, every)
+    line = AgreementTable((wide,), 10_000).format().splitlines()[4]
+    assert len(line) <= 120 and "100.0 (100.0-100.0) NO" in line and "1360" in line, line
 
 
 def test_bandwidth_study_table_and_figure(tmp_path):

@@ -146,16 +146,16 @@ class AgreementTable:
                  f"closest: the closest approach's prediction; at t_h: the Gaussian at the hit sample; "
                  f"tolerances {AXIS_TOLERANCE_DEG:g} deg, {100 * VARIANCE_TOLERANCE:g} %, "
                  f"{100 * BATTING_TOLERANCE:g} points",
-                 f"{'arm':8}{'motion':14}{'controller':21}{'sigma':>7}{'c':>5}{'r [mm]':>8}{'s1/s2':>6}{'axis':>5}"
-                 f"{'var p/s':>8}{'closest':>8}{'at t_h':>7} {'MC (95 % CI)':19}ok"]
+                 f"{'arm':8}{'motion':14}{'controller':21}{'sigma':>6}{'c':>5}{'r [mm]':>8}{'s1/s2':>6}{'axis':>5}"
+                 f"{'var p/s':>8}{'closest':>8}{'at t_h':>7} {'MC (95 % CI)':20}ok"]
         for r in self.rows:
             axis = f"{r.axis_angle_deg:.1f}" if r.axes_distinct else "-"
             sampled = f"{100 * r.sampled.rate:.1f} ({100 * r.sampled.low:.1f}-{100 * r.sampled.high:.1f})"
             ok = "div" if r.diverged else ("yes" if r.within else "NO")
-            lines.append(f"{r.arm:8}{r.motion:14}{r.controller:21}{_short(100 * r.floor_share):>7}"
+            lines.append(f"{r.arm:8}{r.motion:14}{r.controller:21}{_short(100 * r.floor_share):>6}"
                          f"{_short(r.command_share):>5}"
                          f"{1e3 * r.radius:8.4g}{r.std_ratio:6.2f}{axis:>5}{r.major_variance_ratio:8.3f}"
-                         f"{100 * r.predicted:8.1f}{100 * r.at_sample:7.1f} {sampled:19}{ok}")
+                         f"{100 * r.predicted:8.1f}{100 * r.at_sample:7.1f} {sampled:20}{ok}")
         met = sum(r.within for r in self.rows)
         lines.append(f"{met} of {len(self.rows)} cases within every tolerance")
         if self.mode == "calibrated":
