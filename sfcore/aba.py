@@ -1,9 +1,11 @@
 """Compiled batched forward dynamics of a serial chain: Featherstone's articulated-body algorithm
-(ABA) for many states at once, numba-compiled and threaded over the trials.
+(ABA) one trial at a time (`_aba_rows`), and the chain's constants it runs on (`ChainDynamics`).
 
 Pinocchio's ``aba`` is the reference (``tests/test_aba.py`` checks this one against it to 1e-10
-on every registry arm and on a chain of mixed, tilted joints). This version exists for speed
-only: every joint of the chain is re-expressed, as in `sfcore.kinematics`, so that it turns
+on every registry arm and on a chain of mixed, tilted joints). This kernel is in turn the
+reference of `sfcore.aba_lanes`, the same algorithm eight trials at a time, which the Monte
+Carlo runs (`sfcore.aba_lanes.aba_batch`); the derivatives (`sfcore.aba_derivatives`) call this
+one. It exists for speed only: every joint of the chain is re-expressed, as in `sfcore.kinematics`, so that it turns
 about (or slides along) its own z axis, which makes the joint's motion subspace a unit vector
 ``e_2`` (revolute) or ``e_5`` (prismatic) of the spatial (angular; linear) coordinates: the
 articulated inertia's column, its pivot and the projections are single entries, and the
@@ -32,7 +34,6 @@ import pinocchio as pin
 from .exceptions import UnsupportedJointError
 from .fixed_order import matmul as mm  # the constants the same under every BLAS kernel
 from .kinematics import _PRISMATIC, SUPPORTED_JOINTS, _joint_axis, _z_to, sincos
-from .threads import run_rows
 
 
 @dataclass(frozen=True, eq=False)
@@ -352,34 +353,3 @@ def _row_times_skew(m0: float, m1: float, m2: float, o0: float, o1: float, o2: f
     if e == 1:
         return -m0 * o2 + m2 * o0
     return m0 * o1 - m1 * o0
-
-
-@numba.njit(cache=True, parallel=True)
-def _aba_parallel(q: np.ndarray, v: np.ndarray, tau: np.ndarray, out: np.ndarray, blocks: int,
-                  rotations: np.ndarray, translations: np.ndarray, revolute: np.ndarray, index: np.ndarray,
-                  inertias: np.ndarray, armature: np.ndarray, base: np.ndarray) -> None:  # pragma: no cover
-    count = q.shape[0]
-    for block in numba.prange(blocks):
-        first = block * count // blocks
-        last = (block + 1) * count // blocks
-        _aba_rows(q, v, tau, out, first, last, rotations, translations, revolute, index, inertias, armature, base)
-
-
-def aba_batch(dynamics: ChainDynamics, q: np.ndarray, v: np.ndarray, tau: np.ndarray, out: np.ndarray,
-              threads: int = 1) -> np.ndarray:
-    """Joint accelerations of a batch of states, in place (no validation: callers check).
-
-    Args:
-        dynamics: The chain's constants.
-        q: Postures, shape ``(K, n)`` [rad or m], C-contiguous.
-        v: Velocities, shape ``(K, n)``.
-        tau: Torques, shape ``(K, n)`` [N m or N].
-        out: Accelerations, shape ``(K, n)``, written.
-        threads: 1 runs in the calling thread; more splits the trials over numba's threads
-            (one in a forked process, `sfcore.threads`).
-
-    Returns:
-        ``out``.
-    """
-    run_rows(_aba_rows, _aba_parallel, (q, v, tau, out), q.shape[0], dynamics.arrays, threads)
-    return out

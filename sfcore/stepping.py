@@ -22,11 +22,12 @@ import numpy as np
 import pinocchio as pin
 from tqdm import tqdm
 
-from .aba import _aba_rows, aba_batch
+from .aba_lanes import aba_batch, aba_lane_rows
 from .batched import ThreadChoice
 from .feedback import COMPUTED_TORQUE, FeedbackLaw
 from .integration import euler_advance, euler_flag_tips, euler_step_inplace, flag_divergence, rk4_step
 from .kinematics import tip_positions
+from .lanes import compile_packed
 from .model import Arm
 from .threads import usable_threads
 from .trajectory import Trajectory
@@ -82,7 +83,8 @@ def horizon_rows(first: int, last: int, q0: np.ndarray, v0: np.ndarray, w: np.nd
     ``substeps`` steps of ``h`` per control period, the torque ``tau_nominal[k] + std w[:, k // hold]``
     (``w`` trial-major, ``(K, periods, n)``: a noise block as it is drawn),
     divergence flagged, the end points into ``p_out[first:last]`` ``(K, T, m)``. The loop body
-    is `integrate`'s per-step one (`_aba_rows`, `euler_step_inplace`, `euler_advance`) on a block.
+    is `integrate`'s per-step one (the ABA eight trials at a time, `sfcore.aba_lanes`,
+    `euler_step_inplace`, `euler_advance`) on a block. Compile it with `compile_packed`.
     """
     count = last - first
     n = q0.shape[0]
@@ -102,9 +104,9 @@ def horizon_rows(first: int, last: int, q0: np.ndarray, v0: np.ndarray, w: np.nd
     rot, trans, rev, idx, inertias, armature, base = dynamics
     for k in range(steps):
         for _ in range(substeps - 1):
-            _aba_rows(q, v, tau, acc, 0, count, rot, trans, rev, idx, inertias, armature, base)
+            aba_lane_rows(q, v, tau, acc, 0, count, rot, trans, rev, idx, inertias, armature, base)
             euler_step_inplace(q, v, acc, h)
-        _aba_rows(q, v, tau, acc, 0, count, rot, trans, rev, idx, inertias, armature, base)
+        aba_lane_rows(q, v, tau, acc, 0, count, rot, trans, rev, idx, inertias, armature, base)
         after = min(k + 1, steps - 1)  # the torque of the next step (none after the last)
         euler_advance(q, v, acc, h, chain, axes, p_out[first:last, k + 1], w[first:last, after // hold], std,
                       tau_nominal[after], tau, k + 1, flags)
@@ -139,8 +141,10 @@ def integrate_horizon(arm: Arm, trajectory: Trajectory,
             draws, std = w(first, last)
         else:
             draws, std = w[:, first:last].transpose(1, 0, 2), np.ones(w.shape[2])
-        horizon_rows(0, last - first, *constants, np.ascontiguousarray(draws), std, *rest, p_out[first:last],
-                     diverged[first:last])
+        args = (0, last - first, *constants, np.ascontiguousarray(draws), std, *rest, p_out[first:last],
+                diverged[first:last])
+        compile_packed(horizon_rows, *args)
+        horizon_rows(*args)
 
     edges = [0, *range(-first_trial % block or block, batch, block), batch]
     blocks = [(lo, hi) for lo, hi in zip(edges[:-1], edges[1:]) if hi > lo]

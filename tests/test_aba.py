@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 import sfcore
-from sfcore.aba import ChainDynamics, aba_batch
+from sfcore.aba import ChainDynamics
+from sfcore.aba_lanes import aba_batch
 from sfcore.robots import EXAMPLE_ARMS
 
 

@@ -7,8 +7,8 @@ import pinocchio as pin
 import pytest
 
 import sfcore
-from sfcore.aba import aba_batch
 from sfcore.aba_derivatives import aba_derivatives_batch
+from sfcore.aba_lanes import aba_batch
 from sfcore.robots import EXAMPLE_ARMS
 
 

@@ -13,10 +13,10 @@ TESTS = Path(__file__).parent
 #: Packages (planning, viz) count as one module.
 CORE_LAYERS = [
     {"exceptions", "display"},
-    {"arguments", "threads", "compiled_cache", "sign_convention", "ties", "fixed_order", "coordinates"},
+    {"arguments", "threads", "compiled_cache", "sign_convention", "ties", "fixed_order", "coordinates", "lanes"},
     {"urdf", "kinematics", "robots", "noise", "trajectory", "batting", "posture", "chain", "gaussian_disc"},
     {"aba", "batched", "rollouts"},
-    {"model", "aba_derivatives"},
+    {"model", "aba_derivatives", "aba_lanes"},
     {"linearization", "integration", "ik", "inverse_dynamics", "limits"},
     {"feedback"},
     {"controller", "covariance", "stepping", "gramian"},

@@ -85,7 +85,7 @@ _LOAD_ORDER = """
 import hashlib, sys
 import numpy as np
 import sfcore
-from sfcore.aba import aba_batch
+from sfcore.aba_lanes import aba_batch
 from sfcore.aba_derivatives import aba_derivatives_batch
 from sfcore.inverse_dynamics import rnea_batch
 arm = sfcore.Arm.from_example("ur5")

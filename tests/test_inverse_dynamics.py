@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import sfcore
-from sfcore.aba import aba_batch
+from sfcore.aba_lanes import aba_batch
 from sfcore.inverse_dynamics import rnea_batch
 from sfcore.robots import EXAMPLE_ARMS
 

@@ -102,7 +102,7 @@ def test_sincos_stays_exact_after_a_fastmath_kernel_compiled_it(tmp_path):
     script = """
 import numpy as np
 import sfcore
-from sfcore.aba import aba_batch
+from sfcore.aba_lanes import aba_batch
 from sfcore.kinematics import sincos
 arm = sfcore.Arm.from_example("ur5")
 q = np.zeros((4, arm.n))
