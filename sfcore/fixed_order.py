@@ -203,3 +203,64 @@ def psd_root(cov: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
                 total -= low[i, c] * low[j, c]
             low[i, j] = total / low[j, j]
     return low
+
+
+@numba.njit(cache=True, nogil=True)
+def symmetric_eigen(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    """Eigenvalues (ascending) and unit eigenvectors (columns) of a small symmetric matrix, by
+    cyclic Jacobi rotations in a fixed order: the same bits under every BLAS kernel (LAPACK's
+    ``eigh`` is not), and for the 3 x 3 and 6 x 6 matrices of the planners' inner loops a fraction
+    of the cost of a call into LAPACK. Only the lower triangle of ``a`` is read.
+
+    Sweeps over the pairs ``(p, q)``, ``p < q``, in row order, each rotation zeroing ``a[p, q]``
+    (Golub and Van Loan, algorithm 8.5.3, with Rutishauser's stable angle), until the off-diagonal
+    part is below ``1e-15`` of the diagonal's scale or 50 sweeps. Ties in the sorting keep the
+    lower index first.
+
+    Returns:
+        ``(w, V)``: shape ``(n,)`` and ``(n, n)``, ``a V = V diag(w)``.
+    """
+    n = a.shape[0]
+    m = np.empty((n, n))
+    for i in range(n):
+        for j in range(i + 1):
+            m[i, j] = m[j, i] = a[i, j]
+    vec = np.eye(n)
+    for _ in range(50):
+        off, scale = 0.0, 0.0
+        for i in range(n):
+            scale += m[i, i] * m[i, i]
+            for j in range(i):
+                off += m[i, j] * m[i, j]
+        if off <= 1e-30 * scale or off == 0.0:
+            break
+        for p in range(n - 1):
+            for q in range(p + 1, n):
+                if m[p, q] == 0.0:
+                    continue
+                theta = (m[q, q] - m[p, p]) / (2.0 * m[p, q])
+                t = (1.0 if theta >= 0.0 else -1.0) / (abs(theta) + np.sqrt(theta * theta + 1.0))
+                c = 1.0 / np.sqrt(t * t + 1.0)
+                s = t * c
+                for k in range(n):  # columns p and q, then rows p and q
+                    mkp, mkq = m[k, p], m[k, q]
+                    m[k, p] = c * mkp - s * mkq
+                    m[k, q] = s * mkp + c * mkq
+                for k in range(n):
+                    mpk, mqk = m[p, k], m[q, k]
+                    m[p, k] = c * mpk - s * mqk
+                    m[q, k] = s * mpk + c * mqk
+                m[p, q] = m[q, p] = 0.0
+                for k in range(n):
+                    vkp, vkq = vec[k, p], vec[k, q]
+                    vec[k, p] = c * vkp - s * vkq
+                    vec[k, q] = s * vkp + c * vkq
+    w = np.empty(n)
+    for i in range(n):
+        w[i] = m[i, i]
+    order = np.argsort(w, kind="mergesort")  # stable: a tie keeps the lower index first
+    out = np.empty((n, n))
+    for j in range(n):
+        for i in range(n):
+            out[i, j] = vec[i, order[j]]
+    return w[order], out

@@ -13,6 +13,7 @@ from numpy.typing import ArrayLike
 from scipy.linalg import expm
 
 from .exceptions import InvalidInputError
+from .fixed_order import cholesky_into, product, product_transposed, symmetric_eigen
 from .linearization import LinearModel, PostureTerms, posture_terms
 from .model import Arm
 from .sign_convention import positive_first
@@ -59,11 +60,10 @@ def _gramian_modal(mass: np.ndarray, gravity_jacobian: np.ndarray, jac: np.ndarr
     """`gramian` with the Gauss-Legendre rule ``(x, w)`` on [-1, 1]; also returns
     ``max √|λ| T``, from which the caller checks that the rule had enough nodes.
     """
-    chol = np.linalg.cholesky(mass)
-    inv_l = np.linalg.inv(chol)
-    h_mat = -(inv_l @ gravity_jacobian @ inv_l.T)
-    lam, u = np.linalg.eigh(0.5 * (h_mat + h_mat.T))
-    r_mat = inv_l.T @ u
+    inv_l = _inverse_cholesky_factor(mass)
+    h_mat = -product_transposed(product(inv_l, gravity_jacobian), inv_l)
+    lam, u = symmetric_eigen(0.5 * (h_mat + h_mat.T))
+    r_mat = product(inv_l.T.copy(), u)
     n, nodes = lam.shape[0], x.shape[0]
     sigma = np.empty((nodes, n))
     for k in range(nodes):
@@ -84,10 +84,29 @@ def _gramian_modal(mass: np.ndarray, gravity_jacobian: np.ndarray, jac: np.ndarr
         for a in range(n):
             for b in range(n):
                 gamma[a, b] += weight * sigma[k, a] * sigma[k, b]
-    jr = jac @ r_mat
-    core = (r_mat.T @ r_mat) * gamma
-    out = jr @ core @ jr.T
+    jr = product(jac, r_mat)
+    core = product(r_mat.T.copy(), r_mat) * gamma
+    out = product_transposed(product(jr, core), jr)
     return 0.5 * (out + out.T), np.sqrt(np.max(np.abs(lam))) * horizon
+
+
+@numba.njit(cache=True, nogil=True)
+def _inverse_cholesky_factor(mass: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+    """``L^-1`` for ``M = L L^T`` (``M`` positive definite), in a fixed order: a Cholesky factor,
+    then forward substitution column by column (LAPACK's bits follow the BLAS kernel).
+    """
+    n = mass.shape[0]
+    low = np.zeros((n, n))
+    if not cholesky_into(mass, low, 0.0):
+        raise ValueError("the mass matrix is not positive definite")
+    inv = np.zeros((n, n))
+    for c in range(n):
+        for i in range(c, n):
+            total = 1.0 if i == c else 0.0
+            for k in range(c, i):
+                total -= low[i, k] * inv[k, c]
+            inv[i, c] = total / low[i, i]
+    return inv
 
 
 @functools.lru_cache(maxsize=64)
@@ -132,7 +151,7 @@ def gramian(terms: PostureTerms, horizon: float) -> np.ndarray:
 
 def gramian_direction_from(terms: PostureTerms, horizon: float) -> np.ndarray:
     """Principal direction of `gramian`, shape ``(m,)``, largest entry positive."""
-    u = np.ascontiguousarray(np.linalg.eigh(gramian(terms, horizon))[1][:, -1])
+    u = np.ascontiguousarray(symmetric_eigen(gramian(terms, horizon))[1][:, -1])
     return positive_first(u)  # compiled: numpy's sign_fix cost a sixth of the Gramian planner's time
 
 

@@ -352,9 +352,8 @@ class Arm(BatchedMethods):
                                       tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """`forward_dynamics_derivatives` unchecked, for the core's inner loops."""
         da_dq, da_dv, m_inv = pin.computeABADerivatives(self.model, self.data, self.pin_q(q), v, tau)
-        m_inv = np.array(m_inv)
-        lower = np.tril_indices(self.n, -1)
-        m_inv[lower] = m_inv.T[lower]  # Pinocchio may fill only the upper triangle
+        m_inv = np.triu(m_inv)  # Pinocchio may fill only the upper triangle
+        m_inv += np.triu(m_inv, 1).T
         return np.array(da_dq), np.array(da_dv), m_inv
 
     def inverse_dynamics(self, q: ArrayLike, v: ArrayLike, a: ArrayLike) -> np.ndarray:

@@ -57,7 +57,8 @@ import hashlib, numpy as np
 from sfcore import fixed_order
 rng = np.random.default_rng(3)
 a, b = rng.normal(size=(12, 14, 14)), rng.normal(size=(12, 14, 14))
-parts = [fixed_order.matmul(a, b), fixed_order.inverse(a + 5 * np.eye(14)), fixed_order.product(a[0], b[0])]
+parts = [fixed_order.matmul(a, b), fixed_order.inverse(a + 5 * np.eye(14)), fixed_order.product(a[0], b[0]),
+         *fixed_order.symmetric_eigen(a[1] + a[1].T)]
 print(hashlib.sha1(b"".join(np.ascontiguousarray(p).tobytes() for p in parts)).hexdigest())
 """
 
@@ -125,3 +126,24 @@ def test_the_semidefinite_root_reproduces_a_rank_deficient_covariance(rng):
     definite = cov + np.eye(6)
     np.testing.assert_allclose(psd_root(definite), np.linalg.cholesky(definite), rtol=1e-12, atol=1e-14)
     assert np.all(psd_root(np.zeros((4, 4))) == 0.0)
+
+
+@pytest.mark.parametrize("size", [1, 2, 3, 6, 7, 12])
+def test_the_symmetric_eigenproblem_is_lapacks_to_rounding(size, rng):
+    """Against ``numpy.linalg.eigh`` over twelve decades of scale, definite and indefinite:
+    the eigenvalues to 1e-14 of the largest, ``A V = V diag(w)`` and ``Vᵀ V = I`` to rounding."""
+    for trial in range(60):
+        x = rng.normal(size=(size, size)) * 10 ** rng.uniform(-6, 6)
+        a = x @ x.T if trial % 2 else x + x.T
+        w, vectors = fixed_order.symmetric_eigen(a)
+        scale = np.abs(np.linalg.eigvalsh(a)).max()
+        np.testing.assert_allclose(w, np.linalg.eigvalsh(a), rtol=0, atol=1e-14 * scale)
+        np.testing.assert_allclose(a @ vectors, vectors * w, rtol=0, atol=1e-13 * scale)
+        np.testing.assert_allclose(vectors.T @ vectors, np.eye(size), rtol=0, atol=1e-13)
+
+
+def test_the_symmetric_eigenproblem_of_a_diagonal_with_ties_keeps_the_order():
+    """Nothing to rotate: the eigenvectors are the unit vectors, a tie in the lower index first."""
+    w, vectors = fixed_order.symmetric_eigen(np.diag([2.0, 1.0, 2.0]))
+    np.testing.assert_array_equal(w, [1.0, 2.0, 2.0])
+    np.testing.assert_array_equal(vectors, np.eye(3)[:, [1, 0, 2]])

@@ -245,3 +245,36 @@ def test_the_planners_are_named_after_their_config_kinds_and_the_old_names_warn(
     for old, new in (("plan_hitting", "plan_potential_field"), ("straight_line", "plan_straight_line")):
         with pytest.warns(DeprecationWarning, match=f"sfcore.{new}"):
             assert getattr(sfcore, old) is getattr(sfcore, new)
+
+
+def test_the_compiled_covariance_step_is_the_step_jacobians(ur5, rng):
+    """`_propagated` against `step_jacobian_from_derivatives` and numpy's products, feed-forward
+    and closed by a gain: to rounding."""
+    from sfcore.integration import step_jacobian_from_derivatives
+    from sfcore.planning.potential_field import _propagated
+
+    n, dt = ur5.n, 1e-3
+    derivatives = ur5._forward_dynamics_derivatives(ur5.q_home, rng.normal(size=n), rng.normal(size=n))
+    x = rng.normal(size=(3 * n, 3 * n))
+    cov = x @ x.T
+    gain = rng.normal(size=(n, 2 * n)) * 50
+    for closing in (None, gain):
+        step = step_jacobian_from_derivatives(*derivatives, dt)
+        if closing is not None:
+            step[:2 * n, :2 * n] -= step[:2 * n, 2 * n:] @ closing
+        expected = step @ cov @ step.T
+        got = _propagated(cov, *derivatives, dt, np.zeros((0, 2 * n)) if closing is None else closing)
+        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12 * np.abs(expected).max())
+
+
+def test_the_null_space_projector_is_the_pseudo_inverses(rng):
+    """``I - Jᵀ (J Jᵀ)^-1 J`` by Cholesky against ``I - Jᵀ J^{+T}``, and at a singular ``J``."""
+    from sfcore.planning.potential_field import _null_space_projector
+
+    for _ in range(50):
+        jac = rng.normal(size=(3, 7)) * 10 ** rng.uniform(-2, 1)
+        np.testing.assert_allclose(_null_space_projector(jac), np.eye(7) - jac.T @ np.linalg.pinv(jac).T,
+                                   rtol=0, atol=1e-12)
+    jac[2] = jac[1]  # rank 2
+    np.testing.assert_allclose(_null_space_projector(jac), np.eye(7) - jac.T @ np.linalg.pinv(jac).T,
+                               rtol=0, atol=1e-12)

@@ -27,10 +27,10 @@ from ..arguments import as_vector, bounded_duration, choice, per_joint, real_num
 from ..control import Controller
 from ..controllability import error_direction, output_controllability_matrix
 from ..exceptions import IKConvergenceError, InvalidInputError, PlanningError
-from ..fixed_order import cholesky_into, cholesky_solve_into
+from ..fixed_order import cholesky_into, cholesky_solve_into, product, product_transposed, symmetric_eigen
 from ..gramian import output_gramian
 from ..ik import solve_ik
-from ..integration import euler_step, hold_factor, step_jacobian_from_derivatives
+from ..integration import euler_step, hold_factor
 from ..linearization import closed_loop, linear_model, posture_terms
 from ..model import Arm
 from ..trajectory import Trajectory
@@ -230,14 +230,14 @@ def plan_potential_field(
         phase = gains.before if hit_step is None else gains.after
         u1 = None
         if direction == "propagated":
-            p_cov = jac @ error_cov[:n, :n] @ jac.T
+            p_cov = product_transposed(product(jac, error_cov[:n, :n]), jac)
             if np.trace(p_cov) > 0:
-                u1 = np.linalg.eigh(p_cov)[1][:, -1]
+                u1 = symmetric_eigen(p_cov)[1][:, -1]
         gain = None if controller is None else controller.rest_gain_from(arm, terms)
         if u1 is None and gain is not None:
             loop = closed_loop(linear_model(terms), gain)
             if direction == "gramian":
-                u1 = np.linalg.eigh(output_gramian(loop, gramian_horizon))[1][:, -1]
+                u1 = symmetric_eigen(output_gramian(loop, gramian_horizon))[1][:, -1]
             else:
                 u1 = np.linalg.svd(output_controllability_matrix(loop, block_normalized))[0][:, 0]
         if u1 is None:
@@ -259,10 +259,8 @@ def plan_potential_field(
                 error_cov[2 * n:, :] = 0.0
                 error_cov[:, 2 * n:] = 0.0
                 error_cov[2 * n:, 2 * n:] = np.diag(variance)
-            step = step_jacobian_from_derivatives(*arm._forward_dynamics_derivatives(q, v, tau), dt)  # q, v: ours
-            if gain is not None:  # the feedback acts on the state through the torque's column
-                step[:2 * n, :2 * n] -= step[:2 * n, 2 * n:] @ gain
-            error_cov = step @ error_cov @ step.T
+            error_cov = _propagated(error_cov, *arm._forward_dynamics_derivatives(q, v, tau), dt,  # q, v: ours
+                                    np.zeros((0, 2 * n)) if gain is None else np.ascontiguousarray(gain))
         if k == max_steps:
             status = STATUS_NOT_REACHED if hit_step is None else STATUS_NOT_STOPPED
             break
@@ -329,9 +327,59 @@ def _implicit_damping(mass: np.ndarray, damping: np.ndarray, a: np.ndarray, tau:
 
 
 @numba.njit(cache=True, nogil=True)
+def _propagated(error_cov: np.ndarray, da_dq: np.ndarray, da_dv: np.ndarray, m_inv: np.ndarray, dt: float,
+                gain: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+    """``S P Sᵀ``: the error covariance ``P`` of ``(q, v, held noise)`` ``(3n, 3n)`` one Euler step
+    on, ``S`` the step's Jacobian (`sfcore.integration.step_jacobian_from_derivatives`), closed by
+    the feedback ``gain`` ``(n, 2n)`` through the torque's column (no rows: feed-forward). In a
+    fixed order (numpy's products are the BLAS kernel's), at a fraction of numpy's call costs.
+    """
+    n = da_dq.shape[0]
+    step = np.zeros((3 * n, 3 * n))
+    for i in range(n):
+        for j in range(n):
+            eye = 1.0 if i == j else 0.0
+            step[n + i, j] = dt * da_dq[i, j]
+            step[n + i, n + j] = eye + dt * da_dv[i, j]
+            step[n + i, 2 * n + j] = dt * m_inv[i, j]
+            step[i, j] = eye + dt * step[n + i, j]
+            step[i, n + j] = dt * eye + dt * dt * da_dv[i, j]
+            step[i, 2 * n + j] = dt * dt * m_inv[i, j]
+            step[2 * n + i, 2 * n + j] = eye
+    if gain.shape[0] > 0:
+        closing = product(np.ascontiguousarray(step[:2 * n, 2 * n:]), gain)
+        for i in range(2 * n):
+            for j in range(2 * n):
+                step[i, j] -= closing[i, j]
+    return product_transposed(product(step, error_cov), step)
+
+
+@numba.njit(cache=True, nogil=True)
 def _null_space_projector(jac: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
-    """``I - J^T J^{+T}``, shape ``(n, n)``: torques through it do not act on the end point."""
-    return np.eye(jac.shape[1]) - jac.T @ np.linalg.pinv(jac).T
+    """``I - J^T J^{+T}``, shape ``(n, n)``: torques through it do not act on the end point.
+
+    With ``J`` of full row rank ``J^+ = J^T (J J^T)^-1``, so the projector is
+    ``I - J^T (J J^T)^-1 J``, by a Cholesky factor of ``J J^T`` in a fixed order (the
+    pseudo-inverse's SVD is LAPACK's, whose bits follow the BLAS kernel, and costs more); at a
+    singular ``J`` (the factor fails) the pseudo-inverse.
+    """
+    m, n = jac.shape
+    gram = product_transposed(jac, jac)
+    low = np.zeros((m, m))
+    if not cholesky_into(gram, low, 1e-12):
+        return np.eye(n) - jac.T @ np.linalg.pinv(jac).T
+    solved = np.empty((m, n))  # (J J^T)^-1 J, column by column
+    column, out = np.empty(m), np.empty(m)
+    for c in range(n):
+        for i in range(m):
+            column[i] = jac[i, c]
+        cholesky_solve_into(low, column, out)
+        for i in range(m):
+            solved[i, c] = out[i]
+    projector = -product(jac.T.copy(), solved)
+    for i in range(n):
+        projector[i, i] += 1.0
+    return projector
 
 
 def require_ok(trajectory: Trajectory) -> Trajectory:
