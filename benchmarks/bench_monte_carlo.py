@@ -5,7 +5,8 @@ the end point recorded every step, at 100, 1000 and 10000 trials:
 
 - sfcore:   ``sfcore.monte_carlo`` (noise generation, integration, end points, all included),
             with its default compiled ABA (``sfcore.aba``);
-- ceiling:  the same ABA work as bare compiled calls laid out as sfcore's kernel runs it (one call
+- ceiling:  the same ABA work (the lane kernel, `sfcore.aba_lanes`) as bare compiled calls laid out
+            as sfcore's kernel runs it (one call
             per block of trials over the whole horizon, blocks over the threads), nothing else;
 - Pinocchio ceiling: the same number of bare ``pinocchio.abaInParallel`` calls (the issue's
             ceiling; sfcore's own loop on Pinocchio's ABA is ``dynamics="pinocchio"``);
@@ -44,7 +45,8 @@ import numpy as np
 import pinocchio as pin
 from _timing import timings
 
-from sfcore.aba import _aba_rows
+from sfcore.aba_lanes import aba_lane_rows
+from sfcore.lanes import compile_packed
 from sfcore.noise import SignalDependentNoise
 from sfcore.planning.potential_field import DIRECTIONS
 
@@ -116,7 +118,7 @@ def _bare_block(first: int, last: int, q: np.ndarray, v: np.ndarray, tau: np.nda
                 dynamics: tuple) -> None:  # pragma: no cover - compiled
     rot, trans, rev, idx, inertias, armature, base = dynamics
     for _ in range(steps):
-        _aba_rows(q, v, tau, out, first, last, rot, trans, rev, idx, inertias, armature, base)
+        aba_lane_rows(q, v, tau, out, first, last, rot, trans, rev, idx, inertias, armature, base)
 
 
 def compiled_ceiling(arm: sfcore.Arm, traj: sfcore.Trajectory, trials: int, repeats: int) -> float:
@@ -135,6 +137,7 @@ def compiled_ceiling(arm: sfcore.Arm, traj: sfcore.Trajectory, trials: int, repe
     steps = traj.n_samples - 1
     edges = list(range(0, trials, HORIZON_BLOCK)) + [trials]
     blocks = list(zip(edges[:-1], edges[1:]))
+    compile_packed(_bare_block, 0, HORIZON_BLOCK, q, v, tau, out, steps, arm.dynamics.arrays)
     with ThreadPoolExecutor(arm.num_threads) as pool:
         def run() -> None:
             for future in [pool.submit(_bare_block, lo, hi, q, v, tau, out, steps, arm.dynamics.arrays)
@@ -151,7 +154,8 @@ def peak_gflops(threads: int, repeats: int = 3) -> float:
     return 2 * 2000**3 / min(timings(repeats, lambda: a @ a)) / 1e9
 
 
-#: Floating-point operations of `sfcore.aba._aba_rows` per revolute joint and trial-step,
+#: Floating-point operations of `sfcore.aba._aba_rows` (and of its lane transcription,
+#: `sfcore.aba_lanes`, per lane) per revolute joint and trial-step,
 #: counted off its code: 143 outwards (the turn's cos and sin 6, velocities 37, I v 66,
 #: v x* I v 30, bias 4), 443 inwards (pivot and divisions 9, the upper triangle of
 #: I^A - U U^T / D 42, bias force 60, the two plane turns of B I^a B^T 170, the shift by r 120,

@@ -18,7 +18,7 @@ import numba
 import numpy as np
 
 from .aba import ChainDynamics
-from .kinematics import sincos
+from .kinematics import joint_sincos
 from .lanes import LANES, add, compile_packed, div, load, mul, neg, scale, splat, store, sub
 from .threads import run_rows
 
@@ -95,12 +95,24 @@ def _turn_symmetric(m, i, j, c, s):  # type: ignore[no-untyped-def]  # pragma: n
 @numba.njit(**_KERNEL)
 def aba_lane_rows(q, v, tau, out, first, last, rotations, translations, revolute, index, inertias, armature,
                   base):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
-    """`sfcore.aba._aba_rows` (same arguments, same numbers) eight trials at a time."""
+    """`sfcore.aba._aba_rows` (same arguments, numbers to 1e-12) eight trials at a time."""
+    n, count = rotations.shape[0], last - first
+    sines, cosines = np.empty((n, count)), np.empty((n, count))
+    joint_sincos(q[first:last], index, sines, cosines)
+    aba_lanes_turned(q, v, tau, out, first, last, sines, cosines, rotations, translations, revolute, index,
+                     inertias, armature, base)
+
+
+@numba.njit(**_KERNEL)
+def aba_lanes_turned(q, v, tau, out, first, last, sines, cosines, rotations, translations, revolute, index,
+                     inertias, armature, base):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """`aba_lane_rows` with the joints' sines and cosines given, ``(n, last - first)``
+    (`sfcore.kinematics.joint_sincos`): the playback computes them once a step, for the end
+    points and for this.
+    """
     n = rotations.shape[0]
     count = last - first
     groups = (count + LANES - 1) // LANES
-    padded = groups * LANES
-    angles, sines, cosines = np.empty(padded), np.empty((n, padded)), np.empty((n, padded))
     rate_l, tau_l, angle_l = np.empty((n, LANES)), np.empty((n, LANES)), np.empty((n, LANES))
     sin_l, cos_l = np.empty((n, LANES)), np.empty((n, LANES))
     turn = np.empty((2 * n, LANES))  # rows 2j, 2j + 1: cos and sin of theta_j + q_j
@@ -112,17 +124,14 @@ def aba_lane_rows(q, v, tau, out, first, last, rotations, translations, revolute
     ia_a, pa_a = np.empty((36, LANES)), np.empty((6, LANES))
     h, acc, shifted = np.empty((6, LANES)), np.empty((6, LANES)), np.empty((9, LANES))
     zero = splat(0.0)
-    for j in range(n):  # the same sin and cos as the scalar kernel: one call over the block
-        for k in range(padded):
-            angles[k] = q[first + min(k, count - 1), index[j]]
-        sincos(angles, sines[j], cosines[j])
     for g in range(groups):
         for j in range(n):  # this group's joints into lanes; lanes past the block repeat its last trial
             col = index[j]
             for lane in range(LANES):
-                k = first + min(g * LANES + lane, count - 1)
+                row = min(g * LANES + lane, count - 1)
+                k = first + row
                 angle_l[j, lane], rate_l[j, lane], tau_l[j, lane] = q[k, col], v[k, col], tau[k, col]
-                sin_l[j, lane], cos_l[j, lane] = sines[j, g * LANES + lane], cosines[j, g * LANES + lane]
+                sin_l[j, lane], cos_l[j, lane] = sines[j, row], cosines[j, row]
         # 1. outwards: transforms, velocities, bias accelerations and forces
         wp0 = wp1 = wp2 = vp0 = vp1 = vp2 = zero
         for j in range(n):

@@ -103,10 +103,32 @@ def tip_positions(q: np.ndarray, rotations: np.ndarray, translations: np.ndarray
     """Write the tip position of every row of ``q`` ``(K, n)`` on ``axes`` ``(m,)`` (indices into
     x, y, z) into ``out`` ``(K, m)``, which may be a strided view.
     """
+    sines, cosines = np.empty((rotations.shape[0], q.shape[0])), np.empty((rotations.shape[0], q.shape[0]))
+    joint_sincos(q, index, sines, cosines)
+    tip_positions_turned(q, sines, cosines, rotations, translations, revolute, index, tip, axes, out)
+
+
+@numba.njit(cache=True, nogil=True)
+def joint_sincos(q: np.ndarray, index: np.ndarray, sines: np.ndarray,
+                 cosines: np.ndarray) -> None:  # pragma: no cover - compiled
+    """``sin`` and ``cos`` of every joint's coordinate over a batch ``q`` ``(K, n)``, joint ``j``
+    (column ``index[j]``) into ``sines[j]`` and ``cosines[j]`` (`sincos`), shapes ``(n, K)``:
+    what `tip_positions_turned` and `sfcore.aba_lanes` share within one step.
+    """
+    angle = np.empty(q.shape[0])
+    for j in range(index.shape[0]):
+        for k in range(q.shape[0]):
+            angle[k] = q[k, index[j]]
+        sincos(angle, sines[j], cosines[j])
+
+
+@numba.njit(cache=True, nogil=True)
+def tip_positions_turned(q: np.ndarray, sines: np.ndarray, cosines: np.ndarray, rotations: np.ndarray,
+                         translations: np.ndarray, revolute: np.ndarray, index: np.ndarray, tip: np.ndarray,
+                         axes: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover - compiled
+    """`tip_positions` with the joints' sines and cosines given (`joint_sincos`, ``(n, K)``)."""
     count, joints = q.shape[0], rotations.shape[0]
     angle = np.empty(count)
-    sin = np.empty(count)
-    cos = np.empty(count)
     x0 = np.full(count, tip[0])
     x1 = np.full(count, tip[1])
     x2 = np.full(count, tip[2])
@@ -116,7 +138,7 @@ def tip_positions(q: np.ndarray, rotations: np.ndarray, translations: np.ndarray
         for k in range(count):
             angle[k] = q[k, col]
         if revolute[j]:
-            sincos(angle, sin, cos)
+            sin, cos = sines[j], cosines[j]
             for k in range(count):
                 a0 = cos[k] * x0[k] - sin[k] * x1[k]
                 x1[k] = sin[k] * x0[k] + cos[k] * x1[k]

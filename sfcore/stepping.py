@@ -22,11 +22,11 @@ import numpy as np
 import pinocchio as pin
 from tqdm import tqdm
 
-from .aba_lanes import aba_batch, aba_lane_rows
+from .aba_lanes import aba_batch, aba_lanes_turned
 from .batched import ThreadChoice
 from .feedback import COMPUTED_TORQUE, FeedbackLaw
 from .integration import euler_advance, euler_flag_tips, euler_step_inplace, flag_divergence, rk4_step
-from .kinematics import tip_positions
+from .kinematics import joint_sincos, tip_positions, tip_positions_turned
 from .lanes import compile_packed
 from .model import Arm
 from .threads import usable_threads
@@ -83,8 +83,9 @@ def horizon_rows(first: int, last: int, q0: np.ndarray, v0: np.ndarray, w: np.nd
     ``substeps`` steps of ``h`` per control period, the torque ``tau_nominal[k] + std w[:, k // hold]``
     (``w`` trial-major, ``(K, periods, n)``: a noise block as it is drawn),
     divergence flagged, the end points into ``p_out[first:last]`` ``(K, T, m)``. The loop body
-    is `integrate`'s per-step one (the ABA eight trials at a time, `sfcore.aba_lanes`,
-    `euler_step_inplace`, `euler_advance`) on a block. Compile it with `compile_packed`.
+    is `integrate`'s per-step one (the ABA eight trials at a time, `sfcore.aba_lanes`, then
+    `sfcore.integration.euler_advance`'s steps) on a block, each state's joint sines and cosines
+    computed once for its end point and the next ABA. Compile it with `compile_packed`.
     """
     count = last - first
     n = q0.shape[0]
@@ -98,18 +99,31 @@ def horizon_rows(first: int, last: int, q0: np.ndarray, v0: np.ndarray, w: np.nd
             v[k, i] = v0[i]
             tau[k, i] = w[first + k, 0, i] * std[i] + tau_nominal[0, i]
     rotations, translations, revolute, index, tip = chain
-    tip_positions(q, rotations, translations, revolute, index, tip, axes, p_out[first:last, 0])
+    # the joints' sines and cosines once a state: the end points and the next ABA read them
+    sines, cosines = np.empty((rotations.shape[0], count)), np.empty((rotations.shape[0], count))
+    joint_sincos(q, index, sines, cosines)
+    tip_positions_turned(q, sines, cosines, rotations, translations, revolute, index, tip, axes, p_out[first:last, 0])
     flags = diverged[first:last]
     steps = tau_nominal.shape[0] - 1
     rot, trans, rev, idx, inertias, armature, base = dynamics
     for k in range(steps):
         for _ in range(substeps - 1):
-            aba_lane_rows(q, v, tau, acc, 0, count, rot, trans, rev, idx, inertias, armature, base)
+            aba_lanes_turned(q, v, tau, acc, 0, count, sines, cosines, rot, trans, rev, idx, inertias, armature,
+                             base)
             euler_step_inplace(q, v, acc, h)
-        aba_lane_rows(q, v, tau, acc, 0, count, rot, trans, rev, idx, inertias, armature, base)
+            joint_sincos(q, index, sines, cosines)
+        aba_lanes_turned(q, v, tau, acc, 0, count, sines, cosines, rot, trans, rev, idx, inertias, armature, base)
+        # `sfcore.integration.euler_advance`, the sines and cosines kept for the next step
+        euler_step_inplace(q, v, acc, h)
+        flag_divergence(q, v, h, k + 1, flags)
+        joint_sincos(q, index, sines, cosines)
+        tip_positions_turned(q, sines, cosines, rotations, translations, revolute, index, tip, axes,
+                             p_out[first:last, k + 1])
         after = min(k + 1, steps - 1)  # the torque of the next step (none after the last)
-        euler_advance(q, v, acc, h, chain, axes, p_out[first:last, k + 1], w[first:last, after // hold], std,
-                      tau_nominal[after], tau, k + 1, flags)
+        noise_next, tau_next = w[first:last, after // hold], tau_nominal[after]
+        for r in range(count):
+            for i in range(n):
+                tau[r, i] = noise_next[r, i] * std[i] + tau_next[i]
 
 
 def integrate_horizon(arm: Arm, trajectory: Trajectory,
