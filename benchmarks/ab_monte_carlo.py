@@ -1,49 +1,97 @@
-"""A/B of the Monte Carlo between two checkouts: the UR5 and Panda line of bench_monte_carlo.py,
-1000 and 10000 trials (``--trials``), best and median of ``--repeats``, for the sfcore found
-first on ``sys.path``.
+"""A/B of the Monte Carlo against a baseline commit measured in the same run: the 0.399 s line of
+bench_monte_carlo.py on the SR-402DD, the UR5 and the Panda, feed-forward under constant noise,
+at 1000 and 10000 trials (``--trials``). Each round runs a fresh process of this checkout and one
+of the baseline's (a temporary git worktree), in turn, so that a change in the machine's load
+hits both; each process times ``--timed`` runs per case and keeps the best. The table gives the
+best and the median over the rounds of trial-steps per second, and their ratio; the relative
+difference of an end-point checksum says how close the two trees' trials are.
 
-Run it once per checkout, interleaved, in the same minutes::
+    python benchmarks/ab_monte_carlo.py --baseline 85afce7
+    python benchmarks/ab_monte_carlo.py --baseline HEAD~3 --rounds 5 --trials 1000
 
-    git worktree add /tmp/before <commit>
-    PYTHONPATH=/tmp/before python benchmarks/ab_monte_carlo.py   # the old code
-    python benchmarks/ab_monte_carlo.py                          # this checkout
-    python benchmarks/ab_monte_carlo.py --trials 100 200 --repeats 15
+The bar (issue 33): at least 2 times the baseline's trial-steps per second. Check the load
+(`uptime`) first.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import statistics
+import subprocess
 import sys
-import time
+import tempfile
 from pathlib import Path
 
+ROOT = Path(__file__).resolve().parent.parent
+#: What one process runs: per arm and trial count, a warm-up run, then ``timed`` runs (best kept).
+SNIPPET = """
+import json, sys, time
 import numpy as np
-
 import sfcore
+timed, counts = int(sys.argv[1]), [int(x) for x in sys.argv[2].split(",")]
+out = {}
+for name in ("sr402dd", "ur5", "panda"):
+    arm = sfcore.Arm.sr402dd() if name == "sr402dd" else sfcore.Arm.from_example(name)
+    if name == "sr402dd":
+        line = sfcore.plan_straight_line(arm, (0.22, 0.0), (0.31, 0.225), 0.399)
+    else:
+        p0 = arm.position(arm.q_home)
+        line = sfcore.plan_straight_line(arm, p0, p0 + np.array([0.1, 0.1, -0.05]), 0.399)
+    steps = line.n_samples - 1
+    sfcore.monte_carlo(arm, line, 1.0, 100, seed=0, progress=False)
+    for trials in counts:
+        best = np.inf
+        for _ in range(timed):
+            start = time.perf_counter()
+            run = sfcore.monte_carlo(arm, line, 1.0, trials, seed=0, progress=False)
+            best = min(best, time.perf_counter() - start)
+        out[f"{name} {trials}"] = [trials * steps / best, float(np.nansum(run.p))]
+print(json.dumps(out))
+"""
 
-sys.path.insert(0, str(Path(__file__).parent))
-from bench_monte_carlo import line  # noqa: E402
+
+def rates(tree: Path, timed: int, trials: list[int]) -> dict[str, list[float]]:
+    """Trial-steps per second (best of ``timed``) and an end-point checksum, per case, in a fresh process."""
+    env = os.environ | {"PYTHONPATH": str(tree)}
+    done = subprocess.run([sys.executable, "-c", SNIPPET, str(timed), ",".join(map(str, trials))], cwd=tree,
+                          env=env, capture_output=True, text=True, check=True)
+    return json.loads(done.stdout.strip().splitlines()[-1])
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--baseline", default="HEAD~1", help="the commit to compare with (default HEAD~1)")
+    parser.add_argument("--rounds", type=int, default=3, help="interleaved rounds (each a fresh process per tree)")
+    parser.add_argument("--timed", type=int, default=3, help="timed runs per process and case (best kept)")
     parser.add_argument("--trials", type=int, nargs="+", default=[1000, 10000])
-    parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
-    where = Path(sfcore.__file__).parent.parent
-    for name in ("ur5", "panda"):
-        arm = sfcore.Arm.from_example(name)
-        trajectory = line(arm)
-        steps = trajectory.n_samples - 1
-        for trials in args.trials:
-            sfcore.monte_carlo(arm, trajectory, 1.0, 100, seed=0, progress=False)  # compiled and warm
-            times = []
-            for _ in range(args.repeats):
-                start = time.perf_counter()
-                sfcore.monte_carlo(arm, trajectory, 1.0, trials, seed=0, progress=False)
-                times.append(time.perf_counter() - start)
-            print(f"{where}  {name:6} {trials:6d}  best {trials * steps / min(times):.3e}  "
-                  f"median {trials * steps / np.median(times):.3e} trial-steps/s", flush=True)
+    print(f"load: {os.getloadavg()[0]:.2f} (1 min) at the start, {os.cpu_count()} cores; baseline {args.baseline}")
+    with tempfile.TemporaryDirectory() as scratch:
+        baseline = Path(scratch) / "baseline"
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", "-q", str(baseline), args.baseline],
+                       check=True)
+        try:
+            rows: dict[str, dict[str, list[list[float]]]] = {"baseline": {}, "this": {}}
+            for _ in range(args.rounds):
+                for label, tree in (("baseline", baseline), ("this", ROOT)):
+                    for case, value in rates(tree, args.timed, args.trials).items():
+                        rows[label].setdefault(case, []).append(value)
+        finally:
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(baseline)], check=False)
+    print(f"load: {os.getloadavg()[0]:.2f} (1 min) at the end\n")
+    print(f"{'case':14}{'baseline best / median':>26}{'this best / median':>24}{'ratio':>7}{'spread':>8}"
+          f"  end points' checksum, relative difference")
+    for case in rows["this"]:
+        old, new = [r[0] for r in rows["baseline"][case]], [r[0] for r in rows["this"][case]]
+        checksums = rows["baseline"][case][0][1], rows["this"][case][0][1]
+        difference = abs(checksums[1] - checksums[0]) / abs(checksums[0])
+        spread = max(new) / min(new)
+        print(f"{case:14}{max(old):12.3e} / {statistics.median(old):.3e}{max(new):12.3e} / "
+              f"{statistics.median(new):.3e}{max(new) / max(old):6.2f}x{spread:8.2f}  "
+              f"{difference:.1e}")
+    print("trial-steps per second, feed-forward, constant noise (bar: 2x the baseline)")
 
 
 if __name__ == "__main__":

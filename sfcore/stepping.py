@@ -38,30 +38,80 @@ HORIZON_BLOCK = 64
 
 
 def _computed_torque_loop(arm: Arm, trajectory: Trajectory, law: FeedbackLaw, w: np.ndarray, hold: int,
-                          choice: ThreadChoice, bar: tqdm, diverged: np.ndarray, p_out: np.ndarray,
-                          q_out: np.ndarray | None, v_out: np.ndarray | None, q: np.ndarray, v: np.ndarray) -> None:
+                          bar: tqdm, diverged: np.ndarray, p_out: np.ndarray, q_out: np.ndarray | None,
+                          v_out: np.ndarray | None, block: int = HORIZON_BLOCK) -> None:
     """Computed torque without delay or saturation, one Euler step per period, at the cost of one ABA:
     with ``τ = RNEA(q, v, a*) + δ`` the arm's acceleration is exactly ``a* + M(q)⁻¹ δ``, and
     ``M⁻¹ δ`` is the ABA at zero velocity without gravity. ``a* = a_ref + K_p e + K_d ė``,
     ``δ = τ_ff - RNEA(q_ref, v_ref, a_ref) + w``. The same closed loop as the RNEA-then-ABA
-    path (tested to 1e-12 m), in half the work.
+    path (tested to 1e-12 m), in half the work. As the feed-forward playback: the whole horizon in
+    one compiled call per block of ``block`` trials (`_computed_torque_rows`), blocks from a queue
+    on the arm's threads, so no thread waits for another at any step.
     """
-    chain, axes = arm.chain.arrays, np.array(arm.axes_index, dtype=np.int64)
     inertial = dataclasses.replace(arm.dynamics, base_acceleration=np.zeros(6))
-    still = np.zeros_like(v)
-    wanted, delta, response = np.empty_like(q), np.empty_like(q), np.empty_like(q)
-    steps = trajectory.n_samples - 1
-    for k in range(steps):
-        _computed_torque_terms(q, v, law.kp, law.kd, trajectory.q[k], trajectory.v[k], trajectory.a[k],
-                               trajectory.tau[k], law.tau_id[k], w[k // hold], wanted, delta)
-        threads = choice.next()
-        start = time.perf_counter()
-        aba_batch(inertial, q, still, delta, response, threads)
-        choice.record(threads, time.perf_counter() - start)
-        response += wanted
-        euler_flag_tips(q, v, response, trajectory.dt, chain, axes, p_out[:, k + 1], k + 1, diverged)
-        _record(q_out, v_out, k + 1, q, v)
-        bar.update(q.shape[0] / steps)
+    constants = (trajectory.q[0].copy(), trajectory.v[0].copy())
+    rest = (hold, law.kp, law.kd, trajectory.q, trajectory.v, trajectory.a, trajectory.tau, law.tau_id,
+            trajectory.dt, inertial.arrays, arm.chain.arrays, np.array(arm.axes_index, dtype=np.int64))
+
+    nothing = np.empty((0, 0, 0))  # no joint history asked for
+
+    def run(first: int, last: int) -> None:
+        args = (*constants, np.ascontiguousarray(w[:, first:last]), *rest, p_out[first:last], diverged[first:last],
+                nothing if q_out is None else q_out[first:last], nothing if v_out is None else v_out[first:last])
+        compile_packed(_computed_torque_rows, *args)
+        _computed_torque_rows(*args)
+
+    _run_blocks(run, p_out.shape[0], block, usable_threads(arm.num_threads), bar)
+
+
+@numba.njit(cache=True, nogil=True)
+def _computed_torque_rows(q0: np.ndarray, v0: np.ndarray, w: np.ndarray, hold: int, kp: np.ndarray, kd: np.ndarray,
+                          q_ref: np.ndarray, v_ref: np.ndarray, a_ref: np.ndarray, tau_ff: np.ndarray,
+                          tau_id: np.ndarray, h: float, inertial: tuple, chain: tuple, axes: np.ndarray,
+                          p_out: np.ndarray, diverged: np.ndarray, q_out: np.ndarray,
+                          v_out: np.ndarray) -> None:  # pragma: no cover - compiled
+    """`_computed_torque_loop`'s whole horizon for one block of trials, ``w`` its noise
+    ``(periods, K, n)`` [N m]: per step `_computed_torque_terms`, the ABA eight trials at a time
+    at zero velocity without gravity (``inertial``), ``q̈ = a* + M⁻¹ δ``, then the Euler step,
+    divergence and end points (`sfcore.integration.euler_flag_tips`), the joints' sines and
+    cosines computed once a state for the end point and the next ABA; the joints into ``q_out``
+    and ``v_out`` ``(K, T, n)`` unless they have no rows.
+    """
+    count, n = w.shape[1], q0.shape[0]
+    q, v, still = np.empty((count, n)), np.empty((count, n)), np.zeros((count, n))
+    wanted, delta, response = np.empty((count, n)), np.empty((count, n)), np.empty((count, n))
+    for r in range(count):
+        for i in range(n):
+            q[r, i], v[r, i] = q0[i], v0[i]
+    rotations, translations, revolute, index, tip = chain
+    rot, trans, rev, idx, inertias, armature, base = inertial
+    sines, cosines = np.empty((rotations.shape[0], count)), np.empty((rotations.shape[0], count))
+    joint_sincos(q, index, sines, cosines)
+    tip_positions_turned(q, sines, cosines, rotations, translations, revolute, index, tip, axes, p_out[:, 0])
+    _record_rows(q_out, v_out, 0, q, v)
+    for k in range(q_ref.shape[0] - 1):
+        _computed_torque_terms(q, v, kp, kd, q_ref[k], v_ref[k], a_ref[k], tau_ff[k], tau_id[k], w[k // hold],
+                               wanted, delta)
+        aba_lanes_turned(q, still, delta, response, 0, count, sines, cosines, rot, trans, rev, idx, inertias,
+                         armature, base)
+        for r in range(count):
+            for i in range(n):
+                response[r, i] += wanted[r, i]
+        euler_step_inplace(q, v, response, h)
+        flag_divergence(q, v, h, k + 1, diverged)
+        joint_sincos(q, index, sines, cosines)
+        tip_positions_turned(q, sines, cosines, rotations, translations, revolute, index, tip, axes, p_out[:, k + 1])
+        _record_rows(q_out, v_out, k + 1, q, v)
+
+
+@numba.njit(cache=True, nogil=True)
+def _record_rows(q_out: np.ndarray, v_out: np.ndarray, sample: int, q: np.ndarray,
+                 v: np.ndarray) -> None:  # pragma: no cover - compiled
+    """`_record` inside compiled code: an output without rows is not kept."""
+    if q_out.shape[0]:
+        q_out[:, sample] = q
+    if v_out.shape[0]:
+        v_out[:, sample] = v
 
 
 @numba.njit(cache=True, nogil=True)
@@ -160,6 +210,14 @@ def integrate_horizon(arm: Arm, trajectory: Trajectory,
         compile_packed(horizon_rows, *args)
         horizon_rows(*args)
 
+    _run_blocks(run, batch, block, threads, bar, first_trial)
+
+
+def _run_blocks(run: Callable[[int, int], None], batch: int, block: int, threads: int, bar: tqdm,
+                first_trial: int = 0) -> None:
+    """``run(first, last)`` over the blocks of ``batch`` rows, each starting at a row whose trial
+    number (``first_trial`` + row) is a multiple of ``block``, on ``threads`` threads from a queue.
+    """
     edges = [0, *range(-first_trial % block or block, batch, block), batch]
     blocks = [(lo, hi) for lo, hi in zip(edges[:-1], edges[1:]) if hi > lo]
     if threads == 1 or len(blocks) == 1:
@@ -295,7 +353,7 @@ def integrate_closed_loop(arm: Arm, trajectory: Trajectory, law: FeedbackLaw, w:
     h = dt / substeps
     if law.kind_code == COMPUTED_TORQUE and ring == 1 and not law.saturate and integrator == "euler" \
             and substeps == 1 and dynamics == "compiled" and scaled is None:
-        _computed_torque_loop(arm, trajectory, law, w, hold, choice, bar, diverged, p_out, q_out, v_out, q, v)
+        _computed_torque_loop(arm, trajectory, law, w, hold, bar, diverged, p_out, q_out, v_out)
         return
     for k in range(steps):
         seen = (k - law.delay_steps) % ring
