@@ -4,13 +4,14 @@ packed (vector multiply-adds on ymm or zmm registers), not scalar."""
 
 import re
 
+import numba
 import numpy as np
 import pytest
 
 import sfcore
 from sfcore.aba import _aba_rows
 from sfcore.aba_lanes import aba_batch, aba_lane_rows
-from sfcore.lanes import LANES, compile_packed
+from sfcore.lanes import LANES, compile_packed, compiled_with_slp
 from sfcore.robots import EXAMPLE_ARMS
 
 
@@ -71,12 +72,42 @@ def test_a_block_writes_only_its_own_rows(ur5, rng):
                                                         np.empty((13, ur5.n))))
 
 
-def test_the_kernel_is_packed(ur5, rng):
-    """The SLP vectoriser packs it: vector multiply-adds on ymm (AVX2) or zmm (AVX-512)
-    registers, and next to no scalar ones (the sines and cosines' range reduction)."""
-    q, v, tau = _states(rng, 8, ur5.n)
-    aba_batch(ur5.dynamics, q, v, tau, np.empty_like(q))
-    assembly = "\n".join(aba_lane_rows.inspect_asm(signature) for signature in aba_lane_rows.signatures)
+def _fresh_assembly(kernel):
+    """The assembly of ``kernel`` compiled afresh (numba gives none for code loaded from its cache)
+    as `compile_packed` compiles it, for the signatures it has run with."""
+    options = {key: value for key, value in kernel.targetoptions.items() if key != "nopython"} | {"cache": False}
+    fresh = numba.njit(**options)(kernel.py_func)
+    with compiled_with_slp():
+        for signature in kernel.signatures:
+            fresh.compile(signature)
+    return "\n".join(fresh.inspect_asm(signature) for signature in fresh.signatures)
+
+
+def _multiply_adds(assembly):
     packed = len(re.findall(r"vfn?m(?:add|sub)\w*pd\s+[^\n]*%[yz]mm", assembly))
     scalar = len(re.findall(r"vfn?m(?:add|sub)\w*sd\s", assembly))
+    return packed, scalar
+
+
+def test_the_kernel_is_packed(ur5, rng):
+    """The SLP vectoriser packs it: vector multiply-adds on ymm (AVX2) or zmm (AVX-512)
+    registers, and next to no scalar ones."""
+    q, v, tau = _states(rng, 8, ur5.n)
+    aba_batch(ur5.dynamics, q, v, tau, np.empty_like(q))
+    packed, scalar = _multiply_adds(_fresh_assembly(aba_lane_rows))
     assert packed > 200 and scalar < packed / 10, (packed, scalar)
+
+
+def test_the_monte_carlo_kernels_that_embed_it_are_packed_too(ur5):
+    """The playback's and computed torque's whole-horizon kernels carry the lane ABA's packed
+    multiply-adds (the ABA inlined or linked into them)."""
+    from sfcore.control import ComputedTorque
+    from sfcore.stepping import _computed_torque_rows, horizon_rows
+
+    p0 = ur5.position(ur5.q_home)
+    line = sfcore.plan_straight_line(ur5, p0, p0 + np.array([0.05, 0.05, 0.0]), 0.05)
+    sfcore.monte_carlo(ur5, line, 1.0, 9, seed=0, progress=False)
+    sfcore.monte_carlo(ur5, line, 1.0, 9, seed=0, progress=False, controller=ComputedTorque(frequency_hz=5.0))
+    for kernel in (horizon_rows, _computed_torque_rows):
+        packed, scalar = _multiply_adds(_fresh_assembly(kernel))
+        assert packed > 200 and scalar < packed / 10, (kernel, packed, scalar)
