@@ -6,6 +6,8 @@ that an optimiser can difference them (`sfcore.planning.best_motion`).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy.special import ndtr, ndtri  # the normal CDF and its inverse; scipy.stats would add 0.4 s to every import
@@ -66,7 +68,11 @@ def gaussian_hit_probability(covariance: ArrayLike, radius: float) -> float:
     half = min(radius / np.sqrt(minor), 8.0)
     z = half * nodes
     core = np.sqrt(np.maximum(radius * radius - minor * z * z, 0.0) / major)
-    return float(half * np.sum(weights * np.exp(-z * z / 2) * (2 * ndtr(core) - 1)) / np.sqrt(2 * np.pi))
+    # math.exp, not numpy's: numpy's exp is its own SIMD code on AVX-512 and libm's elsewhere, a
+    # last bit apart, and the best motion's optimiser, fed this, found another optimum (r95 1.95
+    # against 3.78 mm on the Panda's physical task from a one-ulp change in these exponentials)
+    density = np.array([math.exp(-x * x / 2) for x in z.tolist()])
+    return float(half * np.sum(weights * density * (2 * ndtr(core) - 1)) / np.sqrt(2 * np.pi))
 
 
 def gaussian_radius(covariance: ArrayLike, share: float = 0.95) -> float:

@@ -225,6 +225,14 @@ def plan_best_motion(
             starts[-1][0] = int(round(t_max / dt)) * dt
         except SfcoreError:
             pass
+    quicker = int(round(EARLY_START_SHARE * hit_index))
+    if quicker * dt >= t_min and hit_speed is None:
+        try:  # a start earlier in the window: from the line alone, SLSQP's end moved with the last bit
+            early = retimed_line_in_reach(arm, start, target, quicker * dt, dt=dt, q_init=line.q[0])
+            starts.append(snapped(fit(early, quicker, layout)))
+            starts[-1][0] = quicker * dt
+        except SfcoreError:
+            pass
     for x0 in starts:
         lower, upper = np.full(layout.size, -np.inf), np.full(layout.size, np.inf)
         lower[0], upper[0] = t_min, t_max
@@ -266,6 +274,8 @@ def _slow_end_competes(candidates: dict[str, dict[str, Any]], hit_time: float) -
 
 #: How close the slowest line's predicted spread must be to the best line's for a second start.
 SLOW_START_RATIO = 2.0
+#: The hit time of the early start, a share of the best-timed line's.
+EARLY_START_SHARE = 0.7
 
 
 def _solve(problem: _Problem, x0: np.ndarray, scale: np.ndarray, lower: np.ndarray, upper: np.ndarray,
