@@ -22,7 +22,6 @@ import pinocchio as pin
 import sfcore
 from sfcore.aba import _aba_rows
 from sfcore.aba_lanes import aba_lane_rows
-from sfcore.lanes import compile_packed
 
 #: Flops per joint and row of the ABA alone (bench_monte_carlo's 669 less the Euler step's 27).
 ABA_FLOPS_PER_JOINT = 642
@@ -42,7 +41,6 @@ def main() -> None:
         q, v, tau = (np.ascontiguousarray(rng.normal(size=(args.rows, arm.n))) for _ in range(3))
         constants = arm.dynamics.arrays
         outs = {kernel: np.empty_like(q) for kernel in (_aba_rows, aba_lane_rows)}
-        compile_packed(aba_lane_rows, q, v, tau, outs[aba_lane_rows], 0, 10, *constants)
         times: dict = {kernel: [] for kernel in outs}
         for _ in range(args.repeats):
             for kernel, out in outs.items():  # interleaved: a change in the load hits both

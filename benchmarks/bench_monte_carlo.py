@@ -46,7 +46,7 @@ import pinocchio as pin
 from _timing import timings
 
 from sfcore.aba_lanes import aba_lane_rows
-from sfcore.lanes import compile_packed
+from sfcore.lanes import packed
 from sfcore.noise import SignalDependentNoise
 from sfcore.planning.potential_field import DIRECTIONS
 
@@ -113,6 +113,7 @@ def hand_loop(arm: sfcore.Arm, traj: sfcore.Trajectory, trials: int) -> float:
     return (time.perf_counter() - start) / (trials * steps)
 
 
+@packed
 @numba.njit(cache=True, nogil=True)
 def _bare_block(first: int, last: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray, out: np.ndarray, steps: int,
                 dynamics: tuple) -> None:  # pragma: no cover - compiled
@@ -137,7 +138,6 @@ def compiled_ceiling(arm: sfcore.Arm, traj: sfcore.Trajectory, trials: int, repe
     steps = traj.n_samples - 1
     edges = list(range(0, trials, HORIZON_BLOCK)) + [trials]
     blocks = list(zip(edges[:-1], edges[1:]))
-    compile_packed(_bare_block, 0, HORIZON_BLOCK, q, v, tau, out, steps, arm.dynamics.arrays)
     with ThreadPoolExecutor(arm.num_threads) as pool:
         def run() -> None:
             for future in [pool.submit(_bare_block, lo, hi, q, v, tau, out, steps, arm.dynamics.arrays)

@@ -4,9 +4,12 @@ vector lanes (`sfcore.lanes`).
 `sfcore.aba._aba_rows` runs one trial at a time: every multiply-add is a scalar instruction, a
 quarter (AVX2) or an eighth (AVX-512) of what the machine's vector units can do. Here every
 scalar of that kernel becomes a lane tuple of eight trials, statement for statement, so the
-compiler packs eight trials into each instruction. The operations, their order and the products
-fused into multiply-adds are the scalar kernel's, so the accelerations are its own, bit for bit
-(``tests/test_aba_lanes.py`` checks it on every registry arm, and against Pinocchio to 1e-10).
+compiler packs eight trials into each instruction. The operations and their order are the
+scalar kernel's; none is fused or reordered (no fast-math flags): with contraction allowed, the
+kernels embedding this one fused other products depending on whether numba had compiled the ABA
+in the same process or loaded it from its cache, and a run's last bits followed. The scalar
+kernel fuses multiply-adds, so the two agree to rounding, not to the bit (``tests/test_aba_lanes.py``:
+1e-12 on every registry arm, and 1e-10 against Pinocchio).
 
 A block whose trial count is not a multiple of eight runs its last group with the lanes past
 its end filled by its last trial, and writes only the trials it was given.
@@ -19,11 +22,11 @@ import numpy as np
 
 from .aba import ChainDynamics
 from .kinematics import joint_sincos
-from .lanes import LANES, add, compile_packed, div, load, mul, neg, scale, splat, store, sub
+from .lanes import LANES, add, div, load, mul, neg, packed, scale, splat, store, sub
 from .threads import run_rows
 
 _KERNEL = dict(cache=True, nogil=True, error_model="numpy", boundscheck=False,
-               fastmath={"contract", "nsz", "arcp"})
+               fastmath=False)
 _INLINE = dict(_KERNEL, inline="always")
 del _INLINE["nogil"]
 
@@ -92,6 +95,7 @@ def _turn_symmetric(m, i, j, c, s):  # type: ignore[no-untyped-def]  # pragma: n
     store(m, 6 * (j + 3) + j, low_right)
 
 
+@packed
 @numba.njit(**_KERNEL)
 def aba_lane_rows(q, v, tau, out, first, last, rotations, translations, revolute, index, inertias, armature,
                   base):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
@@ -103,6 +107,7 @@ def aba_lane_rows(q, v, tau, out, first, last, rotations, translations, revolute
                      inertias, armature, base)
 
 
+@packed
 @numba.njit(**_KERNEL)
 def aba_lanes_turned(q, v, tau, out, first, last, sines, cosines, rotations, translations, revolute, index,
                      inertias, armature, base):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
@@ -274,6 +279,7 @@ def aba_lanes_turned(q, v, tau, out, first, last, sines, cosines, rotations, tra
                 out[first + g * LANES + lane, index[j]] = h[0, lane]
 
 
+@packed
 @numba.njit(cache=True, parallel=True, error_model="numpy", boundscheck=False)
 def _aba_parallel(q, v, tau, out, blocks, rotations, translations, revolute, index, inertias, armature,
                   base):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
@@ -290,8 +296,8 @@ def _aba_parallel(q, v, tau, out, blocks, rotations, translations, revolute, ind
 def aba_batch(dynamics: ChainDynamics, q: np.ndarray, v: np.ndarray, tau: np.ndarray, out: np.ndarray,
               threads: int = 1) -> np.ndarray:
     """Joint accelerations of a batch of states, in place (no validation: callers check), eight
-    trials at a time (the numbers of `sfcore.aba._aba_rows` to 1e-12, not to the bit: the packed
-    code fuses other products into multiply-adds).
+    trials at a time (the numbers of `sfcore.aba._aba_rows` to 1e-12, not to the bit: that one
+    fuses multiply-adds, this one fuses nothing).
 
     Args:
         dynamics: The chain's constants.
@@ -306,8 +312,5 @@ def aba_batch(dynamics: ChainDynamics, q: np.ndarray, v: np.ndarray, tau: np.nda
     Returns:
         ``out``.
     """
-    states = (q, v, tau, out)
-    compile_packed(aba_lane_rows, *states, 0, 0, *dynamics.arrays)
-    compile_packed(_aba_parallel, *states, 1, *dynamics.arrays)
-    run_rows(aba_lane_rows, _aba_parallel, states, q.shape[0], dynamics.arrays, threads)
+    run_rows(aba_lane_rows, _aba_parallel, (q, v, tau, out), q.shape[0], dynamics.arrays, threads)
     return out

@@ -13,7 +13,8 @@ from typing import Any
 import numba
 import numpy as np
 
-from .inverse_dynamics import _rnea_rows
+from .inverse_dynamics import rnea_lane_rows
+from .lanes import packed
 from .model import Arm
 from .threads import run_rows
 from .trajectory import Trajectory
@@ -116,6 +117,7 @@ def _linear_command(q: np.ndarray, v: np.ndarray, gain: np.ndarray, q_ref: np.nd
         _finish_row(k, tau_ff, u, noise, limits, saturate, tau, saturated, scaled, signal)
 
 
+@packed  # the lane RNEA inside
 @numba.njit(cache=True, nogil=True)
 def _computed_torque_rows(q: np.ndarray, v: np.ndarray, kp: np.ndarray, kd: np.ndarray, q_ref: np.ndarray,
                           v_ref: np.ndarray, a_ref: np.ndarray, tau_id: np.ndarray, tau_ff: np.ndarray,
@@ -132,7 +134,7 @@ def _computed_torque_rows(q: np.ndarray, v: np.ndarray, kp: np.ndarray, kd: np.n
         for i in range(n):
             work[k, i] = a_ref[i] + kp[i] * (q_ref[i] - q[k, i]) + kd[i] * (v_ref[i] - v[k, i])
     # RNEA's torques go into tau, then become the command row by row
-    _rnea_rows(q, v, work, tau, first, last, rotations, translations, revolute, index, inertias, armature, base)
+    rnea_lane_rows(q, v, work, tau, first, last, rotations, translations, revolute, index, inertias, armature, base)
     u = np.empty(n)
     for k in range(first, last):
         for i in range(n):
@@ -140,6 +142,7 @@ def _computed_torque_rows(q: np.ndarray, v: np.ndarray, kp: np.ndarray, kd: np.n
         _finish_row(k, tau_ff, u, noise, limits, saturate, tau, saturated, scaled, signal)
 
 
+@packed
 @numba.njit(cache=True, parallel=True)
 def _computed_torque_parallel(q: np.ndarray, v: np.ndarray, kp: np.ndarray, kd: np.ndarray, q_ref: np.ndarray,
                               v_ref: np.ndarray, a_ref: np.ndarray, tau_id: np.ndarray, tau_ff: np.ndarray,

@@ -18,6 +18,9 @@ import numpy as np
 
 from .aba import ChainDynamics, _joint_frame
 from .aba_derivatives import _cross_force, _cross_motion, _force_to_parent, _inertia_times, _motion_transform
+from .aba_lanes import _cross, _to_child, _to_parent
+from .kinematics import joint_sincos
+from .lanes import LANES, add, load, mul, packed, scale, splat, store, sub
 from .threads import run_rows
 
 
@@ -93,3 +96,99 @@ def _rnea_rows(q: np.ndarray, v: np.ndarray, a: np.ndarray, out: np.ndarray, fir
             out[k, col] = force[j, axis[j]] + armature[col] * a[k, col]
             if j > 0:
                 _force_to_parent(rot[j], off[j], force[j], force[j - 1])
+
+
+@packed
+@numba.njit(cache=True, nogil=True, error_model="numpy", boundscheck=False, fastmath=False)
+def rnea_lane_rows(q, v, a, out, first, last, rotations, translations, revolute, index, inertias, armature,
+                   base):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """`_rnea_rows` (same arguments, the torques to 1e-12) eight trials at a time, on the lane
+    tuples of `sfcore.lanes` and the turned frames' two plane rotations of `sfcore.aba_lanes`.
+    Its callers are `sfcore.lanes.packed` too.
+    """
+    n, count = rotations.shape[0], last - first
+    groups = (count + LANES - 1) // LANES
+    sines, cosines = np.empty((n, count)), np.empty((n, count))
+    joint_sincos(q[first:last], index, sines, cosines)
+    angle_l, rate_l, acc_l = np.empty((n, LANES)), np.empty((n, LANES)), np.empty((n, LANES))
+    sin_l, cos_l = np.empty((n, LANES)), np.empty((n, LANES))
+    turn, off, force = np.empty((2 * n, LANES)), np.empty((3 * n, LANES)), np.empty((6 * n, LANES))
+    h, torque = np.empty((6, LANES)), np.empty((1, LANES))
+    zero = splat(0.0)
+    for g in range(groups):
+        for j in range(n):
+            col = index[j]
+            for lane in range(LANES):
+                row = min(g * LANES + lane, count - 1)
+                k = first + row
+                angle_l[j, lane], rate_l[j, lane], acc_l[j, lane] = q[k, col], v[k, col], a[k, col]
+                sin_l[j, lane], cos_l[j, lane] = sines[j, row], cosines[j, row]
+        wp0 = wp1 = wp2 = vp0 = vp1 = vp2 = zero
+        ap0, ap1, ap2 = splat(base[0]), splat(base[1]), splat(base[2])
+        ap3, ap4, ap5 = splat(base[3]), splat(base[4]), splat(base[5])
+        for j in range(n):  # outwards: velocities, accelerations, the bodies' forces
+            angle, rate, qdd = load(angle_l, j), load(rate_l, j), load(acc_l, j)
+            r, t = rotations[j], translations[j]
+            ca, sa = r[2, 2], -r[1, 2]
+            if revolute[j]:
+                cq, sq = load(cos_l, j), load(sin_l, j)
+                c, s = add(scale(r[0, 0], cq), scale(r[0, 1], sq)), sub(scale(r[0, 0], sq), scale(r[0, 1], cq))
+                o0, o1, o2 = splat(t[0]), splat(t[1]), splat(t[2])
+            else:
+                c, s = splat(r[0, 0]), splat(-r[0, 1])
+                o0, o1, o2 = splat(t[0]), sub(splat(t[1]), scale(sa, angle)), add(splat(t[2]), scale(ca, angle))
+            store(turn, 2 * j, c)
+            store(turn, 2 * j + 1, s)
+            store(off, 3 * j, o0)
+            store(off, 3 * j + 1, o1)
+            store(off, 3 * j + 2, o2)
+            w0, w1, w2 = _to_child(wp0, wp1, wp2, ca, sa, c, s)
+            x0, x1, x2 = _cross(o0, o1, o2, wp0, wp1, wp2)
+            u0, u1, u2 = _to_child(sub(vp0, x0), sub(vp1, x1), sub(vp2, x2), ca, sa, c, s)
+            b0, b1, b2 = _to_child(ap0, ap1, ap2, ca, sa, c, s)
+            x0, x1, x2 = _cross(o0, o1, o2, ap0, ap1, ap2)
+            e0, e1, e2 = _to_child(sub(ap3, x0), sub(ap4, x1), sub(ap5, x2), ca, sa, c, s)
+            if revolute[j]:  # + S q̈ + v × S q̇, v × (q̇ e_z, 0) = (w × q̇ e_z, u × q̇ e_z)
+                w2 = add(w2, rate)
+                b0, b1, b2 = add(b0, mul(w1, rate)), sub(b1, mul(w0, rate)), add(b2, qdd)
+                e0, e1 = add(e0, mul(u1, rate)), sub(e1, mul(u0, rate))
+            else:  # v × (0, q̇ e_z) = (0, w × q̇ e_z)
+                u2 = add(u2, rate)
+                e0, e1, e2 = add(e0, mul(w1, rate)), sub(e1, mul(w0, rate)), add(e2, qdd)
+            inertia = inertias[j]
+            for row in range(6):  # I v
+                store(h, row, add(add(add(add(add(scale(inertia[row, 0], w0), scale(inertia[row, 1], w1)),
+                                                  scale(inertia[row, 2], w2)), scale(inertia[row, 3], u0)),
+                                          scale(inertia[row, 4], u1)), scale(inertia[row, 5], u2)))
+            h0, h1, h2, h3, h4, h5 = load(h, 0), load(h, 1), load(h, 2), load(h, 3), load(h, 4), load(h, 5)
+            p = (sub(add(sub(mul(w1, h2), mul(w2, h1)), mul(u1, h5)), mul(u2, h4)),  # v ×* I v
+                 sub(add(sub(mul(w2, h0), mul(w0, h2)), mul(u2, h3)), mul(u0, h5)),
+                 sub(add(sub(mul(w0, h1), mul(w1, h0)), mul(u0, h4)), mul(u1, h3)),
+                 sub(mul(w1, h5), mul(w2, h4)), sub(mul(w2, h3), mul(w0, h5)), sub(mul(w0, h4), mul(w1, h3)))
+            for row in range(6):  # f = I a + v ×* I v
+                store(force, 6 * j + row,
+                      add(add(add(add(add(add(scale(inertia[row, 0], b0), scale(inertia[row, 1], b1)),
+                                          scale(inertia[row, 2], b2)), scale(inertia[row, 3], e0)),
+                                  scale(inertia[row, 4], e1)), scale(inertia[row, 5], e2)), p[row]))
+            wp0, wp1, wp2, vp0, vp1, vp2 = w0, w1, w2, u0, u1, u2
+            ap0, ap1, ap2, ap3, ap4, ap5 = b0, b1, b2, e0, e1, e2
+        for j in range(n - 1, -1, -1):  # inwards: τ_j = S_jᵀ f_j + armature q̈_j; the parent gets X_jᵀ f_j
+            axis = 2 if revolute[j] else 5
+            store(torque, 0, add(load(force, 6 * j + axis), scale(armature[index[j]], load(acc_l, j))))
+            for lane in range(min(LANES, count - g * LANES)):
+                out[first + g * LANES + lane, index[j]] = torque[0, lane]
+            if j == 0:
+                continue
+            c, s = load(turn, 2 * j), load(turn, 2 * j + 1)
+            ca, sa = rotations[j, 2, 2], -rotations[j, 1, 2]
+            o0, o1, o2 = load(off, 3 * j), load(off, 3 * j + 1), load(off, 3 * j + 2)
+            f0, f1, f2 = _to_parent(load(force, 6 * j + 3), load(force, 6 * j + 4), load(force, 6 * j + 5), ca, sa,
+                                    c, s)
+            n0, n1, n2 = _to_parent(load(force, 6 * j), load(force, 6 * j + 1), load(force, 6 * j + 2), ca, sa, c, s)
+            b = 6 * (j - 1)
+            store(force, b, add(load(force, b), sub(add(n0, mul(o1, f2)), mul(o2, f1))))
+            store(force, b + 1, add(load(force, b + 1), sub(add(n1, mul(o2, f0)), mul(o0, f2))))
+            store(force, b + 2, add(load(force, b + 2), sub(add(n2, mul(o0, f1)), mul(o1, f0))))
+            store(force, b + 3, add(load(force, b + 3), f0))
+            store(force, b + 4, add(load(force, b + 4), f1))
+            store(force, b + 5, add(load(force, b + 5), f2))

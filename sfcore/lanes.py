@@ -6,11 +6,11 @@ written out, so that a kernel made of them is straight-line code whose every sta
 computes and stores eight independent numbers. LLVM's SLP vectoriser packs such statements into
 packed instructions (two ymm registers of four doubles under AVX2, one zmm under AVX-512), and
 because a statement's eight loads come before its stores no aliasing question stops it. numba
-leaves the SLP vectoriser off by default; `compiled_with_slp` turns it on for one compilation.
+leaves the SLP vectoriser off by default; `packed` turns it on for a kernel's compilations.
 
-Every helper does, lane by lane, exactly the scalar operation its name says, in the same order,
-so a kernel transcribed statement by statement from a scalar one gives the scalar one's numbers
-bit for bit (fused multiply-adds are formed from the same products and sums in both).
+Every helper does, lane by lane, exactly the IEEE operation its name says, and nothing is fused
+or reordered (no fast-math flags), so a lane's result depends on neither the lane, the kernel
+that inlines the code, nor what numba had compiled or cached before.
 Lane arrays are 2-D ``(rows, 8)``, C-contiguous: row ``i`` holds one quantity of the eight trials.
 """
 
@@ -26,7 +26,7 @@ from numba.core.compiler_lock import global_compiler_lock
 LANES = 8
 
 _FLAGS = dict(cache=True, inline="always", error_model="numpy", boundscheck=False,
-              fastmath={"contract", "nsz", "arcp"})
+              fastmath=False)
 
 
 @contextlib.contextmanager
@@ -46,14 +46,20 @@ def compiled_with_slp() -> Iterator[None]:
             numba.config.SLP_VECTORIZE = before
 
 
-def compile_packed(kernel: numba.core.registry.CPUDispatcher, *args: object) -> None:
-    """Compile ``kernel`` for the types of ``args`` with the SLP vectoriser on (or load it from the
-    cache), unless it is compiled for them already: call before the kernel's first call.
+def packed(kernel: numba.core.registry.CPUDispatcher) -> numba.core.registry.CPUDispatcher:
+    """Make every compilation of ``kernel`` run with the SLP vectoriser on (`compiled_with_slp`):
+    the ones its calls trigger and the ones a kernel calling it triggers (numba compiles through
+    the dispatcher's ``compile`` in both cases). Decorate each kernel that holds lane code or
+    calls one that does; a dispatch then costs what numba's does (a check per call cost 120 us).
     """
-    signature = tuple(numba.typeof(a) for a in args)
-    if signature not in kernel.overloads:
+    unpacked = kernel.compile
+
+    def compile(signature):  # type: ignore[no-untyped-def]
         with compiled_with_slp():
-            kernel.compile(signature)
+            return unpacked(signature)
+
+    kernel.compile = compile
+    return kernel
 
 
 @numba.njit(**_FLAGS)

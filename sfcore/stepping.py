@@ -27,7 +27,7 @@ from .batched import ThreadChoice
 from .feedback import COMPUTED_TORQUE, FeedbackLaw
 from .integration import euler_advance, euler_flag_tips, euler_step_inplace, flag_divergence, rk4_step
 from .kinematics import joint_sincos, tip_positions, tip_positions_turned
-from .lanes import compile_packed
+from .lanes import packed
 from .model import Arm
 from .threads import usable_threads
 from .trajectory import Trajectory
@@ -58,12 +58,12 @@ def _computed_torque_loop(arm: Arm, trajectory: Trajectory, law: FeedbackLaw, w:
     def run(first: int, last: int) -> None:
         args = (*constants, np.ascontiguousarray(w[:, first:last]), *rest, p_out[first:last], diverged[first:last],
                 nothing if q_out is None else q_out[first:last], nothing if v_out is None else v_out[first:last])
-        compile_packed(_computed_torque_rows, *args)
         _computed_torque_rows(*args)
 
     _run_blocks(run, p_out.shape[0], block, usable_threads(arm.num_threads), bar)
 
 
+@packed
 @numba.njit(cache=True, nogil=True)
 def _computed_torque_rows(q0: np.ndarray, v0: np.ndarray, w: np.ndarray, hold: int, kp: np.ndarray, kd: np.ndarray,
                           q_ref: np.ndarray, v_ref: np.ndarray, a_ref: np.ndarray, tau_ff: np.ndarray,
@@ -125,6 +125,7 @@ def _computed_torque_terms(q: np.ndarray, v: np.ndarray, kp: np.ndarray, kd: np.
             delta[k, i] = tau_ff[i] - tau_id[i] + noise[k, i]
 
 
+@packed  # the lane ABA inside
 @numba.njit(cache=True, nogil=True)
 def horizon_rows(first: int, last: int, q0: np.ndarray, v0: np.ndarray, w: np.ndarray, std: np.ndarray, hold: int,
                  tau_nominal: np.ndarray, h: float, substeps: int, dynamics: tuple, chain: tuple, axes: np.ndarray,
@@ -135,7 +136,7 @@ def horizon_rows(first: int, last: int, q0: np.ndarray, v0: np.ndarray, w: np.nd
     divergence flagged, the end points into ``p_out[first:last]`` ``(K, T, m)``. The loop body
     is `integrate`'s per-step one (the ABA eight trials at a time, `sfcore.aba_lanes`, then
     `sfcore.integration.euler_advance`'s steps) on a block, each state's joint sines and cosines
-    computed once for its end point and the next ABA. Compile it with `compile_packed`.
+    computed once for its end point and the next ABA.
     """
     count = last - first
     n = q0.shape[0]
@@ -207,7 +208,6 @@ def integrate_horizon(arm: Arm, trajectory: Trajectory,
             draws, std = w[:, first:last].transpose(1, 0, 2), np.ones(w.shape[2])
         args = (0, last - first, *constants, np.ascontiguousarray(draws), std, *rest, p_out[first:last],
                 diverged[first:last])
-        compile_packed(horizon_rows, *args)
         horizon_rows(*args)
 
     _run_blocks(run, batch, block, threads, bar, first_trial)

@@ -1,5 +1,5 @@
 """The lane tuples (sfcore.lanes): each helper is its scalar operation on every lane, bit for bit,
-and a kernel compiled under `compiled_with_slp` leaves numba's setting as it found it."""
+and a `packed` kernel's compilation leaves numba's setting as it found it."""
 
 import numba
 import numpy as np
@@ -7,6 +7,7 @@ import numpy as np
 from sfcore import lanes
 
 
+@lanes.packed
 @numba.njit
 def _all_ops(x, y, out):  # pragma: no cover - compiled
     a, b = lanes.load(x, 0), lanes.load(y, 0)
@@ -23,9 +24,8 @@ def test_each_helper_is_its_operation_lane_by_lane(rng):
     x, y = rng.normal(size=(1, lanes.LANES)), rng.normal(size=(1, lanes.LANES))
     out = np.empty((7, lanes.LANES))
     before = numba.config.SLP_VECTORIZE
-    lanes.compile_packed(_all_ops, x, y, out)
+    _all_ops(x, y, out)  # compiled with the SLP vectoriser on, then the setting restored
     assert numba.config.SLP_VECTORIZE == before
-    _all_ops(x, y, out)
     a, b = x[0], y[0]
     expected = [a + b, a - b, a * b, a / b, -a, 3.0 * a, np.full(lanes.LANES, a[3])]
     for row, value in zip(out, expected):
