@@ -58,6 +58,45 @@ def _times_skew(m0, m1, m2, o0, o1, o2):  # type: ignore[no-untyped-def]  # prag
 
 
 @numba.njit(**_INLINE)
+def _joint_turn(r, t, revolute, angle, cq, sq):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """Joint ``j``'s turn ``(c, s)`` of ``Rz(theta_j + q_j)`` and its child's origin ``o`` in the
+    parent frame, lanes, from ``R_j = r``, ``r_j = t`` and the lanes' ``q_j`` and its cos and sin.
+    """
+    ca, sa = r[2, 2], -r[1, 2]
+    if revolute:
+        c, s = add(scale(r[0, 0], cq), scale(r[0, 1], sq)), sub(scale(r[0, 0], sq), scale(r[0, 1], cq))
+        return c, s, splat(t[0]), splat(t[1]), splat(t[2])
+    return splat(r[0, 0]), splat(-r[0, 1]), splat(t[0]), sub(splat(t[1]), scale(sa, angle)), \
+        add(splat(t[2]), scale(ca, angle))
+
+
+@numba.njit(**_INLINE)
+def _motion_to_child(x0, x1, x2, x3, x4, x5, o0, o1, o2, ca, sa, c, s):  # type: ignore[no-untyped-def]  # pragma: no cover
+    """A spatial motion (angular; linear) of the parent into the child's frame:
+    ``(Bᵀ w, Bᵀ (v - r × w))``.
+    """
+    r0, r1, r2 = _cross(o0, o1, o2, x0, x1, x2)
+    w0, w1, w2 = _to_child(x0, x1, x2, ca, sa, c, s)
+    u0, u1, u2 = _to_child(sub(x3, r0), sub(x4, r1), sub(x5, r2), ca, sa, c, s)
+    return w0, w1, w2, u0, u1, u2
+
+
+@numba.njit(**_INLINE)
+def _add_force_to_parent(forces, parent, child, row, o0, o1, o2, ca, sa, c, s):  # type: ignore[no-untyped-def]  # pragma: no cover
+    """Rows ``parent .. parent + 5`` of the lane array ``forces`` += the child's spatial force
+    (rows ``row .. row + 5`` of ``child``) in the parent's frame: ``(B n + r × (B f), B f)``.
+    """
+    f0, f1, f2 = _to_parent(load(child, row + 3), load(child, row + 4), load(child, row + 5), ca, sa, c, s)
+    n0, n1, n2 = _to_parent(load(child, row), load(child, row + 1), load(child, row + 2), ca, sa, c, s)
+    store(forces, parent, add(load(forces, parent), sub(add(n0, mul(o1, f2)), mul(o2, f1))))
+    store(forces, parent + 1, add(load(forces, parent + 1), sub(add(n1, mul(o2, f0)), mul(o0, f2))))
+    store(forces, parent + 2, add(load(forces, parent + 2), sub(add(n2, mul(o0, f1)), mul(o1, f0))))
+    store(forces, parent + 3, add(load(forces, parent + 3), f0))
+    store(forces, parent + 4, add(load(forces, parent + 4), f1))
+    store(forces, parent + 5, add(load(forces, parent + 5), f2))
+
+
+@numba.njit(**_INLINE)
 def _turn_symmetric(m, i, j, c, s):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
     """``m <- G m Gᵀ`` on the lane array ``m`` (36, 8) (row ``6 a + e`` entry ``(a, e)``), ``G``
     turning both 3-blocks in axes ``i < j``'s plane by the lanes ``(c, s)`` (`sfcore.aba._turn_symmetric`).
@@ -141,23 +180,15 @@ def aba_lanes_turned(q, v, tau, out, first, last, sines, cosines, rotations, tra
         wp0 = wp1 = wp2 = vp0 = vp1 = vp2 = zero
         for j in range(n):
             angle, rate = load(angle_l, j), load(rate_l, j)
-            r, t = rotations[j], translations[j]
-            ca, sa = r[2, 2], -r[1, 2]
-            if revolute[j]:
-                cq, sq = load(cos_l, j), load(sin_l, j)
-                c, s = add(scale(r[0, 0], cq), scale(r[0, 1], sq)), sub(scale(r[0, 0], sq), scale(r[0, 1], cq))
-                o0, o1, o2 = splat(t[0]), splat(t[1]), splat(t[2])
-            else:
-                c, s = splat(r[0, 0]), splat(-r[0, 1])
-                o0, o1, o2 = splat(t[0]), sub(splat(t[1]), scale(sa, angle)), add(splat(t[2]), scale(ca, angle))
+            ca, sa = rotations[j, 2, 2], -rotations[j, 1, 2]
+            c, s, o0, o1, o2 = _joint_turn(rotations[j], translations[j], revolute[j], angle, load(cos_l, j),
+                                           load(sin_l, j))
             store(turn, 2 * j, c)
             store(turn, 2 * j + 1, s)
             store(off, 3 * j, o0)
             store(off, 3 * j + 1, o1)
             store(off, 3 * j + 2, o2)
-            w0, w1, w2 = _to_child(wp0, wp1, wp2, ca, sa, c, s)
-            x0, x1, x2 = _cross(o0, o1, o2, wp0, wp1, wp2)
-            u0, u1, u2 = _to_child(sub(vp0, x0), sub(vp1, x1), sub(vp2, x2), ca, sa, c, s)
+            w0, w1, w2, u0, u1, u2 = _motion_to_child(wp0, wp1, wp2, vp0, vp1, vp2, o0, o1, o2, ca, sa, c, s)
             if revolute[j]:
                 w2 = add(w2, rate)
                 store(bias_acc, 6 * j, mul(w1, rate))
@@ -241,15 +272,7 @@ def aba_lanes_turned(q, v, tau, out, first, last, sines, cosines, rotations, tra
                     store(ia, parent + 6 * a + e, add(load(ia, parent + 6 * a + e), top))
                     if e != a:
                         store(ia, parent + 6 * e + a, add(load(ia, parent + 6 * e + a), top))
-            f0, f1, f2 = _to_parent(load(pa_a, 3), load(pa_a, 4), load(pa_a, 5), ca, sa, c, s)
-            n0, n1, n2 = _to_parent(load(pa_a, 0), load(pa_a, 1), load(pa_a, 2), ca, sa, c, s)
-            b = 6 * (j - 1)
-            store(pa, b, add(load(pa, b), sub(add(n0, mul(o1, f2)), mul(o2, f1))))
-            store(pa, b + 1, add(load(pa, b + 1), sub(add(n1, mul(o2, f0)), mul(o0, f2))))
-            store(pa, b + 2, add(load(pa, b + 2), sub(add(n2, mul(o0, f1)), mul(o1, f0))))
-            store(pa, b + 3, add(load(pa, b + 3), f0))
-            store(pa, b + 4, add(load(pa, b + 4), f1))
-            store(pa, b + 5, add(load(pa, b + 5), f2))
+            _add_force_to_parent(pa, 6 * (j - 1), pa_a, 0, o0, o1, o2, ca, sa, c, s)
         # 3. outwards: accelerations
         for a in range(6):
             store(acc, a, splat(base[a]))
@@ -257,11 +280,8 @@ def aba_lanes_turned(q, v, tau, out, first, last, sines, cosines, rotations, tra
             c, s = load(turn, 2 * j), load(turn, 2 * j + 1)
             ca, sa = rotations[j, 2, 2], -rotations[j, 1, 2]
             o0, o1, o2 = load(off, 3 * j), load(off, 3 * j + 1), load(off, 3 * j + 2)
-            wp0, wp1, wp2 = load(acc, 0), load(acc, 1), load(acc, 2)
-            vp0, vp1, vp2 = load(acc, 3), load(acc, 4), load(acc, 5)
-            w0, w1, w2 = _to_child(wp0, wp1, wp2, ca, sa, c, s)
-            x0, x1, x2 = _cross(o0, o1, o2, wp0, wp1, wp2)
-            u0, u1, u2 = _to_child(sub(vp0, x0), sub(vp1, x1), sub(vp2, x2), ca, sa, c, s)
+            w0, w1, w2, u0, u1, u2 = _motion_to_child(load(acc, 0), load(acc, 1), load(acc, 2), load(acc, 3),
+                                                      load(acc, 4), load(acc, 5), o0, o1, o2, ca, sa, c, s)
             store(acc, 0, add(w0, load(bias_acc, 6 * j)))
             store(acc, 1, add(w1, load(bias_acc, 6 * j + 1)))
             store(acc, 2, add(w2, load(bias_acc, 6 * j + 2)))

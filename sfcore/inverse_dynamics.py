@@ -18,7 +18,7 @@ import numpy as np
 
 from .aba import ChainDynamics, _joint_frame
 from .aba_derivatives import _cross_force, _cross_motion, _force_to_parent, _inertia_times, _motion_transform
-from .aba_lanes import _cross, _to_child, _to_parent
+from .aba_lanes import _add_force_to_parent, _joint_turn, _motion_to_child
 from .kinematics import joint_sincos
 from .lanes import LANES, add, load, mul, packed, scale, splat, store, sub
 from .threads import run_rows
@@ -128,26 +128,16 @@ def rnea_lane_rows(q, v, a, out, first, last, rotations, translations, revolute,
         ap3, ap4, ap5 = splat(base[3]), splat(base[4]), splat(base[5])
         for j in range(n):  # outwards: velocities, accelerations, the bodies' forces
             angle, rate, qdd = load(angle_l, j), load(rate_l, j), load(acc_l, j)
-            r, t = rotations[j], translations[j]
-            ca, sa = r[2, 2], -r[1, 2]
-            if revolute[j]:
-                cq, sq = load(cos_l, j), load(sin_l, j)
-                c, s = add(scale(r[0, 0], cq), scale(r[0, 1], sq)), sub(scale(r[0, 0], sq), scale(r[0, 1], cq))
-                o0, o1, o2 = splat(t[0]), splat(t[1]), splat(t[2])
-            else:
-                c, s = splat(r[0, 0]), splat(-r[0, 1])
-                o0, o1, o2 = splat(t[0]), sub(splat(t[1]), scale(sa, angle)), add(splat(t[2]), scale(ca, angle))
+            ca, sa = rotations[j, 2, 2], -rotations[j, 1, 2]
+            c, s, o0, o1, o2 = _joint_turn(rotations[j], translations[j], revolute[j], angle, load(cos_l, j),
+                                           load(sin_l, j))
             store(turn, 2 * j, c)
             store(turn, 2 * j + 1, s)
             store(off, 3 * j, o0)
             store(off, 3 * j + 1, o1)
             store(off, 3 * j + 2, o2)
-            w0, w1, w2 = _to_child(wp0, wp1, wp2, ca, sa, c, s)
-            x0, x1, x2 = _cross(o0, o1, o2, wp0, wp1, wp2)
-            u0, u1, u2 = _to_child(sub(vp0, x0), sub(vp1, x1), sub(vp2, x2), ca, sa, c, s)
-            b0, b1, b2 = _to_child(ap0, ap1, ap2, ca, sa, c, s)
-            x0, x1, x2 = _cross(o0, o1, o2, ap0, ap1, ap2)
-            e0, e1, e2 = _to_child(sub(ap3, x0), sub(ap4, x1), sub(ap5, x2), ca, sa, c, s)
+            w0, w1, w2, u0, u1, u2 = _motion_to_child(wp0, wp1, wp2, vp0, vp1, vp2, o0, o1, o2, ca, sa, c, s)
+            b0, b1, b2, e0, e1, e2 = _motion_to_child(ap0, ap1, ap2, ap3, ap4, ap5, o0, o1, o2, ca, sa, c, s)
             if revolute[j]:  # + S q̈ + v × S q̇, v × (q̇ e_z, 0) = (w × q̇ e_z, u × q̇ e_z)
                 w2 = add(w2, rate)
                 b0, b1, b2 = add(b0, mul(w1, rate)), sub(b1, mul(w0, rate)), add(b2, qdd)
@@ -182,13 +172,4 @@ def rnea_lane_rows(q, v, a, out, first, last, rotations, translations, revolute,
             c, s = load(turn, 2 * j), load(turn, 2 * j + 1)
             ca, sa = rotations[j, 2, 2], -rotations[j, 1, 2]
             o0, o1, o2 = load(off, 3 * j), load(off, 3 * j + 1), load(off, 3 * j + 2)
-            f0, f1, f2 = _to_parent(load(force, 6 * j + 3), load(force, 6 * j + 4), load(force, 6 * j + 5), ca, sa,
-                                    c, s)
-            n0, n1, n2 = _to_parent(load(force, 6 * j), load(force, 6 * j + 1), load(force, 6 * j + 2), ca, sa, c, s)
-            b = 6 * (j - 1)
-            store(force, b, add(load(force, b), sub(add(n0, mul(o1, f2)), mul(o2, f1))))
-            store(force, b + 1, add(load(force, b + 1), sub(add(n1, mul(o2, f0)), mul(o0, f2))))
-            store(force, b + 2, add(load(force, b + 2), sub(add(n2, mul(o0, f1)), mul(o1, f0))))
-            store(force, b + 3, add(load(force, b + 3), f0))
-            store(force, b + 4, add(load(force, b + 4), f1))
-            store(force, b + 5, add(load(force, b + 5), f2))
+            _add_force_to_parent(force, 6 * (j - 1), force, 6 * j, o0, o1, o2, ca, sa, c, s)
