@@ -116,6 +116,29 @@ def test_a_required_speed_holds_at_the_ball(planar_task):
     assert 1.0 - 1e-6 <= motion.params["hit_speed_m_s"] <= 1.2 + 1e-6
 
 
+def test_every_start_of_slsqp_has_its_hit_posture_on_the_ball(planar_task, monkeypatch):
+    """The lines pass the ball between control samples, so the hit sample of a line fitted into
+    the family is off the ball; SLSQP from there did not always close the last micrometre (the
+    UR3's plan kept the line, docs/which-motion.md). Each start is put onto the ball first."""
+    from sfcore.planning import best_motion
+
+    arm, q0, start, target, noise = planar_task
+    seen = []
+    solve = best_motion._solve
+
+    def spy(problem, x0, *args, **kwargs):
+        seen.append(np.linalg.norm(arm.position(x0[1:1 + arm.n]) - target))
+        return solve(problem, x0, *args, **kwargs)
+
+    monkeypatch.setattr(best_motion, "_solve", spy)
+    line = plan_best_timed_line(arm, start, target, (0.1, 0.8), noise_variance=noise.per_joint(2), noise=noise)
+    k = int(round(line.params["hit_time"] / line.dt))
+    assert np.linalg.norm(line.p[k] - target) > 1e-6  # the line's own hit sample is off the ball
+    plan_best_motion(arm, start, target, (0.1, 0.8), q0=q0, noise_variance=noise.per_joint(2), noise=noise,
+                     iterations=1)
+    assert len(seen) >= 2 and max(seen[::2]) < 1e-9  # every first-stage start (the second stages follow them)
+
+
 @pytest.mark.parametrize("window", [(0.5, 0.2), (-0.1, 0.3), (0.0, 0.3), (0.2, float("nan"))])
 def test_an_empty_or_negative_window_is_refused_before_any_work(planar_task, window):
     arm, q0, start, target, noise = planar_task

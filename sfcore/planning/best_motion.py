@@ -233,6 +233,10 @@ def plan_best_motion(
             starts[-1][0] = quicker * dt
         except SfcoreError:
             pass
+    # Each start's hit posture onto the ball: the lines pass the ball between samples, so their
+    # hit sample is 3-400 um off it, and SLSQP from there did not always close the last micrometre
+    # (the feasibility test): on the UR3 it never did, and the plan kept the line.
+    starts = [_polish(problem, x0, target) for x0 in starts]
     for x0 in starts:
         lower, upper = np.full(layout.size, -np.inf), np.full(layout.size, np.inf)
         lower[0], upper[0] = t_min, t_max
