@@ -146,6 +146,13 @@ def test_an_empty_or_negative_window_is_refused_before_any_work(planar_task, win
         plan_best_motion(arm, start, target, window, q0=q0, noise_variance=1.0)
 
 
+@pytest.mark.parametrize("workers", [0, -1, 1.5])
+def test_a_bad_worker_count_is_refused_before_any_work(planar_task, workers):
+    arm, q0, start, target, _ = planar_task
+    with pytest.raises(InvalidInputError, match="workers"):
+        plan_best_motion(arm, start, target, (0.1, 0.8), q0=q0, noise_variance=1.0, workers=workers)
+
+
 @pytest.mark.parametrize("speed", [(1.2, 1.0), (-1.0, 1.0)])
 def test_a_bad_speed_range_is_refused(planar_task, speed):
     arm, q0, start, target, _ = planar_task
@@ -169,7 +176,7 @@ arm = Arm.from_example("sr402dd", axes="xy")
 noise = SignalDependentNoise.actuator(arm.effort_limits)
 controller = ComputedTorque(frequency_hz=5.0) if sys.argv[1] == "ct" else None
 motion = plan_best_motion(arm, [0.22, 0.0], [0.30, 0.20], (0.1, 0.8), noise_variance=noise.per_joint(2), noise=noise,
-                          controller=controller, iterations=4)
+                          controller=controller, iterations=4, workers=int(sys.argv[2]))
 print(hashlib.sha1(motion.q.tobytes() + motion.tau.tobytes()).hexdigest(), motion.params["kept_the_line"])
 """
 
@@ -178,14 +185,15 @@ print(hashlib.sha1(motion.q.tobytes() + motion.tau.tobytes()).hexdigest(), motio
 def test_the_plan_is_the_same_to_the_bit_under_another_blas_kernel_and_one_thread(controller):
     """An optimiser amplifies a last bit into the plan (scipy's SLSQP ended 2 % apart in r95 on
     this task): the best motion's every step is in a fixed order, so another BLAS kernel and one
-    thread give the same plan, bit for bit (feed-forward, and under computed torque)."""
+    thread give the same plan, bit for bit (feed-forward, and under computed torque); so does
+    one process against two computing its gradients."""
     import os
     import subprocess
     import sys
 
     env = {**os.environ, "OPENBLAS_CORETYPE": "Sandybridge", "OPENBLAS_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}
-    runs = [subprocess.run([sys.executable, "-c", _PLAN_DIGEST, controller], env=e, capture_output=True, text=True,
-                           check=True).stdout.split() for e in (env, None)]
+    runs = [subprocess.run([sys.executable, "-c", _PLAN_DIGEST, controller, workers], env=e, capture_output=True,
+                           text=True, check=True).stdout.split() for e, workers in ((env, "1"), (None, "2"))]
     assert runs[0] == runs[1]
     assert runs[0][1] == "False"  # it moved off its start, so the optimiser's own steps are compared too
 

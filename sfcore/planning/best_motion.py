@@ -38,7 +38,11 @@ tie within rounding goes to the start (`sfcore.ties`).
 
 from __future__ import annotations
 
+import contextlib
 import math
+import multiprocessing
+import os
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -53,6 +57,7 @@ from ..limits import speed_over_limit, torque_over_limit, velocity_limits
 from ..model import Arm
 from ..noise import NoiseModel
 from ..prediction import propagate_covariance
+from ..threads import forked
 from ..ties import less
 from ..trajectory import Trajectory
 from .best_timed import (
@@ -81,6 +86,7 @@ class _Problem:
         self.best: tuple[np.ndarray, float] | None = None  # the best feasible decision, its hit on a sample
         self.best_free: tuple[np.ndarray, float] | None = None  # the best feasible one at any hit time
         self.evaluations = 0
+        self.pool: Any = None  # the processes that compute a gradient's points (`columns_in_parallel`)
         self._cache: dict[bytes, dict[str, Any]] = {}
 
     def trajectory(self, x: np.ndarray) -> Trajectory:
@@ -93,12 +99,29 @@ class _Problem:
         """The constraints' margins and the predicted r95 [m] of decision ``x`` (cached); the best
         feasible decision seen with its hit on a control sample is kept (`best`).
         """
-        key = x.tobytes()
-        if key in self._cache:
-            return self._cache[key]
-        self.evaluations += 1
-        if len(self._cache) > 512:
-            self._cache.clear()
+        return self.evaluate_many([x])[0]
+
+    def evaluate_many(self, xs: list[np.ndarray]) -> list[dict[str, Any]]:
+        """`evaluate` of each of ``xs``, those not cached computed on the `workers` processes if
+        there are any (`columns_in_parallel`), then recorded in their order: the same numbers,
+        the same `best`, as one by one.
+        """
+        found = {x.tobytes(): self._cache[x.tobytes()] for x in xs if x.tobytes() in self._cache}
+        new = list({x.tobytes(): x for x in xs if x.tobytes() not in found}.values())
+        if self.pool is not None and len(new) > 1:
+            outs = self.pool.map(_compute_in_worker, new, chunksize=1)
+        else:
+            outs = [self.compute(x) for x in new]
+        for x, out in zip(new, outs):
+            self.evaluations += 1
+            if len(self._cache) > 512:
+                self._cache.clear()
+            self._record(x, out)
+            self._cache[x.tobytes()] = found[x.tobytes()] = out
+        return [found[x.tobytes()] for x in xs]
+
+    def compute(self, x: np.ndarray) -> dict[str, Any]:
+        """What `evaluate` returns for ``x``, computed (no cache, nothing recorded)."""
         motion = self.trajectory(x)
         _, q_h, v_h, *_ = self.layout.split(x)
         speed = norm(matmul(self.arm.jacobian(q_h), v_h))
@@ -108,16 +131,17 @@ class _Problem:
                    np.where(np.isfinite(self.upper), self.upper - motion.q.max(axis=0), 1.0)]
         if self.hit_speed is not None:
             margins.append(np.array([speed - self.hit_speed[0], self.hit_speed[1] - speed]))
-        out: dict[str, Any] = {"at_ball": self.arm.position(q_h) - self.target, "hit_speed": speed,
-                               "margins": np.concatenate(margins), "r95": self.r95(motion, float(x[0]), v_h)}
+        return {"at_ball": self.arm.position(q_h) - self.target, "hit_speed": speed,
+                "margins": np.concatenate(margins), "r95": self.r95(motion, float(x[0]), v_h)}
+
+    def _record(self, x: np.ndarray, out: dict[str, Any]) -> None:
+        """Keep ``x`` as `best_free` / `best` if it is feasible and better than those so far."""
         feasible = out["margins"].min() >= 0.0 and np.abs(out["at_ball"]).max() <= 1e-6
         if feasible and (self.best_free is None or out["r95"] < self.best_free[1] - 1e-12):
             self.best_free = (x.copy(), out["r95"])
         on_grid = abs(x[0] / self.dt - round(x[0] / self.dt)) < 1e-9
         if feasible and on_grid and (self.best is None or out["r95"] < self.best[1] - 1e-12):
             self.best = (x.copy(), out["r95"])
-        self._cache[key] = out
-        return out
 
     def r95(self, motion: Trajectory, hit_time: float, v_h: np.ndarray) -> float:
         """The predicted r95 [m] at the hit: the covariance across the path interpolated between
@@ -143,6 +167,47 @@ class _Problem:
             return float("inf")
 
 
+#: The problem a forked worker of `columns_in_parallel` computes points of (its copy, from the fork).
+_WORKER_PROBLEM: _Problem | None = None
+
+
+def _compute_in_worker(x: np.ndarray) -> dict[str, Any]:
+    assert _WORKER_PROBLEM is not None
+    return _WORKER_PROBLEM.compute(x)
+
+
+def default_workers() -> int:
+    """The processes a plan's gradients use by default: one per core this process may run on,
+    one in a forked process (whose parent is already one of several, `sfcore.threads`).
+    """
+    return 1 if forked() else max(1, len(os.sched_getaffinity(0)))
+
+
+@contextlib.contextmanager
+def columns_in_parallel(problem: _Problem, workers: int) -> Iterator[None]:
+    """``problem``'s gradients computed on ``workers`` forked processes while inside (nothing with 1).
+
+    A gradient is ``3n + nK + 2`` predictions of as many motions, each a few to tens of
+    milliseconds (the closed-loop prediction of a 2-s motion, the most), and they are independent;
+    each worker computes them as the parent would (its compiled kernels on one thread, which give
+    the same numbers as several, `sfcore.threads`), so the plan does not depend on ``workers``.
+    """
+    global _WORKER_PROBLEM
+    if workers <= 1:
+        yield
+        return
+    _WORKER_PROBLEM = problem
+    pool = multiprocessing.get_context("fork").Pool(workers)
+    _WORKER_PROBLEM = None  # the parent's own copy is not needed: the workers have theirs
+    problem.pool = pool
+    try:
+        yield
+    finally:
+        problem.pool = None
+        pool.terminate()
+        pool.join()
+
+
 def _head(motion: Trajectory, samples: int) -> Trajectory:
     """The first ``samples`` samples of ``motion``."""
     return motion.replace(**{name: getattr(motion, name)[:samples] for name in ("t", "q", "v", "a", "tau", "p",
@@ -164,6 +229,7 @@ def plan_best_motion(
     bumps: int = 3,
     iterations: int = 80,
     dt: float = 1e-3,
+    workers: int | None = None,
 ) -> Trajectory:
     """The motion through the ball with the smallest predicted r95 (the module docstring).
 
@@ -182,6 +248,8 @@ def plan_best_motion(
         iterations: Most SLSQP iterations (gradients) from each start (then a quarter of it, at least 10, with
             the hit time on a control sample).
         dt: Control period [s].
+        workers: Processes that compute each gradient's points (`columns_in_parallel`); default
+            `default_workers` (one per core). The plan is the same for any number.
 
     Returns:
         The motion (``source="best_motion"``), its hit on a control sample; status ``"ok"``, or
@@ -200,6 +268,7 @@ def plan_best_motion(
         hit_speed = checked_speed_range(hit_speed)
     bumps = positive_int(bumps, "bumps")
     iterations = positive_int(iterations, "iterations")
+    workers = default_workers() if workers is None else positive_int(workers, "workers")
     variance = np.broadcast_to(np.asarray(noise_variance, dtype=float), (arm.n,)).copy()
     line = plan_best_timed_line(arm, start, target, window, noise_variance=variance, dt=dt, q_init=q0,
                                 period=period, controller=controller, noise=noise, hit_speed=hit_speed)
@@ -237,19 +306,9 @@ def plan_best_motion(
     # hit sample is 3-400 um off it, and SLSQP from there did not always close the last micrometre
     # (the feasibility test): on the UR3 it never did, and the plan kept the line.
     starts = [_polish(problem, x0, target) for x0 in starts]
-    for x0 in starts:
-        lower, upper = np.full(layout.size, -np.inf), np.full(layout.size, np.inf)
-        lower[0], upper[0] = t_min, t_max
-        lower[-1], upper[-1] = 4 * dt, max(4 * dt, 2.0 * x0[-1], 2.0 * x_line[-1])
-        # 1: everything free, the limits held with a margin that SLSQP's last steps may use up
-        problem.best_free = None
-        x = _solve(problem, x0, scale, lower, upper, iterations, margin=0.01)
-        if problem.best_free is not None:  # SLSQP's last iterate may be outside a limit, or worse
-            x = problem.best_free[0].copy()
-        # 2: the hit time rounded to a control sample and held, the rest polished back within the limits
-        x[0] = float(np.clip(round(x[0] / dt) * dt, t_min, t_max))
-        lower[0] = upper[0] = x[0]
-        _solve(problem, x, scale, lower, upper, max(10, iterations // 4), margin=0.002)
+    with columns_in_parallel(problem, workers):
+        for x0 in starts:
+            _descend(problem, x0, x_line, scale, (t_min, t_max), iterations, dt)
     line_ok = problem.evaluate(x_line)["margins"].min() >= 0.0
     improved = problem.best is not None and (less((problem.best[1],), (r_line,)) or not line_ok)  # a tie: the line
     best = _polish(problem, problem.best[0], target) if improved and problem.best is not None else x_line
@@ -282,6 +341,24 @@ SLOW_START_RATIO = 2.0
 EARLY_START_SHARE = 0.7
 
 
+def _descend(problem: _Problem, x0: np.ndarray, x_line: np.ndarray, scale: np.ndarray, window: tuple[float, float],
+             iterations: int, dt: float) -> None:
+    """SLSQP's two stages from start ``x0``; the best feasible decisions they pass are in ``problem``."""
+    t_min, t_max = window
+    lower, upper = np.full(x0.size, -np.inf), np.full(x0.size, np.inf)
+    lower[0], upper[0] = t_min, t_max
+    lower[-1], upper[-1] = 4 * dt, max(4 * dt, 2.0 * x0[-1], 2.0 * x_line[-1])
+    # 1: everything free, the limits held with a margin that SLSQP's last steps may use up
+    problem.best_free = None
+    x = _solve(problem, x0, scale, lower, upper, iterations, margin=0.01)
+    if problem.best_free is not None:  # SLSQP's last iterate may be outside a limit, or worse
+        x = problem.best_free[0].copy()
+    # 2: the hit time rounded to a control sample and held, the rest polished back within the limits
+    x[0] = float(np.clip(round(x[0] / dt) * dt, t_min, t_max))
+    lower[0] = upper[0] = x[0]
+    _solve(problem, x, scale, lower, upper, max(10, iterations // 4), margin=0.002)
+
+
 def _solve(problem: _Problem, x0: np.ndarray, scale: np.ndarray, lower: np.ndarray, upper: np.ndarray,
            iterations: int, margin: float) -> np.ndarray:
     """SLSQP (`sfcore.planning.slsqp`, in a fixed order) from ``x0`` on the variables whose
@@ -298,12 +375,17 @@ def _solve(problem: _Problem, x0: np.ndarray, scale: np.ndarray, lower: np.ndarr
         x[free] = y * scale[free]
         return x
 
-    def values(y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        out = problem.evaluate(full(y))
+    def scaled(out: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return (np.array([math.log(min(out["r95"], 1e6 * r0) / r0)]), out["at_ball"] * 1e3, out["margins"] - margin)
 
+    def values(y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return scaled(problem.evaluate(full(y)))
+
+    def values_many(ys: list[np.ndarray]) -> list[tuple[np.ndarray, ...]]:
+        return [scaled(out) for out in problem.evaluate_many([full(y) for y in ys])]
+
     return full(minimise(values, x0[free] / scale[free], lower[free] / scale[free], upper[free] / scale[free],
-                         iterations))
+                         iterations, values_many=values_many))
 
 
 def _polish(problem: _Problem, x: np.ndarray, target: np.ndarray) -> np.ndarray:

@@ -25,11 +25,14 @@ Values = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
 
 
 def minimise(values: Values, y0: np.ndarray, lower: np.ndarray, upper: np.ndarray, iterations: int,
-             ftol: float = 1e-7) -> np.ndarray:
+             ftol: float = 1e-7, values_many: Callable[[list[np.ndarray]], list[tuple[np.ndarray, ...]]]
+             | None = None) -> np.ndarray:
     """SLSQP from ``y0 (k,)`` within the bounds ``lower``, ``upper (k,)``, at most ``iterations``
     gradients (one per iterate; the line search's trial points need none), until the objective
     changes by less than ``ftol``; returns the last iterate. ``values`` is called once per point
-    and once per variable at each iterate; cache it if it is dear.
+    and once per variable at each iterate; cache it if it is dear. ``values_many(points)``, if
+    given, returns ``[values(p) for p in points]`` for the ``k`` points of a gradient at once (so
+    that it can evaluate them in parallel); it must give the same numbers.
     """
     import nlopt
 
@@ -42,15 +45,19 @@ def minimise(values: Values, y0: np.ndarray, lower: np.ndarray, upper: np.ndarra
         if key not in cache:
             cache.clear()
             base = values(y)
-            columns: list[list[np.ndarray]] = [[] for _ in base]
+            points, steps = [], []
             for i in range(y.size):
                 h = STEP * max(1.0, abs(y[i])) * (1.0 if y[i] >= 0 else -1.0)
                 if not lower[i] <= y[i] + h <= upper[i]:
                     h = -h
                 moved = y.copy()
                 moved[i] += h
-                h = moved[i] - y[i]  # the step the arithmetic took
-                for column, now, then in zip(columns, values(moved), base):
+                points.append(moved)
+                steps.append(moved[i] - y[i])  # the step the arithmetic took
+            moved_values = values_many(points) if values_many is not None else [values(p) for p in points]
+            columns: list[list[np.ndarray]] = [[] for _ in base]
+            for h, at in zip(steps, moved_values):
+                for column, now, then in zip(columns, at, base):
                     column.append((now - then) / h)
             cache[key] = tuple(np.stack(c, axis=1) for c in columns)
         return cache[key]
