@@ -1,17 +1,21 @@
 """How long the best motion (sfcore.planning.best_motion) takes to plan, arm by arm (issue 35's
 bar: at most 60 s per arm on the 2-core machine), against its own start, the best-timed line,
 planned in the same run: each arm's which-motion task at the actuator noise, feed-forward and
-under computed torque at 5 Hz. One untimed warm-up plan (numba's kernels), then ``--repeats``
-timings of each; the load before and after. Run: ``python benchmarks/bench_best_motion.py``
-(``--arms ur5 panda``, ``--repeats 3``).
+under computed torque at 5 Hz. The best motion is timed with its gradients on one process (the
+baseline) and on its default workers (one per core, `sfcore.planning.best_motion.columns_in_parallel`),
+in turn; the two plans must be the same to the bit. One untimed warm-up plan (numba's kernels),
+then ``--repeats`` timings of each; the load before and after. Run:
+``python benchmarks/bench_best_motion.py`` (``--arms ur5 panda``, ``--repeats 3``).
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import os
 import time
 
+from sfcore.planning import best_motion
 from sfcore.runs.scenario import Scenario
 from sfcore.runs.suite import SUITE_ARMS
 from sfcore.runs.which_motion import which_motion_config
@@ -35,18 +39,31 @@ def main() -> None:
     axes = dict(SUITE_ARMS)
     print(f"load before: {os.getloadavg()[0]:.2f} (1-min average; {os.cpu_count()} cores)")
     Scenario(which_motion_config("sr402dd", "xy", 100)).plan("best_line")  # warm-up: numba's kernels
-    print(f"{'arm':16}{'controller':>12}{'line [s]':>10}{'best motion [s]':>18}{'spread':>9}"
-          f"{'r95 line/best (pred.)':>23}{'status':>8}")
+    workers = best_motion.default_workers()
+    print(f"{'arm':9}{'controller':>11}{'line [s]':>9}{'best, 1 process':>17}{f'best, {workers} workers':>18}"
+          f"{'ratio':>7}{'same plan':>11}{'r95 line/best':>15}{'status':>8}")
+    print(f"{'':29}{'[s] (spread)':>17}{'[s] (spread)':>18}{'':18}{'(predicted)':>15}")
+    default = best_motion.default_workers
     for arm in args.arms:
         for label, controller in (("ff", None), ("ct 5 Hz", {"kind": "computed_torque", "frequency_hz": 5.0})):
             scenario = Scenario(which_motion_config(arm, axes.get(arm, "xyz"), 100, controller))
             line, _, _ = _seconds(scenario, "best_line", args.repeats)
+            best_motion.default_workers = lambda: 1  # type: ignore[assignment]  # the baseline: one process
+            try:
+                one, one_worst, single = _seconds(scenario, "best_motion", args.repeats)
+            finally:
+                best_motion.default_workers = default  # type: ignore[assignment]
             best, worst, plan = _seconds(scenario, "best_motion", args.repeats)
+            same = _digest(single) == _digest(plan)
             p = plan.params
             ratio = p["predicted_r95_line_m"] / p["predicted_r95_m"]
-            print(f"{arm:16}{label:>12}{line:10.1f}{best:18.1f}{worst - best:9.1f}{ratio:23.2f}{plan.status:>8}",
-                  flush=True)
+            print(f"{arm:9}{label:>11}{line:9.1f}{one:10.1f} ({one_worst - one:4.1f}){best:11.1f} ({worst - best:4.1f})"
+                  f"{one / best:7.2f}{'yes' if same else 'NO':>11}{ratio:15.2f}{plan.status:>8}", flush=True)
     print(f"load after: {os.getloadavg()[0]:.2f}")
+
+
+def _digest(plan: object) -> str:
+    return hashlib.sha1(plan.q.tobytes() + plan.tau.tobytes()).hexdigest()  # type: ignore[attr-defined]
 
 
 if __name__ == "__main__":
