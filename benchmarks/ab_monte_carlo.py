@@ -16,15 +16,12 @@ The bar (issue 33): at least 2 times the baseline's trial-steps per second. Chec
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import statistics
-import subprocess
-import sys
-import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+from _timing import interleaved_rounds, snippet_in
+
 #: What one process runs: per arm and trial count, a warm-up run, then ``timed`` runs (best kept).
 SNIPPET = """
 import json, sys, time
@@ -54,10 +51,7 @@ print(json.dumps(out))
 
 def rates(tree: Path, timed: int, trials: list[int]) -> dict[str, list[float]]:
     """Trial-steps per second (best of ``timed``) and an end-point checksum, per case, in a fresh process."""
-    env = os.environ | {"PYTHONPATH": str(tree)}
-    done = subprocess.run([sys.executable, "-c", SNIPPET, str(timed), ",".join(map(str, trials))], cwd=tree,
-                          env=env, capture_output=True, text=True, check=True)
-    return json.loads(done.stdout.strip().splitlines()[-1])
+    return snippet_in(tree, SNIPPET, timed, ",".join(map(str, trials)))
 
 
 def main() -> None:
@@ -68,18 +62,7 @@ def main() -> None:
     parser.add_argument("--trials", type=int, nargs="+", default=[1000, 10000])
     args = parser.parse_args()
     print(f"load: {os.getloadavg()[0]:.2f} (1 min) at the start, {os.cpu_count()} cores; baseline {args.baseline}")
-    with tempfile.TemporaryDirectory() as scratch:
-        baseline = Path(scratch) / "baseline"
-        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", "-q", str(baseline), args.baseline],
-                       check=True)
-        try:
-            rows: dict[str, dict[str, list[list[float]]]] = {"baseline": {}, "this": {}}
-            for _ in range(args.rounds):
-                for label, tree in (("baseline", baseline), ("this", ROOT)):
-                    for case, value in rates(tree, args.timed, args.trials).items():
-                        rows[label].setdefault(case, []).append(value)
-        finally:
-            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(baseline)], check=False)
+    rows = interleaved_rounds(args.baseline, args.rounds, lambda tree: rates(tree, args.timed, args.trials))
     print(f"load: {os.getloadavg()[0]:.2f} (1 min) at the end\n")
     print(f"{'case':14}{'baseline best / median':>26}{'this best / median':>24}{'ratio':>7}{'spread':>8}"
           f"  end points' checksum, relative difference")

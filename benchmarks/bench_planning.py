@@ -13,15 +13,12 @@ The bar (issue 33): at most 0.2 s per simulated second on every direction source
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import statistics
-import subprocess
-import sys
-import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+from _timing import interleaved_rounds, snippet_in
+
 #: What one process runs: a warm-up plan (compiling and caching), then ``timed`` plans per source.
 SNIPPET = """
 import json, sys, time
@@ -47,10 +44,7 @@ print(json.dumps(out))
 
 def per_simulated_second(tree: Path, timed: int) -> dict[str, float]:
     """Seconds of planning per simulated second, best of ``timed``, by direction, in a fresh process."""
-    env = os.environ | {"PYTHONPATH": str(tree)}
-    done = subprocess.run([sys.executable, "-c", SNIPPET, str(timed)], cwd=tree, env=env, capture_output=True,
-                          text=True, check=True)
-    return json.loads(done.stdout.strip().splitlines()[-1])
+    return snippet_in(tree, SNIPPET, timed)
 
 
 def main() -> None:
@@ -60,18 +54,7 @@ def main() -> None:
     parser.add_argument("--timed", type=int, default=3, help="timed plans per process and direction (best kept)")
     args = parser.parse_args()
     print(f"load: {os.getloadavg()[0]:.2f} (1 min), {os.cpu_count()} cores")
-    with tempfile.TemporaryDirectory() as scratch:
-        baseline = Path(scratch) / "baseline"
-        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", "-q", str(baseline), args.baseline],
-                       check=True)
-        try:
-            rows: dict[str, dict[str, list[float]]] = {"baseline": {}, "this": {}}
-            for _ in range(args.rounds):
-                for label, tree in (("baseline", baseline), ("this", ROOT)):
-                    for direction, value in per_simulated_second(tree, args.timed).items():
-                        rows[label].setdefault(direction, []).append(value)
-        finally:
-            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(baseline)], check=False)
+    rows = interleaved_rounds(args.baseline, args.rounds, lambda tree: per_simulated_second(tree, args.timed))
     print(f"{'direction':12}{'baseline best / median':>26}{'this best / median':>22}{'ratio':>8}{'spread':>9}")
     for direction in rows["this"]:
         old, new = rows["baseline"][direction], rows["this"][direction]
