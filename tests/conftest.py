@@ -17,6 +17,13 @@ PAPER = SimpleNamespace(
 )
 
 
+def random_states(rng, count, n):
+    """``(q, v, a)`` of ``count`` random states of an ``n``-joint arm, shape ``(count, n)`` each:
+    postures over a whole turn, velocities [rad/s] and accelerations or torques of a few units,
+    what the kernel tests compare across algorithms."""
+    return rng.uniform(-np.pi, np.pi, (count, n)), rng.normal(0, 2, (count, n)), rng.normal(0, 5, (count, n))
+
+
 @pytest.fixture(scope="session")
 def sr402dd():
     return sfcore.Arm.sr402dd()

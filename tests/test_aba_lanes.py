@@ -7,16 +7,13 @@ import re
 import numba
 import numpy as np
 import pytest
+from conftest import random_states
 
 import sfcore
 from sfcore.aba import _aba_rows
 from sfcore.aba_lanes import aba_batch, aba_lane_rows
 from sfcore.lanes import LANES, compiled_with_slp
 from sfcore.robots import EXAMPLE_ARMS
-
-
-def _states(rng, count, n):
-    return rng.uniform(-np.pi, np.pi, (count, n)), rng.normal(0, 2, (count, n)), rng.normal(0, 5, (count, n))
 
 
 def _scalar(arm, q, v, tau):
@@ -28,7 +25,7 @@ def _scalar(arm, q, v, tau):
 @pytest.mark.parametrize("name", sorted(EXAMPLE_ARMS))
 def test_lanes_match_the_scalar_kernel_and_pinocchio(name, rng):
     arm = sfcore.Arm.from_example(name)
-    q, v, tau = _states(rng, 61, arm.n)  # seven whole groups and a part
+    q, v, tau = random_states(rng, 61, arm.n)  # seven whole groups and a part
     lanes = aba_batch(arm.dynamics, q, v, tau, np.empty_like(q))
     scalar = _scalar(arm, q, v, tau)
     scale = np.abs(scalar).max()
@@ -53,8 +50,8 @@ def test_lanes_on_a_mixed_chain(tmp_path, rng):
 def test_a_trial_gets_the_same_bits_in_every_lane_block_and_thread_count(ur5, rng):
     """A trial's numbers depend on neither its lane, its group's other trials, the block's
     length nor the threads: the Monte Carlo's are the same whatever its batching."""
-    q, v, tau = _states(rng, 1, ur5.n)
-    others = _states(rng, 2 * LANES + 3, ur5.n)
+    q, v, tau = random_states(rng, 1, ur5.n)
+    others = random_states(rng, 2 * LANES + 3, ur5.n)
     alone = aba_batch(ur5.dynamics, q, v, tau, np.empty_like(q))
     for lane in range(2 * LANES + 3):
         mixed = [np.insert(x, lane, y[0], axis=0) for x, y in zip(others, (q, v, tau))]
@@ -63,7 +60,7 @@ def test_a_trial_gets_the_same_bits_in_every_lane_block_and_thread_count(ur5, rn
 
 
 def test_a_block_writes_only_its_own_rows(ur5, rng):
-    q, v, tau = _states(rng, 40, ur5.n)
+    q, v, tau = random_states(rng, 40, ur5.n)
     out = np.full_like(q, np.nan)
     aba_lane_rows(q, v, tau, out, 5, 18, *ur5.dynamics.arrays)
     assert np.isnan(out[:5]).all() and np.isnan(out[18:]).all()
@@ -92,7 +89,7 @@ def _multiplies(assembly):
 def test_the_kernel_is_packed(ur5, rng):
     """The SLP vectoriser packs it: vector multiplies on ymm (AVX2) or zmm (AVX-512) registers,
     and few scalar ones (the sines' and cosines' range reduction)."""
-    q, v, tau = _states(rng, 8, ur5.n)
+    q, v, tau = random_states(rng, 8, ur5.n)
     aba_batch(ur5.dynamics, q, v, tau, np.empty_like(q))
     packed, scalar = _multiplies(_fresh_assembly(aba_lane_rows))
     assert packed > 200 and scalar < packed / 10, (packed, scalar)

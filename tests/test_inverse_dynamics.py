@@ -3,6 +3,7 @@ chain of mixed, tilted joints, against the compiled ABA (its inverse) and the SR
 
 import numpy as np
 import pytest
+from conftest import random_states
 
 import sfcore
 from sfcore.aba_lanes import aba_batch
@@ -13,8 +14,7 @@ from sfcore.robots import EXAMPLE_ARMS
 @pytest.mark.parametrize("name", sorted(EXAMPLE_ARMS))
 def test_compiled_rnea_matches_pinocchio(name, rng):
     arm = sfcore.Arm.from_example(name)
-    q = rng.uniform(-np.pi, np.pi, (40, arm.n))
-    v, a = rng.normal(0, 2, (40, arm.n)), rng.normal(0, 5, (40, arm.n))
+    q, v, a = random_states(rng, 40, arm.n)
     reference = arm.inverse_dynamics_batch(q, v, a)
     compiled = rnea_batch(arm.dynamics, q, v, a, np.empty_like(q))
     np.testing.assert_allclose(compiled, reference, rtol=1e-10, atol=1e-10 * np.abs(reference).max())
@@ -57,8 +57,7 @@ def test_the_lane_rnea_is_the_scalar_one_and_pinocchios(name, rng):
     """Eight trials at a time (the Monte Carlo's computed torque): within 1e-12 of the scalar
     kernel and 1e-10 of Pinocchio, over whole lane groups and a part."""
     arm = sfcore.Arm.from_example(name)
-    q = rng.uniform(-np.pi, np.pi, (29, arm.n))
-    v, a = rng.normal(0, 2, (29, arm.n)), rng.normal(0, 5, (29, arm.n))
+    q, v, a = random_states(rng, 29, arm.n)
     lanes = _lane_rnea(arm, q, v, a)
     scalar = rnea_batch(arm.dynamics, q, v, a, np.empty_like(q))
     np.testing.assert_allclose(lanes, scalar, rtol=1e-12, atol=1e-12 * np.abs(scalar).max())
