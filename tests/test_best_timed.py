@@ -68,3 +68,26 @@ def test_the_line_is_retraced_exactly_without_noise(sr402dd, controller):
                                 controller=ctrl if controller else None)
     played = monte_carlo(sr402dd, line, trials=1, noise_variance=0.0, controller=ctrl)
     assert played.miss_distance(target)[0] < 1e-9
+
+
+def test_the_windup_searches_its_own_best_hit_time_in_a_window():
+    """Every planner at its own best time (issue 35): with ``hit_window`` the wind-up swing is
+    planned at the time in the window with the least predicted error across the path within the
+    limits, as the aligned hit is; its search is in its params."""
+    from sfcore.runs import Scenario
+    from sfcore.runs.config import from_dict
+    from sfcore.runs.errors import ConfigError
+
+    raw = {"name": "w", "robot": {"example": "sr402dd", "axes": "xy"},
+           "task": {"start": [0.22, 0.0], "target": [0.3, 0.2]}, "motions": {"swing": {"kind": "windup", "hit_window": [0.05, 0.45], "baselines": []}},
+           "noise": {"variance": 25.0}, "simulation": {"trials": 10}}
+    swing = Scenario(from_dict(raw)).plan("swing")
+    record = swing.params["hit_time_search"]
+    assert swing.source == "windup" and swing.status == "ok" and 0.05 < swing.hit_time <= 0.45
+    within = {float(t): c["normal_spread_m"] for t, c in record["candidates"].items()
+              if c["normal_spread_m"] is not None and c["over_limit"] <= 1.0}
+    assert len(within) > 3 and min(within.values()) == pytest.approx(within[round(record["hit_time"], 4)], abs=1e-15)
+    # under constant noise the fastest swing within the limits wins: a faster one was over them
+    assert any(c["over_limit"] > 1.0 for t, c in record["candidates"].items() if float(t) < swing.hit_time)
+    with pytest.raises(ConfigError, match="hit_window"):
+        from_dict({**raw, "motions": {"swing": {"kind": "windup", "hit_window": [0.4, 0.2]}}})

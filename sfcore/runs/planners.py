@@ -193,6 +193,10 @@ class WindupMotion(SampledHitMotion):
                               "approach's mean speed by the planner's own trials")
     distance: float | None = key("float", None, must_be_positive,
                                  "length of the swing into the ball [m]; default: from the task's start")
+    hit_window: tuple[float, ...] | None = key("floats", None, _a_window,
+                                               "[t_min, t_max]: search the hit time there (the least predicted "
+                                               "error across the path within the limits) instead of hit_time [s], "
+                                               "at the speed given, else the swing's mean speed")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -379,18 +383,24 @@ def _potential_field(task: Task, motion: Any) -> Trajectory:
                         noise_period=task.noise_period, controller=task.controller)  # the direction only
 
 
+def _at_own_best_time(task: Task, motion: Any, plan_at: Callable[[float], Trajectory]) -> Trajectory:
+    """``plan_at(hit_time)`` at the hit time in ``motion.hit_window`` with the least predicted error
+    across the path within the limits (`best_hit_time`, 13 times then 4 refinements), its search
+    in ``params["hit_time_search"]``; status ``over_limits`` when no time keeps it within them.
+    """
+    hit, record = best_hit_time(task.arm, plan_at, task.target, tuple(motion.hit_window),
+                                noise_variance=task.noise_variance, candidates=13, dt=task.dt,
+                                period=task.noise_period, controller=task.controller, noise=task.prediction_noise)
+    return hit.replace(params={**hit.params, "hit_time_search": record},
+                       status="over_limits" if record["over_limits"] else hit.status)
+
+
 def _aligned(task: Task, motion: Any) -> Trajectory:
     assert task.hit_time is not None
     if motion.hit_window is not None:  # the aligned hit at its own best time
-        noise = task.prediction_noise
-        hit, record = best_hit_time(
-            task.arm, lambda t: plan_aligned(task.arm, task.target, t, q0=task.q0, speed=motion.speed,
-                                             noise_variance=task.noise_variance, dt=task.dt,
-                                             controller=task.controller, torque_fraction=task.torque_fraction),
-            task.target, tuple(motion.hit_window), noise_variance=task.noise_variance, candidates=13, dt=task.dt,
-            period=task.noise_period, controller=task.controller, noise=noise)
-        return hit.replace(params={**hit.params, "hit_time_search": record},
-                           status="over_limits" if record["over_limits"] else hit.status)
+        return _at_own_best_time(task, motion, lambda t: plan_aligned(
+            task.arm, task.target, t, q0=task.q0, speed=motion.speed, noise_variance=task.noise_variance, dt=task.dt,
+            controller=task.controller, torque_fraction=task.torque_fraction))
     return plan_aligned(task.arm, task.target, task.hit_time, q0=task.q0, speed=motion.speed,
                             noise_variance=task.noise_variance, dt=task.dt, controller=task.controller,
                             torque_fraction=task.torque_fraction)
@@ -398,6 +408,10 @@ def _aligned(task: Task, motion: Any) -> Trajectory:
 
 def _windup(task: Task, motion: Any) -> Trajectory:
     assert task.hit_time is not None
+    if motion.hit_window is not None:  # the swing at its own best time, at the speed given or its mean speed
+        return _at_own_best_time(task, motion, lambda t: plan_windup(
+            task.arm, task.target, t, q0=task.q0, noise_variance=task.noise_variance, distance=motion.distance,
+            speed=motion.speed, dt=task.dt, controller=task.controller, torque_fraction=task.torque_fraction))
     if motion.speed is not None:
         return plan_windup(task.arm, task.target, task.hit_time, q0=task.q0, noise_variance=task.noise_variance,
                                distance=motion.distance, speed=motion.speed, dt=task.dt, controller=task.controller,
