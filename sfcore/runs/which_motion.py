@@ -65,6 +65,12 @@ def which_motion_config(arm: str, axes: str, trials: int, controller: Mapping[st
     aligned hit at its own best time and the best motion; ``controller``: a ``[controller]``
     table that executes them (default feed-forward); ``speed``: each at the `required_speed`.
     """
+    return from_dict(which_motion_table(arm, axes, trials, controller, speed))
+
+
+def which_motion_table(arm: str, axes: str, trials: int, controller: Mapping[str, Any] | None = None,
+                       speed: bool = False) -> dict[str, Any]:
+    """`which_motion_config`'s config as the table it is read from (to change before reading)."""
     if arm == "sr402dd":
         start, ball, _, _ = _paper_task()
         task: dict[str, Any] = {"start": start, "target": ball}
@@ -79,7 +85,7 @@ def which_motion_config(arm: str, axes: str, trials: int, controller: Mapping[st
         low, high = required_speed(arm, axes)
         motions["best_line"]["hit_speed"] = motions["best_motion"]["hit_speed"] = [low, high]
         motions["aligned"]["speed"] = 0.5 * (low + high)
-    return from_dict({
+    return {
         "name": f"which_motion_{arm}" + ("_speed" if speed else ""),
         "robot": {"example": arm, "axes": axes},
         "task": task,
@@ -88,7 +94,7 @@ def which_motion_config(arm: str, axes: str, trials: int, controller: Mapping[st
         "simulation": {"trials": trials},
         "outputs": {"figures": False, "html": False},
         **({"controller": dict(controller)} if controller else {}),
-    })
+    }
 
 
 def _with_predictions(cfg: ExperimentConfig, folder: Path, results: dict[str, Any]) -> dict[str, Any]:

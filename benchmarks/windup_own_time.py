@@ -1,0 +1,101 @@
+"""The wind-up swing at its own best hit time beside a finished which-motion study (issue 35:
+the best motion against every existing planner at its own best time). On each arm of the study,
+the swing (`kind = "windup"` with the study's `hit_window`, at its mean speed) is planned on the
+arm's which-motion task and run at the same noise, controller and trial count; the table gives
+its r95 beside the best motion's and the best-timed line's from the study's folder, the ratio
+with its range, and the batting averages at the study's r50 (where its best-timed line hits 50 %).
+
+    python benchmarks/windup_own_time.py --study results/which_motion --out results/windup_ff
+    python benchmarks/windup_own_time.py --study DIR --out DIR2 \\
+        --set controller.kind=computed_torque --set controller.frequency_hz=5
+
+The study's controller must be given again with ``--set`` (its folders hold it; the script
+checks that they agree). For the studies with the hit time free (not ``--speed``). The swing
+chooses its own start (a wind-up posture), the other motions start at the task's. Finished arms
+in ``--out`` are kept (rerun to resume).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from sfcore.batting import wilson_interval
+from sfcore.runs import run_experiment
+from sfcore.runs.config import from_dict
+from sfcore.runs.suite import SUITE_ARMS
+from sfcore.runs.which_motion import WINDOW, which_motion_table
+
+
+def _controller(pairs: list[str]) -> dict[str, object]:
+    out: dict[str, object] = {}
+    for pair in pairs:
+        key, value = pair.split("=", 1)
+        name = key.removeprefix("controller.")
+        out[name] = float(value) if value.replace(".", "", 1).isdigit() else value
+    return out
+
+
+def _rate(miss: np.ndarray, radius: float) -> str:
+    hits = int(np.sum(miss < radius))
+    low, high = wilson_interval(hits, miss.size)
+    return f"{100 * hits / miss.size:5.1f} ({100 * low:.1f}-{100 * high:.1f})"
+
+
+def _interval(value: float, low: float, high: float) -> str:
+    return f"{value:.3g} ({low:.3g}-{high:.3g})"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--study", required=True, help="a which-motion study's folder (one folder per arm)")
+    parser.add_argument("--out", required=True, help="where the swings' runs go (one folder per arm)")
+    parser.add_argument("--set", action="append", default=[], metavar="controller.KEY=VALUE")
+    parser.add_argument("--arms", nargs="*", default=[name for name, _ in SUITE_ARMS])
+    args = parser.parse_args()
+    axes, controller = dict(SUITE_ARMS), _controller(args.set)
+    rows = []
+    for arm in args.arms:
+        study = Path(args.study) / arm
+        if not (study / "results.json").exists():
+            print(f"{arm}: no finished study folder in {args.study}; skipped", flush=True)
+            continue
+        theirs = json.loads((study / "results.json").read_text())
+        if theirs["controller"]["kind"] != controller.get("kind", "feedforward"):
+            raise SystemExit(f"{study}: its controller is {theirs['controller']['kind']!r}; give it with --set")
+        table = which_motion_table(arm, axes[arm], int(theirs["trials"]), controller or None)
+        table["name"] = f"windup_own_time_{arm}"
+        table["motions"] = {"windup": {"kind": "windup", "hit_window": list(WINDOW), "baselines": []}}
+        folder = Path(args.out) / arm
+        if (folder / "results.json").exists():
+            ours = json.loads((folder / "results.json").read_text())
+        else:
+            ours = run_experiment(from_dict(table), folder, replace=True).to_dict()
+        with np.load(study / "arrays.npz") as arrays:
+            line_miss, best_miss = arrays["best_line.miss_distance"], arrays["best_motion.miss_distance"]
+        with np.load(folder / "arrays.npz") as arrays:
+            swing_miss = arrays["windup.miss_distance"]
+        rows.append((arm, ours["motions"]["windup"], theirs["motions"]["best_motion"], theirs["motions"]["best_line"],
+                     float(np.median(line_miss)), swing_miss, best_miss))
+    print(f"{'arm':15}{'windup t_h':>11}{'r95 (95 % CI)':>22}{'best motion r95':>22}{'best/windup':>19}"
+          f"{'line r95':>10}")
+    for arm, swing, best, line, _, _, _ in rows:
+        (s_low, s_high), (b_low, b_high) = swing["r95_ci95_mm"], best["r95_ci95_mm"]
+        mark = "*" if swing["status"] != "ok" else " "
+        ratio = f"{best['r95_mm'] / swing['r95_mm']:.2f} ({b_low / s_high:.2f}-{b_high / s_low:.2f})"
+        print(f"{arm:15}{swing['hit_time_s']:10.3f}{mark}{_interval(swing['r95_mm'], s_low, s_high):>22}"
+              f"{_interval(best['r95_mm'], b_low, b_high):>22}{ratio:>19}{line['r95_mm']:10.3g}")
+    print(f"\n{'arm':15}{'r50 [mm]':>9}{'windup at r50':>20}{'best motion at r50':>22}")
+    for arm, _, _, _, r50, swing_miss, best_miss in rows:
+        print(f"{arm:15}{1e3 * r50:9.3g}{_rate(swing_miss, r50):>20}{_rate(best_miss, r50):>22}")
+    print("\nwindup: the wind-up swing at its own best hit time in the study's window (its mean speed); r95 [mm]"
+          " with its interval;\nbest/windup: the best motion's r95 over the swing's (range from the intervals' "
+          "ends); r50: the radius\nwhere the study's best-timed line hits 50 %, batting averages there [%] (95 % "
+          "interval); *: the swing's status is not ok")
+
+
+if __name__ == "__main__":
+    main()
