@@ -114,7 +114,7 @@ def test_a_planner_declares_its_keys_in_a_motion_class_with_one_default_per_key(
     with pytest.raises(ValueError, match="'duration' defaults to 9.0, but 'straight_line' gives it 0.4"):
         register(Planner("clash", plan_hold, Clash, hits=False))
     assert "bad" not in PLANNERS and "clash" not in PLANNERS
-    assert PLANNERS["windup"].keys == {"baselines", "hit_time", "planner_trials", "speed", "distance"}
+    assert PLANNERS["windup"].keys == {"baselines", "hit_time", "planner_trials", "speed", "distance", "hit_window"}
 
 
 def test_the_resolved_form_of_the_shipped_configs_keeps_its_digests():

@@ -38,11 +38,7 @@ tie within rounding goes to the start (`sfcore.ties`).
 
 from __future__ import annotations
 
-import contextlib
 import math
-import multiprocessing
-import os
-from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -57,7 +53,6 @@ from ..limits import speed_over_limit, torque_over_limit, velocity_limits
 from ..model import Arm
 from ..noise import NoiseModel
 from ..prediction import propagate_covariance
-from ..threads import forked
 from ..ties import less
 from ..trajectory import Trajectory
 from .best_timed import (
@@ -66,6 +61,7 @@ from .best_timed import (
     euler_played,
     plan_best_timed_line,
 )
+from .gradient_workers import columns_in_parallel, compute_in_worker, default_workers
 from .motion_family import Layout, fit, joint_motion, snapped
 from .slsqp import minimise
 from .straight_line import retimed_line_in_reach
@@ -86,7 +82,7 @@ class _Problem:
         self.best: tuple[np.ndarray, float] | None = None  # the best feasible decision, its hit on a sample
         self.best_free: tuple[np.ndarray, float] | None = None  # the best feasible one at any hit time
         self.evaluations = 0
-        self.pool: Any = None  # the processes that compute a gradient's points (`columns_in_parallel`)
+        self.pool: Any = None  # the processes that compute a gradient's points (`gradient_workers`)
         self._cache: dict[bytes, dict[str, Any]] = {}
 
     def trajectory(self, x: np.ndarray) -> Trajectory:
@@ -109,7 +105,7 @@ class _Problem:
         found = {x.tobytes(): self._cache[x.tobytes()] for x in xs if x.tobytes() in self._cache}
         new = list({x.tobytes(): x for x in xs if x.tobytes() not in found}.values())
         if self.pool is not None and len(new) > 1:
-            outs = self.pool.map(_compute_in_worker, new, chunksize=1)
+            outs = self.pool.map(compute_in_worker, new, chunksize=1)
         else:
             outs = [self.compute(x) for x in new]
         for x, out in zip(new, outs):
@@ -165,47 +161,6 @@ class _Problem:
             return gaussian_radius(matmul(matmul(basis.T, cov), basis), self.share)
         except SfcoreError:  # the prediction diverged: no candidate
             return float("inf")
-
-
-#: The problem a forked worker of `columns_in_parallel` computes points of (its copy, from the fork).
-_WORKER_PROBLEM: _Problem | None = None
-
-
-def _compute_in_worker(x: np.ndarray) -> dict[str, Any]:
-    assert _WORKER_PROBLEM is not None
-    return _WORKER_PROBLEM.compute(x)
-
-
-def default_workers() -> int:
-    """The processes a plan's gradients use by default: one per core this process may run on,
-    one in a forked process (whose parent is already one of several, `sfcore.threads`).
-    """
-    return 1 if forked() else max(1, len(os.sched_getaffinity(0)))
-
-
-@contextlib.contextmanager
-def columns_in_parallel(problem: _Problem, workers: int) -> Iterator[None]:
-    """``problem``'s gradients computed on ``workers`` forked processes while inside (nothing with 1).
-
-    A gradient is ``3n + nK + 2`` predictions of as many motions, each a few to tens of
-    milliseconds (the closed-loop prediction of a 2-s motion, the most), and they are independent;
-    each worker computes them as the parent would (its compiled kernels on one thread, which give
-    the same numbers as several, `sfcore.threads`), so the plan does not depend on ``workers``.
-    """
-    global _WORKER_PROBLEM
-    if workers <= 1:
-        yield
-        return
-    _WORKER_PROBLEM = problem
-    pool = multiprocessing.get_context("fork").Pool(workers)
-    _WORKER_PROBLEM = None  # the parent's own copy is not needed: the workers have theirs
-    problem.pool = pool
-    try:
-        yield
-    finally:
-        problem.pool = None
-        pool.terminate()
-        pool.join()
 
 
 def _head(motion: Trajectory, samples: int) -> Trajectory:

@@ -1,0 +1,55 @@
+"""A gradient's points on every core: the best motion's finite differences (`sfcore.planning.best_motion`)
+are ``3n + nK + 2`` predictions of as many motions, independent of each other, a few to tens of
+milliseconds each. Forked worker processes compute them, each as the parent would (its compiled
+kernels on one thread, which give the same numbers as several, `sfcore.threads`); the parent
+records them in their order, so a plan does not depend on the number of workers.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import multiprocessing
+import os
+from collections.abc import Iterator
+from typing import Any
+
+from ..threads import forked
+
+#: The problem a forked worker of `columns_in_parallel` computes points of (its copy, from the fork).
+_WORKER_PROBLEM: Any = None
+
+
+def compute_in_worker(x: Any) -> dict[str, Any]:
+    """``problem.compute(x)`` in a worker of `columns_in_parallel` (its copy of the problem)."""
+    assert _WORKER_PROBLEM is not None
+    return _WORKER_PROBLEM.compute(x)
+
+
+def default_workers() -> int:
+    """The processes a plan's gradients use by default: one per core this process may run on,
+    one in a forked process (whose parent is already one of several, `sfcore.threads`).
+    """
+    return 1 if forked() else max(1, len(os.sched_getaffinity(0)))
+
+
+@contextlib.contextmanager
+def columns_in_parallel(problem: Any, workers: int) -> Iterator[None]:
+    """``problem``'s points computed on ``workers`` forked processes while inside (nothing with 1).
+
+    ``problem`` has ``compute(x) -> dict`` (what each worker runs, on its copy from the fork) and
+    a ``pool`` attribute, set to the workers' pool while inside (None after).
+    """
+    global _WORKER_PROBLEM
+    if workers <= 1:
+        yield
+        return
+    _WORKER_PROBLEM = problem
+    pool = multiprocessing.get_context("fork").Pool(workers)
+    _WORKER_PROBLEM = None  # the parent's own copy is not needed: the workers have theirs
+    problem.pool = pool
+    try:
+        yield
+    finally:
+        problem.pool = None
+        pool.terminate()
+        pool.join()
