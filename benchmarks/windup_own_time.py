@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -80,21 +81,22 @@ def main() -> None:
             swing_miss = arrays["windup.miss_distance"]
         rows.append((arm, ours["motions"]["windup"], theirs["motions"]["best_motion"], theirs["motions"]["best_line"],
                      float(np.median(line_miss)), swing_miss, best_miss))
-    print(f"{'arm':15}{'windup t_h':>11}{'r95 (95 % CI)':>22}{'best motion r95':>22}{'best/windup':>19}"
+    print(f"{'arm':15}{'windup t_h':>11}{'r95 (95 % CI)':>22}{'best motion r95':>22}{'best/windup':>21}"
           f"{'line r95':>10}")
     for arm, swing, best, line, _, _, _ in rows:
         (s_low, s_high), (b_low, b_high) = swing["r95_ci95_mm"], best["r95_ci95_mm"]
-        mark = "*" if swing["status"] != "ok" else " "
+        mark = "*" if swing["status"] != "ok" else " "  # the direction field did not settle
         ratio = f"{best['r95_mm'] / swing['r95_mm']:.2f} ({b_low / s_high:.2f}-{b_high / s_low:.2f})"
         print(f"{arm:15}{swing['hit_time_s']:10.3f}{mark}{_interval(swing['r95_mm'], s_low, s_high):>22}"
-              f"{_interval(best['r95_mm'], b_low, b_high):>22}{ratio:>19}{line['r95_mm']:10.3g}")
+              f"{_interval(best['r95_mm'], b_low, b_high):>22}{ratio:>21}{line['r95_mm']:10.3g}")
     print(f"\n{'arm':15}{'r50 [mm]':>9}{'windup at r50':>20}{'best motion at r50':>22}")
     for arm, _, _, _, r50, swing_miss, best_miss in rows:
         print(f"{arm:15}{1e3 * r50:9.3g}{_rate(swing_miss, r50):>20}{_rate(best_miss, r50):>22}")
-    print("\nwindup: the wind-up swing at its own best hit time in the study's window (its mean speed); r95 [mm]"
-          " with its interval;\nbest/windup: the best motion's r95 over the swing's (range from the intervals' "
-          "ends); r50: the radius\nwhere the study's best-timed line hits 50 %, batting averages there [%] (95 % "
-          "interval); *: the swing's status is not ok")
+    print("\n" + textwrap.fill(
+        "windup: the wind-up swing at its own best hit time in the study's window (its mean speed, its own "
+        "start); r95 [mm] with its interval; best/windup: the best motion's r95 over the swing's (range from the "
+        "intervals' ends); r50: the radius where the study's best-timed line hits 50 %, batting averages there "
+        "[%] (95 % interval); *: the swing's field did not settle (status not ok; its limits hold)", 100))
 
 
 if __name__ == "__main__":
