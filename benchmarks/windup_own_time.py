@@ -46,8 +46,11 @@ def _rate(miss: np.ndarray, radius: float) -> str:
     return f"{100 * hits / miss.size:5.1f} ({100 * low:.1f}-{100 * high:.1f})"
 
 
-def _interval(value: float, low: float, high: float) -> str:
-    return f"{value:.3g} ({low:.3g}-{high:.3g})"
+def _interval(value: float, low: float, high: float, ratio: bool = False) -> str:
+    def text(x: float) -> str:
+        return (f"{x:.2f}" if x < 10 else f"{x:.1f}") if ratio else f"{x:.3g}"
+
+    return f"{text(value)} ({text(low)}-{text(high)})"
 
 
 def main() -> None:
@@ -86,7 +89,7 @@ def main() -> None:
     for arm, swing, best, line, _, _, _ in rows:
         (s_low, s_high), (b_low, b_high) = swing["r95_ci95_mm"], best["r95_ci95_mm"]
         mark = "*" if swing["status"] != "ok" else " "  # the direction field did not settle
-        ratio = f"{best['r95_mm'] / swing['r95_mm']:.2f} ({b_low / s_high:.2f}-{b_high / s_low:.2f})"
+        ratio = _interval(best["r95_mm"] / swing["r95_mm"], b_low / s_high, b_high / s_low, ratio=True)
         print(f"{arm:15}{swing['hit_time_s']:10.3f}{mark}{_interval(swing['r95_mm'], s_low, s_high):>22}"
               f"{_interval(best['r95_mm'], b_low, b_high):>22}{ratio:>21}{line['r95_mm']:10.3g}")
     print(f"\n{'arm':15}{'r50 [mm]':>9}{'windup at r50':>20}{'best motion at r50':>22}")
