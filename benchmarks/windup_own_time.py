@@ -84,14 +84,14 @@ def main() -> None:
             swing_miss = arrays["windup.miss_distance"]
         rows.append((arm, ours["motions"]["windup"], theirs["motions"]["best_motion"], theirs["motions"]["best_line"],
                      float(np.median(line_miss)), swing_miss, best_miss))
-    print(f"{'arm':15}{'windup t_h':>11}{'r95 (95 % CI)':>22}{'best motion r95':>22}{'best/windup':>21}"
-          f"{'line r95':>10}")
+    print(f"{'arm':15}{'windup t_h':>11}{'r95 (95 % CI)':>21}{'best motion r95':>22}{'best/windup':>20}"
+          f"{'line r95':>9}")
     for arm, swing, best, line, _, _, _ in rows:
         (s_low, s_high), (b_low, b_high) = swing["r95_ci95_mm"], best["r95_ci95_mm"]
         mark = "*" if swing["status"] != "ok" else " "  # the direction field did not settle
         ratio = _interval(best["r95_mm"] / swing["r95_mm"], b_low / s_high, b_high / s_low, ratio=True)
-        print(f"{arm:15}{swing['hit_time_s']:10.3f}{mark}{_interval(swing['r95_mm'], s_low, s_high):>22}"
-              f"{_interval(best['r95_mm'], b_low, b_high):>22}{ratio:>21}{line['r95_mm']:10.3g}")
+        print(f"{arm:15}{swing['hit_time_s']:10.3f}{mark}{_interval(swing['r95_mm'], s_low, s_high):>21}"
+              f"{_interval(best['r95_mm'], b_low, b_high):>22}{ratio:>20}{line['r95_mm']:9.3g}")
     print(f"\n{'arm':15}{'r50 [mm]':>9}{'windup at r50':>20}{'best motion at r50':>22}")
     for arm, _, _, _, r50, swing_miss, best_miss in rows:
         print(f"{arm:15}{1e3 * r50:9.3g}{_rate(swing_miss, r50):>20}{_rate(best_miss, r50):>22}")
