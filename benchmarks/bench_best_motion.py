@@ -5,7 +5,7 @@ under computed torque at 5 Hz. The best motion is timed with its gradients on on
 baseline) and on its default workers (one per core, `sfcore.planning.best_motion.columns_in_parallel`),
 in turn; the two plans must be the same to the bit. One untimed warm-up plan (numba's kernels),
 then ``--repeats`` timings of each; the load before and after. Run:
-``python benchmarks/bench_best_motion.py`` (``--arms ur5 panda``, ``--repeats 3``).
+``python benchmarks/bench_best_motion.py`` (``--arms ur5 panda``, ``--repeats 3``, ``--controllers ff``).
 """
 
 from __future__ import annotations
@@ -35,6 +35,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--arms", nargs="*", default=[name for name, _ in SUITE_ARMS])
     parser.add_argument("--repeats", type=int, default=1)
+    parser.add_argument("--controllers", nargs="*", default=["ff", "ct"], choices=["ff", "ct"])
     args = parser.parse_args()
     axes = dict(SUITE_ARMS)
     print(f"load before: {os.getloadavg()[0]:.2f} (1-min average; {os.cpu_count()} cores)")
@@ -46,6 +47,8 @@ def main() -> None:
     default = best_motion.default_workers
     for arm in args.arms:
         for label, controller in (("ff", None), ("ct 5 Hz", {"kind": "computed_torque", "frequency_hz": 5.0})):
+            if label.split()[0] not in args.controllers:
+                continue
             scenario = Scenario(which_motion_config(arm, axes.get(arm, "xyz"), 100, controller))
             line, _, _ = _seconds(scenario, "best_line", args.repeats)
             best_motion.default_workers = lambda: 1  # type: ignore[assignment]  # the baseline: one process
