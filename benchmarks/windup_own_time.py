@@ -36,7 +36,10 @@ def _controller(pairs: list[str]) -> dict[str, object]:
     for pair in pairs:
         key, value = pair.split("=", 1)
         name = key.removeprefix("controller.")
-        out[name] = float(value) if value.replace(".", "", 1).isdigit() else value
+        try:
+            out[name] = float(value)
+        except ValueError:  # a kind, not a number
+            out[name] = value
     return out
 
 

@@ -43,9 +43,8 @@ def columns_in_parallel(problem: Any, workers: int) -> Iterator[None]:
     if workers <= 1:
         yield
         return
-    _WORKER_PROBLEM = problem
+    _WORKER_PROBLEM = problem  # kept while the pool lives: a worker the pool restarts forks it again
     pool = multiprocessing.get_context("fork").Pool(workers)
-    _WORKER_PROBLEM = None  # the parent's own copy is not needed: the workers have theirs
     problem.pool = pool
     try:
         yield
@@ -53,3 +52,4 @@ def columns_in_parallel(problem: Any, workers: int) -> Iterator[None]:
         problem.pool = None
         pool.terminate()
         pool.join()
+        _WORKER_PROBLEM = None
