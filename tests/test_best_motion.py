@@ -136,7 +136,66 @@ def test_every_start_of_slsqp_has_its_hit_posture_on_the_ball(planar_task, monke
     assert np.linalg.norm(line.p[k] - target) > 1e-6  # the line's own hit sample is off the ball
     plan_best_motion(arm, start, target, (0.1, 0.8), q0=q0, noise_variance=noise.per_joint(2), noise=noise,
                      iterations=1)
-    assert len(seen) >= 2 and max(seen[::2]) < 1e-9  # every first-stage start (the second stages follow them)
+    assert len(seen) >= 2 and max(seen) < 1e-9  # every start of every stage
+
+
+def test_every_candidate_slsqp_tries_is_on_the_ball(planar_task, monkeypatch):
+    """Each candidate's hit posture is projected onto the ball, not held there by an equality:
+    SLSQP's steps along the equality's linearisation left the UR10's and the xArm7's candidates
+    0.3 and 15 mm off it (benchmarks/slsqp_stages.py), so none passed and the line was kept."""
+    from sfcore.planning.motion_objective import MotionProblem
+
+    arm, q0, start, target, noise = planar_task
+    off = []
+    record = MotionProblem._record
+
+    def spy(self, x, out):
+        off.append(np.abs(out["at_ball"]).max())
+        return record(self, x, out)
+
+    monkeypatch.setattr(MotionProblem, "_record", spy)
+    plan_best_motion(arm, start, target, (0.1, 0.8), q0=q0, noise_variance=noise.per_joint(2), noise=noise,
+                     iterations=4)
+    assert len(off) > 50 and max(off[1:]) < 1e-9  # the first: the line itself, as it was planned
+
+
+def test_the_path_length_is_the_closed_form_and_continuous_in_the_hit_time():
+    from sfcore.planning.motion_objective import path_length
+
+    t = np.arange(11) * 0.1
+    p = np.stack([2.0 * t**2, np.zeros_like(t)], axis=1)  # s(t) = t^2 along x
+    assert path_length(p, 0.5, 0.1) == pytest.approx(2.0 * 0.5**2, rel=1e-12)
+    assert path_length(p, 0.55, 0.1) == pytest.approx(2.0 * (0.25 + 0.5 * (0.36 - 0.25)), rel=1e-12)
+
+
+def test_with_the_start_free_the_run_up_is_the_tasks_and_the_swing_is_a_start(planar_task, monkeypatch):
+    from sfcore.planning import best_motion
+    from sfcore.planning.motion_objective import path_length
+
+    arm, q0, start, target, noise = planar_task
+    counts = {}
+    promising = best_motion._most_promising
+
+    def spy(problem, starts, *args, **kwargs):
+        counts[problem.layout.free_start] = len(starts)
+        return promising(problem, starts, *args, **kwargs)
+
+    monkeypatch.setattr(best_motion, "_most_promising", spy)
+    kwargs = dict(q0=q0, noise_variance=noise.per_joint(2), noise=noise, iterations=10)
+    fixed = plan_best_motion(arm, start, target, (0.1, 0.8), **kwargs)
+    free = plan_best_motion(arm, start, target, (0.1, 0.8), free_start=True, **kwargs)
+    assert counts[True] == counts[False] + 1  # the wind-up swing
+    np.testing.assert_allclose(fixed.p[0], start, atol=1e-6)  # from the task's start
+    run_up = path_length(free.p, free.params["hit_time"], free.dt)
+    assert run_up >= np.linalg.norm(target - start) * (1 - 1e-3)
+    assert free.status == "ok" and np.all(free.q >= arm.lower_limits) and np.all(free.q <= arm.upper_limits)
+    assert np.linalg.norm(free.p[int(round(free.params["hit_time"] / free.dt))] - target) < 1e-6
+
+
+def test_a_free_start_at_the_ball_is_refused_before_any_work(planar_task):
+    arm, q0, _, target, _ = planar_task
+    with pytest.raises(InvalidInputError, match="free_start"):
+        plan_best_motion(arm, target, target, (0.1, 0.8), q0=q0, noise_variance=1.0, free_start=True)
 
 
 @pytest.mark.parametrize("window", [(0.5, 0.2), (-0.1, 0.3), (0.0, 0.3), (0.2, float("nan"))])

@@ -1,6 +1,7 @@
 r"""The best motion's family of joint trajectories (`sfcore.planning.best_motion`): a quintic
 Hermite from rest at the start posture to the hit state, plus windowed Legendre bumps, then a
-quintic brake to rest; and its decision vector ``[t_h, q_h, q̇_h, q̈_h, c (K, n), T_b]``.
+quintic brake to rest; and its decision vector ``[t_h, q_h, q̇_h, q̈_h, c (K, n), T_b]``, with
+the start posture ``q_0 (n)`` after it when the start is free.
 
 $$
 q(t) = H_5\big(q_0, 0, 0;\ q_h, \dot q_h, \ddot q_h;\ t / t_h\big)
@@ -67,10 +68,13 @@ def bumps(tau: np.ndarray, coefficients: np.ndarray, h: float) -> tuple[np.ndarr
 
 @dataclass(frozen=True)
 class Layout:
-    """Where each part of the decision vector sits: ``[t_h, q_h (n), q̇_h (n), q̈_h (n), c (K, n), T_b]``."""
+    """Where each part of the decision vector sits: ``[t_h, q_h (n), q̇_h (n), q̈_h (n), c (K, n), T_b]``,
+    then ``q_0 (n)`` if ``free_start``.
+    """
 
     n: int
     bumps: int
+    free_start: bool = False
 
     @cached_property
     def coefficients(self) -> np.ndarray:
@@ -79,22 +83,32 @@ class Layout:
 
     @property
     def size(self) -> int:
-        """The decision's length, ``3n + nK + 2``."""
-        return 3 * self.n + self.n * self.bumps + 2
+        """The decision's length, ``3n + nK + 2`` (and ``n`` more if ``free_start``)."""
+        return self.brake_index + 1 + (self.n if self.free_start else 0)
+
+    @property
+    def brake_index(self) -> int:
+        """Where ``T_b`` sits, ``3n + nK + 1``."""
+        return 3 * self.n + self.n * self.bumps + 1
+
+    def start(self, x: np.ndarray, q0: np.ndarray) -> np.ndarray:
+        """The start posture of decision ``x``: its own if ``free_start``, else ``q0``."""
+        return x[self.brake_index + 1:] if self.free_start else q0
 
     def split(self, x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
         """``(t_h, q_h, q̇_h, q̈_h, c (K, n), T_b)`` of a decision ``x``."""
         n, k = self.n, self.bumps
         return (float(x[0]), x[1:1 + n], x[1 + n:1 + 2 * n], x[1 + 2 * n:1 + 3 * n],
-                x[1 + 3 * n:1 + 3 * n + n * k].reshape(k, n), float(x[-1]))
+                x[1 + 3 * n:1 + 3 * n + n * k].reshape(k, n), float(x[self.brake_index]))
 
 
 def joint_motion(q0: np.ndarray, x: np.ndarray, layout: Layout,
                   dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
     """The motion of decision ``x``, every ``dt`` from 0 to the end of the brake: ``t, q, v, a``
-    and the hit time [s].
+    and the hit time [s]; from rest at ``q0`` (or at ``x``'s own start, `Layout.start`).
     """
     hit_time, q_h, v_h, a_h, c, brake = layout.split(x)
+    q0 = layout.start(x, q0)
     steps = int(np.ceil((hit_time + brake) / dt - 1e-9)) + 2  # the last two samples at rest: its Euler rate 0 too
     t = np.arange(steps) * dt
     before = t <= hit_time + 1e-9
@@ -122,7 +136,8 @@ def fit(reference: Trajectory, hit_index: int, layout: Layout) -> np.ndarray:
     base = hermite5(reference.q[0], zero, zero, q_h, v_h, a_h, hit_time, tau)[0]
     b = bumps(tau, layout.coefficients, hit_time)[0]
     c = np.linalg.lstsq(b, reference.q[: hit_index + 1] - base, rcond=None)[0]
-    return np.concatenate([[hit_time], q_h, v_h, a_h, c.ravel(), [brake]])
+    own_start = [reference.q[0]] if layout.free_start else []
+    return np.concatenate([[hit_time], q_h, v_h, a_h, c.ravel(), [brake], *own_start])
 
 
 def snapped(x: np.ndarray) -> np.ndarray:

@@ -247,9 +247,10 @@ def _cmd_which_motion(args: argparse.Namespace) -> None:
 
     controller = _study_overrides(args.set_values, "which-motion")["controller"]
     out = args.out or ("results/which_motion" + ("_speed" if args.speed else "")
+                       + ("_free_start" if args.free_start else "")
                        + "".join(f"_{k}={v}" for k, v in sorted(controller.items())))
     print(run_which_motion(out, trials=args.trials, arms=suite_arms(args.arms), controller=controller,
-                           speed=args.speed).format())
+                           speed=args.speed, free_start=args.free_start).format())
 
 
 def _cmd_feedback(args: argparse.Namespace) -> None:
@@ -482,6 +483,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--speed", action="store_true",
                    help="each motion at the speed the hit needs at the ball: the suite's mean speed, plus or "
                         "minus 20 %%")
+    p.add_argument("--free-start", action="store_true",
+                   help="also the best motion with its start posture free within the joint limits (a run-up at "
+                        "least the task's distance; the wind-up swing one of its starts)")
     p.add_argument("--out", help="result folder (default results/which_motion, or results/which_motion_KEY=VALUE...)")
     p.add_argument("--arms", nargs="*", help="only these arms (default: the suite's ten)")
     p.add_argument("--set", action="append", dest="set_values", metavar="controller.KEY=VALUE",

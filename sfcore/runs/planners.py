@@ -216,6 +216,8 @@ class BestMotion(HitMotion):
     hit_speed: tuple[float, ...] | None = _hit_speed_key()
     bumps: int = key("int", 3, trial_count, "shape functions per joint on top of the quintic approach")
     iterations: int = key("int", 80, trial_count, "most SLSQP iterations (gradients) from each start")
+    free_start: bool = key("bool", False, doc="the start posture chosen too, within the joint limits, with a "
+                           "run-up at least the task's start-to-ball distance; the wind-up swing one more start")
 
 
 @dataclass(frozen=True)
@@ -445,7 +447,7 @@ def _best_motion(task: Task, motion: Any) -> Trajectory:
     return plan_best_motion(task.arm, task.start, task.target, _window(motion), q0=task.q0,
                             noise_variance=task.noise_variance, noise=task.prediction_noise, period=task.noise_period,
                             controller=task.controller, hit_speed=_speed(motion), bumps=motion.bumps,
-                            iterations=motion.iterations, dt=task.dt)
+                            iterations=motion.iterations, dt=task.dt, free_start=motion.free_start)
 
 
 def _straight_line(task: Task, motion: Any) -> Trajectory:

@@ -45,6 +45,8 @@ SUITE_HIT_TIME = 0.3
 
 #: The motions of each arm's run, in the table's order.
 MOTIONS = ("best_line", "aligned", "best_motion")
+#: With ``free_start``: the best motion with its start free too (a block of its own).
+FREE = "best_free"
 
 
 def required_speed(arm: str, axes: str) -> tuple[float, float]:
@@ -60,16 +62,17 @@ def required_speed(arm: str, axes: str) -> tuple[float, float]:
 
 
 def which_motion_config(arm: str, axes: str, trials: int, controller: Mapping[str, Any] | None = None,
-                        speed: bool = False) -> ExperimentConfig:
+                        speed: bool = False, free_start: bool = False) -> ExperimentConfig:
     """The experiment of one arm: its suite task, the actuator noise, the best-timed line, the
     aligned hit at its own best time and the best motion; ``controller``: a ``[controller]``
-    table that executes them (default feed-forward); ``speed``: each at the `required_speed`.
+    table that executes them (default feed-forward); ``speed``: each at the `required_speed`;
+    ``free_start``: the best motion with its start free as well (`FREE`).
     """
-    return from_dict(which_motion_table(arm, axes, trials, controller, speed))
+    return from_dict(which_motion_table(arm, axes, trials, controller, speed, free_start))
 
 
 def which_motion_table(arm: str, axes: str, trials: int, controller: Mapping[str, Any] | None = None,
-                       speed: bool = False) -> dict[str, Any]:
+                       speed: bool = False, free_start: bool = False) -> dict[str, Any]:
     """`which_motion_config`'s config as the table it is read from (to change before reading)."""
     if arm == "sr402dd":
         start, ball, _, _ = _paper_task()
@@ -85,6 +88,8 @@ def which_motion_table(arm: str, axes: str, trials: int, controller: Mapping[str
         low, high = required_speed(arm, axes)
         motions["best_line"]["hit_speed"] = motions["best_motion"]["hit_speed"] = [low, high]
         motions["aligned"]["speed"] = 0.5 * (low + high)
+    if free_start:
+        motions[FREE] = {**motions["best_motion"], "free_start": True}
     return {
         "name": f"which_motion_{arm}" + ("_speed" if speed else ""),
         "robot": {"example": arm, "axes": axes},
@@ -122,7 +127,7 @@ def _with_predictions(cfg: ExperimentConfig, folder: Path, results: dict[str, An
 
 
 def rates_at_line_median(folder: Path, results: Mapping[str, Any] | None = None,
-                         motions: Sequence[str] = MOTIONS) -> dict[str, Any]:
+                         motions: Sequence[str] = (*MOTIONS, FREE)) -> dict[str, Any]:
     """The batting average of each motion at ``r50``, the radius where the best-timed line hits
     50 % (its median closest approach), with Wilson intervals, from the run's ``arrays.npz``;
     with ``results`` (its ``results.json``'s motions), also the predictions there, by name: the
@@ -163,10 +168,10 @@ class WhichMotion:
 
 def run_which_motion(out_dir: str | Path, trials: int = 2000, arms: Sequence[tuple[str, str]] = SUITE_ARMS,
                      progress: bool | None = None, controller: Mapping[str, Any] | None = None,
-                     speed: bool = False) -> WhichMotion:
+                     speed: bool = False, free_start: bool = False) -> WhichMotion:
     """Run every arm's experiment (skipping those finished with the same config); one row each;
     ``controller`` executes every motion (e.g. ``{"kind": "computed_torque", "frequency_hz": 5.0}``);
-    ``speed``: at the `required_speed`.
+    ``speed``: at the `required_speed`; ``free_start``: the best motion with its start free too.
     """
     out = Path(out_dir)
     check_output_folder(out)
@@ -174,7 +179,7 @@ def run_which_motion(out_dir: str | Path, trials: int = 2000, arms: Sequence[tup
     for name, axes in arms:
         try:
             with stage(f"which motion: {name}", enabled=progress is not False):
-                cfg = which_motion_config(name, axes, trials, controller, speed)
+                cfg = which_motion_config(name, axes, trials, controller, speed, free_start)
                 folder = out / name
                 done = folder / "results.json"
                 results = json.loads(done.read_text()) if done.is_file() else None
@@ -286,4 +291,31 @@ def format_which_motion(rows: Sequence[dict[str, Any]]) -> str:
               *textwrap.wrap(f"at r50 the best motion beats the line by 10 points or more, the intervals "
                              f"apart, with an r95 at most 0.8 times the line's, on {sum(clear)} of {len(clear)} arms",
                              100)]
-    return "\n".join(lines)
+    free = _free_start_block(rows)
+    return "\n".join(lines + (["", *free] if free else []))
+
+
+def _free_start_block(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """With the start free too (`FREE`), one line per arm: its hit time, r95 (95 % CI), the ratio
+    to the best motion from the task's start and to the line, its batting average at r50 and its
+    predicted one; empty when no row has it.
+    """
+    lines = [f"{'start free':14}{'t_h':>6}{'r95 (95 % CI)':>17}{'free/best':>17}{'free/line':>17}"
+             f"{'at r50':>20}{'closest':>9}"]
+    for row in rows:
+        m = row.get("motions") or {}
+        free, best, line = m.get(FREE), m.get("best_motion"), m.get("best_line")
+        if free is None or "r95_mm" not in free or best is None or line is None or "r95_mm" not in best:
+            continue
+        rates = row.get("at_r50") or {}
+        predicted = (rates.get("predicted") or {}).get(FREE)
+        lines.append(f"{row['arm'] + ('*' if free['status'] == 'over_limits' else ''):14}{_time(free):>6}"
+                     f"{_r95(free):>17}{_ratio_text(_ratio(free, best)):>17}{_ratio_text(_ratio(free, line)):>17}"
+                     f"{_rate(rates.get(FREE)):>20}"
+                     + ("-".rjust(9) if predicted is None else f"{100 * predicted:9.1f}"))
+    if len(lines) == 1:
+        return []
+    return lines + textwrap.wrap(
+        "start free: the best motion with its start posture chosen too, within the joint limits, its end point "
+        "running at least the task's start-to-ball distance into the ball (the wind-up swing one of its starts); "
+        "free/best, free/line: its r95 over the best motion's from the task's start and over the line's", 100)

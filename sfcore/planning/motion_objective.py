@@ -1,0 +1,159 @@
+"""The best motion's problem (`sfcore.planning.best_motion`): the predicted r95 of a decision
+vector of its family (`sfcore.planning.motion_family`) and its constraints' margins, each
+evaluated once (cached), the best feasible decisions seen kept; and the projection of a
+decision's hit posture onto the ball.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from ..control import Controller
+from ..exceptions import SfcoreError
+from ..fixed_order import matmul, norm, solve
+from ..gaussian_disc import across_path_basis, gaussian_radius
+from ..limits import velocity_limits
+from ..model import Arm
+from ..noise import NoiseModel
+from ..prediction import propagate_covariance
+from ..trajectory import Trajectory
+from .best_timed import euler_played
+from .gradient_workers import compute_in_worker
+from .motion_family import Layout, joint_motion
+
+
+class MotionProblem:
+    """The objective and the constraints of one plan, each evaluated once per decision vector."""
+
+    def __init__(self, arm: Arm, q0: np.ndarray, target: np.ndarray, layout: Layout, dt: float,
+                 variance: np.ndarray, period: float, controller: Controller | None, noise: NoiseModel | None,
+                 share: float, hit_speed: tuple[float, float] | None, run_up: float | None = None):
+        self.arm, self.q0, self.target, self.layout, self.dt = arm, q0, target, layout, dt
+        self.run_up = run_up  # with the start free: the end point's shortest path into the ball [m]
+        self.variance, self.period, self.controller, self.noise, self.share = variance, period, controller, noise, share
+        self.effort = np.where(arm.effort_limits > 0, arm.effort_limits, np.inf)
+        self.speed = np.where(velocity_limits(arm) > 0, velocity_limits(arm), np.inf)
+        self.lower, self.upper = arm.lower_limits, arm.upper_limits
+        self.hit_speed = hit_speed
+        self.best: tuple[np.ndarray, float] | None = None  # the best feasible decision, its hit on a sample
+        self.best_free: tuple[np.ndarray, float] | None = None  # the best feasible one at any hit time
+        self.evaluations = 0
+        self.pool: Any = None  # the processes that compute a gradient's points (`gradient_workers`)
+        self._cache: dict[bytes, dict[str, Any]] = {}
+
+    def trajectory(self, x: np.ndarray) -> Trajectory:
+        """The motion of decision ``x``, its torques and rates as the Euler step plays it."""
+        t, q, _, _, hit_time = joint_motion(self.q0, x, self.layout, self.dt)
+        v, a, tau, p_dot = euler_played(self.arm, q, self.dt)  # retraced exactly without noise
+        return Trajectory(t=t, q=q, v=v, a=a, tau=tau, p=self.arm.position_batch(q), p_dot=p_dot, dt=self.dt,
+                          source="best_motion", hit_time=hit_time, target=self.target)
+
+    def evaluate(self, x: np.ndarray) -> dict[str, Any]:
+        """The constraints' margins and the predicted r95 [m] of decision ``x`` (cached); the best
+        feasible decision seen with its hit on a control sample is kept (`best`).
+        """
+        return self.evaluate_many([x])[0]
+
+    def evaluate_many(self, xs: list[np.ndarray]) -> list[dict[str, Any]]:
+        """`evaluate` of each of ``xs``, those not cached computed on the `workers` processes if
+        there are any (`columns_in_parallel`), then recorded in their order: the same numbers,
+        the same `best`, as one by one.
+        """
+        found = {x.tobytes(): self._cache[x.tobytes()] for x in xs if x.tobytes() in self._cache}
+        new = list({x.tobytes(): x for x in xs if x.tobytes() not in found}.values())
+        if self.pool is not None and len(new) > 1:
+            outs = self.pool.map(compute_in_worker, new, chunksize=1)
+        else:
+            outs = [self.compute(x) for x in new]
+        for x, out in zip(new, outs):
+            self.evaluations += 1
+            if len(self._cache) > 512:
+                self._cache.clear()
+            self._record(x, out)
+            self._cache[x.tobytes()] = found[x.tobytes()] = out
+        return [found[x.tobytes()] for x in xs]
+
+    def compute(self, x: np.ndarray) -> dict[str, Any]:
+        """What `evaluate` returns for ``x``, computed (no cache, nothing recorded)."""
+        motion = self.trajectory(x)
+        _, q_h, v_h, *_ = self.layout.split(x)
+        speed = norm(matmul(self.arm.jacobian(q_h), v_h))
+        margins = [1.0 - np.abs(motion.tau).max(axis=0) / self.effort,
+                   1.0 - np.abs(motion.v).max(axis=0) / self.speed,
+                   np.where(np.isfinite(self.lower), motion.q.min(axis=0) - self.lower, 1.0),
+                   np.where(np.isfinite(self.upper), self.upper - motion.q.max(axis=0), 1.0)]
+        if self.hit_speed is not None:
+            margins.append(np.array([speed - self.hit_speed[0], self.hit_speed[1] - speed]))
+        if self.run_up is not None:
+            margins.append(np.array([path_length(motion.p, float(x[0]), self.dt) / self.run_up - 1.0]))
+        return {"at_ball": self.arm.position(q_h) - self.target, "hit_speed": speed,
+                "margins": np.concatenate(margins), "r95": self.r95(motion, float(x[0]), v_h)}
+
+    def _record(self, x: np.ndarray, out: dict[str, Any]) -> None:
+        """Keep ``x`` as `best_free` / `best` if it is feasible and better than those so far."""
+        feasible = out["margins"].min() >= 0.0 and np.abs(out["at_ball"]).max() <= 1e-6
+        if feasible and (self.best_free is None or out["r95"] < self.best_free[1] - 1e-12):
+            self.best_free = (x.copy(), out["r95"])
+        on_grid = abs(x[0] / self.dt - round(x[0] / self.dt)) < 1e-9
+        if feasible and on_grid and (self.best is None or out["r95"] < self.best[1] - 1e-12):
+            self.best = (x.copy(), out["r95"])
+
+    def r95(self, motion: Trajectory, hit_time: float, v_h: np.ndarray) -> float:
+        """The predicted r95 [m] at the hit: the covariance across the path interpolated between
+        the samples either side of ``hit_time``, so that it is continuous in the hit time.
+        """
+        k = min(int(np.floor(hit_time / self.dt + 1e-9)), motion.n_samples - 2)
+        if self.controller is None or not self.controller.looks_ahead:  # the motion after the hit does not count
+            motion = _head(motion, k + 2)
+        try:
+            prediction = propagate_covariance(self.arm, motion, self.variance, period=self.period,
+                                              controller=self.controller, noise=self.noise)
+        except SfcoreError:
+            return float("inf")
+        w = hit_time / self.dt - k
+        cov = (1 - w) * prediction.covariance[k] + w * prediction.covariance[k + 1]
+        tangent = matmul(self.arm.jacobian(motion.q[k]), v_h)
+        if norm(tangent) < 1e-9:
+            return float("inf")
+        basis = across_path_basis(tangent)
+        try:
+            return gaussian_radius(matmul(matmul(basis.T, cov), basis), self.share)
+        except SfcoreError:  # the prediction diverged: no candidate
+            return float("inf")
+
+
+def path_length(p: np.ndarray, hit_time: float, dt: float) -> float:
+    """The end point's path length [m] from the start to the sample before ``hit_time``, plus
+    the share of the next step (continuous in the hit time); an exactly rounded sum.
+    """
+    step = np.diff(p, axis=0)
+    lengths = np.sqrt(sum(step[:, i] * step[:, i] for i in range(p.shape[1])))
+    k = min(int(np.floor(hit_time / dt + 1e-9)), lengths.size - 1)
+    return math.fsum(lengths[:k]) + (hit_time / dt - k) * float(lengths[k])
+
+
+def _head(motion: Trajectory, samples: int) -> Trajectory:
+    """The first ``samples`` samples of ``motion``."""
+    return motion.replace(**{name: getattr(motion, name)[:samples] for name in ("t", "q", "v", "a", "tau", "p",
+                                                                                "p_dot")})
+
+
+def onto_ball(problem: MotionProblem, x: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """``x`` with its hit posture moved onto the ball (a few Gauss-Newton steps on
+    ``FK(q_h) = ball``, least change); off it still if they do not reach it.
+    """
+    n = problem.layout.n
+    x = x.copy()
+    for _ in range(8):
+        q_h = x[1:1 + n]
+        error = problem.arm.position(q_h) - target
+        if norm(error) < 1e-10:
+            break
+        jac = problem.arm.jacobian(q_h)  # the least-norm step, in a fixed order (sfcore.fixed_order)
+        x[1:1 + n] = q_h - matmul(jac.T, solve(matmul(jac, jac.T), error))
+    return x
+
+
