@@ -21,6 +21,7 @@ import argparse
 import json
 import textwrap
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -56,6 +57,12 @@ def _interval(value: float, low: float, high: float, ratio: bool = False) -> str
     return f"{text(value)} ({text(low)}-{text(high)})"
 
 
+def _over(a: dict[str, Any], b: dict[str, Any]) -> str:
+    """``a``'s r95 over ``b``'s, with its range from the intervals' ends."""
+    (a_low, a_high), (b_low, b_high) = a["r95_ci95_mm"], b["r95_ci95_mm"]
+    return _interval(a["r95_mm"] / b["r95_mm"], a_low / b_high, a_high / b_low, ratio=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--study", required=True, help="a which-motion study's folder (one folder per arm)")
@@ -86,23 +93,25 @@ def main() -> None:
         with np.load(folder / "arrays.npz") as arrays:
             swing_miss = arrays["windup.miss_distance"]
         rows.append((arm, ours["motions"]["windup"], theirs["motions"]["best_motion"], theirs["motions"]["best_line"],
-                     float(np.median(line_miss)), swing_miss, best_miss))
-    print(f"{'arm':15}{'windup t_h':>11}{'r95 (95 % CI)':>21}{'best motion r95':>22}{'best/windup':>20}"
-          f"{'line r95':>9}")
-    for arm, swing, best, line, _, _, _ in rows:
-        (s_low, s_high), (b_low, b_high) = swing["r95_ci95_mm"], best["r95_ci95_mm"]
+                     float(np.median(line_miss)), swing_miss, best_miss, theirs["motions"].get("best_free")))
+    print(f"{'arm':15}{'windup t_h':>11}{'r95 (95 % CI)':>19}{'best motion r95':>20}{'best/windup':>18}"
+          f"{'free/windup':>18}{'line r95':>9}")
+    for arm, swing, best, line, _, _, _, free in rows:
         mark = "*" if swing["status"] != "ok" else " "  # the direction field did not settle
-        ratio = _interval(best["r95_mm"] / swing["r95_mm"], b_low / s_high, b_high / s_low, ratio=True)
-        print(f"{arm:15}{swing['hit_time_s']:10.3f}{mark}{_interval(swing['r95_mm'], s_low, s_high):>21}"
-              f"{_interval(best['r95_mm'], b_low, b_high):>22}{ratio:>20}{line['r95_mm']:9.3g}")
+        s_low, s_high = swing["r95_ci95_mm"]
+        print(f"{arm:15}{swing['hit_time_s']:10.3f}{mark}{_interval(swing['r95_mm'], s_low, s_high):>19}"
+              f"{_interval(best['r95_mm'], *best['r95_ci95_mm']):>20}{_over(best, swing):>18}"
+              f"{'-' if free is None else _over(free, swing):>18}{line['r95_mm']:9.3g}")
     print(f"\n{'arm':15}{'r50 [mm]':>9}{'windup at r50':>20}{'best motion at r50':>22}")
-    for arm, _, _, _, r50, swing_miss, best_miss in rows:
+    for arm, _, _, _, r50, swing_miss, best_miss, _ in rows:
         print(f"{arm:15}{1e3 * r50:9.3g}{_rate(swing_miss, r50):>20}{_rate(best_miss, r50):>22}")
     print("\n" + textwrap.fill(
         "windup: the wind-up swing at its own best hit time in the study's window (its mean speed, its own "
         "start); r95 [mm] with its interval; best/windup: the best motion's r95 over the swing's (range from the "
-        "intervals' ends); r50: the radius where the study's best-timed line hits 50 %, batting averages there "
-        "[%] (95 % interval); *: the swing's field did not settle (status not ok; its limits hold)", 100))
+        "intervals' ends); free/windup: the same for the best motion with its start free (which-motion "
+        "--free-start), if the study ran it; r50: the radius where the study's best-timed line hits 50 %, "
+        "batting averages there [%] (95 % interval); *: the swing's field did not settle (status not ok; its "
+        "limits hold)", 100))
 
 
 if __name__ == "__main__":

@@ -282,3 +282,9 @@ def test_slsqp_finds_a_constrained_minimum():
 
     y = minimise(values, np.zeros(2), np.full(2, -5.0), np.full(2, 5.0), iterations=50)
     np.testing.assert_allclose(y, np.array([2.0, 1.0]) / np.sqrt(5.0), atol=1e-6)
+
+
+def test_a_line_that_is_not_the_windows_best_timed_line_is_refused(planar_task, planar_plan):
+    arm, q0, start, target, _ = planar_task
+    with pytest.raises(InvalidInputError, match="best-timed line"):
+        plan_best_motion(arm, start, target, (0.1, 0.8), q0=q0, noise_variance=1.0, line=planar_plan)

@@ -124,3 +124,20 @@ def test_the_resolved_form_of_the_shipped_configs_keeps_its_digests():
     assert load_config("paper_error_direction").digest() == (
         "8be393c020d51a8ec00207b51d3c24b79e884d03a1401ca401265e9f6800db75")
     assert load_config("ur5_hitting").digest() == "0338e6b28df9d78cb9394506f19ef4f813a7c4f5bc367032c259ea7ad802f6fa"
+
+
+def test_the_best_motion_starts_from_the_line_the_run_planned_and_searches_it_once(monkeypatch):
+    """A run with the best-timed line and the best motion over the same window plans the line's
+    hit-time search once: the best motion starts from the very line the run shows beside it."""
+    import sfcore.runs.planners as planners
+    from sfcore.runs.scenario import Scenario
+    from sfcore.runs.which_motion import which_motion_config
+
+    calls = []
+    plan = planners.plan_best_timed_line
+    monkeypatch.setattr(planners, "plan_best_timed_line", lambda *a, **k: calls.append(1) or plan(*a, **k))
+    scenario = Scenario(which_motion_config("sr402dd", "xy", 100))
+    line = scenario.plan("best_line")
+    motion = scenario.plan("best_motion")
+    assert len(calls) == 1
+    assert motion.params["line_hit_time"] == pytest.approx(line.params["hit_time"], abs=1e-12)

@@ -14,11 +14,15 @@ a quintic Hermite from rest at the start posture to the hit state ``(q_h, q̇_h,
 ``K`` bumps per joint (Legendre polynomials in a window that leaves both ends untouched), then a
 quintic brake from the hit state to rest ``T_b`` later (`sfcore.planning.motion_family`). The
 variables are ``t_h`` (within the task's window), ``q_h``, ``q̇_h``, ``q̈_h``, the bumps'
-coefficients and ``T_b``: ``3n + nK + 2`` numbers. The motion is sampled with the Euler step's own
+coefficients and ``T_b``: ``3n + nK + 2`` numbers, and with ``free_start`` the start posture
+``q_0`` too, as a batter chooses his stance. The motion is sampled with the Euler step's own
 rates (`sfcore.integration.euler_rates`), so that it is retraced exactly without noise.
-The constraints: the end point is at the ball at ``t_h`` (``FK(q_h) = ball``), every
-joint within its effort, velocity and position limits at every sample, and optionally the end
-point's speed at the ball within ``hit_speed``.
+The constraints: the end point is at the ball at ``t_h`` (``FK(q_h) = ball``, held by projecting
+each candidate's ``q_h`` onto the ball, `sfcore.planning.motion_objective.onto_ball`), every
+joint within its effort, velocity and position limits at every sample, optionally the end
+point's speed at the ball within ``hit_speed``, and with the start free a run-up: the end point
+travels at least the task's start-to-ball distance into the ball (without it the optimum is a
+touch from next to the ball).
 
 The objective is the predicted radius that holds 95 % of the hits (r95): the linear prediction
 (`sfcore.prediction.propagate_covariance`, with the controller and the noise model, signal-
@@ -31,9 +35,12 @@ motions alike. The sampled check is the run's own Monte Carlo.
 The engine is SLSQP on finite differences (`sfcore.planning.slsqp`, NLopt's, every step in a
 fixed order so that the plan is the same under every BLAS kernel): the prediction costs a few
 milliseconds, so a gradient of 40 variables is a fraction of a second, and the problem is small
-and dense. It is started from the best-timed line (`sfcore.planning.best_timed`), fitted into
-this family, so it only returns a motion the prediction ranks at least as good as that line; a
-tie within rounding goes to the start (`sfcore.ties`).
+and dense. Its starts are the best-timed line (`sfcore.planning.best_timed`), fitted into this
+family, the line retimed earlier (and later, where the slowest line competes) and, with the
+start free, the wind-up swing (`sfcore.planning.windup`); each is descended a sixth of the
+iterations, and the whole budget goes to the one that found the least r95. It only returns a
+motion the prediction ranks at least as good as the line; a tie within rounding goes to the line
+(`sfcore.ties`).
 """
 
 from __future__ import annotations
@@ -83,6 +90,7 @@ def plan_best_motion(
     dt: float = 1e-3,
     workers: int | None = None,
     free_start: bool = False,
+    line: Trajectory | None = None,
 ) -> Trajectory:
     """The motion through the ball with the smallest predicted r95 (the module docstring).
 
@@ -107,6 +115,8 @@ def plan_best_motion(
             his stance; the end point then runs at least the task's distance ``|target - start|``
             into the ball (a run-up, not a touch), and the wind-up swing at the line's hit time
             (`sfcore.planning.windup`) is one more start.
+        line: The best-timed line of these arguments (`plan_best_timed_line`, 25 candidates), if it
+            is planned already (a run that shows it beside this motion): its search is not repeated.
 
     Returns:
         The motion (``source="best_motion"``), its hit on a control sample; status ``"ok"``, or
@@ -130,8 +140,13 @@ def plan_best_motion(
         raise InvalidInputError("free_start needs the task's start away from the ball: its distance is the "
                                 "run-up's length")
     variance = np.broadcast_to(np.asarray(noise_variance, dtype=float), (arm.n,)).copy()
-    line = plan_best_timed_line(arm, start, target, window, noise_variance=variance, dt=dt, q_init=q0,
-                                period=period, controller=controller, noise=noise, hit_speed=hit_speed)
+    if line is not None and (line.source != "best_timed_line" or line.dt != dt
+                             or not t_min - 1e-9 <= line.params["hit_time"] <= t_max + 1e-9):
+        raise InvalidInputError(f"line should be the best-timed line of this window {[t_min, t_max]} s and dt {dt} s "
+                                f"(plan_best_timed_line), got a {line.source!r} motion")
+    if line is None:
+        line = plan_best_timed_line(arm, start, target, window, noise_variance=variance, dt=dt, q_init=q0,
+                                    period=period, controller=controller, noise=noise, hit_speed=hit_speed)
     hit_index = int(round(line.params["hit_time"] / dt))
     layout = Layout(arm.n, bumps, free_start=bool(free_start))
     # The start snapped to 2^-30 of each entry's size: the line's last bits move with the BLAS

@@ -253,6 +253,8 @@ class Task:
     seed: int
     controller: Controller | None
     dt: float
+    #: Plans the run's motions share (the best-timed line of a window, planned once), by key.
+    shared: dict[Any, Trajectory] = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def noise_variance(self) -> np.ndarray:
@@ -436,18 +438,31 @@ def _optimised(task: Task, motion: Any) -> Trajectory:
 
 
 def _best_timed_line(task: Task, motion: Any) -> Trajectory:
-    noise = task.prediction_noise
-    return plan_best_timed_line(task.arm, task.start, task.target, _window(motion),
-                                noise_variance=task.noise_variance, candidates=motion.candidates, dt=task.dt,
-                                q_init=task.q0, period=task.noise_period, controller=task.controller, noise=noise,
-                                hit_speed=_speed(motion))
+    return _shared_best_line(task, _window(motion), _speed(motion), motion.candidates)
+
+
+def _shared_best_line(task: Task, window: tuple[float, float], hit_speed: tuple[float, float] | None,
+                      candidates: int) -> Trajectory:
+    """The best-timed line of ``window`` and ``hit_speed``, planned once per run: the best
+    motion starts from the same line the run shows beside it (its search under computed torque
+    took 38 % of the UR5's best motion).
+    """
+    key = ("best_timed_line", window, hit_speed, candidates)
+    if key not in task.shared:
+        task.shared[key] = plan_best_timed_line(
+            task.arm, task.start, task.target, window, noise_variance=task.noise_variance, candidates=candidates,
+            dt=task.dt, q_init=task.q0, period=task.noise_period, controller=task.controller,
+            noise=task.prediction_noise, hit_speed=hit_speed)
+    return task.shared[key]
 
 
 def _best_motion(task: Task, motion: Any) -> Trajectory:
-    return plan_best_motion(task.arm, task.start, task.target, _window(motion), q0=task.q0,
+    window, hit_speed = _window(motion), _speed(motion)
+    return plan_best_motion(task.arm, task.start, task.target, window, q0=task.q0,
                             noise_variance=task.noise_variance, noise=task.prediction_noise, period=task.noise_period,
-                            controller=task.controller, hit_speed=_speed(motion), bumps=motion.bumps,
-                            iterations=motion.iterations, dt=task.dt, free_start=motion.free_start)
+                            controller=task.controller, hit_speed=hit_speed, bumps=motion.bumps,
+                            iterations=motion.iterations, dt=task.dt, free_start=motion.free_start,
+                            line=_shared_best_line(task, window, hit_speed, 25))
 
 
 def _straight_line(task: Task, motion: Any) -> Trajectory:

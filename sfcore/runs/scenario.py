@@ -89,6 +89,7 @@ class Scenario:
         self.setup = setup
         self.q0, self.start, self.target, self.controller = setup.q0, setup.start, setup.target, setup.controller
         self._plans: dict[tuple[str, str], Trajectory | None] = {}
+        self._shared: dict[Any, Trajectory] = {}  # what the motions' plans share (`Task.shared`)
 
     @classmethod
     def load(cls, path: str | Path, overrides: Mapping[str, Any] | None = None, **kwargs: Any) -> Scenario:
@@ -177,7 +178,7 @@ class Scenario:
         return Task(arm=self.arm, q0=self.q0, start=self.start, target=self.target, hit_time=hit_time,
                     radius=self.hit_radius, ball_diameter=cfg.task.ball_diameter, noise=self.noise,
                     noise_period=cfg.noise.period, seed=cfg.noise.seed, controller=self.controller,
-                    dt=cfg.simulation.dt)
+                    dt=cfg.simulation.dt, shared=self._shared)
 
     def aligned_hit_time(self, motion: Motion) -> float:
         """An aligned or optimised motion's hit time [s]: its own, else that of the first motion whose
