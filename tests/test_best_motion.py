@@ -288,3 +288,30 @@ def test_a_line_that_is_not_the_windows_best_timed_line_is_refused(planar_task, 
     arm, q0, start, target, _ = planar_task
     with pytest.raises(InvalidInputError, match="best-timed line"):
         plan_best_motion(arm, start, target, (0.1, 0.8), q0=q0, noise_variance=1.0, line=planar_plan)
+
+
+def test_the_gradient_workers_end_quietly_inside_a_run():
+    """A run turns SIGTERM into KeyboardInterrupt (`interrupts_remembered`); the workers forked
+    from it must not inherit that, or the pool's end prints a traceback per worker."""
+    import subprocess
+    import sys
+
+    script = """
+from sfcore.planning.gradient_workers import columns_in_parallel, compute_in_worker
+from sfcore.runs.folders import interrupts_remembered
+
+class Problem:
+    pool = None
+    def compute(self, x):
+        return {"x": x}
+
+problem = Problem()
+with interrupts_remembered():
+    for _ in range(3):
+        with columns_in_parallel(problem, 2):
+            assert [out["x"] for out in problem.pool.map(compute_in_worker, [1, 2, 3])] == [1, 2, 3]
+print("done")
+"""
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and out.stdout.strip() == "done", out.stderr
+    assert "KeyboardInterrupt" not in out.stderr and "Traceback" not in out.stderr, out.stderr

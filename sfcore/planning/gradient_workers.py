@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import multiprocessing
 import os
+import signal
 from collections.abc import Iterator
 from typing import Any
 
@@ -23,6 +24,14 @@ def compute_in_worker(x: Any) -> dict[str, Any]:
     """``problem.compute(x)`` in a worker of `columns_in_parallel` (its copy of the problem)."""
     assert _WORKER_PROBLEM is not None
     return _WORKER_PROBLEM.compute(x)
+
+
+def _quiet_on_stop() -> None:
+    """A worker's signals: Ctrl-C is the parent's to handle, SIGTERM (the pool's end) ends it
+    quietly; a run's handler inherited from the fork printed a KeyboardInterrupt per worker.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def default_workers() -> int:
@@ -44,7 +53,7 @@ def columns_in_parallel(problem: Any, workers: int) -> Iterator[None]:
         yield
         return
     _WORKER_PROBLEM = problem  # kept while the pool lives: a worker the pool restarts forks it again
-    pool = multiprocessing.get_context("fork").Pool(workers)
+    pool = multiprocessing.get_context("fork").Pool(workers, initializer=_quiet_on_stop)
     problem.pool = pool
     try:
         yield
