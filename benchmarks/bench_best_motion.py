@@ -4,7 +4,10 @@ planned in the same run: each arm's which-motion task at the actuator noise, fee
 under computed torque at 5 Hz. The best motion is timed with its gradients on one process (the
 baseline) and on its default workers (one per core, `sfcore.planning.best_motion.columns_in_parallel`),
 in turn; the two plans must be the same to the bit. One untimed warm-up plan (numba's kernels),
-then ``--repeats`` timings of each; the load before and after. Run:
+then ``--repeats`` timings of each; the load before and after. Each timing plans from nothing
+(the best-timed line's search included); "given the line" is the default workers' plan once the
+run has planned the line (a run that shows both shares it). ``--free-start`` times the best
+motion with its start free (which-motion's ``best_free``). Run:
 ``python benchmarks/bench_best_motion.py`` (``--arms ur5 panda``, ``--repeats 3``, ``--controllers ff``).
 """
 
@@ -18,13 +21,15 @@ import time
 from sfcore.planning import best_motion
 from sfcore.runs.scenario import Scenario
 from sfcore.runs.suite import SUITE_ARMS
-from sfcore.runs.which_motion import which_motion_config
+from sfcore.runs.which_motion import FREE, which_motion_config
 
 
-def _seconds(scenario: Scenario, name: str, repeats: int) -> tuple[float, float, object]:
+def _seconds(scenario: Scenario, name: str, repeats: int, after: str | None = None) -> tuple[float, float, object]:
     times, plan = [], None
     for _ in range(repeats):
         fresh = Scenario(scenario.config)  # nothing planned yet
+        if after is not None:
+            fresh.plan(after)  # untimed
         start = time.perf_counter()
         plan = fresh.plan(name)
         times.append(time.perf_counter() - start)
@@ -36,32 +41,37 @@ def main() -> None:
     parser.add_argument("--arms", nargs="*", default=[name for name, _ in SUITE_ARMS])
     parser.add_argument("--repeats", type=int, default=1)
     parser.add_argument("--controllers", nargs="*", default=["ff", "ct"], choices=["ff", "ct"])
+    parser.add_argument("--free-start", action="store_true", help="the best motion with its start free")
     args = parser.parse_args()
+    name = FREE if args.free_start else "best_motion"
     axes = dict(SUITE_ARMS)
     print(f"load before: {os.getloadavg()[0]:.2f} (1-min average; {os.cpu_count()} cores)")
     Scenario(which_motion_config("sr402dd", "xy", 100)).plan("best_line")  # warm-up: numba's kernels
     workers = best_motion.default_workers()
     print(f"{'arm':9}{'controller':>11}{'line [s]':>9}{'best, 1 process':>17}{f'best, {workers} workers':>18}"
-          f"{'ratio':>7}{'same plan':>11}{'r95 line/best':>15}{'status':>8}")
-    print(f"{'':29}{'[s] (spread)':>17}{'[s] (spread)':>18}{'':18}{'(predicted)':>15}")
+          f"{'ratio':>7}{'same plan':>11}{'given the line':>16}{'r95 line/best':>15}{'status':>8}")
+    print(f"{'':29}{'[s] (spread)':>17}{'[s] (spread)':>18}{'':18}{'[s]':>16}{'(predicted)':>15}")
     default = best_motion.default_workers
     for arm in args.arms:
         for label, controller in (("ff", None), ("ct 5 Hz", {"kind": "computed_torque", "frequency_hz": 5.0})):
             if label.split()[0] not in args.controllers:
                 continue
-            scenario = Scenario(which_motion_config(arm, axes.get(arm, "xyz"), 100, controller))
+            scenario = Scenario(which_motion_config(arm, axes.get(arm, "xyz"), 100, controller,
+                                                    free_start=args.free_start))
             line, _, _ = _seconds(scenario, "best_line", args.repeats)
             best_motion.default_workers = lambda: 1  # type: ignore[assignment]  # the baseline: one process
             try:
-                one, one_worst, single = _seconds(scenario, "best_motion", args.repeats)
+                one, one_worst, single = _seconds(scenario, name, args.repeats)
             finally:
                 best_motion.default_workers = default  # type: ignore[assignment]
-            best, worst, plan = _seconds(scenario, "best_motion", args.repeats)
-            same = _digest(single) == _digest(plan)
+            best, worst, plan = _seconds(scenario, name, args.repeats)
+            given, _, shared = _seconds(scenario, name, args.repeats, after="best_line")
+            same = _digest(single) == _digest(plan) == _digest(shared)
             p = plan.params
             ratio = p["predicted_r95_line_m"] / p["predicted_r95_m"]
             print(f"{arm:9}{label:>11}{line:9.1f}{one:10.1f} ({one_worst - one:4.1f}){best:11.1f} ({worst - best:4.1f})"
-                  f"{one / best:7.2f}{'yes' if same else 'NO':>11}{ratio:15.2f}{plan.status:>8}", flush=True)
+                  f"{one / best:7.2f}{'yes' if same else 'NO':>11}{given:16.1f}{ratio:15.2f}{plan.status:>8}",
+                  flush=True)
     print(f"load after: {os.getloadavg()[0]:.2f}")
 
 
