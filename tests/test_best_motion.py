@@ -235,17 +235,18 @@ arm = Arm.from_example("sr402dd", axes="xy")
 noise = SignalDependentNoise.actuator(arm.effort_limits)
 controller = ComputedTorque(frequency_hz=5.0) if sys.argv[1] == "ct" else None
 motion = plan_best_motion(arm, [0.22, 0.0], [0.30, 0.20], (0.1, 0.8), noise_variance=noise.per_joint(2), noise=noise,
-                          controller=controller, iterations=4, workers=int(sys.argv[2]))
+                          controller=controller, iterations=4, workers=int(sys.argv[2]),
+                          free_start=sys.argv[1] == "ff_free")
 print(hashlib.sha1(motion.q.tobytes() + motion.tau.tobytes()).hexdigest(), motion.params["kept_the_line"])
 """
 
 
-@pytest.mark.parametrize("controller", ["ff", "ct"])
+@pytest.mark.parametrize("controller", ["ff", "ct", "ff_free"])
 def test_the_plan_is_the_same_to_the_bit_under_another_blas_kernel_and_one_thread(controller):
     """An optimiser amplifies a last bit into the plan (scipy's SLSQP ended 2 % apart in r95 on
     this task): the best motion's every step is in a fixed order, so another BLAS kernel and one
-    thread give the same plan, bit for bit (feed-forward, and under computed torque); so does
-    one process against two computing its gradients."""
+    thread give the same plan, bit for bit (feed-forward, with the start free too, and under
+    computed torque); so does one process against two computing its gradients."""
     import os
     import subprocess
     import sys
