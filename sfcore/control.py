@@ -28,6 +28,8 @@ into the covariance.
 
 from __future__ import annotations
 
+import functools
+import math
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -39,6 +41,7 @@ from . import fixed_order
 from .arguments import as_real_array, bounded_duration, per_joint, real_number
 from .controller import (
     CONTROLLER_CLASSES,
+    FORGOTTEN,
     MAX_DELAY_STEPS,
     STABILITY_MARGIN,
     Controller,
@@ -143,6 +146,18 @@ class ComputedTorque(Controller):
         omega = 2 * np.pi * float(self.frequency_hz)
         return np.hstack([omega**2 * terms.mass - terms.gravity_jacobian, 2 * float(self.damping) * omega * terms.mass])
 
+    def memory_steps(self, dt: float) -> int | None:
+        """Without a delay, computed torque cancels the linearised arm: every joint's error steps
+        as ``e' = e + dt ė'``, ``ė' = ė - dt (K_p e + K_d ė)`` on any arm and motion (``A - B K``,
+        `sfcore.linearization.Linearisation`). The steps until that 2 x 2 step's power has a
+        Frobenius norm (above its 2-norm) below `FORGOTTEN`; None with a delay (then the arm's
+        terms no longer cancel), with no damping, or beyond ten million steps.
+        """
+        if self.delay_steps(dt) != 0 or not float(self.damping) > 0 or not float(self.frequency_hz) > 0:
+            return None
+        omega = 2 * np.pi * float(self.frequency_hz)
+        return _forgetting_steps(omega**2, 2 * float(self.damping) * omega, float(dt))
+
     def describe(self) -> str:
         """``computed_torque (2 Hz, damping 1)``."""
         return f"computed_torque ({self.frequency_hz:g} Hz, damping {self.damping:g})"
@@ -158,6 +173,22 @@ class ComputedTorque(Controller):
         gains = np.concatenate([fixed_order.matmul(mass, lin.da_dq + np.diag(kp)),
                                 fixed_order.matmul(mass, lin.da_dv + np.diag(kd))], axis=2)
         return COMPUTED_TORQUE, gains, kp, kd
+
+
+@functools.cache
+def _forgetting_steps(kp: float, kd: float, dt: float) -> int | None:
+    """The least ``N`` with ``|F^N|_F < FORGOTTEN`` for ``F = [[1 - dt² K_p, dt - dt² K_d], [-dt K_p,
+    1 - dt K_d]]`` (`ComputedTorque.memory_steps`), in plain float arithmetic (the same on every
+    machine); None beyond ten million steps.
+    """
+    step = ((1.0 - dt * dt * kp, dt - dt * dt * kd), (-dt * kp, 1.0 - dt * kd))
+    power = step
+    for count in range(1, 10_000_001):
+        if math.hypot(*power[0], *power[1]) < FORGOTTEN:
+            return count
+        power = tuple(tuple(power[i][0] * step[0][j] + power[i][1] * step[1][j] for j in range(2))
+                      for i in range(2))
+    return None
 
 
 @dataclass(frozen=True)

@@ -32,6 +32,8 @@ STABILITY_MARGIN = 1.0 + 1e-9
 #: The longest feedback delay in control periods (0.1 s at 1 ms): the stability check and the
 #: prediction stack the ``d + 1`` delayed states, an eigenproblem of size ``2 n (d + 1)``.
 MAX_DELAY_STEPS = 100
+#: Where a closed loop has forgotten an error (`Controller.memory_steps`): its transition's norm.
+FORGOTTEN = 1e-8
 #: Every controller class with a ``kind``, by kind: `make_controller` builds from it.
 CONTROLLER_CLASSES: dict[str, type[Controller]] = {}
 
@@ -112,6 +114,16 @@ class Controller(abc.ABC):
             raise InvalidInputError(f"controller delay {self.delay} s should be a whole number of control periods "
                                     f"(dt = {dt} s), e.g. {max(whole, 1) * dt:g} s")
         return whole
+
+    def memory_steps(self, dt: float) -> int | None:
+        """How many control periods the linearised closed loop remembers an error for, whatever
+        the motion: after that many steps the error's transition has fallen below `FORGOTTEN` of
+        its start, so a covariance predicted from zero that many steps before a sample differs
+        from the whole motion's by about `FORGOTTEN` squared of the covariance then (the best
+        motion's objective starts there, `sfcore.planning.motion_objective`). None (the default)
+        where that depends on the motion, or where nothing is fed back.
+        """
+        return None
 
     def law(self, arm: Arm, trajectory: Trajectory, lin: Linearisation | None = None) -> FeedbackLaw:
         """Compile the controller for ``trajectory`` on ``arm``; checks it first.

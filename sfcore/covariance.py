@@ -8,7 +8,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .fixed_order import product, product_into, product_transposed
+from .fixed_order import product_into
+from .lanes import packed
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True)
@@ -81,7 +82,7 @@ def open_loop_covariance(da_dq: np.ndarray, da_dv: np.ndarray, m_inv: np.ndarray
     return state_cov, out_cov
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _step_rows(top: np.ndarray, p: np.ndarray, out: np.ndarray, s: int, delay: int,
                noise: int) -> None:  # pragma: no cover - compiled
     """``out = F p`` for the step ``F`` of `closed_loop_covariance`: its top ``s`` rows ``top``
@@ -93,6 +94,7 @@ def _step_rows(top: np.ndarray, p: np.ndarray, out: np.ndarray, s: int, delay: i
     out[noise:] = p[noise:]
 
 
+@packed  # product_into's lanes
 @numba.njit(cache=True, nogil=True)
 def closed_loop_covariance(a_mat: np.ndarray, b_mat: np.ndarray, gains: np.ndarray, delay: int, floor_std: np.ndarray,
                            fraction: np.ndarray, tau_ff: np.ndarray, signal: bool, hold: int, samples: int,
@@ -120,14 +122,27 @@ def closed_loop_covariance(a_mat: np.ndarray, b_mat: np.ndarray, gains: np.ndarr
     size = noise + draws
     cov = np.zeros((size, size))
     work = np.empty((size, size))
+    turned = np.empty((size, size))  # work transposed
     top = np.zeros((s, size))
     spread = np.zeros((n, draws))  # w = spread @ ε
+    fed = np.empty((s, s))  # B_k K_{k-d}
+    seen_gain = np.empty((n, s))  # K_{k-d} P_{k-d}
+    jac_cov = np.empty((m, n))
+    feedback = np.zeros(n)
     state_cov = np.empty((samples, s, s))
     out_cov = np.empty((samples, m, m))
     kept = np.zeros((noise, noise))
+    # every buffer written in place: the products' sums in the order `product_into` keeps, the
+    # same arithmetic as products allocated at every step, without the allocations
     for k in range(samples):
         state_cov[k] = cov[:s, :s]
-        out_cov[k] = product_transposed(product(jac[k], cov[:n, :n]), jac[k])
+        product_into(jac[k], cov[:n, :n], jac_cov)
+        for a in range(m):
+            for b in range(m):
+                total = 0.0
+                for j in range(n):
+                    total += jac_cov[a, j] * jac[k, b, j]
+                out_cov[k, a, b] = total
         if k == keep:
             kept[:, :] = cov[:noise, :noise]
         if k == samples - 1:
@@ -140,22 +155,36 @@ def closed_loop_covariance(a_mat: np.ndarray, b_mat: np.ndarray, gains: np.ndarr
         for i in range(n):
             spread[i, i] = floor_std[i]
         if signal:
-            feedback = np.zeros(n)
+            feedback[:] = 0.0
             if k >= delay:
-                seen = cov[delay * s:(delay + 1) * s, delay * s:(delay + 1) * s]
-                feedback = np.diag(product_transposed(product(gains[k - delay], seen), gains[k - delay]))
+                product_into(gains[k - delay], cov[delay * s:(delay + 1) * s, delay * s:(delay + 1) * s], seen_gain)
+                for i in range(n):  # the diagonal of K P Kᵀ, each entry summed in order
+                    total = 0.0
+                    for j in range(s):
+                        total += seen_gain[i, j] * gains[k - delay, i, j]
+                    feedback[i] = total
             for i in range(n):
                 spread[i, n + i] = fraction[i] * np.sqrt(tau_ff[k, i] ** 2 + max(feedback[i], 0.0))
         top[:, :] = 0.0  # the rows of x_{k+1} in F; below them the delayed states shift down, the draws stay
         top[:, :s] = a_mat[k]
         if k >= delay:
-            top[:, delay * s:(delay + 1) * s] -= product(b_mat[k], gains[k - delay])
-        top[:, noise:] = product(b_mat[k], spread)
+            product_into(b_mat[k], gains[k - delay], fed)
+            for a in range(s):
+                for b in range(s):
+                    top[a, delay * s + b] -= fed[a, b]
+        product_into(b_mat[k], spread, top[:, noise:])
         # F P F^T = F (F P)^T for a symmetric P, each product the top rows' and a shift, in a fixed
         # order (sfcore.fixed_order: numba's @ calls BLAS, whose last bit moves with its kernel)
         _step_rows(top, cov, work, s, delay, noise)
-        _step_rows(top, np.ascontiguousarray(work.T), cov, s, delay, noise)
-        cov = 0.5 * (cov + cov.T)
+        for i in range(size):
+            for j in range(size):
+                turned[i, j] = work[j, i]
+        _step_rows(top, turned, cov, s, delay, noise)
+        for i in range(size):  # symmetrised: 0.5 (P + Pᵀ), both halves from the same sum
+            for j in range(i + 1):
+                both = 0.5 * (cov[i, j] + cov[j, i])
+                cov[i, j] = both
+                cov[j, i] = both
     return state_cov, out_cov, kept
 
 

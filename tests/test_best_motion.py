@@ -316,3 +316,28 @@ print("done")
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0 and out.stdout.strip() == "done", out.stderr
     assert "KeyboardInterrupt" not in out.stderr and "Traceback" not in out.stderr, out.stderr
+
+
+def test_under_computed_torque_the_objective_predicts_from_what_the_loop_remembers(planar_task):
+    """A slow hit under computed torque at 5 Hz is predicted from `Controller.memory_steps`
+    before it (0.86 s), not from the start: the same r95 as from the start, to rounding, for a
+    hit at 1.5 s and for one before the memory runs out (then nothing is cut)."""
+    from sfcore.control import ComputedTorque
+    from sfcore.planning.motion_objective import MotionProblem
+    from sfcore.planning.straight_line import retimed_line_in_reach
+
+    arm, q0, start, target, noise = planar_task
+    controller = ComputedTorque(frequency_hz=5.0)
+    layout = mf.Layout(arm.n, 3)
+    for hit_time in (1.5, 0.6):
+        line = retimed_line_in_reach(arm, start, target, hit_time, dt=1e-3)
+        x = mf.fit(line, int(round(hit_time / 1e-3)), layout)
+        x[0] = hit_time
+        problem = MotionProblem(arm, line.q[0], target, layout, 1e-3, noise.per_joint(2), 1e-3, controller, noise,
+                                0.95, None)
+        cut = problem._forgotten_before(int(round(hit_time / 1e-3)))
+        assert cut == (int(round(hit_time / 1e-3)) - controller.memory_steps(1e-3) if hit_time > 1 else 0)
+        part = problem.compute(x)["r95"]
+        problem._forgotten_before = lambda k: 0  # the whole motion
+        whole = problem.compute(x)["r95"]
+        assert part == pytest.approx(whole, rel=1e-12)

@@ -15,6 +15,7 @@ from ..control import Controller
 from ..exceptions import SfcoreError
 from ..fixed_order import matmul, norm, solve
 from ..gaussian_disc import across_path_basis, gaussian_radius
+from ..integration import hold_factor
 from ..limits import velocity_limits
 from ..model import Arm
 from ..noise import NoiseModel
@@ -108,13 +109,14 @@ class MotionProblem:
         k = min(int(np.floor(hit_time / self.dt + 1e-9)), motion.n_samples - 2)
         if self.controller is None or not self.controller.looks_ahead:  # the motion after the hit does not count
             motion = _head(motion, k + 2)
+        first = self._forgotten_before(k)
         try:
-            prediction = propagate_covariance(self.arm, motion, self.variance, period=self.period,
+            prediction = propagate_covariance(self.arm, _tail(motion, first), self.variance, period=self.period,
                                               controller=self.controller, noise=self.noise)
         except SfcoreError:
             return float("inf")
         w = hit_time / self.dt - k
-        cov = (1 - w) * prediction.covariance[k] + w * prediction.covariance[k + 1]
+        cov = (1 - w) * prediction.covariance[k - first] + w * prediction.covariance[k + 1 - first]
         tangent = matmul(self.arm.jacobian(motion.q[k]), v_h)
         if norm(tangent) < 1e-9:
             return float("inf")
@@ -123,6 +125,21 @@ class MotionProblem:
             return gaussian_radius(matmul(matmul(basis.T, cov), basis), self.share)
         except SfcoreError:  # the prediction diverged: no candidate
             return float("inf")
+
+
+    def _forgotten_before(self, k: int) -> int:
+        """The first sample the covariance at sample ``k`` still depends on: that many control
+        periods before it that the closed loop has forgotten an error (`Controller.memory_steps`,
+        computed torque's ``|F^N| < 1e-8``, so the covariance from zero there is the whole
+        motion's to about 1e-16 of it), on a noise period's start; 0 where the loop's memory is
+        not known. A slow hit under computed torque at 5 Hz (the UR5's best motion, 2 s) is then
+        predicted from 0.86 s of it, not 2 s.
+        """
+        memory = None if self.controller is None else self.controller.memory_steps(self.dt)
+        if memory is None or k <= memory:
+            return 0
+        hold = hold_factor(self.dt, self.period)
+        return (k - memory) // hold * hold
 
 
 def path_length(p: np.ndarray, hit_time: float, dt: float) -> float:
@@ -139,6 +156,14 @@ def _head(motion: Trajectory, samples: int) -> Trajectory:
     """The first ``samples`` samples of ``motion``."""
     return motion.replace(**{name: getattr(motion, name)[:samples] for name in ("t", "q", "v", "a", "tau", "p",
                                                                                 "p_dot")})
+
+
+def _tail(motion: Trajectory, first: int) -> Trajectory:
+    """``motion`` from sample ``first`` on, its clock from 0 there (``motion`` itself if 0)."""
+    if first == 0:
+        return motion
+    return motion.replace(t=motion.t[first:] - motion.t[first],
+                          **{name: getattr(motion, name)[first:] for name in ("q", "v", "a", "tau", "p", "p_dot")})
 
 
 def onto_ball(problem: MotionProblem, x: np.ndarray, target: np.ndarray) -> np.ndarray:
