@@ -181,13 +181,13 @@ def _forgetting_steps(kp: float, kd: float, dt: float) -> int | None:
     1 - dt K_d]]`` (`ComputedTorque.memory_steps`), in plain float arithmetic (the same on every
     machine); None beyond ten million steps.
     """
-    step = ((1.0 - dt * dt * kp, dt - dt * dt * kd), (-dt * kp, 1.0 - dt * kd))
-    power = step
+    f00, f01, f10, f11 = 1.0 - dt * dt * kp, dt - dt * dt * kd, -dt * kp, 1.0 - dt * kd
+    p00, p01, p10, p11 = f00, f01, f10, f11  # F^count
     for count in range(1, 10_000_001):
-        if math.hypot(*power[0], *power[1]) < FORGOTTEN:
+        if math.hypot(p00, p01, p10, p11) < FORGOTTEN:
             return count
-        power = tuple(tuple(power[i][0] * step[0][j] + power[i][1] * step[1][j] for j in range(2))
-                      for i in range(2))
+        p00, p01, p10, p11 = (p00 * f00 + p01 * f10, p00 * f01 + p01 * f11, p10 * f00 + p11 * f10,
+                              p10 * f01 + p11 * f11)
     return None
 
 
