@@ -149,8 +149,9 @@ class ComputedTorque(Controller):
     def memory_steps(self, dt: float) -> int | None:
         """Without a delay, computed torque cancels the linearised arm: every joint's error steps
         as ``e' = e + dt ė'``, ``ė' = ė - dt (K_p e + K_d ė)`` on any arm and motion (``A - B K``,
-        `sfcore.linearization.Linearisation`). The steps until that 2 x 2 step's power has a
-        Frobenius norm (above its 2-norm) below `FORGOTTEN`; None with a delay (then the arm's
+        `sfcore.linearization.Linearisation`). The steps until that 2 x 2 step's power, in the
+        loop's own units ``(e, ė / ω)``, has a Frobenius norm (above its 2-norm) below
+        `FORGOTTEN` (755 steps of 1 ms at 5 Hz, damping 1); None with a delay (then the arm's
         terms no longer cancel), with no damping, or beyond ten million steps.
         """
         if self.delay_steps(dt) != 0 or not float(self.damping) > 0 or not float(self.frequency_hz) > 0:
@@ -177,14 +178,18 @@ class ComputedTorque(Controller):
 
 @functools.cache
 def _forgetting_steps(kp: float, kd: float, dt: float) -> int | None:
-    """The least ``N`` with ``|F^N|_F < FORGOTTEN`` for ``F = [[1 - dt² K_p, dt - dt² K_d], [-dt K_p,
-    1 - dt K_d]]`` (`ComputedTorque.memory_steps`), in plain float arithmetic (the same on every
-    machine); None beyond ten million steps.
+    """The least ``N`` with ``|S⁻¹ F^N S|_F < FORGOTTEN`` for ``F = [[1 - dt² K_p, dt - dt² K_d],
+    [-dt K_p, 1 - dt K_d]]`` and ``S = diag(1, ω)``, ``ω = √K_p`` (`ComputedTorque.memory_steps`):
+    the error ``(e, ė / ω)`` in the loop's own units, where a position error and the velocity
+    error that rings with it weigh alike (in radians and radians per second the ``e -> ė`` entry
+    is ω times the others and would set the count). Plain float arithmetic, the same on every
+    machine; None beyond ten million steps.
     """
+    omega = math.sqrt(kp)
     f00, f01, f10, f11 = 1.0 - dt * dt * kp, dt - dt * dt * kd, -dt * kp, 1.0 - dt * kd
     p00, p01, p10, p11 = f00, f01, f10, f11  # F^count
     for count in range(1, 10_000_001):
-        if math.hypot(p00, p01, p10, p11) < FORGOTTEN:
+        if math.hypot(p00, p01 * omega, p10 / omega, p11) < FORGOTTEN:
             return count
         p00, p01, p10, p11 = (p00 * f00 + p01 * f10, p00 * f01 + p01 * f11, p10 * f00 + p11 * f10,
                               p10 * f01 + p11 * f11)

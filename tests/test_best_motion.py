@@ -320,7 +320,7 @@ print("done")
 
 def test_under_computed_torque_the_objective_predicts_from_what_the_loop_remembers(planar_task):
     """A slow hit under computed torque at 5 Hz is predicted from `Controller.memory_steps`
-    before it (0.86 s), not from the start: the same r95 as from the start, to rounding, for a
+    before it (0.76 s), not from the start: the same r95 as from the start, to rounding, for a
     hit at 1.5 s and for one before the memory runs out (then nothing is cut)."""
     from sfcore.control import ComputedTorque
     from sfcore.planning.motion_objective import MotionProblem

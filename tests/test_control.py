@@ -238,25 +238,28 @@ def test_computed_torque_in_one_aba_is_the_rnea_then_aba_loop(sr402dd, plan):
 def test_computed_torque_forgets_an_error_after_its_memory_on_a_moving_arm(ur5):
     """`ComputedTorque.memory_steps` is computed from the designed 2 x 2 error step alone; along
     a real UR5 motion the linearised closed loop's transition (the product of ``A_k - B_k K_k``,
-    the arm's own terms cancelled) falls below `FORGOTTEN` within that many steps, and not much
-    sooner (the count is the least one for the designed step)."""
+    the arm's own terms cancelled), in the loop's units ``(e, ė / ω)``, falls below `FORGOTTEN`
+    within that many steps, and not much sooner (the count is the least one for the designed
+    step)."""
     from sfcore.controller import FORGOTTEN
     from sfcore.linearization import Linearisation
     from sfcore.planning import plan_straight_line
 
     ct = ComputedTorque(frequency_hz=5.0)
     memory = ct.memory_steps(1e-3)
-    assert 800 < memory < 900  # (1 + ω t) e^{-ω t} ~ 1e-8 at ω t ~ 27, ω = 10 π
+    assert 700 < memory < 800  # (1 + ω t) e^{-ω t} ~ 1e-8 at ω t ~ 23, ω = 10 π
     start = ur5.position(ur5.q_home)
     line = plan_straight_line(ur5, start, start + np.array([0.2, 0.1, -0.1]), duration=1.2, q_init=ur5.q_home)
     steps = line.n_samples - 1
     lin = Linearisation.along(ur5, line.q[:steps], line.v[:steps], line.tau[:steps], line.dt)
     gains = ct.law(ur5, line, lin).gains
+    units = np.diag(np.r_[np.ones(6), np.full(6, 10 * np.pi)])  # (e, ė / ω)
     transition = np.eye(12)
     norms = []
     for k in range(steps - 1, steps - 1 - memory, -1):  # back from the end: Φ(end, k)
         transition = transition @ (lin.A[k] - lin.B[k] @ gains[k])
-        norms.append(np.linalg.norm(transition, 2))  # every joint's block alike: the 2 x 2's norm
+        # every joint's block alike: the 2 x 2's 2-norm, at most its Frobenius norm
+        norms.append(np.linalg.norm(np.linalg.solve(units, transition @ units), 2))
     assert norms[-1] < FORGOTTEN < norms[-60]
     assert ComputedTorque(frequency_hz=5.0, delay=2e-3).memory_steps(1e-3) is None  # the arm's terms stay
     for other in (PD(kp=10.0, kd=1.0), LQR(), FeedForward()):

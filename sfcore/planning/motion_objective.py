@@ -133,7 +133,7 @@ class MotionProblem:
         computed torque's ``|F^N| < 1e-8``, so the covariance from zero there is the whole
         motion's to about 1e-16 of it), on a noise period's start; 0 where the loop's memory is
         not known. A slow hit under computed torque at 5 Hz (the UR5's best motion, 2 s) is then
-        predicted from 0.86 s of it, not 2 s.
+        predicted from 0.76 s of it, not 2 s.
         """
         memory = None if self.controller is None else self.controller.memory_steps(self.dt)
         if memory is None or k <= memory:
