@@ -11,6 +11,7 @@ from __future__ import annotations
 import functools
 import numbers
 import os
+import time
 import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -165,15 +166,29 @@ def parse_axes(axes: str) -> tuple[int, ...]:
 
 
 def available_memory() -> int | None:
-    """MemAvailable from ``/proc/meminfo`` [bytes], or None where there is no such file."""
+    """MemAvailable from ``/proc/meminfo`` [bytes], or None where there is no such file; read at
+    most every `MEMORY_REREAD` seconds (a read cost 1 ms, 3 % of a prediction inside the best
+    motion's optimiser, which asks thousands of times).
+    """
+    now = time.monotonic()
+    if _MEMORY_READ and now - _MEMORY_READ[0] < MEMORY_REREAD:
+        return _MEMORY_READ[1]
+    have = None
     try:
         with open("/proc/meminfo") as meminfo:
             for line in meminfo:
                 if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
+                    have = int(line.split()[1]) * 1024
+                    break
     except (OSError, ValueError, IndexError):
-        return None
-    return None
+        have = None
+    _MEMORY_READ[:] = [now, have]
+    return have
+
+
+#: How long [s] `available_memory` answers from its last read.
+MEMORY_REREAD = 1.0
+_MEMORY_READ: list[Any] = []  # [when (time.monotonic), what] of the last read
 
 
 def check_fits_in_memory(need: int, what: str, advice: str) -> None:
