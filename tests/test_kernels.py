@@ -1,7 +1,8 @@
 """Issue 30: the same results on every machine. The fingerprint of tests/kernel_fingerprint.py
 (every serial arm's home and Table I hit, the paper's run, a two-arm suite) is computed in a fresh
-process under four OpenBLAS kernels, one of them on one thread, and compared: the same statuses,
-hit times and hit counts everywhere, homes within 1e-9 rad, angles within 1e-6 deg."""
+process under four OpenBLAS kernels, one of them on one thread, and with numba's kernels compiled
+for another CPU (Sandybridge: no FMA, no AVX2), and compared: the same statuses, hit times and hit
+counts everywhere, homes within 1e-9 rad, angles within 1e-6 deg."""
 
 import json
 import os
@@ -13,15 +14,21 @@ import numpy as np
 import pytest
 
 HERE = Path(__file__).parent
-#: The kernels compared, with the thread count each runs on (None: the machine's default).
-KERNELS = (("default", None), ("Sandybridge", 1), ("Haswell", None), ("Prescott", None))
+#: The OpenBLAS kernels compared, with the thread count each runs on (None: the machine's
+#: default) and the CPU numba compiles for (None: this one's). Numba keeps a CPU's compiled
+#: kernels apart in its cache, so the last compiles every kernel anew (about 3 min).
+KERNELS = (("default", None, None), ("Sandybridge", 1, None), ("Haswell", None, None), ("Prescott", None, None),
+           ("default", None, "sandybridge"))
 
 
-def _fingerprint(kernel: str, threads: int | None, out: Path) -> subprocess.Popen:
+def _fingerprint(kernel: str, threads: int | None, cpu: str | None, out: Path) -> subprocess.Popen:
     env = dict(os.environ, MPLBACKEND="Agg")
     env.pop("OPENBLAS_CORETYPE", None)
+    env.pop("NUMBA_CPU_NAME", None)
     if kernel != "default":
         env["OPENBLAS_CORETYPE"] = kernel
+    if cpu is not None:
+        env.update(NUMBA_CPU_NAME=cpu, NUMBA_CPU_FEATURES="")
     if threads is not None:
         env.update(OPENBLAS_NUM_THREADS=str(threads), NUMBA_NUM_THREADS=str(threads), OMP_NUM_THREADS=str(threads))
     return subprocess.Popen([sys.executable, str(HERE / "kernel_fingerprint.py"), str(out)], env=env,
@@ -89,11 +96,11 @@ def test_the_comparison_can_fail():
 
 
 @pytest.mark.slow
-def test_results_are_the_same_under_every_blas_kernel_and_thread_count(tmp_path):
+def test_results_are_the_same_under_every_blas_kernel_thread_count_and_cpu(tmp_path):
     outs, procs = [], []
-    for i, (kernel, threads) in enumerate(KERNELS):  # two at a time, on the 2-core machines
-        out = tmp_path / f"{kernel}.json"
-        procs.append(_fingerprint(kernel, threads, out))
+    for i, (kernel, threads, cpu) in enumerate(KERNELS):  # two at a time, on the 2-core machines
+        out = tmp_path / f"{kernel}-{cpu}.json"
+        procs.append(_fingerprint(kernel, threads, cpu, out))
         outs.append(out)
         if len(procs) == 2 or i == len(KERNELS) - 1:
             for proc in procs:
@@ -102,9 +109,9 @@ def test_results_are_the_same_under_every_blas_kernel_and_thread_count(tmp_path)
             procs = []
     prints = [json.loads(out.read_text()) for out in outs]
     assert len(prints[0]["homes"]) >= 25
-    for (kernel, _), other in zip(KERNELS[1:], prints[1:]):
+    for (kernel, _, cpu), other in zip(KERNELS[1:], prints[1:]):
         problems = compare_fingerprints(prints[0], other)
-        assert not problems, f"{kernel} differs from the default kernel:\n" + "\n".join(problems[:20])
+        assert not problems, f"{kernel} (numba's CPU {cpu}) differs from the default:\n" + "\n".join(problems[:20])
     # the table `make run` prints is the same text on every kernel
     assert len({p["paper"]["table"] for p in prints}) == 1
     assert np.isfinite([p["hits"]["TwoDofs"]["hit_time_s"] for p in prints]).all()
