@@ -165,6 +165,11 @@ def parse_axes(axes: str) -> tuple[int, ...]:
     return tuple("xyz".index(c) for c in axes)
 
 
+#: How long [s] `available_memory` answers from its last read.
+MEMORY_REREAD = 1.0
+_MEMORY_READ: list[Any] = []  # [when (time.monotonic), what] of the last read
+
+
 def available_memory() -> int | None:
     """MemAvailable from ``/proc/meminfo`` [bytes], or None where there is no such file; read at
     most every `MEMORY_REREAD` seconds (a read cost 1 ms, 3 % of a prediction inside the best
@@ -184,11 +189,6 @@ def available_memory() -> int | None:
         have = None
     _MEMORY_READ[:] = [now, have]
     return have
-
-
-#: How long [s] `available_memory` answers from its last read.
-MEMORY_REREAD = 1.0
-_MEMORY_READ: list[Any] = []  # [when (time.monotonic), what] of the last read
 
 
 def check_fits_in_memory(need: int, what: str, advice: str) -> None:

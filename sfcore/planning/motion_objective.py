@@ -126,7 +126,6 @@ class MotionProblem:
         except SfcoreError:  # the prediction diverged: no candidate
             return float("inf")
 
-
     def _forgotten_before(self, k: int) -> int:
         """The first sample the covariance at sample ``k`` still depends on: that many control
         periods before it that the closed loop has forgotten an error (`Controller.memory_steps`,
