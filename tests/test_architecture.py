@@ -12,8 +12,8 @@ TESTS = Path(__file__).parent
 #: The core's layers from the ground up; a module may import modules of lower layers only.
 #: Packages (planning, viz) count as one module.
 CORE_LAYERS = [
-    {"exceptions", "display"},
-    {"arguments", "threads", "compiled_cache", "sign_convention", "ties", "fixed_order", "coordinates", "lanes"},
+    {"exceptions", "display", "lanes"},
+    {"arguments", "threads", "compiled_cache", "sign_convention", "ties", "fixed_order", "coordinates"},
     {"urdf", "kinematics", "robots", "noise", "trajectory", "batting", "posture", "chain", "gaussian_disc"},
     {"aba", "batched", "rollouts"},
     {"model", "aba_derivatives", "aba_lanes"},
