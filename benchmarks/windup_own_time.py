@@ -94,14 +94,15 @@ def main() -> None:
             swing_miss = arrays["windup.miss_distance"]
         rows.append((arm, ours["motions"]["windup"], theirs["motions"]["best_motion"], theirs["motions"]["best_line"],
                      float(np.median(line_miss)), swing_miss, best_miss, theirs["motions"].get("best_free")))
-    print(f"{'arm':15}{'windup t_h':>11}{'r95 (95 % CI)':>19}{'best motion r95':>20}{'best/windup':>18}"
-          f"{'free/windup':>18}{'line r95':>9}")
-    for arm, swing, best, line, _, _, _, free in rows:
+    print(f"{'arm':15}{'windup t_h':>11}{'r95 (95 % CI)':>24}{'best motion r95':>24}{'line r95':>10}")
+    for arm, swing, best, line, _, _, _, _ in rows:
         mark = "*" if swing["status"] != "ok" else " "  # the direction field did not settle
         s_low, s_high = swing["r95_ci95_mm"]
-        print(f"{arm:15}{swing['hit_time_s']:10.3f}{mark}{_interval(swing['r95_mm'], s_low, s_high):>19}"
-              f"{_interval(best['r95_mm'], *best['r95_ci95_mm']):>20}{_over(best, swing):>18}"
-              f"{'-' if free is None else _over(free, swing):>18}{line['r95_mm']:9.3g}")
+        print(f"{arm:15}{swing['hit_time_s']:10.3f}{mark}{_interval(swing['r95_mm'], s_low, s_high):>24}"
+              f"{_interval(best['r95_mm'], *best['r95_ci95_mm']):>24}{line['r95_mm']:10.3g}")
+    print(f"\n{'arm':15}{'best/windup':>18}{'free/windup':>18}")
+    for arm, swing, best, _, _, _, _, free in rows:
+        print(f"{arm:15}{_over(best, swing):>18}{'-' if free is None else _over(free, swing):>18}")
     print(f"\n{'arm':15}{'r50 [mm]':>9}{'windup at r50':>20}{'best motion at r50':>22}")
     for arm, _, _, _, r50, swing_miss, best_miss, _ in rows:
         print(f"{arm:15}{1e3 * r50:9.3g}{_rate(swing_miss, r50):>20}{_rate(best_miss, r50):>22}")
