@@ -24,6 +24,7 @@ from .batched import BatchedMethods
 from .chain import find_frame, reduce_to_chain
 from .coordinates import CoordinateMap
 from .exceptions import InvalidInertiaError, UnsupportedJointError
+from .fixed_order import matmul
 from .kinematics import ChainKinematics
 from .posture import well_conditioned_posture
 from .robots import EXAMPLE_ARMS, example_urdf_path, package_dirs
@@ -329,6 +330,24 @@ class Arm(BatchedMethods):
         pin.forwardKinematics(self.model, self.data, self.pin_q(q), v, np.zeros(self.n))
         acc = pin.getFrameClassicalAcceleration(self.model, self.data, self.tip_id, pin.LOCAL_WORLD_ALIGNED)
         return np.array(acc.linear)[list(self.axes_index)]
+
+    def velocity_jacobian(self, q: ArrayLike, v: ArrayLike) -> np.ndarray:
+        """∂ṗ/∂q of the tip velocity ``ṗ = J(q) v`` at fixed ``v`` (so ``δṗ = H δq + J δv``),
+        rows restricted to the output axes; shape ``(m, n)`` [m/(s rad)].
+
+        From Pinocchio's kinematics derivatives in the tip's own frame, turned to the world:
+        ``∂(R ν)/∂q_i = R ∂ν/∂q_i + ω_i × ṗ``, ``ω_i`` the world angular Jacobian's column (the
+        world-aligned derivatives Pinocchio gives are of the spatial velocity, not of ``ṗ``).
+        """
+        q, v = self.check_q(q), self.check_q(v, "v")
+        pin.computeForwardKinematicsDerivatives(self.model, self.data, self.pin_q(q), v, np.zeros(self.n))
+        dnu_dq, dnu_dv = pin.getFrameVelocityDerivatives(self.model, self.data, self.tip_id, pin.LOCAL)
+        pin.updateFramePlacements(self.model, self.data)
+        rotation = np.array(self.data.oMf[self.tip_id].rotation)
+        angular = np.array(pin.getFrameJacobian(self.model, self.data, self.tip_id, pin.LOCAL_WORLD_ALIGNED))[3:]
+        p_dot = matmul(rotation, matmul(np.array(dnu_dv)[:3], v[:, None]))[:, 0]  # fixed order: BLAS's last bit moves
+        full = matmul(rotation, np.array(dnu_dq)[:3]) + np.cross(angular.T, p_dot).T
+        return full[list(self.axes_index)]
 
     def forward_dynamics(self, q: ArrayLike, v: ArrayLike, tau: ArrayLike) -> np.ndarray:
         """Joint accelerations a = M^-1 (tau - h - g) by ABA; shape ``(n,)`` [rad/s^2]."""

@@ -15,7 +15,7 @@ CORE_LAYERS = [
     {"exceptions", "display", "lanes"},
     {"arguments", "threads", "compiled_cache", "sign_convention", "ties", "fixed_order", "coordinates"},
     {"urdf", "kinematics", "robots", "noise", "trajectory", "batting", "posture", "chain", "gaussian_disc"},
-    {"aba", "batched", "rollouts"},
+    {"aba", "batched", "rollouts", "passing"},
     {"model", "aba_derivatives", "aba_lanes"},
     {"linearization", "integration", "ik", "inverse_dynamics", "limits"},
     {"feedback"},

@@ -99,6 +99,21 @@ def test_jacobian_dot_v_against_finite_differences(ur5, rng):
     np.testing.assert_allclose(ur5.jacobian_dot_v(q, v), jdot @ v, atol=1e-6)
 
 
+@pytest.mark.parametrize("name", ["sr402dd", "ur5", "panda", "kinova"])
+def test_velocity_jacobian_against_finite_differences(name, rng):
+    """∂ṗ/∂q at fixed v: the second-order pass (sfcore.passing) maps the state's error to the
+    end point's rate with it. The Kinova has continuous joints (Pinocchio's q is cos/sin)."""
+    arm = sfcore.Arm.from_example(name)
+    q, v = arm.q_home + rng.normal(0, 0.3, arm.n), rng.normal(0, 1.0, arm.n)
+    eps = 1e-6
+    numeric = np.column_stack([(arm.jacobian(q + eps * e) @ v - arm.jacobian(q - eps * e) @ v) / (2 * eps)
+                               for e in np.eye(arm.n)])
+    analytic = arm.velocity_jacobian(q, v)
+    assert analytic.shape == (arm.m, arm.n) and np.abs(analytic).max() > 0.1
+    np.testing.assert_allclose(analytic, numeric, atol=1e-8 * max(1.0, np.abs(numeric).max()))
+    np.testing.assert_allclose(arm.velocity_jacobian(q, 2 * v), 2 * analytic, rtol=1e-12, atol=1e-14)  # linear in v
+
+
 def test_continuous_joints_map_to_cos_sin():
     arm = sfcore.Arm.from_example("kinova")
     assert arm.model.nq == 9 and arm.n == 6

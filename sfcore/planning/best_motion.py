@@ -91,6 +91,7 @@ def plan_best_motion(
     workers: int | None = None,
     free_start: bool = False,
     line: Trajectory | None = None,
+    from_task_start: Trajectory | None = None,
 ) -> Trajectory:
     """The motion through the ball with the smallest predicted r95 (the module docstring).
 
@@ -117,6 +118,10 @@ def plan_best_motion(
             (`sfcore.planning.windup`) is one more start.
         line: The best-timed line of these arguments (`plan_best_timed_line`, 25 candidates), if it
             is planned already (a run that shows it beside this motion): its search is not repeated.
+        from_task_start: With ``free_start``: this function's plan of the same arguments from the
+            task's start, one more start of the search, so that the plan with the start free is
+            never predicted worse than it (without it, the UR3's and the Kinova's were 1.19 and
+            1.90 times worse under computed torque, session 18).
 
     Returns:
         The motion (``source="best_motion"``), its hit on a control sample; status ``"ok"``, or
@@ -144,6 +149,8 @@ def plan_best_motion(
                              or not t_min - 1e-9 <= line.params["hit_time"] <= t_max + 1e-9):
         raise InvalidInputError(f"line should be the best-timed line of this window {[t_min, t_max]} s and dt {dt} s "
                                 f"(plan_best_timed_line), got a {line.source!r} motion")
+    if from_task_start is not None:
+        _check_task_start_plan(from_task_start, Layout(arm.n, bumps), free_start)
     if line is None:
         line = plan_best_timed_line(arm, start, target, window, noise_variance=variance, dt=dt, q_init=q0,
                                     period=period, controller=controller, noise=noise, hit_speed=hit_speed)
@@ -180,6 +187,8 @@ def plan_best_motion(
             pass
     if free_start:
         starts.extend(_windup_start(problem, line, hit_index, hit_speed))
+        if from_task_start is not None:
+            starts.append(_task_start_decision(from_task_start, problem))
     # Each start's hit posture onto the ball: the lines pass the ball between samples, so their
     # hit sample is 3-400 um off it, and SLSQP from there did not always close the last micrometre
     # (the feasibility test): on the UR3 it never did, and the plan kept the line.
@@ -196,9 +205,29 @@ def plan_best_motion(
     params = {"predicted_r95_m": final["r95"], "predicted_r95_line_m": r_line, "hit_time": float(best[0]),
               "line_hit_time": hit_index * dt, "hit_speed_m_s": final["hit_speed"], "brake_time": float(best[brake]),
               "window": [t_min, t_max], "peak_torque_over_limit": torque, "peak_speed_over_limit": speed,
-              "bumps": bumps, "kept_the_line": best is x_line, "evaluations": problem.evaluations}
+              "bumps": bumps, "kept_the_line": best is x_line, "evaluations": problem.evaluations,
+              "decision": best.tolist(), "free_start": bool(free_start)}
     status = "over_limits" if max(torque, speed) > 1.0 + 1e-9 else "ok"
     return motion.replace(status=status, params=params, hit_time=float(best[0]))
+
+
+def _check_task_start_plan(plan: Trajectory, layout: Layout, free_start: bool) -> None:
+    """Refuse a ``from_task_start`` that is not `plan_best_motion`'s plan from the task's start in ``layout``."""
+    decision = plan.params.get("decision") if isinstance(plan, Trajectory) and plan.source == "best_motion" else None
+    if not free_start or decision is None or plan.params.get("free_start") or len(decision) != layout.size:
+        raise InvalidInputError("from_task_start should be, with free_start, plan_best_motion's plan of the same "
+                                f"arguments from the task's start ({layout.size} decisions), got "
+                                f"{type(plan).__name__ if not isinstance(plan, Trajectory) else repr(plan.source)}")
+
+
+def _task_start_decision(plan: Trajectory, problem: MotionProblem) -> np.ndarray:
+    """The decision of ``plan`` (`_check_task_start_plan`) in the free start's layout: its own
+    decision, then its start posture, which must be this problem's (the same line's).
+    """
+    if not np.array_equal(plan.q[0], problem.q0):
+        raise InvalidInputError("from_task_start starts elsewhere than this plan's line: plan it with the same "
+                                "arguments (and the same line)")
+    return np.concatenate([np.asarray(plan.params["decision"], dtype=float), problem.q0])
 
 
 def _windup_start(problem: MotionProblem, line: Trajectory, hit_index: int,

@@ -14,11 +14,11 @@ import numpy as np
 from ..control import Controller
 from ..exceptions import SfcoreError
 from ..fixed_order import matmul, norm, solve
-from ..gaussian_disc import across_path_basis, gaussian_radius
 from ..integration import hold_factor
 from ..limits import velocity_limits
 from ..model import Arm
 from ..noise import NoiseModel
+from ..passing import Pass
 from ..prediction import propagate_covariance
 from ..trajectory import Trajectory
 from .best_timed import euler_played
@@ -80,7 +80,7 @@ class MotionProblem:
     def compute(self, x: np.ndarray) -> dict[str, Any]:
         """What `evaluate` returns for ``x``, computed (no cache, nothing recorded)."""
         motion = self.trajectory(x)
-        _, q_h, v_h, *_ = self.layout.split(x)
+        _, q_h, v_h, a_h, *_ = self.layout.split(x)
         speed = norm(matmul(self.arm.jacobian(q_h), v_h))
         margins = [1.0 - np.abs(motion.tau).max(axis=0) / self.effort,
                    1.0 - np.abs(motion.v).max(axis=0) / self.speed,
@@ -91,7 +91,7 @@ class MotionProblem:
         if self.run_up is not None:
             margins.append(np.array([path_length(motion.p, float(x[0]), self.dt) / self.run_up - 1.0]))
         return {"at_ball": self.arm.position(q_h) - self.target, "hit_speed": speed,
-                "margins": np.concatenate(margins), "r95": self.r95(motion, float(x[0]), v_h)}
+                "margins": np.concatenate(margins), "r95": self.r95(motion, float(x[0]), (q_h, v_h, a_h))}
 
     def _record(self, x: np.ndarray, out: dict[str, Any]) -> None:
         """Keep ``x`` as `best_free` / `best` if it is feasible and better than those so far."""
@@ -102,9 +102,11 @@ class MotionProblem:
         if feasible and on_grid and (self.best is None or out["r95"] < self.best[1] - 1e-12):
             self.best = (x.copy(), out["r95"])
 
-    def r95(self, motion: Trajectory, hit_time: float, v_h: np.ndarray) -> float:
-        """The predicted r95 [m] at the hit: the covariance across the path interpolated between
-        the samples either side of ``hit_time``, so that it is continuous in the hit time.
+    def r95(self, motion: Trajectory, hit_time: float, hit_state: tuple[np.ndarray, np.ndarray, np.ndarray]) -> float:
+        """The predicted r95 [m] of the pass (`sfcore.passing.Pass`: where each trial crosses the
+        ball, to second order in its error): the state's covariance interpolated between the
+        samples either side of ``hit_time``, so that it is continuous in the hit time, mapped to
+        the end point's error and its rate at the decision's hit state ``(q_h, q̇_h, q̈_h)``.
         """
         k = min(int(np.floor(hit_time / self.dt + 1e-9)), motion.n_samples - 2)
         if self.controller is None or not self.controller.looks_ahead:  # the motion after the hit does not count
@@ -116,13 +118,16 @@ class MotionProblem:
         except SfcoreError:
             return float("inf")
         w = hit_time / self.dt - k
-        cov = (1 - w) * prediction.covariance[k - first] + w * prediction.covariance[k + 1 - first]
-        tangent = matmul(self.arm.jacobian(motion.q[k]), v_h)
-        if norm(tangent) < 1e-9:
+        state = (1 - w) * prediction.state_covariance[k - first] + w * prediction.state_covariance[k + 1 - first]
+        q_h, v_h, a_h = hit_state
+        jac = self.arm.jacobian(q_h)
+        velocity = matmul(jac, v_h[:, None])[:, 0]
+        if norm(velocity) < 1e-9:
             return float("inf")
-        basis = across_path_basis(tangent)
+        acceleration = matmul(jac, a_h[:, None])[:, 0] + self.arm.jacobian_dot_v(q_h, v_h)
+        rates = np.block([[jac, np.zeros_like(jac)], [self.arm.velocity_jacobian(q_h, v_h), jac]])  # (e, ė) of (δq, δv)
         try:
-            return gaussian_radius(matmul(matmul(basis.T, cov), basis), self.share)
+            return Pass(matmul(matmul(rates, state), rates.T), velocity, acceleration).radius(self.share)
         except SfcoreError:  # the prediction diverged: no candidate
             return float("inf")
 

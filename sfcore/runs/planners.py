@@ -458,11 +458,29 @@ def _shared_best_line(task: Task, window: tuple[float, float], hit_speed: tuple[
 
 def _best_motion(task: Task, motion: Any) -> Trajectory:
     window, hit_speed = _window(motion), _speed(motion)
+    from_task_start = _shared_best_motion(task, motion, window, hit_speed)
+    if not motion.free_start:
+        return from_task_start
     return plan_best_motion(task.arm, task.start, task.target, window, q0=task.q0,
                             noise_variance=task.noise_variance, noise=task.prediction_noise, period=task.noise_period,
                             controller=task.controller, hit_speed=hit_speed, bumps=motion.bumps,
-                            iterations=motion.iterations, dt=task.dt, free_start=motion.free_start,
-                            line=_shared_best_line(task, window, hit_speed, 25))
+                            iterations=motion.iterations, dt=task.dt, free_start=True,
+                            line=_shared_best_line(task, window, hit_speed, 25), from_task_start=from_task_start)
+
+
+def _shared_best_motion(task: Task, motion: Any, window: tuple[float, float],
+                        hit_speed: tuple[float, float] | None) -> Trajectory:
+    """The best motion from the task's start, planned once per run: a motion with its start free
+    starts from it too, so that it is never predicted worse (`plan_best_motion`'s ``from_task_start``).
+    """
+    key = ("best_motion", window, hit_speed, motion.bumps, motion.iterations)
+    if key not in task.shared:
+        task.shared[key] = plan_best_motion(
+            task.arm, task.start, task.target, window, q0=task.q0, noise_variance=task.noise_variance,
+            noise=task.prediction_noise, period=task.noise_period, controller=task.controller, hit_speed=hit_speed,
+            bumps=motion.bumps, iterations=motion.iterations, dt=task.dt,
+            line=_shared_best_line(task, window, hit_speed, 25))
+    return task.shared[key]
 
 
 def _straight_line(task: Task, motion: Any) -> Trajectory:

@@ -1,0 +1,149 @@
+"""The miss of a pass: where each trial crosses the ball, to second order in its error.
+
+`sfcore.gaussian_disc` takes the error across the path at the nominal's hit as the miss. That is
+its first order: a trial displaced by ``e_a`` along the path passes the ball ``τ = -e_a / |v|``
+earlier or later, and by then two things have moved it across the path, both of second order in
+the error but not small when the spread along the path is large against the one across it:
+
+- its own error has moved on: ``ė_⊥ τ`` (the error's rate across the path, times the delay);
+- the path has bent away: ``½ a_⊥ τ²`` (the nominal's acceleration across the path). A pass that
+  slows to a turn at the ball has ``|a| / |v|²`` large: a trial behind it never reaches the ball.
+
+So the miss is ``m = e_⊥ + τ ė_⊥ + ½ τ² a_⊥`` with ``(e, ė)`` Gaussian. Given ``e_a`` it is a
+Gaussian across the path with a mean and a covariance of its own, so its probability within a
+disc is one-dimensional Gauss-Hermite quadrature over ``e_a`` of offset-disc probabilities
+(`offset_disc_probability`), and r95 is that solved for the radius: smooth in every input, so
+that an optimiser can difference it (`sfcore.planning.best_motion`). Without a spread along the
+path, an error rate or a bend it is `sfcore.gaussian_disc.gaussian_radius`.
+
+Measured on the which-motion plans of session 17 (feed-forward) and 18 (computed torque at 5 Hz),
+against their 10^4 trials: the first order said 0.049 mm for the UR5's plan under computed torque,
+which comes to the ball at 3 mm/s and turns there, 0.174 mm in the trials; the second order says
+6.3 mm (a trial behind the turn does not pass, so it overstates, and an optimiser leaves such a
+pass). The UR3's feed-forward plan: 80, 123 and 119 mm (first, second, trials). Where the spread
+along the path is small against the path's bend both agree to 1 %. It still understates where
+the noise during the crossing itself counts (the SO-101 at speed, feed-forward: 3.2, 4.6 and 14 mm);
+`sfcore.approach` steps each draw through the crossing instead, at a hundred times the cost.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy.special import exp2, ndtr  # scalar C: the same bits on every CPU (numpy's exp is not)
+
+from .exceptions import InvalidInputError
+from .fixed_order import matmul
+from .gaussian_disc import across_path_basis
+
+#: Nodes of the quadrature along the path (probabilists' Gauss-Hermite) and across it (Legendre).
+ALONG_NODES = 32
+ACROSS_NODES = 32
+_nodes, _weights = np.polynomial.hermite_e.hermegauss(ALONG_NODES)
+_KEPT = _weights / _weights.sum() > 1e-10  # 22 of 32: the rest weigh nothing at r95 (beyond 6.1 sigma)
+_HERMITE = (_nodes[_KEPT], _weights[_KEPT] / _weights[_KEPT].sum())
+_HERMITE_WEIGHTS = _HERMITE[1]
+_LEGENDRE = np.polynomial.legendre.leggauss(ACROSS_NODES)
+_LOG2E_HALF = 0.5 / np.log(2.0)  # exp(-x²/2) = 2^(-x² · log2(e) / 2)
+
+
+def offset_disc_probability(mean: np.ndarray, covariance: np.ndarray, radius: float) -> np.ndarray:
+    """The probability that a Gaussian offset across the path is shorter than ``radius`` [m],
+    for a batch: ``mean`` shape ``(N, k)``, ``covariance`` ``(N, k, k)`` with ``k`` = 1 (planar
+    arm) or 2 [m, m^2]; shape ``(N,)``. One axis in closed form; for two, Gauss-Legendre over the
+    minor axis where its density is (within 8 standard deviations, inside the disc), the axes in
+    closed form (no LAPACK, whose last bit moves with the BLAS kernel).
+    """
+    mean, cov = np.asarray(mean, dtype=float), np.asarray(covariance, dtype=float)
+    if mean.shape[1] == 1:
+        sigma = np.sqrt(np.maximum(cov[:, 0, 0], 1e-300))
+        return ndtr((radius - mean[:, 0]) / sigma) - ndtr((-radius - mean[:, 0]) / sigma)
+    a, b, c = cov[:, 0, 0], 0.5 * (cov[:, 0, 1] + cov[:, 1, 0]), cov[:, 1, 1]
+    spread = np.sqrt(0.25 * (a - c) ** 2 + b * b)
+    major = np.maximum(0.5 * (a + c) + spread, 1e-300)
+    minor = np.maximum(0.5 * (a + c) - spread, 1e-18 * major)
+    # the major axis' direction: (b, λ₁ - a) or (λ₁ - c, b), whichever is the longer (both are it)
+    first = np.abs(major - a) >= np.abs(major - c)
+    ux = np.where(first, b, major - c)
+    uy = np.where(first, major - a, b)
+    length = np.sqrt(ux * ux + uy * uy)
+    round_ = length == 0.0  # a round covariance: any axes
+    safe = np.where(round_, 1.0, length)
+    ux, uy = np.where(round_, 1.0, ux / safe), np.where(round_, 0.0, uy / safe)
+    along_major = mean[:, 0] * ux + mean[:, 1] * uy
+    along_minor = -mean[:, 0] * uy + mean[:, 1] * ux
+    s1, s2 = np.sqrt(major), np.sqrt(minor)
+    lo = np.maximum(along_minor - 8.0 * s2, -radius)  # where the minor axis' density is, inside the disc
+    hi = np.minimum(along_minor + 8.0 * s2, radius)
+    nodes, weights = _LEGENDRE
+    half = np.maximum(0.5 * (hi - lo), 0.0)
+    y = (0.5 * (hi + lo))[:, None] + half[:, None] * nodes[None, :]
+    chord = np.sqrt(np.maximum(radius * radius - y * y, 0.0))
+    z = (y - along_minor[:, None]) / s2[:, None]
+    density = exp2(-_LOG2E_HALF * z * z) / (np.sqrt(2.0 * np.pi) * s2[:, None])
+    inside = ndtr((chord - along_major[:, None]) / s1[:, None]) - ndtr((-chord - along_major[:, None]) / s1[:, None])
+    return half * np.sum(weights[None, :] * density * inside, axis=1)
+
+
+class Pass:
+    """The miss of a pass to second order (the module's text), ready for `probability` and `radius`.
+
+    Args:
+        covariance: Covariance of the end point's error and its rate ``(e, ė)`` at the hit,
+            shape ``(2m, 2m)`` [m^2, m^2/s, m^2/s^2].
+        velocity: The nominal end point's velocity at the hit, shape ``(m,)`` [m/s] (not 0).
+        acceleration: Its acceleration, shape ``(m,)`` [m/s^2].
+    """
+
+    def __init__(self, covariance: ArrayLike, velocity: ArrayLike, acceleration: ArrayLike):
+        w = np.asarray(covariance, dtype=float)
+        v, a = np.asarray(velocity, dtype=float), np.asarray(acceleration, dtype=float)
+        m = v.size
+        if w.shape != (2 * m, 2 * m) or a.shape != (m,):
+            raise InvalidInputError(f"a pass in {m} axes needs a ({2 * m}, {2 * m}) covariance and an acceleration "
+                                    f"({m},), got {w.shape} and {a.shape}")
+        if not np.all(np.isfinite(w)):
+            raise InvalidInputError("the covariance of the error at the hit has non-finite entries: the linear "
+                                    "prediction diverged (an unstable open loop over a long motion)")
+        speed = float(np.sqrt(np.sum(v * v)))
+        if not speed > 0.0:
+            raise InvalidInputError("the nominal is at rest at the hit: no pass")
+        basis = across_path_basis(v)
+        frame = np.zeros((1 + 2 * (m - 1), 2 * m))  # (e_a, e_⊥, ė_⊥) of (e, ė)
+        frame[0, :m] = v / speed
+        frame[1:m, :m] = basis.T
+        frame[m:, m:] = basis.T
+        z = matmul(matmul(frame, w), frame.T)
+        var_along = max(float(z[0, 0]), 0.0)
+        cross = z[1:, 0]
+        gain = cross / var_along if var_along > 0.0 else np.zeros_like(cross)
+        rest = z[1:, 1:] - gain[:, None] * cross[None, :]  # (e_⊥, ė_⊥) given e_a
+        along = np.sqrt(var_along) * _HERMITE[0]
+        delay = (-along / speed)[:, None, None]
+        k = m - 1  # m = e_⊥ + τ ė_⊥ + ½ τ² a_⊥, given e_a: (e_⊥, ė_⊥) = gain e_a + a Gaussian of covariance `rest`
+        bend = np.array([float(np.sum(basis[:, i] * a)) for i in range(k)])
+        self.mean = ((gain[:k] + delay[:, :, 0] * gain[k:]) * along[:, None]
+                     + 0.5 * delay[:, :, 0] ** 2 * bend[None, :])
+        self.covariance = (rest[:k, :k] + delay * (rest[:k, k:] + rest[k:, :k]) + delay * delay * rest[k:, k:])
+
+    def probability(self, radius: float) -> float:
+        """The probability that a trial passes within ``radius`` [m] of the ball."""
+        if radius <= 0.0:
+            return 0.0
+        return float(np.sum(_HERMITE_WEIGHTS * offset_disc_probability(self.mean, self.covariance, radius)))
+
+    def radius(self, share: float = 0.95) -> float:
+        """The radius [m] within which ``share`` of the trials pass (r95 by default), by Brent's method."""
+        from scipy.optimize import brentq
+
+        low = float(np.sqrt(np.max(np.trace(self.covariance, axis1=1, axis2=2)))) + 1e-300
+        for _ in range(200):  # a bracket from the spread up: the first order's radius is within it
+            high = 4.0 * low
+            if self.probability(high) >= share:
+                break
+            low = high
+        else:
+            raise InvalidInputError("no radius holds the share of the trials: the pass's spread is not finite")
+        if self.probability(low) >= share:
+            low = 0.0
+        return float(brentq(lambda r: self.probability(r) - share, low, high, xtol=1e-12 * high, rtol=1e-12))

@@ -1,0 +1,106 @@
+"""The miss of a pass to second order (sfcore.passing): the first order where the second adds
+nothing, sampling of the second-order miss, the offset disc against sampling, a slow turn at the
+ball, and bad input refused by name."""
+
+import numpy as np
+import pytest
+
+from sfcore import InvalidInputError
+from sfcore.gaussian_disc import across_path_basis, gaussian_radius
+from sfcore.passing import Pass, offset_disc_probability
+
+
+def sampled_second_order_r95(w, v, a, rng, draws=400_000, share=0.95):
+    """r95 of ``m = e_⊥ + τ ė_⊥ + ½ τ² a_⊥``, ``τ = -e_a / |v|``, by sampling ``(e, ė)``."""
+    m = v.size
+    x = rng.multivariate_normal(np.zeros(2 * m), w, size=draws, method="eigh")
+    e, e_dot = x[:, :m], x[:, m:]
+    speed = np.linalg.norm(v)
+    basis = across_path_basis(v)
+    delay = -(e @ v) / speed**2
+    miss = e @ basis + delay[:, None] * (e_dot @ basis) + 0.5 * delay[:, None] ** 2 * (a @ basis)[None, :]
+    return float(np.quantile(np.linalg.norm(miss, axis=1), share))
+
+
+def random_covariance(rng, m, rate_scale):
+    root = rng.normal(size=(2 * m, 2 * m))
+    w = root @ root.T * 1e-6
+    w[m:, :] *= rate_scale
+    w[:, m:] *= rate_scale
+    return w
+
+
+@pytest.mark.parametrize("m", [2, 3])
+def test_without_a_rate_a_bend_or_a_correlation_along_the_path_the_pass_is_the_first_order_disc(m, rng):
+    root = rng.normal(size=(m, m))
+    cov = root @ root.T * 1e-6
+    v = rng.normal(size=m)
+    tangent, basis = v / np.linalg.norm(v), across_path_basis(v)
+    frame = np.vstack([tangent, basis.T])
+    z = frame @ cov @ frame.T
+    z[0, 1:] = z[1:, 0] = 0.0  # the error along the path independent of the one across it
+    w = np.zeros((2 * m, 2 * m))
+    w[:m, :m] = frame.T @ z @ frame
+    first = gaussian_radius(basis.T @ w[:m, :m] @ basis)
+    assert Pass(w, v, np.zeros(m)).radius() == pytest.approx(first, rel=1e-6)
+    assert Pass(w, v, np.zeros(m)).radius(0.5) == pytest.approx(gaussian_radius(basis.T @ w[:m, :m] @ basis, 0.5),
+                                                                rel=2e-5)  # 32 nodes across: the disc's edge
+
+
+@pytest.mark.parametrize("m", [2, 3])
+@pytest.mark.parametrize("rate_scale, bend, speed", [(1.0, 0.0, 1.0), (30.0, 20.0, 0.5), (300.0, 5.0, 1.0),
+                                                     (1.0, 3.0, 0.05)])
+def test_the_radius_is_the_sampled_second_order_miss(m, rate_scale, bend, speed, rng):
+    w = random_covariance(rng, m, rate_scale)
+    v = rng.normal(size=m)
+    v *= speed / np.linalg.norm(v)
+    a = bend * rng.normal(size=m)
+    sampled = sampled_second_order_r95(w, v, a, rng)
+    assert Pass(w, v, a).radius() == pytest.approx(sampled, rel=6e-3)
+
+
+def test_a_slow_pass_that_turns_at_the_ball_needs_a_wide_disc(rng):
+    """The UR5's computed-torque plan of session 18 came to the ball at 3 mm/s and turned: the
+    first order gave it 0.049 mm, its trials 0.174 mm. A trial behind such a turn never
+    reaches the ball; the second order says so (and overstates it, which an optimiser leaves)."""
+    w = np.diag([1e-8, 3e-9, 3e-9, 1e-8, 1e-8, 1e-8])  # 0.1 mm along x, 0.055 mm across
+    v, a = np.array([0.003, 0.0, 0.0]), np.array([-2.0, 10.0, 0.0])
+    first = gaussian_radius(np.diag([3e-9, 3e-9]))
+    second = Pass(w, v, a).radius()
+    assert second > 10 * first
+    assert second == pytest.approx(sampled_second_order_r95(w, v, a, rng), rel=0.03)
+    assert Pass(w, 100 * v, a).radius() == pytest.approx(first, rel=0.05)  # at 0.3 m/s the same disc
+
+
+@pytest.mark.parametrize("k", [1, 2])
+def test_the_offset_disc_probability_is_the_sampled_one(k, rng):
+    means = rng.normal(size=(4, k)) * 1e-3
+    roots = rng.normal(size=(4, k, k)) * 1e-3
+    covs = roots @ np.swapaxes(roots, 1, 2)
+    covs[0] = np.eye(k) * 1e-6  # a round one: any axes
+    radius = 1.5e-3
+    got = offset_disc_probability(means, covs, radius)
+    for mean, cov, p in zip(means, covs, got):
+        draws = rng.multivariate_normal(mean, cov, size=200_000)
+        assert p == pytest.approx(np.mean(np.linalg.norm(draws, axis=1) < radius), abs=4e-3)
+
+
+def test_the_probability_and_the_radius_are_inverse(rng):
+    w = random_covariance(rng, 3, 30.0)
+    v, a = np.array([0.4, -0.2, 0.1]), np.array([1.0, 4.0, -2.0])
+    crossing = Pass(w, v, a)
+    for share in (0.5, 0.8, 0.95, 0.99):
+        assert crossing.probability(crossing.radius(share)) == pytest.approx(share, abs=1e-9)
+    assert crossing.probability(0.0) == 0.0
+
+
+def test_bad_input_is_refused_by_name():
+    w = np.eye(6) * 1e-6
+    with pytest.raises(InvalidInputError, match=r"\(6, 6\) covariance"):
+        Pass(np.eye(4), np.ones(3), np.zeros(3))
+    with pytest.raises(InvalidInputError, match="acceleration"):
+        Pass(w, np.ones(3), np.zeros(2))
+    with pytest.raises(InvalidInputError, match="diverged"):
+        Pass(np.full((6, 6), np.nan), np.ones(3), np.zeros(3))
+    with pytest.raises(InvalidInputError, match="at rest"):
+        Pass(w, np.zeros(3), np.zeros(3))
