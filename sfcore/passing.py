@@ -136,14 +136,21 @@ class Pass:
         """The radius [m] within which ``share`` of the trials pass (r95 by default), by Brent's method."""
         from scipy.optimize import brentq
 
-        low = float(np.sqrt(np.max(np.trace(self.covariance, axis1=1, axis2=2)))) + 1e-300
-        for _ in range(200):  # a bracket from the spread up: the first order's radius is within it
-            high = 4.0 * low
+        # a bracket about the miss's root mean square, where r95 is for a Gaussian (1.73-1.96 of it):
+        # two evaluations, then Brent's few; widened if a heavy tail puts r95 outside it
+        rms = float(np.sqrt(np.sum(_HERMITE_WEIGHTS * (np.sum(self.mean * self.mean, axis=1)
+                                                          + np.trace(self.covariance, axis1=1, axis2=2)))))
+        if not rms > 0.0:
+            return 0.0
+        low, high = 1.2 * rms, 2.5 * rms
+        for _ in range(200):
+            if self.probability(low) < share:
+                break
+            low, high = 0.25 * low, low
+        for _ in range(200):
             if self.probability(high) >= share:
                 break
-            low = high
+            low, high = high, 4.0 * high
         else:
             raise InvalidInputError("no radius holds the share of the trials: the pass's spread is not finite")
-        if self.probability(low) >= share:
-            low = 0.0
         return float(brentq(lambda r: self.probability(r) - share, low, high, xtol=1e-12 * high, rtol=1e-12))

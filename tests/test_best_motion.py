@@ -192,6 +192,34 @@ def test_with_the_start_free_the_run_up_is_the_tasks_and_the_swing_is_a_start(pl
     assert np.linalg.norm(free.p[int(round(free.params["hit_time"] / free.dt))] - target) < 1e-6
 
 
+def test_with_the_start_free_the_plan_from_the_tasks_start_is_a_start_and_never_beaten(planar_task, monkeypatch):
+    """Under computed torque the free start was 1.19 and 1.90 times worse than the task's start
+    on the UR3 and the Kinova (session 18): its starts did not include that plan. Given it, the
+    free plan starts from it too, evaluated to the same r95, and ends no worse."""
+    from sfcore.planning import best_motion
+
+    arm, q0, start, target, noise = planar_task
+    seen = {}
+    promising = best_motion._most_promising
+
+    def spy(problem, starts, *args, **kwargs):
+        seen[problem.layout.free_start] = (len(starts), problem.evaluate(starts[-1])["r95"])
+        return promising(problem, starts, *args, **kwargs)
+
+    monkeypatch.setattr(best_motion, "_most_promising", spy)
+    kwargs = dict(q0=q0, noise_variance=noise.per_joint(2), noise=noise, iterations=10)
+    fixed = plan_best_motion(arm, start, target, (0.1, 0.8), **kwargs)
+    free = plan_best_motion(arm, start, target, (0.1, 0.8), free_start=True, from_task_start=fixed, **kwargs)
+    assert seen[True][0] == seen[False][0] + 2  # the wind-up swing and the plan from the task's start
+    assert seen[True][1] == fixed.params["predicted_r95_m"]  # the same motion, to the bit
+    assert free.params["predicted_r95_m"] <= fixed.params["predicted_r95_m"]
+    assert len(free.params["decision"]) == len(fixed.params["decision"]) + arm.n
+    with pytest.raises(InvalidInputError, match="from_task_start"):  # before any work
+        plan_best_motion(arm, start, target, (0.1, 0.8), from_task_start=fixed, **kwargs)
+    with pytest.raises(InvalidInputError, match="from_task_start"):
+        plan_best_motion(arm, start, target, (0.1, 0.8), free_start=True, from_task_start=free, **kwargs)
+
+
 def test_a_free_start_at_the_ball_is_refused_before_any_work(planar_task):
     arm, q0, _, target, _ = planar_task
     with pytest.raises(InvalidInputError, match="free_start"):
