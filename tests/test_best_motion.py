@@ -274,12 +274,15 @@ def test_the_plan_is_the_same_to_the_bit_under_another_blas_kernel_and_one_threa
     """An optimiser amplifies a last bit into the plan (scipy's SLSQP ended 2 % apart in r95 on
     this task): the best motion's every step is in a fixed order, so another BLAS kernel and one
     thread give the same plan, bit for bit (feed-forward, with the start free too, and under
-    computed torque); so does one process against two computing its gradients."""
+    computed torque); so does one process against two computing its gradients. numpy's own
+    SIMD kernels (its exp, einsum's sums) run at the baseline width there too (X86_V3, AVX2 and
+    FMA, and V4, AVX-512, switched off), as on a machine without them."""
     import os
     import subprocess
     import sys
 
-    env = {**os.environ, "OPENBLAS_CORETYPE": "Sandybridge", "OPENBLAS_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}
+    env = {**os.environ, "OPENBLAS_CORETYPE": "Sandybridge", "OPENBLAS_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1",
+           "NPY_DISABLE_CPU_FEATURES": "X86_V3 X86_V4"}
     runs = [subprocess.run([sys.executable, "-c", _PLAN_DIGEST, controller, workers], env=e, capture_output=True,
                            text=True, check=True).stdout.split() for e, workers in ((env, "1"), (None, "2"))]
     assert runs[0] == runs[1]
