@@ -4,7 +4,10 @@ For each arm's best motion (and the one with its start free, if the study ran it
 r95 of the Gaussian across the path at the hit (`sfcore.gaussian_disc`, the first order, the best
 motion's objective until session 18), of the pass to second order (`sfcore.passing.Pass`, its
 objective since), the closest approach's (`sfcore.approach`, stored by the run) and the 10^4
-trials'. The hit state is read off the stored samples (central differences at the hit sample).
+trials', the speed at the ball [m/s], and the distance the pass would take to stop at its
+deceleration over the spread along the path (``stop/along``: the second order does not see a pass
+that stops short of a trial behind it, so a value under about 3 says its prediction is not to be
+trusted). The hit state is read off the stored samples (central differences at the hit sample).
 
     python benchmarks/pass_order.py --study DIR [--speed] \\
         [--set controller.kind=computed_torque --set controller.frequency_hz=5]
@@ -48,7 +51,8 @@ def main() -> None:
     parser.add_argument("--set", action="append", default=[], metavar="controller.KEY=VALUE")
     args = parser.parse_args()
     controller = _controller(args.set)
-    print(f"{'arm':15s} {'motion':12s} {'first':>9s} {'second':>9s} {'closest':>9s} {'trials':>9s}   r95 [mm]")
+    print(f"{'arm':15s} {'motion':12s} {'first':>9s} {'second':>9s} {'closest':>9s} {'trials':>9s} {'speed':>7s} "
+          f"{'stop/along':>10s}")
     for arm_name, axes in SUITE_ARMS:
         folder = args.study / arm_name
         if not (folder / "results.json").exists():
@@ -78,8 +82,13 @@ def main() -> None:
             first = gaussian_radius(basis.T @ w[:arm.m, :arm.m] @ basis)
             second = Pass(w, velocity, jac @ a_h + arm.jacobian_dot_v(q_h, v_h)).radius()
             closest = (entry.get("predicted_closest_approach") or {}).get("r95_mm", float("nan"))
+            speed = float(np.linalg.norm(velocity))
+            tangent = velocity / speed
+            slowing = -float(tangent @ (jac @ a_h + arm.jacobian_dot_v(q_h, v_h)))
+            along = float(np.sqrt(tangent @ w[:arm.m, :arm.m] @ tangent))
+            stop = speed**2 / (2 * slowing) / along if slowing > 0 else float("inf")
             print(f"{arm_name:15s} {name:12s} {1e3 * first:9.3f} {1e3 * second:9.3f} {closest:9.3f} "
-                  f"{entry['r95_mm']:9.3f}", flush=True)
+                  f"{entry['r95_mm']:9.3f} {speed:7.3f} {stop:10.3g}", flush=True)
 
 
 if __name__ == "__main__":

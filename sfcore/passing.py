@@ -24,6 +24,10 @@ pass). The UR3's feed-forward plan: 80, 123 and 119 mm (first, second, trials). 
 along the path is small against the path's bend both agree to 1 %. It still understates where
 the noise during the crossing itself counts (the SO-101 at speed, feed-forward: 3.2, 4.6 and 14 mm);
 `sfcore.approach` steps each draw through the crossing instead, at a hundred times the cost.
+A pass that slows along a straight path to a stop at the ball is beyond the second order too
+(the deceleration along the path does not enter it): a trial behind it by more than the stopping
+distance never crosses. None of those plans did (`benchmarks/pass_order.py` prints the stopping
+distance over the spread along the path).
 """
 
 from __future__ import annotations
