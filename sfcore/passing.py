@@ -26,8 +26,9 @@ the noise during the crossing itself counts (the SO-101 at speed, feed-forward: 
 `sfcore.approach` steps each draw through the crossing instead, at a hundred times the cost.
 A pass that slows along a straight path to a stop at the ball is beyond the second order too
 (the deceleration along the path does not enter it): a trial behind it by more than the stopping
-distance never crosses. None of those plans did (`benchmarks/pass_order.py` prints the stopping
-distance over the spread along the path).
+distance never crosses. Of the plans above one did, the UR5's under computed torque with its
+start free (it stops within 0.36 of its spread along the path), and it also turns, so the bend's
+term flagged it (0.34 mm, trials 0.14); `benchmarks/pass_order.py` prints that ratio.
 """
 
 from __future__ import annotations
