@@ -133,10 +133,13 @@ def _rx(a: float) -> np.ndarray:
     return np.array([[1.0, 0.0, 0.0], [0.0, np.cos(a), -np.sin(a)], [0.0, np.sin(a), np.cos(a)]])
 
 
-# Fused multiply-adds; NaN and infinity keep their meaning (a diverging trial is flagged); and no
-# reassociation: with it, each kernel embedding these rows (threaded, whole-horizon) reordered them
-# its own way, a row's last bits depending on which kernel a process loaded first from the cache.
-@numba.njit(cache=True, nogil=True, fastmath={"contract", "nsz", "arcp"})
+# No fast-math flags at all: plain IEEE arithmetic, the same bits on every x86-64 CPU. With
+# reassociation each kernel embedding these rows (threaded, whole-horizon) reordered them its own
+# way, a row's last bits depending on which kernel a process loaded first from the cache; with
+# contraction alone, a CPU with FMA fused what one without it rounds twice, and the best motion's
+# optimiser, fed the derivatives built on these rows, ended elsewhere (session 18: the SR-402DD's
+# plan with its start free under numba's Sandybridge target against the host's).
+@numba.njit(cache=True, nogil=True, fastmath=False)
 def _aba_rows(q: np.ndarray, v: np.ndarray, tau: np.ndarray, out: np.ndarray, first: int, last: int,
               rotations: np.ndarray, translations: np.ndarray, revolute: np.ndarray, index: np.ndarray,
               inertias: np.ndarray, armature: np.ndarray, base: np.ndarray) -> None:  # pragma: no cover - compiled

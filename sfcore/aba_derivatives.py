@@ -72,7 +72,7 @@ def _derivatives_parallel(q: np.ndarray, v: np.ndarray, tau: np.ndarray, acc: np
                          inertias, armature, base)
 
 
-@numba.njit(cache=True, nogil=True, inline="always", fastmath=True)
+@numba.njit(cache=True, nogil=True, inline="always", fastmath=False)
 def _motion_transform(b: np.ndarray, r: np.ndarray, m: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
     """``out = X m``: a parent's motion vector in the child's frame, ``(Bᵀ w, Bᵀ (u - r × w))``."""
     w0, w1, w2 = m[0], m[1], m[2]
@@ -84,7 +84,7 @@ def _motion_transform(b: np.ndarray, r: np.ndarray, m: np.ndarray, out: np.ndarr
         out[3 + a] = b[0, a] * l0 + b[1, a] * l1 + b[2, a] * l2
 
 
-@numba.njit(cache=True, nogil=True, inline="always", fastmath=True)
+@numba.njit(cache=True, nogil=True, inline="always", fastmath=False)
 def _force_to_parent(b: np.ndarray, r: np.ndarray, f: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
     """``out += Xᵀ f``: a child's force in the parent's frame, ``(B n + r × B f, B f)``."""
     f0 = b[0, 0] * f[3] + b[0, 1] * f[4] + b[0, 2] * f[5]
@@ -100,7 +100,7 @@ def _force_to_parent(b: np.ndarray, r: np.ndarray, f: np.ndarray, out: np.ndarra
     out[5] += f2
 
 
-@numba.njit(cache=True, nogil=True, inline="always", fastmath=True)
+@numba.njit(cache=True, nogil=True, inline="always", fastmath=False)
 def _cross_motion(m: np.ndarray, x: np.ndarray, scale: float, out: np.ndarray) -> None:  # pragma: no cover
     """``out += scale (m × x)``, the spatial cross product of motion vectors."""
     out[0] += scale * (m[1] * x[2] - m[2] * x[1])
@@ -111,7 +111,7 @@ def _cross_motion(m: np.ndarray, x: np.ndarray, scale: float, out: np.ndarray) -
     out[5] += scale * (m[0] * x[4] - m[1] * x[3] + m[3] * x[1] - m[4] * x[0])
 
 
-@numba.njit(cache=True, nogil=True, inline="always", fastmath=True)
+@numba.njit(cache=True, nogil=True, inline="always", fastmath=False)
 def _cross_force(m: np.ndarray, f: np.ndarray, scale: float, out: np.ndarray) -> None:  # pragma: no cover
     """``out += scale (m ×* f)``, a motion vector crossed with a force."""
     out[0] += scale * (m[1] * f[2] - m[2] * f[1] + m[4] * f[5] - m[5] * f[4])
@@ -122,7 +122,7 @@ def _cross_force(m: np.ndarray, f: np.ndarray, scale: float, out: np.ndarray) ->
     out[5] += scale * (m[0] * f[4] - m[1] * f[3])
 
 
-@numba.njit(cache=True, nogil=True, fastmath=True)
+@numba.njit(cache=True, nogil=True, fastmath=False)
 def _derivative_rows(q: np.ndarray, v: np.ndarray, acc: np.ndarray, da_dq: np.ndarray, da_dv: np.ndarray,
                      m_inv: np.ndarray, first: int, last: int, rotations: np.ndarray, translations: np.ndarray,
                      revolute: np.ndarray, index: np.ndarray, inertias: np.ndarray, armature: np.ndarray,
@@ -224,7 +224,7 @@ def _derivative_rows(q: np.ndarray, v: np.ndarray, acc: np.ndarray, da_dq: np.nd
         _finish(d_tau, n, m_inv[k], da_dq[k], da_dv[k])
 
 
-@numba.njit(cache=True, nogil=True, inline="always", fastmath=True)
+@numba.njit(cache=True, nogil=True, inline="always", fastmath=False)
 def _inertia_times(inertia: np.ndarray, m: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
     """``out = I m`` (overwrites)."""
     for a in range(6):

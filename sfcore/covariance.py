@@ -12,7 +12,7 @@ from .fixed_order import product_into
 from .lanes import packed
 
 
-@numba.njit(cache=True, nogil=True, fastmath=True)
+@numba.njit(cache=True, nogil=True, fastmath=False)
 def open_loop_covariance(da_dq: np.ndarray, da_dv: np.ndarray, m_inv: np.ndarray, jac: np.ndarray,
                        variance: np.ndarray, hold: int, dt: float,
                        samples: int) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled

@@ -55,7 +55,7 @@ def _rnea_parallel(q: np.ndarray, v: np.ndarray, a: np.ndarray, out: np.ndarray,
         _rnea_rows(q, v, a, out, first, last, rotations, translations, revolute, index, inertias, armature, base)
 
 
-@numba.njit(cache=True, nogil=True, fastmath={"contract", "nsz", "arcp"})
+@numba.njit(cache=True, nogil=True, fastmath=False)
 def _rnea_rows(q: np.ndarray, v: np.ndarray, a: np.ndarray, out: np.ndarray, first: int, last: int,
                rotations: np.ndarray, translations: np.ndarray, revolute: np.ndarray, index: np.ndarray,
                inertias: np.ndarray, armature: np.ndarray, base: np.ndarray) -> None:  # pragma: no cover - compiled

@@ -19,16 +19,17 @@ path, an error rate or a bend it is `sfcore.gaussian_disc.gaussian_radius`.
 Measured on the which-motion plans of session 17 (feed-forward) and 18 (computed torque at 5 Hz),
 against their 10^4 trials: the first order said 0.049 mm for the UR5's plan under computed torque,
 which comes to the ball at 3 mm/s and turns there, 0.174 mm in the trials; the second order says
-6.3 mm (a trial behind the turn does not pass, so it overstates, and an optimiser leaves such a
+6.1 mm (a trial behind the turn does not pass, so it overstates, and an optimiser leaves such a
 pass). The UR3's feed-forward plan: 80, 123 and 119 mm (first, second, trials). Where the spread
 along the path is small against the path's bend both agree to 1 %. It still understates where
-the noise during the crossing itself counts (the SO-101 at speed, feed-forward: 3.2, 4.6 and 14 mm);
+the noise during the crossing itself counts (the SO-101's with its start free, feed-forward: 3.2,
+4.6 and 14 mm);
 `sfcore.approach` steps each draw through the crossing instead, at a hundred times the cost.
-A pass that slows along a straight path to a stop at the ball is beyond the second order too
-(the deceleration along the path does not enter it): a trial behind it by more than the stopping
-distance never crosses. Of the plans above one did, the UR5's under computed torque with its
-start free (it stops within 0.36 of its spread along the path), and it also turns, so the bend's
-term flagged it (0.34 mm, trials 0.14); `benchmarks/pass_order.py` prints that ratio.
+And a pass that slows runs on only ``v² / 2|a_t|`` past the ball (``a_t`` its deceleration along
+the path): a trial behind it by more than that never crosses, and misses by what it lacks at the
+nominal's stop; the deceleration does not enter the second order, so this is a term of its own
+(the UR5's plan under computed torque with its start free, session 18, stopped within 0.36 of its
+spread along the path; `benchmarks/pass_order.py` prints that ratio).
 """
 
 from __future__ import annotations
@@ -49,17 +50,20 @@ _KEPT = _weights / _weights.sum() > 1e-10  # 22 of 32: the rest weigh nothing at
 _HERMITE = (_nodes[_KEPT], _weights[_KEPT] / _weights[_KEPT].sum())
 _HERMITE_WEIGHTS = _HERMITE[1]
 _LEGENDRE = np.polynomial.legendre.leggauss(ACROSS_NODES)
+_ALONG_LEGENDRE = np.polynomial.legendre.leggauss(ALONG_NODES)  # along the path either side of a stop
 _LOG2E_HALF = 0.5 / np.log(2.0)  # exp(-x²/2) = 2^(-x² · log2(e) / 2)
 
 
-def offset_disc_probability(mean: np.ndarray, covariance: np.ndarray, radius: float) -> np.ndarray:
-    """The probability that a Gaussian offset across the path is shorter than ``radius`` [m],
-    for a batch: ``mean`` shape ``(N, k)``, ``covariance`` ``(N, k, k)`` with ``k`` = 1 (planar
-    arm) or 2 [m, m^2]; shape ``(N,)``. One axis in closed form; for two, Gauss-Legendre over the
-    minor axis where its density is (within 8 standard deviations, inside the disc), the axes in
-    closed form (no LAPACK, whose last bit moves with the BLAS kernel).
+def offset_disc_probability(mean: np.ndarray, covariance: np.ndarray, radius: float | np.ndarray) -> np.ndarray:
+    """The probability that a Gaussian offset across the path is shorter than ``radius`` [m]
+    (a number, or one per row ``(N,)``), for a batch: ``mean`` shape ``(N, k)``, ``covariance``
+    ``(N, k, k)`` with ``k`` = 1 (planar arm) or 2 [m, m^2]; shape ``(N,)``. One axis in closed
+    form; for two, Gauss-Legendre over the minor axis where its density is (within 8 standard
+    deviations, inside the disc), the axes in closed form (no LAPACK, whose last bit moves with
+    the BLAS kernel).
     """
     mean, cov = np.asarray(mean, dtype=float), np.asarray(covariance, dtype=float)
+    radius = np.broadcast_to(np.asarray(radius, dtype=float), mean.shape[:1])
     if mean.shape[1] == 1:
         sigma = np.sqrt(np.maximum(cov[:, 0, 0], 1e-300))
         return ndtr((radius - mean[:, 0]) / sigma) - ndtr((-radius - mean[:, 0]) / sigma)
@@ -83,7 +87,7 @@ def offset_disc_probability(mean: np.ndarray, covariance: np.ndarray, radius: fl
     nodes, weights = _LEGENDRE
     half = np.maximum(0.5 * (hi - lo), 0.0)
     y = (0.5 * (hi + lo))[:, None] + half[:, None] * nodes[None, :]
-    chord = np.sqrt(np.maximum(radius * radius - y * y, 0.0))
+    chord = np.sqrt(np.maximum((radius * radius)[:, None] - y * y, 0.0))
     z = (y - along_minor[:, None]) / s2[:, None]
     density = exp2(-_LOG2E_HALF * z * z) / (np.sqrt(2.0 * np.pi) * s2[:, None])
     inside = ndtr((chord - along_major[:, None]) / s1[:, None]) - ndtr((-chord - along_major[:, None]) / s1[:, None])
@@ -123,19 +127,53 @@ class Pass:
         cross = z[1:, 0]
         gain = cross / var_along if var_along > 0.0 else np.zeros_like(cross)
         rest = z[1:, 1:] - gain[:, None] * cross[None, :]  # (e_⊥, ė_⊥) given e_a
-        along = np.sqrt(var_along) * _HERMITE[0]
-        delay = (-along / speed)[:, None, None]
-        k = m - 1  # m = e_⊥ + τ ė_⊥ + ½ τ² a_⊥, given e_a: (e_⊥, ė_⊥) = gain e_a + a Gaussian of covariance `rest`
-        bend = np.array([float(np.sum(basis[:, i] * a)) for i in range(k)])
-        self.mean = ((gain[:k] + delay[:, :, 0] * gain[k:]) * along[:, None]
-                     + 0.5 * delay[:, :, 0] ** 2 * bend[None, :])
-        self.covariance = (rest[:k, :k] + delay * (rest[:k, k:] + rest[k:, :k]) + delay * delay * rest[k:, k:])
+        self._spread = float(np.sqrt(var_along))
+        self._gain, self._rest, self._speed = gain, rest, speed
+        self._bend = np.array([float(np.sum(basis[:, i] * a)) for i in range(m - 1)])
+        # a pass that slows runs on ``reach = v² / 2|a_t|`` past the ball: a trial further behind
+        # stops short, by what it lacks at the nominal's stop (its delay clamped there)
+        slowing = -float(np.sum(v * a)) / speed
+        self._stop_time = speed / slowing if slowing > 0.0 else np.inf
+        self._reach = 0.5 * speed * self._stop_time
+        # where no trial the quadrature weighs is that far behind, the Gauss-Hermite nodes along the
+        # path hold for every radius; past that the integrand has a kink there, and Gauss-Legendre
+        # either side of it takes over (`probability`)
+        self.stops = self._reach < _HERMITE[0].max() * self._spread
+        self.mean, self.covariance, self.short = self._given_along(self._spread * _HERMITE[0])
+
+    def _given_along(self, along: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The miss across the path given the error along it, ``along (N,)`` [m]: its mean ``(N, k)``,
+        covariance ``(N, k, k)`` and the shortfall along the path at a stop ``(N,)``
+        (``m = e_⊥ + τ ė_⊥ + ½ τ² a_⊥``, ``(e_⊥, ė_⊥) = gain e_a +`` a Gaussian of covariance `_rest`).
+        """
+        k = self._bend.size
+        gain, rest = self._gain, self._rest
+        short = np.maximum(-along - self._reach, 0.0) if self.stops else np.zeros_like(along)
+        delay = np.minimum(-along / self._speed, self._stop_time)[:, None, None]
+        mean = (gain[:k] + delay[:, :, 0] * gain[k:]) * along[:, None] + 0.5 * delay[:, :, 0] ** 2 * self._bend[None, :]
+        cov = rest[:k, :k] + delay * (rest[:k, k:] + rest[k:, :k]) + delay * delay * rest[k:, k:]
+        return mean, cov, short
 
     def probability(self, radius: float) -> float:
         """The probability that a trial passes within ``radius`` [m] of the ball."""
         if radius <= 0.0:
             return 0.0
-        return float(np.sum(_HERMITE_WEIGHTS * offset_disc_probability(self.mean, self.covariance, radius)))
+        if not self.stops:
+            return float(np.sum(_HERMITE_WEIGHTS * offset_disc_probability(self.mean, self.covariance, radius)))
+        # behind the stop by more than the radius no trial hits; in between it lacks `short`
+        spread, reach = self._spread, self._reach
+        total = 0.0
+        for low, high in ((max(-8.0 * spread, -reach - radius), -reach), (max(-8.0 * spread, -reach), 8.0 * spread)):
+            if high <= low:
+                continue
+            nodes, weights = _ALONG_LEGENDRE
+            half = 0.5 * (high - low)
+            along = 0.5 * (high + low) + half * nodes
+            mean, cov, short = self._given_along(along)
+            density = exp2(-_LOG2E_HALF * (along / spread) ** 2) / (np.sqrt(2.0 * np.pi) * spread)
+            across = np.sqrt(np.maximum(radius * radius - short**2, 0.0))
+            total += half * float(np.sum(weights * density * offset_disc_probability(mean, cov, across)))
+        return total
 
     def radius(self, share: float = 0.95) -> float:
         """The radius [m] within which ``share`` of the trials pass (r95 by default), by Brent's method."""
@@ -143,7 +181,7 @@ class Pass:
 
         # a bracket about the miss's root mean square, where r95 is for a Gaussian (1.73-1.96 of it):
         # two evaluations, then Brent's few; widened if a heavy tail puts r95 outside it
-        rms = float(np.sqrt(np.sum(_HERMITE_WEIGHTS * (np.sum(self.mean * self.mean, axis=1)
+        rms = float(np.sqrt(np.sum(_HERMITE_WEIGHTS * (np.sum(self.mean * self.mean, axis=1) + self.short**2
                                                           + np.trace(self.covariance, axis1=1, axis2=2)))))
         if not rms > 0.0:
             return 0.0

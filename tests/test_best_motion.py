@@ -270,19 +270,21 @@ print(hashlib.sha1(motion.q.tobytes() + motion.tau.tobytes()).hexdigest(), motio
 
 
 @pytest.mark.parametrize("controller", ["ff", "ct", "ff_free"])
-def test_the_plan_is_the_same_to_the_bit_under_another_blas_kernel_and_one_thread(controller):
+def test_the_plan_is_the_same_to_the_bit_on_another_cpu_blas_kernel_and_thread_count(controller):
     """An optimiser amplifies a last bit into the plan (scipy's SLSQP ended 2 % apart in r95 on
     this task): the best motion's every step is in a fixed order, so another BLAS kernel and one
     thread give the same plan, bit for bit (feed-forward, with the start free too, and under
-    computed torque); so does one process against two computing its gradients. numpy's own
-    SIMD kernels (its exp, einsum's sums) run at the baseline width there too (X86_V3, AVX2 and
-    FMA, and V4, AVX-512, switched off), as on a machine without them."""
+    computed torque); so does one process against two computing its gradients. The kernels are
+    compiled there for a CPU without FMA or AVX2 (numba's Sandybridge target), and numpy's own
+    SIMD kernels (its exp, einsum's sums) run at the baseline width (X86_V3 and V4 switched off):
+    with FMA contraction allowed in the ABA and its derivatives, the plan with the start free
+    differed there from the host's (session 18)."""
     import os
     import subprocess
     import sys
 
     env = {**os.environ, "OPENBLAS_CORETYPE": "Sandybridge", "OPENBLAS_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1",
-           "NPY_DISABLE_CPU_FEATURES": "X86_V3 X86_V4"}
+           "NPY_DISABLE_CPU_FEATURES": "X86_V3 X86_V4", "NUMBA_CPU_NAME": "sandybridge", "NUMBA_CPU_FEATURES": ""}
     runs = [subprocess.run([sys.executable, "-c", _PLAN_DIGEST, controller, workers], env=e, capture_output=True,
                            text=True, check=True).stdout.split() for e, workers in ((env, "1"), (None, "2"))]
     assert runs[0] == runs[1]

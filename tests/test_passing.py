@@ -11,15 +11,21 @@ from sfcore.passing import Pass, offset_disc_probability
 
 
 def sampled_second_order_r95(w, v, a, rng, draws=400_000, share=0.95):
-    """r95 of ``m = e_⊥ + τ ė_⊥ + ½ τ² a_⊥``, ``τ = -e_a / |v|``, by sampling ``(e, ė)``."""
+    """r95 of ``m = e_⊥ + τ ė_⊥ + ½ τ² a_⊥``, ``τ = -e_a / |v|``, by sampling ``(e, ė)``; a pass
+    that slows stops ``v² / 2|a_t|`` past the ball, and a trial behind that lacks the rest
+    (``τ`` clamped at the stop)."""
     m = v.size
     x = rng.multivariate_normal(np.zeros(2 * m), w, size=draws, method="eigh")
     e, e_dot = x[:, :m], x[:, m:]
     speed = np.linalg.norm(v)
     basis = across_path_basis(v)
-    delay = -(e @ v) / speed**2
+    along = (e @ v) / speed
+    slowing = -(v @ a) / speed
+    stop_time = speed / slowing if slowing > 0 else np.inf
+    short = np.maximum(-along - 0.5 * speed * stop_time, 0.0) if slowing > 0 else np.zeros_like(along)
+    delay = np.minimum(-along / speed, stop_time)
     miss = e @ basis + delay[:, None] * (e_dot @ basis) + 0.5 * delay[:, None] ** 2 * (a @ basis)[None, :]
-    return float(np.quantile(np.linalg.norm(miss, axis=1), share))
+    return float(np.quantile(np.sqrt(np.sum(miss**2, axis=1) + short**2), share))
 
 
 def random_covariance(rng, m, rate_scale):
@@ -70,6 +76,24 @@ def test_a_slow_pass_that_turns_at_the_ball_needs_a_wide_disc(rng):
     assert second > 10 * first
     assert second == pytest.approx(sampled_second_order_r95(w, v, a, rng), rel=0.03)
     assert Pass(w, 100 * v, a).radius() == pytest.approx(first, rel=0.05)  # at 0.3 m/s the same disc
+
+
+def test_a_pass_that_stops_short_of_a_trial_behind_it_misses_by_the_shortfall(rng):
+    """A straight pass decelerating to a stop just past the ball: the second order (no bend, no
+    rate) says the first order's disc; a trial behind by more than the stopping distance never
+    crosses, and the pass says so. Sampled: the shortfall at the nominal's stop, and the error
+    across there (the delay clamped at the stop)."""
+    m = 3
+    w = np.diag([4e-8, 1e-9, 1e-9, 0.0, 0.0, 0.0])  # 0.2 mm along x, 0.03 mm across
+    v, a = np.array([0.02, 0.0, 0.0]), np.array([-2.0, 0.0, 0.0])  # stops 0.1 mm past the ball
+    crossing = Pass(w, v, a)
+    x = rng.multivariate_normal(np.zeros(2 * m), w, size=400_000)
+    behind = -x[:, 0]
+    short = np.maximum(behind - v[0] ** 2 / (2 * 2.0), 0.0)
+    sampled = np.quantile(np.sqrt(np.sum(x[:, 1:3] ** 2, axis=1) + short**2), 0.95)
+    assert crossing.radius() == pytest.approx(sampled, rel=0.01)
+    assert crossing.radius() > 3 * gaussian_radius(np.diag([1e-9, 1e-9]))
+    assert Pass(w, v, -a).radius() == pytest.approx(gaussian_radius(np.diag([1e-9, 1e-9])), rel=2e-5)  # speeding up
 
 
 @pytest.mark.parametrize("k", [1, 2])
