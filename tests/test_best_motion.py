@@ -27,7 +27,7 @@ def test_the_bumps_vanish_with_two_derivatives_at_both_ends_and_differentiate_ri
     b, db, ddb = mf.bumps(np.array([0.0, 1.0]), coefficients, 0.5)
     np.testing.assert_allclose(np.concatenate([b, db, ddb]), 0.0, atol=1e-12)
     tau = np.linspace(0.1, 0.9, 9)
-    h, step = 0.5, 1e-6
+    h, step = 0.5, 1e-5  # the power basis cancels to ~1e-14: a smaller step is rounding, not truncation
     b, db, ddb = mf.bumps(tau, coefficients, h)
     plus, minus = mf.bumps(tau + step, coefficients, h)[0], mf.bumps(tau - step, coefficients, h)[0]
     np.testing.assert_allclose(db, (plus - minus) / (2 * step * h), rtol=1e-6, atol=1e-8)

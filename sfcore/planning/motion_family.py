@@ -27,7 +27,12 @@ def hermite5(y0: np.ndarray, v0: np.ndarray, a0: np.ndarray, y1: np.ndarray, v1:
     (shape ``(T,)``); returns position, velocity and acceleration, each ``(T, n)``.
     """
     s = tau[:, None]
-    s2, s3, s4, s5 = s**2, s**3, s**4, s**5
+    # products, not ``**``: numpy's power is its own SIMD code (SVML) on AVX-512 and libm's elsewhere,
+    # a last bit apart, which the optimiser would amplify into the plan
+    s2 = s * s
+    s3 = s2 * s
+    s4 = s3 * s
+    s5 = s4 * s
     basis = (1 - 10 * s3 + 15 * s4 - 6 * s5, s - 6 * s3 + 8 * s4 - 3 * s5, 0.5 * (s2 - 3 * s3 + 3 * s4 - s5),
              10 * s3 - 15 * s4 + 6 * s5, -4 * s3 + 7 * s4 - 3 * s5, 0.5 * (s3 - 2 * s4 + s5))
     d1 = (-30 * s2 + 60 * s3 - 30 * s4, 1 - 18 * s2 + 32 * s3 - 15 * s4, 0.5 * (2 * s - 9 * s2 + 12 * s3 - 5 * s4),
@@ -61,7 +66,10 @@ def bumps(tau: np.ndarray, coefficients: np.ndarray, h: float) -> tuple[np.ndarr
     """The shape functions (`bump_coefficients`) at ``tau = t / h`` and their first two time
     derivatives; each ``(T, count)``.
     """
-    powers = tau[:, None] ** np.arange(coefficients.shape[2])
+    powers = np.empty((tau.size, coefficients.shape[2]))  # by products, as in `hermite5`
+    powers[:, 0] = 1.0
+    for j in range(1, powers.shape[1]):
+        powers[:, j] = powers[:, j - 1] * tau
     return (matmul(powers, coefficients[0].T), matmul(powers, coefficients[1].T) / h,
             matmul(powers, coefficients[2].T) / h**2)
 
