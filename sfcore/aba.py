@@ -25,6 +25,7 @@ spatial inertia and ``S_j`` its subspace, per trial:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numba
@@ -103,12 +104,12 @@ class ChainDynamics:
         for j in range(n):
             w = rotations[j][:, 2]  # joint j's axis in its parent's frame
             if np.hypot(w[0], w[1]) > 1e-12:
-                turn[j] = np.arctan2(-w[0], w[1])
+                turn[j] = math.atan2(-w[0], w[1])  # libm's, not numpy's (SVML on AVX-512): `fixed_order.libm`
         rz = [_rz(angle) for angle in turn]
         for j in range(n):
             turned = mm(mm(rz[j].T, rotations[j]), rz[j + 1])
-            alpha = np.arctan2(-turned[1, 2], turned[2, 2])
-            theta = np.arctan2(-turned[0, 1], turned[0, 0])
+            alpha = math.atan2(-turned[1, 2], turned[2, 2])
+            theta = math.atan2(-turned[0, 1], turned[0, 0])
             rotations[j] = mm(_rx(alpha), _rz(theta))
             assert np.allclose(rotations[j], turned, atol=1e-9), "the turned frame is Rx Rz"
             translations[j] = mm(rz[j].T, translations[j])
@@ -126,11 +127,11 @@ class ChainDynamics:
 
 
 def _rz(a: float) -> np.ndarray:
-    return np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]])
+    return np.array([[math.cos(a), -math.sin(a), 0.0], [math.sin(a), math.cos(a), 0.0], [0.0, 0.0, 1.0]])
 
 
 def _rx(a: float) -> np.ndarray:
-    return np.array([[1.0, 0.0, 0.0], [0.0, np.cos(a), -np.sin(a)], [0.0, np.sin(a), np.cos(a)]])
+    return np.array([[1.0, 0.0, 0.0], [0.0, math.cos(a), -math.sin(a)], [0.0, math.sin(a), math.cos(a)]])
 
 
 # No fast-math flags at all: plain IEEE arithmetic, the same bits on every x86-64 CPU. With

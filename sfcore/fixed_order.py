@@ -14,8 +14,11 @@ dozen rows); big ones belong to BLAS.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numba
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .lanes import LANES, add, packed, scale, splat
 
@@ -32,6 +35,17 @@ def matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     if a.ndim == 1:
         return np.einsum("j,...jk->...k", a, b, optimize=False)
     return np.einsum("...ij,...jk->...ik", a, b, optimize=False)
+
+
+def libm(function: Callable[..., float], *arrays: ArrayLike) -> np.ndarray:
+    """``function`` (one of `math`'s: ``math.cos``, ``math.atan2``, ``math.log``...) elementwise
+    over the broadcast ``arrays``, by the C library's scalar code. numpy's own ``np.cos`` and its
+    kin are libm's on most CPUs but SVML's on AVX-512, a last bit apart, which an optimiser
+    amplifies. For the few values a model is built from, not for big arrays.
+    """
+    parts = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in arrays))
+    flat = [function(*values) for values in zip(*(part.ravel().tolist() for part in parts))]
+    return np.array(flat, dtype=float).reshape(parts[0].shape)
 
 
 def norm(x: np.ndarray) -> float:

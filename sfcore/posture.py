@@ -13,10 +13,13 @@ Users who want another home give ``q_home`` (the API) or ``robot.q_init`` (confi
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
 from scipy.optimize import minimize
+
+from .fixed_order import libm
 
 #: The smallest-to-largest singular value ratio from which a neutral posture is kept as it is.
 WELL_CONDITIONED = 0.2
@@ -89,8 +92,8 @@ def well_conditioned_posture(jacobian: Callable[[np.ndarray], np.ndarray], lower
     def cost(q: np.ndarray) -> float:
         sigma = singular_values(jacobian(q), rank)
         room = (q[finite] - lower[finite]) * (upper[finite] - q[finite]) / half**2  # 1 mid-range, 0 at a limit
-        return float(-np.sum(np.log(sigma + 1e-12)) + PULL * np.sum((q - start) ** 2)
-                     - BARRIER * np.sum(np.log(np.maximum(room, 1e-12))))
+        return float(-np.sum(libm(math.log, sigma + 1e-12)) + PULL * np.sum((q - start) ** 2)
+                     - BARRIER * np.sum(libm(math.log, np.maximum(room, 1e-12))))  # libm's log: SVML's on AVX-512
 
     # A singular neutral posture is often a stationary point of the cost (a stretched planar arm
     # sits where moving the elbow either way helps equally), so the search also starts off it:
