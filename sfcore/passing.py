@@ -139,7 +139,12 @@ class Pass:
         # path hold for every radius; past that the integrand has a kink there, and Gauss-Legendre
         # either side of it takes over (`probability`)
         self.stops = self._reach < _HERMITE[0].max() * self._spread
-        self.mean, self.covariance, self.short = self._given_along(self._spread * _HERMITE[0])
+        with np.errstate(over="ignore", invalid="ignore"):
+            self.mean, self.covariance, self.short = self._given_along(self._spread * _HERMITE[0])
+        if not (np.all(np.isfinite(self.mean)) and np.all(np.isfinite(self.covariance))):
+            # a crawl against a huge spread: the delays overflow (a diverged open loop, the Kinova's)
+            raise InvalidInputError("the pass's miss overflowed: the nominal crawls past the ball against a spread "
+                                    f"along the path of {self._spread:.3g} m (the prediction diverged)")
 
     def _given_along(self, along: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The miss across the path given the error along it, ``along (N,)`` [m]: its mean ``(N, k)``,
@@ -183,7 +188,9 @@ class Pass:
         # two evaluations, then Brent's few; widened if a heavy tail puts r95 outside it
         rms = float(np.sqrt(np.sum(_HERMITE_WEIGHTS * (np.sum(self.mean * self.mean, axis=1) + self.short**2
                                                           + np.trace(self.covariance, axis1=1, axis2=2)))))
-        if not rms > 0.0:
+        if not np.isfinite(rms):
+            raise InvalidInputError("the pass's spread is not finite: the prediction diverged")
+        if rms == 0.0:
             return 0.0
         low, high = 1.2 * rms, 2.5 * rms
         for _ in range(200):

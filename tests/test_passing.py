@@ -128,3 +128,7 @@ def test_bad_input_is_refused_by_name():
         Pass(np.full((6, 6), np.nan), np.ones(3), np.zeros(3))
     with pytest.raises(InvalidInputError, match="at rest"):
         Pass(w, np.zeros(3), np.zeros(3))
+    # a crawl past the ball against a diverged spread: the delays overflow, a named error (the
+    # objective's "no candidate"), never a radius of 0 (it was, through a NaN, and SLSQP took it)
+    with pytest.raises(InvalidInputError, match="overflowed"):
+        Pass(np.diag([1e290, 1e-6, 1e-6, 1e290, 1e290, 1e290]), np.array([1e-9, 0.0, 0.0]), np.zeros(3))
