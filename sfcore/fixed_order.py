@@ -14,6 +14,7 @@ dozen rows); big ones belong to BLAS.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numba
@@ -48,10 +49,18 @@ def libm(function: Callable[..., float], *arrays: ArrayLike) -> np.ndarray:
     return np.array(flat, dtype=float).reshape(parts[0].shape)
 
 
+def power(x: ArrayLike, exponent: float) -> np.ndarray:
+    """``x ** exponent`` elementwise by the C library's ``pow``. numpy's ``**`` (beyond the
+    exponents it special-cases: -1, 0, 0.5, 1, 2) is SVML's code on AVX-512, and that code's
+    last bit differs between Intel's and AMD's CPUs: on an AMD EPYC (Zen 4) 6-17 of a minimum-jerk
+    line's 170 samples of ``tau**3``, ``tau**4``, ``tau**5``, which moved the best motion's plan.
+    libm's ``pow`` is numpy's own at its baseline, so the plans are those of every other CPU.
+    """
+    return libm(math.pow, x, float(exponent))
+
+
 def norm(x: np.ndarray) -> float:
     """The Euclidean norm of a vector ``(k,)``, by ``math.hypot`` (``np.linalg.norm`` calls BLAS)."""
-    import math
-
     return math.hypot(*(float(v) for v in np.ravel(x)))
 
 

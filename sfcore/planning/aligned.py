@@ -25,6 +25,7 @@ from numpy.typing import ArrayLike
 from ..arguments import as_vector, bounded_duration, per_joint, positive_int, real_number
 from ..control import Controller
 from ..exceptions import InvalidInputError, UnreachableError
+from ..fixed_order import power
 from ..ik import solve_ik
 from ..limits import torque_over_limit
 from ..model import Arm
@@ -39,19 +40,21 @@ def _quintic(p0: np.ndarray, v0: np.ndarray, p1: np.ndarray, v1: np.ndarray, dur
     """Quintic from (p0, v0, 0) to (p1, v1, 0) over ``duration``, evaluated at ``t`` (from 0)."""
     tau = (t / duration)[:, None]
     h = duration
-    # Hermite basis of the quintic with zero end accelerations
-    h00 = 1 - 10 * tau**3 + 15 * tau**4 - 6 * tau**5
-    h10 = tau - 6 * tau**3 + 8 * tau**4 - 3 * tau**5
-    h01 = 10 * tau**3 - 15 * tau**4 + 6 * tau**5
-    h11 = -4 * tau**3 + 7 * tau**4 - 3 * tau**5
-    d00 = (-30 * tau**2 + 60 * tau**3 - 30 * tau**4) / h
-    d10 = (1 - 18 * tau**2 + 32 * tau**3 - 15 * tau**4) / h
+    # Hermite basis of the quintic with zero end accelerations; its powers by libm's pow (numpy's
+    # is SVML's on AVX-512, a last bit apart between CPUs)
+    tau3, tau4, tau5 = (power(tau, k) for k in (3, 4, 5))
+    h00 = 1 - 10 * tau3 + 15 * tau4 - 6 * tau5
+    h10 = tau - 6 * tau3 + 8 * tau4 - 3 * tau5
+    h01 = 10 * tau3 - 15 * tau4 + 6 * tau5
+    h11 = -4 * tau3 + 7 * tau4 - 3 * tau5
+    d00 = (-30 * tau**2 + 60 * tau3 - 30 * tau4) / h
+    d10 = (1 - 18 * tau**2 + 32 * tau3 - 15 * tau4) / h
     d01 = -d00
-    d11 = (-12 * tau**2 + 28 * tau**3 - 15 * tau**4) / h
-    a00 = (-60 * tau + 180 * tau**2 - 120 * tau**3) / h**2
-    a10 = (-36 * tau + 96 * tau**2 - 60 * tau**3) / h**2
+    d11 = (-12 * tau**2 + 28 * tau3 - 15 * tau4) / h
+    a00 = (-60 * tau + 180 * tau**2 - 120 * tau3) / h**2
+    a10 = (-36 * tau + 96 * tau**2 - 60 * tau3) / h**2
     a01 = -a00
-    a11 = (-24 * tau + 84 * tau**2 - 60 * tau**3) / h**2
+    a11 = (-24 * tau + 84 * tau**2 - 60 * tau3) / h**2
     p = h00 * p0 + h10 * h * v0 + h01 * p1 + h11 * h * v1
     v = d00 * p0 + d10 * h * v0 + d01 * p1 + d11 * h * v1
     a = a00 * p0 + a10 * h * v0 + a01 * p1 + a11 * h * v1

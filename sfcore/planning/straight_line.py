@@ -7,6 +7,7 @@ from numpy.typing import ArrayLike
 
 from ..arguments import as_vector, bounded_duration, choice, real_number
 from ..exceptions import InvalidInputError, UnreachableError
+from ..fixed_order import power
 from ..ik import newton_ik, tip_jacobian
 from ..model import Arm
 from ..trajectory import Trajectory
@@ -24,9 +25,10 @@ def minimum_jerk(duration: float, dt: float) -> tuple[np.ndarray, np.ndarray, np
     """
     t = np.arange(_whole_steps(duration, dt) + 1) * dt
     tau = t / duration
-    s = 10 * tau**3 - 15 * tau**4 + 6 * tau**5
-    ds = (30 * tau**2 - 60 * tau**3 + 30 * tau**4) / duration
-    dds = (60 * tau - 180 * tau**2 + 120 * tau**3) / duration**2
+    tau3, tau4, tau5 = (power(tau, k) for k in (3, 4, 5))  # libm's pow: the same bits on every CPU
+    s = 10 * tau3 - 15 * tau4 + 6 * tau5
+    ds = (30 * tau**2 - 60 * tau3 + 30 * tau4) / duration
+    dds = (60 * tau - 180 * tau**2 + 120 * tau3) / duration**2
     return t, s, ds, dds
 
 
