@@ -55,6 +55,9 @@ def power(x: ArrayLike, exponent: float) -> np.ndarray:
     last bit differs between Intel's and AMD's CPUs: on an AMD EPYC (Zen 4) 6-17 of a minimum-jerk
     line's 170 samples of ``tau**3``, ``tau**4``, ``tau**5``, which moved the best motion's plan.
     libm's ``pow`` is numpy's own at its baseline, so the plans are those of every other CPU.
+    A Python loop (2 ms for a 2 s line's 4000 samples, 1.5 % of the UR5's best-timed line search):
+    numba would call the same ``pow``, but where Intel's SVML is installed it vectorises the loop
+    with SVML's.
     """
     return libm(math.pow, x, float(exponent))
 
