@@ -12,6 +12,8 @@ from typing import Any
 
 import numpy as np
 
+from .fixed_order import libm
+
 
 class CoordinateMap:
     """The map between joint angles ``(..., n)`` and Pinocchio configurations ``(..., nq)``.
@@ -41,8 +43,8 @@ class CoordinateMap:
         out = np.empty(q.shape[:-1] + (self.nq,))
         out[..., self.simple_q] = q[..., self.simple_v]
         angles = q[..., self.continuous_v]
-        out[..., self.continuous_q] = _libm(math.cos, angles)  # libm's, not numpy's (SVML on AVX-512)
-        out[..., self.continuous_q + 1] = _libm(math.sin, angles)
+        out[..., self.continuous_q] = libm(math.cos, angles)  # libm's, not numpy's (SVML on AVX-512)
+        out[..., self.continuous_q + 1] = libm(math.sin, angles)
         return out
 
     def from_pin(self, q_pin: np.ndarray) -> np.ndarray:
@@ -52,15 +54,6 @@ class CoordinateMap:
             return q_pin
         out = np.empty(q_pin.shape[:-1] + (self.n,))
         out[..., self.simple_v] = q_pin[..., self.simple_q]
-        out[..., self.continuous_v] = _libm(math.atan2, q_pin[..., self.continuous_q + 1],
-                                            q_pin[..., self.continuous_q])
+        out[..., self.continuous_v] = libm(math.atan2, q_pin[..., self.continuous_q + 1], q_pin[..., self.continuous_q])
         return out
 
-
-def _libm(function: Any, *arrays: np.ndarray) -> np.ndarray:
-    """``function`` (`math`'s) elementwise by the C library's scalar code (`sfcore.fixed_order.libm`,
-    a layer up): numpy's ``np.cos`` is SVML's on AVX-512, a last bit apart from libm's.
-    """
-    parts = np.broadcast_arrays(*arrays)
-    flat = [function(*values) for values in zip(*(part.ravel().tolist() for part in parts))]
-    return np.array(flat, dtype=float).reshape(parts[0].shape)

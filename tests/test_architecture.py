@@ -13,8 +13,9 @@ TESTS = Path(__file__).parent
 #: Packages (planning, viz) count as one module.
 CORE_LAYERS = [
     {"exceptions", "display", "lanes"},
-    {"arguments", "threads", "compiled_cache", "sign_convention", "ties", "fixed_order", "coordinates"},
-    {"urdf", "kinematics", "robots", "noise", "trajectory", "batting", "posture", "chain", "gaussian_disc"},
+    {"arguments", "threads", "compiled_cache", "sign_convention", "ties", "fixed_order"},
+    {"urdf", "kinematics", "robots", "noise", "trajectory", "batting", "posture", "chain", "gaussian_disc",
+     "coordinates"},
     {"aba", "batched", "rollouts", "passing"},
     {"model", "aba_derivatives", "aba_lanes"},
     {"linearization", "integration", "ik", "inverse_dynamics", "limits"},

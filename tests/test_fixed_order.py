@@ -52,7 +52,6 @@ def test_norm_is_the_euclidean_norm():
     assert fixed_order.norm(np.zeros(3)) == 0.0
 
 
-
 def test_power_is_libms_pow_and_the_time_laws_use_it():
     """``power`` is the C library's ``pow`` elementwise (numpy's ``**`` of an array is SVML's on
     AVX-512, whose last bit differs between Intel's and AMD's CPUs); the minimum-jerk law's samples
@@ -69,6 +68,7 @@ def test_power_is_libms_pow_and_the_time_laws_use_it():
     t, s, _, _ = minimum_jerk(0.169, 0.001)
     tau = [float(v) / 0.169 for v in t]
     assert np.array_equal(s, [10 * math.pow(v, 3) - 15 * math.pow(v, 4) + 6 * math.pow(v, 5) for v in tau])
+
 
 _DIGEST = """
 import hashlib, numpy as np
