@@ -1,5 +1,6 @@
 """An arm's URDF limits held against a motion, planning nothing: each joint's velocity limit,
-how far a trajectory's peak torque and speed go past the limits, and the earliest time any
+how far a trajectory's peak torque and speed go past the limits and its joints past their
+position limits, and the earliest time any
 motion within the velocity limits can reach a point (a bound from the chain's geometry).
 
 Validation asks these before any work, the planners while they plan and a run when it reports.
@@ -34,6 +35,17 @@ def speed_over_limit(arm: Arm, trajectory: Trajectory) -> float:
     limits = velocity_limits(arm)
     limits = np.where(limits > 0, limits, np.inf)
     return float(np.max(np.abs(trajectory.v).max(axis=0) / limits))
+
+
+def joint_over_limit(arm: Arm, trajectory: Trajectory) -> float:
+    """How far the trajectory's joints go past their URDF position limits at most [rad or m]:
+    0 within them (joints without limits do not count). Session 21 found the best-timed line,
+    the aligned hit and the wind-up swing up to 2.1 rad past them on TALOS's arm, reported ok.
+    """
+    q = np.asarray(trajectory.q)
+    below = np.where(np.isfinite(arm.lower_limits), arm.lower_limits - q.min(axis=0), -np.inf)
+    above = np.where(np.isfinite(arm.upper_limits), q.max(axis=0) - arm.upper_limits, -np.inf)
+    return max(0.0, float(np.max(np.maximum(below, above))))
 
 
 def earliest_hit(arm: Arm, start: ArrayLike, target: ArrayLike) -> float:

@@ -89,7 +89,8 @@ def offset_disc_probability(mean: np.ndarray, covariance: np.ndarray, radius: fl
     y = (0.5 * (hi + lo))[:, None] + half[:, None] * nodes[None, :]
     chord = np.sqrt(np.maximum((radius * radius)[:, None] - y * y, 0.0))
     z = (y - along_minor[:, None]) / s2[:, None]
-    density = exp2(-_LOG2E_HALF * z * z) / (np.sqrt(2.0 * np.pi) * s2[:, None])
+    with np.errstate(over="ignore"):  # z² beyond the float range: its density is 0, exactly so
+        density = exp2(-_LOG2E_HALF * z * z) / (np.sqrt(2.0 * np.pi) * s2[:, None])
     inside = ndtr((chord - along_major[:, None]) / s1[:, None]) - ndtr((-chord - along_major[:, None]) / s1[:, None])
     return half * np.sum(weights[None, :] * density * inside, axis=1)
 

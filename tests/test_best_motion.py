@@ -109,6 +109,34 @@ def test_the_predicted_r95_is_the_sampled_one(planar_task, planar_plan):
     assert HitRadius.from_misses(miss).radius == pytest.approx(planar_plan.params["predicted_r95_m"], rel=0.1)
 
 
+def test_the_sampled_check_returns_its_least_sampled_candidate_and_replays_it(planar_task, planar_plan):
+    """The trials choose at the end (sfcore.planning.sampled_check): the plan is the candidate
+    with the least sampled r95 of those played, the line among them, and its r95 is what the
+    check's own trials of the returned motion give again (the same seed, the same motion)."""
+    from sfcore import monte_carlo
+    from sfcore.batting import HitRadius
+    from sfcore.planning.sampled_check import CHECK_TRIALS
+
+    arm, _, _, target, noise = planar_task
+    record = planar_plan.params["sampled_check"]
+    assert planar_plan.params["check_trials"] == CHECK_TRIALS and len(record) >= 2
+    assert record[0]["origin"] == "best-timed line"
+    least = min(r["sampled_r95_m"] for r in record)
+    rollouts = monte_carlo(arm, planar_plan, trials=CHECK_TRIALS, noise=noise.replaced(seed=1))
+    assert HitRadius.from_misses(rollouts.miss_distance(target)).radius == least
+    assert least < record[0]["sampled_r95_m"]  # it beat the line, by its trials
+
+
+def test_without_the_check_the_prediction_decides_and_one_trial_is_refused(planar_task, planar_plan):
+    arm, q0, start, target, noise = planar_task
+    plain = plan_best_motion(arm, start, target, (0.1, 0.8), q0=q0, noise_variance=noise.per_joint(2), noise=noise,
+                             iterations=30, check_trials=0)
+    assert plain.params["sampled_check"] == []
+    assert plain.params["predicted_r95_m"] <= planar_plan.params["predicted_r95_m"] * (1 + 1e-12)
+    with pytest.raises(InvalidInputError, match="check_trials"):
+        plan_best_motion(arm, start, target, (0.1, 0.8), q0=q0, noise_variance=1.0, check_trials=1)
+
+
 def test_a_required_speed_holds_at_the_ball(planar_task):
     arm, q0, start, target, noise = planar_task
     motion = plan_best_motion(arm, start, target, (0.1, 0.8), q0=q0, noise_variance=noise.per_joint(2), noise=noise,

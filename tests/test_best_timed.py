@@ -91,3 +91,24 @@ def test_the_windup_searches_its_own_best_hit_time_in_a_window():
     assert any(c["over_limit"] > 1.0 for t, c in record["candidates"].items() if float(t) < swing.hit_time)
     with pytest.raises(ConfigError, match="hit_window"):
         from_dict({**raw, "motions": {"swing": {"kind": "windup", "hit_window": [0.4, 0.2]}}})
+
+
+def test_a_line_past_a_joint_limit_at_every_hit_time_is_flagged_not_ok():
+    """A straight line's joint path is the same at every hit time: with a joint limit moved inside
+    it, no hit time keeps the joints within their limits, and the line says so (session 21: the
+    Kinova's and TALOS's best-timed lines went 0.11 and 0.69 rad past theirs, reported ok)."""
+    arm = sfcore.Arm.from_example("sr402dd", axes="xy")
+    start, target = np.array([0.22, 0.0]), np.array([0.30, 0.20])
+    line = plan_best_timed_line(arm, start, target, (0.1, 0.6), noise_variance=25.0, candidates=5, q_init=arm.q_home)
+    assert line.status == "ok" and line.params["joint_over_limit"] == 0.0
+    q = line.q[:, 0]
+    upper = arm.model.upperPositionLimit.copy()
+    upper[0] = q[0] + 0.5 * (q.max() - q[0]) if q.max() - q[0] > abs(q.min() - q[0]) else upper[0]
+    lower = arm.model.lowerPositionLimit.copy()
+    lower[0] = q[0] - 0.5 * (q[0] - q.min()) if upper[0] == arm.model.upperPositionLimit[0] else lower[0]
+    arm.model.upperPositionLimit, arm.model.lowerPositionLimit = upper, lower
+    flagged = plan_best_timed_line(arm, start, target, (0.1, 0.6), noise_variance=25.0, candidates=5,
+                                   q_init=arm.q_home)
+    assert flagged.status == "over_limits" and flagged.params["over_limits"]
+    assert flagged.params["joint_over_limit"] == pytest.approx(0.5 * abs(q - q[0]).max(), rel=1e-6)
+    assert all(c["past_joint_limits"] for c in flagged.params["candidates"].values())

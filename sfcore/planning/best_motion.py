@@ -38,9 +38,12 @@ milliseconds, so a gradient of 40 variables is a fraction of a second, and the p
 and dense. Its starts are the best-timed line (`sfcore.planning.best_timed`), fitted into this
 family, the line retimed earlier (and later, where the slowest line competes) and, with the
 start free, the wind-up swing (`sfcore.planning.windup`); each is descended a sixth of the
-iterations, and the whole budget goes to the one that found the least r95. It only returns a
-motion the prediction ranks at least as good as the line; a tie within rounding goes to the line
-(`sfcore.ties`).
+iterations, and the whole budget goes to the one that found the least r95. The prediction ranks
+inside the loop, the trials choose at the end (`sfcore.planning.sampled_check`): the line, each
+start, where each start's scouting got to and the descent's end are played for a thousand Monte
+Carlo trials each, and the least sampled r95 wins; a tie within rounding goes to the line
+(`sfcore.ties`). Where the prediction is wrong, the optimiser is drawn to where it is most
+optimistic (TALOS's arm with its start free, feed-forward: 2.42 mm predicted, 59.8 mm sampled).
 """
 
 from __future__ import annotations
@@ -51,11 +54,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..arguments import as_vector, positive_int, real_number
+from ..arguments import as_vector, nonnegative_int, positive_int, real_number
 from ..control import Controller
 from ..exceptions import InvalidInputError, SfcoreError
 from ..fixed_order import norm
-from ..limits import speed_over_limit, torque_over_limit
+from ..limits import joint_over_limit, speed_over_limit, torque_over_limit
 from ..model import Arm
 from ..noise import NoiseModel
 from ..ties import less
@@ -68,6 +71,7 @@ from .best_timed import (
 from .gradient_workers import columns_in_parallel, default_workers
 from .motion_family import Layout, fit, snapped
 from .motion_objective import MotionProblem, onto_ball
+from .sampled_check import CHECK_TRIALS, check_candidates, least_sampled
 from .slsqp import minimise
 from .straight_line import retimed_line_in_reach
 from .windup import plan_windup
@@ -92,6 +96,8 @@ def plan_best_motion(
     free_start: bool = False,
     line: Trajectory | None = None,
     from_task_start: Trajectory | None = None,
+    check_trials: int = CHECK_TRIALS,
+    seed: int = 1,
 ) -> Trajectory:
     """The motion through the ball with the smallest predicted r95 (the module docstring).
 
@@ -122,12 +128,16 @@ def plan_best_motion(
             task's start, one more start of the search, so that the plan with the start free is
             never predicted worse than it (without it, the UR3's and the Kinova's were 1.19 and
             1.90 times worse under computed torque, session 18).
+        check_trials: Monte Carlo trials of each candidate in the sampled final check
+            (`sfcore.planning.sampled_check`); 0: no check, the prediction alone decides.
+        seed: Seed of those trials; keep it apart from the seed of the run that judges the plan.
 
     Returns:
         The motion (``source="best_motion"``), its hit on a control sample; status ``"ok"``, or
         ``"over_limits"`` when the optimiser ends outside a limit (its start, the best-timed line,
         was then outside too). ``params`` holds the predicted r95 of the start and of the result
-        [m], the limit ratios, the hit time and speed, and the optimiser's message.
+        [m], the limit ratios, the hit time and speed, and the sampled check's record
+        (``sampled_check``: each candidate's origin, predicted and sampled r95 [m]).
 
     Raises:
         InvalidInputError: An empty or negative window or speed range, or ``bumps`` < 1.
@@ -140,6 +150,10 @@ def plan_best_motion(
         hit_speed = checked_speed_range(hit_speed)
     bumps = positive_int(bumps, "bumps")
     iterations = positive_int(iterations, "iterations")
+    check_trials = nonnegative_int(check_trials, "check_trials")
+    if check_trials == 1:
+        raise InvalidInputError("check_trials should be 0 (no sampled check) or at least 2 (an r95 of trials)")
+    seed = nonnegative_int(seed, "seed")
     workers = default_workers() if workers is None else positive_int(workers, "workers")
     if free_start and float(norm(target - start)) < 1e-6:
         raise InvalidInputError("free_start needs the task's start away from the ball: its distance is the "
@@ -168,46 +182,55 @@ def plan_best_motion(
     scale = np.concatenate([[x_line[0]], np.ones(n), np.maximum(1.0, np.abs(x_line[1 + n:1 + 2 * n])),
                             np.maximum(10.0, np.abs(x_line[1 + 2 * n:1 + 3 * n])), np.full(n * bumps, 0.1),
                             [x_line[brake]], np.ones(layout.size - brake - 1)])
-    starts = [x_line]
+    starts = [("best-timed line", x_line)]
     if t_max > 1.5 * hit_index * dt and hit_speed is None and _slow_end_competes(line.params["candidates"],
                                                                                line.params["hit_time"]):
         try:
             slow = retimed_line_in_reach(arm, start, target, t_max, dt=dt, q_init=line.q[0])
-            starts.append(snapped(fit(slow, int(round(t_max / dt)), layout)))
-            starts[-1][0] = int(round(t_max / dt)) * dt
+            starts.append(("slowest line", snapped(fit(slow, int(round(t_max / dt)), layout))))
+            starts[-1][1][0] = int(round(t_max / dt)) * dt
         except SfcoreError:
             pass
     quicker = int(round(EARLY_START_SHARE * hit_index))
     if quicker * dt >= t_min and hit_speed is None:
         try:  # a start earlier in the window: from the line alone, SLSQP's end moved with the last bit
             early = retimed_line_in_reach(arm, start, target, quicker * dt, dt=dt, q_init=line.q[0])
-            starts.append(snapped(fit(early, quicker, layout)))
-            starts[-1][0] = quicker * dt
+            starts.append(("earlier line", snapped(fit(early, quicker, layout))))
+            starts[-1][1][0] = quicker * dt
         except SfcoreError:
             pass
     if free_start:
-        starts.extend(_windup_start(problem, line, hit_index, hit_speed))
+        starts.extend(("wind-up swing", x) for x in _windup_start(problem, line, hit_index, hit_speed))
         if from_task_start is not None:
-            starts.append(_task_start_decision(from_task_start, problem))
+            starts.append(("plan from the task's start", _task_start_decision(from_task_start, problem)))
     # Each start's hit posture onto the ball: the lines pass the ball between samples, so their
     # hit sample is 3-400 um off it, and SLSQP from there did not always close the last micrometre
     # (the feasibility test): on the UR3 it never did, and the plan kept the line.
-    starts = [onto_ball(problem, x0, target) for x0 in starts]
+    starts = [(origin, onto_ball(problem, x0, target)) for origin, x0 in starts]
     with columns_in_parallel(problem, workers):
-        x0 = _most_promising(problem, starts, scale, (t_min, t_max), max(5, iterations // SCOUT_SHARE), dt)
+        x0, scouted = _most_promising(problem, [x for _, x in starts], scale, (t_min, t_max),
+                                      max(5, iterations // SCOUT_SHARE), dt)
         _descend(problem, x0, x_line, scale, (t_min, t_max), iterations, dt)
     line_ok = problem.evaluate(x_line)["margins"].min() >= 0.0
     improved = problem.best is not None and (less((problem.best[1],), (r_line,)) or not line_ok)  # a tie: the line
     best = onto_ball(problem, problem.best[0], target) if improved and problem.best is not None else x_line
+    check: list[dict[str, Any]] = []
+    if check_trials:
+        candidates = check_candidates(problem, x_line, r_line, line_ok, starts, scouted, (t_min, t_max))
+        if candidates:
+            chosen, check = least_sampled(problem, candidates, check_trials, seed)
+            best = chosen.decision
     final = problem.evaluate(best)
     motion = problem.trajectory(best)
     torque, speed = torque_over_limit(arm, motion), speed_over_limit(arm, motion)
     params = {"predicted_r95_m": final["r95"], "predicted_r95_line_m": r_line, "hit_time": float(best[0]),
               "line_hit_time": hit_index * dt, "hit_speed_m_s": final["hit_speed"], "brake_time": float(best[brake]),
               "window": [t_min, t_max], "peak_torque_over_limit": torque, "peak_speed_over_limit": speed,
+              "joint_over_limit": joint_over_limit(arm, motion),
               "bumps": bumps, "kept_the_line": best is x_line, "evaluations": problem.evaluations,
-              "decision": best.tolist(), "free_start": bool(free_start)}
-    status = "over_limits" if max(torque, speed) > 1.0 + 1e-9 else "ok"
+              "decision": best.tolist(), "free_start": bool(free_start), "sampled_check": check,
+              "check_trials": check_trials, "check_seed": seed}
+    status = "over_limits" if max(torque, speed) > 1.0 + 1e-9 or params["joint_over_limit"] > 1e-9 else "ok"
     return motion.replace(status=status, params=params, hit_time=float(best[0]))
 
 
@@ -272,22 +295,25 @@ EARLY_START_SHARE = 0.7
 
 
 def _most_promising(problem: MotionProblem, starts: list[np.ndarray], scale: np.ndarray, window: tuple[float, float],
-                    iterations: int, dt: float) -> np.ndarray:
+                    iterations: int, dt: float) -> tuple[np.ndarray, list[np.ndarray | None]]:
     """Where the whole budget goes: ``iterations`` of SLSQP from each start (everything free), and
     the best feasible point each passed; the one with the least predicted r95 (a tie: the earlier
     start), or the first start if none passed one. A full descent from every start cost 4x the
-    time (106 s on the UR3 with the start free).
+    time (106 s on the UR3 with the start free). Also returns each start's best feasible point
+    (None where it passed none; none scouted with one start), for the sampled check.
     """
     if len(starts) == 1:
-        return starts[0]
+        return starts[0], [None]
     lower, upper = _bounds(problem, starts[0], starts[0], window, dt)
     found: tuple[tuple[float], np.ndarray] | None = None
+    scouted: list[np.ndarray | None] = []
     for x0 in starts:
         problem.best_free = None
         _solve(problem, x0, scale, lower, upper, iterations, margin=0.01)
+        scouted.append(None if problem.best_free is None else problem.best_free[0].copy())
         if problem.best_free is not None and (found is None or less((problem.best_free[1],), found[0])):
             found = ((problem.best_free[1],), problem.best_free[0].copy())
-    return starts[0] if found is None else found[1]
+    return (starts[0] if found is None else found[1]), scouted
 
 
 def _bounds(problem: MotionProblem, x0: np.ndarray, x_line: np.ndarray, window: tuple[float, float],

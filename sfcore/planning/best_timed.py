@@ -4,7 +4,7 @@ best line a user free to choose the speed could have run. A planner that beats o
 its own hit time may win by timing alone; one that beats this line wins by its path.
 
 The hit time is chosen by the linear prediction (`sfcore.prediction`), not by sampling: among the
-candidates within the URDF's effort and velocity limits, the one whose predicted error across the
+candidates within the URDF's effort, velocity and joint position limits, the one whose predicted error across the
 path at the ball is smallest (its root-mean-square normal spread, which r95 scales with in the
 linear regime); a tie within rounding goes to the earlier time (`sfcore.ties`). Candidates over a
 limit count only if all are, and then the least over wins, with status ``"over_limits"``.
@@ -23,7 +23,7 @@ from ..control import Controller
 from ..exceptions import InvalidInputError, SfcoreError, UnreachableError
 from ..integration import euler_rates
 from ..inverse_dynamics import rnea_batch
-from ..limits import earliest_hit, speed_over_limit, torque_over_limit
+from ..limits import earliest_hit, joint_over_limit, speed_over_limit, torque_over_limit
 from ..model import Arm
 from ..noise import NoiseModel
 from ..prediction import normal_spread, propagate_covariance
@@ -78,7 +78,9 @@ def best_hit_time(arm: Arm, plan_at: Callable[[float], Trajectory], target: np.n
     Returns:
         The motion and a record: the hit time, the window, the limit ratios of the chosen motion,
         every candidate's predicted spread [m] (None when over a limit) and limit ratio, and
-        ``over_limits`` (True when no candidate is within them).
+        ``over_limits`` (True when no candidate is within them: effort, velocity and joint
+        position limits; within the effort and velocity limits ranks first, then within the
+        joints', then the spread).
 
     Raises:
         InvalidInputError: An empty or negative window, or fewer than 2 candidates.
@@ -89,7 +91,7 @@ def best_hit_time(arm: Arm, plan_at: Callable[[float], Trajectory], target: np.n
     if candidates < 2:
         raise InvalidInputError(f"candidates should be at least 2, got {candidates}")
     variance = np.asarray(noise_variance, dtype=float)
-    tried: dict[float, tuple[tuple[bool, float], Trajectory, float, float]] = {}
+    tried: dict[float, tuple[tuple[bool, bool, float], Trajectory, float, float]] = {}
 
     def attempt(hit_time: float) -> None:
         hit_time = round(round(hit_time / dt) * dt, 12)
@@ -106,7 +108,10 @@ def best_hit_time(arm: Arm, plan_at: Callable[[float], Trajectory], target: np.n
             return
         torque, speed = torque_over_limit(arm, motion), speed_over_limit(arm, motion)
         over = max(torque, speed)
-        tried[hit_time] = ((over > 1.0, spread if over <= 1.0 else over), motion, torque, speed)
+        # past a joint's position limit ranks after within them, but by the spread: a line's
+        # joint path is the same at every hit time, so its excursion would tie them all
+        tried[hit_time] = ((over > 1.0, joint_over_limit(arm, motion) > 0.0, spread if over <= 1.0 else over), motion,
+                           torque, speed)
 
     for hit_time in np.linspace(t_min, t_max, candidates):
         attempt(float(hit_time))
@@ -121,11 +126,13 @@ def best_hit_time(arm: Arm, plan_at: Callable[[float], Trajectory], target: np.n
         attempt(best - step)
         attempt(best + step)
     best = first_least(sorted(tried), key=lambda t: tried[t][0])  # a tie: the earlier hit time
-    (over_limits, _), motion, torque, speed = tried[best]
+    (over_effort, past_joints, _), motion, torque, speed = tried[best]
+    over_limits = over_effort or past_joints
     record = {"hit_time": best, "window": [t_min, t_max], "peak_torque_over_limit": torque,
-              "peak_speed_over_limit": speed, "over_limits": over_limits,
-              "candidates": {f"{t:.4f}": {"normal_spread_m": None if score[0] else score[1],
-                                          "over_limit": max(torque_t, speed_t)}
+              "peak_speed_over_limit": speed, "joint_over_limit": joint_over_limit(arm, motion),
+              "over_limits": over_limits,
+              "candidates": {f"{t:.4f}": {"normal_spread_m": None if score[0] else score[2],
+                                          "over_limit": max(torque_t, speed_t), "past_joint_limits": score[1]}
                              for t, (score, _, torque_t, speed_t) in sorted(tried.items())}}
     return motion, record
 

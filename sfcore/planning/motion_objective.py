@@ -41,6 +41,7 @@ class MotionProblem:
         self.hit_speed = hit_speed
         self.best: tuple[np.ndarray, float] | None = None  # the best feasible decision, its hit on a sample
         self.best_free: tuple[np.ndarray, float] | None = None  # the best feasible one at any hit time
+        self.milestones: list[tuple[np.ndarray, float]] = []  # feasible ones, each under half the last's r95
         self.evaluations = 0
         self.pool: Any = None  # the processes that compute a gradient's points (`gradient_workers`)
         self._cache: dict[bytes, dict[str, Any]] = {}
@@ -98,6 +99,8 @@ class MotionProblem:
         feasible = out["margins"].min() >= 0.0 and np.abs(out["at_ball"]).max() <= 1e-6
         if feasible and (self.best_free is None or out["r95"] < self.best_free[1] - 1e-12):
             self.best_free = (x.copy(), out["r95"])
+            if not self.milestones or out["r95"] < MILESTONE_SHARE * self.milestones[-1][1]:
+                self.milestones.append((x.copy(), out["r95"]))
         on_grid = abs(x[0] / self.dt - round(x[0] / self.dt)) < 1e-9
         if feasible and on_grid and (self.best is None or out["r95"] < self.best[1] - 1e-12):
             self.best = (x.copy(), out["r95"])
@@ -144,6 +147,11 @@ class MotionProblem:
             return 0
         hold = hold_factor(self.dt, self.period)
         return (k - memory) // hold * hold
+
+
+#: A feasible decision is a milestone when its predicted r95 is under this share of the last
+#: one's: the way down, for the sampled check (`sfcore.planning.sampled_check`), a few per plan.
+MILESTONE_SHARE = 0.5
 
 
 def path_length(p: np.ndarray, hit_time: float, dt: float) -> float:

@@ -61,6 +61,12 @@ from .schema import (
 )
 
 
+def _a_check_count(x: int) -> str | None:
+    """A check: 0 (no sampled check) or a trial count of at least 2 (an r95 needs two trials)."""
+    return None if x == 0 or (x >= 2 and trial_count(x) is None) else \
+        f"must be 0 (no sampled check) or a trial count of at least 2 ({trial_count(x) or 'got 1'})"
+
+
 def _a_window(x: tuple[float, ...]) -> str | None:
     """A check: two times ``[t_min, t_max]`` with ``0 < t_min < t_max`` [s]."""
     return None if len(x) == 2 and 0.0 < x[0] < x[1] else "must be [t_min, t_max] with 0 < t_min < t_max [s]"
@@ -218,6 +224,8 @@ class BestMotion(HitMotion):
     iterations: int = key("int", 80, trial_count, "most SLSQP iterations (gradients) from each start")
     free_start: bool = key("bool", False, doc="the start posture chosen too, within the joint limits, with a "
                            "run-up at least the task's start-to-ball distance; the wind-up swing one more start")
+    check_trials: int = key("int", 1000, _a_check_count, "Monte Carlo trials of each candidate in the sampled "
+                            "final check (seed: the run's + 1); 0: the prediction alone decides")
 
 
 @dataclass(frozen=True)
@@ -465,7 +473,8 @@ def _best_motion(task: Task, motion: Any) -> Trajectory:
                             noise_variance=task.noise_variance, noise=task.prediction_noise, period=task.noise_period,
                             controller=task.controller, hit_speed=hit_speed, bumps=motion.bumps,
                             iterations=motion.iterations, dt=task.dt, free_start=True,
-                            line=_shared_best_line(task, window, hit_speed, 25), from_task_start=from_task_start)
+                            line=_shared_best_line(task, window, hit_speed, 25), from_task_start=from_task_start,
+                            check_trials=motion.check_trials, seed=task.seed + 1)
 
 
 def _shared_best_motion(task: Task, motion: Any, window: tuple[float, float],
@@ -473,13 +482,13 @@ def _shared_best_motion(task: Task, motion: Any, window: tuple[float, float],
     """The best motion from the task's start, planned once per run: a motion with its start free
     starts from it too, so that it is never predicted worse (`plan_best_motion`'s ``from_task_start``).
     """
-    key = ("best_motion", window, hit_speed, motion.bumps, motion.iterations)
+    key = ("best_motion", window, hit_speed, motion.bumps, motion.iterations, motion.check_trials)
     if key not in task.shared:
         task.shared[key] = plan_best_motion(
             task.arm, task.start, task.target, window, q0=task.q0, noise_variance=task.noise_variance,
             noise=task.prediction_noise, period=task.noise_period, controller=task.controller, hit_speed=hit_speed,
             bumps=motion.bumps, iterations=motion.iterations, dt=task.dt,
-            line=_shared_best_line(task, window, hit_speed, 25))
+            line=_shared_best_line(task, window, hit_speed, 25), check_trials=motion.check_trials, seed=task.seed + 1)
     return task.shared[key]
 
 

@@ -71,6 +71,8 @@ MOTION_SCHEMA: dict[str, str] = {
     'motions.NAME.start_m': 'where the nominal motion starts [m]',
     'motions.NAME.peak_speed_over_limit': "largest ratio of a joint's peak nominal speed to its URDF velocity limit; "
                                           'null when the URDF gives none',
+    'motions.NAME.joint_over_limit': 'how far the nominal joints go past their URDF position limits at most '
+                                     '[rad or m]; 0 within them',
 }
 
 _REQUIRED = ("name", "robot", "trials", "noise", "motions", "hit_radius_mm")
@@ -94,6 +96,8 @@ def _status(m: dict[str, Any]) -> str:
         return "over_torque"
     if (m.get("peak_speed_over_limit") or 0.0) > 1.0:
         return "over_speed"
+    if (m.get("joint_over_limit") or 0.0) > 0.0:
+        return "over_joint"
     return "ok"
 
 
@@ -333,7 +337,7 @@ class RunResults(Mapping[str, Any]):
     def _legend(closed_loop: bool, baselines: bool) -> list[str]:
         angle = ("the predicted closed-loop error axis's mean angle to the path before the hit [deg]" if closed_loop
                  else "u_N1's mean angle to the path before the hit [deg]")
-        lines = ["  status     the planner's; over_torque / over_speed: it needs more than the URDF's limits",
+        lines = ["  status     the planner's; over_torque / over_speed / over_joint: past the URDF's limits",
                  "  t_h, stop  the nominal's hit time and its end [s]",
                  f"  angle      {angle}",
                  "  cloud      the Monte Carlo error cloud's principal axis to the path, mean before the hit [deg]",
@@ -363,6 +367,10 @@ class RunResults(Mapping[str, Any]):
                 if (m.get("peak_speed_over_limit") or 0.0) > 1.0]
         if fast:
             lines.append("peak joint speed over the URDF velocity limit: " + ", ".join(fast))
+        past = [f"{name} {m['joint_over_limit']:.3g}" for name, m in self["motions"].items()
+                if (m.get("joint_over_limit") or 0.0) > 0.0]
+        if past:
+            lines.append("joints past their URDF position limits [rad or m]: " + ", ".join(past))
         saturated = [f"{name} {100 * m['saturated_fraction']:.1f} %" for name, m in self["motions"].items()
                      if m.get("saturated_fraction")]
         if saturated:

@@ -25,7 +25,7 @@ import numpy as np
 from ..approach import HitPrediction
 from ..exceptions import InvalidInputError
 from ..gaussian_disc import gaussian_radius
-from ..limits import speed_over_limit, torque_over_limit
+from ..limits import joint_over_limit, speed_over_limit, torque_over_limit
 from ..prediction import ErrorPrediction, normal_covariance, predicted_mean_angle
 from ..rollouts import StreamedRollouts
 from ..simulation import Rollouts
@@ -164,6 +164,7 @@ def _simulate(cfg: ExperimentConfig, scenario: Scenario, out_dir: Path | None, p
                  "peak_torque_Nm": float(np.abs(trajectory.tau).max()),
                  "peak_torque_over_limit": over if np.isfinite(over) and over > 0 else None,
                  "peak_speed_over_limit": too_fast if np.isfinite(too_fast) and too_fast > 0 else None,
+                 "joint_over_limit": joint_over_limit(arm, trajectory),
                  "start_m": trajectory.p[0].tolist(),
                  "saturated_fraction": None if rollouts.saturated is None else rollouts.saturated_fraction}
         if cfg.outputs.batting_average_at:
