@@ -50,8 +50,10 @@ def test_the_table_says_where_the_direction_adds_and_where_the_best_motion_stand
     assert "89.3     61.2" in text  # the closest approach's prediction there, and the Gaussian's
     flat = " ".join(text.split())
     assert "direction adds on 1 arm" in flat and "no difference seen on 1 arm" in flat and "out of reach" in text
-    assert "beats the others on 1 arm" in flat and "level with the others on 1 arm" in flat
-    assert "no motion within the limits in the window on 1 arm" in flat  # not the direction's win
+    assert "beats the others on 1 arm" in flat
+    assert "the line past the limits at every hit time on 1 arm" in flat  # not the direction's win
+    assert "9.00 (8.00-10.0)*" not in text and "9.00*" in text  # the line flagged, the best motion not
+    assert "level with the others on 2 arms" in flat  # d held against the aligned hit only, within the limits
     assert "beats the line by 10 points or more, the intervals apart, with an r95 at most 0.8 times the " \
            "line's, on 1 of 1 arms" in flat
 

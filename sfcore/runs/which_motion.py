@@ -224,6 +224,11 @@ def _ratio_text(ratio: tuple[float, float, float]) -> str:
     return f"{value} ({low}-{high})"
 
 
+def _past(m: dict[str, Any]) -> str:
+    """``"*"`` for a motion past the URDF's limits at every hit time it tried, else ``""``."""
+    return "*" if m.get("status") == "over_limits" else ""
+
+
 def _rate(x: Sequence[float] | None) -> str:
     return "-" if not x else f"{100 * x[0]:.1f} ({100 * x[1]:.1f}-{100 * x[2]:.1f})"
 
@@ -251,8 +256,8 @@ def format_which_motion(rows: Sequence[dict[str, Any]]) -> str:
             continue
         line, aligned, best = got
         to_line, to_others = _ratio(best, line), _ratio(best, min(line, aligned, key=lambda x: x["r95_mm"]))
-        lines.append(f"{row['arm']:14}{_time(line):>6}{_mm(line['r95_mm']):>7}{_time(aligned):>7}"
-                     f"{_mm(aligned['r95_mm']):>7}{_time(best):>7}{_r95(best):>17}"
+        lines.append(f"{row['arm']:14}{_time(line):>6}{_mm(line['r95_mm']) + _past(line):>7}{_time(aligned):>7}"
+                     f"{_mm(aligned['r95_mm']) + _past(aligned):>7}{_time(best):>7}{_r95(best) + _past(best):>17}"
                      f"{_ratio_text(to_line):>17}{_ratio_text(to_others):>17}")
         rates = row.get("at_r50") or {}
         if rates.get("best_motion") and rates.get("best_line"):  # 10 points or more, intervals apart, r95 <= 0.8
@@ -263,13 +268,19 @@ def format_which_motion(rows: Sequence[dict[str, Any]]) -> str:
             block.append(f"{row['arm']:14}{rates['r50_mm']:8.2f}" + "".join(f"{_rate(rates.get(name)):>20}"
                                                                            for name in MOTIONS)
                          + "".join("-".rjust(9) if p is None else f"{100 * p:9.1f}" for p in predicted))
-        if "over_limits" in (line["status"], best["status"]):
+        within = [x for x in (line, aligned) if not _past(x)]  # the others a user could run
+        if _past(best):
             verdicts.append("no motion within the limits in the window")
-            lines[-1] = (f"{row['arm'] + '*':14}" + lines[-1][14:]) if len(row["arm"]) < 14 else lines[-1] + "*"
+        elif _past(line):
+            verdicts.append("the line past the limits at every hit time")
         else:
             verdicts.append("direction adds" if to_line[2] < 1.0 else "the line better" if to_line[1] > 1.0
                             else "no difference seen")
-            beats.append("beats the others" if to_others[2] < 1.0 else "behind the others" if to_others[1] > 1.0
+        if not _past(best) and not within:
+            beats.append("the only motion within the limits")
+        elif not _past(best):
+            to_within = _ratio(best, min(within, key=lambda x: x["r95_mm"]))
+            beats.append("beats the others" if to_within[2] < 1.0 else "behind the others" if to_within[1] > 1.0
                          else "level with the others")
     counts = {v: verdicts.count(v) for v in dict.fromkeys(verdicts)}
     others = {v: beats.count(v) for v in dict.fromkeys(beats)}
@@ -281,9 +292,8 @@ def format_which_motion(rows: Sequence[dict[str, Any]]) -> str:
                   "the intervals' ends); r50: the radius where the line hits 50 %, the batting averages there [%] "
                   "(95 % interval), and the best motion's predicted by the closest approach (closest, "
                   "sfcore.approach) and by the Gaussian across the path at the hit sample (gaussian); *: no hit "
-                  "time in the window "
-                  "keeps that arm's motions within the URDF's "
-                  "limits", 100),
+                  "time in the window keeps that motion within the URDF's effort, velocity and joint limits "
+                  "(then it is not among the others the best motion is held against)", 100),
               *textwrap.wrap("the direction, once timing is free: " + ", ".join(
                   f"{v} on {c} arm{'s' if c != 1 else ''}" for v, c in counts.items()), 100),
               *textwrap.wrap("the best motion: " + ", ".join(f"{v} on {c} arm{'s' if c != 1 else ''}"
@@ -309,8 +319,9 @@ def _free_start_block(rows: Sequence[dict[str, Any]]) -> list[str]:
             continue
         rates = row.get("at_r50") or {}
         predicted = (rates.get("predicted") or {}).get(FREE)
-        lines.append(f"{row['arm'] + ('*' if free['status'] == 'over_limits' else ''):14}{_time(free):>6}"
-                     f"{_r95(free):>17}{_ratio_text(_ratio(free, best)):>17}{_ratio_text(_ratio(free, line)):>17}"
+        lines.append(f"{row['arm']:14}{_time(free):>6}"
+                     f"{_r95(free) + _past(free):>17}{_ratio_text(_ratio(free, best)):>17}"
+                     f"{_ratio_text(_ratio(free, line)):>17}"
                      f"{_rate(rates.get(FREE)):>20}"
                      + ("-".rjust(9) if predicted is None else f"{100 * predicted:9.1f}"))
     if len(lines) == 1:
