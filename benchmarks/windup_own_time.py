@@ -96,7 +96,8 @@ def main() -> None:
                      float(np.median(line_miss)), swing_miss, best_miss, theirs["motions"].get("best_free")))
     print(f"{'arm':15}{'windup t_h':>11}{'r95 (95 % CI)':>24}{'best motion r95':>24}{'line r95':>10}")
     for arm, swing, best, line, _, _, _, _ in rows:
-        mark = "*" if swing["status"] != "ok" else " "  # the direction field did not settle
+        # "!": past the URDF's limits at every hit time (a joint's, in practice); "*": the field did not settle
+        mark = "!" if swing["status"] == "over_limits" else "*" if swing["status"] != "ok" else " "
         s_low, s_high = swing["r95_ci95_mm"]
         print(f"{arm:15}{swing['hit_time_s']:10.3f}{mark}{_interval(swing['r95_mm'], s_low, s_high):>24}"
               f"{_interval(best['r95_mm'], *best['r95_ci95_mm']):>24}{line['r95_mm']:10.3g}")
@@ -111,8 +112,9 @@ def main() -> None:
         "start); r95 [mm] with its interval; best/windup: the best motion's r95 over the swing's (range from the "
         "intervals' ends); free/windup: the same for the best motion with its start free (which-motion "
         "--free-start), if the study ran it; r50: the radius where the study's best-timed line hits 50 %, "
-        "batting averages there [%] (95 % interval); *: the swing's field did not settle (status not ok; its "
-        "limits hold)", 100))
+        "batting averages there [%] (95 % interval); *: the swing's field did not settle (status not ok; within "
+        "the limits); !: no hit time keeps the swing within the URDF's limits (its wind-up posture past a joint's "
+        "position limit: it is not a motion the arm can run)", 100))
 
 
 if __name__ == "__main__":
