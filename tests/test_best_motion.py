@@ -402,3 +402,15 @@ def test_under_computed_torque_the_objective_predicts_from_what_the_loop_remembe
         problem._forgotten_before = lambda k: 0  # the whole motion
         whole = problem.compute(x)["r95"]
         assert part == pytest.approx(whole, rel=1e-12)
+
+
+@pytest.mark.parametrize("count", [1, -5])
+def test_a_config_check_count_of_one_or_less_than_zero_is_refused_when_it_loads(count):
+    from sfcore.runs.config import from_dict
+    from sfcore.runs.errors import ConfigError
+
+    raw = {"name": "c", "robot": {"example": "sr402dd", "axes": "xy"}, "task": {"start": [0.22, 0.0], "target": [0.3, 0.2]},
+           "motions": {"best": {"kind": "best_motion", "check_trials": count}}, "noise": {"kind": "actuator"}}
+    with pytest.raises(ConfigError, match="check_trials"):
+        from_dict(raw)
+    assert from_dict({**raw, "motions": {"best": {"kind": "best_motion", "check_trials": 0}}})
