@@ -5,9 +5,11 @@ Why: the optimiser goes where its objective, the linear prediction of the pass
 (`sfcore.passing`), is most optimistic, and where that prediction is wrong it is wrong in the
 optimiser's favour. Session 20 measured it on TALOS's left arm, feed-forward with its start free:
 the plan was predicted at an r95 of 2.42 mm and sampled at 59.8 mm in 10^4 trials (its open loop
-drifts nonlinearly over 1.5 s), while the wind-up swing it had started from sampled 4.15 mm. So
-the candidates (the best-timed line, each start of the search, where each start's scouting run
-got to, the descent's end) are each played under the plan's own controller and noise for
+drifts nonlinearly over 1.5 s), where the plan from the task's start, one of its starts, sampled
+43.6 mm; under computed torque the SO-101's descent ended at 0.54 mm predicted and 4.33 mm
+sampled, where a decision on its way down sampled 1.21 mm (session 21). So the candidates (the
+best-timed line, the descent's end, the milestones on its way down, each start of the search and
+where its scouting run got to) are each played under the plan's own controller and noise for
 `CHECK_TRIALS` trials, and the least sampled r95 wins; a tie within rounding goes to the earlier
 candidate, the line first (`sfcore.ties`). Every candidate is played with the same trials (common
 random numbers), so two candidates are told apart by their motions, not by their draws; the seed
