@@ -39,13 +39,20 @@ def speed_over_limit(arm: Arm, trajectory: Trajectory) -> float:
 
 def joint_over_limit(arm: Arm, trajectory: Trajectory) -> float:
     """How far the trajectory's joints go past their URDF position limits at most [rad or m]:
-    0 within them (joints without limits do not count). Session 21 found the best-timed line,
-    the aligned hit and the wind-up swing up to 2.1 rad past them on TALOS's arm, reported ok.
+    0 within them or within `JOINT_ROUNDING` of them (an optimiser's plan that ends on a limit
+    is on it, whatever its last bit); joints without limits do not count. Session 21 found the
+    best-timed line, the aligned hit and the wind-up swing up to 2.1 rad past them on TALOS's
+    arm, reported ok.
     """
     q = np.asarray(trajectory.q)
     below = np.where(np.isfinite(arm.lower_limits), arm.lower_limits - q.min(axis=0), -np.inf)
     above = np.where(np.isfinite(arm.upper_limits), q.max(axis=0) - arm.upper_limits, -np.inf)
-    return max(0.0, float(np.max(np.maximum(below, above))))
+    past = float(np.max(np.maximum(below, above)))
+    return past if past > JOINT_ROUNDING else 0.0
+
+
+#: How far past a joint limit counts as on it [rad or m] (`joint_over_limit`).
+JOINT_ROUNDING = 1e-9
 
 
 def earliest_hit(arm: Arm, start: ArrayLike, target: ArrayLike) -> float:

@@ -230,7 +230,7 @@ def plan_best_motion(
               "bumps": bumps, "kept_the_line": best is x_line, "evaluations": problem.evaluations,
               "decision": best.tolist(), "free_start": bool(free_start), "sampled_check": check,
               "check_trials": check_trials, "check_seed": seed}
-    status = "over_limits" if max(torque, speed) > 1.0 + 1e-9 or params["joint_over_limit"] > 1e-9 else "ok"
+    status = "over_limits" if max(torque, speed) > 1.0 + 1e-9 or params["joint_over_limit"] > 0.0 else "ok"
     return motion.replace(status=status, params=params, hit_time=float(best[0]))
 
 
