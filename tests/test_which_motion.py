@@ -80,3 +80,8 @@ def test_the_widest_row_still_fits_100_columns():
     text = format_which_motion(rows)
     assert max(len(line) for line in text.splitlines()) <= 100
     assert "1234 (1000-1556)" in text and "2468 (2000-3111)" in text  # no decimals from 100 on
+    past = {**rows[0]["motions"]["best_motion"], "status": "over_limits", "hit_time_s": 1.513}
+    flagged = format_which_motion([{**rows[0], "motions": {**rows[0]["motions"], "best_motion": past,
+                                                           "best_free": past}}])
+    assert max(len(line) for line in flagged.splitlines()) <= 100
+    assert " 1234 (1100-1400)*" in flagged  # the flag does not run into the hit time's column

@@ -239,8 +239,8 @@ def format_which_motion(rows: Sequence[dict[str, Any]]) -> str:
     line's and over the better of the other two (ranges from the intervals' ends); then each
     motion's batting average at r50, the radius where the line hits 50 %. Then what they say.
     """
-    lines = [f"{'arm':14}{'line':>13}{'aligned':>14}{'best motion':>24}{'best/line':>17}{'best/others':>17}",
-             f"{'':14}{'t_h':>6}{'r95':>7}{'t_h':>7}{'r95':>7}{'t_h':>7}{'r95 (95 % CI)':>17}"]
+    lines = [f"{'arm':14}{'line':>13}{'aligned':>14}{'best motion':>25}{'best/line':>17}{'best/others':>17}",
+             f"{'':14}{'t_h':>6}{'r95':>7}{'t_h':>7}{'r95':>7}{'t_h':>7}{'r95 (95 % CI)':>18}"]
     block = [f"{'arm':14}{'r50 [mm]':>8}{'line':>20}{'aligned':>20}{'best motion':>20}{'closest':>9}"
              f"{'gaussian':>9}"]
     verdicts, beats, clear = [], [], []
@@ -257,7 +257,7 @@ def format_which_motion(rows: Sequence[dict[str, Any]]) -> str:
         line, aligned, best = got
         to_line, to_others = _ratio(best, line), _ratio(best, min(line, aligned, key=lambda x: x["r95_mm"]))
         lines.append(f"{row['arm']:14}{_time(line):>6}{_mm(line['r95_mm']) + _past(line):>7}{_time(aligned):>7}"
-                     f"{_mm(aligned['r95_mm']) + _past(aligned):>7}{_time(best):>7}{_r95(best) + _past(best):>17}"
+                     f"{_mm(aligned['r95_mm']) + _past(aligned):>7}{_time(best):>7}{_r95(best) + _past(best):>18}"
                      f"{_ratio_text(to_line):>17}{_ratio_text(to_others):>17}")
         rates = row.get("at_r50") or {}
         if rates.get("best_motion") and rates.get("best_line"):  # 10 points or more, intervals apart, r95 <= 0.8
@@ -310,8 +310,8 @@ def _free_start_block(rows: Sequence[dict[str, Any]]) -> list[str]:
     to the best motion from the task's start and to the line, its batting average at r50 and its
     predicted one; empty when no row has it.
     """
-    lines = [f"{'start free':14}{'t_h':>6}{'r95 (95 % CI)':>17}{'free/best':>17}{'free/line':>17}"
-             f"{'at r50':>20}{'closest':>9}"]
+    lines = [f"{'start free':14}{'t_h':>6}{'r95 (95 % CI)':>18}{'free/best':>17}{'free/line':>17}"
+             f"{'at r50':>20}{'closest':>8}"]
     for row in rows:
         m = row.get("motions") or {}
         free, best, line = m.get(FREE), m.get("best_motion"), m.get("best_line")
@@ -320,10 +320,10 @@ def _free_start_block(rows: Sequence[dict[str, Any]]) -> list[str]:
         rates = row.get("at_r50") or {}
         predicted = (rates.get("predicted") or {}).get(FREE)
         lines.append(f"{row['arm']:14}{_time(free):>6}"
-                     f"{_r95(free) + _past(free):>17}{_ratio_text(_ratio(free, best)):>17}"
+                     f"{_r95(free) + _past(free):>18}{_ratio_text(_ratio(free, best)):>17}"
                      f"{_ratio_text(_ratio(free, line)):>17}"
                      f"{_rate(rates.get(FREE)):>20}"
-                     + ("-".rjust(9) if predicted is None else f"{100 * predicted:9.1f}"))
+                     + ("-".rjust(8) if predicted is None else f"{100 * predicted:8.1f}"))
     if len(lines) == 1:
         return []
     return lines + textwrap.wrap(
