@@ -8,6 +8,10 @@ difference of an end-point checksum says how close the two trees' trials are.
 
     python benchmarks/ab_monte_carlo.py --baseline 85afce7
     python benchmarks/ab_monte_carlo.py --baseline HEAD~3 --rounds 5 --trials 1000
+    python benchmarks/ab_monte_carlo.py --baseline 30be6b6 --closed-loop
+
+``--closed-loop`` times the physical setting instead: computed torque at 5 Hz, saturating at the
+effort limits, under the actuator noise (a floor and a signal-dependent share).
 
 The bar (issue 33): at least 2 times the baseline's trial-steps per second. Check the load
 (`uptime`) first.
@@ -27,7 +31,7 @@ SNIPPET = """
 import json, sys, time
 import numpy as np
 import sfcore
-timed, counts = int(sys.argv[1]), [int(x) for x in sys.argv[2].split(",")]
+timed, counts, closed = int(sys.argv[1]), [int(x) for x in sys.argv[2].split(",")], sys.argv[3] == "closed"
 out = {}
 for name in ("sr402dd", "ur5", "panda"):
     arm = sfcore.Arm.sr402dd() if name == "sr402dd" else sfcore.Arm.from_example(name)
@@ -37,21 +41,27 @@ for name in ("sr402dd", "ur5", "panda"):
         p0 = arm.position(arm.q_home)
         line = sfcore.plan_straight_line(arm, p0, p0 + np.array([0.1, 0.1, -0.05]), 0.399)
     steps = line.n_samples - 1
-    sfcore.monte_carlo(arm, line, 1.0, 100, seed=0, progress=False)
+    options = {"noise_variance": 1.0}
+    if closed:  # the physical setting: computed torque at 5 Hz, saturating, under the actuator noise
+        from sfcore.control import ComputedTorque
+        from sfcore.noise import SignalDependentNoise
+        options = {"noise": SignalDependentNoise.actuator(arm.effort_limits),
+                   "controller": ComputedTorque(frequency_hz=5.0, saturate=True)}
+    sfcore.monte_carlo(arm, line, trials=100, seed=0, progress=False, **options)
     for trials in counts:
         best = np.inf
         for _ in range(timed):
             start = time.perf_counter()
-            run = sfcore.monte_carlo(arm, line, 1.0, trials, seed=0, progress=False)
+            run = sfcore.monte_carlo(arm, line, trials=trials, seed=0, progress=False, **options)
             best = min(best, time.perf_counter() - start)
         out[f"{name} {trials}"] = [trials * steps / best, float(np.nansum(run.p))]
 print(json.dumps(out))
 """
 
 
-def rates(tree: Path, timed: int, trials: list[int]) -> dict[str, list[float]]:
+def rates(tree: Path, timed: int, trials: list[int], closed: bool) -> dict[str, list[float]]:
     """Trial-steps per second (best of ``timed``) and an end-point checksum, per case, in a fresh process."""
-    return snippet_in(tree, SNIPPET, timed, ",".join(map(str, trials)))
+    return snippet_in(tree, SNIPPET, timed, ",".join(map(str, trials)), "closed" if closed else "ff")
 
 
 def main() -> None:
@@ -60,9 +70,11 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3, help="interleaved rounds (each a fresh process per tree)")
     parser.add_argument("--timed", type=int, default=3, help="timed runs per process and case (best kept)")
     parser.add_argument("--trials", type=int, nargs="+", default=[1000, 10000])
+    parser.add_argument("--closed-loop", action="store_true",
+                        help="computed torque at 5 Hz, saturating, under the actuator noise (signal-dependent)")
     args = parser.parse_args()
     print(f"load: {os.getloadavg()[0]:.2f} (1 min) at the start, {os.cpu_count()} cores; baseline {args.baseline}")
-    rows = interleaved_rounds(args.baseline, args.rounds, lambda tree: rates(tree, args.timed, args.trials))
+    rows = interleaved_rounds(args.baseline, args.rounds, lambda tree: rates(tree, args.timed, args.trials, args.closed_loop))
     print(f"load: {os.getloadavg()[0]:.2f} (1 min) at the end\n")
     print(f"{'case':14}{'baseline best / median':>26}{'this best / median':>24}{'ratio':>7}{'spread':>8}"
           f"  end points' checksum, relative difference")
@@ -74,7 +86,8 @@ def main() -> None:
         print(f"{case:14}{max(old):12.3e} / {statistics.median(old):.3e}{max(new):12.3e} / "
               f"{statistics.median(new):.3e}{max(new) / max(old):6.2f}x{spread:8.2f}  "
               f"{difference:.1e}")
-    print("trial-steps per second, feed-forward, constant noise (bar: 2x the baseline)")
+    print("trial-steps per second, " + ("computed torque at 5 Hz, saturating, actuator noise" if args.closed_loop
+                                         else "feed-forward, constant noise (bar: 2x the baseline)"))
 
 
 if __name__ == "__main__":

@@ -198,7 +198,7 @@ def predict_hit(
 
     last = max(samples - 1, 1)
     lin = Linearisation.along(arm, trajectory.q[:last], trajectory.v[:last], trajectory.tau[:last], dt)
-    law = controller.law(arm, trajectory, lin)
+    law = controller.law(arm, trajectory, lin, reference_torque=False)  # the gains alone
     jac = arm.chain.jacobians(trajectory.q, arm.axes_index)
     signal = fraction is not None
     share = np.zeros(arm.n) if fraction is None else fraction

@@ -125,13 +125,17 @@ class Controller(abc.ABC):
         """
         return None
 
-    def law(self, arm: Arm, trajectory: Trajectory, lin: Linearisation | None = None) -> FeedbackLaw:
+    def law(self, arm: Arm, trajectory: Trajectory, lin: Linearisation | None = None,
+            reference_torque: bool = True) -> FeedbackLaw:
         """Compile the controller for ``trajectory`` on ``arm``; checks it first.
 
         Args:
             arm: The arm.
             trajectory: The nominal.
             lin: Its linearisation, if the caller has it (the prediction does).
+            reference_torque: Compute computed torque's RNEA along the nominal (``tau_id``), which
+                only the Monte Carlo's command needs; the prediction, which needs the gains alone,
+                skips it (an RNEA per sample, a sixth of a computed-torque prediction's work).
 
         Raises:
             InvalidInputError: Gains of the wrong length, negative or not finite; a delay that
@@ -155,7 +159,7 @@ class Controller(abc.ABC):
         limits = arm.effort_limits.copy()
         limits[~(limits > 0)] = np.inf
         tau_id = np.zeros((0, arm.n))
-        if kind_code == COMPUTED_TORQUE:
+        if kind_code == COMPUTED_TORQUE and reference_torque:
             tau_id = rnea_batch(arm.dynamics, np.ascontiguousarray(trajectory.q), np.ascontiguousarray(trajectory.v),
                                 np.ascontiguousarray(trajectory.a), np.empty_like(trajectory.q))
         return FeedbackLaw(self, gains, delay, limits, bool(self.saturate), kind_code, kp, kd, tau_id)

@@ -39,7 +39,8 @@ class FeedbackLaw:
         kp: Computed torque's ``ω²`` per joint, shape ``(n,)`` [1/s^2] (zeros otherwise).
         kd: Computed torque's ``2 ζ ω``, shape ``(n,)`` [1/s].
         tau_id: Computed torque's RNEA on the nominal, shape ``(T, n)`` [N m], subtracted so
-            that the nominal gets exactly ``tau_ff``.
+            that the nominal gets exactly ``tau_ff``; ``(0, n)`` for the other kinds, and for a
+            law compiled for the prediction (``Controller.law(..., reference_torque=False)``).
     """
 
     controller: Any
@@ -156,6 +157,29 @@ def _computed_torque_parallel(q: np.ndarray, v: np.ndarray, kp: np.ndarray, kd: 
         _computed_torque_rows(q, v, kp, kd, q_ref, v_ref, a_ref, tau_id, tau_ff, noise, limits, saturate, tau,
                               saturated, work, scaled, signal, block * count // blocks, (block + 1) * count // blocks,
                               rotations, translations, revolute, index, inertias, armature, base)
+
+
+@packed  # the lane RNEA inside
+@numba.njit(cache=True, nogil=True)
+def command_rows(kind_code: int, q: np.ndarray, v: np.ndarray, gain: np.ndarray, kp: np.ndarray, kd: np.ndarray,
+                 q_ref: np.ndarray, v_ref: np.ndarray, a_ref: np.ndarray, tau_id: np.ndarray, tau_ff: np.ndarray,
+                 noise: np.ndarray, limits: np.ndarray, saturate: bool, tau: np.ndarray, saturated: np.ndarray,
+                 work: np.ndarray, scaled: np.ndarray, signal: bool, rotations: np.ndarray, translations: np.ndarray,
+                 revolute: np.ndarray, index: np.ndarray, inertias: np.ndarray, armature: np.ndarray,
+                 base: np.ndarray) -> None:  # pragma: no cover - compiled
+    """`FeedbackLaw.command` without delay inside compiled code, for every row of one block: the
+    same kernels, so the same numbers (the closed loop's whole-horizon playback,
+    `sfcore.stepping`). ``gain`` is ``K_k`` ``(n, 2n)``; the references and ``tau_id`` are step
+    ``k``'s rows.
+    """
+    if kind_code == NO_FEEDBACK:
+        _no_feedback(tau_ff, noise, limits, saturate, tau, saturated, scaled, signal)
+    elif kind_code == LINEAR:
+        _linear_command(q, v, gain, q_ref, v_ref, tau_ff, noise, limits, saturate, tau, saturated, scaled, signal)
+    else:
+        _computed_torque_rows(q, v, kp, kd, q_ref, v_ref, a_ref, tau_id, tau_ff, noise, limits, saturate, tau,
+                              saturated, work, scaled, signal, 0, q.shape[0], rotations, translations, revolute,
+                              index, inertias, armature, base)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")

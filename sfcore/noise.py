@@ -74,6 +74,13 @@ class NoiseModel(abc.ABC):
         """
         return self.sample(trials, periods, n), np.ones(n)
 
+    def command_standard_draws(self, trials: np.ndarray, periods: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """`command_draws` trial-major as ``(draws (K, periods, n), share (n,))``, their product
+        ``c ε1``: the closed loop's whole-horizon kernel scales them itself, one block of trials at
+        a time.
+        """
+        return np.ascontiguousarray(self.command_draws(trials, periods, n).transpose(1, 0, 2)), np.ones(n)
+
     def replaced(self, variance: float | np.ndarray | None = None, seed: int | None = None) -> NoiseModel:
         """The same model with another floor ``variance`` [N^2 m^2] or ``seed`` (None keeps it):
         what a calibration scales and a planner's own trials reseed.
@@ -294,6 +301,25 @@ class SignalDependentNoise(NoiseModel):
     def sample_by_period(self, trials: np.ndarray, periods: int, n: int) -> np.ndarray:
         """``σ0 ε0`` period by period, ``(periods, K, n)`` [N m]."""
         return self.floor.sample_by_period(trials, periods, n)
+
+    def standard_draws(self, trials: np.ndarray, periods: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """See `NoiseModel.standard_draws`: the floor's draws ``ε0`` and ``σ0``."""
+        return self.floor.standard_by_trial(trials, periods, n)
+
+    def command_standard_draws(self, trials: np.ndarray, periods: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """See `NoiseModel.command_standard_draws`: ``ε1`` trial-major and ``c`` (the numbers of
+        `scaled_draws`).
+        """
+        fraction = self.fraction_per_joint(n)
+        trials = np.asarray(trials, dtype=int)
+        blocks = trials // GaussianNoise.BLOCK
+        parts = [np.random.default_rng([self.seed, int(block), 1]).standard_normal((GaussianNoise.BLOCK, periods, n))
+                 [trials[blocks == block] % GaussianNoise.BLOCK] for block in np.unique(blocks)]
+        joined = parts[0] if len(parts) == 1 else np.concatenate(parts)
+        order = np.argsort(blocks, kind="stable")
+        if np.any(order != np.arange(len(trials))):
+            joined = joined[np.argsort(order, kind="stable")]
+        return joined, fraction
 
     def scaled_draws(self, trials: np.ndarray, periods: int, n: int) -> np.ndarray:
         """``c ε1`` period by period, shape ``(periods, K, n)``: times ``|τ|`` it is the

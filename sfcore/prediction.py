@@ -187,7 +187,7 @@ def _propagate_closed_loop(arm: Arm, trajectory: Trajectory, variance: np.ndarra
                            controller: Controller, fraction: np.ndarray | None = None) -> ErrorPrediction:
     samples, last = trajectory.n_samples, max(trajectory.n_samples - 1, 1)
     lin = Linearisation.along(arm, trajectory.q[:last], trajectory.v[:last], trajectory.tau[:last], trajectory.dt)
-    law = controller.law(arm, trajectory, lin)
+    law = controller.law(arm, trajectory, lin, reference_torque=False)  # the gains alone
     jac = arm.chain.jacobians(trajectory.q, arm.axes_index)
     signal = fraction is not None
     state_cov, out_cov, _ = closed_loop_covariance(lin.A, lin.B, law.gains, law.delay_steps, np.sqrt(variance),

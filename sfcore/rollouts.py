@@ -152,7 +152,7 @@ class Rollouts(_Counts):
         return HitRate.from_misses(self.miss_distance(target), radius)
 
 
-def closest_approach(p: np.ndarray, target: np.ndarray, rows: int = 512) -> np.ndarray:
+def closest_approach(p: np.ndarray, target: np.ndarray, rows: int = 64) -> np.ndarray:
     """Each trial's closest approach to ``target``, shape ``(trials,)`` [m]: the least distance
     from ``target`` to the end point's path, taken as straight between consecutive samples.
     Segments with a NaN end (after a divergence) are skipped, so a trial counts up to where it
@@ -160,7 +160,8 @@ def closest_approach(p: np.ndarray, target: np.ndarray, rows: int = 512) -> np.n
 
     Between the samples, not at them: at 3.7 m/s and a 1 ms period the samples are 3.7 mm apart,
     and a path through the ball would be measured as missing it by up to half of that.
-    ``rows`` trials at a time bound the temporary arrays.
+    ``rows`` trials at a time bound the temporary arrays (about seven of ``rows * T * m`` floats:
+    64 trials of a UR5's 2.3 s motion take 14 MB, as fast as 512 trials' 110 MB).
     """
     out = np.empty(p.shape[0])
     for first in range(0, p.shape[0], rows):

@@ -33,7 +33,17 @@ from .integration import INTEGRATORS, hold_factor
 from .model import Arm
 from .noise import GaussianNoise, NoiseModel
 from .rollouts import Rollouts, StreamedRollouts, closest_approach
-from .stepping import HORIZON_BLOCK, integrate, integrate_closed_loop, integrate_horizon, plays_whole_horizon
+from .stepping import (
+    NO_DRAWS,
+    HORIZON_BLOCK,
+    NoiseBlocks,
+    integrate,
+    integrate_closed_loop,
+    integrate_closed_loop_horizon,
+    integrate_horizon,
+    plays_whole_horizon,
+    whole_horizon_law,
+)
 from .threads import usable_threads
 from .trajectory import Trajectory
 
@@ -237,9 +247,14 @@ def monte_carlo(
         hit = [] if trajectory.hit_time is None else [trajectory.hit_time]
         kept = np.unique(trajectory.index_at(np.concatenate([np.atleast_1d(np.asarray(cloud_times, float)), hit])))
     samples, itemsize = trajectory.n_samples, np.dtype(p_dtype).itemsize
+    blocked = (law is None and plays_whole_horizon(integrator, dynamics, None if not record_q else trajectory.q,
+                                                   None if not record_v else trajectory.v)) \
+        or (law is not None and whole_horizon_law(law, integrator, substeps, dynamics))
+    drawn = min(trials, chunk_size, 2 * usable_threads(arm.num_threads) * HORIZON_BLOCK) if blocked \
+        else min(trials, chunk_size)  # the trials whose noise is held at once: the blocks in flight, or the chunk
     stored = (min(trials, chunk_size) if stream else trials) * samples * arm.m * itemsize  # the end points held
     need = (stored + trials * samples * 8 * arm.n * (int(bool(record_q)) + int(bool(record_v)))
-            + (2 if signal else 1) * 8 * min(trials, chunk_size) * periods * arm.n + 24 * trials
+            + (2 if signal else 1) * 8 * drawn * periods * arm.n + 24 * trials
             + trials * (kept.size * arm.m + 1) * itemsize * int(stream))
     fit = int(trials * 0.9 * (available_memory() or 0) / need)
     check_fits_in_memory(need, f"monte_carlo: {trials} trials of {samples} samples (end points"
@@ -273,6 +288,14 @@ def monte_carlo(
         elif law is None:
             integrate(arm, trajectory, noise.sample_by_period(ids, periods, arm.n), hold, integrator, substeps, bar,
                       diverged[start:stop], p_chunk, q_chunk, v_chunk, dynamics)
+        elif whole_horizon_law(law, integrator, substeps, dynamics):
+            assert saturated is not None
+            threads = usable_threads(arm.num_threads)
+            small = stop - start < 2 * threads * HORIZON_BLOCK
+            integrate_closed_loop_horizon(arm, trajectory, law, _law_noise(noise, ids, periods, arm.n, signal), signal,
+                                          hold, bar, diverged[start:stop], saturated[start:stop], p_chunk, q_chunk,
+                                          v_chunk, first_trial=0 if small else int(ids[0]),
+                                          block=-(-(stop - start) // (2 * threads)) if small else HORIZON_BLOCK)
         else:
             assert saturated is not None
             # (periods, K, n): each period's noise is one contiguous block
@@ -316,6 +339,19 @@ def simulate(arm: Arm, trajectory: Trajectory, integrator: str = "euler") -> np.
     warnings.warn("sfcore.simulate is now sfcore.playback (a noise-free playback; sfcore.monte_carlo is the Monte "
                   "Carlo)", DeprecationWarning, stacklevel=2)
     return playback(arm, trajectory, integrator)
+
+
+def _law_noise(noise: NoiseModel, ids: np.ndarray, periods: int, n: int, signal: bool) -> NoiseBlocks:
+    """`sfcore.stepping.NoiseBlocks` of the chunk's trials ``ids``, drawn in the calling thread:
+    the floor's draws and standard deviation, and with ``signal`` the command's draws and share.
+    """
+    def draw(first: int, last: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        floor, std = noise.standard_draws(ids[first:last], periods, n)
+        if not signal:
+            return floor, std, NO_DRAWS, np.ones(n)
+        command, share = noise.command_standard_draws(ids[first:last], periods, n)
+        return floor, std, command, share
+    return draw
 
 
 def _block_noise(noise: NoiseModel, ids: np.ndarray, periods: int,
