@@ -74,7 +74,8 @@ def main() -> None:
                         help="computed torque at 5 Hz, saturating, under the actuator noise (signal-dependent)")
     args = parser.parse_args()
     print(f"load: {os.getloadavg()[0]:.2f} (1 min) at the start, {os.cpu_count()} cores; baseline {args.baseline}")
-    rows = interleaved_rounds(args.baseline, args.rounds, lambda tree: rates(tree, args.timed, args.trials, args.closed_loop))
+    rows = interleaved_rounds(args.baseline, args.rounds,
+                              lambda tree: rates(tree, args.timed, args.trials, args.closed_loop))
     print(f"load: {os.getloadavg()[0]:.2f} (1 min) at the end\n")
     print(f"{'case':14}{'baseline best / median':>26}{'this best / median':>24}{'ratio':>7}{'spread':>8}"
           f"  end points' checksum, relative difference")

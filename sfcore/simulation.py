@@ -34,8 +34,8 @@ from .model import Arm
 from .noise import GaussianNoise, NoiseModel
 from .rollouts import Rollouts, StreamedRollouts, closest_approach
 from .stepping import (
-    NO_DRAWS,
     HORIZON_BLOCK,
+    NO_DRAWS,
     NoiseBlocks,
     integrate,
     integrate_closed_loop,
