@@ -8,7 +8,8 @@ then ``--repeats`` timings of each; the load before and after. Each timing plans
 (the best-timed line's search included); "given the line" is the default workers' plan once the
 run has planned the line (a run that shows both shares it). ``--free-start`` times the best
 motion with its start free (which-motion's ``best_free``). Run:
-``python benchmarks/bench_best_motion.py`` (``--arms ur5 panda``, ``--repeats 3``, ``--controllers ff``).
+``python benchmarks/bench_best_motion.py`` (``--arms ur5 panda``, ``--repeats 3``, ``--controllers ff``;
+``--skip-one-process`` times the default workers alone, the bar's row).
 """
 
 from __future__ import annotations
@@ -42,6 +43,8 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=1)
     parser.add_argument("--controllers", nargs="*", default=["ff", "ct"], choices=["ff", "ct"])
     parser.add_argument("--free-start", action="store_true", help="the best motion with its start free")
+    parser.add_argument("--skip-one-process", action="store_true",
+                        help="time only the default workers (the 60 s bar), not the one-process baseline")
     args = parser.parse_args()
     name = FREE if args.free_start else "best_motion"
     axes = dict(SUITE_ARMS)
@@ -59,12 +62,14 @@ def main() -> None:
             scenario = Scenario(which_motion_config(arm, axes.get(arm, "xyz"), 100, controller,
                                                     free_start=args.free_start))
             line, _, _ = _seconds(scenario, "best_line", args.repeats)
-            best_motion.default_workers = lambda: 1  # type: ignore[assignment]  # the baseline: one process
-            try:
-                one, one_worst, single = _seconds(scenario, name, args.repeats)
-            finally:
-                best_motion.default_workers = default  # type: ignore[assignment]
             best, worst, plan = _seconds(scenario, name, args.repeats)
+            one, one_worst, single = best, worst, plan
+            if not args.skip_one_process:
+                best_motion.default_workers = lambda: 1  # type: ignore[assignment]  # the baseline: one process
+                try:
+                    one, one_worst, single = _seconds(scenario, name, args.repeats)
+                finally:
+                    best_motion.default_workers = default  # type: ignore[assignment]
             given, _, shared = _seconds(scenario, name, args.repeats, after="best_line")
             same = _digest(single) == _digest(plan) == _digest(shared)
             p = plan.params
