@@ -150,9 +150,20 @@ def euler_played(arm: Arm, q: np.ndarray, dt: float) -> tuple[np.ndarray, np.nda
     """For postures ``q (T, n)`` every ``dt``: the Euler step's own rates (`euler_rates`), their
     RNEA torques and the end point's velocity, ``v, a, tau (T, n)`` and ``p_dot (T, m)``.
     """
+    v, a, tau = euler_torques(arm, q, dt)
+    return v, a, tau, tip_velocities(arm, q, v)
+
+
+def euler_torques(arm: Arm, q: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """`euler_played` without the end point: ``v, a, tau (T, n)``."""
     v, a = euler_rates(q, dt)
     tau = rnea_batch(arm.dynamics, q, v, a, np.empty_like(q))  # compiled: the best motion calls it per evaluation
-    return v, a, tau, np.einsum("kmn,kn->km", arm.jacobian_batch(q), v)
+    return v, a, tau
+
+
+def tip_velocities(arm: Arm, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """The end point's velocity at the states ``q, v (T, n)``, shape ``(T, m)`` [m/s]."""
+    return np.einsum("kmn,kn->km", arm.jacobian_batch(q), v)
 
 
 def plan_best_timed_line(arm: Arm, start: ArrayLike, target: ArrayLike, window: tuple[float, float], *,

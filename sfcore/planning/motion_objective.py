@@ -21,9 +21,12 @@ from ..noise import NoiseModel
 from ..passing import Pass
 from ..prediction import propagate_covariance
 from ..trajectory import Trajectory
-from .best_timed import euler_played
+from .best_timed import euler_torques, tip_velocities
 from .gradient_workers import compute_in_worker
 from .motion_family import Layout, joint_motion
+
+#: A decision's motion as the Euler step plays it: ``t, q, v, a, tau`` ``(T, ·)`` and its hit time [s].
+Played = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]
 
 
 class MotionProblem:
@@ -48,9 +51,24 @@ class MotionProblem:
 
     def trajectory(self, x: np.ndarray) -> Trajectory:
         """The motion of decision ``x``, its torques and rates as the Euler step plays it."""
+        return self._motion(*self._played(x), 0, None)
+
+    def _played(self, x: np.ndarray) -> Played:
+        """``t, q, v, a, tau`` ``(T, ·)`` and the hit time of decision ``x``'s motion, without its end point."""
         t, q, _, _, hit_time = joint_motion(self.q0, x, self.layout, self.dt)
-        v, a, tau, p_dot = euler_played(self.arm, q, self.dt)  # retraced exactly without noise
-        return Trajectory(t=t, q=q, v=v, a=a, tau=tau, p=self.arm.position_batch(q), p_dot=p_dot, dt=self.dt,
+        v, a, tau = euler_torques(self.arm, q, self.dt)  # retraced exactly without noise
+        return t, q, v, a, tau, hit_time
+
+    def _motion(self, t: np.ndarray, q: np.ndarray, v: np.ndarray, a: np.ndarray, tau: np.ndarray, hit_time: float,
+                first: int, last: int | None) -> Trajectory:
+        """Samples ``first .. last - 1`` of a played motion as a `Trajectory`, its end point computed
+        for them alone (the objective predicts from a window of the motion), its clock from 0 at
+        ``first``.
+        """
+        rows = slice(first, last)
+        q, v = q[rows], v[rows]
+        return Trajectory(t=t[rows] - t[first] if first else t[rows], q=q, v=v, a=a[rows], tau=tau[rows],
+                          p=self.arm.position_batch(q), p_dot=tip_velocities(self.arm, q, v), dt=self.dt,
                           source="best_motion", hit_time=hit_time, target=self.target)
 
     def evaluate(self, x: np.ndarray) -> dict[str, Any]:
@@ -80,19 +98,22 @@ class MotionProblem:
 
     def compute(self, x: np.ndarray) -> dict[str, Any]:
         """What `evaluate` returns for ``x``, computed (no cache, nothing recorded)."""
-        motion = self.trajectory(x)
+        played = self._played(x)
+        _, q, v, _, tau, _ = played
         _, q_h, v_h, a_h, *_ = self.layout.split(x)
         speed = norm(matmul(self.arm.jacobian(q_h), v_h))
-        margins = [1.0 - np.abs(motion.tau).max(axis=0) / self.effort,
-                   1.0 - np.abs(motion.v).max(axis=0) / self.speed,
-                   np.where(np.isfinite(self.lower), motion.q.min(axis=0) - self.lower, 1.0),
-                   np.where(np.isfinite(self.upper), self.upper - motion.q.max(axis=0), 1.0)]
+        margins = [1.0 - np.abs(tau).max(axis=0) / self.effort,
+                   1.0 - np.abs(v).max(axis=0) / self.speed,
+                   np.where(np.isfinite(self.lower), q.min(axis=0) - self.lower, 1.0),
+                   np.where(np.isfinite(self.upper), self.upper - q.max(axis=0), 1.0)]
         if self.hit_speed is not None:
             margins.append(np.array([speed - self.hit_speed[0], self.hit_speed[1] - speed]))
-        if self.run_up is not None:
-            margins.append(np.array([path_length(motion.p, float(x[0]), self.dt) / self.run_up - 1.0]))
+        if self.run_up is not None:  # the end point up to the sample after the hit
+            k = min(int(np.floor(float(x[0]) / self.dt + 1e-9)), q.shape[0] - 2)
+            margins.append(np.array([path_length(self.arm.position_batch(q[:k + 2]), float(x[0]), self.dt)
+                                     / self.run_up - 1.0]))
         return {"at_ball": self.arm.position(q_h) - self.target, "hit_speed": speed,
-                "margins": np.concatenate(margins), "r95": self.r95(motion, float(x[0]), (q_h, v_h, a_h))}
+                "margins": np.concatenate(margins), "r95": self.r95(played, float(x[0]), (q_h, v_h, a_h))}
 
     def _record(self, x: np.ndarray, out: dict[str, Any]) -> None:
         """Keep ``x`` as `best_free` / `best` if it is feasible and better than those so far."""
@@ -105,18 +126,21 @@ class MotionProblem:
         if feasible and on_grid and (self.best is None or out["r95"] < self.best[1] - 1e-12):
             self.best = (x.copy(), out["r95"])
 
-    def r95(self, motion: Trajectory, hit_time: float, hit_state: tuple[np.ndarray, np.ndarray, np.ndarray]) -> float:
+    def r95(self, played: Played, hit_time: float,
+            hit_state: tuple[np.ndarray, np.ndarray, np.ndarray]) -> float:
         """The predicted r95 [m] of the pass (`sfcore.passing.Pass`: where each trial crosses the
         ball, to second order in its error): the state's covariance interpolated between the
         samples either side of ``hit_time``, so that it is continuous in the hit time, mapped to
         the end point's error and its rate at the decision's hit state ``(q_h, q̇_h, q̈_h)``.
         """
-        k = min(int(np.floor(hit_time / self.dt + 1e-9)), motion.n_samples - 2)
-        if self.controller is None or not self.controller.looks_ahead:  # the motion after the hit does not count
-            motion = _head(motion, k + 2)
+        t, q, v, a, tau, motion_hit = played
+        k = min(int(np.floor(hit_time / self.dt + 1e-9)), q.shape[0] - 2)
+        # the motion after the hit does not count, unless the controller looks ahead
+        last = k + 2 if self.controller is None or not self.controller.looks_ahead else None
         first = self._forgotten_before(k)
+        window = self._motion(t, q, v, a, tau, motion_hit, first, last)
         try:
-            prediction = propagate_covariance(self.arm, _tail(motion, first), self.variance, period=self.period,
+            prediction = propagate_covariance(self.arm, window, self.variance, period=self.period,
                                               controller=self.controller, noise=self.noise)
         except SfcoreError:
             return float("inf")
@@ -162,20 +186,6 @@ def path_length(p: np.ndarray, hit_time: float, dt: float) -> float:
     lengths = np.sqrt(sum(step[:, i] * step[:, i] for i in range(p.shape[1])))
     k = min(int(np.floor(hit_time / dt + 1e-9)), lengths.size - 1)
     return math.fsum(lengths[:k]) + (hit_time / dt - k) * float(lengths[k])
-
-
-def _head(motion: Trajectory, samples: int) -> Trajectory:
-    """The first ``samples`` samples of ``motion``."""
-    return motion.replace(**{name: getattr(motion, name)[:samples] for name in ("t", "q", "v", "a", "tau", "p",
-                                                                                "p_dot")})
-
-
-def _tail(motion: Trajectory, first: int) -> Trajectory:
-    """``motion`` from sample ``first`` on, its clock from 0 there (``motion`` itself if 0)."""
-    if first == 0:
-        return motion
-    return motion.replace(t=motion.t[first:] - motion.t[first],
-                          **{name: getattr(motion, name)[first:] for name in ("q", "v", "a", "tau", "p", "p_dot")})
 
 
 def onto_ball(problem: MotionProblem, x: np.ndarray, target: np.ndarray) -> np.ndarray:
