@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import abc
 import os
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -147,19 +148,7 @@ class GaussianNoise(NoiseModel):
         standard deviation per joint ``(n,)`` [N m]: the noise is their product (the numbers of
         `sample`). Consecutive trials of one block are a view of its draws: no copy.
         """
-        trials = np.asarray(trials, dtype=int)
-        blocks = trials // self.BLOCK
-        parts = []
-        for block in np.unique(blocks):
-            picked = trials[blocks == block] % self.BLOCK
-            draws = np.random.default_rng([self.seed, int(block)]).standard_normal((self.BLOCK, periods, n))
-            consecutive = np.all(np.diff(picked) == 1)
-            parts.append(draws[picked[0]:picked[-1] + 1] if consecutive else draws[picked])
-        order = np.argsort(blocks, kind="stable")
-        joined = parts[0] if len(parts) == 1 else np.concatenate(parts)
-        if np.any(order != np.arange(len(trials))):
-            joined = joined[np.argsort(order, kind="stable")]
-        return joined, np.sqrt(self.per_joint(n))
+        return by_trial(trials, periods, n, lambda block: [self.seed, block]), np.sqrt(self.per_joint(n))
 
     def sample_by_period(self, trials: np.ndarray, periods: int, n: int,
                          threads: int | None = None) -> np.ndarray:
@@ -310,16 +299,7 @@ class SignalDependentNoise(NoiseModel):
         """See `NoiseModel.command_standard_draws`: ``ε1`` trial-major and ``c`` (the numbers of
         `scaled_draws`).
         """
-        fraction = self.fraction_per_joint(n)
-        trials = np.asarray(trials, dtype=int)
-        blocks = trials // GaussianNoise.BLOCK
-        parts = [np.random.default_rng([self.seed, int(block), 1]).standard_normal((GaussianNoise.BLOCK, periods, n))
-                 [trials[blocks == block] % GaussianNoise.BLOCK] for block in np.unique(blocks)]
-        joined = parts[0] if len(parts) == 1 else np.concatenate(parts)
-        order = np.argsort(blocks, kind="stable")
-        if np.any(order != np.arange(len(trials))):
-            joined = joined[np.argsort(order, kind="stable")]
-        return joined, fraction
+        return by_trial(trials, periods, n, lambda block: [self.seed, block, 1]), self.fraction_per_joint(n)
 
     def scaled_draws(self, trials: np.ndarray, periods: int, n: int) -> np.ndarray:
         """``c ε1`` period by period, shape ``(periods, K, n)``: times ``|τ|`` it is the
@@ -334,6 +314,26 @@ class SignalDependentNoise(NoiseModel):
             draws = np.random.default_rng([self.seed, int(block), 1]).standard_normal((GaussianNoise.BLOCK, periods, n))
             out[:, rows] = draws[trials[rows] % GaussianNoise.BLOCK].transpose(1, 0, 2) * fraction
         return out
+
+
+def by_trial(trials: np.ndarray, periods: int, n: int, key: Callable[[int], list[int]]) -> np.ndarray:
+    """The standard normal draws of ``trials`` trial-major, ``(K, periods, n)``: trial ``k`` is row
+    ``k % 64`` of the ``(64, periods, n)`` draws of ``numpy.random.default_rng(key(k // 64))``.
+    Consecutive trials of one block are a view of its draws: no copy.
+    """
+    trials = np.asarray(trials, dtype=int)
+    blocks = trials // GaussianNoise.BLOCK
+    parts = []
+    for block in np.unique(blocks):
+        picked = trials[blocks == block] % GaussianNoise.BLOCK
+        draws = np.random.default_rng(key(int(block))).standard_normal((GaussianNoise.BLOCK, periods, n))
+        consecutive = np.all(np.diff(picked) == 1)
+        parts.append(draws[picked[0]:picked[-1] + 1] if consecutive else draws[picked])
+    order = np.argsort(blocks, kind="stable")
+    joined = parts[0] if len(parts) == 1 else np.concatenate(parts)
+    if np.any(order != np.arange(len(trials))):
+        joined = joined[np.argsort(order, kind="stable")]
+    return joined
 
 
 def noise_terms(n: int, noise_variance: float | np.ndarray | None,

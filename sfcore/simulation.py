@@ -278,24 +278,17 @@ def monte_carlo(
         v_chunk = None if v_all is None else v_all[start:stop]
         p_chunk = np.empty((stop - start, samples, arm.m), dtype=p_dtype) if p_all is None else p_all[start:stop]
         if law is None and plays_whole_horizon(integrator, dynamics, q_chunk, v_chunk):
-            # the default playback: each block of trials draws its noise in its own thread; a chunk
-            # too small for two 64-trial blocks per thread is cut finer, so that no thread idles
-            threads = usable_threads(arm.num_threads)
-            small = stop - start < 2 * threads * HORIZON_BLOCK
+            # the default playback: each block of trials draws its noise in its own thread
             integrate_horizon(arm, trajectory, _block_noise(noise, ids, periods, arm.n), hold, substeps, bar,
-                              diverged[start:stop], p_chunk, first_trial=0 if small else int(ids[0]),
-                              block=-(-(stop - start) // (2 * threads)) if small else HORIZON_BLOCK)
+                              diverged[start:stop], p_chunk, **_blocks(arm, ids))
         elif law is None:
             integrate(arm, trajectory, noise.sample_by_period(ids, periods, arm.n), hold, integrator, substeps, bar,
                       diverged[start:stop], p_chunk, q_chunk, v_chunk, dynamics)
         elif whole_horizon_law(law, integrator, substeps, dynamics):
             assert saturated is not None
-            threads = usable_threads(arm.num_threads)
-            small = stop - start < 2 * threads * HORIZON_BLOCK
             integrate_closed_loop_horizon(arm, trajectory, law, _law_noise(noise, ids, periods, arm.n, signal), signal,
                                           hold, bar, diverged[start:stop], saturated[start:stop], p_chunk, q_chunk,
-                                          v_chunk, first_trial=0 if small else int(ids[0]),
-                                          block=-(-(stop - start) // (2 * threads)) if small else HORIZON_BLOCK)
+                                          v_chunk, **_blocks(arm, ids))
         else:
             assert saturated is not None
             # (periods, K, n): each period's noise is one contiguous block
@@ -339,6 +332,17 @@ def simulate(arm: Arm, trajectory: Trajectory, integrator: str = "euler") -> np.
     warnings.warn("sfcore.simulate is now sfcore.playback (a noise-free playback; sfcore.monte_carlo is the Monte "
                   "Carlo)", DeprecationWarning, stacklevel=2)
     return playback(arm, trajectory, integrator)
+
+
+def _blocks(arm: Arm, ids: np.ndarray) -> dict[str, int]:
+    """The whole-horizon kernels' blocks for a chunk of trials ``ids``: 64 trials each, starting
+    at multiples of 64 as the noise's streams do; a chunk too small for two such blocks per thread
+    is cut finer, so that no thread idles.
+    """
+    threads = usable_threads(arm.num_threads)
+    if ids.size < 2 * threads * HORIZON_BLOCK:
+        return {"first_trial": 0, "block": -(-ids.size // (2 * threads))}
+    return {"first_trial": int(ids[0]), "block": HORIZON_BLOCK}
 
 
 def _law_noise(noise: NoiseModel, ids: np.ndarray, periods: int, n: int, signal: bool) -> NoiseBlocks:
