@@ -27,23 +27,14 @@ from .arguments import (
     positive_int,
     real_number,
 )
+from .closed_loop_horizon import NO_DRAWS, NoiseBlocks, integrate_closed_loop_horizon, whole_horizon_law
 from .control import Controller, FeedForward
 from .exceptions import DivergenceWarning, InvalidInputError
 from .integration import INTEGRATORS, hold_factor
 from .model import Arm
 from .noise import GaussianNoise, NoiseModel
 from .rollouts import Rollouts, StreamedRollouts, closest_approach
-from .stepping import (
-    HORIZON_BLOCK,
-    NO_DRAWS,
-    NoiseBlocks,
-    integrate,
-    integrate_closed_loop,
-    integrate_closed_loop_horizon,
-    integrate_horizon,
-    plays_whole_horizon,
-    whole_horizon_law,
-)
+from .stepping import HORIZON_BLOCK, integrate, integrate_closed_loop, integrate_horizon, plays_whole_horizon
 from .threads import usable_threads
 from .trajectory import Trajectory
 

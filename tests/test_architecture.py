@@ -21,7 +21,7 @@ CORE_LAYERS = [
     {"linearization", "integration", "ik", "inverse_dynamics", "limits"},
     {"feedback"},
     {"controller", "covariance", "stepping", "gramian"},
-    {"control"},
+    {"control", "closed_loop_horizon"},
     {"controllability", "simulation", "prediction", "approach"},
     {"planning", "statistics"},
     {"viz"},
