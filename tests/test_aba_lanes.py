@@ -96,16 +96,23 @@ def test_the_kernel_is_packed(ur5, rng):
 
 
 def test_the_monte_carlo_kernels_that_embed_it_are_packed_too(ur5):
-    """The playback's and computed torque's whole-horizon kernels carry the lane ABA's packed
-    multiplies (the ABA inlined or linked into them)."""
+    """The playback's and the closed loop's whole-horizon kernels (computed torque's one-ABA
+    kernel, and every other law's) carry the lane ABA's packed multiplies (the ABA inlined or
+    linked into them)."""
+    from sfcore.closed_loop_horizon import _computed_torque_rows, _law_rows
     from sfcore.control import ComputedTorque
-    from sfcore.stepping import _computed_torque_rows, horizon_rows
+    from sfcore.noise import SignalDependentNoise
+    from sfcore.stepping import horizon_rows
 
     p0 = ur5.position(ur5.q_home)
     line = sfcore.plan_straight_line(ur5, p0, p0 + np.array([0.05, 0.05, 0.0]), 0.05)
     sfcore.monte_carlo(ur5, line, 1.0, 9, seed=0, progress=False)
     sfcore.monte_carlo(ur5, line, 1.0, 9, seed=0, progress=False, controller=ComputedTorque(frequency_hz=5.0))
-    for kernel in (horizon_rows, _computed_torque_rows):
+    sfcore.monte_carlo(ur5, line, trials=9, seed=0, progress=False, noise=SignalDependentNoise.actuator(
+        ur5.effort_limits), controller=ComputedTorque(frequency_hz=5.0, saturate=True))
+    # the rest is scalar: the tips, Euler, the torque; in the general law's kernel also the law's
+    # own row-by-row work (the noise scaled per joint, linear feedback's n x 2n products, the clip)
+    for kernel, share in ((horizon_rows, 4), (_computed_torque_rows, 4), (_law_rows, 3)):
         packed, scalar = _multiplies(_fresh_assembly(kernel))
-        assert packed > 200 and scalar < packed / 4, (kernel, packed, scalar)  # the rest: tips, Euler, torque
+        assert packed > 200 and scalar < packed / share, (kernel, packed, scalar)
 
