@@ -97,35 +97,20 @@ def _law_rows(q0: np.ndarray, v0: np.ndarray, floor: np.ndarray, std: np.ndarray
     joints' sines and cosines computed once a state for the end point and the next ABA.
     """
     count, n = floor.shape[0], q0.shape[0]
-    q, v = np.empty((count, n)), np.empty((count, n))
+    q, v, sines, cosines = _start_rows(q0, v0, count, chain, axes, p_out, q_out, v_out)
     tau, acc, work = np.empty((count, n)), np.empty((count, n)), np.empty((count, n))
     noise, scaled = np.empty((count, n)), np.zeros((count, n))
-    for r in range(count):
-        for i in range(n):
-            q[r, i], v[r, i] = q0[i], v0[i]
-    rotations, translations, revolute, index, tip = chain
     rot, trans, rev, idx, inertias, armature, base = dynamics
-    sines, cosines = np.empty((rotations.shape[0], count)), np.empty((rotations.shape[0], count))
-    joint_sincos(q, index, sines, cosines)
-    tip_positions_turned(q, sines, cosines, rotations, translations, revolute, index, tip, axes, p_out[:, 0])
-    record_rows(q_out, v_out, 0, q, v)
     for k in range(q_ref.shape[0] - 1):
-        period = k // hold
-        for r in range(count):
-            for i in range(n):
-                noise[r, i] = floor[r, period, i] * std[i]
-                if signal:
-                    scaled[r, i] = command[r, period, i] * share[i]
+        _period_noise(floor, std, k // hold, noise)
+        if signal:
+            _period_noise(command, share, k // hold, scaled)
         row = k if kind_code == COMPUTED_TORQUE else 0
         command_rows(kind_code, q, v, gains[k], kp, kd, q_ref[k], v_ref[k], a_ref[k], tau_id[row], tau_ff[k], noise,
                      limits, saturate, tau, saturated, work, scaled, signal, rot, trans, rev, idx, inertias,
                      armature, base)
         aba_lanes_turned(q, v, tau, acc, 0, count, sines, cosines, rot, trans, rev, idx, inertias, armature, base)
-        euler_step_inplace(q, v, acc, h)
-        flag_divergence(q, v, h, k + 1, diverged)
-        joint_sincos(q, index, sines, cosines)
-        tip_positions_turned(q, sines, cosines, rotations, translations, revolute, index, tip, axes, p_out[:, k + 1])
-        record_rows(q_out, v_out, k + 1, q, v)
+        _advance_rows(q, v, acc, h, k + 1, chain, axes, sines, cosines, p_out, diverged, q_out, v_out)
 
 
 @packed
@@ -146,23 +131,13 @@ def _computed_torque_rows(q0: np.ndarray, v0: np.ndarray, floor: np.ndarray, std
     they have no rows.
     """
     count, n = floor.shape[0], q0.shape[0]
-    q, v, still = np.empty((count, n)), np.empty((count, n)), np.zeros((count, n))
+    q, v, sines, cosines = _start_rows(q0, v0, count, chain, axes, p_out, q_out, v_out)
+    still = np.zeros((count, n))
     wanted, delta, response = np.empty((count, n)), np.empty((count, n)), np.empty((count, n))
     noise = np.empty((count, n))
-    for r in range(count):
-        for i in range(n):
-            q[r, i], v[r, i] = q0[i], v0[i]
-    rotations, translations, revolute, index, tip = chain
     rot, trans, rev, idx, inertias, armature, base = inertial
-    sines, cosines = np.empty((rotations.shape[0], count)), np.empty((rotations.shape[0], count))
-    joint_sincos(q, index, sines, cosines)
-    tip_positions_turned(q, sines, cosines, rotations, translations, revolute, index, tip, axes, p_out[:, 0])
-    record_rows(q_out, v_out, 0, q, v)
     for k in range(q_ref.shape[0] - 1):
-        period = k // hold
-        for r in range(count):
-            for i in range(n):
-                noise[r, i] = floor[r, period, i] * std[i]
+        _period_noise(floor, std, k // hold, noise)
         _computed_torque_terms(q, v, kp, kd, q_ref[k], v_ref[k], a_ref[k], tau_ff[k], tau_id[k], noise,
                                wanted, delta)
         aba_lanes_turned(q, still, delta, response, 0, count, sines, cosines, rot, trans, rev, idx, inertias,
@@ -170,11 +145,51 @@ def _computed_torque_rows(q0: np.ndarray, v0: np.ndarray, floor: np.ndarray, std
         for r in range(count):
             for i in range(n):
                 response[r, i] += wanted[r, i]
-        euler_step_inplace(q, v, response, h)
-        flag_divergence(q, v, h, k + 1, diverged)
-        joint_sincos(q, index, sines, cosines)
-        tip_positions_turned(q, sines, cosines, rotations, translations, revolute, index, tip, axes, p_out[:, k + 1])
-        record_rows(q_out, v_out, k + 1, q, v)
+        _advance_rows(q, v, response, h, k + 1, chain, axes, sines, cosines, p_out, diverged, q_out, v_out)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _start_rows(q0: np.ndarray, v0: np.ndarray, count: int, chain: tuple, axes: np.ndarray, p_out: np.ndarray,
+                q_out: np.ndarray, v_out: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                               np.ndarray]:  # pragma: no cover - compiled
+    """``count`` trials at the start state: ``q, v (K, n)``, their joints' sines and cosines
+    ``(joints, K)``, the first end points and joints recorded.
+    """
+    n = q0.shape[0]
+    q, v = np.empty((count, n)), np.empty((count, n))
+    for r in range(count):
+        for i in range(n):
+            q[r, i], v[r, i] = q0[i], v0[i]
+    rotations, translations, revolute, index, tip = chain
+    sines, cosines = np.empty((rotations.shape[0], count)), np.empty((rotations.shape[0], count))
+    joint_sincos(q, index, sines, cosines)
+    tip_positions_turned(q, sines, cosines, rotations, translations, revolute, index, tip, axes, p_out[:, 0])
+    record_rows(q_out, v_out, 0, q, v)
+    return q, v, sines, cosines
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _period_noise(draws: np.ndarray, scale: np.ndarray, period: int,
+                  out: np.ndarray) -> None:  # pragma: no cover - compiled
+    """``out = draws[:, period] * scale`` per row: a period's noise from trial-major draws."""
+    for r in range(out.shape[0]):
+        for i in range(out.shape[1]):
+            out[r, i] = draws[r, period, i] * scale[i]
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _advance_rows(q: np.ndarray, v: np.ndarray, acc: np.ndarray, h: float, sample: int, chain: tuple,
+                  axes: np.ndarray, sines: np.ndarray, cosines: np.ndarray, p_out: np.ndarray, diverged: np.ndarray,
+                  q_out: np.ndarray, v_out: np.ndarray) -> None:  # pragma: no cover - compiled
+    """The Euler step to ``sample``, its divergence flagged, the joints' sines and cosines for the
+    end points and the next ABA, the end points and joints recorded.
+    """
+    rotations, translations, revolute, index, tip = chain
+    euler_step_inplace(q, v, acc, h)
+    flag_divergence(q, v, h, sample, diverged)
+    joint_sincos(q, index, sines, cosines)
+    tip_positions_turned(q, sines, cosines, rotations, translations, revolute, index, tip, axes, p_out[:, sample])
+    record_rows(q_out, v_out, sample, q, v)
 
 
 @numba.njit(cache=True, nogil=True)
