@@ -9,7 +9,8 @@ then ``--repeats`` timings of each; the load before and after. Each timing plans
 run has planned the line (a run that shows both shares it). ``--free-start`` times the best
 motion with its start free (which-motion's ``best_free``). Run:
 ``python benchmarks/bench_best_motion.py`` (``--arms ur5 panda``, ``--repeats 3``, ``--controllers ff``;
-``--skip-one-process`` times the default workers alone, the bar's row).
+``--skip-one-process`` times the default workers alone, the bar's row; the one-process columns then
+repeat them).
 """
 
 from __future__ import annotations
