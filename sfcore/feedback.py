@@ -169,7 +169,7 @@ def command_rows(kind_code: int, q: np.ndarray, v: np.ndarray, gain: np.ndarray,
                  base: np.ndarray) -> None:  # pragma: no cover - compiled
     """`FeedbackLaw.command` without delay inside compiled code, for every row of one block: the
     same kernels, so the same numbers (the closed loop's whole-horizon playback,
-    `sfcore.stepping`). ``gain`` is ``K_k`` ``(n, 2n)``; the references and ``tau_id`` are step
+    `sfcore.closed_loop_horizon`). ``gain`` is ``K_k`` ``(n, 2n)``; the references and ``tau_id`` are step
     ``k``'s rows.
     """
     if kind_code == NO_FEEDBACK:

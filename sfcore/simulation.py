@@ -137,8 +137,11 @@ def monte_carlo(
     and held in between. Integration steps at the trajectory's ``dt``: semi-implicit Euler
     (``v += dt a; q += dt v``) or classical RK4 with the torque held over the step.
 
-    Memory: ``p`` takes ``trials * T * m * 8`` bytes (half with ``p_dtype=np.float32``), one chunk's
-    noise ``chunk_size * T * n * 8``; ``record_q``, ``record_v`` add ``trials * T * n * 8`` each;
+    Memory: ``p`` takes ``trials * T * m * 8`` bytes (half with ``p_dtype=np.float32``), the noise
+    ``chunk_size * T * n * 8`` (twice under signal-dependent noise) where a chunk is stepped from
+    Python (feed-forward with joints recorded, RK4, substeps under feedback, a delay, Pinocchio's
+    dynamics), else only the blocks in flight, 64 trials per thread; ``record_q``, ``record_v``
+    add ``trials * T * n * 8`` each;
     ``keep="statistics"`` keeps ``trials * (K m + 2) * 8`` (a run that does not fit is refused).
 
     Args:
@@ -238,8 +241,7 @@ def monte_carlo(
         hit = [] if trajectory.hit_time is None else [trajectory.hit_time]
         kept = np.unique(trajectory.index_at(np.concatenate([np.atleast_1d(np.asarray(cloud_times, float)), hit])))
     samples, itemsize = trajectory.n_samples, np.dtype(p_dtype).itemsize
-    blocked = (law is None and plays_whole_horizon(integrator, dynamics, None if not record_q else trajectory.q,
-                                                   None if not record_v else trajectory.v)) \
+    blocked = (law is None and not (record_q or record_v) and plays_whole_horizon(integrator, dynamics, None, None)) \
         or (law is not None and whole_horizon_law(law, integrator, substeps, dynamics))
     drawn = min(trials, chunk_size, 2 * usable_threads(arm.num_threads) * HORIZON_BLOCK) if blocked \
         else min(trials, chunk_size)  # the trials whose noise is held at once: the blocks in flight, or the chunk
@@ -337,7 +339,7 @@ def _blocks(arm: Arm, ids: np.ndarray) -> dict[str, int]:
 
 
 def _law_noise(noise: NoiseModel, ids: np.ndarray, periods: int, n: int, signal: bool) -> NoiseBlocks:
-    """`sfcore.stepping.NoiseBlocks` of the chunk's trials ``ids``, drawn in the calling thread:
+    """`sfcore.closed_loop_horizon.NoiseBlocks` of the chunk's trials ``ids``, drawn in the calling thread:
     the floor's draws and standard deviation, and with ``signal`` the command's draws and share.
     """
     def draw(first: int, last: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
