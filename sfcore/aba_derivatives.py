@@ -1,5 +1,6 @@
 """Compiled batched derivatives of the forward dynamics: ``∂q̈/∂q``, ``∂q̈/∂v`` and ``M⁻¹`` for
-many states in one call, numba-compiled, for the linear covariance prediction.
+many states in one call, numba-compiled, for the linear covariance prediction; and those of the
+inverse dynamics, ``∂RNEA/∂q``, ``∂RNEA/∂v`` and ``M``, for computed torque's (`rnea_derivatives_batch`).
 
 Pinocchio's ``computeABADerivatives`` is the reference (``tests/test_aba_derivatives.py`` checks
 this one against it to 1e-9 on every registry arm and on a chain of mixed, tilted joints, and
@@ -27,6 +28,10 @@ import numpy as np
 from .aba import ChainDynamics, _aba_rows, _joint_frame
 from .threads import usable_threads
 
+#: What `_derivative_rows` computes: the forward dynamics' derivatives (the accelerations by ABA
+#: first), the inverse dynamics' with the inertia, or the inertia alone.
+ACCELERATION, INVERSE, INERTIA = 0, 1, 2
+
 
 def aba_derivatives_batch(dynamics: ChainDynamics, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
                           threads: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -48,28 +53,64 @@ def aba_derivatives_batch(dynamics: ChainDynamics, q: np.ndarray, v: np.ndarray,
     count, n = q.shape
     acc = np.empty_like(q)
     da_dq, da_dv, m_inv = (np.empty((count, n, n)) for _ in range(3))
-    threads = min(usable_threads(threads), numba.config.NUMBA_NUM_THREADS)
-    if threads > 1 and count >= 32 * threads:
-        numba.set_num_threads(threads)
-        _derivatives_parallel(q, v, tau, acc, da_dq, da_dv, m_inv, threads, *dynamics.arrays)
-    else:
-        _aba_rows(q, v, tau, acc, 0, count, *dynamics.arrays)
-        _derivative_rows(q, v, acc, da_dq, da_dv, m_inv, 0, count, *dynamics.arrays)
+    _run(dynamics, q, v, tau, acc, (da_dq, da_dv, np.empty((0, n, n)), m_inv), ACCELERATION, threads)
     return da_dq, da_dv, m_inv
 
 
+def rnea_derivatives_batch(dynamics: ChainDynamics, q: np.ndarray, v: np.ndarray, a: np.ndarray,
+                           threads: int = 1, velocity_terms: bool = True) -> tuple[np.ndarray, np.ndarray,
+                                                                                   np.ndarray, np.ndarray]:
+    """Derivatives of the inverse dynamics ``τ = RNEA(q, v, q̈)`` of a batch of states, and the
+    inertia and its inverse there (no validation: callers check): what the linearised command of
+    computed torque needs, ``δτ = ∂RNEA/∂q δq + ∂RNEA/∂v δv + M δq̈`` (`sfcore.covariance.computed_torque_covariance`).
+
+    Args:
+        dynamics: The chain's constants (`sfcore.Arm.dynamics`).
+        q: Postures, shape ``(K, n)`` [rad or m].
+        v: Velocities, shape ``(K, n)`` [rad/s or m/s].
+        a: Accelerations, shape ``(K, n)`` [rad/s^2 or m/s^2].
+        threads: As `aba_derivatives_batch`.
+        velocity_terms: Compute ``∂RNEA/∂q`` and ``∂RNEA/∂v``; False leaves them zero and costs a
+            third of the work (the inertia alone).
+
+    Returns:
+        ``(dtau_dq, dtau_dv, mass, m_inv)``, each shape ``(K, n, n)``: ``∂RNEA/∂q`` [N m/rad],
+        ``∂RNEA/∂v`` [N m s/rad], ``M`` [kg m^2] and ``M⁻¹`` [1/(kg m^2)], all full.
+    """
+    q, v, a = (np.ascontiguousarray(x, dtype=float) for x in (q, v, a))
+    count, n = q.shape
+    dtau_dq, dtau_dv, mass, m_inv = (np.zeros((count, n, n)) for _ in range(4))
+    _run(dynamics, q, v, a, a, (dtau_dq, dtau_dv, mass, m_inv), INVERSE if velocity_terms else INERTIA, threads)
+    return dtau_dq, dtau_dv, mass, m_inv
+
+
+def _run(dynamics: ChainDynamics, q: np.ndarray, v: np.ndarray, tau: np.ndarray, acc: np.ndarray,
+         out: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], what: int, threads: int) -> None:
+    count = q.shape[0]
+    threads = min(usable_threads(threads), numba.config.NUMBA_NUM_THREADS)
+    if threads > 1 and count >= 32 * threads:
+        numba.set_num_threads(threads)
+        _derivatives_parallel(q, v, tau, acc, *out, threads, what, *dynamics.arrays)
+    else:
+        if what == ACCELERATION:
+            _aba_rows(q, v, tau, acc, 0, count, *dynamics.arrays)
+        _derivative_rows(q, v, acc, *out, 0, count, what, *dynamics.arrays)
+
+
 @numba.njit(cache=True, parallel=True)
-def _derivatives_parallel(q: np.ndarray, v: np.ndarray, tau: np.ndarray, acc: np.ndarray, da_dq: np.ndarray,
-                          da_dv: np.ndarray, m_inv: np.ndarray, blocks: int, rotations: np.ndarray,
-                          translations: np.ndarray, revolute: np.ndarray, index: np.ndarray, inertias: np.ndarray,
-                          armature: np.ndarray, base: np.ndarray) -> None:  # pragma: no cover - compiled
+def _derivatives_parallel(q: np.ndarray, v: np.ndarray, tau: np.ndarray, acc: np.ndarray, d_q: np.ndarray,
+                          d_v: np.ndarray, mass: np.ndarray, m_inv: np.ndarray, blocks: int, what: int,
+                          rotations: np.ndarray, translations: np.ndarray, revolute: np.ndarray, index: np.ndarray,
+                          inertias: np.ndarray, armature: np.ndarray, base: np.ndarray) -> None:  # pragma: no cover
     count = q.shape[0]
     for block in numba.prange(blocks):
         first = block * count // blocks
         last = (block + 1) * count // blocks
-        _aba_rows(q, v, tau, acc, first, last, rotations, translations, revolute, index, inertias, armature, base)
-        _derivative_rows(q, v, acc, da_dq, da_dv, m_inv, first, last, rotations, translations, revolute, index,
-                         inertias, armature, base)
+        if what == ACCELERATION:
+            _aba_rows(q, v, tau, acc, first, last, rotations, translations, revolute, index, inertias, armature,
+                      base)
+        _derivative_rows(q, v, acc, d_q, d_v, mass, m_inv, first, last, what, rotations, translations, revolute,
+                         index, inertias, armature, base)
 
 
 @numba.njit(cache=True, nogil=True, inline="always", fastmath=False)
@@ -123,11 +164,14 @@ def _cross_force(m: np.ndarray, f: np.ndarray, scale: float, out: np.ndarray) ->
 
 
 @numba.njit(cache=True, nogil=True, fastmath=False)
-def _derivative_rows(q: np.ndarray, v: np.ndarray, acc: np.ndarray, da_dq: np.ndarray, da_dv: np.ndarray,
-                     m_inv: np.ndarray, first: int, last: int, rotations: np.ndarray, translations: np.ndarray,
-                     revolute: np.ndarray, index: np.ndarray, inertias: np.ndarray, armature: np.ndarray,
-                     base: np.ndarray) -> None:  # pragma: no cover - compiled
-    """The derivatives of the states ``first .. last - 1``, whose accelerations are in ``acc``."""
+def _derivative_rows(q: np.ndarray, v: np.ndarray, acc: np.ndarray, d_q: np.ndarray, d_v: np.ndarray,
+                     mass: np.ndarray, m_inv: np.ndarray, first: int, last: int, what: int, rotations: np.ndarray,
+                     translations: np.ndarray, revolute: np.ndarray, index: np.ndarray, inertias: np.ndarray,
+                     armature: np.ndarray, base: np.ndarray) -> None:  # pragma: no cover - compiled
+    """The derivatives of the states ``first .. last - 1``, whose accelerations are in ``acc``:
+    ``what`` `ACCELERATION` writes ``∂q̈/∂q``, ``∂q̈/∂v`` into ``d_q``, ``d_v`` (``mass`` unused),
+    `INVERSE` ``∂RNEA/∂q``, ``∂RNEA/∂v`` and ``M``, `INERTIA` ``M`` alone; ``M⁻¹`` always.
+    """
     n = rotations.shape[0]
     rot = np.empty((n, 3, 3))
     off = np.empty((n, 3))
@@ -176,7 +220,7 @@ def _derivative_rows(q: np.ndarray, v: np.ndarray, acc: np.ndarray, da_dq: np.nd
             _force_to_parent(rot[j], off[j], force[j], force[j - 1])
         # one tangent pass per column: direction kind 0 moves q_c, 1 moves v_c, 2 moves q̈_c. Joints
         # inboard of c do not move, so the outward pass starts at c's joint.
-        for row in range(3 * n):
+        for row in range(2 * n if what == INERTIA else 0, 3 * n):  # M's columns alone
             kind, target = row // n, row % n
             start = position[target]
             for j in range(start):
@@ -221,7 +265,16 @@ def _derivative_rows(q: np.ndarray, v: np.ndarray, acc: np.ndarray, da_dq: np.nd
                 if kind == 0 and col == target:
                     _cross_force(subspace[j], force[j], 1.0, d_force[j])
                 _force_to_parent(rot[j], off[j], d_force[j], d_force[j - 1])
-        _finish(d_tau, n, m_inv[k], da_dq[k], da_dv[k])
+        _inverse_mass(d_tau, n, m_inv[k])
+        if what == ACCELERATION:
+            _accelerations(d_tau, n, m_inv[k], d_q[k], d_v[k])
+        else:
+            for a in range(n):
+                for b in range(n):
+                    mass[k, a, b] = d_tau[2 * n + b, a]
+                    if what == INVERSE:
+                        d_q[k, a, b] = d_tau[b, a]
+                        d_v[k, a, b] = d_tau[n + b, a]
 
 
 @numba.njit(cache=True, nogil=True, inline="always", fastmath=False)
@@ -235,11 +288,9 @@ def _inertia_times(inertia: np.ndarray, m: np.ndarray, out: np.ndarray) -> None:
 
 
 @numba.njit(cache=True, nogil=True)
-def _finish(d_tau: np.ndarray, n: int, m_inv: np.ndarray, da_dq: np.ndarray,
-            da_dv: np.ndarray) -> None:  # pragma: no cover - compiled
-    """``M⁻¹`` by Gauss-Jordan (M is symmetric positive definite: no pivoting needed), then
-    ``∂q̈/∂q = -M⁻¹ ∂RNEA/∂q`` and ``∂q̈/∂v = -M⁻¹ ∂RNEA/∂v``. ``d_tau``'s rows are columns of
-    the RNEA's Jacobians (see `_derivative_rows`).
+def _inverse_mass(d_tau: np.ndarray, n: int, m_inv: np.ndarray) -> None:  # pragma: no cover - compiled
+    """``M⁻¹`` by Gauss-Jordan (M is symmetric positive definite: no pivoting needed). ``d_tau``'s
+    rows are columns of the RNEA's Jacobians (see `_derivative_rows`).
     """
     work = np.empty((n, n))
     for a in range(n):
@@ -258,6 +309,12 @@ def _finish(d_tau: np.ndarray, n: int, m_inv: np.ndarray, da_dq: np.ndarray,
                     for b in range(n):
                         work[a, b] -= factor * work[p, b]
                         m_inv[a, b] -= factor * m_inv[p, b]
+
+
+@numba.njit(cache=True, nogil=True)
+def _accelerations(d_tau: np.ndarray, n: int, m_inv: np.ndarray, da_dq: np.ndarray,
+                   da_dv: np.ndarray) -> None:  # pragma: no cover - compiled
+    """``∂q̈/∂q = -M⁻¹ ∂RNEA/∂q`` and ``∂q̈/∂v = -M⁻¹ ∂RNEA/∂v``."""
     for a in range(n):
         for b in range(n):
             sq = 0.0

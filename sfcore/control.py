@@ -159,6 +159,16 @@ class ComputedTorque(Controller):
         omega = 2 * np.pi * float(self.frequency_hz)
         return _forgetting_steps(omega**2, 2 * float(self.damping) * omega, float(dt))
 
+    def cancelled_error_gains(self, n: int, dt: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(K_p, K_d)`` of every joint without a delay (`Controller.cancelled_error_gains`);
+        None with one (the arm's terms are then a step old and no longer cancel).
+        """
+        return None if self.delay_steps(dt) != 0 else self._error_gains(n)
+
+    def _error_gains(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        omega = 2 * np.pi * float(self.frequency_hz)
+        return np.full(n, omega**2), np.full(n, 2 * float(self.damping) * omega)
+
     def describe(self) -> str:
         """``computed_torque (2 Hz, damping 1)``."""
         return f"computed_torque ({self.frequency_hz:g} Hz, damping {self.damping:g})"
@@ -166,9 +176,7 @@ class ComputedTorque(Controller):
     def _gains(self, arm: Arm, trajectory: Trajectory, lin: Linearisation | None) -> tuple[int, np.ndarray,
                                                                                            np.ndarray, np.ndarray]:
         assert lin is not None
-        omega = 2 * np.pi * float(self.frequency_hz)
-        kp = np.full(arm.n, omega**2)
-        kd = np.full(arm.n, 2 * float(self.damping) * omega)
+        kp, kd = self._error_gains(arm.n)
         # δu = ∂RNEA/∂q δq + ∂RNEA/∂v δv - M (K_p δq + K_d δv), and ∂RNEA/∂(q, v) = -M ∂q̈/∂(q, v)
         mass = fixed_order.inverse(lin.m_inv)  # not BLAS: the best motion's optimiser amplifies a last bit
         gains = np.concatenate([fixed_order.matmul(mass, lin.da_dq + np.diag(kp)),

@@ -125,6 +125,16 @@ class Controller(abc.ABC):
         """
         return None
 
+    def cancelled_error_gains(self, n: int, dt: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """Where the law cancels the linearised arm, so that every joint's error steps alone as
+        ``δq̈ = -K_p δq - K_d δv + M⁻¹ w`` whatever the motion (computed torque without a delay):
+        ``(K_p, K_d)``, each shape ``(n,)`` [1/s^2, 1/s]. The prediction then propagates that
+        structure (`sfcore.covariance.computed_torque_covariance`) instead of the general closed
+        loop, a few times faster, with no ABA derivatives. None (the default) otherwise. A kind
+        that changes computed torque's command must override it.
+        """
+        return None
+
     def law(self, arm: Arm, trajectory: Trajectory, lin: Linearisation | None = None,
             reference_torque: bool = True) -> FeedbackLaw:
         """Compile the controller for ``trajectory`` on ``arm``; checks it first.

@@ -218,3 +218,139 @@ def closed_loop_mean(a_mat: np.ndarray, b_mat: np.ndarray, gains: np.ndarray, de
         if first - i >= 0:
             out[i * s:(i + 1) * s] = path[first - i]
     return out
+
+
+@numba.njit(cache=True, nogil=True)
+def computed_torque_covariance(mass: np.ndarray, m_inv: np.ndarray, dtau_dq: np.ndarray, dtau_dv: np.ndarray,
+                               kp: np.ndarray, kd: np.ndarray, dt: float, floor_std: np.ndarray,
+                               fraction: np.ndarray, tau_ff: np.ndarray, signal: bool, hold: int, samples: int,
+                               jac: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    """`closed_loop_covariance` for computed torque without a delay, in its own structure.
+
+    Computed torque cancels the arm: the linearised Euler step of the error ``x = (δq, δv)`` is
+    ``δv' = δv + dt (-K_p δq - K_d δv + M⁻¹ w)``, ``δq' = δq + dt δv'``, the same 2 x 2 step ``F``
+    on every joint, its noise entering through ``G = (dt² H, dt H)``, ``H = M_k⁻¹ S_k`` (``w = S_k ε``,
+    the held draws ``ε``). With ``C = cov(x, ε)``, reset to zero with the draws at the start of a
+    noise period, a step is ``P' = F P Fᵀ + F C Gᵀ + G Cᵀ Fᵀ + G Gᵀ`` and ``C' = F C + G``: no ABA
+    derivatives and ``O(n² d)`` a step (``d`` draws) instead of ``O((4n)³)``. The signal-dependent
+    share follows ``s_k = sqrt(τ_ff,k² + diag(K_k P_k K_kᵀ))`` as there, with the command's gains
+    ``K_k = (M K_p - ∂RNEA/∂q, M K_d - ∂RNEA/∂v)`` at the nominal (`sfcore.aba_derivatives.rnea_derivatives_batch`).
+
+    Args:
+        mass: ``M_k``, shape ``(K, n, n)`` [kg m^2], ``K >= samples - 1``.
+        m_inv: ``M_k⁻¹``, shape ``(K, n, n)``.
+        dtau_dq: ``∂RNEA/∂q``, shape ``(K, n, n)`` [N m/rad] (read with ``signal`` only).
+        dtau_dv: ``∂RNEA/∂v``, shape ``(K, n, n)`` [N m s/rad] (read with ``signal`` only).
+        kp: The error's stiffness ``K_p``, shape ``(n,)`` [1/s^2].
+        kd: Its damping ``K_d``, shape ``(n,)`` [1/s].
+        dt: The control period [s].
+        floor_std: ``σ0`` per joint, shape ``(n,)`` [N m].
+        fraction: ``c`` per joint, shape ``(n,)``.
+        tau_ff: The nominal torque, shape ``(K, n)`` [N m].
+        signal: Whether the noise has the signal-dependent share.
+        hold: Control periods per noise period.
+        samples: ``T``, the samples predicted.
+        jac: The tip Jacobians, shape ``(T, m, n)`` [m/rad].
+
+    Returns:
+        The ``x_k`` covariance ``(T, 2n, 2n)`` and ``J P_q Jᵀ`` ``(T, m, m)``.
+    """
+    n, m = mass.shape[1], jac.shape[1]
+    s = 2 * n
+    draws = 2 * n if signal else n
+    f00, f01, f10, f11 = np.empty(n), np.empty(n), np.empty(n), np.empty(n)  # F per joint, (q, v) rows
+    for i in range(n):
+        f00[i] = 1.0 - dt * dt * kp[i]
+        f01[i] = dt - dt * dt * kd[i]
+        f10[i] = -dt * kp[i]
+        f11[i] = 1.0 - dt * kd[i]
+    cov = np.zeros((s, s))
+    cross = np.zeros((s, draws))  # C = cov(x, ε)
+    rows = np.empty((s, s))  # F P
+    moved = np.empty((s, draws))  # F C
+    noise = np.empty((n, draws))  # H = M⁻¹ S
+    shared = np.empty((s, n))  # (F C) Hᵀ
+    outer = np.empty((n, n))  # H Hᵀ
+    gain = np.empty((n, s))
+    feedback = np.zeros(n)
+    jac_cov = np.empty((m, n))
+    state_cov = np.empty((samples, s, s))
+    out_cov = np.empty((samples, m, m))
+    for k in range(samples):
+        state_cov[k] = cov
+        for a in range(m):  # J P_q Jᵀ
+            for j in range(n):
+                total = 0.0
+                for i in range(n):
+                    total += jac[k, a, i] * cov[i, j]
+                jac_cov[a, j] = total
+        for a in range(m):
+            for b in range(m):
+                total = 0.0
+                for j in range(n):
+                    total += jac_cov[a, j] * jac[k, b, j]
+                out_cov[k, a, b] = total
+        if k == samples - 1:
+            break
+        if k % hold == 0:  # new draws, independent of the state so far
+            cross[:, :] = 0.0
+        if signal:
+            for i in range(n):  # K_i = (M K_p - ∂RNEA/∂q, M K_d - ∂RNEA/∂v)_i, then (K P Kᵀ)_ii
+                for j in range(n):
+                    gain[i, j] = mass[k, i, j] * kp[j] - dtau_dq[k, i, j]
+                    gain[i, n + j] = mass[k, i, j] * kd[j] - dtau_dv[k, i, j]
+                total = 0.0
+                for a in range(s):
+                    row = 0.0
+                    for b in range(s):
+                        row += cov[a, b] * gain[i, b]
+                    total += gain[i, a] * row
+                feedback[i] = total
+        for i in range(n):  # H = M⁻¹ S: S's columns are the floor's, then the command share's
+            for j in range(n):
+                noise[i, j] = m_inv[k, i, j] * floor_std[j]
+                if signal:
+                    noise[i, n + j] = m_inv[k, i, j] * fraction[j] * np.sqrt(tau_ff[k, j] ** 2
+                                                                             + max(feedback[j], 0.0))
+        for i in range(n):  # F P and F C, joint by joint
+            for b in range(s):
+                rows[i, b] = f00[i] * cov[i, b] + f01[i] * cov[n + i, b]
+                rows[n + i, b] = f10[i] * cov[i, b] + f11[i] * cov[n + i, b]
+            for b in range(draws):
+                moved[i, b] = f00[i] * cross[i, b] + f01[i] * cross[n + i, b]
+                moved[n + i, b] = f10[i] * cross[i, b] + f11[i] * cross[n + i, b]
+        for a in range(s):  # (F P) Fᵀ
+            for j in range(n):
+                cov[a, j] = rows[a, j] * f00[j] + rows[a, n + j] * f01[j]
+                cov[a, n + j] = rows[a, j] * f10[j] + rows[a, n + j] * f11[j]
+        for a in range(s):  # (F C) Hᵀ; G = (dt² H, dt H), so F C Gᵀ is it scaled by dt² and dt
+            for j in range(n):
+                total = 0.0
+                for b in range(draws):
+                    total += moved[a, b] * noise[j, b]
+                shared[a, j] = total
+        for i in range(n):
+            for j in range(n):
+                total = 0.0
+                for b in range(draws):
+                    total += noise[i, b] * noise[j, b]
+                outer[i, j] = total
+        dt2, dt3, dt4 = dt * dt, dt * dt * dt, dt * dt * dt * dt
+        for i in range(n):  # + F C Gᵀ + G Cᵀ Fᵀ + G Gᵀ, block by block
+            for j in range(n):
+                cov[i, j] += dt2 * (shared[i, j] + shared[j, i]) + dt4 * outer[i, j]
+                cov[i, n + j] += dt * shared[i, j] + dt2 * shared[n + j, i] + dt3 * outer[i, j]
+                cov[n + i, n + j] += dt * (shared[n + i, j] + shared[n + j, i]) + dt2 * outer[i, j]
+        for i in range(n):
+            for j in range(n):
+                cov[n + j, i] = cov[i, n + j]
+        for i in range(s):  # symmetrised, both halves from the same sum
+            for j in range(i + 1):
+                both = 0.5 * (cov[i, j] + cov[j, i])
+                cov[i, j] = both
+                cov[j, i] = both
+        for a in range(n):  # C' = F C + G
+            for b in range(draws):
+                cross[a, b] = moved[a, b] + dt2 * noise[a, b]
+                cross[n + a, b] = moved[n + a, b] + dt * noise[a, b]
+    return state_cov, out_cov

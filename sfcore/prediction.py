@@ -20,10 +20,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.special import ndtr  # the normal CDF; scipy.stats would add 0.4 s to every import
 
-from .aba_derivatives import aba_derivatives_batch
+from .aba_derivatives import aba_derivatives_batch, rnea_derivatives_batch
 from .arguments import check_fits_in_memory, choice, real_number
-from .control import Controller, FeedForward
-from .covariance import closed_loop_covariance, open_loop_covariance
+from .control import STABILITY_MARGIN, Controller, FeedForward
+from .covariance import closed_loop_covariance, computed_torque_covariance, open_loop_covariance
 from .display import shape, summary
 from .exceptions import InvalidInputError
 from .integration import hold_factor
@@ -185,6 +185,9 @@ def _propagate_linear(arm: Arm, trajectory: Trajectory, variance: np.ndarray, ho
 
 def _propagate_closed_loop(arm: Arm, trajectory: Trajectory, variance: np.ndarray, hold: int,
                            controller: Controller, fraction: np.ndarray | None = None) -> ErrorPrediction:
+    cancelled = controller.cancelled_error_gains(arm.n, trajectory.dt)
+    if cancelled is not None and _stable_error(*cancelled, trajectory.dt):
+        return _propagate_cancelled(arm, trajectory, variance, hold, controller, cancelled, fraction)
     samples, last = trajectory.n_samples, max(trajectory.n_samples - 1, 1)
     lin = Linearisation.along(arm, trajectory.q[:last], trajectory.v[:last], trajectory.tau[:last], trajectory.dt)
     law = controller.law(arm, trajectory, lin, reference_torque=False)  # the gains alone
@@ -193,6 +196,34 @@ def _propagate_closed_loop(arm: Arm, trajectory: Trajectory, variance: np.ndarra
     state_cov, out_cov, _ = closed_loop_covariance(lin.A, lin.B, law.gains, law.delay_steps, np.sqrt(variance),
                                                 np.zeros(arm.n) if fraction is None else fraction,
                                                 np.ascontiguousarray(trajectory.tau), signal, hold, samples, jac)
+    return ErrorPrediction(trajectory.t, np.zeros((samples, arm.m)), out_cov, state_cov, "linear",
+                           controller.describe())
+
+
+def _stable_error(kp: np.ndarray, kd: np.ndarray, dt: float) -> bool:
+    """Every joint's error step ``[[1 - dt² K_p, dt - dt² K_d], [-dt K_p, 1 - dt K_d]]`` within
+    `STABILITY_MARGIN` (an unstable one goes the general way, whose law reports it).
+    """
+    steps = np.array([[[1 - dt * dt * p, dt - dt * dt * d], [-dt * p, 1 - dt * d]] for p, d in zip(kp, kd)])
+    return bool(np.abs(np.linalg.eigvals(steps)).max() <= STABILITY_MARGIN)
+
+
+def _propagate_cancelled(arm: Arm, trajectory: Trajectory, variance: np.ndarray, hold: int, controller: Controller,
+                         gains: tuple[np.ndarray, np.ndarray], fraction: np.ndarray | None) -> ErrorPrediction:
+    """`_propagate_closed_loop` for a law that cancels the arm (`Controller.cancelled_error_gains`):
+    the inverse dynamics' derivatives at the nominal's own accelerations (what computed torque's
+    command is linearised at), and the error's own structure (`computed_torque_covariance`).
+    """
+    samples, last = trajectory.n_samples, max(trajectory.n_samples - 1, 1)
+    signal = fraction is not None
+    dtau_dq, dtau_dv, mass, m_inv = rnea_derivatives_batch(arm.dynamics, trajectory.q[:last], trajectory.v[:last],
+                                                           trajectory.a[:last], threads=arm.num_threads,
+                                                           velocity_terms=signal)
+    jac = arm.chain.jacobians(trajectory.q, arm.axes_index)
+    share = np.zeros(arm.n) if fraction is None else fraction
+    state_cov, out_cov = computed_torque_covariance(mass, m_inv, dtau_dq, dtau_dv, *gains, trajectory.dt,
+                                                    np.sqrt(variance), share, np.ascontiguousarray(trajectory.tau),
+                                                    signal, hold, samples, jac)
     return ErrorPrediction(trajectory.t, np.zeros((samples, arm.m)), out_cov, state_cov, "linear",
                            controller.describe())
 

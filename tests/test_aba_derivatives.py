@@ -1,13 +1,14 @@
 """The compiled ABA derivatives (sfcore.aba_derivatives) three ways: against Pinocchio's
 computeABADerivatives on every registry arm and a chain of mixed, tilted joints, against central
-differences of the compiled ABA, and against the SR-402DD's closed-form mass matrix."""
+differences of the compiled ABA, and against the SR-402DD's closed-form mass matrix; and the
+inverse dynamics' (`rnea_derivatives_batch`) against computeRNEADerivatives and the ABA's own."""
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
 import sfcore
-from sfcore.aba_derivatives import aba_derivatives_batch
+from sfcore.aba_derivatives import aba_derivatives_batch, rnea_derivatives_batch
 from sfcore.aba_lanes import aba_batch
 from sfcore.robots import EXAMPLE_ARMS
 
@@ -80,3 +81,31 @@ def test_at_rest_without_torque_velocity_does_not_matter(sr402dd):
     q = np.array([[0.3, -1.1], [1.2, 0.4]])
     _, da_dv, _ = aba_derivatives_batch(sr402dd.dynamics, q, np.zeros((2, 2)), np.ones((2, 2)))
     np.testing.assert_allclose(da_dv, 0.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", sorted(EXAMPLE_ARMS))
+def test_inverse_dynamics_derivatives_match_pinocchio(name, rng):
+    arm = sfcore.Arm.from_example(name)
+    q, v, a = rng.uniform(-np.pi, np.pi, (20, arm.n)), rng.normal(0, 2, (20, arm.n)), rng.normal(0, 5, (20, arm.n))
+    reference = [np.empty((20, arm.n, arm.n)) for _ in range(4)]
+    for k, qk in enumerate(arm.pin_q(q)):
+        dq, dv, mass = pin.computeRNEADerivatives(arm.model, arm.data, qk, v[k], a[k])
+        mass = np.triu(mass) + np.triu(mass, 1).T
+        reference[0][k], reference[1][k], reference[2][k], reference[3][k] = dq, dv, mass, np.linalg.inv(mass)
+    compiled = rnea_derivatives_batch(arm.dynamics, q, v, a)
+    _close(compiled, reference, 1e-9)
+    inertia = rnea_derivatives_batch(arm.dynamics, q, v, a, threads=2, velocity_terms=False)
+    assert not inertia[0].any() and not inertia[1].any()
+    for one, two in zip(compiled[2:], inertia[2:]):  # the inertia alone, on two threads: the same bits
+        np.testing.assert_array_equal(one, two)
+
+
+def test_inverse_dynamics_derivatives_are_the_forward_ones_turned(rng):
+    """``∂q̈/∂x = -M⁻¹ ∂RNEA/∂x`` at ``q̈ = ABA(q, v, τ)``: the two batches cross-checked."""
+    arm = sfcore.Arm.from_example("panda")
+    q, v, tau = rng.uniform(-2, 2, (10, 7)), rng.normal(0, 1, (10, 7)), rng.normal(0, 3, (10, 7))
+    acc = aba_batch(arm.dynamics, q, v, tau, np.empty_like(q))
+    dtau_dq, dtau_dv, mass, m_inv = rnea_derivatives_batch(arm.dynamics, q, v, acc)
+    da_dq, da_dv, m_inv_aba = aba_derivatives_batch(arm.dynamics, q, v, tau)
+    _close([-m_inv @ dtau_dq, -m_inv @ dtau_dv, m_inv, mass @ m_inv], [da_dq, da_dv, m_inv_aba,
+                                                                        np.broadcast_to(np.eye(7), mass.shape)], 1e-9)

@@ -6,6 +6,7 @@ the feed-forward numbers bit for bit; the prediction against Monte Carlo; the fi
 Riccati gain against scipy's stationary one), and every bad input's named error.
 """
 
+import dataclasses
 import warnings
 
 import numpy as np
@@ -47,6 +48,39 @@ def test_held_by_computed_torque_the_covariance_is_the_lyapunov_recursion(ur5):
     rollouts = sfcore.monte_carlo(ur5, hold, variance, 2000, seed=3, controller=controller, record_q=True)
     sampled = np.var(rollouts.q[:, -1], axis=0)
     np.testing.assert_allclose(sampled, np.diag(expected[-1])[:6], rtol=0.15)
+
+
+@dataclasses.dataclass(frozen=True)
+class _GeneralComputedTorque(ComputedTorque):
+    """Computed torque predicted as any closed loop (its own structure not used)."""
+
+    def cancelled_error_gains(self, n, dt):
+        return None
+
+
+@pytest.mark.parametrize("period", [None, 0.005])
+def test_computed_torques_own_recursion_is_the_general_closed_loops(ur5, period):
+    """`computed_torque_covariance` (no ABA derivatives, the error's 2 x 2 step) against the general
+    recursion over the ABA derivatives and the law's gains, on a motion with the actuator's
+    signal-dependent noise: the same covariance to rounding."""
+    from sfcore.runs.scenario import Scenario
+    from sfcore.runs.which_motion import which_motion_config
+
+    scenario = Scenario(which_motion_config("ur5", "xyz", 100, {"kind": "computed_torque", "frequency_hz": 5.0}))
+    motion = scenario.plan("best_line")
+    for noise in (dict(noise=scenario.noise), dict(noise_variance=np.linspace(0.5, 2.0, 6))):
+        own = propagate_covariance(ur5, motion, period=period, controller=ComputedTorque(frequency_hz=5.0), **noise)
+        general = propagate_covariance(ur5, motion, period=period, controller=_GeneralComputedTorque(frequency_hz=5.0),
+                                       **noise)
+        scale = np.abs(general.state_covariance).max()
+        assert np.abs(own.state_covariance - general.state_covariance).max() <= 1e-12 * scale
+        assert np.abs(own.covariance - general.covariance).max() <= 1e-11 * np.abs(general.covariance).max()
+
+
+def test_an_unstable_computed_torque_is_still_refused_by_the_prediction(ur5):
+    hold = holding_trajectory(ur5, np.array([0.3, -1.2, 1.4, -0.6, 1.1, 0.2]), 0.05)
+    with pytest.raises(sfcore.UnstableControllerError, match="unstable"):  # 2 dt ω > 2 at 1 ms: the step diverges
+        propagate_covariance(ur5, hold, 1.0, controller=ComputedTorque(frequency_hz=400.0))
 
 
 def test_zero_gains_are_the_feed_forward_playback_bit_for_bit(sr402dd, plan):
