@@ -103,7 +103,9 @@ class HitRadius:
         n = miss.size
         low_rank, high_rank = _binomial_quantiles(n, share, (0.025, 0.975))  # ranks bracketing the quantile
         high_rank = min(n - 1, high_rank)
-        return cls(float(np.quantile(miss, share)), float(miss[max(0, low_rank - 1)]), float(miss[high_rank]),
+        with np.errstate(invalid="ignore"):  # between two infinite misses (diverged trials) numpy's
+            radius = float(np.quantile(miss, share))  # interpolation gives inf - inf: the radius is inf
+        return cls(np.inf if np.isnan(radius) else radius, float(miss[max(0, low_rank - 1)]), float(miss[high_rank]),
                    share, n)
 
     def to_dict(self) -> dict[str, Any]:

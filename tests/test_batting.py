@@ -1,5 +1,7 @@
 """The batting average (sfcore.batting): the Wilson interval against scipy, HitRate from miss distances."""
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -46,3 +48,15 @@ def test_the_hit_radius_refuses_too_few_trials_and_a_share_outside_0_1():
         HitRadius.from_misses(np.array([0.1]))
     with pytest.raises(InvalidInputError, match="share"):
         HitRadius.from_misses(np.ones(10), share=1.0)
+
+
+def test_a_hit_radius_among_diverged_trials_is_infinite_without_a_warning():
+    """Trials that diverged count as infinite misses (`sampled_check.sampled_r95`): with more than
+    5 % of them r95 is inf, not numpy's inf - inf = nan, which no candidate could be ranked below."""
+    from sfcore.batting import HitRadius
+
+    miss = np.concatenate([np.linspace(0.0, 1.0, 90), np.full(10, np.inf)])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert HitRadius.from_misses(miss).radius == np.inf
+    assert np.isfinite(HitRadius.from_misses(np.concatenate([np.linspace(0.0, 1.0, 99), [np.inf]])).radius)

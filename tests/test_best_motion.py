@@ -220,6 +220,36 @@ def test_with_the_start_free_the_run_up_is_the_tasks_and_the_swing_is_a_start(pl
     assert np.linalg.norm(free.p[int(round(free.params["hit_time"] / free.dt))] - target) < 1e-6
 
 
+def test_where_every_line_is_past_a_limit_the_aligned_hit_at_its_own_time_is_a_start(planar_task, monkeypatch):
+    """The Kinova's line feed-forward is 0.11 rad past a joint limit at every hit time, and the
+    search began only from motions the arm cannot run (session 22). Here the line is marked so,
+    and the search gains one start: the aligned hit at its own best time, fitted into the family."""
+    from sfcore.planning import best_motion
+    from sfcore.planning.aligned import plan_aligned
+    from sfcore.planning.best_timed import at_own_best_time
+
+    arm, q0, start, target, noise = planar_task
+    seen = {}
+    promising = best_motion._most_promising
+
+    def spy(problem, starts, *args, **kwargs):
+        seen[len(seen)] = (len(starts), starts[-1])
+        return promising(problem, starts, *args, **kwargs)
+
+    monkeypatch.setattr(best_motion, "_most_promising", spy)
+    kwargs = dict(q0=q0, noise_variance=noise.per_joint(2), noise=noise, iterations=5, check_trials=0)
+    line = plan_best_timed_line(arm, start, target, (0.1, 0.8), noise_variance=noise.per_joint(2), noise=noise)
+    plan_best_motion(arm, start, target, (0.1, 0.8), line=line, **kwargs)
+    plan_best_motion(arm, start, target, (0.1, 0.8), line=line.replace(status="over_limits"), **kwargs)
+    assert seen[1][0] == seen[0][0] + 1
+    aligned = at_own_best_time(arm, lambda t: plan_aligned(arm, target, t, q0=line.q[0], noise_variance=noise.per_joint(2),
+                                                           torque_fraction=noise.command_share(2)),
+                               target, (0.1, 0.8), noise_variance=noise.per_joint(2), noise=noise)
+    decision = seen[1][1]
+    assert decision[0] == pytest.approx(aligned.params["hit_time_search"]["hit_time"], abs=1e-12)
+    assert np.linalg.norm(arm.position(decision[1:3]) - target) < 1e-6  # its hit posture on the ball
+
+
 def test_with_the_start_free_the_plan_from_the_tasks_start_is_a_start_and_never_beaten(planar_task, monkeypatch):
     """Under computed torque the free start was 1.19 and 1.90 times worse than the task's start
     on the UR3 and the Kinova (session 18): its starts did not include that plan. Given it, the

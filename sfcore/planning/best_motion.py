@@ -36,8 +36,9 @@ The engine is SLSQP on finite differences (`sfcore.planning.slsqp`, NLopt's, eve
 fixed order so that the plan is the same under every BLAS kernel): the prediction costs a few
 milliseconds, so a gradient of 40 variables is a fraction of a second, and the problem is small
 and dense. Its starts are the best-timed line (`sfcore.planning.best_timed`), fitted into this
-family, the line retimed earlier (and later, where the slowest line competes) and, with the
-start free, the wind-up swing (`sfcore.planning.windup`); each is descended a sixth of the
+family, the line retimed earlier (and later, where the slowest line competes), where the line is
+past a limit at every hit time the aligned hit at its own best time (`sfcore.planning.aligned`)
+and, with the start free, the wind-up swing (`sfcore.planning.windup`); each is descended a sixth of the
 iterations, and the whole budget goes to the one that found the least r95. The prediction ranks
 inside the loop, the trials choose at the end (`sfcore.planning.sampled_check`): the line, each
 start, where each start's scouting got to and the descent's end are played for a thousand Monte
@@ -63,7 +64,9 @@ from ..model import Arm
 from ..noise import NoiseModel
 from ..ties import less
 from ..trajectory import Trajectory
+from .aligned import plan_aligned
 from .best_timed import (
+    at_own_best_time,
     checked_speed_range,
     checked_window,
     plan_best_timed_line,
@@ -199,6 +202,8 @@ def plan_best_motion(
             starts[-1][1][0] = quicker * dt
         except SfcoreError:
             pass
+    if line.status == "over_limits":  # no line is a motion the arm can run: the aligned hit, at its own time
+        starts.extend(("aligned hit", x) for x in _aligned_start(problem, line, (t_min, t_max), hit_speed))
     if free_start:
         starts.extend(("wind-up swing", x) for x in _windup_start(problem, line, hit_index, hit_speed))
         if from_task_start is not None:
@@ -270,6 +275,31 @@ def _windup_start(problem: MotionProblem, line: Trajectory, hit_index: int,
     if swing.status == "torque_limit":
         return []
     x = snapped(fit(swing, hit_index, problem.layout))
+    x[0] = hit_index * dt
+    return [x]
+
+
+def _aligned_start(problem: MotionProblem, line: Trajectory, window: tuple[float, float],
+                   hit_speed: tuple[float, float] | None) -> list[np.ndarray]:
+    """The aligned hit (`sfcore.planning.aligned`) at its own best hit time in ``window``
+    (`at_own_best_time`, 13 times), at the middle of ``hit_speed`` (or its mean speed), from the
+    line's start, fitted into the family: a start where the best-timed line is past a limit at
+    every hit time, so that the search does not begin only from motions the arm cannot run (the
+    Kinova's line feed-forward, 0.11 rad past a joint limit; none if it cannot be planned).
+    """
+    arm, dt = problem.arm, problem.dt
+    share = problem.noise.command_share(arm.n) if problem.noise is not None else 0.0
+    speed = None if hit_speed is None else 0.5 * sum(hit_speed)
+    try:
+        hit = at_own_best_time(arm, lambda t: plan_aligned(
+            arm, problem.target, t, q0=line.q[0], speed=speed, noise_variance=problem.variance, dt=dt,
+            controller=problem.controller, torque_fraction=share), problem.target, window,
+            noise_variance=problem.variance, dt=dt, period=problem.period, controller=problem.controller,
+            noise=problem.noise)
+    except SfcoreError:
+        return []
+    hit_index = int(round(hit.params["hit_time_search"]["hit_time"] / dt))
+    x = snapped(fit(hit, hit_index, problem.layout))
     x[0] = hit_index * dt
     return [x]
 

@@ -137,6 +137,24 @@ def best_hit_time(arm: Arm, plan_at: Callable[[float], Trajectory], target: np.n
     return motion, record
 
 
+def at_own_best_time(arm: Arm, plan_at: Callable[[float], Trajectory], target: np.ndarray,
+                     window: tuple[float, float], *, noise_variance: ArrayLike, candidates: int = 13, dt: float = 1e-3,
+                     period: float = 1e-3, controller: Controller | None = None,
+                     noise: NoiseModel | None = None) -> Trajectory:
+    """``plan_at(hit_time)`` (a planner at a given hit time: the aligned hit, the wind-up swing) at
+    the hit time in ``window`` with the least predicted error across the path within the limits
+    (`best_hit_time`, ``candidates`` times then 4 refinements), its search in
+    ``params["hit_time_search"]``; status ``"over_limits"`` when no time keeps it within them.
+
+    Raises:
+        UnreachableError: No hit time in the window gives a motion the arm can follow.
+    """
+    hit, record = best_hit_time(arm, plan_at, target, window, noise_variance=noise_variance, candidates=candidates,
+                                dt=dt, period=period, controller=controller, noise=noise)
+    return hit.replace(params={**hit.params, "hit_time_search": record},
+                       status="over_limits" if record["over_limits"] else hit.status)
+
+
 def played_by_euler(arm: Arm, motion: Trajectory) -> Trajectory:
     """``motion`` with the rates the simulator's Euler step turns back into its postures
     (`sfcore.integration.euler_rates`) and their RNEA torques: retraced exactly without noise.

@@ -44,7 +44,7 @@ from ..planning import (
     plan_straight_line,
     plan_windup,
 )
-from ..planning.best_timed import best_hit_time
+from ..planning.best_timed import at_own_best_time
 from ..planning.potential_field import DIRECTIONS
 from ..trajectory import Trajectory
 from .registry import Kind, Registry, family, register
@@ -396,15 +396,10 @@ def _potential_field(task: Task, motion: Any) -> Trajectory:
 
 
 def _at_own_best_time(task: Task, motion: Any, plan_at: Callable[[float], Trajectory]) -> Trajectory:
-    """``plan_at(hit_time)`` at the hit time in ``motion.hit_window`` with the least predicted error
-    across the path within the limits (`best_hit_time`, 13 times then 4 refinements), its search
-    in ``params["hit_time_search"]``; status ``over_limits`` when no time keeps it within them.
-    """
-    hit, record = best_hit_time(task.arm, plan_at, task.target, tuple(motion.hit_window),
-                                noise_variance=task.noise_variance, candidates=13, dt=task.dt,
-                                period=task.noise_period, controller=task.controller, noise=task.prediction_noise)
-    return hit.replace(params={**hit.params, "hit_time_search": record},
-                       status="over_limits" if record["over_limits"] else hit.status)
+    """``plan_at`` at its own best hit time in ``motion.hit_window`` (`at_own_best_time`, 13 times)."""
+    return at_own_best_time(task.arm, plan_at, task.target, tuple(motion.hit_window),
+                            noise_variance=task.noise_variance, candidates=13, dt=task.dt, period=task.noise_period,
+                            controller=task.controller, noise=task.prediction_noise)
 
 
 def _aligned(task: Task, motion: Any) -> Trajectory:
