@@ -8,7 +8,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .fixed_order import product_into
+from .fixed_order import product_into, product_transposed
 from .lanes import packed
 
 
@@ -94,6 +94,19 @@ def _step_rows(top: np.ndarray, p: np.ndarray, out: np.ndarray, s: int, delay: i
     out[noise:] = p[noise:]
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _times_transposed_into(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover - compiled
+    """``out = a bᵀ`` for ``a (i, j)``, ``b (k, j)``, each entry summed over ``j`` in order
+    (``J P_q Jᵀ`` from ``J P_q``; no allocation, unlike `product_transposed`).
+    """
+    for i in range(a.shape[0]):
+        for k in range(b.shape[0]):
+            total = 0.0
+            for j in range(a.shape[1]):
+                total += a[i, j] * b[k, j]
+            out[i, k] = total
+
+
 @packed  # product_into's lanes
 @numba.njit(cache=True, nogil=True)
 def closed_loop_covariance(a_mat: np.ndarray, b_mat: np.ndarray, gains: np.ndarray, delay: int, floor_std: np.ndarray,
@@ -137,12 +150,7 @@ def closed_loop_covariance(a_mat: np.ndarray, b_mat: np.ndarray, gains: np.ndarr
     for k in range(samples):
         state_cov[k] = cov[:s, :s]
         product_into(jac[k], cov[:n, :n], jac_cov)
-        for a in range(m):
-            for b in range(m):
-                total = 0.0
-                for j in range(n):
-                    total += jac_cov[a, j] * jac[k, b, j]
-                out_cov[k, a, b] = total
+        _times_transposed_into(jac_cov, jac[k], out_cov[k])
         if k == keep:
             kept[:, :] = cov[:noise, :noise]
         if k == samples - 1:
@@ -269,8 +277,6 @@ def computed_torque_covariance(mass: np.ndarray, m_inv: np.ndarray, dtau_dq: np.
     rows = np.empty((s, s))  # F P
     moved = np.empty((s, draws))  # F C
     noise = np.empty((n, draws))  # H = M⁻¹ S
-    shared = np.empty((s, n))  # (F C) Hᵀ
-    outer = np.empty((n, n))  # H Hᵀ
     gain = np.empty((n, s))
     feedback = np.zeros(n)
     jac_cov = np.empty((m, n))
@@ -284,12 +290,7 @@ def computed_torque_covariance(mass: np.ndarray, m_inv: np.ndarray, dtau_dq: np.
                 for i in range(n):
                     total += jac[k, a, i] * cov[i, j]
                 jac_cov[a, j] = total
-        for a in range(m):
-            for b in range(m):
-                total = 0.0
-                for j in range(n):
-                    total += jac_cov[a, j] * jac[k, b, j]
-                out_cov[k, a, b] = total
+        _times_transposed_into(jac_cov, jac[k], out_cov[k])
         if k == samples - 1:
             break
         if k % hold == 0:  # new draws, independent of the state so far
@@ -323,18 +324,8 @@ def computed_torque_covariance(mass: np.ndarray, m_inv: np.ndarray, dtau_dq: np.
             for j in range(n):
                 cov[a, j] = rows[a, j] * f00[j] + rows[a, n + j] * f01[j]
                 cov[a, n + j] = rows[a, j] * f10[j] + rows[a, n + j] * f11[j]
-        for a in range(s):  # (F C) Hᵀ; G = (dt² H, dt H), so F C Gᵀ is it scaled by dt² and dt
-            for j in range(n):
-                total = 0.0
-                for b in range(draws):
-                    total += moved[a, b] * noise[j, b]
-                shared[a, j] = total
-        for i in range(n):
-            for j in range(n):
-                total = 0.0
-                for b in range(draws):
-                    total += noise[i, b] * noise[j, b]
-                outer[i, j] = total
+        shared = product_transposed(moved, noise)  # (F C) Hᵀ; G = (dt² H, dt H): F C Gᵀ is it times dt², dt
+        outer = product_transposed(noise, noise)  # H Hᵀ
         dt2, dt3, dt4 = dt * dt, dt * dt * dt, dt * dt * dt * dt
         for i in range(n):  # + F C Gᵀ + G Cᵀ Fᵀ + G Gᵀ, block by block
             for j in range(n):
