@@ -7,13 +7,17 @@ played back (the cases of docs/prediction.md). The second, the closest approach 
 planners and the agreement study use it: physical noise (1 % of each effort limit), the
 SR-402DD's Table I plan and the UR5's and Panda's aligned hits, played back and under computed
 torque at 5 Hz (CT), each with the time of the controller's law alone (which the Monte Carlo
-builds too).
+builds too). The third: computed torque's own recursion (`sfcore.covariance.computed_torque_covariance`,
+what the best motion's objective runs) against the general closed loop's on the same motion (the
+baseline, in the same run), the best-timed lines of the UR5's and the Panda's which-motion tasks,
+constant and actuator (signal-dependent) noise, with the largest difference between the two.
 
 Run: ``python benchmarks/bench_prediction.py`` (``make bench`` runs it too).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 
 import numpy as np
@@ -24,6 +28,7 @@ from sfcore.approach import predict_hit
 from sfcore.noise import GaussianNoise
 from sfcore.prediction import propagate_covariance
 from sfcore.runs import Scenario, section_v
+from sfcore.runs.which_motion import which_motion_config
 
 
 def covariance_rows() -> None:
@@ -64,10 +69,36 @@ def closest_approach_rows() -> None:
                   f"{t_law:8.4f} {t_hit:12.4f} {t_mc / t_hit:7.1f}")
 
 
+@dataclasses.dataclass(frozen=True)
+class _GeneralComputedTorque(sfcore.ComputedTorque):
+    """Computed torque predicted as any closed loop (the baseline)."""
+
+    def cancelled_error_gains(self, n: int, dt: float) -> None:
+        return None
+
+
+def structured_rows() -> None:
+    print("\ncomputed torque at 5 Hz predicted in its own structure, against the general closed loop")
+    print(f"{'case':28} {'steps':>5} {'general [ms]':>13} {'own [ms]':>9} {'ratio':>6} {'difference':>11}")
+    own, general = sfcore.ComputedTorque(frequency_hz=5.0), _GeneralComputedTorque(frequency_hz=5.0)
+    for arm_name in ("ur5", "panda"):
+        scenario = Scenario(which_motion_config(arm_name, "xyz", 100, {"kind": "computed_torque", "frequency_hz": 5.0}))
+        arm, traj = scenario.arm, scenario.plan("best_line")
+        for label, noise in (("constant", {"noise_variance": scenario.noise_variance}),
+                             ("actuator", {"noise": scenario.noise})):
+            times = [best_of(10, lambda c=c: propagate_covariance(arm, traj, controller=c, **noise))
+                     for c in (general, own)]
+            a, b = (propagate_covariance(arm, traj, controller=c, **noise).state_covariance for c in (general, own))
+            difference = float(np.abs(a - b).max() / np.abs(a).max())
+            print(f"{arm_name + ' best line, ' + label:28} {traj.n_samples - 1:5d} {1e3 * times[0]:13.2f} "
+                  f"{1e3 * times[1]:9.2f} {times[0] / times[1]:6.2f} {difference:11.1e}")
+
+
 def main() -> None:
     print(f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     covariance_rows()
     closest_approach_rows()
+    structured_rows()
 
 
 if __name__ == "__main__":
