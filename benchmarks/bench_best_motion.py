@@ -10,7 +10,8 @@ run has planned the line (a run that shows both shares it). ``--free-start`` tim
 motion with its start free (which-motion's ``best_free``). Run:
 ``python benchmarks/bench_best_motion.py`` (``--arms ur5 panda``, ``--repeats 3``, ``--controllers ff``;
 ``--skip-one-process`` times the default workers alone, the bar's row; the one-process columns then
-repeat them).
+repeat them; ``--skip-given-line`` leaves out the plan given the line, whose column then repeats the
+plan from nothing).
 """
 
 from __future__ import annotations
@@ -46,6 +47,8 @@ def main() -> None:
     parser.add_argument("--free-start", action="store_true", help="the best motion with its start free")
     parser.add_argument("--skip-one-process", action="store_true",
                         help="time only the default workers (the 60 s bar), not the one-process baseline")
+    parser.add_argument("--skip-given-line", action="store_true",
+                        help="do not time the plan given the line (its column then repeats the plan from nothing)")
     args = parser.parse_args()
     name = FREE if args.free_start else "best_motion"
     axes = dict(SUITE_ARMS)
@@ -71,7 +74,9 @@ def main() -> None:
                     one, one_worst, single = _seconds(scenario, name, args.repeats)
                 finally:
                     best_motion.default_workers = default  # type: ignore[assignment]
-            given, _, shared = _seconds(scenario, name, args.repeats, after="best_line")
+            given, shared = best, plan
+            if not args.skip_given_line:
+                given, _, shared = _seconds(scenario, name, args.repeats, after="best_line")
             same = _digest(single) == _digest(plan) == _digest(shared)
             p = plan.params
             ratio = p["predicted_r95_line_m"] / p["predicted_r95_m"]
