@@ -64,9 +64,7 @@ from ..model import Arm
 from ..noise import NoiseModel
 from ..ties import less
 from ..trajectory import Trajectory
-from .aligned import plan_aligned
 from .best_timed import (
-    at_own_best_time,
     checked_speed_range,
     checked_window,
     plan_best_timed_line,
@@ -74,10 +72,10 @@ from .best_timed import (
 from .gradient_workers import columns_in_parallel, default_workers
 from .motion_family import Layout, fit, snapped
 from .motion_objective import MotionProblem, onto_ball
+from .motion_starts import aligned_start, windup_start
 from .sampled_check import CHECK_TRIALS, check_candidates, least_sampled
 from .slsqp import minimise
 from .straight_line import retimed_line_in_reach
-from .windup import plan_windup
 
 
 def plan_best_motion(
@@ -203,9 +201,9 @@ def plan_best_motion(
         except SfcoreError:
             pass
     if line.status == "over_limits":  # no line is a motion the arm can run: the aligned hit, at its own time
-        starts.extend(("aligned hit", x) for x in _aligned_start(problem, line, (t_min, t_max), hit_speed))
+        starts.extend(("aligned hit", x) for x in aligned_start(problem, line, (t_min, t_max), hit_speed))
     if free_start:
-        starts.extend(("wind-up swing", x) for x in _windup_start(problem, line, hit_index, hit_speed))
+        starts.extend(("wind-up swing", x) for x in windup_start(problem, line, hit_index, hit_speed))
         if from_task_start is not None:
             starts.append(("plan from the task's start", _task_start_decision(from_task_start, problem)))
     # Each start's hit posture onto the ball: the lines pass the ball between samples, so their
@@ -256,52 +254,6 @@ def _task_start_decision(plan: Trajectory, problem: MotionProblem) -> np.ndarray
         raise InvalidInputError("from_task_start starts elsewhere than this plan's line: plan it with the same "
                                 "arguments (and the same line)")
     return np.concatenate([np.asarray(plan.params["decision"], dtype=float), problem.q0])
-
-
-def _windup_start(problem: MotionProblem, line: Trajectory, hit_index: int,
-                  hit_speed: tuple[float, float] | None) -> list[np.ndarray]:
-    """The wind-up swing (`sfcore.planning.windup`) at the line's hit time, the run-up long and at
-    the middle of ``hit_speed`` (or its mean speed), fitted into the family: a start of its own,
-    chosen so that the error runs along the path (none if it cannot be planned within the limits).
-    """
-    arm, dt = problem.arm, problem.dt
-    share = problem.noise.command_share(arm.n) if problem.noise is not None else 0.0
-    try:
-        swing = plan_windup(arm, problem.target, hit_index * dt, q0=line.q[0], noise_variance=problem.variance,
-                            distance=problem.run_up, speed=None if hit_speed is None else 0.5 * sum(hit_speed),
-                            dt=dt, controller=problem.controller, torque_fraction=share)
-    except SfcoreError:
-        return []
-    if swing.status == "torque_limit":
-        return []
-    x = snapped(fit(swing, hit_index, problem.layout))
-    x[0] = hit_index * dt
-    return [x]
-
-
-def _aligned_start(problem: MotionProblem, line: Trajectory, window: tuple[float, float],
-                   hit_speed: tuple[float, float] | None) -> list[np.ndarray]:
-    """The aligned hit (`sfcore.planning.aligned`) at its own best hit time in ``window``
-    (`at_own_best_time`, 13 times), at the middle of ``hit_speed`` (or its mean speed), from the
-    line's start, fitted into the family: a start where the best-timed line is past a limit at
-    every hit time, so that the search does not begin only from motions the arm cannot run (the
-    Kinova's line feed-forward, 0.11 rad past a joint limit; none if it cannot be planned).
-    """
-    arm, dt = problem.arm, problem.dt
-    share = problem.noise.command_share(arm.n) if problem.noise is not None else 0.0
-    speed = None if hit_speed is None else 0.5 * sum(hit_speed)
-    try:
-        hit = at_own_best_time(arm, lambda t: plan_aligned(
-            arm, problem.target, t, q0=line.q[0], speed=speed, noise_variance=problem.variance, dt=dt,
-            controller=problem.controller, torque_fraction=share), problem.target, window,
-            noise_variance=problem.variance, dt=dt, period=problem.period, controller=problem.controller,
-            noise=problem.noise)
-    except SfcoreError:
-        return []
-    hit_index = int(round(hit.params["hit_time_search"]["hit_time"] / dt))
-    x = snapped(fit(hit, hit_index, problem.layout))
-    x[0] = hit_index * dt
-    return [x]
 
 
 def _slow_end_competes(candidates: dict[str, dict[str, Any]], hit_time: float) -> bool:
