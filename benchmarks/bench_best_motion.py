@@ -55,9 +55,9 @@ def main() -> None:
     print(f"load before: {os.getloadavg()[0]:.2f} (1-min average; {os.cpu_count()} cores)")
     Scenario(which_motion_config("sr402dd", "xy", 100)).plan("best_line")  # warm-up: numba's kernels
     workers = best_motion.default_workers()
-    print(f"{'arm':9}{'controller':>11}{'line [s]':>9}{'best, 1 process':>17}{f'best, {workers} workers':>18}"
-          f"{'ratio':>7}{'same plan':>11}{'given the line':>16}{'r95 line/best':>15}{'status':>8}")
-    print(f"{'':29}{'[s] (spread)':>17}{'[s] (spread)':>18}{'':18}{'[s]':>16}{'(predicted)':>15}")
+    print(f"{'arm':15}{'controller':>11}{'line [s]':>9}{'best, 1 process':>17}{f'best, {workers} workers':>18}"
+          f"{'ratio':>7}{'same plan':>11}{'given the line':>16}{'r95 line/best':>15}{'status':>12}")
+    print(f"{'':35}{'[s] (spread)':>17}{'[s] (spread)':>18}{'':18}{'[s]':>16}{'(predicted)':>15}")
     default = best_motion.default_workers
     for arm in args.arms:
         for label, controller in (("ff", None), ("ct 5 Hz", {"kind": "computed_torque", "frequency_hz": 5.0})):
@@ -80,9 +80,9 @@ def main() -> None:
             same = _digest(single) == _digest(plan) == _digest(shared)
             p = plan.params
             ratio = p["predicted_r95_line_m"] / p["predicted_r95_m"]
-            print(f"{arm:9}{label:>11}{line:9.1f}{one:10.1f} ({one_worst - one:4.1f}){best:11.1f} ({worst - best:4.1f})"
-                  f"{one / best:7.2f}{'yes' if same else 'NO':>11}{given:16.1f}{ratio:15.2f}{plan.status:>8}",
-                  flush=True)
+            print(f"{arm:15}{label:>11}{line:9.1f}{one:10.1f} ({one_worst - one:4.1f})"
+                  f"{best:11.1f} ({worst - best:4.1f}){one / best:7.2f}{'yes' if same else 'NO':>11}"
+                  f"{given:16.1f}{ratio:15.3g}{plan.status:>12}", flush=True)
     print(f"load after: {os.getloadavg()[0]:.2f}")
 
 
