@@ -62,37 +62,55 @@ def offset_disc_probability(mean: np.ndarray, covariance: np.ndarray, radius: fl
     deviations, inside the disc), the axes in closed form (no LAPACK, whose last bit moves with
     the BLAS kernel).
     """
-    mean, cov = np.asarray(mean, dtype=float), np.asarray(covariance, dtype=float)
-    radius = np.broadcast_to(np.asarray(radius, dtype=float), mean.shape[:1])
-    if mean.shape[1] == 1:
-        sigma = np.sqrt(np.maximum(cov[:, 0, 0], 1e-300))
-        return ndtr((radius - mean[:, 0]) / sigma) - ndtr((-radius - mean[:, 0]) / sigma)
-    a, b, c = cov[:, 0, 0], 0.5 * (cov[:, 0, 1] + cov[:, 1, 0]), cov[:, 1, 1]
-    spread = np.sqrt(0.25 * (a - c) ** 2 + b * b)
-    major = np.maximum(0.5 * (a + c) + spread, 1e-300)
-    minor = np.maximum(0.5 * (a + c) - spread, 1e-18 * major)
-    # the major axis' direction: (b, λ₁ - a) or (λ₁ - c, b), whichever is the longer (both are it)
-    first = np.abs(major - a) >= np.abs(major - c)
-    ux = np.where(first, b, major - c)
-    uy = np.where(first, major - a, b)
-    length = np.sqrt(ux * ux + uy * uy)
-    round_ = length == 0.0  # a round covariance: any axes
-    safe = np.where(round_, 1.0, length)
-    ux, uy = np.where(round_, 1.0, ux / safe), np.where(round_, 0.0, uy / safe)
-    along_major = mean[:, 0] * ux + mean[:, 1] * uy
-    along_minor = -mean[:, 0] * uy + mean[:, 1] * ux
-    s1, s2 = np.sqrt(major), np.sqrt(minor)
-    lo = np.maximum(along_minor - 8.0 * s2, -radius)  # where the minor axis' density is, inside the disc
-    hi = np.minimum(along_minor + 8.0 * s2, radius)
-    nodes, weights = _LEGENDRE
-    half = np.maximum(0.5 * (hi - lo), 0.0)
-    y = (0.5 * (hi + lo))[:, None] + half[:, None] * nodes[None, :]
-    chord = np.sqrt(np.maximum((radius * radius)[:, None] - y * y, 0.0))
-    z = (y - along_minor[:, None]) / s2[:, None]
-    with np.errstate(over="ignore"):  # z² beyond the float range: its density is 0, exactly so
-        density = exp2(-_LOG2E_HALF * z * z) / (np.sqrt(2.0 * np.pi) * s2[:, None])
-    inside = ndtr((chord - along_major[:, None]) / s1[:, None]) - ndtr((-chord - along_major[:, None]) / s1[:, None])
-    return half * np.sum(weights[None, :] * density * inside, axis=1)
+    return OffsetDiscs(mean, covariance).probability(radius)
+
+
+class OffsetDiscs:
+    """A batch of Gaussian offsets across the path (`offset_disc_probability`), their axes found
+    once, so that the probability within many radii (Brent's steps in `Pass.radius`) costs only
+    the quadrature.
+    """
+
+    def __init__(self, mean: np.ndarray, covariance: np.ndarray):
+        mean, cov = np.asarray(mean, dtype=float), np.asarray(covariance, dtype=float)
+        self.rows, self.axes = mean.shape[0], mean.shape[1]
+        if self.axes == 1:
+            self._mean, self._sigma = mean[:, 0], np.sqrt(np.maximum(cov[:, 0, 0], 1e-300))
+            return
+        a, b, c = cov[:, 0, 0], 0.5 * (cov[:, 0, 1] + cov[:, 1, 0]), cov[:, 1, 1]
+        spread = np.sqrt(0.25 * (a - c) ** 2 + b * b)
+        major = np.maximum(0.5 * (a + c) + spread, 1e-300)
+        minor = np.maximum(0.5 * (a + c) - spread, 1e-18 * major)
+        # the major axis' direction: (b, λ₁ - a) or (λ₁ - c, b), whichever is the longer (both are it)
+        first = np.abs(major - a) >= np.abs(major - c)
+        ux = np.where(first, b, major - c)
+        uy = np.where(first, major - a, b)
+        length = np.sqrt(ux * ux + uy * uy)
+        round_ = length == 0.0  # a round covariance: any axes
+        safe = np.where(round_, 1.0, length)
+        ux, uy = np.where(round_, 1.0, ux / safe), np.where(round_, 0.0, uy / safe)
+        self._along_major = mean[:, 0] * ux + mean[:, 1] * uy
+        self._along_minor = -mean[:, 0] * uy + mean[:, 1] * ux
+        self._s1, self._s2 = np.sqrt(major), np.sqrt(minor)
+
+    def probability(self, radius: float | np.ndarray) -> np.ndarray:
+        """The probability of each offset within ``radius`` [m] (a number or ``(N,)``), shape ``(N,)``."""
+        radius = np.broadcast_to(np.asarray(radius, dtype=float), (self.rows,))
+        if self.axes == 1:
+            return ndtr((radius - self._mean) / self._sigma) - ndtr((-radius - self._mean) / self._sigma)
+        along_major, along_minor, s1, s2 = self._along_major, self._along_minor, self._s1, self._s2
+        lo = np.maximum(along_minor - 8.0 * s2, -radius)  # where the minor axis' density is, inside the disc
+        hi = np.minimum(along_minor + 8.0 * s2, radius)
+        nodes, weights = _LEGENDRE
+        half = np.maximum(0.5 * (hi - lo), 0.0)
+        y = (0.5 * (hi + lo))[:, None] + half[:, None] * nodes[None, :]
+        chord = np.sqrt(np.maximum((radius * radius)[:, None] - y * y, 0.0))
+        z = (y - along_minor[:, None]) / s2[:, None]
+        with np.errstate(over="ignore"):  # z² beyond the float range: its density is 0, exactly so
+            density = exp2(-_LOG2E_HALF * z * z) / (np.sqrt(2.0 * np.pi) * s2[:, None])
+        inside = (ndtr((chord - along_major[:, None]) / s1[:, None])
+                  - ndtr((-chord - along_major[:, None]) / s1[:, None]))
+        return half * np.sum(weights[None, :] * density * inside, axis=1)
 
 
 class Pass:
@@ -146,6 +164,8 @@ class Pass:
             # a crawl against a huge spread: the delays overflow (a diverged open loop, the Kinova's)
             raise InvalidInputError("the pass's miss overflowed: the nominal crawls past the ball against a spread "
                                     f"along the path of {self._spread:.3g} m (the prediction diverged)")
+        with np.errstate(over="ignore", invalid="ignore"):  # a diverged spread: refused by `radius`, not here
+            self._at_nodes = None if self.stops else OffsetDiscs(self.mean, self.covariance)
 
     def _given_along(self, along: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The miss across the path given the error along it, ``along (N,)`` [m]: its mean ``(N, k)``,
@@ -164,8 +184,8 @@ class Pass:
         """The probability that a trial passes within ``radius`` [m] of the ball."""
         if radius <= 0.0:
             return 0.0
-        if not self.stops:
-            return float(np.sum(_HERMITE_WEIGHTS * offset_disc_probability(self.mean, self.covariance, radius)))
+        if self._at_nodes is not None:
+            return float(np.sum(_HERMITE_WEIGHTS * self._at_nodes.probability(radius)))
         # behind the stop by more than the radius no trial hits; in between it lacks `short`
         spread, reach = self._spread, self._reach
         total = 0.0
@@ -194,14 +214,19 @@ class Pass:
         if rms == 0.0:
             return 0.0
         low, high = 1.2 * rms, 2.5 * rms
-        for _ in range(200):
-            if self.probability(low) < share:
-                break
-            low, high = 0.25 * low, low
-        for _ in range(200):
-            if self.probability(high) >= share:
-                break
-            low, high = high, 4.0 * high
-        else:
-            raise InvalidInputError("no radius holds the share of the trials: the pass's spread is not finite")
-        return float(brentq(lambda r: self.probability(r) - share, low, high, xtol=1e-12 * high, rtol=1e-12))
+        # a diverged prediction (TALOS' arm feed-forward: 10^19 m along the path) may have no
+        # probability near its spread: the bracket then widens until the radius' square overflows
+        # (10^154 m, where every trial is inside), an absurd radius that the best motion's objective
+        # clamps (at 10^6 times its start's) like a refusal; numpy's warnings on the way are silenced
+        with np.errstate(over="ignore", invalid="ignore"):
+            for _ in range(200):
+                if self.probability(low) < share:
+                    break
+                low, high = 0.25 * low, low
+            for _ in range(200):
+                if self.probability(high) >= share:
+                    break
+                low, high = high, 4.0 * high
+            else:
+                raise InvalidInputError("no radius holds the share of the trials: the pass's spread is not finite")
+            return float(brentq(lambda r: self.probability(r) - share, low, high, xtol=1e-12 * high, rtol=1e-12))

@@ -57,6 +57,15 @@ def test_the_joint_motion_starts_at_rest_passes_the_hit_state_and_stops():
         np.testing.assert_allclose(a[inner], (v[first + 1:last + 1] - v[first - 1:last - 1]) / step, atol=1e-3)
 
 
+
+def test_the_objectives_positions_are_the_joint_motions_to_the_bit():
+    layout = mf.Layout(3, 2, free_start=True)
+    rng = np.random.default_rng(2)
+    x = np.concatenate([[0.31], rng.normal(size=9), 0.1 * rng.normal(size=6), [0.17], rng.normal(size=3)])
+    t, q, _, _, hit_time = mf.joint_motion(np.zeros(3), x, layout, 1e-3)
+    t_only, q_only, hit_only = mf.joint_positions(np.zeros(3), x, layout, 1e-3)
+    assert np.array_equal(t, t_only) and np.array_equal(q, q_only) and hit_time == hit_only
+
 @pytest.fixture(scope="module")
 def planar_task():
     arm = Arm.from_example("sr402dd", axes="xy")

@@ -2,6 +2,8 @@
 nothing, sampling of the second-order miss, the offset disc against sampling, a slow turn at the
 ball, and bad input refused by name."""
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -130,5 +132,26 @@ def test_bad_input_is_refused_by_name():
         Pass(w, np.zeros(3), np.zeros(3))
     # a crawl past the ball against a diverged spread: the delays overflow, a named error (the
     # objective's "no candidate"), never a radius of 0 (it was, through a NaN, and SLSQP took it)
-    with pytest.raises(InvalidInputError, match="overflowed"):
+    with pytest.raises(InvalidInputError, match="diverged"):
         Pass(np.diag([1e290, 1e-6, 1e-6, 1e290, 1e290, 1e290]), np.array([1e-9, 0.0, 0.0]), np.zeros(3))
+
+
+def test_a_diverged_pass_is_refused_without_numpys_warnings():
+    """One pass of TALOS' arm's best motion feed-forward (session 23): 10^19 m along the path, no
+    probability anywhere near its spread, the bracket widened until the radius' square
+    overflowed, and numpy printed eleven warnings on the way to the same refusal."""
+    upper = ("0x1.fc14d20a2094ap+125 -0x1.1e53de53ec34bp+128 -0x1.0a99b430325a2p+128 0x1.27ddbcf9096d0p+130 "
+             "-0x1.3083abac1a7f5p+132 -0x1.514833ff79274p+132 0x1.42b7d04c0856cp+130 0x1.2c7bce2d7433ap+130 "
+             "-0x1.4d780787acb10p+132 0x1.573756a84b824p+134 0x1.7c25fffc37642p+134 0x1.17c7f612f21aep+130 "
+             "-0x1.367e669d8516cp+132 0x1.3f91ca31a0755p+134 0x1.61f50ce77dadcp+134 0x1.5893ee4f94050p+134 "
+             "-0x1.62a65e068a7c4p+136 -0x1.88cffef238ec6p+136 0x1.6d042be1ea179p+138 0x1.944b5dcee47e4p+138 "
+             "0x1.bfcc90b3c3022p+138")
+    w = np.zeros((6, 6))
+    w[np.triu_indices(6)] = [float.fromhex(x) for x in upper.split()]
+    w = w + np.triu(w, 1).T
+    v = np.array([float.fromhex(x) for x in "-0x1.4d23da92ac9a0p+0 0x1.b045a66f6e1f2p-1 0x1.ee639bcd85ca5p-1".split()])
+    a = np.array([float.fromhex(x) for x in "-0x1.99a0e5de4b020p+3 0x1.26056de5ade15p+4 -0x1.94308f0ffabaap+3".split()])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(InvalidInputError, match="no radius holds the share"):
+            Pass(w, v, a).radius()

@@ -27,6 +27,25 @@ def hermite5(y0: np.ndarray, v0: np.ndarray, a0: np.ndarray, y1: np.ndarray, v1:
     (shape ``(T,)``); returns position, velocity and acceleration, each ``(T, n)``.
     """
     s = tau[:, None]
+    s2 = s * s
+    s3 = s2 * s
+    s4 = s3 * s
+    d1 = (-30 * s2 + 60 * s3 - 30 * s4, 1 - 18 * s2 + 32 * s3 - 15 * s4, 0.5 * (2 * s - 9 * s2 + 12 * s3 - 5 * s4),
+          30 * s2 - 60 * s3 + 30 * s4, -12 * s2 + 28 * s3 - 15 * s4, 0.5 * (3 * s2 - 8 * s3 + 5 * s4))
+    d2 = (-60 * s + 180 * s2 - 120 * s3, -36 * s + 96 * s2 - 60 * s3, 0.5 * (2 - 18 * s + 36 * s2 - 20 * s3),
+          60 * s - 180 * s2 + 120 * s3, -24 * s + 84 * s2 - 60 * s3, 0.5 * (6 * s - 24 * s2 + 20 * s3))
+    ends = (y0, h * v0, h * h * a0, y1, h * v1, h * h * a1)
+    v = np.asarray(sum(b * e for b, e in zip(d1, ends))) / h
+    a = np.asarray(sum(b * e for b, e in zip(d2, ends))) / h**2
+    return hermite5_position(y0, v0, a0, y1, v1, a1, h, tau), v, a
+
+
+def hermite5_position(y0: np.ndarray, v0: np.ndarray, a0: np.ndarray, y1: np.ndarray, v1: np.ndarray,
+                      a1: np.ndarray, h: float, tau: np.ndarray) -> np.ndarray:
+    """`hermite5`'s position alone, shape ``(T, n)`` (the best motion's objective takes the rates
+    from the positions, as the Euler step plays them).
+    """
+    s = tau[:, None]
     # products, not ``**``: numpy's power is its own SIMD code (SVML) on AVX-512 and libm's elsewhere,
     # a last bit apart, which the optimiser would amplify into the plan
     s2 = s * s
@@ -35,15 +54,8 @@ def hermite5(y0: np.ndarray, v0: np.ndarray, a0: np.ndarray, y1: np.ndarray, v1:
     s5 = s4 * s
     basis = (1 - 10 * s3 + 15 * s4 - 6 * s5, s - 6 * s3 + 8 * s4 - 3 * s5, 0.5 * (s2 - 3 * s3 + 3 * s4 - s5),
              10 * s3 - 15 * s4 + 6 * s5, -4 * s3 + 7 * s4 - 3 * s5, 0.5 * (s3 - 2 * s4 + s5))
-    d1 = (-30 * s2 + 60 * s3 - 30 * s4, 1 - 18 * s2 + 32 * s3 - 15 * s4, 0.5 * (2 * s - 9 * s2 + 12 * s3 - 5 * s4),
-          30 * s2 - 60 * s3 + 30 * s4, -12 * s2 + 28 * s3 - 15 * s4, 0.5 * (3 * s2 - 8 * s3 + 5 * s4))
-    d2 = (-60 * s + 180 * s2 - 120 * s3, -36 * s + 96 * s2 - 60 * s3, 0.5 * (2 - 18 * s + 36 * s2 - 20 * s3),
-          60 * s - 180 * s2 + 120 * s3, -24 * s + 84 * s2 - 60 * s3, 0.5 * (6 * s - 24 * s2 + 20 * s3))
     ends = (y0, h * v0, h * h * a0, y1, h * v1, h * h * a1)
-    p = np.asarray(sum(b * e for b, e in zip(basis, ends)))
-    v = np.asarray(sum(b * e for b, e in zip(d1, ends))) / h
-    a = np.asarray(sum(b * e for b, e in zip(d2, ends))) / h**2
-    return p, v, a
+    return np.asarray(sum(b * e for b, e in zip(basis, ends)))
 
 
 def bump_coefficients(count: int) -> np.ndarray:
@@ -66,12 +78,18 @@ def bumps(tau: np.ndarray, coefficients: np.ndarray, h: float) -> tuple[np.ndarr
     """The shape functions (`bump_coefficients`) at ``tau = t / h`` and their first two time
     derivatives; each ``(T, count)``.
     """
-    powers = np.empty((tau.size, coefficients.shape[2]))  # by products, as in `hermite5`
-    powers[:, 0] = 1.0
-    for j in range(1, powers.shape[1]):
-        powers[:, j] = powers[:, j - 1] * tau
+    powers = _powers(tau, coefficients.shape[2])
     return (matmul(powers, coefficients[0].T), matmul(powers, coefficients[1].T) / h,
             matmul(powers, coefficients[2].T) / h**2)
+
+
+def _powers(tau: np.ndarray, count: int) -> np.ndarray:
+    """``tau^j`` for ``j < count``, shape ``(T, count)``, by products (as in `hermite5_position`)."""
+    powers = np.empty((tau.size, count))
+    powers[:, 0] = 1.0
+    for j in range(1, count):
+        powers[:, j] = powers[:, j - 1] * tau
+    return powers
 
 
 @dataclass(frozen=True)
@@ -117,18 +135,38 @@ def joint_motion(q0: np.ndarray, x: np.ndarray, layout: Layout,
     """
     hit_time, q_h, v_h, a_h, c, brake = layout.split(x)
     q0 = layout.start(x, q0)
-    steps = int(np.ceil((hit_time + brake) / dt - 1e-9)) + 2  # the last two samples at rest: its Euler rate 0 too
-    t = np.arange(steps) * dt
-    before = t <= hit_time + 1e-9
-    tau = t[before] / hit_time
+    t, tau, s, stop = _clock(hit_time, brake, q_h, v_h, dt)
     zero = np.zeros_like(q0)
     q1, v1, a1 = hermite5(q0, zero, zero, q_h, v_h, a_h, hit_time, tau)
     b, db, ddb = bumps(tau, layout.coefficients, hit_time)
     q1, v1, a1 = q1 + matmul(b, c), v1 + matmul(db, c), a1 + matmul(ddb, c)
-    stop = q_h + v_h * brake / 2
-    s = np.minimum((t[~before] - hit_time) / brake, 1.0)
     q2, v2, a2 = hermite5(q_h, v_h, a_h, stop, zero, zero, brake, s)
     return t, np.vstack([q1, q2]), np.vstack([v1, v2]), np.vstack([a1, a2]), hit_time
+
+
+def joint_positions(q0: np.ndarray, x: np.ndarray, layout: Layout, dt: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """`joint_motion`'s ``t, q`` and hit time alone (the same numbers), for the objective, whose
+    rates are the Euler step's of these positions.
+    """
+    hit_time, q_h, v_h, a_h, c, brake = layout.split(x)
+    q0 = layout.start(x, q0)
+    t, tau, s, stop = _clock(hit_time, brake, q_h, v_h, dt)
+    zero = np.zeros_like(q0)
+    q1 = hermite5_position(q0, zero, zero, q_h, v_h, a_h, hit_time, tau)
+    q1 = q1 + matmul(matmul(_powers(tau, layout.coefficients.shape[2]), layout.coefficients[0].T), c)
+    q2 = hermite5_position(q_h, v_h, a_h, stop, zero, zero, brake, s)
+    return t, np.vstack([q1, q2]), hit_time
+
+
+def _clock(hit_time: float, brake: float, q_h: np.ndarray, v_h: np.ndarray,
+           dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The samples ``t`` [s] of a motion, ``t / t_h`` up to the hit, the brake's own ``tau``
+    after it, and where the brake stops.
+    """
+    steps = int(np.ceil((hit_time + brake) / dt - 1e-9)) + 2  # the last two samples at rest: its Euler rate 0 too
+    t = np.arange(steps) * dt
+    before = t <= hit_time + 1e-9
+    return t, t[before] / hit_time, np.minimum((t[~before] - hit_time) / brake, 1.0), q_h + v_h * brake / 2
 
 
 def fit(reference: Trajectory, hit_index: int, layout: Layout) -> np.ndarray:

@@ -23,7 +23,7 @@ from ..prediction import propagate_covariance
 from ..trajectory import Trajectory
 from .best_timed import euler_torques, tip_velocities
 from .gradient_workers import compute_in_worker
-from .motion_family import Layout, joint_motion
+from .motion_family import Layout, joint_positions
 
 #: A decision's motion as the Euler step plays it: ``t, q, v, a, tau`` ``(T, ·)`` and its hit time [s].
 Played = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]
@@ -55,7 +55,7 @@ class MotionProblem:
 
     def _played(self, x: np.ndarray) -> Played:
         """``t, q, v, a, tau`` ``(T, ·)`` and the hit time of decision ``x``'s motion, without its end point."""
-        t, q, _, _, hit_time = joint_motion(self.q0, x, self.layout, self.dt)
+        t, q, hit_time = joint_positions(self.q0, x, self.layout, self.dt)
         v, a, tau = euler_torques(self.arm, q, self.dt)  # retraced exactly without noise
         return t, q, v, a, tau, hit_time
 
