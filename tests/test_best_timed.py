@@ -25,6 +25,27 @@ def test_the_chosen_hit_time_is_the_least_predicted_spread_within_the_limits(sr4
     assert speed_over_limit(sr402dd, line) <= 1.0
 
 
+
+def test_the_hit_time_search_is_the_same_on_any_number_of_processes(ur5):
+    """The candidates are planned on forked workers (`mapped_in_parallel`): the same motion and
+    the same record, to the bit, as in one process, on an arm whose line needs inverse kinematics
+    and a closed loop's prediction (computed torque)."""
+    from sfcore.control import ComputedTorque
+    from sfcore.planning.best_timed import best_hit_time
+    from sfcore.planning.straight_line import retimed_line_in_reach
+
+    start = ur5.position(ur5.q_home)
+    target = start + np.array([0.10, 0.15, -0.05])
+
+    def plan_at(t):
+        return retimed_line_in_reach(ur5, start, target, t, q_init=ur5.q_home)
+
+    runs = [best_hit_time(ur5, plan_at, target, (0.1, 0.6), noise_variance=4.0, candidates=7, workers=workers,
+                          controller=ComputedTorque(frequency_hz=5.0)) for workers in (1, 2)]
+    (one, one_record), (two, two_record) = runs
+    assert one_record == two_record and len(one_record["candidates"]) >= 7
+    assert np.array_equal(one.q, two.q) and np.array_equal(one.tau, two.tau)
+
 def test_under_constant_noise_the_fastest_line_within_the_limits_wins(ur5):
     """Constant noise does not grow with the command: the error across the path shrinks the less
     time it has to grow, so the best line is the fastest the velocity and effort limits allow."""
@@ -92,6 +113,28 @@ def test_the_windup_searches_its_own_best_hit_time_in_a_window():
     with pytest.raises(ConfigError, match="hit_window"):
         from_dict({**raw, "motions": {"swing": {"kind": "windup", "hit_window": [0.4, 0.2]}}})
 
+
+
+def test_the_optimised_hit_searches_its_own_best_hit_time_in_a_window():
+    """The optimised hit (its arrival direction and speed chosen by its trials) at its own best
+    time too: each hit time's hit planned, then ranked by the predicted error across the path
+    within the limits, as the aligned hit and the wind-up swing are."""
+    from sfcore.runs import Scenario
+    from sfcore.runs.config import from_dict
+
+    raw = {"name": "o", "robot": {"example": "sr402dd", "axes": "xy"},
+           "task": {"start": [0.22, 0.0], "target": [0.3, 0.2]},
+           "motions": {"hit": {"kind": "optimised", "hit_window": [0.1, 0.5], "evaluations": 8, "planner_trials": 20,
+                               "baselines": []}},
+           "noise": {"variance": 25.0}, "simulation": {"trials": 10}}
+    hit = Scenario(from_dict(raw)).plan("hit")
+    record = hit.params["hit_time_search"]
+    assert hit.source == "optimised" and 0.1 <= hit.hit_time <= 0.5
+    within = {float(t): c["normal_spread_m"] for t, c in record["candidates"].items()
+              if c["normal_spread_m"] is not None and c["over_limit"] <= 1.0}
+    assert len(within) > 3 and min(within.values()) == pytest.approx(within[round(record["hit_time"], 4)], abs=1e-15)
+    assert len({round(c["normal_spread_m"], 12) for c in record["candidates"].values()
+                if c["normal_spread_m"] is not None}) > 3  # the times differ: a search, not one plan
 
 def test_a_line_past_a_joint_limit_at_every_hit_time_is_flagged_not_ok():
     """A straight line's joint path is the same at every hit time: with a joint limit moved inside

@@ -29,6 +29,7 @@ from ..noise import NoiseModel
 from ..prediction import normal_spread, propagate_covariance
 from ..ties import first_least
 from ..trajectory import Trajectory
+from .gradient_workers import default_workers, mapped_in_parallel
 from .straight_line import retimed_line_in_reach
 
 
@@ -68,12 +69,13 @@ def best_hit_time(arm: Arm, plan_at: Callable[[float], Trajectory], target: np.n
                   *, noise_variance: ArrayLike, candidates: int = 25, dt: float = 1e-3, period: float = 1e-3,
                   controller: Controller | None = None, noise: NoiseModel | None = None,
                   refinements: int = 4, hit_speed: tuple[float, float] | None = None,
-                  ) -> tuple[Trajectory, dict[str, Any]]:
+                  workers: int | None = None) -> tuple[Trajectory, dict[str, Any]]:
     """The motion ``plan_at(hit_time)`` whose hit time in ``window`` gives the least predicted
     error across the path at ``target``, within the URDF's limits (the module docstring's rule):
     ``candidates`` times evenly over the window, then ``refinements`` halvings around the best.
     With ``hit_speed = (v_min, v_max)`` [m/s], only motions whose speed at the ball is within it
-    are candidates.
+    are candidates. The times are planned on ``workers`` processes (`mapped_in_parallel`; default
+    `default_workers`), the same plan for any number.
 
     Returns:
         The motion and a record: the hit time, the window, the limit ratios of the chosen motion,
@@ -91,40 +93,45 @@ def best_hit_time(arm: Arm, plan_at: Callable[[float], Trajectory], target: np.n
     if candidates < 2:
         raise InvalidInputError(f"candidates should be at least 2, got {candidates}")
     variance = np.asarray(noise_variance, dtype=float)
+    workers = default_workers() if workers is None else positive_int(workers, "workers")
     tried: dict[float, tuple[tuple[bool, bool, float], Trajectory, float, float]] = {}
 
-    def attempt(hit_time: float) -> None:
-        hit_time = round(round(hit_time / dt) * dt, 12)
-        if hit_time in tried or hit_time < t_min - 1e-12 or hit_time > t_max + 1e-12:
-            return
+    def candidate(hit_time: float) -> tuple[tuple[bool, bool, float], Trajectory, float, float] | None:
         try:
             motion = plan_at(hit_time)
             prediction = propagate_covariance(arm, motion, variance, period=period, controller=controller,
                                               noise=noise)
             spread = normal_spread(motion, prediction, target)
         except SfcoreError:  # out of reach, or at rest at the ball: not a candidate
-            return
+            return None
         if hit_speed is not None and not hit_speed[0] <= speed_at_ball(motion, target) <= hit_speed[1]:
-            return
+            return None
         torque, speed = torque_over_limit(arm, motion), speed_over_limit(arm, motion)
         over = max(torque, speed)
         # past a joint's position limit ranks after within them, but by the spread: a line's
         # joint path is the same at every hit time, so its excursion would tie them all
-        tried[hit_time] = ((over > 1.0, joint_over_limit(arm, motion) > 0.0, spread if over <= 1.0 else over), motion,
-                           torque, speed)
+        return ((over > 1.0, joint_over_limit(arm, motion) > 0.0, spread if over <= 1.0 else over), motion,
+                torque, speed)
 
-    for hit_time in np.linspace(t_min, t_max, candidates):
-        attempt(float(hit_time))
-    if not tried:
-        at_speed = "" if hit_speed is None else f" at a speed in [{hit_speed[0]}, {hit_speed[1]}] m/s"
-        raise UnreachableError(f"no motion through the ball at a hit time in [{t_min}, {t_max}] s{at_speed} can be "
-                               f"followed by {arm.name}")
-    step = (t_max - t_min) / (candidates - 1)
-    for _ in range(refinements):  # halve the grid around the best so far
-        step /= 2.0
-        best = first_least(sorted(tried), key=lambda t: tried[t][0])
-        attempt(best - step)
-        attempt(best + step)
+    with mapped_in_parallel(candidate, workers) as mapped:  # each time planned on its own, the same anywhere
+
+        def attempt(times: list[float]) -> None:
+            times = list(dict.fromkeys(round(round(t / dt) * dt, 12) for t in times))
+            times = [t for t in times if t not in tried and t_min - 1e-12 <= t <= t_max + 1e-12]
+            for hit_time, entry in zip(times, mapped(times)):
+                if entry is not None:
+                    tried[hit_time] = entry
+
+        attempt([float(t) for t in np.linspace(t_min, t_max, candidates)])
+        if not tried:
+            at_speed = "" if hit_speed is None else f" at a speed in [{hit_speed[0]}, {hit_speed[1]}] m/s"
+            raise UnreachableError(f"no motion through the ball at a hit time in [{t_min}, {t_max}] s{at_speed} can "
+                                   f"be followed by {arm.name}")
+        step = (t_max - t_min) / (candidates - 1)
+        for _ in range(refinements):  # halve the grid around the best so far
+            step /= 2.0
+            best = first_least(sorted(tried), key=lambda t: tried[t][0])
+            attempt([best - step, best + step])
     best = first_least(sorted(tried), key=lambda t: tried[t][0])  # a tie: the earlier hit time
     (over_effort, past_joints, _), motion, torque, speed = tried[best]
     over_limits = over_effort or past_joints

@@ -188,6 +188,10 @@ class OptimisedMotion(SampledHitMotion):
     max_speed_ratio: float = key("float", 4.0, must_be_at_least_one,
                                  "fastest speed at the ball, in multiples of the approach's mean speed")
     evaluations: int = key("int", 60, trial_count, "most candidate motions the search tries")
+    hit_window: tuple[float, ...] | None = key("floats", None, _a_window,
+                                               "[t_min, t_max]: search the hit time there (the least predicted "
+                                               "error across the path within the limits, each time's hit "
+                                               "optimised by its trials) instead of hit_time [s]")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -433,11 +437,17 @@ def _windup(task: Task, motion: Any) -> Trajectory:
 
 def _optimised(task: Task, motion: Any) -> Trajectory:
     assert task.hit_time is not None
-    return plan_optimised(task.arm, task.target, task.hit_time, radius=task.radius, q0=task.q0,
-                          noise_variance=task.noise_variance,
-                              period=task.noise_period, dt=task.dt, max_speed_ratio=motion.max_speed_ratio,
-                              evaluations=motion.evaluations, trials=motion.planner_trials, seed=task.seed + 1,
-                              controller=task.controller, torque_fraction=task.torque_fraction)
+
+    def plan_at(hit_time: float) -> Trajectory:
+        return plan_optimised(task.arm, task.target, hit_time, radius=task.radius, q0=task.q0,
+                              noise_variance=task.noise_variance, period=task.noise_period, dt=task.dt,
+                              max_speed_ratio=motion.max_speed_ratio, evaluations=motion.evaluations,
+                              trials=motion.planner_trials, seed=task.seed + 1, controller=task.controller,
+                              torque_fraction=task.torque_fraction)
+
+    if motion.hit_window is not None:  # the optimised hit at its own best time
+        return _at_own_best_time(task, motion, plan_at)
+    return plan_at(task.hit_time)
 
 
 def _best_timed_line(task: Task, motion: Any) -> Trajectory:

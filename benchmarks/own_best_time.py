@@ -1,12 +1,14 @@
-"""The wind-up swing at its own best hit time beside a finished which-motion study (issue 35:
+"""An existing planner at its own best hit time beside a finished which-motion study (issue 35:
 the best motion against every existing planner at its own best time). On each arm of the study,
-the swing (`kind = "windup"` with the study's `hit_window`, at its mean speed) is planned on the
-arm's which-motion task and run at the same noise, controller and trial count; the table gives
-its r95 beside the best motion's and the best-timed line's from the study's folder, the ratio
-with its range, and the batting averages at the study's r50 (where its best-timed line hits 50 %).
+the planner (``--planner``: the wind-up swing, `kind = "windup"` at its mean speed, or the
+optimised hit, `kind = "optimised"`, its arrival direction and speed chosen by its own trials;
+either with the study's `hit_window`) is planned on the arm's which-motion task and run at the
+same noise, controller and trial count; the table gives its r95 beside the best motion's and the
+best-timed line's from the study's folder, the ratio with its range, and the batting averages at
+the study's r50 (where its best-timed line hits 50 %).
 
-    python benchmarks/windup_own_time.py --study results/which_motion --out results/windup_ff
-    python benchmarks/windup_own_time.py --study DIR --out DIR2 \\
+    python benchmarks/own_best_time.py --study results/which_motion --out results/windup_ff
+    python benchmarks/own_best_time.py --planner optimised --study DIR --out DIR2 \\
         --set controller.kind=computed_torque --set controller.frequency_hz=5
 
 The study's controller must be given again with ``--set`` (its folders hold it; the script
@@ -69,7 +71,9 @@ def main() -> None:
     parser.add_argument("--out", required=True, help="where the swings' runs go (one folder per arm)")
     parser.add_argument("--set", action="append", default=[], metavar="controller.KEY=VALUE")
     parser.add_argument("--arms", nargs="*", default=[name for name, _ in SUITE_ARMS])
+    parser.add_argument("--planner", choices=["windup", "optimised"], default="windup")
     args = parser.parse_args()
+    kind = args.planner
     axes, controller = dict(SUITE_ARMS), _controller(args.set)
     rows = []
     for arm in args.arms:
@@ -81,8 +85,8 @@ def main() -> None:
         if theirs["controller"]["kind"] != controller.get("kind", "feedforward"):
             raise SystemExit(f"{study}: its controller is {theirs['controller']['kind']!r}; give it with --set")
         table = which_motion_table(arm, axes[arm], int(theirs["trials"]), controller or None)
-        table["name"] = f"windup_own_time_{arm}"
-        table["motions"] = {"windup": {"kind": "windup", "hit_window": list(WINDOW), "baselines": []}}
+        table["name"] = f"{kind}_own_time_{arm}"
+        table["motions"] = {kind: {"kind": kind, "hit_window": list(WINDOW), "baselines": []}}
         folder = Path(args.out) / arm
         if (folder / "results.json").exists():
             ours = json.loads((folder / "results.json").read_text())
@@ -91,31 +95,32 @@ def main() -> None:
         with np.load(study / "arrays.npz") as arrays:
             line_miss, best_miss = arrays["best_line.miss_distance"], arrays["best_motion.miss_distance"]
         with np.load(folder / "arrays.npz") as arrays:
-            swing_miss = arrays["windup.miss_distance"]
-        rows.append((arm, ours["motions"]["windup"], theirs["motions"]["best_motion"], theirs["motions"]["best_line"],
+            swing_miss = arrays[f"{kind}.miss_distance"]
+        rows.append((arm, ours["motions"][kind], theirs["motions"]["best_motion"], theirs["motions"]["best_line"],
                      float(np.median(line_miss)), swing_miss, best_miss, theirs["motions"].get("best_free")))
-    print(f"{'arm':15}{'windup t_h':>11}{'r95 (95 % CI)':>24}{'best motion r95':>24}{'line r95':>10}")
+    print(f"{'arm':15}{kind + ' t_h':>14}{'r95 (95 % CI)':>24}{'best motion r95':>24}{'line r95':>10}")
     for arm, swing, best, line, _, _, _, _ in rows:
         # "!": past the URDF's limits at every hit time (a joint's, in practice); "*": the field did not settle
         mark = "!" if swing["status"] == "over_limits" else "*" if swing["status"] != "ok" else " "
         s_low, s_high = swing["r95_ci95_mm"]
-        print(f"{arm:15}{swing['hit_time_s']:10.3f}{mark}{_interval(swing['r95_mm'], s_low, s_high):>24}"
+        print(f"{arm:15}{swing['hit_time_s']:13.3f}{mark}{_interval(swing['r95_mm'], s_low, s_high):>24}"
               f"{_interval(best['r95_mm'], *best['r95_ci95_mm']):>24}{line['r95_mm']:10.3g}")
-    print(f"\n{'arm':15}{'best/windup':>18}{'free/windup':>18}")
+    print(f"\n{'arm':15}{'best/' + kind:>18}{'free/' + kind:>18}")
     for arm, swing, best, _, _, _, _, free in rows:
         print(f"{arm:15}{_over(best, swing):>18}{'-' if free is None else _over(free, swing):>18}")
-    print(f"\n{'arm':15}{'r50 [mm]':>9}{'windup at r50':>20}{'best motion at r50':>22}")
+    print(f"\n{'arm':15}{'r50 [mm]':>9}{kind + ' at r50':>20}{'best motion at r50':>22}")
     for arm, _, _, _, r50, swing_miss, best_miss, _ in rows:
         print(f"{arm:15}{1e3 * r50:9.3g}{_rate(swing_miss, r50):>20}{_rate(best_miss, r50):>22}")
+    what = ("the wind-up swing at its own best hit time in the study's window (its mean speed, its own start)"
+            if kind == "windup" else "the optimised hit (arrival direction and speed by its own trials) at its own "
+            "best hit time in the study's window")
     print("\n" + textwrap.fill(
-        "windup: the wind-up swing at its own best hit time in the study's window (its mean speed, its own "
-        "start); r95 [mm] with its interval; best/windup: the best motion's r95 over the swing's (range from the "
-        "intervals' ends); free/windup: the same for the best motion with its start free (which-motion "
+        f"{kind}: {what}; r95 [mm] with its interval; best/{kind}: the best motion's r95 over its (range from the "
+        f"intervals' ends); free/{kind}: the same for the best motion with its start free (which-motion "
         "--free-start), if the study ran it; r50: the radius where the study's best-timed line hits 50 %, "
-        "batting averages there [%] (95 % interval); *: the swing's field did not settle (status not ok; within "
-        "the limits); !: no hit time keeps the swing within the URDF's limits (its wind-up posture past a joint's "
-        "position limit: it is not a motion the arm can run)", 100))
-
+        "batting averages there [%] (95 % interval); *: its status not ok, within the limits (the swing's field "
+        "did not settle, a hit over its torque); !: no hit time keeps it within the URDF's limits (not a "
+        "motion the arm can run)", 100))
 
 if __name__ == "__main__":
     main()
