@@ -10,6 +10,8 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from .arguments import as_real_array, per_joint
+from .draws import BLOCK as STREAM_TRIALS
+from .draws import block_draws
 from .exceptions import InvalidInputError
 
 #: The noise models, as the config's ``noise.kind`` names them.
@@ -125,7 +127,7 @@ class GaussianNoise(NoiseModel):
             )
         return np.broadcast_to(self.variance, (n,)).copy()
 
-    BLOCK = 64
+    BLOCK = STREAM_TRIALS
 
     def floor_variance(self, n: int) -> np.ndarray:
         """See `NoiseModel.floor_variance`: the variance, shape ``(n,)`` [N^2 m^2]."""
@@ -162,8 +164,8 @@ class GaussianNoise(NoiseModel):
 
         def draw(block: int) -> None:
             rows = np.flatnonzero(blocks == block)
-            draws = np.random.default_rng([self.seed, int(block)]).standard_normal((self.BLOCK, periods, n))
             picked = trials[rows] % self.BLOCK
+            draws = block_draws([self.seed, int(block)], periods, n, int(picked.max()) + 1)
             if rows.size and rows[-1] - rows[0] == rows.size - 1 and np.all(np.diff(picked) == 1):
                 # the usual case, consecutive trials: one strided copy, scaled on the way
                 np.multiply(draws[picked[0]:picked[-1] + 1].transpose(1, 0, 2), std,
@@ -311,8 +313,9 @@ class SignalDependentNoise(NoiseModel):
         blocks = trials // GaussianNoise.BLOCK
         for block in np.unique(blocks):
             rows = np.flatnonzero(blocks == block)
-            draws = np.random.default_rng([self.seed, int(block), 1]).standard_normal((GaussianNoise.BLOCK, periods, n))
-            out[:, rows] = draws[trials[rows] % GaussianNoise.BLOCK].transpose(1, 0, 2) * fraction
+            picked = trials[rows] % GaussianNoise.BLOCK
+            draws = block_draws([self.seed, int(block), 1], periods, n, int(picked.max()) + 1)
+            out[:, rows] = draws[picked].transpose(1, 0, 2) * fraction
         return out
 
 
@@ -326,7 +329,7 @@ def by_trial(trials: np.ndarray, periods: int, n: int, key: Callable[[int], list
     parts = []
     for block in np.unique(blocks):
         picked = trials[blocks == block] % GaussianNoise.BLOCK
-        draws = np.random.default_rng(key(int(block))).standard_normal((GaussianNoise.BLOCK, periods, n))
+        draws = block_draws(key(int(block)), periods, n, int(picked.max()) + 1)
         consecutive = np.all(np.diff(picked) == 1)
         parts.append(draws[picked[0]:picked[-1] + 1] if consecutive else draws[picked])
     order = np.argsort(blocks, kind="stable")
