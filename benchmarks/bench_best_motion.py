@@ -7,7 +7,8 @@ in turn; the two plans must be the same to the bit. One untimed warm-up plan (nu
 then ``--repeats`` timings of each; the load before and after. Each timing plans from nothing
 (the best-timed line's search included); "given the line" is the default workers' plan once the
 run has planned the line (a run that shows both shares it). ``--free-start`` times the best
-motion with its start free (which-motion's ``best_free``). Run:
+motion with its start free (which-motion's ``best_free``), ``--speed`` each motion at the speed
+the hit needs (which-motion's ``--speed``). Run:
 ``python benchmarks/bench_best_motion.py`` (``--arms ur5 panda``, ``--repeats 3``, ``--controllers ff``;
 ``--skip-one-process`` times the default workers alone, the bar's row; the one-process columns then
 repeat them; ``--skip-given-line`` leaves out the plan given the line, whose column then repeats the
@@ -45,6 +46,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=1)
     parser.add_argument("--controllers", nargs="*", default=["ff", "ct"], choices=["ff", "ct"])
     parser.add_argument("--free-start", action="store_true", help="the best motion with its start free")
+    parser.add_argument("--speed", action="store_true", help="each motion at the speed the hit needs at the ball")
     parser.add_argument("--skip-one-process", action="store_true",
                         help="time only the default workers (the 60 s bar), not the one-process baseline")
     parser.add_argument("--skip-given-line", action="store_true",
@@ -64,7 +66,7 @@ def main() -> None:
             if label.split()[0] not in args.controllers:
                 continue
             scenario = Scenario(which_motion_config(arm, axes.get(arm, "xyz"), 100, controller,
-                                                    free_start=args.free_start))
+                                                    speed=args.speed, free_start=args.free_start))
             line, _, _ = _seconds(scenario, "best_line", args.repeats)
             best, worst, plan = _seconds(scenario, name, args.repeats)
             one, one_worst, single = best, worst, plan

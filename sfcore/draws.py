@@ -1,11 +1,11 @@
 """The noise's standard normals, drawn in compiled code: numpy's stream, to the bit, faster.
 
 A noise block is the ``(64, periods, n)`` standard normals of ``numpy.random.default_rng(key)``
-(`sfcore.noise.GaussianNoise`). numba compiles ``Generator.standard_normal`` from numpy's own
-ziggurat on the generator's own bit generator (PCG64, reached through its ``ctypes`` interface),
-so the numbers are numpy's, bit for bit (``tests/test_draws.py`` compares them); what changes is
-the cost per draw: measured 2.7 ns against numpy's 9.2 on this project's VM (numpy's fill pays a
-call through its generic distribution wrapper per draw), about 40 ns of a UR5 trial-step's 250-350.
+(`sfcore.noise.GaussianNoise`). numba's ``Generator.standard_normal`` is a port of numpy's ziggurat
+that runs on the generator's own bit generator (PCG64, reached through its ``ctypes`` interface),
+so the numbers are numpy's, bit for bit (``tests/test_draws.py`` compares them, and would catch a
+numba whose port drifted); what changes is the cost per draw, about a third of numpy's on this
+project's VM (``benchmarks/bench_draws.py``, docs/performance.md).
 The stream is trial-major (a trial's whole horizon before the next trial's), so a block whose last
 trials are not needed stops drawing after the last one that is: the same numbers, fewer of them.
 """
