@@ -3,7 +3,10 @@ peak memory (the process's maximum resident set, measured before anything else a
 tracemalloc's peak), and its batting average on the first 10^4 trials against the full-array
 path on the same trials.
 
-    python benchmarks/streamed_memory.py [--trials 1000000]
+    python benchmarks/streamed_memory.py [--trials 1000000] [--untraced]
+
+``--untraced`` times the run without tracemalloc, which traces every temporary array and slows
+the run several times (its peak is then not measured).
 """
 
 import argparse
@@ -24,6 +27,7 @@ def max_rss_mib() -> float:
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--trials", type=int, default=1_000_000)
+    parser.add_argument("--untraced", action="store_true", help="time the run without tracemalloc")
     args = parser.parse_args()
     arm = sfcore.Arm.from_example("ur5")
     p0 = arm.position(arm.q_home)
@@ -32,12 +36,13 @@ def main() -> None:
     variance, radius, first = 150.0, 0.008, 10_000  # a line that hits about a fifth of the time
     sfcore.monte_carlo(arm, line, variance, 10, seed=0, progress=False, keep="statistics", target=target)  # compile
     before = max_rss_mib()
-    tracemalloc.start()
+    if not args.untraced:
+        tracemalloc.start()
     started = time.perf_counter()
     streamed = sfcore.monte_carlo(arm, line, variance, args.trials, seed=0, progress=False, keep="statistics",
                                   target=target, cloud_times=[0.1, 0.2, 0.3])
     elapsed = time.perf_counter() - started
-    _, peak = tracemalloc.get_traced_memory()
+    _, peak = tracemalloc.get_traced_memory() if not args.untraced else (0, float("nan"))
     tracemalloc.stop()
     rss = max_rss_mib()
     print(f"streamed: {args.trials} trials of the UR5 line ({line.n_samples} samples) in {elapsed:.0f} s: "
