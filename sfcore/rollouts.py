@@ -7,6 +7,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -160,8 +161,55 @@ def closest_approach(p: np.ndarray, target: np.ndarray, rows: int = 64) -> np.nd
 
     Between the samples, not at them: at 3.7 m/s and a 1 ms period the samples are 3.7 mm apart,
     and a path through the ball would be measured as missing it by up to half of that.
-    ``rows`` trials at a time bound the temporary arrays (about seven of ``rows * T * m`` floats:
-    64 trials of a UR5's 2.3 s motion take 14 MB, as fast as 512 trials' 110 MB).
+    End points in float64 take one compiled pass per trial (`_closest_rows`, numpy's operations in
+    numpy's order: the same bits as `closest_approach_numpy`, about ten times faster); others, and
+    ``rows``, take the numpy reference.
+    """
+    p = np.asarray(p)
+    target = np.ascontiguousarray(target, dtype=np.float64)
+    if p.dtype != np.float64 or p.ndim != 3 or p.shape[0] == 0 or p.shape[1] < 2:
+        return closest_approach_numpy(p, target, rows)
+    out = np.empty(p.shape[0])
+    _closest_rows(np.ascontiguousarray(p), target, out)
+    return out
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _closest_rows(p: np.ndarray, target: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover - compiled
+    """`closest_approach_numpy` trial by trial: each sum over the axes left to right from its first
+    term (numpy's reduction of fewer than eight), the clip's NaN kept, a segment without length
+    (or with a NaN) taken at its start, NaN segments skipped (``nanmin``; all NaN gives NaN).
+    """
+    trials, samples, m = p.shape
+    for r in range(trials):
+        best = np.nan
+        for t in range(samples - 1):
+            length2 = 0.0
+            dot = 0.0
+            for k in range(m):
+                step = p[r, t + 1, k] - p[r, t, k]
+                start = p[r, t, k] - target[k]
+                length2 = step * step if k == 0 else length2 + step * step
+                dot = start * step if k == 0 else dot + start * step
+            along = 0.0
+            if length2 > 0.0:
+                along = -dot / length2
+                if not np.isnan(along):  # numpy's clip: max then min, a NaN kept
+                    along = along if along > 0.0 else 0.0
+                    along = along if along < 1.0 else 1.0
+            dist2 = 0.0
+            for k in range(m):
+                nearest = (p[r, t, k] - target[k]) + along * (p[r, t + 1, k] - p[r, t, k])
+                dist2 = nearest * nearest if k == 0 else dist2 + nearest * nearest
+            if not np.isnan(dist2) and (np.isnan(best) or dist2 < best):
+                best = dist2
+        out[r] = np.sqrt(best)
+
+
+def closest_approach_numpy(p: np.ndarray, target: np.ndarray, rows: int = 64) -> np.ndarray:
+    """`closest_approach` in numpy, ``rows`` trials at a time (about seven temporaries of
+    ``rows * T * m`` floats: 64 trials of a UR5's 2.3 s motion take 14 MB): the reference the
+    compiled pass is held to, and the path of end points in another dtype.
     """
     out = np.empty(p.shape[0])
     for first in range(0, p.shape[0], rows):

@@ -67,3 +67,32 @@ def test_chunks_of_a_run_concatenate_to_the_run(sr402dd):
     np.testing.assert_array_equal(streamed.errors_at([0.1, 0.2]), whole.errors_at([0.1, 0.2]))
     with pytest.raises(InvalidInputError, match="follow on"):
         concatenate(parts[::-1])
+
+
+@pytest.mark.parametrize("m", [1, 2, 3])
+def test_the_compiled_closest_approach_is_numpys_to_the_bit(m):
+    """Issue 33: the compiled pass (one per trial) gives the numpy reference's numbers, bit for bit,
+    on paths with stops (repeated samples), divergences (NaN tails), a trial all NaN, a path
+    through the ball, and end points of every scale."""
+    from sfcore.rollouts import closest_approach, closest_approach_numpy
+
+    rng = np.random.default_rng(m)
+    p = np.cumsum(rng.standard_normal((150, 80, m)) * rng.choice([1e-6, 1e-3, 1.0], size=(150, 1, m)), axis=1)
+    target = p[:, 40].mean(0) + rng.standard_normal(m) * 1e-3
+    p[3, 20:30] = p[3, 20]  # stopped: segments of no length
+    p[5, 50:] = np.nan  # diverged at sample 50
+    p[6] = np.nan  # diverged before it began
+    p[7, :, :] = p[7, :1]  # at rest throughout
+    p[8, 10] = target  # through the ball at a sample
+    p[9, 60, 0] = np.inf
+    with np.errstate(invalid="ignore"), pytest.warns(RuntimeWarning, match="All-NaN"):
+        expected = closest_approach_numpy(p, target)
+    got = closest_approach(p, target)
+    assert got.tobytes() == expected.tobytes()
+    assert np.isnan(got[6]) and got[8] == 0.0
+    with pytest.warns(RuntimeWarning, match="All-NaN"):  # one sample: the distance to it (the reference's rule)
+        single = closest_approach(p[:, :1], target)
+    np.testing.assert_array_equal(single, np.linalg.norm(p[:, 0] - target, axis=1))
+    as32 = p.astype(np.float32)  # other dtypes keep the reference
+    with np.errstate(invalid="ignore"), pytest.warns(RuntimeWarning):
+        np.testing.assert_array_equal(closest_approach(as32, target), closest_approach_numpy(as32, target))
