@@ -63,14 +63,14 @@ def columns_in_parallel(problem: Any, workers: int) -> Iterator[None]:
         yield
         return
     _WORKER_PROBLEM = problem  # kept while the pool lives: a worker the pool restarts forks it again
-    pool = multiprocessing.get_context("fork").Pool(workers, initializer=_quiet_on_stop)
-    problem.pool = pool
     try:
-        yield
+        with _forked_pool(workers) as pool:
+            problem.pool = pool
+            try:
+                yield
+            finally:
+                problem.pool = None
     finally:
-        problem.pool = None
-        pool.terminate()
-        pool.join()
         _WORKER_PROBLEM = None
 
 
@@ -85,11 +85,20 @@ def mapped_in_parallel(function: Callable[[Any], Any], workers: int) -> Iterator
         yield lambda items: [function(item) for item in items]
         return
     _WORKER_FUNCTION = function  # kept while the pool lives: a worker the pool restarts forks it again
+    try:
+        with _forked_pool(workers) as pool:
+            yield lambda items: (pool.map(_call_in_worker, items, chunksize=1) if len(items) > 1
+                                 else [function(item) for item in items])
+    finally:
+        _WORKER_FUNCTION = None
+
+
+@contextlib.contextmanager
+def _forked_pool(workers: int) -> Iterator[Any]:
+    """``workers`` forked processes (Ctrl-C left to the parent), ended and joined on the way out."""
     pool = multiprocessing.get_context("fork").Pool(workers, initializer=_quiet_on_stop)
     try:
-        yield lambda items: (pool.map(_call_in_worker, items, chunksize=1) if len(items) > 1
-                             else [function(item) for item in items])
+        yield pool
     finally:
         pool.terminate()
         pool.join()
-        _WORKER_FUNCTION = None
