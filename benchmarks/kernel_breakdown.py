@@ -43,7 +43,7 @@ def _line(arm: sfcore.Arm, name: str) -> sfcore.Trajectory:
 def main() -> None:
     print(f"load average {os.getloadavg()[0]:.2f} at start; the calling thread; best of 15; ns per trial-step\n")
     print(f"{'arm':8} {'bare ABA':>8} {'kernel':>7} {'draws':>6} {'numpy draws':>11} {'of ceil.':>8} "
-          f"{'numpy draws':>11}")
+          f"{'with numpy':>10}")
     for name in ("sr402dd", "ur5", "panda"):
         arm = sfcore.Arm.sr402dd() if name == "sr402dd" else sfcore.Arm.from_example(name)
         line = _line(arm, name)
@@ -62,9 +62,10 @@ def main() -> None:
         numpy = best(lambda: np.random.default_rng([0, 1]).standard_normal((64, steps + 1, n)))
         per = trials * steps / 1e9
         print(f"{name:8} {bare[0] / per:8.1f} {kernel[0] / per:7.1f} {compiled[0] / per:6.1f} {numpy[0] / per:11.1f} "
-              f"{bare[0] / (kernel[0] + compiled[0]):8.0%} {bare[0] / (kernel[0] + numpy[0]):11.0%}")
+              f"{bare[0] / (kernel[0] + compiled[0]):8.0%} {bare[0] / (kernel[0] + numpy[0]):10.0%}")
     print("\nbare ABA: the ceiling's work; kernel: the horizon kernel with its noise given; draws: the block's,"
-          " compiled (sfcore.draws) and numpy's; of ceil.: the bare ABA over the kernel and its draws")
+          " compiled (sfcore.draws) and numpy's; of ceil.: the bare ABA over the kernel and its draws;"
+          " with numpy: the same with numpy's draws")
 
 
 if __name__ == "__main__":
