@@ -170,7 +170,7 @@ def closest_approach(p: np.ndarray, target: np.ndarray, rows: int = 64) -> np.nd
     if p.dtype != np.float64 or p.ndim != 3 or p.shape[0] == 0 or p.shape[1] < 2:
         return closest_approach_numpy(p, target, rows)
     out = np.empty(p.shape[0])
-    _closest_rows(np.ascontiguousarray(p), target, out)
+    _closest_rows(p, target, out)  # a strided view as it is: no copy of a large run's end points
     return out
 
 

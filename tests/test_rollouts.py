@@ -96,3 +96,14 @@ def test_the_compiled_closest_approach_is_numpys_to_the_bit(m):
     as32 = p.astype(np.float32)  # other dtypes keep the reference
     with np.errstate(invalid="ignore"), pytest.warns(RuntimeWarning):
         np.testing.assert_array_equal(closest_approach(as32, target), closest_approach_numpy(as32, target))
+
+
+def test_the_compiled_closest_approach_reads_a_strided_view_as_numpy_does():
+    from sfcore.rollouts import closest_approach, closest_approach_numpy
+
+    rng = np.random.default_rng(0)
+    p = np.cumsum(rng.standard_normal((100, 60, 3)), axis=1)
+    view = p[::3, ::2]  # every third trial, every second sample: not contiguous, not copied
+    target = p[:, 30].mean(0)
+    assert not view.flags["C_CONTIGUOUS"]
+    assert closest_approach(view, target).tobytes() == closest_approach_numpy(view, target).tobytes()
