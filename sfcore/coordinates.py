@@ -34,12 +34,22 @@ class CoordinateMap:
         self.simple_v = np.array([jt.idx_v for jt in simple], dtype=int)
         self.continuous_q = np.array([jt.idx_q for jt in continuous], dtype=int)
         self.continuous_v = np.array([jt.idx_v for jt in continuous], dtype=int)
+        # one posture's map as index pairs, for `to_pin`'s Python path (12 -> 3 us on the Kinova)
+        self._simple_pairs = list(zip(self.simple_q.tolist(), self.simple_v.tolist()))
+        self._continuous_pairs = list(zip(self.continuous_q.tolist(), self.continuous_v.tolist()))
 
     def to_pin(self, q: np.ndarray) -> np.ndarray:
         """Joint angles/positions ``(..., n)`` [rad or m] to Pinocchio configurations ``(..., nq)``."""
         q = np.asarray(q, dtype=float)
         if self.nq == self.n:
             return q
+        if q.ndim == 1:  # one posture (the planners' inner loops): the same libm values, in lists
+            angles, pin_q = q.tolist(), [0.0] * self.nq
+            for i, j in self._simple_pairs:
+                pin_q[i] = angles[j]
+            for i, j in self._continuous_pairs:
+                pin_q[i], pin_q[i + 1] = math.cos(angles[j]), math.sin(angles[j])
+            return np.array(pin_q)
         out = np.empty(q.shape[:-1] + (self.nq,))
         out[..., self.simple_q] = q[..., self.simple_v]
         angles = q[..., self.continuous_v]

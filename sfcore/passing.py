@@ -34,10 +34,14 @@ spread along the path; `benchmarks/pass_order.py` prints that ratio).
 
 from __future__ import annotations
 
+import math
+
+import numba
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.special import exp2, ndtr  # scalar C: the same bits on every CPU (numpy's exp is not)
+from scipy.special import exp2  # scalar C: the same bits on every CPU (numpy's exp is not)
 
+from . import special
 from .exceptions import InvalidInputError
 from .fixed_order import matmul
 from .gaussian_disc import across_path_basis
@@ -51,7 +55,8 @@ _HERMITE = (_nodes[_KEPT], _weights[_KEPT] / _weights[_KEPT].sum())
 _HERMITE_WEIGHTS = _HERMITE[1]
 _LEGENDRE = np.polynomial.legendre.leggauss(ACROSS_NODES)
 _ALONG_LEGENDRE = np.polynomial.legendre.leggauss(ALONG_NODES)  # along the path either side of a stop
-_LOG2E_HALF = 0.5 / np.log(2.0)  # exp(-x²/2) = 2^(-x² · log2(e) / 2)
+_LOG2E_HALF = float(0.5 / np.log(2.0))  # exp(-x²/2) = 2^(-x² · log2(e) / 2)
+_ROOT_TWO_PI = float(np.sqrt(2.0 * np.pi))
 
 
 def offset_disc_probability(mean: np.ndarray, covariance: np.ndarray, radius: float | np.ndarray) -> np.ndarray:
@@ -75,7 +80,8 @@ class OffsetDiscs:
         mean, cov = np.asarray(mean, dtype=float), np.asarray(covariance, dtype=float)
         self.rows, self.axes = mean.shape[0], mean.shape[1]
         if self.axes == 1:
-            self._mean, self._sigma = mean[:, 0], np.sqrt(np.maximum(cov[:, 0, 0], 1e-300))
+            self._mean = np.ascontiguousarray(mean[:, 0])
+            self._sigma = np.sqrt(np.maximum(cov[:, 0, 0], 1e-300))
             return
         a, b, c = cov[:, 0, 0], 0.5 * (cov[:, 0, 1] + cov[:, 1, 0]), cov[:, 1, 1]
         spread = np.sqrt(0.25 * (a - c) ** 2 + b * b)
@@ -95,22 +101,105 @@ class OffsetDiscs:
 
     def probability(self, radius: float | np.ndarray) -> np.ndarray:
         """The probability of each offset within ``radius`` [m] (a number or ``(N,)``), shape ``(N,)``."""
-        radius = np.broadcast_to(np.asarray(radius, dtype=float), (self.rows,))
+        radius = np.ascontiguousarray(np.broadcast_to(np.asarray(radius, dtype=float), (self.rows,)))
+        out = np.empty(self.rows)
         if self.axes == 1:
-            return ndtr((radius - self._mean) / self._sigma) - ndtr((-radius - self._mean) / self._sigma)
-        along_major, along_minor, s1, s2 = self._along_major, self._along_minor, self._s1, self._s2
-        lo = np.maximum(along_minor - 8.0 * s2, -radius)  # where the minor axis' density is, inside the disc
-        hi = np.minimum(along_minor + 8.0 * s2, radius)
-        nodes, weights = _LEGENDRE
-        half = np.maximum(0.5 * (hi - lo), 0.0)
-        y = (0.5 * (hi + lo))[:, None] + half[:, None] * nodes[None, :]
-        chord = np.sqrt(np.maximum((radius * radius)[:, None] - y * y, 0.0))
-        z = (y - along_minor[:, None]) / s2[:, None]
-        with np.errstate(over="ignore"):  # z² beyond the float range: its density is 0, exactly so
-            density = exp2(-_LOG2E_HALF * z * z) / (np.sqrt(2.0 * np.pi) * s2[:, None])
-        inside = (ndtr((chord - along_major[:, None]) / s1[:, None])
-                  - ndtr((-chord - along_major[:, None]) / s1[:, None]))
-        return half * np.sum(weights[None, :] * density * inside, axis=1)
+            _one_axis_probabilities(self._mean, self._sigma, radius, out)
+        else:
+            _two_axis_probabilities(self._along_major, self._along_minor, self._s1, self._s2, radius, *_LEGENDRE, out)
+        return out
+
+    def weighted_probability(self, radius: float, weights: np.ndarray) -> float:
+        """``np.sum(weights * self.probability(radius))``, to the bit, in one compiled pass."""
+        out = self.probability(radius)
+        return float(_weighted_sum(weights, out))
+
+
+# The quadrature compiled, numpy's arithmetic in numpy's order, so that the numbers (and the
+# plans of `sfcore.planning.best_motion`, which differences them) are those of the numpy code it
+# replaced (tests/test_passing.py keeps that code as its reference): 30 numpy operations on
+# (22, 32) arrays took 0.1 ms a probability, 14 s of the Kinova's 50 s plan with its start free.
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _maximum(a: float, b: float) -> float:  # pragma: no cover - compiled
+    """``np.maximum`` of two numbers: a NaN wins."""
+    return a if a >= b or a != a else b
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _minimum(a: float, b: float) -> float:  # pragma: no cover - compiled
+    """``np.minimum`` of two numbers: a NaN wins."""
+    return a if a <= b or a != a else b
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _numpy_sum(terms: np.ndarray, n: int) -> float:  # pragma: no cover - compiled
+    """``np.sum(terms[:n])`` for ``n <= 128``, in numpy's order: its identity 0 plus its pairwise
+    sum, which for 8 or more terms keeps eight running sums of every eighth term, adds them as a
+    tree, then the rest one by one.
+    """
+    if n < 8:
+        total = 0.0
+        for i in range(n):
+            total += terms[i]
+        return 0.0 + total
+    r0, r1, r2, r3, r4, r5, r6, r7 = terms[0], terms[1], terms[2], terms[3], terms[4], terms[5], terms[6], terms[7]
+    i = 8
+    while i < n - n % 8:
+        r0 += terms[i]
+        r1 += terms[i + 1]
+        r2 += terms[i + 2]
+        r3 += terms[i + 3]
+        r4 += terms[i + 4]
+        r5 += terms[i + 5]
+        r6 += terms[i + 6]
+        r7 += terms[i + 7]
+        i += 8
+    total = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        total += terms[i]
+        i += 1
+    return 0.0 + total
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _one_axis_probabilities(mean: np.ndarray, sigma: np.ndarray, radius: np.ndarray,
+                            out: np.ndarray) -> None:  # pragma: no cover - compiled
+    for i in range(out.size):
+        out[i] = (special.ndtr((radius[i] - mean[i]) / sigma[i], 1)
+                  - special.ndtr((-radius[i] - mean[i]) / sigma[i], 1))
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _two_axis_probabilities(along_major: np.ndarray, along_minor: np.ndarray, s1: np.ndarray, s2: np.ndarray,
+                            radius: np.ndarray, nodes: np.ndarray, weights: np.ndarray,
+                            out: np.ndarray) -> None:  # pragma: no cover - compiled
+    terms = np.empty(nodes.size)
+    for i in range(out.size):
+        r = radius[i]
+        lo = _maximum(along_minor[i] - 8.0 * s2[i], -r)  # where the minor axis' density is, inside the disc
+        hi = _minimum(along_minor[i] + 8.0 * s2[i], r)
+        half = _maximum(0.5 * (hi - lo), 0.0)
+        middle = 0.5 * (hi + lo)
+        scale = _ROOT_TWO_PI * s2[i]
+        for j in range(nodes.size):
+            y = middle + half * nodes[j]
+            chord = math.sqrt(_maximum(r * r - y * y, 0.0))
+            z = (y - along_minor[i]) / s2[i]
+            density = special.exp2(-_LOG2E_HALF * z * z, 1) / scale
+            inside = (special.ndtr((chord - along_major[i]) / s1[i], 1)
+                      - special.ndtr((-chord - along_major[i]) / s1[i], 1))
+            terms[j] = weights[j] * density * inside
+        out[i] = half * _numpy_sum(terms, nodes.size)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _weighted_sum(weights: np.ndarray, values: np.ndarray) -> float:  # pragma: no cover - compiled
+    terms = np.empty(values.size)
+    for i in range(values.size):
+        terms[i] = weights[i] * values[i]
+    return _numpy_sum(terms, values.size)
 
 
 class Pass:
@@ -185,7 +274,7 @@ class Pass:
         if radius <= 0.0:
             return 0.0
         if self._at_nodes is not None:
-            return float(np.sum(_HERMITE_WEIGHTS * self._at_nodes.probability(radius)))
+            return self._at_nodes.weighted_probability(radius, _HERMITE_WEIGHTS)
         # behind the stop by more than the radius no trial hits; in between it lacks `short`
         spread, reach = self._spread, self._reach
         total = 0.0

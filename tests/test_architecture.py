@@ -12,7 +12,7 @@ TESTS = Path(__file__).parent
 #: The core's layers from the ground up; a module may import modules of lower layers only.
 #: Packages (planning, viz) count as one module.
 CORE_LAYERS = [
-    {"exceptions", "display", "lanes", "draws"},
+    {"exceptions", "display", "lanes", "draws", "special"},
     {"arguments", "threads", "compiled_cache", "sign_convention", "ties", "fixed_order"},
     {"urdf", "kinematics", "robots", "noise", "trajectory", "batting", "posture", "chain", "gaussian_disc",
      "coordinates"},

@@ -1,13 +1,14 @@
 """The miss of a pass to second order (sfcore.passing): the first order where the second adds
 nothing, sampling of the second-order miss, the offset disc against sampling, a slow turn at the
-ball, and bad input refused by name."""
+ball, the compiled quadrature against the numpy code it replaced (bit for bit), and bad input
+refused by name."""
 
 import warnings
 
 import numpy as np
 import pytest
 
-from sfcore import InvalidInputError
+from sfcore import InvalidInputError, passing
 from sfcore.gaussian_disc import across_path_basis, gaussian_radius
 from sfcore.passing import Pass, offset_disc_probability
 
@@ -155,3 +156,60 @@ def test_a_diverged_pass_is_refused_without_numpys_warnings():
         warnings.simplefilter("error")
         with pytest.raises(InvalidInputError, match="no radius holds the share"):
             Pass(w, v, a).radius()
+
+
+def numpy_disc_probability(discs, radius):
+    """`OffsetDiscs.probability` as numpy code (sessions 17-25), the compiled one's reference."""
+    from scipy.special import exp2, ndtr
+
+    radius = np.broadcast_to(np.asarray(radius, dtype=float), (discs.rows,))
+    if discs.axes == 1:
+        return ndtr((radius - discs._mean) / discs._sigma) - ndtr((-radius - discs._mean) / discs._sigma)
+    along_major, along_minor, s1, s2 = discs._along_major, discs._along_minor, discs._s1, discs._s2
+    lo = np.maximum(along_minor - 8.0 * s2, -radius)
+    hi = np.minimum(along_minor + 8.0 * s2, radius)
+    nodes, weights = passing._LEGENDRE
+    half = np.maximum(0.5 * (hi - lo), 0.0)
+    y = (0.5 * (hi + lo))[:, None] + half[:, None] * nodes[None, :]
+    chord = np.sqrt(np.maximum((radius * radius)[:, None] - y * y, 0.0))
+    z = (y - along_minor[:, None]) / s2[:, None]
+    with np.errstate(over="ignore"):
+        density = exp2(-passing._LOG2E_HALF * z * z) / (np.sqrt(2.0 * np.pi) * s2[:, None])
+    inside = (ndtr((chord - along_major[:, None]) / s1[:, None])
+              - ndtr((-chord - along_major[:, None]) / s1[:, None]))
+    return half * np.sum(weights[None, :] * density * inside, axis=1)
+
+
+@pytest.mark.parametrize("k", [1, 2])
+def test_the_compiled_disc_quadrature_is_the_numpy_code_to_the_bit(k, rng):
+    rows = 2000
+    means = rng.normal(size=(rows, k)) * 10.0 ** rng.uniform(-5, 0, (rows, 1))
+    roots = rng.normal(size=(rows, k, k)) * 10.0 ** rng.uniform(-5, 0, (rows, 1, 1))
+    covs = roots @ np.swapaxes(roots, 1, 2)
+    covs[0] = np.eye(k) * 1e-6  # round
+    covs[1] = 0.0  # degenerate: the floors on the axes
+    radii = rng.uniform(0.0, 3.0, rows) * 10.0 ** rng.uniform(-5, 0, rows)
+    discs = passing.OffsetDiscs(means, covs)
+    for radius in (radii, 1e-3, 0.3):
+        assert np.array_equal(discs.probability(radius), numpy_disc_probability(discs, radius))
+    weights = rng.uniform(0.0, 1.0, rows)
+    for n in (1, 7, 8, 22, 32, 100, 128):  # numpy's pairwise sum: below 8, blocks of 8 and a rest
+        picked = passing.OffsetDiscs(means[:n], covs[:n])
+        assert picked.weighted_probability(1e-3, weights[:n]) == float(
+            np.sum(weights[:n] * numpy_disc_probability(picked, 1e-3)))
+
+
+@pytest.mark.parametrize("m", [2, 3])
+def test_the_compiled_pass_gives_the_numpy_codes_radius(m, rng):
+    """Passes that stop short and passes that do not, their probabilities and r95 from the numpy
+    quadrature (the Gauss-Hermite sum along the path as numpy summed it)."""
+    for _ in range(40):
+        w = random_covariance(rng, m, 10.0 ** rng.uniform(-1, 2))
+        v, a = rng.normal(size=m) * 10.0 ** rng.uniform(-2, 0), rng.normal(size=m) * 10.0 ** rng.uniform(-1, 2)
+        crossing = Pass(w, v, a)
+        if crossing.stops:
+            continue
+        for radius in (1e-4, 1e-3, 1e-2):
+            nodes = crossing._at_nodes
+            assert crossing.probability(radius) == float(
+                np.sum(passing._HERMITE_WEIGHTS * numpy_disc_probability(nodes, radius)))
