@@ -1,11 +1,12 @@
 """An existing planner at its own best hit time beside a finished which-motion study (issue 35:
 the best motion against every existing planner at its own best time). On each arm of the study,
-the planner (``--planner``: the wind-up swing, `kind = "windup"` at its mean speed, or the
-optimised hit, `kind = "optimised"`, its arrival direction and speed chosen by its own trials;
-either with the study's `hit_window`) is planned on the arm's which-motion task and run at the
-same noise, controller and trial count; the table gives its r95 beside the best motion's and the
-best-timed line's from the study's folder, the ratio with its range, and the batting averages at
-the study's r50 (where its best-timed line hits 50 %).
+the planner (``--planner``: the wind-up swing, `kind = "windup"` at its mean speed, the
+optimised hit, `kind = "optimised"`, its arrival direction and speed chosen by its own trials, or
+the paper's potential field, `kind = "potential_field"` with Table I's gains retimed,
+`sfcore.planning.field_timing`; each with the study's `hit_window`) is planned on the arm's
+which-motion task and run at the same noise, controller and trial count; the table gives its
+r95 beside the best motion's and the best-timed line's from the study's folder, the ratio with its
+range, and the batting averages at the study's r50 (where its best-timed line hits 50 %).
 
     python benchmarks/own_best_time.py --study results/which_motion --out results/windup_ff
     python benchmarks/own_best_time.py --planner optimised --study DIR --out DIR2 \\
@@ -28,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from sfcore.batting import wilson_interval
+from sfcore.exceptions import SfcoreError
 from sfcore.runs import run_experiment
 from sfcore.runs.config import from_dict
 from sfcore.runs.suite import SUITE_ARMS
@@ -71,7 +73,7 @@ def main() -> None:
     parser.add_argument("--out", required=True, help="where the swings' runs go (one folder per arm)")
     parser.add_argument("--set", action="append", default=[], metavar="controller.KEY=VALUE")
     parser.add_argument("--arms", nargs="*", default=[name for name, _ in SUITE_ARMS])
-    parser.add_argument("--planner", choices=["windup", "optimised"], default="windup")
+    parser.add_argument("--planner", choices=["windup", "optimised", "potential_field"], default="windup")
     args = parser.parse_args()
     kind = args.planner
     axes, controller = dict(SUITE_ARMS), _controller(args.set)
@@ -91,7 +93,11 @@ def main() -> None:
         if (folder / "results.json").exists():
             ours = json.loads((folder / "results.json").read_text())
         else:
-            ours = run_experiment(from_dict(table), folder, replace=True).to_dict()
+            try:
+                ours = run_experiment(from_dict(table), folder, replace=True).to_dict()
+            except SfcoreError as exc:  # the planner has no motion on this arm (the field meets a joint limit)
+                print(f"{arm}: no {kind} motion: {exc}", flush=True)
+                continue
         with np.load(study / "arrays.npz") as arrays:
             line_miss, best_miss = arrays["best_line.miss_distance"], arrays["best_motion.miss_distance"]
         with np.load(folder / "arrays.npz") as arrays:
@@ -111,9 +117,12 @@ def main() -> None:
     print(f"\n{'arm':15}{'r50 [mm]':>9}{kind + ' at r50':>20}{'best motion at r50':>22}")
     for arm, _, _, _, r50, swing_miss, best_miss, _ in rows:
         print(f"{arm:15}{1e3 * r50:9.3g}{_rate(swing_miss, r50):>20}{_rate(best_miss, r50):>22}")
-    what = ("the wind-up swing at its own best hit time in the study's window (its mean speed, its own start)"
-            if kind == "windup" else "the optimised hit (arrival direction and speed by its own trials) at its own "
-            "best hit time in the study's window")
+    what = {"windup": "the wind-up swing at its own best hit time in the study's window (its mean speed, its own "
+                      "start)",
+            "optimised": "the optimised hit (arrival direction and speed by its own trials) at its own best hit "
+                         "time in the study's window",
+            "potential_field": "the paper's potential field (Table I's gains, retimed by scaling them) at its own "
+                               "best hit time in the study's window"}[kind]
     print("\n" + textwrap.fill(
         f"{kind}: {what}; r95 [mm] with its interval; best/{kind}: the best motion's r95 over its (range from the "
         f"intervals' ends); free/{kind}: the same for the best motion with its start free (which-motion "

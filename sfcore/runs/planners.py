@@ -29,7 +29,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..control import Controller
-from ..exceptions import InvalidInputError
+from ..exceptions import InvalidInputError, PlanningError
 from ..model import Arm
 from ..noise import NoiseModel
 from ..planning import (
@@ -45,6 +45,7 @@ from ..planning import (
     plan_windup,
 )
 from ..planning.best_timed import at_own_best_time
+from ..planning.field_timing import plan_potential_field_at
 from ..planning.potential_field import DIRECTIONS
 from ..trajectory import Trajectory
 from .registry import Kind, Registry, family, register
@@ -159,6 +160,11 @@ class PotentialFieldMotion(HitMotion):
     block_normalized: bool = key("bool", False, doc="u_N1 from the block-normalised N")
     direction: str = key("str", "N", one_of(*DIRECTIONS), "source of the f_s direction")
     gramian_horizon: float = key("float", 0.1, must_be_positive, "horizon of the Gramian direction [s]")
+    hit_window: tuple[float, ...] | None = key("floats", None, _a_window,
+                                               "[t_min, t_max]: search the hit time there (the least predicted "
+                                               "error across the path within the limits), the gains scaled to "
+                                               "retime the field (sfcore.planning.field_timing), instead of "
+                                               "the gains' own timing [s]")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -392,11 +398,30 @@ def line_end(motion: Any, start: np.ndarray, target: np.ndarray) -> np.ndarray:
 def _potential_field(task: Task, motion: Any) -> Trajectory:
     gains = PlannerGains(Gains(motion.k_s, motion.k_h, motion.k_d),
                          Gains(motion.k_s_after, motion.k_h_after, motion.k_d_after))
-    return plan_potential_field(task.arm, task.target, q0=task.q0, gains=gains, ball_diameter=task.ball_diameter,
-                        stop_speed=motion.stop_speed, dt=task.dt, time_limit=motion.time_limit,
-                        block_normalized=motion.block_normalized, direction=motion.direction,
-                        gramian_horizon=motion.gramian_horizon, noise_variance=task.noise_variance,
-                        noise_period=task.noise_period, controller=task.controller)  # the direction only
+    options = {"q0": task.q0, "ball_diameter": task.ball_diameter, "dt": task.dt,
+               "block_normalized": motion.block_normalized, "direction": motion.direction,
+               "gramian_horizon": motion.gramian_horizon, "noise_variance": task.noise_variance,
+               "noise_period": task.noise_period, "controller": task.controller}  # the controller: the direction only
+    reference = plan_potential_field(task.arm, task.target, gains=gains, stop_speed=motion.stop_speed,
+                                     time_limit=motion.time_limit, **options)
+    if motion.hit_window is None:
+        return reference
+    if reference.hit_time is None:
+        why = ("meets a joint limit before the ball" if reference.status == "joint_limit" else
+               f"does not reach the ball within time_limit = {motion.time_limit} s (raise time_limit or k_h)")
+        raise PlanningError(f"the potential field of these gains {why}, status {reference.status!r}: no hit "
+                            "time to retime it from")
+    reference_hit_time = reference.hit_time
+    return _at_own_best_time(task, motion, lambda t: plan_potential_field_at(
+        task.arm, task.target, t, reference_hit_time, gains=gains, stop_speed=motion.stop_speed,
+        time_limit=motion.time_limit, longest=_window_end(motion), **options))
+
+
+def _field_longest(motion: Any) -> float:
+    """The potential field's longest motion: its time limit, or with a hit window the retimed
+    fields' (at most `_window_end`).
+    """
+    return motion.time_limit if motion.hit_window is None else max(motion.time_limit, _window_end(motion))
 
 
 def _at_own_best_time(task: Task, motion: Any, plan_at: Callable[[float], Trajectory]) -> Trajectory:
@@ -503,7 +528,7 @@ def _straight_line(task: Task, motion: Any) -> Trajectory:
 
 
 register(Planner("potential_field", _potential_field, PotentialFieldMotion, k_s_zero=True, lends_hit_time=True,
-                 longest=lambda motion: motion.time_limit,
+                 longest=_field_longest,
                  doc="the paper's potential field, eq. (14)-(18) (sfcore.plan_potential_field)"))
 register(Planner("straight_line", _straight_line, StraightLineMotion, hits=False,
                  doc="the paper's minimum-jerk straight line, eq. (13) (sfcore.plan_straight_line)"))
