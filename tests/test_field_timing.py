@@ -87,3 +87,10 @@ def test_the_field_at_its_own_best_time_is_the_least_predicted_spread_of_its_ret
 def test_a_field_that_never_hits_has_no_time_to_retime_from():
     with pytest.raises(PlanningError, match="does not reach the ball within time_limit = 0.05 s"):
         Scenario(_field_config([0.15, 0.8], time_limit=0.05)).plan("field")
+
+
+def test_a_field_whose_retimings_never_settle_is_refused_with_the_reason():
+    """Table I's field on the SR-402DD with a 0.2 s time limit hits but does not stop: no retiming
+    (its time limit scaled alike) does either."""
+    with pytest.raises(PlanningError, match="hits and stops within its time limit.*'not_stopped'"):
+        Scenario(_field_config([0.15, 0.8], time_limit=0.2)).plan("field")

@@ -29,7 +29,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..control import Controller
-from ..exceptions import InvalidInputError, PlanningError
+from ..exceptions import InvalidInputError, PlanningError, UnreachableError
 from ..model import Arm
 from ..noise import NoiseModel
 from ..planning import (
@@ -412,9 +412,14 @@ def _potential_field(task: Task, motion: Any) -> Trajectory:
         raise PlanningError(f"the potential field of these gains {why}, status {reference.status!r}: no hit "
                             "time to retime it from")
     reference_hit_time = reference.hit_time
-    return _at_own_best_time(task, motion, lambda t: plan_potential_field_at(
-        task.arm, task.target, t, reference_hit_time, gains=gains, stop_speed=motion.stop_speed,
-        time_limit=motion.time_limit, longest=_window_end(motion), **options))
+    try:
+        return _at_own_best_time(task, motion, lambda t: plan_potential_field_at(
+            task.arm, task.target, t, reference_hit_time, gains=gains, stop_speed=motion.stop_speed,
+            time_limit=motion.time_limit, longest=_window_end(motion), **options))
+    except UnreachableError:  # every retimed field failed `require_ok`: say why the gains' own did not settle
+        raise PlanningError(f"no retiming of the potential field within hit_window = {list(motion.hit_window)} s "
+                            f"hits and stops within its time limit (the gains' own plan: status "
+                            f"{reference.status!r}, its hit at {reference_hit_time:.3f} s)") from None
 
 
 def _field_longest(motion: Any) -> float:
