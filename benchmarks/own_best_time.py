@@ -77,7 +77,7 @@ def main() -> None:
     args = parser.parse_args()
     kind = args.planner
     axes, controller = dict(SUITE_ARMS), _controller(args.set)
-    rows = []
+    rows, missing = [], []
     for arm in args.arms:
         study = Path(args.study) / arm
         if not (study / "results.json").exists():
@@ -97,6 +97,7 @@ def main() -> None:
                 ours = run_experiment(from_dict(table), folder, replace=True).to_dict()
             except SfcoreError as exc:  # the planner has no motion on this arm (the field meets a joint limit)
                 print(f"{arm}: no {kind} motion: {exc}", flush=True)
+                missing.append(arm)
                 continue
         with np.load(study / "arrays.npz") as arrays:
             line_miss, best_miss = arrays["best_line.miss_distance"], arrays["best_motion.miss_distance"]
@@ -104,17 +105,18 @@ def main() -> None:
             swing_miss = arrays[f"{kind}.miss_distance"]
         rows.append((arm, ours["motions"][kind], theirs["motions"]["best_motion"], theirs["motions"]["best_line"],
                      float(np.median(line_miss)), swing_miss, best_miss, theirs["motions"].get("best_free")))
-    print(f"{'arm':15}{kind + ' t_h':>14}{'r95 (95 % CI)':>24}{'best motion r95':>24}{'line r95':>10}")
+    label = {"potential_field": "field"}.get(kind, kind)  # the tables' headers
+    print(f"{'arm':15}{label + ' t_h':>14}{'r95 (95 % CI)':>24}{'best motion r95':>24}{'line r95':>10}")
     for arm, swing, best, line, _, _, _, _ in rows:
         # "!": past the URDF's limits at every hit time (a joint's, in practice); "*": the field did not settle
         mark = "!" if swing["status"] == "over_limits" else "*" if swing["status"] != "ok" else " "
         s_low, s_high = swing["r95_ci95_mm"]
         print(f"{arm:15}{swing['hit_time_s']:13.3f}{mark}{_interval(swing['r95_mm'], s_low, s_high):>24}"
               f"{_interval(best['r95_mm'], *best['r95_ci95_mm']):>24}{line['r95_mm']:10.3g}")
-    print(f"\n{'arm':15}{'best/' + kind:>18}{'free/' + kind:>18}")
+    print(f"\n{'arm':15}{'best/' + label:>18}{'free/' + label:>18}")
     for arm, swing, best, _, _, _, _, free in rows:
         print(f"{arm:15}{_over(best, swing):>18}{'-' if free is None else _over(free, swing):>18}")
-    print(f"\n{'arm':15}{'r50 [mm]':>9}{kind + ' at r50':>20}{'best motion at r50':>22}")
+    print(f"\n{'arm':15}{'r50 [mm]':>9}{label + ' at r50':>20}{'best motion at r50':>22}")
     for arm, _, _, _, r50, swing_miss, best_miss, _ in rows:
         print(f"{arm:15}{1e3 * r50:9.3g}{_rate(swing_miss, r50):>20}{_rate(best_miss, r50):>22}")
     what = {"windup": "the wind-up swing at its own best hit time in the study's window (its mean speed, its own "
@@ -123,9 +125,11 @@ def main() -> None:
                          "time in the study's window",
             "potential_field": "the paper's potential field (Table I's gains, retimed by scaling them) at its own "
                                "best hit time in the study's window"}[kind]
+    if missing:
+        print(f"\nno {kind} motion (the reasons above): {', '.join(missing)}")
     print("\n" + textwrap.fill(
-        f"{kind}: {what}; r95 [mm] with its interval; best/{kind}: the best motion's r95 over its (range from the "
-        f"intervals' ends); free/{kind}: the same for the best motion with its start free (which-motion "
+        f"{label}: {what}; r95 [mm] with its interval; best/{label}: the best motion's r95 over its (range from the "
+        f"intervals' ends); free/{label}: the same for the best motion with its start free (which-motion "
         "--free-start), if the study ran it; r50: the radius where the study's best-timed line hits 50 %, "
         "batting averages there [%] (95 % interval); *: its status not ok, within the limits (the swing's field "
         "did not settle, a hit over its torque); !: no hit time keeps it within the URDF's limits (not a "
