@@ -20,7 +20,14 @@ _SIGNATURE = types.float64(types.float64, types.intc)
 
 
 def _scipy_function(symbol: str, cython_name: str) -> types.ExternalFunction:
-    llvm.add_symbol(symbol, get_cython_function_address("scipy.special.cython_special", cython_name))
+    try:
+        address = get_cython_function_address("scipy.special.cython_special", cython_name)
+    except ValueError:  # another scipy, its fused functions numbered otherwise
+        import scipy
+
+        raise ImportError(f"sfcore needs scipy.special.cython_special's {cython_name} (scipy 1.17, as "
+                          f"constraints.txt pins); this scipy {scipy.__version__} has none") from None
+    llvm.add_symbol(symbol, address)
     return types.ExternalFunction(symbol, _SIGNATURE)
 
 
