@@ -110,15 +110,18 @@ class OffsetDiscs:
         return out
 
     def weighted_probability(self, radius: float, weights: np.ndarray) -> float:
-        """``np.sum(weights * self.probability(radius))``, to the bit, in one compiled pass."""
+        """``np.sum(weights * self.probability(radius))``, to the bit (compiled up to `_numpy_sum`'s
+        128 rows, numpy's own beyond).
+        """
         out = self.probability(radius)
-        return float(_weighted_sum(weights, out))
+        return float(_weighted_sum(weights, out) if self.rows <= 128 else np.sum(weights * out))
 
 
 # The quadrature compiled, numpy's arithmetic in numpy's order, so that the numbers (and the
 # plans of `sfcore.planning.best_motion`, which differences them) are those of the numpy code it
 # replaced (tests/test_passing.py keeps that code as its reference): 30 numpy operations on
-# (22, 32) arrays took 0.1 ms a probability, 14 s of the Kinova's 50 s plan with its start free.
+# (22, 32) arrays took 0.1 ms a probability, 14.7 s of the 68 s the Kinova's plan with its start
+# free took on one process (cProfile, session 26).
 
 
 @numba.njit(cache=True, nogil=True, inline="always")

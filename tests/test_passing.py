@@ -193,7 +193,7 @@ def test_the_compiled_disc_quadrature_is_the_numpy_code_to_the_bit(k, rng):
     for radius in (radii, 1e-3, 0.3):
         assert np.array_equal(discs.probability(radius), numpy_disc_probability(discs, radius))
     weights = rng.uniform(0.0, 1.0, rows)
-    for n in (1, 7, 8, 22, 32, 100, 128):  # numpy's pairwise sum: below 8, blocks of 8 and a rest
+    for n in (1, 7, 8, 22, 32, 100, 128, 129, 2000):  # numpy's pairwise sum: below 8, blocks of 8, a rest
         picked = passing.OffsetDiscs(means[:n], covs[:n])
         assert picked.weighted_probability(1e-3, weights[:n]) == float(
             np.sum(weights[:n] * numpy_disc_probability(picked, 1e-3)))
