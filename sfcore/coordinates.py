@@ -34,7 +34,7 @@ class CoordinateMap:
         self.simple_v = np.array([jt.idx_v for jt in simple], dtype=int)
         self.continuous_q = np.array([jt.idx_q for jt in continuous], dtype=int)
         self.continuous_v = np.array([jt.idx_v for jt in continuous], dtype=int)
-        # one posture's map as index pairs, for `to_pin`'s Python path (12 -> 3 us on the Kinova)
+        # one posture's map as index pairs, for `to_pin`'s Python path (12 -> 2 us on the Kinova, timeit)
         self._simple_pairs = list(zip(self.simple_q.tolist(), self.simple_v.tolist()))
         self._continuous_pairs = list(zip(self.continuous_q.tolist(), self.continuous_v.tolist()))
 

@@ -44,7 +44,7 @@ def libm(function: Callable[..., float], *arrays: ArrayLike) -> np.ndarray:
     kin are libm's on most CPUs but SVML's on AVX-512, a last bit apart, which an optimiser
     amplifies. For the few values a model is built from, not for big arrays.
     """
-    if len(arrays) == 1:  # the common case without broadcasting's cost (a posture's angles: 14 -> 3 us)
+    if len(arrays) == 1:  # the common case, without numpy's broadcasting (most of the cost for a few angles)
         one = np.asarray(arrays[0], dtype=float)
         return np.array([function(value) for value in one.ravel().tolist()], dtype=float).reshape(one.shape)
     parts = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in arrays))
