@@ -106,13 +106,14 @@ def main() -> None:
         rows.append((arm, ours["motions"][kind], theirs["motions"]["best_motion"], theirs["motions"]["best_line"],
                      float(np.median(line_miss)), swing_miss, best_miss, theirs["motions"].get("best_free")))
     label = {"potential_field": "field"}.get(kind, kind)  # the tables' headers
-    print(f"{'arm':15}{label + ' t_h':>14}{'r95 (95 % CI)':>24}{'best motion r95':>24}{'line r95':>10}")
+    print(f"{'arm':15}{label + ' t_h':>14}{'r95 (95 % CI)':>24}{'median':>9}{'best motion r95':>24}{'line r95':>10}")
     for arm, swing, best, line, _, _, _, _ in rows:
         # "!": past the URDF's limits at every hit time (a joint's, in practice); "*": the field did not settle
         mark = "!" if swing["status"] == "over_limits" else "*" if swing["status"] != "ok" else " "
         s_low, s_high = swing["r95_ci95_mm"]
         print(f"{arm:15}{swing['hit_time_s']:13.3f}{mark}{_interval(swing['r95_mm'], s_low, s_high):>24}"
-              f"{_interval(best['r95_mm'], *best['r95_ci95_mm']):>24}{line['r95_mm']:10.3g}")
+              f"{swing['miss_median_mm']:9.3g}{_interval(best['r95_mm'], *best['r95_ci95_mm']):>24}"
+              f"{line['r95_mm']:10.3g}")
     print(f"\n{'arm':15}{'best/' + label:>18}{'free/' + label:>18}")
     for arm, swing, best, _, _, _, _, free in rows:
         print(f"{arm:15}{_over(best, swing):>18}{'-' if free is None else _over(free, swing):>18}")
@@ -128,7 +129,9 @@ def main() -> None:
     if missing:
         print(f"\nno {kind} motion (the reasons above): {', '.join(missing)}")
     print("\n" + textwrap.fill(
-        f"{label}: {what}; r95 [mm] with its interval; best/{label}: the best motion's r95 over its (range from the "
+        f"{label}: {what}; r95 [mm] with its interval; median: its trials' median miss [mm] (near the r95 "
+        f"where the motion's own offset from the ball's centre sets it, not the noise); best/{label}: the best "
+        f"motion's r95 over its (range from the "
         f"intervals' ends); free/{label}: the same for the best motion with its start free (which-motion "
         "--free-start), if the study ran it; r50: the radius where the study's best-timed line hits 50 %, "
         "batting averages there [%] (95 % interval); *: its status not ok, within the limits (the swing's field "

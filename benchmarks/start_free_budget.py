@@ -51,7 +51,9 @@ def main() -> None:
                 start = time.perf_counter()
                 motion = scenario.plan(name)
                 seconds.append(time.perf_counter() - start)
-            pick = min(motion.params["sampled_check"], key=lambda c: c["sampled_r95_m"])
+            checked = motion.params["sampled_check"]  # empty: no candidate within the limits
+            pick = min(checked, key=lambda c: c["sampled_r95_m"]) if checked else {
+                "sampled_r95_m": float("nan"), "origin": f"none within the limits ({motion.status})"}
             sampled = ""
             if args.trials:
                 table["motions"] = {FREE: table["motions"][FREE]}

@@ -258,6 +258,10 @@ class Pass:
                                     f"along the path of {self._spread:.3g} m (the prediction diverged)")
         with np.errstate(over="ignore", invalid="ignore"):  # a diverged spread: refused by `radius`, not here
             self._at_nodes = None if self.stops else OffsetDiscs(self.mean, self.covariance)
+            # past the stop's kink the nodes do not depend on the radius: their discs' axes and
+            # the weighted density once, not at each of Brent's radii (the Kinova's passes stop)
+            self._past_stop = self._legendre_piece(max(-8.0 * self._spread, -self._reach), 8.0 * self._spread) \
+                if self.stops else None
 
     def _given_along(self, along: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The miss across the path given the error along it, ``along (N,)`` [m]: its mean ``(N, k)``,
@@ -272,6 +276,19 @@ class Pass:
         cov = rest[:k, :k] + delay * (rest[:k, k:] + rest[k:, :k]) + delay * delay * rest[k:, k:]
         return mean, cov, short
 
+    def _legendre_piece(self, low: float, high: float) -> tuple[float, np.ndarray, np.ndarray, OffsetDiscs] | None:
+        """Gauss-Legendre along the path over ``[low, high]`` [m]: the half width, each node's
+        weight times its density, its shortfall at the stop and its offset discs; None if empty.
+        """
+        if high <= low:
+            return None
+        nodes, weights = _ALONG_LEGENDRE
+        half = 0.5 * (high - low)
+        along = 0.5 * (high + low) + half * nodes
+        mean, cov, short = self._given_along(along)
+        density = exp2(-_LOG2E_HALF * (along / self._spread) ** 2) / (np.sqrt(2.0 * np.pi) * self._spread)
+        return half, weights * density, short, OffsetDiscs(mean, cov)
+
     def probability(self, radius: float) -> float:
         """The probability that a trial passes within ``radius`` [m] of the ball."""
         if radius <= 0.0:
@@ -279,18 +296,14 @@ class Pass:
         if self._at_nodes is not None:
             return self._at_nodes.weighted_probability(radius, _HERMITE_WEIGHTS)
         # behind the stop by more than the radius no trial hits; in between it lacks `short`
-        spread, reach = self._spread, self._reach
         total = 0.0
-        for low, high in ((max(-8.0 * spread, -reach - radius), -reach), (max(-8.0 * spread, -reach), 8.0 * spread)):
-            if high <= low:
+        for piece in (self._legendre_piece(max(-8.0 * self._spread, -self._reach - radius), -self._reach),
+                      self._past_stop):
+            if piece is None:
                 continue
-            nodes, weights = _ALONG_LEGENDRE
-            half = 0.5 * (high - low)
-            along = 0.5 * (high + low) + half * nodes
-            mean, cov, short = self._given_along(along)
-            density = exp2(-_LOG2E_HALF * (along / spread) ** 2) / (np.sqrt(2.0 * np.pi) * spread)
+            half, weighted_density, short, discs = piece
             across = np.sqrt(np.maximum(radius * radius - short**2, 0.0))
-            total += half * float(np.sum(weights * density * offset_disc_probability(mean, cov, across)))
+            total += half * float(np.sum(weighted_density * discs.probability(across)))
         return total
 
     def radius(self, share: float = 0.95) -> float:

@@ -259,6 +259,42 @@ def test_where_every_line_is_past_a_limit_the_aligned_hit_at_its_own_time_is_a_s
     assert np.linalg.norm(arm.position(decision[1:3]) - target) < 1e-6  # its hit posture on the ball
 
 
+def test_with_the_start_free_the_aligned_start_is_the_task_start_plans_to_the_bit(planar_task, monkeypatch):
+    """The aligned hit's 13-time search cost 6.6 s of the Kinova's 41 s free plan, and the plan
+    from the task's start had just run it with the same arguments (session 27). Given that plan,
+    the free plan takes its aligned start from it: the same starts as searching again, bit for bit,
+    and the search is not run."""
+    from sfcore.planning import best_motion
+
+    arm, q0, start, target, noise = planar_task
+    seen, searched = {}, []
+    promising, aligned_start = best_motion._most_promising, best_motion.aligned_start
+
+    def spy(problem, starts, *args, **kwargs):
+        seen[len(seen)] = [x.copy() for x in starts]
+        return promising(problem, starts, *args, **kwargs)
+
+    def counted(*args, **kwargs):
+        searched.append(1)
+        return aligned_start(*args, **kwargs)
+
+    monkeypatch.setattr(best_motion, "_most_promising", spy)
+    monkeypatch.setattr(best_motion, "aligned_start", counted)
+    kwargs = dict(q0=q0, noise_variance=noise.per_joint(2), noise=noise, iterations=5, check_trials=0)
+    line = plan_best_timed_line(arm, start, target, (0.1, 0.8), noise_variance=noise.per_joint(2),
+                                noise=noise).replace(status="over_limits")
+    fixed = plan_best_motion(arm, start, target, (0.1, 0.8), line=line, **kwargs)
+    assert len(searched) == 1 and len(fixed.params["aligned_start"]) == 1
+    plan_best_motion(arm, start, target, (0.1, 0.8), line=line, free_start=True, from_task_start=fixed, **kwargs)
+    assert len(searched) == 1  # not searched again
+    plan_best_motion(arm, start, target, (0.1, 0.8), line=line, free_start=True, **kwargs)  # searched
+    assert len(searched) == 2
+    reused, own = seen[1], seen[2]
+    assert len(reused) == len(own) + 1  # the plan from the task's start, given only to the first
+    for x, y in zip(reused, own):  # the line's, the earlier line's, the aligned hit's, the swing's
+        np.testing.assert_array_equal(x, y)
+
+
 def test_with_the_start_free_the_plan_from_the_tasks_start_is_a_start_and_never_beaten(planar_task, monkeypatch):
     """Under computed torque the free start was 1.19 and 1.90 times worse than the task's start
     on the UR3 and the Kinova (session 18): its starts did not include that plan. Given it, the

@@ -200,8 +200,12 @@ def plan_best_motion(
             starts[-1][1][0] = quicker * dt
         except SfcoreError:
             pass
+    aligned: list[np.ndarray] = []
     if line.status == "over_limits":  # no line is a motion the arm can run: the aligned hit, at its own time
-        starts.extend(("aligned hit", x) for x in aligned_start(problem, line, (t_min, t_max), hit_speed))
+        aligned = _reused_aligned_start(from_task_start, problem)
+        if aligned is None:
+            aligned = aligned_start(problem, line, (t_min, t_max), hit_speed)
+        starts.extend(("aligned hit", x) for x in aligned)
     if free_start:
         starts.extend(("wind-up swing", x) for x in windup_start(problem, line, hit_index, hit_speed))
         if from_task_start is not None:
@@ -232,6 +236,7 @@ def plan_best_motion(
               "joint_over_limit": joint_over_limit(arm, motion),
               "bumps": bumps, "kept_the_line": best is x_line, "evaluations": problem.evaluations,
               "decision": best.tolist(), "free_start": bool(free_start), "sampled_check": check,
+              "aligned_start": [x.tolist() for x in aligned],
               "check_trials": check_trials, "check_seed": seed}
     status = "over_limits" if max(torque, speed) > 1.0 + 1e-9 or params["joint_over_limit"] > 0.0 else "ok"
     return motion.replace(status=status, params=params, hit_time=float(best[0]))
@@ -254,6 +259,17 @@ def _task_start_decision(plan: Trajectory, problem: MotionProblem) -> np.ndarray
         raise InvalidInputError("from_task_start starts elsewhere than this plan's line: plan it with the same "
                                 "arguments (and the same line)")
     return np.concatenate([np.asarray(plan.params["decision"], dtype=float), problem.q0])
+
+
+def _reused_aligned_start(plan: Trajectory | None, problem: MotionProblem) -> list[np.ndarray] | None:
+    """The aligned-hit start of ``plan`` (a `from_task_start`, whose ``params`` record it) in
+    ``problem``'s free-start layout: its decision, then the task's start posture, which is what
+    `aligned_start` returns for the same arguments (the aligned hit starts at the line's start),
+    without its 13-time search again (6.6 s of the Kinova's 41 s free plan); None without a plan.
+    """
+    if plan is None or "aligned_start" not in plan.params:
+        return None
+    return [np.concatenate([np.asarray(x, dtype=float), problem.q0]) for x in plan.params["aligned_start"]]
 
 
 def _slow_end_competes(candidates: dict[str, dict[str, Any]], hit_time: float) -> bool:
