@@ -202,9 +202,8 @@ def plan_best_motion(
             pass
     aligned: list[np.ndarray] = []
     if line.status == "over_limits":  # no line is a motion the arm can run: the aligned hit, at its own time
-        aligned = _reused_aligned_start(from_task_start, problem)
-        if aligned is None:
-            aligned = aligned_start(problem, line, (t_min, t_max), hit_speed)
+        reused = _reused_aligned_start(from_task_start, problem)
+        aligned = aligned_start(problem, line, (t_min, t_max), hit_speed) if reused is None else reused
         starts.extend(("aligned hit", x) for x in aligned)
     if free_start:
         starts.extend(("wind-up swing", x) for x in windup_start(problem, line, hit_index, hit_speed))
