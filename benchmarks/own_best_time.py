@@ -33,6 +33,7 @@ from sfcore.batting import wilson_interval
 from sfcore.exceptions import SfcoreError
 from sfcore.runs import run_experiment
 from sfcore.runs.config import from_dict
+from sfcore.runs.scenario import Scenario
 from sfcore.runs.suite import SUITE_ARMS
 from sfcore.runs.which_motion import WINDOW, which_motion_table
 
@@ -68,6 +69,15 @@ def _over(a: dict[str, Any], b: dict[str, Any]) -> str:
     return _interval(a["r95_mm"] / b["r95_mm"], a_low / b_high, a_high / b_low, ratio=True)
 
 
+def _first_entry(scenario: Scenario, t: np.ndarray, p: np.ndarray) -> float | None:
+    """When the noise-free end point ``p (T, m)`` first comes within the contact radius (the ball's
+    and the bat's) [s], or None: a motion that enters long before its closest approach (``t_h``)
+    circles inside the ball, and its r95 counts the best of several passes.
+    """
+    inside = np.linalg.norm(p - scenario.target, axis=1) < scenario.hit_radius
+    return float(t[int(np.argmax(inside))]) if inside.any() else None
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--study", required=True, help="a which-motion study's folder (one folder per arm)")
@@ -83,6 +93,7 @@ def main() -> None:
     kind = args.planner
     axes, controller = dict(SUITE_ARMS), _controller(args.set)
     rows, missing = [], []
+    entered: dict[str, float | None] = {}
     for arm in args.arms:
         study = Path(args.study) / arm
         if not (study / "results.json").exists():
@@ -110,6 +121,8 @@ def main() -> None:
             line_miss, best_miss = arrays["best_line.miss_distance"], arrays["best_motion.miss_distance"]
         with np.load(folder / "arrays.npz") as arrays:
             swing_miss = arrays[f"{kind}.miss_distance"]
+            entered[arm] = _first_entry(Scenario(from_dict(table), check=False), arrays[f"{kind}.t"],
+                                        arrays[f"{kind}.p"])
         rows.append((arm, ours["motions"][kind], theirs["motions"]["best_motion"], theirs["motions"]["best_line"],
                      float(np.median(line_miss)), swing_miss, best_miss, theirs["motions"].get("best_free")))
     label = {"potential_field": "field"}.get(kind, kind)  # the tables' headers
@@ -121,9 +134,11 @@ def main() -> None:
         print(f"{arm:15}{swing['hit_time_s']:13.3f}{mark}{_interval(swing['r95_mm'], s_low, s_high):>24}"
               f"{swing['miss_median_mm']:9.3g}{_interval(best['r95_mm'], *best['r95_ci95_mm']):>24}"
               f"{line['r95_mm']:10.3g}")
-    print(f"\n{'arm':15}{'best/' + label:>18}{'free/' + label:>18}")
+    print(f"\n{'arm':15}{'best/' + label:>18}{'free/' + label:>18}{'enters at':>11}")
     for arm, swing, best, _, _, _, _, free in rows:
-        print(f"{arm:15}{_over(best, swing):>18}{'-' if free is None else _over(free, swing):>18}")
+        first = entered[arm]
+        print(f"{arm:15}{_over(best, swing):>18}{'-' if free is None else _over(free, swing):>18}"
+              f"{'-' if first is None else f'{first:.3f}':>11}")
     print(f"\n{'arm':15}{'r50 [mm]':>9}{label + ' at r50':>20}{'best motion at r50':>22}")
     for arm, _, _, _, r50, swing_miss, best_miss, _ in rows:
         print(f"{arm:15}{1e3 * r50:9.3g}{_rate(swing_miss, r50):>20}{_rate(best_miss, r50):>22}")
@@ -140,7 +155,9 @@ def main() -> None:
         f"where the motion's own offset from the ball's centre sets it, not the noise); best/{label}: the best "
         f"motion's r95 over its (range from the "
         f"intervals' ends); free/{label}: the same for the best motion with its start free (which-motion "
-        "--free-start), if the study ran it; r50: the radius where the study's best-timed line hits 50 %, "
+        "--free-start), if the study ran it; enters at: when its noise-free end point first comes within the "
+        "contact radius [s] (long before t_h, its closest approach: it circles inside the ball, and its r95 "
+        "counts the best of several passes); r50: the radius where the study's best-timed line hits 50 %, "
         "batting averages there [%] (95 % interval); *: its status not ok, within the limits (the swing's field "
         "did not settle, a hit over its torque); !: no hit time keeps it within the URDF's limits (not a "
         "motion the arm can run)", 100))
