@@ -11,7 +11,7 @@ range, and the batting averages at the study's r50 (where its best-timed line hi
     python benchmarks/own_best_time.py --study results/which_motion --out results/windup_ff
     python benchmarks/own_best_time.py --planner optimised --study DIR --out DIR2 \\
         --set controller.kind=computed_torque --set controller.frequency_hz=5
-    python benchmarks/own_best_time.py --planner potential_field --hit-radius 1e-5 --study DIR --out DIR3 ...
+    python benchmarks/own_best_time.py --planner potential_field --switch-radius 1e-5 --study DIR --out DIR3 ...
 
 The study's controller must be given again with ``--set`` (its folders hold it; the script
 checks that they agree). For the studies with the hit time free (not ``--speed``). The swing
@@ -85,11 +85,11 @@ def main() -> None:
     parser.add_argument("--set", action="append", default=[], metavar="controller.KEY=VALUE")
     parser.add_argument("--arms", nargs="*", default=[name for name, _ in SUITE_ARMS])
     parser.add_argument("--planner", choices=["windup", "optimised", "potential_field"], default="windup")
-    parser.add_argument("--hit-radius", type=float, default=None,
-                        help="the potential field's own hit radius [m] (its hit_radius; default the ball's)")
+    parser.add_argument("--switch-radius", type=float, default=None,
+                        help="the potential field's switch_radius [m], where it counts its hit (default the ball's)")
     args = parser.parse_args()
-    if args.hit_radius is not None and args.planner != "potential_field":
-        parser.error("--hit-radius is the potential field's option")
+    if args.switch_radius is not None and args.planner != "potential_field":
+        parser.error("--switch-radius is the potential field's option")
     kind = args.planner
     axes, controller = dict(SUITE_ARMS), _controller(args.set)
     rows, missing = [], []
@@ -105,8 +105,8 @@ def main() -> None:
         table = which_motion_table(arm, axes[arm], int(theirs["trials"]), controller or None)
         table["name"] = f"{kind}_own_time_{arm}"
         table["motions"] = {kind: {"kind": kind, "hit_window": list(WINDOW), "baselines": []}}
-        if args.hit_radius is not None:
-            table["motions"][kind]["hit_radius"] = args.hit_radius
+        if args.switch_radius is not None:
+            table["motions"][kind]["switch_radius"] = args.switch_radius
         folder = Path(args.out) / arm
         if (folder / "results.json").exists():
             ours = json.loads((folder / "results.json").read_text())

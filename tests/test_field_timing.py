@@ -96,14 +96,14 @@ def test_a_field_whose_retimings_never_settle_is_refused_with_the_reason():
         Scenario(_field_config([0.15, 0.8], time_limit=0.2)).plan("field")
 
 
-def test_a_hit_radius_of_its_own_brings_the_fields_pass_to_the_ball_centre():
+def test_a_switch_radius_of_its_own_brings_the_fields_pass_to_the_ball_centre():
     """The paper's field counts its hit on entering the ball and then brakes, so its motion passes
     the centre up to the ball's radius off: under computed torque, where the noise spreads the pass
-    by tenths of a millimetre, that offset was the field's whole r95 (session 27). With a hit radius
-    of its own the field keeps its attraction until it is that close."""
+    by tenths of a millimetre, that offset was the field's whole r95 (session 27). With a switch
+    radius of its own the field keeps its attraction until it is that close."""
     table = which_motion_table("sr402dd", "xy", 100)
     table["motions"] = {"paper": {"kind": "potential_field", "baselines": []},
-                        "own": {"kind": "potential_field", "hit_radius": 2e-4, "baselines": []}}
+                        "own": {"kind": "potential_field", "switch_radius": 2e-4, "baselines": []}}
     scenario = Scenario(from_dict(table))
     paper, own = scenario.plan("paper"), scenario.plan("own")
     passes = {name: float(np.min(np.linalg.norm(plan.p - scenario.target, axis=1)))

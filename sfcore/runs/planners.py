@@ -160,10 +160,10 @@ class PotentialFieldMotion(HitMotion):
     block_normalized: bool = key("bool", False, doc="u_N1 from the block-normalised N")
     direction: str = key("str", "N", one_of(*DIRECTIONS), "source of the f_s direction")
     gramian_horizon: float = key("float", 0.1, must_be_positive, "horizon of the Gramian direction [s]")
-    hit_radius: float | None = key("float", None, must_be_positive,
-                                   "the field's hit (its switch to the after-hit gains) within this distance of "
-                                   "the ball's centre [m]; default the ball's radius, the paper's: its motion then "
-                                   "passes up to that far off the centre")
+    switch_radius: float | None = key("float", None, must_be_positive,
+                                      "the distance from the ball's centre at which the field counts its hit and "
+                                      "switches to its after-hit gains [m]; default the ball's radius, the paper's: "
+                                      "its motion then passes up to that far off the centre")
     hit_window: tuple[float, ...] | None = key("floats", None, _a_window,
                                                "[t_min, t_max]: search the hit time there (the least predicted "
                                                "error across the path within the limits), the gains scaled to "
@@ -402,8 +402,8 @@ def line_end(motion: Any, start: np.ndarray, target: np.ndarray) -> np.ndarray:
 def _potential_field(task: Task, motion: Any) -> Trajectory:
     gains = PlannerGains(Gains(motion.k_s, motion.k_h, motion.k_d),
                          Gains(motion.k_s_after, motion.k_h_after, motion.k_d_after))
-    hit_diameter = task.ball_diameter if motion.hit_radius is None else 2.0 * motion.hit_radius
-    options = {"q0": task.q0, "ball_diameter": hit_diameter, "dt": task.dt,
+    switch_diameter = task.ball_diameter if motion.switch_radius is None else 2.0 * motion.switch_radius
+    options = {"q0": task.q0, "ball_diameter": switch_diameter, "dt": task.dt,
                "block_normalized": motion.block_normalized, "direction": motion.direction,
                "gramian_horizon": motion.gramian_horizon, "noise_variance": task.noise_variance,
                "noise_period": task.noise_period, "controller": task.controller}  # the controller: the direction only
