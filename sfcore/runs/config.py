@@ -165,7 +165,7 @@ OPTIONAL_KEYS = {"": ("plugins",), "noise": ("kind", "torque_fraction", "floor_s
 
 #: Motion keys added to a kind after configs of it existed: left out of the resolved config while
 #: unset (None), as `OPTIONAL_KEYS` are.
-OPTIONAL_MOTION_KEYS = frozenset({"hit_window", "hit_speed"})
+OPTIONAL_MOTION_KEYS = frozenset({"hit_window", "hit_speed", "switch_radius"})
 
 @dataclass(frozen=True, kw_only=True)
 class SimulationConfig:
