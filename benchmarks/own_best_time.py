@@ -71,8 +71,9 @@ def _over(a: dict[str, Any], b: dict[str, Any]) -> str:
 
 def _first_entry(scenario: Scenario, t: np.ndarray, p: np.ndarray) -> float | None:
     """When the noise-free end point ``p (T, m)`` first comes within the contact radius (the ball's
-    and the bat's) [s], or None: a motion that enters long before its closest approach (``t_h``)
-    circles inside the ball, and its r95 counts the best of several passes.
+    and the bat's) [s], or None: a motion that enters long before its hit (``t_h``) moves inside
+    the ball first, and its r95 (closest approaches over the whole motion) counts the best of
+    several passes.
     """
     inside = np.linalg.norm(p - scenario.target, axis=1) < scenario.hit_radius
     return float(t[int(np.argmax(inside))]) if inside.any() else None
@@ -156,7 +157,7 @@ def main() -> None:
         f"motion's r95 over its (range from the "
         f"intervals' ends); free/{label}: the same for the best motion with its start free (which-motion "
         "--free-start), if the study ran it; enters at: when its noise-free end point first comes within the "
-        "contact radius [s] (long before t_h, its closest approach: it circles inside the ball, and its r95 "
+        "contact radius [s] (long before t_h, its hit: it moves inside the ball before it, and its r95 "
         "counts the best of several passes); r50: the radius where the study's best-timed line hits 50 %, "
         "batting averages there [%] (95 % interval); *: its status not ok, within the limits (the swing's field "
         "did not settle, a hit over its torque); !: no hit time keeps it within the URDF's limits (not a "

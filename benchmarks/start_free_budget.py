@@ -53,7 +53,7 @@ def main() -> None:
                 seconds.append(time.perf_counter() - start)
             checked = motion.params["sampled_check"]  # empty: no candidate within the limits
             pick = min(checked, key=lambda c: c["sampled_r95_m"]) if checked else {
-                "sampled_r95_m": float("nan"), "origin": f"none within the limits ({motion.status})"}
+                "sampled_r95_m": float("nan"), "origin": "none within the limits"}  # 28 characters shown
             sampled = ""
             if args.trials:
                 table["motions"] = {FREE: table["motions"][FREE]}
