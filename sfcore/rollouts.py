@@ -132,16 +132,21 @@ class Rollouts(_Counts):
         idx = self.nominal.index_at(times)
         return self.p[:, idx] - self.nominal.p[idx]
 
-    def miss_distance(self, target: ArrayLike) -> np.ndarray:
-        """Closest approach of each trial's end point to ``target`` over the whole motion.
+    def miss_distance(self, target: ArrayLike, contact_radius: float | None = None) -> np.ndarray:
+        """Closest approach of each trial's end point to ``target``: over the whole motion, or
+        with ``contact_radius`` over its first pass through that radius (`closest_approach`).
 
         Args:
             target: Ball centre, shape ``(m,)`` [m].
+            contact_radius: The radius [m] within which the end point touches the ball (the
+                task's hit radius); None: the whole motion.
 
         Returns:
             Shape ``(trials,)`` [m].
         """
-        return closest_approach(self.p, as_vector(target, "target", self.p.shape[2]))
+        if contact_radius is not None:
+            contact_radius = real_number(contact_radius, "contact_radius", positive=True)
+        return closest_approach(self.p, as_vector(target, "target", self.p.shape[2]), contact_radius=contact_radius)
 
     def hit_rate(self, target: ArrayLike, radius: float) -> HitRate:
         """Fraction of trials whose end point passes within ``radius`` [m] of ``target``.
@@ -153,7 +158,8 @@ class Rollouts(_Counts):
         return HitRate.from_misses(self.miss_distance(target), radius)
 
 
-def closest_approach(p: np.ndarray, target: np.ndarray, rows: int = 64) -> np.ndarray:
+def closest_approach(p: np.ndarray, target: np.ndarray, rows: int = 64,
+                     contact_radius: float | None = None) -> np.ndarray:
     """Each trial's closest approach to ``target``, shape ``(trials,)`` [m]: the least distance
     from ``target`` to the end point's path, taken as straight between consecutive samples.
     Segments with a NaN end (after a divergence) are skipped, so a trial counts up to where it
@@ -161,24 +167,38 @@ def closest_approach(p: np.ndarray, target: np.ndarray, rows: int = 64) -> np.nd
 
     Between the samples, not at them: at 3.7 m/s and a 1 ms period the samples are 3.7 mm apart,
     and a path through the ball would be measured as missing it by up to half of that.
+
+    With ``contact_radius`` [m] (where the end point touches the ball: the task's hit radius),
+    the closest approach of the trial's first pass through it: the segments up to the first
+    sample outside the radius after a segment came within it. The ball is struck on entering
+    the radius, so what the path does after it has left does not count: a motion that circles
+    inside the ball, or comes back for a second pass, is measured by the pass that struck it.
+    A trial that never comes within the radius misses by its closest approach, as without it;
+    so the two agree at and beyond the radius (the batting average there is the same), and on
+    a trial that passes once they are the same numbers.
+
     End points in float64 take one compiled pass per trial (`_closest_rows`, numpy's operations in
     numpy's order: the same bits as `closest_approach_numpy`, about ten times faster); others, and
     ``rows``, take the numpy reference.
     """
     p = np.asarray(p)
     target = np.ascontiguousarray(target, dtype=np.float64)
+    contact2 = np.inf if contact_radius is None else float(contact_radius) ** 2
     if p.dtype != np.float64 or p.ndim != 3 or p.shape[0] == 0 or p.shape[1] < 2:
-        return closest_approach_numpy(p, target, rows)
+        return closest_approach_numpy(p, target, rows, contact_radius)
     out = np.empty(p.shape[0])
-    _closest_rows(p, target, out)  # a strided view as it is: no copy of a large run's end points
+    _closest_rows(p, target, contact2, out)  # a strided view as it is: no copy of a large run's end points
     return out
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def _closest_rows(p: np.ndarray, target: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover - compiled
+def _closest_rows(p: np.ndarray, target: np.ndarray, contact2: float,
+                  out: np.ndarray) -> None:  # pragma: no cover - compiled
     """`closest_approach_numpy` trial by trial: each sum over the axes left to right from its first
     term (numpy's reduction of fewer than eight), the clip's NaN kept, a segment without length
-    (or with a NaN) taken at its start, NaN segments skipped (``nanmin``; all NaN gives NaN).
+    (or with a NaN) taken at its start, NaN segments skipped (``nanmin``; all NaN gives NaN); a
+    trial's segments end at the first sample farther than ``sqrt(contact2)`` after its least
+    distance came within it (never with ``inf``).
     """
     trials, samples, m = p.shape
     for r in range(trials):
@@ -203,10 +223,18 @@ def _closest_rows(p: np.ndarray, target: np.ndarray, out: np.ndarray) -> None:  
                 dist2 = nearest * nearest if k == 0 else dist2 + nearest * nearest
             if not np.isnan(dist2) and (np.isnan(best) or dist2 < best):
                 best = dist2
+            if best <= contact2:  # within the contact radius: the pass ends where the path leaves it
+                end2 = 0.0
+                for k in range(m):
+                    gap = p[r, t + 1, k] - target[k]
+                    end2 = gap * gap if k == 0 else end2 + gap * gap
+                if end2 > contact2:
+                    break
         out[r] = np.sqrt(best)
 
 
-def closest_approach_numpy(p: np.ndarray, target: np.ndarray, rows: int = 64) -> np.ndarray:
+def closest_approach_numpy(p: np.ndarray, target: np.ndarray, rows: int = 64,
+                           contact_radius: float | None = None) -> np.ndarray:
     """`closest_approach` in numpy, ``rows`` trials at a time (about seven temporaries of
     ``rows * T * m`` floats: 64 trials of a UR5's 2.3 s motion take 14 MB): the reference the
     compiled pass is held to, and the path of end points in another dtype.
@@ -223,6 +251,14 @@ def closest_approach_numpy(p: np.ndarray, target: np.ndarray, rows: int = 64) ->
         dist2 = np.sum(nearest * nearest, axis=2)
         if chunk.shape[1] == 1:  # one sample: no segment
             dist2 = np.sum((chunk - target) ** 2, axis=2)
+        elif contact_radius is not None:  # the segments after the first pass's end left out
+            contact2 = float(contact_radius) ** 2
+            end2 = np.sum((chunk[:, 1:] - target) ** 2, axis=2)
+            with np.errstate(invalid="ignore"):
+                inside = np.fmin.accumulate(dist2, axis=1) <= contact2  # the least so far within the radius
+            ended = inside & (end2 > contact2)
+            last = np.where(ended.any(axis=1), np.argmax(ended, axis=1), dist2.shape[1] - 1)
+            dist2 = np.where(np.arange(dist2.shape[1]) <= last[:, None], dist2, np.nan)
         out[first:first + rows] = np.sqrt(np.nanmin(dist2, axis=1))
     return out
 
@@ -241,6 +277,9 @@ class StreamedRollouts(_Counts):
         target: The ball centre the misses are measured to, shape ``(m,)`` [m].
         kept: The sample indices whose end points are kept, shape ``(K,)``.
         p_kept: End points at those samples, shape ``(trials, K, m)`` [m].
+        contact_radius: The radius [m] of the first-pass misses, if the run kept them.
+        first_pass_miss: Each trial's closest approach over its first pass through
+            ``contact_radius`` (`closest_approach`), shape ``(trials,)`` [m], or None.
     """
 
     miss: np.ndarray
@@ -257,6 +296,8 @@ class StreamedRollouts(_Counts):
     substeps: int = 1
     controller: dict[str, Any] | None = None
     saturated: np.ndarray | None = None
+    contact_radius: float | None = None
+    first_pass_miss: np.ndarray | None = None
 
     @property
     def trials(self) -> int:
@@ -269,19 +310,26 @@ class StreamedRollouts(_Counts):
                         ("p_kept", shape(self.p_kept, "m")),
                         ("diverged", f"{self.diverged_count} of {self.trials} trials")]).text()
 
-    def miss_distance(self, target: ArrayLike | None = None) -> np.ndarray:
-        """Each trial's closest approach to the ball, shape ``(trials,)`` [m].
+    def miss_distance(self, target: ArrayLike | None = None, contact_radius: float | None = None) -> np.ndarray:
+        """Each trial's closest approach to the ball, shape ``(trials,)`` [m]: over the whole
+        motion, or over its first pass through ``contact_radius`` [m] (`Rollouts.miss_distance`).
 
         Raises:
-            InvalidInputError: ``target`` is not the ball the run measured to (the end points
-                needed for another one were not kept).
+            InvalidInputError: ``target`` is not the ball the run measured to, or ``contact_radius``
+                not the radius it kept the first passes for (the end points needed were not kept).
         """
         if target is not None:
             other = as_vector(target, "target", self.target.size)
             if not np.array_equal(other, self.target):
                 raise InvalidInputError(f"this streamed run kept the misses to {self.target.tolist()} only, not "
                                         f"{other.tolist()}; run again with that target (or keep='all')")
-        return self.miss
+        if contact_radius is None:
+            return self.miss
+        if self.first_pass_miss is None or contact_radius != self.contact_radius:
+            kept = "none" if self.contact_radius is None else f"{self.contact_radius!r} m only"
+            raise InvalidInputError(f"this streamed run kept the first passes for a contact radius of {kept}, not "
+                                    f"{contact_radius!r} m; run again with contact_radius= (or keep='all')")
+        return self.first_pass_miss
 
     def hit_rate(self, target: ArrayLike | None, radius: float) -> HitRate:
         """Fraction of trials that passed within ``radius`` [m] of the ball (see `Rollouts.hit_rate`)."""
@@ -334,7 +382,10 @@ def concatenate(parts: Sequence[Rollouts | StreamedRollouts]) -> Rollouts | Stre
         if any(not np.array_equal(part.kept, first.kept) or not np.array_equal(part.target, first.target)
                for part in streamed):
             raise InvalidInputError("concatenate takes streamed chunks that kept the same samples for the same ball")
+        if any(part.contact_radius != first.contact_radius for part in streamed):
+            raise InvalidInputError("concatenate takes streamed chunks that kept the first passes for one radius")
         return dataclasses.replace(first, miss=required("miss"), p_kept=required("p_kept"),
-                                   diverged=optional("diverged"), saturated=optional("saturated"))
+                                   diverged=optional("diverged"), saturated=optional("saturated"),
+                                   first_pass_miss=optional("first_pass_miss"))
     return dataclasses.replace(first, p=required("p"), q=optional("q"), v=optional("v"), diverged=optional("diverged"),
                                saturated=optional("saturated"))

@@ -75,6 +75,7 @@ def monte_carlo(
     keep: Literal["all"] = "all",
     target: ArrayLike | None = None,
     cloud_times: ArrayLike = (),
+    contact_radius: float | None = None,
 ) -> Rollouts: ...
 
 
@@ -102,6 +103,7 @@ def monte_carlo(
     keep: Literal["statistics"],
     target: ArrayLike | None = None,
     cloud_times: ArrayLike = (),
+    contact_radius: float | None = None,
 ) -> StreamedRollouts: ...
 
 
@@ -128,6 +130,7 @@ def monte_carlo(
     keep: str = "all",
     target: ArrayLike | None = None,
     cloud_times: ArrayLike = (),
+    contact_radius: float | None = None,
 ) -> Rollouts | StreamedRollouts:
     """Execute the trajectory many times under torque noise: its torque played back (the default),
     or tracked by a ``controller``.
@@ -181,6 +184,9 @@ def monte_carlo(
             hit (`StreamedRollouts`, the same numbers, bit for bit, for any number of trials).
         target: The ball, shape ``(m,)`` [m], for ``keep="statistics"``.
         cloud_times: Times whose end points ``keep="statistics"`` keeps [s].
+        contact_radius: With ``keep="statistics"``, also each trial's closest approach over its
+            first pass through this radius [m] (the task's hit radius,
+            `sfcore.rollouts.closest_approach`); ``keep="all"`` computes it from the end points.
 
     Returns:
         The `Rollouts`. Trials that diverge (non-finite state, or ``|v| h > π`` for
@@ -231,6 +237,8 @@ def monte_carlo(
         law = None  # the feed-forward playback: today's loop, bit for bit
     chunk_size = default_chunk_size(periods, arm.n) if chunk_size is None else positive_int(chunk_size, "chunk_size")
     keep = choice(keep, "keep", ("all", "statistics"))
+    if contact_radius is not None:
+        contact_radius = real_number(contact_radius, "contact_radius", positive=True)
     stream = keep == "statistics"
     ball, kept = np.zeros(arm.m), np.zeros(0, dtype=int)  # the streamed run's ball and kept samples
     if stream:
@@ -248,7 +256,7 @@ def monte_carlo(
     stored = (min(trials, chunk_size) if stream else trials) * samples * arm.m * itemsize  # the end points held
     need = (stored + trials * samples * 8 * arm.n * (int(bool(record_q)) + int(bool(record_v)))
             + (2 if signal else 1) * 8 * drawn * periods * arm.n + 24 * trials
-            + trials * (kept.size * arm.m + 1) * itemsize * int(stream))
+            + trials * (kept.size * arm.m + 1 + int(contact_radius is not None)) * itemsize * int(stream))
     fit = int(trials * 0.9 * (available_memory() or 0) / need)
     check_fits_in_memory(need, f"monte_carlo: {trials} trials of {samples} samples (end points"
                          f"{', joint positions' if record_q else ''}{', velocities' if record_v else ''} and noise)",
@@ -257,6 +265,7 @@ def monte_carlo(
     saturated = np.zeros(trials, dtype=np.int64) if law is not None else None
     p_all = None if stream else np.empty((trials, trajectory.n_samples, arm.m), dtype=p_dtype)
     miss = np.empty(trials) if stream else None
+    first_pass = np.empty(trials) if stream and contact_radius is not None else None
     p_kept = np.empty((trials, kept.size, arm.m), dtype=p_dtype) if stream else None
     diverged = np.full(trials, -1, dtype=np.int64)
     q_all = np.empty((trials, trajectory.n_samples, arm.n)) if record_q else None
@@ -291,6 +300,8 @@ def monte_carlo(
                                    diverged[start:stop], saturated[start:stop], p_chunk, q_chunk, v_chunk, dynamics)
         if miss is not None and p_kept is not None:  # streamed: reduce the chunk, then let it go
             miss[start:stop] = closest_approach(p_chunk, ball)
+            if first_pass is not None:
+                first_pass[start:stop] = closest_approach(p_chunk, ball, contact_radius=contact_radius)
             p_kept[start:stop] = p_chunk[:, kept]
     bar.close()
     count = int(np.sum(diverged >= 0))
@@ -306,7 +317,8 @@ def monte_carlo(
              int(substeps), None if controller is None else controller.to_dict(),
              saturated if law is not None and law.saturate else None)
     if miss is not None and p_kept is not None:
-        return StreamedRollouts(miss, ball, kept, p_kept, *setup)
+        return StreamedRollouts(miss, ball, kept, p_kept, *setup, contact_radius=contact_radius,
+                                first_pass_miss=first_pass)
     assert p_all is not None
     return Rollouts(p_all, q_all, v_all, *setup)
 

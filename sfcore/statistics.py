@@ -190,6 +190,10 @@ class HittingSummary:
         cloud_mean_angle: Mean over the motion before the hit of the angle between the
             Monte Carlo error cloud's principal axis (the physical error direction, measured)
             and the tangent [deg].
+        first_pass_miss: Closest approach of each trial over its first pass through ``radius``
+            (`sfcore.rollouts.closest_approach`), shape ``(trials,)`` [m]: ``miss`` where a trial
+            passes once; smaller in ``miss`` where it circles inside the ball or comes back.
+            None where a streamed run did not keep it.
     """
 
     hit_time: float | None
@@ -203,6 +207,7 @@ class HittingSummary:
     cloud_angle: float = float("nan")
     normal_std: tuple[float, ...] = ()
     cloud_mean_angle: float = float("nan")
+    first_pass_miss: np.ndarray | None = None
 
     def batting_average(self, first: int | None = None) -> HitRate:
         """Batting average over the ``first`` trials (default: all), with its Wilson interval."""
@@ -235,7 +240,20 @@ class HittingSummary:
             "cloud_angle_to_tangent_deg": self.cloud_angle,
             "normal_std_mm": [1e3 * s for s in self.normal_std],
             "cloud_mean_angle_to_tangent_deg": self.cloud_mean_angle,
+            **self._first_pass(),
         }
+
+    def _first_pass(self) -> dict[str, Any]:
+        """The first pass's r95 and median [mm], and how many trials it measures apart from
+        ``miss`` (``to_dict``); nothing where the run did not keep it.
+        """
+        if self.first_pass_miss is None:
+            return {}
+        r95 = HitRadius.from_misses(self.first_pass_miss, 0.95).to_dict()
+        return {"first_pass_r95_mm": r95["r95_mm"], "first_pass_r95_ci95_mm": r95["r95_ci95_mm"],
+                "first_pass_miss_median_mm": 1e3 * float(np.median(self.first_pass_miss)),
+                "first_pass_apart_trials": int(np.sum(~((self.first_pass_miss == self.miss)
+                                                        | np.isnan(self.first_pass_miss) & np.isnan(self.miss))))}
 
 
 def hitting_summary(arm: Arm, rollouts: Rollouts | StreamedRollouts, target: ArrayLike,
@@ -261,9 +279,11 @@ def hitting_summary(arm: Arm, rollouts: Rollouts | StreamedRollouts, target: Arr
     cloud_angle, normal_std = _cloud_at(rollouts, at)
     angles = [_cloud_at(rollouts, int(k))[0] for k in moving]
     cloud_mean = float(np.nanmean(angles)) if angles and not np.all(np.isnan(angles)) else float("nan")
+    kept_first_pass = isinstance(rollouts, Rollouts) or rollouts.contact_radius == float(radius)
+    first_pass = rollouts.miss_distance(target, contact_radius=float(radius)) if kept_first_pass else None
     return HittingSummary(hit_time, trajectory.duration, nominal_dist, mean_angle,
                           max_angle, rollouts.miss_distance(target), float(radius), rollouts.diverged_count,
-                          cloud_angle, normal_std, cloud_mean)
+                          cloud_angle, normal_std, cloud_mean, first_pass)
 
 
 def _summary_samples(trajectory: Trajectory, target: np.ndarray,

@@ -107,3 +107,84 @@ def test_the_compiled_closest_approach_reads_a_strided_view_as_numpy_does():
     target = p[:, 30].mean(0)
     assert not view.flags["C_CONTIGUOUS"]
     assert closest_approach(view, target).tobytes() == closest_approach_numpy(view, target).tobytes()
+
+
+def _two_passes(offsets, samples=400):
+    """A path along x through the ball's plane twice: out and back, ``offsets[0]`` then
+    ``offsets[1]`` [m] off the ball in y; shape ``(1, samples, 3)``."""
+    t = np.linspace(0.0, 1.0, samples)
+    x = 0.01 * np.cos(4 * np.pi * t)  # through x = 0 at t = 1/8, 3/8, 5/8, 7/8
+    y = np.where(t < 0.5, offsets[0], offsets[1])
+    return np.stack([x, y, 0 * t], axis=1)[None]
+
+
+def test_the_first_pass_is_the_pass_that_enters_the_contact_radius_first():
+    """A path that comes within the contact radius 3 mm off the ball, leaves, and comes back
+    0.5 mm off: the first pass misses by 3 mm, the whole motion by 0.5 mm; with a 2 mm radius
+    the first pass within it is the second (0.5 mm); one that never enters the radius misses by
+    its closest approach, as over the whole motion."""
+    from sfcore.rollouts import closest_approach, closest_approach_numpy
+
+    path, ball = _two_passes((0.003, 0.0005)), np.zeros(3)
+    assert closest_approach(path, ball)[0] == pytest.approx(0.0005, rel=1e-9)
+    assert closest_approach(path, ball, contact_radius=0.005)[0] == pytest.approx(0.003, rel=1e-9)
+    assert closest_approach(path, ball, contact_radius=0.002)[0] == pytest.approx(0.0005, rel=1e-9)
+    assert closest_approach(path, ball, contact_radius=1e-4)[0] == closest_approach(path, ball)[0]
+    for radius in (0.005, 0.002, 1e-4):  # the numpy reference's rule
+        assert closest_approach_numpy(path, ball, contact_radius=radius)[0] == closest_approach(
+            path, ball, contact_radius=radius)[0]
+    fast = np.array([[[-0.004, 0.001, 0.0], [0.004, 0.001, 0.0], [0.004, 0.0, 0.0], [-0.004, 0.0, 0.0]]])
+    # in and out of a 3 mm radius within one segment (1 mm off), then back through the centre
+    assert closest_approach(fast, ball, contact_radius=0.003)[0] == pytest.approx(0.001, rel=1e-12)
+    assert closest_approach(fast, ball)[0] == 0.0
+
+
+@pytest.mark.parametrize("m", [2, 3])
+def test_the_compiled_first_pass_is_numpys_to_the_bit(m):
+    """The first pass's rule, compiled and in numpy, on the random paths of the closest
+    approach's own test (stops, divergences, a trial all NaN) at radii that end some passes
+    early; and on a trial that passes once, the same numbers as over the whole motion."""
+    from sfcore.rollouts import closest_approach, closest_approach_numpy
+
+    rng = np.random.default_rng(m)
+    p = np.cumsum(rng.standard_normal((150, 80, m)) * rng.choice([1e-3, 1e-2], size=(150, 1, m)), axis=1)
+    target = p[:, 40].mean(0)
+    p[3, 20:30] = p[3, 20]
+    p[5, 50:] = np.nan
+    p[6] = np.nan
+    whole = closest_approach(p, target)
+    for radius in np.quantile(whole[np.isfinite(whole)], [0.2, 0.5, 0.9]):
+        with np.errstate(invalid="ignore"), pytest.warns(RuntimeWarning, match="All-NaN"):
+            expected = closest_approach_numpy(p, target, contact_radius=radius)
+        got = closest_approach(p, target, contact_radius=radius)
+        assert got.tobytes() == expected.tobytes()
+        finite = np.isfinite(whole)
+        assert np.all(got[finite] >= whole[finite])  # a pass of the motion, never closer than all of it
+        beyond = finite & (whole > radius)  # never within the radius: the closest approach itself
+        assert np.array_equal(got[beyond], whole[beyond])
+        assert np.all((got[finite] <= radius) == (whole[finite] <= radius))  # the same hits at the radius
+    line = np.linspace([-1.0, 0.001, 0.0][:m], [1.0, 0.001, 0.0][:m], 300)[None]
+    once = line + 1e-4 * rng.standard_normal((20, 300, m))
+    assert closest_approach(once, np.zeros(m), contact_radius=0.01).tobytes() == \
+        closest_approach(once, np.zeros(m)).tobytes()
+
+
+def test_a_streamed_run_keeps_the_first_passes_of_its_contact_radius(sr402dd):
+    from sfcore.exceptions import InvalidInputError
+    from sfcore.rollouts import concatenate
+
+    line = sfcore.plan_straight_line(sr402dd, PAPER.p0, PAPER.pf, PAPER.duration, q_init=sr402dd.q_home)
+    whole = sfcore.monte_carlo(sr402dd, line, 9.0, 30, seed=2, progress=False)
+    options = {"keep": "statistics", "target": PAPER.pf, "contact_radius": 0.008}
+    streamed = concatenate([sfcore.monte_carlo(sr402dd, line, 9.0, count, seed=2, first_trial=first, progress=False,
+                                               **options) for first, count in ((0, 10), (10, 20))])
+    assert np.array_equal(streamed.miss_distance(PAPER.pf, contact_radius=0.008),
+                          whole.miss_distance(PAPER.pf, contact_radius=0.008))
+    with pytest.raises(InvalidInputError, match="contact radius of 0.008 m only"):
+        streamed.miss_distance(contact_radius=0.005)
+    plain = sfcore.monte_carlo(sr402dd, line, 9.0, 5, seed=2, progress=False, keep="statistics", target=PAPER.pf)
+    with pytest.raises(InvalidInputError, match="contact radius of none"):
+        plain.miss_distance(contact_radius=0.008)
+    with pytest.raises(InvalidInputError, match="contact_radius"):
+        sfcore.monte_carlo(sr402dd, line, 9.0, 5, progress=False, contact_radius=-1.0, **{
+            k: v for k, v in options.items() if k != "contact_radius"})

@@ -21,6 +21,10 @@ def test_run_writes_a_result_folder(tmp_path):
     assert json.loads((tmp_path / "run" / "config.json").read_text()) == cfg.raw
     arrays = np.load(tmp_path / "run" / "arrays.npz")
     assert arrays["planned.miss_distance"].shape == (100,)
+    # the paper's motions pass the ball once: their first passes are their closest approaches
+    for name, motion in results["motions"].items():
+        assert motion["first_pass_apart_trials"] == 0 and motion["first_pass_r95_mm"] == motion["r95_mm"], name
+        assert np.array_equal(arrays[f"{name}.first_pass_miss"], arrays[f"{name}.miss_distance"])
     assert results["motions"]["planned"]["batting_average_at"]["50"]["trials"] == 50
     assert set(results["motions"]["planned"]) >= {k.split(".")[2].split(" ")[0] for k in RESULTS_SCHEMA
                                                   if k.startswith("motions.NAME.") and "baseline" not in k

@@ -50,6 +50,15 @@ MOTION_SCHEMA: dict[str, str] = {
                                                  'samples taken as straight)',
     'motions.NAME.r95_mm / r95_ci95_mm': 'radius within which 95 % of the trials pass the ball, with its 95 % order-'
                                          'statistic interval [mm] (sfcore.batting.HitRadius)',
+    'motions.NAME.first_pass_r95_mm / first_pass_r95_ci95_mm': "r95 of each trial's closest approach over its first "
+                                                               'pass through the hit radius (from entering it to '
+                                                               'leaving it: the ball is struck on entering), with its '
+                                                               'interval [mm] (sfcore.rollouts.closest_approach); '
+                                                               'r95_mm where every trial passes once',
+    'motions.NAME.first_pass_miss_median_mm': "median of those first passes' misses [mm]",
+    'motions.NAME.first_pass_apart_trials': 'trials whose first pass misses by more than their closest approach over '
+                                            'the whole motion (they circle inside the ball or come back); 0 for a '
+                                            'motion that passes once',
     'motions.NAME.diverged_trials': 'trials whose integration diverged; each counts up to its divergence',
     'motions.NAME.baseline': "for a fair comparison: 'k_s_zero' or 'time_matched' (absent for the config's motions)",
     'motions.NAME.matched_to': 'the planned motion a baseline is compared with (same start, ball and noise)',
@@ -121,6 +130,9 @@ RESULTS_VERSIONS = {
        "its class's flags (looks_ahead); a registered noise kind's own keys under noise",
     3: "motions.NAME.predicted_closest_approach: the closest approach's prediction (sfcore.approach) beside the "
        "Gaussian at the hit sample's predicted_batting_average",
+    4: "motions.NAME.first_pass_r95_mm, first_pass_r95_ci95_mm, first_pass_miss_median_mm and "
+       "first_pass_apart_trials: the miss over each trial's first pass through the hit radius beside the closest "
+       "approach over the whole motion; arrays.npz's NAME.first_pass_miss",
 }
 RESULTS_VERSION = max(RESULTS_VERSIONS)
 

@@ -188,6 +188,8 @@ def _simulate(cfg: ExperimentConfig, scenario: Scenario, out_dir: Path | None, p
         for field in ("t", "q", "tau", "p"):
             arrays[f"{name}.{field}"] = getattr(trajectory, field)
         arrays[f"{name}.miss_distance"] = summary.miss
+        if summary.first_pass_miss is not None:
+            arrays[f"{name}.first_pass_miss"] = summary.first_pass_miss
     results = RunResults(
         name=cfg.name, config_sha256=cfg.digest(), sfcore_version=__version__,
         elapsed_s=time.perf_counter() - started,

@@ -347,7 +347,8 @@ class Scenario:
         seed, period, integrator and controller; ``trials``, ``noise_variance`` [N^2 m^2] and ``seed`` override
         the config's. ``keep`` (default: ``simulation.keep``): ``"all"`` keeps every end point
         (`Rollouts`); ``"statistics"`` streams (`StreamedRollouts`): each trial's closest approach
-        to the ball and the end points at the times the summary (`sfcore.statistics.summary_times`)
+        to the ball (over the whole motion, and over its first pass through the task's hit
+        radius), and the end points at the times the summary (`sfcore.statistics.summary_times`)
         and ``outputs.cloud_times`` read. ``first_trial`` numbers the trials (trial ``i`` draws the
         same noise in any split of a run).
 
@@ -366,7 +367,8 @@ class Scenario:
         if kept == "statistics":
             clouds = [t for t in cfg.outputs.cloud_times if t <= trajectory.duration + 1e-9]
             times = np.concatenate([summary_times(trajectory, self.target, self.hit_radius), clouds])
-            streamed = {"keep": "statistics", "target": self.target, "cloud_times": times}
+            streamed = {"keep": "statistics", "target": self.target, "cloud_times": times,
+                        "contact_radius": self.hit_radius}
         trials = cfg.simulation.trials if trials is None else trials
         if client is not None:
             return self._on_cluster(client, trajectory, trials, noise_variance, seed, first_trial, kept,
