@@ -69,6 +69,22 @@ def _over(a: dict[str, Any], b: dict[str, Any]) -> str:
     return _interval(a["r95_mm"] / b["r95_mm"], a_low / b_high, a_high / b_low, ratio=True)
 
 
+def _first_pass(m: dict[str, Any]) -> str:
+    """A motion's r95 over each trial's first pass through the contact radius, with its interval
+    (results.json since version 4), or "-"."""
+    if "first_pass_r95_mm" not in m:
+        return "-"
+    return _interval(m["first_pass_r95_mm"], *m["first_pass_r95_ci95_mm"])
+
+
+def _first_pass_over(a: dict[str, Any], b: dict[str, Any]) -> str:
+    """`_over` by the first passes' r95, or "-" where a study lacks them."""
+    if "first_pass_r95_mm" not in a or "first_pass_r95_mm" not in b:
+        return "-"
+    return _over({"r95_mm": a["first_pass_r95_mm"], "r95_ci95_mm": a["first_pass_r95_ci95_mm"]},
+                 {"r95_mm": b["first_pass_r95_mm"], "r95_ci95_mm": b["first_pass_r95_ci95_mm"]})
+
+
 def _first_entry(scenario: Scenario, t: np.ndarray, p: np.ndarray) -> float | None:
     """When the noise-free end point ``p (T, m)`` first comes within the contact radius (the ball's
     and the bat's) [s], or None: a motion that enters long before its hit (``t_h``) moves inside
@@ -95,6 +111,7 @@ def main() -> None:
     axes, controller = dict(SUITE_ARMS), _controller(args.set)
     rows, missing = [], []
     entered: dict[str, float | None] = {}
+    first_pass: dict[str, np.ndarray | None] = {}
     for arm in args.arms:
         study = Path(args.study) / arm
         if not (study / "results.json").exists():
@@ -122,6 +139,7 @@ def main() -> None:
             line_miss, best_miss = arrays["best_line.miss_distance"], arrays["best_motion.miss_distance"]
         with np.load(folder / "arrays.npz") as arrays:
             swing_miss = arrays[f"{kind}.miss_distance"]
+            first_pass[arm] = arrays[f"{kind}.first_pass_miss"] if f"{kind}.first_pass_miss" in arrays else None
             entered[arm] = _first_entry(Scenario(from_dict(table), check=False), arrays[f"{kind}.t"],
                                         arrays[f"{kind}.p"])
         rows.append((arm, ours["motions"][kind], theirs["motions"]["best_motion"], theirs["motions"]["best_line"],
@@ -135,14 +153,19 @@ def main() -> None:
         print(f"{arm:15}{swing['hit_time_s']:13.3f}{mark}{_interval(swing['r95_mm'], s_low, s_high):>24}"
               f"{swing['miss_median_mm']:9.3g}{_interval(best['r95_mm'], *best['r95_ci95_mm']):>24}"
               f"{line['r95_mm']:10.3g}")
-    print(f"\n{'arm':15}{'best/' + label:>18}{'free/' + label:>18}{'enters at':>11}")
+    print(f"\n{'arm':15}{'best/' + label:>18}{'free/' + label:>18}{'enters at':>11}{'first pass r95':>22}"
+          f"{'best/' + label:>16}")
+    print(f"{'':15}{'':>18}{'':>18}{'':>11}{'(95 % CI)':>22}{'first pass':>16}")
     for arm, swing, best, _, _, _, _, free in rows:
         first = entered[arm]
         print(f"{arm:15}{_over(best, swing):>18}{'-' if free is None else _over(free, swing):>18}"
-              f"{'-' if first is None else f'{first:.3f}':>11}")
-    print(f"\n{'arm':15}{'r50 [mm]':>9}{label + ' at r50':>20}{'best motion at r50':>22}")
+              f"{'-' if first is None else f'{first:.3f}':>11}{_first_pass(swing):>22}"
+              f"{_first_pass_over(best, swing):>16}")
+    print(f"\n{'arm':15}{'r50 [mm]':>9}{label + ' at r50':>20}{'best motion at r50':>22}{'first pass':>20}")
     for arm, _, _, _, r50, swing_miss, best_miss, _ in rows:
-        print(f"{arm:15}{1e3 * r50:9.3g}{_rate(swing_miss, r50):>20}{_rate(best_miss, r50):>22}")
+        passes = first_pass[arm]
+        print(f"{arm:15}{1e3 * r50:9.3g}{_rate(swing_miss, r50):>20}{_rate(best_miss, r50):>22}"
+              f"{'-' if passes is None else _rate(passes, r50):>20}")
     what = {"windup": "the wind-up swing at its own best hit time in the study's window (its mean speed, its own "
                       "start)",
             "optimised": "the optimised hit (arrival direction and speed by its own trials) at its own best hit "
@@ -158,7 +181,9 @@ def main() -> None:
         f"intervals' ends); free/{label}: the same for the best motion with its start free (which-motion "
         "--free-start), if the study ran it; enters at: when its noise-free end point first comes within the "
         "contact radius [s] (long before t_h, its hit: it moves inside the ball before it, and its r95 "
-        "counts the best of several passes); r50: the radius where the study's best-timed line hits 50 %, "
+        "counts the best of several passes); first pass r95: the r95 of each trial's closest approach over its "
+        "first pass through the contact radius, where the ball is struck (the r95 where every trial passes "
+        "once), and the best motion's over it; first pass at r50: the batting average there by the first pass; r50: the radius where the study's best-timed line hits 50 %, "
         "batting averages there [%] (95 % interval); *: its status not ok, within the limits (the swing's field "
         "did not settle, a hit over its torque); !: no hit time keeps it within the URDF's limits (not a "
         "motion the arm can run)", 100))

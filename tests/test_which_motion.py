@@ -85,3 +85,18 @@ def test_the_widest_row_still_fits_100_columns():
                                                            "best_free": past}}])
     assert max(len(line) for line in flagged.splitlines()) <= 100
     assert " 1234 (1100-1400)*" in flagged  # the flag does not run into the hit time's column
+
+
+def test_the_table_says_where_a_motion_comes_back_closer_than_its_first_pass():
+    """The first pass (sfcore.rollouts.closest_approach with the contact radius): a motion whose
+    trials pass once is said to, one that circles inside the ball is named with both r95s."""
+    once = {**_motion(1.0, 0.9, 1.1), "first_pass_apart_trials": 0, "first_pass_r95_mm": 1.0}
+    motions = {"best_line": once, "aligned": once, "best_motion": once}
+    text = " ".join(format_which_motion([{"arm": "a", "n": 2, "motions": motions}]).split())
+    assert "in all 3 motions each trial's first pass through the contact radius is its closest approach" in text
+    lingers = {**_motion(0.04, 0.03, 0.05), "first_pass_apart_trials": 9100, "first_pass_r95_mm": 2.6}
+    text = format_which_motion([{"arm": "a", "n": 2, "motions": {**motions, "best_motion": lingers}}])
+    assert max(len(line) for line in text.splitlines()) <= 100
+    assert "a best motion 9100 trials, r95 2.60 against 0.04" in " ".join(text.split())
+    assert "first pass" not in format_which_motion([{"arm": "a", "n": 2, "motions": {  # files before version 4
+        name: _motion(1.0, 0.9, 1.1) for name in motions}}])

@@ -47,6 +47,8 @@ SUITE_HIT_TIME = 0.3
 MOTIONS = ("best_line", "aligned", "best_motion")
 #: With ``free_start``: the best motion with its start free too (a block of its own).
 FREE = "best_free"
+#: The motions' names in the tables' notes.
+LABELS = {"best_line": "line", "aligned": "aligned", "best_motion": "best motion", FREE: "start free"}
 
 
 def required_speed(arm: str, axes: str) -> tuple[float, float]:
@@ -301,8 +303,32 @@ def format_which_motion(rows: Sequence[dict[str, Any]]) -> str:
               *textwrap.wrap(f"at r50 the best motion beats the line by 10 points or more, the intervals "
                              f"apart, with an r95 at most 0.8 times the line's, on {sum(clear)} of {len(clear)} arms",
                              100)]
+    lines += _first_pass_note(rows)
     free = _free_start_block(rows)
     return "\n".join(lines + (["", *free] if free else []))
+
+
+def _first_pass_note(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """Where a motion's trials pass the ball more than once: the r95 of each trial's first pass
+    through the contact radius (`sfcore.rollouts.closest_approach`; the ball is struck on
+    entering it) against the table's, over the whole motion; one line if every trial passes once.
+    """
+    apart, measured = [], 0
+    for row in rows:
+        for name, m in (row.get("motions") or {}).items():
+            if m.get("first_pass_apart_trials") is None:
+                continue
+            measured += 1
+            if m["first_pass_apart_trials"]:
+                apart.append(f"{row['arm']} {LABELS.get(name, name)} {m['first_pass_apart_trials']} trials, "
+                             f"r95 {_mm(m['first_pass_r95_mm'])} against {_mm(m['r95_mm'])}")
+    if not measured:
+        return []
+    if not apart:
+        return textwrap.wrap(f"first pass: in all {measured} motions each trial's first pass through the contact "
+                             "radius is its closest approach (none comes back closer)", 100)
+    return textwrap.wrap("first pass (the miss over each trial's first pass through the contact radius, where the ball"
+                         " is struck, against the closest approach over the whole motion): " + "; ".join(apart), 100)
 
 
 def _free_start_block(rows: Sequence[dict[str, Any]]) -> list[str]:
