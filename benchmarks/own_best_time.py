@@ -183,7 +183,8 @@ def main() -> None:
         "contact radius [s] (long before t_h, its hit: it moves inside the ball before it, and its r95 "
         "counts the best of several passes); first pass r95: the r95 of each trial's closest approach over its "
         "first pass through the contact radius, where the ball is struck (the r95 where every trial passes "
-        "once), and the best motion's over it; first pass at r50: the batting average there by the first pass; r50: the radius where the study's best-timed line hits 50 %, "
+        "once), and the best motion's over it; first pass at r50: the batting average there by the "
+        "first pass; r50: the radius where the study's best-timed line hits 50 %, "
         "batting averages there [%] (95 % interval); *: its status not ok, within the limits (the swing's field "
         "did not settle, a hit over its torque); !: no hit time keeps it within the URDF's limits (not a "
         "motion the arm can run)", 100))
