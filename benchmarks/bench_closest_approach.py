@@ -2,7 +2,8 @@
 compiled pass per trial) against its numpy reference (`closest_approach_numpy`, 64 trials at a
 time), interleaved in one process, on the end points of ``--trials`` Monte Carlo trials of
 streamed_memory.py's UR5 line (400 samples): best and median of ``--repeats``, their ratio, and
-whether every miss is the same to the bit::
+whether every miss is the same to the bit; and the compiled first pass through an 8 mm contact
+radius (``contact_radius=``, the streamed run's second reduction) beside them::
 
     python benchmarks/bench_closest_approach.py [--trials 20000] [--repeats 7]
 
@@ -33,7 +34,8 @@ def main() -> None:
     line = sfcore.plan_straight_line(arm, p0, p0 + np.array([0.1, 0.1, -0.05]), 0.399, q_init=arm.q_home)
     p = sfcore.monte_carlo(arm, line, 150.0, args.trials, seed=0, progress=False).p
     print(f"load average {os.getloadavg()[0]:.2f} at start; one thread; {args.trials} trials x {p.shape[1]} samples")
-    kinds = {"compiled": closest_approach, "numpy": closest_approach_numpy}
+    kinds = {"compiled": closest_approach, "numpy": closest_approach_numpy,
+             "first pass": lambda p, target: closest_approach(p, target, contact_radius=0.008)}
     closest_approach(p[:2], target)  # compile (or load the cache) before timing
     times: dict = {kind: [] for kind in kinds}
     for _ in range(args.repeats):
@@ -43,9 +45,10 @@ def main() -> None:
             times[kind].append(time.perf_counter() - start)
     same = closest_approach(p, target).tobytes() == closest_approach_numpy(p, target).tobytes()
     for kind, t in times.items():
-        print(f"{kind:9} best {min(t):.4f} s, median {statistics.median(t):.4f} s")
+        print(f"{kind:10} best {min(t):.4f} s, median {statistics.median(t):.4f} s")
     ratio = min(times["numpy"]) / min(times["compiled"])
-    print(f"x faster (best): {ratio:.1f}; the same bits: {'yes' if same else 'NO'}")
+    print(f"x faster (best): {ratio:.1f}; the same bits: {'yes' if same else 'NO'}; the first pass "
+          f"{min(times['first pass']) / min(times['compiled']):.2f} times the compiled closest approach's time")
 
 
 if __name__ == "__main__":
