@@ -222,7 +222,17 @@ class HittingSummary:
             f" Monte Carlo cloud at the hit {self.cloud_angle:.1f} deg",
             f"batting average {self.batting_average()}, median miss {1e3 * float(np.median(self.miss)):.2f} mm"
             + (f", {self.diverged} trials diverged" if self.diverged else ""),
+            *self._first_pass_line(),
         ])
+
+    def _first_pass_line(self) -> list[str]:
+        """A line where some trials come back closer than their first pass (`format`), else none."""
+        first = self._first_pass()
+        if not first.get("first_pass_apart_trials"):
+            return []
+        return [f"{first['first_pass_apart_trials']} trials come back closer than their first pass through the "
+                f"radius: r95 {first['first_pass_r95_mm']:.3g} mm over the first pass, "
+                f"{1e3 * HitRadius.from_misses(self.miss, 0.95).radius:.3g} mm over the whole motion"]
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly summary; units in the key names."""

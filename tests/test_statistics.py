@@ -65,3 +65,21 @@ def test_a_motion_whose_closest_approach_is_its_start_has_no_tangent_angle(sr402
     rollouts = sfcore.monte_carlo(sr402dd, line, 1.0, 5, seed=0)
     summary = hitting_summary(sr402dd, rollouts, [0.0, 0.0], 0.008)
     assert np.isnan(summary.mean_angle) and np.isnan(summary.max_angle) and summary.hit_time is None
+
+
+def test_the_summary_gives_the_first_pass_and_says_when_trials_come_back_closer():
+    from sfcore.statistics import HittingSummary
+
+    rng = np.random.default_rng(0)
+    miss = np.abs(rng.standard_normal(1000)) * 1e-4
+    once = HittingSummary(0.3, 0.5, 0.0, 1.0, 2.0, miss, 0.008, first_pass_miss=miss.copy())
+    assert once.to_dict()["first_pass_apart_trials"] == 0
+    assert once.to_dict()["first_pass_r95_mm"] == once.to_dict()["r95_mm"] and "come back" not in once.format()
+    lingering = miss.copy()
+    lingering[:300] += 2e-3  # 300 trials whose first pass was 2 mm off, their closest approach later
+    back = HittingSummary(0.3, 0.5, 0.0, 1.0, 2.0, miss, 0.008, first_pass_miss=lingering)
+    out = back.to_dict()
+    assert out["first_pass_apart_trials"] == 300 and out["first_pass_r95_mm"] > 2.0 > out["r95_mm"]
+    assert out["first_pass_r95_ci95_mm"][0] <= out["first_pass_r95_mm"] <= out["first_pass_r95_ci95_mm"][1]
+    assert "300 trials come back closer than their first pass" in back.format()
+    assert "first_pass_r95_mm" not in HittingSummary(0.3, 0.5, 0.0, 1.0, 2.0, miss, 0.008).to_dict()
