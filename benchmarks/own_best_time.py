@@ -161,7 +161,7 @@ def main() -> None:
         print(f"{arm:15}{_over(best, swing):>18}{'-' if free is None else _over(free, swing):>18}"
               f"{'-' if first is None else f'{first:.3f}':>11}{_first_pass(swing):>24}"
               f"{_first_pass_over(best, swing):>18}")
-    print(f"\n{'arm':15}{'r50 [mm]':>9}{label + ' at r50':>20}{'best motion at r50':>22}{'first pass':>20}")
+    print(f"\n{'arm':15}{'r50 [mm]':>9}{label + ' at r50':>20}{'best motion at r50':>22}{label + ', first pass':>20}")
     for arm, _, _, _, r50, swing_miss, best_miss, _ in rows:
         passes = first_pass[arm]
         print(f"{arm:15}{1e3 * r50:9.3g}{_rate(swing_miss, r50):>20}{_rate(best_miss, r50):>22}"
@@ -183,7 +183,7 @@ def main() -> None:
         "contact radius [s] (long before t_h, its hit: it moves inside the ball before it, and its r95 "
         "counts the best of several passes); first pass r95: the r95 of each trial's closest approach over its "
         "first pass through the contact radius, where the ball is struck (the r95 where every trial passes "
-        "once), and the best motion's over it; first pass at r50: the batting average there by the "
+        f"once), and the best motion's over it; {label}, first pass: its batting average at r50 by the "
         "first pass; r50: the radius where the study's best-timed line hits 50 %, "
         "batting averages there [%] (95 % interval); *: its status not ok, within the limits (the swing's field "
         "did not settle, a hit over its torque); !: no hit time keeps it within the URDF's limits (not a "
