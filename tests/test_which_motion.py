@@ -95,8 +95,13 @@ def test_the_table_says_where_a_motion_comes_back_closer_than_its_first_pass():
     text = " ".join(format_which_motion([{"arm": "a", "n": 2, "motions": motions}]).split())
     assert "in all 3 motions each trial's first pass through the contact radius is its closest approach" in text
     lingers = {**_motion(0.04, 0.03, 0.05), "first_pass_apart_trials": 9100, "first_pass_r95_mm": 2.6}
-    text = format_which_motion([{"arm": "a", "n": 2, "motions": {**motions, "best_motion": lingers}}])
+    few = {**_motion(1.0, 0.9, 1.1), "first_pass_apart_trials": 2, "first_pass_r95_mm": 1.0}
+    text = format_which_motion([{"arm": "a", "n": 2, "motions": {**motions, "best_motion": lingers}},
+                                {"arm": "b", "n": 2, "motions": {**motions, "aligned": few}}])
     assert max(len(line) for line in text.splitlines()) <= 100
-    assert "a best motion 9100 trials, r95 2.60 against 0.04" in " ".join(text.split())
+    flat = " ".join(text.split())
+    assert "a best motion (9100 trials) 2.60 against 0.04 mm by r95" in flat
+    assert "; and on 1 other motion a few trials come back closer, the r95 within its interval" in flat
+    assert "b aligned" not in flat
     assert "first pass" not in format_which_motion([{"arm": "a", "n": 2, "motions": {  # files before version 4
         name: _motion(1.0, 0.9, 1.1) for name in motions}}])

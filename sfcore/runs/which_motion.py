@@ -309,26 +309,33 @@ def format_which_motion(rows: Sequence[dict[str, Any]]) -> str:
 
 
 def _first_pass_note(rows: Sequence[dict[str, Any]]) -> list[str]:
-    """Where a motion's trials pass the ball more than once: the r95 of each trial's first pass
-    through the contact radius (`sfcore.rollouts.closest_approach`; the ball is struck on
-    entering it) against the table's, over the whole motion; one line if every trial passes once.
+    """Where a motion's trials come back closer than their first pass through the contact radius
+    (`sfcore.rollouts.closest_approach`; the ball is struck on entering it): the motions whose
+    first pass's r95 is beyond the table's interval, with both r95s, and how many others have a
+    few such trials; one line if every trial of every motion passes once.
     """
-    apart, measured = [], 0
+    apart, minor, measured = [], 0, 0
     for row in rows:
         for name, m in (row.get("motions") or {}).items():
             if m.get("first_pass_apart_trials") is None:
                 continue
             measured += 1
-            if m["first_pass_apart_trials"]:
-                apart.append(f"{row['arm']} {LABELS.get(name, name)} {m['first_pass_apart_trials']} trials, "
-                             f"r95 {_mm(m['first_pass_r95_mm'])} against {_mm(m['r95_mm'])}")
+            if m["first_pass_r95_mm"] > m["r95_ci95_mm"][1]:
+                apart.append(f"{row['arm']} {LABELS.get(name, name)} ({m['first_pass_apart_trials']} trials) "
+                             f"{_mm(m['first_pass_r95_mm'])} against {_mm(m['r95_mm'])}")
+            elif m["first_pass_apart_trials"]:
+                minor += 1
     if not measured:
         return []
-    if not apart:
+    if not apart and not minor:
         return textwrap.wrap(f"first pass: in all {measured} motions each trial's first pass through the contact "
                              "radius is its closest approach (none comes back closer)", 100)
-    return textwrap.wrap("first pass (the miss over each trial's first pass through the contact radius, where the ball"
-                         " is struck, against the closest approach over the whole motion): " + "; ".join(apart), 100)
+    parts = ["; ".join(apart) + " mm by r95, the first pass against the whole motion"] if apart else []
+    if minor:
+        parts.append(f"on {minor} {'other ' if apart else ''}motion{'s' if minor != 1 else ''} a few trials come "
+                     "back closer, the r95 within its interval")
+    return textwrap.wrap("first pass (each trial's miss over its first pass through the contact radius, where the "
+                         "ball is struck): " + "; and ".join(parts), 100)
 
 
 def _free_start_block(rows: Sequence[dict[str, Any]]) -> list[str]:
