@@ -153,14 +153,14 @@ def main() -> None:
         print(f"{arm:15}{swing['hit_time_s']:13.3f}{mark}{_interval(swing['r95_mm'], s_low, s_high):>24}"
               f"{swing['miss_median_mm']:9.3g}{_interval(best['r95_mm'], *best['r95_ci95_mm']):>24}"
               f"{line['r95_mm']:10.3g}")
-    print(f"\n{'arm':15}{'best/' + label:>18}{'free/' + label:>18}{'enters at':>11}{'first pass r95':>24}"
-          f"{'best/' + label:>18}")
-    print(f"{'':15}{'':>18}{'':>18}{'':>11}{'(95 % CI)':>24}{'first pass':>18}")
+    print(f"\n{'arm':15}{'best/' + label:>17}{'free/' + label:>17}{'enters at':>11}{'first pass r95':>22}"
+          f"{'best/' + label:>17}")
+    print(f"{'':15}{'':>17}{'':>17}{'':>11}{'(95 % CI)':>22}{'first pass':>17}")
     for arm, swing, best, _, _, _, _, free in rows:
         first = entered[arm]
-        print(f"{arm:15}{_over(best, swing):>18}{'-' if free is None else _over(free, swing):>18}"
-              f"{'-' if first is None else f'{first:.3f}':>11}{_first_pass(swing):>24}"
-              f"{_first_pass_over(best, swing):>18}")
+        print(f"{arm:15}{_over(best, swing):>17}{'-' if free is None else _over(free, swing):>17}"
+              f"{'-' if first is None else f'{first:.3f}':>11}{_first_pass(swing):>22}"
+              f"{_first_pass_over(best, swing):>17}")
     print(f"\n{'arm':15}{'r50 [mm]':>9}{label + ' at r50':>20}{'best motion at r50':>22}{label + ', first pass':>20}")
     for arm, _, _, _, r50, swing_miss, best_miss, _ in rows:
         passes = first_pass[arm]
