@@ -90,3 +90,16 @@ def test_a_version_1_results_file_still_reads_and_prints(tmp_path):
     assert "c = [0.05]" in again.format()
     with pytest.raises(sfcore.SfcoreError, match="incomplete"):
         RunResults.from_dict({"name": "x"})
+
+
+def test_the_table_names_a_motion_whose_trials_come_back_closer_than_their_first_pass():
+    once = {"r95_mm": 1.0, "r95_ci95_mm": [0.9, 1.1], "first_pass_r95_mm": 1.0, "first_pass_apart_trials": 0}
+    back = {"r95_mm": 0.04, "r95_ci95_mm": [0.03, 0.05], "first_pass_r95_mm": 1.17, "first_pass_apart_trials": 9900}
+    results = RunResults.from_dict({
+        "name": "x", "robot": {"name": "sr402dd", "n": 2}, "trials": 10000, "hit_radius_mm": 8.0,
+        "noise": {"variance_N2m2": [1.0, 1.0], "period_s": 0.001, "kind": "constant"},
+        "controller": {"kind": "feedforward"}, "motions": {"line": _motion(**once), "field": _motion(**back)}})
+    text = " ".join(results.format().split())
+    assert "interval (its trials come back closer than where they struck the ball): field 1.17 mm (9900 trials)" in text
+    assert "line 1" not in text.split("first pass")[1]
+    assert max(len(line) for line in results.format().splitlines()) <= 100

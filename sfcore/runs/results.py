@@ -119,6 +119,13 @@ def _normal(stds: list[float] | None) -> str:
     return "-" if not stds else f"{float(np.sqrt(np.sum(np.square(stds)))):.1f}"
 
 
+def _comes_back(m: dict[str, Any]) -> bool:
+    """Whether a motion's first pass through the hit radius has an r95 beyond its whole motion's
+    interval (results.json since version 4)."""
+    first, interval = m.get("first_pass_r95_mm"), m.get("r95_ci95_mm")
+    return first is not None and interval is not None and first > interval[1]
+
+
 def _percent(rate: float, low: float, high: float) -> str:
     return f"{100 * rate:.1f} % ({100 * low:.1f}-{100 * high:.1f})"
 
@@ -387,6 +394,11 @@ class RunResults(Mapping[str, Any]):
                      if m.get("saturated_fraction")]
         if saturated:
             lines.append("saturated (share of control periods clipped): " + ", ".join(saturated))
+        back = [f"{name} {m['first_pass_r95_mm']:.3g} mm ({m['first_pass_apart_trials']} trials)"
+                for name, m in self["motions"].items() if _comes_back(m)]
+        if back:
+            lines.append("r95 over each trial's first pass through the hit radius, beyond the whole motion's "
+                         "interval (its trials come back closer than where they struck the ball): " + ", ".join(back))
         lines = [wrapped for line in lines for wrapped in textwrap.wrap(line, 100, subsequent_indent="  ")]
         if failed:
             lines += ["motions whose planner failed:",
