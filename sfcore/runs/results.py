@@ -121,7 +121,8 @@ def _normal(stds: list[float] | None) -> str:
 
 def _comes_back(m: dict[str, Any]) -> bool:
     """Whether a motion's first pass through the hit radius has an r95 beyond its whole motion's
-    interval (results.json since version 4)."""
+    interval (results.json since version 4).
+    """
     first, interval = m.get("first_pass_r95_mm"), m.get("r95_ci95_mm")
     return first is not None and interval is not None and first > interval[1]
 
