@@ -193,7 +193,7 @@ def test_every_candidate_slsqp_tries_is_on_the_ball(planar_task, monkeypatch):
     monkeypatch.setattr(MotionProblem, "_record", spy)
     plan_best_motion(arm, start, target, (0.1, 0.8), q0=q0, noise_variance=noise.per_joint(2), noise=noise,
                      iterations=4)
-    assert len(off) > 50 and max(off[1:]) < 1e-9  # the first: the line itself, as it was planned
+    assert len(off) > 10 and max(off[1:]) < 1e-9  # the first: the line itself, as it was planned
 
 
 def test_the_path_length_is_the_closed_form_and_continuous_in_the_hit_time():

@@ -55,10 +55,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..arguments import as_vector, nonnegative_int, positive_int, real_number
+from ..arguments import as_vector, choice, nonnegative_int, positive_int, real_number
 from ..control import Controller
 from ..exceptions import InvalidInputError, SfcoreError
-from ..fixed_order import norm
+from ..fixed_order import matmul, norm
 from ..limits import joint_over_limit, speed_over_limit, torque_over_limit
 from ..model import Arm
 from ..noise import NoiseModel
@@ -99,6 +99,7 @@ def plan_best_motion(
     from_task_start: Trajectory | None = None,
     check_trials: int = CHECK_TRIALS,
     seed: int = 1,
+    gradient: str = "adjoint",
 ) -> Trajectory:
     """The motion through the ball with the smallest predicted r95 (the module docstring).
 
@@ -132,6 +133,10 @@ def plan_best_motion(
         check_trials: Monte Carlo trials of each candidate in the sampled final check
             (`sfcore.planning.sampled_check`); 0: no check, the prediction alone decides.
         seed: Seed of those trials; keep it apart from the seed of the run that judges the plan.
+        gradient: ``"adjoint"``: the predicted r95's gradient by the adjoint of the covariance
+            recursion where it applies (feed-forward, `sfcore.planning.motion_gradient`), checked
+            along one direction at every iterate, differences elsewhere; ``"differences"``: a
+            prediction per variable at every iterate (the plans before session 29).
 
     Returns:
         The motion (``source="best_motion"``), its hit on a control sample; status ``"ok"``, or
@@ -155,6 +160,7 @@ def plan_best_motion(
     if check_trials == 1:
         raise InvalidInputError("check_trials should be 0 (no sampled check) or at least 2 (an r95 of trials)")
     seed = nonnegative_int(seed, "seed")
+    gradient = choice(gradient, "gradient", GRADIENTS)
     workers = default_workers() if workers is None else positive_int(workers, "workers")
     if free_start and float(norm(target - start)) < 1e-6:
         raise InvalidInputError("free_start needs the task's start away from the ball: its distance is the "
@@ -176,6 +182,7 @@ def plan_best_motion(
     run_up = float(norm(target - start)) if free_start else None
     problem = MotionProblem(arm, snapped(line.q[0]), target, layout, dt, variance, period, controller, noise, 0.95,
                        hit_speed, run_up)
+    problem.adjoint = gradient == "adjoint"
     x_line = snapped(fit(line, hit_index, layout))
     x_line[0] = hit_index * dt  # on its control sample, exactly
     r_line = problem.evaluate(x_line)["r95"]
@@ -234,6 +241,7 @@ def plan_best_motion(
               "window": [t_min, t_max], "peak_torque_over_limit": torque, "peak_speed_over_limit": speed,
               "joint_over_limit": joint_over_limit(arm, motion),
               "bumps": bumps, "kept_the_line": best is x_line, "evaluations": problem.evaluations,
+              "gradients": {"adjoint": problem.adjoint_gradients, "differences": problem.differenced_gradients},
               "decision": best.tolist(), "free_start": bool(free_start), "sampled_check": check,
               "aligned_start": [x.tolist() for x in aligned],
               "check_trials": check_trials, "check_seed": seed}
@@ -283,6 +291,8 @@ def _slow_end_competes(candidates: dict[str, dict[str, Any]], hit_time: float) -
     return near is not None and far is not None and far <= SLOW_START_RATIO * near
 
 
+#: The ways of computing the objective's gradient (`plan_best_motion`'s ``gradient``).
+GRADIENTS = ("adjoint", "differences")
 #: How close the slowest line's predicted spread must be to the best line's for a second start.
 SLOW_START_RATIO = 2.0
 #: Each start's scouting run (`_most_promising`) is this share of ``iterations`` (at least 5).
@@ -358,10 +368,17 @@ def _solve(problem: MotionProblem, x0: np.ndarray, scale: np.ndarray, lower: np.
     if not np.isfinite(r0):  # no prediction to descend from (it diverged there)
         return x0.copy()
 
+    projected: dict[bytes, np.ndarray] = {}  # a gradient's points, for its objective and its constraints
+
     def full(y: np.ndarray) -> np.ndarray:  # every candidate's hit posture on the ball, by construction
-        x = x0.copy()
-        x[free] = y * scale[free]
-        return onto_ball(problem, x, problem.target)
+        key = y.tobytes()
+        if key not in projected:
+            if len(projected) > 4 * y.size:
+                projected.clear()
+            x = x0.copy()
+            x[free] = y * scale[free]
+            projected[key] = onto_ball(problem, x, problem.target)
+        return projected[key]
 
     def scaled(out: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return (np.array([math.log(min(out["r95"], 1e6 * r0) / r0)]), np.zeros(0), out["margins"] - margin)
@@ -372,5 +389,27 @@ def _solve(problem: MotionProblem, x0: np.ndarray, scale: np.ndarray, lower: np.
     def values_many(ys: list[np.ndarray]) -> list[tuple[np.ndarray, ...]]:
         return [scaled(out) for out in problem.evaluate_many([full(y) for y in ys])]
 
+    started: dict[bytes, Any] = {}  # the constraints of a gradient's points, computing while the adjoint runs
+
+    def objective_gradient(y: np.ndarray, points: list[np.ndarray], steps: list[float]) -> np.ndarray | None:
+        if not problem.adjoint:
+            return None
+        started.clear()
+        started[np.concatenate(points).tobytes()] = problem.margins_many([full(p) for p in points])
+        x = full(y)
+        r95 = problem.evaluate(x)["r95"]
+        if not r95 < 1e6 * r0:  # clamped: the differences, as without the adjoint
+            return None
+        by_x = problem.gradient(x)
+        if by_x is None:
+            return None
+        # ∂x/∂y through the projection onto the ball, by the differences' own points
+        return np.array([float(matmul(by_x, full(p) - x)) / h for p, h in zip(points, steps)]) / r95
+
+    def constraints_many(ys: list[np.ndarray]) -> list[tuple[np.ndarray, np.ndarray]]:
+        waiting = started.pop(np.concatenate(ys).tobytes(), None) or problem.margins_many([full(y) for y in ys])
+        return [(np.zeros(0), out["margins"] - margin) for out in waiting()]
+
     return full(minimise(values, x0[free] / scale[free], lower[free] / scale[free], upper[free] / scale[free],
-                         iterations, values_many=values_many))
+                         iterations, values_many=values_many, objective_gradient=objective_gradient,
+                         constraints_many=constraints_many))

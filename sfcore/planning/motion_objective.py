@@ -7,6 +7,7 @@ decision's hit posture onto the ball.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -22,8 +23,10 @@ from ..passing import Pass
 from ..prediction import propagate_covariance
 from ..trajectory import Trajectory
 from .best_timed import euler_torques, tip_velocities
-from .gradient_workers import compute_in_worker
+from .gradient_workers import compute_in_worker, margins_in_worker
 from .motion_family import Layout, joint_positions
+from .motion_gradient import r95_gradient
+from .slsqp import STEP
 
 #: A decision's motion as the Euler step plays it: ``t, q, v, a, tau`` ``(T, ·)`` and its hit time [s].
 Played = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]
@@ -46,6 +49,8 @@ class MotionProblem:
         self.best_free: tuple[np.ndarray, float] | None = None  # the best feasible one at any hit time
         self.milestones: list[tuple[np.ndarray, float]] = []  # feasible ones, each under half the last's r95
         self.evaluations = 0
+        self.adjoint = True  # the objective's gradient by the adjoint where it applies (`gradient`), else differences
+        self.adjoint_gradients = self.differenced_gradients = 0
         self.pool: Any = None  # the processes that compute a gradient's points (`gradient_workers`)
         self._cache: dict[bytes, dict[str, Any]] = {}
 
@@ -96,8 +101,46 @@ class MotionProblem:
             self._cache[x.tobytes()] = found[x.tobytes()] = out
         return [found[x.tobytes()] for x in xs]
 
-    def compute(self, x: np.ndarray) -> dict[str, Any]:
-        """What `evaluate` returns for ``x``, computed (no cache, nothing recorded)."""
+    def margins_many(self, xs: list[np.ndarray]) -> Callable[[], list[dict[str, Any]]]:
+        """The constraints of each of ``xs`` without the prediction (``at_ball``, ``hit_speed``,
+        ``margins``; no ``r95``; nothing recorded), started on the `workers` processes if there
+        are any, so that the caller can work meanwhile (the adjoint gradient): returns what waits
+        for them (or, with no workers, computes them when called).
+        """
+        if self.pool is not None and len(xs) > 1:
+            started = self.pool.map_async(margins_in_worker, xs, chunksize=1)
+            return lambda: list(started.get())
+        return lambda: [self.compute(x, predict=False) for x in xs]
+
+    def gradient(self, x: np.ndarray) -> np.ndarray | None:
+        """``∂r95/∂x`` ``(size,)`` by the adjoint (`sfcore.planning.motion_gradient`), checked along
+        one direction against a forward difference of the prediction itself; None where it does not
+        apply or the check fails (a diverged, ill-conditioned prediction, whose pass a small change
+        of its covariance turns indefinite: TALOS' arm's first lines, r95 ~10^11 m): then the
+        caller differences every variable, as without it. `adjoint_gradients` and
+        `differenced_gradients` count the two.
+        """
+        found = r95_gradient(self, x)
+        r95 = self.evaluate(x)["r95"]
+        if found is not None and math.isfinite(r95):
+            steps = STEP * np.maximum(1.0, np.abs(x)) * _CHECK_SIGNS[np.arange(x.size) % _CHECK_SIGNS.size]
+            k = int(np.floor(float(x[0]) / self.dt + 1e-9))
+            if int(np.floor((float(x[0]) + steps[0]) / self.dt + 1e-9)) != k:
+                steps[0] = -steps[0]  # the hit time within its sample, as the gradient's own difference
+            moved = x + steps
+            self.evaluations += 1
+            change = self.compute(moved)["r95"] - r95  # not recorded: off the ball by the step
+            predicted = float(matmul(found[1], moved - x))
+            if abs(change - predicted) <= GRADIENT_CHECK * max(abs(change), abs(predicted), 1e-12 * r95):
+                self.adjoint_gradients += 1
+                return found[1]
+        self.differenced_gradients += 1
+        return None
+
+    def compute(self, x: np.ndarray, predict: bool = True) -> dict[str, Any]:
+        """What `evaluate` returns for ``x``, computed (no cache, nothing recorded); without
+        ``predict``, the constraints alone (no ``r95``).
+        """
         played = self._played(x)
         _, q, v, _, tau, _ = played
         _, q_h, v_h, a_h, *_ = self.layout.split(x)
@@ -112,8 +155,10 @@ class MotionProblem:
             k = min(int(np.floor(float(x[0]) / self.dt + 1e-9)), q.shape[0] - 2)
             margins.append(np.array([path_length(self.arm.position_batch(q[:k + 2]), float(x[0]), self.dt)
                                      / self.run_up - 1.0]))
-        return {"at_ball": self.arm.position(q_h) - self.target, "hit_speed": speed,
-                "margins": np.concatenate(margins), "r95": self.r95(played, float(x[0]), (q_h, v_h, a_h))}
+        out = {"at_ball": self.arm.position(q_h) - self.target, "hit_speed": speed, "margins": np.concatenate(margins)}
+        if predict:
+            out["r95"] = self.r95(played, float(x[0]), (q_h, v_h, a_h))
+        return out
 
     def _record(self, x: np.ndarray, out: dict[str, Any]) -> None:
         """Keep ``x`` as `best_free` / `best` if it is feasible and better than those so far."""
@@ -146,15 +191,30 @@ class MotionProblem:
             return float("inf")
         w = hit_time / self.dt - k
         state = (1 - w) * prediction.state_covariance[k - first] + w * prediction.state_covariance[k + 1 - first]
-        q_h, v_h, a_h = hit_state
+        at_hit = self.hit_terms(*hit_state)
+        return float("inf") if at_hit is None else self.pass_radius(matmul(matmul(at_hit[0], state), at_hit[0].T),
+                                                                    *at_hit[1:])
+
+    def hit_terms(self, q_h: np.ndarray, v_h: np.ndarray,
+                  a_h: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """What maps the state's error to the pass at the hit state ``(q_h, q̇_h, q̈_h)``: the
+        rates ``(e, ė)`` of ``(δq, δv)`` ``(2m, 2n)``, the end point's velocity and acceleration
+        ``(m,)``; None where it is at rest (no pass).
+        """
         jac = self.arm.jacobian(q_h)
         velocity = matmul(jac, v_h[:, None])[:, 0]
         if norm(velocity) < 1e-9:
-            return float("inf")
+            return None
         acceleration = matmul(jac, a_h[:, None])[:, 0] + self.arm.jacobian_dot_v(q_h, v_h)
         rates = np.block([[jac, np.zeros_like(jac)], [self.arm.velocity_jacobian(q_h, v_h), jac]])  # (e, ė) of (δq, δv)
+        return rates, velocity, acceleration
+
+    def pass_radius(self, covariance: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray) -> float:
+        """The pass's r95 [m] (`sfcore.passing.Pass`) of the error's covariance ``(e, ė)`` ``(2m, 2m)``
+        at the hit; infinite where the prediction diverged.
+        """
         try:
-            return Pass(matmul(matmul(rates, state), rates.T), velocity, acceleration).radius(self.share)
+            return Pass(covariance, velocity, acceleration).radius(self.share)
         except SfcoreError:  # the prediction diverged: no candidate
             return float("inf")
 
@@ -172,6 +232,13 @@ class MotionProblem:
         hold = hold_factor(self.dt, self.period)
         return (k - memory) // hold * hold
 
+
+#: How far the adjoint gradient's change along its check direction may be from the prediction's
+#: own forward difference, relative (where they agree they agree to about 1e-7, the differences'
+#: truncation; where the pass is ill-conditioned, by a factor of 10 or more).
+GRADIENT_CHECK = 1e-3
+#: The check direction's signs, a fixed pattern (no random state: the same check everywhere).
+_CHECK_SIGNS = np.array([1.0, -1.0, 1.0, 1.0, -1.0, -1.0, 1.0, -1.0, -1.0, 1.0, 1.0])
 
 #: A feasible decision is a milestone when its predicted r95 is under this share of the last
 #: one's: the way down, for the sampled check (`sfcore.planning.sampled_check`), a few per plan.

@@ -1,0 +1,114 @@
+"""The adjoint gradient of the best motion's predicted r95 (sfcore.planning.motion_gradient)
+against central differences of the prediction itself, and its forward pass against the
+prediction's own covariance recursion.
+"""
+
+import numpy as np
+import pytest
+
+from sfcore import Arm, InvalidInputError
+from sfcore.control import ComputedTorque
+from sfcore.covariance_adjoint import feedforward_forward
+from sfcore.linearization import Linearisation
+from sfcore.noise import SignalDependentNoise
+from sfcore.planning import plan_best_motion, plan_best_timed_line
+from sfcore.planning.motion_family import Layout, fit
+from sfcore.planning.motion_gradient import _noise_spread, r95_gradient
+from sfcore.planning.motion_objective import MotionProblem, onto_ball
+from sfcore.prediction import propagate_covariance
+
+
+def _problem(arm, start, target, signal=True, period=1e-3, free_start=False, controller=None):
+    """A best-motion problem of the task and a decision of it: the best-timed line fitted into
+    the family, onto the ball, its hit time moved off its control sample, its bumps bent."""
+    noise = SignalDependentNoise.actuator(arm.effort_limits)
+    variance = noise.per_joint(arm.n)
+    line = plan_best_timed_line(arm, start, target, (0.1, 0.8), noise_variance=variance,
+                                noise=noise if signal else None, period=period)
+    layout = Layout(arm.n, 3, free_start=free_start)
+    hit_index = int(round(line.params["hit_time"] / line.dt))
+    problem = MotionProblem(arm, line.q[0], target, layout, 1e-3, variance, period, controller,
+                            noise if signal else None, 0.95, None, 0.1 if free_start else None)
+    x = fit(line, hit_index, layout)
+    x[0] += 0.37e-3  # between two samples: the interpolation is smooth there
+    x[1 + 3 * arm.n:1 + 3 * arm.n + 3 * arm.n] += 0.02  # the bumps away from the line's fit
+    return problem, onto_ball(problem, x, target)
+
+
+def _central_differences(problem, x, relative=1e-6):
+    out = np.zeros(x.size)
+    for i in range(x.size):
+        h = relative * max(1.0, abs(x[i]))
+        up, down = x.copy(), x.copy()
+        up[i] += h
+        down[i] -= h
+        out[i] = (problem.compute(up)["r95"] - problem.compute(down)["r95"]) / (2 * h)
+    return out
+
+
+@pytest.fixture(scope="module")
+def planar():
+    return Arm.from_example("sr402dd", axes="xy"), np.array([0.22, 0.0]), np.array([0.30, 0.20])
+
+
+@pytest.fixture(scope="module")
+def spatial(ur5):
+    start = ur5.position(ur5.q_home)
+    return ur5, start, start + np.array([0.15, 0.1, -0.05])
+
+
+@pytest.mark.parametrize("signal, period", [(True, 1e-3), (False, 1e-3), (True, 5e-3)])
+def test_the_adjoint_gradient_is_the_predictions_own_on_a_planar_arm(planar, signal, period):
+    problem, x = _problem(*planar, signal=signal, period=period)
+    r95, gradient = r95_gradient(problem, x)
+    assert r95 == pytest.approx(problem.compute(x)["r95"], rel=1e-12)
+    differences = _central_differences(problem, x)
+    scale = np.abs(differences).max()
+    np.testing.assert_allclose(gradient, differences, rtol=1e-4, atol=1e-6 * scale)
+
+
+def test_the_adjoint_gradient_is_the_predictions_own_on_a_spatial_arm_with_its_start_free(spatial):
+    problem, x = _problem(*spatial, free_start=True)
+    assert x.size == problem.layout.size  # the start's own posture among the variables
+    r95, gradient = r95_gradient(problem, x)
+    differences = _central_differences(problem, x)
+    scale = np.abs(differences).max()
+    np.testing.assert_allclose(gradient, differences, rtol=1e-4, atol=1e-6 * scale)
+    assert np.abs(gradient[problem.layout.brake_index + 1:]).max() > 1e-3 * scale  # the start matters
+
+
+def test_the_adjoint_forward_pass_is_the_predictions_recursion(spatial):
+    arm, *_ = spatial
+    problem, x = _problem(*spatial, period=3e-3)
+    t, q, v, a, tau, _ = problem._played(x)
+    k = int(np.floor(x[0] / problem.dt))
+    window = problem._motion(t, q, v, a, tau, x[0], 0, k + 2)
+    expected = propagate_covariance(arm, window, problem.variance, period=3e-3, noise=problem.noise).state_covariance
+    lin = Linearisation.along(arm, q[:k + 1], v[:k + 1], tau[:k + 1], problem.dt)
+    noise_variance, fraction = problem.noise.floor_variance(arm.n), problem.noise.command_share(arm.n)
+    _, hat, last = feedforward_forward(lin.A, lin.B, _noise_spread(noise_variance, fraction, tau[:k + 1]), 3)
+    found = np.concatenate([hat[:, :2 * arm.n, :2 * arm.n], last[None, :2 * arm.n, :2 * arm.n]])
+    np.testing.assert_allclose(found, expected, rtol=1e-10, atol=1e-12 * np.abs(expected).max())
+
+
+def test_the_gradient_under_feedback_is_left_to_the_differences(planar):
+    arm, start, target = planar
+    problem, x = _problem(arm, start, target, controller=ComputedTorque(frequency_hz=5.0))
+    assert r95_gradient(problem, x) is None
+    assert problem.gradient(x) is None and problem.differenced_gradients == 1
+
+
+def test_the_plan_checks_its_adjoint_gradients_and_counts_them(planar):
+    arm, start, target = planar
+    noise = SignalDependentNoise.actuator(arm.effort_limits)
+    plan = plan_best_motion(arm, start, target, (0.1, 0.8), noise_variance=noise.per_joint(2), noise=noise,
+                            iterations=6, check_trials=0)
+    assert plan.params["gradients"]["adjoint"] > 0 and plan.params["gradients"]["differences"] == 0
+    by_differences = plan_best_motion(arm, start, target, (0.1, 0.8), noise_variance=noise.per_joint(2), noise=noise,
+                                      iterations=6, check_trials=0, gradient="differences")
+    assert by_differences.params["gradients"] == {"adjoint": 0, "differences": 0}
+    # the two descents differ in their last digits, not in where they get to
+    assert plan.params["predicted_r95_m"] == pytest.approx(by_differences.params["predicted_r95_m"], rel=0.05)
+    with pytest.raises(InvalidInputError, match="gradient should be one of"):
+        plan_best_motion(arm, start, target, (0.1, 0.8), noise_variance=noise.per_joint(2), noise=noise,
+                         gradient="adjoints")
