@@ -29,33 +29,33 @@ import numpy as np
 
 
 @numba.njit(cache=True, nogil=True, fastmath=False)
-def feedforward_forward(a_mat: np.ndarray, b_mat: np.ndarray, spread: np.ndarray,
-                        hold: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover - compiled
-    """The forward recursion, kept for `feedforward_backward`.
+def noise_forward(a_mat: np.ndarray, b_mat: np.ndarray, gains: np.ndarray, floor_std: np.ndarray, fraction: np.ndarray,
+                  tau_ff: np.ndarray, signal: bool,
+                  hold: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    """The forward recursion, kept for `noise_backward`.
 
     Args:
-        a_mat: ``A_k``, shape ``(K, 2n, 2n)`` (`sfcore.linearization.Linearisation.A`: ``v' = v + dt
-            (a_q δq + a_v δv + M⁻¹ w)``, ``q' = q + dt v'``).
-        b_mat: ``B_k = (dt² M⁻¹, dt M⁻¹)``, shape ``(K, 2n, n)``.
-        spread: ``S_k``, the noise ``w_k = S_k ε``, shape ``(K, n, d)`` [N m].
+        a_mat: ``A_k``, shape ``(K, s, s)``: the open loop's step (`sfcore.linearization.Linearisation.A`)
+            or a cancelled loop's error step (`sfcore.covariance.computed_torque_covariance`'s ``F``).
+        b_mat: ``B_k``, shape ``(K, s, n)``: how the torque noise enters.
+        gains: ``K_k``, shape ``(K, n, s)``: the feedback whose torque's variance the noise's
+            command share follows (zero feed-forward).
+        floor_std: ``σ0`` per joint, shape ``(n,)`` [N m].
+        fraction: ``c`` per joint, shape ``(n,)`` (read with ``signal``).
+        tau_ff: The nominal torque, shape ``(K, n)`` [N m] (read with ``signal``).
+        signal: Whether the noise has the command share: ``S_k = (diag σ0, diag c s_k)``, ``s_k =
+            sqrt(τ_ff,k² + diag(K_k P_k K_kᵀ))``; else ``S_k = diag σ0``.
         hold: Control periods per noise period.
 
     Returns:
-        ``F_k``'s ``x`` rows ``(A_k, B_k S_k)`` ``(K, 2n, 2n + d)``, ``P̂_k`` ``(K, 2n + d, 2n + d)``
-        (``P_k[x, x]`` is its state block) and ``P_K`` ``(2n + d, 2n + d)``.
+        ``F_k``'s ``x`` rows ``(A_k, B_k S_k)`` ``(K, s, s + d)``, ``P̂_k`` ``(K, s + d, s + d)``
+        (``P_k[x, x]`` is its state block), ``P_K`` ``(s + d, s + d)`` and ``S_k`` ``(K, n, d)``.
     """
-    count, s = a_mat.shape[0], a_mat.shape[1]
-    n, d = b_mat.shape[2], spread.shape[2]
+    count, s, n = a_mat.shape[0], a_mat.shape[1], b_mat.shape[2]
+    d = 2 * n if signal else n
     size = s + d
     top = np.empty((count, s, size))
-    for k in range(count):
-        top[k, :, :s] = a_mat[k]
-        for a in range(s):
-            for j in range(d):
-                total = 0.0
-                for i in range(n):
-                    total += b_mat[k, a, i] * spread[k, i, j]
-                top[k, a, s + j] = total
+    spread = np.zeros((count, n, d))
     hat = np.empty((count, size, size))
     cov = np.zeros((size, size))
     rows = np.empty((s, size))
@@ -66,6 +66,17 @@ def feedforward_forward(a_mat: np.ndarray, b_mat: np.ndarray, spread: np.ndarray
             for i in range(d):
                 cov[s + i, s + i] = 1.0
         hat[k] = cov
+        for i in range(n):
+            spread[k, i, i] = floor_std[i]
+            if signal:
+                spread[k, i, n + i] = fraction[i] * np.sqrt(tau_ff[k, i] ** 2 + max(_feedback(gains[k], cov, i), 0.0))
+        top[k, :, :s] = a_mat[k]
+        for a in range(s):
+            for j in range(d):
+                total = 0.0
+                for i in range(n):
+                    total += b_mat[k, a, i] * spread[k, i, j]
+                top[k, a, s + j] = total
         _rows_into(top[k], cov, rows)  # F P̂'s x rows
         for a in range(s):  # F P̂ Fᵀ: (x, x) = rows topᵀ, (x, ε) = rows' ε columns, (ε, ε) unchanged
             for b in range(s):
@@ -81,38 +92,55 @@ def feedforward_forward(a_mat: np.ndarray, b_mat: np.ndarray, spread: np.ndarray
                 both = 0.5 * (cov[a, b] + cov[b, a])
                 cov[a, b] = both
                 cov[b, a] = both
-    return top, hat, cov
+    return top, hat, cov, spread
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _feedback(gain: np.ndarray, cov: np.ndarray, i: int) -> float:  # pragma: no cover - compiled
+    """``(K P Kᵀ)_ii`` over the state block of ``cov``, each sum in order."""
+    s = gain.shape[1]
+    total = 0.0
+    for a in range(s):
+        row = 0.0
+        for b in range(s):
+            row += cov[a, b] * gain[i, b]
+        total += gain[i, a] * row
+    return total
 
 
 @numba.njit(cache=True, nogil=True, fastmath=False)
-def feedforward_backward(top: np.ndarray, hat: np.ndarray, b_mat: np.ndarray, spread: np.ndarray, hold: int, dt: float,
-                         weights: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                       np.ndarray]:  # pragma: no cover - compiled
-    """What ``L`` weighs each step's ABA derivatives and noise by (the module's recursion), from
-    `feedforward_forward`'s ``top`` and ``hat``.
+def noise_backward(top: np.ndarray, hat: np.ndarray, spread: np.ndarray, b_mat: np.ndarray, gains: np.ndarray,
+                   fraction: np.ndarray, tau_ff: np.ndarray, signal: bool, hold: int,
+                   weights: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                 np.ndarray]:  # pragma: no cover - compiled
+    """What ``L`` weighs each step's terms by (the module's recursion).
 
     Args:
-        top: `feedforward_forward`'s ``F_k`` rows.
-        hat: `feedforward_forward`'s ``P̂_k``.
-        b_mat: ``B_k``, shape ``(K, 2n, n)``.
-        spread: ``S_k``, shape ``(K, n, d)``.
+        top: `noise_forward`'s ``F_k`` rows.
+        hat: `noise_forward`'s ``P̂_k``.
+        spread: `noise_forward`'s ``S_k``.
+        b_mat: ``B_k``, shape ``(K, s, n)``.
+        gains: ``K_k``, shape ``(K, n, s)``.
+        fraction: ``c``, shape ``(n,)``.
+        tau_ff: The nominal torque, shape ``(K, n)``.
+        signal: Whether the noise has the command share.
         hold: Control periods per noise period.
-        dt: The control period [s].
-        weights: ``G_k = ∂L/∂P_k[x, x]``, shape ``(K + 1, 2n, 2n)``, each symmetric.
+        weights: ``G_k = ∂L/∂P_k[x, x]``, shape ``(K + 1, s, s)``, each symmetric.
 
     Returns:
-        ``∂L/∂a_q``, ``∂L/∂a_v``, ``∂L/∂M⁻¹`` ``(K, n, n)`` and ``∂L/∂S_k`` ``(K, n, d)``, where
-        ``a_q = ∂q̈/∂q``, ``a_v = ∂q̈/∂v`` and ``M⁻¹`` are those of sample ``k``.
+        ``∂L/∂A_k`` ``(K, s, s)``, ``∂L/∂B_k`` ``(K, s, n)``, ``∂L/∂K_k`` ``(K, n, s)`` and
+        ``∂L/∂τ_ff,k`` ``(K, n)``.
     """
     count, s, size = top.shape[0], top.shape[1], top.shape[2]
     n, d = b_mat.shape[2], spread.shape[2]
     rows = np.empty((s, size))
-    w_aq, w_av, w_minv = np.zeros((count, n, n)), np.zeros((count, n, n)), np.zeros((count, n, n))
-    w_spread = np.zeros((count, n, d))
+    w_a, w_b = np.zeros((count, s, s)), np.zeros((count, s, n))
+    w_gain, w_tau = np.zeros((count, n, s)), np.zeros((count, n))
     lam = np.zeros((size, size))
     lam[:s, :s] = weights[count]
     times = np.empty((size, size))  # Λ F
     d_top = np.empty((s, size))  # ∂L/∂(F's x rows)
+    by_spread = np.empty((n, d))
     for k in range(count - 1, -1, -1):
         _rows_into(top[k], hat[k], rows)  # F P̂'s x rows
         for a in range(s):  # ∂L/∂F = 2 Λ F P̂, its x rows: 2 (Λ_xx (top P̂) + Λ_xε P̂_ε)
@@ -150,23 +178,38 @@ def feedforward_backward(top: np.ndarray, hat: np.ndarray, b_mat: np.ndarray, sp
         for i in range(s):
             for j in range(s):
                 lam[i, j] += weights[k, i, j]
-        # A = (I + dt² a_q, dt I + dt² a_v; dt a_q, I + dt a_v), B S = (dt² M⁻¹ S; dt M⁻¹ S)
-        for i in range(n):
-            for j in range(n):
-                w_aq[k, i, j] = dt * dt * d_top[i, j] + dt * d_top[n + i, j]
-                w_av[k, i, j] = dt * dt * d_top[i, n + j] + dt * d_top[n + i, n + j]
-        for i in range(n):
-            for j in range(d):  # ∂L/∂(M⁻¹ S) = dt² (x's q rows) + dt (its v rows)
-                through = dt * dt * d_top[i, s + j] + dt * d_top[n + i, s + j]
-                for c in range(n):  # ∂L/∂M⁻¹[i, c] += through S[c, j]
-                    w_minv[k, i, c] += through * spread[k, c, j]
+        for a in range(s):
+            for b in range(s):
+                w_a[k, a, b] = d_top[a, b]
+            for c in range(n):  # ∂L/∂B = ∂L/∂(B S) Sᵀ
+                total = 0.0
+                for j in range(d):
+                    total += d_top[a, s + j] * spread[k, c, j]
+                w_b[k, a, c] = total
         for c in range(n):  # ∂L/∂S = Bᵀ ∂L/∂(B S)
             for j in range(d):
                 total = 0.0
                 for a in range(s):
                     total += b_mat[k, a, c] * d_top[a, s + j]
-                w_spread[k, c, j] = total
-    return w_aq, w_av, w_minv, w_spread
+                by_spread[c, j] = total
+        if not signal:
+            continue
+        for i in range(n):  # S[i, n + i] = c_i r_i, r_i = sqrt(τ_i² + (K P_k Kᵀ)_ii): into τ, K and P_k
+            if fraction[i] == 0.0 or spread[k, i, n + i] == 0.0:
+                continue
+            root = spread[k, i, n + i] / fraction[i]
+            w_tau[k, i] = by_spread[i, n + i] * fraction[i] * tau_ff[k, i] / root
+            if _feedback(gains[k], hat[k], i) <= 0.0:
+                continue
+            by_feedback = by_spread[i, n + i] * fraction[i] * 0.5 / root
+            for a in range(s):
+                row = 0.0
+                for b in range(s):
+                    row += hat[k, a, b] * gains[k, i, b]
+                w_gain[k, i, a] = 2.0 * by_feedback * row
+                for b in range(s):
+                    lam[a, b] += by_feedback * gains[k, i, a] * gains[k, i, b]
+    return w_a, w_b, w_gain, w_tau
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -180,24 +223,25 @@ def _rows_into(top: np.ndarray, cov: np.ndarray, out: np.ndarray) -> None:  # pr
             out[a, b] = total
 
 
+
+
 @numba.njit(cache=True, nogil=True, fastmath=False)
-def contracted_differences(w_aq: np.ndarray, w_av: np.ndarray, w_minv: np.ndarray, base: tuple[np.ndarray, ...],
-                           moved: tuple[np.ndarray, ...], steps: np.ndarray) -> np.ndarray:  # pragma: no cover
-    """``∂L/∂z_k`` for each sample's ``z_k = (q_k, v_k, τ_k)`` ``(K, 3n)``: the weights of
-    `feedforward_adjoint` times the forward differences of the ABA derivatives ``(a_q, a_v, M⁻¹)``,
-    ``base`` at each ``z_k`` ``(K, n, n)`` and ``moved`` at ``z_k + h e_j`` ``(3n K, n, n)``
-    (sample ``k``'s ``3n`` rows together), ``h = steps[k, j]``.
+def contracted_differences(weights: tuple[np.ndarray, ...], base: tuple[np.ndarray, ...], moved: tuple[np.ndarray, ...],
+                           steps: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+    """``∂L/∂z_k`` for each sample's ``z_k`` ``(K, 3n)``: the weights ``∂L/∂θ`` on each of a
+    sample's terms ``θ`` (``(K, n, n)`` each) times the terms' forward differences, ``base`` at
+    each ``z_k`` ``(K, n, n)`` and ``moved`` at ``z_k + h e_j`` ``(3n K, n, n)`` (sample ``k``'s
+    ``3n`` rows together), ``h = steps[k, j]``.
     """
-    count, n = w_aq.shape[0], w_aq.shape[1]
+    count, n = weights[0].shape[0], weights[0].shape[1]
     out = np.empty((count, 3 * n))
     for k in range(count):
         for j in range(3 * n):
             row = 3 * n * k + j
             total = 0.0
-            for a in range(n):
-                for b in range(n):
-                    total += w_aq[k, a, b] * (moved[0][row, a, b] - base[0][k, a, b])
-                    total += w_av[k, a, b] * (moved[1][row, a, b] - base[1][k, a, b])
-                    total += w_minv[k, a, b] * (moved[2][row, a, b] - base[2][k, a, b])
+            for t in range(len(weights)):
+                for a in range(n):
+                    for b in range(n):
+                        total += weights[t][k, a, b] * (moved[t][row, a, b] - base[t][k, a, b])
             out[k, j] = total / steps[k, j]
     return out

@@ -7,23 +7,23 @@ import numpy as np
 import pytest
 
 from sfcore import Arm, InvalidInputError
-from sfcore.control import ComputedTorque
-from sfcore.covariance_adjoint import feedforward_forward
+from sfcore.control import PD, ComputedTorque
+from sfcore.covariance_adjoint import noise_forward
 from sfcore.linearization import Linearisation
 from sfcore.noise import SignalDependentNoise
 from sfcore.planning import plan_best_motion, plan_best_timed_line
 from sfcore.planning.motion_family import Layout, fit
-from sfcore.planning.motion_gradient import _noise_spread, r95_gradient
+from sfcore.planning.motion_gradient import r95_gradient
 from sfcore.planning.motion_objective import MotionProblem, onto_ball
 from sfcore.prediction import propagate_covariance
 
 
-def _problem(arm, start, target, signal=True, period=1e-3, free_start=False, controller=None):
+def _problem(arm, start, target, signal=True, period=1e-3, free_start=False, controller=None, window=(0.1, 0.8)):
     """A best-motion problem of the task and a decision of it: the best-timed line fitted into
     the family, onto the ball, its hit time moved off its control sample, its bumps bent."""
     noise = SignalDependentNoise.actuator(arm.effort_limits)
     variance = noise.per_joint(arm.n)
-    line = plan_best_timed_line(arm, start, target, (0.1, 0.8), noise_variance=variance,
+    line = plan_best_timed_line(arm, start, target, window, noise_variance=variance,
                                 noise=noise if signal else None, period=period)
     layout = Layout(arm.n, 3, free_start=free_start)
     hit_index = int(round(line.params["hit_time"] / line.dt))
@@ -86,14 +86,36 @@ def test_the_adjoint_forward_pass_is_the_predictions_recursion(spatial):
     expected = propagate_covariance(arm, window, problem.variance, period=3e-3, noise=problem.noise).state_covariance
     lin = Linearisation.along(arm, q[:k + 1], v[:k + 1], tau[:k + 1], problem.dt)
     noise_variance, fraction = problem.noise.floor_variance(arm.n), problem.noise.command_share(arm.n)
-    _, hat, last = feedforward_forward(lin.A, lin.B, _noise_spread(noise_variance, fraction, tau[:k + 1]), 3)
+    gains = np.zeros((k + 1, arm.n, 2 * arm.n))
+    _, hat, last, _ = noise_forward(lin.A, lin.B, gains, np.sqrt(noise_variance), fraction, tau[:k + 1], True, 3)
     found = np.concatenate([hat[:, :2 * arm.n, :2 * arm.n], last[None, :2 * arm.n, :2 * arm.n]])
     np.testing.assert_allclose(found, expected, rtol=1e-10, atol=1e-12 * np.abs(expected).max())
 
 
-def test_the_gradient_under_feedback_is_left_to_the_differences(planar):
+@pytest.mark.parametrize("signal", [True, False])
+def test_the_adjoint_gradient_under_computed_torque_is_the_predictions_own(spatial, signal):
+    """Computed torque cancels the arm (`computed_torque_covariance`): its noise's command share
+    follows the feedback torque's predicted variance, which the adjoint carries back too."""
+    problem, x = _problem(*spatial, signal=signal, period=5e-3, controller=ComputedTorque(frequency_hz=5.0))
+    r95, gradient = r95_gradient(problem, x)
+    assert r95 == pytest.approx(problem.compute(x)["r95"], rel=1e-9)
+    differences = _central_differences(problem, x)
+    scale = np.abs(differences).max()
+    np.testing.assert_allclose(gradient, differences, rtol=1e-4, atol=1e-6 * scale)
+
+
+def test_the_adjoint_gradient_of_a_slow_hit_under_computed_torque_starts_where_the_loop_forgets(planar):
+    problem, x = _problem(*planar, controller=ComputedTorque(frequency_hz=5.0), window=(1.2, 1.6))
+    assert problem._forgotten_before(int(x[0] / problem.dt)) > 0  # the objective's window starts late
+    r95, gradient = r95_gradient(problem, x)
+    assert r95 == pytest.approx(problem.compute(x)["r95"], rel=1e-9)
+    differences = _central_differences(problem, x)
+    np.testing.assert_allclose(gradient, differences, rtol=1e-4, atol=1e-6 * np.abs(differences).max())
+
+
+def test_the_gradient_under_a_feedback_that_does_not_cancel_the_arm_is_left_to_the_differences(planar):
     arm, start, target = planar
-    problem, x = _problem(arm, start, target, controller=ComputedTorque(frequency_hz=5.0))
+    problem, x = _problem(arm, start, target, controller=PD(kp=50.0, kd=5.0))
     assert r95_gradient(problem, x) is None
     assert problem.gradient(x) is None and problem.differenced_gradients == 1
 

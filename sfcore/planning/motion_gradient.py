@@ -22,13 +22,15 @@ import math
 import numpy as np
 
 from ..aba_derivatives import aba_derivatives_batch, rnea_derivatives_batch
-from ..covariance_adjoint import contracted_differences, feedforward_backward, feedforward_forward
+from ..covariance_adjoint import contracted_differences, noise_backward, noise_forward
 from ..exceptions import SfcoreError
 from ..fixed_order import matmul
 from ..integration import hold_factor
 from ..linearization import Linearisation
+from ..model import Arm
 from ..noise import noise_terms
 from ..passing import Pass
+from ..prediction import _stable_error
 from .motion_family import joint_positions
 from .slsqp import STEP
 
@@ -36,27 +38,40 @@ from .slsqp import STEP
 def r95_gradient(problem, x: np.ndarray) -> tuple[float, np.ndarray] | None:  # type: ignore[no-untyped-def]
     """The predicted r95 [m] of decision ``x`` (this module's own forward pass; the same as
     ``problem.evaluate(x)["r95"]`` to rounding) and its gradient ``(size,)`` [m per unit of each
-    entry]; None where this gradient does not apply (a controller that feeds back) or the r95
-    is not finite (no gradient to follow).
+    entry]; None where this gradient does not apply (a feedback other than one that cancels the
+    arm, `sfcore.control.Controller.cancelled_error_gains`) or the r95 is not finite (no gradient
+    to follow).
 
     Args:
         problem: A `sfcore.planning.motion_objective.MotionProblem`.
         x: A decision of its layout, shape ``(size,)``.
     """
-    if problem.controller is not None and problem.controller.feeds_back:
-        return None
     arm, dt, layout, n = problem.arm, problem.dt, problem.layout, problem.arm.n
+    controller = problem.controller
+    cancelled = None
+    if controller is not None and controller.feeds_back:
+        cancelled = controller.cancelled_error_gains(n, dt)
+        if cancelled is None or controller.looks_ahead or not _stable_error(*cancelled, dt):
+            return None
     t, q, v, a, tau, _ = problem._played(x)
     hit_time = float(x[0])
     k = min(int(np.floor(hit_time / dt + 1e-9)), q.shape[0] - 2)
-    steps = k + 1  # the window's linearised steps, samples 0 .. k; the state at k + 1 is its last
+    first = problem._forgotten_before(k)  # the window the objective predicts from, as `MotionProblem.r95`
+    rows = slice(first, k + 1)  # its linearised steps; the state at k + 1 is its last
+    steps = k + 1 - first
     variance, fraction = noise_terms(n, problem.variance, problem.noise)
+    signal = fraction is not None
+    share = np.zeros(n) if fraction is None else np.asarray(fraction, dtype=float)
     hold = hold_factor(dt, problem.period)
-    lin = Linearisation.along(arm, q[:steps], v[:steps], tau[:steps], dt)
-    spread = _noise_spread(variance, fraction, tau[:steps])
-    top, hat, last = feedforward_forward(lin.A, lin.B, spread, hold)
+    if cancelled is None:
+        terms = _Terms.feedforward(arm, q[rows], v[rows], a[rows], tau[rows], dt)
+    else:
+        terms = _Terms.cancelled(arm, q[rows], v[rows], a[rows], dt, *cancelled)
+    torque = np.ascontiguousarray(tau[rows])
+    top, hat, last, spread = noise_forward(terms.a_mat, terms.b_mat, terms.gains, np.sqrt(variance), share, torque,
+                                           signal, hold)
     s = 2 * n
-    before, after = hat[k, :s, :s], last[:s, :s]
+    before, after = hat[k - first, :s, :s], last[:s, :s]
     _, q_h, v_h, a_h, *_ = layout.split(x)
     at_hit = problem.hit_terms(q_h, v_h, a_h)
     if at_hit is None:
@@ -66,38 +81,99 @@ def r95_gradient(problem, x: np.ndarray) -> tuple[float, np.ndarray] | None:  # 
     if not math.isfinite(r95):
         return None
     weights = np.zeros((steps + 1, s, s))
-    weights[k], weights[k + 1] = (1.0 - w) * weight, w * weight
-    w_aq, w_av, w_minv, w_spread = feedforward_backward(top, hat, lin.B, spread, hold, dt, weights)
-    g_z = _state_derivatives(arm, q[:steps], v[:steps], tau[:steps], (lin.da_dq, lin.da_dv, lin.m_inv),
-                             (w_aq, w_av, w_minv))
-    g_tau = g_z[:, 2 * n:]
-    if fraction is not None:  # the command's share of the noise, c |τ|
-        g_tau = g_tau + w_spread[:, np.arange(n), n + np.arange(n)] * fraction * np.sign(tau[:steps])
-    dtau_dq, dtau_dv, mass, _ = rnea_derivatives_batch(arm.dynamics, q[:steps], v[:steps], a[:steps],
-                                                       threads=arm.num_threads)
-    g_q = np.zeros((steps + 1, n))
-    g_v = np.zeros((steps + 1, n))
-    g_q[:steps] = g_z[:, :n] + matmul(g_tau[:, None, :], dtau_dq)[:, 0]
-    g_v[:steps] = g_z[:, n:2 * n] + matmul(g_tau[:, None, :], dtau_dv)[:, 0]
-    g_a = matmul(mass, g_tau[:, :, None])[:, :, 0]  # M symmetric
-    g_v[1:steps + 1] += g_a / dt  # a_k = (v_{k+1} - v_k) / dt
-    g_v[:steps] -= g_a / dt
-    g_q[1:] += g_v[1:] / dt  # v_k = (q_k - q_{k-1}) / dt, v_0 = 0
+    weights[k - first], weights[steps] = (1.0 - w) * weight, w * weight
+    w_a, w_b, w_gain, w_tau = noise_backward(top, hat, spread, terms.b_mat, terms.gains, share, torque, signal, hold,
+                                             weights)
+    g_q_z, g_v_z, g_third = terms.state_derivatives(arm, terms.weights(w_a, w_b, w_gain, dt))
+    # τ = RNEA(q, v, q̈); z's third part is τ itself feed-forward, q̈ under computed torque
+    g_tau = w_tau + g_third if cancelled is None else w_tau
+    g_q, g_v = np.zeros((k + 2, n)), np.zeros((k + 2, n))
+    g_q[rows] = g_q_z + matmul(g_tau[:, None, :], terms.dtau_dq)[:, 0]
+    g_v[rows] = g_v_z + matmul(g_tau[:, None, :], terms.dtau_dv)[:, 0]
+    g_a = matmul(terms.mass, g_tau[:, :, None])[:, :, 0]  # M symmetric
+    if cancelled is not None:
+        g_a = g_a + g_third
+    g_v[first + 1:k + 2] += g_a / dt  # a_j = (v_{j+1} - v_j) / dt
+    g_v[rows] -= g_a / dt
+    g_q[1:] += g_v[1:] / dt  # v_j = (q_j - q_{j-1}) / dt, v_0 = 0
     g_q[:-1] -= g_v[1:] / dt
-    return r95, direct + _through_samples(problem, x, q[:steps + 1], g_q, k)
+    return r95, direct + _through_samples(problem, x, q[:k + 2], g_q, k)
 
 
-def _noise_spread(variance: np.ndarray, fraction: np.ndarray | None, tau: np.ndarray) -> np.ndarray:
-    """``S_k`` ``(K, n, d)`` of the torque noise ``w_k = S_k ε``: the floor's standard deviation,
-    and with a signal-dependent share ``c |τ_k|`` beside it (as `sfcore.covariance.closed_loop_covariance`).
+class _Terms:
+    """One window's step terms for `noise_forward` (``A_k``, ``B_k``, ``K_k``), the per-sample
+    terms ``θ(z_k)`` they are made of, and how a weight on the step terms is a weight on those:
+    feed-forward ``θ = (a_q, a_v, M⁻¹)`` of ``z = (q, v, τ)`` (the ABA derivatives); under
+    computed torque ``θ = (∂RNEA/∂q, ∂RNEA/∂v, M, M⁻¹)`` of ``z = (q, v, q̈)``. ``dtau_dq``,
+    ``dtau_dv`` and ``mass`` are the RNEA's derivatives at the window's samples, for ``τ``'s chain.
     """
-    count, n = tau.shape
-    spread = np.zeros((count, n, n if fraction is None else 2 * n))
-    joints = np.arange(n)
-    spread[:, joints, joints] = np.sqrt(variance)
-    if fraction is not None:
-        spread[:, joints, n + joints] = fraction * np.sqrt(tau**2)
-    return spread
+
+    def __init__(self, a_mat: np.ndarray, b_mat: np.ndarray, gains: np.ndarray, z: np.ndarray,
+                 base: tuple[np.ndarray, ...], rnea: tuple[np.ndarray, ...],
+                 gains_of: tuple[np.ndarray, np.ndarray] | None):
+        self.a_mat, self.b_mat, self.gains, self.z, self.base = a_mat, b_mat, gains, z, base
+        self.dtau_dq, self.dtau_dv, self.mass = rnea
+        self.gains_of = gains_of  # (K_p, K_d) under computed torque
+
+    @classmethod
+    def feedforward(cls, arm: Arm, q: np.ndarray, v: np.ndarray, a: np.ndarray, tau: np.ndarray, dt: float) -> _Terms:
+        """The open loop's: ``A_k``, ``B_k`` of `sfcore.linearization.Linearisation`, no gains."""
+        lin = Linearisation.along(arm, q, v, tau, dt)
+        dtau_dq, dtau_dv, mass, _ = rnea_derivatives_batch(arm.dynamics, q, v, a, threads=arm.num_threads)
+        gains = np.zeros((q.shape[0], arm.n, 2 * arm.n))
+        return cls(lin.A, lin.B, gains, np.concatenate([q, v, tau], axis=1), (lin.da_dq, lin.da_dv, lin.m_inv),
+                   (dtau_dq, dtau_dv, mass), None)
+
+    @classmethod
+    def cancelled(cls, arm: Arm, q: np.ndarray, v: np.ndarray, a: np.ndarray, dt: float, kp: np.ndarray,
+                  kd: np.ndarray) -> _Terms:
+        """Computed torque's (`sfcore.covariance.computed_torque_covariance`): every joint's
+        error step, ``B = (dt² M⁻¹; dt M⁻¹)`` and the command's gains ``K = (M K_p - ∂τ/∂q, M K_d - ∂τ/∂v)``.
+        """
+        n = arm.n
+        dtau_dq, dtau_dv, mass, m_inv = rnea_derivatives_batch(arm.dynamics, q, v, a, threads=arm.num_threads)
+        step = np.zeros((2 * n, 2 * n))
+        joints = np.arange(n)
+        step[joints, joints], step[joints, n + joints] = 1.0 - dt * dt * kp, dt - dt * dt * kd
+        step[n + joints, joints], step[n + joints, n + joints] = -dt * kp, 1.0 - dt * kd
+        a_mat = np.ascontiguousarray(np.broadcast_to(step, (q.shape[0], 2 * n, 2 * n)))
+        b_mat = np.concatenate([dt * dt * m_inv, dt * m_inv], axis=1)
+        gains = np.concatenate([mass * kp - dtau_dq, mass * kd - dtau_dv], axis=2)
+        return cls(a_mat, b_mat, gains, np.concatenate([q, v, a], axis=1), (dtau_dq, dtau_dv, mass, m_inv),
+                   (dtau_dq, dtau_dv, mass), (kp, kd))
+
+    def weights(self, w_a: np.ndarray, w_b: np.ndarray, w_gain: np.ndarray, dt: float) -> tuple[np.ndarray, ...]:
+        """``∂L/∂θ`` of `noise_backward`'s weights on ``A_k``, ``B_k``, ``K_k``: feed-forward ``A =
+        (I + dt² a_q, dt I + dt² a_v; dt a_q, I + dt a_v)``, ``B = (dt² M⁻¹; dt M⁻¹)``; under computed
+        torque ``A`` is constant and ``K = (M K_p - ∂τ/∂q, M K_d - ∂τ/∂v)``.
+        """
+        n = self.mass.shape[1]
+        by_m_inv = dt * dt * w_b[:, :n] + dt * w_b[:, n:]
+        if self.gains_of is None:
+            return (dt * dt * w_a[:, :n, :n] + dt * w_a[:, n:, :n], dt * dt * w_a[:, :n, n:] + dt * w_a[:, n:, n:],
+                    by_m_inv)
+        kp, kd = self.gains_of
+        return (-w_gain[:, :, :n], -w_gain[:, :, n:], w_gain[:, :, :n] * kp + w_gain[:, :, n:] * kd, by_m_inv)
+
+    def state_derivatives(self, arm: Arm, weights: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``∂L/∂z_k`` split in three ``(K, n)``: the weights times each term's forward differences
+        in each entry of ``z_k``, ``3n`` moved states per sample in one compiled batch.
+        """
+        count, n, z = self.z.shape[0], arm.n, self.z
+        each = np.repeat(z, 3 * n, axis=0).reshape(count, 3 * n, 3 * n)  # sample k's 3n moved copies
+        entries = np.arange(3 * n)
+        each[:, entries, entries] += STEP * np.maximum(1.0, np.abs(z))
+        steps = each[:, entries, entries] - z  # the steps the arithmetic took
+        moved = each.reshape(count * 3 * n, 3 * n)
+        parts = (moved[:, :n], moved[:, n:2 * n], moved[:, 2 * n:])
+        if self.gains_of is None:
+            at_moved: tuple[np.ndarray, ...] = aba_derivatives_batch(arm.dynamics, *parts, threads=arm.num_threads)
+        else:
+            at_moved = rnea_derivatives_batch(arm.dynamics, *parts, threads=arm.num_threads)
+        g_z = contracted_differences(tuple(np.ascontiguousarray(w) for w in weights),
+                                     tuple(np.ascontiguousarray(b) for b in self.base),
+                                     tuple(np.ascontiguousarray(m) for m in at_moved), steps)
+        return g_z[:, :n], g_z[:, n:2 * n], g_z[:, 2 * n:]
 
 
 def _pass_derivatives(problem, x: np.ndarray, before: np.ndarray, after: np.ndarray,  # type: ignore[no-untyped-def]
@@ -181,24 +257,6 @@ def _step(x: np.ndarray, i: int, k: int, dt: float) -> float:
     if i == 0 and int(np.floor((x[0] + h) / dt + 1e-9)) != k:
         h = -h
     return h
-
-
-def _state_derivatives(arm, q: np.ndarray, v: np.ndarray, tau: np.ndarray,  # type: ignore[no-untyped-def]
-                       base: tuple[np.ndarray, ...], weights: tuple[np.ndarray, ...]) -> np.ndarray:
-    """``∂L/∂z_k``, ``z_k = (q_k, v_k, τ_k)`` ``(K, 3n)``: the weights on each sample's ABA
-    derivatives ``(a_q, a_v, M⁻¹)`` times their forward differences in each entry of ``z_k``.
-    """
-    count, n = q.shape
-    z = np.concatenate([q, v, tau], axis=1)
-    steps = STEP * np.maximum(1.0, np.abs(z))
-    each = np.repeat(z, 3 * n, axis=0).reshape(count, 3 * n, 3 * n)  # sample k's 3n moved copies
-    joints = np.arange(3 * n)
-    each[:, joints, joints] += steps
-    steps = each[:, joints, joints] - z  # the steps the arithmetic took
-    moved = each.reshape(count * 3 * n, 3 * n)
-    derivatives = aba_derivatives_batch(arm.dynamics, moved[:, :n], moved[:, n:2 * n], moved[:, 2 * n:],
-                                        threads=arm.num_threads)
-    return contracted_differences(*weights, base, derivatives, steps)
 
 
 def _through_samples(problem, x: np.ndarray, q: np.ndarray, g_q: np.ndarray,  # type: ignore[no-untyped-def]
