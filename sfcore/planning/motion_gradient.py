@@ -51,7 +51,7 @@ def r95_gradient(problem, x: np.ndarray) -> tuple[float, np.ndarray] | None:  # 
     cancelled = None
     if controller is not None and controller.feeds_back:
         cancelled = controller.cancelled_error_gains(n, dt)
-        if cancelled is None or controller.looks_ahead or not _stable_error(*cancelled, dt):
+        if cancelled is None or controller.looks_ahead or not _stable_error(cancelled[0], cancelled[1], dt):
             return None
     t, q, v, a, tau, _ = problem._played(x)
     hit_time = float(x[0])
