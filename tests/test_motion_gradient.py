@@ -12,7 +12,7 @@ from sfcore.covariance_adjoint import noise_forward
 from sfcore.linearization import Linearisation
 from sfcore.noise import SignalDependentNoise
 from sfcore.planning import plan_best_motion, plan_best_timed_line
-from sfcore.planning.motion_family import Layout, fit
+from sfcore.planning.motion_family import Layout, fit, joint_positions, joint_positions_between
 from sfcore.planning.motion_gradient import r95_gradient
 from sfcore.planning.motion_objective import MotionProblem, onto_ball
 from sfcore.prediction import propagate_covariance
@@ -134,3 +134,12 @@ def test_the_plan_checks_its_adjoint_gradients_and_counts_them(planar):
     with pytest.raises(InvalidInputError, match="gradient should be one of"):
         plan_best_motion(arm, start, target, (0.1, 0.8), noise_variance=noise.per_joint(2), noise=noise,
                          gradient="adjoints")
+
+
+def test_the_positions_between_two_samples_are_the_whole_motions_there(spatial):
+    problem, x = _problem(*spatial)
+    whole = joint_positions(problem.q0, x, problem.layout, problem.dt)[1]
+    k = int(x[0] / problem.dt)
+    for first, last in ((0, k + 2), (k - 5, k + 1), (k + 1, k + 4), (3, whole.shape[0])):
+        np.testing.assert_allclose(joint_positions_between(problem.q0, x, problem.layout, problem.dt, first, last),
+                                   whole[first:last], rtol=0, atol=1e-15)

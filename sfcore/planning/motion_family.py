@@ -158,6 +158,27 @@ def joint_positions(q0: np.ndarray, x: np.ndarray, layout: Layout, dt: float) ->
     return t, np.vstack([q1, q2]), hit_time
 
 
+def joint_positions_between(q0: np.ndarray, x: np.ndarray, layout: Layout, dt: float, first: int,
+                            last: int) -> np.ndarray:
+    """`joint_positions`'s ``q`` at samples ``first .. last - 1`` alone, shape ``(last - first, n)``
+    (the best motion's gradient differences the samples its objective reads, not the whole motion).
+    """
+    hit_time, q_h, v_h, a_h, c, brake = layout.split(x)
+    q0 = layout.start(x, q0)
+    t, tau, s, stop = _clock(hit_time, brake, q_h, v_h, dt)
+    approach = tau.size
+    zero = np.zeros_like(q0)
+    parts = []
+    if first < approach:
+        before = tau[first:min(last, approach)]
+        q1 = hermite5_position(q0, zero, zero, q_h, v_h, a_h, hit_time, before)
+        parts.append(q1 + matmul(matmul(_powers(before, layout.coefficients.shape[2]), layout.coefficients[0].T), c))
+    if last > approach:
+        after = s[max(first - approach, 0):last - approach]
+        parts.append(hermite5_position(q_h, v_h, a_h, stop, zero, zero, brake, after))
+    return np.vstack(parts)
+
+
 def _clock(hit_time: float, brake: float, q_h: np.ndarray, v_h: np.ndarray,
            dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The samples ``t`` [s] of a motion, ``t / t_h`` up to the hit, the brake's own ``tau``

@@ -31,7 +31,7 @@ from ..model import Arm
 from ..noise import noise_terms
 from ..passing import Pass
 from ..prediction import _stable_error
-from .motion_family import joint_positions
+from .motion_family import joint_positions_between
 from .slsqp import STEP
 
 
@@ -97,7 +97,7 @@ def r95_gradient(problem, x: np.ndarray) -> tuple[float, np.ndarray] | None:  # 
     g_v[rows] -= g_a / dt
     g_q[1:] += g_v[1:] / dt  # v_j = (q_j - q_{j-1}) / dt, v_0 = 0
     g_q[:-1] -= g_v[1:] / dt
-    return r95, direct + _through_samples(problem, x, q[:k + 2], g_q, k)
+    return r95, direct + _through_samples(problem, x, g_q, max(first - 1, 0), k)
 
 
 class _Terms:
@@ -259,17 +259,20 @@ def _step(x: np.ndarray, i: int, k: int, dt: float) -> float:
     return h
 
 
-def _through_samples(problem, x: np.ndarray, q: np.ndarray, g_q: np.ndarray,  # type: ignore[no-untyped-def]
+def _through_samples(problem, x: np.ndarray, g_q: np.ndarray, first: int,  # type: ignore[no-untyped-def]
                      k: int) -> np.ndarray:
-    """``Σ_k g_q[k] · ∂q_k/∂x`` ``(size,)``, ``∂q_k/∂x`` by forward differences of the motion's
-    polynomials (`motion_family.joint_positions`) over the samples ``q (k + 2, n)``.
+    """``Σ_j g_q[j] · ∂q_j/∂x`` ``(size,)`` over samples ``first .. k + 1`` (``g_q (k + 2, n)`` is
+    zero before), ``∂q_j/∂x`` by forward differences of the motion's polynomials
+    (`motion_family.joint_positions_between`).
     """
+    dt, layout = problem.dt, problem.layout
+    weights = g_q[first:].ravel()
+    q = joint_positions_between(problem.q0, x, layout, dt, first, k + 2)
     out = np.zeros(x.size)
-    rows = q.shape[0]
     for i in range(x.size):
-        h = _step(x, i, k, problem.dt)
+        h = _step(x, i, k, dt)
         moved = x.copy()
         moved[i] += h
-        moved_q = joint_positions(problem.q0, moved, problem.layout, problem.dt)[1][:rows]
-        out[i] = float(matmul(g_q.ravel(), (moved_q - q).ravel())) / h  # summed in order
+        moved_q = joint_positions_between(problem.q0, moved, layout, dt, first, k + 2)
+        out[i] = float(matmul(weights, (moved_q - q).ravel())) / h  # summed in order
     return out
