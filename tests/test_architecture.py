@@ -20,7 +20,7 @@ CORE_LAYERS = [
     {"model", "aba_derivatives", "aba_lanes"},
     {"linearization", "integration", "ik", "inverse_dynamics", "limits"},
     {"feedback"},
-    {"controller", "covariance", "stepping", "gramian"},
+    {"controller", "covariance", "covariance_adjoint", "stepping", "gramian"},
     {"control", "closed_loop_horizon"},
     {"controllability", "simulation", "prediction", "approach"},
     {"planning", "statistics"},

@@ -12,8 +12,8 @@ from sfcore.covariance_adjoint import noise_forward
 from sfcore.linearization import Linearisation
 from sfcore.noise import SignalDependentNoise
 from sfcore.planning import plan_best_motion, plan_best_timed_line
-from sfcore.planning.motion_family import Layout, fit, joint_positions, joint_positions_between
-from sfcore.planning.motion_gradient import r95_gradient
+from sfcore.planning.motion_family import Layout, fit, joint_positions, joint_positions_at
+from sfcore.planning.motion_gradient import gradients, r95_gradient
 from sfcore.planning.motion_objective import MotionProblem, onto_ball
 from sfcore.prediction import propagate_covariance
 
@@ -136,10 +136,39 @@ def test_the_plan_checks_its_adjoint_gradients_and_counts_them(planar):
                          gradient="adjoints")
 
 
-def test_the_positions_between_two_samples_are_the_whole_motions_there(spatial):
+def test_the_positions_at_some_samples_are_the_whole_motions_there(spatial):
     problem, x = _problem(*spatial)
     whole = joint_positions(problem.q0, x, problem.layout, problem.dt)[1]
     k = int(x[0] / problem.dt)
-    for first, last in ((0, k + 2), (k - 5, k + 1), (k + 1, k + 4), (3, whole.shape[0])):
-        np.testing.assert_allclose(joint_positions_between(problem.q0, x, problem.layout, problem.dt, first, last),
-                                   whole[first:last], rtol=0, atol=1e-15)
+    for samples in (np.arange(k + 2), np.array([0, 3, k, k + 1, k + 5]), np.arange(k + 1, whole.shape[0])):
+        np.testing.assert_allclose(joint_positions_at(problem.q0, x, problem.layout, problem.dt, samples),
+                                   whole[samples], rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("controller", [None, ComputedTorque(frequency_hz=5.0)])
+def test_the_margins_jacobian_is_their_own_differences(spatial, controller):
+    """Every constraint: the torque, speed and joint-limit peaks, the hit speed, the run-up."""
+    problem, x = _problem(*spatial, free_start=True, controller=controller)
+    problem.hit_speed = (0.1, 5.0)
+    r95, by_r95, by_margins = gradients(problem, x)
+    assert by_margins.shape == (problem.compute(x)["margins"].size, x.size)
+    forward, backward = np.zeros_like(by_margins), np.zeros_like(by_margins)
+    base = problem.compute(x)["margins"]
+    for i in range(x.size):
+        h = 1e-6 * max(1.0, abs(x[i]))
+        up, down = x.copy(), x.copy()
+        up[i] += h
+        down[i] -= h
+        forward[:, i] = (problem.compute(up)["margins"] - base) / h
+        backward[:, i] = (base - problem.compute(down)["margins"]) / h
+    differences = 0.5 * (forward + backward)
+    scale = np.abs(differences).max(axis=1, keepdims=True) + 1e-12
+    # where a peak is tied between two samples (a joint that barely moves) the margin has a kink,
+    # its one-sided differences apart: no single slope to compare there
+    smooth = np.abs(forward - backward) <= 1e-3 * (np.abs(differences) + 1e-3 * scale)
+    assert smooth.mean() > 0.9
+    # the reference differences second differences of the positions too: 1e-5 of a row is their rounding
+    error = np.abs(by_margins - differences) / (1e-4 * np.abs(differences) + 1e-5 * scale)
+    assert error[smooth].max() <= 1.0
+
+    np.testing.assert_allclose(by_r95, r95_gradient(problem, x)[1], rtol=1e-12, atol=1e-15)

@@ -368,17 +368,10 @@ def _solve(problem: MotionProblem, x0: np.ndarray, scale: np.ndarray, lower: np.
     if not np.isfinite(r0):  # no prediction to descend from (it diverged there)
         return x0.copy()
 
-    projected: dict[bytes, np.ndarray] = {}  # a gradient's points, for its objective and its constraints
-
     def full(y: np.ndarray) -> np.ndarray:  # every candidate's hit posture on the ball, by construction
-        key = y.tobytes()
-        if key not in projected:
-            if len(projected) > 4 * y.size:
-                projected.clear()
-            x = x0.copy()
-            x[free] = y * scale[free]
-            projected[key] = onto_ball(problem, x, problem.target)
-        return projected[key]
+        x = x0.copy()
+        x[free] = y * scale[free]
+        return onto_ball(problem, x, problem.target)
 
     def scaled(out: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return (np.array([math.log(min(out["r95"], 1e6 * r0) / r0)]), np.zeros(0), out["margins"] - margin)
@@ -389,27 +382,18 @@ def _solve(problem: MotionProblem, x0: np.ndarray, scale: np.ndarray, lower: np.
     def values_many(ys: list[np.ndarray]) -> list[tuple[np.ndarray, ...]]:
         return [scaled(out) for out in problem.evaluate_many([full(y) for y in ys])]
 
-    started: dict[bytes, Any] = {}  # the constraints of a gradient's points, computing while the adjoint runs
-
-    def objective_gradient(y: np.ndarray, points: list[np.ndarray], steps: list[float]) -> np.ndarray | None:
-        if not problem.adjoint:
-            return None
-        started.clear()
-        started[np.concatenate(points).tobytes()] = problem.margins_many([full(p) for p in points])
+    def gradients(y: np.ndarray, points: list[np.ndarray],
+                  steps: list[float]) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         x = full(y)
         r95 = problem.evaluate(x)["r95"]
-        if not r95 < 1e6 * r0:  # clamped: the differences, as without the adjoint
+        # clamped: the differences, as without the adjoint
+        found = problem.gradient(x) if problem.adjoint and r95 < 1e6 * r0 else None
+        if found is None:
             return None
-        by_x = problem.gradient(x)
-        if by_x is None:
-            return None
+        by_r95, by_margins = found
         # ∂x/∂y through the projection onto the ball, by the differences' own points
-        return np.array([float(matmul(by_x, full(p) - x)) / h for p, h in zip(points, steps)]) / r95
-
-    def constraints_many(ys: list[np.ndarray]) -> list[tuple[np.ndarray, np.ndarray]]:
-        waiting = started.pop(np.concatenate(ys).tobytes(), None) or problem.margins_many([full(y) for y in ys])
-        return [(np.zeros(0), out["margins"] - margin) for out in waiting()]
+        moves = np.stack([(full(p) - x) / h for p, h in zip(points, steps)], axis=1)  # (size, k)
+        return (matmul(by_r95[None, :], moves) / r95, np.zeros((0, len(points))), matmul(by_margins, moves))
 
     return full(minimise(values, x0[free] / scale[free], lower[free] / scale[free], upper[free] / scale[free],
-                         iterations, values_many=values_many, objective_gradient=objective_gradient,
-                         constraints_many=constraints_many))
+                         iterations, values_many=values_many, gradients=gradients))

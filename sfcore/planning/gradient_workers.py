@@ -30,12 +30,6 @@ def compute_in_worker(x: Any) -> dict[str, Any]:
     return _WORKER_PROBLEM.compute(x)
 
 
-def margins_in_worker(x: Any) -> dict[str, Any]:
-    """``problem.compute(x, predict=False)`` in a worker of `columns_in_parallel`: the constraints alone."""
-    assert _WORKER_PROBLEM is not None
-    return _WORKER_PROBLEM.compute(x, predict=False)
-
-
 def _call_in_worker(item: Any) -> Any:
     """``function(item)`` in a worker of `mapped_in_parallel`."""
     assert _WORKER_FUNCTION is not None

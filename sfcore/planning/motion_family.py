@@ -158,24 +158,23 @@ def joint_positions(q0: np.ndarray, x: np.ndarray, layout: Layout, dt: float) ->
     return t, np.vstack([q1, q2]), hit_time
 
 
-def joint_positions_between(q0: np.ndarray, x: np.ndarray, layout: Layout, dt: float, first: int,
-                            last: int) -> np.ndarray:
-    """`joint_positions`'s ``q`` at samples ``first .. last - 1`` alone, shape ``(last - first, n)``
-    (the best motion's gradient differences the samples its objective reads, not the whole motion).
+def joint_positions_at(q0: np.ndarray, x: np.ndarray, layout: Layout, dt: float, samples: np.ndarray) -> np.ndarray:
+    """`joint_positions`'s ``q`` at the given samples alone (indices, increasing), shape
+    ``(len(samples), n)``: the best motion's gradient differences the samples its objective and
+    constraints read, not the whole motion.
     """
     hit_time, q_h, v_h, a_h, c, brake = layout.split(x)
     q0 = layout.start(x, q0)
-    t, tau, s, stop = _clock(hit_time, brake, q_h, v_h, dt)
-    approach = tau.size
+    t = np.asarray(samples) * dt  # `_clock`'s times and shares, at these samples (past the end: at rest)
+    before = t <= hit_time + 1e-9
+    tau, s, stop = t[before] / hit_time, np.minimum((t[~before] - hit_time) / brake, 1.0), q_h + v_h * brake / 2
     zero = np.zeros_like(q0)
     parts = []
-    if first < approach:
-        before = tau[first:min(last, approach)]
-        q1 = hermite5_position(q0, zero, zero, q_h, v_h, a_h, hit_time, before)
-        parts.append(q1 + matmul(matmul(_powers(before, layout.coefficients.shape[2]), layout.coefficients[0].T), c))
-    if last > approach:
-        after = s[max(first - approach, 0):last - approach]
-        parts.append(hermite5_position(q_h, v_h, a_h, stop, zero, zero, brake, after))
+    if tau.size:
+        q1 = hermite5_position(q0, zero, zero, q_h, v_h, a_h, hit_time, tau)
+        parts.append(q1 + matmul(matmul(_powers(tau, layout.coefficients.shape[2]), layout.coefficients[0].T), c))
+    if s.size:
+        parts.append(hermite5_position(q_h, v_h, a_h, stop, zero, zero, brake, s))
     return np.vstack(parts)
 
 

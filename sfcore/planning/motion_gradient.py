@@ -31,7 +31,8 @@ from ..model import Arm
 from ..noise import noise_terms
 from ..passing import Pass
 from ..prediction import _stable_error
-from .motion_family import joint_positions_between
+from .margin_gradient import margin_weights
+from .motion_family import joint_positions_at
 from .slsqp import STEP
 
 
@@ -46,6 +47,36 @@ def r95_gradient(problem, x: np.ndarray) -> tuple[float, np.ndarray] | None:  # 
         problem: A `sfcore.planning.motion_objective.MotionProblem`.
         x: A decision of its layout, shape ``(size,)``.
     """
+    found = _r95_weights(problem, x, problem._played(x))
+    if found is None:
+        return None
+    r95, g_q, direct, k = found
+    return r95, direct + _through_samples(problem, x, g_q[None], k)[0]
+
+
+def gradients(problem, x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray] | None:  # type: ignore[no-untyped-def]
+    """`r95_gradient` and the constraints' Jacobian ``(c, size)`` (`MotionProblem.compute`'s
+    margins, `sfcore.planning.margin_gradient`), the positions differenced once for both; None
+    where `r95_gradient` is.
+    """
+    played = problem._played(x)
+    found = _r95_weights(problem, x, played)
+    if found is None:
+        return None
+    r95, g_q, direct, k = found
+    _, q, v, _, tau, _ = played
+    on_q, by_margin = margin_weights(problem, x, q, v, tau)
+    weights = np.zeros((1 + on_q.shape[0], q.shape[0], q.shape[1]))
+    weights[0, :k + 2], weights[1:] = g_q, on_q
+    jac = _through_samples(problem, x, weights, k)
+    return r95, jac[0] + direct, jac[1:] + by_margin
+
+
+def _r95_weights(problem, x: np.ndarray,  # type: ignore[no-untyped-def]
+                 played: tuple) -> tuple[float, np.ndarray, np.ndarray, int] | None:  # type: ignore[type-arg]
+    """The r95 [m] of ``x``, its weights on the motion's samples ``q_0 .. q_{k+1}`` ``(k + 2, n)``
+    (``k`` the hit's sample), on ``x`` directly ``(size,)``, and ``k``; None where it has none.
+    """
     arm, dt, layout, n = problem.arm, problem.dt, problem.layout, problem.arm.n
     controller = problem.controller
     cancelled = None
@@ -53,7 +84,7 @@ def r95_gradient(problem, x: np.ndarray) -> tuple[float, np.ndarray] | None:  # 
         cancelled = controller.cancelled_error_gains(n, dt)
         if cancelled is None or controller.looks_ahead or not _stable_error(cancelled[0], cancelled[1], dt):
             return None
-    t, q, v, a, tau, _ = problem._played(x)
+    t, q, v, a, tau, _ = played
     hit_time = float(x[0])
     k = min(int(np.floor(hit_time / dt + 1e-9)), q.shape[0] - 2)
     first = problem._forgotten_before(k)  # the window the objective predicts from, as `MotionProblem.r95`
@@ -97,7 +128,7 @@ def r95_gradient(problem, x: np.ndarray) -> tuple[float, np.ndarray] | None:  # 
     g_v[rows] -= g_a / dt
     g_q[1:] += g_v[1:] / dt  # v_j = (q_j - q_{j-1}) / dt, v_0 = 0
     g_q[:-1] -= g_v[1:] / dt
-    return r95, direct + _through_samples(problem, x, g_q, max(first - 1, 0), k)
+    return r95, g_q, direct, k
 
 
 class _Terms:
@@ -259,20 +290,42 @@ def _step(x: np.ndarray, i: int, k: int, dt: float) -> float:
     return h
 
 
-def _through_samples(problem, x: np.ndarray, g_q: np.ndarray, first: int,  # type: ignore[no-untyped-def]
-                     k: int) -> np.ndarray:
-    """``Σ_j g_q[j] · ∂q_j/∂x`` ``(size,)`` over samples ``first .. k + 1`` (``g_q (k + 2, n)`` is
-    zero before), ``∂q_j/∂x`` by forward differences of the motion's polynomials
-    (`motion_family.joint_positions_between`).
+def _through_samples(problem, x: np.ndarray, weights: np.ndarray, k: int) -> np.ndarray:  # type: ignore
+    """``Σ_j weights[:, j] · ∂q_j/∂x`` ``(m, size)`` for weights ``(m, R, n)`` on the motion's
+    first ``R`` samples, ``∂q_j/∂x`` by forward differences of the motion's polynomials at the
+    samples with a weight (`motion_family.joint_positions_at`).
     """
     dt, layout = problem.dt, problem.layout
-    weights = g_q[first:].ravel()
-    q = joint_positions_between(problem.q0, x, layout, dt, first, k + 2)
-    out = np.zeros(x.size)
-    for i in range(x.size):
-        h = _step(x, i, k, dt)
+    samples = np.flatnonzero(np.any(weights != 0.0, axis=(0, 2)))
+    out = np.zeros((weights.shape[0], x.size))
+    if samples.size == 0:
+        return out
+    read = np.ascontiguousarray(weights[:, samples].reshape(weights.shape[0], -1))
+    q = joint_positions_at(problem.q0, x, layout, dt, samples)
+
+    def at(i: int, h: float) -> np.ndarray:
         moved = x.copy()
         moved[i] += h
-        moved_q = joint_positions_between(problem.q0, moved, layout, dt, first, k + 2)
-        out[i] = float(matmul(weights, (moved_q - q).ravel())) / h  # summed in order
+        return joint_positions_at(problem.q0, moved, layout, dt, samples)
+
+    timing = (0, layout.brake_index)  # the hit time and the brake: the positions' only nonlinear variables
+    for i in range(x.size):
+        # a wide step: the weights read the samples' Euler rates, second differences over dt that
+        # turn a last bit of q into 1e-4 of a torque at sqrt(eps)'s step. The positions are linear
+        # in every other variable (forward differences exact to rounding), polynomials in these two
+        # (central differences, smooth far beyond the step)
+        h = POSITION_STEP * max(1.0, abs(float(x[i])))
+        crosses = [i == 0 and int(np.floor((x[0] + side) / dt + 1e-9)) != k for side in (h, -h)]
+        if i not in timing:
+            change = (at(i, h) - q) / h
+        elif not any(crosses):
+            change = (at(i, h) - at(i, -h)) / (2.0 * h)
+        else:  # the hit time on the side that keeps its sample
+            side = -h if crosses[0] else h
+            change = (at(i, side) - q) / side
+        out[:, i] = matmul(read, change.ravel())
     return out
+
+
+#: The relative step of the positions' central differences (`_through_samples`).
+POSITION_STEP = 1e-5

@@ -7,7 +7,6 @@ decision's hit posture onto the ball.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -23,9 +22,9 @@ from ..passing import Pass
 from ..prediction import propagate_covariance
 from ..trajectory import Trajectory
 from .best_timed import euler_torques, tip_velocities
-from .gradient_workers import compute_in_worker, margins_in_worker
+from .gradient_workers import compute_in_worker
 from .motion_family import Layout, joint_positions
-from .motion_gradient import r95_gradient
+from .motion_gradient import gradients
 from .slsqp import STEP
 
 #: A decision's motion as the Euler step plays it: ``t, q, v, a, tau`` ``(T, ·)`` and its hit time [s].
@@ -101,26 +100,15 @@ class MotionProblem:
             self._cache[x.tobytes()] = found[x.tobytes()] = out
         return [found[x.tobytes()] for x in xs]
 
-    def margins_many(self, xs: list[np.ndarray]) -> Callable[[], list[dict[str, Any]]]:
-        """The constraints of each of ``xs`` without the prediction (``at_ball``, ``hit_speed``,
-        ``margins``; no ``r95``; nothing recorded), started on the `workers` processes if there
-        are any, so that the caller can work meanwhile (the adjoint gradient): returns what waits
-        for them (or, with no workers, computes them when called).
+    def gradient(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """``∂r95/∂x`` ``(size,)`` by the adjoint and the margins' Jacobian ``(c, size)``
+        (`sfcore.planning.motion_gradient.gradients`), the first checked along one direction against
+        a forward difference of the prediction itself; None where it does not apply or the check
+        fails (a diverged, ill-conditioned prediction, whose pass a small change of its covariance
+        turns indefinite: TALOS' arm's first lines, r95 ~10^11 m): then the caller differences
+        every variable, as without it. `adjoint_gradients` and `differenced_gradients` count the two.
         """
-        if self.pool is not None and len(xs) > 1:
-            started = self.pool.map_async(margins_in_worker, xs, chunksize=1)
-            return lambda: list(started.get())
-        return lambda: [self.compute(x, predict=False) for x in xs]
-
-    def gradient(self, x: np.ndarray) -> np.ndarray | None:
-        """``∂r95/∂x`` ``(size,)`` by the adjoint (`sfcore.planning.motion_gradient`), checked along
-        one direction against a forward difference of the prediction itself; None where it does not
-        apply or the check fails (a diverged, ill-conditioned prediction, whose pass a small change
-        of its covariance turns indefinite: TALOS' arm's first lines, r95 ~10^11 m): then the
-        caller differences every variable, as without it. `adjoint_gradients` and
-        `differenced_gradients` count the two.
-        """
-        found = r95_gradient(self, x)
+        found = gradients(self, x)
         r95 = self.evaluate(x)["r95"]
         if found is not None and math.isfinite(r95):
             steps = STEP * np.maximum(1.0, np.abs(x)) * _CHECK_SIGNS[np.arange(x.size) % _CHECK_SIGNS.size]
@@ -133,7 +121,7 @@ class MotionProblem:
             predicted = float(matmul(found[1], moved - x))
             if abs(change - predicted) <= GRADIENT_CHECK * max(abs(change), abs(predicted), 1e-12 * r95):
                 self.adjoint_gradients += 1
-                return found[1]
+                return found[1], found[2]
         self.differenced_gradients += 1
         return None
 

@@ -23,15 +23,13 @@ STEP = float(np.sqrt(np.finfo(float).eps))
 #: 0, the inequalities at >= 0.
 Values = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
 
-#: ``objective_gradient(y, points, steps) -> (k,) | None``: the objective's gradient at ``y``.
-ObjectiveGradient = Callable[[np.ndarray, list[np.ndarray], list[float]], "np.ndarray | None"]
+#: ``gradients(y, points, steps) -> (objective (1, k), equalities (e, k), inequalities (i, k)) | None``.
+Gradients = Callable[[np.ndarray, list[np.ndarray], list[float]], "tuple[np.ndarray, np.ndarray, np.ndarray] | None"]
 
 
 def minimise(values: Values, y0: np.ndarray, lower: np.ndarray, upper: np.ndarray, iterations: int,
              ftol: float = 1e-7, values_many: Callable[[list[np.ndarray]], list[tuple[np.ndarray, ...]]]
-             | None = None, objective_gradient: ObjectiveGradient | None = None,
-             constraints_many: Callable[[list[np.ndarray]], list[tuple[np.ndarray, np.ndarray]]]
-             | None = None) -> np.ndarray:
+             | None = None, gradients: Gradients | None = None) -> np.ndarray:
     """SLSQP from ``y0 (k,)`` within the bounds ``lower``, ``upper (k,)``, at most ``iterations``
     gradients (one per iterate; the line search's trial points need none), until the objective
     changes by less than ``ftol``; returns the last iterate. ``values`` is called once per point
@@ -39,10 +37,10 @@ def minimise(values: Values, y0: np.ndarray, lower: np.ndarray, upper: np.ndarra
     given, returns ``[values(p) for p in points]`` for the ``k`` points of a gradient at once (so
     that it can evaluate them in parallel); it must give the same numbers.
 
-    ``objective_gradient(y, points, steps)``, if given, returns the objective's gradient ``(k,)``
-    at an iterate ``y`` by other means (``points`` and ``steps`` are the differences' own, for a
-    caller that needs them), or None to difference it; where it returns one, the constraints
-    alone are differenced, by ``constraints_many(points) -> [(equalities, inequalities)]``.
+    ``gradients(y, points, steps)``, if given, returns the Jacobians of ``values`` at an iterate
+    ``y`` by other means, ``(objective (1, k), equalities (e, k), inequalities (i, k))`` (``points``
+    and ``steps`` are the differences' own, for a caller that needs them), or None to difference
+    them.
     """
     import nlopt
 
@@ -64,20 +62,16 @@ def minimise(values: Values, y0: np.ndarray, lower: np.ndarray, upper: np.ndarra
                 moved[i] += h
                 points.append(moved)
                 steps.append(moved[i] - y[i])  # the step the arithmetic took
-            gradient = None if objective_gradient is None else objective_gradient(y, points, steps)
-            moved_values: list[tuple[np.ndarray, ...]]
-            if gradient is not None and constraints_many is not None:
-                moved_values = [(base[0], *at) for at in constraints_many(points)]
-            else:
-                gradient = None
-                moved_values = values_many(points) if values_many is not None else [values(p) for p in points]
+            found = None if gradients is None else gradients(y, points, steps)
+            if found is not None:
+                cache[key] = tuple(np.asarray(j, dtype=float).reshape(b.size, y.size) for j, b in zip(found, base))
+                return cache[key]
+            moved_values = values_many(points) if values_many is not None else [values(p) for p in points]
             columns: list[list[np.ndarray]] = [[] for _ in base]
             for h, at in zip(steps, moved_values):
                 for column, now, then in zip(columns, at, base):
                     column.append((now - then) / h)
             cache[key] = tuple(np.stack(c, axis=1) for c in columns)
-            if gradient is not None:
-                cache[key] = (np.asarray(gradient, dtype=float)[None, :], *cache[key][1:])
         return cache[key]
 
     def objective(y: np.ndarray, grad: np.ndarray) -> float:

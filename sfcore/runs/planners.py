@@ -44,6 +44,7 @@ from ..planning import (
     plan_straight_line,
     plan_windup,
 )
+from ..planning.best_motion import GRADIENTS
 from ..planning.best_timed import at_own_best_time
 from ..planning.field_timing import plan_potential_field_at
 from ..planning.potential_field import DIRECTIONS
@@ -240,6 +241,9 @@ class BestMotion(HitMotion):
                            "run-up at least the task's start-to-ball distance; the wind-up swing one more start")
     check_trials: int = key("int", 1000, _a_check_count, "Monte Carlo trials of each candidate in the sampled "
                             "final check (seed: the run's + 1); 0: the prediction alone decides")
+    gradient: str = key("str", "adjoint", one_of(*GRADIENTS), "the predicted r95's gradient: by the covariance "
+                        "recursion's adjoint (feed-forward and computed torque), or 'differences' (a prediction "
+                        "per variable, the plans before session 29)")
 
 
 @dataclass(frozen=True)
@@ -514,7 +518,7 @@ def _best_motion(task: Task, motion: Any) -> Trajectory:
                             controller=task.controller, hit_speed=hit_speed, bumps=motion.bumps,
                             iterations=motion.iterations, dt=task.dt, free_start=True,
                             line=_shared_best_line(task, window, hit_speed, 25), from_task_start=from_task_start,
-                            check_trials=motion.check_trials, seed=task.seed + 1)
+                            check_trials=motion.check_trials, seed=task.seed + 1, gradient=motion.gradient)
 
 
 def _shared_best_motion(task: Task, motion: Any, window: tuple[float, float],
@@ -522,13 +526,14 @@ def _shared_best_motion(task: Task, motion: Any, window: tuple[float, float],
     """The best motion from the task's start, planned once per run: a motion with its start free
     starts from it too, so that it is never predicted worse (`plan_best_motion`'s ``from_task_start``).
     """
-    key = ("best_motion", window, hit_speed, motion.bumps, motion.iterations, motion.check_trials)
+    key = ("best_motion", window, hit_speed, motion.bumps, motion.iterations, motion.check_trials, motion.gradient)
     if key not in task.shared:
         task.shared[key] = plan_best_motion(
             task.arm, task.start, task.target, window, q0=task.q0, noise_variance=task.noise_variance,
             noise=task.prediction_noise, period=task.noise_period, controller=task.controller, hit_speed=hit_speed,
             bumps=motion.bumps, iterations=motion.iterations, dt=task.dt,
-            line=_shared_best_line(task, window, hit_speed, 25), check_trials=motion.check_trials, seed=task.seed + 1)
+            line=_shared_best_line(task, window, hit_speed, 25), check_trials=motion.check_trials, seed=task.seed + 1,
+            gradient=motion.gradient)
     return task.shared[key]
 
 
