@@ -32,17 +32,21 @@ used rather than the batting average at the task's radius because at physical no
 often hit every time, where the batting average has no gradient; in the linear regime both rank
 motions alike. The sampled check is the run's own Monte Carlo.
 
-The engine is SLSQP on finite differences (`sfcore.planning.slsqp`, NLopt's, every step in a
-fixed order so that the plan is the same under every BLAS kernel): the prediction costs a few
-milliseconds, so a gradient of 40 variables is a fraction of a second, and the problem is small
-and dense. Its starts are the best-timed line (`sfcore.planning.best_timed`), fitted into this
-family, the line retimed earlier (and later, where the slowest line competes), where the line is
-past a limit at every hit time the aligned hit at its own best time (`sfcore.planning.aligned`)
-and, with the start free, the wind-up swing (`sfcore.planning.windup`); each is descended a sixth of the
-iterations, and the whole budget goes to the one that found the least r95. The prediction ranks
-inside the loop, the trials choose at the end (`sfcore.planning.sampled_check`): the line, each
-start, where each start's scouting got to and the descent's end are played for a thousand Monte
-Carlo trials each, and the least sampled r95 wins; a tie within rounding goes to the line
+The engine is SLSQP (`sfcore.planning.slsqp`, NLopt's, in a fixed order: the same plan under
+every BLAS kernel) on exact gradients: the predicted r95's by the adjoint of the covariance
+recursion (`sfcore.planning.motion_gradient`: one backward pass, where forward differences
+predicted the motion once per variable), the constraints' from weights on the motion's samples
+(`sfcore.planning.margin_gradient`); each is checked along one direction against the
+prediction's own difference, and where that fails (a diverged prediction) or the loop neither is
+open nor cancels the arm, every variable is differenced (``gradient="differences"`` always).
+Its starts are the best-timed line (`sfcore.planning.best_timed`), fitted into this family, the
+line retimed earlier (and later, where the slowest line competes), where the line is past a
+limit at every hit time the aligned hit at its own best time (`sfcore.planning.aligned`) and,
+with the start free, the wind-up swing (`sfcore.planning.windup`); each is descended a sixth of
+the iterations, and the whole budget goes to the one that found the least r95. The prediction
+ranks inside the loop, the trials choose at the end (`sfcore.planning.sampled_check`): the line,
+each start, where each start's scouting got to and the descent's end are played for a thousand
+Monte Carlo trials each, and the least sampled r95 wins; a tie within rounding goes to the line
 (`sfcore.ties`). Where the prediction is wrong, the optimiser is drawn to where it is most
 optimistic (TALOS's arm with its start free, feed-forward: 2.42 mm predicted, 59.8 mm sampled).
 """
@@ -133,10 +137,8 @@ def plan_best_motion(
         check_trials: Monte Carlo trials of each candidate in the sampled final check
             (`sfcore.planning.sampled_check`); 0: no check, the prediction alone decides.
         seed: Seed of those trials; keep it apart from the seed of the run that judges the plan.
-        gradient: ``"adjoint"``: the predicted r95's gradient by the adjoint of the covariance
-            recursion where it applies (feed-forward, `sfcore.planning.motion_gradient`), checked
-            along one direction at every iterate, differences elsewhere; ``"differences"``: a
-            prediction per variable at every iterate (the plans before session 29).
+        gradient: ``"adjoint"`` (the module's text; ``params["gradients"]`` counts both kinds) or
+            ``"differences"``: a prediction per variable at every iterate (the plans before session 29).
 
     Returns:
         The motion (``source="best_motion"``), its hit on a control sample; status ``"ok"``, or
@@ -291,8 +293,7 @@ def _slow_end_competes(candidates: dict[str, dict[str, Any]], hit_time: float) -
     return near is not None and far is not None and far <= SLOW_START_RATIO * near
 
 
-#: The ways of computing the objective's gradient (`plan_best_motion`'s ``gradient``).
-GRADIENTS = ("adjoint", "differences")
+GRADIENTS = ("adjoint", "differences")  #: `plan_best_motion`'s ``gradient``: how the objective's is computed
 #: How close the slowest line's predicted spread must be to the best line's for a second start.
 SLOW_START_RATIO = 2.0
 #: Each start's scouting run (`_most_promising`) is this share of ``iterations`` (at least 5).
@@ -363,8 +364,7 @@ def _solve(problem: MotionProblem, x0: np.ndarray, scale: np.ndarray, lower: np.
     candidates 0.3 and 15 mm off the ball under computed torque at speed, so none passed the
     1 um test and the plan kept the line (benchmarks/slsqp_stages.py).
     """
-    free = lower < upper
-    r0 = problem.evaluate(x0)["r95"]
+    free, r0 = lower < upper, problem.evaluate(x0)["r95"]
     if not np.isfinite(r0):  # no prediction to descend from (it diverged there)
         return x0.copy()
 
