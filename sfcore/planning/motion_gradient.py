@@ -24,7 +24,7 @@ import numpy as np
 from ..aba_derivatives import aba_derivatives_batch, rnea_derivatives_batch
 from ..covariance_adjoint import contracted_differences, noise_backward, noise_forward
 from ..exceptions import SfcoreError
-from ..fixed_order import matmul
+from ..fixed_order import matmul, symmetric_eigen
 from ..integration import hold_factor
 from ..linearization import Linearisation
 from ..model import Arm
@@ -230,6 +230,9 @@ def _pass_derivatives(problem, x: np.ndarray, before: np.ndarray, after: np.ndar
     weight = np.zeros((2 * n, 2 * n))
     if not math.isfinite(r95) or r95 <= 0.0:
         return float("inf"), direct, weight
+    spreads = symmetric_eigen(error)[0]
+    if not spreads[0] > 0.0 or spreads[-1] > MAX_CONDITION * spreads[0]:
+        return float("inf"), direct, weight  # a step of an entry would turn it indefinite: differences
     share = Pass(error, velocity, acceleration).probability(r95)
     step = STEP * r95
     by_radius = (Pass(error, velocity, acceleration).probability(r95 + step) - share) / step
@@ -327,5 +330,10 @@ def _through_samples(problem, x: np.ndarray, weights: np.ndarray, k: int) -> np.
     return out
 
 
+#: The largest condition number of the error's covariance at the hit whose pass is differenced
+#: entry by entry (`_pass_derivatives`): a relative step of sqrt(eps) times it must stay well below
+#: 1. Beyond it (a diverged prediction: TALOS' arm's first lines, 10^11 m along the path and
+#: millimetres across, numerically singular) the plan differences every variable instead.
+MAX_CONDITION = 1e6
 #: The relative step of the positions' central differences (`_through_samples`).
 POSITION_STEP = 1e-5
