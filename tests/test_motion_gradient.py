@@ -46,6 +46,17 @@ def _central_differences(problem, x, relative=1e-6):
     return out
 
 
+def _matches_differences(problem, x, rel=1e-9):
+    """The adjoint's r95 and gradient against the prediction's own value and central differences;
+    returns the gradient and the differences' largest entry."""
+    r95, gradient = r95_gradient(problem, x)
+    assert r95 == pytest.approx(problem.compute(x)["r95"], rel=rel)
+    differences = _central_differences(problem, x)
+    scale = np.abs(differences).max()
+    np.testing.assert_allclose(gradient, differences, rtol=1e-4, atol=1e-6 * scale)
+    return gradient, scale
+
+
 @pytest.fixture(scope="module")
 def planar():
     return Arm.from_example("sr402dd", axes="xy"), np.array([0.22, 0.0]), np.array([0.30, 0.20])
@@ -59,21 +70,13 @@ def spatial(ur5):
 
 @pytest.mark.parametrize("signal, period", [(True, 1e-3), (False, 1e-3), (True, 5e-3)])
 def test_the_adjoint_gradient_is_the_predictions_own_on_a_planar_arm(planar, signal, period):
-    problem, x = _problem(*planar, signal=signal, period=period)
-    r95, gradient = r95_gradient(problem, x)
-    assert r95 == pytest.approx(problem.compute(x)["r95"], rel=1e-12)
-    differences = _central_differences(problem, x)
-    scale = np.abs(differences).max()
-    np.testing.assert_allclose(gradient, differences, rtol=1e-4, atol=1e-6 * scale)
+    _matches_differences(*_problem(*planar, signal=signal, period=period), rel=1e-12)
 
 
 def test_the_adjoint_gradient_is_the_predictions_own_on_a_spatial_arm_with_its_start_free(spatial):
     problem, x = _problem(*spatial, free_start=True)
     assert x.size == problem.layout.size  # the start's own posture among the variables
-    r95, gradient = r95_gradient(problem, x)
-    differences = _central_differences(problem, x)
-    scale = np.abs(differences).max()
-    np.testing.assert_allclose(gradient, differences, rtol=1e-4, atol=1e-6 * scale)
+    gradient, scale = _matches_differences(problem, x)
     assert np.abs(gradient[problem.layout.brake_index + 1:]).max() > 1e-3 * scale  # the start matters
 
 
@@ -96,21 +99,13 @@ def test_the_adjoint_forward_pass_is_the_predictions_recursion(spatial):
 def test_the_adjoint_gradient_under_computed_torque_is_the_predictions_own(spatial, signal):
     """Computed torque cancels the arm (`computed_torque_covariance`): its noise's command share
     follows the feedback torque's predicted variance, which the adjoint carries back too."""
-    problem, x = _problem(*spatial, signal=signal, period=5e-3, controller=ComputedTorque(frequency_hz=5.0))
-    r95, gradient = r95_gradient(problem, x)
-    assert r95 == pytest.approx(problem.compute(x)["r95"], rel=1e-9)
-    differences = _central_differences(problem, x)
-    scale = np.abs(differences).max()
-    np.testing.assert_allclose(gradient, differences, rtol=1e-4, atol=1e-6 * scale)
+    _matches_differences(*_problem(*spatial, signal=signal, period=5e-3, controller=ComputedTorque(frequency_hz=5.0)))
 
 
 def test_the_adjoint_gradient_of_a_slow_hit_under_computed_torque_starts_where_the_loop_forgets(planar):
     problem, x = _problem(*planar, controller=ComputedTorque(frequency_hz=5.0), window=(1.2, 1.6))
     assert problem._forgotten_before(int(x[0] / problem.dt)) > 0  # the objective's window starts late
-    r95, gradient = r95_gradient(problem, x)
-    assert r95 == pytest.approx(problem.compute(x)["r95"], rel=1e-9)
-    differences = _central_differences(problem, x)
-    np.testing.assert_allclose(gradient, differences, rtol=1e-4, atol=1e-6 * np.abs(differences).max())
+    _matches_differences(problem, x)
 
 
 def test_the_gradient_under_a_feedback_that_does_not_cancel_the_arm_is_left_to_the_differences(planar):
