@@ -144,3 +144,34 @@ def test_an_unwritable_or_root_output_folder_is_one_line_naming_it(tmp_path):
                 check_output_folder(locked / "run")
         finally:
             locked.chmod(0o700)
+
+
+def test_a_stop_that_a_compiled_call_turned_into_another_exception_is_still_a_stop(tmp_path):
+    """A SIGTERM whose handler raised while numba's dispatcher was calling a compiled function
+    comes out as ``SystemError: ... returned a result with an exception set`` (a CI run, session
+    30): the old result stays, and the command sees the stop, not a bug."""
+    import os
+    import signal
+
+    from sfcore.runs import folders
+
+    out = tmp_path / "r"
+    with folders.result_folder(out) as staging:
+        (staging / "a.txt").write_text("old")
+
+    def compiled_call_hit_by(sig):
+        try:
+            os.kill(os.getpid(), sig)
+        except KeyboardInterrupt as exc:
+            raise SystemError("CPUDispatcher(...) returned a result with an exception set") from exc
+
+    with pytest.raises(KeyboardInterrupt, match="left as it was"), folders.interrupts_remembered():
+        with folders.result_folder(out) as staging:
+            (staging / "a.txt").write_text("new")
+            compiled_call_hit_by(signal.SIGTERM)
+    assert folders.last_signal == [signal.SIGTERM]
+    assert (out / "a.txt").read_text() == "old" and [p.name for p in tmp_path.iterdir()] == ["r"]
+    with pytest.raises(KeyboardInterrupt), folders.interrupts_remembered():  # outside a result folder too
+        compiled_call_hit_by(signal.SIGINT)
+    with pytest.raises(SystemError), folders.interrupts_remembered():  # with no stop, a bug is a bug
+        raise SystemError("a bug")

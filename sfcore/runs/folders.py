@@ -32,7 +32,10 @@ from .errors import FolderBusyError, OutputFolderError
 #: KeyboardInterrupt wherever the main thread is, and where that is a callback from C (numba's
 #: compiler, LLVM's object cache) the exception is printed and dropped: the run went on and
 #: replaced the previous result (found by sending SIGINT to a run while numba compiled).
-#: Checking the flag before a result is committed makes such a Ctrl-C count.
+#: Checking the flag before a result is committed makes such a Ctrl-C count. Where the handler's
+#: exception lands in a compiled function's call, numba's dispatcher reports it as a SystemError
+#: ("returned a result with an exception set"; a CI run's SIGTERM, session 30): any exception
+#: raised once the flag is set is taken for the stop.
 _INTERRUPTED = threading.Event()
 
 
@@ -61,6 +64,10 @@ def interrupts_remembered() -> Iterator[None]:
     previous = {sig: signal.signal(sig, handler) for sig in STOP_SIGNALS}
     try:
         yield
+    except Exception as exc:
+        if _INTERRUPTED.is_set():  # what the stop turned into on its way out (see `_INTERRUPTED`)
+            raise KeyboardInterrupt from exc
+        raise
     finally:
         for sig, old in previous.items():
             signal.signal(sig, old)
@@ -230,8 +237,10 @@ def result_folder(out: Path) -> Iterator[Path]:
             check_interrupted()  # a Ctrl-C lost in a C callback must not let the new result replace the old
         except KeyboardInterrupt:
             raise KeyboardInterrupt(kept_message(out)) from None
-        except OSError as exc:
-            if isinstance(exc, OutputFolderError) or exc.errno not in _WRITE_ERRORS:
+        except Exception as exc:
+            if _INTERRUPTED.is_set():  # the stop, turned into another exception by the code it hit
+                raise KeyboardInterrupt(kept_message(out)) from None
+            if not isinstance(exc, OSError) or isinstance(exc, OutputFolderError) or exc.errno not in _WRITE_ERRORS:
                 raise
             raise OutputFolderError(f"writing the result into {out} failed ({exc.strerror}); "
                                     f"{kept_message(out)}") from exc
