@@ -185,8 +185,8 @@ def _propagate_linear(arm: Arm, trajectory: Trajectory, variance: np.ndarray, ho
 
 def _propagate_closed_loop(arm: Arm, trajectory: Trajectory, variance: np.ndarray, hold: int,
                            controller: Controller, fraction: np.ndarray | None = None) -> ErrorPrediction:
-    cancelled = controller.cancelled_error_gains(arm.n, trajectory.dt)
-    if cancelled is not None and _stable_error(*cancelled, trajectory.dt):
+    cancelled = cancelling_gains(controller, arm.n, trajectory.dt)
+    if cancelled is not None:
         return _propagate_cancelled(arm, trajectory, variance, hold, controller, cancelled, fraction)
     samples, last = trajectory.n_samples, max(trajectory.n_samples - 1, 1)
     lin = Linearisation.along(arm, trajectory.q[:last], trajectory.v[:last], trajectory.tau[:last], trajectory.dt)
@@ -200,12 +200,18 @@ def _propagate_closed_loop(arm: Arm, trajectory: Trajectory, variance: np.ndarra
                            controller.describe())
 
 
-def _stable_error(kp: np.ndarray, kd: np.ndarray, dt: float) -> bool:
-    """Every joint's error step ``[[1 - dt² K_p, dt - dt² K_d], [-dt K_p, 1 - dt K_d]]`` within
-    `STABILITY_MARGIN` (an unstable one goes the general way, whose law reports it).
+def cancelling_gains(controller: Controller, n: int, dt: float) -> tuple[np.ndarray, np.ndarray] | None:
+    """The gains ``(K_p, K_d)`` ``(n,)`` each of a loop that cancels the arm
+    (`Controller.cancelled_error_gains`) whose every joint's error step ``[[1 - dt² K_p, dt - dt² K_d],
+    [-dt K_p, 1 - dt K_d]]`` is within `STABILITY_MARGIN`: the loops predicted by the error's own
+    structure (`computed_torque_covariance`); None for every other (the general recursion, whose
+    law reports an unstable loop).
     """
-    steps = np.array([[[1 - dt * dt * p, dt - dt * dt * d], [-dt * p, 1 - dt * d]] for p, d in zip(kp, kd)])
-    return bool(np.abs(np.linalg.eigvals(steps)).max() <= STABILITY_MARGIN)
+    gains = controller.cancelled_error_gains(n, dt)
+    if gains is None:
+        return None
+    steps = np.array([[[1 - dt * dt * p, dt - dt * dt * d], [-dt * p, 1 - dt * d]] for p, d in zip(*gains)])
+    return gains if bool(np.abs(np.linalg.eigvals(steps)).max() <= STABILITY_MARGIN) else None
 
 
 def _propagate_cancelled(arm: Arm, trajectory: Trajectory, variance: np.ndarray, hold: int, controller: Controller,

@@ -471,10 +471,10 @@ def test_under_computed_torque_the_objective_predicts_from_what_the_loop_remembe
         x[0] = hit_time
         problem = MotionProblem(arm, line.q[0], target, layout, 1e-3, noise.per_joint(2), 1e-3, controller, noise,
                                 0.95, None)
-        cut = problem._forgotten_before(int(round(hit_time / 1e-3)))
+        cut = problem.window_start(int(round(hit_time / 1e-3)))
         assert cut == (int(round(hit_time / 1e-3)) - controller.memory_steps(1e-3) if hit_time > 1 else 0)
         part = problem.compute(x)["r95"]
-        problem._forgotten_before = lambda k: 0  # the whole motion
+        problem.window_start = lambda k: 0  # the whole motion
         whole = problem.compute(x)["r95"]
         assert part == pytest.approx(whole, rel=1e-12)
 

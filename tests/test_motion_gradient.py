@@ -83,7 +83,7 @@ def test_the_adjoint_gradient_is_the_predictions_own_on_a_spatial_arm_with_its_s
 def test_the_adjoint_forward_pass_is_the_predictions_recursion(spatial):
     arm, *_ = spatial
     problem, x = _problem(*spatial, period=3e-3)
-    t, q, v, a, tau, _ = problem._played(x)
+    t, q, v, a, tau, _ = problem.played(x)
     k = int(np.floor(x[0] / problem.dt))
     window = problem._motion(t, q, v, a, tau, x[0], 0, k + 2)
     expected = propagate_covariance(arm, window, problem.variance, period=3e-3, noise=problem.noise).state_covariance
@@ -104,7 +104,7 @@ def test_the_adjoint_gradient_under_computed_torque_is_the_predictions_own(spati
 
 def test_the_adjoint_gradient_of_a_slow_hit_under_computed_torque_starts_where_the_loop_forgets(planar):
     problem, x = _problem(*planar, controller=ComputedTorque(frequency_hz=5.0), window=(1.2, 1.6))
-    assert problem._forgotten_before(int(x[0] / problem.dt)) > 0  # the objective's window starts late
+    assert problem.window_start(int(x[0] / problem.dt)) > 0  # the objective's window starts late
     _matches_differences(problem, x)
 
 

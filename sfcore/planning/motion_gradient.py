@@ -30,7 +30,7 @@ from ..linearization import Linearisation
 from ..model import Arm
 from ..noise import noise_terms
 from ..passing import Pass
-from ..prediction import _stable_error
+from ..prediction import cancelling_gains
 from .margin_gradient import margin_weights
 from .motion_family import joint_positions_at
 from .slsqp import STEP
@@ -47,7 +47,7 @@ def r95_gradient(problem, x: np.ndarray) -> tuple[float, np.ndarray] | None:  # 
         problem: A `sfcore.planning.motion_objective.MotionProblem`.
         x: A decision of its layout, shape ``(size,)``.
     """
-    found = _r95_weights(problem, x, problem._played(x))
+    found = _r95_weights(problem, x, problem.played(x))
     if found is None:
         return None
     r95, g_q, direct, k = found
@@ -59,7 +59,7 @@ def gradients(problem, x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray] | 
     margins, `sfcore.planning.margin_gradient`), the positions differenced once for both; None
     where `r95_gradient` is.
     """
-    played = problem._played(x)
+    played = problem.played(x)
     found = _r95_weights(problem, x, played)
     if found is None:
         return None
@@ -81,13 +81,13 @@ def _r95_weights(problem, x: np.ndarray,  # type: ignore[no-untyped-def]
     controller = problem.controller
     cancelled = None
     if controller is not None and controller.feeds_back:
-        cancelled = controller.cancelled_error_gains(n, dt)
-        if cancelled is None or controller.looks_ahead or not _stable_error(cancelled[0], cancelled[1], dt):
+        cancelled = cancelling_gains(controller, n, dt)
+        if cancelled is None or controller.looks_ahead:
             return None
     t, q, v, a, tau, _ = played
     hit_time = float(x[0])
     k = min(int(np.floor(hit_time / dt + 1e-9)), q.shape[0] - 2)
-    first = problem._forgotten_before(k)  # the window the objective predicts from, as `MotionProblem.r95`
+    first = problem.window_start(k)  # the window the objective predicts from, as `MotionProblem.r95`
     rows = slice(first, k + 1)  # its linearised steps; the state at k + 1 is its last
     steps = k + 1 - first
     variance, fraction = noise_terms(n, problem.variance, problem.noise)

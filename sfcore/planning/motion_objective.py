@@ -55,9 +55,9 @@ class MotionProblem:
 
     def trajectory(self, x: np.ndarray) -> Trajectory:
         """The motion of decision ``x``, its torques and rates as the Euler step plays it."""
-        return self._motion(*self._played(x), 0, None)
+        return self._motion(*self.played(x), 0, None)
 
-    def _played(self, x: np.ndarray) -> Played:
+    def played(self, x: np.ndarray) -> Played:
         """``t, q, v, a, tau`` ``(T, ·)`` and the hit time of decision ``x``'s motion, without its end point."""
         t, q, hit_time = joint_positions(self.q0, x, self.layout, self.dt)
         v, a, tau = euler_torques(self.arm, q, self.dt)  # retraced exactly without noise
@@ -125,11 +125,9 @@ class MotionProblem:
         self.differenced_gradients += 1
         return None
 
-    def compute(self, x: np.ndarray, predict: bool = True) -> dict[str, Any]:
-        """What `evaluate` returns for ``x``, computed (no cache, nothing recorded); without
-        ``predict``, the constraints alone (no ``r95``).
-        """
-        played = self._played(x)
+    def compute(self, x: np.ndarray) -> dict[str, Any]:
+        """What `evaluate` returns for ``x``, computed (no cache, nothing recorded)."""
+        played = self.played(x)
         _, q, v, _, tau, _ = played
         _, q_h, v_h, a_h, *_ = self.layout.split(x)
         speed = norm(matmul(self.arm.jacobian(q_h), v_h))
@@ -143,10 +141,8 @@ class MotionProblem:
             k = min(int(np.floor(float(x[0]) / self.dt + 1e-9)), q.shape[0] - 2)
             margins.append(np.array([path_length(self.arm.position_batch(q[:k + 2]), float(x[0]), self.dt)
                                      / self.run_up - 1.0]))
-        out = {"at_ball": self.arm.position(q_h) - self.target, "hit_speed": speed, "margins": np.concatenate(margins)}
-        if predict:
-            out["r95"] = self.r95(played, float(x[0]), (q_h, v_h, a_h))
-        return out
+        return {"at_ball": self.arm.position(q_h) - self.target, "hit_speed": speed, "margins": np.concatenate(margins),
+                "r95": self.r95(played, float(x[0]), (q_h, v_h, a_h))}
 
     def _record(self, x: np.ndarray, out: dict[str, Any]) -> None:
         """Keep ``x`` as `best_free` / `best` if it is feasible and better than those so far."""
@@ -170,7 +166,7 @@ class MotionProblem:
         k = min(int(np.floor(hit_time / self.dt + 1e-9)), q.shape[0] - 2)
         # the motion after the hit does not count, unless the controller looks ahead
         last = k + 2 if self.controller is None or not self.controller.looks_ahead else None
-        first = self._forgotten_before(k)
+        first = self.window_start(k)
         window = self._motion(t, q, v, a, tau, motion_hit, first, last)
         try:
             prediction = propagate_covariance(self.arm, window, self.variance, period=self.period,
@@ -206,7 +202,7 @@ class MotionProblem:
         except SfcoreError:  # the prediction diverged: no candidate
             return float("inf")
 
-    def _forgotten_before(self, k: int) -> int:
+    def window_start(self, k: int) -> int:
         """The first sample the covariance at sample ``k`` still depends on: that many control
         periods before it that the closed loop has forgotten an error (`Controller.memory_steps`,
         computed torque's ``|F^N| < 1e-8``, so the covariance from zero there is the whole
