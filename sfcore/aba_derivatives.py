@@ -29,8 +29,8 @@ from .aba import ChainDynamics, _aba_rows, _joint_frame
 from .threads import usable_threads
 
 #: What `_derivative_rows` computes: the forward dynamics' derivatives (the accelerations by ABA
-#: first), the inverse dynamics' with the inertia, or the inertia alone.
-ACCELERATION, INVERSE, INERTIA = 0, 1, 2
+#: first), the inverse dynamics' with the inertia, the inertia alone, or ``∂RNEA/∂v`` alone.
+ACCELERATION, INVERSE, INERTIA, VELOCITY = 0, 1, 2, 3
 
 
 def aba_derivatives_batch(dynamics: ChainDynamics, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
@@ -82,6 +82,18 @@ def rnea_derivatives_batch(dynamics: ChainDynamics, q: np.ndarray, v: np.ndarray
     dtau_dq, dtau_dv, mass, m_inv = (np.zeros((count, n, n)) for _ in range(4))
     _run(dynamics, q, v, a, a, (dtau_dq, dtau_dv, mass, m_inv), INVERSE if velocity_terms else INERTIA, threads)
     return dtau_dq, dtau_dv, mass, m_inv
+
+
+def velocity_derivatives_batch(dynamics: ChainDynamics, q: np.ndarray, v: np.ndarray,
+                               threads: int = 1) -> np.ndarray:
+    """``∂RNEA/∂v`` ``(K, n, n)`` [N m s/rad] of a batch of states alone (no validation), a third
+    of `rnea_derivatives_batch`'s work: it does not depend on the accelerations.
+    """
+    q, v = (np.ascontiguousarray(x, dtype=float) for x in (q, v))
+    count, n = q.shape
+    dtau_dv, empty = np.zeros((count, n, n)), np.empty((0, n, n))
+    _run(dynamics, q, v, np.zeros_like(q), np.zeros_like(q), (empty, dtau_dv, empty, empty), VELOCITY, threads)
+    return dtau_dv
 
 
 def _run(dynamics: ChainDynamics, q: np.ndarray, v: np.ndarray, tau: np.ndarray, acc: np.ndarray,
@@ -170,7 +182,8 @@ def _derivative_rows(q: np.ndarray, v: np.ndarray, acc: np.ndarray, d_q: np.ndar
                      armature: np.ndarray, base: np.ndarray) -> None:  # pragma: no cover - compiled
     """The derivatives of the states ``first .. last - 1``, whose accelerations are in ``acc``:
     ``what`` `ACCELERATION` writes ``∂q̈/∂q``, ``∂q̈/∂v`` into ``d_q``, ``d_v`` (``mass`` unused),
-    `INVERSE` ``∂RNEA/∂q``, ``∂RNEA/∂v`` and ``M``, `INERTIA` ``M`` alone; ``M⁻¹`` always.
+    `INVERSE` ``∂RNEA/∂q``, ``∂RNEA/∂v`` and ``M``, `INERTIA` ``M`` alone (``M⁻¹`` with each of
+    those three), `VELOCITY` ``∂RNEA/∂v`` alone.
     """
     n = rotations.shape[0]
     rot = np.empty((n, 3, 3))
@@ -220,7 +233,8 @@ def _derivative_rows(q: np.ndarray, v: np.ndarray, acc: np.ndarray, d_q: np.ndar
             _force_to_parent(rot[j], off[j], force[j], force[j - 1])
         # one tangent pass per column: direction kind 0 moves q_c, 1 moves v_c, 2 moves q̈_c. Joints
         # inboard of c do not move, so the outward pass starts at c's joint.
-        for row in range(2 * n if what == INERTIA else 0, 3 * n):  # M's columns alone
+        rows = (2 * n, 3 * n) if what == INERTIA else (n, 2 * n) if what == VELOCITY else (0, 3 * n)
+        for row in range(rows[0], rows[1]):  # M's columns alone, or ∂RNEA/∂v's
             kind, target = row // n, row % n
             start = position[target]
             for j in range(start):
@@ -265,6 +279,11 @@ def _derivative_rows(q: np.ndarray, v: np.ndarray, acc: np.ndarray, d_q: np.ndar
                 if kind == 0 and col == target:
                     _cross_force(subspace[j], force[j], 1.0, d_force[j])
                 _force_to_parent(rot[j], off[j], d_force[j], d_force[j - 1])
+        if what == VELOCITY:
+            for a in range(n):
+                for b in range(n):
+                    d_v[k, a, b] = d_tau[n + b, a]
+            continue
         _inverse_mass(d_tau, n, m_inv[k])
         if what == ACCELERATION:
             _accelerations(d_tau, n, m_inv[k], d_q[k], d_v[k])

@@ -223,25 +223,45 @@ def _rows_into(top: np.ndarray, cov: np.ndarray, out: np.ndarray) -> None:  # pr
             out[a, b] = total
 
 
-
-
 @numba.njit(cache=True, nogil=True, fastmath=False)
 def contracted_differences(weights: tuple[np.ndarray, ...], base: tuple[np.ndarray, ...], moved: tuple[np.ndarray, ...],
                            steps: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
-    """``∂L/∂z_k`` for each sample's ``z_k`` ``(K, 3n)``: the weights ``∂L/∂θ`` on each of a
+    """``∂L/∂z_k`` along each of a sample's moves ``(K, J)``: the weights ``∂L/∂θ`` on each of a
     sample's terms ``θ`` (``(K, n, n)`` each) times the terms' forward differences, ``base`` at
-    each ``z_k`` ``(K, n, n)`` and ``moved`` at ``z_k + h e_j`` ``(3n K, n, n)`` (sample ``k``'s
-    ``3n`` rows together), ``h = steps[k, j]``.
+    each ``z_k`` ``(K, n, n)`` and ``moved`` at ``z_k + h e_j`` ``(J K, n, n)`` (sample ``k``'s
+    ``J`` rows together), ``h = steps[k, j]``.
     """
-    count, n = weights[0].shape[0], weights[0].shape[1]
-    out = np.empty((count, 3 * n))
+    count, n, moves = weights[0].shape[0], weights[0].shape[1], steps.shape[1]
+    out = np.empty((count, moves))
     for k in range(count):
-        for j in range(3 * n):
-            row = 3 * n * k + j
+        for j in range(moves):
+            row = moves * k + j
             total = 0.0
             for t in range(len(weights)):
                 for a in range(n):
                     for b in range(n):
                         total += weights[t][k, a, b] * (moved[t][row, a, b] - base[t][k, a, b])
             out[k, j] = total / steps[k, j]
+    return out
+
+
+@numba.njit(cache=True, nogil=True, fastmath=False)
+def swapped_differences(weights: np.ndarray, base: np.ndarray, moved: np.ndarray,
+                        steps: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+    """``Σ_ij W[k, i, j] ∂T[k, i, c]/∂y_j`` ``(K, n)`` for a term ``T = ∂τ/∂x`` ``(K, n, n)``:
+    a weight ``W`` on ``∂τ/∂y`` read as one on ``x`` (``∂²τ_i/∂y_j ∂x_c``, the mixed partials
+    being equal), from ``T``'s forward differences in ``y``: ``base`` at each sample, ``moved``
+    ``(K, n, n, n)`` at ``y_k + h e_j`` (``h = steps[k, j]``).
+    """
+    count, n = weights.shape[0], weights.shape[1]
+    out = np.empty((count, n))
+    for k in range(count):
+        for c in range(n):
+            total = 0.0
+            for j in range(n):
+                part = 0.0
+                for i in range(n):
+                    part += weights[k, i, j] * (moved[k, j, i, c] - base[k, i, c])
+                total += part / steps[k, j]
+            out[k, c] = total
     return out

@@ -8,7 +8,7 @@ import pinocchio as pin
 import pytest
 
 import sfcore
-from sfcore.aba_derivatives import aba_derivatives_batch, rnea_derivatives_batch
+from sfcore.aba_derivatives import aba_derivatives_batch, rnea_derivatives_batch, velocity_derivatives_batch
 from sfcore.aba_lanes import aba_batch
 from sfcore.robots import EXAMPLE_ARMS
 
@@ -98,6 +98,11 @@ def test_inverse_dynamics_derivatives_match_pinocchio(name, rng):
     assert not inertia[0].any() and not inertia[1].any()
     for one, two in zip(compiled[2:], inertia[2:]):  # the inertia alone, on two threads: the same bits
         np.testing.assert_array_equal(one, two)
+    # the velocity's derivative alone, on one or two threads (64 states: the parallel kernel): the same bits
+    many = [np.repeat(x, 4, axis=0) for x in (q, v, a)]
+    for threads in (1, 2):
+        np.testing.assert_array_equal(velocity_derivatives_batch(arm.dynamics, *many[:2], threads=threads),
+                                      np.repeat(compiled[1], 4, axis=0))
 
 
 def test_inverse_dynamics_derivatives_are_the_forward_ones_turned(rng):

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from sfcore.covariance import closed_loop_covariance
-from sfcore.covariance_adjoint import noise_backward, noise_forward
+from sfcore.covariance_adjoint import noise_backward, noise_forward, swapped_differences
 
 
 def _system(rng, count=7, n=2):
@@ -63,3 +63,32 @@ def test_the_weights_are_the_objectives_central_differences(rng, signal, hold):
         np.testing.assert_allclose(weight, differences, rtol=1e-6, atol=1e-7 * np.abs(differences).max() + 1e-9)
         if index == 2 and not signal:
             assert np.all(weight == 0.0)  # the gains enter through the command share alone
+
+
+def test_swapped_differences_are_the_mixed_partials_taken_the_other_way(rng):
+    """``Σ_ij W_ij ∂(∂τ/∂q)_ij/∂q̈_c`` (moving the accelerations, in which ``∂RNEA/∂q`` is linear)
+    equals the swapped form from the inertia's differences in ``q``, ``Σ_ij W_ij ∂M_ic/∂q_j``; and
+    ``Σ_ij W_ij ∂(∂τ/∂q)_ij/∂q̇_c`` the one from ``∂RNEA/∂v``'s differences in ``q``."""
+    import sfcore
+    from sfcore.aba_derivatives import rnea_derivatives_batch
+
+    arm = sfcore.Arm.from_example("panda")
+    n, count = arm.n, 3
+    q, v, a = rng.uniform(-2, 2, (count, n)), rng.normal(0, 1, (count, n)), rng.normal(0, 3, (count, n))
+    weights = rng.normal(size=(count, n, n))
+    dq, dv, mass, _ = rnea_derivatives_batch(arm.dynamics, q, v, a)
+    h = 1e-6
+    moved_q = np.repeat(q, n, axis=0) + h * np.tile(np.eye(n), (count, 1))
+    by_q = rnea_derivatives_batch(arm.dynamics, moved_q, np.repeat(v, n, axis=0), np.repeat(a, n, axis=0))
+    steps = np.full((count, n), h)
+    swapped_a = swapped_differences(weights, mass, by_q[2].reshape(count, n, n, n), steps)
+    swapped_v = swapped_differences(weights, dv, by_q[1].reshape(count, n, n, n), steps)
+    for c in range(n):
+        for moved, swapped in ((a, swapped_a), (v, swapped_v)):
+            up, down = moved.copy(), moved.copy()
+            up[:, c] += h
+            down[:, c] -= h
+            ends = [rnea_derivatives_batch(arm.dynamics, q, *((up, a) if moved is v else (v, up)))[0],
+                    rnea_derivatives_batch(arm.dynamics, q, *((down, a) if moved is v else (v, down)))[0]]
+            direct = np.einsum("kij,kij->k", weights, (ends[0] - ends[1]) / (2 * h))
+            np.testing.assert_allclose(swapped[:, c], direct, rtol=1e-5, atol=1e-6 * np.abs(direct).max())

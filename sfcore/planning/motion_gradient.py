@@ -3,16 +3,19 @@ respect to its decision, by the adjoint of the covariance recursion
 (`sfcore.covariance_adjoint`) instead of a prediction per variable.
 
 The r95 of decision ``x`` is a chain: the joint samples ``q_k(x)`` (`motion_family`), their
-Euler rates and RNEA torques ``z_k = (q_k, v_k, τ_k)``, each step's ABA derivatives and noise,
-the state covariances ``P_k``, and the pass at the hit (`sfcore.passing.Pass`). Backwards along
-it: the pass's derivative in the error's covariance at the hit and in the hit state by forward
-differences (a few dozen radii, no prediction); the recursion's adjoint (one backward pass);
-the ABA derivatives' own derivatives in each ``z_k`` by forward differences, ``3n`` per sample in
-one compiled batch; the RNEA's derivatives and the Euler rates' differences back to ``q_k``; and
-``∂q_k/∂x`` by forward differences of the polynomials. A forward-difference gradient predicts
-the whole motion once per variable (``3n + nK + 2``, and ``n`` more with the start free); this
-one, about ``3n`` motions' ABA derivatives and two recursions. Feed-forward only (constant or
-signal-dependent noise); a controller that feeds back gets None, and the plan differences.
+Euler rates ``z_k = (q_k, q̇_k, q̈_k)``, each step's linearisation and noise (functions of the
+inverse dynamics' derivatives ``θ_k = (∂RNEA/∂q, ∂RNEA/∂v, M)`` at ``z_k``, and of the nominal
+torque), the state covariances ``P_k``, and the pass at the hit (`sfcore.passing.Pass`).
+Backwards along it: the pass's derivative in the error's covariance at the hit and in the hit
+state by forward differences (a few dozen radii, no prediction); the recursion's adjoint (one
+backward pass); ``θ``'s own derivatives in each ``z_k`` by forward differences, ``n`` moves in
+``q`` and ``n`` in ``q̇`` a sample in compiled batches (the rest by the symmetry of the mixed
+partials); the Euler rates' differences back to ``q_k``; and ``∂q_k/∂x`` by differences of the
+polynomials. A forward-difference gradient predicts the whole motion once per variable
+(``3n + nK + 2``, and ``n`` more with the start free); this one costs about ``1.3 n`` motions'
+RNEA derivatives and two recursions. Feed-forward (constant or signal-dependent noise) and
+under a loop that cancels the arm (computed torque); any other feedback gets None, and the plan
+differences.
 """
 
 from __future__ import annotations
@@ -21,8 +24,8 @@ import math
 
 import numpy as np
 
-from ..aba_derivatives import aba_derivatives_batch, rnea_derivatives_batch
-from ..covariance_adjoint import contracted_differences, noise_backward, noise_forward
+from ..aba_derivatives import rnea_derivatives_batch, velocity_derivatives_batch
+from ..covariance_adjoint import contracted_differences, noise_backward, noise_forward, swapped_differences
 from ..exceptions import SfcoreError
 from ..fixed_order import matmul, symmetric_eigen
 from ..integration import hold_factor
@@ -115,15 +118,12 @@ def _r95_weights(problem, x: np.ndarray,  # type: ignore[no-untyped-def]
     weights[k - first], weights[steps] = (1.0 - w) * weight, w * weight
     w_a, w_b, w_gain, w_tau = noise_backward(top, hat, spread, terms.b_mat, terms.gains, share, torque, signal, hold,
                                              weights)
-    g_q_z, g_v_z, g_third = terms.state_derivatives(arm, terms.weights(w_a, w_b, w_gain, dt))
-    # τ = RNEA(q, v, q̈); z's third part is τ itself feed-forward, q̈ under computed torque
-    g_tau = w_tau + g_third if cancelled is None else w_tau
+    g_q_z, g_v_z, g_a_z = terms.state_derivatives(arm, terms.weights(w_a, w_b, w_gain, dt))
+    # the nominal torque τ = RNEA(q, v, q̈), which the noise's command share reads
     g_q, g_v = np.zeros((k + 2, n)), np.zeros((k + 2, n))
-    g_q[rows] = g_q_z + matmul(g_tau[:, None, :], terms.dtau_dq)[:, 0]
-    g_v[rows] = g_v_z + matmul(g_tau[:, None, :], terms.dtau_dv)[:, 0]
-    g_a = matmul(terms.mass, g_tau[:, :, None])[:, :, 0]  # M symmetric
-    if cancelled is not None:
-        g_a = g_a + g_third
+    g_q[rows] = g_q_z + matmul(w_tau[:, None, :], terms.dtau_dq)[:, 0]
+    g_v[rows] = g_v_z + matmul(w_tau[:, None, :], terms.dtau_dv)[:, 0]
+    g_a = matmul(terms.mass, w_tau[:, :, None])[:, :, 0] + g_a_z  # M symmetric
     g_v[first + 1:k + 2] += g_a / dt  # a_j = (v_{j+1} - v_j) / dt
     g_v[rows] -= g_a / dt
     g_q[1:] += g_v[1:] / dt  # v_j = (q_j - q_{j-1}) / dt, v_0 = 0
@@ -132,28 +132,29 @@ def _r95_weights(problem, x: np.ndarray,  # type: ignore[no-untyped-def]
 
 
 class _Terms:
-    """One window's step terms for `noise_forward` (``A_k``, ``B_k``, ``K_k``), the per-sample
-    terms ``θ(z_k)`` they are made of, and how a weight on the step terms is a weight on those:
-    feed-forward ``θ = (a_q, a_v, M⁻¹)`` of ``z = (q, v, τ)`` (the ABA derivatives); under
-    computed torque ``θ = (∂RNEA/∂q, ∂RNEA/∂v, M, M⁻¹)`` of ``z = (q, v, q̈)``. ``dtau_dq``,
-    ``dtau_dv`` and ``mass`` are the RNEA's derivatives at the window's samples, for ``τ``'s chain.
+    """One window's step terms for `noise_forward` (``A_k``, ``B_k``, ``K_k``) and how a weight on
+    them is a weight on each sample's state ``z_k = (q_k, q̇_k, q̈_k)``. Both loops' terms are
+    functions of the inverse dynamics' ``θ = (∂RNEA/∂q, ∂RNEA/∂v, M)`` there: feed-forward ``A`` and
+    ``B`` of ``(a_q, a_v, M⁻¹) = (-M⁻¹ ∂RNEA/∂q, -M⁻¹ ∂RNEA/∂v, M⁻¹)`` (the nominal torque being the
+    RNEA's at ``z_k``), computed torque's gains of ``θ`` directly. ``dtau_dq``, ``dtau_dv``,
+    ``mass`` and ``m_inv`` are ``θ`` and ``M⁻¹`` at the window's samples.
     """
 
     def __init__(self, a_mat: np.ndarray, b_mat: np.ndarray, gains: np.ndarray, z: np.ndarray,
-                 base: tuple[np.ndarray, ...], rnea: tuple[np.ndarray, ...],
+                 rnea: tuple[np.ndarray, ...], open_loop: tuple[np.ndarray, np.ndarray] | None,
                  gains_of: tuple[np.ndarray, np.ndarray] | None):
-        self.a_mat, self.b_mat, self.gains, self.z, self.base = a_mat, b_mat, gains, z, base
-        self.dtau_dq, self.dtau_dv, self.mass = rnea
+        self.a_mat, self.b_mat, self.gains, self.z = a_mat, b_mat, gains, z
+        self.dtau_dq, self.dtau_dv, self.mass, self.m_inv = rnea
+        self.open_loop = open_loop  # (a_q, a_v) feed-forward
         self.gains_of = gains_of  # (K_p, K_d) under computed torque
 
     @classmethod
     def feedforward(cls, arm: Arm, q: np.ndarray, v: np.ndarray, a: np.ndarray, tau: np.ndarray, dt: float) -> _Terms:
         """The open loop's: ``A_k``, ``B_k`` of `sfcore.linearization.Linearisation`, no gains."""
         lin = Linearisation.along(arm, q, v, tau, dt)
-        dtau_dq, dtau_dv, mass, _ = rnea_derivatives_batch(arm.dynamics, q, v, a, threads=arm.num_threads)
+        rnea = rnea_derivatives_batch(arm.dynamics, q, v, a, threads=arm.num_threads)
         gains = np.zeros((q.shape[0], arm.n, 2 * arm.n))
-        return cls(lin.A, lin.B, gains, np.concatenate([q, v, tau], axis=1), (lin.da_dq, lin.da_dv, lin.m_inv),
-                   (dtau_dq, dtau_dv, mass), None)
+        return cls(lin.A, lin.B, gains, np.concatenate([q, v, a], axis=1), rnea, (lin.da_dq, lin.da_dv), None)
 
     @classmethod
     def cancelled(cls, arm: Arm, q: np.ndarray, v: np.ndarray, a: np.ndarray, dt: float, kp: np.ndarray,
@@ -162,7 +163,7 @@ class _Terms:
         error step, ``B = (dt² M⁻¹; dt M⁻¹)`` and the command's gains ``K = (M K_p - ∂τ/∂q, M K_d - ∂τ/∂v)``.
         """
         n = arm.n
-        dtau_dq, dtau_dv, mass, m_inv = rnea_derivatives_batch(arm.dynamics, q, v, a, threads=arm.num_threads)
+        dtau_dq, dtau_dv, mass, m_inv = rnea = rnea_derivatives_batch(arm.dynamics, q, v, a, threads=arm.num_threads)
         step = np.zeros((2 * n, 2 * n))
         joints = np.arange(n)
         step[joints, joints], step[joints, n + joints] = 1.0 - dt * dt * kp, dt - dt * dt * kd
@@ -170,41 +171,57 @@ class _Terms:
         a_mat = np.ascontiguousarray(np.broadcast_to(step, (q.shape[0], 2 * n, 2 * n)))
         b_mat = np.concatenate([dt * dt * m_inv, dt * m_inv], axis=1)
         gains = np.concatenate([mass * kp - dtau_dq, mass * kd - dtau_dv], axis=2)
-        return cls(a_mat, b_mat, gains, np.concatenate([q, v, a], axis=1), (dtau_dq, dtau_dv, mass, m_inv),
-                   (dtau_dq, dtau_dv, mass), (kp, kd))
+        return cls(a_mat, b_mat, gains, np.concatenate([q, v, a], axis=1), rnea, None, (kp, kd))
 
-    def weights(self, w_a: np.ndarray, w_b: np.ndarray, w_gain: np.ndarray, dt: float) -> tuple[np.ndarray, ...]:
-        """``∂L/∂θ`` of `noise_backward`'s weights on ``A_k``, ``B_k``, ``K_k``: feed-forward ``A =
-        (I + dt² a_q, dt I + dt² a_v; dt a_q, I + dt a_v)``, ``B = (dt² M⁻¹; dt M⁻¹)``; under computed
-        torque ``A`` is constant and ``K = (M K_p - ∂τ/∂q, M K_d - ∂τ/∂v)``.
+    def weights(self, w_a: np.ndarray, w_b: np.ndarray, w_gain: np.ndarray,
+                dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``∂L/∂θ`` ``(K, n, n)`` each, of `noise_backward`'s weights on ``A_k``, ``B_k``, ``K_k``:
+        feed-forward ``A = (I + dt² a_q, dt I + dt² a_v; dt a_q, I + dt a_v)``, under computed torque
+        ``K = (M K_p - ∂τ/∂q, M K_d - ∂τ/∂v)``; ``B = (dt² M⁻¹; dt M⁻¹)`` both, ``M⁻¹``'s weight
+        ``W`` being ``-M⁻¹ W M⁻¹`` on ``M``.
         """
         n = self.mass.shape[1]
+        m_inv = self.m_inv
         by_m_inv = dt * dt * w_b[:, :n] + dt * w_b[:, n:]
-        if self.gains_of is None:
-            return (dt * dt * w_a[:, :n, :n] + dt * w_a[:, n:, :n], dt * dt * w_a[:, :n, n:] + dt * w_a[:, n:, n:],
-                    by_m_inv)
+        on_mass = -matmul(matmul(m_inv, by_m_inv), m_inv)
+        if self.gains_of is None:  # a_q = -M⁻¹ ∂RNEA/∂q: ∂RNEA/∂q weighs -M⁻¹ W, M weighs -M⁻¹ W a_qᵀ
+            a_q, a_v = self.open_loop  # type: ignore[misc]
+            on_q = -matmul(m_inv, dt * dt * w_a[:, :n, :n] + dt * w_a[:, n:, :n])
+            on_v = -matmul(m_inv, dt * dt * w_a[:, :n, n:] + dt * w_a[:, n:, n:])
+            on_mass = on_mass + matmul(on_q, np.swapaxes(a_q, 1, 2)) + matmul(on_v, np.swapaxes(a_v, 1, 2))
+            return on_q, on_v, on_mass
         kp, kd = self.gains_of
-        return (-w_gain[:, :, :n], -w_gain[:, :, n:], w_gain[:, :, :n] * kp + w_gain[:, :, n:] * kd, by_m_inv)
+        return -w_gain[:, :, :n], -w_gain[:, :, n:], on_mass + w_gain[:, :, :n] * kp + w_gain[:, :, n:] * kd
 
-    def state_derivatives(self, arm: Arm, weights: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``∂L/∂z_k`` split in three ``(K, n)``: the weights times each term's forward differences
-        in each entry of ``z_k``, ``3n`` moved states per sample in one compiled batch.
+    def state_derivatives(self, arm: Arm, weights: tuple[np.ndarray, np.ndarray, np.ndarray]
+                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``∂L/∂z_k`` in ``q``, ``q̇`` and ``q̈`` ``(K, n)`` each: the weights times ``θ``'s forward
+        differences, ``2n`` moved states a sample in two compiled batches. Every second derivative
+        but one kind is read from ``θ``'s differences in ``q`` alone, the mixed partials being
+        equal (`sfcore.covariance_adjoint.swapped_differences`): ``∂RNEA/∂q`` is linear in ``q̈`` by
+        ``∂M/∂q`` and its ``q̇`` derivative is ``∂RNEA/∂v``'s in ``q``; ``M`` depends on ``q`` alone.
+        What is left, ``∂²RNEA/∂v²``, takes ``n`` moves in ``q̇`` of ``∂RNEA/∂v`` alone.
         """
         count, n, z = self.z.shape[0], arm.n, self.z
-        each = np.repeat(z, 3 * n, axis=0).reshape(count, 3 * n, 3 * n)  # sample k's 3n moved copies
-        entries = np.arange(3 * n)
-        each[:, entries, entries] += STEP * np.maximum(1.0, np.abs(z))
-        steps = each[:, entries, entries] - z  # the steps the arithmetic took
-        moved = each.reshape(count * 3 * n, 3 * n)
-        parts = (moved[:, :n], moved[:, n:2 * n], moved[:, 2 * n:])
-        if self.gains_of is None:
-            at_moved: tuple[np.ndarray, ...] = aba_derivatives_batch(arm.dynamics, *parts, threads=arm.num_threads)
-        else:
-            at_moved = rnea_derivatives_batch(arm.dynamics, *parts, threads=arm.num_threads)
-        g_z = contracted_differences(tuple(np.ascontiguousarray(w) for w in weights),
-                                     tuple(np.ascontiguousarray(b) for b in self.base),
-                                     tuple(np.ascontiguousarray(m) for m in at_moved), steps)
-        return g_z[:, :n], g_z[:, n:2 * n], g_z[:, 2 * n:]
+        q, v, a = z[:, :n], z[:, n:2 * n], z[:, 2 * n:]
+        entries = np.arange(n)
+
+        def moves(part: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            each = np.repeat(part, n, axis=0).reshape(count, n, n)  # sample k's n moved copies
+            each[:, entries, entries] += STEP * np.maximum(1.0, np.abs(part))
+            return each.reshape(count * n, n), np.ascontiguousarray(each[:, entries, entries] - part)
+
+        moved_q, q_steps = moves(q)
+        moved_v, v_steps = moves(v)
+        by_q = rnea_derivatives_batch(arm.dynamics, moved_q, np.repeat(v, n, axis=0), np.repeat(a, n, axis=0),
+                                      threads=arm.num_threads)[:3]
+        by_v = velocity_derivatives_batch(arm.dynamics, np.repeat(q, n, axis=0), moved_v, threads=arm.num_threads)
+        on_q, on_v, on_mass = (np.ascontiguousarray(x) for x in weights)
+        g_q = contracted_differences((on_q, on_v, on_mass), (self.dtau_dq, self.dtau_dv, self.mass), by_q, q_steps)
+        g_v = (contracted_differences((on_v,), (self.dtau_dv,), (by_v,), v_steps)
+               + swapped_differences(on_q, self.dtau_dv, by_q[1].reshape(count, n, n, n), q_steps))
+        g_a = swapped_differences(on_q, self.mass, by_q[2].reshape(count, n, n, n), q_steps)
+        return g_q, g_v, g_a
 
 
 def _pass_derivatives(problem, x: np.ndarray, before: np.ndarray, after: np.ndarray,  # type: ignore[no-untyped-def]
