@@ -115,6 +115,21 @@ def test_the_gradient_under_a_feedback_that_does_not_cancel_the_arm_is_left_to_t
     assert problem.gradient(x) is None and problem.differenced_gradients == 1
 
 
+def test_the_plans_check_refuses_a_gradient_off_by_a_percent_along_it(planar, monkeypatch):
+    """The check along one direction (`MotionProblem.gradient`) passes the adjoint's gradient and
+    refuses one scaled by 1.01: its tolerance, 1e-3 of the terms' sizes along the direction, is
+    what an error of a percent in the gradient exceeds."""
+    from sfcore.planning import motion_objective
+
+    problem, x = _problem(*planar)
+    assert problem.gradient(x) is not None and problem.adjoint_gradients == 1
+    exact = motion_objective.gradients
+    monkeypatch.setattr(motion_objective, "gradients",
+                        lambda *args: (lambda r95, grad, jac: (r95, 1.01 * grad, jac))(*exact(*args)))
+    problem, x = _problem(*planar)
+    assert problem.gradient(x) is None and problem.differenced_gradients == 1
+
+
 def test_the_plan_checks_its_adjoint_gradients_and_counts_them(planar):
     arm, start, target = planar
     noise = SignalDependentNoise.actuator(arm.effort_limits)

@@ -119,7 +119,13 @@ class MotionProblem:
             self.evaluations += 1
             change = self.compute(moved)["r95"] - r95  # not recorded: off the ball by the step
             predicted = float(matmul(found[1], moved - x))
-            if abs(change - predicted) <= GRADIENT_CHECK * max(abs(change), abs(predicted), 1e-12 * r95):
+            # relative to the sum of its terms' sizes, not to the sum: near a stationary point the
+            # slope along the check cancels, and an error of 1e-3 of the smallest ones' would fail
+            # it (the xArm7's start-free plan under computed torque: a third of its gradients
+            # 1.001-1.004 times the difference along it, which agreed with itself to 1e-5 at
+            # half, twice and four times the step)
+            terms = float(matmul(np.abs(found[1]), np.abs(moved - x)))
+            if abs(change - predicted) <= GRADIENT_CHECK * max(abs(change), terms, 1e-12 * r95):
                 self.adjoint_gradients += 1
                 return found[1], found[2]
         self.differenced_gradients += 1
@@ -218,8 +224,10 @@ class MotionProblem:
 
 
 #: How far the adjoint gradient's change along its check direction may be from the prediction's
-#: own forward difference, relative (where they agree they agree to about 1e-7, the differences'
-#: truncation; where the pass is ill-conditioned, by a factor of 10 or more).
+#: own forward difference, relative to the larger of that change and the sum of the gradient's
+#: terms' sizes along it (where they agree they agree to about 1e-7 of it, the differences'
+#: truncation, and 1e-3 of the change where its terms cancel near a stationary point; where the
+#: pass is ill-conditioned, by a factor of 10 or more).
 GRADIENT_CHECK = 1e-3
 #: The check direction's signs, a fixed pattern (no random state: the same check everywhere).
 _CHECK_SIGNS = np.array([1.0, -1.0, 1.0, 1.0, -1.0, -1.0, 1.0, -1.0, -1.0, 1.0, 1.0])
